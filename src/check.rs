@@ -1,0 +1,403 @@
+//! `neighbench check`: every selected finder against the reference, on given points or on the
+//! states of a simulated scene, with a JSON report and a printed table.
+//!
+//! The reference finder (default [`neighbours::default_reference`]) produces the lists that
+//! the others must match exactly; in config mode it also drives the CPU SPH simulation, and
+//! the finders are compared on the states at the config's check steps. A finder that cannot
+//! run here (no GPU adapter) is `skipped` when it came from the default list, and an error
+//! when it was named explicitly or `NEIGHBENCH_REQUIRE_GPU=1` is set.
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::config::{self, Config};
+use crate::error::{Error, InputError};
+use crate::lattice::Lattice;
+use crate::neighbours::{
+    self, Device, FINDERS, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput,
+};
+use crate::scene::{self, Scene};
+use crate::sph;
+
+/// Version of the report layout below.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// The outcome for one finder.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FinderStatus {
+    /// Every list equals the reference's.
+    Identical,
+    /// Some list differs.
+    Different,
+    /// The finder could not run here; `reason` says why.
+    Skipped,
+}
+
+/// One finder's line of the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FinderReport {
+    /// Registry name.
+    pub name: String,
+    /// Identical, different or skipped.
+    pub status: FinderStatus,
+    /// Total length of all lists (ordered pairs, `j != i`).
+    pub pairs: u64,
+    /// The longest list.
+    pub max_neighbours: u32,
+    /// Ids the reference has and this finder lacks, in total.
+    pub missing: u64,
+    /// Ids this finder has and the reference lacks, in total.
+    pub extra: u64,
+    /// Why it was skipped, or which step first differed.
+    pub reason: Option<String>,
+    /// The first differing particles.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub first_differences: Vec<ParticleDifference>,
+    /// Wall time of the finder's searches, seconds (information, not a benchmark).
+    pub seconds: f64,
+}
+
+/// The finders' outcomes on one simulated state.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepCheck {
+    /// The step (0 = initial state).
+    pub step: usize,
+    /// Pairs the reference found.
+    pub reference_pairs: u64,
+    /// One line per finder.
+    pub finders: Vec<FinderReport>,
+}
+
+/// The whole report, as written by `--report`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CheckReport {
+    /// Layout version, [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// What was checked: the points file or the config.
+    pub source: String,
+    /// Number of particles.
+    pub particles: usize,
+    /// Support radius `h`.
+    pub radius: f32,
+    /// The reference finder's name.
+    pub reference: String,
+    /// Pairs the reference found (on the last state checked).
+    pub reference_pairs: u64,
+    /// One line per finder; over all checked states in config mode.
+    pub finders: Vec<FinderReport>,
+    /// Per-state detail in config mode.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steps: Option<Vec<StepCheck>>,
+}
+
+impl CheckReport {
+    /// True when no finder differs (skipped finders do not fail a check).
+    pub fn passed(&self) -> bool {
+        self.finders
+            .iter()
+            .all(|f| f.status != FinderStatus::Different)
+    }
+
+    /// The short table printed after a check.
+    pub fn table(&self) -> String {
+        let mut out = format!(
+            "{}: {} particles, radius {}, reference {} ({} pairs)\n",
+            self.source, self.particles, self.radius, self.reference, self.reference_pairs
+        );
+        out.push_str(&format!(
+            "{:<22} {:<10} {:>12} {:>6} {:>9} {:>9} {:>10}\n",
+            "finder", "status", "pairs", "max", "missing", "extra", "seconds"
+        ));
+        for f in &self.finders {
+            let status = match f.status {
+                FinderStatus::Identical => "identical",
+                FinderStatus::Different => "DIFFERENT",
+                FinderStatus::Skipped => "skipped",
+            };
+            out.push_str(&format!(
+                "{:<22} {:<10} {:>12} {:>6} {:>9} {:>9} {:>10.4}\n",
+                f.name, status, f.pairs, f.max_neighbours, f.missing, f.extra, f.seconds
+            ));
+            if let Some(reason) = &f.reason {
+                out.push_str(&format!("    {reason}\n"));
+            }
+            for d in f.first_differences.iter().take(3) {
+                out.push_str(&format!(
+                    "    particle {}: missing {:?}, extra {:?}\n",
+                    d.id, d.missing, d.extra
+                ));
+            }
+        }
+        out
+    }
+
+    /// Writes the report as JSON, atomically.
+    pub fn write(&self, path: &Path) -> Result<(), Error> {
+        crate::results::write_json_atomically(path, self)
+    }
+}
+
+/// True when `NEIGHBENCH_REQUIRE_GPU=1`: every GPU finder must run, none may be skipped.
+pub fn gpu_required() -> bool {
+    std::env::var("NEIGHBENCH_REQUIRE_GPU").is_ok_and(|v| v == "1")
+}
+
+/// A finder ready to compare, or the reason it cannot run.
+enum Candidate {
+    Ready(Box<dyn NeighbourFinder>),
+    Skipped(String),
+}
+
+/// The reference and the finders compared with it.
+pub struct Checker {
+    reference_name: &'static str,
+    reference: Box<dyn NeighbourFinder>,
+    candidates: Vec<(&'static str, Candidate)>,
+}
+
+impl Checker {
+    /// Makes the reference and the finders; `names` is `None` for the default list (every
+    /// registered finder). `source` names where the names came from, for errors.
+    pub fn new(reference: &str, names: Option<&[String]>, source: &str) -> Result<Self, Error> {
+        let reference_description = neighbours::describe(reference).ok_or_else(|| {
+            InputError::new(
+                source,
+                "reference",
+                format!(
+                    "unknown finder `{reference}`; known: {}",
+                    neighbours::known_names()
+                ),
+            )
+        })?;
+        let reference_finder = (reference_description.create)().map_err(|reason| {
+            Error::Unavailable(format!("reference finder {reference} cannot run: {reason}"))
+        })?;
+        let explicit = names.is_some();
+        let selected: Vec<&'static str> = match names {
+            Some(names) => {
+                config::validate_finder_names(source, "finders", names)?;
+                names
+                    .iter()
+                    .map(|n| neighbours::describe(n).unwrap().name)
+                    .collect()
+            }
+            None => FINDERS.iter().map(|f| f.name).collect(),
+        };
+        let mut candidates = Vec::new();
+        for name in selected {
+            if candidates.iter().any(|(n, _)| *n == name) {
+                continue;
+            }
+            let description = neighbours::describe(name).unwrap();
+            let candidate = match (description.create)() {
+                Ok(finder) => Candidate::Ready(finder),
+                Err(reason) => {
+                    if explicit || (description.device == Device::Gpu && gpu_required()) {
+                        return Err(Error::Unavailable(format!(
+                            "finder {name} cannot run: {reason}"
+                        )));
+                    }
+                    Candidate::Skipped(reason)
+                }
+            };
+            candidates.push((name, candidate));
+        }
+        Ok(Self {
+            reference_name: reference_description.name,
+            reference: reference_finder,
+            candidates,
+        })
+    }
+
+    /// The reference finder's name.
+    pub fn reference_name(&self) -> &'static str {
+        self.reference_name
+    }
+
+    /// The reference's lists for `input`.
+    pub fn reference_lists(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        self.reference.find(input)
+    }
+
+    /// Runs every finder on `input` and compares it with `reference` (the reference's lists
+    /// for the same input).
+    pub fn compare_all(
+        &mut self,
+        input: &SearchInput,
+        reference: &NeighbourLists,
+        reference_seconds: f64,
+    ) -> Result<Vec<FinderReport>, Error> {
+        let mut reports = Vec::new();
+        for (name, candidate) in &mut self.candidates {
+            let report = match candidate {
+                Candidate::Skipped(reason) => FinderReport {
+                    name: name.to_string(),
+                    status: FinderStatus::Skipped,
+                    pairs: 0,
+                    max_neighbours: 0,
+                    missing: 0,
+                    extra: 0,
+                    reason: Some(reason.clone()),
+                    first_differences: Vec::new(),
+                    seconds: 0.0,
+                },
+                Candidate::Ready(finder) => {
+                    // The reference's own entry reuses its lists: the same deterministic search.
+                    let (lists, seconds) = if *name == self.reference_name {
+                        (None, reference_seconds)
+                    } else {
+                        let start = Instant::now();
+                        let lists = finder.find(input)?;
+                        (Some(lists), start.elapsed().as_secs_f64())
+                    };
+                    let lists = lists.as_ref().unwrap_or(reference);
+                    let comparison = neighbours::compare(reference, lists);
+                    FinderReport {
+                        name: name.to_string(),
+                        status: if comparison.identical() {
+                            FinderStatus::Identical
+                        } else {
+                            FinderStatus::Different
+                        },
+                        pairs: lists.pairs(),
+                        max_neighbours: lists.max_neighbours(),
+                        missing: comparison.missing,
+                        extra: comparison.extra,
+                        reason: comparison.particle_count_mismatch.map(|(a, b)| {
+                            format!("returned lists for {b} particles, expected {a}")
+                        }),
+                        first_differences: comparison.first_differences,
+                        seconds,
+                    }
+                }
+            };
+            reports.push(report);
+        }
+        Ok(reports)
+    }
+}
+
+/// `neighbench check --points FILE --radius H`: every finder on the points of a CSV file.
+pub fn check_points(
+    path: &Path,
+    radius: f32,
+    finders: Option<&[String]>,
+    reference: Option<&str>,
+) -> Result<CheckReport, Error> {
+    let points = scene::read_points_csv(path)?;
+    let source = path.display().to_string();
+    let (lattice, positions) = Lattice::anchor_points(radius, &points, &source).map_err(|e| {
+        if e.source == "radius" {
+            InputError::new("--radius", "", e.message)
+        } else {
+            e
+        }
+    })?;
+    let reference = reference.unwrap_or(neighbours::default_reference(positions.len()));
+    let mut checker = Checker::new(reference, finders, "--finders")?;
+    let input = SearchInput::new(&positions, lattice, radius);
+    let start = Instant::now();
+    let reference_lists = checker.reference_lists(&input)?;
+    let reference_seconds = start.elapsed().as_secs_f64();
+    let finders = checker.compare_all(&input, &reference_lists, reference_seconds)?;
+    Ok(CheckReport {
+        schema_version: SCHEMA_VERSION,
+        source,
+        particles: positions.len(),
+        radius,
+        reference: checker.reference_name().into(),
+        reference_pairs: reference_lists.pairs(),
+        finders,
+        steps: None,
+    })
+}
+
+/// `neighbench check CONFIG.json`: simulates the config's scene with the reference solver and
+/// compares every finder on the states at the check steps. Progress goes to `progress`.
+pub fn check_config(
+    config: &Config,
+    source: &str,
+    mut progress: impl FnMut(&str),
+) -> Result<CheckReport, Error> {
+    let scene = Scene::from_config(config, source)?;
+    let Scene {
+        mut state,
+        parameters,
+    } = scene;
+    let reference = config
+        .reference
+        .as_deref()
+        .unwrap_or(neighbours::default_reference(state.len()));
+    let mut checker = Checker::new(reference, config.finders.as_deref(), source)?;
+    let check_steps = config.check_steps();
+    let mut steps = Vec::new();
+    for step in 0..=config.steps {
+        let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
+        let start = Instant::now();
+        let lists = checker.reference_lists(&input)?;
+        let reference_seconds = start.elapsed().as_secs_f64();
+        if check_steps.binary_search(&step).is_ok() {
+            let finders = checker.compare_all(&input, &lists, reference_seconds)?;
+            let differing = finders
+                .iter()
+                .filter(|f| f.status == FinderStatus::Different)
+                .count();
+            progress(&format!(
+                "step {step}: {} pairs, {} finders compared, {differing} differ",
+                lists.pairs(),
+                finders.len()
+            ));
+            steps.push(StepCheck {
+                step,
+                reference_pairs: lists.pairs(),
+                finders,
+            });
+        }
+        if step < config.steps {
+            sph::step(&mut state, &lists, &parameters, step + 1)?;
+        }
+    }
+    let last = steps.last().expect("check_steps is never empty");
+    let finders = last
+        .finders
+        .iter()
+        .map(|final_report| {
+            let mut total = final_report.clone();
+            total.missing = 0;
+            total.extra = 0;
+            total.seconds = 0.0;
+            total.first_differences.clear();
+            let mut first_difference_seen = false;
+            for step in &steps {
+                let at_step = step
+                    .finders
+                    .iter()
+                    .find(|f| f.name == final_report.name)
+                    .unwrap();
+                total.missing += at_step.missing;
+                total.extra += at_step.extra;
+                total.seconds += at_step.seconds;
+                if at_step.status == FinderStatus::Different && !first_difference_seen {
+                    first_difference_seen = true;
+                    total.status = FinderStatus::Different;
+                    total.reason = Some(format!("first differs at step {}", step.step));
+                    total.first_differences = at_step.first_differences.clone();
+                }
+            }
+            total
+        })
+        .collect();
+    Ok(CheckReport {
+        schema_version: SCHEMA_VERSION,
+        source: source.into(),
+        particles: state.len(),
+        radius: parameters.support_radius,
+        reference: checker.reference_name().into(),
+        reference_pairs: last.reference_pairs,
+        finders,
+        steps: Some(steps),
+    })
+}

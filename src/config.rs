@@ -1,0 +1,393 @@
+//! Run descriptions: the typed, validated form of `bench-configs/*.json`.
+//!
+//! A [`Config`] names a scene, the SPH parameters (defaults: the standard water set of Müller
+//! et al. and Kelager), the number of steps and the time step, the finders to compare, the
+//! steps at which they are checked, and a seed. Unknown fields are refused, and [`Config::load`]
+//! validates every value up front, so an error names the file, the field and what is allowed
+//! before anything runs.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::InputError;
+use crate::neighbours;
+
+/// The most particles a scene may hold (ids and offsets are 32-bit; the GPU image is 4096²).
+pub const MAX_PARTICLES: usize = 1 << 24;
+
+/// A whole run description.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// A short name for reports and results folders.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// The initial particle configuration.
+    pub scene: SceneConfig,
+    /// SPH parameters; every field has the standard-water default.
+    #[serde(default)]
+    pub sph: SphConfig,
+    /// Number of SPH steps to simulate.
+    pub steps: usize,
+    /// Requested time step (s); the CFL bound may make it smaller.
+    #[serde(default = "default_time_step")]
+    pub time_step: f32,
+    /// Finders to compare, by registry name; every registered finder when absent.
+    #[serde(default)]
+    pub finders: Option<Vec<String>>,
+    /// The reference finder that drives the simulation and that others are compared with;
+    /// `cpu-brute` up to 100,000 particles and `cpu-grid` above when absent.
+    #[serde(default)]
+    pub reference: Option<String>,
+    /// Steps (0 = the initial state) at which every finder is checked; `[0, steps]` when absent.
+    #[serde(default)]
+    pub check_steps: Option<Vec<usize>>,
+    /// Seed for every random choice (random scenes).
+    #[serde(default)]
+    pub seed: u64,
+}
+
+/// The initial particle configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SceneConfig {
+    /// Martin & Moyce's n² = 2 dam break: a column of width `a`, height `2a`, in the corner of
+    /// a closed tank at the origin.
+    DamBreak {
+        /// Number of particles; sets the resolution.
+        particles: usize,
+        /// Column width `a` along x (m); the column is `2a` high.
+        column_width: f32,
+        /// Column depth along z (m).
+        column_depth: f32,
+        /// Tank size along x, y, z (m).
+        tank: [f32; 3],
+    },
+    /// Seeded uniformly random particles filling a box that is also the tank.
+    UniformBox {
+        /// Number of particles.
+        particles: usize,
+        /// Box size along x, y, z (m).
+        size: [f32; 3],
+    },
+    /// Particles read from a CSV file with the header `x,y,z`; ids are line order.
+    PointsFile {
+        /// The CSV file, relative to the config file's folder.
+        path: PathBuf,
+        /// Support radius `h` (m).
+        support_radius: f32,
+    },
+}
+
+/// SPH parameters (Müller et al. 2003), each with the standard-water default.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SphConfig {
+    /// Rest density `ρ0` (kg/m³).
+    pub rest_density: f32,
+    /// Gas stiffness `k` (J/kg).
+    pub gas_stiffness: f32,
+    /// Dynamic viscosity `μ` (Pa·s).
+    pub viscosity: f32,
+    /// Gravity (m/s²), pointing along −y.
+    pub gravity: f32,
+    /// Particles inside one kernel support at rest; sets `h`.
+    pub kernel_particles: f32,
+    /// Fraction of normal velocity kept at a wall.
+    pub wall_restitution: f32,
+}
+
+impl Default for SphConfig {
+    fn default() -> Self {
+        Self {
+            rest_density: 998.29,
+            gas_stiffness: 3.0,
+            viscosity: 3.5,
+            gravity: 9.81,
+            kernel_particles: 20.0,
+            wall_restitution: 0.5,
+        }
+    }
+}
+
+fn default_name() -> String {
+    "run".into()
+}
+
+fn default_time_step() -> f32 {
+    0.01
+}
+
+/// The error for `field` of `source`, saying what is allowed and what was given.
+fn out_of_range(
+    source: &str,
+    field: &str,
+    allowed: &str,
+    got: impl std::fmt::Display,
+) -> InputError {
+    InputError::new(source, field, format!("must be {allowed}, got {got}"))
+}
+
+fn positive(source: &str, field: &str, value: f32) -> Result<(), InputError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(out_of_range(
+            source,
+            field,
+            "a positive finite number",
+            value,
+        ))
+    }
+}
+
+fn particle_count(source: &str, field: &str, value: usize) -> Result<(), InputError> {
+    if (1..=MAX_PARTICLES).contains(&value) {
+        Ok(())
+    } else {
+        Err(out_of_range(
+            source,
+            field,
+            &format!("between 1 and {MAX_PARTICLES}"),
+            value,
+        ))
+    }
+}
+
+/// Checks that every name is a registered finder.
+pub fn validate_finder_names(
+    source: &str,
+    field: &str,
+    names: &[String],
+) -> Result<(), InputError> {
+    if names.is_empty() {
+        return Err(InputError::new(
+            source,
+            field,
+            "must name at least one finder",
+        ));
+    }
+    for name in names {
+        if neighbours::describe(name).is_none() {
+            return Err(InputError::new(
+                source,
+                field,
+                format!(
+                    "unknown finder `{name}`; known: {}",
+                    neighbours::known_names()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl Config {
+    /// Reads, parses and validates a config file; relative scene paths are resolved against
+    /// the file's folder.
+    pub fn load(path: &Path) -> Result<Self, InputError> {
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+        let mut config = Self::parse(&text, &source)?;
+        if let SceneConfig::PointsFile { path: points, .. } = &mut config.scene
+            && points.is_relative()
+        {
+            let folder = path.parent().unwrap_or(Path::new("."));
+            *points = folder.join(&*points);
+        }
+        Ok(config)
+    }
+
+    /// Parses and validates config text; `source` names it in errors.
+    pub fn parse(text: &str, source: &str) -> Result<Self, InputError> {
+        let deserializer = &mut serde_json::Deserializer::from_str(text);
+        let config: Config = serde_path_to_error::deserialize(deserializer).map_err(|error| {
+            let field = error.path().to_string();
+            let field = if field == "." { String::new() } else { field };
+            let inner = error.into_inner();
+            InputError::new(source, field, inner.to_string())
+        })?;
+        config.validate(source)?;
+        Ok(config)
+    }
+
+    /// Checks every value against its allowed range.
+    pub fn validate(&self, source: &str) -> Result<(), InputError> {
+        match &self.scene {
+            SceneConfig::DamBreak {
+                particles,
+                column_width,
+                column_depth,
+                tank,
+            } => {
+                particle_count(source, "scene.particles", *particles)?;
+                positive(source, "scene.column_width", *column_width)?;
+                positive(source, "scene.column_depth", *column_depth)?;
+                for (axis, &size) in tank.iter().enumerate() {
+                    positive(source, &format!("scene.tank[{axis}]"), size)?;
+                }
+                let column = [*column_width, 2.0 * column_width, *column_depth];
+                for axis in 0..3 {
+                    if tank[axis] < column[axis] {
+                        return Err(out_of_range(
+                            source,
+                            &format!("scene.tank[{axis}]"),
+                            &format!("at least the column's {} m", column[axis]),
+                            tank[axis],
+                        ));
+                    }
+                }
+            }
+            SceneConfig::UniformBox { particles, size } => {
+                particle_count(source, "scene.particles", *particles)?;
+                for (axis, &extent) in size.iter().enumerate() {
+                    positive(source, &format!("scene.size[{axis}]"), extent)?;
+                }
+            }
+            SceneConfig::PointsFile { support_radius, .. } => {
+                positive(source, "scene.support_radius", *support_radius)?;
+            }
+        }
+        let sph = &self.sph;
+        positive(source, "sph.rest_density", sph.rest_density)?;
+        positive(source, "sph.gas_stiffness", sph.gas_stiffness)?;
+        if !(sph.viscosity.is_finite() && sph.viscosity >= 0.0) {
+            return Err(out_of_range(
+                source,
+                "sph.viscosity",
+                "a finite number >= 0",
+                sph.viscosity,
+            ));
+        }
+        if !(sph.gravity.is_finite() && sph.gravity.abs() <= 1000.0) {
+            return Err(out_of_range(
+                source,
+                "sph.gravity",
+                "between -1000 and 1000",
+                sph.gravity,
+            ));
+        }
+        if !(1.0..=1000.0).contains(&sph.kernel_particles) {
+            return Err(out_of_range(
+                source,
+                "sph.kernel_particles",
+                "between 1 and 1000",
+                sph.kernel_particles,
+            ));
+        }
+        if !(0.0..=1.0).contains(&sph.wall_restitution) {
+            return Err(out_of_range(
+                source,
+                "sph.wall_restitution",
+                "between 0 and 1",
+                sph.wall_restitution,
+            ));
+        }
+        if self.steps > 10_000_000 {
+            return Err(out_of_range(
+                source,
+                "steps",
+                "at most 10000000",
+                self.steps,
+            ));
+        }
+        if !(self.time_step.is_finite() && self.time_step > 0.0 && self.time_step <= 1.0) {
+            return Err(out_of_range(
+                source,
+                "time_step",
+                "in (0, 1] seconds",
+                self.time_step,
+            ));
+        }
+        if let Some(finders) = &self.finders {
+            validate_finder_names(source, "finders", finders)?;
+        }
+        if let Some(reference) = &self.reference {
+            validate_finder_names(source, "reference", std::slice::from_ref(reference))?;
+        }
+        if let Some(steps) = &self.check_steps {
+            if steps.is_empty() {
+                return Err(InputError::new(
+                    source,
+                    "check_steps",
+                    "must list at least one step",
+                ));
+            }
+            if let Some(&late) = steps.iter().find(|&&s| s > self.steps) {
+                return Err(out_of_range(
+                    source,
+                    "check_steps",
+                    &format!("steps between 0 and `steps` ({})", self.steps),
+                    late,
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The steps at which finders are checked, ascending, without repeats.
+    pub fn check_steps(&self) -> Vec<usize> {
+        let mut steps = self
+            .check_steps
+            .clone()
+            .unwrap_or_else(|| vec![0, self.steps]);
+        steps.sort_unstable();
+        steps.dedup();
+        steps
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DAM: &str = r#"{"scene": {"kind": "dam_break", "particles": 1000,
+        "column_width": 0.2, "column_depth": 0.1, "tank": [0.8, 0.5, 0.1]}, "steps": 10}"#;
+
+    #[test]
+    fn a_minimal_config_takes_the_defaults() {
+        let config = Config::parse(DAM, "dam.json").unwrap();
+        assert_eq!(config.sph, SphConfig::default());
+        assert_eq!(config.check_steps(), vec![0, 10]);
+    }
+
+    #[test]
+    fn errors_name_the_file_and_the_field() {
+        let unknown = DAM.replace("\"steps\"", "\"stpes\"");
+        let message = Config::parse(&unknown, "dam.json").unwrap_err().to_string();
+        assert!(
+            message.starts_with("dam.json") && message.contains("stpes"),
+            "{message}"
+        );
+
+        let nested = DAM.replace("\"column_depth\"", "\"depth\"");
+        let error = Config::parse(&nested, "dam.json").unwrap_err();
+        assert!(error.to_string().contains("depth"), "{error}");
+
+        let zero = DAM.replace("1000", "0");
+        let error = Config::parse(&zero, "dam.json").unwrap_err();
+        assert_eq!(error.field, "scene.particles");
+
+        let finder = DAM.replace(
+            "\"steps\": 10",
+            "\"steps\": 10, \"finders\": [\"cpu-warp\"]",
+        );
+        let error = Config::parse(&finder, "dam.json").unwrap_err();
+        assert_eq!(error.field, "finders");
+        assert!(error.message.contains("cpu-warp"));
+
+        let late = DAM.replace("\"steps\": 10", "\"steps\": 10, \"check_steps\": [11]");
+        assert_eq!(
+            Config::parse(&late, "dam.json").unwrap_err().field,
+            "check_steps"
+        );
+
+        let small_tank = DAM.replace("[0.8, 0.5, 0.1]", "[0.8, 0.3, 0.1]");
+        assert_eq!(
+            Config::parse(&small_tank, "dam.json").unwrap_err().field,
+            "scene.tank[1]"
+        );
+    }
+}

@@ -1,0 +1,20 @@
+//! neighbench: a research benchmark harness for fixed-radius neighbour search in particle
+//! fluids.
+//!
+//! The same SPH step (Müller, Charypar & Gross 2003) runs through interchangeable neighbour
+//! finders; every finder must return exactly the same neighbour sets, which the exact lattice
+//! of [`lattice`] makes a bit-for-bit promise. Data flows from a validated [`config::Config`]
+//! to a [`scene::Scene`] on the lattice, through a [`neighbours::NeighbourFinder`] to CSR
+//! [`neighbours::NeighbourLists`] by id, into the [`sph`] step; [`check`] compares finders.
+#![warn(missing_docs)]
+
+pub mod check;
+pub mod config;
+pub mod error;
+pub mod lattice;
+pub mod neighbours;
+pub mod results;
+pub mod scene;
+pub mod sph;
+
+pub use error::{Error, InputError, SimulationError};

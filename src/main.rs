@@ -1,0 +1,158 @@
+//! The `neighbench` command line: argument parsing and exit codes only; the work is in the
+//! library.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use neighbench::check::{self, CheckReport};
+use neighbench::config::Config;
+use neighbench::neighbours::{Device, FINDERS};
+use neighbench::{Error, InputError};
+
+/// The config that `neighbench` with no arguments runs.
+const DEFAULT_CONFIG: &str = "bench-configs/default.json";
+
+#[derive(Parser)]
+#[command(
+    name = "neighbench",
+    version,
+    about = "Fixed-radius neighbour search in particle fluids: exact cross-checks and benchmarks",
+    after_help = "Exit codes: 0 success, 1 a finder differs, 2 bad input or a required finder \
+                  cannot run, 3 a run failed (simulation blew up, a write failed).\n\
+                  With no command, runs `check bench-configs/default.json`."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Compares every finder with the reference on a points file or on a config's states.
+    Check {
+        /// A config file (bench-configs/*.json); omit when using --points.
+        config: Option<PathBuf>,
+        /// A CSV file with the header x,y,z, one particle per line.
+        #[arg(long, conflicts_with = "config", requires = "radius")]
+        points: Option<PathBuf>,
+        /// The support radius h, with --points.
+        #[arg(long, allow_hyphen_values = true)]
+        radius: Option<String>,
+        /// Finders to compare, comma-separated (default: every registered finder).
+        #[arg(long, value_delimiter = ',')]
+        finders: Option<Vec<String>>,
+        /// The reference finder (default: cpu-brute up to 100,000 particles, cpu-grid above).
+        #[arg(long)]
+        reference: Option<String>,
+        /// Writes the report as JSON to this file.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
+    /// Lists the registered finders.
+    Finders,
+}
+
+fn parse_radius(text: &str) -> Result<f32, InputError> {
+    let value: f32 = text
+        .trim()
+        .parse()
+        .map_err(|_| InputError::new("--radius", "", format!("`{text}` is not a number")))?;
+    if !(value.is_finite() && value > 0.0) {
+        return Err(InputError::new(
+            "--radius",
+            "",
+            format!("must be a positive finite number, got {text}"),
+        ));
+    }
+    Ok(value)
+}
+
+fn run_check(
+    config: Option<PathBuf>,
+    points: Option<PathBuf>,
+    radius: Option<String>,
+    finders: Option<Vec<String>>,
+    reference: Option<String>,
+    report_path: Option<PathBuf>,
+) -> Result<CheckReport, Error> {
+    let report = match (config, points) {
+        (_, Some(points)) => {
+            let radius = parse_radius(radius.as_deref().unwrap_or_default())?;
+            check::check_points(&points, radius, finders.as_deref(), reference.as_deref())?
+        }
+        (Some(path), None) => {
+            let mut config = Config::load(&path)?;
+            let source = path.display().to_string();
+            if finders.is_some() {
+                config.finders = finders;
+            }
+            if reference.is_some() {
+                config.reference = reference;
+            }
+            config.validate(&source)?;
+            check::check_config(&config, &source, |line| eprintln!("{line}"))?
+        }
+        (None, None) => {
+            return Err(InputError::new(
+                "check",
+                "",
+                "give a config file, or --points FILE --radius H",
+            )
+            .into());
+        }
+    };
+    if let Some(path) = report_path {
+        report.write(&path)?;
+    }
+    Ok(report)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let command = cli.command.unwrap_or_else(|| {
+        eprintln!("no command given: running `neighbench check {DEFAULT_CONFIG}`");
+        Command::Check {
+            config: Some(PathBuf::from(DEFAULT_CONFIG)),
+            points: None,
+            radius: None,
+            finders: None,
+            reference: None,
+            report: None,
+        }
+    });
+    match command {
+        Command::Finders => {
+            for finder in FINDERS {
+                let device = match finder.device {
+                    Device::Cpu => "cpu",
+                    Device::Gpu => "gpu",
+                };
+                println!("{:<22} {device}  {}", finder.name, finder.summary);
+            }
+            ExitCode::SUCCESS
+        }
+        Command::Check {
+            config,
+            points,
+            radius,
+            finders,
+            reference,
+            report,
+        } => match run_check(config, points, radius, finders, reference, report) {
+            Ok(report) => {
+                print!("{}", report.table());
+                if report.passed() {
+                    ExitCode::SUCCESS
+                } else {
+                    eprintln!("neighbench: some finder returned different neighbour sets");
+                    ExitCode::from(1)
+                }
+            }
+            Err(error) => {
+                eprintln!("neighbench: {error}");
+                ExitCode::from(error.exit_code() as u8)
+            }
+        },
+    }
+}

@@ -1,0 +1,28 @@
+//! `cpu-brute`: every pair tested, O(n²), in parallel over query particles. The oracle that
+//! every other finder is compared with; it has no structure that could miss a pair.
+
+use super::{NeighbourFinder, NeighbourLists, SearchInput, are_neighbours};
+use crate::error::Error;
+
+/// The all-pairs finder.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct BruteForce;
+
+impl NeighbourFinder for BruteForce {
+    fn name(&self) -> &'static str {
+        "cpu-brute"
+    }
+
+    fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        let positions = input.positions;
+        let radius_squared = input.radius_squared;
+        Ok(NeighbourLists::from_queries(positions.len(), |i, out| {
+            let p = positions[i];
+            for (j, &other) in positions.iter().enumerate() {
+                if j != i && are_neighbours(p, other, radius_squared) {
+                    out.push(j as u32);
+                }
+            }
+        }))
+    }
+}

@@ -1,0 +1,46 @@
+//! `cpu-kdtree`: a kiddo 6 immutable kd-tree, rebuilt on every call (the mutable tree refuses
+//! many particles sharing a coordinate, as lattice initial states have), queried in parallel
+//! with inclusive `within` queries. Kiddo's radius is padded slightly and every candidate is
+//! then decided by the exact predicate, so kiddo's own arithmetic can never decide a tie.
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+
+use super::{NeighbourFinder, NeighbourLists, SearchInput, are_neighbours};
+use crate::error::Error;
+
+/// The kiddo kd-tree finder.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct KdTree;
+
+impl NeighbourFinder for KdTree {
+    fn name(&self) -> &'static str {
+        "cpu-kdtree"
+    }
+
+    fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        let positions = input.positions;
+        if positions.is_empty() {
+            return Ok(NeighbourLists::from_queries(0, |_, _| {}));
+        }
+        let tree: ImmutableKdTree<f32, 3> =
+            ImmutableKdTree::new_from_slice(positions).map_err(|error| Error::Finder {
+                finder: self.name().into(),
+                reason: format!("kd-tree construction failed: {error:?}"),
+            })?;
+        let radius_squared = input.radius_squared;
+        let padded = radius_squared * (1.0 + 1e-5);
+        Ok(NeighbourLists::from_queries(positions.len(), |i, out| {
+            let p = positions[i];
+            let found = tree
+                .query(&p)
+                .within::<SquaredEuclidean<f32>>(padded)
+                .unsorted()
+                .execute();
+            out.extend(found.into_iter().filter_map(|hit| {
+                let j = hit.item;
+                (j as usize != i && are_neighbours(p, positions[j as usize], radius_squared))
+                    .then_some(j)
+            }));
+        }))
+    }
+}

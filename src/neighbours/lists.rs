@@ -1,0 +1,295 @@
+//! CSR neighbour lists by particle id, and their comparison (DESIGN.md contract 2).
+//!
+//! Every finder returns [`NeighbourLists`]: `offsets[n + 1]` and `ids[]`, each particle's ids
+//! sorted ascending, so that the CPU SPH sums run in one order whatever finder fed them.
+//! [`compare`] reports which ids are missing and which are extra for the first differing
+//! particles, and the totals; "identical" is the only passing outcome.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Neighbour lists in compressed sparse rows, indexed by particle id.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct NeighbourLists {
+    /// `offsets[i]..offsets[i + 1]` is the range of `ids` holding particle `i`'s neighbours.
+    pub offsets: Vec<u32>,
+    /// Neighbour ids, each particle's run sorted ascending, never containing the particle.
+    pub ids: Vec<u32>,
+}
+
+/// Particles per parallel task when lists are built by [`NeighbourLists::from_queries`].
+const QUERY_CHUNK: usize = 512;
+
+impl NeighbourLists {
+    /// Builds lists by running `query(i, out)` for every particle `i` in parallel; `query`
+    /// appends particle `i`'s neighbour ids to `out` in any order, and they are sorted here.
+    pub fn from_queries<F>(particles: usize, query: F) -> Self
+    where
+        F: Fn(usize, &mut Vec<u32>) + Sync,
+    {
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..particles.div_ceil(QUERY_CHUNK))
+            .into_par_iter()
+            .map(|chunk| {
+                let start = chunk * QUERY_CHUNK;
+                let end = (start + QUERY_CHUNK).min(particles);
+                let mut counts = Vec::with_capacity(end - start);
+                let mut ids = Vec::with_capacity((end - start) * 32);
+                for i in start..end {
+                    let before = ids.len();
+                    query(i, &mut ids);
+                    ids[before..].sort_unstable();
+                    counts.push((ids.len() - before) as u32);
+                }
+                (counts, ids)
+            })
+            .collect();
+        let total: usize = chunks.iter().map(|(_, ids)| ids.len()).sum();
+        assert!(
+            total <= u32::MAX as usize,
+            "{total} neighbour pairs do not fit 32-bit offsets"
+        );
+        let mut offsets = Vec::with_capacity(particles + 1);
+        let mut ids = Vec::with_capacity(total);
+        offsets.push(0u32);
+        let mut running = 0u32;
+        for (chunk_counts, chunk_ids) in chunks {
+            for count in chunk_counts {
+                running += count;
+                offsets.push(running);
+            }
+            ids.extend_from_slice(&chunk_ids);
+        }
+        Self { offsets, ids }
+    }
+
+    /// Builds lists from one unsorted list per particle (for finders that gather otherwise).
+    pub fn from_unsorted(mut lists: Vec<Vec<u32>>) -> Self {
+        lists.par_iter_mut().for_each(|list| list.sort_unstable());
+        let mut offsets = Vec::with_capacity(lists.len() + 1);
+        offsets.push(0u32);
+        let mut running = 0u32;
+        for list in &lists {
+            running += list.len() as u32;
+            offsets.push(running);
+        }
+        Self {
+            offsets,
+            ids: lists.concat(),
+        }
+    }
+
+    /// Number of particles.
+    pub fn particles(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// Particle `i`'s neighbour ids, ascending.
+    pub fn neighbours(&self, i: usize) -> &[u32] {
+        &self.ids[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+
+    /// Total length of all lists: ordered pairs `(i, j)`, `j != i`.
+    pub fn pairs(&self) -> u64 {
+        self.ids.len() as u64
+    }
+
+    /// The longest list.
+    pub fn max_neighbours(&self) -> u32 {
+        self.offsets
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Checks the CSR invariants: offsets monotone and ending at `ids.len()`, every run sorted
+    /// strictly ascending, in range, and free of the particle itself.
+    pub fn validate(&self) -> Result<(), String> {
+        let n = self.particles();
+        if self.offsets.first() != Some(&0) {
+            return Err("offsets must start at 0".into());
+        }
+        if *self.offsets.last().unwrap() as usize != self.ids.len() {
+            return Err("last offset must equal the number of ids".into());
+        }
+        for i in 0..n {
+            if self.offsets[i + 1] < self.offsets[i] {
+                return Err(format!("offsets decrease at particle {i}"));
+            }
+            let list = self.neighbours(i);
+            if list.windows(2).any(|w| w[0] >= w[1]) {
+                return Err(format!("particle {i}: ids not strictly ascending"));
+            }
+            if list.iter().any(|&j| j as usize >= n || j as usize == i) {
+                return Err(format!(
+                    "particle {i}: an id is out of range or the particle itself"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How one particle's list differs from the reference.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ParticleDifference {
+    /// The particle id.
+    pub id: u32,
+    /// Ids the reference has and the candidate lacks.
+    pub missing: Vec<u32>,
+    /// Ids the candidate has and the reference lacks.
+    pub extra: Vec<u32>,
+}
+
+/// The outcome of comparing a candidate's lists with the reference's.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Comparison {
+    /// Total missing ids over all particles.
+    pub missing: u64,
+    /// Total extra ids over all particles.
+    pub extra: u64,
+    /// Number of particles whose lists differ.
+    pub differing_particles: u64,
+    /// The first differing particles (by id), at most [`MAX_REPORTED_DIFFERENCES`].
+    pub first_differences: Vec<ParticleDifference>,
+    /// Set when the two lists cover different particle counts.
+    pub particle_count_mismatch: Option<(usize, usize)>,
+}
+
+/// How many differing particles a comparison lists in full.
+pub const MAX_REPORTED_DIFFERENCES: usize = 10;
+
+impl Comparison {
+    /// True only when the candidate's lists equal the reference's exactly.
+    pub fn identical(&self) -> bool {
+        self.missing == 0
+            && self.extra == 0
+            && self.differing_particles == 0
+            && self.particle_count_mismatch.is_none()
+    }
+}
+
+/// Compares `candidate` with `reference`, particle by particle.
+pub fn compare(reference: &NeighbourLists, candidate: &NeighbourLists) -> Comparison {
+    if reference.particles() != candidate.particles() {
+        return Comparison {
+            missing: reference.pairs(),
+            extra: candidate.pairs(),
+            differing_particles: reference.particles().max(candidate.particles()) as u64,
+            first_differences: Vec::new(),
+            particle_count_mismatch: Some((reference.particles(), candidate.particles())),
+        };
+    }
+    let differences: Vec<ParticleDifference> = (0..reference.particles())
+        .into_par_iter()
+        .filter_map(|i| {
+            let expected = reference.neighbours(i);
+            let found = candidate.neighbours(i);
+            if expected == found {
+                return None;
+            }
+            let (missing, extra) = sorted_difference(expected, found);
+            Some(ParticleDifference {
+                id: i as u32,
+                missing,
+                extra,
+            })
+        })
+        .collect();
+    Comparison {
+        missing: differences.iter().map(|d| d.missing.len() as u64).sum(),
+        extra: differences.iter().map(|d| d.extra.len() as u64).sum(),
+        differing_particles: differences.len() as u64,
+        first_differences: differences
+            .into_iter()
+            .take(MAX_REPORTED_DIFFERENCES)
+            .collect(),
+        particle_count_mismatch: None,
+    }
+}
+
+/// Elements of `expected` not in `found`, and of `found` not in `expected`, for runs that are
+/// each sorted ascending (a candidate that breaks the order still gets an answer, not a panic).
+fn sorted_difference(expected: &[u32], found: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let mut expected = expected.to_vec();
+    let mut found = found.to_vec();
+    expected.sort_unstable();
+    found.sort_unstable();
+    let (mut missing, mut extra) = (Vec::new(), Vec::new());
+    let (mut a, mut b) = (0, 0);
+    while a < expected.len() || b < found.len() {
+        match (expected.get(a), found.get(b)) {
+            (Some(x), Some(y)) if x == y => {
+                a += 1;
+                b += 1;
+            }
+            (Some(x), Some(y)) if x < y => {
+                missing.push(*x);
+                a += 1;
+            }
+            (Some(_), Some(y)) => {
+                extra.push(*y);
+                b += 1;
+            }
+            (Some(x), None) => {
+                missing.push(*x);
+                a += 1;
+            }
+            (None, Some(y)) => {
+                extra.push(*y);
+                b += 1;
+            }
+            (None, None) => unreachable!(),
+        }
+    }
+    (missing, extra)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lists(rows: &[&[u32]]) -> NeighbourLists {
+        NeighbourLists::from_unsorted(rows.iter().map(|r| r.to_vec()).collect())
+    }
+
+    #[test]
+    fn comparison_names_missing_and_extra_ids() {
+        let reference = lists(&[&[1, 2], &[0], &[0]]);
+        let candidate = lists(&[&[2, 1], &[0, 2], &[]]);
+        let comparison = compare(&reference, &candidate);
+        assert!(!comparison.identical());
+        assert_eq!(comparison.missing, 1);
+        assert_eq!(comparison.extra, 1);
+        assert_eq!(comparison.differing_particles, 2);
+        assert_eq!(
+            comparison.first_differences,
+            vec![
+                ParticleDifference {
+                    id: 1,
+                    missing: vec![],
+                    extra: vec![2]
+                },
+                ParticleDifference {
+                    id: 2,
+                    missing: vec![0],
+                    extra: vec![]
+                },
+            ]
+        );
+        assert!(compare(&reference, &reference).identical());
+    }
+
+    #[test]
+    fn lists_validate_their_invariants() {
+        assert!(lists(&[&[1], &[0]]).validate().is_ok());
+        assert!(lists(&[&[0], &[0]]).validate().is_err());
+        assert!(lists(&[&[5], &[0]]).validate().is_err());
+        let built = NeighbourLists::from_queries(1500, |i, out| {
+            out.extend([(i + 2) % 1500, (i + 1) % 1500].map(|j| j as u32))
+        });
+        assert!(built.validate().is_ok());
+        assert_eq!(built.neighbours(1499), &[0, 1]);
+        assert_eq!(built.pairs(), 3000);
+    }
+}

@@ -1,0 +1,276 @@
+//! Initial states: the breaking dam, a seeded random box, and particles from a CSV file.
+//!
+//! A [`Scene`] turns a validated [`SceneConfig`] into a [`ParticleState`] on the exact lattice
+//! and the [`SphParameters`] that go with it. The particle count sets the resolution:
+//! `m = ρ0 V / n` and `h = (3 x m / (4 π ρ0))^(1/3)` for `x` kernel particles. Points files
+//! (`x,y,z` header, one particle per line, ids in line order) are parsed here too, for
+//! `neighbench check --points`.
+
+use std::path::Path;
+
+use crate::config::{Config, MAX_PARTICLES, SceneConfig};
+use crate::error::InputError;
+use crate::lattice::Lattice;
+use crate::sph::{self, ParticleState, SphParameters};
+
+/// An initial state with the parameters to simulate it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// Particles at step 0.
+    pub state: ParticleState,
+    /// The SPH parameters, time step included.
+    pub parameters: SphParameters,
+}
+
+/// SplitMix64: a small, well-mixed, seeded generator, so scenes depend on nothing but the seed.
+#[derive(Debug, Clone)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator from a seed.
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// A uniform number in `[0, 1)`.
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+impl Scene {
+    /// Builds the scene a config describes; `source` names the config in errors.
+    pub fn from_config(config: &Config, source: &str) -> Result<Self, InputError> {
+        let sph = &config.sph;
+        let rho0 = sph.rest_density;
+        let (positions, tank, expected_speed, support_radius, mass, lattice);
+        match &config.scene {
+            SceneConfig::DamBreak {
+                particles,
+                column_width,
+                column_depth,
+                tank: tank_size,
+            } => {
+                let n = *particles;
+                let (a, d) = (*column_width as f64, *column_depth as f64);
+                let volume = a * 2.0 * a * d;
+                mass = sph::particle_mass(rho0, volume, n);
+                support_radius = sph::support_radius(sph.kernel_particles, mass, rho0);
+                lattice = Lattice::for_support_radius(support_radius)?;
+                tank = tank_size.map(|s| lattice.snap(s));
+                for axis in 0..3 {
+                    lattice.check_extent(tank[axis] as f64, axis, source)?;
+                }
+                let spacing = (volume / n as f64).cbrt();
+                let across = ((a / spacing).round() as usize).max(1);
+                let deep = ((d / spacing).round() as usize).max(1);
+                let (sx, sz) = (a / across as f64, d / deep as f64);
+                let sy = spacing * spacing / (sx * sz) * spacing;
+                positions = (0..n)
+                    .map(|i| {
+                        let (layer, rest) = (i / (across * deep), i % (across * deep));
+                        let (row, column) = (rest / across, rest % across);
+                        lattice.snap_point([
+                            ((column as f64 + 0.5) * sx) as f32,
+                            ((layer as f64 + 0.5) * sy) as f32,
+                            ((row as f64 + 0.5) * sz) as f32,
+                        ])
+                    })
+                    .collect::<Vec<_>>();
+                expected_speed = (2.0 * sph.gravity.abs() * 2.0 * *column_width).sqrt();
+            }
+            SceneConfig::UniformBox { particles, size } => {
+                let n = *particles;
+                let volume: f64 = size.iter().map(|&s| s as f64).product();
+                mass = sph::particle_mass(rho0, volume, n);
+                support_radius = sph::support_radius(sph.kernel_particles, mass, rho0);
+                lattice = Lattice::for_support_radius(support_radius)?;
+                tank = size.map(|s| lattice.snap(s));
+                for axis in 0..3 {
+                    lattice.check_extent(tank[axis] as f64, axis, source)?;
+                }
+                let mut random = SplitMix64::new(config.seed);
+                positions = (0..n)
+                    .map(|_| {
+                        let p: [f32; 3] = std::array::from_fn(|axis| {
+                            (random.next_f64() * tank[axis] as f64) as f32
+                        });
+                        lattice.snap_point(p)
+                    })
+                    .collect();
+                expected_speed = (2.0 * sph.gravity.abs() * size[1]).sqrt();
+            }
+            SceneConfig::PointsFile {
+                path,
+                support_radius: h,
+            } => {
+                let points = read_points_csv(path)?;
+                let label = path.display().to_string();
+                let anchored = Lattice::anchor_points(*h, &points, &label).map_err(|e| {
+                    if e.source == "radius" {
+                        e.with_source(source)
+                    } else {
+                        e
+                    }
+                })?;
+                lattice = anchored.0;
+                positions = anchored.1;
+                support_radius = *h;
+                let ball = 4.0 / 3.0 * std::f64::consts::PI * (*h as f64).powi(3);
+                mass = (rho0 as f64 * ball / sph.kernel_particles as f64) as f32;
+                tank = std::array::from_fn(|axis| {
+                    positions.iter().map(|p| p[axis]).fold(0.0f32, f32::max)
+                });
+                expected_speed = (2.0 * sph.gravity.abs() * tank[1]).sqrt();
+            }
+        }
+        let mut parameters = SphParameters {
+            rest_density: rho0,
+            gas_stiffness: sph.gas_stiffness,
+            viscosity: sph.viscosity,
+            gravity: [0.0, -sph.gravity, 0.0],
+            wall_restitution: sph.wall_restitution,
+            particle_mass: mass,
+            support_radius,
+            time_step: config.time_step,
+            tank_min: [0.0; 3],
+            tank_max: tank,
+        };
+        parameters.time_step = config
+            .time_step
+            .min(sph::stable_time_step(&parameters, expected_speed));
+        let n = positions.len();
+        Ok(Scene {
+            state: ParticleState {
+                positions,
+                velocities: vec![[0.0; 3]; n],
+                lattice,
+            },
+            parameters,
+        })
+    }
+}
+
+/// Reads a points file: the header `x,y,z`, then one particle per line, three finite numbers.
+pub fn read_points_csv(path: &Path) -> Result<Vec<[f64; 3]>, InputError> {
+    let source = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    parse_points_csv(&text, &source)
+}
+
+/// Parses points-file text; `source` names it in errors.
+pub fn parse_points_csv(text: &str, source: &str) -> Result<Vec<[f64; 3]>, InputError> {
+    let mut lines = text.lines().enumerate();
+    let header = lines.next().map(|(_, l)| l.trim()).unwrap_or("");
+    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
+    if columns != ["x", "y", "z"] {
+        return Err(InputError::new(
+            source,
+            "line 1",
+            format!("the header must be `x,y,z`, got `{header}`"),
+        ));
+    }
+    let mut points = Vec::new();
+    for (index, line) in lines {
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let field = format!("line {}", index + 1);
+        let values: Vec<&str> = line.split(',').map(str::trim).collect();
+        if values.len() != 3 {
+            return Err(InputError::new(
+                source,
+                field,
+                format!("expected 3 values x,y,z, found {}: `{line}`", values.len()),
+            ));
+        }
+        let mut point = [0.0f64; 3];
+        for (axis, value) in values.iter().enumerate() {
+            let parsed: f64 = value.parse().map_err(|_| {
+                InputError::new(
+                    source,
+                    &field,
+                    format!("{} is not a number: `{value}`", ["x", "y", "z"][axis]),
+                )
+            })?;
+            if !parsed.is_finite() {
+                return Err(InputError::new(
+                    source,
+                    &field,
+                    format!("{} must be finite, got `{value}`", ["x", "y", "z"][axis]),
+                ));
+            }
+            point[axis] = parsed;
+        }
+        points.push(point);
+        if points.len() > MAX_PARTICLES {
+            return Err(InputError::new(
+                source,
+                field,
+                format!("more than {MAX_PARTICLES} particles"),
+            ));
+        }
+    }
+    if points.is_empty() {
+        return Err(InputError::new(
+            source,
+            "",
+            "holds no particles after the header",
+        ));
+    }
+    Ok(points)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_errors_name_the_line() {
+        assert!(parse_points_csv("x,y,z\n1,2,3\n", "p.csv").is_ok());
+        assert!(parse_points_csv("x, y, z\r\n1,2,3\r\n", "p.csv").is_ok());
+        assert_eq!(
+            parse_points_csv("a,b,c\n", "p.csv").unwrap_err().field,
+            "line 1"
+        );
+        assert_eq!(
+            parse_points_csv("x,y,z\n1,2\n", "p.csv").unwrap_err().field,
+            "line 2"
+        );
+        let nan = parse_points_csv("x,y,z\n0,0,0\n1,NaN,3\n", "p.csv").unwrap_err();
+        assert_eq!(nan.field, "line 3");
+        assert!(nan.message.contains("finite"), "{nan}");
+        assert!(parse_points_csv("x,y,z\n1,two,3\n", "p.csv").is_err());
+        assert!(parse_points_csv("x,y,z\n", "p.csv").is_err());
+    }
+
+    #[test]
+    fn dam_break_has_the_requested_count_in_the_column() {
+        let config = Config::parse(
+            r#"{"scene": {"kind": "dam_break", "particles": 1234, "column_width": 0.2,
+                "column_depth": 0.1, "tank": [0.8, 0.5, 0.1]}, "steps": 1}"#,
+            "t",
+        )
+        .unwrap();
+        let scene = Scene::from_config(&config, "t").unwrap();
+        assert_eq!(scene.state.len(), 1234);
+        let p = &scene.parameters;
+        let expected_mass = 998.29 * 0.2 * 0.4 * 0.1 / 1234.0;
+        assert!((p.particle_mass - expected_mass as f32).abs() < 1e-9);
+        for x in &scene.state.positions {
+            assert!(x[0] <= 0.2 && x[2] <= 0.1 && x[1] <= 0.45, "{x:?}");
+            assert_eq!(*x, scene.state.lattice.snap_point(*x));
+        }
+    }
+}

@@ -1,0 +1,308 @@
+//! The SPH model of Müller, Charypar & Gross (2003) and its CPU step.
+//!
+//! Kernels: poly6 for density (self term included), the spiky gradient for a symmetric
+//! pressure force, the viscosity Laplacian for viscosity; pressure `p = k (ρ − ρ0)`; gravity;
+//! the walls of an axis-aligned tank with restitution; semi-implicit (symplectic) Euler; then
+//! every position is snapped back onto the lattice. The CPU step consumes neighbour lists by id
+//! from any finder and sums each particle's neighbours in ascending id order, so every CPU
+//! solver produces bit-identical trajectories. The GPU step (in `shaders/`) uses the same model.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::error::SimulationError;
+use crate::lattice::Lattice;
+use crate::neighbours::NeighbourLists;
+
+/// The physical and numerical parameters of one simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SphParameters {
+    /// Rest density `ρ0` (kg/m³).
+    pub rest_density: f32,
+    /// Gas stiffness `k` of the equation of state `p = k (ρ − ρ0)` (J/kg).
+    pub gas_stiffness: f32,
+    /// Dynamic viscosity `μ` (Pa·s).
+    pub viscosity: f32,
+    /// Gravitational acceleration (m/s²), a vector.
+    pub gravity: [f32; 3],
+    /// Fraction of normal velocity kept (and reversed) at a wall.
+    pub wall_restitution: f32,
+    /// Mass of every particle (kg).
+    pub particle_mass: f32,
+    /// Support radius `h` (m).
+    pub support_radius: f32,
+    /// Time step (s), after the CFL bound.
+    pub time_step: f32,
+    /// The tank, in lattice-relative coordinates: low corner.
+    pub tank_min: [f32; 3],
+    /// The tank, in lattice-relative coordinates: high corner.
+    pub tank_max: [f32; 3],
+}
+
+/// The three kernel constants, precomputed for one support radius.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kernels {
+    /// `h²`.
+    pub support_radius_squared: f32,
+    /// `315 / (64 π h⁹)`: poly6 is this times `(h² − r²)³`.
+    pub poly6: f32,
+    /// `45 / (π h⁶)`: the spiky gradient is minus this times `(h − r)² r̂`.
+    pub spiky_gradient: f32,
+    /// `45 / (π h⁶)`: the viscosity Laplacian is this times `(h − r)`.
+    pub viscosity_laplacian: f32,
+}
+
+impl Kernels {
+    /// The kernel constants for support radius `h`.
+    pub fn new(support_radius: f32) -> Self {
+        let h = support_radius as f64;
+        let pi = std::f64::consts::PI;
+        Self {
+            support_radius_squared: support_radius * support_radius,
+            poly6: (315.0 / (64.0 * pi * h.powi(9))) as f32,
+            spiky_gradient: (45.0 / (pi * h.powi(6))) as f32,
+            viscosity_laplacian: (45.0 / (pi * h.powi(6))) as f32,
+        }
+    }
+
+    /// `W_poly6` at squared distance `r2` (zero outside the support).
+    #[inline(always)]
+    pub fn poly6(&self, r2: f32) -> f32 {
+        let d = (self.support_radius_squared - r2).max(0.0);
+        self.poly6 * d * d * d
+    }
+}
+
+/// Mass of one particle when `n` particles fill volume `V` at rest density: `ρ0 V / n`.
+pub fn particle_mass(rest_density: f32, volume: f64, particles: usize) -> f32 {
+    (rest_density as f64 * volume / particles as f64) as f32
+}
+
+/// Support radius holding `x` particles of mass `m` at rest: `(3 x m / (4 π ρ0))^(1/3)`.
+pub fn support_radius(kernel_particles: f32, particle_mass: f32, rest_density: f32) -> f32 {
+    (3.0 * kernel_particles as f64 * particle_mass as f64
+        / (4.0 * std::f64::consts::PI * rest_density as f64))
+        .cbrt() as f32
+}
+
+/// The largest stable time step: a CFL bound with the speed of sound `√k` plus the fastest
+/// expected flow, and the viscous diffusion bound `0.125 h² ρ0 / μ`.
+pub fn stable_time_step(parameters: &SphParameters, expected_speed: f32) -> f32 {
+    let h = parameters.support_radius;
+    let sound = parameters.gas_stiffness.max(0.0).sqrt();
+    let mut bound = 0.4 * h / (sound + expected_speed).max(1e-6);
+    if parameters.viscosity > 0.0 {
+        bound = bound.min(0.125 * h * h * parameters.rest_density / parameters.viscosity);
+    }
+    bound
+}
+
+/// Particle positions and velocities by id, on one lattice.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParticleState {
+    /// Positions relative to the lattice origin, snapped.
+    pub positions: Vec<[f32; 3]>,
+    /// Velocities (m/s).
+    pub velocities: Vec<[f32; 3]>,
+    /// The lattice the positions lie on.
+    pub lattice: Lattice,
+}
+
+impl ParticleState {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// True when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+}
+
+/// What one CPU step computed, per particle by id, before integrating.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StepFields {
+    /// Density `ρ` (kg/m³).
+    pub density: Vec<f32>,
+    /// Pressure `p` (Pa).
+    pub pressure: Vec<f32>,
+    /// Acceleration, gravity included (m/s²).
+    pub acceleration: Vec<[f32; 3]>,
+}
+
+/// Densities by poly6, self term included, summed over each list in ascending id order.
+pub fn densities(
+    state: &ParticleState,
+    lists: &NeighbourLists,
+    parameters: &SphParameters,
+) -> Vec<f32> {
+    let kernels = Kernels::new(parameters.support_radius);
+    let mass = parameters.particle_mass;
+    let positions = &state.positions;
+    (0..state.len())
+        .into_par_iter()
+        .map(|i| {
+            let p = positions[i];
+            let mut sum = kernels.poly6(0.0);
+            for &j in lists.neighbours(i) {
+                sum += kernels.poly6(crate::neighbours::distance_squared(
+                    p,
+                    positions[j as usize],
+                ));
+            }
+            mass * sum
+        })
+        .collect()
+}
+
+/// Accelerations from the symmetric spiky pressure force, viscosity and gravity.
+pub fn accelerations(
+    state: &ParticleState,
+    lists: &NeighbourLists,
+    parameters: &SphParameters,
+    density: &[f32],
+    pressure: &[f32],
+) -> Vec<[f32; 3]> {
+    let kernels = Kernels::new(parameters.support_radius);
+    let h = parameters.support_radius;
+    let mass = parameters.particle_mass;
+    let viscosity = parameters.viscosity;
+    let positions = &state.positions;
+    let velocities = &state.velocities;
+    (0..state.len())
+        .into_par_iter()
+        .map(|i| {
+            let (p, v) = (positions[i], velocities[i]);
+            let mut force = [0.0f32; 3];
+            for &j in lists.neighbours(i) {
+                let j = j as usize;
+                let q = positions[j];
+                let delta = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+                let r2 = delta[0] * delta[0] + delta[1] * delta[1] + delta[2] * delta[2];
+                let r = r2.sqrt();
+                let falloff = h - r;
+                if r > 0.0 {
+                    let scale = mass * (pressure[i] + pressure[j]) / (2.0 * density[j])
+                        * kernels.spiky_gradient
+                        * falloff
+                        * falloff
+                        / r;
+                    for axis in 0..3 {
+                        force[axis] += scale * delta[axis];
+                    }
+                }
+                let damping = viscosity * mass / density[j] * kernels.viscosity_laplacian * falloff;
+                let w = velocities[j];
+                for axis in 0..3 {
+                    force[axis] += damping * (w[axis] - v[axis]);
+                }
+            }
+            std::array::from_fn(|axis| force[axis] / density[i] + parameters.gravity[axis])
+        })
+        .collect()
+}
+
+/// Semi-implicit Euler, tank walls with restitution, lattice snap; fails on a non-finite value
+/// or a particle outside the tank, naming `step` and the particle.
+pub fn integrate(
+    state: &mut ParticleState,
+    acceleration: &[[f32; 3]],
+    parameters: &SphParameters,
+    step: usize,
+) -> Result<(), SimulationError> {
+    let dt = parameters.time_step;
+    let lattice = state.lattice;
+    let (low, high) = (parameters.tank_min, parameters.tank_max);
+    let restitution = parameters.wall_restitution;
+    let bad = state
+        .positions
+        .par_iter_mut()
+        .zip(state.velocities.par_iter_mut())
+        .zip(acceleration.par_iter())
+        .enumerate()
+        .filter_map(|(i, ((x, v), a))| {
+            for axis in 0..3 {
+                v[axis] += a[axis] * dt;
+                x[axis] += v[axis] * dt;
+                if !(x[axis].is_finite() && v[axis].is_finite()) {
+                    return Some((
+                        i,
+                        format!("particle {i} has a non-finite position or velocity"),
+                    ));
+                }
+                if x[axis] < low[axis] {
+                    x[axis] = low[axis];
+                    if v[axis] < 0.0 {
+                        v[axis] *= -restitution;
+                    }
+                } else if x[axis] > high[axis] {
+                    x[axis] = high[axis];
+                    if v[axis] > 0.0 {
+                        v[axis] *= -restitution;
+                    }
+                }
+                x[axis] = lattice.snap(x[axis]);
+                if x[axis] < low[axis] || x[axis] > high[axis] {
+                    return Some((i, format!("particle {i} left the tank")));
+                }
+            }
+            None
+        })
+        .min_by_key(|(i, _)| *i);
+    match bad {
+        Some((_, reason)) => Err(SimulationError { step, reason }),
+        None => Ok(()),
+    }
+}
+
+/// One whole CPU SPH step from neighbour lists of the current positions.
+pub fn step(
+    state: &mut ParticleState,
+    lists: &NeighbourLists,
+    parameters: &SphParameters,
+    step: usize,
+) -> Result<StepFields, SimulationError> {
+    let density = densities(state, lists, parameters);
+    let pressure: Vec<f32> = density
+        .iter()
+        .map(|&rho| parameters.gas_stiffness * (rho - parameters.rest_density))
+        .collect();
+    let acceleration = accelerations(state, lists, parameters, &density, &pressure);
+    integrate(state, &acceleration, parameters, step)?;
+    Ok(StepFields {
+        density,
+        pressure,
+        acceleration,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn poly6_integrates_to_one() {
+        let h = 0.1f32;
+        let kernels = Kernels::new(h);
+        // Midpoint rule over the ball, in spherical shells.
+        let shells = 2000;
+        let mut integral = 0.0f64;
+        for s in 0..shells {
+            let r = (s as f64 + 0.5) / shells as f64 * h as f64;
+            let dr = h as f64 / shells as f64;
+            integral +=
+                kernels.poly6((r * r) as f32) as f64 * 4.0 * std::f64::consts::PI * r * r * dr;
+        }
+        assert!((integral - 1.0).abs() < 1e-3, "{integral}");
+        assert_eq!(kernels.poly6(h * h * 1.01), 0.0);
+    }
+
+    #[test]
+    fn support_radius_holds_the_kernel_particles() {
+        let mass = 0.02;
+        let h = support_radius(20.0, mass, 998.29);
+        let held = 998.29 * 4.0 / 3.0 * std::f64::consts::PI as f32 * h.powi(3) / mass;
+        assert!((held - 20.0).abs() < 1e-3, "{held}");
+    }
+}
