@@ -90,6 +90,9 @@ pub struct SphConfig {
     pub gas_stiffness: f32,
     /// Dynamic viscosity `μ` (Pa·s).
     pub viscosity: f32,
+    /// Raise negative pressures to zero. Müller's model has tension (off by default); a stiff
+    /// fluid (large `gas_stiffness`) needs the clamp, or surface particles are torn inward.
+    pub clamp_negative_pressure: bool,
     /// Gravity (m/s²), pointing along −y.
     pub gravity: f32,
     /// Particles inside one kernel support at rest; sets `h`.
@@ -104,6 +107,7 @@ impl Default for SphConfig {
             rest_density: 998.29,
             gas_stiffness: 3.0,
             viscosity: 3.5,
+            clamp_negative_pressure: false,
             gravity: 9.81,
             kernel_particles: 20.0,
             wall_restitution: 0.5,

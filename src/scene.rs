@@ -137,6 +137,7 @@ impl Scene {
             rest_density: rho0,
             gas_stiffness: sph.gas_stiffness,
             viscosity: sph.viscosity,
+            clamp_negative_pressure: sph.clamp_negative_pressure,
             gravity: [0.0, -sph.gravity, 0.0],
             wall_restitution: sph.wall_restitution,
             particle_mass: mass,

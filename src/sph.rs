@@ -23,6 +23,8 @@ pub struct SphParameters {
     pub gas_stiffness: f32,
     /// Dynamic viscosity `μ` (Pa·s).
     pub viscosity: f32,
+    /// When set, pressures below zero are raised to zero (no tension at free surfaces).
+    pub clamp_negative_pressure: bool,
     /// Gravitational acceleration (m/s²), a vector.
     pub gravity: [f32; 3],
     /// Fraction of normal velocity kept (and reversed) at a wall.
@@ -37,6 +39,20 @@ pub struct SphParameters {
     pub tank_min: [f32; 3],
     /// The tank, in lattice-relative coordinates: high corner.
     pub tank_max: [f32; 3],
+}
+
+impl SphParameters {
+    /// The equation of state `p = k (ρ − ρ0)`, floored at zero when
+    /// [`clamp_negative_pressure`](Self::clamp_negative_pressure) is set.
+    #[inline]
+    pub fn pressure(&self, density: f32) -> f32 {
+        let pressure = self.gas_stiffness * (density - self.rest_density);
+        if self.clamp_negative_pressure {
+            pressure.max(0.0)
+        } else {
+            pressure
+        }
+    }
 }
 
 /// The three kernel constants, precomputed for one support radius.
@@ -266,7 +282,7 @@ pub fn step(
     let density = densities(state, lists, parameters);
     let pressure: Vec<f32> = density
         .iter()
-        .map(|&rho| parameters.gas_stiffness * (rho - parameters.rest_density))
+        .map(|&rho| parameters.pressure(rho))
         .collect();
     let acceleration = accelerations(state, lists, parameters, &density, &pressure);
     integrate(state, &acceleration, parameters, step)?;

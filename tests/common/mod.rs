@@ -1,0 +1,76 @@
+//! Helpers shared by the integration tests: seeded clouds and the comparison with the oracle.
+#![allow(dead_code)]
+
+use neighbench::lattice::Lattice;
+use neighbench::neighbours::{self, FINDERS, NeighbourLists, SearchInput};
+use neighbench::scene::SplitMix64;
+
+/// A cloud in world coordinates, snapped onto the lattice for `radius`.
+pub struct Cloud {
+    pub positions: Vec<[f32; 3]>,
+    pub lattice: Lattice,
+    pub radius: f32,
+}
+
+impl Cloud {
+    pub fn new(radius: f32, points: &[[f64; 3]]) -> Self {
+        let (lattice, positions) = Lattice::anchor_points(radius, points, "test").unwrap();
+        Self {
+            positions,
+            lattice,
+            radius,
+        }
+    }
+
+    pub fn input(&self) -> SearchInput<'_> {
+        SearchInput::new(&self.positions, self.lattice, self.radius)
+    }
+}
+
+/// `n` seeded uniform points in a cube of side `side` starting at `corner`.
+pub fn random_points(n: usize, side: f64, corner: [f64; 3], seed: u64) -> Vec<[f64; 3]> {
+    let mut random = SplitMix64::new(seed);
+    (0..n)
+        .map(|_| std::array::from_fn(|axis| corner[axis] + random.next_f64() * side))
+        .collect()
+}
+
+/// The side of a cube holding `n` points at about `per_ball` neighbours within `radius`.
+pub fn side_for(n: usize, radius: f64, per_ball: f64) -> f64 {
+    let ball = 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+    (n as f64 * ball / per_ball).cbrt()
+}
+
+/// The oracle's lists.
+pub fn brute(cloud: &Cloud) -> NeighbourLists {
+    let mut finder = (neighbours::describe("cpu-brute").unwrap().create)().unwrap();
+    finder.find(&cloud.input()).unwrap()
+}
+
+/// Every registered CPU finder must return exactly the oracle's lists; `case` names the cloud.
+pub fn assert_cpu_finders_match_brute(cloud: &Cloud, case: &str) -> NeighbourLists {
+    let reference = brute(cloud);
+    reference
+        .validate()
+        .unwrap_or_else(|e| panic!("{case}: oracle lists invalid: {e}"));
+    for description in FINDERS
+        .iter()
+        .filter(|f| f.device == neighbours::Device::Cpu)
+    {
+        let mut finder = (description.create)().unwrap();
+        let lists = finder.find(&cloud.input()).unwrap();
+        lists
+            .validate()
+            .unwrap_or_else(|e| panic!("{case}: {} lists invalid: {e}", description.name));
+        let comparison = neighbours::compare(&reference, &lists);
+        assert!(
+            comparison.identical(),
+            "{case}: {} differs from cpu-brute: {} missing, {} extra, first {:?}",
+            description.name,
+            comparison.missing,
+            comparison.extra,
+            comparison.first_differences.first()
+        );
+    }
+    reference
+}

@@ -1,0 +1,137 @@
+//! Every CPU finder returns exactly cpu-brute's neighbour sets (DESIGN.md contracts 1 and 2).
+
+mod common;
+
+use common::{Cloud, assert_cpu_finders_match_brute, brute, random_points, side_for};
+use proptest::prelude::*;
+
+#[test]
+fn oracle_matches_hand_computed_sets() {
+    // Distances from 0: 1 (tie), 1.5 (out); from 1 to 2: 0.5.
+    let cloud = Cloud::new(
+        1.0,
+        &[
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.5, 0.0, 0.0],
+            [0.0, 3.0, 0.0],
+        ],
+    );
+    let lists = brute(&cloud);
+    assert_eq!(lists.neighbours(0), &[1]);
+    assert_eq!(lists.neighbours(1), &[0, 2]);
+    assert_eq!(lists.neighbours(2), &[1]);
+    assert_eq!(lists.neighbours(3), &[] as &[u32]);
+}
+
+#[test]
+fn awkward_sizes_of_seeded_clouds() {
+    let radius = 0.05;
+    let mut sizes = vec![1usize, 2, 15071];
+    for k in 1..=6u32 {
+        sizes.extend([4usize.pow(k) - 1, 4usize.pow(k) + 1]);
+    }
+    for (case, &n) in sizes.iter().enumerate() {
+        let seed = 1000 + case as u64;
+        let side = side_for(n, radius, 25.0).max(radius * 0.5);
+        let cloud = Cloud::new(radius as f32, &random_points(n, side, [0.0; 3], seed));
+        let lists = assert_cpu_finders_match_brute(&cloud, &format!("n={n} seed={seed}"));
+        assert_eq!(lists.particles(), n);
+        if n > 1000 {
+            assert!(
+                lists.pairs() > 10 * n as u64,
+                "n={n}: too few pairs to test much"
+            );
+        }
+    }
+}
+
+#[test]
+fn ties_at_exactly_the_radius_are_inside() {
+    // A cubic lattice of spacing s with radius s: the six axis neighbours sit exactly at h.
+    let s = 0.375;
+    let points: Vec<[f64; 3]> = (0..6 * 6 * 6)
+        .map(|i| {
+            [
+                (i % 6) as f64 * s,
+                (i / 6 % 6) as f64 * s,
+                (i / 36) as f64 * s,
+            ]
+        })
+        .collect();
+    let cloud = Cloud::new(s as f32, &points);
+    let lists = assert_cpu_finders_match_brute(&cloud, "axis ties");
+    let interior = 1 + 6 + 36; // (1, 1, 1)
+    assert_eq!(lists.neighbours(interior).len(), 6);
+
+    // Radius 5s on the same lattice: ties along the diagonals of 3-4-5 triangles too.
+    let cloud = Cloud::new(5.0 * s as f32, &points);
+    let lists = assert_cpu_finders_match_brute(&cloud, "3-4-5 ties");
+    let corner = lists.neighbours(0);
+    assert!(
+        corner.contains(&(3 + 4 * 6)),
+        "(3,4,0) at exactly 5s is a neighbour"
+    );
+    assert!(corner.contains(&5), "(5,0,0) at exactly 5s is a neighbour");
+}
+
+#[test]
+fn coincident_points() {
+    let mut points = vec![[0.25, 0.5, 0.75]; 40];
+    points.extend(random_points(60, 0.3, [0.1, 0.35, 0.6], 7));
+    points.extend(vec![[0.3, 0.5, 0.75]; 10]);
+    let cloud = Cloud::new(0.1, &points);
+    let lists = assert_cpu_finders_match_brute(&cloud, "coincident");
+    assert!(lists.neighbours(0).len() >= 39 + 10);
+}
+
+#[test]
+fn dense_cluster_sees_everyone() {
+    let n = 700;
+    let cloud = Cloud::new(1.0, &random_points(n, 0.5, [3.0, 3.0, 3.0], 11));
+    let lists = assert_cpu_finders_match_brute(&cloud, "dense cluster");
+    assert_eq!(lists.pairs(), (n * (n - 1)) as u64);
+}
+
+#[test]
+fn far_from_the_origin() {
+    let radius = 1.0;
+    let n = 3000;
+    let side = side_for(n, radius, 20.0);
+    let cloud = Cloud::new(
+        radius as f32,
+        &random_points(n, side, [1.0e5, -3.0e5, 7.0e4], 13),
+    );
+    assert!(cloud.lattice.origin[0] > 9.9e4);
+    let lists = assert_cpu_finders_match_brute(&cloud, "far from origin");
+    assert!(lists.pairs() > 5 * n as u64);
+}
+
+#[test]
+fn sparse_cloud_spanning_the_lattice() {
+    // Two clusters 8000 h apart: the grid's bounding box is too large for a dense table.
+    let mut points = random_points(500, 3.0, [0.0; 3], 17);
+    points.extend(random_points(500, 3.0, [8000.0, 7990.0, 4000.0], 19));
+    let cloud = Cloud::new(1.0, &points);
+    let lists = assert_cpu_finders_match_brute(&cloud, "sparse");
+    assert!(lists.pairs() > 500);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    #[test]
+    fn random_clouds(
+        n in 1usize..400,
+        radius in 0.01f64..2.0,
+        density in 1.0f64..60.0,
+        seed in any::<u64>(),
+        corner in prop::array::uniform3(-1.0e3f64..1.0e3),
+    ) {
+        let side = side_for(n, radius, density);
+        let cloud = Cloud::new(radius as f32, &random_points(n, side, corner, seed));
+        assert_cpu_finders_match_brute(
+            &cloud,
+            &format!("n={n} radius={radius} density={density} seed={seed} corner={corner:?}"),
+        );
+    }
+}

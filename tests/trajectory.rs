@@ -1,0 +1,126 @@
+//! The CPU SPH trajectory is bit-identical whichever CPU finder feeds it, and physically sane.
+
+use neighbench::config::Config;
+use neighbench::neighbours::{self, Device, FINDERS, SearchInput};
+use neighbench::scene::Scene;
+use neighbench::sph::{self, ParticleState};
+
+fn dam_break(particles: usize, extra: &str, steps: usize) -> Config {
+    Config::parse(
+        &format!(
+            r#"{{"scene": {{"kind": "dam_break", "particles": {particles}, "column_width": 0.2,
+                "column_depth": 0.1, "tank": [0.8, 0.5, 0.1]}}, "steps": {steps},
+                "time_step": 0.005 {extra}}}"#
+        ),
+        "test",
+    )
+    .unwrap()
+}
+
+fn simulate(config: &Config, finder_name: &str) -> ParticleState {
+    let Scene {
+        mut state,
+        parameters,
+    } = Scene::from_config(config, "test").unwrap();
+    let mut finder = (neighbours::describe(finder_name).unwrap().create)().unwrap();
+    for step in 1..=config.steps {
+        let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
+        let lists = finder.find(&input).unwrap();
+        sph::step(&mut state, &lists, &parameters, step).unwrap();
+    }
+    state
+}
+
+#[test]
+fn fifty_dam_break_steps_are_bit_identical_across_cpu_finders() {
+    let config = dam_break(2000, "", 50);
+    let initial = Scene::from_config(&config, "test").unwrap().state;
+    let reference = simulate(&config, "cpu-brute");
+    let moved = reference
+        .positions
+        .iter()
+        .zip(&initial.positions)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(moved > 1900, "the dam must actually move ({moved} moved)");
+    for finder in FINDERS.iter().filter(|f| f.device == Device::Cpu) {
+        let state = simulate(&config, finder.name);
+        let same_bits = |a: &[[f32; 3]], b: &[[f32; 3]]| {
+            a.iter()
+                .flatten()
+                .zip(b.iter().flatten())
+                .all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        assert!(
+            same_bits(&state.positions, &reference.positions),
+            "{}: positions differ from cpu-brute's",
+            finder.name
+        );
+        assert!(
+            same_bits(&state.velocities, &reference.velocities),
+            "{}: velocities differ from cpu-brute's",
+            finder.name
+        );
+    }
+}
+
+#[test]
+fn a_resting_column_settles_near_rest_density() {
+    // A column as wide as the tank cannot flow; a stiff fluid keeps it near ρ0.
+    let config = Config::parse(
+        r#"{"scene": {"kind": "dam_break", "particles": 1500, "column_width": 0.1,
+            "column_depth": 0.05, "tank": [0.1, 0.3, 0.05]}, "steps": 1500,
+            "sph": {"gas_stiffness": 1000, "clamp_negative_pressure": true}}"#,
+        "test",
+    )
+    .unwrap();
+    let Scene {
+        mut state,
+        parameters,
+    } = Scene::from_config(&config, "test").unwrap();
+    let mut finder = neighbours::UniformGrid::default();
+    let mut last = None;
+    for step in 1..=config.steps {
+        let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
+        let lists = neighbours::NeighbourFinder::find(&mut finder, &input).unwrap();
+        let fields = sph::step(&mut state, &lists, &parameters, step)
+            .unwrap_or_else(|e| panic!("the resting column blew up: {e}"));
+        last = Some(fields);
+    }
+    let fields = last.unwrap();
+    let mean = fields.density.iter().sum::<f32>() / fields.density.len() as f32;
+    let rest = parameters.rest_density;
+    assert!(
+        (mean - rest).abs() < 0.03 * rest,
+        "mean density {mean} is not within 3% of {rest}"
+    );
+    let fastest = state
+        .velocities
+        .iter()
+        .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+        .fold(0.0f32, f32::max);
+    assert!(
+        fastest < 1.0,
+        "the column has not settled: a particle moves at {fastest} m/s"
+    );
+    for p in &state.positions {
+        for axis in 0..3 {
+            assert!(p[axis] >= parameters.tank_min[axis] && p[axis] <= parameters.tank_max[axis]);
+        }
+    }
+}
+
+#[test]
+fn a_blow_up_names_the_step() {
+    let config = dam_break(200, r#", "sph": {"gas_stiffness": 3.0}"#, 3);
+    let Scene {
+        mut state,
+        parameters,
+    } = Scene::from_config(&config, "test").unwrap();
+    state.velocities[17] = [f32::NAN, 0.0, 0.0];
+    let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
+    let lists = neighbours::NeighbourFinder::find(&mut neighbours::BruteForce, &input).unwrap();
+    let error = sph::step(&mut state, &lists, &parameters, 7).unwrap_err();
+    assert_eq!(error.step, 7);
+    assert!(error.reason.contains("particle"), "{error}");
+}
