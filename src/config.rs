@@ -48,36 +48,93 @@ pub struct Config {
     pub seed: u64,
 }
 
-/// The initial particle configuration.
+/// The initial particle configuration, tagged by `kind`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 pub enum SceneConfig {
-    /// Martin & Moyce's n² = 2 dam break: a column of width `a`, height `2a`, in the corner of
-    /// a closed tank at the origin.
-    DamBreak {
-        /// Number of particles; sets the resolution.
-        particles: usize,
-        /// Column width `a` along x (m); the column is `2a` high.
-        column_width: f32,
-        /// Column depth along z (m).
-        column_depth: f32,
-        /// Tank size along x, y, z (m).
-        tank: [f32; 3],
-    },
-    /// Seeded uniformly random particles filling a box that is also the tank.
-    UniformBox {
-        /// Number of particles.
-        particles: usize,
-        /// Box size along x, y, z (m).
-        size: [f32; 3],
-    },
-    /// Particles read from a CSV file with the header `x,y,z`; ids are line order.
-    PointsFile {
-        /// The CSV file, relative to the config file's folder.
-        path: PathBuf,
-        /// Support radius `h` (m).
-        support_radius: f32,
-    },
+    /// Martin & Moyce's n² = 2 dam break.
+    DamBreak(DamBreak),
+    /// Seeded uniformly random particles filling a box.
+    UniformBox(UniformBox),
+    /// Particles read from a CSV file.
+    PointsFile(PointsFile),
+}
+
+/// A column of width `a`, height `2a`, in the corner of a closed tank at the origin.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DamBreak {
+    /// Number of particles; sets the resolution.
+    pub particles: usize,
+    /// Column width `a` along x (m); the column is `2a` high.
+    pub column_width: f32,
+    /// Column depth along z (m).
+    pub column_depth: f32,
+    /// Tank size along x, y, z (m).
+    pub tank: [f32; 3],
+}
+
+/// Seeded uniformly random particles filling a box that is also the tank.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UniformBox {
+    /// Number of particles.
+    pub particles: usize,
+    /// Box size along x, y, z (m).
+    pub size: [f32; 3],
+}
+
+/// Particles read from a CSV file with the header `x,y,z`; ids are line order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointsFile {
+    /// The CSV file, relative to the config file's folder.
+    pub path: PathBuf,
+    /// Support radius `h` (m).
+    pub support_radius: f32,
+}
+
+impl SceneConfig {
+    /// Deserialises a scene's variant on its own, so that an error names the field inside
+    /// the scene (serde buffers internally tagged enums and loses the path).
+    fn check_fields(scene: &serde_json::Value, source: &str) -> Result<(), InputError> {
+        let kinds = "dam_break, uniform_box or points_file";
+        let mut fields = scene
+            .as_object()
+            .cloned()
+            .ok_or_else(|| InputError::new(source, "scene", "must be an object"))?;
+        let kind = match fields.remove("kind") {
+            Some(serde_json::Value::String(kind)) => kind,
+            _ => {
+                return Err(InputError::new(
+                    source,
+                    "scene.kind",
+                    format!("must be one of {kinds}"),
+                ));
+            }
+        };
+        fn fields_of<T: serde::de::DeserializeOwned>(
+            fields: serde_json::Map<String, serde_json::Value>,
+            source: &str,
+        ) -> Result<(), InputError> {
+            serde_path_to_error::deserialize::<_, T>(serde_json::Value::Object(fields))
+                .map(|_| ())
+                .map_err(|error| {
+                    let field = format!("scene.{}", error.path());
+                    InputError::new(source, field, error.into_inner().to_string())
+                })
+        }
+        match kind.as_str() {
+            "dam_break" => fields_of::<DamBreak>(fields, source),
+            "uniform_box" => fields_of::<UniformBox>(fields, source),
+            "points_file" => fields_of::<PointsFile>(fields, source),
+            other => Err(InputError::new(
+                source,
+                "scene.kind",
+                format!("unknown kind `{other}`; must be one of {kinds}"),
+            )),
+        }
+    }
 }
 
 /// SPH parameters (Müller et al. 2003), each with the standard-water default.
@@ -195,7 +252,7 @@ impl Config {
         let text = std::fs::read_to_string(path)
             .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
         let mut config = Self::parse(&text, &source)?;
-        if let SceneConfig::PointsFile { path: points, .. } = &mut config.scene
+        if let SceneConfig::PointsFile(PointsFile { path: points, .. }) = &mut config.scene
             && points.is_relative()
         {
             let folder = path.parent().unwrap_or(Path::new("."));
@@ -206,6 +263,11 @@ impl Config {
 
     /// Parses and validates config text; `source` names it in errors.
     pub fn parse(text: &str, source: &str) -> Result<Self, InputError> {
+        if let Ok(value) = serde_json::from_str::<serde_json::Value>(text)
+            && let Some(scene) = value.get("scene")
+        {
+            SceneConfig::check_fields(scene, source)?;
+        }
         let deserializer = &mut serde_json::Deserializer::from_str(text);
         let config: Config = serde_path_to_error::deserialize(deserializer).map_err(|error| {
             let field = error.path().to_string();
@@ -220,12 +282,12 @@ impl Config {
     /// Checks every value against its allowed range.
     pub fn validate(&self, source: &str) -> Result<(), InputError> {
         match &self.scene {
-            SceneConfig::DamBreak {
+            SceneConfig::DamBreak(DamBreak {
                 particles,
                 column_width,
                 column_depth,
                 tank,
-            } => {
+            }) => {
                 particle_count(source, "scene.particles", *particles)?;
                 positive(source, "scene.column_width", *column_width)?;
                 positive(source, "scene.column_depth", *column_depth)?;
@@ -244,13 +306,13 @@ impl Config {
                     }
                 }
             }
-            SceneConfig::UniformBox { particles, size } => {
+            SceneConfig::UniformBox(UniformBox { particles, size }) => {
                 particle_count(source, "scene.particles", *particles)?;
                 for (axis, &extent) in size.iter().enumerate() {
                     positive(source, &format!("scene.size[{axis}]"), extent)?;
                 }
             }
-            SceneConfig::PointsFile { support_radius, .. } => {
+            SceneConfig::PointsFile(PointsFile { support_radius, .. }) => {
                 positive(source, "scene.support_radius", *support_radius)?;
             }
         }

@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use crate::config::{Config, MAX_PARTICLES, SceneConfig};
+use crate::config::{Config, DamBreak, MAX_PARTICLES, PointsFile, SceneConfig, UniformBox};
 use crate::error::InputError;
 use crate::lattice::Lattice;
 use crate::sph::{self, ParticleState, SphParameters};
@@ -54,12 +54,12 @@ impl Scene {
         let rho0 = sph.rest_density;
         let (positions, tank, expected_speed, support_radius, mass, lattice);
         match &config.scene {
-            SceneConfig::DamBreak {
+            SceneConfig::DamBreak(DamBreak {
                 particles,
                 column_width,
                 column_depth,
                 tank: tank_size,
-            } => {
+            }) => {
                 let n = *particles;
                 let (a, d) = (*column_width as f64, *column_depth as f64);
                 let volume = a * 2.0 * a * d;
@@ -67,8 +67,8 @@ impl Scene {
                 support_radius = sph::support_radius(sph.kernel_particles, mass, rho0);
                 lattice = Lattice::for_support_radius(support_radius)?;
                 tank = tank_size.map(|s| lattice.snap(s));
-                for axis in 0..3 {
-                    lattice.check_extent(tank[axis] as f64, axis, source)?;
+                for (axis, &extent) in tank.iter().enumerate() {
+                    lattice.check_extent(extent as f64, axis, source)?;
                 }
                 let spacing = (volume / n as f64).cbrt();
                 let across = ((a / spacing).round() as usize).max(1);
@@ -88,15 +88,15 @@ impl Scene {
                     .collect::<Vec<_>>();
                 expected_speed = (2.0 * sph.gravity.abs() * 2.0 * *column_width).sqrt();
             }
-            SceneConfig::UniformBox { particles, size } => {
+            SceneConfig::UniformBox(UniformBox { particles, size }) => {
                 let n = *particles;
                 let volume: f64 = size.iter().map(|&s| s as f64).product();
                 mass = sph::particle_mass(rho0, volume, n);
                 support_radius = sph::support_radius(sph.kernel_particles, mass, rho0);
                 lattice = Lattice::for_support_radius(support_radius)?;
                 tank = size.map(|s| lattice.snap(s));
-                for axis in 0..3 {
-                    lattice.check_extent(tank[axis] as f64, axis, source)?;
+                for (axis, &extent) in tank.iter().enumerate() {
+                    lattice.check_extent(extent as f64, axis, source)?;
                 }
                 let mut random = SplitMix64::new(config.seed);
                 positions = (0..n)
@@ -109,10 +109,10 @@ impl Scene {
                     .collect();
                 expected_speed = (2.0 * sph.gravity.abs() * size[1]).sqrt();
             }
-            SceneConfig::PointsFile {
+            SceneConfig::PointsFile(PointsFile {
                 path,
                 support_radius: h,
-            } => {
+            }) => {
                 let points = read_points_csv(path)?;
                 let label = path.display().to_string();
                 let anchored = Lattice::anchor_points(*h, &points, &label).map_err(|e| {

@@ -104,8 +104,8 @@ fn a_resting_column_settles_near_rest_density() {
         "the column has not settled: a particle moves at {fastest} m/s"
     );
     for p in &state.positions {
-        for axis in 0..3 {
-            assert!(p[axis] >= parameters.tank_min[axis] && p[axis] <= parameters.tank_max[axis]);
+        for ((&x, &low), &high) in p.iter().zip(&parameters.tank_min).zip(&parameters.tank_max) {
+            assert!((low..=high).contains(&x), "a particle left the tank: {p:?}");
         }
     }
 }

@@ -1,0 +1,181 @@
+//! The command line as users run it: exit codes, reports and one-line errors on bad input.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn neighbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn scratch_file(name: &str, contents: &str) -> PathBuf {
+    let folder = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli");
+    std::fs::create_dir_all(&folder).unwrap();
+    let path = folder.join(name);
+    std::fs::write(&path, contents).unwrap();
+    path
+}
+
+/// Asserts exit code 2, a one-line message containing every `needle`, and no panic.
+fn assert_bad_input(output: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "panicked: {stderr}");
+    for needle in needles {
+        assert!(stderr.contains(needle), "`{needle}` not in: {stderr}");
+    }
+}
+
+const CLOUD: &str = "x,y,z\n0,0,0\n1,0,0\n0.5,0.5,0\n3,3,3\n";
+
+#[test]
+fn points_check_passes_and_writes_the_report() {
+    let points = scratch_file("cloud.csv", CLOUD);
+    let report = points.with_file_name("report.json");
+    let output = neighbench(&[
+        "check",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(0), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(json["schema_version"], 1);
+    assert_eq!(json["particles"], 4);
+    assert_eq!(json["reference"], "cpu-brute");
+    let finders = json["finders"].as_array().unwrap();
+    assert_eq!(finders.len(), 3);
+    for finder in finders {
+        assert_eq!(finder["status"], "identical", "{finder}");
+        // 0-1 at exactly 1, 0-2 and 1-2 at 0.707: three unordered pairs, six ordered.
+        assert_eq!(finder["pairs"], 6, "{finder}");
+        assert_eq!(finder["max_neighbours"], 2, "{finder}");
+    }
+}
+
+#[test]
+fn config_check_runs_the_ci_scene() {
+    let output = neighbench(&["check", "bench-configs/ci.json", "--finders", "cpu-grid"]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(
+        stdout.contains("cpu-grid") && stdout.contains("identical"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn missing_file() {
+    assert_bad_input(
+        &neighbench(&["check", "--points", "no-such-file.csv", "--radius", "0.1"]),
+        &["no-such-file.csv"],
+    );
+    assert_bad_input(
+        &neighbench(&["check", "no-such-config.json"]),
+        &["no-such-config.json"],
+    );
+}
+
+#[test]
+fn malformed_row_and_nan() {
+    let bad = scratch_file("short-row.csv", "x,y,z\n0,0,0\n1,2\n");
+    assert_bad_input(
+        &neighbench(&["check", "--points", bad.to_str().unwrap(), "--radius", "1"]),
+        &["short-row.csv", "line 3"],
+    );
+    let nan = scratch_file("nan.csv", "x,y,z\n0,NaN,0\n");
+    assert_bad_input(
+        &neighbench(&["check", "--points", nan.to_str().unwrap(), "--radius", "1"]),
+        &["nan.csv", "line 2", "finite"],
+    );
+}
+
+#[test]
+fn bad_radius() {
+    let points = scratch_file("radius.csv", CLOUD);
+    for radius in ["-1", "0", "abc", "inf", "NaN"] {
+        assert_bad_input(
+            &neighbench(&[
+                "check",
+                "--points",
+                points.to_str().unwrap(),
+                "--radius",
+                radius,
+            ]),
+            &["--radius"],
+        );
+    }
+}
+
+#[test]
+fn unknown_finder() {
+    let points = scratch_file("finder.csv", CLOUD);
+    assert_bad_input(
+        &neighbench(&[
+            "check",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+            "--finders",
+            "cpu-grid,cpu-warp",
+        ]),
+        &["cpu-warp", "cpu-grid"],
+    );
+    assert_bad_input(
+        &neighbench(&[
+            "check",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+            "--reference",
+            "cpu-warp",
+        ]),
+        &["cpu-warp"],
+    );
+}
+
+#[test]
+fn unknown_config_field() {
+    let config = scratch_file(
+        "unknown-field.json",
+        r#"{"scene": {"kind": "dam_break", "particles": 100, "column_width": 0.1,
+            "column_depth": 0.1, "tank": [0.4, 0.3, 0.1]}, "steps": 1, "stpes": 2}"#,
+    );
+    assert_bad_input(
+        &neighbench(&["check", config.to_str().unwrap()]),
+        &["unknown-field.json", "stpes"],
+    );
+    let nested = scratch_file(
+        "bad-value.json",
+        r#"{"scene": {"kind": "dam_break", "particles": -5, "column_width": 0.1,
+            "column_depth": 0.1, "tank": [0.4, 0.3, 0.1]}, "steps": 1}"#,
+    );
+    assert_bad_input(
+        &neighbench(&["check", nested.to_str().unwrap()]),
+        &["bad-value.json", "scene.particles"],
+    );
+}
+
+#[test]
+fn extent_too_large() {
+    let wide = scratch_file("wide.csv", "x,y,z\n0,0,0\n0,20000,0\n");
+    assert_bad_input(
+        &neighbench(&["check", "--points", wide.to_str().unwrap(), "--radius", "1"]),
+        &["wide.csv", "extent"],
+    );
+}
