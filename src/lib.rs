@@ -11,6 +11,7 @@
 pub mod check;
 pub mod config;
 pub mod error;
+pub mod gpu;
 pub mod lattice;
 pub mod neighbours;
 pub mod results;

@@ -109,6 +109,12 @@ pub const FINDERS: &[FinderDescription] = &[
         device: Device::Cpu,
         create: || Ok(Box::new(KdTree)),
     },
+    FinderDescription {
+        name: "gpu-quadtree",
+        summary: "the paper's bounding-sphere quadtree on the GPU, stackless hit/miss traversal",
+        device: Device::Gpu,
+        create: || Ok(Box::new(crate::gpu::QuadtreeFinder::new()?)),
+    },
 ];
 
 /// The registry entry called `name`.

@@ -1,0 +1,134 @@
+// Stackless traversal of the quadtree by hit and miss links (Section 3.2, Fig. 1), one
+// invocation per particle, with the sphere of radius h. The leaf test is the exact predicate
+// of DESIGN.md contract 1; internal tests are padded, so they may visit more, never miss.
+// What a leaf hit does is chosen per pipeline by the MODE override: write neighbour lists,
+// sum densities (poly6), or sum pressure and viscosity forces (spiky gradient, viscosity
+// Laplacian; Müller et al. 2003). Paired with src/gpu/quadtree/traverse.rs.
+
+override MODE: u32 = 0u;
+const MODE_LISTS: u32 = 0u;
+const MODE_DENSITY: u32 = 1u;
+const MODE_FORCES: u32 = 2u;
+const TERMINAL: u32 = 0xffffffffu;
+
+struct TraverseParameters {
+    particle_count: u32,
+    leaf_base: u32,
+    capacity: u32,
+    clamp_negative_pressure: u32,
+    support_radius: f32,
+    radius_squared: f32,
+    reach_padding: f32,
+    particle_mass: f32,
+    poly6: f32,
+    spiky_gradient: f32,
+    viscosity_laplacian: f32,
+    viscosity: f32,
+    rest_density: f32,
+    gas_stiffness: f32,
+    _padding0: f32,
+    _padding1: f32,
+    gravity: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> parameters: TraverseParameters;
+@group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> velocities: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> nodes: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> hit_links: array<u32>;
+@group(0) @binding(5) var<storage, read> miss_links: array<u32>;
+@group(0) @binding(6) var<storage, read_write> visits: array<u32>;
+@group(0) @binding(7) var<storage, read_write> neighbour_counts: array<u32>;
+@group(0) @binding(8) var<storage, read_write> neighbour_slots: array<u32>;
+@group(0) @binding(9) var<storage, read_write> density: array<f32>;
+@group(0) @binding(10) var<storage, read_write> acceleration: array<vec4<f32>>;
+
+fn pressure(rho: f32) -> f32 {
+    var p = parameters.gas_stiffness * (rho - parameters.rest_density);
+    if parameters.clamp_negative_pressure != 0u {
+        p = max(p, 0.0);
+    }
+    return p;
+}
+
+@compute @workgroup_size(64)
+fn traverse(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = id.x + id.y * groups.x * 64u;
+    if i >= parameters.particle_count {
+        return;
+    }
+    let p = positions[i].xyz;
+    let h = parameters.support_radius;
+    let h2 = parameters.radius_squared;
+    var own_density = 0.0;
+    var own_pressure = 0.0;
+    var own_velocity = vec3<f32>(0.0);
+    if MODE == MODE_FORCES {
+        own_density = density[i];
+        own_pressure = pressure(own_density);
+        own_velocity = velocities[i].xyz;
+    }
+    var found = 0u;
+    var visited = 0u;
+    var kernel_sum = h2 * h2 * h2; // the self term of the density sum
+    var force = vec3<f32>(0.0);
+    var node = 0u;
+    loop {
+        if node == TERMINAL {
+            break;
+        }
+        visited += 1u;
+        if node >= parameters.leaf_base {
+            let slot = node - parameters.leaf_base;
+            if slot < parameters.particle_count && slot != i {
+                let q = positions[slot].xyz;
+                let dx = p.x - q.x;
+                let dy = p.y - q.y;
+                let dz = p.z - q.z;
+                let r2 = dx * dx + dy * dy + dz * dz;
+                if r2 <= h2 {
+                    if MODE == MODE_LISTS {
+                        if found < parameters.capacity {
+                            neighbour_slots[i * parameters.capacity + found] = slot;
+                        }
+                    } else if MODE == MODE_DENSITY {
+                        let w = h2 - r2;
+                        kernel_sum += w * w * w;
+                    } else {
+                        let r = sqrt(r2);
+                        let falloff = h - r;
+                        let other_density = density[slot];
+                        let delta = vec3<f32>(dx, dy, dz);
+                        if r > 0.0 {
+                            let scale = parameters.particle_mass * (own_pressure + pressure(other_density))
+                                / (2.0 * other_density) * parameters.spiky_gradient * falloff * falloff / r;
+                            force += scale * delta;
+                        }
+                        let damping = parameters.viscosity * parameters.particle_mass / other_density
+                            * parameters.viscosity_laplacian * falloff;
+                        force += damping * (velocities[slot].xyz - own_velocity);
+                    }
+                    found += 1u;
+                }
+            }
+            node = miss_links[node];
+        } else {
+            let sphere = nodes[node];
+            let offset = p - sphere.xyz;
+            let reach = (h + sphere.w) * (1.0 + 1.0e-5) + parameters.reach_padding;
+            if sphere.w >= 0.0 && dot(offset, offset) <= reach * reach {
+                node = hit_links[node];
+            } else {
+                node = miss_links[node];
+            }
+        }
+    }
+    visits[i] = visited;
+    if MODE == MODE_LISTS {
+        neighbour_counts[i] = found;
+    } else if MODE == MODE_DENSITY {
+        density[i] = parameters.particle_mass * parameters.poly6 * kernel_sum;
+    } else {
+        acceleration[i] = vec4<f32>(force / own_density + parameters.gravity.xyz, 0.0);
+    }
+}

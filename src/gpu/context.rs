@@ -1,0 +1,329 @@
+//! The GPU device: one wgpu adapter, chosen by `WGPU_ADAPTER_NAME` or high performance, with
+//! the adapter's own limits requested (so buffers past the 128 MiB default binding size work
+//! where the adapter allows them), and the helpers every pipeline uses: storage buffers,
+//! explicit bind-group layouts, synchronised submits and read-backs that turn a lost device or
+//! an out-of-memory into a clear error instead of a hang.
+
+use std::sync::{Arc, Mutex, OnceLock};
+
+use serde::Serialize;
+use wgpu::util::DeviceExt;
+
+use crate::error::Error;
+
+/// What every record says of the adapter (DESIGN.md contract 4).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct AdapterDescription {
+    /// The adapter's name, e.g. "NVIDIA H100" or "llvmpipe (LLVM 15.0.6, 256 bits)".
+    pub name: String,
+    /// The backend: Vulkan, Metal, Dx12, Gl.
+    pub backend: String,
+    /// Discrete, integrated, virtual GPU, or CPU (a software driver).
+    pub device_type: String,
+    /// The driver and its version.
+    pub driver: String,
+    /// True for a software adapter such as llvmpipe: correctness only, never speed claims.
+    pub software: bool,
+}
+
+/// An open device with its queue and the adapter it came from.
+pub struct GpuContext {
+    /// The logical device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// The adapter, for records.
+    pub adapter: AdapterDescription,
+    /// The limits the device was opened with (the adapter's own).
+    pub limits: wgpu::Limits,
+    /// Set by the device-lost callback.
+    lost: Arc<Mutex<Option<String>>>,
+}
+
+static SHARED: OnceLock<Result<Arc<GpuContext>, String>> = OnceLock::new();
+
+impl GpuContext {
+    /// The process-wide context, opened on first use; the error says why there is none.
+    pub fn shared() -> Result<Arc<GpuContext>, String> {
+        SHARED
+            .get_or_init(|| pollster::block_on(Self::open()).map(Arc::new))
+            .clone()
+    }
+
+    async fn open() -> Result<GpuContext, String> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
+            Ok(wanted) => {
+                let wanted = wanted.to_lowercase();
+                let adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
+                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+                adapters
+                    .into_iter()
+                    .find(|a| a.get_info().name.to_lowercase().contains(&wanted))
+                    .ok_or_else(|| {
+                        format!("no GPU adapter matches WGPU_ADAPTER_NAME={wanted} (found: {names:?})")
+                    })?
+            }
+            Err(_) => instance
+                .request_adapter(&wgpu::RequestAdapterOptions {
+                    power_preference: wgpu::PowerPreference::HighPerformance,
+                    force_fallback_adapter: false,
+                    compatible_surface: None,
+                    ..Default::default()
+                })
+                .await
+                .map_err(|error| format!("no GPU adapter found ({error}); install a Vulkan driver, e.g. Mesa's lavapipe (mesa-vulkan-drivers)"))?,
+        };
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("neighbench"),
+                required_features: wgpu::Features::empty(),
+                required_limits: limits.clone(),
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            })
+            .await
+            .map_err(|error| format!("the GPU adapter {} refused a device: {error}", info.name))?;
+        let lost = Arc::new(Mutex::new(None));
+        let lost_flag = lost.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            *lost_flag.lock().unwrap() = Some(format!("{reason:?}: {message}"));
+        });
+        Ok(GpuContext {
+            adapter: AdapterDescription {
+                name: info.name.clone(),
+                backend: format!("{:?}", info.backend),
+                device_type: format!("{:?}", info.device_type),
+                driver: format!("{} {}", info.driver, info.driver_info)
+                    .trim()
+                    .to_string(),
+                software: info.device_type == wgpu::DeviceType::Cpu,
+            },
+            device,
+            queue,
+            limits,
+            lost,
+        })
+    }
+
+    /// Fails with a clear error when the device has been lost.
+    pub fn check_alive(&self, finder: &str) -> Result<(), Error> {
+        match self.lost.lock().unwrap().as_ref() {
+            Some(reason) => Err(Error::Finder {
+                finder: finder.into(),
+                reason: format!("the GPU device was lost: {reason}"),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Checks that `bytes` fits one storage binding of this device.
+    pub fn check_binding_size(&self, finder: &str, what: &str, bytes: u64) -> Result<(), Error> {
+        let limit =
+            (self.limits.max_storage_buffer_binding_size as u64).min(self.limits.max_buffer_size);
+        if bytes > limit {
+            return Err(Error::Finder {
+                finder: finder.into(),
+                reason: format!(
+                    "{what} needs {bytes} bytes, more than the adapter's largest storage binding ({limit} bytes)"
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// A storage buffer initialised with `contents` (at least 4 bytes, as bindings require).
+    pub fn storage_buffer<T: bytemuck::Pod>(&self, label: &str, contents: &[T]) -> wgpu::Buffer {
+        let bytes: &[u8] = bytemuck::cast_slice(contents);
+        let padding = [0u8; 16];
+        let bytes = if bytes.is_empty() {
+            &padding[..]
+        } else {
+            bytes
+        };
+        self.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytes,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+            })
+    }
+
+    /// A zeroed storage buffer of `count` elements of `T`.
+    pub fn zeroed_buffer<T: bytemuck::Pod>(&self, label: &str, count: usize) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: (count.max(1) * size_of::<T>()).max(16) as u64,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// A uniform buffer holding `value`.
+    pub fn uniform_buffer<T: bytemuck::Pod>(&self, label: &str, value: &T) -> wgpu::Buffer {
+        self.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytemuck::bytes_of(value),
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            })
+    }
+
+    /// Loads a WGSL module.
+    pub fn shader(&self, label: &str, source: &str) -> wgpu::ShaderModule {
+        self.device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            })
+    }
+
+    /// A compute pipeline for `entry_point` with an explicit layout and override constants.
+    pub fn compute_pipeline(
+        &self,
+        label: &str,
+        module: &wgpu::ShaderModule,
+        entry_point: &str,
+        layout: &wgpu::BindGroupLayout,
+        constants: &[(&str, f64)],
+    ) -> wgpu::ComputePipeline {
+        let pipeline_layout = self
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(label),
+                bind_group_layouts: &[Some(layout)],
+                immediate_size: 0,
+            });
+        self.device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(label),
+                layout: Some(&pipeline_layout),
+                module,
+                entry_point: Some(entry_point),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants,
+                    zero_initialize_workgroup_memory: false,
+                },
+                cache: None,
+            })
+    }
+
+    /// Submits `encoder` and waits for the GPU; an out-of-memory or a lost device is an error.
+    pub fn submit_and_wait(
+        &self,
+        finder: &str,
+        encoder: wgpu::CommandEncoder,
+    ) -> Result<(), Error> {
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        self.queue.submit([encoder.finish()]);
+        let error = pollster::block_on(scope.pop());
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|error| Error::Finder {
+                finder: finder.into(),
+                reason: format!("waiting for the GPU failed: {error}"),
+            })?;
+        if let Some(error) = error {
+            return Err(Error::Finder {
+                finder: finder.into(),
+                reason: format!("the GPU ran out of memory: {error}"),
+            });
+        }
+        self.check_alive(finder)
+    }
+
+    /// Copies the first `count` elements of `buffer` back to the CPU (waits for the GPU).
+    pub fn read_buffer<T: bytemuck::Pod>(
+        &self,
+        finder: &str,
+        buffer: &wgpu::Buffer,
+        count: usize,
+    ) -> Result<Vec<T>, Error> {
+        if count == 0 {
+            return Ok(Vec::new());
+        }
+        let bytes = (count * size_of::<T>()) as u64;
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("read-back"),
+            size: bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
+        self.submit_and_wait(finder, encoder)?;
+        let (sender, receiver) = std::sync::mpsc::channel();
+        staging.map_async(wgpu::MapMode::Read, .., move |result| {
+            let _ = sender.send(result);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|error| Error::Finder {
+                finder: finder.into(),
+                reason: format!("waiting for a read-back failed: {error}"),
+            })?;
+        let failure = |reason: String| Error::Finder {
+            finder: finder.into(),
+            reason,
+        };
+        receiver
+            .recv()
+            .map_err(|_| failure("the read-back was never answered".into()))?
+            .map_err(|error| failure(format!("mapping a read-back failed: {error}")))?;
+        let values = {
+            let view = staging
+                .get_mapped_range(..)
+                .map_err(|error| failure(format!("reading a mapped buffer failed: {error}")))?;
+            bytemuck::cast_slice::<u8, T>(&view).to_vec()
+        };
+        staging.unmap();
+        Ok(values)
+    }
+}
+
+/// A storage-buffer entry of a bind-group layout.
+pub fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// A uniform-buffer entry of a bind-group layout.
+pub fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// Threads per workgroup in every neighbench shader.
+pub const WORKGROUP_SIZE: u32 = 64;
+
+/// Workgroup counts covering `invocations` threads, split over x and y so that neither
+/// exceeds the 65,535 limit; shaders rebuild the index from `num_workgroups`.
+pub fn dispatch_size(invocations: u32) -> (u32, u32) {
+    let groups = invocations.div_ceil(WORKGROUP_SIZE).max(1);
+    let x = groups.min(65_535);
+    (x, groups.div_ceil(x))
+}

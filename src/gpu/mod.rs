@@ -1,0 +1,16 @@
+//! The GPU half of neighbench: the paper's solver in wgpu compute shaders.
+//!
+//! [`context`] opens one adapter and holds the helpers; [`image`] lays particles out as the
+//! paper's N×N image in Morton order; [`quadtree`] builds the bounding-sphere tree by reduction
+//! and traverses it by hit and miss links; [`finder`] exposes it as the `gpu-quadtree`
+//! neighbour finder; [`sph`] runs the whole SPH step on the GPU with no per-step read-back.
+
+pub mod context;
+pub mod finder;
+pub mod image;
+pub mod quadtree;
+pub mod sph;
+
+pub use context::{AdapterDescription, GpuContext};
+pub use finder::QuadtreeFinder;
+pub use sph::GpuSimulation;

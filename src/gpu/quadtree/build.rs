@@ -1,0 +1,218 @@
+//! Tree build by reduction (Section 3.1), the Rust side of `shaders/quadtree_build.wgsl`: a
+//! leaf pass writes one sphere per slot (radius 0 at the particle, or inactive), then one
+//! dispatch per level makes each parent's sphere enclose its four children's. Radii are padded
+//! by a relative `2^-20` and an absolute four lattice steps, more than the rounding of any f32
+//! coordinate below `2^24 q`, so a sphere is never too small. [`eval_cpu`] is the same
+//! arithmetic on the CPU, the reference that validation tests run against.
+
+use crate::gpu::context::{GpuContext, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::image::ImageLayout;
+
+/// Relative padding of every internal radius.
+pub const RELATIVE_PADDING: f32 = 1.0 / 1_048_576.0;
+
+/// Absolute padding of every internal radius, in lattice steps.
+pub const ABSOLUTE_PADDING_STEPS: f32 = 4.0;
+
+/// Mirrors `BuildParameters` in `shaders/quadtree_build.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct BuildParameters {
+    /// Active particles.
+    pub particle_count: u32,
+    /// Slots of the image.
+    pub slot_count: u32,
+    /// First node of the child level.
+    pub child_base: u32,
+    /// First node of the level written (the leaf base for the leaf pass).
+    pub parent_base: u32,
+    /// Nodes written by a reduction pass.
+    pub parent_count: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding: u32,
+    /// Added to every internal radius (4 lattice steps).
+    pub absolute_padding: f32,
+    /// Every internal radius is multiplied by `1 + relative_padding`.
+    pub relative_padding: f32,
+}
+
+/// Binding indices of the build shader.
+pub mod binding {
+    /// `parameters`, uniform.
+    pub const PARAMETERS: u32 = 0;
+    /// `positions`, read only.
+    pub const POSITIONS: u32 = 1;
+    /// `nodes`, written.
+    pub const NODES: u32 = 2;
+}
+
+/// The build pipelines and one bind group per pass, for one layout and one set of buffers.
+pub struct TreeBuild {
+    leaves: wgpu::ComputePipeline,
+    reduce: wgpu::ComputePipeline,
+    /// Pass 0 is the leaf pass; pass `l` builds level `l`.
+    passes: Vec<(wgpu::BindGroup, u32)>,
+}
+
+impl TreeBuild {
+    /// Pipelines and bind groups building `nodes` from `positions`.
+    pub fn new(
+        context: &GpuContext,
+        layout: &ImageLayout,
+        lattice_spacing: f32,
+        positions: &wgpu::Buffer,
+        nodes: &wgpu::Buffer,
+    ) -> Self {
+        let bind_group_layout =
+            context
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("quadtree build"),
+                    entries: &[
+                        uniform_entry(binding::PARAMETERS),
+                        storage_entry(binding::POSITIONS, true),
+                        storage_entry(binding::NODES, false),
+                    ],
+                });
+        let module = context.shader(
+            "quadtree_build.wgsl",
+            include_str!("../../../shaders/quadtree_build.wgsl"),
+        );
+        let leaves = context.compute_pipeline(
+            "quadtree leaves",
+            &module,
+            "leaves",
+            &bind_group_layout,
+            &[],
+        );
+        let reduce = context.compute_pipeline(
+            "quadtree reduce",
+            &module,
+            "reduce",
+            &bind_group_layout,
+            &[],
+        );
+        let passes = (0..=layout.levels)
+            .map(|level| {
+                let (parent_base, child_base, parent_count, invocations) = if level == 0 {
+                    (layout.leaf_base(), 0, 0, layout.slots())
+                } else {
+                    let count = layout.level_size(level);
+                    (
+                        layout.level_base(level),
+                        layout.level_base(level - 1),
+                        count,
+                        count,
+                    )
+                };
+                let parameters = BuildParameters {
+                    particle_count: layout.particles,
+                    slot_count: layout.slots(),
+                    child_base,
+                    parent_base,
+                    parent_count,
+                    _padding: 0,
+                    absolute_padding: ABSOLUTE_PADDING_STEPS * lattice_spacing,
+                    relative_padding: RELATIVE_PADDING,
+                };
+                let uniform = context.uniform_buffer("quadtree build parameters", &parameters);
+                let group = context
+                    .device
+                    .create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("quadtree build"),
+                        layout: &bind_group_layout,
+                        entries: &[
+                            wgpu::BindGroupEntry {
+                                binding: binding::PARAMETERS,
+                                resource: uniform.as_entire_binding(),
+                            },
+                            wgpu::BindGroupEntry {
+                                binding: binding::POSITIONS,
+                                resource: positions.as_entire_binding(),
+                            },
+                            wgpu::BindGroupEntry {
+                                binding: binding::NODES,
+                                resource: nodes.as_entire_binding(),
+                            },
+                        ],
+                    });
+                (group, invocations)
+            })
+            .collect();
+        Self {
+            leaves,
+            reduce,
+            passes,
+        }
+    }
+
+    /// Records the leaf pass and every reduction, bottom-up, into `encoder`.
+    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder) {
+        for (level, (group, invocations)) in self.passes.iter().enumerate() {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("quadtree build"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(if level == 0 {
+                &self.leaves
+            } else {
+                &self.reduce
+            });
+            pass.set_bind_group(0, group, &[]);
+            let (x, y) = dispatch_size(*invocations);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+    }
+}
+
+/// The inactive sphere: no query overlaps it.
+pub const INACTIVE: [f32; 4] = [0.0, 0.0, 0.0, -1.0];
+
+/// The CPU reference of the whole build: node spheres `[x, y, z, radius]`, root first.
+pub fn eval_cpu(
+    layout: &ImageLayout,
+    positions_by_slot: &[[f32; 3]],
+    lattice_spacing: f32,
+) -> Vec<[f32; 4]> {
+    let mut nodes = vec![INACTIVE; layout.node_count() as usize];
+    let leaf_base = layout.leaf_base() as usize;
+    for (slot, p) in positions_by_slot
+        .iter()
+        .enumerate()
+        .take(layout.particles as usize)
+    {
+        nodes[leaf_base + slot] = [p[0], p[1], p[2], 0.0];
+    }
+    let absolute = ABSOLUTE_PADDING_STEPS * lattice_spacing;
+    for level in 1..=layout.levels {
+        let (base, child_base) = (layout.level_base(level), layout.level_base(level - 1));
+        for j in 0..layout.level_size(level) {
+            let children = &nodes[(child_base + 4 * j) as usize..(child_base + 4 * j + 4) as usize];
+            let active: Vec<[f32; 4]> = children.iter().copied().filter(|c| c[3] >= 0.0).collect();
+            let sphere = if active.is_empty() {
+                INACTIVE
+            } else {
+                let mut low = [f32::MAX; 3];
+                let mut high = [f32::MIN; 3];
+                for c in &active {
+                    for axis in 0..3 {
+                        low[axis] = low[axis].min(c[axis] - c[3]);
+                        high[axis] = high[axis].max(c[axis] + c[3]);
+                    }
+                }
+                let centre: [f32; 3] = std::array::from_fn(|axis| (low[axis] + high[axis]) * 0.5);
+                let radius = active
+                    .iter()
+                    .map(|c| {
+                        let d: [f32; 3] = std::array::from_fn(|axis| c[axis] - centre[axis]);
+                        (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() + c[3]
+                    })
+                    .fold(0.0f32, f32::max);
+                let radius = radius * (1.0 + RELATIVE_PADDING) + absolute;
+                [centre[0], centre[1], centre[2], radius]
+            };
+            nodes[(base + j) as usize] = sphere;
+        }
+    }
+    nodes
+}

@@ -1,0 +1,330 @@
+//! The paper's bounding-sphere quadtree on the GPU (DESIGN.md contract 3): buffers for one
+//! particle image, built every step by reduction ([`build`]), traversed without a stack by
+//! precomputed hit and miss links ([`links`], [`traverse`]), and checked structurally in tests
+//! ([`validate`]). [`Quadtree`] owns the buffers; the finder and the GPU SPH step drive it.
+
+pub mod build;
+pub mod links;
+pub mod traverse;
+pub mod validate;
+
+use std::sync::Arc;
+
+pub use build::TreeBuild;
+pub use links::{Links, TERMINAL};
+pub use traverse::{TraverseMode, TraverseParameters, TraversePipelines};
+pub use validate::validate_tree;
+
+use crate::error::Error;
+use crate::gpu::context::GpuContext;
+use crate::gpu::image::ImageLayout;
+
+/// The per-step tree-quality measure of the paper (Fig. 4, bottom right).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct VisitStatistics {
+    /// Most nodes any one query visited.
+    pub max: u32,
+    /// Mean nodes visited per query.
+    pub mean: f64,
+}
+
+impl VisitStatistics {
+    /// Statistics of per-query visit counts.
+    pub fn from_counts(visits: &[u32]) -> Self {
+        Self {
+            max: visits.iter().copied().max().unwrap_or(0),
+            mean: visits.iter().map(|&v| v as f64).sum::<f64>() / visits.len().max(1) as f64,
+        }
+    }
+}
+
+/// Neighbour slots written by a list-mode traversal.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SlotLists {
+    /// Neighbours found per query slot.
+    pub counts: Vec<u32>,
+    /// `capacity` entries per query slot, the first `counts[s]` used.
+    pub slots: Vec<u32>,
+    /// Room per query slot.
+    pub capacity: u32,
+}
+
+impl SlotLists {
+    /// The neighbour slots of query slot `s`, in traversal order.
+    pub fn of(&self, s: usize) -> &[u32] {
+        let start = s * self.capacity as usize;
+        &self.slots[start..start + self.counts[s] as usize]
+    }
+}
+
+/// Room per particle that list mode starts with; it grows when a particle has more.
+const INITIAL_CAPACITY: u32 = 64;
+
+/// The GPU buffers and pipelines of one particle image and its tree.
+pub struct Quadtree {
+    context: Arc<GpuContext>,
+    /// The image's sizes.
+    pub layout: ImageLayout,
+    /// Lattice spacing `q` of the positions.
+    pub lattice_spacing: f32,
+    /// Positions by slot, `vec4` with `w` unused.
+    pub positions: wgpu::Buffer,
+    /// Velocities by slot, `vec4` with `w` unused.
+    pub velocities: wgpu::Buffer,
+    /// Node spheres, root first.
+    pub nodes: wgpu::Buffer,
+    /// Hit links, like the node array.
+    pub hit_links: wgpu::Buffer,
+    /// Miss links, like the node array.
+    pub miss_links: wgpu::Buffer,
+    /// Nodes visited by each query slot's last traversal.
+    pub visits: wgpu::Buffer,
+    /// Densities by slot.
+    pub density: wgpu::Buffer,
+    /// Accelerations by slot, `vec4` with `w` unused.
+    pub acceleration: wgpu::Buffer,
+    neighbour_counts: wgpu::Buffer,
+    neighbour_slots: wgpu::Buffer,
+    capacity: u32,
+    parameters: TraverseParameters,
+    parameters_buffer: wgpu::Buffer,
+    build: TreeBuild,
+    pipelines: TraversePipelines,
+    bind_group: wgpu::BindGroup,
+}
+
+const FINDER: &str = "gpu-quadtree";
+
+impl Quadtree {
+    /// Allocates the buffers of `layout`, uploads its links and compiles the pipelines.
+    pub fn new(
+        context: Arc<GpuContext>,
+        layout: ImageLayout,
+        lattice_spacing: f32,
+        parameters: TraverseParameters,
+    ) -> Result<Self, Error> {
+        let slots = layout.slots() as usize;
+        let nodes = layout.node_count() as usize;
+        context.check_binding_size(FINDER, "the node array", (nodes * 16) as u64)?;
+        let links = Links::new(&layout);
+        let positions = context.zeroed_buffer::<[f32; 4]>("positions", slots);
+        let node_buffer = context.zeroed_buffer::<[f32; 4]>("nodes", nodes);
+        let build = TreeBuild::new(&context, &layout, lattice_spacing, &positions, &node_buffer);
+        let pipelines = TraversePipelines::new(&context);
+        let parameters = TraverseParameters {
+            capacity: INITIAL_CAPACITY,
+            ..parameters
+        };
+        let mut tree = Self {
+            velocities: context.zeroed_buffer::<[f32; 4]>("velocities", slots),
+            hit_links: context.storage_buffer("hit links", &links.hit),
+            miss_links: context.storage_buffer("miss links", &links.miss),
+            visits: context.zeroed_buffer::<u32>("visits", slots),
+            density: context.zeroed_buffer::<f32>("density", slots),
+            acceleration: context.zeroed_buffer::<[f32; 4]>("acceleration", slots),
+            neighbour_counts: context.zeroed_buffer::<u32>("neighbour counts", slots),
+            neighbour_slots: context.zeroed_buffer::<u32>("neighbour slots", 1),
+            parameters_buffer: context.uniform_buffer("traverse parameters", &parameters),
+            bind_group: Self::placeholder_group(&context, &pipelines),
+            capacity: 0,
+            positions,
+            nodes: node_buffer,
+            build,
+            pipelines,
+            parameters,
+            layout,
+            lattice_spacing,
+            context,
+        };
+        tree.allocate_lists(INITIAL_CAPACITY)?;
+        Ok(tree)
+    }
+
+    fn placeholder_group(context: &GpuContext, pipelines: &TraversePipelines) -> wgpu::BindGroup {
+        // Replaced by allocate_lists before any use; a bind group needs every entry bound.
+        let dummy = context.zeroed_buffer::<u32>("placeholder", 4);
+        let dummy_uniform = context.uniform_buffer("placeholder", &[0u32; 32]);
+        let entries: Vec<wgpu::BindGroupEntry> = (0..=traverse::binding::ACCELERATION)
+            .map(|binding| wgpu::BindGroupEntry {
+                binding,
+                resource: if binding == traverse::binding::PARAMETERS {
+                    dummy_uniform.as_entire_binding()
+                } else {
+                    dummy.as_entire_binding()
+                },
+            })
+            .collect();
+        context
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("placeholder"),
+                layout: &pipelines.bind_group_layout,
+                entries: &entries,
+            })
+    }
+
+    /// Makes room for `capacity` neighbours per particle in list mode and rebinds.
+    fn allocate_lists(&mut self, capacity: u32) -> Result<(), Error> {
+        let entries = self.layout.particles.max(1) as u64 * capacity as u64;
+        if entries > u32::MAX as u64 {
+            return Err(Error::Finder {
+                finder: FINDER.into(),
+                reason: format!(
+                    "{capacity} neighbours for each of {} particles overflow 32-bit slot indices",
+                    self.layout.particles
+                ),
+            });
+        }
+        self.context
+            .check_binding_size(FINDER, "the neighbour-slot buffer", entries * 4)?;
+        self.neighbour_slots = self
+            .context
+            .zeroed_buffer::<u32>("neighbour slots", entries as usize);
+        self.capacity = capacity;
+        self.parameters.capacity = capacity;
+        self.context.queue.write_buffer(
+            &self.parameters_buffer,
+            0,
+            bytemuck::bytes_of(&self.parameters),
+        );
+        use traverse::binding;
+        let buffers = [
+            (binding::PARAMETERS, &self.parameters_buffer),
+            (binding::POSITIONS, &self.positions),
+            (binding::VELOCITIES, &self.velocities),
+            (binding::NODES, &self.nodes),
+            (binding::HIT_LINKS, &self.hit_links),
+            (binding::MISS_LINKS, &self.miss_links),
+            (binding::VISITS, &self.visits),
+            (binding::NEIGHBOUR_COUNTS, &self.neighbour_counts),
+            (binding::NEIGHBOUR_SLOTS, &self.neighbour_slots),
+            (binding::DENSITY, &self.density),
+            (binding::ACCELERATION, &self.acceleration),
+        ];
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .map(|(binding, buffer)| wgpu::BindGroupEntry {
+                binding: *binding,
+                resource: buffer.as_entire_binding(),
+            })
+            .collect();
+        self.bind_group = self
+            .context
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("quadtree traverse"),
+                layout: &self.pipelines.bind_group_layout,
+                entries: &entries,
+            });
+        Ok(())
+    }
+
+    /// Replaces the traversal parameters (the capacity is kept).
+    pub fn set_parameters(&mut self, parameters: TraverseParameters) {
+        self.parameters = TraverseParameters {
+            capacity: self.capacity,
+            ..parameters
+        };
+        self.context.queue.write_buffer(
+            &self.parameters_buffer,
+            0,
+            bytemuck::bytes_of(&self.parameters),
+        );
+    }
+
+    /// Uploads positions by slot (slots past the particles stay as they are: inactive).
+    pub fn upload_positions(&self, by_slot: &[[f32; 3]]) {
+        let padded: Vec<[f32; 4]> = by_slot.iter().map(|p| [p[0], p[1], p[2], 0.0]).collect();
+        self.context
+            .queue
+            .write_buffer(&self.positions, 0, bytemuck::cast_slice(&padded));
+    }
+
+    /// Uploads velocities by slot.
+    pub fn upload_velocities(&self, by_slot: &[[f32; 3]]) {
+        let padded: Vec<[f32; 4]> = by_slot.iter().map(|v| [v[0], v[1], v[2], 0.0]).collect();
+        self.context
+            .queue
+            .write_buffer(&self.velocities, 0, bytemuck::cast_slice(&padded));
+    }
+
+    /// Records the tree build.
+    pub fn encode_build(&self, encoder: &mut wgpu::CommandEncoder) {
+        self.build.encode(encoder);
+    }
+
+    /// Records one traversal of every active particle in `mode`.
+    pub fn encode_traverse(&self, encoder: &mut wgpu::CommandEncoder, mode: TraverseMode) {
+        self.pipelines
+            .encode(encoder, mode, &self.bind_group, self.layout.particles);
+    }
+
+    /// Builds the tree and writes every particle's neighbour slots, growing the room per
+    /// particle and running again when some particle has more neighbours: never truncated.
+    pub fn neighbour_slots(&mut self) -> Result<SlotLists, Error> {
+        let particles = self.layout.particles as usize;
+        loop {
+            let mut encoder = self
+                .context
+                .device
+                .create_command_encoder(&Default::default());
+            self.encode_build(&mut encoder);
+            self.encode_traverse(&mut encoder, TraverseMode::Lists);
+            self.context.submit_and_wait(FINDER, encoder)?;
+            let counts: Vec<u32> =
+                self.context
+                    .read_buffer(FINDER, &self.neighbour_counts, particles)?;
+            let most = counts.iter().copied().max().unwrap_or(0);
+            if most > self.capacity {
+                self.allocate_lists(most.next_power_of_two())?;
+                continue;
+            }
+            let slots = self.context.read_buffer(
+                FINDER,
+                &self.neighbour_slots,
+                particles * self.capacity as usize,
+            )?;
+            return Ok(SlotLists {
+                counts,
+                slots,
+                capacity: self.capacity,
+            });
+        }
+    }
+
+    /// Nodes visited per query in the last traversal.
+    pub fn visit_statistics(&self) -> Result<VisitStatistics, Error> {
+        let visits: Vec<u32> =
+            self.context
+                .read_buffer(FINDER, &self.visits, self.layout.particles as usize)?;
+        Ok(VisitStatistics::from_counts(&visits))
+    }
+
+    /// Node spheres as built, root first.
+    pub fn read_nodes(&self) -> Result<Vec<[f32; 4]>, Error> {
+        self.context
+            .read_buffer(FINDER, &self.nodes, self.layout.node_count() as usize)
+    }
+
+    /// The links as stored on the GPU: (hit, miss).
+    pub fn read_links(&self) -> Result<(Vec<u32>, Vec<u32>), Error> {
+        let count = self.layout.node_count() as usize;
+        Ok((
+            self.context.read_buffer(FINDER, &self.hit_links, count)?,
+            self.context.read_buffer(FINDER, &self.miss_links, count)?,
+        ))
+    }
+
+    /// Positions by slot, as on the GPU.
+    pub fn read_positions(&self) -> Result<Vec<[f32; 3]>, Error> {
+        let raw: Vec<[f32; 4]> =
+            self.context
+                .read_buffer(FINDER, &self.positions, self.layout.particles as usize)?;
+        Ok(raw.into_iter().map(|p| [p[0], p[1], p[2]]).collect())
+    }
+
+    /// The context the buffers live on.
+    pub fn context(&self) -> &Arc<GpuContext> {
+        &self.context
+    }
+}

@@ -1,0 +1,252 @@
+//! Stackless traversal (Section 3.2), the Rust side of `shaders/quadtree_traverse.wgsl`: one
+//! invocation per particle follows hit and miss links from the root, counting every node it
+//! visits. One shader serves three pipelines, chosen by the `MODE` override constant: neighbour
+//! lists (for checks), the density pass and the force pass of the SPH step.
+
+use crate::gpu::context::{GpuContext, dispatch_size, storage_entry, uniform_entry};
+use crate::sph::{Kernels, SphParameters};
+
+/// Mirrors `TraverseParameters` in `shaders/quadtree_traverse.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct TraverseParameters {
+    /// Active particles.
+    pub particle_count: u32,
+    /// First leaf in the node array.
+    pub leaf_base: u32,
+    /// Room per particle in the neighbour-slot buffer (list mode).
+    pub capacity: u32,
+    /// 1 when negative pressures are raised to zero.
+    pub clamp_negative_pressure: u32,
+    /// `h`.
+    pub support_radius: f32,
+    /// `h²` as the same f32 bits every finder uses.
+    pub radius_squared: f32,
+    /// Absolute slack of the internal overlap test (four lattice steps).
+    pub reach_padding: f32,
+    /// Particle mass.
+    pub particle_mass: f32,
+    /// `315 / (64 π h⁹)`.
+    pub poly6: f32,
+    /// `45 / (π h⁶)`.
+    pub spiky_gradient: f32,
+    /// `45 / (π h⁶)`.
+    pub viscosity_laplacian: f32,
+    /// `μ`.
+    pub viscosity: f32,
+    /// `ρ0`.
+    pub rest_density: f32,
+    /// `k`.
+    pub gas_stiffness: f32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding: [f32; 2],
+    /// Gravity, `w` unused.
+    pub gravity: [f32; 4],
+}
+
+impl TraverseParameters {
+    /// Parameters for a search of radius `h` only (no SPH).
+    pub fn search(
+        particle_count: u32,
+        leaf_base: u32,
+        support_radius: f32,
+        lattice_spacing: f32,
+    ) -> Self {
+        Self {
+            particle_count,
+            leaf_base,
+            capacity: 0,
+            clamp_negative_pressure: 0,
+            support_radius,
+            radius_squared: crate::lattice::radius_squared(support_radius),
+            reach_padding: super::build::ABSOLUTE_PADDING_STEPS * lattice_spacing,
+            particle_mass: 0.0,
+            poly6: 0.0,
+            spiky_gradient: 0.0,
+            viscosity_laplacian: 0.0,
+            viscosity: 0.0,
+            rest_density: 0.0,
+            gas_stiffness: 0.0,
+            _padding: [0.0; 2],
+            gravity: [0.0; 4],
+        }
+    }
+
+    /// Parameters for the SPH passes.
+    pub fn sph(
+        particle_count: u32,
+        leaf_base: u32,
+        parameters: &SphParameters,
+        lattice_spacing: f32,
+    ) -> Self {
+        let kernels = Kernels::new(parameters.support_radius);
+        let g = parameters.gravity;
+        Self {
+            particle_mass: parameters.particle_mass,
+            poly6: kernels.poly6,
+            spiky_gradient: kernels.spiky_gradient,
+            viscosity_laplacian: kernels.viscosity_laplacian,
+            viscosity: parameters.viscosity,
+            rest_density: parameters.rest_density,
+            gas_stiffness: parameters.gas_stiffness,
+            clamp_negative_pressure: parameters.clamp_negative_pressure as u32,
+            gravity: [g[0], g[1], g[2], 0.0],
+            ..Self::search(
+                particle_count,
+                leaf_base,
+                parameters.support_radius,
+                lattice_spacing,
+            )
+        }
+    }
+}
+
+/// Binding indices of the traversal shader.
+pub mod binding {
+    /// `parameters`, uniform.
+    pub const PARAMETERS: u32 = 0;
+    /// `positions` by slot, read only.
+    pub const POSITIONS: u32 = 1;
+    /// `velocities` by slot, read only.
+    pub const VELOCITIES: u32 = 2;
+    /// `nodes`, read only.
+    pub const NODES: u32 = 3;
+    /// `hit_links`, read only.
+    pub const HIT_LINKS: u32 = 4;
+    /// `miss_links`, read only.
+    pub const MISS_LINKS: u32 = 5;
+    /// `visits` per query slot, written.
+    pub const VISITS: u32 = 6;
+    /// `neighbour_counts` per query slot, written in list mode.
+    pub const NEIGHBOUR_COUNTS: u32 = 7;
+    /// `neighbour_slots`, `capacity` per query slot, written in list mode.
+    pub const NEIGHBOUR_SLOTS: u32 = 8;
+    /// `density` per slot: written by the density pass, read by the force pass.
+    pub const DENSITY: u32 = 9;
+    /// `acceleration` per slot, written by the force pass.
+    pub const ACCELERATION: u32 = 10;
+}
+
+/// What a traversal does at a leaf hit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TraverseMode {
+    /// Write the neighbour's slot.
+    Lists = 0,
+    /// Add the poly6 kernel to the density.
+    Density = 1,
+    /// Add the pressure and viscosity forces.
+    Forces = 2,
+}
+
+/// The three traversal pipelines, sharing one bind-group layout.
+pub struct TraversePipelines {
+    /// The layout every traversal bind group uses.
+    pub bind_group_layout: wgpu::BindGroupLayout,
+    pipelines: [wgpu::ComputePipeline; 3],
+}
+
+impl TraversePipelines {
+    /// Compiles the three pipelines.
+    pub fn new(context: &GpuContext) -> Self {
+        let bind_group_layout =
+            context
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("quadtree traverse"),
+                    entries: &[
+                        uniform_entry(binding::PARAMETERS),
+                        storage_entry(binding::POSITIONS, true),
+                        storage_entry(binding::VELOCITIES, true),
+                        storage_entry(binding::NODES, true),
+                        storage_entry(binding::HIT_LINKS, true),
+                        storage_entry(binding::MISS_LINKS, true),
+                        storage_entry(binding::VISITS, false),
+                        storage_entry(binding::NEIGHBOUR_COUNTS, false),
+                        storage_entry(binding::NEIGHBOUR_SLOTS, false),
+                        storage_entry(binding::DENSITY, false),
+                        storage_entry(binding::ACCELERATION, false),
+                    ],
+                });
+        let module = context.shader(
+            "quadtree_traverse.wgsl",
+            include_str!("../../../shaders/quadtree_traverse.wgsl"),
+        );
+        let pipelines = [
+            TraverseMode::Lists,
+            TraverseMode::Density,
+            TraverseMode::Forces,
+        ]
+        .map(|mode| {
+            context.compute_pipeline(
+                &format!("quadtree traverse {mode:?}"),
+                &module,
+                "traverse",
+                &bind_group_layout,
+                &[("MODE", mode as u32 as f64)],
+            )
+        });
+        Self {
+            bind_group_layout,
+            pipelines,
+        }
+    }
+
+    /// Records one traversal of every active particle.
+    pub fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        mode: TraverseMode,
+        group: &wgpu::BindGroup,
+        particles: u32,
+    ) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("quadtree traverse"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&self.pipelines[mode as usize]);
+        pass.set_bind_group(0, group, &[]);
+        let (x, y) = dispatch_size(particles);
+        pass.dispatch_workgroups(x, y, 1);
+    }
+}
+
+/// The CPU reference of one traversal in list mode: the neighbour slots of `query` in
+/// traversal order and the number of nodes visited, following the same links and tests.
+pub fn eval_cpu(
+    nodes: &[[f32; 4]],
+    hit: &[u32],
+    miss: &[u32],
+    positions_by_slot: &[[f32; 3]],
+    parameters: &TraverseParameters,
+    query: u32,
+) -> (Vec<u32>, u32) {
+    let p = positions_by_slot[query as usize];
+    let (h, h2) = (parameters.support_radius, parameters.radius_squared);
+    let mut found = Vec::new();
+    let mut visited = 0;
+    let mut node = 0u32;
+    while node != super::links::TERMINAL {
+        visited += 1;
+        if node >= parameters.leaf_base {
+            let slot = node - parameters.leaf_base;
+            if slot < parameters.particle_count
+                && slot != query
+                && crate::neighbours::are_neighbours(p, positions_by_slot[slot as usize], h2)
+            {
+                found.push(slot);
+            }
+            node = miss[node as usize];
+        } else {
+            let sphere = nodes[node as usize];
+            let offset: [f32; 3] = std::array::from_fn(|axis| p[axis] - sphere[axis]);
+            let reach = (h + sphere[3]) * (1.0 + 1.0e-5) + parameters.reach_padding;
+            let overlap = offset.iter().map(|o| o * o).sum::<f32>() <= reach * reach;
+            node = if sphere[3] >= 0.0 && overlap {
+                hit[node as usize]
+            } else {
+                miss[node as usize]
+            };
+        }
+    }
+    (found, visited)
+}

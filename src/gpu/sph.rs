@@ -1,0 +1,304 @@
+//! The GPU SPH step (Section 4), the Rust side of `shaders/sph.wgsl`: every particle stays on
+//! the GPU, and each step records the tree build, a density traversal, a force traversal and
+//! the integration in one submission, with no read-back. State, fields, neighbour lists and
+//! visit counts are read only when a check or a record asks for them; a blow-up found on the
+//! GPU is reported then, with the first step at which it happened.
+
+use std::sync::Arc;
+
+use crate::error::{Error, SimulationError};
+use crate::gpu::context::{GpuContext, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::image::{ImageLayout, morton_placement};
+use crate::gpu::quadtree::{Quadtree, TraverseMode, TraverseParameters, VisitStatistics};
+use crate::neighbours::NeighbourLists;
+use crate::sph::{ParticleState, SphParameters};
+
+/// Mirrors `IntegrateParameters` in `shaders/sph.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct IntegrateParameters {
+    /// Active particles.
+    pub particle_count: u32,
+    /// The step being integrated (counted from 1), for failure reports.
+    pub step: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding: [u32; 2],
+    /// `dt`.
+    pub time_step: f32,
+    /// Lattice spacing `q`.
+    pub lattice_spacing: f32,
+    /// Fraction of normal velocity kept at a wall.
+    pub wall_restitution: f32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding2: f32,
+    /// Tank low corner, `w` unused.
+    pub tank_min: [f32; 4],
+    /// Tank high corner, `w` unused.
+    pub tank_max: [f32; 4],
+}
+
+/// Binding indices of `shaders/sph.wgsl`.
+pub mod binding {
+    /// `parameters`, uniform.
+    pub const PARAMETERS: u32 = 0;
+    /// `positions` by slot, updated.
+    pub const POSITIONS: u32 = 1;
+    /// `velocities` by slot, updated.
+    pub const VELOCITIES: u32 = 2;
+    /// `acceleration` by slot, read only.
+    pub const ACCELERATION: u32 = 3;
+    /// `failure`: first failing step, kinds, first failing slot.
+    pub const FAILURE: u32 = 4;
+}
+
+const FINDER: &str = "gpu-quadtree";
+
+/// A simulation that lives on the GPU.
+pub struct GpuSimulation {
+    tree: Quadtree,
+    parameters: SphParameters,
+    lattice: crate::lattice::Lattice,
+    id_of_slot: Vec<u32>,
+    integrate: wgpu::ComputePipeline,
+    integrate_group: wgpu::BindGroup,
+    integrate_parameters: IntegrateParameters,
+    integrate_buffer: wgpu::Buffer,
+    failure: wgpu::Buffer,
+    steps_done: usize,
+}
+
+impl GpuSimulation {
+    /// Uploads `state` (placed along a Morton curve) onto the shared GPU context.
+    pub fn new(state: &ParticleState, parameters: &SphParameters) -> Result<Self, Error> {
+        let context = GpuContext::shared().map_err(Error::Unavailable)?;
+        Self::on(context, state, parameters)
+    }
+
+    /// Uploads `state` onto `context`.
+    pub fn on(
+        context: Arc<GpuContext>,
+        state: &ParticleState,
+        parameters: &SphParameters,
+    ) -> Result<Self, Error> {
+        let n = state.len();
+        let layout = ImageLayout::for_particles(n.max(1));
+        let spacing = state.lattice.spacing;
+        let traverse = TraverseParameters::sph(n as u32, layout.leaf_base(), parameters, spacing);
+        let tree = Quadtree::new(context.clone(), layout, spacing, traverse)?;
+        let id_of_slot = morton_placement(&state.positions);
+        let by_slot = |values: &[[f32; 3]]| -> Vec<[f32; 3]> {
+            id_of_slot.iter().map(|&id| values[id as usize]).collect()
+        };
+        tree.upload_positions(&by_slot(&state.positions));
+        tree.upload_velocities(&by_slot(&state.velocities));
+
+        let bind_group_layout =
+            context
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("sph integrate"),
+                    entries: &[
+                        uniform_entry(binding::PARAMETERS),
+                        storage_entry(binding::POSITIONS, false),
+                        storage_entry(binding::VELOCITIES, false),
+                        storage_entry(binding::ACCELERATION, true),
+                        storage_entry(binding::FAILURE, false),
+                    ],
+                });
+        let module = context.shader("sph.wgsl", include_str!("../../shaders/sph.wgsl"));
+        let integrate = context.compute_pipeline(
+            "sph integrate",
+            &module,
+            "integrate",
+            &bind_group_layout,
+            &[],
+        );
+        let (low, high) = (parameters.tank_min, parameters.tank_max);
+        let integrate_parameters = IntegrateParameters {
+            particle_count: n as u32,
+            step: 0,
+            _padding: [0; 2],
+            time_step: parameters.time_step,
+            lattice_spacing: spacing,
+            wall_restitution: parameters.wall_restitution,
+            _padding2: 0.0,
+            tank_min: [low[0], low[1], low[2], 0.0],
+            tank_max: [high[0], high[1], high[2], 0.0],
+        };
+        let integrate_buffer =
+            context.uniform_buffer("integrate parameters", &integrate_parameters);
+        let failure = context.storage_buffer("failure", &[u32::MAX, 0, u32::MAX]);
+        let integrate_group = context
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("sph integrate"),
+                layout: &bind_group_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: binding::PARAMETERS,
+                        resource: integrate_buffer.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: binding::POSITIONS,
+                        resource: tree.positions.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: binding::VELOCITIES,
+                        resource: tree.velocities.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: binding::ACCELERATION,
+                        resource: tree.acceleration.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: binding::FAILURE,
+                        resource: failure.as_entire_binding(),
+                    },
+                ],
+            });
+        Ok(Self {
+            tree,
+            parameters: *parameters,
+            lattice: state.lattice,
+            id_of_slot,
+            integrate,
+            integrate_group,
+            integrate_parameters,
+            integrate_buffer,
+            failure,
+            steps_done: 0,
+        })
+    }
+
+    /// Records and submits one whole step (build, density, forces, integrate); does not wait.
+    pub fn step(&mut self) -> Result<(), Error> {
+        self.steps_done += 1;
+        self.integrate_parameters.step = self.steps_done as u32;
+        let context = self.tree.context().clone();
+        context.queue.write_buffer(
+            &self.integrate_buffer,
+            0,
+            bytemuck::bytes_of(&self.integrate_parameters),
+        );
+        let mut encoder = context.device.create_command_encoder(&Default::default());
+        self.tree.encode_build(&mut encoder);
+        self.tree
+            .encode_traverse(&mut encoder, TraverseMode::Density);
+        self.tree
+            .encode_traverse(&mut encoder, TraverseMode::Forces);
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("sph integrate"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.integrate);
+            pass.set_bind_group(0, &self.integrate_group, &[]);
+            let (x, y) = dispatch_size(self.tree.layout.particles);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        context.queue.submit([encoder.finish()]);
+        let _ = context.device.poll(wgpu::PollType::Poll);
+        context.check_alive(FINDER)
+    }
+
+    /// Waits for every submitted step to finish.
+    pub fn wait(&self) -> Result<(), Error> {
+        let context = self.tree.context();
+        let encoder = context.device.create_command_encoder(&Default::default());
+        context.submit_and_wait(FINDER, encoder)
+    }
+
+    /// Steps taken so far.
+    pub fn steps_done(&self) -> usize {
+        self.steps_done
+    }
+
+    /// Fails with the first step at which the GPU found a non-finite value or a lost particle.
+    fn check_failure(&self) -> Result<(), Error> {
+        let failure: Vec<u32> = self.tree.context().read_buffer(FINDER, &self.failure, 3)?;
+        if failure[0] == u32::MAX {
+            return Ok(());
+        }
+        let id = self
+            .id_of_slot
+            .get(failure[2] as usize)
+            .copied()
+            .unwrap_or(u32::MAX);
+        let what = if failure[1] & 1 != 0 {
+            "has a non-finite position or velocity"
+        } else {
+            "left the tank"
+        };
+        Err(SimulationError {
+            step: failure[0] as usize,
+            reason: format!("particle {id} {what} (found on the GPU)"),
+        }
+        .into())
+    }
+
+    fn by_id<T: Copy + Default>(&self, by_slot: &[T]) -> Vec<T> {
+        let mut values = vec![T::default(); by_slot.len()];
+        for (slot, &id) in self.id_of_slot.iter().enumerate() {
+            values[id as usize] = by_slot[slot];
+        }
+        values
+    }
+
+    /// The current state by id (waits for the GPU).
+    pub fn read_state(&self) -> Result<ParticleState, Error> {
+        self.check_failure()?;
+        let context = self.tree.context();
+        let n = self.tree.layout.particles as usize;
+        let velocities: Vec<[f32; 4]> = context.read_buffer(FINDER, &self.tree.velocities, n)?;
+        let velocities: Vec<[f32; 3]> =
+            velocities.into_iter().map(|v| [v[0], v[1], v[2]]).collect();
+        Ok(ParticleState {
+            positions: self.by_id(&self.tree.read_positions()?),
+            velocities: self.by_id(&velocities),
+            lattice: self.lattice,
+        })
+    }
+
+    /// Densities and accelerations (gravity included) of the last step, by id.
+    pub fn read_fields(&self) -> Result<(Vec<f32>, Vec<[f32; 3]>), Error> {
+        let context = self.tree.context();
+        let n = self.tree.layout.particles as usize;
+        let density: Vec<f32> = context.read_buffer(FINDER, &self.tree.density, n)?;
+        let acceleration: Vec<[f32; 4]> =
+            context.read_buffer(FINDER, &self.tree.acceleration, n)?;
+        let acceleration: Vec<[f32; 3]> = acceleration
+            .into_iter()
+            .map(|a| [a[0], a[1], a[2]])
+            .collect();
+        Ok((self.by_id(&density), self.by_id(&acceleration)))
+    }
+
+    /// Neighbour lists by id of the current positions, from the GPU tree (check mode).
+    pub fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
+        let found = self.tree.neighbour_slots()?;
+        let n = self.tree.layout.particles as usize;
+        let mut slot_of_id = vec![0u32; n];
+        for (slot, &id) in self.id_of_slot.iter().enumerate() {
+            slot_of_id[id as usize] = slot as u32;
+        }
+        let id_of_slot = &self.id_of_slot;
+        Ok(NeighbourLists::from_queries(n, |id, out| {
+            out.extend(
+                found
+                    .of(slot_of_id[id] as usize)
+                    .iter()
+                    .map(|&s| id_of_slot[s as usize]),
+            );
+        }))
+    }
+
+    /// Node visits per query of the last traversal.
+    pub fn visit_statistics(&self) -> Result<VisitStatistics, Error> {
+        self.tree.visit_statistics()
+    }
+
+    /// The SPH parameters.
+    pub fn parameters(&self) -> &SphParameters {
+        &self.parameters
+    }
+}
