@@ -52,7 +52,7 @@ fn points_check_passes_and_writes_the_report() {
     assert_eq!(json["particles"], 4);
     assert_eq!(json["reference"], "cpu-brute");
     let finders = json["finders"].as_array().unwrap();
-    assert_eq!(finders.len(), 3);
+    assert_eq!(finders.len(), neighbench::neighbours::FINDERS.len());
     for finder in finders {
         assert_eq!(finder["status"], "identical", "{finder}");
         // 0-1 at exactly 1, 0-2 and 1-2 at 0.707: three unordered pairs, six ordered.
@@ -178,4 +178,54 @@ fn extent_too_large() {
         &neighbench(&["check", "--points", wide.to_str().unwrap(), "--radius", "1"]),
         &["wide.csv", "extent"],
     );
+}
+
+/// Runs with no usable GPU adapter: WGPU_ADAPTER_NAME names one that does not exist.
+fn neighbench_without_gpu(args: &[&str], require_gpu: bool) -> Output {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_neighbench"));
+    command
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("WGPU_ADAPTER_NAME", "no-such-adapter-anywhere");
+    if require_gpu {
+        command.env("NEIGHBENCH_REQUIRE_GPU", "1");
+    } else {
+        command.env_remove("NEIGHBENCH_REQUIRE_GPU");
+    }
+    command.output().expect("the binary runs")
+}
+
+#[test]
+fn a_gpu_finder_without_an_adapter_is_skipped_from_the_default_list_only() {
+    let points = scratch_file("no-gpu.csv", CLOUD);
+    let points = points.to_str().unwrap();
+    let default_list =
+        neighbench_without_gpu(&["check", "--points", points, "--radius", "1"], false);
+    let stdout = String::from_utf8_lossy(&default_list.stdout);
+    assert_eq!(default_list.status.code(), Some(0), "{stdout}");
+    assert!(
+        stdout.contains("gpu-quadtree") && stdout.contains("skipped"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("no-such-adapter-anywhere"),
+        "the reason is given: {stdout}"
+    );
+
+    let named = neighbench_without_gpu(
+        &[
+            "check",
+            "--points",
+            points,
+            "--radius",
+            "1",
+            "--finders",
+            "cpu-grid,gpu-quadtree",
+        ],
+        false,
+    );
+    assert_bad_input(&named, &["gpu-quadtree"]);
+
+    let required = neighbench_without_gpu(&["check", "--points", points, "--radius", "1"], true);
+    assert_bad_input(&required, &["gpu-quadtree"]);
 }

@@ -36,7 +36,7 @@ pub struct GpuContext {
     pub adapter: AdapterDescription,
     /// The limits the device was opened with (the adapter's own).
     pub limits: wgpu::Limits,
-    /// Set by the device-lost callback.
+    /// Set by the device-lost callback or the first uncaptured GPU error.
     lost: Arc<Mutex<Option<String>>>,
 }
 
@@ -93,6 +93,14 @@ impl GpuContext {
         device.set_device_lost_callback(move |reason, message| {
             *lost_flag.lock().unwrap() = Some(format!("{reason:?}: {message}"));
         });
+        // wgpu's default handler panics; keep the first error and report it as a finder error.
+        let error_flag = lost.clone();
+        device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
+            let mut slot = error_flag.lock().unwrap();
+            if slot.is_none() {
+                *slot = Some(format!("GPU error: {error}"));
+            }
+        }));
         Ok(GpuContext {
             adapter: AdapterDescription {
                 name: info.name.clone(),
@@ -115,7 +123,7 @@ impl GpuContext {
         match self.lost.lock().unwrap().as_ref() {
             Some(reason) => Err(Error::Finder {
                 finder: finder.into(),
-                reason: format!("the GPU device was lost: {reason}"),
+                reason: format!("the GPU device failed: {reason}"),
             }),
             None => Ok(()),
         }
@@ -123,8 +131,10 @@ impl GpuContext {
 
     /// Checks that `bytes` fits one storage binding of this device.
     pub fn check_binding_size(&self, finder: &str, what: &str, bytes: u64) -> Result<(), Error> {
-        let limit =
-            (self.limits.max_storage_buffer_binding_size as u64).min(self.limits.max_buffer_size);
+        let limit = self
+            .limits
+            .max_storage_buffer_binding_size
+            .min(self.limits.max_buffer_size);
         if bytes > limit {
             return Err(Error::Finder {
                 finder: finder.into(),

@@ -74,3 +74,18 @@ pub fn assert_cpu_finders_match_brute(cloud: &Cloud, case: &str) -> NeighbourLis
     }
     reference
 }
+
+/// The GPU context, or `None` with a printed reason; with `NEIGHBENCH_REQUIRE_GPU=1` (as in
+/// CI) a missing adapter fails the test instead.
+pub fn gpu_or_skip(test: &str) -> Option<std::sync::Arc<neighbench::gpu::GpuContext>> {
+    match neighbench::gpu::GpuContext::shared() {
+        Ok(context) => Some(context),
+        Err(reason) => {
+            if neighbench::check::gpu_required() {
+                panic!("{test}: NEIGHBENCH_REQUIRE_GPU=1 but no GPU adapter: {reason}");
+            }
+            eprintln!("SKIPPED {test}: no GPU adapter ({reason})");
+            None
+        }
+    }
+}

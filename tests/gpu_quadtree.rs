@@ -1,0 +1,223 @@
+//! The GPU quadtree returns exactly cpu-brute's neighbour sets, its tree passes the structural
+//! check after every build, and one GPU SPH step matches the CPU step. These run on the
+//! software Vulkan driver in CI, where a missing adapter fails them (NEIGHBENCH_REQUIRE_GPU=1).
+
+mod common;
+
+use common::{Cloud, brute, gpu_or_skip, random_points, side_for};
+use neighbench::config::Config;
+use neighbench::gpu::quadtree::{Links, validate_tree};
+use neighbench::gpu::{GpuSimulation, QuadtreeFinder};
+use neighbench::neighbours::{self, NeighbourFinder, SearchInput};
+use neighbench::scene::Scene;
+use neighbench::sph;
+
+/// gpu-quadtree must equal cpu-brute on `cloud`, and its tree must pass the structural check.
+fn assert_gpu_matches_brute(finder: &mut QuadtreeFinder, cloud: &Cloud, case: &str) {
+    let reference = brute(cloud);
+    let lists = finder
+        .find(&cloud.input())
+        .unwrap_or_else(|e| panic!("{case}: {e}"));
+    lists
+        .validate()
+        .unwrap_or_else(|e| panic!("{case}: gpu lists invalid: {e}"));
+    let comparison = neighbours::compare(&reference, &lists);
+    assert!(
+        comparison.identical(),
+        "{case}: gpu-quadtree differs from cpu-brute: {} missing, {} extra, first {:?}",
+        comparison.missing,
+        comparison.extra,
+        comparison.first_differences.first()
+    );
+    let tree = finder.tree().expect("a search leaves its tree");
+    let nodes = tree.read_nodes().unwrap();
+    let (hit, miss) = tree.read_links().unwrap();
+    let positions = tree.read_positions().unwrap();
+    validate_tree(&tree.layout, &nodes, &hit, &miss, &positions)
+        .unwrap_or_else(|e| panic!("{case}: tree check failed: {e}"));
+    assert_eq!((hit, miss), {
+        let links = Links::new(&tree.layout);
+        (links.hit, links.miss)
+    });
+    let visits = finder.last_visits().expect("visit statistics are recorded");
+    assert!(visits.max >= 1 && visits.mean >= 1.0, "{case}: {visits:?}");
+}
+
+#[test]
+fn identical_on_awkward_sizes() {
+    let Some(_) = gpu_or_skip("identical_on_awkward_sizes") else {
+        return;
+    };
+    let mut finder = QuadtreeFinder::new().unwrap();
+    let radius = 0.05;
+    let mut sizes = vec![1usize, 2, 15071];
+    for k in 1..=6u32 {
+        sizes.extend([4usize.pow(k) - 1, 4usize.pow(k) + 1]);
+    }
+    for (case, &n) in sizes.iter().enumerate() {
+        let seed = 2000 + case as u64;
+        let side = side_for(n, radius, 25.0).max(radius * 0.5);
+        let cloud = Cloud::new(radius as f32, &random_points(n, side, [0.0; 3], seed));
+        assert_gpu_matches_brute(&mut finder, &cloud, &format!("n={n} seed={seed}"));
+    }
+}
+
+#[test]
+fn identical_on_ties_coincident_points_clusters_and_far_clouds() {
+    let Some(_) = gpu_or_skip("identical_on_ties_coincident_points_clusters_and_far_clouds") else {
+        return;
+    };
+    let mut finder = QuadtreeFinder::new().unwrap();
+    let s = 0.375;
+    let lattice: Vec<[f64; 3]> = (0..6 * 6 * 6)
+        .map(|i| {
+            [
+                (i % 6) as f64 * s,
+                (i / 6 % 6) as f64 * s,
+                (i / 36) as f64 * s,
+            ]
+        })
+        .collect();
+    assert_gpu_matches_brute(&mut finder, &Cloud::new(s as f32, &lattice), "axis ties");
+    assert_gpu_matches_brute(
+        &mut finder,
+        &Cloud::new(5.0 * s as f32, &lattice),
+        "3-4-5 ties",
+    );
+
+    let mut coincident = vec![[0.25, 0.5, 0.75]; 40];
+    coincident.extend(random_points(60, 0.3, [0.1, 0.35, 0.6], 7));
+    assert_gpu_matches_brute(&mut finder, &Cloud::new(0.1, &coincident), "coincident");
+
+    let cluster = Cloud::new(1.0, &random_points(500, 0.5, [3.0, 3.0, 3.0], 11));
+    assert_gpu_matches_brute(&mut finder, &cluster, "dense cluster");
+
+    let far = random_points(3000, side_for(3000, 1.0, 20.0), [1.0e5, -3.0e5, 7.0e4], 13);
+    assert_gpu_matches_brute(&mut finder, &Cloud::new(1.0, &far), "far from origin");
+}
+
+fn dam_break(particles: usize) -> Config {
+    Config::parse(
+        &format!(
+            r#"{{"scene": {{"kind": "dam_break", "particles": {particles}, "column_width": 0.2,
+                "column_depth": 0.1, "tank": [0.8, 0.5, 0.1]}}, "steps": 60,
+                "time_step": 0.005}}"#
+        ),
+        "test",
+    )
+    .unwrap()
+}
+
+#[test]
+fn identical_on_dam_break_states_after_some_steps() {
+    let Some(_) = gpu_or_skip("identical_on_dam_break_states_after_some_steps") else {
+        return;
+    };
+    let mut finder = QuadtreeFinder::new().unwrap();
+    let config = dam_break(3000);
+    let Scene {
+        mut state,
+        parameters,
+    } = Scene::from_config(&config, "test").unwrap();
+    let mut grid = neighbours::UniformGrid::default();
+    for step in 0..=config.steps {
+        if step % 20 == 0 {
+            let cloud = Cloud {
+                positions: state.positions.clone(),
+                lattice: state.lattice,
+                radius: parameters.support_radius,
+            };
+            assert_gpu_matches_brute(&mut finder, &cloud, &format!("dam break step {step}"));
+        }
+        let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
+        let lists = grid.find(&input).unwrap();
+        sph::step(&mut state, &lists, &parameters, step + 1).unwrap();
+    }
+}
+
+#[test]
+fn one_gpu_sph_step_matches_the_cpu_step() {
+    let Some(context) = gpu_or_skip("one_gpu_sph_step_matches_the_cpu_step") else {
+        return;
+    };
+    // A state with motion in it: the dam after 40 CPU steps.
+    let config = dam_break(2500);
+    let Scene {
+        mut state,
+        parameters,
+    } = Scene::from_config(&config, "test").unwrap();
+    let mut grid = neighbours::UniformGrid::default();
+    for step in 1..=40 {
+        let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
+        let lists = grid.find(&input).unwrap();
+        sph::step(&mut state, &lists, &parameters, step).unwrap();
+    }
+    let mut gpu = GpuSimulation::on(context, &state, &parameters).unwrap();
+    let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
+    let reference = grid.find(&input).unwrap();
+    let gpu_lists = gpu.neighbour_lists().unwrap();
+    assert!(
+        neighbours::compare(&reference, &gpu_lists).identical(),
+        "the GPU simulation's neighbour sets differ from cpu-grid's"
+    );
+
+    let mut cpu_state = state.clone();
+    let cpu = sph::step(&mut cpu_state, &reference, &parameters, 41).unwrap();
+    gpu.step().unwrap();
+    let (density, acceleration) = gpu.read_fields().unwrap();
+    for (i, (&g, &c)) in density.iter().zip(&cpu.density).enumerate() {
+        assert!(
+            (g - c).abs() <= 1e-5 * c.abs(),
+            "particle {i}: GPU density {g}, CPU {c}"
+        );
+    }
+    // Pressure forces cancel in the bulk, so accelerations are compared relative to the
+    // largest one; their sums run in another order on the GPU.
+    let norm = |a: [f32; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    let scale = cpu
+        .acceleration
+        .iter()
+        .map(|&a| norm(a))
+        .fold(0.0f32, f32::max);
+    assert!(scale > 1.0, "a moving dam has accelerations ({scale})");
+    for (i, (&g, &c)) in acceleration.iter().zip(&cpu.acceleration).enumerate() {
+        let difference = norm([g[0] - c[0], g[1] - c[1], g[2] - c[2]]);
+        assert!(
+            difference <= 1e-5 * scale,
+            "particle {i}: GPU acceleration {g:?}, CPU {c:?}"
+        );
+    }
+    // The integrated state stays on the lattice and in the tank.
+    let after = gpu.read_state().unwrap();
+    for p in &after.positions {
+        assert_eq!(*p, after.lattice.snap_point(*p));
+    }
+    let moved = after
+        .positions
+        .iter()
+        .zip(&state.positions)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(moved > 2000, "the GPU step moved {moved} particles");
+}
+
+#[test]
+fn gpu_blow_up_names_the_step() {
+    let Some(context) = gpu_or_skip("gpu_blow_up_names_the_step") else {
+        return;
+    };
+    let config = dam_break(300);
+    let Scene {
+        mut state,
+        parameters,
+    } = Scene::from_config(&config, "test").unwrap();
+    state.velocities[123] = [f32::INFINITY, 0.0, 0.0];
+    let mut gpu = GpuSimulation::on(context, &state, &parameters).unwrap();
+    gpu.step().unwrap();
+    gpu.step().unwrap();
+    let error = gpu.read_state().unwrap_err().to_string();
+    assert!(
+        error.contains("step 1") && error.contains("particle"),
+        "{error}"
+    );
+}
