@@ -1,5 +1,5 @@
 //! `gpu-quadtree`: the paper's quadtree as a neighbour finder, for checks. Each call places
-//! the particles in the image along a 3D Morton curve (the spatially coherent start of
+//! the particles in the image by recursive bisection (the spatially coherent start of
 //! Section 3.3; no re-ordering after that), builds the tree on the GPU, traverses it in list
 //! mode, reads the neighbour slots back and maps them to ids.
 
@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use crate::error::Error;
 use crate::gpu::context::GpuContext;
-use crate::gpu::image::{ImageLayout, morton_placement};
+use crate::gpu::image::{ImageLayout, bisection_placement};
 use crate::gpu::quadtree::{Quadtree, TraverseParameters, VisitStatistics};
 use crate::neighbours::{NeighbourFinder, NeighbourLists, SearchInput};
 
@@ -68,7 +68,7 @@ impl NeighbourFinder for QuadtreeFinder {
         }
         let tree = self.tree.as_mut().unwrap();
         tree.set_parameters(parameters);
-        let id_of_slot = morton_placement(input.positions);
+        let id_of_slot = bisection_placement(input.positions);
         let by_slot: Vec<[f32; 3]> = id_of_slot
             .iter()
             .map(|&id| input.positions[id as usize])

@@ -4,10 +4,9 @@
 //!
 //! [`ImageLayout`] gives the sizes: `N = 2^L` with `N² >= n`, slots `n..N²` are inactive and
 //! no query ever hits them; levels run from the leaves (level 0, one per slot) to the root
-//! (level L), stored root first. [`morton_placement`] is the spatially coherent initial order
-//! the paper starts from: particles sorted along a 3D Morton curve of their positions.
-
-use rayon::prelude::*;
+//! (level L), stored root first. [`bisection_placement`] is the spatially coherent initial
+//! order the paper starts from: the image's regions recursively halved, each region's particles
+//! split at the median of its longest axis.
 
 /// The sizes of one particle image and its quadtree.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,43 +71,70 @@ impl ImageLayout {
     }
 }
 
-/// Spreads the low 10 bits of `v` to every third bit.
-fn spread_bits(v: u32) -> u64 {
-    let mut x = (v & 0x3ff) as u64;
-    x = (x | (x << 16)) & 0x0300_00ff;
-    x = (x | (x << 8)) & 0x0300_f00f;
-    x = (x | (x << 4)) & 0x030c_30c3;
-    x = (x | (x << 2)) & 0x0924_9249;
-    x
+/// The ids of `positions` placed by recursive bisection of the image (Section 3.3): each slot
+/// range is halved, and its particles are split at the median of the axis along which they
+/// spread most (O(n) selection), the lower half going to the lower slots. Slot `s` of the image
+/// gets particle `order[s]`; slots past the particles stay inactive.
+pub fn bisection_placement(positions: &[[f32; 3]]) -> Vec<u32> {
+    let layout = ImageLayout::for_particles(positions.len());
+    let mut order: Vec<u32> = (0..positions.len() as u32).collect();
+    bisect(
+        positions,
+        &mut order,
+        layout.slots() as usize,
+        &|region: &[u32]| longest_axis(positions, region),
+    );
+    order
 }
 
-/// The ids of `positions` in the order of a 3D Morton curve over their bounding box (ties by
-/// id): slot `s` of the image gets particle `order[s]`.
-pub fn morton_placement(positions: &[[f32; 3]]) -> Vec<u32> {
+/// The axis along which the particles of `region` spread most.
+pub fn longest_axis(positions: &[[f32; 3]], region: &[u32]) -> [f32; 3] {
     let mut low = [f32::INFINITY; 3];
     let mut high = [f32::NEG_INFINITY; 3];
-    for p in positions {
+    for &id in region {
+        let p = positions[id as usize];
         for axis in 0..3 {
             low[axis] = low[axis].min(p[axis]);
             high[axis] = high[axis].max(p[axis]);
         }
     }
-    let scale: [f32; 3] = std::array::from_fn(|axis| {
-        let extent = high[axis] - low[axis];
-        if extent > 0.0 { 1023.0 / extent } else { 0.0 }
-    });
-    let code = |p: &[f32; 3]| -> u64 {
-        let cell: [u32; 3] =
-            std::array::from_fn(|axis| ((p[axis] - low[axis]) * scale[axis]) as u32);
-        spread_bits(cell[0]) | (spread_bits(cell[1]) << 1) | (spread_bits(cell[2]) << 2)
-    };
-    let mut keyed: Vec<(u64, u32)> = positions
-        .par_iter()
-        .enumerate()
-        .map(|(id, p)| (code(p), id as u32))
-        .collect();
-    keyed.par_sort_unstable();
-    keyed.into_iter().map(|(_, id)| id).collect()
+    let spread: [f32; 3] = std::array::from_fn(|axis| high[axis] - low[axis]);
+    let axis = (0..3)
+        .max_by(|&a, &b| spread[a].total_cmp(&spread[b]))
+        .unwrap_or(0);
+    std::array::from_fn(|k| if k == axis { 1.0 } else { 0.0 })
+}
+
+/// Recursive bisection of `ids`, which fill the first slots of a region of `capacity` slots
+/// (a power of two): the lower half of the slots gets the particles lowest along
+/// `axis_of(region)`. Halves are sorted in parallel.
+pub fn bisect<F>(positions: &[[f32; 3]], ids: &mut [u32], capacity: usize, axis_of: &F)
+where
+    F: Fn(&[u32]) -> [f32; 3] + Sync,
+{
+    if ids.len() <= 1 || capacity <= 1 {
+        return;
+    }
+    let half = capacity / 2;
+    let split = ids.len().min(half);
+    if split < ids.len() {
+        let axis = axis_of(ids);
+        let along = |id: &u32| {
+            let p = positions[*id as usize];
+            p[0] * axis[0] + p[1] * axis[1] + p[2] * axis[2]
+        };
+        ids.select_nth_unstable_by(split, |a, b| along(a).total_cmp(&along(b)).then(a.cmp(b)));
+    }
+    let (lower, upper) = ids.split_at_mut(split);
+    if lower.len() + upper.len() > 4096 {
+        rayon::join(
+            || bisect(positions, lower, half, axis_of),
+            || bisect(positions, upper, half, axis_of),
+        );
+    } else {
+        bisect(positions, lower, half, axis_of);
+        bisect(positions, upper, half, axis_of);
+    }
 }
 
 #[cfg(test)]
@@ -138,12 +164,23 @@ mod tests {
     }
 
     #[test]
-    fn placement_is_a_permutation() {
-        let positions: Vec<[f32; 3]> = (0..1000)
-            .map(|i| [(i * 7919 % 1000) as f32, (i % 13) as f32, 0.5])
+    fn bisection_puts_lower_halves_below_upper_halves() {
+        let positions: Vec<[f32; 3]> = (0..300)
+            .map(|i| [((i * 7919) % 300) as f32, (i % 7) as f32 * 0.1, 0.0])
             .collect();
-        let mut order = morton_placement(&positions);
-        order.sort_unstable();
-        assert_eq!(order, (0..1000).collect::<Vec<u32>>());
+        let order = bisection_placement(&positions);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..300).collect::<Vec<u32>>());
+        // The first split of a 512-slot image: 256 slots below, x spreads most.
+        let max_low = order[..256]
+            .iter()
+            .map(|&id| positions[id as usize][0])
+            .fold(f32::MIN, f32::max);
+        let min_high = order[256..]
+            .iter()
+            .map(|&id| positions[id as usize][0])
+            .fold(f32::MAX, f32::min);
+        assert!(max_low <= min_high);
     }
 }

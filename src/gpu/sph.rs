@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use crate::error::{Error, SimulationError};
 use crate::gpu::context::{GpuContext, dispatch_size, storage_entry, uniform_entry};
-use crate::gpu::image::{ImageLayout, morton_placement};
+use crate::gpu::image::{ImageLayout, bisection_placement};
 use crate::gpu::quadtree::{Quadtree, TraverseMode, TraverseParameters, VisitStatistics};
 use crate::neighbours::NeighbourLists;
 use crate::sph::{ParticleState, SphParameters};
@@ -68,7 +68,7 @@ pub struct GpuSimulation {
 }
 
 impl GpuSimulation {
-    /// Uploads `state` (placed along a Morton curve) onto the shared GPU context.
+    /// Uploads `state` (placed by recursive bisection) onto the shared GPU context.
     pub fn new(state: &ParticleState, parameters: &SphParameters) -> Result<Self, Error> {
         let context = GpuContext::shared().map_err(Error::Unavailable)?;
         Self::on(context, state, parameters)
@@ -85,7 +85,7 @@ impl GpuSimulation {
         let spacing = state.lattice.spacing;
         let traverse = TraverseParameters::sph(n as u32, layout.leaf_base(), parameters, spacing);
         let tree = Quadtree::new(context.clone(), layout, spacing, traverse)?;
-        let id_of_slot = morton_placement(&state.positions);
+        let id_of_slot = bisection_placement(&state.positions);
         let by_slot = |values: &[[f32; 3]]| -> Vec<[f32; 3]> {
             id_of_slot.iter().map(|&id| values[id as usize]).collect()
         };
