@@ -54,7 +54,7 @@ fn gpu_quadtree(c: &mut Criterion) {
     for &n in &sizes {
         let scene = dam_break(n);
         group.throughput(Throughput::Elements(n as u64));
-        let mut finder = QuadtreeFinder::new().expect("finder");
+        let mut finder = QuadtreeFinder::plain().expect("finder");
         let input = SearchInput::new(
             &scene.state.positions,
             scene.state.lattice,
@@ -67,7 +67,7 @@ fn gpu_quadtree(c: &mut Criterion) {
             .expect("simulation");
         group.bench_function(BenchmarkId::new("step", n), |b| {
             b.iter(|| {
-                simulation.step().expect("step");
+                simulation.step(false).expect("step");
                 simulation.wait().expect("wait");
             })
         });

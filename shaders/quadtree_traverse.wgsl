@@ -127,6 +127,7 @@ fn traverse(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
     if MODE == MODE_LISTS {
         neighbour_counts[i] = found;
     } else if MODE == MODE_DENSITY {
+        neighbour_counts[i] = found;
         density[i] = parameters.particle_mass * parameters.poly6 * kernel_sum;
     } else {
         acceleration[i] = vec4<f32>(force / own_density + parameters.gravity.xyz, 0.0);

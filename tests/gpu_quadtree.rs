@@ -48,7 +48,7 @@ fn identical_on_awkward_sizes() {
     let Some(_) = gpu_or_skip("identical_on_awkward_sizes") else {
         return;
     };
-    let mut finder = QuadtreeFinder::new().unwrap();
+    let mut finder = QuadtreeFinder::plain().unwrap();
     let radius = 0.05;
     let mut sizes = vec![1usize, 2, 15071];
     for k in 1..=6u32 {
@@ -67,7 +67,7 @@ fn identical_on_ties_coincident_points_clusters_and_far_clouds() {
     let Some(_) = gpu_or_skip("identical_on_ties_coincident_points_clusters_and_far_clouds") else {
         return;
     };
-    let mut finder = QuadtreeFinder::new().unwrap();
+    let mut finder = QuadtreeFinder::plain().unwrap();
     let s = 0.375;
     let lattice: Vec<[f64; 3]> = (0..6 * 6 * 6)
         .map(|i| {
@@ -113,7 +113,7 @@ fn identical_on_dam_break_states_after_some_steps() {
     let Some(_) = gpu_or_skip("identical_on_dam_break_states_after_some_steps") else {
         return;
     };
-    let mut finder = QuadtreeFinder::new().unwrap();
+    let mut finder = QuadtreeFinder::plain().unwrap();
     let config = dam_break(3000);
     let Scene {
         mut state,
@@ -163,7 +163,7 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
 
     let mut cpu_state = state.clone();
     let cpu = sph::step(&mut cpu_state, &reference, &parameters, 41).unwrap();
-    gpu.step().unwrap();
+    gpu.step(true).unwrap();
     let (density, acceleration) = gpu.read_fields().unwrap();
     for (i, (&g, &c)) in density.iter().zip(&cpu.density).enumerate() {
         assert!(
@@ -213,8 +213,8 @@ fn gpu_blow_up_names_the_step() {
     } = Scene::from_config(&config, "test").unwrap();
     state.velocities[123] = [f32::INFINITY, 0.0, 0.0];
     let mut gpu = GpuSimulation::on(context, &state, &parameters).unwrap();
-    gpu.step().unwrap();
-    gpu.step().unwrap();
+    gpu.step(false).unwrap();
+    gpu.step(false).unwrap();
     let error = gpu.read_state().unwrap_err().to_string();
     assert!(
         error.contains("step 1") && error.contains("particle"),

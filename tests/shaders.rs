@@ -30,7 +30,14 @@ fn every_shader_parses_and_validates() {
     );
     assert_eq!(
         checked,
-        ["quadtree_build.wgsl", "quadtree_traverse.wgsl", "sph.wgsl"],
+        [
+            "quadtree_build.wgsl",
+            "quadtree_traverse.wgsl",
+            "reorder_bitonic.wgsl",
+            "reorder_permute.wgsl",
+            "reorder_random_swap.wgsl",
+            "sph.wgsl"
+        ],
         "the shaders the pipelines load"
     );
 }

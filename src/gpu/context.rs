@@ -80,7 +80,7 @@ impl GpuContext {
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("neighbench"),
-                required_features: wgpu::Features::empty(),
+                required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
                 required_limits: limits.clone(),
                 experimental_features: wgpu::ExperimentalFeatures::disabled(),
                 memory_hints: wgpu::MemoryHints::Performance,
@@ -296,6 +296,73 @@ impl GpuContext {
         };
         staging.unmap();
         Ok(values)
+    }
+}
+
+/// GPU timestamps around a fixed number of passes, where the adapter has timestamp queries.
+pub struct PassTimer {
+    queries: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
+    passes: u32,
+    period_ns: f32,
+}
+
+impl PassTimer {
+    /// A timer for `passes` passes, or `None` when the device has no timestamp queries.
+    pub fn new(context: &GpuContext, passes: u32) -> Option<Self> {
+        if !context
+            .device
+            .features()
+            .contains(wgpu::Features::TIMESTAMP_QUERY)
+        {
+            return None;
+        }
+        let queries = context.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("pass timestamps"),
+            ty: wgpu::QueryType::Timestamp,
+            count: 2 * passes,
+        });
+        let resolve = context.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("pass timestamps"),
+            size: 16 * passes as u64,
+            usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        Some(Self {
+            queries,
+            resolve,
+            passes,
+            period_ns: context.queue.get_timestamp_period(),
+        })
+    }
+
+    /// Timestamp writes for the start (`begin`) and/or end (`end`) of pass `index`'s span.
+    pub fn writes(
+        &self,
+        index: u32,
+        begin: bool,
+        end: bool,
+    ) -> wgpu::ComputePassTimestampWrites<'_> {
+        wgpu::ComputePassTimestampWrites {
+            query_set: &self.queries,
+            beginning_of_pass_write_index: begin.then_some(2 * index),
+            end_of_pass_write_index: end.then_some(2 * index + 1),
+        }
+    }
+
+    /// Records the resolve of every timestamp; call after the timed passes.
+    pub fn resolve(&self, encoder: &mut wgpu::CommandEncoder) {
+        encoder.resolve_query_set(&self.queries, 0..2 * self.passes, &self.resolve, 0);
+    }
+
+    /// Milliseconds of each pass span (waits for the GPU).
+    pub fn read(&self, context: &GpuContext, label: &str) -> Result<Vec<f64>, Error> {
+        let ticks: Vec<u64> =
+            context.read_buffer(label, &self.resolve, 2 * self.passes as usize)?;
+        Ok(ticks
+            .chunks(2)
+            .map(|pair| pair[1].saturating_sub(pair[0]) as f64 * self.period_ns as f64 / 1e6)
+            .collect())
     }
 }
 

@@ -1,31 +1,43 @@
-//! `gpu-quadtree`: the paper's quadtree as a neighbour finder, for checks. Each call places
-//! the particles in the image by recursive bisection (the spatially coherent start of
-//! Section 3.3; no re-ordering after that), builds the tree on the GPU, traverses it in list
-//! mode, reads the neighbour slots back and maps them to ids.
+//! `gpu-quadtree` and its re-ordering variants as neighbour finders, for checks. Each call
+//! puts the particles in the image in input order, applies the finder's re-ordering strategy
+//! on the GPU (none for `gpu-quadtree`), builds the tree, traverses it in list mode, reads the
+//! neighbour slots and the ids that the re-ordering moved, and maps slots to ids. Re-ordering
+//! changes only the order, so every variant must return exactly the same sets.
 
 use std::sync::Arc;
 
 use crate::error::Error;
 use crate::gpu::context::GpuContext;
-use crate::gpu::image::{ImageLayout, bisection_placement};
+use crate::gpu::image::ImageLayout;
 use crate::gpu::quadtree::{Quadtree, TraverseParameters, VisitStatistics};
+use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::neighbours::{NeighbourFinder, NeighbourLists, SearchInput};
 
-/// The GPU quadtree finder; keeps its buffers while the size and lattice stay the same.
+/// A GPU quadtree finder with one re-ordering strategy; keeps its buffers while the size and
+/// lattice stay the same.
 pub struct QuadtreeFinder {
+    name: &'static str,
+    strategy: ReorderStrategy,
     context: Arc<GpuContext>,
-    tree: Option<Quadtree>,
+    tree: Option<(Quadtree, Box<dyn Reorder>)>,
     last_visits: Option<VisitStatistics>,
 }
 
 impl QuadtreeFinder {
-    /// A finder on the shared GPU context, or why there is none.
-    pub fn new() -> Result<Self, String> {
+    /// The finder called `name` with `strategy`, on the shared GPU context, or why there is none.
+    pub fn new(name: &'static str, strategy: ReorderStrategy) -> Result<Self, String> {
         Ok(Self {
+            name,
+            strategy,
             context: GpuContext::shared()?,
             tree: None,
             last_visits: None,
         })
+    }
+
+    /// `gpu-quadtree`: input order, no re-ordering.
+    pub fn plain() -> Result<Self, String> {
+        Self::new("gpu-quadtree", ReorderStrategy::None)
     }
 
     /// Node visits per query of the last search (the paper's tree-quality measure).
@@ -35,13 +47,13 @@ impl QuadtreeFinder {
 
     /// The tree of the last search, for structural checks.
     pub fn tree(&self) -> Option<&Quadtree> {
-        self.tree.as_ref()
+        self.tree.as_ref().map(|(tree, _)| tree)
     }
 }
 
 impl NeighbourFinder for QuadtreeFinder {
     fn name(&self) -> &'static str {
-        "gpu-quadtree"
+        self.name
     }
 
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
@@ -56,29 +68,36 @@ impl NeighbourFinder for QuadtreeFinder {
         let reusable = self
             .tree
             .as_ref()
-            .is_some_and(|tree| tree.layout == layout && tree.lattice_spacing == spacing);
+            .is_some_and(|(tree, _)| tree.layout == layout && tree.lattice_spacing == spacing);
         if !reusable {
             self.tree = None;
-            self.tree = Some(Quadtree::new(
-                self.context.clone(),
-                layout,
-                spacing,
-                parameters,
-            )?);
+            let tree = Quadtree::new(self.context.clone(), layout, spacing, parameters)?;
+            let reorder = self.strategy.create(&tree);
+            self.tree = Some((tree, reorder));
         }
-        let tree = self.tree.as_mut().unwrap();
+        let (tree, reorder) = self.tree.as_mut().unwrap();
         tree.set_parameters(parameters);
-        let id_of_slot = bisection_placement(input.positions);
-        let by_slot: Vec<[f32; 3]> = id_of_slot
-            .iter()
-            .map(|&id| input.positions[id as usize])
-            .collect();
-        tree.upload_positions(&by_slot);
+        tree.upload_positions(input.positions);
+        tree.upload_velocities(&vec![[0.0; 3]; n]);
+        tree.upload_ids(&(0..n as u32).collect::<Vec<_>>());
+        reorder.reorder(tree, 0)?;
+        reorder.poll(tree, usize::MAX)?;
         let found = tree.neighbour_slots()?;
         self.last_visits = Some(tree.visit_statistics()?);
-        let mut slot_of_id = vec![0u32; n];
+        let id_of_slot = tree.read_ids()?;
+        let mut slot_of_id = vec![u32::MAX; n];
         for (slot, &id) in id_of_slot.iter().enumerate() {
-            slot_of_id[id as usize] = slot as u32;
+            match slot_of_id.get_mut(id as usize) {
+                Some(entry) if *entry == u32::MAX => *entry = slot as u32,
+                _ => {
+                    return Err(Error::Finder {
+                        finder: self.name.into(),
+                        reason: format!(
+                            "re-ordering broke the permutation at slot {slot} (id {id})"
+                        ),
+                    });
+                }
+            }
         }
         Ok(NeighbourLists::from_queries(n, |id, out| {
             let slot = slot_of_id[id] as usize;

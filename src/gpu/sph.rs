@@ -7,9 +7,10 @@
 use std::sync::Arc;
 
 use crate::error::{Error, SimulationError};
-use crate::gpu::context::{GpuContext, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::image::{ImageLayout, bisection_placement};
 use crate::gpu::quadtree::{Quadtree, TraverseMode, TraverseParameters, VisitStatistics};
+use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::neighbours::NeighbourLists;
 use crate::sph::{ParticleState, SphParameters};
 
@@ -53,44 +54,107 @@ pub mod binding {
 
 const FINDER: &str = "gpu-quadtree";
 
+/// Where particles start in the image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InitialOrder {
+    /// Recursive bisection: the spatially coherent start of Section 3.3.
+    Bisection,
+    /// Slot `i` holds particle `i` (tests start from a shuffled order this way).
+    InputOrder,
+}
+
+/// When and how the image is re-ordered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReorderSchedule {
+    /// The strategy.
+    pub strategy: ReorderStrategy,
+    /// Seconds of simulated time between re-orderings; 0 re-orders before every step.
+    pub every: f32,
+}
+
+impl ReorderSchedule {
+    /// No re-ordering at all.
+    pub const NONE: Self = Self {
+        strategy: ReorderStrategy::None,
+        every: 0.0,
+    };
+}
+
+/// What one GPU step measured.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GpuStepTimes {
+    /// Wall time of the re-ordering this step (host side included), seconds.
+    pub reorder: Option<f64>,
+    /// Steps between reading positions and applying a permutation applied this step.
+    pub reorder_lag: Option<usize>,
+    /// GPU milliseconds of build, density, forces and integrate, from timestamp queries.
+    pub passes_ms: Option<[f64; 4]>,
+}
+
 /// A simulation that lives on the GPU.
 pub struct GpuSimulation {
     tree: Quadtree,
     parameters: SphParameters,
     lattice: crate::lattice::Lattice,
-    id_of_slot: Vec<u32>,
+    reorder: Box<dyn Reorder>,
+    schedule: ReorderSchedule,
+    last_reorder_time: f64,
     integrate: wgpu::ComputePipeline,
     integrate_group: wgpu::BindGroup,
     integrate_parameters: IntegrateParameters,
     integrate_buffer: wgpu::Buffer,
     failure: wgpu::Buffer,
+    timer: Option<PassTimer>,
     steps_done: usize,
 }
 
 impl GpuSimulation {
-    /// Uploads `state` (placed by recursive bisection) onto the shared GPU context.
+    /// Uploads `state` (placed by recursive bisection, never re-ordered) onto the shared GPU
+    /// context.
     pub fn new(state: &ParticleState, parameters: &SphParameters) -> Result<Self, Error> {
         let context = GpuContext::shared().map_err(Error::Unavailable)?;
         Self::on(context, state, parameters)
     }
 
-    /// Uploads `state` onto `context`.
+    /// Uploads `state` onto `context`, placed by recursive bisection, never re-ordered.
     pub fn on(
         context: Arc<GpuContext>,
         state: &ParticleState,
         parameters: &SphParameters,
+    ) -> Result<Self, Error> {
+        Self::with_schedule(
+            context,
+            state,
+            parameters,
+            ReorderSchedule::NONE,
+            InitialOrder::Bisection,
+        )
+    }
+
+    /// Uploads `state` onto `context` in `initial` order, re-ordered by `schedule`.
+    pub fn with_schedule(
+        context: Arc<GpuContext>,
+        state: &ParticleState,
+        parameters: &SphParameters,
+        schedule: ReorderSchedule,
+        initial: InitialOrder,
     ) -> Result<Self, Error> {
         let n = state.len();
         let layout = ImageLayout::for_particles(n.max(1));
         let spacing = state.lattice.spacing;
         let traverse = TraverseParameters::sph(n as u32, layout.leaf_base(), parameters, spacing);
         let tree = Quadtree::new(context.clone(), layout, spacing, traverse)?;
-        let id_of_slot = bisection_placement(&state.positions);
+        let id_of_slot = match initial {
+            InitialOrder::Bisection => bisection_placement(&state.positions),
+            InitialOrder::InputOrder => (0..n as u32).collect(),
+        };
         let by_slot = |values: &[[f32; 3]]| -> Vec<[f32; 3]> {
             id_of_slot.iter().map(|&id| values[id as usize]).collect()
         };
         tree.upload_positions(&by_slot(&state.positions));
         tree.upload_velocities(&by_slot(&state.velocities));
+        tree.upload_ids(&id_of_slot);
+        let reorder = schedule.strategy.create(&tree);
 
         let bind_group_layout =
             context
@@ -157,10 +221,13 @@ impl GpuSimulation {
                 ],
             });
         Ok(Self {
+            timer: PassTimer::new(&context, 4),
             tree,
             parameters: *parameters,
             lattice: state.lattice,
-            id_of_slot,
+            reorder,
+            schedule,
+            last_reorder_time: 0.0,
             integrate,
             integrate_group,
             integrate_parameters,
@@ -170,35 +237,71 @@ impl GpuSimulation {
         })
     }
 
-    /// Records and submits one whole step (build, density, forces, integrate); does not wait.
-    pub fn step(&mut self) -> Result<(), Error> {
-        self.steps_done += 1;
-        self.integrate_parameters.step = self.steps_done as u32;
+    /// Simulated time so far (s).
+    pub fn time(&self) -> f64 {
+        self.steps_done as f64 * self.parameters.time_step as f64
+    }
+
+    /// Re-orders when the schedule says so (and applies asynchronous results that are due),
+    /// then records and submits one whole step: build, density, forces, integrate. Waits for
+    /// the GPU only when `timed`, reading the pass timestamps where the adapter has them.
+    pub fn step(&mut self, timed: bool) -> Result<GpuStepTimes, Error> {
+        let mut times = GpuStepTimes::default();
+        let step = self.steps_done + 1;
+        if self.schedule.strategy != ReorderStrategy::None {
+            let start = std::time::Instant::now();
+            times.reorder_lag = self.reorder.poll(&self.tree, step)?;
+            let due = self.time() - self.last_reorder_time >= self.schedule.every as f64 - 1e-9;
+            let mut reordered = times.reorder_lag.is_some();
+            if due && !self.reorder.pending() {
+                self.reorder.reorder(&self.tree, step)?;
+                self.last_reorder_time = self.time();
+                reordered = true;
+            }
+            if reordered {
+                times.reorder = Some(start.elapsed().as_secs_f64());
+            }
+        }
+        self.steps_done = step;
+        self.integrate_parameters.step = step as u32;
         let context = self.tree.context().clone();
         context.queue.write_buffer(
             &self.integrate_buffer,
             0,
             bytemuck::bytes_of(&self.integrate_parameters),
         );
+        let timer = if timed { self.timer.as_ref() } else { None };
         let mut encoder = context.device.create_command_encoder(&Default::default());
-        self.tree.encode_build(&mut encoder);
+        self.tree.encode_build(&mut encoder, timer.map(|t| (t, 0)));
         self.tree
-            .encode_traverse(&mut encoder, TraverseMode::Density);
+            .encode_traverse(&mut encoder, TraverseMode::Density, timer.map(|t| (t, 1)));
         self.tree
-            .encode_traverse(&mut encoder, TraverseMode::Forces);
+            .encode_traverse(&mut encoder, TraverseMode::Forces, timer.map(|t| (t, 2)));
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("sph integrate"),
-                timestamp_writes: None,
+                timestamp_writes: timer.map(|t| t.writes(3, true, true)),
             });
             pass.set_pipeline(&self.integrate);
             pass.set_bind_group(0, &self.integrate_group, &[]);
             let (x, y) = dispatch_size(self.tree.layout.particles);
             pass.dispatch_workgroups(x, y, 1);
         }
-        context.queue.submit([encoder.finish()]);
-        let _ = context.device.poll(wgpu::PollType::Poll);
-        context.check_alive(FINDER)
+        if let Some(timer) = timer {
+            timer.resolve(&mut encoder);
+        }
+        if timed {
+            context.submit_and_wait(FINDER, encoder)?;
+            if let Some(timer) = timer {
+                let spans = timer.read(&context, FINDER)?;
+                times.passes_ms = Some([spans[0], spans[1], spans[2], spans[3]]);
+            }
+        } else {
+            context.queue.submit([encoder.finish()]);
+            let _ = context.device.poll(wgpu::PollType::Poll);
+            context.check_alive(FINDER)?;
+        }
+        Ok(times)
     }
 
     /// Waits for every submitted step to finish.
@@ -214,13 +317,12 @@ impl GpuSimulation {
     }
 
     /// Fails with the first step at which the GPU found a non-finite value or a lost particle.
-    fn check_failure(&self) -> Result<(), Error> {
+    fn check_failure(&self, id_of_slot: &[u32]) -> Result<(), Error> {
         let failure: Vec<u32> = self.tree.context().read_buffer(FINDER, &self.failure, 3)?;
         if failure[0] == u32::MAX {
             return Ok(());
         }
-        let id = self
-            .id_of_slot
+        let id = id_of_slot
             .get(failure[2] as usize)
             .copied()
             .unwrap_or(u32::MAX);
@@ -236,25 +338,26 @@ impl GpuSimulation {
         .into())
     }
 
-    fn by_id<T: Copy + Default>(&self, by_slot: &[T]) -> Vec<T> {
+    fn by_id<T: Copy + Default>(id_of_slot: &[u32], by_slot: &[T]) -> Vec<T> {
         let mut values = vec![T::default(); by_slot.len()];
-        for (slot, &id) in self.id_of_slot.iter().enumerate() {
+        for (slot, &id) in id_of_slot.iter().enumerate() {
             values[id as usize] = by_slot[slot];
         }
         values
     }
 
-    /// The current state by id (waits for the GPU).
+    /// The id in each slot now.
+    pub fn id_of_slot(&self) -> Result<Vec<u32>, Error> {
+        self.tree.read_ids()
+    }
+
+    /// The current state by id (waits for the GPU); fails if the GPU found a blow-up.
     pub fn read_state(&self) -> Result<ParticleState, Error> {
-        self.check_failure()?;
-        let context = self.tree.context();
-        let n = self.tree.layout.particles as usize;
-        let velocities: Vec<[f32; 4]> = context.read_buffer(FINDER, &self.tree.velocities, n)?;
-        let velocities: Vec<[f32; 3]> =
-            velocities.into_iter().map(|v| [v[0], v[1], v[2]]).collect();
+        let id_of_slot = self.id_of_slot()?;
+        self.check_failure(&id_of_slot)?;
         Ok(ParticleState {
-            positions: self.by_id(&self.tree.read_positions()?),
-            velocities: self.by_id(&velocities),
+            positions: Self::by_id(&id_of_slot, &self.tree.read_positions()?),
+            velocities: Self::by_id(&id_of_slot, &self.tree.read_velocities()?),
             lattice: self.lattice,
         })
     }
@@ -263,6 +366,7 @@ impl GpuSimulation {
     pub fn read_fields(&self) -> Result<(Vec<f32>, Vec<[f32; 3]>), Error> {
         let context = self.tree.context();
         let n = self.tree.layout.particles as usize;
+        let id_of_slot = self.id_of_slot()?;
         let density: Vec<f32> = context.read_buffer(FINDER, &self.tree.density, n)?;
         let acceleration: Vec<[f32; 4]> =
             context.read_buffer(FINDER, &self.tree.acceleration, n)?;
@@ -270,18 +374,37 @@ impl GpuSimulation {
             .into_iter()
             .map(|a| [a[0], a[1], a[2]])
             .collect();
-        Ok((self.by_id(&density), self.by_id(&acceleration)))
+        Ok((
+            Self::by_id(&id_of_slot, &density),
+            Self::by_id(&id_of_slot, &acceleration),
+        ))
+    }
+
+    /// Densities of the last step by slot, and the pairs its density pass found.
+    pub fn read_density_and_pairs(&self) -> Result<(Vec<f32>, u64), Error> {
+        let n = self.tree.layout.particles as usize;
+        let density: Vec<f32> = self
+            .tree
+            .context()
+            .read_buffer(FINDER, &self.tree.density, n)?;
+        let pairs = self
+            .tree
+            .read_neighbour_counts()?
+            .iter()
+            .map(|&c| c as u64)
+            .sum();
+        Ok((density, pairs))
     }
 
     /// Neighbour lists by id of the current positions, from the GPU tree (check mode).
     pub fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
         let found = self.tree.neighbour_slots()?;
         let n = self.tree.layout.particles as usize;
+        let id_of_slot = self.id_of_slot()?;
         let mut slot_of_id = vec![0u32; n];
-        for (slot, &id) in self.id_of_slot.iter().enumerate() {
+        for (slot, &id) in id_of_slot.iter().enumerate() {
             slot_of_id[id as usize] = slot as u32;
         }
-        let id_of_slot = &self.id_of_slot;
         Ok(NeighbourLists::from_queries(n, |id, out| {
             out.extend(
                 found
@@ -295,6 +418,11 @@ impl GpuSimulation {
     /// Node visits per query of the last traversal.
     pub fn visit_statistics(&self) -> Result<VisitStatistics, Error> {
         self.tree.visit_statistics()
+    }
+
+    /// The tree, for structural checks.
+    pub fn tree(&self) -> &Quadtree {
+        &self.tree
     }
 
     /// The SPH parameters.

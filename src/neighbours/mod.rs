@@ -18,6 +18,7 @@ pub use lists::{
 };
 
 use crate::error::Error;
+use crate::gpu::reorder::ReorderStrategy;
 use crate::lattice::{self, Lattice};
 
 /// What every finder searches: positions on one lattice and one radius.
@@ -111,11 +112,44 @@ pub const FINDERS: &[FinderDescription] = &[
     },
     FinderDescription {
         name: "gpu-quadtree",
-        summary: "the paper's bounding-sphere quadtree on the GPU, stackless hit/miss traversal",
+        summary: "the paper's bounding-sphere quadtree on the GPU, stackless hit/miss traversal, no re-ordering",
         device: Device::Gpu,
-        create: || Ok(Box::new(crate::gpu::QuadtreeFinder::new()?)),
+        create: || gpu_finder("gpu-quadtree", ReorderStrategy::None),
+    },
+    FinderDescription {
+        name: "gpu-quadtree-swap",
+        summary: "gpu-quadtree after GPU random-swap re-ordering (lg(w·h) passes per region)",
+        device: Device::Gpu,
+        create: || {
+            gpu_finder(
+                "gpu-quadtree-swap",
+                ReorderStrategy::RandomSwap {
+                    passes: None,
+                    seed: 1,
+                },
+            )
+        },
+    },
+    FinderDescription {
+        name: "gpu-quadtree-bitonic",
+        summary: "gpu-quadtree after GPU bitonic-sort re-ordering",
+        device: Device::Gpu,
+        create: || gpu_finder("gpu-quadtree-bitonic", ReorderStrategy::Bitonic),
+    },
+    FinderDescription {
+        name: "gpu-quadtree-pca",
+        summary: "gpu-quadtree after CPU PCA-bisection re-ordering",
+        device: Device::Gpu,
+        create: || gpu_finder("gpu-quadtree-pca", ReorderStrategy::Pca { lag_steps: 0 }),
     },
 ];
+
+fn gpu_finder(
+    name: &'static str,
+    strategy: ReorderStrategy,
+) -> Result<Box<dyn NeighbourFinder>, String> {
+    Ok(Box::new(crate::gpu::QuadtreeFinder::new(name, strategy)?))
+}
 
 /// The registry entry called `name`.
 pub fn describe(name: &str) -> Option<&'static FinderDescription> {

@@ -5,7 +5,7 @@
 //! coordinate below `2^24 q`, so a sphere is never too small. [`eval_cpu`] is the same
 //! arithmetic on the CPU, the reference that validation tests run against.
 
-use crate::gpu::context::{GpuContext, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::image::ImageLayout;
 
 /// Relative padding of every internal radius.
@@ -146,12 +146,16 @@ impl TreeBuild {
         }
     }
 
-    /// Records the leaf pass and every reduction, bottom-up, into `encoder`.
-    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder) {
+    /// Records the leaf pass and every reduction, bottom-up, into `encoder`; with a timer, the
+    /// whole build is timed as span `span`.
+    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: Option<(&PassTimer, u32)>) {
+        let last = self.passes.len() - 1;
         for (level, (group, invocations)) in self.passes.iter().enumerate() {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("quadtree build"),
-                timestamp_writes: None,
+                timestamp_writes: timer
+                    .filter(|_| level == 0 || level == last)
+                    .map(|(timer, span)| timer.writes(span, level == 0, level == last)),
             });
             pass.set_pipeline(if level == 0 {
                 &self.leaves

@@ -16,7 +16,7 @@ pub use traverse::{TraverseMode, TraverseParameters, TraversePipelines};
 pub use validate::validate_tree;
 
 use crate::error::Error;
-use crate::gpu::context::GpuContext;
+use crate::gpu::context::{GpuContext, PassTimer};
 use crate::gpu::image::ImageLayout;
 
 /// The per-step tree-quality measure of the paper (Fig. 4, bottom right).
@@ -71,6 +71,9 @@ pub struct Quadtree {
     pub positions: wgpu::Buffer,
     /// Velocities by slot, `vec4` with `w` unused.
     pub velocities: wgpu::Buffer,
+    /// The stable id of the particle in each slot (`u32::MAX` for inactive slots); re-orderings
+    /// move it with the particle.
+    pub ids: wgpu::Buffer,
     /// Node spheres, root first.
     pub nodes: wgpu::Buffer,
     /// Hit links, like the node array.
@@ -117,6 +120,7 @@ impl Quadtree {
         };
         let mut tree = Self {
             velocities: context.zeroed_buffer::<[f32; 4]>("velocities", slots),
+            ids: context.storage_buffer("ids", &vec![u32::MAX; slots]),
             hit_links: context.storage_buffer("hit links", &links.hit),
             miss_links: context.storage_buffer("miss links", &links.miss),
             visits: context.zeroed_buffer::<u32>("visits", slots),
@@ -248,15 +252,59 @@ impl Quadtree {
             .write_buffer(&self.velocities, 0, bytemuck::cast_slice(&padded));
     }
 
-    /// Records the tree build.
-    pub fn encode_build(&self, encoder: &mut wgpu::CommandEncoder) {
-        self.build.encode(encoder);
+    /// Uploads the id of each active slot.
+    pub fn upload_ids(&self, id_of_slot: &[u32]) {
+        self.context
+            .queue
+            .write_buffer(&self.ids, 0, bytemuck::cast_slice(id_of_slot));
     }
 
-    /// Records one traversal of every active particle in `mode`.
-    pub fn encode_traverse(&self, encoder: &mut wgpu::CommandEncoder, mode: TraverseMode) {
-        self.pipelines
-            .encode(encoder, mode, &self.bind_group, self.layout.particles);
+    /// The id in each active slot, as on the GPU.
+    pub fn read_ids(&self) -> Result<Vec<u32>, Error> {
+        self.context
+            .read_buffer(FINDER, &self.ids, self.layout.particles as usize)
+    }
+
+    /// Velocities by slot, as on the GPU.
+    pub fn read_velocities(&self) -> Result<Vec<[f32; 3]>, Error> {
+        let raw: Vec<[f32; 4]> =
+            self.context
+                .read_buffer(FINDER, &self.velocities, self.layout.particles as usize)?;
+        Ok(raw.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
+    }
+
+    /// Neighbours found per query by the last list or density traversal.
+    pub fn read_neighbour_counts(&self) -> Result<Vec<u32>, Error> {
+        self.context.read_buffer(
+            FINDER,
+            &self.neighbour_counts,
+            self.layout.particles as usize,
+        )
+    }
+
+    /// Records the tree build (timed as span `span` with a timer).
+    pub fn encode_build(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Option<(&PassTimer, u32)>,
+    ) {
+        self.build.encode(encoder, timer);
+    }
+
+    /// Records one traversal of every active particle in `mode` (timed with a timer).
+    pub fn encode_traverse(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        mode: TraverseMode,
+        timer: Option<(&PassTimer, u32)>,
+    ) {
+        self.pipelines.encode(
+            encoder,
+            mode,
+            &self.bind_group,
+            self.layout.particles,
+            timer,
+        );
     }
 
     /// Builds the tree and writes every particle's neighbour slots, growing the room per
@@ -268,8 +316,8 @@ impl Quadtree {
                 .context
                 .device
                 .create_command_encoder(&Default::default());
-            self.encode_build(&mut encoder);
-            self.encode_traverse(&mut encoder, TraverseMode::Lists);
+            self.encode_build(&mut encoder, None);
+            self.encode_traverse(&mut encoder, TraverseMode::Lists, None);
             self.context.submit_and_wait(FINDER, encoder)?;
             let counts: Vec<u32> =
                 self.context

@@ -3,7 +3,7 @@
 //! visits. One shader serves three pipelines, chosen by the `MODE` override constant: neighbour
 //! lists (for checks), the density pass and the force pass of the SPH step.
 
-use crate::gpu::context::{GpuContext, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::sph::{Kernels, SphParameters};
 
 /// Mirrors `TraverseParameters` in `shaders/quadtree_traverse.wgsl`.
@@ -198,10 +198,11 @@ impl TraversePipelines {
         mode: TraverseMode,
         group: &wgpu::BindGroup,
         particles: u32,
+        timer: Option<(&PassTimer, u32)>,
     ) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("quadtree traverse"),
-            timestamp_writes: None,
+            timestamp_writes: timer.map(|(timer, span)| timer.writes(span, true, true)),
         });
         pass.set_pipeline(&self.pipelines[mode as usize]);
         pass.set_bind_group(0, group, &[]);

@@ -1,0 +1,261 @@
+//! Keeping the tree tight (Section 3.3): strategies that permute the particle image, and the
+//! ids with it, so that the particle order follows space as the fluid moves. The quadtree's
+//! topology never changes, so its quality, measured in node visits per query, depends only on
+//! this order; the neighbour sets never do.
+//!
+//! Every strategy is recursive bisection of the image: each region (a contiguous slot range in
+//! Morton order) is halved, its lower half getting the particles lower along the region's
+//! axis. `random-swap` and `bitonic` run on the GPU with axis-aligned splits cycling x, y, z;
+//! `pca` reads positions back and splits along each region's principal axis on the CPU,
+//! synchronously or a few steps late. `none` leaves the order alone.
+
+pub mod bitonic;
+pub mod pca;
+pub mod random_swap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::Error;
+use crate::gpu::context::{GpuContext, dispatch_size, storage_entry};
+use crate::gpu::quadtree::Quadtree;
+
+pub use bitonic::Bitonic;
+pub use pca::Pca;
+pub use random_swap::RandomSwap;
+
+/// Which re-ordering a GPU solver uses, with its parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "strategy", rename_all = "kebab-case")]
+pub enum ReorderStrategy {
+    /// Never re-order.
+    None,
+    /// GPU random swap with `passes` per region (default `lg(w·h)`).
+    RandomSwap {
+        /// Passes per bisection region; `None` for `lg` of the region's size.
+        passes: Option<u32>,
+        /// Seed of the random offsets.
+        seed: u64,
+    },
+    /// GPU bitonic sort of every region along its axis.
+    Bitonic,
+    /// CPU recursive bisection along principal axes, applied `lag_steps` steps after the
+    /// positions were read (0 = synchronous).
+    Pca {
+        /// Steps between reading positions and applying the permutation.
+        lag_steps: usize,
+    },
+}
+
+impl ReorderStrategy {
+    /// The strategy's name, as in finder names and records.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ReorderStrategy::None => "none",
+            ReorderStrategy::RandomSwap { .. } => "random-swap",
+            ReorderStrategy::Bitonic => "bitonic",
+            ReorderStrategy::Pca { .. } => "pca",
+        }
+    }
+
+    /// Makes the strategy for `tree`'s buffers.
+    pub fn create(&self, tree: &Quadtree) -> Box<dyn Reorder> {
+        match *self {
+            ReorderStrategy::None => Box::new(NoReorder),
+            ReorderStrategy::RandomSwap { passes, seed } => {
+                Box::new(RandomSwap::new(tree, passes, seed))
+            }
+            ReorderStrategy::Bitonic => Box::new(Bitonic::new(tree)),
+            ReorderStrategy::Pca { lag_steps } => Box::new(Pca::new(tree, lag_steps)),
+        }
+    }
+}
+
+/// A re-ordering of one tree's particle image.
+pub trait Reorder: Send {
+    /// Re-orders now, or (asynchronous strategies) starts to; `step` is the current step.
+    fn reorder(&mut self, tree: &Quadtree, step: usize) -> Result<(), Error>;
+
+    /// Applies pending asynchronous work that has come due; returns its lag in steps when it
+    /// applied something.
+    fn poll(&mut self, _tree: &Quadtree, _step: usize) -> Result<Option<usize>, Error> {
+        Ok(None)
+    }
+
+    /// True while asynchronous work is pending.
+    fn pending(&self) -> bool {
+        false
+    }
+}
+
+/// The `none` strategy.
+pub struct NoReorder;
+
+impl Reorder for NoReorder {
+    fn reorder(&mut self, _tree: &Quadtree, _step: usize) -> Result<(), Error> {
+        Ok(())
+    }
+}
+
+/// The axis of bisection depth `depth` (0 = the whole image) for the GPU strategies: x, y, z
+/// in turn.
+pub fn level_axis(depth: u32) -> u32 {
+    depth % 3
+}
+
+/// Binding indices shared by the random-swap and bitonic shaders.
+pub mod binding {
+    /// Per-pass parameters, uniform with a dynamic offset.
+    pub const PARAMETERS: u32 = 0;
+    /// `positions` by slot, permuted.
+    pub const POSITIONS: u32 = 1;
+    /// `velocities` by slot, permuted.
+    pub const VELOCITIES: u32 = 2;
+    /// `ids` by slot, permuted.
+    pub const IDS: u32 = 3;
+}
+
+/// A compare-exchange pipeline run as many passes over one tree's image, each pass with its
+/// own parameters at a dynamic offset of one uniform buffer; every pass is its own compute
+/// pass so that each sees the previous one's swaps.
+pub(crate) struct PassPipeline {
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    parameters: wgpu::Buffer,
+    stride: u64,
+    capacity: usize,
+    group: wgpu::BindGroup,
+    invocations: u32,
+}
+
+impl PassPipeline {
+    pub(crate) fn new<T: bytemuck::Pod>(
+        tree: &Quadtree,
+        label: &str,
+        source: &str,
+        entry_point: &str,
+        passes: usize,
+    ) -> Self {
+        let context: &GpuContext = tree.context();
+        let layout = context
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some(label),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: binding::PARAMETERS,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: true,
+                            min_binding_size: wgpu::BufferSize::new(size_of::<T>() as u64),
+                        },
+                        count: None,
+                    },
+                    storage_entry(binding::POSITIONS, false),
+                    storage_entry(binding::VELOCITIES, false),
+                    storage_entry(binding::IDS, false),
+                ],
+            });
+        let module = context.shader(label, source);
+        let pipeline = context.compute_pipeline(label, &module, entry_point, &layout, &[]);
+        let alignment = context.limits.min_uniform_buffer_offset_alignment as u64;
+        let stride = (size_of::<T>() as u64).div_ceil(alignment) * alignment;
+        let capacity = passes.max(1);
+        let parameters = context.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: stride * capacity as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let group = Self::bind(context, &layout, &parameters, size_of::<T>() as u64, tree);
+        Self {
+            pipeline,
+            layout,
+            parameters,
+            stride,
+            capacity,
+            group,
+            invocations: tree.layout.slots() / 2,
+        }
+    }
+
+    fn bind(
+        context: &GpuContext,
+        layout: &wgpu::BindGroupLayout,
+        parameters: &wgpu::Buffer,
+        size: u64,
+        tree: &Quadtree,
+    ) -> wgpu::BindGroup {
+        context
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("compare-exchange"),
+                layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: binding::PARAMETERS,
+                        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                            buffer: parameters,
+                            offset: 0,
+                            size: wgpu::BufferSize::new(size),
+                        }),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: binding::POSITIONS,
+                        resource: tree.positions.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: binding::VELOCITIES,
+                        resource: tree.velocities.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: binding::IDS,
+                        resource: tree.ids.as_entire_binding(),
+                    },
+                ],
+            })
+    }
+
+    /// Runs one pass per entry of `passes`, in order, and waits for them.
+    pub(crate) fn run<T: bytemuck::Pod>(
+        &mut self,
+        tree: &Quadtree,
+        passes: &[T],
+    ) -> Result<(), Error> {
+        let context = tree.context();
+        if passes.len() > self.capacity {
+            self.capacity = passes.len();
+            self.parameters = context.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("compare-exchange parameters"),
+                size: self.stride * self.capacity as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.group = Self::bind(
+                context,
+                &self.layout,
+                &self.parameters,
+                size_of::<T>() as u64,
+                tree,
+            );
+        }
+        let mut bytes = vec![0u8; self.stride as usize * passes.len()];
+        for (k, pass) in passes.iter().enumerate() {
+            let start = k * self.stride as usize;
+            bytes[start..start + size_of::<T>()].copy_from_slice(bytemuck::bytes_of(pass));
+        }
+        context.queue.write_buffer(&self.parameters, 0, &bytes);
+        let mut encoder = context.device.create_command_encoder(&Default::default());
+        for k in 0..passes.len() {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("compare-exchange"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &self.group, &[(k as u64 * self.stride) as u32]);
+            let (x, y) = dispatch_size(self.invocations);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        context.submit_and_wait("gpu-quadtree re-order", encoder)
+    }
+}

@@ -1,0 +1,241 @@
+//! `pca` (CPU), paired with `shaders/reorder_permute.wgsl`: positions are read back, the image
+//! is bisected recursively on the CPU, each region's particles split at the median (O(n)
+//! selection) along the region's principal axis, halves in parallel; the permutation is
+//! uploaded and applied by a gather pass. Synchronous, or asynchronous as the paper describes:
+//! computed on a background thread from the positions of step t while the GPU simulates on,
+//! and applied `lag_steps` steps later (the particles have moved meanwhile; the order is
+//! slightly behind, never wrong).
+
+use std::thread::JoinHandle;
+
+use super::Reorder;
+use crate::error::Error;
+use crate::gpu::context::{dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::image::{ImageLayout, bisect};
+use crate::gpu::quadtree::Quadtree;
+
+/// Mirrors `PermuteParameters` in the shader.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct PermuteParameters {
+    /// Active particles.
+    pub particle_count: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding: [u32; 3],
+}
+
+/// Binding indices of the permute shader.
+pub mod binding {
+    /// `parameters`, uniform.
+    pub const PARAMETERS: u32 = 0;
+    /// Copy of the positions before the permutation.
+    pub const SOURCE_POSITIONS: u32 = 1;
+    /// Copy of the velocities before the permutation.
+    pub const SOURCE_VELOCITIES: u32 = 2;
+    /// Copy of the ids before the permutation.
+    pub const SOURCE_IDS: u32 = 3;
+    /// `order[s]`: the old slot whose particle moves to slot `s`.
+    pub const ORDER: u32 = 4;
+    /// Positions, written.
+    pub const POSITIONS: u32 = 5;
+    /// Velocities, written.
+    pub const VELOCITIES: u32 = 6;
+    /// Ids, written.
+    pub const IDS: u32 = 7;
+}
+
+/// The principal axis (largest eigenvector of the covariance) of the given particles.
+pub fn principal_axis(positions: &[[f32; 3]], region: &[u32]) -> [f32; 3] {
+    let count = region.len().max(1) as f64;
+    let mut mean = [0.0f64; 3];
+    for &s in region {
+        for axis in 0..3 {
+            mean[axis] += positions[s as usize][axis] as f64 / count;
+        }
+    }
+    let mut covariance = [[0.0f64; 3]; 3];
+    for &s in region {
+        let d: [f64; 3] =
+            std::array::from_fn(|axis| positions[s as usize][axis] as f64 - mean[axis]);
+        for a in 0..3 {
+            for b in 0..3 {
+                covariance[a][b] += d[a] * d[b];
+            }
+        }
+    }
+    // Power iteration from the axis of largest variance.
+    let start = (0..3)
+        .max_by(|&a, &b| covariance[a][a].total_cmp(&covariance[b][b]))
+        .unwrap_or(0);
+    let mut v = [0.0f64; 3];
+    v[start] = 1.0;
+    for _ in 0..32 {
+        let next: [f64; 3] = std::array::from_fn(|a| (0..3).map(|b| covariance[a][b] * v[b]).sum());
+        let norm = next.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            break;
+        }
+        v = next.map(|x| x / norm);
+    }
+    v.map(|x| x as f32)
+}
+
+/// The PCA order of an image: `order[s]` is the old slot of the particle that moves to `s`.
+pub fn order_for(layout: &ImageLayout, positions_by_slot: &[[f32; 3]]) -> Vec<u32> {
+    let mut order: Vec<u32> = (0..positions_by_slot.len() as u32).collect();
+    bisect(
+        positions_by_slot,
+        &mut order,
+        layout.slots() as usize,
+        &|region: &[u32]| principal_axis(positions_by_slot, region),
+    );
+    order
+}
+
+/// The PCA strategy for one tree.
+pub struct Pca {
+    lag_steps: usize,
+    pipeline: wgpu::ComputePipeline,
+    group: wgpu::BindGroup,
+    sources: [wgpu::Buffer; 3],
+    order: wgpu::Buffer,
+    pending: Option<(JoinHandle<Vec<u32>>, usize)>,
+}
+
+impl Pca {
+    /// The strategy for `tree`, applying each permutation `lag_steps` steps after reading.
+    pub fn new(tree: &Quadtree, lag_steps: usize) -> Self {
+        let context = tree.context();
+        let slots = tree.layout.slots() as usize;
+        let layout = context
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("reorder permute"),
+                entries: &[
+                    uniform_entry(binding::PARAMETERS),
+                    storage_entry(binding::SOURCE_POSITIONS, true),
+                    storage_entry(binding::SOURCE_VELOCITIES, true),
+                    storage_entry(binding::SOURCE_IDS, true),
+                    storage_entry(binding::ORDER, true),
+                    storage_entry(binding::POSITIONS, false),
+                    storage_entry(binding::VELOCITIES, false),
+                    storage_entry(binding::IDS, false),
+                ],
+            });
+        let module = context.shader(
+            "reorder_permute.wgsl",
+            include_str!("../../../shaders/reorder_permute.wgsl"),
+        );
+        let pipeline =
+            context.compute_pipeline("reorder permute", &module, "permute", &layout, &[]);
+        let sources = [
+            context.zeroed_buffer::<[f32; 4]>("permute source positions", slots),
+            context.zeroed_buffer::<[f32; 4]>("permute source velocities", slots),
+            context.zeroed_buffer::<u32>("permute source ids", slots),
+        ];
+        let order = context.zeroed_buffer::<u32>("permute order", slots);
+        let parameters = context.uniform_buffer(
+            "permute parameters",
+            &PermuteParameters {
+                particle_count: tree.layout.particles,
+                _padding: [0; 3],
+            },
+        );
+        let entries = [
+            (binding::PARAMETERS, &parameters),
+            (binding::SOURCE_POSITIONS, &sources[0]),
+            (binding::SOURCE_VELOCITIES, &sources[1]),
+            (binding::SOURCE_IDS, &sources[2]),
+            (binding::ORDER, &order),
+            (binding::POSITIONS, &tree.positions),
+            (binding::VELOCITIES, &tree.velocities),
+            (binding::IDS, &tree.ids),
+        ];
+        let entries: Vec<wgpu::BindGroupEntry> = entries
+            .iter()
+            .map(|(binding, buffer)| wgpu::BindGroupEntry {
+                binding: *binding,
+                resource: buffer.as_entire_binding(),
+            })
+            .collect();
+        let group = context
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("reorder permute"),
+                layout: &layout,
+                entries: &entries,
+            });
+        Self {
+            lag_steps,
+            pipeline,
+            group,
+            sources,
+            order,
+            pending: None,
+        }
+    }
+
+    /// Uploads `order` and permutes the image by it.
+    pub fn apply(&self, tree: &Quadtree, order: &[u32]) -> Result<(), Error> {
+        let context = tree.context();
+        context
+            .queue
+            .write_buffer(&self.order, 0, bytemuck::cast_slice(order));
+        let mut encoder = context.device.create_command_encoder(&Default::default());
+        for (source, target) in
+            self.sources
+                .iter()
+                .zip([&tree.positions, &tree.velocities, &tree.ids])
+        {
+            encoder.copy_buffer_to_buffer(target, 0, source, 0, target.size().min(source.size()));
+        }
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("reorder permute"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &self.group, &[]);
+            let (x, y) = dispatch_size(tree.layout.particles);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        context.submit_and_wait("gpu-quadtree-pca", encoder)
+    }
+}
+
+impl Reorder for Pca {
+    fn reorder(&mut self, tree: &Quadtree, step: usize) -> Result<(), Error> {
+        if self.pending.is_some() {
+            return Ok(()); // the previous permutation has not been applied yet
+        }
+        let positions = tree.read_positions()?;
+        let layout = tree.layout;
+        if self.lag_steps == 0 {
+            return self.apply(tree, &order_for(&layout, &positions));
+        }
+        let worker = std::thread::spawn(move || order_for(&layout, &positions));
+        self.pending = Some((worker, step));
+        Ok(())
+    }
+
+    fn poll(&mut self, tree: &Quadtree, step: usize) -> Result<Option<usize>, Error> {
+        let due = self
+            .pending
+            .as_ref()
+            .is_some_and(|(_, started)| step >= started + self.lag_steps);
+        if !due {
+            return Ok(None);
+        }
+        let (worker, started) = self.pending.take().unwrap();
+        let order = worker.join().map_err(|_| Error::Finder {
+            finder: "gpu-quadtree-pca".into(),
+            reason: "the PCA worker thread panicked".into(),
+        })?;
+        self.apply(tree, &order)?;
+        Ok(Some(step - started))
+    }
+
+    fn pending(&self) -> bool {
+        self.pending.is_some()
+    }
+}

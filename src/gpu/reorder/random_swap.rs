@@ -1,0 +1,80 @@
+//! `random-swap` (GPU), the Rust side of `shaders/reorder_random_swap.wgsl`: recursive
+//! bisection of the image, the axis cycling x, y, z; at each level, passes in which every
+//! particle of a region's lower half meets its partner at a random offset (modular) in the
+//! upper half, and the two swap when the lower one has the greater coordinate. The default
+//! is `lg(w·h)` passes for a region of `w·h` slots; more passes approach a full sort.
+
+use super::{PassPipeline, Reorder, level_axis};
+use crate::error::Error;
+use crate::gpu::quadtree::Quadtree;
+use crate::scene::SplitMix64;
+
+/// Mirrors `SwapParameters` in the shader.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct SwapParameters {
+    /// Active particles.
+    pub particle_count: u32,
+    /// Half of the region's slots.
+    pub half_size: u32,
+    /// 0, 1 or 2: the coordinate compared.
+    pub axis: u32,
+    /// The random offset of this pass, below `half_size`.
+    pub offset: u32,
+}
+
+/// The random-swap strategy for one tree.
+pub struct RandomSwap {
+    pipeline: PassPipeline,
+    passes_per_region: Option<u32>,
+    random: SplitMix64,
+}
+
+impl RandomSwap {
+    /// The strategy for `tree`, with `passes` per region (`None`: `lg` of the region size).
+    pub fn new(tree: &Quadtree, passes: Option<u32>, seed: u64) -> Self {
+        let levels = 2 * tree.layout.levels;
+        let estimate = (1..=levels).map(|k| passes.unwrap_or(k) as usize).sum();
+        Self {
+            pipeline: PassPipeline::new::<SwapParameters>(
+                tree,
+                "reorder_random_swap.wgsl",
+                include_str!("../../../shaders/reorder_random_swap.wgsl"),
+                "random_swap",
+                estimate,
+            ),
+            passes_per_region: passes,
+            random: SplitMix64::new(seed),
+        }
+    }
+
+    /// The passes of one whole re-ordering, in order.
+    pub fn schedule(&mut self, tree: &Quadtree) -> Vec<SwapParameters> {
+        let depth_count = 2 * tree.layout.levels;
+        let mut passes = Vec::new();
+        for depth in 0..depth_count {
+            let region_bits = depth_count - depth;
+            let half_size = 1u32 << (region_bits - 1);
+            let count = self.passes_per_region.unwrap_or(region_bits);
+            for _ in 0..count {
+                passes.push(SwapParameters {
+                    particle_count: tree.layout.particles,
+                    half_size,
+                    axis: level_axis(depth),
+                    offset: (self.random.next_u64() % half_size as u64) as u32,
+                });
+            }
+        }
+        passes
+    }
+}
+
+impl Reorder for RandomSwap {
+    fn reorder(&mut self, tree: &Quadtree, _step: usize) -> Result<(), Error> {
+        let passes = self.schedule(tree);
+        if passes.is_empty() {
+            return Ok(());
+        }
+        self.pipeline.run(tree, &passes)
+    }
+}
