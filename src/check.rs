@@ -334,7 +334,7 @@ pub fn check_config(
     let mut checker = Checker::new(reference, config.finders.as_deref(), source)?;
     let check_steps = config.check_steps();
     let mut steps = Vec::new();
-    for step in 0..=config.steps {
+    for step in 0..=config.total_steps() {
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let start = Instant::now();
         let lists = checker.reference_lists(&input)?;
@@ -356,7 +356,7 @@ pub fn check_config(
                 finders,
             });
         }
-        if step < config.steps {
+        if step < config.total_steps() {
             sph::step(&mut state, &lists, &parameters, step + 1)?;
         }
     }

@@ -16,6 +16,71 @@ use crate::neighbours;
 /// The most particles a scene may hold (ids and offsets are 32-bit; the GPU image is 4096²).
 pub const MAX_PARTICLES: usize = 1 << 24;
 
+/// A value, or a list of values that a run sweeps (every combination of every sweep).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Sweep<T> {
+    /// One value.
+    One(T),
+    /// Several values, each run in turn.
+    Many(Vec<T>),
+}
+
+impl<T> Sweep<T> {
+    /// Every value, in order.
+    pub fn values(&self) -> &[T] {
+        match self {
+            Sweep::One(value) => std::slice::from_ref(value),
+            Sweep::Many(values) => values,
+        }
+    }
+
+    /// Every value, refusing an empty list.
+    pub fn values_checked(&self, source: &str, field: &str) -> Result<&[T], InputError> {
+        let values = self.values();
+        if values.is_empty() {
+            return Err(InputError::new(
+                source,
+                field,
+                "an empty list sweeps nothing; give at least one value",
+            ));
+        }
+        Ok(values)
+    }
+
+    /// The value when there is exactly one.
+    pub fn single(&self) -> Option<&T> {
+        match self.values() {
+            [value] => Some(value),
+            _ => None,
+        }
+    }
+}
+
+impl<'de, T: serde::de::DeserializeOwned> Deserialize<'de> for Sweep<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error as _;
+        let value = serde_json::Value::deserialize(deserializer)?;
+        if let serde_json::Value::Array(items) = value {
+            items
+                .into_iter()
+                .map(|item| serde_json::from_value(item).map_err(D::Error::custom))
+                .collect::<Result<Vec<T>, _>>()
+                .map(Sweep::Many)
+        } else {
+            serde_json::from_value(value)
+                .map(Sweep::One)
+                .map_err(D::Error::custom)
+        }
+    }
+}
+
+impl<T: Default> Default for Sweep<T> {
+    fn default() -> Self {
+        Sweep::One(T::default())
+    }
+}
+
 /// A whole run description.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -43,9 +108,45 @@ pub struct Config {
     /// Steps (0 = the initial state) at which every finder is checked; `[0, steps]` when absent.
     #[serde(default)]
     pub check_steps: Option<Vec<usize>>,
-    /// Seed for every random choice (random scenes).
+    /// Seed for every random choice (random scenes, random-swap offsets).
     #[serde(default)]
     pub seed: u64,
+    /// Steps simulated first and recorded, but left out of timing summaries.
+    #[serde(default)]
+    pub warmup_steps: usize,
+    /// Seconds of simulated time between re-orderings (0 = every step), for the re-ordering
+    /// GPU finders; a list sweeps.
+    #[serde(default)]
+    pub reorder_every: Sweep<f32>,
+    /// Random-swap passes per bisection region; absent for `lg(w·h)`; a list sweeps.
+    #[serde(default)]
+    pub swap_passes: Option<Sweep<u32>>,
+    /// Steps by which the PCA permutation is applied late (0 = synchronous); a list sweeps.
+    #[serde(default)]
+    pub pca_lag_steps: Sweep<usize>,
+    /// Read back and record node visits, pairs, density error and the dam front every this
+    /// many steps (0 = never).
+    #[serde(default = "default_record_every")]
+    pub record_every: usize,
+    /// Whether `neighbench run` checks each solver's neighbour sets against the reference at
+    /// the check steps.
+    #[serde(default = "default_true")]
+    pub check: bool,
+    /// Snapshots of the dam (positions and speeds) kept for the dam figure.
+    #[serde(default = "default_snapshots")]
+    pub snapshots: usize,
+}
+
+fn default_record_every() -> usize {
+    1
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_snapshots() -> usize {
+    4
 }
 
 /// The initial particle configuration, tagged by `kind`.
@@ -64,8 +165,8 @@ pub enum SceneConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DamBreak {
-    /// Number of particles; sets the resolution.
-    pub particles: usize,
+    /// Number of particles, or a list to sweep; sets the resolution.
+    pub particles: Sweep<usize>,
     /// Column width `a` along x (m); the column is `2a` high.
     pub column_width: f32,
     /// Column depth along z (m).
@@ -78,8 +179,8 @@ pub struct DamBreak {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UniformBox {
-    /// Number of particles.
-    pub particles: usize,
+    /// Number of particles, or a list to sweep.
+    pub particles: Sweep<usize>,
     /// Box size along x, y, z (m).
     pub size: [f32; 3],
 }
@@ -288,7 +389,9 @@ impl Config {
                 column_depth,
                 tank,
             }) => {
-                particle_count(source, "scene.particles", *particles)?;
+                for &count in particles.values_checked(source, "scene.particles")? {
+                    particle_count(source, "scene.particles", count)?;
+                }
                 positive(source, "scene.column_width", *column_width)?;
                 positive(source, "scene.column_depth", *column_depth)?;
                 for (axis, &size) in tank.iter().enumerate() {
@@ -307,7 +410,9 @@ impl Config {
                 }
             }
             SceneConfig::UniformBox(UniformBox { particles, size }) => {
-                particle_count(source, "scene.particles", *particles)?;
+                for &count in particles.values_checked(source, "scene.particles")? {
+                    particle_count(source, "scene.particles", count)?;
+                }
                 for (axis, &extent) in size.iter().enumerate() {
                     positive(source, &format!("scene.size[{axis}]"), extent)?;
                 }
@@ -367,6 +472,46 @@ impl Config {
                 self.time_step,
             ));
         }
+        for (k, &every) in self
+            .reorder_every
+            .values_checked(source, "reorder_every")?
+            .iter()
+            .enumerate()
+        {
+            if !(every.is_finite() && every >= 0.0) {
+                return Err(out_of_range(
+                    source,
+                    &format!("reorder_every[{k}]"),
+                    "a finite number of seconds >= 0",
+                    every,
+                ));
+            }
+        }
+        if let Some(passes) = &self.swap_passes {
+            for &count in passes.values_checked(source, "swap_passes")? {
+                if !(1..=4096).contains(&count) {
+                    return Err(out_of_range(
+                        source,
+                        "swap_passes",
+                        "between 1 and 4096",
+                        count,
+                    ));
+                }
+            }
+        }
+        for &lag in self.pca_lag_steps.values_checked(source, "pca_lag_steps")? {
+            if lag > 100_000 {
+                return Err(out_of_range(source, "pca_lag_steps", "at most 100000", lag));
+            }
+        }
+        if self.snapshots > 64 {
+            return Err(out_of_range(
+                source,
+                "snapshots",
+                "at most 64",
+                self.snapshots,
+            ));
+        }
         if let Some(finders) = &self.finders {
             validate_finder_names(source, "finders", finders)?;
         }
@@ -381,11 +526,14 @@ impl Config {
                     "must list at least one step",
                 ));
             }
-            if let Some(&late) = steps.iter().find(|&&s| s > self.steps) {
+            if let Some(&late) = steps.iter().find(|&&s| s > self.total_steps()) {
                 return Err(out_of_range(
                     source,
                     "check_steps",
-                    &format!("steps between 0 and `steps` ({})", self.steps),
+                    &format!(
+                        "steps between 0 and `warmup_steps` + `steps` ({})",
+                        self.total_steps()
+                    ),
                     late,
                 ));
             }
@@ -393,12 +541,38 @@ impl Config {
         Ok(())
     }
 
+    /// Warm-up and timed steps together.
+    pub fn total_steps(&self) -> usize {
+        self.warmup_steps + self.steps
+    }
+
+    /// The particle counts the scene sweeps (one for a points file).
+    pub fn particle_counts(&self) -> Vec<usize> {
+        match &self.scene {
+            SceneConfig::DamBreak(scene) => scene.particles.values().to_vec(),
+            SceneConfig::UniformBox(scene) => scene.particles.values().to_vec(),
+            SceneConfig::PointsFile(_) => vec![0],
+        }
+    }
+
+    /// This config with the scene's particle count fixed to `particles` (points files keep
+    /// their file).
+    pub fn with_particles(&self, particles: usize) -> Config {
+        let mut config = self.clone();
+        match &mut config.scene {
+            SceneConfig::DamBreak(scene) => scene.particles = Sweep::One(particles),
+            SceneConfig::UniformBox(scene) => scene.particles = Sweep::One(particles),
+            SceneConfig::PointsFile(_) => {}
+        }
+        config
+    }
+
     /// The steps at which finders are checked, ascending, without repeats.
     pub fn check_steps(&self) -> Vec<usize> {
         let mut steps = self
             .check_steps
             .clone()
-            .unwrap_or_else(|| vec![0, self.steps]);
+            .unwrap_or_else(|| vec![0, self.total_steps()]);
         steps.sort_unstable();
         steps.dedup();
         steps

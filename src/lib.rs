@@ -5,17 +5,21 @@
 //! finders; every finder must return exactly the same neighbour sets, which the exact lattice
 //! of [`lattice`] makes a bit-for-bit promise. Data flows from a validated [`config::Config`]
 //! to a [`scene::Scene`] on the lattice, through a [`neighbours::NeighbourFinder`] to CSR
-//! [`neighbours::NeighbourLists`] by id, into the [`sph`] step; [`check`] compares finders.
+//! [`neighbours::NeighbourLists`] by id, into the [`sph`] step; [`check`] compares finders;
+//! [`harness`] times every solver, [`results`] stores the records and [`plot`] draws them.
 #![warn(missing_docs)]
 
 pub mod check;
 pub mod config;
 pub mod error;
 pub mod gpu;
+pub mod harness;
 pub mod lattice;
 pub mod neighbours;
+pub mod plot;
 pub mod results;
 pub mod scene;
 pub mod sph;
+pub mod vtk;
 
 pub use error::{Error, InputError, SimulationError};

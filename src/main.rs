@@ -1,13 +1,15 @@
 //! The `neighbench` command line: argument parsing and exit codes only; the work is in the
 //! library.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use neighbench::check::{self, CheckReport};
 use neighbench::config::Config;
+use neighbench::harness;
 use neighbench::neighbours::{Device, FINDERS};
+use neighbench::results::RunResults;
 use neighbench::{Error, InputError};
 
 /// The config that `neighbench` with no arguments runs.
@@ -20,7 +22,7 @@ const DEFAULT_CONFIG: &str = "bench-configs/default.json";
     about = "Fixed-radius neighbour search in particle fluids: exact cross-checks and benchmarks",
     after_help = "Exit codes: 0 success, 1 a finder differs, 2 bad input or a required finder \
                   cannot run, 3 a run failed (simulation blew up, a write failed).\n\
-                  With no command, runs `check bench-configs/default.json`."
+                  With no command, runs `run bench-configs/default.json`."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -29,6 +31,22 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Runs a config through every solver: times, records, checks, results.json and figures.
+    Run {
+        /// The config file (bench-configs/*.json).
+        config: PathBuf,
+        /// The folder for results.json and figures (default: results/<config name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Writes particle states as VTK files (for ParaView) every this many steps.
+        #[arg(long, value_name = "EVERY", default_value_t = 0)]
+        vtk: usize,
+    },
+    /// Redraws the figures of a results file, beside it, without rerunning.
+    Plot {
+        /// A results.json written by `neighbench run`.
+        results: PathBuf,
+    },
     /// Compares every finder with the reference on a points file or on a config's states.
     Check {
         /// A config file (bench-configs/*.json); omit when using --points.
@@ -108,20 +126,85 @@ fn run_check(
     Ok(report)
 }
 
+fn run_config(config_path: &Path, out: Option<PathBuf>, vtk_every: usize) -> Result<bool, Error> {
+    let config = Config::load(config_path)?;
+    let source = config_path.display().to_string();
+    let out = out.unwrap_or_else(|| harness::default_out(&config));
+    let outcome = harness::run(
+        &config,
+        &source,
+        &harness::RunOptions {
+            out: out.clone(),
+            vtk_every,
+        },
+    );
+    let outcome = match outcome {
+        Ok(outcome) => outcome,
+        Err(error) => {
+            if matches!(error, Error::Simulation(_)) {
+                eprintln!("results so far: {}", out.join("results.json").display());
+                if let Ok(results) = RunResults::load(&out.join("results.json")) {
+                    let _ = neighbench::plot::draw_all(&results, &out);
+                }
+            }
+            return Err(error);
+        }
+    };
+    print!("{}", harness::summary_table(&outcome.results));
+    let figures = neighbench::plot::draw_all(&outcome.results, &out)?;
+    println!("results: {}", outcome.path.display());
+    println!(
+        "figures: {}",
+        figures
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    if vtk_every > 0 {
+        println!("VTK files: {}", out.join("vtk").display());
+    }
+    Ok(!outcome.any_different)
+}
+
+fn exit_with(result: Result<bool, Error>) -> ExitCode {
+    match result {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => {
+            eprintln!("neighbench: some solver returned different neighbour sets");
+            ExitCode::from(1)
+        }
+        Err(error) => {
+            eprintln!("neighbench: {error}");
+            ExitCode::from(error.exit_code() as u8)
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let command = cli.command.unwrap_or_else(|| {
-        eprintln!("no command given: running `neighbench check {DEFAULT_CONFIG}`");
-        Command::Check {
-            config: Some(PathBuf::from(DEFAULT_CONFIG)),
-            points: None,
-            radius: None,
-            finders: None,
-            reference: None,
-            report: None,
+        eprintln!("no command given: running `neighbench run {DEFAULT_CONFIG}`");
+        Command::Run {
+            config: PathBuf::from(DEFAULT_CONFIG),
+            out: None,
+            vtk: 0,
         }
     });
     match command {
+        Command::Run { config, out, vtk } => exit_with(run_config(&config, out, vtk)),
+        Command::Plot { results } => exit_with((|| {
+            let loaded = RunResults::load(&results)?;
+            let folder = results
+                .parent()
+                .filter(|p| !p.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            let figures = neighbench::plot::draw_all(&loaded, folder)?;
+            for figure in figures {
+                println!("{}", figure.display());
+            }
+            Ok(true)
+        })()),
         Command::Finders => {
             for finder in FINDERS {
                 let device = match finder.device {

@@ -1,16 +1,339 @@
-//! Writing result files: JSON written atomically, so an interrupted run never leaves a
-//! half-written file (DESIGN.md contract 5). Check reports go through here today; the run
-//! harness's `results.json` will too.
+//! The results file of `neighbench run` (`results/<run>/results.json`) and how it is written.
+//!
+//! A [`RunResults`] carries a `schema_version`, the config as given, the machine it ran on
+//! (CPU model and cores, GPU adapter, backend and device type, commit, date; DESIGN.md
+//! contract 4) and one [`SolverRun`] per expanded case with every step's record. Files are
+//! written atomically (a temporary file, then a rename), so an interrupted run never leaves a
+//! half-written file; plotting only reads them.
 
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use crate::error::Error;
+use crate::error::{Error, InputError};
+
+/// Version of the results layout below.
+pub const RESULTS_SCHEMA_VERSION: u32 = 1;
+
+/// The machine a run was measured on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Machine {
+    /// CPU model name.
+    pub cpu_model: String,
+    /// Logical cores available to the run.
+    pub cores: usize,
+    /// GPU adapter name, if one was opened.
+    pub adapter: Option<String>,
+    /// Backend of the adapter (Vulkan, Metal, …).
+    pub backend: Option<String>,
+    /// Device type of the adapter (DiscreteGpu, Cpu, …).
+    pub device_type: Option<String>,
+    /// True when the adapter is a software driver (llvmpipe): no speed claims.
+    pub software_adapter: bool,
+    /// Git commit of the code, with `-dirty` when it had uncommitted changes.
+    pub commit: String,
+    /// UTC date and time of the run, ISO 8601.
+    pub date: String,
+}
+
+impl Machine {
+    /// The machine this process runs on; `adapter` when a GPU context was opened.
+    pub fn current(adapter: Option<&crate::gpu::AdapterDescription>) -> Self {
+        let cpu_model = std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|info| {
+                info.lines()
+                    .find(|l| l.starts_with("model name"))
+                    .and_then(|l| l.split(':').nth(1))
+                    .map(|m| m.trim().to_string())
+            })
+            .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+        Self {
+            cpu_model,
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            adapter: adapter.map(|a| a.name.clone()),
+            backend: adapter.map(|a| a.backend.clone()),
+            device_type: adapter.map(|a| a.device_type.clone()),
+            software_adapter: adapter.is_some_and(|a| a.software),
+            commit: commit(),
+            date: utc_now(),
+        }
+    }
+
+    /// One line for figure captions: CPU, cores, and the adapter (marked when software).
+    pub fn caption(&self) -> String {
+        let adapter = match &self.adapter {
+            Some(name) if self.software_adapter => {
+                format!("; GPU: {name} (software driver, not a speed measure)")
+            }
+            Some(name) => format!("; GPU: {name} ({})", self.backend.as_deref().unwrap_or("?")),
+            None => "; no GPU".to_string(),
+        };
+        format!(
+            "{} ({} cores){adapter}; {} {}",
+            self.cpu_model,
+            self.cores,
+            self.commit,
+            &self.date[..10.min(self.date.len())]
+        )
+    }
+}
+
+fn commit() -> String {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match git(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(hash) => {
+            let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|s| !s.is_empty());
+            if dirty { format!("{hash}-dirty") } else { hash }
+        }
+        None => "unknown".into(),
+    }
+}
+
+/// Now as `YYYY-MM-DDTHH:MM:SSZ`.
+pub fn utc_now() -> String {
+    let seconds = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let (days, rest) = (seconds.div_euclid(86_400), seconds.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let day_of_era = z.rem_euclid(146_097);
+    let year_of_era =
+        (day_of_era - day_of_era / 1460 + day_of_era / 36_524 - day_of_era / 146_096) / 365;
+    let day_of_year = day_of_era - (365 * year_of_era + year_of_era / 4 - year_of_era / 100);
+    let month_index = (5 * day_of_year + 2) / 153;
+    let day = day_of_year - (153 * month_index + 2) / 5 + 1;
+    let month = if month_index < 10 {
+        month_index + 3
+    } else {
+        month_index - 9
+    };
+    let year = year_of_era + era * 400 + (month <= 2) as i64;
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rest / 3600,
+        rest / 60 % 60,
+        rest % 60
+    )
+}
+
+/// Times of one step's phases, milliseconds; a phase a solver does not have is absent.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Phases {
+    /// Re-ordering the particle image (GPU solvers with a strategy, on steps that re-order).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub reorder: Option<f64>,
+    /// Building the acceleration structure (GPU: the quadtree reduction, timestamps).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub build: Option<f64>,
+    /// Neighbour search (CPU solvers: the finder, build included).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub search: Option<f64>,
+    /// Density and forces (GPU: the two traversals, search included, timestamps).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub sph: Option<f64>,
+    /// Integration, walls and snap.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub integrate: Option<f64>,
+    /// Wall time of the whole step, synchronised: always present.
+    pub total: f64,
+}
+
+/// Node visits per query in one step (GPU quadtree solvers).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Visits {
+    /// Most nodes any query visited.
+    pub max: u32,
+    /// Mean nodes visited per query.
+    pub mean: f64,
+}
+
+/// Everything recorded about one step of one solver.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// The step, counted from 1.
+    pub step: usize,
+    /// Simulated time after the step (s).
+    pub time: f64,
+    /// A warm-up step: recorded, left out of summaries.
+    pub warmup: bool,
+    /// Phase times.
+    pub phases_ms: Phases,
+    /// Node visits, on record steps of GPU solvers.
+    pub visits: Option<Visits>,
+    /// Ordered neighbour pairs found, on record steps.
+    pub pairs: Option<u64>,
+    /// Mean `|ρ − ρ0| / ρ0`, on record steps.
+    pub density_error: Option<f64>,
+    /// Dam break: surge-front position (m from the wall), on record steps.
+    pub front: Option<f64>,
+    /// Dam break: residual column height at the wall (m), on record steps.
+    pub height: Option<f64>,
+    /// Steps by which a permutation applied this step was late (asynchronous PCA).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub reorder_lag: Option<usize>,
+}
+
+/// A check of a solver's own neighbour sets against the reference at one step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckRecord {
+    /// The step (0 = the initial state).
+    pub step: usize,
+    /// `identical` or `different`.
+    pub status: String,
+    /// Ids missing from the solver's lists, in total.
+    pub missing: u64,
+    /// Ids extra in the solver's lists, in total.
+    pub extra: u64,
+}
+
+/// How a solver re-orders its particle image.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReorderSettings {
+    /// `none`, `random-swap`, `bitonic` or `pca`.
+    pub strategy: String,
+    /// Seconds of simulated time between re-orderings (0 = every step).
+    pub every: f32,
+    /// Random-swap passes per region (absent: `lg(w·h)`).
+    pub passes: Option<u32>,
+    /// PCA: steps between reading positions and applying the permutation.
+    pub lag_steps: Option<usize>,
+}
+
+/// Summary of one solver run.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Summary {
+    /// Steps that were timed (warm-up excluded).
+    pub steps_timed: usize,
+    /// Median total ms per step.
+    pub median_ms: Option<f64>,
+    /// Median ms of each phase that was measured.
+    pub median_phases_ms: BTreeMap<String, f64>,
+    /// Largest max-visits over the run.
+    pub max_visits: Option<u32>,
+}
+
+/// One expanded case: one solver on one scene.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolverRun {
+    /// A label naming the solver and its parameters, unique in the file.
+    pub label: String,
+    /// The finder the solver uses.
+    pub finder: String,
+    /// `cpu` or `gpu`.
+    pub device: String,
+    /// Re-ordering, for GPU quadtree solvers.
+    pub reorder: Option<ReorderSettings>,
+    /// Particles.
+    pub particles: usize,
+    /// Support radius `h` (m).
+    pub support_radius: f32,
+    /// Time step (s).
+    pub time_step: f32,
+    /// Dam break: column width `a` (m), for the Martin & Moyce comparison.
+    pub column_width: Option<f32>,
+    /// `completed`, `skipped` or `failed`.
+    pub status: String,
+    /// Why it was skipped or failed.
+    pub reason: Option<String>,
+    /// Every step.
+    pub records: Vec<StepRecord>,
+    /// Every check.
+    pub checks: Vec<CheckRecord>,
+    /// Medians.
+    pub summary: Summary,
+}
+
+/// Positions and speeds of one solver's particles at one time, for the dam figure.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    /// The run it came from.
+    pub label: String,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Tank size (m), for the axes.
+    pub tank: [f32; 3],
+    /// x of every particle (m).
+    pub x: Vec<f32>,
+    /// y of every particle (m).
+    pub y: Vec<f32>,
+    /// Speed of every particle (m/s).
+    pub speed: Vec<f32>,
+}
+
+/// The whole results file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunResults {
+    /// Layout version, [`RESULTS_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The config's name.
+    pub name: String,
+    /// The config as given (before expansion).
+    pub config: serde_json::Value,
+    /// Where it ran.
+    pub machine: Machine,
+    /// `completed`, or `stopped` when a simulation blew up (the runs so far are kept).
+    pub status: String,
+    /// Why it stopped.
+    pub reason: Option<String>,
+    /// One entry per expanded case.
+    pub runs: Vec<SolverRun>,
+    /// Dam snapshots for the figure.
+    pub snapshots: Vec<Snapshot>,
+}
+
+impl RunResults {
+    /// Reads and checks a results file.
+    pub fn load(path: &Path) -> Result<Self, InputError> {
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+        let deserializer = &mut serde_json::Deserializer::from_str(&text);
+        let results: RunResults =
+            serde_path_to_error::deserialize(deserializer).map_err(|error| {
+                InputError::new(
+                    &source,
+                    error.path().to_string(),
+                    error.into_inner().to_string(),
+                )
+            })?;
+        if results.schema_version != RESULTS_SCHEMA_VERSION {
+            return Err(InputError::new(
+                &source,
+                "schema_version",
+                format!(
+                    "is {}, this neighbench reads {RESULTS_SCHEMA_VERSION}",
+                    results.schema_version
+                ),
+            ));
+        }
+        Ok(results)
+    }
+}
 
 /// Serialises `value` as pretty JSON into `path`: a temporary file beside it, then a rename.
 pub fn write_json_atomically<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
+    let bytes = serde_json::to_vec_pretty(value).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        source: e.into(),
+    })?;
+    write_atomically(path, &bytes)
+}
+
+/// Writes `bytes` into `path` through a temporary file beside it and a rename.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
     let io_error = |source| Error::Io {
         path: path.display().to_string(),
         source,
@@ -25,10 +348,8 @@ pub fn write_json_atomically<T: Serialize>(path: &Path, value: &T) -> Result<(),
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "results.json".into());
     let temporary = folder.join(format!(".{file_name}.{}.partial", std::process::id()));
-    let bytes = serde_json::to_vec_pretty(value).map_err(|e| io_error(e.into()))?;
     let written = std::fs::File::create(&temporary).and_then(|mut file| {
-        file.write_all(&bytes)?;
-        file.write_all(b"\n")?;
+        file.write_all(bytes)?;
         file.sync_all()
     });
     if let Err(error) = written.and_then(|_| std::fs::rename(&temporary, path)) {
@@ -36,4 +357,14 @@ pub fn write_json_atomically<T: Serialize>(path: &Path, value: &T) -> Result<(),
         return Err(io_error(error));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn dates_are_iso() {
+        let now = super::utc_now();
+        assert_eq!(now.len(), 20, "{now}");
+        assert!(now.starts_with("20") && now.ends_with('Z'));
+    }
 }

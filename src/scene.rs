@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use crate::config::{Config, DamBreak, MAX_PARTICLES, PointsFile, SceneConfig, UniformBox};
+use crate::config::{Config, DamBreak, MAX_PARTICLES, PointsFile, SceneConfig, Sweep, UniformBox};
 use crate::error::InputError;
 use crate::lattice::Lattice;
 use crate::sph::{self, ParticleState, SphParameters};
@@ -60,7 +60,7 @@ impl Scene {
                 column_depth,
                 tank: tank_size,
             }) => {
-                let n = *particles;
+                let n = single_count(particles, source)?;
                 let (a, d) = (*column_width as f64, *column_depth as f64);
                 let volume = a * 2.0 * a * d;
                 mass = sph::particle_mass(rho0, volume, n);
@@ -89,7 +89,7 @@ impl Scene {
                 expected_speed = (2.0 * sph.gravity.abs() * 2.0 * *column_width).sqrt();
             }
             SceneConfig::UniformBox(UniformBox { particles, size }) => {
-                let n = *particles;
+                let n = single_count(particles, source)?;
                 let volume: f64 = size.iter().map(|&s| s as f64).product();
                 mass = sph::particle_mass(rho0, volume, n);
                 support_radius = sph::support_radius(sph.kernel_particles, mass, rho0);
@@ -159,6 +159,17 @@ impl Scene {
             parameters,
         })
     }
+}
+
+/// The one particle count of a scene; a sweep must be expanded first.
+fn single_count(particles: &Sweep<usize>, source: &str) -> Result<usize, InputError> {
+    particles.single().copied().ok_or_else(|| {
+        InputError::new(
+            source,
+            "scene.particles",
+            "lists several counts: `neighbench run` sweeps them, `check` takes one",
+        )
+    })
 }
 
 /// Reads a points file: the header `x,y,z`, then one particle per line, three finite numbers.

@@ -1,0 +1,481 @@
+//! Figures from a results file alone (`neighbench plot results.json` redraws them without
+//! rerunning): time per step against particle count (Fig. 4, bottom left), max node visits
+//! against simulated time per re-ordering strategy (Fig. 4, bottom right), the breaking dam
+//! at several times coloured by speed (Fig. 4, top), and the dam's surge front and column
+//! height against Martin & Moyce (1952). Each is written as PNG and SVG, names the machine and
+//! the adapter, and says "software driver" when the adapter is a CPU one. Plotting never
+//! writes to the results file.
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::error::Error;
+use crate::results::{RunResults, SolverRun};
+
+/// Pixel size of every figure.
+pub const FIGURE_SIZE: (u32, u32) = (1200, 800);
+
+/// The figures `draw_all` writes, by file stem.
+pub const FIGURES: [&str; 4] = ["time_per_step", "visits", "dam", "dam_front"];
+
+/// Martin & Moyce (1952), n² = 2: (series, non-dimensional time, value).
+const MARTIN_MOYCE: &str = include_str!("martin-moyce-1952-n2-2.csv");
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            include_bytes!("DejaVuSans.ttf"),
+        );
+    });
+}
+
+/// Martin & Moyce's points of one series (`front` or `height`).
+pub fn martin_moyce(series: &str) -> Vec<(f64, f64)> {
+    MARTIN_MOYCE
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .filter_map(|line| {
+            let fields: Vec<&str> = line.split(',').collect();
+            (fields.len() == 3 && fields[0] == series)
+                .then(|| Some((fields[1].parse().ok()?, fields[2].parse().ok()?)))
+                .flatten()
+        })
+        .collect()
+}
+
+type Drawn = Result<(), String>;
+
+fn error<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// A colour per series index.
+fn series_colour(index: usize) -> RGBColor {
+    const PALETTE: [RGBColor; 10] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
+    ];
+    PALETTE[index % PALETTE.len()]
+}
+
+/// Splits off a footer naming the machine; returns the area above it.
+fn with_footer<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    results: &RunResults,
+) -> Result<DrawingArea<DB, Shift>, String> {
+    root.fill(&WHITE).map_err(error)?;
+    let (_, height) = root.dim_in_pixel();
+    let (body, footer) = root.split_vertically(height - 34);
+    footer
+        .draw(&Text::new(
+            format!("{} — {}", results.name, results.machine.caption()),
+            (10, 8),
+            ("sans-serif", 15).into_font().color(&BLACK.mix(0.8)),
+        ))
+        .map_err(error)?;
+    Ok(body)
+}
+
+/// Distinct labels in order of first appearance.
+fn labels<'a>(runs: impl Iterator<Item = &'a SolverRun>) -> Vec<String> {
+    let mut seen: Vec<String> = Vec::new();
+    for run in runs {
+        if !seen.contains(&run.label) {
+            seen.push(run.label.clone());
+        }
+    }
+    seen
+}
+
+fn time_per_step<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) -> Drawn {
+    let body = with_footer(root, results)?;
+    let points: Vec<(&SolverRun, f64)> = results
+        .runs
+        .iter()
+        .filter_map(|r| r.summary.median_ms.map(|m| (r, m)))
+        .collect();
+    let (x_low, x_high) = points.iter().fold((f64::MAX, f64::MIN), |(a, b), (r, _)| {
+        (a.min(r.particles as f64), b.max(r.particles as f64))
+    });
+    let (y_low, y_high) = points.iter().fold((f64::MAX, f64::MIN), |(a, b), (_, m)| {
+        (a.min(*m), b.max(*m))
+    });
+    let (x_low, x_high, y_low, y_high) = if points.is_empty() {
+        (1.0, 10.0, 1.0, 10.0)
+    } else {
+        (x_low / 1.5, x_high * 1.5, y_low / 1.5, y_high * 1.5)
+    };
+    let mut chart = ChartBuilder::on(&body)
+        .caption("Time per step against particle count", ("sans-serif", 26))
+        .margin(20)
+        .x_label_area_size(55)
+        .y_label_area_size(80)
+        .build_cartesian_2d((x_low..x_high).log_scale(), (y_low..y_high).log_scale())
+        .map_err(error)?;
+    chart
+        .configure_mesh()
+        .x_desc("particles")
+        .y_desc("median ms per step")
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(error)?;
+    for (index, label) in labels(points.iter().map(|(r, _)| *r)).iter().enumerate() {
+        let colour = series_colour(index);
+        let mut series: Vec<(f64, f64)> = points
+            .iter()
+            .filter(|(r, _)| &r.label == label)
+            .map(|(r, m)| (r.particles as f64, *m))
+            .collect();
+        series.sort_by(|a, b| a.0.total_cmp(&b.0));
+        chart
+            .draw_series(LineSeries::new(series.clone(), colour.stroke_width(2)))
+            .map_err(error)?
+            .label(label.as_str())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        chart
+            .draw_series(series.iter().map(|&p| Circle::new(p, 4, colour.filled())))
+            .map_err(error)?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(error)?;
+    Ok(())
+}
+
+fn visits<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) -> Drawn {
+    let body = with_footer(root, results)?;
+    let with_visits: Vec<&SolverRun> = results
+        .runs
+        .iter()
+        .filter(|r| r.records.iter().any(|s| s.visits.is_some()))
+        .collect();
+    let largest = with_visits.iter().map(|r| r.particles).max().unwrap_or(0);
+    let shown: Vec<&SolverRun> = with_visits
+        .into_iter()
+        .filter(|r| r.particles == largest)
+        .collect();
+    let t_high = shown
+        .iter()
+        .flat_map(|r| r.records.iter().map(|s| s.time))
+        .fold(0.0f64, f64::max)
+        .max(1e-6);
+    let v_high = shown
+        .iter()
+        .flat_map(|r| {
+            r.records
+                .iter()
+                .filter_map(|s| s.visits.map(|v| v.max as f64))
+        })
+        .fold(0.0f64, f64::max)
+        .max(1.0)
+        * 1.1;
+    let title = if shown.is_empty() {
+        "Max node visits per step (no GPU quadtree runs)".to_string()
+    } else {
+        format!("Max node visits per query against time ({largest} particles)")
+    };
+    let mut chart = ChartBuilder::on(&body)
+        .caption(title, ("sans-serif", 26))
+        .margin(20)
+        .x_label_area_size(55)
+        .y_label_area_size(80)
+        .build_cartesian_2d(0.0..t_high, 0.0..v_high)
+        .map_err(error)?;
+    chart
+        .configure_mesh()
+        .x_desc("simulated time (s)")
+        .y_desc("max nodes visited by one query")
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(error)?;
+    for (index, run) in shown.iter().enumerate() {
+        let colour = series_colour(index);
+        let series: Vec<(f64, f64)> = run
+            .records
+            .iter()
+            .filter_map(|s| s.visits.map(|v| (s.time, v.max as f64)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(series, colour.stroke_width(2)))
+            .map_err(error)?
+            .label(run.label.as_str())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+    }
+    if !shown.is_empty() {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(error)?;
+    }
+    Ok(())
+}
+
+/// Blue (slow) to red (fast).
+fn speed_colour(fraction: f64) -> HSLColor {
+    HSLColor(0.66 * (1.0 - fraction.clamp(0.0, 1.0)), 0.9, 0.45)
+}
+
+fn dam<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) -> Drawn {
+    let body = with_footer(root, results)?;
+    let snapshots = &results.snapshots;
+    let label = snapshots
+        .first()
+        .map(|s| s.label.clone())
+        .unwrap_or_default();
+    let (title_area, panels_area) = body.split_vertically(50);
+    title_area
+        .draw(&Text::new(
+            if snapshots.is_empty() {
+                "Breaking dam (no snapshots recorded)".to_string()
+            } else {
+                format!("Breaking dam coloured by speed ({label})")
+            },
+            (20, 12),
+            ("sans-serif", 26).into_font(),
+        ))
+        .map_err(error)?;
+    if snapshots.is_empty() {
+        return Ok(());
+    }
+    let fastest = snapshots
+        .iter()
+        .flat_map(|s| s.speed.iter().copied())
+        .fold(0.0f32, f32::max)
+        .max(1e-6) as f64;
+    let columns = snapshots.len().clamp(1, 2);
+    let rows = snapshots.len().div_ceil(columns);
+    let panels = panels_area.split_evenly((rows, columns));
+    for (snapshot, panel) in snapshots.iter().zip(panels.iter()) {
+        let mut chart = ChartBuilder::on(panel)
+            .caption(format!("t = {:.3} s", snapshot.time), ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(45)
+            .build_cartesian_2d(0.0..snapshot.tank[0] as f64, 0.0..snapshot.tank[1] as f64)
+            .map_err(error)?;
+        chart
+            .configure_mesh()
+            .label_style(("sans-serif", 12))
+            .x_labels(5)
+            .y_labels(5)
+            .draw()
+            .map_err(error)?;
+        chart
+            .draw_series(snapshot.x.iter().zip(&snapshot.y).zip(&snapshot.speed).map(
+                |((&x, &y), &v)| {
+                    Circle::new(
+                        (x as f64, y as f64),
+                        2,
+                        speed_colour(v as f64 / fastest).filled(),
+                    )
+                },
+            ))
+            .map_err(error)?;
+    }
+    Ok(())
+}
+
+fn gravity(results: &RunResults) -> f64 {
+    results
+        .config
+        .pointer("/sph/gravity")
+        .and_then(|g| g.as_f64())
+        .unwrap_or(9.81)
+        .abs()
+        .max(1e-9)
+}
+
+fn dam_front<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) -> Drawn {
+    let body = with_footer(root, results)?;
+    let g = gravity(results);
+    let with_front: Vec<&SolverRun> = results
+        .runs
+        .iter()
+        .filter(|r| r.column_width.is_some() && r.records.iter().any(|s| s.front.is_some()))
+        .collect();
+    let largest = with_front.iter().map(|r| r.particles).max().unwrap_or(0);
+    let shown: Vec<&SolverRun> = with_front
+        .into_iter()
+        .filter(|r| r.particles == largest)
+        .take(6)
+        .collect();
+    let (left, right) = body.split_horizontally(body.dim_in_pixel().0 / 2);
+    let panels = [
+        (
+            left,
+            "front",
+            "Surge front",
+            "T = t √(2g/a)",
+            "Z = front / a",
+        ),
+        (
+            right,
+            "height",
+            "Column height at the wall",
+            "τ = t √(g/a)",
+            "H = height / 2a",
+        ),
+    ];
+    for (area, series, title, x_desc, y_desc) in panels {
+        let scale_time = |run: &SolverRun, t: f64| {
+            let a = run.column_width.unwrap_or(1.0) as f64;
+            if series == "front" {
+                t * (2.0 * g / a).sqrt()
+            } else {
+                t * (g / a).sqrt()
+            }
+        };
+        let scale_value = |run: &SolverRun, v: f64| {
+            let a = run.column_width.unwrap_or(1.0) as f64;
+            if series == "front" {
+                v / a
+            } else {
+                v / (2.0 * a)
+            }
+        };
+        let curves: Vec<(String, Vec<(f64, f64)>)> = shown
+            .iter()
+            .map(|run| {
+                let points = run
+                    .records
+                    .iter()
+                    .filter_map(|s| {
+                        let value = if series == "front" { s.front } else { s.height }?;
+                        Some((scale_time(run, s.time), scale_value(run, value)))
+                    })
+                    .collect();
+                (run.label.clone(), points)
+            })
+            .collect();
+        let reference = martin_moyce(series);
+        let x_high = curves
+            .iter()
+            .flat_map(|(_, c)| c.iter().map(|p| p.0))
+            .chain(reference.iter().map(|p| p.0))
+            .fold(0.0f64, f64::max)
+            * 1.05;
+        let y_high = curves
+            .iter()
+            .flat_map(|(_, c)| c.iter().map(|p| p.1))
+            .chain(reference.iter().map(|p| p.1))
+            .fold(0.0f64, f64::max)
+            * 1.1;
+        let mut chart = ChartBuilder::on(&area)
+            .caption(title, ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(50)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..x_high.max(1.0), 0.0..y_high.max(1.0))
+            .map_err(error)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(error)?;
+        for (index, (label, points)) in curves.into_iter().enumerate() {
+            let colour = series_colour(index);
+            chart
+                .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+                .map_err(error)?
+                .label(label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+        }
+        chart
+            .draw_series(reference.iter().map(|&p| Circle::new(p, 5, BLACK.filled())))
+            .map_err(error)?
+            .label("Martin & Moyce (1952)")
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .position(if series == "front" {
+                SeriesLabelPosition::UpperLeft
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
+            .draw()
+            .map_err(error)?;
+    }
+    Ok(())
+}
+
+macro_rules! render_both {
+    ($draw:ident, $results:expr, $folder:expr, $written:expr) => {{
+        let stem = stringify!($draw);
+        let png = $folder.join(format!("{stem}.png"));
+        let svg = $folder.join(format!("{stem}.svg"));
+        let fail = |path: &Path, reason: String| Error::Io {
+            path: path.display().to_string(),
+            source: std::io::Error::other(reason),
+        };
+        {
+            let root = BitMapBackend::new(&png, FIGURE_SIZE).into_drawing_area();
+            $draw(&root, $results).map_err(|e| fail(&png, e))?;
+            root.present().map_err(|e| fail(&png, e.to_string()))?;
+        }
+        {
+            let root = SVGBackend::new(&svg, FIGURE_SIZE).into_drawing_area();
+            $draw(&root, $results).map_err(|e| fail(&svg, e))?;
+            root.present().map_err(|e| fail(&svg, e.to_string()))?;
+        }
+        $written.push(png);
+        $written.push(svg);
+    }};
+}
+
+/// Draws every figure of `results` into `folder`, PNG and SVG; returns the files written.
+pub fn draw_all(results: &RunResults, folder: &Path) -> Result<Vec<PathBuf>, Error> {
+    register_font();
+    std::fs::create_dir_all(folder).map_err(|source| Error::Io {
+        path: folder.display().to_string(),
+        source,
+    })?;
+    let mut written = Vec::new();
+    render_both!(time_per_step, results, folder, written);
+    render_both!(visits, results, folder, written);
+    render_both!(dam, results, folder, written);
+    render_both!(dam_front, results, folder, written);
+    Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn martin_moyce_data_is_embedded() {
+        assert_eq!(super::martin_moyce("front").len(), 15);
+        assert_eq!(super::martin_moyce("height").len(), 17);
+    }
+}
