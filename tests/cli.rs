@@ -62,8 +62,13 @@ fn points_check_passes_and_writes_the_report() {
 }
 
 #[test]
-fn config_check_runs_the_ci_scene() {
-    let output = neighbench(&["check", "bench-configs/ci.json", "--finders", "cpu-grid"]);
+fn config_check_runs_a_dam_break() {
+    let config = scratch_file(
+        "check-dam.json",
+        r#"{"scene": {"kind": "dam_break", "particles": 800, "column_width": 0.1,
+            "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]}, "steps": 10, "check_steps": [0, 5, 10]}"#,
+    );
+    let output = neighbench(&["check", config.to_str().unwrap(), "--finders", "cpu-grid"]);
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert_eq!(
         output.status.code(),
@@ -168,6 +173,15 @@ fn unknown_config_field() {
     assert_bad_input(
         &neighbench(&["check", nested.to_str().unwrap()]),
         &["bad-value.json", "scene.particles"],
+    );
+    let swept = scratch_file(
+        "swept.json",
+        r#"{"scene": {"kind": "dam_break", "particles": [100, 200], "column_width": 0.1,
+            "column_depth": 0.1, "tank": [0.4, 0.3, 0.1]}, "steps": 1}"#,
+    );
+    assert_bad_input(
+        &neighbench(&["check", swept.to_str().unwrap()]),
+        &["scene.particles", "check"],
     );
 }
 

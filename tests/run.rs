@@ -1,0 +1,253 @@
+//! `neighbench run` end to end on the `ci` config, through plotting; interrupted runs; bad
+//! configs. GPU solvers run on the software Vulkan driver in CI.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+use neighbench::plot::{FIGURE_SIZE, FIGURES};
+use neighbench::results::RunResults;
+
+fn neighbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let folder = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("run")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).unwrap();
+    folder
+}
+
+/// Width and height from a PNG's IHDR chunk, after checking the signature.
+fn png_size(path: &Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap();
+    assert_eq!(
+        &bytes[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        path.display()
+    );
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let word = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
+    (word(16), word(20))
+}
+
+fn assert_figures(folder: &Path) {
+    for stem in FIGURES {
+        let png = folder.join(format!("{stem}.png"));
+        assert_eq!(png_size(&png), FIGURE_SIZE, "{}", png.display());
+        let svg = std::fs::read_to_string(folder.join(format!("{stem}.svg"))).unwrap();
+        assert!(
+            svg.contains("<svg") && svg.contains(&format!("width=\"{}\"", FIGURE_SIZE.0)),
+            "{stem}.svg"
+        );
+        assert!(
+            svg.contains("software driver") || !svg.contains("llvmpipe"),
+            "{stem}.svg must flag a software adapter"
+        );
+    }
+}
+
+#[test]
+fn the_ci_config_runs_end_to_end_through_plotting() {
+    let out = scratch("ci");
+    let output = neighbench(&[
+        "run",
+        "bench-configs/ci.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--vtk",
+        "11",
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("median ms") && stdout.contains("results:"),
+        "{stdout}"
+    );
+
+    let results = RunResults::load(&out.join("results.json"))
+        .expect("results.json parses against the schema");
+    assert_eq!(results.schema_version, 1);
+    assert_eq!(results.name, "ci");
+    assert!(!results.machine.cpu_model.is_empty() && results.machine.cores >= 1);
+    // 2 sizes × (cpu-grid, cpu-kdtree, gpu-quadtree, swap, bitonic, pca sync, pca late).
+    assert_eq!(
+        results.runs.len(),
+        14,
+        "{:?}",
+        results.runs.iter().map(|r| &r.label).collect::<Vec<_>>()
+    );
+    let gpu_ran = results.machine.adapter.is_some();
+    for run in &results.runs {
+        if run.device == "gpu" && !gpu_ran {
+            assert_eq!(run.status, "skipped");
+            continue;
+        }
+        assert_eq!(run.status, "completed", "{}", run.label);
+        assert_eq!(run.records.len(), 22, "{}", run.label);
+        assert_eq!(run.records.iter().filter(|r| r.warmup).count(), 2);
+        assert_eq!(run.summary.steps_timed, 20);
+        assert!(run.summary.median_ms.unwrap() > 0.0);
+        assert_eq!(run.checks.len(), 3, "{}", run.label);
+        assert!(
+            run.checks.iter().all(|c| c.status == "identical"),
+            "{}: {:?}",
+            run.label,
+            run.checks
+        );
+        let last = run.records.last().unwrap();
+        assert!(
+            last.pairs.unwrap() > 0 && last.front.unwrap() > 0.0 && last.density_error.is_some()
+        );
+        if run.device == "gpu" {
+            assert!(
+                last.visits.is_some(),
+                "{}: GPU runs record visits",
+                run.label
+            );
+        }
+    }
+    if gpu_ran {
+        let late = results
+            .runs
+            .iter()
+            .find(|r| r.label.contains("2 steps late"))
+            .unwrap();
+        assert!(
+            late.records.iter().any(|r| r.reorder_lag == Some(2)),
+            "the late PCA records its lag"
+        );
+    } else {
+        assert!(
+            !neighbench::check::gpu_required(),
+            "CI requires the GPU runs"
+        );
+    }
+    assert_eq!(results.snapshots.len(), 2);
+    assert!(std::fs::read_dir(out.join("vtk")).unwrap().count() >= 3);
+    let vtk = std::fs::read_to_string(out.join("vtk").join("cpu-grid_000011.vtk")).unwrap();
+    assert!(
+        vtk.starts_with("# vtk DataFile")
+            && vtk.contains("SCALARS density")
+            && vtk.contains("VECTORS velocity")
+    );
+    assert_figures(&out);
+
+    // `plot` redraws the same set from the results file alone.
+    for stem in FIGURES {
+        for extension in ["png", "svg"] {
+            std::fs::remove_file(out.join(format!("{stem}.{extension}"))).unwrap();
+        }
+    }
+    let before = std::fs::read(out.join("results.json")).unwrap();
+    let plotted = neighbench(&["plot", out.join("results.json").to_str().unwrap()]);
+    assert_eq!(
+        plotted.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&plotted.stderr)
+    );
+    assert_figures(&out);
+    assert_eq!(
+        before,
+        std::fs::read(out.join("results.json")).unwrap(),
+        "plotting never rewrites results"
+    );
+}
+
+#[test]
+fn an_interrupted_run_leaves_no_partial_results() {
+    let out = scratch("interrupted");
+    let config = out.join("long.json");
+    std::fs::write(
+        &config,
+        r#"{"name": "long", "scene": {"kind": "dam_break", "particles": 3000, "column_width": 0.1,
+            "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]}, "steps": 1000000,
+            "finders": ["cpu-grid"], "check": false}"#,
+    )
+    .unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args([
+            "run",
+            config.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run was still going"
+    );
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let left: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        !left.iter().any(|name| name.contains("results")),
+        "left behind: {left:?}"
+    );
+}
+
+fn assert_bad_config(name: &str, text: &str, needles: &[&str]) {
+    let out = scratch(&format!("bad-{name}"));
+    let config = out.join(format!("{name}.json"));
+    std::fs::write(&config, text).unwrap();
+    let output = neighbench(&[
+        "run",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{name}: {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for needle in needles.iter().chain(&[name]) {
+        assert!(
+            stderr.contains(needle),
+            "{name}: `{needle}` not in {stderr}"
+        );
+    }
+    assert!(!out.join("results.json").exists());
+}
+
+#[test]
+fn bad_configs_exit_2_naming_the_field() {
+    let dam = |particles: &str, extra: &str| {
+        format!(
+            r#"{{"scene": {{"kind": "dam_break", "particles": {particles}, "column_width": 0.1,
+                "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]}}, "steps": 3 {extra}}}"#
+        )
+    };
+    assert_bad_config("unknown-field", &dam("100", r#", "stepz": 4"#), &["stepz"]);
+    assert_bad_config("empty-sweep", &dam("[]", ""), &["scene.particles", "empty"]);
+    assert_bad_config(
+        "empty-reorder-sweep",
+        &dam("100", r#", "reorder_every": []"#),
+        &["reorder_every"],
+    );
+    assert_bad_config(
+        "unknown-solver",
+        &dam("100", r#", "finders": ["gpu-octree"]"#),
+        &["finders", "gpu-octree"],
+    );
+    assert_bad_config(
+        "negative-count",
+        &dam("[100, -4]", ""),
+        &["scene.particles"],
+    );
+    assert_bad_config("zero-count", &dam("[100, 0]", ""), &["scene.particles"]);
+}
