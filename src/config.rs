@@ -555,6 +555,16 @@ impl Config {
         }
     }
 
+    /// Replaces the scene's particle counts (points files keep their file).
+    pub fn set_particle_counts(&mut self, counts: Vec<usize>) {
+        let sweep = Sweep::Many(counts);
+        match &mut self.scene {
+            SceneConfig::DamBreak(scene) => scene.particles = sweep,
+            SceneConfig::UniformBox(scene) => scene.particles = sweep,
+            SceneConfig::PointsFile(_) => {}
+        }
+    }
+
     /// This config with the scene's particle count fixed to `particles` (points files keep
     /// their file).
     pub fn with_particles(&self, particles: usize) -> Config {

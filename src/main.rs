@@ -41,6 +41,15 @@ enum Command {
         /// Writes particle states as VTK files (for ParaView) every this many steps.
         #[arg(long, value_name = "EVERY", default_value_t = 0)]
         vtk: usize,
+        /// Replaces the config's finders (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        finders: Option<Vec<String>>,
+        /// Replaces the config's particle counts (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        particles: Option<Vec<usize>>,
+        /// Replaces the config's number of timed steps.
+        #[arg(long)]
+        steps: Option<usize>,
     },
     /// Redraws the figures of a results file, beside it, without rerunning.
     Plot {
@@ -126,9 +135,32 @@ fn run_check(
     Ok(report)
 }
 
-fn run_config(config_path: &Path, out: Option<PathBuf>, vtk_every: usize) -> Result<bool, Error> {
-    let config = Config::load(config_path)?;
+/// Command-line replacements for a config's values.
+struct Overrides {
+    finders: Option<Vec<String>>,
+    particles: Option<Vec<usize>>,
+    steps: Option<usize>,
+}
+
+fn run_config(
+    config_path: &Path,
+    out: Option<PathBuf>,
+    vtk_every: usize,
+    overrides: Overrides,
+) -> Result<bool, Error> {
+    let mut config = Config::load(config_path)?;
     let source = config_path.display().to_string();
+    if let Some(finders) = overrides.finders {
+        config.finders = Some(finders);
+    }
+    if let Some(particles) = overrides.particles {
+        config.set_particle_counts(particles);
+    }
+    if let Some(steps) = overrides.steps {
+        config.steps = steps;
+        config.check_steps = None;
+    }
+    config.validate(&source)?;
     let out = out.unwrap_or_else(|| harness::default_out(&config));
     let outcome = harness::run(
         &config,
@@ -189,10 +221,29 @@ fn main() -> ExitCode {
             config: PathBuf::from(DEFAULT_CONFIG),
             out: None,
             vtk: 0,
+            finders: None,
+            particles: None,
+            steps: None,
         }
     });
     match command {
-        Command::Run { config, out, vtk } => exit_with(run_config(&config, out, vtk)),
+        Command::Run {
+            config,
+            out,
+            vtk,
+            finders,
+            particles,
+            steps,
+        } => exit_with(run_config(
+            &config,
+            out,
+            vtk,
+            Overrides {
+                finders,
+                particles,
+                steps,
+            },
+        )),
         Command::Plot { results } => exit_with((|| {
             let loaded = RunResults::load(&results)?;
             let folder = results
