@@ -65,5 +65,10 @@ fn cpu_finders(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, cpu_finders);
+// Criterion's own charts need system fonts (plotters is built with embedded fonts only here).
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = cpu_finders
+}
 criterion_main!(benches);

@@ -75,5 +75,10 @@ fn gpu_quadtree(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, gpu_quadtree);
+// Criterion's own charts need system fonts (plotters is built with embedded fonts only here).
+criterion_group! {
+    name = benches;
+    config = Criterion::default().without_plots();
+    targets = gpu_quadtree
+}
 criterion_main!(benches);
