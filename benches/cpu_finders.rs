@@ -30,6 +30,7 @@ fn settled_state() -> (ParticleState, f32) {
     let Scene {
         mut state,
         parameters,
+        ..
     } = Scene::from_config(&config, "bench").expect("bench scene");
     let mut grid = UniformGrid::default();
     for step in 1..=steps {

@@ -326,6 +326,7 @@ pub fn check_config(
     let Scene {
         mut state,
         parameters,
+        obstacles,
     } = scene;
     let reference = config
         .reference
@@ -357,7 +358,7 @@ pub fn check_config(
             });
         }
         if step < config.total_steps() {
-            sph::step(&mut state, &lists, &parameters, step + 1)?;
+            sph::step_with_obstacles(&mut state, &lists, &parameters, &obstacles, step + 1)?;
         }
     }
     let last = steps.last().expect("check_steps is never empty");

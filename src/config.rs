@@ -135,6 +135,9 @@ pub struct Config {
     /// Snapshots of the dam (positions and speeds) kept for the dam figure.
     #[serde(default = "default_snapshots")]
     pub snapshots: usize,
+    /// Rigid obstacles (geometry-image meshes) that particles collide with.
+    #[serde(default)]
+    pub obstacles: Vec<crate::mesh::ObstacleConfig>,
 }
 
 fn default_record_every() -> usize {
@@ -353,11 +356,18 @@ impl Config {
         let text = std::fs::read_to_string(path)
             .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
         let mut config = Self::parse(&text, &source)?;
+        let folder = path.parent().unwrap_or(Path::new("."));
         if let SceneConfig::PointsFile(PointsFile { path: points, .. }) = &mut config.scene
             && points.is_relative()
         {
-            let folder = path.parent().unwrap_or(Path::new("."));
             *points = folder.join(&*points);
+        }
+        for obstacle in &mut config.obstacles {
+            if let Some(mesh) = &mut obstacle.path
+                && mesh.is_relative()
+            {
+                *mesh = folder.join(&*mesh);
+            }
         }
         Ok(config)
     }

@@ -165,6 +165,7 @@ struct StepOutcome {
     pairs: Option<u64>,
     density: Option<Vec<f32>>,
     reorder_lag: Option<usize>,
+    collision_visits: Option<Visits>,
 }
 
 /// A finder plus the SPH step that consumes it.
@@ -183,6 +184,7 @@ struct CpuSolver {
     finder: Box<dyn NeighbourFinder>,
     state: ParticleState,
     parameters: SphParameters,
+    obstacles: Vec<crate::mesh::Obstacle>,
     steps: usize,
     density: Vec<f32>,
 }
@@ -206,7 +208,24 @@ impl Solver for CpuSolver {
             sph::accelerations(&self.state, &lists, &self.parameters, &density, &pressure);
         let summed = Instant::now();
         self.steps += 1;
+        let previous = if self.obstacles.is_empty() {
+            Vec::new()
+        } else {
+            self.state.positions.clone()
+        };
         sph::integrate(&mut self.state, &acceleration, &self.parameters, self.steps)?;
+        let integrated = Instant::now();
+        let dt = self.parameters.time_step as f64;
+        let collisions = (!self.obstacles.is_empty()).then(|| {
+            crate::mesh::collide_all_cpu(
+                &self.obstacles,
+                &previous,
+                &mut self.state,
+                &self.parameters,
+                (self.steps - 1) as f64 * dt,
+                self.steps as f64 * dt,
+            )
+        });
         let done = Instant::now();
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
         self.density = density.clone();
@@ -214,7 +233,8 @@ impl Solver for CpuSolver {
             phases: Phases {
                 search: Some(ms(start, searched)),
                 sph: Some(ms(searched, summed)),
-                integrate: Some(ms(summed, done)),
+                integrate: Some(ms(summed, integrated)),
+                collide: collisions.map(|_| ms(integrated, done)),
                 total: ms(start, done),
                 ..Phases::default()
             },
@@ -222,6 +242,10 @@ impl Solver for CpuSolver {
             pairs: Some(lists.pairs()),
             density: Some(density),
             reorder_lag: None,
+            collision_visits: collisions.map(|c| Visits {
+                max: c.max_visits,
+                mean: c.mean_visits,
+            }),
         })
     }
 
@@ -258,6 +282,7 @@ impl Solver for GpuSolver {
                 build: times.passes_ms.map(|p| p[0]),
                 sph: times.passes_ms.map(|p| p[1] + p[2]),
                 integrate: times.passes_ms.map(|p| p[3]),
+                collide: times.collide_ms,
                 total,
                 ..Phases::default()
             },
@@ -269,6 +294,10 @@ impl Solver for GpuSolver {
             outcome.visits = Some(Visits {
                 max: visits.max,
                 mean: visits.mean,
+            });
+            outcome.collision_visits = self.simulation.collision_statistics()?.map(|v| Visits {
+                max: v.max,
+                mean: v.mean,
             });
             let (density, pairs) = self.simulation.read_density_and_pairs()?;
             outcome.pairs = Some(pairs);
@@ -463,6 +492,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         reason: None,
         runs: Vec::new(),
         snapshots: Vec::new(),
+        obstacle_outlines: Vec::new(),
     };
     let path = options.out.join("results.json");
     let mut any_different = false;
@@ -505,7 +535,11 @@ fn run_case(
     results: &mut RunResults,
 ) -> Result<bool, Error> {
     let config = &case.config;
-    let Scene { state, parameters } = scene;
+    let Scene {
+        state,
+        parameters,
+        obstacles,
+    } = scene;
     let particles = state.len();
     let column_width = match &config.scene {
         SceneConfig::DamBreak(dam) => Some(dam.column_width),
@@ -536,6 +570,7 @@ fn run_case(
                 .map_err(Error::Unavailable)?,
             state: state.clone(),
             parameters,
+            obstacles: obstacles.clone(),
             steps: 0,
             density: Vec::new(),
         }),
@@ -550,12 +585,13 @@ fn run_case(
                 },
             ));
             Box::new(GpuSolver {
-                simulation: GpuSimulation::with_schedule(
+                simulation: GpuSimulation::with_obstacles(
                     context.clone(),
                     &state,
                     &parameters,
                     schedule,
                     InitialOrder::Bisection,
+                    &obstacles,
                 )?,
             })
         }
@@ -616,6 +652,7 @@ fn run_case(
                 front: None,
                 height: None,
                 reorder_lag: outcome.reorder_lag,
+                collision_visits: outcome.collision_visits,
             };
             if record && column_width.is_some() {
                 let state = solver.state()?;
@@ -699,7 +736,8 @@ pub fn summarise(records: &[StepRecord]) -> Summary {
     let timed: Vec<&StepRecord> = records.iter().filter(|r| !r.warmup).collect();
     let mut phases = std::collections::BTreeMap::new();
     type PhaseField = fn(&Phases) -> Option<f64>;
-    let pick: [(&str, PhaseField); 5] = [
+    let pick: [(&str, PhaseField); 6] = [
+        ("collide", |p| p.collide),
         ("build", |p| p.build),
         ("search", |p| p.search),
         ("sph", |p| p.sph),

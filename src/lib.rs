@@ -15,6 +15,7 @@ pub mod error;
 pub mod gpu;
 pub mod harness;
 pub mod lattice;
+pub mod mesh;
 pub mod neighbours;
 pub mod plot;
 pub mod results;

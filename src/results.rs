@@ -147,6 +147,9 @@ pub struct Phases {
     /// Integration, walls and snap.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub integrate: Option<f64>,
+    /// Obstacle collisions: mesh-tree build, segment queries and response.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub collide: Option<f64>,
     /// Wall time of the whole step, synchronised: always present.
     pub total: f64,
 }
@@ -181,6 +184,9 @@ pub struct StepRecord {
     pub front: Option<f64>,
     /// Dam break: residual column height at the wall (m), on record steps.
     pub height: Option<f64>,
+    /// Mesh-tree nodes visited per particle by the collision queries, with obstacles.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub collision_visits: Option<Visits>,
     /// Steps by which a permutation applied this step was late (asynchronous PCA).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub reorder_lag: Option<usize>,
@@ -292,6 +298,9 @@ pub struct RunResults {
     pub runs: Vec<SolverRun>,
     /// Dam snapshots for the figure.
     pub snapshots: Vec<Snapshot>,
+    /// Obstacle outlines (x, y of their vertices) at each snapshot, for the dam figure.
+    #[serde(default)]
+    pub obstacle_outlines: Vec<Vec<[f32; 2]>>,
 }
 
 impl RunResults {

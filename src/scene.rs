@@ -20,6 +20,8 @@ pub struct Scene {
     pub state: ParticleState,
     /// The SPH parameters, time step included.
     pub parameters: SphParameters,
+    /// Obstacles the particles collide with.
+    pub obstacles: Vec<crate::mesh::Obstacle>,
 }
 
 /// SplitMix64: a small, well-mixed, seeded generator, so scenes depend on nothing but the seed.
@@ -150,6 +152,28 @@ impl Scene {
             .time_step
             .min(sph::stable_time_step(&parameters, expected_speed));
         let n = positions.len();
+        let mut obstacles = Vec::new();
+        for (index, obstacle) in config.obstacles.iter().enumerate() {
+            let built = crate::mesh::Obstacle::from_config(
+                obstacle,
+                lattice.origin,
+                Path::new(""),
+                source,
+                index,
+            )?;
+            let world = built.world_vertices(0.0);
+            if let Some(p) = positions
+                .iter()
+                .find(|&&p| crate::mesh::collide::inside_mesh(&built.image, &world, p))
+            {
+                return Err(InputError::new(
+                    source,
+                    format!("obstacles[{index}]"),
+                    format!("encloses initial particles (one at {p:?}); move it out of the fluid"),
+                ));
+            }
+            obstacles.push(built);
+        }
         Ok(Scene {
             state: ParticleState {
                 positions,
@@ -157,6 +181,7 @@ impl Scene {
                 lattice,
             },
             parameters,
+            obstacles,
         })
     }
 }

@@ -279,18 +279,51 @@ pub fn step(
     parameters: &SphParameters,
     step: usize,
 ) -> Result<StepFields, SimulationError> {
+    step_with_obstacles(state, lists, parameters, &[], step).map(|(fields, _)| fields)
+}
+
+/// One whole CPU SPH step, then the collision pass against `obstacles` (step `step` runs
+/// from time `(step − 1) dt` to `step dt`).
+pub fn step_with_obstacles(
+    state: &mut ParticleState,
+    lists: &NeighbourLists,
+    parameters: &SphParameters,
+    obstacles: &[crate::mesh::Obstacle],
+    step: usize,
+) -> Result<(StepFields, crate::mesh::CollisionStatistics), SimulationError> {
     let density = densities(state, lists, parameters);
     let pressure: Vec<f32> = density
         .iter()
         .map(|&rho| parameters.pressure(rho))
         .collect();
     let acceleration = accelerations(state, lists, parameters, &density, &pressure);
+    let previous = if obstacles.is_empty() {
+        Vec::new()
+    } else {
+        state.positions.clone()
+    };
     integrate(state, &acceleration, parameters, step)?;
-    Ok(StepFields {
-        density,
-        pressure,
-        acceleration,
-    })
+    let dt = parameters.time_step as f64;
+    let collisions = if obstacles.is_empty() {
+        crate::mesh::CollisionStatistics::default()
+    } else {
+        crate::mesh::collide_all_cpu(
+            obstacles,
+            &previous,
+            state,
+            parameters,
+            (step - 1) as f64 * dt,
+            step as f64 * dt,
+        )
+    };
+    Ok((
+        StepFields {
+            density,
+            pressure,
+            acceleration,
+        },
+        collisions,
+    ))
 }
 
 #[cfg(test)]

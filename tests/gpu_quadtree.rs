@@ -118,6 +118,7 @@ fn identical_on_dam_break_states_after_some_steps() {
     let Scene {
         mut state,
         parameters,
+        ..
     } = Scene::from_config(&config, "test").unwrap();
     let mut grid = neighbours::UniformGrid::default();
     for step in 0..=config.steps {
@@ -145,6 +146,7 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
     let Scene {
         mut state,
         parameters,
+        ..
     } = Scene::from_config(&config, "test").unwrap();
     let mut grid = neighbours::UniformGrid::default();
     for step in 1..=40 {
@@ -210,6 +212,7 @@ fn gpu_blow_up_names_the_step() {
     let Scene {
         mut state,
         parameters,
+        ..
     } = Scene::from_config(&config, "test").unwrap();
     state.velocities[123] = [f32::INFINITY, 0.0, 0.0];
     let mut gpu = GpuSimulation::on(context, &state, &parameters).unwrap();

@@ -31,6 +31,7 @@ fn every_shader_parses_and_validates() {
     assert_eq!(
         checked,
         [
+            "mesh.wgsl",
             "quadtree_build.wgsl",
             "quadtree_traverse.wgsl",
             "reorder_bitonic.wgsl",

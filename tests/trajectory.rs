@@ -21,6 +21,7 @@ fn simulate(config: &Config, finder_name: &str) -> ParticleState {
     let Scene {
         mut state,
         parameters,
+        ..
     } = Scene::from_config(config, "test").unwrap();
     let mut finder = (neighbours::describe(finder_name).unwrap().create)().unwrap();
     for step in 1..=config.steps {
@@ -77,6 +78,7 @@ fn a_resting_column_settles_near_rest_density() {
     let Scene {
         mut state,
         parameters,
+        ..
     } = Scene::from_config(&config, "test").unwrap();
     let mut finder = neighbours::UniformGrid::default();
     let mut last = None;
@@ -116,6 +118,7 @@ fn a_blow_up_names_the_step() {
     let Scene {
         mut state,
         parameters,
+        ..
     } = Scene::from_config(&config, "test").unwrap();
     state.velocities[17] = [f32::NAN, 0.0, 0.0];
     let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);

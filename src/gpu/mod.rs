@@ -3,11 +3,12 @@
 //! [`context`] opens one adapter and holds the helpers; [`image`] lays particles out as the
 //! paper's N×N image in Morton order; [`quadtree`] builds the bounding-sphere tree by reduction
 //! and traverses it by hit and miss links; [`finder`] exposes it as the `gpu-quadtree`
-//! neighbour finder; [`reorder`] keeps the tree tight by permuting the image; [`sph`] runs the whole SPH step on the GPU with no per-step read-back.
+//! neighbour finder; [`mesh`] collides particles with obstacle meshes; [`reorder`] keeps the tree tight by permuting the image; [`sph`] runs the whole SPH step on the GPU with no per-step read-back.
 
 pub mod context;
 pub mod finder;
 pub mod image;
+pub mod mesh;
 pub mod quadtree;
 pub mod reorder;
 pub mod sph;

@@ -9,8 +9,10 @@ use std::sync::Arc;
 use crate::error::{Error, SimulationError};
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::image::{ImageLayout, bisection_placement};
+use crate::gpu::mesh::GpuObstacle;
 use crate::gpu::quadtree::{Quadtree, TraverseMode, TraverseParameters, VisitStatistics};
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
+use crate::mesh::Obstacle;
 use crate::neighbours::NeighbourLists;
 use crate::sph::{ParticleState, SphParameters};
 
@@ -89,6 +91,8 @@ pub struct GpuStepTimes {
     pub reorder_lag: Option<usize>,
     /// GPU milliseconds of build, density, forces and integrate, from timestamp queries.
     pub passes_ms: Option<[f64; 4]>,
+    /// GPU milliseconds of the obstacle collisions, from timestamp queries.
+    pub collide_ms: Option<f64>,
 }
 
 /// A simulation that lives on the GPU.
@@ -106,6 +110,9 @@ pub struct GpuSimulation {
     failure: wgpu::Buffer,
     timer: Option<PassTimer>,
     steps_done: usize,
+    obstacles: Vec<GpuObstacle>,
+    previous: wgpu::Buffer,
+    collision_visits: wgpu::Buffer,
 }
 
 impl GpuSimulation {
@@ -138,6 +145,18 @@ impl GpuSimulation {
         parameters: &SphParameters,
         schedule: ReorderSchedule,
         initial: InitialOrder,
+    ) -> Result<Self, Error> {
+        Self::with_obstacles(context, state, parameters, schedule, initial, &[])
+    }
+
+    /// As [`Self::with_schedule`], with obstacles the particles collide with every step.
+    pub fn with_obstacles(
+        context: Arc<GpuContext>,
+        state: &ParticleState,
+        parameters: &SphParameters,
+        schedule: ReorderSchedule,
+        initial: InitialOrder,
+        obstacles: &[Obstacle],
     ) -> Result<Self, Error> {
         let n = state.len();
         let layout = ImageLayout::for_particles(n.max(1));
@@ -220,8 +239,36 @@ impl GpuSimulation {
                     },
                 ],
             });
+        let previous =
+            context.zeroed_buffer::<[f32; 4]>("previous positions", layout.slots() as usize);
+        let collision_visits =
+            context.zeroed_buffer::<u32>("collision visits", layout.slots() as usize);
+        let collision_hits =
+            context.zeroed_buffer::<[f32; 4]>("collision hits", layout.slots() as usize);
+        let obstacles = obstacles
+            .iter()
+            .enumerate()
+            .map(|(k, obstacle)| {
+                GpuObstacle::new(
+                    &context,
+                    obstacle,
+                    n as u32,
+                    parameters,
+                    spacing,
+                    &previous,
+                    &tree.positions,
+                    &tree.velocities,
+                    &collision_visits,
+                    &collision_hits,
+                    k > 0,
+                )
+            })
+            .collect();
         Ok(Self {
-            timer: PassTimer::new(&context, 4),
+            obstacles,
+            previous,
+            collision_visits,
+            timer: PassTimer::new(&context, 5),
             tree,
             parameters: *parameters,
             lattice: state.lattice,
@@ -277,6 +324,15 @@ impl GpuSimulation {
             .encode_traverse(&mut encoder, TraverseMode::Density, timer.map(|t| (t, 1)));
         self.tree
             .encode_traverse(&mut encoder, TraverseMode::Forces, timer.map(|t| (t, 2)));
+        if !self.obstacles.is_empty() {
+            encoder.copy_buffer_to_buffer(
+                &self.tree.positions,
+                0,
+                &self.previous,
+                0,
+                self.previous.size(),
+            );
+        }
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("sph integrate"),
@@ -287,6 +343,27 @@ impl GpuSimulation {
             let (x, y) = dispatch_size(self.tree.layout.particles);
             pass.dispatch_workgroups(x, y, 1);
         }
+        if !self.obstacles.is_empty() {
+            let dt = self.parameters.time_step as f64;
+            let (t0, t1) = ((step - 1) as f64 * dt, step as f64 * dt);
+            // The collide span brackets every obstacle's passes with two empty passes.
+            if let Some(timer) = timer {
+                encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("collide start"),
+                    timestamp_writes: Some(timer.writes(4, true, false)),
+                });
+            }
+            for obstacle in &self.obstacles {
+                obstacle.prepare(&context, t0, t1);
+                obstacle.encode(&mut encoder);
+            }
+            if let Some(timer) = timer {
+                encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("collide end"),
+                    timestamp_writes: Some(timer.writes(4, false, true)),
+                });
+            }
+        }
         if let Some(timer) = timer {
             timer.resolve(&mut encoder);
         }
@@ -295,6 +372,9 @@ impl GpuSimulation {
             if let Some(timer) = timer {
                 let spans = timer.read(&context, FINDER)?;
                 times.passes_ms = Some([spans[0], spans[1], spans[2], spans[3]]);
+                if !self.obstacles.is_empty() {
+                    times.collide_ms = Some(spans[4]);
+                }
             }
         } else {
             context.queue.submit([encoder.finish()]);
@@ -413,6 +493,20 @@ impl GpuSimulation {
                     .map(|&s| id_of_slot[s as usize]),
             );
         }))
+    }
+
+    /// Mesh-tree nodes visited per particle by the last step's collision queries (all
+    /// obstacles together), or `None` without obstacles.
+    pub fn collision_statistics(&self) -> Result<Option<VisitStatistics>, Error> {
+        if self.obstacles.is_empty() {
+            return Ok(None);
+        }
+        let visits: Vec<u32> = self.tree.context().read_buffer(
+            FINDER,
+            &self.collision_visits,
+            self.tree.layout.particles as usize,
+        )?;
+        Ok(Some(VisitStatistics::from_counts(&visits)))
     }
 
     /// Node visits per query of the last traversal.

@@ -264,15 +264,22 @@ fn dam<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) 
     if snapshots.is_empty() {
         return Ok(());
     }
-    let fastest = snapshots
+    // The colour scale tops out at the 99th percentile, so that a few splashes do not wash
+    // out the rest.
+    let mut speeds: Vec<f32> = snapshots
         .iter()
         .flat_map(|s| s.speed.iter().copied())
-        .fold(0.0f32, f32::max)
+        .collect();
+    speeds.sort_by(f32::total_cmp);
+    let fastest = speeds
+        .get(speeds.len().saturating_sub(1) * 99 / 100)
+        .copied()
+        .unwrap_or(1.0)
         .max(1e-6) as f64;
     let columns = snapshots.len().clamp(1, 2);
     let rows = snapshots.len().div_ceil(columns);
     let panels = panels_area.split_evenly((rows, columns));
-    for (snapshot, panel) in snapshots.iter().zip(panels.iter()) {
+    for (index, (snapshot, panel)) in snapshots.iter().zip(panels.iter()).enumerate() {
         let mut chart = ChartBuilder::on(panel)
             .caption(format!("t = {:.3} s", snapshot.time), ("sans-serif", 18))
             .margin(10)
@@ -298,6 +305,15 @@ fn dam<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) 
                 },
             ))
             .map_err(error)?;
+        if let Some(outline) = results.obstacle_outlines.get(index) {
+            chart
+                .draw_series(
+                    outline.iter().map(|v| {
+                        Circle::new((v[0] as f64, v[1] as f64), 1, BLACK.mix(0.6).filled())
+                    }),
+                )
+                .map_err(error)?;
+        }
     }
     Ok(())
 }

@@ -169,25 +169,29 @@ impl TreeBuild {
     }
 }
 
+impl TreeBuild {
+    /// Records only the reductions (levels 1 and up), for trees whose leaves another pass
+    /// writes (the mesh tree's blocks).
+    pub fn encode_reductions(&self, encoder: &mut wgpu::CommandEncoder) {
+        for (group, invocations) in self.passes.iter().skip(1) {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("tree reduce"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.reduce);
+            pass.set_bind_group(0, group, &[]);
+            let (x, y) = dispatch_size(*invocations);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+    }
+}
+
 /// The inactive sphere: no query overlaps it.
 pub const INACTIVE: [f32; 4] = [0.0, 0.0, 0.0, -1.0];
 
-/// The CPU reference of the whole build: node spheres `[x, y, z, radius]`, root first.
-pub fn eval_cpu(
-    layout: &ImageLayout,
-    positions_by_slot: &[[f32; 3]],
-    lattice_spacing: f32,
-) -> Vec<[f32; 4]> {
-    let mut nodes = vec![INACTIVE; layout.node_count() as usize];
-    let leaf_base = layout.leaf_base() as usize;
-    for (slot, p) in positions_by_slot
-        .iter()
-        .enumerate()
-        .take(layout.particles as usize)
-    {
-        nodes[leaf_base + slot] = [p[0], p[1], p[2], 0.0];
-    }
-    let absolute = ABSOLUTE_PADDING_STEPS * lattice_spacing;
+/// The CPU reference of the reductions: every level above the leaves from the one below, as
+/// the `reduce` entry point does; `absolute` is the absolute radius padding.
+pub fn reduce_cpu(layout: &ImageLayout, nodes: &mut [[f32; 4]], absolute: f32) {
     for level in 1..=layout.levels {
         let (base, child_base) = (layout.level_base(level), layout.level_base(level - 1));
         for j in 0..layout.level_size(level) {
@@ -218,5 +222,23 @@ pub fn eval_cpu(
             nodes[(base + j) as usize] = sphere;
         }
     }
+}
+
+/// The CPU reference of the whole build: node spheres `[x, y, z, radius]`, root first.
+pub fn eval_cpu(
+    layout: &ImageLayout,
+    positions_by_slot: &[[f32; 3]],
+    lattice_spacing: f32,
+) -> Vec<[f32; 4]> {
+    let mut nodes = vec![INACTIVE; layout.node_count() as usize];
+    let leaf_base = layout.leaf_base() as usize;
+    for (slot, p) in positions_by_slot
+        .iter()
+        .enumerate()
+        .take(layout.particles as usize)
+    {
+        nodes[leaf_base + slot] = [p[0], p[1], p[2], 0.0];
+    }
+    reduce_cpu(layout, &mut nodes, ABSOLUTE_PADDING_STEPS * lattice_spacing);
     nodes
 }

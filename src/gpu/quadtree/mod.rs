@@ -13,7 +13,7 @@ use std::sync::Arc;
 pub use build::TreeBuild;
 pub use links::{Links, TERMINAL};
 pub use traverse::{TraverseMode, TraverseParameters, TraversePipelines};
-pub use validate::validate_tree;
+pub use validate::{validate_hierarchy, validate_tree};
 
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};

@@ -18,6 +18,9 @@ pub fn validate_tree(
         return Err(format!("expected {count} nodes and links"));
     }
     let leaf_base = layout.leaf_base() as usize;
+    if positions_by_slot.len() < layout.particles as usize {
+        return Err("fewer positions than particles".into());
+    }
     for slot in 0..layout.slots() as usize {
         let leaf = nodes[leaf_base + slot];
         if slot < layout.particles as usize {
@@ -29,6 +32,23 @@ pub fn validate_tree(
             return Err(format!("inactive slot {slot} has an active leaf {leaf:?}"));
         }
     }
+    validate_hierarchy(layout, nodes, hit, miss)
+}
+
+/// The checks of [`validate_tree`] that hold for any leaves: children inside parents,
+/// inactive exactly where every child is, links equal to their definition, every leaf
+/// reachable once (the mesh tree's structural check uses this with its own leaf checks).
+pub fn validate_hierarchy(
+    layout: &ImageLayout,
+    nodes: &[[f32; 4]],
+    hit: &[u32],
+    miss: &[u32],
+) -> Result<(), String> {
+    let count = layout.node_count() as usize;
+    if nodes.len() < count || hit.len() < count || miss.len() < count {
+        return Err(format!("expected {count} nodes and links"));
+    }
+    let leaf_base = layout.leaf_base() as usize;
     for level in 1..=layout.levels {
         let (base, child_base) = (layout.level_base(level), layout.level_base(level - 1));
         for j in 0..layout.level_size(level) {

@@ -1,0 +1,237 @@
+//! Particle–mesh collisions (Section 4), the CPU reference of `shaders/mesh.wgsl`: each
+//! particle's step is a segment from its previous position (carried along with a moving mesh,
+//! so that relative motion counts) to its new one; the mesh tree is traversed with the sphere
+//! that encloses the segment, and at a leaf the segment is intersected with the block's two
+//! triangles (Möller–Trumbore). The nearest hit and its normal drive the response: the
+//! particle moves to the hit point, pushed out by a small fraction of `h`, and its velocity
+//! relative to the surface loses its normal part with the wall restitution.
+
+use super::geometry::GeometryImage;
+use super::tree::block_of_slot;
+use crate::gpu::image::ImageLayout;
+use crate::gpu::quadtree::TERMINAL;
+use crate::gpu::quadtree::links::Links;
+
+/// Barycentric slack: hits this close outside a triangle's edge still count, so that a
+/// segment through a shared edge is caught by one of its two triangles.
+pub const EDGE_SLACK: f32 = 1e-5;
+
+/// The nearest crossing of a segment with a mesh.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// Where along the segment, 0 at its start and 1 at its end.
+    pub t: f32,
+    /// The hit point.
+    pub point: [f32; 3],
+    /// The triangle's unit normal, facing the segment's start.
+    pub normal: [f32; 3],
+}
+
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Möller–Trumbore for the segment `a → b`: the fraction along it and the facing unit normal.
+pub fn segment_triangle(
+    a: [f32; 3],
+    b: [f32; 3],
+    triangle: &[[f32; 3]; 3],
+) -> Option<(f32, [f32; 3])> {
+    segment_triangle_with_slack(a, b, triangle, EDGE_SLACK)
+}
+
+/// [`segment_triangle`] with another barycentric slack (negative shrinks the triangle), so
+/// that tests can tell grazing segments from clear ones.
+pub fn segment_triangle_with_slack(
+    a: [f32; 3],
+    b: [f32; 3],
+    triangle: &[[f32; 3]; 3],
+    slack: f32,
+) -> Option<(f32, [f32; 3])> {
+    let direction = sub(b, a);
+    let edge1 = sub(triangle[1], triangle[0]);
+    let edge2 = sub(triangle[2], triangle[0]);
+    let p = cross(direction, edge2);
+    let determinant = dot(edge1, p);
+    if determinant.abs() < 1e-20 {
+        return None;
+    }
+    let inverse = 1.0 / determinant;
+    let s = sub(a, triangle[0]);
+    let u = dot(s, p) * inverse;
+    if !(-slack..=1.0 + slack).contains(&u) {
+        return None;
+    }
+    let q = cross(s, edge1);
+    let v = dot(direction, q) * inverse;
+    if v < -slack || u + v > 1.0 + slack {
+        return None;
+    }
+    let t = dot(edge2, q) * inverse;
+    if !(0.0..=1.0).contains(&t) {
+        return None;
+    }
+    let mut normal = cross(edge1, edge2);
+    let length = dot(normal, normal).sqrt();
+    if length == 0.0 {
+        return None;
+    }
+    normal = normal.map(|x| x / length);
+    if dot(normal, direction) > 0.0 {
+        normal = normal.map(|x| -x);
+    }
+    Some((t, normal))
+}
+
+/// The nearest hit of segment `a → b` with the mesh, by stackless traversal of its tree
+/// (`nodes`, root first, over `world` vertices), and the nodes visited.
+#[allow(clippy::too_many_arguments)]
+pub fn collide_segment(
+    image: &GeometryImage,
+    world: &[[f32; 3]],
+    layout: &ImageLayout,
+    nodes: &[[f32; 4]],
+    links: &Links,
+    a: [f32; 3],
+    b: [f32; 3],
+    padding: f32,
+) -> (Option<Hit>, u32) {
+    collide_segment_with_slack(
+        image, world, layout, nodes, links, a, b, padding, EDGE_SLACK,
+    )
+}
+
+/// [`collide_segment`] with another barycentric slack (see [`segment_triangle_with_slack`]).
+#[allow(clippy::too_many_arguments)]
+pub fn collide_segment_with_slack(
+    image: &GeometryImage,
+    world: &[[f32; 3]],
+    layout: &ImageLayout,
+    nodes: &[[f32; 4]],
+    links: &Links,
+    a: [f32; 3],
+    b: [f32; 3],
+    padding: f32,
+    slack: f32,
+) -> (Option<Hit>, u32) {
+    let centre: [f32; 3] = std::array::from_fn(|k| (a[k] + b[k]) * 0.5);
+    let half = dot(sub(b, a), sub(b, a)).sqrt() * 0.5;
+    let leaf_base = layout.leaf_base();
+    let mut best: Option<(f32, [f32; 3])> = None;
+    let mut visited = 0;
+    let mut node = 0u32;
+    while node != TERMINAL {
+        visited += 1;
+        let sphere = nodes[node as usize];
+        let offset = sub(centre, [sphere[0], sphere[1], sphere[2]]);
+        let reach = (half + sphere[3]) * (1.0 + 1e-5) + padding;
+        let overlap = sphere[3] >= 0.0 && dot(offset, offset) <= reach * reach;
+        if node >= leaf_base {
+            if overlap {
+                let (row, column) = block_of_slot(node - leaf_base);
+                let (row, column) = (row as usize, column as usize);
+                if row + 1 < image.rows && column + 1 < image.columns {
+                    let corner = |r: usize, c: usize| world[r * image.columns + c];
+                    let triangles = [
+                        [
+                            corner(row, column),
+                            corner(row + 1, column),
+                            corner(row + 1, column + 1),
+                        ],
+                        [
+                            corner(row, column),
+                            corner(row + 1, column + 1),
+                            corner(row, column + 1),
+                        ],
+                    ];
+                    for triangle in &triangles {
+                        if let Some((t, normal)) =
+                            segment_triangle_with_slack(a, b, triangle, slack)
+                            && best.is_none_or(|(best_t, _)| t < best_t)
+                        {
+                            best = Some((t, normal));
+                        }
+                    }
+                }
+            }
+            node = links.miss[node as usize];
+        } else {
+            node = if overlap {
+                links.hit[node as usize]
+            } else {
+                links.miss[node as usize]
+            };
+        }
+    }
+    let hit = best.map(|(t, normal)| Hit {
+        t,
+        point: std::array::from_fn(|k| a[k] + t * (b[k] - a[k])),
+        normal,
+    });
+    (hit, visited)
+}
+
+/// True when `p` lies inside the closed mesh: a ray from it crosses the surface an odd number
+/// of times (every triangle tested; for checks, not for the step).
+pub fn inside_mesh(image: &GeometryImage, world: &[[f32; 3]], p: [f32; 3]) -> bool {
+    // A direction unlikely to graze an edge or a vertex of a generated mesh.
+    let far = [
+        p[0] + 100.0 * 0.5773,
+        p[1] + 100.0 * 0.6132,
+        p[2] + 100.0 * 0.5392,
+    ];
+    let mut crossings = 0;
+    for row in 0..image.rows - 1 {
+        for column in 0..image.columns - 1 {
+            let corner = |r: usize, c: usize| world[r * image.columns + c];
+            let triangles = [
+                [
+                    corner(row, column),
+                    corner(row + 1, column),
+                    corner(row + 1, column + 1),
+                ],
+                [
+                    corner(row, column),
+                    corner(row + 1, column + 1),
+                    corner(row, column + 1),
+                ],
+            ];
+            for triangle in &triangles {
+                if exact_crossing(p, far, triangle) {
+                    crossings += 1;
+                }
+            }
+        }
+    }
+    crossings % 2 == 1
+}
+
+/// A crossing with no edge slack (parity counting must not count a shared edge twice).
+fn exact_crossing(a: [f32; 3], b: [f32; 3], triangle: &[[f32; 3]; 3]) -> bool {
+    let direction = sub(b, a);
+    let edge1 = sub(triangle[1], triangle[0]);
+    let edge2 = sub(triangle[2], triangle[0]);
+    let p = cross(direction, edge2);
+    let determinant = dot(edge1, p);
+    if determinant.abs() < 1e-20 {
+        return false;
+    }
+    let s = sub(a, triangle[0]);
+    let u = dot(s, p) / determinant;
+    let q = cross(s, edge1);
+    let v = dot(direction, q) / determinant;
+    let t = dot(edge2, q) / determinant;
+    (0.0..1.0).contains(&u) && v >= 0.0 && u + v < 1.0 && t > 0.0 && t <= 1.0
+}
