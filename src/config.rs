@@ -284,6 +284,19 @@ fn default_time_step() -> f32 {
     0.01
 }
 
+/// Reads a JSON file into `T`; an error names the file and the path of the field.
+pub fn read_json_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, InputError> {
+    let source = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    let deserializer = &mut serde_json::Deserializer::from_str(&text);
+    serde_path_to_error::deserialize(deserializer).map_err(|error| {
+        let field = error.path().to_string();
+        let field = if field == "." { String::new() } else { field };
+        InputError::new(&source, field, error.into_inner().to_string())
+    })
+}
+
 /// The error for `field` of `source`, saying what is allowed and what was given.
 fn out_of_range(
     source: &str,

@@ -307,17 +307,7 @@ impl RunResults {
     /// Reads and checks a results file.
     pub fn load(path: &Path) -> Result<Self, InputError> {
         let source = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
-        let deserializer = &mut serde_json::Deserializer::from_str(&text);
-        let results: RunResults =
-            serde_path_to_error::deserialize(deserializer).map_err(|error| {
-                InputError::new(
-                    &source,
-                    error.path().to_string(),
-                    error.into_inner().to_string(),
-                )
-            })?;
+        let results: RunResults = crate::config::read_json_file(path)?;
         if results.schema_version != RESULTS_SCHEMA_VERSION {
             return Err(InputError::new(
                 &source,

@@ -1,15 +1,11 @@
 //! The command line as users run it: exit codes, reports and one-line errors on bad input.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-fn neighbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_neighbench"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
+use common::neighbench;
 
 fn scratch_file(name: &str, contents: &str) -> PathBuf {
     let folder = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli");

@@ -1,19 +1,15 @@
 //! `neighbench run` end to end on the `ci` config, through plotting; interrupted runs; bad
 //! configs. GPU solvers run on the software Vulkan driver in CI.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
+
+use common::neighbench;
 
 use neighbench::plot::{FIGURE_SIZE, FIGURES};
 use neighbench::results::RunResults;
-
-fn neighbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_neighbench"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
 
 fn scratch(name: &str) -> PathBuf {
     let folder = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))

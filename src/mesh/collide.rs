@@ -143,20 +143,7 @@ pub fn collide_segment_with_slack(
                 let (row, column) = block_of_slot(node - leaf_base);
                 let (row, column) = (row as usize, column as usize);
                 if row + 1 < image.rows && column + 1 < image.columns {
-                    let corner = |r: usize, c: usize| world[r * image.columns + c];
-                    let triangles = [
-                        [
-                            corner(row, column),
-                            corner(row + 1, column),
-                            corner(row + 1, column + 1),
-                        ],
-                        [
-                            corner(row, column),
-                            corner(row + 1, column + 1),
-                            corner(row, column + 1),
-                        ],
-                    ];
-                    for triangle in &triangles {
+                    for triangle in &image.triangles(world, row, column) {
                         if let Some((t, normal)) =
                             segment_triangle_with_slack(a, b, triangle, slack)
                             && best.is_none_or(|(best_t, _)| t < best_t)
@@ -195,20 +182,7 @@ pub fn inside_mesh(image: &GeometryImage, world: &[[f32; 3]], p: [f32; 3]) -> bo
     let mut crossings = 0;
     for row in 0..image.rows - 1 {
         for column in 0..image.columns - 1 {
-            let corner = |r: usize, c: usize| world[r * image.columns + c];
-            let triangles = [
-                [
-                    corner(row, column),
-                    corner(row + 1, column),
-                    corner(row + 1, column + 1),
-                ],
-                [
-                    corner(row, column),
-                    corner(row + 1, column + 1),
-                    corner(row, column + 1),
-                ],
-            ];
-            for triangle in &triangles {
+            for triangle in &image.triangles(world, row, column) {
                 if exact_crossing(p, far, triangle) {
                     crossings += 1;
                 }

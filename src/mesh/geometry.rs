@@ -97,18 +97,17 @@ impl GeometryImage {
         (self.rows - 1) * (self.columns - 1)
     }
 
-    /// Vertex `(row, column)`.
-    pub fn vertex(&self, row: usize, column: usize) -> [f32; 3] {
-        self.vertices[row * self.columns + column]
-    }
-
-    /// The two triangles of block `(row, column)`.
-    pub fn triangles(&self, row: usize, column: usize) -> [[[f32; 3]; 3]; 2] {
-        let (a, b) = (self.vertex(row, column), self.vertex(row + 1, column));
-        let (c, d) = (
-            self.vertex(row + 1, column + 1),
-            self.vertex(row, column + 1),
-        );
+    /// The two triangles of block `(row, column)`, with the vertices taken from `vertices`
+    /// (this image's own, or the same grid moved into the world).
+    pub fn triangles(
+        &self,
+        vertices: &[[f32; 3]],
+        row: usize,
+        column: usize,
+    ) -> [[[f32; 3]; 3]; 2] {
+        let corner = |r: usize, c: usize| vertices[r * self.columns + c];
+        let (a, b) = (corner(row, column), corner(row + 1, column));
+        let (c, d) = (corner(row + 1, column + 1), corner(row, column + 1));
         [[a, b, c], [a, c, d]]
     }
 

@@ -89,3 +89,12 @@ pub fn gpu_or_skip(test: &str) -> Option<std::sync::Arc<neighbench::gpu::GpuCont
         }
     }
 }
+
+/// Runs the `neighbench` binary from the crate's folder.
+pub fn neighbench(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
