@@ -694,12 +694,17 @@ fn run_case(
                 });
             }
             if snapshotting {
-                results.snapshots.push(snapshot(
-                    &case.label,
-                    &state,
-                    step as f64 * parameters.time_step as f64,
-                    tank,
-                ));
+                let time = step as f64 * parameters.time_step as f64;
+                results
+                    .snapshots
+                    .push(snapshot(&case.label, &state, time, tank));
+                results.obstacle_outlines.push(
+                    obstacles
+                        .iter()
+                        .flat_map(|o| o.world_vertices(time))
+                        .map(|v| [v[0], v[1]])
+                        .collect(),
+                );
             }
             if writing_vtk {
                 let density = if step == 0 {

@@ -128,6 +128,11 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
         );
     }
     assert_eq!(results.snapshots.len(), 2);
+    assert_eq!(
+        results.obstacle_outlines.len(),
+        2,
+        "one outline list per snapshot"
+    );
     assert!(std::fs::read_dir(out.join("vtk")).unwrap().count() >= 3);
     let vtk = std::fs::read_to_string(out.join("vtk").join("cpu-grid_000011.vtk")).unwrap();
     assert!(
