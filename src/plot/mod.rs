@@ -57,7 +57,7 @@ fn error<E: std::fmt::Display>(e: E) -> String {
 
 /// A colour per series index.
 fn series_colour(index: usize) -> RGBColor {
-    const PALETTE: [RGBColor; 10] = [
+    const PALETTE: [RGBColor; 16] = [
         RGBColor(31, 119, 180),
         RGBColor(255, 127, 14),
         RGBColor(44, 160, 44),
@@ -68,6 +68,12 @@ fn series_colour(index: usize) -> RGBColor {
         RGBColor(127, 127, 127),
         RGBColor(188, 189, 34),
         RGBColor(23, 190, 207),
+        RGBColor(0, 0, 0),
+        RGBColor(174, 199, 232),
+        RGBColor(255, 187, 120),
+        RGBColor(152, 223, 138),
+        RGBColor(197, 176, 213),
+        RGBColor(120, 60, 0),
     ];
     PALETTE[index % PALETTE.len()]
 }
