@@ -510,13 +510,13 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
             Err(Error::Simulation(error)) => {
                 results.status = "stopped".into();
                 results.reason = Some(format!("{}: {error}", case.label));
-                crate::results::write_json_atomically(&path, &results)?;
+                crate::results::write_compact_json_atomically(&path, &results)?;
                 return Err(Error::Simulation(error));
             }
             Err(other) => return Err(other),
         }
     }
-    crate::results::write_json_atomically(&path, &results)?;
+    crate::results::write_compact_json_atomically(&path, &results)?;
     Ok(RunOutcome {
         results,
         path,

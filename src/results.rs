@@ -322,6 +322,16 @@ impl RunResults {
     }
 }
 
+/// Serialises `value` as compact JSON into `path` (results files hold thousands of records),
+/// atomically.
+pub fn write_compact_json_atomically<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
+    let bytes = serde_json::to_vec(value).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        source: e.into(),
+    })?;
+    write_atomically(path, &bytes)
+}
+
 /// Serialises `value` as pretty JSON into `path`: a temporary file beside it, then a rename.
 pub fn write_json_atomically<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
     let bytes = serde_json::to_vec_pretty(value).map_err(|e| Error::Io {
