@@ -232,20 +232,15 @@ fn gpu_and_cpu_collision_queries_agree() {
         .unwrap_or_else(|e| panic!("{name} (GPU tree): {e}"));
         assert_blocks_inside_leaves(&obstacle, &world, &gpu_nodes, layout.leaf_base(), name);
 
-        let query = |a, b, slack| {
-            collide::collide_segment_with_slack(
-                &obstacle.image,
-                &world,
-                &layout,
-                &nodes,
-                &obstacle.links,
-                a,
-                b,
-                padding,
-                slack,
-            )
-            .0
+        let mesh_tree = collide::MeshTree {
+            image: &obstacle.image,
+            world: &world,
+            layout: &layout,
+            nodes: &nodes,
+            links: &obstacle.links,
+            padding,
         };
+        let query = |a, b, slack| mesh_tree.collide_with_slack(a, b, slack).0;
         let (mut compared, mut hit_count) = (0, 0);
         for (k, &(a, b)) in cases.iter().enumerate() {
             let cpu = query(a, b, EDGE_SLACK);

@@ -95,79 +95,83 @@ pub fn segment_triangle_with_slack(
     Some((t, normal))
 }
 
-/// The nearest hit of segment `a → b` with the mesh, by stackless traversal of its tree
-/// (`nodes`, root first, over `world` vertices), and the nodes visited.
-#[allow(clippy::too_many_arguments)]
-pub fn collide_segment(
-    image: &GeometryImage,
-    world: &[[f32; 3]],
-    layout: &ImageLayout,
-    nodes: &[[f32; 4]],
-    links: &Links,
-    a: [f32; 3],
-    b: [f32; 3],
-    padding: f32,
-) -> (Option<Hit>, u32) {
-    collide_segment_with_slack(
-        image, world, layout, nodes, links, a, b, padding, EDGE_SLACK,
-    )
+/// One mesh's tree at one time, ready for segment queries.
+#[derive(Debug, Clone, Copy)]
+pub struct MeshTree<'a> {
+    /// The geometry image (for its block layout).
+    pub image: &'a GeometryImage,
+    /// Its vertices at this time, lattice-relative.
+    pub world: &'a [[f32; 3]],
+    /// The block image's layout.
+    pub layout: &'a ImageLayout,
+    /// Node spheres, root first.
+    pub nodes: &'a [[f32; 4]],
+    /// Hit and miss links.
+    pub links: &'a Links,
+    /// Absolute padding of the overlap tests.
+    pub padding: f32,
 }
 
-/// [`collide_segment`] with another barycentric slack (see [`segment_triangle_with_slack`]).
-#[allow(clippy::too_many_arguments)]
-pub fn collide_segment_with_slack(
-    image: &GeometryImage,
-    world: &[[f32; 3]],
-    layout: &ImageLayout,
-    nodes: &[[f32; 4]],
-    links: &Links,
-    a: [f32; 3],
-    b: [f32; 3],
-    padding: f32,
-    slack: f32,
-) -> (Option<Hit>, u32) {
-    let centre: [f32; 3] = std::array::from_fn(|k| (a[k] + b[k]) * 0.5);
-    let half = dot(sub(b, a), sub(b, a)).sqrt() * 0.5;
-    let leaf_base = layout.leaf_base();
-    let mut best: Option<(f32, [f32; 3])> = None;
-    let mut visited = 0;
-    let mut node = 0u32;
-    while node != TERMINAL {
-        visited += 1;
-        let sphere = nodes[node as usize];
-        let offset = sub(centre, [sphere[0], sphere[1], sphere[2]]);
-        let reach = (half + sphere[3]) * (1.0 + 1e-5) + padding;
-        let overlap = sphere[3] >= 0.0 && dot(offset, offset) <= reach * reach;
-        if node >= leaf_base {
-            if overlap {
-                let (row, column) = block_of_slot(node - leaf_base);
-                let (row, column) = (row as usize, column as usize);
-                if row + 1 < image.rows && column + 1 < image.columns {
-                    for triangle in &image.triangles(world, row, column) {
-                        if let Some((t, normal)) =
-                            segment_triangle_with_slack(a, b, triangle, slack)
-                            && best.is_none_or(|(best_t, _)| t < best_t)
-                        {
-                            best = Some((t, normal));
+impl MeshTree<'_> {
+    /// The nearest hit of segment `a → b` with the mesh, by stackless traversal of its tree,
+    /// and the nodes visited.
+    pub fn collide(&self, a: [f32; 3], b: [f32; 3]) -> (Option<Hit>, u32) {
+        self.collide_with_slack(a, b, EDGE_SLACK)
+    }
+
+    /// [`Self::collide`] with another barycentric slack (see [`segment_triangle_with_slack`]).
+    pub fn collide_with_slack(&self, a: [f32; 3], b: [f32; 3], slack: f32) -> (Option<Hit>, u32) {
+        let MeshTree {
+            image,
+            world,
+            layout,
+            nodes,
+            links,
+            padding,
+        } = *self;
+        let centre: [f32; 3] = std::array::from_fn(|k| (a[k] + b[k]) * 0.5);
+        let half = dot(sub(b, a), sub(b, a)).sqrt() * 0.5;
+        let leaf_base = layout.leaf_base();
+        let mut best: Option<(f32, [f32; 3])> = None;
+        let mut visited = 0;
+        let mut node = 0u32;
+        while node != TERMINAL {
+            visited += 1;
+            let sphere = nodes[node as usize];
+            let offset = sub(centre, [sphere[0], sphere[1], sphere[2]]);
+            let reach = (half + sphere[3]) * (1.0 + 1e-5) + padding;
+            let overlap = sphere[3] >= 0.0 && dot(offset, offset) <= reach * reach;
+            if node >= leaf_base {
+                if overlap {
+                    let (row, column) = block_of_slot(node - leaf_base);
+                    let (row, column) = (row as usize, column as usize);
+                    if row + 1 < image.rows && column + 1 < image.columns {
+                        for triangle in &image.triangles(world, row, column) {
+                            if let Some((t, normal)) =
+                                segment_triangle_with_slack(a, b, triangle, slack)
+                                && best.is_none_or(|(best_t, _)| t < best_t)
+                            {
+                                best = Some((t, normal));
+                            }
                         }
                     }
                 }
-            }
-            node = links.miss[node as usize];
-        } else {
-            node = if overlap {
-                links.hit[node as usize]
+                node = links.miss[node as usize];
             } else {
-                links.miss[node as usize]
-            };
+                node = if overlap {
+                    links.hit[node as usize]
+                } else {
+                    links.miss[node as usize]
+                };
+            }
         }
+        let hit = best.map(|(t, normal)| Hit {
+            t,
+            point: std::array::from_fn(|k| a[k] + t * (b[k] - a[k])),
+            normal,
+        });
+        (hit, visited)
     }
-    let hit = best.map(|(t, normal)| Hit {
-        t,
-        point: std::array::from_fn(|k| a[k] + t * (b[k] - a[k])),
-        normal,
-    });
-    (hit, visited)
 }
 
 /// True when `p` lies inside the closed mesh: a ray from it crosses the surface an odd number

@@ -344,6 +344,14 @@ pub fn collide_all_cpu(
         let (before, after) = (obstacle.pose(t0), obstacle.pose(t1));
         let world = obstacle.world_vertices(t1);
         let (layout, nodes) = tree::build_cpu(&obstacle.image, &world, padding);
+        let mesh_tree = collide::MeshTree {
+            image: &obstacle.image,
+            world: &world,
+            layout: &layout,
+            nodes: &nodes,
+            links: &obstacle.links,
+            padding,
+        };
         let outcomes: Vec<(u32, bool)> = state
             .positions
             .par_iter_mut()
@@ -351,16 +359,7 @@ pub fn collide_all_cpu(
             .zip(previous.par_iter())
             .map(|((x, v), &p)| {
                 let start = obstacle.carry(&before, &after, p);
-                let (hit, visits) = collide::collide_segment(
-                    &obstacle.image,
-                    &world,
-                    &layout,
-                    &nodes,
-                    &obstacle.links,
-                    start,
-                    *x,
-                    padding,
-                );
+                let (hit, visits) = mesh_tree.collide(start, *x);
                 if let Some(hit) = hit {
                     let surface = obstacle.surface_velocity(&after, hit.point);
                     let moved = respond(&hit, v, surface, push, parameters.wall_restitution);
