@@ -7,7 +7,7 @@ mod common;
 use common::{Cloud, brute, gpu_or_skip, random_points, side_for};
 use neighbench::config::Config;
 use neighbench::gpu::QuadtreeFinder;
-use neighbench::gpu::image::ImageLayout;
+use neighbench::gpu::image::{ImageLayout, InitialOrder};
 use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
 use neighbench::gpu::reorder::{ReorderStrategy, pca::principal_axis};
 use neighbench::neighbours::{self, NeighbourFinder};
@@ -271,11 +271,15 @@ fn re_ordering_a_shuffled_start_lowers_the_max_visits() {
         return;
     };
     let cloud = shuffled_dam_break(4096, 21);
-    let mut none = QuadtreeFinder::plain().unwrap();
+    let mut none = QuadtreeFinder::plain()
+        .unwrap()
+        .with_initial_order(InitialOrder::InputOrder);
     none.find(&cloud.input()).unwrap();
     let baseline = none.last_visits().unwrap();
     for (name, strategy) in &STRATEGIES[..3] {
-        let mut finder = QuadtreeFinder::new(name, *strategy).unwrap();
+        let mut finder = QuadtreeFinder::new(name, *strategy)
+            .unwrap()
+            .with_initial_order(InitialOrder::InputOrder);
         finder.find(&cloud.input()).unwrap();
         let visits = finder.last_visits().unwrap();
         assert!(

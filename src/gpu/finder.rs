@@ -1,14 +1,15 @@
 //! `gpu-quadtree` and its re-ordering variants as neighbour finders, for checks. Each call
-//! puts the particles in the image in input order, applies the finder's re-ordering strategy
-//! on the GPU (none for `gpu-quadtree`), builds the tree, traverses it in list mode, reads the
-//! neighbour slots and the ids that the re-ordering moved, and maps slots to ids. Re-ordering
-//! changes only the order, so every variant must return exactly the same sets.
+//! places the particles in the image (by recursive bisection, the spatially coherent start of
+//! Section 3.3, unless told to keep the input order), applies the finder's re-ordering
+//! strategy on the GPU (none for `gpu-quadtree`), builds the tree, traverses it in list mode,
+//! reads the neighbour slots and the ids that the re-ordering moved, and maps slots to ids.
+//! Re-ordering changes only the order, so every variant must return exactly the same sets.
 
 use std::sync::Arc;
 
 use crate::error::Error;
 use crate::gpu::context::GpuContext;
-use crate::gpu::image::ImageLayout;
+use crate::gpu::image::{ImageLayout, InitialOrder};
 use crate::gpu::quadtree::{Quadtree, TraverseParameters, VisitStatistics};
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::neighbours::{NeighbourFinder, NeighbourLists, SearchInput};
@@ -18,6 +19,7 @@ use crate::neighbours::{NeighbourFinder, NeighbourLists, SearchInput};
 pub struct QuadtreeFinder {
     name: &'static str,
     strategy: ReorderStrategy,
+    initial: InitialOrder,
     context: Arc<GpuContext>,
     tree: Option<(Quadtree, Box<dyn Reorder>)>,
     last_visits: Option<VisitStatistics>,
@@ -29,13 +31,21 @@ impl QuadtreeFinder {
         Ok(Self {
             name,
             strategy,
+            initial: InitialOrder::Bisection,
             context: GpuContext::shared()?,
             tree: None,
             last_visits: None,
         })
     }
 
-    /// `gpu-quadtree`: input order, no re-ordering.
+    /// The same finder starting each search from `initial` order instead (tests start from a
+    /// shuffled input order to see what a strategy repairs).
+    pub fn with_initial_order(mut self, initial: InitialOrder) -> Self {
+        self.initial = initial;
+        self
+    }
+
+    /// `gpu-quadtree`: bisection placement, no re-ordering.
     pub fn plain() -> Result<Self, String> {
         Self::new("gpu-quadtree", ReorderStrategy::None)
     }
@@ -77,9 +87,14 @@ impl NeighbourFinder for QuadtreeFinder {
         }
         let (tree, reorder) = self.tree.as_mut().unwrap();
         tree.set_parameters(parameters);
-        tree.upload_positions(input.positions);
+        let placed = self.initial.place(input.positions);
+        let by_slot: Vec<[f32; 3]> = placed
+            .iter()
+            .map(|&id| input.positions[id as usize])
+            .collect();
+        tree.upload_positions(&by_slot);
         tree.upload_velocities(&vec![[0.0; 3]; n]);
-        tree.upload_ids(&(0..n as u32).collect::<Vec<_>>());
+        tree.upload_ids(&placed);
         reorder.reorder(tree, 0)?;
         reorder.poll(tree, usize::MAX)?;
         let found = tree.neighbour_slots()?;

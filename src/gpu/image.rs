@@ -71,6 +71,25 @@ impl ImageLayout {
     }
 }
 
+/// Where particles start in the image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InitialOrder {
+    /// Recursive bisection: the spatially coherent start of Section 3.3.
+    Bisection,
+    /// Slot `i` holds particle `i` (tests start from a shuffled order this way).
+    InputOrder,
+}
+
+impl InitialOrder {
+    /// The id of the particle in each slot.
+    pub fn place(self, positions: &[[f32; 3]]) -> Vec<u32> {
+        match self {
+            InitialOrder::Bisection => bisection_placement(positions),
+            InitialOrder::InputOrder => (0..positions.len() as u32).collect(),
+        }
+    }
+}
+
 /// The ids of `positions` placed by recursive bisection of the image (Section 3.3): each slot
 /// range is halved, and its particles are split at the median of the axis along which they
 /// spread most (O(n) selection), the lower half going to the lower slots. Slot `s` of the image

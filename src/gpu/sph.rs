@@ -8,7 +8,8 @@ use std::sync::Arc;
 
 use crate::error::{Error, SimulationError};
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
-use crate::gpu::image::{ImageLayout, bisection_placement};
+use crate::gpu::image::ImageLayout;
+pub use crate::gpu::image::InitialOrder;
 use crate::gpu::mesh::GpuObstacle;
 use crate::gpu::quadtree::{Quadtree, TraverseMode, TraverseParameters, VisitStatistics};
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
@@ -55,15 +56,6 @@ pub mod binding {
 }
 
 const FINDER: &str = "gpu-quadtree";
-
-/// Where particles start in the image.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum InitialOrder {
-    /// Recursive bisection: the spatially coherent start of Section 3.3.
-    Bisection,
-    /// Slot `i` holds particle `i` (tests start from a shuffled order this way).
-    InputOrder,
-}
 
 /// When and how the image is re-ordered.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -163,10 +155,7 @@ impl GpuSimulation {
         let spacing = state.lattice.spacing;
         let traverse = TraverseParameters::sph(n as u32, layout.leaf_base(), parameters, spacing);
         let tree = Quadtree::new(context.clone(), layout, spacing, traverse)?;
-        let id_of_slot = match initial {
-            InitialOrder::Bisection => bisection_placement(&state.positions),
-            InitialOrder::InputOrder => (0..n as u32).collect(),
-        };
+        let id_of_slot = initial.place(&state.positions);
         let by_slot = |values: &[[f32; 3]]| -> Vec<[f32; 3]> {
             id_of_slot.iter().map(|&id| values[id as usize]).collect()
         };
