@@ -163,7 +163,7 @@ struct StepOutcome {
     phases: Phases,
     visits: Option<Visits>,
     pairs: Option<u64>,
-    density: Option<Vec<f32>>,
+    density_error: Option<f64>,
     reorder_lag: Option<usize>,
     collision_visits: Option<Visits>,
 }
@@ -190,7 +190,7 @@ struct CpuSolver {
 }
 
 impl Solver for CpuSolver {
-    fn step(&mut self, _record: bool) -> Result<StepOutcome, Error> {
+    fn step(&mut self, record: bool) -> Result<StepOutcome, Error> {
         let start = Instant::now();
         let input = SearchInput::new(
             &self.state.positions,
@@ -228,7 +228,9 @@ impl Solver for CpuSolver {
         });
         let done = Instant::now();
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
-        self.density = density.clone();
+        let density_error =
+            record.then(|| mean_density_error(&density, self.parameters.rest_density));
+        self.density = density;
         Ok(StepOutcome {
             phases: Phases {
                 search: Some(ms(start, searched)),
@@ -240,7 +242,7 @@ impl Solver for CpuSolver {
             },
             visits: None,
             pairs: Some(lists.pairs()),
-            density: Some(density),
+            density_error,
             reorder_lag: None,
             collision_visits: collisions.map(|c| Visits {
                 max: c.max_visits,
@@ -301,7 +303,10 @@ impl Solver for GpuSolver {
             });
             let (density, pairs) = self.simulation.read_density_and_pairs()?;
             outcome.pairs = Some(pairs);
-            outcome.density = Some(density);
+            outcome.density_error = Some(mean_density_error(
+                &density,
+                self.simulation.parameters().rest_density,
+            ));
         }
         Ok(outcome)
     }
@@ -644,11 +649,7 @@ fn run_case(
                 phases_ms: outcome.phases,
                 visits: outcome.visits,
                 pairs: outcome.pairs.filter(|_| record),
-                density_error: outcome
-                    .density
-                    .as_deref()
-                    .filter(|_| record)
-                    .map(|d| mean_density_error(d, parameters.rest_density)),
+                density_error: outcome.density_error.filter(|_| record),
                 front: None,
                 height: None,
                 reorder_lag: outcome.reorder_lag,

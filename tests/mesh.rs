@@ -232,14 +232,7 @@ fn gpu_and_cpu_collision_queries_agree() {
         .unwrap_or_else(|e| panic!("{name} (GPU tree): {e}"));
         assert_blocks_inside_leaves(&obstacle, &world, &gpu_nodes, layout.leaf_base(), name);
 
-        let mesh_tree = collide::MeshTree {
-            image: &obstacle.image,
-            world: &world,
-            layout: &layout,
-            nodes: &nodes,
-            links: &obstacle.links,
-            padding,
-        };
+        let mesh_tree = collide::MeshTree::of(&obstacle, &world, &layout, &nodes, padding);
         let query = |a, b, slack| mesh_tree.collide_with_slack(a, b, slack).0;
         let (mut compared, mut hit_count) = (0, 0);
         for (k, &(a, b)) in cases.iter().enumerate() {

@@ -190,20 +190,7 @@ impl GpuObstacle {
             (binding::VISITS, visits),
             (binding::HITS, hits),
         ];
-        let entries: Vec<wgpu::BindGroupEntry> = entries
-            .iter()
-            .map(|(binding, buffer)| wgpu::BindGroupEntry {
-                binding: *binding,
-                resource: buffer.as_entire_binding(),
-            })
-            .collect();
-        let group = context
-            .device
-            .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("mesh"),
-                layout: &bind_group_layout,
-                entries: &entries,
-            });
+        let group = context.bind_buffers("mesh", &bind_group_layout, &entries);
         Self {
             obstacle: obstacle.clone(),
             vertices,

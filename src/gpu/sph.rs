@@ -200,34 +200,17 @@ impl GpuSimulation {
         let integrate_buffer =
             context.uniform_buffer("integrate parameters", &integrate_parameters);
         let failure = context.storage_buffer("failure", &[u32::MAX, 0, u32::MAX]);
-        let integrate_group = context
-            .device
-            .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("sph integrate"),
-                layout: &bind_group_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: binding::PARAMETERS,
-                        resource: integrate_buffer.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: binding::POSITIONS,
-                        resource: tree.positions.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: binding::VELOCITIES,
-                        resource: tree.velocities.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: binding::ACCELERATION,
-                        resource: tree.acceleration.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: binding::FAILURE,
-                        resource: failure.as_entire_binding(),
-                    },
-                ],
-            });
+        let integrate_group = context.bind_buffers(
+            "sph integrate",
+            &bind_group_layout,
+            &[
+                (binding::PARAMETERS, &integrate_buffer),
+                (binding::POSITIONS, &tree.positions),
+                (binding::VELOCITIES, &tree.velocities),
+                (binding::ACCELERATION, &tree.acceleration),
+                (binding::FAILURE, &failure),
+            ],
+        );
         let previous =
             context.zeroed_buffer::<[f32; 4]>("previous positions", layout.slots() as usize);
         let collision_visits =

@@ -52,14 +52,9 @@ pub fn segment_triangle(
     segment_triangle_with_slack(a, b, triangle, EDGE_SLACK)
 }
 
-/// [`segment_triangle`] with another barycentric slack (negative shrinks the triangle), so
-/// that tests can tell grazing segments from clear ones.
-pub fn segment_triangle_with_slack(
-    a: [f32; 3],
-    b: [f32; 3],
-    triangle: &[[f32; 3]; 3],
-    slack: f32,
-) -> Option<(f32, [f32; 3])> {
+/// Möller–Trumbore's barycentric `(u, v)` and segment fraction `t` of the line `a → b`
+/// through the triangle's plane, or `None` when the two are parallel.
+fn barycentric(a: [f32; 3], b: [f32; 3], triangle: &[[f32; 3]; 3]) -> Option<(f32, f32, f32)> {
     let direction = sub(b, a);
     let edge1 = sub(triangle[1], triangle[0]);
     let edge2 = sub(triangle[2], triangle[0]);
@@ -70,26 +65,34 @@ pub fn segment_triangle_with_slack(
     }
     let inverse = 1.0 / determinant;
     let s = sub(a, triangle[0]);
-    let u = dot(s, p) * inverse;
-    if !(-slack..=1.0 + slack).contains(&u) {
-        return None;
-    }
     let q = cross(s, edge1);
-    let v = dot(direction, q) * inverse;
-    if v < -slack || u + v > 1.0 + slack {
+    Some((
+        dot(s, p) * inverse,
+        dot(direction, q) * inverse,
+        dot(edge2, q) * inverse,
+    ))
+}
+
+/// [`segment_triangle`] with another barycentric slack (negative shrinks the triangle), so
+/// that tests can tell grazing segments from clear ones.
+pub fn segment_triangle_with_slack(
+    a: [f32; 3],
+    b: [f32; 3],
+    triangle: &[[f32; 3]; 3],
+    slack: f32,
+) -> Option<(f32, [f32; 3])> {
+    let (u, v, t) = barycentric(a, b, triangle)?;
+    let inside = (-slack..=1.0 + slack).contains(&u) && v >= -slack && u + v <= 1.0 + slack;
+    if !inside || !(0.0..=1.0).contains(&t) {
         return None;
     }
-    let t = dot(edge2, q) * inverse;
-    if !(0.0..=1.0).contains(&t) {
-        return None;
-    }
-    let mut normal = cross(edge1, edge2);
+    let mut normal = cross(sub(triangle[1], triangle[0]), sub(triangle[2], triangle[0]));
     let length = dot(normal, normal).sqrt();
     if length == 0.0 {
         return None;
     }
     normal = normal.map(|x| x / length);
-    if dot(normal, direction) > 0.0 {
+    if dot(normal, sub(b, a)) > 0.0 {
         normal = normal.map(|x| -x);
     }
     Some((t, normal))
@@ -112,7 +115,25 @@ pub struct MeshTree<'a> {
     pub padding: f32,
 }
 
-impl MeshTree<'_> {
+impl<'a> MeshTree<'a> {
+    /// The tree of `obstacle` built over `world` (its vertices now) as `nodes` on `layout`.
+    pub fn of(
+        obstacle: &'a super::Obstacle,
+        world: &'a [[f32; 3]],
+        layout: &'a ImageLayout,
+        nodes: &'a [[f32; 4]],
+        padding: f32,
+    ) -> Self {
+        Self {
+            image: &obstacle.image,
+            world,
+            layout,
+            nodes,
+            links: &obstacle.links,
+            padding,
+        }
+    }
+
     /// The nearest hit of segment `a → b` with the mesh, by stackless traversal of its tree,
     /// and the nodes visited.
     pub fn collide(&self, a: [f32; 3], b: [f32; 3]) -> (Option<Hit>, u32) {
@@ -196,20 +217,10 @@ pub fn inside_mesh(image: &GeometryImage, world: &[[f32; 3]], p: [f32; 3]) -> bo
     crossings % 2 == 1
 }
 
-/// A crossing with no edge slack (parity counting must not count a shared edge twice).
+/// A crossing with half-open edges and no slack (parity counting must not count a shared
+/// edge twice).
 fn exact_crossing(a: [f32; 3], b: [f32; 3], triangle: &[[f32; 3]; 3]) -> bool {
-    let direction = sub(b, a);
-    let edge1 = sub(triangle[1], triangle[0]);
-    let edge2 = sub(triangle[2], triangle[0]);
-    let p = cross(direction, edge2);
-    let determinant = dot(edge1, p);
-    if determinant.abs() < 1e-20 {
-        return false;
-    }
-    let s = sub(a, triangle[0]);
-    let u = dot(s, p) / determinant;
-    let q = cross(s, edge1);
-    let v = dot(direction, q) / determinant;
-    let t = dot(edge2, q) / determinant;
-    (0.0..1.0).contains(&u) && v >= 0.0 && u + v < 1.0 && t > 0.0 && t <= 1.0
+    barycentric(a, b, triangle).is_some_and(|(u, v, t)| {
+        (0.0..1.0).contains(&u) && v >= 0.0 && u + v < 1.0 && t > 0.0 && t <= 1.0
+    })
 }

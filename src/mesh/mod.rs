@@ -344,14 +344,7 @@ pub fn collide_all_cpu(
         let (before, after) = (obstacle.pose(t0), obstacle.pose(t1));
         let world = obstacle.world_vertices(t1);
         let (layout, nodes) = tree::build_cpu(&obstacle.image, &world, padding);
-        let mesh_tree = collide::MeshTree {
-            image: &obstacle.image,
-            world: &world,
-            layout: &layout,
-            nodes: &nodes,
-            links: &obstacle.links,
-            padding,
-        };
+        let mesh_tree = collide::MeshTree::of(obstacle, &world, &layout, &nodes, padding);
         let outcomes: Vec<(u32, bool)> = state
             .positions
             .par_iter_mut()

@@ -116,26 +116,15 @@ impl TreeBuild {
                     relative_padding: RELATIVE_PADDING,
                 };
                 let uniform = context.uniform_buffer("quadtree build parameters", &parameters);
-                let group = context
-                    .device
-                    .create_bind_group(&wgpu::BindGroupDescriptor {
-                        label: Some("quadtree build"),
-                        layout: &bind_group_layout,
-                        entries: &[
-                            wgpu::BindGroupEntry {
-                                binding: binding::PARAMETERS,
-                                resource: uniform.as_entire_binding(),
-                            },
-                            wgpu::BindGroupEntry {
-                                binding: binding::POSITIONS,
-                                resource: positions.as_entire_binding(),
-                            },
-                            wgpu::BindGroupEntry {
-                                binding: binding::NODES,
-                                resource: nodes.as_entire_binding(),
-                            },
-                        ],
-                    });
+                let group = context.bind_buffers(
+                    "quadtree build",
+                    &bind_group_layout,
+                    &[
+                        (binding::PARAMETERS, &uniform),
+                        (binding::POSITIONS, positions),
+                        (binding::NODES, nodes),
+                    ],
+                );
                 (group, invocations)
             })
             .collect();

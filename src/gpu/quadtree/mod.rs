@@ -98,6 +98,48 @@ pub struct Quadtree {
 
 const FINDER: &str = "gpu-quadtree";
 
+/// The list-mode buffer: `capacity` slots per particle, refused past 32-bit indices or the
+/// adapter's binding size.
+fn slot_buffer(context: &GpuContext, particles: u32, capacity: u32) -> Result<wgpu::Buffer, Error> {
+    let entries = particles.max(1) as u64 * capacity as u64;
+    if entries > u32::MAX as u64 {
+        return Err(Error::Finder {
+            finder: FINDER.into(),
+            reason: format!(
+                "{capacity} neighbours for each of {particles} particles overflow 32-bit slot indices"
+            ),
+        });
+    }
+    context.check_binding_size(FINDER, "the neighbour-slot buffer", entries * 4)?;
+    Ok(context.zeroed_buffer::<u32>("neighbour slots", entries as usize))
+}
+
+/// The traversal bind group over `buffers`, in binding order (parameters, positions,
+/// velocities, nodes, hit links, miss links, visits, neighbour counts, neighbour slots,
+/// density, acceleration).
+fn traverse_group(
+    context: &GpuContext,
+    pipelines: &TraversePipelines,
+    buffers: [&wgpu::Buffer; 11],
+) -> wgpu::BindGroup {
+    use traverse::binding;
+    let bindings = [
+        binding::PARAMETERS,
+        binding::POSITIONS,
+        binding::VELOCITIES,
+        binding::NODES,
+        binding::HIT_LINKS,
+        binding::MISS_LINKS,
+        binding::VISITS,
+        binding::NEIGHBOUR_COUNTS,
+        binding::NEIGHBOUR_SLOTS,
+        binding::DENSITY,
+        binding::ACCELERATION,
+    ];
+    let entries: Vec<(u32, &wgpu::Buffer)> = bindings.into_iter().zip(buffers).collect();
+    context.bind_buffers("quadtree traverse", &pipelines.bind_group_layout, &entries)
+}
+
 impl Quadtree {
     /// Allocates the buffers of `layout`, uploads its links and compiles the pipelines.
     pub fn new(
@@ -118,19 +160,45 @@ impl Quadtree {
             capacity: INITIAL_CAPACITY,
             ..parameters
         };
-        let mut tree = Self {
-            velocities: context.zeroed_buffer::<[f32; 4]>("velocities", slots),
+        let neighbour_slots = slot_buffer(&context, layout.particles, INITIAL_CAPACITY)?;
+        let parameters_buffer = context.uniform_buffer("traverse parameters", &parameters);
+        let velocities = context.zeroed_buffer::<[f32; 4]>("velocities", slots);
+        let hit_links = context.storage_buffer("hit links", &links.hit);
+        let miss_links = context.storage_buffer("miss links", &links.miss);
+        let visits = context.zeroed_buffer::<u32>("visits", slots);
+        let density = context.zeroed_buffer::<f32>("density", slots);
+        let acceleration = context.zeroed_buffer::<[f32; 4]>("acceleration", slots);
+        let neighbour_counts = context.zeroed_buffer::<u32>("neighbour counts", slots);
+        let bind_group = traverse_group(
+            &context,
+            &pipelines,
+            [
+                &parameters_buffer,
+                &positions,
+                &velocities,
+                &node_buffer,
+                &hit_links,
+                &miss_links,
+                &visits,
+                &neighbour_counts,
+                &neighbour_slots,
+                &density,
+                &acceleration,
+            ],
+        );
+        Ok(Self {
             ids: context.storage_buffer("ids", &vec![u32::MAX; slots]),
-            hit_links: context.storage_buffer("hit links", &links.hit),
-            miss_links: context.storage_buffer("miss links", &links.miss),
-            visits: context.zeroed_buffer::<u32>("visits", slots),
-            density: context.zeroed_buffer::<f32>("density", slots),
-            acceleration: context.zeroed_buffer::<[f32; 4]>("acceleration", slots),
-            neighbour_counts: context.zeroed_buffer::<u32>("neighbour counts", slots),
-            neighbour_slots: context.zeroed_buffer::<u32>("neighbour slots", 1),
-            parameters_buffer: context.uniform_buffer("traverse parameters", &parameters),
-            bind_group: Self::placeholder_group(&context, &pipelines),
-            capacity: 0,
+            velocities,
+            hit_links,
+            miss_links,
+            visits,
+            density,
+            acceleration,
+            neighbour_counts,
+            neighbour_slots,
+            parameters_buffer,
+            bind_group,
+            capacity: INITIAL_CAPACITY,
             positions,
             nodes: node_buffer,
             build,
@@ -139,51 +207,12 @@ impl Quadtree {
             layout,
             lattice_spacing,
             context,
-        };
-        tree.allocate_lists(INITIAL_CAPACITY)?;
-        Ok(tree)
-    }
-
-    fn placeholder_group(context: &GpuContext, pipelines: &TraversePipelines) -> wgpu::BindGroup {
-        // Replaced by allocate_lists before any use; a bind group needs every entry bound.
-        let dummy = context.zeroed_buffer::<u32>("placeholder", 4);
-        let dummy_uniform = context.uniform_buffer("placeholder", &[0u32; 32]);
-        let entries: Vec<wgpu::BindGroupEntry> = (0..=traverse::binding::ACCELERATION)
-            .map(|binding| wgpu::BindGroupEntry {
-                binding,
-                resource: if binding == traverse::binding::PARAMETERS {
-                    dummy_uniform.as_entire_binding()
-                } else {
-                    dummy.as_entire_binding()
-                },
-            })
-            .collect();
-        context
-            .device
-            .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("placeholder"),
-                layout: &pipelines.bind_group_layout,
-                entries: &entries,
-            })
+        })
     }
 
     /// Makes room for `capacity` neighbours per particle in list mode and rebinds.
     fn allocate_lists(&mut self, capacity: u32) -> Result<(), Error> {
-        let entries = self.layout.particles.max(1) as u64 * capacity as u64;
-        if entries > u32::MAX as u64 {
-            return Err(Error::Finder {
-                finder: FINDER.into(),
-                reason: format!(
-                    "{capacity} neighbours for each of {} particles overflow 32-bit slot indices",
-                    self.layout.particles
-                ),
-            });
-        }
-        self.context
-            .check_binding_size(FINDER, "the neighbour-slot buffer", entries * 4)?;
-        self.neighbour_slots = self
-            .context
-            .zeroed_buffer::<u32>("neighbour slots", entries as usize);
+        self.neighbour_slots = slot_buffer(&self.context, self.layout.particles, capacity)?;
         self.capacity = capacity;
         self.parameters.capacity = capacity;
         self.context.queue.write_buffer(
@@ -191,35 +220,23 @@ impl Quadtree {
             0,
             bytemuck::bytes_of(&self.parameters),
         );
-        use traverse::binding;
-        let buffers = [
-            (binding::PARAMETERS, &self.parameters_buffer),
-            (binding::POSITIONS, &self.positions),
-            (binding::VELOCITIES, &self.velocities),
-            (binding::NODES, &self.nodes),
-            (binding::HIT_LINKS, &self.hit_links),
-            (binding::MISS_LINKS, &self.miss_links),
-            (binding::VISITS, &self.visits),
-            (binding::NEIGHBOUR_COUNTS, &self.neighbour_counts),
-            (binding::NEIGHBOUR_SLOTS, &self.neighbour_slots),
-            (binding::DENSITY, &self.density),
-            (binding::ACCELERATION, &self.acceleration),
-        ];
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .map(|(binding, buffer)| wgpu::BindGroupEntry {
-                binding: *binding,
-                resource: buffer.as_entire_binding(),
-            })
-            .collect();
-        self.bind_group = self
-            .context
-            .device
-            .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("quadtree traverse"),
-                layout: &self.pipelines.bind_group_layout,
-                entries: &entries,
-            });
+        self.bind_group = traverse_group(
+            &self.context,
+            &self.pipelines,
+            [
+                &self.parameters_buffer,
+                &self.positions,
+                &self.velocities,
+                &self.nodes,
+                &self.hit_links,
+                &self.miss_links,
+                &self.visits,
+                &self.neighbour_counts,
+                &self.neighbour_slots,
+                &self.density,
+                &self.acceleration,
+            ],
+        );
         Ok(())
     }
 

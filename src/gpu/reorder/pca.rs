@@ -151,20 +151,7 @@ impl Pca {
             (binding::VELOCITIES, &tree.velocities),
             (binding::IDS, &tree.ids),
         ];
-        let entries: Vec<wgpu::BindGroupEntry> = entries
-            .iter()
-            .map(|(binding, buffer)| wgpu::BindGroupEntry {
-                binding: *binding,
-                resource: buffer.as_entire_binding(),
-            })
-            .collect();
-        let group = context
-            .device
-            .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("reorder permute"),
-                layout: &layout,
-                entries: &entries,
-            });
+        let group = context.bind_buffers("reorder permute", &layout, &entries);
         Self {
             lag_steps,
             pipeline,
