@@ -7,8 +7,9 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use neighbench::config::Config;
-use neighbench::neighbours::{Device, FINDERS, NeighbourFinder, SearchInput, UniformGrid};
+use neighbench::neighbours::{NeighbourFinder, SearchInput, UniformGrid};
 use neighbench::scene::Scene;
+use neighbench::solvers::{Device, FINDERS};
 use neighbench::sph::{self, ParticleState};
 
 const PARTICLES: usize = 65_536;

@@ -5,8 +5,8 @@
 // one; the tree is traversed with the sphere enclosing the segment, each overlapped leaf's
 // triangles are intersected (Möller–Trumbore) and the nearest hit moves the particle to the
 // surface, pushed out by a fraction of h, reflecting its normal velocity relative to the
-// surface with the wall restitution. Paired with src/gpu/mesh.rs; the CPU reference is
-// src/mesh/collide.rs.
+// surface with the wall restitution. The walk itself is tree_walk.wgsl's. Paired with
+// src/gpu/mesh.rs; the CPU reference is src/mesh/collide.rs.
 
 struct MeshParameters {
     particle_count: u32,
@@ -21,9 +21,7 @@ struct MeshParameters {
     push: f32,
     restitution: f32,
     lattice_spacing: f32,
-    carry_x: vec4<f32>,
-    carry_y: vec4<f32>,
-    carry_z: vec4<f32>,
+    carry: array<vec4<f32>, 3>,
     centre_before: vec4<f32>,
     centre_after: vec4<f32>,
     velocity: vec4<f32>,
@@ -32,9 +30,8 @@ struct MeshParameters {
     tank_max: vec4<f32>,
 }
 
-const TERMINAL: u32 = 0xffffffffu;
-const EDGE_SLACK: f32 = 1.0e-5;
-const RELATIVE_PADDING: f32 = 9.5367431640625e-7;
+// Barycentric slack of the triangle test: the host's `mesh::collide::EDGE_SLACK`.
+override EDGE_SLACK: f32;
 
 @group(0) @binding(0) var<uniform> parameters: MeshParameters;
 @group(0) @binding(1) var<storage, read> vertices: array<vec4<f32>>;
@@ -47,10 +44,6 @@ const RELATIVE_PADDING: f32 = 9.5367431640625e-7;
 @group(0) @binding(8) var<storage, read_write> visits: array<u32>;
 // The nearest hit of each particle's segment: (normal, t), or t = -1 for none.
 @group(0) @binding(9) var<storage, read_write> hits: array<vec4<f32>>;
-
-fn invocation(id: vec3<u32>, groups: vec3<u32>) -> u32 {
-    return id.x + id.y * groups.x * 64u;
-}
 
 fn compact(v: u32) -> u32 {
     var x = v & 0x55555555u;
@@ -65,16 +58,16 @@ fn vertex(row: u32, column: u32) -> vec3<f32> {
 }
 
 // One leaf per block slot: the sphere around the block's four vertices, or inactive.
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn mesh_leaves(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let slot = invocation(id, groups);
+    let slot = invocation_index(id, groups);
     if slot >= parameters.slot_count {
         return;
     }
     let row = compact(slot >> 1u);
     let column = compact(slot);
     if row + 1u >= parameters.rows || column + 1u >= parameters.columns {
-        nodes[parameters.leaf_base + slot] = vec4<f32>(0.0, 0.0, 0.0, -1.0);
+        nodes[parameters.leaf_base + slot] = INACTIVE;
         return;
     }
     let corners = array<vec3<f32>, 4>(vertex(row, column), vertex(row + 1u, column), vertex(row + 1u, column + 1u), vertex(row, column + 1u));
@@ -130,56 +123,59 @@ fn segment_triangle(a: vec3<f32>, b: vec3<f32>, p0: vec3<f32>, p1: vec3<f32>, p2
     return vec4<f32>(normal, t);
 }
 
-@compute @workgroup_size(64)
+// One query's state while it walks the mesh tree: its segment and the nearest hit so far,
+// (normal, t) with t = 2 for none.
+var<private> segment_start: vec3<f32>;
+var<private> segment_end: vec3<f32>;
+var<private> segment_centre: vec3<f32>;
+var<private> segment_half: f32;
+var<private> best: vec4<f32>;
+
+// Every node, leaves too, is tested with the sphere enclosing the segment; an overlapped
+// leaf's two triangles are intersected.
+fn visit_node(node: u32) -> bool {
+    let overlap = sphere_overlaps(nodes[node], segment_centre, segment_half, parameters.padding);
+    if node < parameters.leaf_base || !overlap {
+        return overlap;
+    }
+    let slot = node - parameters.leaf_base;
+    let row = compact(slot >> 1u);
+    let column = compact(slot);
+    if row + 1u < parameters.rows && column + 1u < parameters.columns {
+        let a = segment_start;
+        let b = segment_end;
+        let v00 = vertex(row, column);
+        let v10 = vertex(row + 1u, column);
+        let v11 = vertex(row + 1u, column + 1u);
+        let v01 = vertex(row, column + 1u);
+        let first = segment_triangle(a, b, v00, v10, v11);
+        if first.w >= 0.0 && first.w < best.w {
+            best = first;
+        }
+        let second = segment_triangle(a, b, v00, v11, v01);
+        if second.w >= 0.0 && second.w < best.w {
+            best = second;
+        }
+    }
+    return false;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn collide(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = invocation(id, groups);
+    let i = invocation_index(id, groups);
     if i >= parameters.particle_count {
         return;
     }
     let relative = previous[i].xyz - parameters.centre_before.xyz;
-    let a = vec3<f32>(dot(parameters.carry_x.xyz, relative), dot(parameters.carry_y.xyz, relative), dot(parameters.carry_z.xyz, relative)) + parameters.centre_after.xyz;
+    let carry = parameters.carry;
+    let a = vec3<f32>(dot(carry[0].xyz, relative), dot(carry[1].xyz, relative), dot(carry[2].xyz, relative)) + parameters.centre_after.xyz;
     let b = positions[i].xyz;
-    let centre = (a + b) * 0.5;
-    let half = length(b - a) * 0.5;
-    var best = vec4<f32>(0.0, 0.0, 0.0, 2.0);
-    var visited = 0u;
-    var node = 0u;
-    loop {
-        if node == TERMINAL {
-            break;
-        }
-        visited += 1u;
-        let sphere = nodes[node];
-        let offset = centre - sphere.xyz;
-        let reach = (half + sphere.w) * (1.0 + 1.0e-5) + parameters.padding;
-        let overlap = sphere.w >= 0.0 && dot(offset, offset) <= reach * reach;
-        if node >= parameters.leaf_base {
-            if overlap {
-                let slot = node - parameters.leaf_base;
-                let row = compact(slot >> 1u);
-                let column = compact(slot);
-                if row + 1u < parameters.rows && column + 1u < parameters.columns {
-                    let v00 = vertex(row, column);
-                    let v10 = vertex(row + 1u, column);
-                    let v11 = vertex(row + 1u, column + 1u);
-                    let v01 = vertex(row, column + 1u);
-                    let first = segment_triangle(a, b, v00, v10, v11);
-                    if first.w >= 0.0 && first.w < best.w {
-                        best = first;
-                    }
-                    let second = segment_triangle(a, b, v00, v11, v01);
-                    if second.w >= 0.0 && second.w < best.w {
-                        best = second;
-                    }
-                }
-            }
-            node = miss_links[node];
-        } else if overlap {
-            node = hit_links[node];
-        } else {
-            node = miss_links[node];
-        }
-    }
+    segment_start = a;
+    segment_end = b;
+    segment_centre = (a + b) * 0.5;
+    segment_half = length(b - a) * 0.5;
+    best = vec4<f32>(0.0, 0.0, 0.0, 2.0);
+    let visited = walk_tree();
     if parameters.accumulate != 0u {
         visits[i] = visits[i] + visited;
     } else {

@@ -13,20 +13,14 @@ struct BuildParameters {
     relative_padding: f32,
 }
 
-const INACTIVE: vec4<f32> = vec4<f32>(0.0, 0.0, 0.0, -1.0);
-
 @group(0) @binding(0) var<uniform> parameters: BuildParameters;
 @group(0) @binding(1) var<storage, read> positions: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> nodes: array<vec4<f32>>;
 
-fn invocation(id: vec3<u32>, groups: vec3<u32>) -> u32 {
-    return id.x + id.y * groups.x * 64u;
-}
-
 // One leaf per slot: the particle's position with radius 0, or inactive past the particles.
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn leaves(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let slot = invocation(id, groups);
+    let slot = invocation_index(id, groups);
     if slot >= parameters.slot_count {
         return;
     }
@@ -39,9 +33,9 @@ fn leaves(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
 
 // One parent per invocation: centred on the box around its active children's spheres, with
 // the radius reaching the farthest of them, padded so that rounding never makes it too small.
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn reduce(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let j = invocation(id, groups);
+    let j = invocation_index(id, groups);
     if j >= parameters.parent_count {
         return;
     }

@@ -3,13 +3,13 @@
 // of DESIGN.md contract 1; internal tests are padded, so they may visit more, never miss.
 // What a leaf hit does is chosen per pipeline by the MODE override: write neighbour lists,
 // sum densities (poly6), or sum pressure and viscosity forces (spiky gradient, viscosity
-// Laplacian; Müller et al. 2003). Paired with src/gpu/quadtree/traverse.rs.
+// Laplacian; Müller et al. 2003). The walk itself is tree_walk.wgsl's. Paired with
+// src/gpu/quadtree/traverse.rs, whose `eval_cpu` is the CPU reference of list mode.
 
 override MODE: u32 = 0u;
 const MODE_LISTS: u32 = 0u;
 const MODE_DENSITY: u32 = 1u;
 const MODE_FORCES: u32 = 2u;
-const TERMINAL: u32 = 0xffffffffu;
 
 struct TraverseParameters {
     particle_count: u32,
@@ -51,79 +51,80 @@ fn pressure(rho: f32) -> f32 {
     return p;
 }
 
-@compute @workgroup_size(64)
+// One query's state while it walks the tree.
+var<private> query: u32;
+var<private> query_position: vec3<f32>;
+var<private> own_pressure: f32;
+var<private> own_velocity: vec3<f32>;
+var<private> found: u32;
+var<private> kernel_sum: f32;
+var<private> force: vec3<f32>;
+
+// Internal nodes: descend when the query's ball may reach the sphere. Leaves: the exact
+// predicate, then what the mode does with a neighbour.
+fn visit_node(node: u32) -> bool {
+    if node < parameters.leaf_base {
+        return sphere_overlaps(nodes[node], query_position, parameters.support_radius, parameters.reach_padding);
+    }
+    let slot = node - parameters.leaf_base;
+    if slot >= parameters.particle_count || slot == query {
+        return false;
+    }
+    let p = query_position;
+    let h = parameters.support_radius;
+    let h2 = parameters.radius_squared;
+    let q = positions[slot].xyz;
+    let dx = p.x - q.x;
+    let dy = p.y - q.y;
+    let dz = p.z - q.z;
+    let r2 = dx * dx + dy * dy + dz * dz;
+    if r2 > h2 {
+        return false;
+    }
+    if MODE == MODE_LISTS {
+        if found < parameters.capacity {
+            neighbour_slots[query * parameters.capacity + found] = slot;
+        }
+    } else if MODE == MODE_DENSITY {
+        let w = h2 - r2;
+        kernel_sum += w * w * w;
+    } else {
+        let r = sqrt(r2);
+        let falloff = h - r;
+        let other_density = density[slot];
+        let delta = vec3<f32>(dx, dy, dz);
+        if r > 0.0 {
+            let scale = parameters.particle_mass * (own_pressure + pressure(other_density))
+                / (2.0 * other_density) * parameters.spiky_gradient * falloff * falloff / r;
+            force += scale * delta;
+        }
+        let damping = parameters.viscosity * parameters.particle_mass / other_density
+            * parameters.viscosity_laplacian * falloff;
+        force += damping * (velocities[slot].xyz - own_velocity);
+    }
+    found += 1u;
+    return false;
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn traverse(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = id.x + id.y * groups.x * 64u;
+    let i = invocation_index(id, groups);
     if i >= parameters.particle_count {
         return;
     }
-    let p = positions[i].xyz;
-    let h = parameters.support_radius;
+    query = i;
+    query_position = positions[i].xyz;
     let h2 = parameters.radius_squared;
     var own_density = 0.0;
-    var own_pressure = 0.0;
-    var own_velocity = vec3<f32>(0.0);
     if MODE == MODE_FORCES {
         own_density = density[i];
         own_pressure = pressure(own_density);
         own_velocity = velocities[i].xyz;
     }
-    var found = 0u;
-    var visited = 0u;
-    var kernel_sum = h2 * h2 * h2; // the self term of the density sum
-    var force = vec3<f32>(0.0);
-    var node = 0u;
-    loop {
-        if node == TERMINAL {
-            break;
-        }
-        visited += 1u;
-        if node >= parameters.leaf_base {
-            let slot = node - parameters.leaf_base;
-            if slot < parameters.particle_count && slot != i {
-                let q = positions[slot].xyz;
-                let dx = p.x - q.x;
-                let dy = p.y - q.y;
-                let dz = p.z - q.z;
-                let r2 = dx * dx + dy * dy + dz * dz;
-                if r2 <= h2 {
-                    if MODE == MODE_LISTS {
-                        if found < parameters.capacity {
-                            neighbour_slots[i * parameters.capacity + found] = slot;
-                        }
-                    } else if MODE == MODE_DENSITY {
-                        let w = h2 - r2;
-                        kernel_sum += w * w * w;
-                    } else {
-                        let r = sqrt(r2);
-                        let falloff = h - r;
-                        let other_density = density[slot];
-                        let delta = vec3<f32>(dx, dy, dz);
-                        if r > 0.0 {
-                            let scale = parameters.particle_mass * (own_pressure + pressure(other_density))
-                                / (2.0 * other_density) * parameters.spiky_gradient * falloff * falloff / r;
-                            force += scale * delta;
-                        }
-                        let damping = parameters.viscosity * parameters.particle_mass / other_density
-                            * parameters.viscosity_laplacian * falloff;
-                        force += damping * (velocities[slot].xyz - own_velocity);
-                    }
-                    found += 1u;
-                }
-            }
-            node = miss_links[node];
-        } else {
-            let sphere = nodes[node];
-            let offset = p - sphere.xyz;
-            let reach = (h + sphere.w) * (1.0 + 1.0e-5) + parameters.reach_padding;
-            if sphere.w >= 0.0 && dot(offset, offset) <= reach * reach {
-                node = hit_links[node];
-            } else {
-                node = miss_links[node];
-            }
-        }
-    }
-    visits[i] = visited;
+    found = 0u;
+    kernel_sum = h2 * h2 * h2; // the self term of the density sum
+    force = vec3<f32>(0.0);
+    visits[i] = walk_tree();
     if MODE == MODE_LISTS {
         neighbour_counts[i] = found;
     } else if MODE == MODE_DENSITY {

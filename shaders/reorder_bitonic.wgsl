@@ -28,9 +28,9 @@ fn key(slot: u32) -> f32 {
     return positions[slot][parameters.axis];
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn bitonic_step(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let t = id.x + id.y * groups.x * 64u;
+    let t = invocation_index(id, groups);
     let j = parameters.distance;
     let first = 2u * j * (t / j) + (t % j);
     let second = first + j;

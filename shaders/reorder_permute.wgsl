@@ -18,9 +18,9 @@ struct PermuteParameters {
 @group(0) @binding(6) var<storage, read_write> velocities: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> ids: array<u32>;
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn permute(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let s = id.x + id.y * groups.x * 64u;
+    let s = invocation_index(id, groups);
     if s >= parameters.particle_count {
         return;
     }

@@ -16,9 +16,9 @@ struct SwapParameters {
 @group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> ids: array<u32>;
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn random_swap(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let t = id.x + id.y * groups.x * 64u;
+    let t = invocation_index(id, groups);
     let half = parameters.half_size;
     let region_start = (t / half) * 2u * half;
     let i = t % half;

@@ -39,9 +39,9 @@ fn fail(kind: u32, slot: u32) {
     atomicMin(&failure[2], slot);
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn integrate(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = id.x + id.y * groups.x * 64u;
+    let i = invocation_index(id, groups);
     if i >= parameters.particle_count {
         return;
     }

@@ -1,7 +1,7 @@
 //! `neighbench check`: every selected finder against the reference, on given points or on the
 //! states of a simulated scene, with a JSON report and a printed table.
 //!
-//! The reference finder (default [`neighbours::default_reference`]) produces the lists that
+//! The reference finder (default [`solvers::default_reference`]) produces the lists that
 //! the others must match exactly; in config mode it also drives the CPU SPH simulation, and
 //! the finders are compared on the states at the config's check steps. A finder that cannot
 //! run here (no GPU adapter) is `skipped` when it came from the default list, and an error
@@ -15,11 +15,9 @@ use serde::Serialize;
 use crate::config::{self, Config};
 use crate::error::{Error, InputError};
 use crate::lattice::Lattice;
-use crate::neighbours::{
-    self, Device, FINDERS, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput,
-};
+use crate::neighbours::{self, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput};
 use crate::scene::{self, Scene};
-use crate::sph;
+use crate::solvers::{self, Device, FINDERS, gpu_required};
 
 /// Version of the report layout below.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -136,13 +134,8 @@ impl CheckReport {
 
     /// Writes the report as JSON, atomically.
     pub fn write(&self, path: &Path) -> Result<(), Error> {
-        crate::results::write_json_atomically(path, self)
+        crate::io::write_json_atomically(path, self)
     }
-}
-
-/// True when `NEIGHBENCH_REQUIRE_GPU=1`: every GPU finder must run, none may be skipped.
-pub fn gpu_required() -> bool {
-    std::env::var("NEIGHBENCH_REQUIRE_GPU").is_ok_and(|v| v == "1")
 }
 
 /// A finder ready to compare, or the reason it cannot run.
@@ -162,13 +155,13 @@ impl Checker {
     /// Makes the reference and the finders; `names` is `None` for the default list (every
     /// registered finder). `source` names where the names came from, for errors.
     pub fn new(reference: &str, names: Option<&[String]>, source: &str) -> Result<Self, Error> {
-        let reference_description = neighbours::describe(reference).ok_or_else(|| {
+        let reference_description = solvers::describe(reference).ok_or_else(|| {
             InputError::new(
                 source,
                 "reference",
                 format!(
                     "unknown finder `{reference}`; known: {}",
-                    neighbours::known_names()
+                    solvers::known_names()
                 ),
             )
         })?;
@@ -181,7 +174,7 @@ impl Checker {
                 config::validate_finder_names(source, "finders", names)?;
                 names
                     .iter()
-                    .map(|n| neighbours::describe(n).unwrap().name)
+                    .map(|n| solvers::describe(n).unwrap().name)
                     .collect()
             }
             None => FINDERS.iter().map(|f| f.name).collect(),
@@ -191,7 +184,7 @@ impl Checker {
             if candidates.iter().any(|(n, _)| *n == name) {
                 continue;
             }
-            let description = neighbours::describe(name).unwrap();
+            let description = solvers::describe(name).unwrap();
             let candidate = match (description.create)() {
                 Ok(finder) => Candidate::Ready(finder),
                 Err(reason) => {
@@ -296,7 +289,7 @@ pub fn check_points(
             e
         }
     })?;
-    let reference = reference.unwrap_or(neighbours::default_reference(positions.len()));
+    let reference = reference.unwrap_or(solvers::default_reference(positions.len()));
     let mut checker = Checker::new(reference, finders, "--finders")?;
     let input = SearchInput::new(&positions, lattice, radius);
     let start = Instant::now();
@@ -331,7 +324,7 @@ pub fn check_config(
     let reference = config
         .reference
         .as_deref()
-        .unwrap_or(neighbours::default_reference(state.len()));
+        .unwrap_or(solvers::default_reference(state.len()));
     let mut checker = Checker::new(reference, config.finders.as_deref(), source)?;
     let check_steps = config.check_steps();
     let mut steps = Vec::new();
@@ -358,7 +351,7 @@ pub fn check_config(
             });
         }
         if step < config.total_steps() {
-            sph::step_with_obstacles(&mut state, &lists, &parameters, &obstacles, step + 1)?;
+            solvers::cpu::advance(&mut state, &lists, &parameters, &obstacles, step + 1)?;
         }
     }
     let last = steps.last().expect("check_steps is never empty");

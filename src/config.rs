@@ -11,7 +11,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::InputError;
-use crate::neighbours;
+use crate::mesh::ObstacleConfig;
+use crate::solvers;
 
 /// The most particles a scene may hold (ids and offsets are 32-bit; the GPU image is 4096²).
 pub const MAX_PARTICLES: usize = 1 << 24;
@@ -137,7 +138,7 @@ pub struct Config {
     pub snapshots: usize,
     /// Rigid obstacles (geometry-image meshes) that particles collide with.
     #[serde(default)]
-    pub obstacles: Vec<crate::mesh::ObstacleConfig>,
+    pub obstacles: Vec<ObstacleConfig>,
 }
 
 fn default_record_every() -> usize {
@@ -284,19 +285,6 @@ fn default_time_step() -> f32 {
     0.01
 }
 
-/// Reads a JSON file into `T`; an error names the file and the path of the field.
-pub fn read_json_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, InputError> {
-    let source = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
-    let deserializer = &mut serde_json::Deserializer::from_str(&text);
-    serde_path_to_error::deserialize(deserializer).map_err(|error| {
-        let field = error.path().to_string();
-        let field = if field == "." { String::new() } else { field };
-        InputError::new(&source, field, error.into_inner().to_string())
-    })
-}
-
 /// The error for `field` of `source`, saying what is allowed and what was given.
 fn out_of_range(
     source: &str,
@@ -347,15 +335,111 @@ pub fn validate_finder_names(
         ));
     }
     for name in names {
-        if neighbours::describe(name).is_none() {
+        if solvers::describe(name).is_none() {
             return Err(InputError::new(
                 source,
                 field,
-                format!(
-                    "unknown finder `{name}`; known: {}",
-                    neighbours::known_names()
-                ),
+                format!("unknown finder `{name}`; known: {}", solvers::known_names()),
             ));
+        }
+    }
+    Ok(())
+}
+
+/// Every count of a particle sweep in range, and at least one.
+fn validate_particle_counts(particles: &Sweep<usize>, source: &str) -> Result<(), InputError> {
+    for &count in particles.values_checked(source, "scene.particles")? {
+        particle_count(source, "scene.particles", count)?;
+    }
+    Ok(())
+}
+
+impl DamBreak {
+    fn validate(&self, source: &str) -> Result<(), InputError> {
+        let DamBreak {
+            particles,
+            column_width,
+            column_depth,
+            tank,
+        } = self;
+        validate_particle_counts(particles, source)?;
+        positive(source, "scene.column_width", *column_width)?;
+        positive(source, "scene.column_depth", *column_depth)?;
+        for (axis, &size) in tank.iter().enumerate() {
+            positive(source, &format!("scene.tank[{axis}]"), size)?;
+        }
+        let column = [*column_width, 2.0 * column_width, *column_depth];
+        for axis in 0..3 {
+            if tank[axis] < column[axis] {
+                return Err(out_of_range(
+                    source,
+                    &format!("scene.tank[{axis}]"),
+                    &format!("at least the column's {} m", column[axis]),
+                    tank[axis],
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl SphConfig {
+    fn validate(&self, source: &str) -> Result<(), InputError> {
+        positive(source, "sph.rest_density", self.rest_density)?;
+        positive(source, "sph.gas_stiffness", self.gas_stiffness)?;
+        if !(self.viscosity.is_finite() && self.viscosity >= 0.0) {
+            return Err(out_of_range(
+                source,
+                "sph.viscosity",
+                "a finite number >= 0",
+                self.viscosity,
+            ));
+        }
+        if !(self.gravity.is_finite() && self.gravity.abs() <= 1000.0) {
+            return Err(out_of_range(
+                source,
+                "sph.gravity",
+                "between -1000 and 1000",
+                self.gravity,
+            ));
+        }
+        if !(1.0..=1000.0).contains(&self.kernel_particles) {
+            return Err(out_of_range(
+                source,
+                "sph.kernel_particles",
+                "between 1 and 1000",
+                self.kernel_particles,
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.wall_restitution) {
+            return Err(out_of_range(
+                source,
+                "sph.wall_restitution",
+                "between 0 and 1",
+                self.wall_restitution,
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Deserialises the tagged parts of a config (the scene, each obstacle) on their own first,
+/// so that an error names the field inside them: serde buffers internally tagged enums and
+/// loses the path.
+fn check_tagged_fields(config: &serde_json::Value, source: &str) -> Result<(), InputError> {
+    if let Some(scene) = config.get("scene") {
+        SceneConfig::check_fields(scene, source)?;
+    }
+    if let Some(serde_json::Value::Array(obstacles)) = config.get("obstacles") {
+        for (index, obstacle) in obstacles.iter().enumerate() {
+            ObstacleConfig::from_json(obstacle.clone()).map_err(|(path, message)| {
+                let field = if path.is_empty() {
+                    format!("obstacles[{index}]")
+                } else {
+                    format!("obstacles[{index}].{path}")
+                };
+                InputError::new(source, field, message)
+            })?;
         }
     }
     Ok(())
@@ -376,7 +460,7 @@ impl Config {
             *points = folder.join(&*points);
         }
         for obstacle in &mut config.obstacles {
-            if let Some(mesh) = &mut obstacle.path
+            if let crate::mesh::ObstacleShape::File { path: mesh } = &mut obstacle.shape
                 && mesh.is_relative()
             {
                 *mesh = folder.join(&*mesh);
@@ -387,98 +471,41 @@ impl Config {
 
     /// Parses and validates config text; `source` names it in errors.
     pub fn parse(text: &str, source: &str) -> Result<Self, InputError> {
-        if let Ok(value) = serde_json::from_str::<serde_json::Value>(text)
-            && let Some(scene) = value.get("scene")
-        {
-            SceneConfig::check_fields(scene, source)?;
+        if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
+            check_tagged_fields(&value, source)?;
         }
-        let deserializer = &mut serde_json::Deserializer::from_str(text);
-        let config: Config = serde_path_to_error::deserialize(deserializer).map_err(|error| {
-            let field = error.path().to_string();
-            let field = if field == "." { String::new() } else { field };
-            let inner = error.into_inner();
-            InputError::new(source, field, inner.to_string())
-        })?;
+        let config: Config = crate::io::parse_json(text, source)?;
         config.validate(source)?;
         Ok(config)
     }
 
     /// Checks every value against its allowed range.
     pub fn validate(&self, source: &str) -> Result<(), InputError> {
+        self.validate_scene(source)?;
+        self.sph.validate(source)?;
+        self.validate_steps(source)?;
+        self.validate_sweeps(source)?;
+        self.validate_finders(source)?;
+        self.validate_check_steps(source)
+    }
+
+    fn validate_scene(&self, source: &str) -> Result<(), InputError> {
         match &self.scene {
-            SceneConfig::DamBreak(DamBreak {
-                particles,
-                column_width,
-                column_depth,
-                tank,
-            }) => {
-                for &count in particles.values_checked(source, "scene.particles")? {
-                    particle_count(source, "scene.particles", count)?;
-                }
-                positive(source, "scene.column_width", *column_width)?;
-                positive(source, "scene.column_depth", *column_depth)?;
-                for (axis, &size) in tank.iter().enumerate() {
-                    positive(source, &format!("scene.tank[{axis}]"), size)?;
-                }
-                let column = [*column_width, 2.0 * column_width, *column_depth];
-                for axis in 0..3 {
-                    if tank[axis] < column[axis] {
-                        return Err(out_of_range(
-                            source,
-                            &format!("scene.tank[{axis}]"),
-                            &format!("at least the column's {} m", column[axis]),
-                            tank[axis],
-                        ));
-                    }
-                }
-            }
+            SceneConfig::DamBreak(dam) => dam.validate(source),
             SceneConfig::UniformBox(UniformBox { particles, size }) => {
-                for &count in particles.values_checked(source, "scene.particles")? {
-                    particle_count(source, "scene.particles", count)?;
-                }
+                validate_particle_counts(particles, source)?;
                 for (axis, &extent) in size.iter().enumerate() {
                     positive(source, &format!("scene.size[{axis}]"), extent)?;
                 }
+                Ok(())
             }
             SceneConfig::PointsFile(PointsFile { support_radius, .. }) => {
-                positive(source, "scene.support_radius", *support_radius)?;
+                positive(source, "scene.support_radius", *support_radius)
             }
         }
-        let sph = &self.sph;
-        positive(source, "sph.rest_density", sph.rest_density)?;
-        positive(source, "sph.gas_stiffness", sph.gas_stiffness)?;
-        if !(sph.viscosity.is_finite() && sph.viscosity >= 0.0) {
-            return Err(out_of_range(
-                source,
-                "sph.viscosity",
-                "a finite number >= 0",
-                sph.viscosity,
-            ));
-        }
-        if !(sph.gravity.is_finite() && sph.gravity.abs() <= 1000.0) {
-            return Err(out_of_range(
-                source,
-                "sph.gravity",
-                "between -1000 and 1000",
-                sph.gravity,
-            ));
-        }
-        if !(1.0..=1000.0).contains(&sph.kernel_particles) {
-            return Err(out_of_range(
-                source,
-                "sph.kernel_particles",
-                "between 1 and 1000",
-                sph.kernel_particles,
-            ));
-        }
-        if !(0.0..=1.0).contains(&sph.wall_restitution) {
-            return Err(out_of_range(
-                source,
-                "sph.wall_restitution",
-                "between 0 and 1",
-                sph.wall_restitution,
-            ));
-        }
+    }
+
+    fn validate_steps(&self, source: &str) -> Result<(), InputError> {
         if self.steps > 10_000_000 {
             return Err(out_of_range(
                 source,
@@ -495,6 +522,19 @@ impl Config {
                 self.time_step,
             ));
         }
+        if self.snapshots > 64 {
+            return Err(out_of_range(
+                source,
+                "snapshots",
+                "at most 64",
+                self.snapshots,
+            ));
+        }
+        Ok(())
+    }
+
+    /// The sweep axes of the re-ordering solvers.
+    fn validate_sweeps(&self, source: &str) -> Result<(), InputError> {
         for (k, &every) in self
             .reorder_every
             .values_checked(source, "reorder_every")?
@@ -527,39 +567,40 @@ impl Config {
                 return Err(out_of_range(source, "pca_lag_steps", "at most 100000", lag));
             }
         }
-        if self.snapshots > 64 {
-            return Err(out_of_range(
-                source,
-                "snapshots",
-                "at most 64",
-                self.snapshots,
-            ));
-        }
+        Ok(())
+    }
+
+    fn validate_finders(&self, source: &str) -> Result<(), InputError> {
         if let Some(finders) = &self.finders {
             validate_finder_names(source, "finders", finders)?;
         }
         if let Some(reference) = &self.reference {
             validate_finder_names(source, "reference", std::slice::from_ref(reference))?;
         }
-        if let Some(steps) = &self.check_steps {
-            if steps.is_empty() {
-                return Err(InputError::new(
-                    source,
-                    "check_steps",
-                    "must list at least one step",
-                ));
-            }
-            if let Some(&late) = steps.iter().find(|&&s| s > self.total_steps()) {
-                return Err(out_of_range(
-                    source,
-                    "check_steps",
-                    &format!(
-                        "steps between 0 and `warmup_steps` + `steps` ({})",
-                        self.total_steps()
-                    ),
-                    late,
-                ));
-            }
+        Ok(())
+    }
+
+    fn validate_check_steps(&self, source: &str) -> Result<(), InputError> {
+        let Some(steps) = &self.check_steps else {
+            return Ok(());
+        };
+        if steps.is_empty() {
+            return Err(InputError::new(
+                source,
+                "check_steps",
+                "must list at least one step",
+            ));
+        }
+        if let Some(&late) = steps.iter().find(|&&s| s > self.total_steps()) {
+            return Err(out_of_range(
+                source,
+                "check_steps",
+                &format!(
+                    "steps between 0 and `warmup_steps` + `steps` ({})",
+                    self.total_steps()
+                ),
+                late,
+            ));
         }
         Ok(())
     }

@@ -1,9 +1,9 @@
 //! `neighbench run`: the same SPH step through every solver, timed, recorded and checked.
 //!
-//! A config expands into cases ([`expand`]): every particle count × every finder × the sweeps
-//! that finder takes (re-ordering frequency, random-swap passes, PCA lag). Each case is a
-//! solver: a CPU finder with the CPU SPH step, or the GPU simulation with a re-ordering
-//! strategy. The loop times every step (warm-up steps are recorded but not summarised), reads
+//! A config expands into cases ([`expand`]): every particle count × every finder × the sweep
+//! axes that finder's registry entry declares. Each case is a solver from the registry in
+//! [`crate::solvers`]; this module is the run loop alone and knows no finder by name. The
+//! loop times every step (warm-up steps are recorded but not summarised), reads
 //! back visits, pairs, density error and the dam's front on record steps, cross-checks the
 //! solver's own neighbour sets against the reference finder at the check steps, and writes
 //! `results.json` once, atomically, at the end (or when a simulation blows up).
@@ -12,31 +12,30 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::check::gpu_required;
 use crate::config::{Config, SceneConfig};
 use crate::error::{Error, InputError};
-use crate::gpu::reorder::ReorderStrategy;
-use crate::gpu::sph::{InitialOrder, ReorderSchedule};
-use crate::gpu::{GpuContext, GpuSimulation};
-use crate::neighbours::{self, Device, FINDERS, NeighbourFinder, NeighbourLists, SearchInput};
+use crate::gpu::GpuContext;
+use crate::neighbours::{self, SearchInput};
 use crate::results::{
-    CheckRecord, Machine, Phases, RESULTS_SCHEMA_VERSION, ReorderSettings, RunResults, Snapshot,
-    SolverRun, StepRecord, Summary, Visits,
+    CheckRecord, Machine, RESULTS_SCHEMA_VERSION, RunResults, Snapshot, SolverRun, StepRecord,
+    Summary,
 };
 use crate::scene::Scene;
-use crate::sph::{self, ParticleState, SphParameters};
+use crate::solvers::{
+    self, Device, FINDERS, Phases, Solver, SolverEntry, SolverSetup, SweepAxis, SweepPoint,
+    gpu_required,
+};
+use crate::sph::ParticleState;
 
-/// One expanded case: a finder (with its re-ordering) on a scene with one particle count.
-#[derive(Debug, Clone)]
+/// One expanded case: a registry entry at one sweep point on a scene with one particle count.
+#[derive(Clone)]
 pub struct Case {
     /// The config with one particle count.
     pub config: Config,
-    /// The finder's registry name.
-    pub finder: &'static str,
-    /// Where it runs.
-    pub device: Device,
-    /// The GPU re-ordering schedule, for quadtree finders.
-    pub reorder: Option<(ReorderSchedule, ReorderSettings)>,
+    /// The registry entry.
+    pub entry: &'static SolverEntry,
+    /// The entry's sweep point.
+    pub point: SweepPoint,
     /// Unique label: finder and parameters.
     pub label: String,
     /// Whether the finder was named in the config (a GPU finder that cannot run is then an
@@ -44,284 +43,85 @@ pub struct Case {
     pub explicit: bool,
 }
 
-/// The re-ordering strategy each GPU finder name stands for.
-fn strategy_of(finder: &str) -> Option<&'static str> {
-    match finder {
-        "gpu-quadtree" => Some("none"),
-        "gpu-quadtree-swap" => Some("random-swap"),
-        "gpu-quadtree-bitonic" => Some("bitonic"),
-        "gpu-quadtree-pca" => Some("pca"),
-        _ => None,
+/// The values a config gives one sweep axis, each as a sweep point's field would hold it.
+fn axis_values(config: &Config, axis: SweepAxis) -> Vec<SweepPoint> {
+    let point = SweepPoint::default();
+    match axis {
+        SweepAxis::ReorderEvery => config
+            .reorder_every
+            .values()
+            .iter()
+            .map(|&every| SweepPoint {
+                reorder_every: Some(every),
+                ..point
+            })
+            .collect(),
+        SweepAxis::SwapPasses => match &config.swap_passes {
+            Some(passes) => passes
+                .values()
+                .iter()
+                .map(|&passes| SweepPoint {
+                    swap_passes: Some(passes),
+                    ..point
+                })
+                .collect(),
+            None => vec![point],
+        },
+        SweepAxis::PcaLagSteps => config
+            .pca_lag_steps
+            .values()
+            .iter()
+            .map(|&lag| SweepPoint {
+                pca_lag_steps: Some(lag),
+                ..point
+            })
+            .collect(),
     }
 }
 
-/// Every case of a config, in order: particle counts outermost, then finders, then sweeps.
+/// Every point of `entry`'s own axes, the first axis outermost.
+fn sweep_points(config: &Config, entry: &SolverEntry) -> Vec<SweepPoint> {
+    let mut points = vec![SweepPoint::default()];
+    for &axis in entry.axes {
+        let values = axis_values(config, axis);
+        points = points
+            .iter()
+            .flat_map(|point| {
+                values.iter().map(move |value| SweepPoint {
+                    reorder_every: value.reorder_every.or(point.reorder_every),
+                    swap_passes: value.swap_passes.or(point.swap_passes),
+                    pca_lag_steps: value.pca_lag_steps.or(point.pca_lag_steps),
+                })
+            })
+            .collect();
+    }
+    points
+}
+
+/// Every case of a config, in order: particle counts outermost, then finders, then each
+/// finder's own sweep axes.
 pub fn expand(config: &Config) -> Vec<Case> {
     let explicit = config.finders.is_some();
-    let names: Vec<&'static str> = match &config.finders {
-        Some(names) => names
-            .iter()
-            .filter_map(|n| neighbours::describe(n).map(|d| d.name))
-            .collect(),
-        None => FINDERS.iter().map(|f| f.name).collect(),
+    let entries: Vec<&'static SolverEntry> = match &config.finders {
+        Some(names) => names.iter().filter_map(|n| solvers::describe(n)).collect(),
+        None => FINDERS.iter().collect(),
     };
     let mut cases = Vec::new();
     for particles in config.particle_counts() {
         let concrete = config.with_particles(particles);
-        for &finder in &names {
-            let device = neighbours::describe(finder).unwrap().device;
-            let mut push = |reorder: Option<(ReorderSchedule, ReorderSettings)>, label: String| {
+        for &entry in &entries {
+            for point in sweep_points(config, entry) {
                 cases.push(Case {
                     config: concrete.clone(),
-                    finder,
-                    device,
-                    reorder,
-                    label,
+                    entry,
+                    label: entry.label(&point),
+                    point,
                     explicit,
                 });
-            };
-            let Some(strategy) = strategy_of(finder) else {
-                push(None, finder.to_string());
-                continue;
-            };
-            let settings =
-                |every: f32, passes: Option<u32>, lag_steps: Option<usize>| ReorderSettings {
-                    strategy: strategy.to_string(),
-                    every,
-                    passes,
-                    lag_steps,
-                };
-            match strategy {
-                "none" => push(
-                    Some((ReorderSchedule::NONE, settings(0.0, None, None))),
-                    finder.to_string(),
-                ),
-                _ => {
-                    for &every in config.reorder_every.values() {
-                        let passes: Vec<Option<u32>> = match (&config.swap_passes, strategy) {
-                            (Some(passes), "random-swap") => {
-                                passes.values().iter().map(|&p| Some(p)).collect()
-                            }
-                            _ => vec![None],
-                        };
-                        let lags: Vec<Option<usize>> = if strategy == "pca" {
-                            config
-                                .pca_lag_steps
-                                .values()
-                                .iter()
-                                .map(|&l| Some(l))
-                                .collect()
-                        } else {
-                            vec![None]
-                        };
-                        for &passes in &passes {
-                            for &lag in &lags {
-                                let strategy_value = match strategy {
-                                    "random-swap" => ReorderStrategy::RandomSwap {
-                                        passes,
-                                        seed: config.seed,
-                                    },
-                                    "bitonic" => ReorderStrategy::Bitonic,
-                                    _ => ReorderStrategy::Pca {
-                                        lag_steps: lag.unwrap_or(0),
-                                    },
-                                };
-                                let mut label = format!("{finder} every {every} s");
-                                if let Some(passes) = passes {
-                                    label.push_str(&format!(", {passes} passes"));
-                                }
-                                if let Some(lag) = lag {
-                                    label.push_str(&if lag == 0 {
-                                        ", sync".to_string()
-                                    } else {
-                                        format!(", {lag} steps late")
-                                    });
-                                }
-                                push(
-                                    Some((
-                                        ReorderSchedule {
-                                            strategy: strategy_value,
-                                            every,
-                                        },
-                                        settings(every, passes, lag),
-                                    )),
-                                    label,
-                                );
-                            }
-                        }
-                    }
-                }
             }
         }
     }
     cases
-}
-
-/// What one solver step measured.
-#[derive(Debug, Clone, Default)]
-struct StepOutcome {
-    phases: Phases,
-    visits: Option<Visits>,
-    pairs: Option<u64>,
-    density_error: Option<f64>,
-    reorder_lag: Option<usize>,
-    collision_visits: Option<Visits>,
-}
-
-/// A finder plus the SPH step that consumes it.
-trait Solver {
-    /// Advances one step; `record` asks for the read-backs of a record step.
-    fn step(&mut self, record: bool) -> Result<StepOutcome, Error>;
-    /// The current state, by id.
-    fn state(&mut self) -> Result<ParticleState, Error>;
-    /// The solver's own neighbour lists of its current positions.
-    fn own_lists(&mut self) -> Result<NeighbourLists, Error>;
-    /// Densities by id of the last step (for VTK output).
-    fn densities(&mut self) -> Result<Vec<f32>, Error>;
-}
-
-struct CpuSolver {
-    finder: Box<dyn NeighbourFinder>,
-    state: ParticleState,
-    parameters: SphParameters,
-    obstacles: Vec<crate::mesh::Obstacle>,
-    steps: usize,
-    density: Vec<f32>,
-}
-
-impl Solver for CpuSolver {
-    fn step(&mut self, record: bool) -> Result<StepOutcome, Error> {
-        let start = Instant::now();
-        let input = SearchInput::new(
-            &self.state.positions,
-            self.state.lattice,
-            self.parameters.support_radius,
-        );
-        let lists = self.finder.find(&input)?;
-        let searched = Instant::now();
-        let density = sph::densities(&self.state, &lists, &self.parameters);
-        let pressure: Vec<f32> = density
-            .iter()
-            .map(|&rho| self.parameters.pressure(rho))
-            .collect();
-        let acceleration =
-            sph::accelerations(&self.state, &lists, &self.parameters, &density, &pressure);
-        let summed = Instant::now();
-        self.steps += 1;
-        let previous = if self.obstacles.is_empty() {
-            Vec::new()
-        } else {
-            self.state.positions.clone()
-        };
-        sph::integrate(&mut self.state, &acceleration, &self.parameters, self.steps)?;
-        let integrated = Instant::now();
-        let dt = self.parameters.time_step as f64;
-        let collisions = (!self.obstacles.is_empty()).then(|| {
-            crate::mesh::collide_all_cpu(
-                &self.obstacles,
-                &previous,
-                &mut self.state,
-                &self.parameters,
-                (self.steps - 1) as f64 * dt,
-                self.steps as f64 * dt,
-            )
-        });
-        let done = Instant::now();
-        let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
-        let density_error =
-            record.then(|| mean_density_error(&density, self.parameters.rest_density));
-        self.density = density;
-        Ok(StepOutcome {
-            phases: Phases {
-                search: Some(ms(start, searched)),
-                sph: Some(ms(searched, summed)),
-                integrate: Some(ms(summed, integrated)),
-                collide: collisions.map(|_| ms(integrated, done)),
-                total: ms(start, done),
-                ..Phases::default()
-            },
-            visits: None,
-            pairs: Some(lists.pairs()),
-            density_error,
-            reorder_lag: None,
-            collision_visits: collisions.map(|c| Visits {
-                max: c.max_visits,
-                mean: c.mean_visits,
-            }),
-        })
-    }
-
-    fn state(&mut self) -> Result<ParticleState, Error> {
-        Ok(self.state.clone())
-    }
-
-    fn own_lists(&mut self) -> Result<NeighbourLists, Error> {
-        let input = SearchInput::new(
-            &self.state.positions,
-            self.state.lattice,
-            self.parameters.support_radius,
-        );
-        self.finder.find(&input)
-    }
-
-    fn densities(&mut self) -> Result<Vec<f32>, Error> {
-        Ok(self.density.clone())
-    }
-}
-
-struct GpuSolver {
-    simulation: GpuSimulation,
-}
-
-impl Solver for GpuSolver {
-    fn step(&mut self, record: bool) -> Result<StepOutcome, Error> {
-        let start = Instant::now();
-        let times = self.simulation.step(true)?;
-        let total = start.elapsed().as_secs_f64() * 1e3;
-        let mut outcome = StepOutcome {
-            phases: Phases {
-                reorder: times.reorder.map(|s| s * 1e3),
-                build: times.passes_ms.map(|p| p[0]),
-                sph: times.passes_ms.map(|p| p[1] + p[2]),
-                integrate: times.passes_ms.map(|p| p[3]),
-                collide: times.collide_ms,
-                total,
-                ..Phases::default()
-            },
-            reorder_lag: times.reorder_lag,
-            ..StepOutcome::default()
-        };
-        if record {
-            let visits = self.simulation.visit_statistics()?;
-            outcome.visits = Some(Visits {
-                max: visits.max,
-                mean: visits.mean,
-            });
-            outcome.collision_visits = self.simulation.collision_statistics()?.map(|v| Visits {
-                max: v.max,
-                mean: v.mean,
-            });
-            let (density, pairs) = self.simulation.read_density_and_pairs()?;
-            outcome.pairs = Some(pairs);
-            outcome.density_error = Some(mean_density_error(
-                &density,
-                self.simulation.parameters().rest_density,
-            ));
-        }
-        Ok(outcome)
-    }
-
-    fn state(&mut self) -> Result<ParticleState, Error> {
-        self.simulation.read_state()
-    }
-
-    fn own_lists(&mut self) -> Result<NeighbourLists, Error> {
-        self.simulation.neighbour_lists()
-    }
-
-    fn densities(&mut self) -> Result<Vec<f32>, Error> {
-        Ok(self.simulation.read_fields()?.0)
-    }
 }
 
 /// Options of `neighbench run` beyond the config.
@@ -413,14 +213,6 @@ pub fn dam_front_and_height(state: &ParticleState, support_radius: f32) -> (f64,
     (front as f64, height as f64)
 }
 
-fn mean_density_error(density: &[f32], rest_density: f32) -> f64 {
-    density
-        .iter()
-        .map(|&rho| ((rho - rest_density) / rest_density).abs() as f64)
-        .sum::<f64>()
-        / density.len().max(1) as f64
-}
-
 fn snapshot(label: &str, state: &ParticleState, time: f64, tank: [f32; 3]) -> Snapshot {
     let stride = state.len().div_ceil(20_000).max(1);
     let picked: Vec<usize> = (0..state.len()).step_by(stride).collect();
@@ -464,35 +256,13 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     for case in &cases {
         scenes.push(Scene::from_config(&case.config, source)?);
     }
-    let gpu = if cases.iter().any(|c| c.device == Device::Gpu) {
-        GpuContext::shared()
-    } else {
-        Err("no GPU solver in this run".into())
-    };
-    if let Err(reason) = &gpu
-        && let Some(case) = cases
-            .iter()
-            .find(|c| c.device == Device::Gpu && (c.explicit || gpu_required()))
-    {
-        return Err(Error::Unavailable(format!(
-            "finder {} cannot run: {reason}",
-            case.finder
-        )));
-    }
-    let machine = Machine::current(gpu.as_ref().ok().map(|c| &c.adapter));
-    let largest = cases
-        .iter()
-        .map(|c| c.config.particle_counts()[0])
-        .max()
-        .unwrap_or(0);
-    let snapshot_case = cases.iter().position(|c| {
-        c.config.particle_counts()[0] == largest && (c.device == Device::Cpu || gpu.is_ok())
-    });
+    let gpu = open_gpu_if_needed(&cases)?;
+    let snapshot_case = snapshot_case(&cases, gpu.is_ok());
     let mut results = RunResults {
         schema_version: RESULTS_SCHEMA_VERSION,
         name: config.name.clone(),
         config: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
-        machine,
+        machine: Machine::current(gpu.as_ref().ok().map(|c| &c.adapter)),
         status: "completed".into(),
         reason: None,
         runs: Vec::new(),
@@ -502,31 +272,126 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     let path = options.out.join("results.json");
     let mut any_different = false;
     for (index, (case, scene)) in cases.iter().zip(scenes).enumerate() {
-        let outcome = run_case(
+        let take_snapshots = snapshot_case == Some(index);
+        match run_case(
             case,
             scene,
             options,
-            snapshot_case == Some(index),
-            gpu.as_ref().ok(),
+            take_snapshots,
+            gpu.is_ok(),
             &mut results,
-        );
-        match outcome {
+        ) {
             Ok(different) => any_different |= different,
             Err(Error::Simulation(error)) => {
                 results.status = "stopped".into();
                 results.reason = Some(format!("{}: {error}", case.label));
-                crate::results::write_compact_json_atomically(&path, &results)?;
+                crate::io::write_compact_json_atomically(&path, &results)?;
                 return Err(Error::Simulation(error));
             }
             Err(other) => return Err(other),
         }
     }
-    crate::results::write_compact_json_atomically(&path, &results)?;
+    crate::io::write_compact_json_atomically(&path, &results)?;
     Ok(RunOutcome {
         results,
         path,
         any_different,
     })
+}
+
+/// The shared GPU context when some case runs on the GPU, or why there is none; an error when
+/// a GPU case that cannot run was named explicitly or a GPU is required.
+fn open_gpu_if_needed(cases: &[Case]) -> Result<Result<std::sync::Arc<GpuContext>, String>, Error> {
+    let on_gpu = |c: &&Case| c.entry.device == Device::Gpu;
+    let gpu = if cases.iter().any(|c| on_gpu(&c)) {
+        GpuContext::shared()
+    } else {
+        Err("no GPU solver in this run".into())
+    };
+    if let Err(reason) = &gpu
+        && let Some(case) = cases
+            .iter()
+            .filter(on_gpu)
+            .find(|c| c.explicit || gpu_required())
+    {
+        return Err(Error::Unavailable(format!(
+            "finder {} cannot run: {reason}",
+            case.entry.name
+        )));
+    }
+    Ok(gpu)
+}
+
+/// The case whose snapshots feed the dam figure: the first runnable one at the largest size.
+fn snapshot_case(cases: &[Case], gpu_available: bool) -> Option<usize> {
+    let largest = cases
+        .iter()
+        .map(|c| c.config.particle_counts()[0])
+        .max()
+        .unwrap_or(0);
+    cases.iter().position(|c| {
+        c.config.particle_counts()[0] == largest && (c.entry.device == Device::Cpu || gpu_available)
+    })
+}
+
+/// The steps of a case at which something is kept: checks, snapshots.
+struct CasePlan {
+    total_steps: usize,
+    check_steps: Vec<usize>,
+    snapshot_steps: Vec<usize>,
+}
+
+impl CasePlan {
+    fn of(config: &Config, take_snapshots: bool) -> Self {
+        let total_steps = config.total_steps();
+        let check_steps = if config.check {
+            config.check_steps()
+        } else {
+            Vec::new()
+        };
+        let count = if take_snapshots { config.snapshots } else { 0 };
+        let snapshot_steps = (0..count)
+            .map(|k| {
+                if count == 1 {
+                    total_steps
+                } else {
+                    k * total_steps / (count - 1)
+                }
+            })
+            .collect();
+        Self {
+            total_steps,
+            check_steps,
+            snapshot_steps,
+        }
+    }
+}
+
+/// The record of a case before it runs.
+fn new_run(case: &Case, scene: &Scene) -> SolverRun {
+    let parameters = &scene.parameters;
+    SolverRun {
+        label: case.label.clone(),
+        finder: case.entry.name.to_string(),
+        device: case.entry.device.name().into(),
+        reorder: case.entry.reorder_settings(&case.point),
+        particles: scene.state.len(),
+        support_radius: parameters.support_radius,
+        time_step: parameters.time_step,
+        column_width: dam_column_width(&case.config),
+        status: "completed".into(),
+        reason: None,
+        records: Vec::new(),
+        checks: Vec::new(),
+        summary: Summary::default(),
+    }
+}
+
+fn dam_column_width(config: &Config) -> Option<f32> {
+    match &config.scene {
+        SceneConfig::DamBreak(dam) => Some(dam.column_width),
+        _ => None,
+    }
 }
 
 /// Runs one case, appending its [`SolverRun`] (and snapshots) to `results`; returns whether a
@@ -536,192 +401,196 @@ fn run_case(
     scene: Scene,
     options: &RunOptions,
     take_snapshots: bool,
-    gpu: Option<&std::sync::Arc<GpuContext>>,
+    gpu_available: bool,
     results: &mut RunResults,
 ) -> Result<bool, Error> {
+    let mut run = new_run(case, &scene);
+    if case.entry.device == Device::Gpu && !gpu_available {
+        run.status = "skipped".into();
+        run.reason = Some(format!("{}: no GPU adapter", case.entry.name));
+        eprintln!("{}: skipped, no GPU adapter", case.label);
+        results.runs.push(run);
+        return Ok(false);
+    }
     let config = &case.config;
-    let Scene {
-        state,
-        parameters,
-        obstacles,
-    } = scene;
-    let particles = state.len();
-    let column_width = match &config.scene {
-        SceneConfig::DamBreak(dam) => Some(dam.column_width),
-        _ => None,
+    let setup = SolverSetup {
+        state: &scene.state,
+        parameters: &scene.parameters,
+        obstacles: &scene.obstacles,
+        seed: config.seed,
     };
-    let mut run = SolverRun {
-        label: case.label.clone(),
-        finder: case.finder.to_string(),
-        device: match case.device {
-            Device::Cpu => "cpu".into(),
-            Device::Gpu => "gpu".into(),
-        },
-        reorder: case.reorder.as_ref().map(|(_, settings)| settings.clone()),
-        particles,
-        support_radius: parameters.support_radius,
-        time_step: parameters.time_step,
-        column_width,
-        status: "completed".into(),
-        reason: None,
-        records: Vec::new(),
-        checks: Vec::new(),
-        summary: Summary::default(),
-    };
-    let tank = parameters.tank_max;
-    let mut solver: Box<dyn Solver> = match (case.device, gpu) {
-        (Device::Cpu, _) => Box::new(CpuSolver {
-            finder: (neighbours::describe(case.finder).unwrap().create)()
-                .map_err(Error::Unavailable)?,
-            state: state.clone(),
-            parameters,
-            obstacles: obstacles.clone(),
-            steps: 0,
-            density: Vec::new(),
-        }),
-        (Device::Gpu, Some(context)) => {
-            let (schedule, _) = case.reorder.clone().unwrap_or((
-                ReorderSchedule::NONE,
-                ReorderSettings {
-                    strategy: "none".into(),
-                    every: 0.0,
-                    passes: None,
-                    lag_steps: None,
-                },
-            ));
-            Box::new(GpuSolver {
-                simulation: GpuSimulation::with_obstacles(
-                    context.clone(),
-                    &state,
-                    &parameters,
-                    schedule,
-                    InitialOrder::Bisection,
-                    &obstacles,
-                )?,
-            })
-        }
-        (Device::Gpu, None) => {
-            run.status = "skipped".into();
-            run.reason = Some(format!("{}: no GPU adapter", case.finder));
-            eprintln!("{}: skipped, no GPU adapter", case.label);
-            results.runs.push(run);
-            return Ok(false);
-        }
-    };
+    let mut solver = (case.entry.solver)(&setup, &case.point)?;
     let reference_name = config
         .reference
         .clone()
-        .unwrap_or_else(|| neighbours::default_reference(particles).to_string());
-    let mut reference =
-        (neighbours::describe(&reference_name).unwrap().create)().map_err(Error::Unavailable)?;
-    let check_steps = if config.check {
-        config.check_steps()
-    } else {
-        Vec::new()
-    };
-    let total_steps = config.warmup_steps + config.steps;
-    let snapshot_steps: Vec<usize> = if take_snapshots && config.snapshots > 0 {
-        let count = config.snapshots;
-        (0..count)
-            .map(|k| {
-                if count == 1 {
-                    total_steps
-                } else {
-                    k * total_steps / (count - 1)
-                }
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
+        .unwrap_or_else(|| solvers::default_reference(run.particles).to_string());
+    let mut checker = ReferenceCheck::new(&reference_name)?;
+    let plan = CasePlan::of(config, take_snapshots);
     let mut any_different = false;
-    let mut progress = Progress::new(&case.label, particles, total_steps);
+    let mut progress = Progress::new(&case.label, run.particles, plan.total_steps);
     let started = Instant::now();
-    let vtk_folder = options.out.join("vtk");
-    for step in 0..=total_steps {
+    for step in 0..=plan.total_steps {
         if step > 0 {
-            let record = config.record_every > 0 && step % config.record_every == 0;
-            let outcome = solver.step(record)?;
-            let mut entry = StepRecord {
-                step,
-                time: step as f64 * parameters.time_step as f64,
-                warmup: step <= config.warmup_steps,
-                phases_ms: outcome.phases,
-                visits: outcome.visits,
-                pairs: outcome.pairs.filter(|_| record),
-                density_error: outcome.density_error.filter(|_| record),
-                front: None,
-                height: None,
-                reorder_lag: outcome.reorder_lag,
-                collision_visits: outcome.collision_visits,
-            };
-            if record && column_width.is_some() {
-                let state = solver.state()?;
-                let (front, height) = dam_front_and_height(&state, parameters.support_radius);
-                entry.front = Some(front);
-                entry.height = Some(height);
-            }
+            let entry = record_step(solver.as_mut(), step, config, &scene)?;
             run.records.push(entry);
             progress.advance(step, started);
         }
-        let checking = check_steps.binary_search(&step).is_ok();
-        let snapshotting = snapshot_steps.contains(&step);
-        let writing_vtk = options.vtk_every > 0 && step % options.vtk_every == 0;
-        if checking || snapshotting || writing_vtk {
-            let state = solver.state()?;
-            if checking {
-                let input =
-                    SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
-                let expected = reference.find(&input)?;
-                let own = solver.own_lists()?;
-                let comparison = neighbours::compare(&expected, &own);
-                any_different |= !comparison.identical();
-                if !comparison.identical() {
-                    eprintln!(
-                        "{}: step {step}: neighbour sets differ from {reference_name}: {} missing, {} extra",
-                        case.label, comparison.missing, comparison.extra
-                    );
-                }
-                run.checks.push(CheckRecord {
-                    step,
-                    status: if comparison.identical() {
-                        "identical"
-                    } else {
-                        "different"
-                    }
-                    .into(),
-                    missing: comparison.missing,
-                    extra: comparison.extra,
-                });
-            }
-            if snapshotting {
-                let time = step as f64 * parameters.time_step as f64;
-                results
-                    .snapshots
-                    .push(snapshot(&case.label, &state, time, tank));
-                results.obstacle_outlines.push(
-                    obstacles
-                        .iter()
-                        .flat_map(|o| o.world_vertices(time))
-                        .map(|v| [v[0], v[1]])
-                        .collect(),
-                );
-            }
-            if writing_vtk {
-                let density = if step == 0 {
-                    vec![parameters.rest_density; state.len()]
-                } else {
-                    solver.densities()?
-                };
-                let file = vtk_folder.join(format!("{}_{step:06}.vtk", slug(&case.label)));
-                crate::vtk::write_state(&file, &state, &density, &parameters)?;
-            }
+        let checking = plan.check_steps.binary_search(&step).is_ok();
+        let snapshotting = plan.snapshot_steps.contains(&step);
+        let writing_vtk = options.vtk_every > 0 && step.is_multiple_of(options.vtk_every);
+        if !(checking || snapshotting || writing_vtk) {
+            continue;
+        }
+        let state = solver.state()?;
+        let time = step as f64 * scene.parameters.time_step as f64;
+        if checking {
+            let check = checker.check(solver.as_mut(), &state, &scene, step, &case.label)?;
+            any_different |= check.status != "identical";
+            run.checks.push(check);
+        }
+        if snapshotting {
+            keep_snapshot(results, &case.label, &state, &scene, time);
+        }
+        if writing_vtk {
+            write_vtk(options, solver.as_mut(), &case.label, &state, &scene, step)?;
         }
     }
     progress.finish();
     run.summary = summarise(&run.records);
     results.runs.push(run);
     Ok(any_different)
+}
+
+/// One step of `solver` and what a record step reads back.
+fn record_step(
+    solver: &mut dyn Solver,
+    step: usize,
+    config: &Config,
+    scene: &Scene,
+) -> Result<StepRecord, Error> {
+    let record = config.record_every > 0 && step.is_multiple_of(config.record_every);
+    let outcome = solver.step(record)?;
+    let mut entry = StepRecord {
+        step,
+        time: step as f64 * scene.parameters.time_step as f64,
+        warmup: step <= config.warmup_steps,
+        phases_ms: outcome.phases,
+        visits: outcome.visits,
+        pairs: outcome.pairs.filter(|_| record),
+        density_error: outcome.density_error.filter(|_| record),
+        front: None,
+        height: None,
+        reorder_lag: outcome.reorder_lag,
+        collision_visits: outcome.collision_visits,
+    };
+    if record && dam_column_width(config).is_some() {
+        let state = solver.state()?;
+        let (front, height) = dam_front_and_height(&state, scene.parameters.support_radius);
+        entry.front = Some(front);
+        entry.height = Some(height);
+    }
+    Ok(entry)
+}
+
+/// The reference finder a case's own lists are compared with.
+struct ReferenceCheck {
+    name: String,
+    finder: Box<dyn neighbours::NeighbourFinder>,
+}
+
+impl ReferenceCheck {
+    fn new(name: &str) -> Result<Self, Error> {
+        let entry = solvers::describe(name).ok_or_else(|| {
+            InputError::new(
+                "reference",
+                "",
+                format!("unknown finder `{name}`; known: {}", solvers::known_names()),
+            )
+        })?;
+        Ok(Self {
+            name: name.to_string(),
+            finder: (entry.create)().map_err(Error::Unavailable)?,
+        })
+    }
+
+    /// Compares the solver's own lists of `state` with the reference's.
+    fn check(
+        &mut self,
+        solver: &mut dyn Solver,
+        state: &ParticleState,
+        scene: &Scene,
+        step: usize,
+        label: &str,
+    ) -> Result<CheckRecord, Error> {
+        let input = SearchInput::new(
+            &state.positions,
+            state.lattice,
+            scene.parameters.support_radius,
+        );
+        let expected = self.finder.find(&input)?;
+        let own = solver.own_lists()?;
+        let comparison = neighbours::compare(&expected, &own);
+        if !comparison.identical() {
+            eprintln!(
+                "{label}: step {step}: neighbour sets differ from {}: {} missing, {} extra",
+                self.name, comparison.missing, comparison.extra
+            );
+        }
+        Ok(CheckRecord {
+            step,
+            status: if comparison.identical() {
+                "identical"
+            } else {
+                "different"
+            }
+            .into(),
+            missing: comparison.missing,
+            extra: comparison.extra,
+        })
+    }
+}
+
+/// Keeps a snapshot of `state` and the obstacles' outlines for the dam figure.
+fn keep_snapshot(
+    results: &mut RunResults,
+    label: &str,
+    state: &ParticleState,
+    scene: &Scene,
+    time: f64,
+) {
+    results
+        .snapshots
+        .push(snapshot(label, state, time, scene.parameters.tank_max));
+    results.obstacle_outlines.push(
+        scene
+            .obstacles
+            .iter()
+            .flat_map(|o| o.world_vertices(time))
+            .map(|v| [v[0], v[1]])
+            .collect(),
+    );
+}
+
+/// Writes `state` as a VTK file of the case's series.
+fn write_vtk(
+    options: &RunOptions,
+    solver: &mut dyn Solver,
+    label: &str,
+    state: &ParticleState,
+    scene: &Scene,
+    step: usize,
+) -> Result<(), Error> {
+    let parameters = &scene.parameters;
+    let density = if step == 0 {
+        vec![parameters.rest_density; state.len()]
+    } else {
+        solver.densities()?
+    };
+    let file = options
+        .out
+        .join("vtk")
+        .join(format!("{}_{step:06}.vtk", slug(label)));
+    crate::vtk::write_state(&file, state, &density, parameters)
 }
 
 fn median(mut values: Vec<f64>) -> Option<f64> {

@@ -7,6 +7,11 @@
 //! to a [`scene::Scene`] on the lattice, through a [`neighbours::NeighbourFinder`] to CSR
 //! [`neighbours::NeighbourLists`] by id, into the [`sph`] step; [`check`] compares finders;
 //! [`harness`] times every solver, [`results`] stores the records and [`plot`] draws them.
+//!
+//! The modules form layers, each importing only from those below it (bottom to top):
+//! [`error`], [`rng`], [`io`], [`lattice`]; [`tree`]; [`neighbours`]; [`sph`]; [`mesh`];
+//! [`gpu`]; [`solvers`]; [`config`], [`scene`]; [`check`], [`harness`], [`results`],
+//! [`plot`], [`vtk`].
 #![warn(missing_docs)]
 
 pub mod check;
@@ -14,13 +19,17 @@ pub mod config;
 pub mod error;
 pub mod gpu;
 pub mod harness;
+pub mod io;
 pub mod lattice;
 pub mod mesh;
 pub mod neighbours;
 pub mod plot;
 pub mod results;
+pub mod rng;
 pub mod scene;
+pub mod solvers;
 pub mod sph;
+pub mod tree;
 pub mod vtk;
 
 pub use error::{Error, InputError, SimulationError};

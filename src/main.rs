@@ -8,8 +8,8 @@ use clap::{Parser, Subcommand};
 use neighbench::check::{self, CheckReport};
 use neighbench::config::Config;
 use neighbench::harness;
-use neighbench::neighbours::{Device, FINDERS};
 use neighbench::results::RunResults;
+use neighbench::solvers::FINDERS;
 use neighbench::{Error, InputError};
 
 /// The config that `neighbench` with no arguments runs.
@@ -258,11 +258,12 @@ fn main() -> ExitCode {
         })()),
         Command::Finders => {
             for finder in FINDERS {
-                let device = match finder.device {
-                    Device::Cpu => "cpu",
-                    Device::Gpu => "gpu",
-                };
-                println!("{:<22} {device}  {}", finder.name, finder.summary);
+                println!(
+                    "{:<22} {}  {}",
+                    finder.name,
+                    finder.device.name(),
+                    finder.summary
+                );
             }
             ExitCode::SUCCESS
         }

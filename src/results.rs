@@ -7,12 +7,13 @@
 //! half-written file; plotting only reads them.
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, InputError};
+use crate::error::InputError;
+use crate::solvers::{Phases, ReorderSettings};
+use crate::tree::Visits;
 
 /// Version of the results layout below.
 pub const RESULTS_SCHEMA_VERSION: u32 = 1;
@@ -129,40 +130,6 @@ pub fn utc_now() -> String {
     )
 }
 
-/// Times of one step's phases, milliseconds; a phase a solver does not have is absent.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Phases {
-    /// Re-ordering the particle image (GPU solvers with a strategy, on steps that re-order).
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub reorder: Option<f64>,
-    /// Building the acceleration structure (GPU: the quadtree reduction, timestamps).
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub build: Option<f64>,
-    /// Neighbour search (CPU solvers: the finder, build included).
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub search: Option<f64>,
-    /// Density and forces (GPU: the two traversals, search included, timestamps).
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub sph: Option<f64>,
-    /// Integration, walls and snap.
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub integrate: Option<f64>,
-    /// Obstacle collisions: mesh-tree build, segment queries and response.
-    #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub collide: Option<f64>,
-    /// Wall time of the whole step, synchronised: always present.
-    pub total: f64,
-}
-
-/// Node visits per query in one step (GPU quadtree solvers).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Visits {
-    /// Most nodes any query visited.
-    pub max: u32,
-    /// Mean nodes visited per query.
-    pub mean: f64,
-}
-
 /// Everything recorded about one step of one solver.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepRecord {
@@ -203,19 +170,6 @@ pub struct CheckRecord {
     pub missing: u64,
     /// Ids extra in the solver's lists, in total.
     pub extra: u64,
-}
-
-/// How a solver re-orders its particle image.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ReorderSettings {
-    /// `none`, `random-swap`, `bitonic` or `pca`.
-    pub strategy: String,
-    /// Seconds of simulated time between re-orderings (0 = every step).
-    pub every: f32,
-    /// Random-swap passes per region (absent: `lg(w·h)`).
-    pub passes: Option<u32>,
-    /// PCA: steps between reading positions and applying the permutation.
-    pub lag_steps: Option<usize>,
 }
 
 /// Summary of one solver run.
@@ -307,7 +261,7 @@ impl RunResults {
     /// Reads and checks a results file.
     pub fn load(path: &Path) -> Result<Self, InputError> {
         let source = path.display().to_string();
-        let results: RunResults = crate::config::read_json_file(path)?;
+        let results: RunResults = crate::io::read_json_file(path)?;
         if results.schema_version != RESULTS_SCHEMA_VERSION {
             return Err(InputError::new(
                 &source,
@@ -320,52 +274,6 @@ impl RunResults {
         }
         Ok(results)
     }
-}
-
-/// Serialises `value` as compact JSON into `path` (results files hold thousands of records),
-/// atomically.
-pub fn write_compact_json_atomically<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
-    let bytes = serde_json::to_vec(value).map_err(|e| Error::Io {
-        path: path.display().to_string(),
-        source: e.into(),
-    })?;
-    write_atomically(path, &bytes)
-}
-
-/// Serialises `value` as pretty JSON into `path`: a temporary file beside it, then a rename.
-pub fn write_json_atomically<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
-    let bytes = serde_json::to_vec_pretty(value).map_err(|e| Error::Io {
-        path: path.display().to_string(),
-        source: e.into(),
-    })?;
-    write_atomically(path, &bytes)
-}
-
-/// Writes `bytes` into `path` through a temporary file beside it and a rename.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
-    let io_error = |source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    };
-    let folder = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(folder).map_err(io_error)?;
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "results.json".into());
-    let temporary = folder.join(format!(".{file_name}.{}.partial", std::process::id()));
-    let written = std::fs::File::create(&temporary).and_then(|mut file| {
-        file.write_all(bytes)?;
-        file.sync_all()
-    });
-    if let Err(error) = written.and_then(|_| std::fs::rename(&temporary, path)) {
-        let _ = std::fs::remove_file(&temporary);
-        return Err(io_error(error));
-    }
-    Ok(())
 }
 
 #[cfg(test)]

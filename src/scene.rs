@@ -8,9 +8,14 @@
 
 use std::path::Path;
 
-use crate::config::{Config, DamBreak, MAX_PARTICLES, PointsFile, SceneConfig, Sweep, UniformBox};
+use crate::config::{
+    Config, DamBreak, MAX_PARTICLES, PointsFile, SceneConfig, SphConfig, Sweep, UniformBox,
+};
 use crate::error::InputError;
 use crate::lattice::Lattice;
+use crate::mesh::Obstacle;
+use crate::mesh::collide::inside_mesh;
+use crate::rng::SplitMix64;
 use crate::sph::{self, ParticleState, SphParameters};
 
 /// An initial state with the parameters to simulate it.
@@ -21,169 +26,205 @@ pub struct Scene {
     /// The SPH parameters, time step included.
     pub parameters: SphParameters,
     /// Obstacles the particles collide with.
-    pub obstacles: Vec<crate::mesh::Obstacle>,
+    pub obstacles: Vec<Obstacle>,
 }
 
-/// SplitMix64: a small, well-mixed, seeded generator, so scenes depend on nothing but the seed.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    /// A generator from a seed.
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// A uniform number in `[0, 1)`.
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
+/// The particles of a scene and what they set: the resolution, the tank and the expected flow.
+struct Placement {
+    positions: Vec<[f32; 3]>,
+    lattice: Lattice,
+    support_radius: f32,
+    particle_mass: f32,
+    tank: [f32; 3],
+    /// The fastest flow expected, for the CFL bound (m/s).
+    expected_speed: f32,
 }
 
 impl Scene {
     /// Builds the scene a config describes; `source` names the config in errors.
     pub fn from_config(config: &Config, source: &str) -> Result<Self, InputError> {
         let sph = &config.sph;
-        let rho0 = sph.rest_density;
-        let (positions, tank, expected_speed, support_radius, mass, lattice);
-        match &config.scene {
-            SceneConfig::DamBreak(DamBreak {
-                particles,
-                column_width,
-                column_depth,
-                tank: tank_size,
-            }) => {
-                let n = single_count(particles, source)?;
-                let (a, d) = (*column_width as f64, *column_depth as f64);
-                let volume = a * 2.0 * a * d;
-                mass = sph::particle_mass(rho0, volume, n);
-                support_radius = sph::support_radius(sph.kernel_particles, mass, rho0);
-                lattice = Lattice::for_support_radius(support_radius)?;
-                tank = tank_size.map(|s| lattice.snap(s));
-                for (axis, &extent) in tank.iter().enumerate() {
-                    lattice.check_extent(extent as f64, axis, source)?;
-                }
-                let spacing = (volume / n as f64).cbrt();
-                let across = ((a / spacing).round() as usize).max(1);
-                let deep = ((d / spacing).round() as usize).max(1);
-                let (sx, sz) = (a / across as f64, d / deep as f64);
-                let sy = spacing * spacing / (sx * sz) * spacing;
-                positions = (0..n)
-                    .map(|i| {
-                        let (layer, rest) = (i / (across * deep), i % (across * deep));
-                        let (row, column) = (rest / across, rest % across);
-                        lattice.snap_point([
-                            ((column as f64 + 0.5) * sx) as f32,
-                            ((layer as f64 + 0.5) * sy) as f32,
-                            ((row as f64 + 0.5) * sz) as f32,
-                        ])
-                    })
-                    .collect::<Vec<_>>();
-                expected_speed = (2.0 * sph.gravity.abs() * 2.0 * *column_width).sqrt();
+        let placement = match &config.scene {
+            SceneConfig::DamBreak(dam) => place_dam_break(dam, sph, source)?,
+            SceneConfig::UniformBox(uniform) => {
+                place_uniform_box(uniform, sph, config.seed, source)?
             }
-            SceneConfig::UniformBox(UniformBox { particles, size }) => {
-                let n = single_count(particles, source)?;
-                let volume: f64 = size.iter().map(|&s| s as f64).product();
-                mass = sph::particle_mass(rho0, volume, n);
-                support_radius = sph::support_radius(sph.kernel_particles, mass, rho0);
-                lattice = Lattice::for_support_radius(support_radius)?;
-                tank = size.map(|s| lattice.snap(s));
-                for (axis, &extent) in tank.iter().enumerate() {
-                    lattice.check_extent(extent as f64, axis, source)?;
-                }
-                let mut random = SplitMix64::new(config.seed);
-                positions = (0..n)
-                    .map(|_| {
-                        let p: [f32; 3] = std::array::from_fn(|axis| {
-                            (random.next_f64() * tank[axis] as f64) as f32
-                        });
-                        lattice.snap_point(p)
-                    })
-                    .collect();
-                expected_speed = (2.0 * sph.gravity.abs() * size[1]).sqrt();
-            }
-            SceneConfig::PointsFile(PointsFile {
-                path,
-                support_radius: h,
-            }) => {
-                let points = read_points_csv(path)?;
-                let label = path.display().to_string();
-                let anchored = Lattice::anchor_points(*h, &points, &label).map_err(|e| {
-                    if e.source == "radius" {
-                        e.with_source(source)
-                    } else {
-                        e
-                    }
-                })?;
-                lattice = anchored.0;
-                positions = anchored.1;
-                support_radius = *h;
-                let ball = 4.0 / 3.0 * std::f64::consts::PI * (*h as f64).powi(3);
-                mass = (rho0 as f64 * ball / sph.kernel_particles as f64) as f32;
-                tank = std::array::from_fn(|axis| {
-                    positions.iter().map(|p| p[axis]).fold(0.0f32, f32::max)
-                });
-                expected_speed = (2.0 * sph.gravity.abs() * tank[1]).sqrt();
-            }
-        }
-        let mut parameters = SphParameters {
-            rest_density: rho0,
-            gas_stiffness: sph.gas_stiffness,
-            viscosity: sph.viscosity,
-            clamp_negative_pressure: sph.clamp_negative_pressure,
-            gravity: [0.0, -sph.gravity, 0.0],
-            wall_restitution: sph.wall_restitution,
-            particle_mass: mass,
-            support_radius,
-            time_step: config.time_step,
-            tank_min: [0.0; 3],
-            tank_max: tank,
+            SceneConfig::PointsFile(points) => place_points_file(points, sph, source)?,
         };
-        parameters.time_step = config
-            .time_step
-            .min(sph::stable_time_step(&parameters, expected_speed));
-        let n = positions.len();
-        let mut obstacles = Vec::new();
-        for (index, obstacle) in config.obstacles.iter().enumerate() {
-            let built = crate::mesh::Obstacle::from_config(
-                obstacle,
-                lattice.origin,
-                Path::new(""),
-                source,
-                index,
-            )?;
-            let world = built.world_vertices(0.0);
-            if let Some(p) = positions
-                .iter()
-                .find(|&&p| crate::mesh::collide::inside_mesh(&built.image, &world, p))
-            {
-                return Err(InputError::new(
-                    source,
-                    format!("obstacles[{index}]"),
-                    format!("encloses initial particles (one at {p:?}); move it out of the fluid"),
-                ));
-            }
-            obstacles.push(built);
-        }
+        let parameters = parameters(&placement, sph, config.time_step);
+        let obstacles = obstacles(config, &placement, source)?;
+        let n = placement.positions.len();
         Ok(Scene {
             state: ParticleState {
-                positions,
+                positions: placement.positions,
                 velocities: vec![[0.0; 3]; n],
-                lattice,
+                lattice: placement.lattice,
             },
             parameters,
             obstacles,
         })
     }
+}
+
+/// The SPH parameters of a placement, the time step bounded by CFL.
+fn parameters(placement: &Placement, sph: &SphConfig, time_step: f32) -> SphParameters {
+    let mut parameters = SphParameters {
+        rest_density: sph.rest_density,
+        gas_stiffness: sph.gas_stiffness,
+        viscosity: sph.viscosity,
+        clamp_negative_pressure: sph.clamp_negative_pressure,
+        gravity: [0.0, -sph.gravity, 0.0],
+        wall_restitution: sph.wall_restitution,
+        particle_mass: placement.particle_mass,
+        support_radius: placement.support_radius,
+        time_step,
+        tank_min: [0.0; 3],
+        tank_max: placement.tank,
+    };
+    parameters.time_step =
+        time_step.min(sph::stable_time_step(&parameters, placement.expected_speed));
+    parameters
+}
+
+/// The lattice, mass and support radius of `n` particles filling `volume` at rest, and the
+/// tank of `size` snapped onto that lattice and checked against its extent.
+fn resolution(
+    n: usize,
+    volume: f64,
+    size: [f32; 3],
+    sph: &SphConfig,
+    source: &str,
+) -> Result<(Lattice, f32, f32, [f32; 3]), InputError> {
+    let mass = sph::particle_mass(sph.rest_density, volume, n);
+    let support_radius = sph::support_radius(sph.kernel_particles, mass, sph.rest_density);
+    let lattice = Lattice::for_support_radius(support_radius)?;
+    let tank = size.map(|s| lattice.snap(s));
+    for (axis, &extent) in tank.iter().enumerate() {
+        lattice.check_extent(extent as f64, axis, source)?;
+    }
+    Ok((lattice, mass, support_radius, tank))
+}
+
+/// Martin & Moyce's column: particles on a near-cubic grid filling `a × 2a × d` in the corner.
+fn place_dam_break(dam: &DamBreak, sph: &SphConfig, source: &str) -> Result<Placement, InputError> {
+    let n = single_count(&dam.particles, source)?;
+    let (a, d) = (dam.column_width as f64, dam.column_depth as f64);
+    let volume = a * 2.0 * a * d;
+    let (lattice, particle_mass, support_radius, tank) =
+        resolution(n, volume, dam.tank, sph, source)?;
+    let spacing = (volume / n as f64).cbrt();
+    let across = ((a / spacing).round() as usize).max(1);
+    let deep = ((d / spacing).round() as usize).max(1);
+    let (sx, sz) = (a / across as f64, d / deep as f64);
+    let sy = spacing * spacing / (sx * sz) * spacing;
+    let positions = (0..n)
+        .map(|i| {
+            let (layer, rest) = (i / (across * deep), i % (across * deep));
+            let (row, column) = (rest / across, rest % across);
+            lattice.snap_point([
+                ((column as f64 + 0.5) * sx) as f32,
+                ((layer as f64 + 0.5) * sy) as f32,
+                ((row as f64 + 0.5) * sz) as f32,
+            ])
+        })
+        .collect();
+    Ok(Placement {
+        positions,
+        lattice,
+        support_radius,
+        particle_mass,
+        tank,
+        expected_speed: (2.0 * sph.gravity.abs() * 2.0 * dam.column_width).sqrt(),
+    })
+}
+
+/// Seeded uniformly random particles filling the box, which is also the tank.
+fn place_uniform_box(
+    uniform: &UniformBox,
+    sph: &SphConfig,
+    seed: u64,
+    source: &str,
+) -> Result<Placement, InputError> {
+    let n = single_count(&uniform.particles, source)?;
+    let volume: f64 = uniform.size.iter().map(|&s| s as f64).product();
+    let (lattice, particle_mass, support_radius, tank) =
+        resolution(n, volume, uniform.size, sph, source)?;
+    let mut random = SplitMix64::new(seed);
+    let positions = (0..n)
+        .map(|_| {
+            let p: [f32; 3] =
+                std::array::from_fn(|axis| (random.next_f64() * tank[axis] as f64) as f32);
+            lattice.snap_point(p)
+        })
+        .collect();
+    Ok(Placement {
+        positions,
+        lattice,
+        support_radius,
+        particle_mass,
+        tank,
+        expected_speed: (2.0 * sph.gravity.abs() * uniform.size[1]).sqrt(),
+    })
+}
+
+/// Particles from a CSV file, anchored on the lattice of the given radius; the tank is their
+/// bounding box.
+fn place_points_file(
+    points_file: &PointsFile,
+    sph: &SphConfig,
+    source: &str,
+) -> Result<Placement, InputError> {
+    let PointsFile {
+        path,
+        support_radius,
+    } = points_file;
+    let points = read_points_csv(path)?;
+    let label = path.display().to_string();
+    let (lattice, positions) =
+        Lattice::anchor_points(*support_radius, &points, &label).map_err(|e| {
+            if e.source == "radius" {
+                e.with_source(source)
+            } else {
+                e
+            }
+        })?;
+    let ball = 4.0 / 3.0 * std::f64::consts::PI * (*support_radius as f64).powi(3);
+    let tank: [f32; 3] =
+        std::array::from_fn(|axis| positions.iter().map(|p| p[axis]).fold(0.0f32, f32::max));
+    Ok(Placement {
+        positions,
+        lattice,
+        support_radius: *support_radius,
+        particle_mass: (sph.rest_density as f64 * ball / sph.kernel_particles as f64) as f32,
+        tank,
+        expected_speed: (2.0 * sph.gravity.abs() * tank[1]).sqrt(),
+    })
+}
+
+/// The config's obstacles, refusing one that encloses initial particles.
+fn obstacles(
+    config: &Config,
+    placement: &Placement,
+    source: &str,
+) -> Result<Vec<Obstacle>, InputError> {
+    let mut obstacles = Vec::new();
+    for (index, obstacle) in config.obstacles.iter().enumerate() {
+        let built = Obstacle::from_config(obstacle, placement.lattice.origin, source, index)?;
+        let world = built.world_vertices(0.0);
+        if let Some(p) = placement
+            .positions
+            .iter()
+            .find(|&&p| inside_mesh(&built.image, &world, p))
+        {
+            return Err(InputError::new(
+                source,
+                format!("obstacles[{index}]"),
+                format!("encloses initial particles (one at {p:?}); move it out of the fluid"),
+            ));
+        }
+        obstacles.push(built);
+    }
+    Ok(obstacles)
 }
 
 /// The one particle count of a scene; a sweep must be expanded first.

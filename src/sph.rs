@@ -5,7 +5,8 @@
 //! the walls of an axis-aligned tank with restitution; semi-implicit (symplectic) Euler; then
 //! every position is snapped back onto the lattice. The CPU step consumes neighbour lists by id
 //! from any finder and sums each particle's neighbours in ascending id order, so every CPU
-//! solver produces bit-identical trajectories. The GPU step (in `shaders/`) uses the same model.
+//! solver produces bit-identical trajectories. The GPU step (in `shaders/`) uses the same model;
+//! collisions with obstacles come after this step, in the CPU solver (`solvers::cpu`).
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -272,58 +273,36 @@ pub fn integrate(
     }
 }
 
-/// One whole CPU SPH step from neighbour lists of the current positions.
-pub fn step(
-    state: &mut ParticleState,
+/// Densities, pressures and accelerations of the current state from its neighbour lists.
+pub fn fields(
+    state: &ParticleState,
     lists: &NeighbourLists,
     parameters: &SphParameters,
-    step: usize,
-) -> Result<StepFields, SimulationError> {
-    step_with_obstacles(state, lists, parameters, &[], step).map(|(fields, _)| fields)
-}
-
-/// One whole CPU SPH step, then the collision pass against `obstacles` (step `step` runs
-/// from time `(step − 1) dt` to `step dt`).
-pub fn step_with_obstacles(
-    state: &mut ParticleState,
-    lists: &NeighbourLists,
-    parameters: &SphParameters,
-    obstacles: &[crate::mesh::Obstacle],
-    step: usize,
-) -> Result<(StepFields, crate::mesh::CollisionStatistics), SimulationError> {
+) -> StepFields {
     let density = densities(state, lists, parameters);
     let pressure: Vec<f32> = density
         .iter()
         .map(|&rho| parameters.pressure(rho))
         .collect();
     let acceleration = accelerations(state, lists, parameters, &density, &pressure);
-    let previous = if obstacles.is_empty() {
-        Vec::new()
-    } else {
-        state.positions.clone()
-    };
-    integrate(state, &acceleration, parameters, step)?;
-    let dt = parameters.time_step as f64;
-    let collisions = if obstacles.is_empty() {
-        crate::mesh::CollisionStatistics::default()
-    } else {
-        crate::mesh::collide_all_cpu(
-            obstacles,
-            &previous,
-            state,
-            parameters,
-            (step - 1) as f64 * dt,
-            step as f64 * dt,
-        )
-    };
-    Ok((
-        StepFields {
-            density,
-            pressure,
-            acceleration,
-        },
-        collisions,
-    ))
+    StepFields {
+        density,
+        pressure,
+        acceleration,
+    }
+}
+
+/// One whole CPU SPH step from neighbour lists of the current positions: [`fields`], then
+/// [`integrate`]. Obstacles are the CPU solver's business (`solvers::cpu`).
+pub fn step(
+    state: &mut ParticleState,
+    lists: &NeighbourLists,
+    parameters: &SphParameters,
+    step: usize,
+) -> Result<StepFields, SimulationError> {
+    let fields = fields(state, lists, parameters);
+    integrate(state, &fields.acceleration, parameters, step)?;
+    Ok(fields)
 }
 
 #[cfg(test)]

@@ -46,5 +46,5 @@ pub fn write_state(
     for i in 0..n {
         let _ = writeln!(text, "{i}");
     }
-    crate::results::write_atomically(path, text.as_bytes())
+    crate::io::write_atomically(path, text.as_bytes())
 }

@@ -48,7 +48,7 @@ fn points_check_passes_and_writes_the_report() {
     assert_eq!(json["particles"], 4);
     assert_eq!(json["reference"], "cpu-brute");
     let finders = json["finders"].as_array().unwrap();
-    assert_eq!(finders.len(), neighbench::neighbours::FINDERS.len());
+    assert_eq!(finders.len(), neighbench::solvers::FINDERS.len());
     for finder in finders {
         assert_eq!(finder["status"], "identical", "{finder}");
         // 0-1 at exactly 1, 0-2 and 1-2 at 0.707: three unordered pairs, six ordered.

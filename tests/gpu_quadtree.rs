@@ -6,11 +6,13 @@ mod common;
 
 use common::{Cloud, brute, gpu_or_skip, random_points, side_for};
 use neighbench::config::Config;
-use neighbench::gpu::quadtree::{Links, validate_tree};
+use neighbench::gpu::quadtree::TraverseParameters;
+use neighbench::gpu::quadtree::{build, traverse};
 use neighbench::gpu::{GpuSimulation, QuadtreeFinder};
 use neighbench::neighbours::{self, NeighbourFinder, SearchInput};
 use neighbench::scene::Scene;
 use neighbench::sph;
+use neighbench::tree::{Links, SphereTree};
 
 /// gpu-quadtree must equal cpu-brute on `cloud`, and its tree must pass the structural check.
 fn assert_gpu_matches_brute(finder: &mut QuadtreeFinder, cloud: &Cloud, case: &str) {
@@ -31,16 +33,61 @@ fn assert_gpu_matches_brute(finder: &mut QuadtreeFinder, cloud: &Cloud, case: &s
     );
     let tree = finder.tree().expect("a search leaves its tree");
     let nodes = tree.read_nodes().unwrap();
-    let (hit, miss) = tree.read_links().unwrap();
+    let links = tree.read_links().unwrap();
     let positions = tree.read_positions().unwrap();
-    validate_tree(&tree.layout, &nodes, &hit, &miss, &positions)
+    SphereTree::new(&tree.layout, &nodes, &links)
+        .check_point_leaves(&positions)
         .unwrap_or_else(|e| panic!("{case}: tree check failed: {e}"));
-    assert_eq!((hit, miss), {
-        let links = Links::new(&tree.layout);
-        (links.hit, links.miss)
-    });
+    assert_eq!(links, Links::new(&tree.layout));
+    assert_matches_cpu_twins(tree, &lists, &nodes, &links, &positions, cloud, case);
     let visits = finder.last_visits().expect("visit statistics are recorded");
     assert!(visits.max >= 1 && visits.mean >= 1.0, "{case}: {visits:?}");
+}
+
+/// The GPU build and traversal against their CPU twins: every node sphere close to the CPU
+/// reduction's (the GPU may round differently, never by more than the padding covers), and
+/// for a sample of queries the CPU walk finds the same neighbours, visiting the same number
+/// of nodes as the GPU walk did.
+fn assert_matches_cpu_twins(
+    tree: &neighbench::gpu::quadtree::Quadtree,
+    lists: &neighbench::neighbours::NeighbourLists,
+    nodes: &[[f32; 4]],
+    links: &Links,
+    positions: &[[f32; 3]],
+    cloud: &Cloud,
+    case: &str,
+) {
+    let spacing = cloud.lattice.spacing;
+    let reference = build::eval_cpu(&tree.layout, positions, spacing);
+    for (node, (gpu, cpu)) in nodes.iter().zip(&reference).enumerate() {
+        let scale = cpu[3].abs().max(1.0);
+        assert!(
+            (0..4).all(|k| (gpu[k] - cpu[k]).abs() <= 1e-5 * scale),
+            "{case}: node {node} is {gpu:?} on the GPU, {cpu:?} on the CPU"
+        );
+    }
+    let layout = tree.layout;
+    let parameters =
+        TraverseParameters::search(layout.particles, layout.leaf_base(), cloud.radius, spacing);
+    let visits = tree.read_visits().unwrap();
+    let id_of_slot = tree.read_ids().unwrap();
+    let cpu_tree = SphereTree::new(&tree.layout, nodes, links);
+    let step = (layout.particles as usize / 97).max(1);
+    for query in (0..layout.particles as usize).step_by(step) {
+        let (slots, visited) = traverse::eval_cpu(&cpu_tree, positions, &parameters, query as u32);
+        let mut ids: Vec<u32> = slots.iter().map(|&s| id_of_slot[s as usize]).collect();
+        ids.sort_unstable();
+        let id = id_of_slot[query] as usize;
+        assert_eq!(
+            ids,
+            lists.neighbours(id),
+            "{case}: query slot {query}'s neighbours"
+        );
+        assert_eq!(
+            visited, visits[query],
+            "{case}: query slot {query}'s visits"
+        );
+    }
 }
 
 #[test]

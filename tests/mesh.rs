@@ -8,21 +8,22 @@ use common::gpu_or_skip;
 use neighbench::config::Config;
 use neighbench::gpu::GpuSimulation;
 use neighbench::gpu::mesh::GpuObstacle;
-use neighbench::gpu::quadtree::build::ABSOLUTE_PADDING_STEPS;
-use neighbench::gpu::quadtree::validate_hierarchy;
-use neighbench::gpu::sph::{InitialOrder, ReorderSchedule};
+use neighbench::gpu::sph::SimulationPlan;
 use neighbench::mesh::collide::{self, EDGE_SLACK, inside_mesh};
-use neighbench::mesh::tree::{block_of_slot, build_cpu};
+use neighbench::mesh::tree::build_cpu;
 use neighbench::mesh::{Obstacle, ObstacleConfig};
 use neighbench::neighbours::{NeighbourFinder, SearchInput, UniformGrid};
-use neighbench::scene::{Scene, SplitMix64};
-use neighbench::sph::{self, SphParameters};
+use neighbench::rng::SplitMix64;
+use neighbench::scene::Scene;
+use neighbench::solvers;
+use neighbench::sph::SphParameters;
+use neighbench::tree::{ABSOLUTE_PADDING_STEPS, SphereTree, block_of_slot};
 
 const SPACING: f32 = 1.0 / 65536.0;
 
 fn obstacle(json: &str) -> Obstacle {
     let config: ObstacleConfig = serde_json::from_str(json).unwrap();
-    Obstacle::from_config(&config, [0.0; 3], std::path::Path::new(""), "test", 0).unwrap()
+    Obstacle::from_config(&config, [0.0; 3], "test", 0).unwrap()
 }
 
 fn shapes() -> Vec<(&'static str, Obstacle)> {
@@ -102,8 +103,7 @@ fn a_geometry_image_file_loads_as_an_obstacle() {
         "shape": "file", "path": path, "centre": [0.0, 0.0, 0.0]
     }))
     .unwrap();
-    let loaded =
-        Obstacle::from_config(&config, [0.0; 3], std::path::Path::new(""), "test", 0).unwrap();
+    let loaded = Obstacle::from_config(&config, [0.0; 3], "test", 0).unwrap();
     assert_eq!(loaded.image, ramp);
 
     std::fs::write(
@@ -111,22 +111,19 @@ fn a_geometry_image_file_loads_as_an_obstacle() {
         r#"{"rows": 2, "columns": 3, "vertices": [[0, 0, 0]]}"#,
     )
     .unwrap();
-    let error =
-        Obstacle::from_config(&config, [0.0; 3], std::path::Path::new(""), "test", 0).unwrap_err();
+    let error = Obstacle::from_config(&config, [0.0; 3], "test", 0).unwrap_err();
     assert!(
         error.to_string().contains("ramp.json") && error.to_string().contains("vertices"),
         "{error}"
     );
-    let bad_shape: ObstacleConfig =
-        serde_json::from_str(r#"{"shape": "torus", "centre": [0, 0, 0]}"#).unwrap();
-    let error = Obstacle::from_config(
-        &bad_shape,
-        [0.0; 3],
-        std::path::Path::new(""),
-        "cfg.json",
-        2,
-    )
-    .unwrap_err();
+    let sphere = r#"{"shape": "sphere", "radius": 0.01, "centre": [0.3, 0.1, 0.02]}"#;
+    let torus = r#"{"shape": "torus", "centre": [0, 0, 0]}"#;
+    let bad_shape = format!(
+        r#"{{"scene": {{"kind": "dam_break", "particles": 100, "column_width": 0.1,
+            "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]}}, "steps": 1,
+            "obstacles": [{sphere}, {sphere}, {torus}]}}"#
+    );
+    let error = Config::parse(&bad_shape, "cfg.json").unwrap_err();
     assert_eq!(error.field, "obstacles[2].shape");
 }
 
@@ -135,7 +132,8 @@ fn the_cpu_mesh_tree_is_sound_for_every_shape() {
     for (name, obstacle) in shapes() {
         let world = obstacle.world_vertices(0.0);
         let (layout, nodes) = build_cpu(&obstacle.image, &world, ABSOLUTE_PADDING_STEPS * SPACING);
-        validate_hierarchy(&layout, &nodes, &obstacle.links.hit, &obstacle.links.miss)
+        SphereTree::new(&layout, &nodes, &obstacle.links)
+            .check_well_formed()
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_blocks_inside_leaves(&obstacle, &world, &nodes, layout.leaf_base(), name);
     }
@@ -223,13 +221,9 @@ fn gpu_and_cpu_collision_queries_agree() {
         let gpu_nodes: Vec<[f32; 4]> = context
             .read_buffer("test", gpu.nodes_buffer(), layout.node_count() as usize)
             .unwrap();
-        validate_hierarchy(
-            &layout,
-            &gpu_nodes,
-            &obstacle.links.hit,
-            &obstacle.links.miss,
-        )
-        .unwrap_or_else(|e| panic!("{name} (GPU tree): {e}"));
+        SphereTree::new(&layout, &gpu_nodes, &obstacle.links)
+            .check_well_formed()
+            .unwrap_or_else(|e| panic!("{name} (GPU tree): {e}"));
         assert_blocks_inside_leaves(&obstacle, &world, &gpu_nodes, layout.leaf_base(), name);
 
         let mesh_tree = collide::MeshTree::of(&obstacle, &world, &layout, &nodes, padding);
@@ -323,10 +317,10 @@ fn closed_obstacles_stay_empty_on_the_cpu() {
             let input =
                 SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
             let lists = grid.find(&input).unwrap();
-            let (_, collisions) =
-                sph::step_with_obstacles(&mut state, &lists, &parameters, &scene.obstacles, step)
+            let advanced =
+                solvers::cpu::advance(&mut state, &lists, &parameters, &scene.obstacles, step)
                     .unwrap();
-            hits += collisions.hits;
+            hits += advanced.collisions.unwrap().hits;
             let inside = count_inside(
                 &scene,
                 &state.positions,
@@ -351,15 +345,13 @@ fn closed_obstacles_stay_empty_on_the_gpu() {
     };
     for (name, json) in [("fixed box", FIXED), ("rotating paddle", PADDLE)] {
         let scene = obstacle_scene(json);
-        let mut simulation = GpuSimulation::with_obstacles(
-            context.clone(),
-            &scene.state,
-            &scene.parameters,
-            ReorderSchedule::NONE,
-            InitialOrder::Bisection,
-            &scene.obstacles,
-        )
-        .unwrap();
+        let plan = SimulationPlan {
+            obstacles: &scene.obstacles,
+            ..SimulationPlan::default()
+        };
+        let mut simulation =
+            GpuSimulation::with_plan(context.clone(), &scene.state, &scene.parameters, plan)
+                .unwrap();
         let mut touched = false;
         for step in 1..=STEPS {
             simulation.step(false).unwrap();

@@ -7,11 +7,14 @@ mod common;
 use common::{Cloud, brute, gpu_or_skip, random_points, side_for};
 use neighbench::config::Config;
 use neighbench::gpu::QuadtreeFinder;
-use neighbench::gpu::image::{ImageLayout, InitialOrder};
+use neighbench::gpu::image::InitialOrder;
 use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
 use neighbench::gpu::reorder::{ReorderStrategy, pca::principal_axis};
 use neighbench::neighbours::{self, NeighbourFinder};
-use neighbench::scene::{Scene, SplitMix64};
+use neighbench::rng::SplitMix64;
+use neighbench::scene::Scene;
+use neighbench::solvers;
+use neighbench::tree::ImageLayout;
 
 const STRATEGIES: [(&str, ReorderStrategy); 4] = [
     (
@@ -73,7 +76,14 @@ fn reorder_once(cloud: &Cloud, strategy: ReorderStrategy) -> Reordered {
         cloud.radius,
         cloud.lattice.spacing,
     );
-    let tree = Quadtree::new(context, layout, cloud.lattice.spacing, parameters).unwrap();
+    let tree = Quadtree::new(
+        context,
+        "gpu-quadtree",
+        layout,
+        cloud.lattice.spacing,
+        parameters,
+    )
+    .unwrap();
     let velocities: Vec<[f32; 3]> = (0..n).map(|i| [i as f32, -(i as f32), 0.5]).collect();
     tree.upload_positions(&cloud.positions);
     tree.upload_velocities(&velocities);
@@ -168,7 +178,7 @@ fn re_ordered_finders_match_brute() {
         "gpu-quadtree-bitonic",
         "gpu-quadtree-pca",
     ] {
-        let mut finder = (neighbours::describe(name).unwrap().create)().unwrap();
+        let mut finder = (solvers::describe(name).unwrap().create)().unwrap();
         for (case, cloud) in &clouds {
             let comparison =
                 neighbours::compare(&brute(cloud), &finder.find(&cloud.input()).unwrap());

@@ -123,7 +123,7 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
         );
     } else {
         assert!(
-            !neighbench::check::gpu_required(),
+            !neighbench::solvers::gpu_required(),
             "CI requires the GPU runs"
         );
     }

@@ -1,44 +1,280 @@
-//! Every `shaders/*.wgsl` parses and validates with naga, on the CPU, with no GPU needed.
+//! Every `shaders/*.wgsl` parses and validates with naga as the pipelines load it (the shared
+//! prelude and libraries first), and every `#[repr(C)]` host mirror of a WGSL struct matches
+//! it member by member, offsets and sizes from naga's layouter. On the CPU, no GPU needed.
 
 use std::path::Path;
+
+use neighbench::gpu::mesh::MeshParameters;
+use neighbench::gpu::quadtree::build::BuildParameters;
+use neighbench::gpu::quadtree::traverse::TraverseParameters;
+use neighbench::gpu::reorder::bitonic::BitonicParameters;
+use neighbench::gpu::reorder::pca::PermuteParameters;
+use neighbench::gpu::reorder::random_swap::SwapParameters;
+use neighbench::gpu::shader::{KERNELS, LIBRARIES, Shader};
+use neighbench::gpu::sph::IntegrateParameters;
+
+/// Parses and validates one kernel as the host compiles it.
+fn module_of(shader: &Shader) -> naga::Module {
+    let source = shader.source();
+    let module = naga::front::wgsl::parse_str(&source)
+        .unwrap_or_else(|e| panic!("{}: {}", shader.file, e.emit_to_string(&source)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| panic!("{}: {}", shader.file, e.emit_to_string(&source)));
+    module
+}
 
 #[test]
 fn every_shader_parses_and_validates() {
     let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
-    let mut checked = Vec::new();
+    let mut on_disk = Vec::new();
     for entry in std::fs::read_dir(&folder).expect("shaders/ exists") {
         let path = entry.unwrap().path();
-        if path.extension().is_none_or(|e| e != "wgsl") {
-            continue;
+        if path.extension().is_some_and(|e| e == "wgsl") {
+            on_disk.push(path.file_name().unwrap().to_string_lossy().into_owned());
         }
-        let source = std::fs::read_to_string(&path).unwrap();
-        let module = naga::front::wgsl::parse_str(&source)
-            .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&source)));
-        naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::default(),
-        )
-        .validate(&module)
-        .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&source)));
-        checked.push(path.file_name().unwrap().to_string_lossy().into_owned());
     }
-    checked.sort();
+    on_disk.sort();
     assert!(
-        !checked.is_empty(),
+        !on_disk.is_empty(),
         "no shader found in {}",
         folder.display()
     );
+    let mut declared: Vec<String> = KERNELS
+        .iter()
+        .chain(LIBRARIES)
+        .map(|s| s.file.to_string())
+        .collect();
+    declared.sort();
     assert_eq!(
-        checked,
-        [
-            "mesh.wgsl",
-            "quadtree_build.wgsl",
-            "quadtree_traverse.wgsl",
-            "reorder_bitonic.wgsl",
-            "reorder_permute.wgsl",
-            "reorder_random_swap.wgsl",
-            "sph.wgsl"
-        ],
-        "the shaders the pipelines load"
+        on_disk, declared,
+        "every file in shaders/ is a kernel the pipelines load or a library they include"
     );
+    for kernel in KERNELS {
+        let text = std::fs::read_to_string(folder.join(kernel.file)).unwrap();
+        assert_eq!(text, kernel.body, "{} is the file on disk", kernel.file);
+        let module = module_of(kernel);
+        assert!(
+            !module.entry_points.is_empty(),
+            "{} has no entry point",
+            kernel.file
+        );
+    }
+}
+
+/// One host struct as Rust lays it out: name, size and `(field, offset, size)` in order.
+struct HostLayout {
+    name: &'static str,
+    size: usize,
+    fields: Vec<(&'static str, usize, usize)>,
+}
+
+/// The layout of a `#[repr(C)]` mirror, from the compiler: every field must be listed.
+macro_rules! host_layout {
+    ($type:ident { $($field:ident),* $(,)? }) => {{
+        let value: $type = bytemuck::Zeroable::zeroed();
+        HostLayout {
+            name: stringify!($type),
+            size: size_of::<$type>(),
+            fields: vec![$((
+                stringify!($field),
+                std::mem::offset_of!($type, $field),
+                size_of_val(&value.$field),
+            )),*],
+        }
+    }};
+}
+
+/// What differs between a host layout and the WGSL struct of the same name in `module`.
+fn differences(host: &HostLayout, module: &naga::Module) -> Vec<String> {
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).unwrap();
+    let Some((handle, ty)) = module
+        .types
+        .iter()
+        .find(|(_, ty)| ty.name.as_deref() == Some(host.name))
+    else {
+        return vec![format!("no WGSL struct named {}", host.name)];
+    };
+    let naga::TypeInner::Struct { members, .. } = &ty.inner else {
+        return vec![format!("{} is not a struct in WGSL", host.name)];
+    };
+    let mut problems = Vec::new();
+    let wgsl_size = layouter[handle].size as usize;
+    if wgsl_size != host.size {
+        problems.push(format!("size {} in WGSL, {} in Rust", wgsl_size, host.size));
+    }
+    let wgsl: Vec<(String, usize, usize)> = members
+        .iter()
+        .map(|m| {
+            (
+                m.name.clone().unwrap_or_default(),
+                m.offset as usize,
+                layouter[m.ty].size as usize,
+            )
+        })
+        .collect();
+    if wgsl.len() != host.fields.len() {
+        problems.push(format!(
+            "{} members in WGSL, {} fields in Rust",
+            wgsl.len(),
+            host.fields.len()
+        ));
+    }
+    for (name, offset, size) in &wgsl {
+        match host.fields.iter().find(|(field, _, _)| field == name) {
+            None => problems.push(format!("WGSL member {name} has no Rust field")),
+            Some((_, host_offset, host_size)) => {
+                if (host_offset, host_size) != (offset, size) {
+                    problems.push(format!(
+                        "{name}: offset {offset}, size {size} in WGSL; offset {host_offset}, size {host_size} in Rust"
+                    ));
+                }
+            }
+        }
+    }
+    problems
+}
+
+fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
+    use neighbench::gpu::{mesh, quadtree, reorder, sph};
+    vec![
+        (
+            &quadtree::build::SHADER,
+            host_layout!(BuildParameters {
+                particle_count,
+                slot_count,
+                child_base,
+                parent_base,
+                parent_count,
+                _padding,
+                absolute_padding,
+                relative_padding,
+            }),
+        ),
+        (
+            &quadtree::traverse::SHADER,
+            host_layout!(TraverseParameters {
+                particle_count,
+                leaf_base,
+                capacity,
+                clamp_negative_pressure,
+                support_radius,
+                radius_squared,
+                reach_padding,
+                particle_mass,
+                poly6,
+                spiky_gradient,
+                viscosity_laplacian,
+                viscosity,
+                rest_density,
+                gas_stiffness,
+                _padding0,
+                _padding1,
+                gravity,
+            }),
+        ),
+        (
+            &sph::SHADER,
+            host_layout!(IntegrateParameters {
+                particle_count,
+                step,
+                _padding0,
+                _padding1,
+                time_step,
+                lattice_spacing,
+                wall_restitution,
+                _padding2,
+                tank_min,
+                tank_max,
+            }),
+        ),
+        (
+            &mesh::SHADER,
+            host_layout!(MeshParameters {
+                particle_count,
+                leaf_base,
+                rows,
+                columns,
+                slot_count,
+                accumulate,
+                _padding0,
+                _padding1,
+                padding,
+                push,
+                restitution,
+                lattice_spacing,
+                carry,
+                centre_before,
+                centre_after,
+                velocity,
+                angular_velocity,
+                tank_min,
+                tank_max,
+            }),
+        ),
+        (
+            &reorder::random_swap::SHADER,
+            host_layout!(SwapParameters {
+                particle_count,
+                half_size,
+                axis,
+                offset,
+            }),
+        ),
+        (
+            &reorder::bitonic::SHADER,
+            host_layout!(BitonicParameters {
+                particle_count,
+                region_size,
+                block,
+                distance,
+                axis,
+                _padding0,
+                _padding1,
+                _padding2,
+            }),
+        ),
+        (
+            &reorder::pca::SHADER,
+            host_layout!(PermuteParameters {
+                particle_count,
+                _padding0,
+                _padding1,
+                _padding2,
+            }),
+        ),
+    ]
+}
+
+#[test]
+fn every_host_mirror_matches_its_wgsl_struct_member_by_member() {
+    let mirrors = mirrors();
+    assert_eq!(mirrors.len(), KERNELS.len(), "one mirror per kernel");
+    for (shader, host) in &mirrors {
+        let problems = differences(host, &module_of(shader));
+        assert!(
+            problems.is_empty(),
+            "{} in {}: {problems:#?}",
+            host.name,
+            shader.file
+        );
+    }
+}
+
+#[test]
+fn the_mirror_check_fails_when_two_fields_are_swapped() {
+    let (shader, mut host) = mirrors().swap_remove(0);
+    let module = module_of(shader);
+    assert!(differences(&host, &module).is_empty());
+    // `child_base` and `parent_base` swapped in the Rust struct: same sizes, other offsets.
+    let (a, b) = (host.fields[2].1, host.fields[3].1);
+    host.fields[2].1 = b;
+    host.fields[3].1 = a;
+    let problems = differences(&host, &module);
+    assert_eq!(problems.len(), 2, "{problems:#?}");
+    assert!(problems[0].starts_with("child_base"), "{problems:#?}");
 }

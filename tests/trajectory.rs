@@ -1,8 +1,9 @@
 //! The CPU SPH trajectory is bit-identical whichever CPU finder feeds it, and physically sane.
 
 use neighbench::config::Config;
-use neighbench::neighbours::{self, Device, FINDERS, SearchInput};
+use neighbench::neighbours::{self, SearchInput};
 use neighbench::scene::Scene;
+use neighbench::solvers::{self, Device, FINDERS};
 use neighbench::sph::{self, ParticleState};
 
 fn dam_break(particles: usize, extra: &str, steps: usize) -> Config {
@@ -23,7 +24,7 @@ fn simulate(config: &Config, finder_name: &str) -> ParticleState {
         parameters,
         ..
     } = Scene::from_config(config, "test").unwrap();
-    let mut finder = (neighbours::describe(finder_name).unwrap().create)().unwrap();
+    let mut finder = (solvers::describe(finder_name).unwrap().create)().unwrap();
     for step in 1..=config.steps {
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let lists = finder.find(&input).unwrap();

@@ -9,6 +9,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use serde::Serialize;
 use wgpu::util::DeviceExt;
 
+use super::shader::{Shader, WORKGROUP_SIZE};
 use crate::error::Error;
 
 /// What every record says of the adapter (DESIGN.md contract 4).
@@ -187,12 +188,12 @@ impl GpuContext {
             })
     }
 
-    /// Loads a WGSL module.
-    pub fn shader(&self, label: &str, source: &str) -> wgpu::ShaderModule {
+    /// Compiles a kernel: the shared prelude, its libraries, then its own file.
+    pub fn shader(&self, shader: &Shader) -> wgpu::ShaderModule {
         self.device
             .create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(label),
-                source: wgpu::ShaderSource::Wgsl(source.into()),
+                label: Some(shader.file),
+                source: wgpu::ShaderSource::Wgsl(shader.source().into()),
             })
     }
 
@@ -345,7 +346,7 @@ impl PassTimer {
         });
         let resolve = context.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("pass timestamps"),
-            size: 16 * passes as u64,
+            size: (2 * passes as usize * size_of::<u64>()) as u64,
             usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
@@ -414,9 +415,6 @@ pub fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
         count: None,
     }
 }
-
-/// Threads per workgroup in every neighbench shader.
-pub const WORKGROUP_SIZE: u32 = 64;
 
 /// Workgroup counts covering `invocations` threads, split over x and y so that neither
 /// exceeds the 65,535 limit; shaders rebuild the index from `num_workgroups`.

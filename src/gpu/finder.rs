@@ -9,10 +9,11 @@ use std::sync::Arc;
 
 use crate::error::Error;
 use crate::gpu::context::GpuContext;
-use crate::gpu::image::{ImageLayout, InitialOrder};
-use crate::gpu::quadtree::{Quadtree, TraverseParameters, VisitStatistics};
+use crate::gpu::image::InitialOrder;
+use crate::gpu::quadtree::{Quadtree, TraverseParameters};
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::neighbours::{NeighbourFinder, NeighbourLists, SearchInput};
+use crate::tree::{ImageLayout, Visits};
 
 /// A GPU quadtree finder with one re-ordering strategy; keeps its buffers while the size and
 /// lattice stay the same.
@@ -22,7 +23,7 @@ pub struct QuadtreeFinder {
     initial: InitialOrder,
     context: Arc<GpuContext>,
     tree: Option<(Quadtree, Box<dyn Reorder>)>,
-    last_visits: Option<VisitStatistics>,
+    last_visits: Option<Visits>,
 }
 
 impl QuadtreeFinder {
@@ -51,7 +52,7 @@ impl QuadtreeFinder {
     }
 
     /// Node visits per query of the last search (the paper's tree-quality measure).
-    pub fn last_visits(&self) -> Option<VisitStatistics> {
+    pub fn last_visits(&self) -> Option<Visits> {
         self.last_visits
     }
 
@@ -81,7 +82,7 @@ impl NeighbourFinder for QuadtreeFinder {
             .is_some_and(|(tree, _)| tree.layout == layout && tree.lattice_spacing == spacing);
         if !reusable {
             self.tree = None;
-            let tree = Quadtree::new(self.context.clone(), layout, spacing, parameters)?;
+            let tree = Quadtree::new(self.context.clone(), self.name, layout, spacing, parameters)?;
             let reorder = self.strategy.create(&tree);
             self.tree = Some((tree, reorder));
         }

@@ -2,74 +2,13 @@
 //! Morton (Z) order so that every quadtree node's four children are adjacent and every
 //! bisection region of Section 3.3 is a contiguous range (DESIGN.md contract 3).
 //!
-//! [`ImageLayout`] gives the sizes: `N = 2^L` with `N² >= n`, slots `n..N²` are inactive and
-//! no query ever hits them; levels run from the leaves (level 0, one per slot) to the root
-//! (level L), stored root first. [`bisection_placement`] is the spatially coherent initial
-//! order the paper starts from: the image's regions recursively halved, each region's particles
-//! split at the median of its longest axis.
+//! [`crate::tree::ImageLayout`] gives the sizes: `N = 2^L` with `N² >= n`, slots `n..N²` are
+//! inactive and no query ever hits them. This module places particles in the image:
+//! [`bisection_placement`] is the spatially coherent initial order the paper starts from, the
+//! image's regions recursively halved, each region's particles split at the median of its
+//! longest axis; the re-orderings of [`crate::gpu::reorder`] keep it so.
 
-/// The sizes of one particle image and its quadtree.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct ImageLayout {
-    /// Tree depth `L`: the image is `2^L × 2^L`.
-    pub levels: u32,
-    /// Active particles `n`; slots `n..` are inactive.
-    pub particles: u32,
-}
-
-impl ImageLayout {
-    /// The smallest image holding `particles` particles.
-    pub fn for_particles(particles: usize) -> Self {
-        let mut levels = 0u32;
-        while (1usize << (2 * levels)) < particles {
-            levels += 1;
-        }
-        Self {
-            levels,
-            particles: particles as u32,
-        }
-    }
-
-    /// Side `N` of the image.
-    pub fn side(&self) -> u32 {
-        1 << self.levels
-    }
-
-    /// Slots `N²`, active and inactive.
-    pub fn slots(&self) -> u32 {
-        1 << (2 * self.levels)
-    }
-
-    /// Nodes at `level` (0 = leaves): `4^(L − level)`.
-    pub fn level_size(&self, level: u32) -> u32 {
-        1 << (2 * (self.levels - level))
-    }
-
-    /// Index of the first node of `level` in the node array, which stores the root first:
-    /// `(4^(L − level) − 1) / 3`.
-    pub fn level_base(&self, level: u32) -> u32 {
-        (self.level_size(level) - 1) / 3
-    }
-
-    /// Index of the first leaf.
-    pub fn leaf_base(&self) -> u32 {
-        self.level_base(0)
-    }
-
-    /// Nodes of all levels together: `(4^(L + 1) − 1) / 3`.
-    pub fn node_count(&self) -> u32 {
-        self.leaf_base() + self.slots()
-    }
-
-    /// The level and the index within it of node `node`.
-    pub fn locate(&self, node: u32) -> (u32, u32) {
-        let mut level = self.levels;
-        while level > 0 && node >= self.level_base(level - 1) {
-            level -= 1;
-        }
-        (level, node - self.level_base(level))
-    }
-}
+use crate::tree::ImageLayout;
 
 /// Where particles start in the image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -159,28 +98,6 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn layout_sizes() {
-        let one = ImageLayout::for_particles(1);
-        assert_eq!(
-            (one.levels, one.slots(), one.node_count(), one.leaf_base()),
-            (0, 1, 1, 0)
-        );
-        let layout = ImageLayout::for_particles(17);
-        assert_eq!(layout.levels, 3);
-        assert_eq!(layout.slots(), 64);
-        assert_eq!(layout.level_base(3), 0);
-        assert_eq!(layout.level_base(2), 1);
-        assert_eq!(layout.level_base(1), 5);
-        assert_eq!(layout.leaf_base(), 21);
-        assert_eq!(layout.node_count(), 85);
-        assert_eq!(layout.locate(0), (3, 0));
-        assert_eq!(layout.locate(4), (2, 3));
-        assert_eq!(layout.locate(21), (0, 0));
-        assert_eq!(layout.locate(84), (0, 63));
-        assert_eq!(ImageLayout::for_particles(16).levels, 2);
-    }
 
     #[test]
     fn bisection_puts_lower_halves_below_upper_halves() {

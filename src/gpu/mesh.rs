@@ -1,14 +1,24 @@
 //! Obstacles on the GPU, the Rust side of `shaders/mesh.wgsl`: per obstacle, the world-space
 //! vertices (uploaded each step from the rigid pose; nothing is read back), the mesh tree's
-//! leaf pass and the particle tree's reductions, and the collision pass over every particle.
+//! leaf pass and the particle tree's reductions, and the collision pass over every particle,
+//! which walks the mesh tree by the shared `shaders/tree_walk.wgsl`.
 
 use std::sync::Arc;
 
 use crate::gpu::context::{GpuContext, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::quadtree::TreeBuild;
-use crate::gpu::quadtree::build::ABSOLUTE_PADDING_STEPS;
+use crate::gpu::shader::{Shader, TREE_WALK};
+use crate::mesh::collide::EDGE_SLACK;
 use crate::mesh::{Obstacle, PUSH_FRACTION};
 use crate::sph::SphParameters;
+use crate::tree::ABSOLUTE_PADDING_STEPS;
+
+/// `shaders/mesh.wgsl`, after the shared walk.
+pub const SHADER: Shader = Shader {
+    file: "mesh.wgsl",
+    body: include_str!("../../shaders/mesh.wgsl"),
+    libraries: &[TREE_WALK],
+};
 
 /// Mirrors `MeshParameters` in `shaders/mesh.wgsl`.
 #[repr(C)]
@@ -27,7 +37,9 @@ pub struct MeshParameters {
     /// 1 adds this obstacle's visits to the previous obstacles'.
     pub accumulate: u32,
     /// Keeps the layout of the WGSL struct.
-    pub _padding: [u32; 2],
+    pub _padding0: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding1: u32,
     /// Absolute padding of spheres and overlap tests.
     pub padding: f32,
     /// Push-out distance after a hit.
@@ -132,16 +144,22 @@ impl GpuObstacle {
                         storage_entry(binding::HITS, false),
                     ],
                 });
-        let module = context.shader("mesh.wgsl", include_str!("../../shaders/mesh.wgsl"));
+        let module = context.shader(&SHADER);
+        let constants = [("EDGE_SLACK", EDGE_SLACK as f64)];
         let leaves = context.compute_pipeline(
             "mesh leaves",
             &module,
             "mesh_leaves",
             &bind_group_layout,
-            &[],
+            &constants,
         );
-        let collide =
-            context.compute_pipeline("mesh collide", &module, "collide", &bind_group_layout, &[]);
+        let collide = context.compute_pipeline(
+            "mesh collide",
+            &module,
+            "collide",
+            &bind_group_layout,
+            &constants,
+        );
         let (low, high) = (parameters.tank_min, parameters.tank_max);
         let template = MeshParameters {
             particle_count: particles,
@@ -150,7 +168,8 @@ impl GpuObstacle {
             columns: image.columns as u32,
             slot_count: layout.slots(),
             accumulate: accumulate as u32,
-            _padding: [0; 2],
+            _padding0: 0,
+            _padding1: 0,
             padding: ABSOLUTE_PADDING_STEPS * lattice_spacing,
             push: PUSH_FRACTION * parameters.support_radius,
             restitution: parameters.wall_restitution,

@@ -8,14 +8,22 @@ use std::sync::Arc;
 
 use crate::error::{Error, SimulationError};
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
-use crate::gpu::image::ImageLayout;
-pub use crate::gpu::image::InitialOrder;
+use crate::gpu::image::InitialOrder;
 use crate::gpu::mesh::GpuObstacle;
-use crate::gpu::quadtree::{Quadtree, TraverseMode, TraverseParameters, VisitStatistics};
+use crate::gpu::quadtree::{Quadtree, TraverseMode, TraverseParameters};
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
+use crate::gpu::shader::Shader;
 use crate::mesh::Obstacle;
 use crate::neighbours::NeighbourLists;
 use crate::sph::{ParticleState, SphParameters};
+use crate::tree::{ImageLayout, Visits};
+
+/// `shaders/sph.wgsl`.
+pub const SHADER: Shader = Shader {
+    file: "sph.wgsl",
+    body: include_str!("../../shaders/sph.wgsl"),
+    libraries: &[],
+};
 
 /// Mirrors `IntegrateParameters` in `shaders/sph.wgsl`.
 #[repr(C)]
@@ -26,7 +34,9 @@ pub struct IntegrateParameters {
     /// The step being integrated (counted from 1), for failure reports.
     pub step: u32,
     /// Keeps the layout of the WGSL struct.
-    pub _padding: [u32; 2],
+    pub _padding0: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding1: u32,
     /// `dt`.
     pub time_step: f32,
     /// Lattice spacing `q`.
@@ -55,8 +65,6 @@ pub mod binding {
     pub const FAILURE: u32 = 4;
 }
 
-const FINDER: &str = "gpu-quadtree";
-
 /// When and how the image is re-ordered.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReorderSchedule {
@@ -72,6 +80,31 @@ impl ReorderSchedule {
         strategy: ReorderStrategy::None,
         every: 0.0,
     };
+}
+
+/// How a GPU simulation is set up beyond its state and parameters.
+#[derive(Debug, Clone, Copy)]
+pub struct SimulationPlan<'a> {
+    /// The solver's registry name, named in every error.
+    pub finder: &'static str,
+    /// When and how the image is re-ordered.
+    pub schedule: ReorderSchedule,
+    /// Where particles start in the image.
+    pub initial: InitialOrder,
+    /// Obstacles the particles collide with every step.
+    pub obstacles: &'a [Obstacle],
+}
+
+impl Default for SimulationPlan<'_> {
+    /// `gpu-quadtree`: bisection placement, no re-ordering, no obstacles.
+    fn default() -> Self {
+        Self {
+            finder: "gpu-quadtree",
+            schedule: ReorderSchedule::NONE,
+            initial: InitialOrder::Bisection,
+            obstacles: &[],
+        }
+    }
 }
 
 /// What one GPU step measured.
@@ -108,53 +141,34 @@ pub struct GpuSimulation {
 }
 
 impl GpuSimulation {
-    /// Uploads `state` (placed by recursive bisection, never re-ordered) onto the shared GPU
-    /// context.
-    pub fn new(state: &ParticleState, parameters: &SphParameters) -> Result<Self, Error> {
-        let context = GpuContext::shared().map_err(Error::Unavailable)?;
-        Self::on(context, state, parameters)
-    }
-
-    /// Uploads `state` onto `context`, placed by recursive bisection, never re-ordered.
+    /// Uploads `state` onto `context` as `gpu-quadtree`: placed by recursive bisection,
+    /// never re-ordered, no obstacles.
     pub fn on(
         context: Arc<GpuContext>,
         state: &ParticleState,
         parameters: &SphParameters,
     ) -> Result<Self, Error> {
-        Self::with_schedule(
-            context,
-            state,
-            parameters,
-            ReorderSchedule::NONE,
-            InitialOrder::Bisection,
-        )
+        Self::with_plan(context, state, parameters, SimulationPlan::default())
     }
 
-    /// Uploads `state` onto `context` in `initial` order, re-ordered by `schedule`.
-    pub fn with_schedule(
+    /// Uploads `state` onto `context` as `plan` says.
+    pub fn with_plan(
         context: Arc<GpuContext>,
         state: &ParticleState,
         parameters: &SphParameters,
-        schedule: ReorderSchedule,
-        initial: InitialOrder,
+        plan: SimulationPlan,
     ) -> Result<Self, Error> {
-        Self::with_obstacles(context, state, parameters, schedule, initial, &[])
-    }
-
-    /// As [`Self::with_schedule`], with obstacles the particles collide with every step.
-    pub fn with_obstacles(
-        context: Arc<GpuContext>,
-        state: &ParticleState,
-        parameters: &SphParameters,
-        schedule: ReorderSchedule,
-        initial: InitialOrder,
-        obstacles: &[Obstacle],
-    ) -> Result<Self, Error> {
+        let SimulationPlan {
+            finder,
+            schedule,
+            initial,
+            obstacles,
+        } = plan;
         let n = state.len();
         let layout = ImageLayout::for_particles(n.max(1));
         let spacing = state.lattice.spacing;
         let traverse = TraverseParameters::sph(n as u32, layout.leaf_base(), parameters, spacing);
-        let tree = Quadtree::new(context.clone(), layout, spacing, traverse)?;
+        let tree = Quadtree::new(context.clone(), finder, layout, spacing, traverse)?;
         let id_of_slot = initial.place(&state.positions);
         let by_slot = |values: &[[f32; 3]]| -> Vec<[f32; 3]> {
             id_of_slot.iter().map(|&id| values[id as usize]).collect()
@@ -177,7 +191,7 @@ impl GpuSimulation {
                         storage_entry(binding::FAILURE, false),
                     ],
                 });
-        let module = context.shader("sph.wgsl", include_str!("../../shaders/sph.wgsl"));
+        let module = context.shader(&SHADER);
         let integrate = context.compute_pipeline(
             "sph integrate",
             &module,
@@ -189,7 +203,8 @@ impl GpuSimulation {
         let integrate_parameters = IntegrateParameters {
             particle_count: n as u32,
             step: 0,
-            _padding: [0; 2],
+            _padding0: 0,
+            _padding1: 0,
             time_step: parameters.time_step,
             lattice_spacing: spacing,
             wall_restitution: parameters.wall_restitution,
@@ -340,9 +355,9 @@ impl GpuSimulation {
             timer.resolve(&mut encoder);
         }
         if timed {
-            context.submit_and_wait(FINDER, encoder)?;
+            context.submit_and_wait(self.tree.finder(), encoder)?;
             if let Some(timer) = timer {
-                let spans = timer.read(&context, FINDER)?;
+                let spans = timer.read(&context, self.tree.finder())?;
                 times.passes_ms = Some([spans[0], spans[1], spans[2], spans[3]]);
                 if !self.obstacles.is_empty() {
                     times.collide_ms = Some(spans[4]);
@@ -351,7 +366,7 @@ impl GpuSimulation {
         } else {
             context.queue.submit([encoder.finish()]);
             let _ = context.device.poll(wgpu::PollType::Poll);
-            context.check_alive(FINDER)?;
+            context.check_alive(self.tree.finder())?;
         }
         Ok(times)
     }
@@ -360,17 +375,15 @@ impl GpuSimulation {
     pub fn wait(&self) -> Result<(), Error> {
         let context = self.tree.context();
         let encoder = context.device.create_command_encoder(&Default::default());
-        context.submit_and_wait(FINDER, encoder)
-    }
-
-    /// Steps taken so far.
-    pub fn steps_done(&self) -> usize {
-        self.steps_done
+        context.submit_and_wait(self.tree.finder(), encoder)
     }
 
     /// Fails with the first step at which the GPU found a non-finite value or a lost particle.
     fn check_failure(&self, id_of_slot: &[u32]) -> Result<(), Error> {
-        let failure: Vec<u32> = self.tree.context().read_buffer(FINDER, &self.failure, 3)?;
+        let failure: Vec<u32> =
+            self.tree
+                .context()
+                .read_buffer(self.tree.finder(), &self.failure, 3)?;
         if failure[0] == u32::MAX {
             return Ok(());
         }
@@ -419,9 +432,9 @@ impl GpuSimulation {
         let context = self.tree.context();
         let n = self.tree.layout.particles as usize;
         let id_of_slot = self.id_of_slot()?;
-        let density: Vec<f32> = context.read_buffer(FINDER, &self.tree.density, n)?;
+        let density: Vec<f32> = context.read_buffer(self.tree.finder(), &self.tree.density, n)?;
         let acceleration: Vec<[f32; 4]> =
-            context.read_buffer(FINDER, &self.tree.acceleration, n)?;
+            context.read_buffer(self.tree.finder(), &self.tree.acceleration, n)?;
         let acceleration: Vec<[f32; 3]> = acceleration
             .into_iter()
             .map(|a| [a[0], a[1], a[2]])
@@ -435,10 +448,10 @@ impl GpuSimulation {
     /// Densities of the last step by slot, and the pairs its density pass found.
     pub fn read_density_and_pairs(&self) -> Result<(Vec<f32>, u64), Error> {
         let n = self.tree.layout.particles as usize;
-        let density: Vec<f32> = self
-            .tree
-            .context()
-            .read_buffer(FINDER, &self.tree.density, n)?;
+        let density: Vec<f32> =
+            self.tree
+                .context()
+                .read_buffer(self.tree.finder(), &self.tree.density, n)?;
         let pairs = self
             .tree
             .read_neighbour_counts()?
@@ -469,20 +482,20 @@ impl GpuSimulation {
 
     /// Mesh-tree nodes visited per particle by the last step's collision queries (all
     /// obstacles together), or `None` without obstacles.
-    pub fn collision_statistics(&self) -> Result<Option<VisitStatistics>, Error> {
+    pub fn collision_statistics(&self) -> Result<Option<Visits>, Error> {
         if self.obstacles.is_empty() {
             return Ok(None);
         }
         let visits: Vec<u32> = self.tree.context().read_buffer(
-            FINDER,
+            self.tree.finder(),
             &self.collision_visits,
             self.tree.layout.particles as usize,
         )?;
-        Ok(Some(VisitStatistics::from_counts(&visits)))
+        Ok(Some(Visits::from_counts(&visits)))
     }
 
     /// Node visits per query of the last traversal.
-    pub fn visit_statistics(&self) -> Result<VisitStatistics, Error> {
+    pub fn visit_statistics(&self) -> Result<Visits, Error> {
         self.tree.visit_statistics()
     }
 

@@ -7,10 +7,7 @@
 //! relative to the surface loses its normal part with the wall restitution.
 
 use super::geometry::GeometryImage;
-use super::tree::block_of_slot;
-use crate::gpu::image::ImageLayout;
-use crate::gpu::quadtree::TERMINAL;
-use crate::gpu::quadtree::links::Links;
+use crate::tree::{ImageLayout, Links, TraversalAction, block_of_slot, sphere_overlaps};
 
 /// Barycentric slack: hits this close outside a triangle's edge still count, so that a
 /// segment through a shared edge is caught by one of its two triangles.
@@ -43,15 +40,6 @@ fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// Möller–Trumbore for the segment `a → b`: the fraction along it and the facing unit normal.
-pub fn segment_triangle(
-    a: [f32; 3],
-    b: [f32; 3],
-    triangle: &[[f32; 3]; 3],
-) -> Option<(f32, [f32; 3])> {
-    segment_triangle_with_slack(a, b, triangle, EDGE_SLACK)
-}
-
 /// Möller–Trumbore's barycentric `(u, v)` and segment fraction `t` of the line `a → b`
 /// through the triangle's plane, or `None` when the two are parallel.
 fn barycentric(a: [f32; 3], b: [f32; 3], triangle: &[[f32; 3]; 3]) -> Option<(f32, f32, f32)> {
@@ -73,8 +61,9 @@ fn barycentric(a: [f32; 3], b: [f32; 3], triangle: &[[f32; 3]; 3]) -> Option<(f3
     ))
 }
 
-/// [`segment_triangle`] with another barycentric slack (negative shrinks the triangle), so
-/// that tests can tell grazing segments from clear ones.
+/// Möller–Trumbore for the segment `a → b` with barycentric slack `slack` (negative shrinks
+/// the triangle): the fraction along it and the facing unit normal. Queries use
+/// [`EDGE_SLACK`]; tests use other slacks to tell grazing segments from clear ones.
 pub fn segment_triangle_with_slack(
     a: [f32; 3],
     b: [f32; 3],
@@ -154,38 +143,27 @@ impl<'a> MeshTree<'a> {
         let half = dot(sub(b, a), sub(b, a)).sqrt() * 0.5;
         let leaf_base = layout.leaf_base();
         let mut best: Option<(f32, [f32; 3])> = None;
-        let mut visited = 0;
-        let mut node = 0u32;
-        while node != TERMINAL {
-            visited += 1;
-            let sphere = nodes[node as usize];
-            let offset = sub(centre, [sphere[0], sphere[1], sphere[2]]);
-            let reach = (half + sphere[3]) * (1.0 + 1e-5) + padding;
-            let overlap = sphere[3] >= 0.0 && dot(offset, offset) <= reach * reach;
-            if node >= leaf_base {
-                if overlap {
-                    let (row, column) = block_of_slot(node - leaf_base);
-                    let (row, column) = (row as usize, column as usize);
-                    if row + 1 < image.rows && column + 1 < image.columns {
-                        for triangle in &image.triangles(world, row, column) {
-                            if let Some((t, normal)) =
-                                segment_triangle_with_slack(a, b, triangle, slack)
-                                && best.is_none_or(|(best_t, _)| t < best_t)
-                            {
-                                best = Some((t, normal));
-                            }
-                        }
+        // Every node, leaves too, is tested with the sphere enclosing the segment.
+        let visited = links.walk(|node| {
+            if !sphere_overlaps(nodes[node as usize], centre, half, padding) {
+                return TraversalAction::Skip;
+            }
+            if node < leaf_base {
+                return TraversalAction::Descend;
+            }
+            let (row, column) = block_of_slot(node - leaf_base);
+            let (row, column) = (row as usize, column as usize);
+            if row + 1 < image.rows && column + 1 < image.columns {
+                for triangle in &image.triangles(world, row, column) {
+                    if let Some((t, normal)) = segment_triangle_with_slack(a, b, triangle, slack)
+                        && best.is_none_or(|(best_t, _)| t < best_t)
+                    {
+                        best = Some((t, normal));
                     }
                 }
-                node = links.miss[node as usize];
-            } else {
-                node = if overlap {
-                    links.hit[node as usize]
-                } else {
-                    links.miss[node as usize]
-                };
             }
-        }
+            TraversalAction::Skip
+        });
         let hit = best.map(|(t, normal)| Hit {
             t,
             point: std::array::from_fn(|k| a[k] + t * (b[k] - a[k])),

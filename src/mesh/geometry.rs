@@ -78,17 +78,7 @@ impl GeometryImage {
     /// Reads a geometry-image JSON file.
     pub fn load(path: &Path) -> Result<Self, InputError> {
         let source = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
-        let deserializer = &mut serde_json::Deserializer::from_str(&text);
-        let file: GeometryImageFile =
-            serde_path_to_error::deserialize(deserializer).map_err(|error| {
-                InputError::new(
-                    &source,
-                    error.path().to_string(),
-                    error.into_inner().to_string(),
-                )
-            })?;
+        let file: GeometryImageFile = crate::io::read_json_file(path)?;
         Self::new(file.rows, file.columns, file.vertices, &source)
     }
 

@@ -16,39 +16,77 @@ use serde::{Deserialize, Serialize};
 pub use geometry::GeometryImage;
 
 use crate::error::InputError;
-use crate::gpu::image::ImageLayout;
-use crate::gpu::quadtree::links::Links;
+use crate::tree::{ImageLayout, Links};
 
-/// An obstacle in a config.
+/// An obstacle in a config: its shape, and where it is and how it moves.
+///
+/// In JSON the two are one object, `{"shape": "box", "size": [...], "centre": [...], ...}`;
+/// the shape's fields are checked against its own variant, so a field of another shape is
+/// refused by name.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObstacleConfig {
+    /// What the mesh is.
+    #[serde(flatten)]
+    pub shape: ObstacleShape,
+    /// Where it is and how it moves.
+    #[serde(flatten)]
+    pub motion: RigidMotion,
+}
+
+/// An obstacle's mesh, tagged by `shape`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ObstacleShape {
+    /// A box, as a cube-projected sphere.
+    Box {
+        /// Full size along x, y, z (m).
+        size: [f32; 3],
+        /// Grid cells per side of the geometry image.
+        #[serde(default = "default_resolution")]
+        resolution: usize,
+    },
+    /// A sphere.
+    Sphere {
+        /// Radius (m).
+        radius: f32,
+        /// Rows of latitude of the geometry image.
+        #[serde(default = "default_resolution")]
+        resolution: usize,
+    },
+    /// A cylinder with caps, its axis along y.
+    Cylinder {
+        /// Radius (m).
+        radius: f32,
+        /// Height along its axis (m).
+        height: f32,
+        /// Rows of the geometry image.
+        #[serde(default = "default_resolution")]
+        resolution: usize,
+    },
+    /// A flat ramp tilted about z.
+    Ramp {
+        /// Length (m).
+        length: f32,
+        /// Width (m).
+        width: f32,
+        /// Tilt (radians about z).
+        #[serde(default)]
+        angle: f32,
+        /// Grid cells per side of the geometry image.
+        #[serde(default = "default_resolution")]
+        resolution: usize,
+    },
+    /// A geometry-image JSON file, relative to the config's folder.
+    File {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+/// Where an obstacle is at time 0 and how it moves, rigidly.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ObstacleConfig {
-    /// `box`, `sphere`, `cylinder`, `ramp` or `file`.
-    pub shape: String,
-    /// Box: full size along x, y, z (m).
-    #[serde(default)]
-    pub size: Option<[f32; 3]>,
-    /// Sphere and cylinder: radius (m).
-    #[serde(default)]
-    pub radius: Option<f32>,
-    /// Cylinder: height along its axis (m).
-    #[serde(default)]
-    pub height: Option<f32>,
-    /// Ramp: length and width (m) and tilt (radians about z).
-    #[serde(default)]
-    pub length: Option<f32>,
-    /// Ramp width (m).
-    #[serde(default)]
-    pub width: Option<f32>,
-    /// Ramp tilt (radians).
-    #[serde(default)]
-    pub angle: Option<f32>,
-    /// File: a geometry-image JSON file, relative to the config's folder.
-    #[serde(default)]
-    pub path: Option<PathBuf>,
-    /// Rows of latitude (or grid cells) of generated shapes.
-    #[serde(default = "default_resolution")]
-    pub resolution: usize,
+pub struct RigidMotion {
     /// Centre at time 0 (m, world coordinates).
     pub centre: [f32; 3],
     /// Rotation at time 0, axis × angle (radians).
@@ -60,6 +98,58 @@ pub struct ObstacleConfig {
     /// Angular velocity about the centre, axis × rate (rad/s).
     #[serde(default)]
     pub angular_velocity: [f32; 3],
+}
+
+impl RigidMotion {
+    /// The JSON fields of the motion; every other field of an obstacle belongs to its shape.
+    pub const FIELDS: [&'static str; 4] = ["centre", "rotation", "velocity", "angular_velocity"];
+}
+
+impl ObstacleConfig {
+    /// Splits an obstacle's JSON object into its shape and motion fields, and deserialises
+    /// each; an error names the field's path inside the obstacle (`shape`, `size`, …).
+    pub fn from_json(value: serde_json::Value) -> Result<Self, (String, String)> {
+        let serde_json::Value::Object(mut fields) = value else {
+            return Err((String::new(), "must be an object".into()));
+        };
+        let mut motion = serde_json::Map::new();
+        for name in RigidMotion::FIELDS {
+            if let Some(value) = fields.remove(name) {
+                motion.insert(name.to_string(), value);
+            }
+        }
+        fn part<T: serde::de::DeserializeOwned>(
+            fields: serde_json::Map<String, serde_json::Value>,
+            tag: Option<&str>,
+        ) -> Result<T, (String, String)> {
+            serde_path_to_error::deserialize(serde_json::Value::Object(fields)).map_err(|error| {
+                let path = error.path().to_string();
+                let path = match (path.as_str(), tag) {
+                    (".", Some(tag)) => tag.to_string(),
+                    (".", None) => String::new(),
+                    _ => path,
+                };
+                (path, error.into_inner().to_string())
+            })
+        }
+        let motion = part::<RigidMotion>(motion, None)?;
+        let shape = part::<ObstacleShape>(fields, Some("shape"))?;
+        Ok(Self { shape, motion })
+    }
+}
+
+impl<'de> Deserialize<'de> for ObstacleConfig {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error as _;
+        let value = serde_json::Value::deserialize(deserializer)?;
+        Self::from_json(value).map_err(|(path, message)| {
+            D::Error::custom(if path.is_empty() {
+                message
+            } else {
+                format!("{path}: {message}")
+            })
+        })
+    }
 }
 
 fn default_resolution() -> usize {
@@ -148,86 +238,23 @@ pub struct Obstacle {
 }
 
 impl Obstacle {
-    /// Builds an obstacle from its config; `origin` is the lattice origin (world), `folder`
-    /// resolves a relative file path, `source` names the config in errors, `index` the entry.
+    /// Builds an obstacle from its config; `origin` is the lattice origin (world), `source`
+    /// names the config in errors, `index` the entry. A file path is used as given (configs
+    /// resolve relative paths against their folder when loaded).
     pub fn from_config(
         config: &ObstacleConfig,
         origin: [f64; 3],
-        folder: &std::path::Path,
         source: &str,
         index: usize,
     ) -> Result<Self, InputError> {
         let field = |name: &str| format!("obstacles[{index}].{name}");
-        let positive = |name: &str, value: Option<f32>| -> Result<f32, InputError> {
-            match value {
-                Some(v) if v.is_finite() && v > 0.0 => Ok(v),
-                Some(v) => Err(InputError::new(
-                    source,
-                    field(name),
-                    format!("must be a positive number, got {v}"),
-                )),
-                None => Err(InputError::new(
-                    source,
-                    field(name),
-                    format!("is required for a {}", config.shape),
-                )),
-            }
-        };
-        if !(2..=512).contains(&config.resolution) {
-            return Err(InputError::new(
-                source,
-                field("resolution"),
-                format!("must be between 2 and 512, got {}", config.resolution),
-            ));
-        }
-        let n = config.resolution;
-        let image = match config.shape.as_str() {
-            "box" => {
-                let size = config.size.ok_or_else(|| {
-                    InputError::new(source, field("size"), "is required for a box")
-                })?;
-                for (k, &s) in size.iter().enumerate() {
-                    positive(&format!("size[{k}]"), Some(s))?;
-                }
-                GeometryImage::cuboid(size.map(|s| s / 2.0), n)
-            }
-            "sphere" => GeometryImage::sphere(positive("radius", config.radius)?, n),
-            "cylinder" => GeometryImage::cylinder(
-                positive("radius", config.radius)?,
-                positive("height", config.height)?,
-                n,
-            ),
-            "ramp" => {
-                let angle = config.angle.unwrap_or(0.0);
-                if !angle.is_finite() {
-                    return Err(InputError::new(source, field("angle"), "must be finite"));
-                }
-                GeometryImage::ramp(
-                    positive("length", config.length)?,
-                    positive("width", config.width)?,
-                    angle,
-                    n,
-                )
-            }
-            "file" => {
-                let path = config.path.as_ref().ok_or_else(|| {
-                    InputError::new(source, field("path"), "is required for a file")
-                })?;
-                GeometryImage::load(&folder.join(path))?
-            }
-            other => {
-                return Err(InputError::new(
-                    source,
-                    field("shape"),
-                    format!("unknown shape `{other}`; one of box, sphere, cylinder, ramp, file"),
-                ));
-            }
-        };
+        let image = Self::mesh(&config.shape, source, &field)?;
+        let motion = &config.motion;
         for (name, v) in [
-            ("centre", config.centre),
-            ("rotation", config.rotation),
-            ("velocity", config.velocity),
-            ("angular_velocity", config.angular_velocity),
+            ("centre", motion.centre),
+            ("rotation", motion.rotation),
+            ("velocity", motion.velocity),
+            ("angular_velocity", motion.angular_velocity),
         ] {
             if v.iter().any(|x| !x.is_finite()) {
                 return Err(InputError::new(source, field(name), "must be finite"));
@@ -238,10 +265,81 @@ impl Obstacle {
             links: Links::new(&layout),
             layout,
             image,
-            centre: std::array::from_fn(|k| (config.centre[k] as f64 - origin[k]) as f32),
-            rotation: rotation_from_vector(config.rotation),
-            velocity: config.velocity,
-            angular_velocity: config.angular_velocity,
+            centre: std::array::from_fn(|k| (motion.centre[k] as f64 - origin[k]) as f32),
+            rotation: rotation_from_vector(motion.rotation),
+            velocity: motion.velocity,
+            angular_velocity: motion.angular_velocity,
+        })
+    }
+
+    /// The geometry image of `shape`, its sizes checked; `field` names a field in errors.
+    fn mesh(
+        shape: &ObstacleShape,
+        source: &str,
+        field: &dyn Fn(&str) -> String,
+    ) -> Result<GeometryImage, InputError> {
+        let positive = |name: &str, value: f32| -> Result<f32, InputError> {
+            if value.is_finite() && value > 0.0 {
+                Ok(value)
+            } else {
+                Err(InputError::new(
+                    source,
+                    field(name),
+                    format!("must be a positive number, got {value}"),
+                ))
+            }
+        };
+        let resolution = |n: usize| -> Result<usize, InputError> {
+            if (2..=512).contains(&n) {
+                Ok(n)
+            } else {
+                Err(InputError::new(
+                    source,
+                    field("resolution"),
+                    format!("must be between 2 and 512, got {n}"),
+                ))
+            }
+        };
+        Ok(match shape {
+            ObstacleShape::Box {
+                size,
+                resolution: n,
+            } => {
+                for (k, &s) in size.iter().enumerate() {
+                    positive(&format!("size[{k}]"), s)?;
+                }
+                GeometryImage::cuboid(size.map(|s| s / 2.0), resolution(*n)?)
+            }
+            ObstacleShape::Sphere {
+                radius,
+                resolution: n,
+            } => GeometryImage::sphere(positive("radius", *radius)?, resolution(*n)?),
+            ObstacleShape::Cylinder {
+                radius,
+                height,
+                resolution: n,
+            } => GeometryImage::cylinder(
+                positive("radius", *radius)?,
+                positive("height", *height)?,
+                resolution(*n)?,
+            ),
+            ObstacleShape::Ramp {
+                length,
+                width,
+                angle,
+                resolution: n,
+            } => {
+                if !angle.is_finite() {
+                    return Err(InputError::new(source, field("angle"), "must be finite"));
+                }
+                GeometryImage::ramp(
+                    positive("length", *length)?,
+                    positive("width", *width)?,
+                    *angle,
+                    resolution(*n)?,
+                )
+            }
+            ObstacleShape::File { path } => GeometryImage::load(path)?,
         })
     }
 
@@ -335,7 +433,7 @@ pub fn collide_all_cpu(
     t1: f64,
 ) -> CollisionStatistics {
     use rayon::prelude::*;
-    let padding = crate::gpu::quadtree::build::ABSOLUTE_PADDING_STEPS * state.lattice.spacing;
+    let padding = crate::tree::ABSOLUTE_PADDING_STEPS * state.lattice.spacing;
     let push = PUSH_FRACTION * parameters.support_radius;
     let lattice = state.lattice;
     let mut statistics = CollisionStatistics::default();

@@ -1,36 +1,11 @@
 //! The mesh tree (Section 4): the same bounding-sphere quadtree as the particles', over a
 //! geometry image's blocks. Blocks sit in a `2^L × 2^L` block image in Morton order (slots past
 //! the mesh are inactive); each leaf is a sphere around its block's two triangles, padded,
-//! and the levels above come from the particle tree's reduction ([`reduce_cpu`] here, the
+//! and the levels above come from the particle tree's reduction ([`reduce_levels`] here, the
 //! `reduce` shader on the GPU).
 
 use super::geometry::GeometryImage;
-use crate::gpu::image::ImageLayout;
-use crate::gpu::quadtree::build::{INACTIVE, RELATIVE_PADDING, reduce_cpu};
-
-/// Interleaves the bits of `column` (even bits) and `row` (odd bits).
-pub fn morton_slot(row: u32, column: u32) -> u32 {
-    let spread = |v: u32| {
-        let mut x = v & 0xffff;
-        x = (x | (x << 8)) & 0x00ff_00ff;
-        x = (x | (x << 4)) & 0x0f0f_0f0f;
-        x = (x | (x << 2)) & 0x3333_3333;
-        (x | (x << 1)) & 0x5555_5555
-    };
-    spread(column) | (spread(row) << 1)
-}
-
-/// The (row, column) of a Morton slot.
-pub fn block_of_slot(slot: u32) -> (u32, u32) {
-    let compact = |v: u32| {
-        let mut x = v & 0x5555_5555;
-        x = (x | (x >> 1)) & 0x3333_3333;
-        x = (x | (x >> 2)) & 0x0f0f_0f0f;
-        x = (x | (x >> 4)) & 0x00ff_00ff;
-        (x | (x >> 8)) & 0x0000_ffff
-    };
-    (compact(slot >> 1), compact(slot))
-}
+use crate::tree::{INACTIVE, ImageLayout, RELATIVE_PADDING, morton_slot, reduce_levels};
 
 /// The block image's layout: side `2^L` covering the larger block dimension.
 pub fn block_layout(image: &GeometryImage) -> ImageLayout {
@@ -91,22 +66,6 @@ pub fn build_cpu(
             nodes[leaf_base + slot] = block_sphere(world, image.columns, row, column, padding);
         }
     }
-    reduce_cpu(&layout, &mut nodes, padding);
+    reduce_levels(&layout, &mut nodes, padding);
     (layout, nodes)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn morton_slots_round_trip() {
-        for row in 0..40 {
-            for column in 0..40 {
-                assert_eq!(block_of_slot(morton_slot(row, column)), (row, column));
-            }
-        }
-        assert_eq!(morton_slot(0, 1), 1);
-        assert_eq!(morton_slot(1, 0), 2);
-    }
 }

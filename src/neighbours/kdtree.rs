@@ -7,6 +7,7 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 use super::{NeighbourFinder, NeighbourLists, SearchInput, are_neighbours};
 use crate::error::Error;
+use crate::tree::OVERLAP_SLACK;
 
 /// The kiddo kd-tree finder.
 #[derive(Debug, Default, Clone, Copy)]
@@ -28,7 +29,9 @@ impl NeighbourFinder for KdTree {
                 reason: format!("kd-tree construction failed: {error:?}"),
             })?;
         let radius_squared = input.radius_squared;
-        let padded = radius_squared * (1.0 + 1e-5);
+        // kiddo sums squares in its own order; the slack covers its rounding, the exact
+        // predicate below decides.
+        let padded = radius_squared * (1.0 + OVERLAP_SLACK);
         Ok(NeighbourLists::from_queries(positions.len(), |i, out| {
             let p = positions[i];
             let found = tree

@@ -1,9 +1,10 @@
-//! The neighbour-finder interface, the exact predicate and the registry of finders by name.
+//! The neighbour-finder interface, the exact predicate, CSR lists and their comparison, and the
+//! CPU finders.
 //!
 //! A finder takes lattice-snapped positions (DESIGN.md contract 1) and returns CSR lists by id
 //! (contract 2). It may use any conservative acceleration structure, but its final decision is
-//! always [`are_neighbours`]. The registry [`FINDERS`] maps the names used in `bench-configs/`
-//! and on the command line to constructors: adding a finder is one file and one line there.
+//! always [`are_neighbours`]. Finders are named and listed by the registry in
+//! `crate::solvers`, above this module and the GPU finders alike.
 
 mod brute;
 mod grid;
@@ -18,7 +19,6 @@ pub use lists::{
 };
 
 use crate::error::Error;
-use crate::gpu::reorder::ReorderStrategy;
 use crate::lattice::{self, Lattice};
 
 /// What every finder searches: positions on one lattice and one radius.
@@ -67,110 +67,4 @@ pub trait NeighbourFinder: Send {
     fn name(&self) -> &'static str;
     /// Every particle's neighbours, by id, sorted ascending.
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error>;
-}
-
-/// Where a finder runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Device {
-    /// On the CPU.
-    Cpu,
-    /// On a GPU adapter, which may be missing.
-    Gpu,
-}
-
-/// A registry entry.
-pub struct FinderDescription {
-    /// The name used in configs and on the command line.
-    pub name: &'static str,
-    /// One line for help texts.
-    pub summary: &'static str,
-    /// Where it runs.
-    pub device: Device,
-    /// Makes the finder, or says why it cannot run here.
-    pub create: fn() -> Result<Box<dyn NeighbourFinder>, String>,
-}
-
-/// Every finder neighbench knows, by name.
-pub const FINDERS: &[FinderDescription] = &[
-    FinderDescription {
-        name: "cpu-brute",
-        summary: "all pairs, O(n²), in parallel: the oracle",
-        device: Device::Cpu,
-        create: || Ok(Box::new(BruteForce)),
-    },
-    FinderDescription {
-        name: "cpu-grid",
-        summary: "uniform grid of cell size h, counting-sorted, 27 cells per query",
-        device: Device::Cpu,
-        create: || Ok(Box::new(UniformGrid::default())),
-    },
-    FinderDescription {
-        name: "cpu-kdtree",
-        summary: "kiddo 6 immutable kd-tree rebuilt per call, inclusive within queries",
-        device: Device::Cpu,
-        create: || Ok(Box::new(KdTree)),
-    },
-    FinderDescription {
-        name: "gpu-quadtree",
-        summary: "the paper's bounding-sphere quadtree on the GPU, stackless hit/miss traversal, no re-ordering",
-        device: Device::Gpu,
-        create: || gpu_finder("gpu-quadtree", ReorderStrategy::None),
-    },
-    FinderDescription {
-        name: "gpu-quadtree-swap",
-        summary: "gpu-quadtree after GPU random-swap re-ordering (lg(w·h) passes per region)",
-        device: Device::Gpu,
-        create: || {
-            gpu_finder(
-                "gpu-quadtree-swap",
-                ReorderStrategy::RandomSwap {
-                    passes: None,
-                    seed: 1,
-                },
-            )
-        },
-    },
-    FinderDescription {
-        name: "gpu-quadtree-bitonic",
-        summary: "gpu-quadtree after GPU bitonic-sort re-ordering",
-        device: Device::Gpu,
-        create: || gpu_finder("gpu-quadtree-bitonic", ReorderStrategy::Bitonic),
-    },
-    FinderDescription {
-        name: "gpu-quadtree-pca",
-        summary: "gpu-quadtree after CPU PCA-bisection re-ordering",
-        device: Device::Gpu,
-        create: || gpu_finder("gpu-quadtree-pca", ReorderStrategy::Pca { lag_steps: 0 }),
-    },
-];
-
-fn gpu_finder(
-    name: &'static str,
-    strategy: ReorderStrategy,
-) -> Result<Box<dyn NeighbourFinder>, String> {
-    Ok(Box::new(crate::gpu::QuadtreeFinder::new(name, strategy)?))
-}
-
-/// The registry entry called `name`.
-pub fn describe(name: &str) -> Option<&'static FinderDescription> {
-    FINDERS.iter().find(|finder| finder.name == name)
-}
-
-/// Every registered name, comma-separated, for error messages.
-pub fn known_names() -> String {
-    FINDERS
-        .iter()
-        .map(|finder| finder.name)
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-/// The default reference finder for `particles` particles: `cpu-brute` up to 100,000,
-/// `cpu-grid` above.
-pub fn default_reference(particles: usize) -> &'static str {
-    if particles <= 100_000 {
-        "cpu-brute"
-    } else {
-        "cpu-grid"
-    }
 }

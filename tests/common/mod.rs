@@ -2,8 +2,9 @@
 #![allow(dead_code)]
 
 use neighbench::lattice::Lattice;
-use neighbench::neighbours::{self, FINDERS, NeighbourLists, SearchInput};
-use neighbench::scene::SplitMix64;
+use neighbench::neighbours::{self, NeighbourLists, SearchInput};
+use neighbench::rng::SplitMix64;
+use neighbench::solvers::{self, Device, FINDERS};
 
 /// A cloud in world coordinates, snapped onto the lattice for `radius`.
 pub struct Cloud {
@@ -43,7 +44,7 @@ pub fn side_for(n: usize, radius: f64, per_ball: f64) -> f64 {
 
 /// The oracle's lists.
 pub fn brute(cloud: &Cloud) -> NeighbourLists {
-    let mut finder = (neighbours::describe("cpu-brute").unwrap().create)().unwrap();
+    let mut finder = (solvers::describe("cpu-brute").unwrap().create)().unwrap();
     finder.find(&cloud.input()).unwrap()
 }
 
@@ -53,10 +54,7 @@ pub fn assert_cpu_finders_match_brute(cloud: &Cloud, case: &str) -> NeighbourLis
     reference
         .validate()
         .unwrap_or_else(|e| panic!("{case}: oracle lists invalid: {e}"));
-    for description in FINDERS
-        .iter()
-        .filter(|f| f.device == neighbours::Device::Cpu)
-    {
+    for description in FINDERS.iter().filter(|f| f.device == Device::Cpu) {
         let mut finder = (description.create)().unwrap();
         let lists = finder.find(&cloud.input()).unwrap();
         lists
@@ -81,7 +79,7 @@ pub fn gpu_or_skip(test: &str) -> Option<std::sync::Arc<neighbench::gpu::GpuCont
     match neighbench::gpu::GpuContext::shared() {
         Ok(context) => Some(context),
         Err(reason) => {
-            if neighbench::check::gpu_required() {
+            if neighbench::solvers::gpu_required() {
                 panic!("{test}: NEIGHBENCH_REQUIRE_GPU=1 but no GPU adapter: {reason}");
             }
             eprintln!("SKIPPED {test}: no GPU adapter ({reason})");

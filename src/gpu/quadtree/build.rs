@@ -1,18 +1,19 @@
 //! Tree build by reduction (Section 3.1), the Rust side of `shaders/quadtree_build.wgsl`: a
 //! leaf pass writes one sphere per slot (radius 0 at the particle, or inactive), then one
-//! dispatch per level makes each parent's sphere enclose its four children's. Radii are padded
-//! by a relative `2^-20` and an absolute four lattice steps, more than the rounding of any f32
-//! coordinate below `2^24 q`, so a sphere is never too small. [`eval_cpu`] is the same
-//! arithmetic on the CPU, the reference that validation tests run against.
+//! dispatch per level makes each parent's sphere enclose its four children's, padded as
+//! [`crate::tree::reduce_levels`] describes. [`eval_cpu`] is the same arithmetic on the CPU,
+//! the reference that the GPU build is tested against.
 
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
-use crate::gpu::image::ImageLayout;
+use crate::gpu::shader::Shader;
+use crate::tree::{ABSOLUTE_PADDING_STEPS, INACTIVE, ImageLayout, RELATIVE_PADDING, reduce_levels};
 
-/// Relative padding of every internal radius.
-pub const RELATIVE_PADDING: f32 = 1.0 / 1_048_576.0;
-
-/// Absolute padding of every internal radius, in lattice steps.
-pub const ABSOLUTE_PADDING_STEPS: f32 = 4.0;
+/// `shaders/quadtree_build.wgsl`.
+pub const SHADER: Shader = Shader {
+    file: "quadtree_build.wgsl",
+    body: include_str!("../../../shaders/quadtree_build.wgsl"),
+    libraries: &[],
+};
 
 /// Mirrors `BuildParameters` in `shaders/quadtree_build.wgsl`.
 #[repr(C)]
@@ -74,10 +75,7 @@ impl TreeBuild {
                         storage_entry(binding::NODES, false),
                     ],
                 });
-        let module = context.shader(
-            "quadtree_build.wgsl",
-            include_str!("../../../shaders/quadtree_build.wgsl"),
-        );
+        let module = context.shader(&SHADER);
         let leaves = context.compute_pipeline(
             "quadtree leaves",
             &module,
@@ -175,44 +173,6 @@ impl TreeBuild {
     }
 }
 
-/// The inactive sphere: no query overlaps it.
-pub const INACTIVE: [f32; 4] = [0.0, 0.0, 0.0, -1.0];
-
-/// The CPU reference of the reductions: every level above the leaves from the one below, as
-/// the `reduce` entry point does; `absolute` is the absolute radius padding.
-pub fn reduce_cpu(layout: &ImageLayout, nodes: &mut [[f32; 4]], absolute: f32) {
-    for level in 1..=layout.levels {
-        let (base, child_base) = (layout.level_base(level), layout.level_base(level - 1));
-        for j in 0..layout.level_size(level) {
-            let children = &nodes[(child_base + 4 * j) as usize..(child_base + 4 * j + 4) as usize];
-            let active: Vec<[f32; 4]> = children.iter().copied().filter(|c| c[3] >= 0.0).collect();
-            let sphere = if active.is_empty() {
-                INACTIVE
-            } else {
-                let mut low = [f32::MAX; 3];
-                let mut high = [f32::MIN; 3];
-                for c in &active {
-                    for axis in 0..3 {
-                        low[axis] = low[axis].min(c[axis] - c[3]);
-                        high[axis] = high[axis].max(c[axis] + c[3]);
-                    }
-                }
-                let centre: [f32; 3] = std::array::from_fn(|axis| (low[axis] + high[axis]) * 0.5);
-                let radius = active
-                    .iter()
-                    .map(|c| {
-                        let d: [f32; 3] = std::array::from_fn(|axis| c[axis] - centre[axis]);
-                        (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() + c[3]
-                    })
-                    .fold(0.0f32, f32::max);
-                let radius = radius * (1.0 + RELATIVE_PADDING) + absolute;
-                [centre[0], centre[1], centre[2], radius]
-            };
-            nodes[(base + j) as usize] = sphere;
-        }
-    }
-}
-
 /// The CPU reference of the whole build: node spheres `[x, y, z, radius]`, root first.
 pub fn eval_cpu(
     layout: &ImageLayout,
@@ -228,6 +188,6 @@ pub fn eval_cpu(
     {
         nodes[leaf_base + slot] = [p[0], p[1], p[2], 0.0];
     }
-    reduce_cpu(layout, &mut nodes, ABSOLUTE_PADDING_STEPS * lattice_spacing);
+    reduce_levels(layout, &mut nodes, ABSOLUTE_PADDING_STEPS * lattice_spacing);
     nodes
 }

@@ -1,42 +1,20 @@
 //! The paper's bounding-sphere quadtree on the GPU (DESIGN.md contract 3): buffers for one
-//! particle image, built every step by reduction ([`build`]), traversed without a stack by
-//! precomputed hit and miss links ([`links`], [`traverse`]), and checked structurally in tests
-//! ([`validate`]). [`Quadtree`] owns the buffers; the finder and the GPU SPH step drive it.
+//! particle image, built every step by reduction ([`build`]) and traversed without a stack by
+//! the precomputed hit and miss links of [`crate::tree`] ([`traverse`]). [`Quadtree`] owns the
+//! buffers; the finder and the GPU SPH step drive it; tests read it back and run
+//! [`crate::tree::SphereTree`]'s structural check on it.
 
 pub mod build;
-pub mod links;
 pub mod traverse;
-pub mod validate;
 
 use std::sync::Arc;
 
 pub use build::TreeBuild;
-pub use links::{Links, TERMINAL};
 pub use traverse::{TraverseMode, TraverseParameters, TraversePipelines};
-pub use validate::{validate_hierarchy, validate_tree};
 
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};
-use crate::gpu::image::ImageLayout;
-
-/// The per-step tree-quality measure of the paper (Fig. 4, bottom right).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct VisitStatistics {
-    /// Most nodes any one query visited.
-    pub max: u32,
-    /// Mean nodes visited per query.
-    pub mean: f64,
-}
-
-impl VisitStatistics {
-    /// Statistics of per-query visit counts.
-    pub fn from_counts(visits: &[u32]) -> Self {
-        Self {
-            max: visits.iter().copied().max().unwrap_or(0),
-            mean: visits.iter().map(|&v| v as f64).sum::<f64>() / visits.len().max(1) as f64,
-        }
-    }
-}
+use crate::tree::{ImageLayout, Links, Visits};
 
 /// Neighbour slots written by a list-mode traversal.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -63,6 +41,8 @@ const INITIAL_CAPACITY: u32 = 64;
 /// The GPU buffers and pipelines of one particle image and its tree.
 pub struct Quadtree {
     context: Arc<GpuContext>,
+    /// The finder or solver it serves, named in every error.
+    finder: &'static str,
     /// The image's sizes.
     pub layout: ImageLayout,
     /// Lattice spacing `q` of the positions.
@@ -96,21 +76,28 @@ pub struct Quadtree {
     bind_group: wgpu::BindGroup,
 }
 
-const FINDER: &str = "gpu-quadtree";
-
 /// The list-mode buffer: `capacity` slots per particle, refused past 32-bit indices or the
 /// adapter's binding size.
-fn slot_buffer(context: &GpuContext, particles: u32, capacity: u32) -> Result<wgpu::Buffer, Error> {
+fn slot_buffer(
+    context: &GpuContext,
+    finder: &'static str,
+    particles: u32,
+    capacity: u32,
+) -> Result<wgpu::Buffer, Error> {
     let entries = particles.max(1) as u64 * capacity as u64;
     if entries > u32::MAX as u64 {
         return Err(Error::Finder {
-            finder: FINDER.into(),
+            finder: finder.into(),
             reason: format!(
                 "{capacity} neighbours for each of {particles} particles overflow 32-bit slot indices"
             ),
         });
     }
-    context.check_binding_size(FINDER, "the neighbour-slot buffer", entries * 4)?;
+    context.check_binding_size(
+        finder,
+        "the neighbour-slot buffer",
+        entries * size_of::<u32>() as u64,
+    )?;
     Ok(context.zeroed_buffer::<u32>("neighbour slots", entries as usize))
 }
 
@@ -141,16 +128,22 @@ fn traverse_group(
 }
 
 impl Quadtree {
-    /// Allocates the buffers of `layout`, uploads its links and compiles the pipelines.
+    /// Allocates the buffers of `layout`, uploads its links and compiles the pipelines; errors
+    /// name `finder`.
     pub fn new(
         context: Arc<GpuContext>,
+        finder: &'static str,
         layout: ImageLayout,
         lattice_spacing: f32,
         parameters: TraverseParameters,
     ) -> Result<Self, Error> {
         let slots = layout.slots() as usize;
         let nodes = layout.node_count() as usize;
-        context.check_binding_size(FINDER, "the node array", (nodes * 16) as u64)?;
+        context.check_binding_size(
+            finder,
+            "the node array",
+            (nodes * size_of::<[f32; 4]>()) as u64,
+        )?;
         let links = Links::new(&layout);
         let positions = context.zeroed_buffer::<[f32; 4]>("positions", slots);
         let node_buffer = context.zeroed_buffer::<[f32; 4]>("nodes", nodes);
@@ -160,7 +153,7 @@ impl Quadtree {
             capacity: INITIAL_CAPACITY,
             ..parameters
         };
-        let neighbour_slots = slot_buffer(&context, layout.particles, INITIAL_CAPACITY)?;
+        let neighbour_slots = slot_buffer(&context, finder, layout.particles, INITIAL_CAPACITY)?;
         let parameters_buffer = context.uniform_buffer("traverse parameters", &parameters);
         let velocities = context.zeroed_buffer::<[f32; 4]>("velocities", slots);
         let hit_links = context.storage_buffer("hit links", &links.hit);
@@ -207,12 +200,14 @@ impl Quadtree {
             layout,
             lattice_spacing,
             context,
+            finder,
         })
     }
 
     /// Makes room for `capacity` neighbours per particle in list mode and rebinds.
     fn allocate_lists(&mut self, capacity: u32) -> Result<(), Error> {
-        self.neighbour_slots = slot_buffer(&self.context, self.layout.particles, capacity)?;
+        self.neighbour_slots =
+            slot_buffer(&self.context, self.finder, self.layout.particles, capacity)?;
         self.capacity = capacity;
         self.parameters.capacity = capacity;
         self.context.queue.write_buffer(
@@ -279,21 +274,23 @@ impl Quadtree {
     /// The id in each active slot, as on the GPU.
     pub fn read_ids(&self) -> Result<Vec<u32>, Error> {
         self.context
-            .read_buffer(FINDER, &self.ids, self.layout.particles as usize)
+            .read_buffer(self.finder, &self.ids, self.layout.particles as usize)
     }
 
     /// Velocities by slot, as on the GPU.
     pub fn read_velocities(&self) -> Result<Vec<[f32; 3]>, Error> {
-        let raw: Vec<[f32; 4]> =
-            self.context
-                .read_buffer(FINDER, &self.velocities, self.layout.particles as usize)?;
+        let raw: Vec<[f32; 4]> = self.context.read_buffer(
+            self.finder,
+            &self.velocities,
+            self.layout.particles as usize,
+        )?;
         Ok(raw.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
     }
 
     /// Neighbours found per query by the last list or density traversal.
     pub fn read_neighbour_counts(&self) -> Result<Vec<u32>, Error> {
         self.context.read_buffer(
-            FINDER,
+            self.finder,
             &self.neighbour_counts,
             self.layout.particles as usize,
         )
@@ -335,17 +332,17 @@ impl Quadtree {
                 .create_command_encoder(&Default::default());
             self.encode_build(&mut encoder, None);
             self.encode_traverse(&mut encoder, TraverseMode::Lists, None);
-            self.context.submit_and_wait(FINDER, encoder)?;
+            self.context.submit_and_wait(self.finder, encoder)?;
             let counts: Vec<u32> =
                 self.context
-                    .read_buffer(FINDER, &self.neighbour_counts, particles)?;
+                    .read_buffer(self.finder, &self.neighbour_counts, particles)?;
             let most = counts.iter().copied().max().unwrap_or(0);
             if most > self.capacity {
                 self.allocate_lists(most.next_power_of_two())?;
                 continue;
             }
             let slots = self.context.read_buffer(
-                FINDER,
+                self.finder,
                 &self.neighbour_slots,
                 particles * self.capacity as usize,
             )?;
@@ -358,38 +355,52 @@ impl Quadtree {
     }
 
     /// Nodes visited per query in the last traversal.
-    pub fn visit_statistics(&self) -> Result<VisitStatistics, Error> {
-        let visits: Vec<u32> =
-            self.context
-                .read_buffer(FINDER, &self.visits, self.layout.particles as usize)?;
-        Ok(VisitStatistics::from_counts(&visits))
+    pub fn visit_statistics(&self) -> Result<Visits, Error> {
+        Ok(Visits::from_counts(&self.read_visits()?))
     }
 
     /// Node spheres as built, root first.
     pub fn read_nodes(&self) -> Result<Vec<[f32; 4]>, Error> {
         self.context
-            .read_buffer(FINDER, &self.nodes, self.layout.node_count() as usize)
+            .read_buffer(self.finder, &self.nodes, self.layout.node_count() as usize)
     }
 
-    /// The links as stored on the GPU: (hit, miss).
-    pub fn read_links(&self) -> Result<(Vec<u32>, Vec<u32>), Error> {
+    /// The links as stored on the GPU.
+    pub fn read_links(&self) -> Result<Links, Error> {
         let count = self.layout.node_count() as usize;
-        Ok((
-            self.context.read_buffer(FINDER, &self.hit_links, count)?,
-            self.context.read_buffer(FINDER, &self.miss_links, count)?,
-        ))
+        Ok(Links {
+            hit: self
+                .context
+                .read_buffer(self.finder, &self.hit_links, count)?,
+            miss: self
+                .context
+                .read_buffer(self.finder, &self.miss_links, count)?,
+        })
+    }
+
+    /// Nodes visited by each active slot's last traversal.
+    pub fn read_visits(&self) -> Result<Vec<u32>, Error> {
+        self.context
+            .read_buffer(self.finder, &self.visits, self.layout.particles as usize)
     }
 
     /// Positions by slot, as on the GPU.
     pub fn read_positions(&self) -> Result<Vec<[f32; 3]>, Error> {
-        let raw: Vec<[f32; 4]> =
-            self.context
-                .read_buffer(FINDER, &self.positions, self.layout.particles as usize)?;
+        let raw: Vec<[f32; 4]> = self.context.read_buffer(
+            self.finder,
+            &self.positions,
+            self.layout.particles as usize,
+        )?;
         Ok(raw.into_iter().map(|p| [p[0], p[1], p[2]]).collect())
     }
 
     /// The context the buffers live on.
     pub fn context(&self) -> &Arc<GpuContext> {
         &self.context
+    }
+
+    /// The finder or solver name its errors carry.
+    pub fn finder(&self) -> &'static str {
+        self.finder
     }
 }

@@ -1,10 +1,21 @@
 //! Stackless traversal (Section 3.2), the Rust side of `shaders/quadtree_traverse.wgsl`: one
 //! invocation per particle follows hit and miss links from the root, counting every node it
 //! visits. One shader serves three pipelines, chosen by the `MODE` override constant: neighbour
-//! lists (for checks), the density pass and the force pass of the SPH step.
+//! lists (for checks), the density pass and the force pass of the SPH step. The walk is the
+//! shared one of `shaders/tree_walk.wgsl`; [`eval_cpu`] is list mode on the CPU, through the
+//! CPU twin of that walk, the reference the GPU traversal is tested against.
 
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::shader::{Shader, TREE_WALK};
 use crate::sph::{Kernels, SphParameters};
+use crate::tree::{ABSOLUTE_PADDING_STEPS, SphereTree, TraversalAction, sphere_overlaps};
+
+/// `shaders/quadtree_traverse.wgsl`, after the shared walk.
+pub const SHADER: Shader = Shader {
+    file: "quadtree_traverse.wgsl",
+    body: include_str!("../../../shaders/quadtree_traverse.wgsl"),
+    libraries: &[TREE_WALK],
+};
 
 /// Mirrors `TraverseParameters` in `shaders/quadtree_traverse.wgsl`.
 #[repr(C)]
@@ -39,7 +50,9 @@ pub struct TraverseParameters {
     /// `k`.
     pub gas_stiffness: f32,
     /// Keeps the layout of the WGSL struct.
-    pub _padding: [f32; 2],
+    pub _padding0: f32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding1: f32,
     /// Gravity, `w` unused.
     pub gravity: [f32; 4],
 }
@@ -59,7 +72,7 @@ impl TraverseParameters {
             clamp_negative_pressure: 0,
             support_radius,
             radius_squared: crate::lattice::radius_squared(support_radius),
-            reach_padding: super::build::ABSOLUTE_PADDING_STEPS * lattice_spacing,
+            reach_padding: ABSOLUTE_PADDING_STEPS * lattice_spacing,
             particle_mass: 0.0,
             poly6: 0.0,
             spiky_gradient: 0.0,
@@ -67,7 +80,8 @@ impl TraverseParameters {
             viscosity: 0.0,
             rest_density: 0.0,
             gas_stiffness: 0.0,
-            _padding: [0.0; 2],
+            _padding0: 0.0,
+            _padding1: 0.0,
             gravity: [0.0; 4],
         }
     }
@@ -167,10 +181,7 @@ impl TraversePipelines {
                         storage_entry(binding::ACCELERATION, false),
                     ],
                 });
-        let module = context.shader(
-            "quadtree_traverse.wgsl",
-            include_str!("../../../shaders/quadtree_traverse.wgsl"),
-        );
+        let module = context.shader(&SHADER);
         let pipelines = [
             TraverseMode::Lists,
             TraverseMode::Density,
@@ -212,42 +223,41 @@ impl TraversePipelines {
 }
 
 /// The CPU reference of one traversal in list mode: the neighbour slots of `query` in
-/// traversal order and the number of nodes visited, following the same links and tests.
+/// traversal order and the number of nodes visited, by the same walk and the same tests.
 pub fn eval_cpu(
-    nodes: &[[f32; 4]],
-    hit: &[u32],
-    miss: &[u32],
+    tree: &SphereTree,
     positions_by_slot: &[[f32; 3]],
     parameters: &TraverseParameters,
     query: u32,
 ) -> (Vec<u32>, u32) {
     let p = positions_by_slot[query as usize];
-    let (h, h2) = (parameters.support_radius, parameters.radius_squared);
     let mut found = Vec::new();
-    let mut visited = 0;
-    let mut node = 0u32;
-    while node != super::links::TERMINAL {
-        visited += 1;
-        if node >= parameters.leaf_base {
-            let slot = node - parameters.leaf_base;
-            if slot < parameters.particle_count
-                && slot != query
-                && crate::neighbours::are_neighbours(p, positions_by_slot[slot as usize], h2)
-            {
-                found.push(slot);
-            }
-            node = miss[node as usize];
-        } else {
-            let sphere = nodes[node as usize];
-            let offset: [f32; 3] = std::array::from_fn(|axis| p[axis] - sphere[axis]);
-            let reach = (h + sphere[3]) * (1.0 + 1.0e-5) + parameters.reach_padding;
-            let overlap = offset.iter().map(|o| o * o).sum::<f32>() <= reach * reach;
-            node = if sphere[3] >= 0.0 && overlap {
-                hit[node as usize]
+    let visited = tree.links.walk(|node| {
+        if node < parameters.leaf_base {
+            let overlaps = sphere_overlaps(
+                tree.nodes[node as usize],
+                p,
+                parameters.support_radius,
+                parameters.reach_padding,
+            );
+            return if overlaps {
+                TraversalAction::Descend
             } else {
-                miss[node as usize]
+                TraversalAction::Skip
             };
         }
-    }
+        let slot = node - parameters.leaf_base;
+        if slot < parameters.particle_count
+            && slot != query
+            && crate::neighbours::are_neighbours(
+                p,
+                positions_by_slot[slot as usize],
+                parameters.radius_squared,
+            )
+        {
+            found.push(slot);
+        }
+        TraversalAction::Skip
+    });
     (found, visited)
 }

@@ -5,6 +5,14 @@
 use super::{PassPipeline, Reorder, level_axis};
 use crate::error::Error;
 use crate::gpu::quadtree::Quadtree;
+use crate::gpu::shader::Shader;
+
+/// `shaders/reorder_bitonic.wgsl`.
+pub const SHADER: Shader = Shader {
+    file: "reorder_bitonic.wgsl",
+    body: include_str!("../../../shaders/reorder_bitonic.wgsl"),
+    libraries: &[],
+};
 
 /// Mirrors `BitonicParameters` in the shader.
 #[repr(C)]
@@ -21,7 +29,11 @@ pub struct BitonicParameters {
     /// 0, 1 or 2: the coordinate sorted by.
     pub axis: u32,
     /// Keeps the layout of the WGSL struct.
-    pub _padding: [u32; 3],
+    pub _padding0: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding1: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding2: u32,
 }
 
 /// The bitonic strategy for one tree.
@@ -34,13 +46,7 @@ impl Bitonic {
     pub fn new(tree: &Quadtree) -> Self {
         let stages = schedule(tree.layout.levels, tree.layout.particles).len();
         Self {
-            pipeline: PassPipeline::new::<BitonicParameters>(
-                tree,
-                "reorder_bitonic.wgsl",
-                include_str!("../../../shaders/reorder_bitonic.wgsl"),
-                "bitonic_step",
-                stages,
-            ),
+            pipeline: PassPipeline::new::<BitonicParameters>(tree, &SHADER, "bitonic_step", stages),
         }
     }
 }
@@ -61,7 +67,9 @@ pub fn schedule(levels: u32, particle_count: u32) -> Vec<BitonicParameters> {
                     block,
                     distance,
                     axis: level_axis(depth),
-                    _padding: [0; 3],
+                    _padding0: 0,
+                    _padding1: 0,
+                    _padding2: 0,
                 });
                 distance /= 2;
             }

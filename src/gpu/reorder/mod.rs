@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, dispatch_size, storage_entry};
 use crate::gpu::quadtree::Quadtree;
+use crate::gpu::shader::Shader;
 
 pub use bitonic::Bitonic;
 pub use pca::Pca;
@@ -47,16 +48,6 @@ pub enum ReorderStrategy {
 }
 
 impl ReorderStrategy {
-    /// The strategy's name, as in finder names and records.
-    pub fn name(&self) -> &'static str {
-        match self {
-            ReorderStrategy::None => "none",
-            ReorderStrategy::RandomSwap { .. } => "random-swap",
-            ReorderStrategy::Bitonic => "bitonic",
-            ReorderStrategy::Pca { .. } => "pca",
-        }
-    }
-
     /// Makes the strategy for `tree`'s buffers.
     pub fn create(&self, tree: &Quadtree) -> Box<dyn Reorder> {
         match *self {
@@ -130,11 +121,11 @@ pub(crate) struct PassPipeline {
 impl PassPipeline {
     pub(crate) fn new<T: bytemuck::Pod>(
         tree: &Quadtree,
-        label: &str,
-        source: &str,
+        shader: &Shader,
         entry_point: &str,
         passes: usize,
     ) -> Self {
+        let label = shader.file;
         let context: &GpuContext = tree.context();
         let layout = context
             .device
@@ -156,7 +147,7 @@ impl PassPipeline {
                     storage_entry(binding::IDS, false),
                 ],
             });
-        let module = context.shader(label, source);
+        let module = context.shader(shader);
         let pipeline = context.compute_pipeline(label, &module, entry_point, &layout, &[]);
         let alignment = context.limits.min_uniform_buffer_offset_alignment as u64;
         let stride = (size_of::<T>() as u64).div_ceil(alignment) * alignment;
@@ -256,6 +247,6 @@ impl PassPipeline {
             let (x, y) = dispatch_size(self.invocations);
             pass.dispatch_workgroups(x, y, 1);
         }
-        context.submit_and_wait("gpu-quadtree re-order", encoder)
+        context.submit_and_wait(tree.finder(), encoder)
     }
 }

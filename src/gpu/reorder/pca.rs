@@ -11,8 +11,17 @@ use std::thread::JoinHandle;
 use super::Reorder;
 use crate::error::Error;
 use crate::gpu::context::{dispatch_size, storage_entry, uniform_entry};
-use crate::gpu::image::{ImageLayout, bisect};
+use crate::gpu::image::bisect;
 use crate::gpu::quadtree::Quadtree;
+use crate::gpu::shader::Shader;
+use crate::tree::ImageLayout;
+
+/// `shaders/reorder_permute.wgsl`.
+pub const SHADER: Shader = Shader {
+    file: "reorder_permute.wgsl",
+    body: include_str!("../../../shaders/reorder_permute.wgsl"),
+    libraries: &[],
+};
 
 /// Mirrors `PermuteParameters` in the shader.
 #[repr(C)]
@@ -21,7 +30,11 @@ pub struct PermuteParameters {
     /// Active particles.
     pub particle_count: u32,
     /// Keeps the layout of the WGSL struct.
-    pub _padding: [u32; 3],
+    pub _padding0: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding1: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding2: u32,
 }
 
 /// Binding indices of the permute shader.
@@ -122,10 +135,7 @@ impl Pca {
                     storage_entry(binding::IDS, false),
                 ],
             });
-        let module = context.shader(
-            "reorder_permute.wgsl",
-            include_str!("../../../shaders/reorder_permute.wgsl"),
-        );
+        let module = context.shader(&SHADER);
         let pipeline =
             context.compute_pipeline("reorder permute", &module, "permute", &layout, &[]);
         let sources = [
@@ -138,7 +148,9 @@ impl Pca {
             "permute parameters",
             &PermuteParameters {
                 particle_count: tree.layout.particles,
-                _padding: [0; 3],
+                _padding0: 0,
+                _padding1: 0,
+                _padding2: 0,
             },
         );
         let entries = [
@@ -186,7 +198,7 @@ impl Pca {
             let (x, y) = dispatch_size(tree.layout.particles);
             pass.dispatch_workgroups(x, y, 1);
         }
-        context.submit_and_wait("gpu-quadtree-pca", encoder)
+        context.submit_and_wait(tree.finder(), encoder)
     }
 }
 
@@ -215,7 +227,7 @@ impl Reorder for Pca {
         }
         let (worker, started) = self.pending.take().unwrap();
         let order = worker.join().map_err(|_| Error::Finder {
-            finder: "gpu-quadtree-pca".into(),
+            finder: tree.finder().into(),
             reason: "the PCA worker thread panicked".into(),
         })?;
         self.apply(tree, &order)?;

@@ -7,7 +7,15 @@
 use super::{PassPipeline, Reorder, level_axis};
 use crate::error::Error;
 use crate::gpu::quadtree::Quadtree;
-use crate::scene::SplitMix64;
+use crate::gpu::shader::Shader;
+use crate::rng::SplitMix64;
+
+/// `shaders/reorder_random_swap.wgsl`.
+pub const SHADER: Shader = Shader {
+    file: "reorder_random_swap.wgsl",
+    body: include_str!("../../../shaders/reorder_random_swap.wgsl"),
+    libraries: &[],
+};
 
 /// Mirrors `SwapParameters` in the shader.
 #[repr(C)]
@@ -36,13 +44,7 @@ impl RandomSwap {
         let levels = 2 * tree.layout.levels;
         let estimate = (1..=levels).map(|k| passes.unwrap_or(k) as usize).sum();
         Self {
-            pipeline: PassPipeline::new::<SwapParameters>(
-                tree,
-                "reorder_random_swap.wgsl",
-                include_str!("../../../shaders/reorder_random_swap.wgsl"),
-                "random_swap",
-                estimate,
-            ),
+            pipeline: PassPipeline::new::<SwapParameters>(tree, &SHADER, "random_swap", estimate),
             passes_per_region: passes,
             random: SplitMix64::new(seed),
         }

@@ -3,12 +3,12 @@
 //! At every node the traversal follows the hit link when the query overlaps the node's sphere
 //! and the miss link otherwise. An internal node's hit link is its first child; a node's miss
 //! link is its next sibling, or, for a last child, its parent's miss link; the root's is
-//! [`TERMINAL`]. A link into the leaf range marks a leaf: the traversal processes the particle
+//! [`TERMINAL`]. A link into the leaf range marks a leaf: the traversal processes the item
 //! there and follows the leaf's miss link (leaves store it as their hit link too). The links
 //! depend only on the tree's size, so they are computed once per size, stored in two arrays
 //! that mirror the node array, and uploaded.
 
-use crate::gpu::image::ImageLayout;
+use super::ImageLayout;
 
 /// The link that ends a traversal.
 pub const TERMINAL: u32 = u32::MAX;
@@ -56,6 +56,7 @@ impl Links {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tree::TraversalAction;
 
     #[test]
     fn a_traversal_that_always_hits_visits_every_node_once_in_depth_first_order() {
@@ -63,11 +64,10 @@ mod tests {
             let layout = ImageLayout::for_particles(particles);
             let links = Links::new(&layout);
             let mut order = Vec::new();
-            let mut node = 0u32;
-            while node != TERMINAL {
+            links.walk(|node| {
                 order.push(node);
-                node = links.hit[node as usize];
-            }
+                TraversalAction::Descend
+            });
             assert_eq!(order.len(), layout.node_count() as usize, "n={particles}");
             let leaves: Vec<u32> = order
                 .iter()
@@ -77,6 +77,7 @@ mod tests {
             assert_eq!(leaves, (0..layout.slots()).collect::<Vec<_>>());
             // Missing at the root ends at once.
             assert_eq!(links.miss[0], TERMINAL);
+            assert_eq!(links.walk(|_| TraversalAction::Skip), 1);
         }
     }
 }

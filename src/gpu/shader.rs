@@ -1,0 +1,111 @@
+//! How every WGSL kernel is assembled from `shaders/`: a prelude generated from the Rust
+//! constants the host also uses (the workgroup size, the end-of-walk link, the overlap
+//! slack, the padding, the inactive sphere), then the libraries a kernel uses (the one
+//! stackless walk of `shaders/tree_walk.wgsl`), then the kernel itself. So a constant is
+//! written once, in Rust, and the host and the shaders cannot drift apart. Each kernel is
+//! declared as a [`Shader`] beside the Rust file that drives it; [`KERNELS`] lists them all.
+
+use crate::tree::{INACTIVE, OVERLAP_SLACK, RELATIVE_PADDING, TERMINAL};
+
+/// Threads per workgroup in every neighbench shader.
+pub const WORKGROUP_SIZE: u32 = 64;
+
+/// One WGSL file of `shaders/` and the libraries it needs before it.
+#[derive(Debug, Clone, Copy)]
+pub struct Shader {
+    /// The file name in `shaders/`.
+    pub file: &'static str,
+    /// Its text.
+    pub body: &'static str,
+    /// Library files whose functions it calls, in order.
+    pub libraries: &'static [Shader],
+}
+
+impl Shader {
+    /// The whole module text: prelude, libraries, then this file.
+    pub fn source(&self) -> String {
+        let mut source = prelude();
+        for library in self.libraries {
+            source.push_str(&format!("// ---- {} ----\n", library.file));
+            source.push_str(library.body);
+        }
+        source.push_str(&format!("// ---- {} ----\n", self.file));
+        source.push_str(self.body);
+        source
+    }
+}
+
+/// The stackless walk by hit and miss links and the sphere-overlap test, shared by the
+/// particle traversal and the mesh collision query (CPU twin: [`crate::tree::Links::walk`]).
+pub const TREE_WALK: Shader = Shader {
+    file: "tree_walk.wgsl",
+    body: include_str!("../../shaders/tree_walk.wgsl"),
+    libraries: &[],
+};
+
+/// Every kernel the pipelines load, with its libraries.
+pub const KERNELS: &[Shader] = &[
+    super::quadtree::build::SHADER,
+    super::quadtree::traverse::SHADER,
+    super::sph::SHADER,
+    super::mesh::SHADER,
+    super::reorder::random_swap::SHADER,
+    super::reorder::bitonic::SHADER,
+    super::reorder::pca::SHADER,
+];
+
+/// Every library file (no entry points of its own).
+pub const LIBRARIES: &[Shader] = &[TREE_WALK];
+
+/// WGSL declarations of the constants that the host shares with every shader, and the
+/// invocation index of a dispatch split over x and y (see [`super::context::dispatch_size`]).
+pub fn prelude() -> String {
+    let [x, y, z, radius] = INACTIVE;
+    // Written as the exact f64 value of each f32, so that no parser can round it elsewhere.
+    let (slack, padding) = (OVERLAP_SLACK as f64, RELATIVE_PADDING as f64);
+    format!(
+        "// ---- prelude: generated from the host's constants (src/gpu/shader.rs) ----\n\
+         const WORKGROUP_SIZE: u32 = {WORKGROUP_SIZE}u;\n\
+         const TERMINAL: u32 = {TERMINAL}u;\n\
+         const OVERLAP_SLACK: f32 = {slack:e};\n\
+         const RELATIVE_PADDING: f32 = {padding:e};\n\
+         const INACTIVE: vec4<f32> = vec4<f32>({x:?}, {y:?}, {z:?}, {radius:?});\n\
+         fn invocation_index(id: vec3<u32>, groups: vec3<u32>) -> u32 {{\n    \
+             return id.x + id.y * groups.x * WORKGROUP_SIZE;\n\
+         }}\n"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_prelude_states_the_host_constants_exactly() {
+        let prelude = prelude();
+        assert!(
+            prelude.contains("const WORKGROUP_SIZE: u32 = 64u;"),
+            "{prelude}"
+        );
+        assert!(
+            prelude.contains("const TERMINAL: u32 = 4294967295u;"),
+            "{prelude}"
+        );
+        // Both paddings must read back as the same f32 bits.
+        for (name, value) in [
+            ("OVERLAP_SLACK", OVERLAP_SLACK),
+            ("RELATIVE_PADDING", RELATIVE_PADDING),
+        ] {
+            let line = prelude
+                .lines()
+                .find(|l| l.contains(&format!("const {name}:")))
+                .unwrap();
+            let literal = line.split('=').nth(1).unwrap().trim().trim_end_matches(';');
+            assert_eq!(
+                (literal.parse::<f64>().unwrap() as f32).to_bits(),
+                value.to_bits(),
+                "{line}"
+            );
+        }
+    }
+}

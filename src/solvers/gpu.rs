@@ -1,0 +1,86 @@
+//! The GPU solver: the paper's whole step on the GPU ([`crate::gpu::GpuSimulation`]), with one
+//! re-ordering schedule, reading back only what a record step or a check asks for.
+
+use std::time::Instant;
+
+use super::{Phases, Solver, SolverSetup, StepOutcome, SweepPoint, mean_density_error};
+use crate::error::Error;
+use crate::gpu::image::InitialOrder;
+use crate::gpu::reorder::ReorderStrategy;
+use crate::gpu::sph::{ReorderSchedule, SimulationPlan};
+use crate::gpu::{GpuContext, GpuSimulation};
+use crate::neighbours::NeighbourLists;
+use crate::sph::ParticleState;
+
+/// A GPU quadtree simulation with one re-ordering schedule.
+pub struct GpuSolver {
+    simulation: GpuSimulation,
+}
+
+impl GpuSolver {
+    /// The solver `name` simulating `setup` on the shared GPU context, re-ordering by
+    /// `strategy` every `point.reorder_every` seconds.
+    pub fn quadtree(
+        name: &'static str,
+        setup: &SolverSetup,
+        point: &SweepPoint,
+        strategy: ReorderStrategy,
+    ) -> Result<Box<dyn Solver>, Error> {
+        let context = GpuContext::shared().map_err(Error::Unavailable)?;
+        let plan = SimulationPlan {
+            finder: name,
+            schedule: ReorderSchedule {
+                strategy,
+                every: point.reorder_every.unwrap_or(0.0),
+            },
+            initial: InitialOrder::Bisection,
+            obstacles: setup.obstacles,
+        };
+        let simulation = GpuSimulation::with_plan(context, setup.state, setup.parameters, plan)?;
+        Ok(Box::new(Self { simulation }))
+    }
+}
+
+impl Solver for GpuSolver {
+    fn step(&mut self, record: bool) -> Result<StepOutcome, Error> {
+        let start = Instant::now();
+        let times = self.simulation.step(true)?;
+        let total = start.elapsed().as_secs_f64() * 1e3;
+        let mut outcome = StepOutcome {
+            phases: Phases {
+                reorder: times.reorder.map(|s| s * 1e3),
+                build: times.passes_ms.map(|p| p[0]),
+                sph: times.passes_ms.map(|p| p[1] + p[2]),
+                integrate: times.passes_ms.map(|p| p[3]),
+                collide: times.collide_ms,
+                total,
+                ..Phases::default()
+            },
+            reorder_lag: times.reorder_lag,
+            ..StepOutcome::default()
+        };
+        if record {
+            outcome.visits = Some(self.simulation.visit_statistics()?);
+            outcome.collision_visits = self.simulation.collision_statistics()?;
+            let (density, pairs) = self.simulation.read_density_and_pairs()?;
+            outcome.pairs = Some(pairs);
+            outcome.density_error = Some(mean_density_error(
+                &density,
+                self.simulation.parameters().rest_density,
+            ));
+        }
+        Ok(outcome)
+    }
+
+    fn state(&mut self) -> Result<ParticleState, Error> {
+        self.simulation.read_state()
+    }
+
+    fn own_lists(&mut self) -> Result<NeighbourLists, Error> {
+        self.simulation.neighbour_lists()
+    }
+
+    fn densities(&mut self) -> Result<Vec<f32>, Error> {
+        Ok(self.simulation.read_fields()?.0)
+    }
+}

@@ -1,0 +1,145 @@
+//! Solvers: a neighbour finder and the SPH step that consumes it, and the registry that names
+//! them. This layer sits above the CPU finders, the SPH model, the mesh code and the GPU
+//! kernels, and below the commands: `check` asks it for finders by name, `run` for solvers
+//! and the sweep axes each one takes, and neither knows which finders exist. A CPU solver
+//! ([`cpu`]) is a CPU finder with the CPU SPH step and the obstacle pass, written once; a GPU
+//! solver ([`gpu`]) keeps every particle on the GPU. Adding a finder is one entry in
+//! [`registry::FINDERS`].
+
+pub mod cpu;
+pub mod gpu;
+pub mod registry;
+
+use serde::{Deserialize, Serialize};
+
+pub use registry::{FINDERS, SolverEntry, SweepAxis, default_reference, describe, known_names};
+
+use crate::error::Error;
+use crate::mesh::Obstacle;
+use crate::neighbours::NeighbourLists;
+use crate::sph::{ParticleState, SphParameters};
+use crate::tree::Visits;
+
+/// Where a finder runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Device {
+    /// On the CPU.
+    Cpu,
+    /// On a GPU adapter, which may be missing.
+    Gpu,
+}
+
+impl Device {
+    /// `cpu` or `gpu`, as in records and listings.
+    pub fn name(self) -> &'static str {
+        match self {
+            Device::Cpu => "cpu",
+            Device::Gpu => "gpu",
+        }
+    }
+}
+
+/// True when `NEIGHBENCH_REQUIRE_GPU=1`: every GPU finder must run, none may be skipped.
+pub fn gpu_required() -> bool {
+    std::env::var("NEIGHBENCH_REQUIRE_GPU").is_ok_and(|v| v == "1")
+}
+
+/// One point of a solver's sweep: a value for each axis it takes, `None` for the others.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SweepPoint {
+    /// Seconds of simulated time between re-orderings (0 = every step).
+    pub reorder_every: Option<f32>,
+    /// Random-swap passes per region (`None` also when the axis is given no value: `lg(w·h)`).
+    pub swap_passes: Option<u32>,
+    /// Steps by which the PCA permutation is applied late (0 = synchronous).
+    pub pca_lag_steps: Option<usize>,
+}
+
+/// What a solver starts from.
+#[derive(Debug, Clone, Copy)]
+pub struct SolverSetup<'a> {
+    /// The initial state.
+    pub state: &'a ParticleState,
+    /// The SPH parameters, time step included.
+    pub parameters: &'a SphParameters,
+    /// Obstacles the particles collide with.
+    pub obstacles: &'a [Obstacle],
+    /// The run's seed, for random re-orderings.
+    pub seed: u64,
+}
+
+/// Times of one step's phases, milliseconds; a phase a solver does not have is absent.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Phases {
+    /// Re-ordering the particle image (GPU solvers with a strategy, on steps that re-order).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub reorder: Option<f64>,
+    /// Building the acceleration structure (GPU: the quadtree reduction, timestamps).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub build: Option<f64>,
+    /// Neighbour search (CPU solvers: the finder, build included).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub search: Option<f64>,
+    /// Density and forces (GPU: the two traversals, search included, timestamps).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub sph: Option<f64>,
+    /// Integration, walls and snap.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub integrate: Option<f64>,
+    /// Obstacle collisions: mesh-tree build, segment queries and response.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub collide: Option<f64>,
+    /// Wall time of the whole step, synchronised: always present.
+    pub total: f64,
+}
+
+/// How a solver re-orders its particle image, as recorded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReorderSettings {
+    /// `none`, `random-swap`, `bitonic` or `pca`.
+    pub strategy: String,
+    /// Seconds of simulated time between re-orderings (0 = every step).
+    pub every: f32,
+    /// Random-swap passes per region (absent: `lg(w·h)`).
+    pub passes: Option<u32>,
+    /// PCA: steps between reading positions and applying the permutation.
+    pub lag_steps: Option<usize>,
+}
+
+/// What one solver step measured.
+#[derive(Debug, Clone, Default)]
+pub struct StepOutcome {
+    /// Phase times.
+    pub phases: Phases,
+    /// Node visits of the search, where the solver walks a tree (record steps).
+    pub visits: Option<Visits>,
+    /// Ordered neighbour pairs found.
+    pub pairs: Option<u64>,
+    /// Mean `|ρ − ρ0| / ρ0` (record steps).
+    pub density_error: Option<f64>,
+    /// Steps by which a permutation applied this step was late.
+    pub reorder_lag: Option<usize>,
+    /// Mesh-tree nodes visited per particle by the collision queries, with obstacles.
+    pub collision_visits: Option<Visits>,
+}
+
+/// A finder plus the SPH step that consumes it.
+pub trait Solver {
+    /// Advances one step; `record` asks for the read-backs of a record step.
+    fn step(&mut self, record: bool) -> Result<StepOutcome, Error>;
+    /// The current state, by id.
+    fn state(&mut self) -> Result<ParticleState, Error>;
+    /// The solver's own neighbour lists of its current positions.
+    fn own_lists(&mut self) -> Result<NeighbourLists, Error>;
+    /// Densities by id of the last step (for VTK output).
+    fn densities(&mut self) -> Result<Vec<f32>, Error>;
+}
+
+/// Mean `|ρ − ρ0| / ρ0` over every particle.
+pub fn mean_density_error(density: &[f32], rest_density: f32) -> f64 {
+    density
+        .iter()
+        .map(|&rho| ((rho - rest_density) / rest_density).abs() as f64)
+        .sum::<f64>()
+        / density.len().max(1) as f64
+}

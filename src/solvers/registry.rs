@@ -1,0 +1,255 @@
+//! Every finder neighbench knows, as typed entries in the shape of ann-benchmarks'
+//! `definitions`: a name (as in configs and on the command line), where it runs, how to make
+//! the finder alone (for `check`) and the whole solver (for `run`), and the sweep axes the
+//! entry accepts. `run` expands each entry over its own axes and nothing else; adding a finder
+//! is one file and one entry in [`FINDERS`].
+
+use super::cpu::CpuSolver;
+use super::gpu::GpuSolver;
+use super::{Device, ReorderSettings, Solver, SolverSetup, SweepPoint};
+use crate::error::Error;
+use crate::gpu::QuadtreeFinder;
+use crate::gpu::reorder::ReorderStrategy;
+use crate::neighbours::{BruteForce, KdTree, NeighbourFinder, UniformGrid};
+
+/// A parameter that a solver can be swept over, named as the config field that lists it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SweepAxis {
+    /// `reorder_every`: seconds of simulated time between re-orderings.
+    ReorderEvery,
+    /// `swap_passes`: random-swap passes per bisection region.
+    SwapPasses,
+    /// `pca_lag_steps`: steps by which the PCA permutation is applied late.
+    PcaLagSteps,
+}
+
+/// Makes a registered finder alone, or says why it cannot run here.
+pub type FinderConstructor = fn() -> Result<Box<dyn NeighbourFinder>, String>;
+
+/// Makes a registered solver at one sweep point.
+pub type SolverConstructor = fn(&SolverSetup, &SweepPoint) -> Result<Box<dyn Solver>, Error>;
+
+/// One registered finder and the solver built on it.
+pub struct SolverEntry {
+    /// The name used in configs and on the command line.
+    pub name: &'static str,
+    /// One line for help texts.
+    pub summary: &'static str,
+    /// Where it runs.
+    pub device: Device,
+    /// The sweep axes it accepts, in the order they nest.
+    pub axes: &'static [SweepAxis],
+    /// The re-ordering strategy it records (`none`, `random-swap`, …); `None` for finders
+    /// that keep no particle image.
+    pub reorder: Option<&'static str>,
+    /// Makes the finder alone (default settings), or says why it cannot run here.
+    pub create: FinderConstructor,
+    /// Makes the whole solver at one sweep point.
+    pub solver: SolverConstructor,
+}
+
+impl SolverEntry {
+    /// The label of this entry at `point`, unique among a run's cases of one size.
+    pub fn label(&self, point: &SweepPoint) -> String {
+        if self.axes.is_empty() {
+            return self.name.to_string();
+        }
+        let mut label = self.name.to_string();
+        if let Some(every) = point.reorder_every {
+            label.push_str(&format!(" every {every} s"));
+        }
+        if let Some(passes) = point.swap_passes {
+            label.push_str(&format!(", {passes} passes"));
+        }
+        match point.pca_lag_steps {
+            Some(0) => label.push_str(", sync"),
+            Some(lag) => label.push_str(&format!(", {lag} steps late")),
+            None => {}
+        }
+        label
+    }
+
+    /// What a results file records of this entry's re-ordering at `point`.
+    pub fn reorder_settings(&self, point: &SweepPoint) -> Option<ReorderSettings> {
+        self.reorder.map(|strategy| ReorderSettings {
+            strategy: strategy.to_string(),
+            every: point.reorder_every.unwrap_or(0.0),
+            passes: point.swap_passes,
+            lag_steps: point.pca_lag_steps,
+        })
+    }
+}
+
+/// The seed of a GPU re-ordering finder's random swaps in checks.
+const CHECK_SEED: u64 = 1;
+
+/// Every finder neighbench knows, by name.
+pub const FINDERS: &[SolverEntry] = &[
+    SolverEntry {
+        name: "cpu-brute",
+        summary: "all pairs, O(n²), in parallel: the oracle",
+        device: Device::Cpu,
+        axes: &[],
+        reorder: None,
+        create: || Ok(Box::new(BruteForce)),
+        solver: |setup, _| Ok(Box::new(CpuSolver::new(Box::new(BruteForce), setup))),
+    },
+    SolverEntry {
+        name: "cpu-grid",
+        summary: "uniform grid of cell size h, counting-sorted, 27 cells per query",
+        device: Device::Cpu,
+        axes: &[],
+        reorder: None,
+        create: || Ok(Box::new(UniformGrid::default())),
+        solver: |setup, _| {
+            Ok(Box::new(CpuSolver::new(
+                Box::new(UniformGrid::default()),
+                setup,
+            )))
+        },
+    },
+    SolverEntry {
+        name: "cpu-kdtree",
+        summary: "kiddo 6 immutable kd-tree rebuilt per call, inclusive within queries",
+        device: Device::Cpu,
+        axes: &[],
+        reorder: None,
+        create: || Ok(Box::new(KdTree)),
+        solver: |setup, _| Ok(Box::new(CpuSolver::new(Box::new(KdTree), setup))),
+    },
+    SolverEntry {
+        name: "gpu-quadtree",
+        summary: "the paper's bounding-sphere quadtree on the GPU, stackless hit/miss traversal, no re-ordering",
+        device: Device::Gpu,
+        axes: &[],
+        reorder: Some("none"),
+        create: || quadtree_finder("gpu-quadtree", ReorderStrategy::None),
+        solver: |setup, point| {
+            GpuSolver::quadtree("gpu-quadtree", setup, point, ReorderStrategy::None)
+        },
+    },
+    SolverEntry {
+        name: "gpu-quadtree-swap",
+        summary: "gpu-quadtree after GPU random-swap re-ordering (lg(w·h) passes per region)",
+        device: Device::Gpu,
+        axes: &[SweepAxis::ReorderEvery, SweepAxis::SwapPasses],
+        reorder: Some("random-swap"),
+        create: || {
+            let strategy = ReorderStrategy::RandomSwap {
+                passes: None,
+                seed: CHECK_SEED,
+            };
+            quadtree_finder("gpu-quadtree-swap", strategy)
+        },
+        solver: |setup, point| {
+            let strategy = ReorderStrategy::RandomSwap {
+                passes: point.swap_passes,
+                seed: setup.seed,
+            };
+            GpuSolver::quadtree("gpu-quadtree-swap", setup, point, strategy)
+        },
+    },
+    SolverEntry {
+        name: "gpu-quadtree-bitonic",
+        summary: "gpu-quadtree after GPU bitonic-sort re-ordering",
+        device: Device::Gpu,
+        axes: &[SweepAxis::ReorderEvery],
+        reorder: Some("bitonic"),
+        create: || quadtree_finder("gpu-quadtree-bitonic", ReorderStrategy::Bitonic),
+        solver: |setup, point| {
+            GpuSolver::quadtree(
+                "gpu-quadtree-bitonic",
+                setup,
+                point,
+                ReorderStrategy::Bitonic,
+            )
+        },
+    },
+    SolverEntry {
+        name: "gpu-quadtree-pca",
+        summary: "gpu-quadtree after CPU PCA-bisection re-ordering",
+        device: Device::Gpu,
+        axes: &[SweepAxis::ReorderEvery, SweepAxis::PcaLagSteps],
+        reorder: Some("pca"),
+        create: || quadtree_finder("gpu-quadtree-pca", ReorderStrategy::Pca { lag_steps: 0 }),
+        solver: |setup, point| {
+            let strategy = ReorderStrategy::Pca {
+                lag_steps: point.pca_lag_steps.unwrap_or(0),
+            };
+            GpuSolver::quadtree("gpu-quadtree-pca", setup, point, strategy)
+        },
+    },
+];
+
+fn quadtree_finder(
+    name: &'static str,
+    strategy: ReorderStrategy,
+) -> Result<Box<dyn NeighbourFinder>, String> {
+    Ok(Box::new(QuadtreeFinder::new(name, strategy)?))
+}
+
+/// The registry entry called `name`.
+pub fn describe(name: &str) -> Option<&'static SolverEntry> {
+    FINDERS.iter().find(|finder| finder.name == name)
+}
+
+/// Every registered name, comma-separated, for error messages.
+pub fn known_names() -> String {
+    FINDERS
+        .iter()
+        .map(|finder| finder.name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The default reference finder for `particles` particles: `cpu-brute` up to 100,000,
+/// `cpu-grid` above.
+pub fn default_reference(particles: usize) -> &'static str {
+    if particles <= 100_000 {
+        "cpu-brute"
+    } else {
+        "cpu-grid"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_and_records_follow_the_axes() {
+        let swap = describe("gpu-quadtree-swap").unwrap();
+        let point = SweepPoint {
+            reorder_every: Some(0.25),
+            swap_passes: Some(8),
+            pca_lag_steps: None,
+        };
+        assert_eq!(
+            swap.label(&point),
+            "gpu-quadtree-swap every 0.25 s, 8 passes"
+        );
+        let record = swap.reorder_settings(&point).unwrap();
+        assert_eq!(
+            (record.strategy.as_str(), record.every),
+            ("random-swap", 0.25)
+        );
+        let pca = describe("gpu-quadtree-pca").unwrap();
+        let late = SweepPoint {
+            reorder_every: Some(0.0),
+            swap_passes: None,
+            pca_lag_steps: Some(3),
+        };
+        assert_eq!(pca.label(&late), "gpu-quadtree-pca every 0 s, 3 steps late");
+        let grid = describe("cpu-grid").unwrap();
+        assert_eq!(grid.label(&SweepPoint::default()), "cpu-grid");
+        assert!(grid.reorder_settings(&SweepPoint::default()).is_none());
+        assert_eq!(
+            describe("gpu-quadtree")
+                .unwrap()
+                .reorder_settings(&SweepPoint::default())
+                .unwrap()
+                .every,
+            0.0
+        );
+    }
+}
