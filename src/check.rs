@@ -16,8 +16,12 @@ use crate::config::{self, Config};
 use crate::error::{Error, InputError};
 use crate::lattice::Lattice;
 use crate::neighbours::{self, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput};
-use crate::scene::{self, Scene};
+use crate::scene::Scene;
 use crate::solvers::{self, Device, FINDERS, gpu_required};
+use crate::verify::{
+    BoundaryPair, CandidateDifference, ListFormat, Neighbour, Verification, VerifyOptions,
+    classify, read_lists, verify_with,
+};
 
 /// Version of the report layout below.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -32,6 +36,8 @@ pub enum FinderStatus {
     Different,
     /// The finder could not run here; `reason` says why.
     Skipped,
+    /// Candidate lists differ only at pairs within the tolerance of the radius (passes).
+    Boundary,
 }
 
 /// One finder's line of the report.
@@ -89,14 +95,95 @@ pub struct CheckReport {
     /// Per-state detail in config mode.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub steps: Option<Vec<StepCheck>>,
+    /// Candidate lists from a file (`--lists`), checked against the reference.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub candidate: Option<CandidateReport>,
+}
+
+/// The `candidate` entry of a report: lists from a file against the reference.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CandidateReport {
+    /// Always `candidate`.
+    pub name: String,
+    /// The lists file.
+    pub lists: String,
+    /// How the file was read.
+    pub format: ListFormat,
+    /// Identical, boundary (differs only within the tolerance) or different.
+    pub status: FinderStatus,
+    /// Ordered pairs in the candidate's lists.
+    pub pairs: u64,
+    /// Ordered pairs in the reference it was compared with (with a tolerance, the f64
+    /// reference on the points as given).
+    pub reference_pairs: u64,
+    /// The longest candidate list.
+    pub max_neighbours: u32,
+    /// Reference pairs the candidate lacks (boundary pairs aside).
+    pub missing: u64,
+    /// Candidate pairs the reference lacks (boundary pairs aside).
+    pub extra: u64,
+    /// Differing pairs within the tolerance of the radius.
+    pub boundary: u64,
+    /// The tolerance, in f32 ULPs of the radius (0: lattice-snapped, exact).
+    pub tolerance_ulps: u32,
+    /// The first differing particles, with the ids and distances of each difference.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub first_differences: Vec<CandidateDifference>,
+    /// The first boundary pairs.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub first_boundary: Vec<BoundaryPair>,
+}
+
+impl CandidateReport {
+    fn of(
+        lists_path: &Path,
+        format: ListFormat,
+        lists: &NeighbourLists,
+        verification: Verification,
+    ) -> Self {
+        Self {
+            name: "candidate".into(),
+            lists: lists_path.display().to_string(),
+            format,
+            status: if verification.identical() {
+                FinderStatus::Identical
+            } else if verification.passed() {
+                FinderStatus::Boundary
+            } else {
+                FinderStatus::Different
+            },
+            pairs: lists.pairs(),
+            reference_pairs: verification.reference_pairs,
+            max_neighbours: lists.max_neighbours(),
+            missing: verification.missing,
+            extra: verification.extra,
+            boundary: verification.boundary,
+            tolerance_ulps: verification.tolerance_ulps,
+            first_differences: verification.first_differences,
+            first_boundary: verification.first_boundary,
+        }
+    }
+}
+
+/// Candidate lists to check (`neighbench check --lists`).
+#[derive(Debug, Clone, Copy)]
+pub struct ListsCheck<'a> {
+    /// The lists file: pairs as CSV or CSR as JSON.
+    pub path: &'a Path,
+    /// Differences within this many f32 ULPs of the radius are boundary, not errors.
+    pub tolerance_ulps: u32,
 }
 
 impl CheckReport {
-    /// True when no finder differs (skipped finders do not fail a check).
+    /// True when no finder and no candidate differs (skipped finders do not fail a check).
     pub fn passed(&self) -> bool {
         self.finders
             .iter()
             .all(|f| f.status != FinderStatus::Different)
+            && self
+                .candidate
+                .as_ref()
+                .is_none_or(|c| c.status != FinderStatus::Different)
     }
 
     /// The short table printed after a check.
@@ -110,11 +197,7 @@ impl CheckReport {
             "finder", "status", "pairs", "max", "missing", "extra", "seconds"
         ));
         for f in &self.finders {
-            let status = match f.status {
-                FinderStatus::Identical => "identical",
-                FinderStatus::Different => "DIFFERENT",
-                FinderStatus::Skipped => "skipped",
-            };
+            let status = f.status.label();
             out.push_str(&format!(
                 "{:<22} {:<10} {:>12} {:>6} {:>9} {:>9} {:>10.4}\n",
                 f.name, status, f.pairs, f.max_neighbours, f.missing, f.extra, f.seconds
@@ -129,12 +212,57 @@ impl CheckReport {
                 ));
             }
         }
+        if let Some(c) = &self.candidate {
+            out.push_str(&format!(
+                "{:<22} {:<10} {:>12} {:>6} {:>9} {:>9}\n    {}: {}\n",
+                c.name,
+                c.status.label(),
+                c.pairs,
+                c.max_neighbours,
+                c.missing,
+                c.extra,
+                c.lists,
+                c.format.describe()
+            ));
+            for d in c.first_differences.iter().take(3) {
+                let show = |list: &[Neighbour]| {
+                    list.iter()
+                        .map(|n| format!("{} at {}", n.id, n.distance))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                out.push_str(&format!(
+                    "    particle {}: missing [{}], extra [{}]\n",
+                    d.id,
+                    show(&d.missing),
+                    show(&d.extra)
+                ));
+            }
+            if c.tolerance_ulps > 0 {
+                out.push_str(&format!(
+                    "    {} differing pairs within {} ULPs of the radius (boundary, not errors)\n",
+                    c.boundary, c.tolerance_ulps
+                ));
+            }
+        }
         out
     }
 
     /// Writes the report as JSON, atomically.
     pub fn write(&self, path: &Path) -> Result<(), Error> {
         crate::io::write_json_atomically(path, self)
+    }
+}
+
+impl FinderStatus {
+    /// How the table prints it.
+    fn label(self) -> &'static str {
+        match self {
+            FinderStatus::Identical => "identical",
+            FinderStatus::Different => "DIFFERENT",
+            FinderStatus::Skipped => "skipped",
+            FinderStatus::Boundary => "boundary",
+        }
     }
 }
 
@@ -155,21 +283,14 @@ impl Checker {
     /// Makes the reference and the finders; `names` is `None` for the default list (every
     /// registered finder). `source` names where the names came from, for errors.
     pub fn new(reference: &str, names: Option<&[String]>, source: &str) -> Result<Self, Error> {
-        let reference_description = solvers::describe(reference).ok_or_else(|| {
-            InputError::new(
-                source,
-                "reference",
-                format!(
-                    "unknown finder `{reference}`; known: {}",
-                    solvers::known_names()
-                ),
-            )
-        })?;
+        let reference_description = solvers::named(reference, source, "reference")?;
         let reference_finder = (reference_description.create)().map_err(|reason| {
             Error::Unavailable(format!("reference finder {reference} cannot run: {reason}"))
         })?;
         let explicit = names.is_some();
         let selected: Vec<&'static str> = match names {
+            // Only candidate lists are checked.
+            Some([]) => Vec::new(),
             Some(names) => {
                 config::validate_finder_names(source, "finders", names)?;
                 names
@@ -273,14 +394,16 @@ impl Checker {
     }
 }
 
-/// `neighbench check --points FILE --radius H`: every finder on the points of a CSV file.
+/// `neighbench check --points FILE --radius H [--lists LISTS]`: every finder (none by default
+/// when candidate lists are given) and the candidate lists on the points of a file.
 pub fn check_points(
     path: &Path,
     radius: f32,
     finders: Option<&[String]>,
     reference: Option<&str>,
+    lists: Option<ListsCheck>,
 ) -> Result<CheckReport, Error> {
-    let points = scene::read_points_csv(path)?;
+    let points = crate::points::read_points(path)?;
     let source = path.display().to_string();
     let (lattice, positions) = Lattice::anchor_points(radius, &points, &source).map_err(|e| {
         if e.source == "radius" {
@@ -290,12 +413,41 @@ pub fn check_points(
         }
     })?;
     let reference = reference.unwrap_or(solvers::default_reference(positions.len()));
+    let finders = match (finders, lists) {
+        (None, Some(_)) => Some(&[][..]),
+        _ => finders,
+    };
     let mut checker = Checker::new(reference, finders, "--finders")?;
+    let candidate = lists
+        .map(|lists| -> Result<_, Error> {
+            let (candidate, format) = read_lists(lists.path, points.len())?;
+            Ok((lists, candidate, format))
+        })
+        .transpose()?;
     let input = SearchInput::new(&positions, lattice, radius);
     let start = Instant::now();
     let reference_lists = checker.reference_lists(&input)?;
     let reference_seconds = start.elapsed().as_secs_f64();
     let finders = checker.compare_all(&input, &reference_lists, reference_seconds)?;
+    let candidate = candidate
+        .map(|(lists, candidate, format)| -> Result<_, Error> {
+            let options = VerifyOptions {
+                tolerance_ulps: lists.tolerance_ulps,
+                reference: Some(checker.reference_name()),
+            };
+            let verification = if lists.tolerance_ulps == 0 {
+                classify(&points, radius, &reference_lists, &candidate, options)
+            } else {
+                verify_with(&points, radius, &candidate, options)?
+            };
+            Ok(CandidateReport::of(
+                lists.path,
+                format,
+                &candidate,
+                verification,
+            ))
+        })
+        .transpose()?;
     Ok(CheckReport {
         schema_version: SCHEMA_VERSION,
         source,
@@ -305,6 +457,7 @@ pub fn check_points(
         reference_pairs: reference_lists.pairs(),
         finders,
         steps: None,
+        candidate,
     })
 }
 
@@ -393,5 +546,6 @@ pub fn check_config(
         reference_pairs: last.reference_pairs,
         finders,
         steps: Some(steps),
+        candidate: None,
     })
 }

@@ -14,8 +14,7 @@ use crate::error::InputError;
 use crate::mesh::ObstacleConfig;
 use crate::solvers;
 
-/// The most particles a scene may hold (ids and offsets are 32-bit; the GPU image is 4096²).
-pub const MAX_PARTICLES: usize = 1 << 24;
+use crate::points::MAX_PARTICLES;
 
 /// A value, or a list of values that a run sweeps (every combination of every sweep).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -189,11 +188,12 @@ pub struct UniformBox {
     pub size: [f32; 3],
 }
 
-/// Particles read from a CSV file with the header `x,y,z`; ids are line order.
+/// Particles read from a point file (CSV with the header `x,y,z`, legacy VTK or PLY); ids are
+/// file order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PointsFile {
-    /// The CSV file, relative to the config file's folder.
+    /// The point file, relative to the config file's folder.
     pub path: PathBuf,
     /// Support radius `h` (m).
     pub support_radius: f32,
@@ -335,13 +335,7 @@ pub fn validate_finder_names(
         ));
     }
     for name in names {
-        if solvers::describe(name).is_none() {
-            return Err(InputError::new(
-                source,
-                field,
-                format!("unknown finder `{name}`; known: {}", solvers::known_names()),
-            ));
-        }
+        solvers::named(name, source, field)?;
     }
     Ok(())
 }

@@ -500,13 +500,7 @@ struct ReferenceCheck {
 
 impl ReferenceCheck {
     fn new(name: &str) -> Result<Self, Error> {
-        let entry = solvers::describe(name).ok_or_else(|| {
-            InputError::new(
-                "reference",
-                "",
-                format!("unknown finder `{name}`; known: {}", solvers::known_names()),
-            )
-        })?;
+        let entry = solvers::named(name, "reference", "")?;
         Ok(Self {
             name: name.to_string(),
             finder: (entry.create)().map_err(Error::Unavailable)?,

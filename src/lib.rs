@@ -9,9 +9,10 @@
 //! [`harness`] times every solver, [`results`] stores the records and [`plot`] draws them.
 //!
 //! The modules form layers, each importing only from those below it (bottom to top):
-//! [`error`], [`rng`], [`io`], [`lattice`]; [`tree`]; [`neighbours`]; [`sph`]; [`mesh`];
+//! [`error`], [`rng`], [`io`], [`lattice`], [`points`]; [`tree`]; [`neighbours`]; [`sph`]; [`mesh`];
 //! [`gpu`]; [`solvers`]; [`config`], [`scene`]; [`check`], [`harness`], [`results`],
-//! [`plot`], [`vtk`].
+//! [`plot`], [`verify`](mod@verify), [`vtk`]. [`verify()`](fn@verify) is the oracle for other
+//! codes' lists.
 #![warn(missing_docs)]
 
 pub mod check;
@@ -24,12 +25,15 @@ pub mod lattice;
 pub mod mesh;
 pub mod neighbours;
 pub mod plot;
+pub mod points;
 pub mod results;
 pub mod rng;
 pub mod scene;
 pub mod solvers;
 pub mod sph;
 pub mod tree;
+pub mod verify;
 pub mod vtk;
 
 pub use error::{Error, InputError, SimulationError};
+pub use verify::verify;

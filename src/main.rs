@@ -57,27 +57,40 @@ enum Command {
         results: PathBuf,
     },
     /// Compares every finder with the reference on a points file or on a config's states.
-    Check {
-        /// A config file (bench-configs/*.json); omit when using --points.
-        config: Option<PathBuf>,
-        /// A CSV file with the header x,y,z, one particle per line.
-        #[arg(long, conflicts_with = "config", requires = "radius")]
-        points: Option<PathBuf>,
-        /// The support radius h, with --points.
-        #[arg(long, allow_hyphen_values = true)]
-        radius: Option<String>,
-        /// Finders to compare, comma-separated (default: every registered finder).
-        #[arg(long, value_delimiter = ',')]
-        finders: Option<Vec<String>>,
-        /// The reference finder (default: cpu-brute up to 100,000 particles, cpu-grid above).
-        #[arg(long)]
-        reference: Option<String>,
-        /// Writes the report as JSON to this file.
-        #[arg(long)]
-        report: Option<PathBuf>,
-    },
+    Check(CheckArgs),
     /// Lists the registered finders.
     Finders,
+}
+
+/// The arguments of `neighbench check`.
+#[derive(clap::Args)]
+struct CheckArgs {
+    /// A config file (bench-configs/*.json); omit when using --points.
+    config: Option<PathBuf>,
+    /// A point file: CSV with the header x,y,z, legacy VTK or PLY (ids in file order).
+    #[arg(long, conflicts_with = "config", requires = "radius")]
+    points: Option<PathBuf>,
+    /// The support radius h, with --points.
+    #[arg(long, allow_hyphen_values = true)]
+    radius: Option<String>,
+    /// Finders to compare, comma-separated (default: every registered finder; none with
+    /// --lists).
+    #[arg(long, value_delimiter = ',')]
+    finders: Option<Vec<String>>,
+    /// The reference finder (default: cpu-brute up to 100,000 particles, cpu-grid above).
+    #[arg(long)]
+    reference: Option<String>,
+    /// Candidate neighbour lists to check, with --points: pairs `i,j` as CSV, or CSR as
+    /// JSON `{"offsets": [...], "ids": [...]}`.
+    #[arg(long, requires = "points")]
+    lists: Option<PathBuf>,
+    /// With --lists: differences within this many f32 ULPs of the radius are reported as
+    /// boundary, not errors (distances in f64 on the points as given).
+    #[arg(long, requires = "lists", default_value_t = 0)]
+    tolerance_ulps: u32,
+    /// Writes the report as JSON to this file.
+    #[arg(long)]
+    report: Option<PathBuf>,
 }
 
 fn parse_radius(text: &str) -> Result<f32, InputError> {
@@ -95,18 +108,31 @@ fn parse_radius(text: &str) -> Result<f32, InputError> {
     Ok(value)
 }
 
-fn run_check(
-    config: Option<PathBuf>,
-    points: Option<PathBuf>,
-    radius: Option<String>,
-    finders: Option<Vec<String>>,
-    reference: Option<String>,
-    report_path: Option<PathBuf>,
-) -> Result<CheckReport, Error> {
+fn run_check(arguments: CheckArgs) -> Result<CheckReport, Error> {
+    let CheckArgs {
+        config,
+        points,
+        radius,
+        finders,
+        reference,
+        lists,
+        tolerance_ulps,
+        report: report_path,
+    } = arguments;
     let report = match (config, points) {
         (_, Some(points)) => {
             let radius = parse_radius(radius.as_deref().unwrap_or_default())?;
-            check::check_points(&points, radius, finders.as_deref(), reference.as_deref())?
+            let lists = lists.as_deref().map(|path| check::ListsCheck {
+                path,
+                tolerance_ulps,
+            });
+            check::check_points(
+                &points,
+                radius,
+                finders.as_deref(),
+                reference.as_deref(),
+                lists,
+            )?
         }
         (Some(path), None) => {
             let mut config = Config::load(&path)?;
@@ -267,20 +293,15 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
-        Command::Check {
-            config,
-            points,
-            radius,
-            finders,
-            reference,
-            report,
-        } => match run_check(config, points, radius, finders, reference, report) {
+        Command::Check(arguments) => match run_check(arguments) {
             Ok(report) => {
                 print!("{}", report.table());
                 if report.passed() {
                     ExitCode::SUCCESS
                 } else {
-                    eprintln!("neighbench: some finder returned different neighbour sets");
+                    eprintln!(
+                        "neighbench: neighbour sets differ from the reference (see the table)"
+                    );
                     ExitCode::from(1)
                 }
             }

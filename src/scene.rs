@@ -3,14 +3,9 @@
 //! A [`Scene`] turns a validated [`SceneConfig`] into a [`ParticleState`] on the exact lattice
 //! and the [`SphParameters`] that go with it. The particle count sets the resolution:
 //! `m = ρ0 V / n` and `h = (3 x m / (4 π ρ0))^(1/3)` for `x` kernel particles. Points files
-//! (`x,y,z` header, one particle per line, ids in line order) are parsed here too, for
-//! `neighbench check --points`.
+//! (CSV, VTK or PLY, ids in file order) are read by [`crate::points`].
 
-use std::path::Path;
-
-use crate::config::{
-    Config, DamBreak, MAX_PARTICLES, PointsFile, SceneConfig, SphConfig, Sweep, UniformBox,
-};
+use crate::config::{Config, DamBreak, PointsFile, SceneConfig, SphConfig, Sweep, UniformBox};
 use crate::error::InputError;
 use crate::lattice::Lattice;
 use crate::mesh::Obstacle;
@@ -178,7 +173,7 @@ fn place_points_file(
         path,
         support_radius,
     } = points_file;
-    let points = read_points_csv(path)?;
+    let points = crate::points::read_points(path)?;
     let label = path.display().to_string();
     let (lattice, positions) =
         Lattice::anchor_points(*support_radius, &points, &label).map_err(|e| {
@@ -238,100 +233,9 @@ fn single_count(particles: &Sweep<usize>, source: &str) -> Result<usize, InputEr
     })
 }
 
-/// Reads a points file: the header `x,y,z`, then one particle per line, three finite numbers.
-pub fn read_points_csv(path: &Path) -> Result<Vec<[f64; 3]>, InputError> {
-    let source = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
-    parse_points_csv(&text, &source)
-}
-
-/// Parses points-file text; `source` names it in errors.
-pub fn parse_points_csv(text: &str, source: &str) -> Result<Vec<[f64; 3]>, InputError> {
-    let mut lines = text.lines().enumerate();
-    let header = lines.next().map(|(_, l)| l.trim()).unwrap_or("");
-    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
-    if columns != ["x", "y", "z"] {
-        return Err(InputError::new(
-            source,
-            "line 1",
-            format!("the header must be `x,y,z`, got `{header}`"),
-        ));
-    }
-    let mut points = Vec::new();
-    for (index, line) in lines {
-        let line = line.trim();
-        if line.is_empty() {
-            continue;
-        }
-        let field = format!("line {}", index + 1);
-        let values: Vec<&str> = line.split(',').map(str::trim).collect();
-        if values.len() != 3 {
-            return Err(InputError::new(
-                source,
-                field,
-                format!("expected 3 values x,y,z, found {}: `{line}`", values.len()),
-            ));
-        }
-        let mut point = [0.0f64; 3];
-        for (axis, value) in values.iter().enumerate() {
-            let parsed: f64 = value.parse().map_err(|_| {
-                InputError::new(
-                    source,
-                    &field,
-                    format!("{} is not a number: `{value}`", ["x", "y", "z"][axis]),
-                )
-            })?;
-            if !parsed.is_finite() {
-                return Err(InputError::new(
-                    source,
-                    &field,
-                    format!("{} must be finite, got `{value}`", ["x", "y", "z"][axis]),
-                ));
-            }
-            point[axis] = parsed;
-        }
-        points.push(point);
-        if points.len() > MAX_PARTICLES {
-            return Err(InputError::new(
-                source,
-                field,
-                format!("more than {MAX_PARTICLES} particles"),
-            ));
-        }
-    }
-    if points.is_empty() {
-        return Err(InputError::new(
-            source,
-            "",
-            "holds no particles after the header",
-        ));
-    }
-    Ok(points)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn csv_errors_name_the_line() {
-        assert!(parse_points_csv("x,y,z\n1,2,3\n", "p.csv").is_ok());
-        assert!(parse_points_csv("x, y, z\r\n1,2,3\r\n", "p.csv").is_ok());
-        assert_eq!(
-            parse_points_csv("a,b,c\n", "p.csv").unwrap_err().field,
-            "line 1"
-        );
-        assert_eq!(
-            parse_points_csv("x,y,z\n1,2\n", "p.csv").unwrap_err().field,
-            "line 2"
-        );
-        let nan = parse_points_csv("x,y,z\n0,0,0\n1,NaN,3\n", "p.csv").unwrap_err();
-        assert_eq!(nan.field, "line 3");
-        assert!(nan.message.contains("finite"), "{nan}");
-        assert!(parse_points_csv("x,y,z\n1,two,3\n", "p.csv").is_err());
-        assert!(parse_points_csv("x,y,z\n", "p.csv").is_err());
-    }
 
     #[test]
     fn dam_break_has_the_requested_count_in_the_column() {

@@ -6,13 +6,13 @@ mod common;
 
 use common::{Cloud, brute, gpu_or_skip, random_points, side_for};
 use neighbench::config::Config;
-use neighbench::gpu::quadtree::TraverseParameters;
+use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
 use neighbench::gpu::quadtree::{build, traverse};
 use neighbench::gpu::{GpuSimulation, QuadtreeFinder};
 use neighbench::neighbours::{self, NeighbourFinder, SearchInput};
 use neighbench::scene::Scene;
 use neighbench::sph;
-use neighbench::tree::{Links, SphereTree};
+use neighbench::tree::{ImageLayout, Links, SphereTree};
 
 /// gpu-quadtree must equal cpu-brute on `cloud`, and its tree must pass the structural check.
 fn assert_gpu_matches_brute(finder: &mut QuadtreeFinder, cloud: &Cloud, case: &str) {
@@ -270,4 +270,25 @@ fn gpu_blow_up_names_the_step() {
         error.contains("step 1") && error.contains("particle"),
         "{error}"
     );
+}
+
+#[test]
+fn errors_name_the_finder_that_raised_them() {
+    let Some(context) = gpu_or_skip("errors_name_the_finder_that_raised_them") else {
+        return;
+    };
+    // 2^30 slots: the node array alone is over 20 GB, past every adapter's binding limit,
+    // so the refusal comes before any buffer is made.
+    let layout = ImageLayout::for_particles(1 << 30);
+    let parameters = TraverseParameters::search(layout.particles, layout.leaf_base(), 0.1, 1e-4);
+    for name in ["gpu-quadtree", "gpu-quadtree-bitonic"] {
+        let Err(error) = Quadtree::new(context.clone(), name, layout, 1e-4, parameters) else {
+            panic!("{name}: a 2^30-slot tree must be refused");
+        };
+        let message = error.to_string();
+        assert!(
+            message.contains(&format!("finder {name} failed")) && message.contains("node array"),
+            "{message}"
+        );
+    }
 }

@@ -7,7 +7,7 @@ use std::path::Path;
 
 /// The layers, bottom to top, as the README lists them.
 const LAYERS: &[&[&str]] = &[
-    &["error", "rng", "io", "lattice"],
+    &["error", "rng", "io", "lattice", "points"],
     &["tree"],
     &["neighbours"],
     &["sph"],
@@ -15,7 +15,7 @@ const LAYERS: &[&[&str]] = &[
     &["gpu"],
     &["solvers"],
     &["config", "scene"],
-    &["check", "harness", "results", "plot", "vtk"],
+    &["check", "harness", "results", "plot", "verify", "vtk"],
 ];
 
 /// Every `.rs` file under `path` (a file or a folder), recursively.

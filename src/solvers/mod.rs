@@ -12,7 +12,9 @@ pub mod registry;
 
 use serde::{Deserialize, Serialize};
 
-pub use registry::{FINDERS, SolverEntry, SweepAxis, default_reference, describe, known_names};
+pub use registry::{
+    FINDERS, SolverEntry, SweepAxis, default_reference, describe, known_names, named,
+};
 
 use crate::error::Error;
 use crate::mesh::Obstacle;

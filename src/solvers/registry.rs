@@ -7,7 +7,7 @@
 use super::cpu::CpuSolver;
 use super::gpu::GpuSolver;
 use super::{Device, ReorderSettings, Solver, SolverSetup, SweepPoint};
-use crate::error::Error;
+use crate::error::{Error, InputError};
 use crate::gpu::QuadtreeFinder;
 use crate::gpu::reorder::ReorderStrategy;
 use crate::neighbours::{BruteForce, KdTree, NeighbourFinder, UniformGrid};
@@ -191,6 +191,18 @@ fn quadtree_finder(
 /// The registry entry called `name`.
 pub fn describe(name: &str) -> Option<&'static SolverEntry> {
     FINDERS.iter().find(|finder| finder.name == name)
+}
+
+/// The registry entry called `name`, or an error about `field` of `source` naming the known
+/// finders.
+pub fn named(name: &str, source: &str, field: &str) -> Result<&'static SolverEntry, InputError> {
+    describe(name).ok_or_else(|| {
+        InputError::new(
+            source,
+            field,
+            format!("unknown finder `{name}`; known: {}", known_names()),
+        )
+    })
 }
 
 /// Every registered name, comma-separated, for error messages.

@@ -1,0 +1,217 @@
+//! Point clouds from files: wherever points are read (`check --points`, `bench`, `points_file`
+//! scenes), a CSV file with the header `x,y,z`, a legacy VTK file (the `POINTS` of poly data,
+//! an unstructured or a structured grid, ASCII or binary) or a PLY file (the `x`, `y`, `z` of
+//! its `vertex` element, ASCII or binary of either byte order). Ids are file order from 0.
+//!
+//! The format is taken from the extension (`.csv`, `.vtk`, `.ply`), or else from the first
+//! bytes. Every reader checks what it reads: a malformed file is an [`InputError`] naming the
+//! line (text) or the byte offset (binary) and what was expected, never a panic. The readers
+//! are our own: `vtkio` 0.6 and `ply-rs` 0.1 build with our toolchain, but their parse errors
+//! carry no position (vtkio reports a bare `nom::ErrorKind`), which users of a checker need.
+
+mod csv;
+mod ply;
+mod vtk;
+
+use std::path::Path;
+
+pub use csv::parse_csv;
+pub use ply::parse_ply;
+pub use vtk::parse_vtk;
+
+use crate::error::InputError;
+
+/// The most particles a cloud or scene may hold (ids and offsets are 32-bit; the GPU image is
+/// 4096²).
+pub const MAX_PARTICLES: usize = 1 << 24;
+
+/// A point-file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PointFormat {
+    /// `x,y,z` header, one point per line.
+    Csv,
+    /// Legacy VTK, ASCII or binary.
+    Vtk,
+    /// PLY, ASCII or binary.
+    Ply,
+}
+
+impl PointFormat {
+    /// The format of `path`: by extension, or else by the first bytes of `bytes`.
+    pub fn of(path: &Path, bytes: &[u8]) -> Self {
+        let extension = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase());
+        match extension.as_deref() {
+            Some("csv") => PointFormat::Csv,
+            Some("vtk") => PointFormat::Vtk,
+            Some("ply") => PointFormat::Ply,
+            _ if bytes.starts_with(b"# vtk DataFile") => PointFormat::Vtk,
+            _ if bytes.starts_with(b"ply") => PointFormat::Ply,
+            _ => PointFormat::Csv,
+        }
+    }
+}
+
+/// Reads the points of a CSV, VTK or PLY file (see the module's documentation).
+pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>, InputError> {
+    let source = path.display().to_string();
+    let bytes = std::fs::read(path)
+        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    parse_points(&bytes, PointFormat::of(path, &bytes), &source)
+}
+
+/// Parses the bytes of a point file in `format`; `source` names it in errors.
+pub fn parse_points(
+    bytes: &[u8],
+    format: PointFormat,
+    source: &str,
+) -> Result<Vec<[f64; 3]>, InputError> {
+    let points = match format {
+        PointFormat::Csv => {
+            let text = std::str::from_utf8(bytes).map_err(|error| {
+                InputError::new(
+                    source,
+                    format!("byte {}", error.valid_up_to()),
+                    "is not UTF-8 text; a CSV file must be",
+                )
+            })?;
+            parse_csv(text, source)?
+        }
+        PointFormat::Vtk => parse_vtk(bytes, source)?,
+        PointFormat::Ply => parse_ply(bytes, source)?,
+    };
+    if points.is_empty() {
+        return Err(InputError::new(source, "", "holds no points"));
+    }
+    if points.len() > MAX_PARTICLES {
+        return Err(InputError::new(
+            source,
+            "",
+            format!("holds {} points, more than {MAX_PARTICLES}", points.len()),
+        ));
+    }
+    Ok(points)
+}
+
+/// A checked point: three finite coordinates, or an error about `field` of `source`.
+fn finite_point(point: [f64; 3], source: &str, field: &str) -> Result<[f64; 3], InputError> {
+    match point.iter().position(|v| !v.is_finite()) {
+        None => Ok(point),
+        Some(axis) => Err(InputError::new(
+            source,
+            field,
+            format!(
+                "{} must be finite, got {}",
+                ["x", "y", "z"][axis],
+                point[axis]
+            ),
+        )),
+    }
+}
+
+/// Text lines of a header with their 1-based numbers and the byte offset after each: for
+/// formats whose header is text and whose body may be binary.
+struct HeaderLines<'a> {
+    bytes: &'a [u8],
+    offset: usize,
+    line: usize,
+}
+
+impl<'a> HeaderLines<'a> {
+    fn new(bytes: &'a [u8]) -> Self {
+        Self {
+            bytes,
+            offset: 0,
+            line: 0,
+        }
+    }
+
+    /// The next line (without its `\n` or `\r\n`) and its number, or `None` at the end.
+    fn next_line(&mut self) -> Option<(usize, &'a str)> {
+        if self.offset >= self.bytes.len() {
+            return None;
+        }
+        let rest = &self.bytes[self.offset..];
+        let end = rest.iter().position(|&b| b == b'\n').unwrap_or(rest.len());
+        self.offset += (end + 1).min(rest.len());
+        self.line += 1;
+        let raw = &rest[..end];
+        let raw = raw.strip_suffix(b"\r").unwrap_or(raw);
+        // A header line that is not text reads as empty of meaning: say so by its bytes.
+        Some((self.line, std::str::from_utf8(raw).unwrap_or("\u{fffd}")))
+    }
+
+    /// The byte offset where the next line starts.
+    fn offset(&self) -> usize {
+        self.offset
+    }
+
+    /// The number of the last line read.
+    fn line(&self) -> usize {
+        self.line
+    }
+}
+
+/// Whitespace-separated tokens of a text body with their line numbers, from `start`.
+struct Tokens<'a> {
+    text: &'a [u8],
+    position: usize,
+    line: usize,
+}
+
+impl<'a> Tokens<'a> {
+    fn new(text: &'a [u8], start: usize, line: usize) -> Self {
+        Self {
+            text,
+            position: start,
+            line,
+        }
+    }
+
+    /// The next token and its line number.
+    fn next_token(&mut self) -> Option<(usize, &'a str)> {
+        while let Some(&b) = self.text.get(self.position) {
+            if b == b'\n' {
+                self.line += 1;
+            }
+            if !b.is_ascii_whitespace() {
+                break;
+            }
+            self.position += 1;
+        }
+        let start = self.position;
+        while self
+            .text
+            .get(self.position)
+            .is_some_and(|b| !b.is_ascii_whitespace())
+        {
+            self.position += 1;
+        }
+        (self.position > start).then(|| {
+            (
+                self.line,
+                std::str::from_utf8(&self.text[start..self.position]).unwrap_or("\u{fffd}"),
+            )
+        })
+    }
+
+    /// The next token as a number, or an error naming its line.
+    fn number(&mut self, source: &str, what: &str) -> Result<f64, InputError> {
+        let line = self.line;
+        match self.next_token() {
+            Some((line, token)) => token.parse::<f64>().map_err(|_| {
+                InputError::new(
+                    source,
+                    format!("line {line}"),
+                    format!("{what} is not a number: `{token}`"),
+                )
+            }),
+            None => Err(InputError::new(
+                source,
+                format!("line {line}"),
+                format!("the file ends before {what}"),
+            )),
+        }
+    }
+}

@@ -1,0 +1,374 @@
+//! PLY point files (Turk's polygon file format): the `ply` magic, a `format` line (`ascii`,
+//! `binary_little_endian` or `binary_big_endian`, version 1.0), `comment` and `obj_info` lines,
+//! `element` declarations with their `property` lines, `end_header`, then the elements in
+//! order. The points are the `x`, `y`, `z` properties of the `vertex` element, of any scalar
+//! type; elements before it (list properties included) are skipped, those after it ignored.
+
+use super::{HeaderLines, Tokens, finite_point};
+use crate::error::InputError;
+
+/// How the body is stored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Encoding {
+    Ascii,
+    LittleEndian,
+    BigEndian,
+}
+
+/// A PLY scalar type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl Scalar {
+    fn parse(name: &str) -> Option<Self> {
+        Some(match name {
+            "char" | "int8" => Scalar::I8,
+            "uchar" | "uint8" => Scalar::U8,
+            "short" | "int16" => Scalar::I16,
+            "ushort" | "uint16" => Scalar::U16,
+            "int" | "int32" => Scalar::I32,
+            "uint" | "uint32" => Scalar::U32,
+            "float" | "float32" => Scalar::F32,
+            "double" | "float64" => Scalar::F64,
+            _ => return None,
+        })
+    }
+
+    fn width(self) -> usize {
+        match self {
+            Scalar::I8 | Scalar::U8 => 1,
+            Scalar::I16 | Scalar::U16 => 2,
+            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
+            Scalar::F64 => 8,
+        }
+    }
+
+    /// The value of `bytes` (exactly [`Self::width`] of them) in `encoding`.
+    fn decode(self, bytes: &[u8], encoding: Encoding) -> f64 {
+        macro_rules! read {
+            ($type:ty) => {{
+                let array = bytes.try_into().unwrap();
+                (if encoding == Encoding::BigEndian {
+                    <$type>::from_be_bytes(array)
+                } else {
+                    <$type>::from_le_bytes(array)
+                }) as f64
+            }};
+        }
+        match self {
+            Scalar::I8 => read!(i8),
+            Scalar::U8 => read!(u8),
+            Scalar::I16 => read!(i16),
+            Scalar::U16 => read!(u16),
+            Scalar::I32 => read!(i32),
+            Scalar::U32 => read!(u32),
+            Scalar::F32 => read!(f32),
+            Scalar::F64 => read!(f64),
+        }
+    }
+}
+
+/// A property: a scalar, or a list with a count type and an item type.
+#[derive(Debug, Clone)]
+struct Property {
+    name: String,
+    kind: PropertyKind,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum PropertyKind {
+    Scalar(Scalar),
+    List { count: Scalar, item: Scalar },
+}
+
+#[derive(Debug, Clone)]
+struct Element {
+    name: String,
+    count: usize,
+    properties: Vec<Property>,
+}
+
+/// The header: encoding, elements, and where the body starts (byte and line).
+struct Header {
+    encoding: Encoding,
+    elements: Vec<Element>,
+    body_offset: usize,
+    body_line: usize,
+}
+
+fn parse_header(bytes: &[u8], source: &str) -> Result<Header, InputError> {
+    let error =
+        |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
+    let mut lines = HeaderLines::new(bytes);
+    if lines.next_line().map(|(_, l)| l.trim()) != Some("ply") {
+        return Err(error(1, "a PLY file starts with the line `ply`".into()));
+    }
+    let mut encoding = None;
+    let mut elements: Vec<Element> = Vec::new();
+    loop {
+        let Some((number, line)) = lines.next_line() else {
+            return Err(error(
+                lines.line(),
+                "the file ends before `end_header`".into(),
+            ));
+        };
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words.as_slice() {
+            [] => {}
+            ["comment" | "obj_info", ..] => {}
+            ["format", form, version] => {
+                if *version != "1.0" {
+                    return Err(error(
+                        number,
+                        format!("only PLY version 1.0 is read, got {version}"),
+                    ));
+                }
+                encoding = Some(match *form {
+                    "ascii" => Encoding::Ascii,
+                    "binary_little_endian" => Encoding::LittleEndian,
+                    "binary_big_endian" => Encoding::BigEndian,
+                    other => {
+                        return Err(error(
+                            number,
+                            format!(
+                                "the format must be ascii, binary_little_endian or binary_big_endian, got `{other}`"
+                            ),
+                        ));
+                    }
+                });
+            }
+            ["element", name, count] => {
+                let count = count.parse::<usize>().map_err(|_| {
+                    error(
+                        number,
+                        format!("the element count is not a number: `{line}`"),
+                    )
+                })?;
+                elements.push(Element {
+                    name: name.to_string(),
+                    count,
+                    properties: Vec::new(),
+                });
+            }
+            ["property", rest @ ..] => {
+                let element = elements
+                    .last_mut()
+                    .ok_or_else(|| error(number, "a property before any element".into()))?;
+                let unknown = |t: &str| error(number, format!("unknown property type `{t}`"));
+                let kind = match rest {
+                    ["list", count, item, _] => PropertyKind::List {
+                        count: Scalar::parse(count).ok_or_else(|| unknown(count))?,
+                        item: Scalar::parse(item).ok_or_else(|| unknown(item))?,
+                    },
+                    [scalar, _] => {
+                        PropertyKind::Scalar(Scalar::parse(scalar).ok_or_else(|| unknown(scalar))?)
+                    }
+                    _ => {
+                        return Err(error(
+                            number,
+                            format!(
+                                "a property line is `property TYPE NAME` or `property list COUNT ITEM NAME`, got `{line}`"
+                            ),
+                        ));
+                    }
+                };
+                element.properties.push(Property {
+                    name: rest.last().unwrap().to_string(),
+                    kind,
+                });
+            }
+            ["end_header"] => break,
+            _ => return Err(error(number, format!("unexpected header line `{line}`"))),
+        }
+    }
+    let encoding = encoding.ok_or_else(|| error(2, "the header has no `format` line".into()))?;
+    Ok(Header {
+        encoding,
+        elements,
+        body_offset: lines.offset(),
+        body_line: lines.line() + 1,
+    })
+}
+
+/// Parses a PLY file's vertex positions; `source` names it in errors.
+pub fn parse_ply(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError> {
+    let header = parse_header(bytes, source)?;
+    let Some(vertex_index) = header.elements.iter().position(|e| e.name == "vertex") else {
+        return Err(InputError::new(
+            source,
+            "header",
+            "declares no `vertex` element",
+        ));
+    };
+    let vertex = &header.elements[vertex_index];
+    let mut axes = [0usize; 3];
+    for (axis, name) in ["x", "y", "z"].into_iter().enumerate() {
+        axes[axis] = vertex
+            .properties
+            .iter()
+            .position(|p| p.name == name && matches!(p.kind, PropertyKind::Scalar(_)))
+            .ok_or_else(|| {
+                InputError::new(
+                    source,
+                    "header",
+                    format!("the vertex element has no scalar property `{name}`"),
+                )
+            })?;
+    }
+    if vertex.count > super::MAX_PARTICLES {
+        return Err(InputError::new(
+            source,
+            "header",
+            format!(
+                "{} vertices, more than {}",
+                vertex.count,
+                super::MAX_PARTICLES
+            ),
+        ));
+    }
+    let before = &header.elements[..vertex_index];
+    match header.encoding {
+        Encoding::Ascii => read_ascii(bytes, &header, before, vertex, axes, source),
+        encoding => read_binary(
+            bytes,
+            header.body_offset,
+            encoding,
+            before,
+            vertex,
+            axes,
+            source,
+        ),
+    }
+}
+
+fn read_ascii(
+    bytes: &[u8],
+    header: &Header,
+    before: &[Element],
+    vertex: &Element,
+    axes: [usize; 3],
+    source: &str,
+) -> Result<Vec<[f64; 3]>, InputError> {
+    let mut tokens = Tokens::new(bytes, header.body_offset, header.body_line);
+    let read_instance = |element: &Element,
+                         tokens: &mut Tokens,
+                         k: usize|
+     -> Result<Vec<f64>, InputError> {
+        let mut values = Vec::with_capacity(element.properties.len());
+        for property in &element.properties {
+            let what = format!("{} of {} {k}", property.name, element.name);
+            match property.kind {
+                PropertyKind::Scalar(_) => values.push(tokens.number(source, &what)?),
+                PropertyKind::List { .. } => {
+                    let line = tokens.line;
+                    let count = tokens.number(source, &what)?;
+                    if !(count.is_finite() && count >= 0.0 && count.fract() == 0.0) {
+                        return Err(InputError::new(
+                            source,
+                            format!("line {line}"),
+                            format!(
+                                "a list length in {what} must be a whole number >= 0, got {count}"
+                            ),
+                        ));
+                    }
+                    for _ in 0..count as usize {
+                        tokens.number(source, &what)?;
+                    }
+                    values.push(f64::NAN);
+                }
+            }
+        }
+        Ok(values)
+    };
+    for element in before {
+        for k in 0..element.count {
+            read_instance(element, &mut tokens, k)?;
+        }
+    }
+    (0..vertex.count)
+        .map(|k| {
+            let line = tokens.line;
+            let values = read_instance(vertex, &mut tokens, k)?;
+            finite_point(axes.map(|a| values[a]), source, &format!("line {line}"))
+        })
+        .collect()
+}
+
+fn read_binary(
+    bytes: &[u8],
+    start: usize,
+    encoding: Encoding,
+    before: &[Element],
+    vertex: &Element,
+    axes: [usize; 3],
+    source: &str,
+) -> Result<Vec<[f64; 3]>, InputError> {
+    let mut offset = start;
+    let ends = |offset: usize, what: &str| {
+        InputError::new(
+            source,
+            format!("byte {offset}"),
+            format!("the file ends inside {what}"),
+        )
+    };
+    // Reads one scalar at `offset`, moving past it.
+    let take = |offset: &mut usize, scalar: Scalar, what: &str| -> Result<f64, InputError> {
+        let end = *offset + scalar.width();
+        let value = bytes.get(*offset..end).ok_or_else(|| ends(*offset, what))?;
+        *offset = end;
+        Ok(scalar.decode(value, encoding))
+    };
+    let instance = |element: &Element,
+                    offset: &mut usize,
+                    k: usize|
+     -> Result<Vec<f64>, InputError> {
+        let what = format!("{} {k}", element.name);
+        let mut values = Vec::with_capacity(element.properties.len());
+        for property in &element.properties {
+            match property.kind {
+                PropertyKind::Scalar(scalar) => values.push(take(offset, scalar, &what)?),
+                PropertyKind::List { count, item } => {
+                    let at = *offset;
+                    let items = take(offset, count, &what)?;
+                    if items < 0.0 || items.fract() != 0.0 {
+                        return Err(InputError::new(
+                            source,
+                            format!("byte {at}"),
+                            format!(
+                                "a list length in {what} must be a whole number >= 0, got {items}"
+                            ),
+                        ));
+                    }
+                    let skip = items as usize * item.width();
+                    if bytes.len() < *offset + skip {
+                        return Err(ends(*offset, &what));
+                    }
+                    *offset += skip;
+                    values.push(f64::NAN);
+                }
+            }
+        }
+        Ok(values)
+    };
+    for element in before {
+        for k in 0..element.count {
+            instance(element, &mut offset, k)?;
+        }
+    }
+    (0..vertex.count)
+        .map(|k| {
+            let at = offset;
+            let values = instance(vertex, &mut offset, k)?;
+            finite_point(axes.map(|a| values[a]), source, &format!("byte {at}"))
+        })
+        .collect()
+}

@@ -1,0 +1,160 @@
+//! Legacy VTK point files (VTK's "simple legacy format", versions 2 to 5): the header line
+//! `# vtk DataFile Version x.y`, a title line, `ASCII` or `BINARY`, a `DATASET` of type
+//! `POLYDATA`, `UNSTRUCTURED_GRID` or `STRUCTURED_GRID`, then `POINTS n float|double` and its
+//! `3n` coordinates: whitespace-separated text, or big-endian binary right after the line.
+//! Everything after the points (cells, point data) is ignored. ParaView, VTK itself, meshio and
+//! neighbench's own `--vtk` output write such files.
+
+use super::{HeaderLines, Tokens, finite_point};
+use crate::error::InputError;
+
+/// Parses a legacy VTK file's points; `source` names it in errors.
+pub fn parse_vtk(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError> {
+    let error =
+        |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
+    let mut lines = HeaderLines::new(bytes);
+    match lines.next_line() {
+        Some((_, first)) if first.starts_with("# vtk DataFile Version") => {}
+        _ => {
+            return Err(error(
+                1,
+                "a legacy VTK file starts with `# vtk DataFile Version`".into(),
+            ));
+        }
+    }
+    lines
+        .next_line()
+        .ok_or_else(|| error(2, "the file ends before its title line".into()))?;
+    let binary = match lines
+        .next_line()
+        .map(|(n, l)| (n, l.trim().to_ascii_uppercase()))
+    {
+        Some((_, form)) if form == "ASCII" => false,
+        Some((_, form)) if form == "BINARY" => true,
+        Some((n, form)) => return Err(error(n, format!("must be ASCII or BINARY, got `{form}`"))),
+        None => return Err(error(3, "the file ends before ASCII or BINARY".into())),
+    };
+    // DATASET, then (structured grids) DIMENSIONS, then POINTS.
+    let mut dataset = None;
+    let (count, width) = loop {
+        let Some((number, line)) = lines.next_line() else {
+            return Err(error(
+                lines.line(),
+                "the file ends before a `POINTS n float|double` line".into(),
+            ));
+        };
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words.first().map(|w| w.to_ascii_uppercase()).as_deref() {
+            None => continue,
+            Some("DATASET") => {
+                let kind = words
+                    .get(1)
+                    .map(|w| w.to_ascii_uppercase())
+                    .unwrap_or_default();
+                if !["POLYDATA", "UNSTRUCTURED_GRID", "STRUCTURED_GRID"].contains(&kind.as_str()) {
+                    return Err(error(
+                        number,
+                        format!(
+                            "DATASET must be POLYDATA, UNSTRUCTURED_GRID or STRUCTURED_GRID to hold points, got `{}`",
+                            words.get(1).unwrap_or(&"")
+                        ),
+                    ));
+                }
+                dataset = Some(kind);
+            }
+            Some("DIMENSIONS") if dataset.is_some() => {}
+            Some("POINTS") if dataset.is_some() => {
+                let count = words
+                    .get(1)
+                    .and_then(|n| n.parse::<usize>().ok())
+                    .ok_or_else(|| {
+                        error(number, format!("`{line}` must be `POINTS n float|double`"))
+                    })?;
+                let width = match words.get(2).map(|t| t.to_ascii_lowercase()).as_deref() {
+                    Some("float") => 4,
+                    Some("double") => 8,
+                    _ => {
+                        return Err(error(
+                            number,
+                            format!("the points' type must be float or double: `{line}`"),
+                        ));
+                    }
+                };
+                if count > super::MAX_PARTICLES {
+                    return Err(error(
+                        number,
+                        format!("{count} points, more than {}", super::MAX_PARTICLES),
+                    ));
+                }
+                break (count, width);
+            }
+            Some(_) if dataset.is_none() => {
+                return Err(error(
+                    number,
+                    format!("expected a DATASET line, got `{line}`"),
+                ));
+            }
+            Some(_) => {
+                return Err(error(
+                    number,
+                    format!("expected the POINTS line, got `{line}`"),
+                ));
+            }
+        }
+    };
+    if binary {
+        read_binary(bytes, lines.offset(), count, width, source)
+    } else {
+        let mut tokens = Tokens::new(bytes, lines.offset(), lines.line() + 1);
+        (0..count)
+            .map(|k| {
+                let line = tokens.line;
+                let point = [
+                    tokens.number(source, &format!("x of point {k}"))?,
+                    tokens.number(source, &format!("y of point {k}"))?,
+                    tokens.number(source, &format!("z of point {k}"))?,
+                ];
+                finite_point(point, source, &format!("line {line}"))
+            })
+            .collect()
+    }
+}
+
+/// `count` big-endian points of `width`-byte floats from byte `start`.
+fn read_binary(
+    bytes: &[u8],
+    start: usize,
+    count: usize,
+    width: usize,
+    source: &str,
+) -> Result<Vec<[f64; 3]>, InputError> {
+    let needed = count * 3 * width;
+    let available = bytes.len().saturating_sub(start);
+    if available < needed {
+        return Err(InputError::new(
+            source,
+            format!("byte {}", start + available),
+            format!(
+                "the file ends inside the binary points: {count} points need {needed} bytes from byte {start}, {available} are there"
+            ),
+        ));
+    }
+    let body = &bytes[start..start + needed];
+    (0..count)
+        .map(|k| {
+            let value = |axis: usize| {
+                let at = (3 * k + axis) * width;
+                if width == 4 {
+                    f32::from_be_bytes(body[at..at + 4].try_into().unwrap()) as f64
+                } else {
+                    f64::from_be_bytes(body[at..at + 8].try_into().unwrap())
+                }
+            };
+            finite_point(
+                [value(0), value(1), value(2)],
+                source,
+                &format!("byte {}", start + 3 * k * width),
+            )
+        })
+        .collect()
+}

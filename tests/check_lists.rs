@@ -1,0 +1,288 @@
+//! `neighbench check --lists`: other codes' neighbour lists against the exact reference. Our
+//! own finders' lists, written as pairs and as CSR, check as identical; a candidate with one
+//! pair missing and one extra is named pair by pair; bad lists are refused with their line;
+//! a candidate that uses `<` differs exactly at the ties, which a tolerance calls boundary.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{Cloud, gpu_or_skip, neighbench, random_points, side_for};
+use neighbench::neighbours::NeighbourLists;
+use neighbench::solvers::{Device, FINDERS};
+use neighbench::verify::{VerifyOptions, verify_with};
+
+fn folder(test: &str) -> PathBuf {
+    let folder = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("check-lists")
+        .join(test);
+    std::fs::create_dir_all(&folder).unwrap();
+    folder
+}
+
+fn write_points(path: &Path, points: &[[f64; 3]]) {
+    let mut text = String::from("x,y,z\n");
+    for p in points {
+        text.push_str(&format!("{},{},{}\n", p[0], p[1], p[2]));
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+/// The lists as ordered pairs, as unordered pairs (`i < j`) and as CSR JSON.
+fn write_lists(folder: &Path, name: &str, lists: &NeighbourLists) -> [PathBuf; 3] {
+    let (mut ordered, mut unordered) = (String::from("i,j\n"), String::new());
+    for i in 0..lists.particles() {
+        for &j in lists.neighbours(i) {
+            ordered.push_str(&format!("{i},{j}\n"));
+            if (i as u32) < j {
+                unordered.push_str(&format!("{i},{j}\n"));
+            }
+        }
+    }
+    let csr = serde_json::json!({"offsets": lists.offsets, "ids": lists.ids});
+    let paths = [
+        folder.join(format!("{name}-ordered.csv")),
+        folder.join(format!("{name}-unordered.csv")),
+        folder.join(format!("{name}.json")),
+    ];
+    std::fs::write(&paths[0], ordered).unwrap();
+    std::fs::write(&paths[1], unordered).unwrap();
+    std::fs::write(&paths[2], csr.to_string()).unwrap();
+    paths
+}
+
+/// Runs `check --points --radius --lists --report` (plus `extra` arguments); returns the exit
+/// code, stderr and the report (when one was written).
+fn check(
+    points: &Path,
+    radius: f32,
+    lists: &Path,
+    extra: &[&str],
+) -> (i32, String, Option<serde_json::Value>) {
+    let report = lists.with_extension("report.json");
+    let _ = std::fs::remove_file(&report);
+    let radius = radius.to_string();
+    let mut args = vec![
+        "check",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        &radius,
+        "--lists",
+        lists.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let output = neighbench(&args);
+    let written = std::fs::read_to_string(&report)
+        .ok()
+        .map(|text| serde_json::from_str(&text).unwrap());
+    (
+        output.status.code().unwrap(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+        written,
+    )
+}
+
+#[test]
+fn every_finders_lists_in_every_format_check_as_identical() {
+    let folder = folder("finders");
+    let radius = 0.05;
+    let points = random_points(3000, side_for(3000, radius, 20.0), [1.0, -2.0, 0.5], 77);
+    let cloud = Cloud::new(radius as f32, &points);
+    let points_path = folder.join("cloud.csv");
+    write_points(&points_path, &points);
+    let gpu = gpu_or_skip("every_finders_lists_in_every_format_check_as_identical").is_some();
+    for entry in FINDERS.iter().filter(|f| f.device == Device::Cpu || gpu) {
+        let lists = (entry.create)().unwrap().find(&cloud.input()).unwrap();
+        assert!(
+            lists.pairs() > 20_000,
+            "{}: {} pairs",
+            entry.name,
+            lists.pairs()
+        );
+        let formats = ["csv_ordered_pairs", "csv_unordered_pairs", "csr_json"];
+        for (path, format) in write_lists(&folder, entry.name, &lists).iter().zip(formats) {
+            let (code, stderr, report) = check(&points_path, cloud.radius, path, &[]);
+            assert_eq!(code, 0, "{} as {format}: {stderr}", entry.name);
+            let candidate = &report.unwrap()["candidate"];
+            assert_eq!(
+                candidate["status"], "identical",
+                "{}: {candidate}",
+                entry.name
+            );
+            assert_eq!(candidate["format"], format);
+            assert_eq!(candidate["pairs"], lists.pairs());
+        }
+    }
+}
+
+/// A small cloud, its lists as ordered pairs, and one pair `(a, b)` that is in them.
+fn cloud_and_pairs(folder: &Path) -> (PathBuf, f32, Vec<(u32, u32)>, NeighbourLists) {
+    let radius = 0.1;
+    let points = random_points(400, side_for(400, radius, 15.0), [0.0; 3], 5);
+    let cloud = Cloud::new(radius as f32, &points);
+    let path = folder.join("cloud.csv");
+    write_points(&path, &points);
+    let lists = common::brute(&cloud);
+    let pairs = (0..lists.particles())
+        .flat_map(|i| lists.neighbours(i).iter().map(move |&j| (i as u32, j)))
+        .collect();
+    (path, cloud.radius, pairs, lists)
+}
+
+fn pairs_file(path: &Path, pairs: &[(u32, u32)]) {
+    let text: String = pairs.iter().map(|(i, j)| format!("{i},{j}\n")).collect();
+    std::fs::write(path, text).unwrap();
+}
+
+#[test]
+fn one_missing_and_one_extra_pair_are_each_named() {
+    let folder = folder("missing-extra");
+    let (points, radius, mut pairs, lists) = cloud_and_pairs(&folder);
+    let removed = pairs.remove(pairs.len() / 2);
+    // A pair far apart: the first particle and the one with no list in common.
+    let far = (0..lists.particles() as u32)
+        .find(|&j| j != 0 && !lists.neighbours(0).contains(&j))
+        .unwrap();
+    pairs.push((0, far));
+    let path = folder.join("candidate.csv");
+    pairs_file(&path, &pairs);
+    let (code, stderr, report) = check(&points, radius, &path, &[]);
+    assert_eq!(code, 1, "{stderr}");
+    let candidate = report.unwrap()["candidate"].clone();
+    assert_eq!(candidate["status"], "different");
+    assert_eq!(
+        (candidate["missing"].as_u64(), candidate["extra"].as_u64()),
+        (Some(1), Some(1))
+    );
+    let differences = candidate["first_differences"].as_array().unwrap();
+    let of = |id: u32| differences.iter().find(|d| d["id"] == id).unwrap();
+    assert_eq!(of(removed.0)["missing"][0]["id"], removed.1);
+    assert!(of(removed.0)["missing"][0]["distance"].as_f64().unwrap() <= radius as f64 * 1.001);
+    assert_eq!(of(0)["extra"][0]["id"], far);
+    assert!(of(0)["extra"][0]["distance"].as_f64().unwrap() > radius as f64);
+}
+
+#[test]
+fn bad_lists_are_refused_naming_the_line() {
+    let folder = folder("bad");
+    let (points, radius, pairs, _) = cloud_and_pairs(&folder);
+    let line_of_tenth = 11; // the tenth pair, after the header line `i,j`
+    for (name, bad, words) in [
+        ("self", "7,7", "self pair"),
+        ("range", "3,400", "out of range"),
+        ("word", "3,seven", "not a particle id"),
+    ] {
+        let mut text = String::from("i,j\n");
+        for (k, (i, j)) in pairs.iter().enumerate() {
+            text.push_str(&if k == 9 {
+                format!("{bad}\n")
+            } else {
+                format!("{i},{j}\n")
+            });
+        }
+        let path = folder.join(format!("{name}.csv"));
+        std::fs::write(&path, text).unwrap();
+        let (code, stderr, report) = check(&points, radius, &path, &[]);
+        assert_eq!(code, 2, "{name}: {stderr}");
+        assert!(report.is_none(), "{name}: no report on bad input");
+        assert!(
+            stderr.contains(&format!("line {line_of_tenth}")) && stderr.contains(words),
+            "{name}: {stderr}"
+        );
+    }
+    let path = folder.join("repeat.csv");
+    let mut repeated = pairs.clone();
+    repeated.push(pairs[3]);
+    pairs_file(&path, &repeated);
+    let (code, stderr, _) = check(&points, radius, &path, &[]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("repeats line 4"), "{stderr}");
+}
+
+/// A lattice cloud with exact ties: points at multiples of 1/8 and `h = 5/8`, so that axis
+/// neighbours 5 steps apart and 3-4-5 diagonals lie exactly at `h`.
+fn tie_cloud() -> (Vec<[f64; 3]>, f32) {
+    let mut points = Vec::new();
+    for x in 0..9 {
+        for y in 0..7 {
+            for z in 0..3 {
+                points.push([x as f64 * 0.125, y as f64 * 0.125, z as f64 * 0.5]);
+            }
+        }
+    }
+    (points, 0.625)
+}
+
+/// The lists of `d² < h²` in f64: what a library with a strict predicate returns.
+fn strict_lists(points: &[[f64; 3]], radius: f32) -> (NeighbourLists, u64) {
+    let bound = radius as f64 * radius as f64;
+    let mut ties = 0;
+    let mut rows = vec![Vec::new(); points.len()];
+    for i in 0..points.len() {
+        for j in 0..points.len() {
+            let d2: f64 = (0..3).map(|k| (points[i][k] - points[j][k]).powi(2)).sum();
+            if i != j && d2 < bound {
+                rows[i].push(j as u32);
+            }
+            if i != j && d2 == bound {
+                ties += 1;
+            }
+        }
+    }
+    (NeighbourLists::from_unsorted(rows), ties)
+}
+
+#[test]
+fn a_strict_predicate_differs_exactly_at_the_ties_which_a_tolerance_calls_boundary() {
+    let folder = folder("ties");
+    let (points, radius) = tie_cloud();
+    let points_path = folder.join("lattice.csv");
+    write_points(&points_path, &points);
+    let (strict, ties) = strict_lists(&points, radius);
+    assert!(ties > 100, "the cloud has {ties} ties");
+    let [path, _, json] = write_lists(&folder, "strict", &strict);
+
+    let (code, stderr, report) = check(&points_path, radius, &path, &[]);
+    assert_eq!(code, 1, "{stderr}");
+    let candidate = report.unwrap()["candidate"].clone();
+    assert_eq!(candidate["missing"], ties);
+    assert_eq!(candidate["extra"], 0);
+    for difference in candidate["first_differences"].as_array().unwrap() {
+        for missing in difference["missing"].as_array().unwrap() {
+            assert_eq!(
+                missing["distance"].as_f64().unwrap(),
+                radius as f64,
+                "{missing}"
+            );
+        }
+    }
+
+    for lists in [&path, &json] {
+        let (code, stderr, report) = check(&points_path, radius, lists, &["--tolerance-ulps", "1"]);
+        assert_eq!(code, 0, "{stderr}");
+        let candidate = report.unwrap()["candidate"].clone();
+        assert_eq!(candidate["status"], "boundary");
+        assert_eq!(candidate["boundary"], ties);
+        assert_eq!(
+            (candidate["missing"].as_u64(), candidate["extra"].as_u64()),
+            (Some(0), Some(0))
+        );
+    }
+
+    // The library says the same.
+    let options = VerifyOptions {
+        tolerance_ulps: 1,
+        reference: None,
+    };
+    let verification = verify_with(&points, radius, &strict, options).unwrap();
+    assert!(verification.passed() && !verification.identical());
+    assert_eq!(verification.boundary, ties);
+    assert!(
+        !neighbench::verify(&points, radius, &strict)
+            .unwrap()
+            .passed()
+    );
+}

@@ -1,0 +1,242 @@
+//! Point files beyond CSV: legacy VTK and PLY, ASCII and binary. Files from other writers (hand
+//! written below and in `tests/fixtures/points/`), a round trip of neighbench's own VTK
+//! output, and truncated or corrupt files, each refused with the line or byte offset.
+
+use std::path::Path;
+
+use neighbench::lattice::Lattice;
+use neighbench::points::{PointFormat, parse_points, read_points};
+use neighbench::sph::ParticleState;
+
+fn fixture(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/points")
+        .join(name)
+}
+
+const CUBE: [[f64; 3]; 8] = [
+    [0.0, 0.0, 0.0],
+    [1.0, 0.0, 0.0],
+    [1.0, 1.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+    [1.0, 0.0, 1.0],
+    [1.0, 1.0, 1.0],
+    [0.0, 1.0, 1.0],
+];
+
+#[test]
+fn a_paraview_unstructured_grid_reads_its_points() {
+    assert_eq!(read_points(&fixture("paraview-cube.vtk")).unwrap(), CUBE);
+}
+
+#[test]
+fn a_meshlab_ply_reads_its_vertices() {
+    let points = read_points(&fixture("meshlab-tetra.ply")).unwrap();
+    assert_eq!(
+        points,
+        [
+            [0.0, 0.0, 0.0],
+            [0.5, 0.0, 0.0],
+            [0.0, 0.25, 0.0],
+            [0.0, 0.0, 0.125]
+        ]
+    );
+}
+
+/// A binary legacy VTK poly-data file of `points`, as VTK writes it: big-endian floats.
+fn binary_vtk(points: &[[f64; 3]], double: bool) -> Vec<u8> {
+    let kind = if double { "double" } else { "float" };
+    let mut bytes = format!(
+        "# vtk DataFile Version 3.0\nwritten by hand\nBINARY\nDATASET POLYDATA\nPOINTS {} {kind}\n",
+        points.len()
+    )
+    .into_bytes();
+    for p in points {
+        for &v in p {
+            if double {
+                bytes.extend_from_slice(&v.to_be_bytes());
+            } else {
+                bytes.extend_from_slice(&(v as f32).to_be_bytes());
+            }
+        }
+    }
+    bytes.extend_from_slice(
+        format!("\nVERTICES {} {}\n", points.len(), 2 * points.len()).as_bytes(),
+    );
+    bytes
+}
+
+/// A binary PLY file: a `camera` element with a list before the vertices (skipped), then
+/// vertices with a colour between the coordinates, in `order`.
+fn binary_ply(points: &[[f64; 3]], little_endian: bool) -> Vec<u8> {
+    let format = if little_endian {
+        "binary_little_endian"
+    } else {
+        "binary_big_endian"
+    };
+    let mut bytes = format!(
+        "ply\nformat {format} 1.0\ncomment written by hand\nelement camera 1\nproperty list uchar float view\nelement vertex {}\nproperty double x\nproperty uchar intensity\nproperty float y\nproperty float z\nend_header\n",
+        points.len()
+    )
+    .into_bytes();
+    let f32_bytes = |v: f32| {
+        if little_endian {
+            v.to_le_bytes()
+        } else {
+            v.to_be_bytes()
+        }
+    };
+    bytes.push(2);
+    bytes.extend_from_slice(&f32_bytes(1.5));
+    bytes.extend_from_slice(&f32_bytes(-1.5));
+    for p in points {
+        bytes.extend_from_slice(&if little_endian {
+            p[0].to_le_bytes()
+        } else {
+            p[0].to_be_bytes()
+        });
+        bytes.push(200);
+        bytes.extend_from_slice(&f32_bytes(p[1] as f32));
+        bytes.extend_from_slice(&f32_bytes(p[2] as f32));
+    }
+    bytes
+}
+
+#[test]
+fn binary_vtk_and_ply_read_back_what_was_written() {
+    let points: Vec<[f64; 3]> = (0..50)
+        .map(|i| [i as f64 * 0.25, -(i as f64) * 0.5, 3.0 + i as f64])
+        .collect();
+    for double in [false, true] {
+        let read = parse_points(&binary_vtk(&points, double), PointFormat::Vtk, "b.vtk").unwrap();
+        assert_eq!(read, points, "double = {double}");
+    }
+    for little_endian in [true, false] {
+        let read = parse_points(
+            &binary_ply(&points, little_endian),
+            PointFormat::Ply,
+            "b.ply",
+        )
+        .unwrap();
+        assert_eq!(read, points, "little endian = {little_endian}");
+    }
+}
+
+#[test]
+fn neighbench_vtk_output_round_trips() {
+    let lattice = Lattice::for_support_radius(0.05).unwrap();
+    let positions: Vec<[f32; 3]> = (0..300)
+        .map(|i| lattice.snap_point([(i % 7) as f32 * 0.013, (i / 7) as f32 * 0.011, 0.2]))
+        .collect();
+    let state = ParticleState {
+        velocities: vec![[0.5, 0.0, -0.25]; positions.len()],
+        positions,
+        lattice,
+    };
+    let folder = Path::new(env!("CARGO_TARGET_TMPDIR")).join("points");
+    let path = folder.join("state.vtk");
+    let scene = neighbench::config::Config::parse(
+        r#"{"scene": {"kind": "uniform_box", "particles": 10, "size": [1, 1, 1]}, "steps": 1}"#,
+        "t",
+    )
+    .unwrap();
+    let parameters = neighbench::scene::Scene::from_config(&scene, "t")
+        .unwrap()
+        .parameters;
+    let density = vec![1000.0; state.len()];
+    neighbench::vtk::write_state(&path, &state, &density, &parameters).unwrap();
+    let read = read_points(&path).unwrap();
+    let expected: Vec<[f64; 3]> = state
+        .positions
+        .iter()
+        .map(|&p| lattice.to_world(p))
+        .collect();
+    assert_eq!(read, expected);
+}
+
+#[test]
+fn the_format_comes_from_the_extension_or_the_first_bytes() {
+    let vtk = binary_vtk(&CUBE, false);
+    assert_eq!(PointFormat::of(Path::new("cloud"), &vtk), PointFormat::Vtk);
+    assert_eq!(
+        PointFormat::of(Path::new("cloud.PLY"), b"x,y,z"),
+        PointFormat::Ply
+    );
+    assert_eq!(
+        PointFormat::of(Path::new("cloud.txt"), b"x,y,z\n"),
+        PointFormat::Csv
+    );
+}
+
+/// The error of parsing `bytes` in `format`: its field (line or byte) and message.
+fn refusal(bytes: &[u8], format: PointFormat) -> (String, String) {
+    let error = parse_points(bytes, format, "bad").unwrap_err();
+    assert_eq!(error.source, "bad");
+    (error.field, error.message)
+}
+
+#[test]
+fn truncated_and_corrupt_files_are_refused_with_their_position() {
+    let points: Vec<[f64; 3]> = (0..10).map(|i| [i as f64, 0.0, 1.0]).collect();
+
+    // Binary VTK cut inside the points: the byte where it ends.
+    let vtk = binary_vtk(&points, false);
+    let header = vtk.iter().position(|&b| b == b'P').unwrap();
+    let body = header + "POINTS 10 float\n".len();
+    let (field, message) = refusal(&vtk[..body + 50], PointFormat::Vtk);
+    assert_eq!(field, format!("byte {}", body + 50), "{message}");
+    assert!(message.contains("120 bytes"), "{message}");
+
+    // ASCII VTK with a word among the numbers, and one that ends early.
+    let ascii = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 double\n0 0 0\n1 one 1\n2 2 2\n";
+    let (field, message) = refusal(ascii.as_bytes(), PointFormat::Vtk);
+    assert_eq!(field, "line 7", "{message}");
+    assert!(message.contains("`one`"), "{message}");
+    let short =
+        "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 double\n0 0 0\n1 1\n";
+    assert_eq!(refusal(short.as_bytes(), PointFormat::Vtk).0, "line 7");
+    let nan = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 1 float\nnan 0 0\n";
+    assert!(
+        refusal(nan.as_bytes(), PointFormat::Vtk)
+            .1
+            .contains("finite")
+    );
+
+    // Headers: not VTK, no ASCII/BINARY, a dataset without points, a bad point type.
+    assert_eq!(refusal(b"# vtk\n", PointFormat::Vtk).0, "line 1");
+    let form = "# vtk DataFile Version 3.0\nt\nTEXT\n";
+    assert_eq!(refusal(form.as_bytes(), PointFormat::Vtk).0, "line 3");
+    let image = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\n";
+    assert_eq!(refusal(image.as_bytes(), PointFormat::Vtk).0, "line 4");
+    let ints = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 1 int\n0 0 0\n";
+    assert_eq!(refusal(ints.as_bytes(), PointFormat::Vtk).0, "line 5");
+
+    // Binary PLY cut inside a vertex: the byte of the missing value.
+    let ply = binary_ply(&points, true);
+    let (field, message) = refusal(&ply[..ply.len() - 3], PointFormat::Ply);
+    assert_eq!(field, format!("byte {}", ply.len() - 4), "{message}");
+    assert!(message.contains("vertex 9"), "{message}");
+
+    // PLY headers: no magic, no end, no vertex, no z, an unknown type.
+    assert_eq!(refusal(b"plx\n", PointFormat::Ply).0, "line 1");
+    let open = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n";
+    assert_eq!(refusal(open.as_bytes(), PointFormat::Ply).0, "line 4");
+    let faces = "ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int v\nend_header\n";
+    assert!(
+        refusal(faces.as_bytes(), PointFormat::Ply)
+            .1
+            .contains("vertex")
+    );
+    let flat = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n";
+    assert!(refusal(flat.as_bytes(), PointFormat::Ply).1.contains("`z`"));
+    let typed = "ply\nformat ascii 1.0\nelement vertex 1\nproperty quad x\nend_header\n";
+    assert_eq!(refusal(typed.as_bytes(), PointFormat::Ply).0, "line 4");
+
+    // ASCII PLY with a corrupt value: its line.
+    let text = std::fs::read_to_string(fixture("meshlab-tetra.ply")).unwrap();
+    let corrupt = text.replace("0.5 0 0 1 0 0", "0.5 0 zero 1 0 0");
+    let (field, message) = refusal(corrupt.as_bytes(), PointFormat::Ply);
+    assert_eq!(field, "line 19", "{message}");
+    assert!(message.contains("z of vertex 1"), "{message}");
+}
