@@ -394,15 +394,19 @@ impl Checker {
     }
 }
 
-/// `neighbench check --points FILE --radius H [--lists LISTS]`: every finder (none by default
-/// when candidate lists are given) and the candidate lists on the points of a file.
-pub fn check_points(
-    path: &Path,
-    radius: f32,
-    finders: Option<&[String]>,
-    reference: Option<&str>,
-    lists: Option<ListsCheck>,
-) -> Result<CheckReport, Error> {
+/// The points of a file, as read and on the lattice.
+pub struct PointCloud {
+    /// As read, in world coordinates.
+    pub points: Vec<[f64; 3]>,
+    /// The lattice of the radius, anchored below the points.
+    pub lattice: Lattice,
+    /// Snapped onto the lattice, relative to its origin.
+    pub positions: Vec<[f32; 3]>,
+}
+
+/// The points of a file as read, and snapped onto the lattice of `radius` (an extent too wide
+/// for it is blamed on `--radius`).
+pub fn load_cloud(path: &Path, radius: f32) -> Result<PointCloud, InputError> {
     let points = crate::points::read_points(path)?;
     let source = path.display().to_string();
     let (lattice, positions) = Lattice::anchor_points(radius, &points, &source).map_err(|e| {
@@ -412,6 +416,28 @@ pub fn check_points(
             e
         }
     })?;
+    Ok(PointCloud {
+        points,
+        lattice,
+        positions,
+    })
+}
+
+/// `neighbench check --points FILE --radius H [--lists LISTS]`: every finder (none by default
+/// when candidate lists are given) and the candidate lists on the points of a file.
+pub fn check_points(
+    path: &Path,
+    radius: f32,
+    finders: Option<&[String]>,
+    reference: Option<&str>,
+    lists: Option<ListsCheck>,
+) -> Result<CheckReport, Error> {
+    let source = path.display().to_string();
+    let PointCloud {
+        points,
+        lattice,
+        positions,
+    } = load_cloud(path, radius)?;
     let reference = reference.unwrap_or(solvers::default_reference(positions.len()));
     let finders = match (finders, lists) {
         (None, Some(_)) => Some(&[][..]),

@@ -587,7 +587,8 @@ fn write_vtk(
     crate::vtk::write_state(&file, state, &density, parameters)
 }
 
-fn median(mut values: Vec<f64>) -> Option<f64> {
+/// The median of `values`, `None` for none.
+pub fn median(mut values: Vec<f64>) -> Option<f64> {
     if values.is_empty() {
         return None;
     }

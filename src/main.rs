@@ -58,6 +58,25 @@ enum Command {
     },
     /// Compares every finder with the reference on a points file or on a config's states.
     Check(CheckArgs),
+    /// Times finders on a point file: one untimed call, then --repeat timed calls each.
+    Bench {
+        /// A point file: CSV with the header x,y,z, legacy VTK or PLY.
+        #[arg(long)]
+        points: PathBuf,
+        /// The support radius h.
+        #[arg(long, allow_hyphen_values = true)]
+        radius: String,
+        /// Finders to time, comma-separated (default: every registered finder, cpu-brute
+        /// only up to 20,000 points).
+        #[arg(long, value_delimiter = ',')]
+        finders: Option<Vec<String>>,
+        /// Timed calls per finder.
+        #[arg(long, default_value_t = 11)]
+        repeat: usize,
+        /// Writes the report as JSON to this file.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
     /// Lists the registered finders.
     Finders,
 }
@@ -225,6 +244,26 @@ fn run_config(
     Ok(!outcome.any_different)
 }
 
+/// `neighbench bench`: prints the table, writes the report; true when the finders agree.
+fn run_bench(
+    points: &Path,
+    radius: &str,
+    finders: Option<Vec<String>>,
+    repeat: usize,
+    report: Option<PathBuf>,
+) -> Result<bool, Error> {
+    let radius = parse_radius(radius)?;
+    let bench =
+        neighbench::bench::bench_points(points, radius, finders.as_deref(), repeat, |line| {
+            eprintln!("{line}")
+        })?;
+    print!("{}", bench.table());
+    if let Some(path) = report {
+        neighbench::io::write_json_atomically(&path, &bench)?;
+    }
+    Ok(bench.agree())
+}
+
 fn exit_with(result: Result<bool, Error>) -> ExitCode {
     match result {
         Ok(true) => ExitCode::SUCCESS,
@@ -293,6 +332,23 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        Command::Bench {
+            points,
+            radius,
+            finders,
+            repeat,
+            report,
+        } => match run_bench(&points, &radius, finders, repeat, report) {
+            Ok(true) => ExitCode::SUCCESS,
+            Ok(false) => {
+                eprintln!("neighbench: the finders found different numbers of pairs");
+                ExitCode::from(1)
+            }
+            Err(error) => {
+                eprintln!("neighbench: {error}");
+                ExitCode::from(error.exit_code() as u8)
+            }
+        },
         Command::Check(arguments) => match run_check(arguments) {
             Ok(report) => {
                 print!("{}", report.table());

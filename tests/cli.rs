@@ -239,3 +239,73 @@ fn a_gpu_finder_without_an_adapter_is_skipped_from_the_default_list_only() {
     let required = neighbench_without_gpu(&["check", "--points", points, "--radius", "1"], true);
     assert_bad_input(&required, &["gpu-quadtree"]);
 }
+
+#[test]
+fn bench_times_each_finder_and_writes_the_report() {
+    let points = scratch_file("bench.csv", CLOUD);
+    let report = points.with_file_name("bench-report.json");
+    let output = neighbench(&[
+        "bench",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--finders",
+        "cpu-grid,cpu-kdtree,cpu-brute",
+        "--repeat",
+        "3",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("ns/pair"), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(json["schema_version"], 1);
+    assert_eq!(json["particles"], 4);
+    assert_eq!(json["radius"], 1.0);
+    let finders = json["finders"].as_array().unwrap();
+    assert_eq!(finders.len(), 3);
+    for finder in finders {
+        // The same six ordered pairs that `check` counts on this cloud.
+        assert_eq!(finder["pairs"], 6, "{finder}");
+        assert_eq!(finder["repeats"], 3, "{finder}");
+        let (min, median, max) = (
+            finder["min_ms"].as_f64().unwrap(),
+            finder["median_ms"].as_f64().unwrap(),
+            finder["max_ms"].as_f64().unwrap(),
+        );
+        assert!(min <= median && median <= max, "{finder}");
+    }
+
+    for radius in ["0", "-2", "x"] {
+        assert_bad_input(
+            &neighbench(&[
+                "bench",
+                "--points",
+                points.to_str().unwrap(),
+                "--radius",
+                radius,
+            ]),
+            &["--radius"],
+        );
+    }
+    assert_bad_input(
+        &neighbench(&[
+            "bench",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+            "--finders",
+            "cpu-warp",
+        ]),
+        &["--finders", "cpu-warp"],
+    );
+    let nan = scratch_file("bench-nan.csv", "x,y,z\n0,0,0\n1,NaN,0\n");
+    assert_bad_input(
+        &neighbench(&["bench", "--points", nan.to_str().unwrap(), "--radius", "1"]),
+        &["bench-nan.csv", "line 3"],
+    );
+}

@@ -117,6 +117,66 @@ fn sparse_cloud_spanning_the_lattice() {
     assert!(lists.pairs() > 500);
 }
 
+/// The same cloud with ids in three orders: as made (z-slabs of a jittered lattice), shuffled,
+/// and reversed along the grid's cell order. The CPU finders must match the oracle in each,
+/// and the lists must be the same sets under the renaming.
+#[test]
+fn any_id_order_gives_the_same_sets() {
+    let radius = 0.05f32;
+    let spacing = 0.03;
+    let mut made = Vec::new();
+    let mut random = neighbench::rng::SplitMix64::new(44);
+    for k in 0..12 {
+        for j in 0..12 {
+            for i in 0..24 {
+                let jitter =
+                    |r: &mut neighbench::rng::SplitMix64| (r.next_f64() - 0.5) * 0.2 * spacing;
+                made.push([
+                    i as f64 * spacing + jitter(&mut random),
+                    j as f64 * spacing + jitter(&mut random),
+                    k as f64 * spacing + jitter(&mut random),
+                ]);
+            }
+        }
+    }
+    let n = made.len();
+    let mut shuffled: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        shuffled.swap(i, (random.next_u64() % (i as u64 + 1)) as usize);
+    }
+    // Reverse cell order: descending z, then y, then x.
+    let mut reversed: Vec<usize> = (0..n).collect();
+    reversed.sort_by(|&a, &b| {
+        let key = |p: [f64; 3]| [p[2], p[1], p[0]].map(|c| (c / radius as f64).floor() as i64);
+        key(made[b]).cmp(&key(made[a])).then(b.cmp(&a))
+    });
+    let reference = assert_cpu_finders_match_brute(&Cloud::new(radius, &made), "as made");
+    for (name, order) in [("shuffled", &shuffled), ("reverse cell order", &reversed)] {
+        // order[new] = old: the point with new id `new` is the made point `order[new]`.
+        let points: Vec<[f64; 3]> = order.iter().map(|&old| made[old]).collect();
+        let lists = assert_cpu_finders_match_brute(&Cloud::new(radius, &points), name);
+        for (new, &old) in order.iter().enumerate() {
+            let mut renamed: Vec<usize> = lists
+                .neighbours(new)
+                .iter()
+                .map(|&j| order[j as usize])
+                .collect();
+            renamed.sort_unstable();
+            let expected: Vec<usize> = reference
+                .neighbours(old)
+                .iter()
+                .map(|&j| j as usize)
+                .collect();
+            assert_eq!(renamed, expected, "{name}: point {old}");
+        }
+    }
+    assert!(
+        reference.pairs() > 10 * n as u64,
+        "{} pairs",
+        reference.pairs()
+    );
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     #[test]

@@ -15,7 +15,9 @@ const LAYERS: &[&[&str]] = &[
     &["gpu"],
     &["solvers"],
     &["config", "scene"],
-    &["check", "harness", "results", "plot", "verify", "vtk"],
+    &[
+        "bench", "check", "harness", "results", "plot", "verify", "vtk",
+    ],
 ];
 
 /// Every `.rs` file under `path` (a file or a folder), recursively.

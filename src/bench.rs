@@ -1,0 +1,214 @@
+//! `neighbench bench`: times finders on one's own points. Each finder makes one untimed call,
+//! then `repeat` timed calls, each producing the full CSR lists by id; the table gives the
+//! pairs, the median, min and max milliseconds and the nanoseconds per pair found. Every
+//! finder must find the same number of pairs (a cheap agreement check; `check` is the exact
+//! one). Wall time on this machine, as any benchmark: compare within one run, quote medians.
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::check::load_cloud;
+use crate::error::{Error, InputError};
+use crate::harness::median;
+use crate::neighbours::SearchInput;
+use crate::results::Machine;
+use crate::solvers::{self, Device, FINDERS, SolverEntry, gpu_required};
+
+/// Version of the report layout below.
+pub const BENCH_SCHEMA_VERSION: u32 = 1;
+
+/// `cpu-brute` is in the default list only up to this many points: it is O(n²).
+pub const BRUTE_DEFAULT_LIMIT: usize = 20_000;
+
+/// One finder's timings.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FinderTiming {
+    /// Registry name.
+    pub name: String,
+    /// Ordered pairs found.
+    pub pairs: u64,
+    /// Median milliseconds per call.
+    pub median_ms: f64,
+    /// Fastest call.
+    pub min_ms: f64,
+    /// Slowest call.
+    pub max_ms: f64,
+    /// Timed calls.
+    pub repeats: usize,
+}
+
+/// A finder that could not run here.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SkippedFinder {
+    /// Registry name.
+    pub name: String,
+    /// Why.
+    pub reason: String,
+}
+
+/// The whole report, as written by `--report`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BenchReport {
+    /// Layout version, [`BENCH_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// The point file.
+    pub source: String,
+    /// Points.
+    pub particles: usize,
+    /// The radius `h`.
+    pub radius: f32,
+    /// Where it ran.
+    pub machine: Machine,
+    /// One entry per finder timed.
+    pub finders: Vec<FinderTiming>,
+    /// Finders from the default list that could not run here.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub skipped: Vec<SkippedFinder>,
+}
+
+impl BenchReport {
+    /// True when every finder found the same number of pairs.
+    pub fn agree(&self) -> bool {
+        self.finders.windows(2).all(|w| w[0].pairs == w[1].pairs)
+    }
+
+    /// The table printed after a run.
+    pub fn table(&self) -> String {
+        let mut out = format!(
+            "{}: {} points, radius {}, {} timed calls each\n{:<22} {:>12} {:>11} {:>11} {:>11} {:>9}\n",
+            self.source,
+            self.particles,
+            self.radius,
+            self.finders.first().map_or(0, |f| f.repeats),
+            "finder",
+            "pairs",
+            "median ms",
+            "min ms",
+            "max ms",
+            "ns/pair"
+        );
+        for f in &self.finders {
+            out.push_str(&format!(
+                "{:<22} {:>12} {:>11.3} {:>11.3} {:>11.3} {:>9.2}\n",
+                f.name,
+                f.pairs,
+                f.median_ms,
+                f.min_ms,
+                f.max_ms,
+                f.median_ms * 1e6 / f.pairs.max(1) as f64
+            ));
+        }
+        for s in &self.skipped {
+            out.push_str(&format!("{:<22} skipped: {}\n", s.name, s.reason));
+        }
+        if self.machine.software_adapter && self.finders.iter().any(|f| f.name.starts_with("gpu")) {
+            out.push_str(
+                "GPU times are from a software driver: correctness only, not a speed measure.\n",
+            );
+        }
+        out
+    }
+}
+
+/// The finders to time: the named ones, or by default every registered finder (`cpu-brute`
+/// only up to [`BRUTE_DEFAULT_LIMIT`] points).
+fn selected(
+    names: Option<&[String]>,
+    particles: usize,
+) -> Result<Vec<&'static SolverEntry>, InputError> {
+    match names {
+        Some(names) => {
+            let mut entries: Vec<&'static SolverEntry> = Vec::new();
+            for name in names {
+                let entry = solvers::named(name, "--finders", "")?;
+                if !entries.iter().any(|e| e.name == entry.name) {
+                    entries.push(entry);
+                }
+            }
+            Ok(entries)
+        }
+        None => Ok(FINDERS
+            .iter()
+            .filter(|f| f.name != "cpu-brute" || particles <= BRUTE_DEFAULT_LIMIT)
+            .collect()),
+    }
+}
+
+/// `neighbench bench --points FILE --radius H`: times each finder on the file's points.
+pub fn bench_points(
+    path: &Path,
+    radius: f32,
+    finders: Option<&[String]>,
+    repeat: usize,
+    mut progress: impl FnMut(&str),
+) -> Result<BenchReport, Error> {
+    if repeat == 0 {
+        return Err(InputError::new("--repeat", "", "must be at least 1").into());
+    }
+    let cloud = load_cloud(path, radius)?;
+    let positions = cloud.positions;
+    let lattice = cloud.lattice;
+    let explicit = finders.is_some();
+    let entries = selected(finders, positions.len())?;
+    let input = SearchInput::new(&positions, lattice, radius);
+    let mut report = BenchReport {
+        schema_version: BENCH_SCHEMA_VERSION,
+        source: path.display().to_string(),
+        particles: positions.len(),
+        radius,
+        machine: Machine::current(None),
+        finders: Vec::new(),
+        skipped: Vec::new(),
+    };
+    for entry in entries {
+        let mut finder = match (entry.create)() {
+            Ok(finder) => finder,
+            Err(reason) => {
+                if explicit || (entry.device == Device::Gpu && gpu_required()) {
+                    return Err(Error::Unavailable(format!(
+                        "finder {} cannot run: {reason}",
+                        entry.name
+                    )));
+                }
+                report.skipped.push(SkippedFinder {
+                    name: entry.name.into(),
+                    reason,
+                });
+                continue;
+            }
+        };
+        if entry.device == Device::Gpu
+            && let Ok(context) = crate::gpu::GpuContext::shared()
+        {
+            report.machine = Machine::current(Some(&context.adapter));
+        }
+        progress(&format!(
+            "{}: 1 untimed call, then {repeat} timed",
+            entry.name
+        ));
+        let pairs = finder.find(&input)?.pairs();
+        let mut times = Vec::with_capacity(repeat);
+        for _ in 0..repeat {
+            let start = Instant::now();
+            let lists = finder.find(&input)?;
+            times.push(start.elapsed().as_secs_f64() * 1e3);
+            drop(lists);
+        }
+        let (min_ms, max_ms) = times
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(low, high), &t| {
+                (low.min(t), high.max(t))
+            });
+        report.finders.push(FinderTiming {
+            name: entry.name.into(),
+            pairs,
+            median_ms: median(times).unwrap_or(0.0),
+            min_ms,
+            max_ms,
+            repeats: repeat,
+        });
+    }
+    Ok(report)
+}
