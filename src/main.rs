@@ -279,6 +279,11 @@ fn exit_with(result: Result<bool, Error>) -> ExitCode {
 }
 
 fn main() -> ExitCode {
+    // SAFETY: the first thing the process does, while it has one thread.
+    #[cfg(unix)]
+    unsafe {
+        neighbench::gpu::context::quiet_display_runtime()
+    };
     let cli = Cli::parse();
     let command = cli.command.unwrap_or_else(|| {
         eprintln!("no command given: running `neighbench run {DEFAULT_CONFIG}`");

@@ -309,3 +309,22 @@ fn bench_times_each_finder_and_writes_the_report() {
         &["bench-nan.csv", "line 3"],
     );
 }
+
+#[test]
+fn gpu_commands_print_no_display_noise_on_a_headless_machine() {
+    let Some(_) = common::gpu_or_skip("gpu_commands_print_no_display_noise_on_a_headless_machine")
+    else {
+        return;
+    };
+    let points = scratch_file("headless.csv", CLOUD);
+    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args(["check", "--points", points.to_str().unwrap(), "--radius", "1"])
+        .args(["--finders", "gpu-quadtree"])
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(0), "{stderr}");
+    assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{stderr}");
+}

@@ -43,6 +43,38 @@ pub struct GpuContext {
 
 static SHARED: OnceLock<Result<Arc<GpuContext>, String>> = OnceLock::new();
 
+/// Gives the process a private runtime directory when `XDG_RUNTIME_DIR` is unset or not a
+/// directory, so that the Wayland client library the Vulkan loader opens does not print
+/// `error: XDG_RUNTIME_DIR is invalid or not set` on headless machines (servers, CI): the
+/// compute-only instance never talks to a display, and the message reads like our failure.
+///
+/// # Safety
+/// Changes the environment: call it while the process has one thread, first thing in `main`.
+#[cfg(unix)]
+pub unsafe fn quiet_display_runtime() {
+    use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
+    let usable =
+        std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|dir| std::path::Path::new(&dir).is_dir());
+    if usable {
+        return;
+    }
+    let user = std::fs::metadata("/proc/self").map_or(0, |m| m.uid());
+    let dir = std::env::temp_dir().join(format!("neighbench-runtime-{user}"));
+    let made = std::fs::DirBuilder::new()
+        .mode(0o700)
+        .create(&dir)
+        .or_else(|error| match error.kind() {
+            std::io::ErrorKind::AlreadyExists => {
+                std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700))
+            }
+            _ => Err(error),
+        });
+    if made.is_ok() {
+        // SAFETY: the caller runs this while the process has one thread.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
+}
+
 impl GpuContext {
     /// The process-wide context, opened on first use; the error says why there is none.
     pub fn shared() -> Result<Arc<GpuContext>, String> {

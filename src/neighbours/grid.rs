@@ -74,6 +74,7 @@ struct OccupiedCell {
 /// The uniform-grid finder; keeps its buffers between calls.
 #[derive(Debug, Default)]
 pub struct UniformGrid {
+    cell_of_particle: Vec<[u32; 3]>,
     cell_keys: Vec<u64>,
     sorted: SortedParticles,
     index: CellIndex,
@@ -82,56 +83,44 @@ pub struct UniformGrid {
 
 /// The grid's geometry: cell coordinates of a position, and keys of cells.
 struct Geometry {
-    spacing: f32,
-    /// Cell width in lattice steps.
-    width: u32,
     low: [u32; 3],
     /// Cells along each axis, with one empty layer on every side.
     dims: [u64; 3],
 }
 
 impl Geometry {
-    fn of(input: &SearchInput) -> Self {
-        let spacing = input.lattice.spacing;
+    /// The grid of `input`, and every particle's cell in `cells`.
+    fn of(input: &SearchInput, cells: &mut Vec<[u32; 3]>) -> Self {
+        // `x / q` is an exact integer, and so is `x * (1 / q)`: q is a power of two.
+        let inverse_spacing = 1.0 / input.lattice.spacing;
         // Cell width in lattice steps: ceil(h / q) <= 2048, so |k_i - k_j| <= width for any
         // pair within h and their cells differ by at most one.
-        let width = (input.support_radius / spacing).ceil().max(1.0) as u32;
-        let mut geometry = Self {
-            spacing,
-            width,
-            low: [0; 3],
-            dims: [1; 3],
-        };
-        let (low, high) = input
-            .positions
-            .par_iter()
-            .map(|&p| {
-                let c = geometry.cell_of(p);
-                (c, c)
-            })
-            .reduce(
-                || ([u32::MAX; 3], [0; 3]),
-                |a, b| {
-                    (
-                        std::array::from_fn(|k| a.0[k].min(b.0[k])),
-                        std::array::from_fn(|k| a.1[k].max(b.1[k])),
-                    )
-                },
-            );
-        geometry.low = low;
-        // One empty layer of cells on every side, so queries need no bounds tests.
-        geometry.dims = std::array::from_fn(|k| (high[k] - low[k]) as u64 + 3);
-        geometry
+        let width = (input.support_radius * inverse_spacing).ceil().max(1.0) as u32;
+        cells.clear();
+        cells.par_extend(
+            input
+                .positions
+                .par_iter()
+                .map(|p| std::array::from_fn(|axis| (p[axis] * inverse_spacing) as u32 / width)),
+        );
+        let (low, high) = cells.par_iter().map(|&c| (c, c)).reduce(
+            || ([u32::MAX; 3], [0; 3]),
+            |a, b| {
+                (
+                    std::array::from_fn(|k| a.0[k].min(b.0[k])),
+                    std::array::from_fn(|k| a.1[k].max(b.1[k])),
+                )
+            },
+        );
+        Self {
+            low,
+            // One empty layer of cells on every side, so queries need no bounds tests.
+            dims: std::array::from_fn(|k| (high[k] - low[k]) as u64 + 3),
+        }
     }
 
     #[inline(always)]
-    fn cell_of(&self, p: [f32; 3]) -> [u32; 3] {
-        std::array::from_fn(|axis| (p[axis] / self.spacing) as u32 / self.width)
-    }
-
-    #[inline(always)]
-    fn key_of(&self, p: [f32; 3]) -> u64 {
-        let c = self.cell_of(p);
+    fn key_of(&self, c: [u32; 3]) -> u64 {
         let local: [u64; 3] = std::array::from_fn(|k| (c[k] - self.low[k]) as u64 + 1);
         (local[2] * self.dims[1] + local[1]) * self.dims[0] + local[0]
     }
@@ -148,8 +137,11 @@ impl UniformGrid {
         let positions = input.positions;
         let n = positions.len();
         self.cell_keys.clear();
-        self.cell_keys
-            .par_extend(positions.par_iter().map(|&p| geometry.key_of(p)));
+        self.cell_keys.par_extend(
+            self.cell_of_particle
+                .par_iter()
+                .map(|&c| geometry.key_of(c)),
+        );
         let total_cells = geometry.total_cells();
         let mut order = vec![0u32; n];
         if total_cells <= (n as u64 * DENSE_CELLS_PER_PARTICLE).max(1 << 16) {
@@ -250,7 +242,7 @@ impl NeighbourFinder for UniformGrid {
         if n == 0 {
             return Ok(NeighbourLists::from_queries(0, |_, _| {}));
         }
-        let geometry = Geometry::of(input);
+        let geometry = Geometry::of(input, &mut self.cell_of_particle);
         self.sort_into_cells(input, &geometry);
         let sorted = &self.sorted;
         let index = &self.index;
@@ -343,7 +335,7 @@ fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32]) -> NeighbourLists {
         running += count;
         offsets.push(running);
     }
-    let mut ids = vec![0u32; total as usize];
+    let mut ids: Vec<u32> = Vec::with_capacity(total as usize);
     let destination = SharedSlice(ids.as_mut_ptr());
     tasks.par_iter().for_each(|task| {
         let destination = &destination;
@@ -365,6 +357,8 @@ fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32]) -> NeighbourLists {
             read += count;
         }
     });
+    // SAFETY: every one of the `total` ids was written above, each range by its one task.
+    unsafe { ids.set_len(total as usize) };
     NeighbourLists { offsets, ids }
 }
 

@@ -1,7 +1,9 @@
 //! `cpu-kdtree`: a kiddo 6 immutable kd-tree, rebuilt on every call (the mutable tree refuses
 //! many particles sharing a coordinate, as lattice initial states have), queried in parallel
-//! with inclusive `within` queries. Kiddo's radius is padded slightly and every candidate is
-//! then decided by the exact predicate, so kiddo's own arithmetic can never decide a tie.
+//! with inclusive `within` queries visited without a result vector per query. Kiddo's radius
+//! is padded slightly and every candidate is then decided by the exact predicate, so kiddo's
+//! own arithmetic can never decide a tie. Kiddo's default tree (Eytzinger stems, buckets of
+//! 32) was as fast as buckets of 8, 16 or 64 and Donnelly stems on settled-water clouds.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
@@ -34,16 +36,16 @@ impl NeighbourFinder for KdTree {
         let padded = radius_squared * (1.0 + OVERLAP_SLACK);
         Ok(NeighbourLists::from_queries(positions.len(), |i, out| {
             let p = positions[i];
-            let found = tree
-                .query(&p)
+            // `visit` hands each hit over without a result vector per query.
+            tree.query(&p)
                 .within::<SquaredEuclidean<f32>>(padded)
                 .unsorted()
-                .execute();
-            out.extend(found.into_iter().filter_map(|hit| {
-                let j = hit.item;
-                (j as usize != i && are_neighbours(p, positions[j as usize], radius_squared))
-                    .then_some(j)
-            }));
+                .visit(|hit| {
+                    let j = hit.item;
+                    if j as usize != i && are_neighbours(p, positions[j as usize], radius_squared) {
+                        out.push(j);
+                    }
+                });
         }))
     }
 }
