@@ -318,7 +318,13 @@ fn gpu_commands_print_no_display_noise_on_a_headless_machine() {
     };
     let points = scratch_file("headless.csv", CLOUD);
     let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
-        .args(["check", "--points", points.to_str().unwrap(), "--radius", "1"])
+        .args([
+            "check",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+        ])
         .args(["--finders", "gpu-quadtree"])
         .env_remove("XDG_RUNTIME_DIR")
         .env_remove("WAYLAND_DISPLAY")
