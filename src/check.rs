@@ -38,6 +38,8 @@ pub enum FinderStatus {
     Skipped,
     /// Candidate lists differ only at pairs within the tolerance of the radius (passes).
     Boundary,
+    /// The finder failed while running (a device limit, a lost device); `reason` says why.
+    Failed,
 }
 
 /// One finder's line of the report.
@@ -98,6 +100,10 @@ pub struct CheckReport {
     /// Candidate lists from a file (`--lists`), checked against the reference.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub candidate: Option<CandidateReport>,
+    /// Config mode: why the simulation stopped before the last check step (a blow-up); the
+    /// states checked before it are reported.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<String>,
 }
 
 /// The `candidate` entry of a report: lists from a file against the reference.
@@ -175,6 +181,16 @@ pub struct ListsCheck<'a> {
 }
 
 impl CheckReport {
+    /// True when some finder failed while running, or the simulation stopped (exit code 3
+    /// once the report is written).
+    pub fn any_failed(&self) -> bool {
+        self.stopped.is_some()
+            || self
+                .finders
+                .iter()
+                .any(|f| f.status == FinderStatus::Failed)
+    }
+
     /// True when no finder and no candidate differs (skipped finders do not fail a check).
     pub fn passed(&self) -> bool {
         self.finders
@@ -211,6 +227,9 @@ impl CheckReport {
                     d.id, d.missing, d.extra
                 ));
             }
+        }
+        if let Some(reason) = &self.stopped {
+            out.push_str(&format!("stopped: {reason}\n"));
         }
         if let Some(c) = &self.candidate {
             out.push_str(&format!(
@@ -262,14 +281,16 @@ impl FinderStatus {
             FinderStatus::Different => "DIFFERENT",
             FinderStatus::Skipped => "skipped",
             FinderStatus::Boundary => "boundary",
+            FinderStatus::Failed => "FAILED",
         }
     }
 }
 
-/// A finder ready to compare, or the reason it cannot run.
+/// A finder ready to compare, the reason it cannot run, or the failure that stopped it.
 enum Candidate {
     Ready(Box<dyn NeighbourFinder>),
     Skipped(String),
+    Failed(String),
 }
 
 /// The reference and the finders compared with it.
@@ -346,26 +367,38 @@ impl Checker {
     ) -> Result<Vec<FinderReport>, Error> {
         let mut reports = Vec::new();
         for (name, candidate) in &mut self.candidates {
+            let not_run = |status, reason: &str| FinderReport {
+                name: name.to_string(),
+                status,
+                pairs: 0,
+                max_neighbours: 0,
+                missing: 0,
+                extra: 0,
+                reason: Some(reason.to_string()),
+                first_differences: Vec::new(),
+                seconds: 0.0,
+            };
             let report = match candidate {
-                Candidate::Skipped(reason) => FinderReport {
-                    name: name.to_string(),
-                    status: FinderStatus::Skipped,
-                    pairs: 0,
-                    max_neighbours: 0,
-                    missing: 0,
-                    extra: 0,
-                    reason: Some(reason.clone()),
-                    first_differences: Vec::new(),
-                    seconds: 0.0,
-                },
+                Candidate::Skipped(reason) => not_run(FinderStatus::Skipped, reason),
+                Candidate::Failed(reason) => not_run(FinderStatus::Failed, reason),
                 Candidate::Ready(finder) => {
                     // The reference's own entry reuses its lists: the same deterministic search.
                     let (lists, seconds) = if *name == self.reference_name {
                         (None, reference_seconds)
                     } else {
                         let start = Instant::now();
-                        let lists = finder.find(input)?;
-                        (Some(lists), start.elapsed().as_secs_f64())
+                        match finder.find(input) {
+                            Ok(lists) => (Some(lists), start.elapsed().as_secs_f64()),
+                            // A failing finder loses nothing of the others: it is recorded,
+                            // and left out of later states.
+                            Err(error) => {
+                                let reason = error.to_string();
+                                eprintln!("{name}: {reason}");
+                                reports.push(not_run(FinderStatus::Failed, &reason));
+                                *candidate = Candidate::Failed(reason);
+                                continue;
+                            }
+                        }
                     };
                     let lists = lists.as_ref().unwrap_or(reference);
                     let comparison = neighbours::compare(reference, lists);
@@ -484,6 +517,7 @@ pub fn check_points(
         finders,
         steps: None,
         candidate,
+        stopped: None,
     })
 }
 
@@ -507,6 +541,7 @@ pub fn check_config(
     let mut checker = Checker::new(reference, config.finders.as_deref(), source)?;
     let check_steps = config.check_steps();
     let mut steps = Vec::new();
+    let mut stopped = None;
     for step in 0..=config.total_steps() {
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let start = Instant::now();
@@ -529,11 +564,21 @@ pub fn check_config(
                 finders,
             });
         }
-        if step < config.total_steps() {
-            solvers::cpu::advance(&mut state, &lists, &parameters, &obstacles, step + 1)?;
+        if step < config.total_steps()
+            && let Err(error) =
+                solvers::cpu::advance(&mut state, &lists, &parameters, &obstacles, step + 1)
+        {
+            // The states checked so far are kept: the report says where it stopped.
+            stopped = Some(error.to_string());
+            break;
         }
     }
-    let last = steps.last().expect("check_steps is never empty");
+    let Some(last) = steps.last() else {
+        return Err(Error::Simulation(crate::error::SimulationError {
+            step: 1,
+            reason: stopped.unwrap_or_default(),
+        }));
+    };
     let finders = last
         .finders
         .iter()
@@ -553,7 +598,18 @@ pub fn check_config(
                 total.missing += at_step.missing;
                 total.extra += at_step.extra;
                 total.seconds += at_step.seconds;
-                if at_step.status == FinderStatus::Different && !first_difference_seen {
+                if at_step.status == FinderStatus::Failed && total.status != FinderStatus::Failed {
+                    total.status = FinderStatus::Failed;
+                    total.reason = Some(format!(
+                        "failed at step {}: {}",
+                        step.step,
+                        at_step.reason.as_deref().unwrap_or("")
+                    ));
+                }
+                if at_step.status == FinderStatus::Different
+                    && !first_difference_seen
+                    && total.status != FinderStatus::Failed
+                {
                     first_difference_seen = true;
                     total.status = FinderStatus::Different;
                     total.reason = Some(format!("first differs at step {}", step.step));
@@ -573,5 +629,6 @@ pub fn check_config(
         finders,
         steps: Some(steps),
         candidate: None,
+        stopped,
     })
 }

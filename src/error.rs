@@ -81,6 +81,9 @@ pub enum Error {
     /// The simulation blew up; exit code 3.
     #[error(transparent)]
     Simulation(#[from] SimulationError),
+    /// Some cases of a run failed while running; every result was written; exit code 3.
+    #[error("{0}")]
+    Failed(String),
     /// Writing results failed; exit code 3.
     #[error("{path}: {source}")]
     Io {
@@ -97,7 +100,7 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) | Error::Unavailable(_) => 2,
-            Error::Finder { .. } | Error::Simulation(_) | Error::Io { .. } => 3,
+            Error::Finder { .. } | Error::Simulation(_) | Error::Failed(_) | Error::Io { .. } => 3,
         }
     }
 }

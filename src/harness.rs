@@ -141,6 +141,8 @@ pub struct RunOutcome {
     pub path: PathBuf,
     /// True when some solver's neighbour sets differed from the reference's.
     pub any_different: bool,
+    /// Cases that failed while running (recorded with `"status": "failed"`).
+    pub failures: usize,
 }
 
 /// Reports progress on long runs: a bar on a terminal, plain lines otherwise.
@@ -273,29 +275,36 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     let mut any_different = false;
     for (index, (case, scene)) in cases.iter().zip(scenes).enumerate() {
         let take_snapshots = snapshot_case == Some(index);
-        match run_case(
+        any_different |= run_case(
             case,
             scene,
             options,
             take_snapshots,
             gpu.is_ok(),
             &mut results,
-        ) {
-            Ok(different) => any_different |= different,
-            Err(Error::Simulation(error)) => {
-                results.status = "stopped".into();
-                results.reason = Some(format!("{}: {error}", case.label));
-                crate::io::write_compact_json_atomically(&path, &results)?;
-                return Err(Error::Simulation(error));
-            }
-            Err(other) => return Err(other),
-        }
+        )?;
+    }
+    let failed: Vec<String> = results
+        .runs
+        .iter()
+        .filter(|r| r.status == "failed")
+        .map(|r| format!("{} ({} particles)", r.label, r.particles))
+        .collect();
+    let failures = failed.len();
+    if failures > 0 {
+        results.status = "failed".into();
+        results.reason = Some(format!(
+            "{failures} of {} cases failed: {}",
+            results.runs.len(),
+            failed.join("; ")
+        ));
     }
     crate::io::write_compact_json_atomically(&path, &results)?;
     Ok(RunOutcome {
         results,
         path,
         any_different,
+        failures,
     })
 }
 
@@ -412,6 +421,44 @@ fn run_case(
         results.runs.push(run);
         return Ok(false);
     }
+    let mut progress = Progress::new(&case.label, run.particles, case.config.total_steps());
+    let outcome = simulate(
+        case,
+        &scene,
+        options,
+        take_snapshots,
+        results,
+        &mut run,
+        &mut progress,
+    );
+    progress.finish();
+    let different = match outcome {
+        Ok(different) => different,
+        // A case that fails loses nothing of the others, nor its own records so far.
+        Err(error @ (Error::Simulation(_) | Error::Finder { .. } | Error::Unavailable(_))) => {
+            eprintln!("{}: failed: {error}", case.label);
+            run.status = "failed".into();
+            run.reason = Some(error.to_string());
+            false
+        }
+        Err(other) => return Err(other),
+    };
+    run.summary = summarise(&run.records);
+    results.runs.push(run);
+    Ok(different)
+}
+
+/// Simulates one case into `run` (records, checks) and `results` (snapshots); returns whether
+/// a check found different sets.
+fn simulate(
+    case: &Case,
+    scene: &Scene,
+    options: &RunOptions,
+    take_snapshots: bool,
+    results: &mut RunResults,
+    run: &mut SolverRun,
+    progress: &mut Progress,
+) -> Result<bool, Error> {
     let config = &case.config;
     let setup = SolverSetup {
         state: &scene.state,
@@ -427,11 +474,10 @@ fn run_case(
     let mut checker = ReferenceCheck::new(&reference_name)?;
     let plan = CasePlan::of(config, take_snapshots);
     let mut any_different = false;
-    let mut progress = Progress::new(&case.label, run.particles, plan.total_steps);
     let started = Instant::now();
     for step in 0..=plan.total_steps {
         if step > 0 {
-            let entry = record_step(solver.as_mut(), step, config, &scene)?;
+            let entry = record_step(solver.as_mut(), step, config, scene)?;
             run.records.push(entry);
             progress.advance(step, started);
         }
@@ -444,20 +490,17 @@ fn run_case(
         let state = solver.state()?;
         let time = step as f64 * scene.parameters.time_step as f64;
         if checking {
-            let check = checker.check(solver.as_mut(), &state, &scene, step, &case.label)?;
+            let check = checker.check(solver.as_mut(), &state, scene, step, &case.label)?;
             any_different |= check.status != "identical";
             run.checks.push(check);
         }
         if snapshotting {
-            keep_snapshot(results, &case.label, &state, &scene, time);
+            keep_snapshot(results, &case.label, &state, scene, time);
         }
         if writing_vtk {
-            write_vtk(options, solver.as_mut(), &case.label, &state, &scene, step)?;
+            write_vtk(options, solver.as_mut(), &case.label, &state, scene, step)?;
         }
     }
-    progress.finish();
-    run.summary = summarise(&run.records);
-    results.runs.push(run);
     Ok(any_different)
 }
 

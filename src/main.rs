@@ -215,18 +215,7 @@ fn run_config(
             vtk_every,
         },
     );
-    let outcome = match outcome {
-        Ok(outcome) => outcome,
-        Err(error) => {
-            if matches!(error, Error::Simulation(_)) {
-                eprintln!("results so far: {}", out.join("results.json").display());
-                if let Ok(results) = RunResults::load(&out.join("results.json")) {
-                    let _ = neighbench::plot::draw_all(&results, &out);
-                }
-            }
-            return Err(error);
-        }
-    };
+    let outcome = outcome?;
     print!("{}", harness::summary_table(&outcome.results));
     let figures = neighbench::plot::draw_all(&outcome.results, &out)?;
     println!("results: {}", outcome.path.display());
@@ -240,6 +229,17 @@ fn run_config(
     );
     if vtk_every > 0 {
         println!("VTK files: {}", out.join("vtk").display());
+    }
+    if outcome.failures > 0 {
+        return Err(Error::Failed(format!(
+            "{} (every other case is in {})",
+            outcome
+                .results
+                .reason
+                .as_deref()
+                .unwrap_or("some cases failed"),
+            outcome.path.display()
+        )));
     }
     Ok(!outcome.any_different)
 }
@@ -357,7 +357,13 @@ fn main() -> ExitCode {
         Command::Check(arguments) => match run_check(arguments) {
             Ok(report) => {
                 print!("{}", report.table());
-                if report.passed() {
+                if report.any_failed() {
+                    if let Some(reason) = &report.stopped {
+                        eprintln!("neighbench: the simulation stopped: {reason}");
+                    }
+                    eprintln!("neighbench: a finder failed or the run stopped (see the table)");
+                    ExitCode::from(3)
+                } else if report.passed() {
                     ExitCode::SUCCESS
                 } else {
                     eprintln!(

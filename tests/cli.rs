@@ -334,3 +334,41 @@ fn gpu_commands_print_no_display_noise_on_a_headless_machine() {
     assert_eq!(output.status.code(), Some(0), "{stderr}");
     assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{stderr}");
 }
+
+#[test]
+fn a_check_whose_gpu_finder_fails_still_reports_the_others() {
+    let Some(_) = common::gpu_or_skip("a_check_whose_gpu_finder_fails_still_reports_the_others")
+    else {
+        return;
+    };
+    let points = scratch_file("failing.csv", CLOUD);
+    let report = points.with_file_name("failing-report.json");
+    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args([
+            "check",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+        ])
+        .args(["--finders", "cpu-grid,gpu-quadtree,cpu-kdtree"])
+        .args(["--report", report.to_str().unwrap()])
+        .env("NEIGHBENCH_GPU_BINDING_LIMIT", "100")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(3), "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let finders = json["finders"].as_array().unwrap();
+    let status = |name: &str| {
+        finders
+            .iter()
+            .find(|f| f["name"] == name)
+            .map(|f| f["status"].clone())
+            .unwrap()
+    };
+    assert_eq!(status("cpu-grid"), "identical");
+    assert_eq!(status("cpu-kdtree"), "identical");
+    assert_eq!(status("gpu-quadtree"), "failed");
+}

@@ -252,3 +252,50 @@ fn bad_configs_exit_2_naming_the_field() {
     );
     assert_bad_config("zero-count", &dam("[100, 0]", ""), &["scene.particles"]);
 }
+
+#[test]
+fn a_failing_solver_loses_nothing_of_the_others() {
+    let Some(_) = common::gpu_or_skip("a_failing_solver_loses_nothing_of_the_others") else {
+        return;
+    };
+    let out = scratch("failing");
+    // A 1,000-byte binding limit: the GPU solver cannot make its tree, the CPU ones run on.
+    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "run",
+            "bench-configs/ci.json",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args([
+            "--finders",
+            "cpu-grid,gpu-quadtree,cpu-kdtree",
+            "--steps",
+            "6",
+        ])
+        .env("NEIGHBENCH_GPU_BINDING_LIMIT", "1000")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(3), "{stderr}");
+    assert!(stderr.contains("2 of 6 cases failed"), "{stderr}");
+    let results = RunResults::load(&out.join("results.json")).unwrap();
+    assert_eq!(results.status, "failed");
+    assert_eq!(results.runs.len(), 6);
+    for run in &results.runs {
+        if run.finder == "gpu-quadtree" {
+            assert_eq!(run.status, "failed", "{}", run.label);
+            let reason = run.reason.as_deref().unwrap();
+            assert!(
+                reason.contains("gpu-quadtree") && reason.contains("1000 bytes"),
+                "{reason}"
+            );
+        } else {
+            assert_eq!(run.status, "completed", "{}", run.label);
+            assert_eq!(run.records.len(), 8, "{}", run.label);
+            assert!(run.checks.iter().all(|c| c.status == "identical"));
+        }
+    }
+    assert_figures(&out);
+}

@@ -162,12 +162,18 @@ impl GpuContext {
         }
     }
 
-    /// Checks that `bytes` fits one storage binding of this device.
+    /// Checks that `bytes` fits one storage binding of this device (or the smaller limit that
+    /// `NEIGHBENCH_GPU_BINDING_LIMIT`, in bytes, sets to act as a smaller adapter).
     pub fn check_binding_size(&self, finder: &str, what: &str, bytes: u64) -> Result<(), Error> {
+        let emulated = std::env::var("NEIGHBENCH_GPU_BINDING_LIMIT")
+            .ok()
+            .and_then(|v| v.trim().parse::<u64>().ok())
+            .unwrap_or(u64::MAX);
         let limit = self
             .limits
             .max_storage_buffer_binding_size
-            .min(self.limits.max_buffer_size);
+            .min(self.limits.max_buffer_size)
+            .min(emulated);
         if bytes > limit {
             return Err(Error::Finder {
                 finder: finder.into(),
