@@ -25,7 +25,7 @@ fn settled_state() -> (ParticleState, f32) {
         &format!(
             r#"{{"name": "bench-settled", "scene": {{"kind": "dam_break", "particles": {PARTICLES},
                 "column_width": 0.4, "column_depth": 0.2, "tank": [0.8, 1.0, 0.2]}},
-                "steps": 0, "sph": {{"gas_stiffness": 1000, "clamp_negative_pressure": true}}}}"#
+                "steps": 1, "sph": {{"gas_stiffness": 1000, "clamp_negative_pressure": true}}}}"#
         ),
         "bench",
     )

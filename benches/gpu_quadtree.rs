@@ -16,7 +16,7 @@ fn dam_break(particles: usize) -> Scene {
     let config = Config::parse(
         &format!(
             r#"{{"scene": {{"kind": "dam_break", "particles": {particles}, "column_width": 0.4,
-                "column_depth": 0.2, "tank": [1.6, 1.0, 0.2]}}, "steps": 0,
+                "column_depth": 0.2, "tank": [1.6, 1.0, 0.2]}}, "steps": 1,
                 "sph": {{"gas_stiffness": 1000, "clamp_negative_pressure": true}}}}"#
         ),
         "bench",

@@ -7,6 +7,7 @@
 //! run here (no GPU adapter) is `skipped` when it came from the default list, and an error
 //! when it was named explicitly or `NEIGHBENCH_REQUIRE_GPU=1` is set.
 
+use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 
@@ -300,11 +301,41 @@ pub struct Checker {
     candidates: Vec<(&'static str, Candidate)>,
 }
 
+/// Where a value came from, for errors: a file and the field in it, or a flag.
+#[derive(Debug, Clone, Copy)]
+pub struct Origin<'a> {
+    /// The file or the flag.
+    pub source: &'a str,
+    /// The field in the file (empty for a flag).
+    pub field: &'a str,
+}
+
+impl<'a> Origin<'a> {
+    /// A command-line flag.
+    pub fn flag(flag: &'a str) -> Self {
+        Self {
+            source: flag,
+            field: "",
+        }
+    }
+}
+
+/// `cpu-brute` is in the default list of `check` only up to this many points, where it is
+/// the reference anyway; above, it would take hours.
+pub const BRUTE_CHECK_LIMIT: usize = 100_000;
+
 impl Checker {
-    /// Makes the reference and the finders; `names` is `None` for the default list (every
-    /// registered finder). `source` names where the names came from, for errors.
-    pub fn new(reference: &str, names: Option<&[String]>, source: &str) -> Result<Self, Error> {
-        let reference_description = solvers::named(reference, source, "reference")?;
+    /// Makes the reference and the finders for `particles` points; `names` is `None` for the
+    /// default list (every registered finder, `cpu-brute` only up to [`BRUTE_CHECK_LIMIT`]
+    /// points). Errors name where the reference and the names came from.
+    pub fn new(
+        reference: (&str, Origin),
+        names: (Option<&[String]>, Origin),
+        particles: usize,
+    ) -> Result<Self, Error> {
+        let ((reference, reference_origin), (names, names_origin)) = (reference, names);
+        let reference_description =
+            solvers::named(reference, reference_origin.source, reference_origin.field)?;
         let reference_finder = (reference_description.create)().map_err(|reason| {
             Error::Unavailable(format!("reference finder {reference} cannot run: {reason}"))
         })?;
@@ -313,13 +344,17 @@ impl Checker {
             // Only candidate lists are checked.
             Some([]) => Vec::new(),
             Some(names) => {
-                config::validate_finder_names(source, "finders", names)?;
+                config::validate_finder_names(names_origin.source, names_origin.field, names)?;
                 names
                     .iter()
                     .map(|n| solvers::describe(n).unwrap().name)
                     .collect()
             }
-            None => FINDERS.iter().map(|f| f.name).collect(),
+            None => FINDERS
+                .iter()
+                .filter(|f| f.name != "cpu-brute" || particles <= BRUTE_CHECK_LIMIT)
+                .map(|f| f.name)
+                .collect(),
         };
         let mut candidates = Vec::new();
         for name in selected {
@@ -345,6 +380,11 @@ impl Checker {
             reference: reference_finder,
             candidates,
         })
+    }
+
+    /// The finders compared with the reference, in order.
+    pub fn finder_names(&self) -> Vec<&'static str> {
+        self.candidates.iter().map(|(name, _)| *name).collect()
     }
 
     /// The reference finder's name.
@@ -387,7 +427,15 @@ impl Checker {
                         (None, reference_seconds)
                     } else {
                         let start = Instant::now();
-                        match finder.find(input) {
+                        let terminal = std::io::stderr().is_terminal();
+                        if terminal {
+                            eprint!("{name}: searching {} points… ", input.positions.len());
+                        }
+                        let found = finder.find(input);
+                        if terminal {
+                            eprintln!("{:.2} s", start.elapsed().as_secs_f64());
+                        }
+                        match found {
                             Ok(lists) => (Some(lists), start.elapsed().as_secs_f64()),
                             // A failing finder loses nothing of the others: it is recorded,
                             // and left out of later states.
@@ -476,7 +524,11 @@ pub fn check_points(
         (None, Some(_)) => Some(&[][..]),
         _ => finders,
     };
-    let mut checker = Checker::new(reference, finders, "--finders")?;
+    let mut checker = Checker::new(
+        (reference, Origin::flag("--reference")),
+        (finders, Origin::flag("--finders")),
+        positions.len(),
+    )?;
     let candidate = lists
         .map(|lists| -> Result<_, Error> {
             let (candidate, format) = read_lists(lists.path, points.len())?;
@@ -538,7 +590,23 @@ pub fn check_config(
         .reference
         .as_deref()
         .unwrap_or(solvers::default_reference(state.len()));
-    let mut checker = Checker::new(reference, config.finders.as_deref(), source)?;
+    let mut checker = Checker::new(
+        (
+            reference,
+            Origin {
+                source,
+                field: "reference",
+            },
+        ),
+        (
+            config.finders.as_deref(),
+            Origin {
+                source,
+                field: "finders",
+            },
+        ),
+        state.len(),
+    )?;
     let check_steps = config.check_steps();
     let mut steps = Vec::new();
     let mut stopped = None;

@@ -14,7 +14,7 @@ use crate::error::InputError;
 use crate::mesh::ObstacleConfig;
 use crate::solvers;
 
-use crate::points::MAX_PARTICLES;
+pub use crate::points::MAX_PARTICLES;
 
 /// A value, or a list of values that a run sweeps (every combination of every sweep).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -417,6 +417,30 @@ impl SphConfig {
     }
 }
 
+/// Refuses JSON arrays where objects belong: serde would otherwise take `"sph": [1, 2]` as
+/// its fields in order, or a whole config written as an array.
+fn check_objects(config: &serde_json::Value, source: &str) -> Result<(), InputError> {
+    if !config.is_object() {
+        return Err(InputError::new(
+            source,
+            "",
+            "a config is a JSON object `{...}` with named fields",
+        ));
+    }
+    for field in ["scene", "sph"] {
+        if let Some(value) = config.get(field)
+            && !value.is_object()
+        {
+            return Err(InputError::new(
+                source,
+                field,
+                "must be a JSON object `{...}` with named fields",
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Deserialises the tagged parts of a config (the scene, each obstacle) on their own first,
 /// so that an error names the field inside them: serde buffers internally tagged enums and
 /// loses the path.
@@ -465,7 +489,9 @@ impl Config {
 
     /// Parses and validates config text; `source` names it in errors.
     pub fn parse(text: &str, source: &str) -> Result<Self, InputError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         if let Ok(value) = serde_json::from_str::<serde_json::Value>(text) {
+            check_objects(&value, source)?;
             check_tagged_fields(&value, source)?;
         }
         let config: Config = crate::io::parse_json(text, source)?;
@@ -500,12 +526,23 @@ impl Config {
     }
 
     fn validate_steps(&self, source: &str) -> Result<(), InputError> {
-        if self.steps > 10_000_000 {
+        if !(1..=10_000_000).contains(&self.steps) {
             return Err(out_of_range(
                 source,
                 "steps",
-                "at most 10000000",
+                "between 1 and 10000000",
                 self.steps,
+            ));
+        }
+        let name = self.name.trim();
+        if name.is_empty() || name.contains(['/', '\\']) || name == "." || name == ".." {
+            return Err(InputError::new(
+                source,
+                "name",
+                format!(
+                    "names the results folder: give a non-empty name without `/` or `\\`, got `{}`",
+                    self.name
+                ),
             ));
         }
         if !(self.time_step.is_finite() && self.time_step > 0.0 && self.time_step <= 1.0) {

@@ -23,12 +23,39 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(
     text: &str,
     source: &str,
 ) -> Result<T, InputError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let deserializer = &mut serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(deserializer).map_err(|error| {
         let field = error.path().to_string();
         let field = if field == "." { String::new() } else { field };
         InputError::new(source, field, error.into_inner().to_string())
     })
+}
+
+/// Refuses an output that is one of the inputs (`--report` given the points file, say):
+/// writing it would destroy what was read. `flag` names the output's option; each input is
+/// a path and the option or argument it came from.
+pub fn refuse_overwriting_input(
+    output: &Path,
+    flag: &str,
+    inputs: &[(&Path, &str)],
+) -> Result<(), InputError> {
+    let Ok(output_file) = output.canonicalize() else {
+        return Ok(()); // it does not exist yet, so it is no input
+    };
+    for (input, origin) in inputs {
+        if input.canonicalize().is_ok_and(|input| input == output_file) {
+            return Err(InputError::new(
+                flag,
+                "",
+                format!(
+                    "{} is also the input {origin}; writing there would destroy it",
+                    output.display()
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Serialises `value` as compact JSON into `path` (results files hold thousands of records),

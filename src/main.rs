@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use neighbench::check::{self, CheckReport};
-use neighbench::config::Config;
+use neighbench::config::{Config, MAX_PARTICLES, SceneConfig, validate_finder_names};
 use neighbench::harness;
 use neighbench::results::RunResults;
 use neighbench::solvers::FINDERS;
@@ -21,7 +21,8 @@ const DEFAULT_CONFIG: &str = "bench-configs/default.json";
     version,
     about = "Fixed-radius neighbour search in particle fluids: exact cross-checks and benchmarks",
     after_help = "Exit codes: 0 success, 1 a finder differs, 2 bad input or a required finder \
-                  cannot run, 3 a run failed (simulation blew up, a write failed).\n\
+                  cannot run, 3 something failed while running (a finder, a blow-up, a write); \
+                  every finished result is still written.\n\
                   With no command, runs `run bench-configs/default.json`."
 )]
 struct Cli {
@@ -92,8 +93,8 @@ struct CheckArgs {
     /// The support radius h, with --points.
     #[arg(long, allow_hyphen_values = true)]
     radius: Option<String>,
-    /// Finders to compare, comma-separated (default: every registered finder; none with
-    /// --lists).
+    /// Finders to compare, comma-separated (default: every registered finder, cpu-brute only
+    /// up to 100,000 points; none with --lists).
     #[arg(long, value_delimiter = ',')]
     finders: Option<Vec<String>>,
     /// The reference finder (default: cpu-brute up to 100,000 particles, cpu-grid above).
@@ -138,6 +139,13 @@ fn run_check(arguments: CheckArgs) -> Result<CheckReport, Error> {
         tolerance_ulps,
         report: report_path,
     } = arguments;
+    if let Some(report) = &report_path {
+        let mut inputs: Vec<(&Path, &str)> = Vec::new();
+        inputs.extend(points.as_deref().map(|p| (p, "--points")));
+        inputs.extend(lists.as_deref().map(|p| (p, "--lists")));
+        inputs.extend(config.as_deref().map(|p| (p, "CONFIG")));
+        neighbench::io::refuse_overwriting_input(report, "--report", &inputs)?;
+    }
     let report = match (config, points) {
         (_, Some(points)) => {
             let radius = parse_radius(radius.as_deref().unwrap_or_default())?;
@@ -156,11 +164,14 @@ fn run_check(arguments: CheckArgs) -> Result<CheckReport, Error> {
         (Some(path), None) => {
             let mut config = Config::load(&path)?;
             let source = path.display().to_string();
-            if finders.is_some() {
-                config.finders = finders;
+            // Flags are checked as flags, so that an error blames the flag, not the file.
+            if let Some(finders) = &finders {
+                validate_finder_names("--finders", "", finders)?;
+                config.finders = Some(finders.clone());
             }
-            if reference.is_some() {
-                config.reference = reference;
+            if let Some(reference) = &reference {
+                validate_finder_names("--reference", "", std::slice::from_ref(reference))?;
+                config.reference = Some(reference.clone());
             }
             config.validate(&source)?;
             check::check_config(&config, &source, |line| eprintln!("{line}"))?
@@ -195,13 +206,36 @@ fn run_config(
 ) -> Result<bool, Error> {
     let mut config = Config::load(config_path)?;
     let source = config_path.display().to_string();
+    // Flags are checked as flags, so that an error blames the flag, not the file.
     if let Some(finders) = overrides.finders {
+        validate_finder_names("--finders", "", &finders)?;
         config.finders = Some(finders);
     }
     if let Some(particles) = overrides.particles {
+        for &count in &particles {
+            if !(1..=MAX_PARTICLES).contains(&count) {
+                return Err(InputError::new(
+                    "--particles",
+                    "",
+                    format!("must be between 1 and {MAX_PARTICLES}, got {count}"),
+                )
+                .into());
+            }
+        }
+        if matches!(config.scene, SceneConfig::PointsFile(_)) {
+            eprintln!("neighbench: warning: --particles is ignored: the scene is a points file");
+        }
         config.set_particle_counts(particles);
     }
     if let Some(steps) = overrides.steps {
+        if steps == 0 {
+            return Err(InputError::new("--steps", "", "must be at least 1").into());
+        }
+        if config.check_steps.is_some() {
+            eprintln!(
+                "neighbench: warning: --steps replaces the config's check_steps by [0, last step]"
+            );
+        }
         config.steps = steps;
         config.check_steps = None;
     }
@@ -253,6 +287,9 @@ fn run_bench(
     report: Option<PathBuf>,
 ) -> Result<bool, Error> {
     let radius = parse_radius(radius)?;
+    if let Some(report) = &report {
+        neighbench::io::refuse_overwriting_input(report, "--report", &[(points, "--points")])?;
+    }
     let bench =
         neighbench::bench::bench_points(points, radius, finders.as_deref(), repeat, |line| {
             eprintln!("{line}")

@@ -372,3 +372,120 @@ fn a_check_whose_gpu_finder_fails_still_reports_the_others() {
     assert_eq!(status("cpu-kdtree"), "identical");
     assert_eq!(status("gpu-quadtree"), "failed");
 }
+
+const DAM: &str = r#"{"scene": {"kind": "dam_break", "particles": 100, "column_width": 0.1,
+    "column_depth": 0.1, "tank": [0.4, 0.3, 0.1]}, "steps": 2}"#;
+
+#[test]
+fn objects_only_where_objects_belong_and_a_bom_is_fine() {
+    let arrays = DAM.replace("\"steps\": 2}", "\"steps\": 2, \"sph\": [1, 2]}");
+    let path = scratch_file("sph-array.json", &arrays);
+    assert_bad_input(
+        &neighbench(&["check", path.to_str().unwrap()]),
+        &["sph-array.json", "sph", "object"],
+    );
+    let whole = scratch_file("array.json", "[1, 2, 3]");
+    assert_bad_input(
+        &neighbench(&["check", whole.to_str().unwrap()]),
+        &["array.json", "object"],
+    );
+    let bom = scratch_file("bom.json", &format!("\u{feff}{DAM}"));
+    let output = neighbench(&["check", bom.to_str().unwrap(), "--finders", "cpu-grid"]);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let csv = scratch_file("bom.csv", &format!("\u{feff}{CLOUD}"));
+    let output = neighbench(&["check", "--points", csv.to_str().unwrap(), "--radius", "1"]);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+#[test]
+fn no_steps_and_no_name_are_refused() {
+    let zero = scratch_file(
+        "zero-steps.json",
+        &DAM.replace("\"steps\": 2", "\"steps\": 0"),
+    );
+    assert_bad_input(
+        &neighbench(&["check", zero.to_str().unwrap()]),
+        &["steps", "between 1"],
+    );
+    let unnamed = scratch_file(
+        "unnamed.json",
+        &DAM.replace("\"steps\": 2", "\"steps\": 2, \"name\": \" \""),
+    );
+    assert_bad_input(&neighbench(&["run", unnamed.to_str().unwrap()]), &["name"]);
+    let config = scratch_file("flags.json", DAM);
+    assert_bad_input(
+        &neighbench(&["run", config.to_str().unwrap(), "--steps", "0"]),
+        &["--steps"],
+    );
+}
+
+#[test]
+fn errors_blame_the_flag_that_gave_the_value() {
+    let config = scratch_file("blame.json", DAM);
+    let blamed = |args: &[&str], flag: &str| {
+        let output = neighbench(args);
+        assert_bad_input(&output, &[flag]);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(
+            !stderr.contains("blame.json"),
+            "{flag} is blamed on the file: {stderr}"
+        );
+    };
+    let path = config.to_str().unwrap();
+    blamed(&["check", path, "--reference", "cpu-warp"], "--reference");
+    blamed(&["check", path, "--finders", "cpu-warp"], "--finders");
+    blamed(&["run", path, "--finders", "cpu-warp"], "--finders");
+    blamed(&["run", path, "--particles", "0"], "--particles");
+    let points = scratch_file("blame.csv", CLOUD);
+    let output = neighbench(&[
+        "check",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--reference",
+        "cpu-warp",
+    ]);
+    assert_bad_input(&output, &["--reference", "cpu-warp"]);
+}
+
+#[test]
+fn a_report_is_never_written_over_an_input() {
+    let points = scratch_file("precious.csv", CLOUD);
+    let path = points.to_str().unwrap();
+    for args in [
+        vec!["check", "--points", path, "--radius", "1", "--report", path],
+        vec!["bench", "--points", path, "--radius", "1", "--report", path],
+    ] {
+        assert_bad_input(&neighbench(&args), &["--report", "--points"]);
+        assert_eq!(std::fs::read_to_string(&points).unwrap(), CLOUD, "{args:?}");
+    }
+    let config = scratch_file("precious.json", DAM);
+    let path = config.to_str().unwrap();
+    assert_bad_input(
+        &neighbench(&["check", path, "--report", path]),
+        &["--report", "CONFIG"],
+    );
+    assert_eq!(std::fs::read_to_string(&config).unwrap(), DAM);
+}
+
+#[test]
+fn the_default_check_list_leaves_the_brute_oracle_out_above_its_size() {
+    use neighbench::check::{BRUTE_CHECK_LIMIT, Checker, Origin};
+    let origin = Origin::flag("--finders");
+    let small = Checker::new(("cpu-grid", origin), (None, origin), 1000).unwrap();
+    assert!(small.finder_names().contains(&"cpu-brute"));
+    let large = Checker::new(("cpu-grid", origin), (None, origin), BRUTE_CHECK_LIMIT + 1).unwrap();
+    assert!(!large.finder_names().contains(&"cpu-brute"));
+    assert!(large.finder_names().contains(&"cpu-kdtree"));
+}

@@ -37,7 +37,7 @@ fn shuffled_dam_break(particles: usize, seed: u64) -> Cloud {
     let config = Config::parse(
         &format!(
             r#"{{"scene": {{"kind": "dam_break", "particles": {particles}, "column_width": 0.2,
-                "column_depth": 0.1, "tank": [0.8, 0.5, 0.1]}}, "steps": 0}}"#
+                "column_depth": 0.1, "tank": [0.8, 0.5, 0.1]}}, "steps": 1}}"#
         ),
         "test",
     )
