@@ -153,6 +153,7 @@ pub fn bench_points(
     let explicit = finders.is_some();
     let entries = selected(finders, positions.len())?;
     let input = SearchInput::new(&positions, lattice, radius);
+    crate::neighbours::refuse_too_many_pairs(&input, "--radius")?;
     let mut report = BenchReport {
         schema_version: BENCH_SCHEMA_VERSION,
         source: path.display().to_string(),

@@ -16,7 +16,9 @@ use serde::Serialize;
 use crate::config::{self, Config};
 use crate::error::{Error, InputError};
 use crate::lattice::Lattice;
-use crate::neighbours::{self, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput};
+use crate::neighbours::{
+    self, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput, refuse_too_many_pairs,
+};
 use crate::scene::Scene;
 use crate::solvers::{self, Device, FINDERS, gpu_required};
 use crate::verify::{
@@ -536,6 +538,7 @@ pub fn check_points(
         })
         .transpose()?;
     let input = SearchInput::new(&positions, lattice, radius);
+    refuse_too_many_pairs(&input, "--radius")?;
     let start = Instant::now();
     let reference_lists = checker.reference_lists(&input)?;
     let reference_seconds = start.elapsed().as_secs_f64();
@@ -608,6 +611,10 @@ pub fn check_config(
         state.len(),
     )?;
     let check_steps = config.check_steps();
+    refuse_too_many_pairs(
+        &SearchInput::new(&state.positions, state.lattice, parameters.support_radius),
+        source,
+    )?;
     let mut steps = Vec::new();
     let mut stopped = None;
     for step in 0..=config.total_steps() {

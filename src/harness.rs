@@ -253,10 +253,15 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     if cases.is_empty() {
         return Err(InputError::new(source, "finders", "expands to no case").into());
     }
-    // Every scene is built up front, so that bad input fails before anything runs.
-    let mut scenes = Vec::new();
+    // Every distinct scene is built once up front, so that bad input fails before anything
+    // runs, and dropped again: a case builds its own when it runs, so a long sweep holds one
+    // scene at a time.
+    let mut validated: Vec<&Config> = Vec::new();
     for case in &cases {
-        scenes.push(Scene::from_config(&case.config, source)?);
+        if !validated.contains(&&case.config) {
+            drop(Scene::from_config(&case.config, source)?);
+            validated.push(&case.config);
+        }
     }
     let gpu = open_gpu_if_needed(&cases)?;
     let snapshot_case = snapshot_case(&cases, gpu.is_ok());
@@ -273,7 +278,8 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     };
     let path = options.out.join("results.json");
     let mut any_different = false;
-    for (index, (case, scene)) in cases.iter().zip(scenes).enumerate() {
+    for (index, case) in cases.iter().enumerate() {
+        let scene = Scene::from_config(&case.config, source)?;
         let take_snapshots = snapshot_case == Some(index);
         any_different |= run_case(
             case,

@@ -272,10 +272,12 @@ fn reference_lists(
     reference: Option<&'static str>,
 ) -> Result<NeighbourLists, Error> {
     let (lattice, positions) = Lattice::anchor_points(radius, points, "points")?;
+    let input = SearchInput::new(&positions, lattice, radius);
+    crate::neighbours::refuse_too_many_pairs(&input, "radius")?;
     let name = reference.unwrap_or(solvers::default_reference(points.len()));
     let entry = solvers::named(name, "reference", "")?;
     let mut finder = (entry.create)().map_err(Error::Unavailable)?;
-    finder.find(&SearchInput::new(&positions, lattice, radius))
+    finder.find(&input)
 }
 
 /// `d² <= h²` in f64 on the points as given: a lattice search with a radius wide enough to

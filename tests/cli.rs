@@ -489,3 +489,32 @@ fn the_default_check_list_leaves_the_brute_oracle_out_above_its_size() {
     assert!(!large.finder_names().contains(&"cpu-brute"));
     assert!(large.finder_names().contains(&"cpu-kdtree"));
 }
+
+#[test]
+fn more_pairs_than_32_bit_offsets_hold_are_refused_before_any_list() {
+    // 66,000 points in a cube far smaller than the radius: 66,000 × 65,999 ordered pairs,
+    // just over 2^32.
+    let mut text = String::from("x,y,z\n");
+    let mut random = neighbench::rng::SplitMix64::new(3);
+    for _ in 0..66_000 {
+        text.push_str(&format!(
+            "{},{},{}\n",
+            random.next_f64() * 1e-3,
+            random.next_f64() * 1e-3,
+            random.next_f64() * 1e-3
+        ));
+    }
+    let points = scratch_file("crowd.csv", &text);
+    let output = neighbench(&[
+        "check",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--finders",
+        "cpu-grid",
+    ]);
+    // Counted before any list is made: exit 2 naming the count and the limit, where the
+    // lists themselves would have needed 17 GB.
+    assert_bad_input(&output, &["4355934000", "4294967295", "--radius"]);
+}

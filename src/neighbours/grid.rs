@@ -131,6 +131,51 @@ impl Geometry {
 }
 
 impl UniformGrid {
+    /// The number of ordered pairs `find` would return, counted without storing them: how a
+    /// caller learns, in seconds, that the lists would not fit 32-bit offsets or memory.
+    pub fn count_pairs(&mut self, input: &SearchInput) -> u64 {
+        let n = input.positions.len();
+        if n == 0 {
+            return 0;
+        }
+        let geometry = Geometry::of(input, &mut self.cell_of_particle);
+        self.sort_into_cells(input, &geometry);
+        let (sorted, index) = (&self.sorted, &self.index);
+        let row = geometry.dims[0] as i64;
+        let slab = (geometry.dims[0] * geometry.dims[1]) as i64;
+        let scan = Scan::detect();
+        self.cells
+            .par_chunks(CELLS_PER_TASK)
+            .map(|cells| {
+                let mut scratch: Vec<u32> = Vec::new();
+                let mut pairs = 0u64;
+                for cell in cells {
+                    let runs = block_runs(index, cell.key as i64, row, slab);
+                    let longest = runs
+                        .iter()
+                        .map(|(begin, end)| end - begin)
+                        .max()
+                        .unwrap_or(0);
+                    scratch.reserve(longest + Scan::OVERHANG);
+                    for s in cell.begin as usize..cell.end as usize {
+                        let query = Query {
+                            position: [sorted.x[s], sorted.y[s], sorted.z[s]],
+                            id: sorted.id[s],
+                            radius_squared: input.radius_squared,
+                        };
+                        for &(begin, end) in &runs {
+                            // SAFETY: `scratch` has room for the longest run and the overhang.
+                            pairs += unsafe {
+                                scan.run(sorted, begin..end, &query, scratch.as_mut_ptr())
+                            } as u64;
+                        }
+                    }
+                }
+                pairs
+            })
+            .sum()
+    }
+
     /// Sorts the particles into cells: `sorted` in cell order (ids ascending within a cell),
     /// the cell index, and the list of occupied cells.
     fn sort_into_cells(&mut self, input: &SearchInput, geometry: &Geometry) {

@@ -17,6 +17,33 @@ pub struct NeighbourLists {
     pub ids: Vec<u32>,
 }
 
+/// The most ordered pairs CSR lists hold: their offsets are 32-bit.
+pub const MAX_PAIRS: u64 = u32::MAX as u64;
+
+/// Refuses, before any list is made, a search whose lists would not fit 32-bit offsets:
+/// counts its pairs with the grid (seconds, no storage) and names the count and the limit.
+pub fn refuse_too_many_pairs(
+    input: &super::SearchInput,
+    source: &str,
+) -> Result<(), crate::error::InputError> {
+    // Fewer than 2^16 particles can never have 2^32 ordered pairs.
+    if input.positions.len() < 1 << 16 {
+        return Ok(());
+    }
+    let pairs = super::UniformGrid::default().count_pairs(input);
+    if pairs > MAX_PAIRS {
+        return Err(crate::error::InputError::new(
+            source,
+            "",
+            format!(
+                "{pairs} ordered neighbour pairs within radius {}: more than the {MAX_PAIRS} that 32-bit list offsets hold; use a smaller radius or fewer points",
+                input.support_radius
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Particles per parallel task when lists are built by [`NeighbourLists::from_queries`].
 const QUERY_CHUNK: usize = 512;
 
@@ -69,7 +96,10 @@ impl NeighbourLists {
         offsets.push(0u32);
         let mut running = 0u32;
         for list in &lists {
-            running += list.len() as u32;
+            running = u32::try_from(list.len())
+                .ok()
+                .and_then(|length| running.checked_add(length))
+                .expect("neighbour pairs do not fit 32-bit offsets");
             offsets.push(running);
         }
         Self {

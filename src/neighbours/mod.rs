@@ -15,7 +15,8 @@ pub use brute::BruteForce;
 pub use grid::UniformGrid;
 pub use kdtree::KdTree;
 pub use lists::{
-    Comparison, MAX_REPORTED_DIFFERENCES, NeighbourLists, ParticleDifference, compare,
+    Comparison, MAX_PAIRS, MAX_REPORTED_DIFFERENCES, NeighbourLists, ParticleDifference, compare,
+    refuse_too_many_pairs,
 };
 
 use crate::error::Error;

@@ -1,0 +1,120 @@
+//! Property tests that feed random bytes and random near-valid mutations to every reader of
+//! user input: point files (CSV, VTK, PLY), configs, candidate lists and results files. Every
+//! input must be accepted or refused with an error, never a panic. `NEIGHBENCH_FUZZ_CASES`
+//! sets the cases per property (default 2,000; more for a longer hunt).
+
+use neighbench::config::Config;
+use neighbench::points::{PointFormat, parse_points};
+use neighbench::results::RunResults;
+use neighbench::verify::{parse_csr_json, parse_pairs_csv};
+use proptest::prelude::*;
+
+fn cases() -> u32 {
+    std::env::var("NEIGHBENCH_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2000)
+}
+
+const CSV: &str = "x,y,z\n0,0,0\n1,0.5,0\n0.25,1e-3,-2\n";
+const VTK: &str = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 0\nVERTICES 3 6\n1 0\n1 1\n1 2\n";
+const PLY: &str = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 1 1\n3 0 1 1\n";
+const CONFIG: &str = r#"{"name": "f", "scene": {"kind": "dam_break", "particles": [100, 200],
+    "column_width": 0.1, "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]},
+    "sph": {"gas_stiffness": 300}, "steps": 3, "reorder_every": [0, 0.01],
+    "obstacles": [{"shape": "box", "size": [0.02, 0.02, 0.02], "centre": [0.3, 0.02, 0.02]}]}"#;
+const PAIRS: &str = "i,j\n0,1\n1,0\n1,2\n2,1\n";
+const CSR: &str = r#"{"offsets": [0, 1, 3, 4], "ids": [1, 0, 2, 1]}"#;
+
+/// A mutation of `valid`: bytes replaced, removed or inserted at random places.
+fn mutated(valid: &'static str) -> impl Strategy<Value = Vec<u8>> {
+    let length = valid.len();
+    proptest::collection::vec((0..length.max(1), any::<u8>(), 0..3u8), 1..8).prop_map(
+        move |edits| {
+            let mut bytes = valid.as_bytes().to_vec();
+            for (at, byte, kind) in edits {
+                let at = at.min(bytes.len());
+                match kind {
+                    0 if at < bytes.len() => bytes[at] = byte,
+                    1 if at < bytes.len() => {
+                        bytes.remove(at);
+                    }
+                    _ => bytes.insert(at, byte),
+                }
+            }
+            bytes
+        },
+    )
+}
+
+fn every_reader(bytes: &[u8]) {
+    for format in [PointFormat::Csv, PointFormat::Vtk, PointFormat::Ply] {
+        let _ = parse_points(bytes, format, "fuzz");
+    }
+    let text = String::from_utf8_lossy(bytes);
+    let _ = Config::parse(&text, "fuzz");
+    let _ = neighbench::io::parse_json::<RunResults>(&text, "fuzz");
+    let _ = parse_pairs_csv(&text, 3, "fuzz");
+    let _ = parse_csr_json(&text, 3, "fuzz");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..256)) {
+        every_reader(&bytes);
+    }
+
+    #[test]
+    fn mutated_point_files_never_panic(
+        csv in mutated(CSV),
+        vtk in mutated(VTK),
+        ply in mutated(PLY),
+    ) {
+        let _ = parse_points(&csv, PointFormat::Csv, "fuzz.csv");
+        let _ = parse_points(&vtk, PointFormat::Vtk, "fuzz.vtk");
+        let _ = parse_points(&ply, PointFormat::Ply, "fuzz.ply");
+    }
+
+    #[test]
+    fn mutated_configs_and_lists_never_panic(
+        config in mutated(CONFIG),
+        pairs in mutated(PAIRS),
+        csr in mutated(CSR),
+    ) {
+        if let Ok(config) = Config::parse(&String::from_utf8_lossy(&config), "fuzz.json") {
+            // What parses also builds, or is refused: never a panic.
+            for particles in config.particle_counts() {
+                let _ = neighbench::scene::Scene::from_config(&config.with_particles(particles), "fuzz.json");
+            }
+        }
+        let _ = parse_pairs_csv(&String::from_utf8_lossy(&pairs), 3, "fuzz.csv");
+        let _ = parse_csr_json(&String::from_utf8_lossy(&csr), 3, "fuzz.json");
+    }
+}
+
+#[test]
+fn the_valid_inputs_the_mutations_start_from_are_valid() {
+    assert_eq!(
+        parse_points(CSV.as_bytes(), PointFormat::Csv, "v")
+            .unwrap()
+            .len(),
+        3
+    );
+    assert_eq!(
+        parse_points(VTK.as_bytes(), PointFormat::Vtk, "v")
+            .unwrap()
+            .len(),
+        3
+    );
+    assert_eq!(
+        parse_points(PLY.as_bytes(), PointFormat::Ply, "v")
+            .unwrap()
+            .len(),
+        2
+    );
+    Config::parse(CONFIG, "v").unwrap();
+    parse_pairs_csv(PAIRS, 3, "v").unwrap();
+    parse_csr_json(CSR, 3, "v").unwrap();
+}
