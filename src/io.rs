@@ -77,29 +77,132 @@ pub fn write_json_atomically<T: Serialize>(path: &Path, value: &T) -> Result<(),
     write_atomically(path, &bytes)
 }
 
-/// Writes `bytes` into `path` through a temporary file beside it and a rename.
+/// Writes `bytes` into `path`, the one way every output is written.
+///
+/// - A symlink is followed: its target is written.
+/// - A regular file (or a new one) is replaced atomically: the bytes go to an unnamed file in
+///   the same folder (Linux `O_TMPFILE`; elsewhere a hidden temporary name), are synced, get
+///   a name and are renamed over the target. A process killed meanwhile leaves the old file
+///   intact and, with `O_TMPFILE`, nothing behind.
+/// - An existing special file (a device such as `/dev/null`, a FIFO) is written through,
+///   never replaced; a directory is refused.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
     let io_error = |source| Error::Io {
         path: path.display().to_string(),
         source,
     };
-    let folder = path
+    let target = resolve_symlinks(path).map_err(io_error)?;
+    if let Ok(metadata) = std::fs::metadata(&target) {
+        if metadata.is_dir() {
+            return Err(io_error(std::io::Error::other("is a directory")));
+        }
+        if !metadata.is_file() {
+            let mut file = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&target)
+                .map_err(io_error)?;
+            return file.write_all(bytes).map_err(io_error);
+        }
+    }
+    let folder = target
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(folder).map_err(io_error)?;
-    let file_name = path
+        .unwrap_or(Path::new("."))
+        .to_path_buf();
+    std::fs::create_dir_all(&folder).map_err(io_error)?;
+    let file_name = target
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "results.json".into());
+        .unwrap_or_else(|| "output".into());
     let temporary = folder.join(format!(".{file_name}.{}.partial", std::process::id()));
-    let written = std::fs::File::create(&temporary).and_then(|mut file| {
-        file.write_all(bytes)?;
-        file.sync_all()
-    });
-    if let Err(error) = written.and_then(|_| std::fs::rename(&temporary, path)) {
+    let written = write_unnamed_then_link(&folder, &temporary, bytes)
+        .and_then(|_| std::fs::rename(&temporary, &target))
+        .and_then(|_| sync_folder(&folder));
+    if let Err(error) = written {
         let _ = std::fs::remove_file(&temporary);
         return Err(io_error(error));
     }
+    Ok(())
+}
+
+/// `path` with every symlink on it followed (a dangling link resolves to where it points).
+fn resolve_symlinks(path: &Path) -> std::io::Result<std::path::PathBuf> {
+    let mut target = path.to_path_buf();
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&target) {
+            Ok(metadata) if metadata.file_type().is_symlink() => {
+                let link = std::fs::read_link(&target)?;
+                target = match target.parent() {
+                    Some(parent) if link.is_relative() => parent.join(link),
+                    _ => link,
+                };
+            }
+            _ => return Ok(target),
+        }
+    }
+    Err(std::io::Error::other("too many levels of symbolic links"))
+}
+
+/// Writes `bytes` to a file with no name in `folder`, syncs it, and links it as `temporary`;
+/// where unnamed files are not available, writes `temporary` directly.
+fn write_unnamed_then_link(folder: &Path, temporary: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        use std::os::unix::fs::OpenOptionsExt;
+        use std::os::unix::io::AsRawFd;
+        let unnamed = std::fs::OpenOptions::new()
+            .write(true)
+            .mode(0o644)
+            .custom_flags(libc::O_TMPFILE)
+            .open(folder);
+        if let Ok(mut file) = unnamed {
+            write_slowly_for_tests(&mut file, bytes)?;
+            file.sync_all()?;
+            let source = std::ffi::CString::new(format!("/proc/self/fd/{}", file.as_raw_fd()))
+                .map_err(std::io::Error::other)?;
+            let destination = std::ffi::CString::new(temporary.as_os_str().as_bytes())
+                .map_err(std::io::Error::other)?;
+            // SAFETY: both are valid NUL-terminated paths; linkat only reads them.
+            let linked = unsafe {
+                libc::linkat(
+                    libc::AT_FDCWD,
+                    source.as_ptr(),
+                    libc::AT_FDCWD,
+                    destination.as_ptr(),
+                    libc::AT_SYMLINK_FOLLOW,
+                )
+            };
+            if linked == 0 {
+                return Ok(());
+            }
+            // Some filesystems refuse to link an unnamed file: fall back to a named one.
+        }
+    }
+    let mut file = std::fs::File::create(temporary)?;
+    write_slowly_for_tests(&mut file, bytes)?;
+    file.sync_all()
+}
+
+/// Writes `bytes`; with `NEIGHBENCH_TEST_SLOW_WRITES=1` (tests only) pauses halfway, so that a
+/// test can kill the process in the middle of a write.
+fn write_slowly_for_tests(file: &mut std::fs::File, bytes: &[u8]) -> std::io::Result<()> {
+    if std::env::var_os("NEIGHBENCH_TEST_SLOW_WRITES").is_some() {
+        let half = bytes.len() / 2;
+        file.write_all(&bytes[..half])?;
+        file.flush()?;
+        std::thread::sleep(std::time::Duration::from_secs(3));
+        return file.write_all(&bytes[half..]);
+    }
+    file.write_all(bytes)
+}
+
+/// Makes a rename in `folder` durable.
+fn sync_folder(folder: &Path) -> std::io::Result<()> {
+    #[cfg(unix)]
+    if let Ok(handle) = std::fs::File::open(folder) {
+        let _ = handle.sync_all();
+    }
+    let _ = folder;
     Ok(())
 }

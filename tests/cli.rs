@@ -2,7 +2,7 @@
 
 mod common;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use common::neighbench;
@@ -517,4 +517,78 @@ fn more_pairs_than_32_bit_offsets_hold_are_refused_before_any_list() {
     // Counted before any list is made: exit 2 naming the count and the limit, where the
     // lists themselves would have needed 17 GB.
     assert_bad_input(&output, &["4355934000", "4294967295", "--radius"]);
+}
+
+#[test]
+fn outputs_are_replaced_whole_followed_through_links_and_written_through_devices() {
+    use std::os::unix::fs::FileTypeExt;
+    let points = scratch_file("writer.csv", CLOUD);
+    let folder = points.parent().unwrap().join("writer");
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).unwrap();
+    let check = |report: &Path, slow: bool| {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_neighbench"));
+        command
+            .args([
+                "check",
+                "--points",
+                points.to_str().unwrap(),
+                "--radius",
+                "1",
+            ])
+            .args([
+                "--finders",
+                "cpu-grid",
+                "--report",
+                report.to_str().unwrap(),
+            ]);
+        if slow {
+            command.env("NEIGHBENCH_TEST_SLOW_WRITES", "1");
+        }
+        command
+    };
+
+    // Killed in the middle of writing: the old report is intact, nothing is left beside it.
+    let report = folder.join("report.json");
+    std::fs::write(&report, "the previous report").unwrap();
+    let mut child = check(&report, true).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(
+        std::fs::read_to_string(&report).unwrap(),
+        "the previous report"
+    );
+    let left: Vec<_> = std::fs::read_dir(&folder)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, ["report.json"], "files left behind: {left:?}");
+
+    // A symlink is followed: the link stays, its target gets the report.
+    let target = folder.join("real.json");
+    let link = folder.join("link.json");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    assert_eq!(check(&link, false).output().unwrap().status.code(), Some(0));
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&target)
+            .unwrap()
+            .contains("schema_version")
+    );
+
+    // A device is written through, never replaced by a regular file.
+    let null = Path::new("/dev/null");
+    assert_eq!(check(null, false).output().unwrap().status.code(), Some(0));
+    assert!(
+        std::fs::metadata(null)
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
 }

@@ -463,16 +463,28 @@ macro_rules! render_both {
             path: path.display().to_string(),
             source: std::io::Error::other(reason),
         };
+        // Both are drawn in memory and written through the one atomic writer, so a kill
+        // while plotting never leaves a half figure nor destroys the previous one.
+        let (width, height) = FIGURE_SIZE;
+        let mut pixels = vec![0u8; width as usize * height as usize * 3];
         {
-            let root = BitMapBackend::new(&png, FIGURE_SIZE).into_drawing_area();
+            let root = BitMapBackend::with_buffer(&mut pixels, FIGURE_SIZE).into_drawing_area();
             $draw(&root, $results).map_err(|e| fail(&png, e))?;
             root.present().map_err(|e| fail(&png, e.to_string()))?;
         }
+        let mut encoded = std::io::Cursor::new(Vec::new());
+        image::RgbImage::from_raw(width, height, pixels)
+            .ok_or_else(|| fail(&png, "the figure buffer has the wrong size".into()))?
+            .write_to(&mut encoded, image::ImageOutputFormat::Png)
+            .map_err(|e| fail(&png, e.to_string()))?;
+        crate::io::write_atomically(&png, &encoded.into_inner())?;
+        let mut text = String::new();
         {
-            let root = SVGBackend::new(&svg, FIGURE_SIZE).into_drawing_area();
+            let root = SVGBackend::with_string(&mut text, FIGURE_SIZE).into_drawing_area();
             $draw(&root, $results).map_err(|e| fail(&svg, e))?;
             root.present().map_err(|e| fail(&svg, e.to_string()))?;
         }
+        crate::io::write_atomically(&svg, text.as_bytes())?;
         $written.push(png);
         $written.push(svg);
     }};
