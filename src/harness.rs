@@ -264,6 +264,13 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         }
     }
     let gpu = open_gpu_if_needed(&cases)?;
+    // The folder is checked and locked before any simulation; the run writes into a fresh
+    // sibling that replaces it whole at the end.
+    let folder = crate::io::OutputFolder::prepare(&options.out, "--out")?;
+    let options = &RunOptions {
+        out: folder.path().to_path_buf(),
+        vtk_every: options.vtk_every,
+    };
     let snapshot_case = snapshot_case(&cases, gpu.is_ok());
     let mut results = RunResults {
         schema_version: RESULTS_SCHEMA_VERSION,
@@ -306,6 +313,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         ));
     }
     crate::io::write_compact_json_atomically(&path, &results)?;
+    let path = folder.commit()?.join("results.json");
     Ok(RunOutcome {
         results,
         path,

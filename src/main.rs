@@ -241,6 +241,30 @@ fn run_config(
     }
     config.validate(&source)?;
     let out = out.unwrap_or_else(|| harness::default_out(&config));
+    // A run replaces its folder whole: it must not hold what the run reads.
+    let mut inputs = vec![(config_path.to_path_buf(), "CONFIG")];
+    if let SceneConfig::PointsFile(points) = &config.scene {
+        inputs.push((points.path.clone(), "the scene's points file"));
+    }
+    if let Ok(folder) = out.canonicalize() {
+        for (input, origin) in &inputs {
+            if input
+                .canonicalize()
+                .is_ok_and(|input| input.starts_with(&folder))
+            {
+                return Err(InputError::new(
+                    "--out",
+                    "",
+                    format!(
+                        "{} holds {origin} {}; a run replaces its folder whole, so give another --out",
+                        out.display(),
+                        input.display()
+                    ),
+                )
+                .into());
+            }
+        }
+    }
     let outcome = harness::run(
         &config,
         &source,

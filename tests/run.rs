@@ -167,7 +167,7 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
 #[test]
 fn an_interrupted_run_leaves_no_partial_results() {
     let out = scratch("interrupted");
-    let config = out.join("long.json");
+    let config = scratch("interrupted-config").join("long.json");
     std::fs::write(
         &config,
         r#"{"name": "long", "scene": {"kind": "dam_break", "particles": 3000, "column_width": 0.1,
@@ -298,4 +298,61 @@ fn a_failing_solver_loses_nothing_of_the_others() {
         }
     }
     assert_figures(&out);
+}
+
+#[test]
+fn a_run_replaces_its_folder_whole_and_refuses_what_it_cannot_write() {
+    let out = scratch("replaced");
+    std::fs::write(out.join("stale.vtk"), "from an earlier run").unwrap();
+    let run = |out: &Path| {
+        neighbench(&[
+            "run",
+            "bench-configs/ci.json",
+            "--out",
+            out.to_str().unwrap(),
+            "--finders",
+            "cpu-grid",
+            "--steps",
+            "3",
+        ])
+    };
+    let output = run(&out);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(out.join("results.json").exists());
+    assert!(
+        !out.join("stale.vtk").exists(),
+        "a stale file of an earlier run survived"
+    );
+
+    // A folder under a file cannot be written: refused before any simulation.
+    let blocked = scratch("blocked");
+    std::fs::write(blocked.join("file"), "").unwrap();
+    let output = run(&blocked.join("file").join("out"));
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("--out"));
+
+    // A live run's lock keeps a second one out.
+    let lock = out.parent().unwrap().join(".replaced.lock");
+    std::fs::write(&lock, std::process::id().to_string()).unwrap();
+    let output = run(&out);
+    std::fs::remove_file(&lock).unwrap();
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("another run"));
+
+    // A folder that holds the config is not replaced.
+    let holder = scratch("holder");
+    std::fs::copy("bench-configs/ci.json", holder.join("ci.json")).unwrap();
+    let output = neighbench(&[
+        "run",
+        holder.join("ci.json").to_str().unwrap(),
+        "--out",
+        holder.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(holder.join("ci.json").exists());
 }
