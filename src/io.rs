@@ -238,7 +238,7 @@ impl OutputFolder {
         std::fs::create_dir_all(parent)
             .map_err(|error| refused(format!("cannot create {}: {error}", parent.display())))?;
         let lock = parent.join(format!(".{name}.lock"));
-        take_lock(&lock).map_err(|message| refused(message))?;
+        take_lock(&lock).map_err(refused)?;
         remove_abandoned_staging(parent, &name);
         let staging = parent.join(format!(".{name}.{}.partial", std::process::id()));
         let _ = std::fs::remove_dir_all(&staging);
