@@ -99,15 +99,38 @@ fn sweep_points(config: &Config, entry: &SolverEntry) -> Vec<SweepPoint> {
 }
 
 /// Every case of a config, in order: particle counts outermost, then finders, then each
-/// finder's own sweep axes.
-pub fn expand(config: &Config) -> Vec<Case> {
+/// finder's own sweep axes. A finder or a particle count listed twice runs once; the
+/// warnings say so.
+pub fn expand(config: &Config) -> (Vec<Case>, Vec<String>) {
     let explicit = config.finders.is_some();
-    let entries: Vec<&'static SolverEntry> = match &config.finders {
+    let mut warnings = Vec::new();
+    let mut entries: Vec<&'static SolverEntry> = Vec::new();
+    let listed: Vec<&'static SolverEntry> = match &config.finders {
         Some(names) => names.iter().filter_map(|n| solvers::describe(n)).collect(),
         None => FINDERS.iter().collect(),
     };
-    let mut cases = Vec::new();
+    for entry in listed {
+        if entries.iter().any(|e| e.name == entry.name) {
+            warnings.push(format!(
+                "finder {} is listed twice; it runs once",
+                entry.name
+            ));
+        } else {
+            entries.push(entry);
+        }
+    }
+    let mut counts: Vec<usize> = Vec::new();
     for particles in config.particle_counts() {
+        if counts.contains(&particles) {
+            warnings.push(format!(
+                "{particles} particles is listed twice; it runs once"
+            ));
+        } else {
+            counts.push(particles);
+        }
+    }
+    let mut cases = Vec::new();
+    for particles in counts {
         let concrete = config.with_particles(particles);
         for &entry in &entries {
             for point in sweep_points(config, entry) {
@@ -121,7 +144,7 @@ pub fn expand(config: &Config) -> Vec<Case> {
             }
         }
     }
-    cases
+    (cases, warnings)
 }
 
 /// Options of `neighbench run` beyond the config.
@@ -131,6 +154,9 @@ pub struct RunOptions {
     pub out: PathBuf,
     /// Write VTK files every this many steps (0 = never).
     pub vtk_every: usize,
+    /// Warnings from the command line (ignored or replacing overrides), recorded with the
+    /// run's own.
+    pub warnings: Vec<String>,
 }
 
 /// What a run produced.
@@ -249,7 +275,8 @@ fn slug(label: &str) -> String {
 
 /// Runs every case of `config` and writes `results.json` into `options.out`.
 pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOutcome, Error> {
-    let cases = expand(config);
+    let (cases, mut warnings) = expand(config);
+    warnings.extend(options.warnings.iter().cloned());
     if cases.is_empty() {
         return Err(InputError::new(source, "finders", "expands to no case").into());
     }
@@ -259,7 +286,15 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     let mut validated: Vec<&Config> = Vec::new();
     for case in &cases {
         if !validated.contains(&&case.config) {
-            drop(Scene::from_config(&case.config, source)?);
+            let scene = Scene::from_config(&case.config, source)?;
+            let dt = scene.parameters.time_step;
+            if dt < 1e-9 {
+                warnings.push(format!(
+                    "{} particles: the CFL bound makes the time step {dt:e} s (sph.gas_stiffness {} J/kg); the run will take very many steps per simulated second",
+                    scene.state.len(),
+                    scene.parameters.gas_stiffness
+                ));
+            }
             validated.push(&case.config);
         }
     }
@@ -270,7 +305,11 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     let options = &RunOptions {
         out: folder.path().to_path_buf(),
         vtk_every: options.vtk_every,
+        warnings: Vec::new(),
     };
+    for warning in &warnings {
+        eprintln!("neighbench: warning: {warning}");
+    }
     let snapshot_case = snapshot_case(&cases, gpu.is_ok());
     let mut results = RunResults {
         schema_version: RESULTS_SCHEMA_VERSION,
@@ -282,6 +321,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         runs: Vec::new(),
         snapshots: Vec::new(),
         obstacle_outlines: Vec::new(),
+        warnings,
     };
     let path = options.out.join("results.json");
     let mut any_different = false;

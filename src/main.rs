@@ -207,6 +207,7 @@ fn run_config(
     let mut config = Config::load(config_path)?;
     let source = config_path.display().to_string();
     // Flags are checked as flags, so that an error blames the flag, not the file.
+    let mut warnings = Vec::new();
     if let Some(finders) = overrides.finders {
         validate_finder_names("--finders", "", &finders)?;
         config.finders = Some(finders);
@@ -223,7 +224,7 @@ fn run_config(
             }
         }
         if matches!(config.scene, SceneConfig::PointsFile(_)) {
-            eprintln!("neighbench: warning: --particles is ignored: the scene is a points file");
+            warnings.push("--particles is ignored: the scene is a points file".to_string());
         }
         config.set_particle_counts(particles);
     }
@@ -232,9 +233,7 @@ fn run_config(
             return Err(InputError::new("--steps", "", "must be at least 1").into());
         }
         if config.check_steps.is_some() {
-            eprintln!(
-                "neighbench: warning: --steps replaces the config's check_steps by [0, last step]"
-            );
+            warnings.push("--steps replaces the config's check_steps by [0, last step]".into());
         }
         config.steps = steps;
         config.check_steps = None;
@@ -271,6 +270,7 @@ fn run_config(
         &harness::RunOptions {
             out: out.clone(),
             vtk_every,
+            warnings,
         },
     );
     let outcome = outcome?;

@@ -255,13 +255,32 @@ pub struct RunResults {
     /// Obstacle outlines (x, y of their vertices) at each snapshot, for the dam figure.
     #[serde(default)]
     pub obstacle_outlines: Vec<Vec<[f32; 2]>>,
+    /// What the run warned of (duplicates dropped, overrides ignored, a tiny CFL step).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 impl RunResults {
     /// Reads and checks a results file.
     pub fn load(path: &Path) -> Result<Self, InputError> {
         let source = path.display().to_string();
-        let results: RunResults = crate::io::read_json_file(path)?;
+        let value: serde_json::Value = crate::io::read_json_file(path)?;
+        let looks_like_results =
+            value.get("schema_version").is_some() && value.get("runs").is_some();
+        if !looks_like_results {
+            return Err(InputError::new(
+                &source,
+                "",
+                "is not a results file (the results.json that `neighbench run` writes)",
+            ));
+        }
+        let results: RunResults = serde_path_to_error::deserialize(value).map_err(|error| {
+            InputError::new(
+                &source,
+                error.path().to_string(),
+                error.into_inner().to_string(),
+            )
+        })?;
         if results.schema_version != RESULTS_SCHEMA_VERSION {
             return Err(InputError::new(
                 &source,

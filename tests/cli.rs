@@ -592,3 +592,23 @@ fn outputs_are_replaced_whole_followed_through_links_and_written_through_devices
             .is_char_device()
     );
 }
+
+#[test]
+fn a_bogus_backend_is_named_as_such() {
+    let points = scratch_file("backend.csv", CLOUD);
+    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args([
+            "check",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+        ])
+        .args(["--finders", "gpu-quadtree"])
+        .env("WGPU_BACKEND", "vulcan")
+        .output()
+        .unwrap();
+    assert_bad_input(&output, &["WGPU_BACKEND=vulcan", "vulkan"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!stderr.contains("install a Vulkan driver"), "{stderr}");
+}

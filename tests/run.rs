@@ -356,3 +356,44 @@ fn a_run_replaces_its_folder_whole_and_refuses_what_it_cannot_write() {
     assert_eq!(output.status.code(), Some(2));
     assert!(holder.join("ci.json").exists());
 }
+
+#[test]
+fn duplicates_run_once_and_every_warning_is_recorded() {
+    let out = scratch("duplicates");
+    let output = neighbench(&[
+        "run",
+        "bench-configs/ci.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--finders",
+        "cpu-grid,cpu-grid",
+        "--particles",
+        "500,500",
+        "--steps",
+        "3",
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(0), "{stderr}");
+    let results = RunResults::load(&out.join("results.json")).unwrap();
+    assert_eq!(results.runs.len(), 1, "one finder at one size");
+    for needle in [
+        "cpu-grid is listed twice",
+        "500 particles is listed twice",
+        "--steps replaces",
+    ] {
+        assert!(
+            results.warnings.iter().any(|w| w.contains(needle)),
+            "{needle}: {:?}",
+            results.warnings
+        );
+        assert_eq!(stderr.matches(needle).count(), 1, "printed once: {stderr}");
+    }
+}
+
+#[test]
+fn plot_says_what_is_not_a_results_file() {
+    let output = neighbench(&["plot", "bench-configs/ci.json"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("not a results file"), "{stderr}");
+}

@@ -84,6 +84,13 @@ impl GpuContext {
     }
 
     async fn open() -> Result<GpuContext, String> {
+        if let Ok(wanted) = std::env::var("WGPU_BACKEND")
+            && wgpu::Backends::from_comma_list(&wanted).is_empty()
+        {
+            return Err(format!(
+                "WGPU_BACKEND={wanted} names no backend wgpu knows: use vulkan, metal, dx12 or gl (comma-separated), or unset it"
+            ));
+        }
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
