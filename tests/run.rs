@@ -397,3 +397,47 @@ fn plot_says_what_is_not_a_results_file() {
     assert_eq!(output.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("not a results file"), "{stderr}");
 }
+
+#[test]
+fn a_blow_up_keeps_its_records_up_to_the_step_before_it() {
+    let out = scratch("blow-up");
+    let config = scratch("blow-up-config").join("blow.json");
+    // Absurdly stiff water: forces overflow to infinity within a few dozen steps.
+    std::fs::write(
+        &config,
+        r#"{"name": "blow", "scene": {"kind": "dam_break", "particles": 300, "column_width": 0.1,
+            "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]}, "sph": {"gas_stiffness": 1e30},
+            "steps": 200, "finders": ["cpu-grid"]}"#,
+    )
+    .unwrap();
+    let output = neighbench(&[
+        "run",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(3), "{stderr}");
+    let results = RunResults::load(&out.join("results.json")).unwrap();
+    let run = &results.runs[0];
+    assert_eq!(run.status, "failed");
+    let reason = run.reason.as_deref().unwrap();
+    let step: usize = reason
+        .split("at step ")
+        .nth(1)
+        .and_then(|rest| rest.split(':').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("the reason names the step: {reason}"));
+    assert!(step > 1, "{reason}");
+    assert_eq!(
+        run.records.len(),
+        step - 1,
+        "records up to the step before the blow-up"
+    );
+    assert!(
+        results.warnings.iter().any(|w| w.contains("CFL")),
+        "{:?}",
+        results.warnings
+    );
+    assert_figures(&out);
+}
