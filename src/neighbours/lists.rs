@@ -20,28 +20,49 @@ pub struct NeighbourLists {
 /// The most ordered pairs CSR lists hold: their offsets are 32-bit.
 pub const MAX_PAIRS: u64 = u32::MAX as u64;
 
-/// Refuses, before any list is made, a search whose lists would not fit 32-bit offsets:
-/// counts its pairs with the grid (seconds, no storage) and names the count and the limit.
+/// Refuses, before any list is made, a search whose lists would not fit 32-bit offsets or
+/// this machine's memory: counts its pairs with the grid (seconds, no storage) and names the
+/// count and the limit.
 pub fn refuse_too_many_pairs(
     input: &super::SearchInput,
     source: &str,
 ) -> Result<(), crate::error::InputError> {
-    // Fewer than 2^16 particles can never have 2^32 ordered pairs.
+    // Fewer than 2^16 particles can never have 2^32 ordered pairs, nor lists past a gigabyte.
     if input.positions.len() < 1 << 16 {
         return Ok(());
     }
     let pairs = super::UniformGrid::default().count_pairs(input);
-    if pairs > MAX_PAIRS {
-        return Err(crate::error::InputError::new(
+    let refuse = |limit: String| {
+        crate::error::InputError::new(
             source,
             "",
             format!(
-                "{pairs} ordered neighbour pairs within radius {}: more than the {MAX_PAIRS} that 32-bit list offsets hold; use a smaller radius or fewer points",
+                "{pairs} ordered neighbour pairs within radius {}: more than {limit}; use a smaller radius or fewer points",
                 input.support_radius
             ),
-        ));
+        )
+    };
+    if pairs > MAX_PAIRS {
+        return Err(refuse(format!("the {MAX_PAIRS} that 32-bit list offsets hold")));
+    }
+    // A finder holds its lists about twice while it builds them (its own buffers, the CSR).
+    let needed = pairs * 2 * size_of::<u32>() as u64;
+    if let Some(available) = available_memory()
+        && needed > available
+    {
+        return Err(refuse(format!(
+            "this machine's free memory holds ({needed} bytes needed, {available} available)"
+        )));
     }
     Ok(())
+}
+
+/// Memory available to new allocations (Linux `MemAvailable`), when the system says.
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kilobytes: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kilobytes * 1024)
 }
 
 /// Particles per parallel task when lists are built by [`NeighbourLists::from_queries`].
