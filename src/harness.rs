@@ -763,7 +763,8 @@ pub fn summary_table(results: &RunResults) -> String {
     out
 }
 
-/// The default output folder of a config: `results/<name>`.
+/// The default output folder of a config: `results/local/<name>`, ignored by git, so that a
+/// local run never writes over the committed reference results in `results/<name>`.
 pub fn default_out(config: &Config) -> PathBuf {
-    Path::new("results").join(slug(&config.name))
+    Path::new("results").join("local").join(slug(&config.name))
 }

@@ -36,7 +36,8 @@ enum Command {
     Run {
         /// The config file (bench-configs/*.json).
         config: PathBuf,
-        /// The folder for results.json and figures (default: results/<config name>).
+        /// The folder for results.json and figures (default: results/local/<config name>,
+        /// ignored by git; the committed references in results/ are written only by --out).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Writes particle states as VTK files (for ParaView) every this many steps.

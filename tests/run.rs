@@ -441,3 +441,28 @@ fn a_blow_up_keeps_its_records_up_to_the_step_before_it() {
     );
     assert_figures(&out);
 }
+
+#[test]
+fn runs_without_out_write_only_where_git_ignores() {
+    let config = neighbench::config::Config::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/bench-configs/default.json"
+    )))
+    .unwrap();
+    let out = neighbench::harness::default_out(&config);
+    assert!(out.starts_with("results/local"), "{}", out.display());
+    // git itself says the folder is ignored (where the tests run inside the repository).
+    let ignored = Command::new("git")
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "check-ignore",
+            "-q",
+            out.join("results.json").to_str().unwrap(),
+        ])
+        .status();
+    if let Ok(status) = ignored
+        && Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.git")).exists()
+    {
+        assert!(status.success(), "{} is not ignored by git", out.display());
+    }
+}

@@ -43,7 +43,9 @@ pub fn refuse_too_many_pairs(
         )
     };
     if pairs > MAX_PAIRS {
-        return Err(refuse(format!("the {MAX_PAIRS} that 32-bit list offsets hold")));
+        return Err(refuse(format!(
+            "the {MAX_PAIRS} that 32-bit list offsets hold"
+        )));
     }
     // A finder holds its lists about twice while it builds them (its own buffers, the CSR).
     let needed = pairs * 2 * size_of::<u32>() as u64;
