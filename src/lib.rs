@@ -10,13 +10,14 @@
 //!
 //! The modules form layers, each importing only from those below it (bottom to top):
 //! [`error`], [`rng`], [`io`], [`lattice`], [`points`]; [`tree`]; [`neighbours`]; [`sph`]; [`mesh`];
-//! [`gpu`]; [`solvers`]; [`config`], [`scene`]; [`bench`](mod@bench), [`check`], [`harness`], [`results`],
+//! [`gpu`]; [`solvers`]; [`config`], [`scene`]; [`bench`](mod@bench), [`check`], [`compare`](mod@compare), [`harness`], [`results`],
 //! [`plot`], [`verify`](mod@verify), [`vtk`]. [`verify()`](fn@verify) is the oracle for other
 //! codes' lists.
 #![warn(missing_docs)]
 
 pub mod bench;
 pub mod check;
+pub mod compare;
 pub mod config;
 pub mod error;
 pub mod gpu;

@@ -79,6 +79,13 @@ enum Command {
         #[arg(long)]
         report: Option<PathBuf>,
     },
+    /// Compares two results files: per solver and size, both medians and their ratio.
+    Compare {
+        /// The first results.json (A).
+        a: PathBuf,
+        /// The second results.json (B).
+        b: PathBuf,
+    },
     /// Lists the registered finders.
     Finders,
 }
@@ -416,6 +423,11 @@ fn main() -> ExitCode {
                 ExitCode::from(error.exit_code() as u8)
             }
         },
+        Command::Compare { a, b } => exit_with((|| {
+            let (a, b) = (RunResults::load(&a)?, RunResults::load(&b)?);
+            print!("{}", neighbench::compare::compare(&a, &b).table());
+            Ok(true)
+        })()),
         Command::Check(arguments) => match run_check(arguments) {
             Ok(report) => {
                 print!("{}", report.table());

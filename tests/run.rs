@@ -466,3 +466,52 @@ fn runs_without_out_write_only_where_git_ignores() {
         assert!(status.success(), "{} is not ignored by git", out.display());
     }
 }
+
+#[test]
+fn compare_lines_up_two_runs_and_says_when_the_machines_differ() {
+    let out = scratch("compare");
+    let output = neighbench(&[
+        "run",
+        "bench-configs/ci.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--finders",
+        "cpu-grid,cpu-kdtree",
+        "--steps",
+        "3",
+    ]);
+    assert_eq!(output.status.code(), Some(0));
+    let a = out.join("results.json");
+    // B: the same run, as if twice as slow on another machine.
+    let mut other: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&a).unwrap()).unwrap();
+    other["machine"]["cpu_model"] = "Another CPU".into();
+    for run in other["runs"].as_array_mut().unwrap() {
+        let median = run["summary"]["median_ms"].as_f64().unwrap();
+        run["summary"]["median_ms"] = (2.0 * median).into();
+    }
+    let b = out.parent().unwrap().join("compare-other.json");
+    std::fs::write(&b, other.to_string()).unwrap();
+
+    let same = neighbench(&["compare", a.to_str().unwrap(), a.to_str().unwrap()]);
+    let table = String::from_utf8_lossy(&same.stdout);
+    assert_eq!(same.status.code(), Some(0), "{table}");
+    assert!(table.starts_with("same machine"), "{table}");
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("cpu-")).collect();
+    assert_eq!(rows.len(), 4, "two finders at two sizes: {table}");
+    assert!(rows.iter().all(|r| r.ends_with("1.00")), "{table}");
+
+    let differ = neighbench(&["compare", a.to_str().unwrap(), b.to_str().unwrap()]);
+    let table = String::from_utf8_lossy(&differ.stdout);
+    assert!(table.starts_with("different machines"), "{table}");
+    assert!(
+        table.contains("Another CPU") && table.contains("vs grid"),
+        "{table}"
+    );
+    // Twice as slow everywhere: the speed-ups over cpu-grid are unchanged.
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("cpu-")).collect();
+    assert!(rows.iter().all(|r| r.ends_with("1.00")), "{table}");
+
+    let not_results = neighbench(&["compare", a.to_str().unwrap(), "bench-configs/ci.json"]);
+    assert_eq!(not_results.status.code(), Some(2));
+}
