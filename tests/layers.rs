@@ -16,7 +16,7 @@ const LAYERS: &[&[&str]] = &[
     &["solvers"],
     &["config", "scene"],
     &[
-        "bench", "check", "harness", "results", "plot", "verify", "vtk",
+        "bench", "check", "compare", "harness", "results", "plot", "verify", "vtk",
     ],
 ];
 
