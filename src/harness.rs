@@ -241,9 +241,29 @@ pub fn dam_front_and_height(state: &ParticleState, support_radius: f32) -> (f64,
     (front as f64, height as f64)
 }
 
+/// The most particles a snapshot keeps.
+pub const SNAPSHOT_PARTICLES: usize = 20_000;
+
+/// The ids a snapshot keeps: all of them up to [`SNAPSHOT_PARTICLES`], else a seeded random
+/// subset, ascending. Every k-th id would draw the sheets of the initial lattice (k = 4 at
+/// 65,536 particles shows ten sheets through the whole flow); a random subset shows water.
+pub fn snapshot_ids(particles: usize) -> Vec<usize> {
+    let mut ids: Vec<usize> = (0..particles).collect();
+    if particles <= SNAPSHOT_PARTICLES {
+        return ids;
+    }
+    let mut random = crate::rng::SplitMix64::new(0x5eed);
+    for k in 0..SNAPSHOT_PARTICLES {
+        let pick = k + (random.next_u64() % (particles - k) as u64) as usize;
+        ids.swap(k, pick);
+    }
+    ids.truncate(SNAPSHOT_PARTICLES);
+    ids.sort_unstable();
+    ids
+}
+
 fn snapshot(label: &str, state: &ParticleState, time: f64, tank: [f32; 3]) -> Snapshot {
-    let stride = state.len().div_ceil(20_000).max(1);
-    let picked: Vec<usize> = (0..state.len()).step_by(stride).collect();
+    let picked = snapshot_ids(state.len());
     Snapshot {
         label: label.to_string(),
         time,

@@ -515,3 +515,27 @@ fn compare_lines_up_two_runs_and_says_when_the_machines_differ() {
     let not_results = neighbench(&["compare", a.to_str().unwrap(), "bench-configs/ci.json"]);
     assert_eq!(not_results.status.code(), Some(2));
 }
+
+#[test]
+fn the_dam_snapshot_has_no_stride_aliasing() {
+    // The initial 65,536-particle dam block: the snapshot must keep at least 90% of its
+    // distinct x columns (every 4th id would keep a quarter of them).
+    let config = neighbench::config::Config::parse(
+        r#"{"scene": {"kind": "dam_break", "particles": 65536, "column_width": 0.146,
+            "column_depth": 0.146, "tank": [0.584, 0.3, 0.146]}, "steps": 1}"#,
+        "test",
+    )
+    .unwrap();
+    let scene = neighbench::scene::Scene::from_config(&config, "test").unwrap();
+    let columns = |ids: &mut dyn Iterator<Item = usize>| {
+        let mut xs: Vec<u32> = ids.map(|i| scene.state.positions[i][0].to_bits()).collect();
+        xs.sort_unstable();
+        xs.dedup();
+        xs.len()
+    };
+    let all = columns(&mut (0..scene.state.len()));
+    let kept = neighbench::harness::snapshot_ids(scene.state.len());
+    assert!(kept.len() <= neighbench::harness::SNAPSHOT_PARTICLES);
+    let shown = columns(&mut kept.iter().copied());
+    assert!(10 * shown >= 9 * all, "{shown} of {all} columns");
+}

@@ -107,7 +107,38 @@ fn labels<'a>(runs: impl Iterator<Item = &'a SolverRun>) -> Vec<String> {
     seen
 }
 
-fn time_per_step<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) -> Drawn {
+/// Powers of two between `low` and `high`, every second one when there are many (4k, 16k,
+/// 64k, …), for the particle axis.
+fn powers_of_two_between(low: f64, high: f64) -> Vec<f64> {
+    let powers: Vec<f64> = (0..40)
+        .map(|k| 2f64.powi(k))
+        .filter(|&p| p >= low && p <= high)
+        .collect();
+    if powers.len() > 8 {
+        powers
+            .into_iter()
+            .filter(|p| (p.log2() as i32) % 2 == 0)
+            .collect()
+    } else {
+        powers
+    }
+}
+
+/// A particle count in binary units: 4096 → "4k", 1048576 → "1M"; other counts as they are.
+pub fn binary_count(count: f64) -> String {
+    let whole = count.round() as u64;
+    match whole {
+        w if w >= 1 << 20 && w % (1 << 20) == 0 => format!("{}M", w >> 20),
+        w if w >= 1 << 10 && w % (1 << 10) == 0 => format!("{}k", w >> 10),
+        w => w.to_string(),
+    }
+}
+
+fn time_per_step<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    results: &RunResults,
+    _detail: Detail,
+) -> Drawn {
     let body = with_footer(root, results)?;
     let points: Vec<(&SolverRun, f64)> = results
         .runs
@@ -130,10 +161,16 @@ fn time_per_step<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &Ru
         .margin(20)
         .x_label_area_size(55)
         .y_label_area_size(80)
-        .build_cartesian_2d((x_low..x_high).log_scale(), (y_low..y_high).log_scale())
+        .build_cartesian_2d(
+            (x_low..x_high)
+                .log_scale()
+                .with_key_points(powers_of_two_between(x_low, x_high)),
+            (y_low..y_high).log_scale(),
+        )
         .map_err(error)?;
     chart
         .configure_mesh()
+        .x_label_formatter(&|x| binary_count(*x))
         .x_desc("particles")
         .y_desc("median ms per step")
         .label_style(("sans-serif", 16))
@@ -169,7 +206,11 @@ fn time_per_step<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &Ru
     Ok(())
 }
 
-fn visits<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) -> Drawn {
+fn visits<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    results: &RunResults,
+    _detail: Detail,
+) -> Drawn {
     let body = with_footer(root, results)?;
     let with_visits: Vec<&SolverRun> = results
         .runs
@@ -215,20 +256,55 @@ fn visits<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResult
         .label_style(("sans-serif", 16))
         .draw()
         .map_err(error)?;
-    for (index, run) in shown.iter().enumerate() {
-        let colour = series_colour(index);
+    // One colour per strategy (finder), one line style per re-ordering frequency, so that
+    // thirteen series read at a glance.
+    let strategies = labels_by(&shown, |r| r.finder.clone());
+    let frequencies = labels_by(&shown, frequency_of);
+    for run in &shown {
+        let colour = series_colour(
+            strategies
+                .iter()
+                .position(|s| *s == run.finder)
+                .unwrap_or(0),
+        );
+        let dashes = frequencies
+            .iter()
+            .position(|f| *f == frequency_of(run))
+            .unwrap_or(0);
         let series: Vec<(f64, f64)> = run
             .records
             .iter()
             .filter_map(|s| s.visits.map(|v| (s.time, v.max as f64)))
             .collect();
-        chart
-            .draw_series(LineSeries::new(series, colour.stroke_width(2)))
-            .map_err(error)?
-            .label(run.label.as_str())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
+        let style = colour.stroke_width(2);
+        // Three legend segments: touching for solid, with gaps for the dashed styles.
+        let segments = [
+            [(0, 7), (7, 14), (14, 21)],
+            [(0, 5), (8, 13), (16, 21)],
+            [(0, 2), (8, 10), (16, 18)],
+            [(0, 1), (10, 11), (20, 21)],
+        ][dashes.min(3)];
+        let legend = move |(x, y): (i32, i32)| {
+            let segment = |(a, b): (i32, i32)| PathElement::new(vec![(a, 0), (b, 0)], style);
+            EmptyElement::at((x, y))
+                + segment(segments[0])
+                + segment(segments[1])
+                + segment(segments[2])
+        };
+        if dashes == 0 {
+            chart
+                .draw_series(LineSeries::new(series, style))
+                .map_err(error)?
+                .label(run.label.as_str())
+                .legend(legend);
+        } else {
+            let (length, gap) = [(0, 0), (10, 6), (4, 4), (2, 5)][dashes.min(3)];
+            chart
+                .draw_series(DashedLineSeries::new(series, length, gap, style))
+                .map_err(error)?
+                .label(run.label.as_str())
+                .legend(legend);
+        }
     }
     if !shown.is_empty() {
         chart
@@ -243,12 +319,53 @@ fn visits<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResult
     Ok(())
 }
 
+/// Distinct values of `key` over `runs`, in order of first appearance.
+fn labels_by(runs: &[&SolverRun], key: impl Fn(&SolverRun) -> String) -> Vec<String> {
+    let mut seen: Vec<String> = Vec::new();
+    for run in runs {
+        let value = key(run);
+        if !seen.contains(&value) {
+            seen.push(value);
+        }
+    }
+    seen
+}
+
+/// How often a run re-orders, as its legend says it.
+fn frequency_of(run: &SolverRun) -> String {
+    run.reorder
+        .as_ref()
+        .filter(|r| r.strategy != "none")
+        .map_or("never".to_string(), |r| format!("every {} s", r.every))
+}
+
+/// How much a figure draws: a raster carries every snapshot point, a vector file a sample,
+/// so that SVGs stay small (no committed figure over 1 MB).
+#[derive(Debug, Clone, Copy)]
+struct Detail {
+    /// The most scatter points one panel draws.
+    scatter_points: usize,
+}
+
+impl Detail {
+    const RASTER: Self = Self {
+        scatter_points: usize::MAX,
+    };
+    const VECTOR: Self = Self {
+        scatter_points: 2500,
+    };
+}
+
 /// Blue (slow) to red (fast).
 fn speed_colour(fraction: f64) -> HSLColor {
     HSLColor(0.66 * (1.0 - fraction.clamp(0.0, 1.0)), 0.9, 0.45)
 }
 
-fn dam<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) -> Drawn {
+fn dam<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    results: &RunResults,
+    detail: Detail,
+) -> Drawn {
     let body = with_footer(root, results)?;
     let snapshots = &results.snapshots;
     let label = snapshots
@@ -300,16 +417,24 @@ fn dam<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) 
             .y_labels(5)
             .draw()
             .map_err(error)?;
+        // Snapshots are already a seeded random subsample, so every k-th of them is too.
+        let every = snapshot.x.len().div_ceil(detail.scatter_points).max(1);
         chart
-            .draw_series(snapshot.x.iter().zip(&snapshot.y).zip(&snapshot.speed).map(
-                |((&x, &y), &v)| {
-                    Circle::new(
-                        (x as f64, y as f64),
-                        2,
-                        speed_colour(v as f64 / fastest).filled(),
-                    )
-                },
-            ))
+            .draw_series(
+                snapshot
+                    .x
+                    .iter()
+                    .zip(&snapshot.y)
+                    .zip(&snapshot.speed)
+                    .step_by(every)
+                    .map(|((&x, &y), &v)| {
+                        Circle::new(
+                            (x as f64, y as f64),
+                            2,
+                            speed_colour(v as f64 / fastest).filled(),
+                        )
+                    }),
+            )
             .map_err(error)?;
         if let Some(outline) = results.obstacle_outlines.get(index) {
             chart
@@ -334,7 +459,11 @@ fn gravity(results: &RunResults) -> f64 {
         .max(1e-9)
 }
 
-fn dam_front<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, results: &RunResults) -> Drawn {
+fn dam_front<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    results: &RunResults,
+    _detail: Detail,
+) -> Drawn {
     let body = with_footer(root, results)?;
     let g = gravity(results);
     let with_front: Vec<&SolverRun> = results
@@ -469,7 +598,7 @@ macro_rules! render_both {
         let mut pixels = vec![0u8; width as usize * height as usize * 3];
         {
             let root = BitMapBackend::with_buffer(&mut pixels, FIGURE_SIZE).into_drawing_area();
-            $draw(&root, $results).map_err(|e| fail(&png, e))?;
+            $draw(&root, $results, Detail::RASTER).map_err(|e| fail(&png, e))?;
             root.present().map_err(|e| fail(&png, e.to_string()))?;
         }
         let mut encoded = std::io::Cursor::new(Vec::new());
@@ -481,7 +610,7 @@ macro_rules! render_both {
         let mut text = String::new();
         {
             let root = SVGBackend::with_string(&mut text, FIGURE_SIZE).into_drawing_area();
-            $draw(&root, $results).map_err(|e| fail(&svg, e))?;
+            $draw(&root, $results, Detail::VECTOR).map_err(|e| fail(&svg, e))?;
             root.present().map_err(|e| fail(&svg, e.to_string()))?;
         }
         crate::io::write_atomically(&svg, text.as_bytes())?;
