@@ -16,7 +16,7 @@ struct MeshParameters {
     slot_count: u32,
     accumulate: u32,
     _padding0: u32,
-    _padding1: u32,
+    inverse_lattice_spacing: f32,
     padding: f32,
     push: f32,
     restitution: f32,
@@ -199,6 +199,6 @@ fn collide(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups
     }
     let moved = clamp(point + parameters.push * n, parameters.tank_min.xyz, parameters.tank_max.xyz);
     let q = parameters.lattice_spacing;
-    positions[i] = vec4<f32>(round(moved / q) * q, 0.0);
+    positions[i] = vec4<f32>(round(moved * parameters.inverse_lattice_spacing) * q, 0.0);
     velocities[i] = vec4<f32>(v, 0.0);
 }

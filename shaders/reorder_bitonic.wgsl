@@ -34,6 +34,10 @@ fn bitonic_step(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workg
     let j = parameters.distance;
     let first = 2u * j * (t / j) + (t % j);
     let second = first + j;
+    // The dispatch rounds up to whole workgroups: the last invocations have no pair.
+    if second >= arrayLength(&ids) {
+        return;
+    }
     let local = first & (parameters.region_size - 1u);
     let ascending = (local & parameters.block) == 0u;
     let a = key(first);

@@ -12,7 +12,7 @@ struct IntegrateParameters {
     time_step: f32,
     lattice_spacing: f32,
     wall_restitution: f32,
-    _padding2: f32,
+    inverse_lattice_spacing: f32,
     tank_min: vec4<f32>,
     tank_max: vec4<f32>,
 }
@@ -71,7 +71,9 @@ fn integrate(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgrou
         return;
     }
     let q = parameters.lattice_spacing;
-    x = round(x / q) * q;
+    // Multiplying by 1/q (exact, from the host) rather than dividing: WGSL division need
+    // not be exact.
+    x = round(x * parameters.inverse_lattice_spacing) * q;
     if any(x < low) || any(x > high) {
         fail(ESCAPED, i);
     }

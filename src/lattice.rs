@@ -39,7 +39,9 @@ impl Lattice {
     /// Ties round to even, as WGSL's `round` does, so CPU and GPU snap alike.
     #[inline]
     pub fn snap(&self, x: f32) -> f32 {
-        (x / self.spacing).round_ties_even() * self.spacing
+        // q is a power of two: `x * (1 / q)` is exactly `x / q`, and the multiply is exact on
+        // every device, where WGSL allows a division to be inexact.
+        (x * (1.0 / self.spacing)).round_ties_even() * self.spacing
     }
 
     /// Snaps every coordinate of a point.
@@ -135,11 +137,15 @@ pub fn lattice_spacing(support_radius: f32) -> Result<f32, InputError> {
         exponent -= 1;
     }
     let spacing = 2f64.powi(exponent) as f32;
-    if spacing == 0.0 || !spacing.is_normal() {
+    // Squared differences are multiples of q²: a subnormal q² may be flushed to zero by a GPU,
+    // which would break the exact predicate there.
+    if spacing == 0.0 || !spacing.is_normal() || !(spacing * spacing).is_normal() {
         return Err(InputError::new(
             "radius",
             "support_radius",
-            format!("{support_radius} is too small for an f32 lattice"),
+            format!(
+                "{support_radius} is too small: its lattice step squared would be subnormal in f32, which GPUs may flush to zero"
+            ),
         ));
     }
     Ok(spacing)

@@ -612,3 +612,18 @@ fn a_bogus_backend_is_named_as_such() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!stderr.contains("install a Vulkan driver"), "{stderr}");
 }
+
+#[test]
+fn a_radius_whose_lattice_step_squared_is_subnormal_is_refused() {
+    let points = scratch_file("tiny.csv", "x,y,z\n0,0,0\n1e-31,0,0\n");
+    assert_bad_input(
+        &neighbench(&[
+            "check",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1e-30",
+        ]),
+        &["--radius", "subnormal"],
+    );
+}

@@ -38,8 +38,8 @@ pub struct MeshParameters {
     pub accumulate: u32,
     /// Keeps the layout of the WGSL struct.
     pub _padding0: u32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding1: u32,
+    /// `1 / q`, exact: the snap multiplies by it (WGSL division need not be exact).
+    pub inverse_lattice_spacing: f32,
     /// Absolute padding of spheres and overlap tests.
     pub padding: f32,
     /// Push-out distance after a hit.
@@ -169,7 +169,7 @@ impl GpuObstacle {
             slot_count: layout.slots(),
             accumulate: accumulate as u32,
             _padding0: 0,
-            _padding1: 0,
+            inverse_lattice_spacing: 1.0 / lattice_spacing,
             padding: ABSOLUTE_PADDING_STEPS * lattice_spacing,
             push: PUSH_FRACTION * parameters.support_radius,
             restitution: parameters.wall_restitution,

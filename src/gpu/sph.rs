@@ -43,8 +43,8 @@ pub struct IntegrateParameters {
     pub lattice_spacing: f32,
     /// Fraction of normal velocity kept at a wall.
     pub wall_restitution: f32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding2: f32,
+    /// `1 / q`, exact: the snap multiplies by it (WGSL division need not be exact).
+    pub inverse_lattice_spacing: f32,
     /// Tank low corner, `w` unused.
     pub tank_min: [f32; 4],
     /// Tank high corner, `w` unused.
@@ -208,7 +208,7 @@ impl GpuSimulation {
             time_step: parameters.time_step,
             lattice_spacing: spacing,
             wall_restitution: parameters.wall_restitution,
-            _padding2: 0.0,
+            inverse_lattice_spacing: 1.0 / spacing,
             tank_min: [low[0], low[1], low[2], 0.0],
             tank_max: [high[0], high[1], high[2], 0.0],
         };
