@@ -627,3 +627,32 @@ fn a_radius_whose_lattice_step_squared_is_subnormal_is_refused() {
         &["--radius", "subnormal"],
     );
 }
+
+#[test]
+fn require_gpu_hardware_refuses_a_software_adapter() {
+    let Some(context) = common::gpu_or_skip("require_gpu_hardware_refuses_a_software_adapter")
+    else {
+        return;
+    };
+    let points = scratch_file("hardware.csv", CLOUD);
+    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args([
+            "check",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+        ])
+        .args(["--finders", "cpu-grid,gpu-quadtree"])
+        .env("NEIGHBENCH_REQUIRE_GPU", "hardware")
+        .output()
+        .unwrap();
+    if context.adapter.software {
+        assert_bad_input(
+            &output,
+            &["software driver", "NEIGHBENCH_REQUIRE_GPU=hardware"],
+        );
+    } else {
+        assert_eq!(output.status.code(), Some(0));
+    }
+}

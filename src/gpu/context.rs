@@ -116,6 +116,15 @@ impl GpuContext {
                 .map_err(|error| format!("no GPU adapter found ({error}); install a Vulkan driver, e.g. Mesa's lavapipe (mesa-vulkan-drivers)"))?,
         };
         let info = adapter.get_info();
+        // A benchmark on real GPUs must not quietly fall back to a software driver.
+        if info.device_type == wgpu::DeviceType::Cpu
+            && std::env::var("NEIGHBENCH_REQUIRE_GPU").is_ok_and(|v| v == "hardware")
+        {
+            return Err(format!(
+                "the adapter is {}, a software driver, and NEIGHBENCH_REQUIRE_GPU=hardware asks for a hardware GPU (is its driver installed? `vulkaninfo --summary` lists the adapters)",
+                info.name
+            ));
+        }
         let limits = adapter.limits();
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {

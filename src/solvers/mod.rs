@@ -41,9 +41,10 @@ impl Device {
     }
 }
 
-/// True when `NEIGHBENCH_REQUIRE_GPU=1`: every GPU finder must run, none may be skipped.
+/// True when `NEIGHBENCH_REQUIRE_GPU` is `1` or `hardware`: every GPU finder must run, none
+/// may be skipped (with `hardware`, the GPU context also refuses a software adapter).
 pub fn gpu_required() -> bool {
-    std::env::var("NEIGHBENCH_REQUIRE_GPU").is_ok_and(|v| v == "1")
+    std::env::var("NEIGHBENCH_REQUIRE_GPU").is_ok_and(|v| v == "1" || v == "hardware")
 }
 
 /// One point of a solver's sweep: a value for each axis it takes, `None` for the others.
