@@ -35,7 +35,8 @@ impl SlotLists {
     }
 }
 
-/// Room per particle that list mode starts with; it grows when a particle has more.
+/// Room per particle that list mode starts with, on the first request for lists; it grows
+/// when a particle has more. A tree that never makes lists (the SPH solver's) has none.
 const INITIAL_CAPACITY: u32 = 64;
 
 /// The GPU buffers and pipelines of one particle image and its tree.
@@ -149,11 +150,12 @@ impl Quadtree {
         let node_buffer = context.zeroed_buffer::<[f32; 4]>("nodes", nodes);
         let build = TreeBuild::new(&context, &layout, lattice_spacing, &positions, &node_buffer);
         let pipelines = TraversePipelines::new(&context);
+        // No list room until lists are asked for: the SPH passes only count and sum.
         let parameters = TraverseParameters {
-            capacity: INITIAL_CAPACITY,
+            capacity: 0,
             ..parameters
         };
-        let neighbour_slots = slot_buffer(&context, finder, layout.particles, INITIAL_CAPACITY)?;
+        let neighbour_slots = slot_buffer(&context, finder, layout.particles, 0)?;
         let parameters_buffer = context.uniform_buffer("traverse parameters", &parameters);
         let velocities = context.zeroed_buffer::<[f32; 4]>("velocities", slots);
         let hit_links = context.storage_buffer("hit links", &links.hit);
@@ -191,7 +193,7 @@ impl Quadtree {
             neighbour_slots,
             parameters_buffer,
             bind_group,
-            capacity: INITIAL_CAPACITY,
+            capacity: 0,
             positions,
             nodes: node_buffer,
             build,
@@ -325,6 +327,9 @@ impl Quadtree {
     /// particle and running again when some particle has more neighbours: never truncated.
     pub fn neighbour_slots(&mut self) -> Result<SlotLists, Error> {
         let particles = self.layout.particles as usize;
+        if self.capacity == 0 {
+            self.allocate_lists(INITIAL_CAPACITY)?;
+        }
         loop {
             let mut encoder = self
                 .context
