@@ -95,7 +95,16 @@ fn reorder_once(cloud: &Cloud, strategy: ReorderStrategy) -> Reordered {
         None,
         "a late permutation is not due yet"
     );
-    let lag = reorder.poll(&tree, 12).unwrap();
+    // A late permutation is taken when its worker is ready, never waited for: poll step 12
+    // until it is.
+    let mut lag = reorder.poll(&tree, 12).unwrap();
+    for _ in 0..2000 {
+        if lag.is_some() || !reorder.pending() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+        lag = reorder.poll(&tree, 12).unwrap();
+    }
     if let ReorderStrategy::Pca { lag_steps: 2 } = strategy {
         assert_eq!(lag, Some(2));
     }

@@ -3,8 +3,9 @@
 //! selection) along the region's principal axis, halves in parallel; the permutation is
 //! uploaded and applied by a gather pass. Synchronous, or asynchronous as the paper describes:
 //! computed on a background thread from the positions of step t while the GPU simulates on,
-//! and applied `lag_steps` steps later (the particles have moved meanwhile; the order is
-//! slightly behind, never wrong).
+//! and applied at the first step at least `lag_steps` later at which it is ready, never
+//! waiting for it (the particles have moved meanwhile; the order is slightly behind, never
+//! wrong). Records carry the real lag.
 
 use std::thread::JoinHandle;
 
@@ -218,10 +219,11 @@ impl Reorder for Pca {
     }
 
     fn poll(&mut self, tree: &Quadtree, step: usize) -> Result<Option<usize>, Error> {
-        let due = self
-            .pending
-            .as_ref()
-            .is_some_and(|(_, started)| step >= started + self.lag_steps);
+        // Due once `lag_steps` have passed and the worker is done: the GPU steps on while the
+        // CPU bisects, and the lag recorded is the real one. `usize::MAX` waits for it.
+        let due = self.pending.as_ref().is_some_and(|(worker, started)| {
+            step >= started + self.lag_steps && (worker.is_finished() || step == usize::MAX)
+        });
         if !due {
             return Ok(None);
         }
