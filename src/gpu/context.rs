@@ -470,10 +470,47 @@ pub fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
-/// Workgroup counts covering `invocations` threads, split over x and y so that neither
-/// exceeds the 65,535 limit; shaders rebuild the index from `num_workgroups`.
+/// The most workgroups along one dispatch dimension (WebGPU's limit).
+pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65_535;
+
+/// Workgroup counts covering `invocations` threads, split evenly over x and y when one
+/// dimension cannot hold them, so that neither exceeds the limit and fewer than one row of
+/// workgroups is idle; shaders rebuild the index from `num_workgroups`.
 pub fn dispatch_size(invocations: u32) -> (u32, u32) {
     let groups = invocations.div_ceil(WORKGROUP_SIZE).max(1);
-    let x = groups.min(65_535);
-    (x, groups.div_ceil(x))
+    let rows = groups.div_ceil(MAX_WORKGROUPS_PER_DIMENSION);
+    (groups.div_ceil(rows), rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dispatches_split_evenly_and_cover_every_invocation() {
+        let sizes = [
+            1u32,
+            63,
+            64,
+            65,
+            65_535 * 64,
+            65_535 * 64 + 1,
+            4_194_304,
+            4_200_000,
+            u32::MAX,
+        ];
+        for invocations in sizes {
+            let (x, y) = dispatch_size(invocations);
+            let groups = invocations.div_ceil(WORKGROUP_SIZE) as u64;
+            let launched = x as u64 * y as u64;
+            assert!(x <= MAX_WORKGROUPS_PER_DIMENSION && y <= MAX_WORKGROUPS_PER_DIMENSION);
+            assert!(launched >= groups, "{invocations}: {x} × {y}");
+            assert!(
+                launched - groups < y as u64,
+                "{invocations}: {x} × {y} wastes a row"
+            );
+        }
+        // 4,194,304 particles are 65,536 workgroups: 32,768 × 2, not 65,535 × 2.
+        assert_eq!(dispatch_size(4_194_304), (32_768, 2));
+    }
 }
