@@ -5,7 +5,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use common::neighbench;
+use common::{neighbench, neighbench_env};
 
 fn scratch_file(name: &str, contents: &str) -> PathBuf {
     let folder = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli");
@@ -317,19 +317,19 @@ fn gpu_commands_print_no_display_noise_on_a_headless_machine() {
         return;
     };
     let points = scratch_file("headless.csv", CLOUD);
-    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
-        .args([
+    let output = neighbench_env(
+        &[
             "check",
             "--points",
             points.to_str().unwrap(),
             "--radius",
             "1",
-        ])
-        .args(["--finders", "gpu-quadtree"])
-        .env_remove("XDG_RUNTIME_DIR")
-        .env_remove("WAYLAND_DISPLAY")
-        .output()
-        .unwrap();
+            "--finders",
+            "gpu-quadtree",
+        ],
+        &[],
+        &["XDG_RUNTIME_DIR", "WAYLAND_DISPLAY"],
+    );
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(0), "{stderr}");
     assert!(!stderr.contains("XDG_RUNTIME_DIR"), "{stderr}");
@@ -343,19 +343,21 @@ fn a_check_whose_gpu_finder_fails_still_reports_the_others() {
     };
     let points = scratch_file("failing.csv", CLOUD);
     let report = points.with_file_name("failing-report.json");
-    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
-        .args([
+    let output = neighbench_env(
+        &[
             "check",
             "--points",
             points.to_str().unwrap(),
             "--radius",
             "1",
-        ])
-        .args(["--finders", "cpu-grid,gpu-quadtree,cpu-kdtree"])
-        .args(["--report", report.to_str().unwrap()])
-        .env("NEIGHBENCH_GPU_BINDING_LIMIT", "100")
-        .output()
-        .unwrap();
+            "--finders",
+            "cpu-grid,gpu-quadtree,cpu-kdtree",
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        &[("NEIGHBENCH_GPU_BINDING_LIMIT", "100")],
+        &[],
+    );
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(3), "{stderr}");
     let json: serde_json::Value =
@@ -596,18 +598,19 @@ fn outputs_are_replaced_whole_followed_through_links_and_written_through_devices
 #[test]
 fn a_bogus_backend_is_named_as_such() {
     let points = scratch_file("backend.csv", CLOUD);
-    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
-        .args([
+    let output = neighbench_env(
+        &[
             "check",
             "--points",
             points.to_str().unwrap(),
             "--radius",
             "1",
-        ])
-        .args(["--finders", "gpu-quadtree"])
-        .env("WGPU_BACKEND", "vulcan")
-        .output()
-        .unwrap();
+            "--finders",
+            "gpu-quadtree",
+        ],
+        &[("WGPU_BACKEND", "vulcan")],
+        &[],
+    );
     assert_bad_input(&output, &["WGPU_BACKEND=vulcan", "vulkan"]);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!stderr.contains("install a Vulkan driver"), "{stderr}");
@@ -635,18 +638,19 @@ fn require_gpu_hardware_refuses_a_software_adapter() {
         return;
     };
     let points = scratch_file("hardware.csv", CLOUD);
-    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
-        .args([
+    let output = neighbench_env(
+        &[
             "check",
             "--points",
             points.to_str().unwrap(),
             "--radius",
             "1",
-        ])
-        .args(["--finders", "cpu-grid,gpu-quadtree"])
-        .env("NEIGHBENCH_REQUIRE_GPU", "hardware")
-        .output()
-        .unwrap();
+            "--finders",
+            "cpu-grid,gpu-quadtree",
+        ],
+        &[("NEIGHBENCH_REQUIRE_GPU", "hardware")],
+        &[],
+    );
     if context.adapter.software {
         assert_bad_input(
             &output,

@@ -260,23 +260,20 @@ fn a_failing_solver_loses_nothing_of_the_others() {
     };
     let out = scratch("failing");
     // A 1,000-byte binding limit: the GPU solver cannot make its tree, the CPU ones run on.
-    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
+    let output = common::neighbench_env(
+        &[
             "run",
             "bench-configs/ci.json",
             "--out",
             out.to_str().unwrap(),
-        ])
-        .args([
             "--finders",
             "cpu-grid,gpu-quadtree,cpu-kdtree",
             "--steps",
             "6",
-        ])
-        .env("NEIGHBENCH_GPU_BINDING_LIMIT", "1000")
-        .output()
-        .unwrap();
+        ],
+        &[("NEIGHBENCH_GPU_BINDING_LIMIT", "1000")],
+        &[],
+    );
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(3), "{stderr}");
     assert!(stderr.contains("2 of 6 cases failed"), "{stderr}");

@@ -96,3 +96,17 @@ pub fn neighbench(args: &[&str]) -> std::process::Output {
         .output()
         .expect("the binary runs")
 }
+
+/// Runs the `neighbench` binary from the crate's folder with the variables of `set` added to
+/// its environment and those of `unset` removed.
+pub fn neighbench_env(args: &[&str], set: &[(&str, &str)], unset: &[&str]) -> std::process::Output {
+    let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_neighbench"));
+    command.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
+    for (name, value) in set {
+        command.env(name, value);
+    }
+    for name in unset {
+        command.env_remove(name);
+    }
+    command.output().expect("the binary runs")
+}
