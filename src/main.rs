@@ -283,6 +283,23 @@ fn run_config(
     );
     let outcome = outcome?;
     print!("{}", harness::summary_table(&outcome.results));
+    let agreement = neighbench::plot::martin_moyce_agreement(&outcome.results);
+    if !agreement.is_empty() {
+        println!(
+            "against Martin & Moyce (1952): largest relative error of the front (T in [1, 3]) and of the column height (τ <= 3), and the settled density error"
+        );
+        let percent = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1} %", 100.0 * v));
+        for a in agreement {
+            println!(
+                "  {:<40} {:>8} particles  front {:>8}  height {:>8}  density {:>8}",
+                a.label,
+                a.particles,
+                percent(a.front),
+                percent(a.height),
+                percent(a.density)
+            );
+        }
+    }
     let figures = neighbench::plot::draw_all(&outcome.results, &out)?;
     println!("results: {}", outcome.path.display());
     println!(

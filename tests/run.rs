@@ -478,6 +478,17 @@ fn compare_lines_up_two_runs_and_says_when_the_machines_differ() {
         "3",
     ]);
     assert_eq!(output.status.code(), Some(0));
+    // The run summary ends with the dam's agreement with the experiment, per solver.
+    let summary = String::from_utf8_lossy(&output.stdout);
+    assert!(summary.contains("against Martin & Moyce"), "{summary}");
+    assert_eq!(
+        summary
+            .lines()
+            .filter(|l| l.contains("particles  front"))
+            .count(),
+        4,
+        "{summary}"
+    );
     let a = out.join("results.json");
     // B: the same run, as if twice as slow on another machine.
     let mut other: serde_json::Value =
