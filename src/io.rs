@@ -197,13 +197,11 @@ fn write_slowly_for_tests(file: &mut std::fs::File, bytes: &[u8]) -> std::io::Re
     file.write_all(bytes)
 }
 
-/// Makes a rename in `folder` durable.
+/// Makes a rename in `folder` durable, where the system lets a folder be synced.
 fn sync_folder(folder: &Path) -> std::io::Result<()> {
-    #[cfg(unix)]
     if let Ok(handle) = std::fs::File::open(folder) {
         let _ = handle.sync_all();
     }
-    let _ = folder;
     Ok(())
 }
 

@@ -24,13 +24,19 @@ pub struct Scene {
     pub obstacles: Vec<Obstacle>,
 }
 
-/// The particles of a scene and what they set: the resolution, the tank and the expected flow.
-struct Placement {
-    positions: Vec<[f32; 3]>,
+/// What the particle count or the radius sets: the lattice, `h`, the mass and the tank on
+/// that lattice.
+struct Resolution {
     lattice: Lattice,
     support_radius: f32,
     particle_mass: f32,
     tank: [f32; 3],
+}
+
+/// The particles of a scene, their resolution and the expected flow.
+struct Placement {
+    positions: Vec<[f32; 3]>,
+    resolution: Resolution,
     /// The fastest flow expected, for the CFL bound (m/s).
     expected_speed: f32,
 }
@@ -53,7 +59,7 @@ impl Scene {
             state: ParticleState {
                 positions: placement.positions,
                 velocities: vec![[0.0; 3]; n],
-                lattice: placement.lattice,
+                lattice: placement.resolution.lattice,
             },
             parameters,
             obstacles,
@@ -70,11 +76,11 @@ fn parameters(placement: &Placement, sph: &SphConfig, time_step: f32) -> SphPara
         clamp_negative_pressure: sph.clamp_negative_pressure,
         gravity: [0.0, -sph.gravity, 0.0],
         wall_restitution: sph.wall_restitution,
-        particle_mass: placement.particle_mass,
-        support_radius: placement.support_radius,
+        particle_mass: placement.resolution.particle_mass,
+        support_radius: placement.resolution.support_radius,
         time_step,
         tank_min: [0.0; 3],
-        tank_max: placement.tank,
+        tank_max: placement.resolution.tank,
     };
     parameters.time_step =
         time_step.min(sph::stable_time_step(&parameters, placement.expected_speed));
@@ -89,7 +95,7 @@ fn resolution(
     size: [f32; 3],
     sph: &SphConfig,
     source: &str,
-) -> Result<(Lattice, f32, f32, [f32; 3]), InputError> {
+) -> Result<Resolution, InputError> {
     let mass = sph::particle_mass(sph.rest_density, volume, n);
     let support_radius = sph::support_radius(sph.kernel_particles, mass, sph.rest_density);
     let lattice = Lattice::for_support_radius(support_radius)?;
@@ -97,7 +103,12 @@ fn resolution(
     for (axis, &extent) in tank.iter().enumerate() {
         lattice.check_extent(extent as f64, axis, source)?;
     }
-    Ok((lattice, mass, support_radius, tank))
+    Ok(Resolution {
+        lattice,
+        support_radius,
+        particle_mass: mass,
+        tank,
+    })
 }
 
 /// Martin & Moyce's column: particles on a near-cubic grid filling `a × 2a × d` in the corner.
@@ -105,8 +116,8 @@ fn place_dam_break(dam: &DamBreak, sph: &SphConfig, source: &str) -> Result<Plac
     let n = single_count(&dam.particles, source)?;
     let (a, d) = (dam.column_width as f64, dam.column_depth as f64);
     let volume = a * 2.0 * a * d;
-    let (lattice, particle_mass, support_radius, tank) =
-        resolution(n, volume, dam.tank, sph, source)?;
+    let resolution = resolution(n, volume, dam.tank, sph, source)?;
+    let lattice = resolution.lattice;
     let spacing = (volume / n as f64).cbrt();
     let across = ((a / spacing).round() as usize).max(1);
     let deep = ((d / spacing).round() as usize).max(1);
@@ -125,10 +136,7 @@ fn place_dam_break(dam: &DamBreak, sph: &SphConfig, source: &str) -> Result<Plac
         .collect();
     Ok(Placement {
         positions,
-        lattice,
-        support_radius,
-        particle_mass,
-        tank,
+        resolution,
         expected_speed: (2.0 * sph.gravity.abs() * 2.0 * dam.column_width).sqrt(),
     })
 }
@@ -142,8 +150,8 @@ fn place_uniform_box(
 ) -> Result<Placement, InputError> {
     let n = single_count(&uniform.particles, source)?;
     let volume: f64 = uniform.size.iter().map(|&s| s as f64).product();
-    let (lattice, particle_mass, support_radius, tank) =
-        resolution(n, volume, uniform.size, sph, source)?;
+    let resolution = resolution(n, volume, uniform.size, sph, source)?;
+    let (lattice, tank) = (resolution.lattice, resolution.tank);
     let mut random = SplitMix64::new(seed);
     let positions = (0..n)
         .map(|_| {
@@ -154,10 +162,7 @@ fn place_uniform_box(
         .collect();
     Ok(Placement {
         positions,
-        lattice,
-        support_radius,
-        particle_mass,
-        tank,
+        resolution,
         expected_speed: (2.0 * sph.gravity.abs() * uniform.size[1]).sqrt(),
     })
 }
@@ -188,10 +193,12 @@ fn place_points_file(
         std::array::from_fn(|axis| positions.iter().map(|p| p[axis]).fold(0.0f32, f32::max));
     Ok(Placement {
         positions,
-        lattice,
-        support_radius: *support_radius,
-        particle_mass: (sph.rest_density as f64 * ball / sph.kernel_particles as f64) as f32,
-        tank,
+        resolution: Resolution {
+            lattice,
+            support_radius: *support_radius,
+            particle_mass: (sph.rest_density as f64 * ball / sph.kernel_particles as f64) as f32,
+            tank,
+        },
         expected_speed: (2.0 * sph.gravity.abs() * tank[1]).sqrt(),
     })
 }
@@ -204,7 +211,8 @@ fn obstacles(
 ) -> Result<Vec<Obstacle>, InputError> {
     let mut obstacles = Vec::new();
     for (index, obstacle) in config.obstacles.iter().enumerate() {
-        let built = Obstacle::from_config(obstacle, placement.lattice.origin, source, index)?;
+        let built =
+            Obstacle::from_config(obstacle, placement.resolution.lattice.origin, source, index)?;
         let world = built.world_vertices(0.0);
         if let Some(p) = placement
             .positions

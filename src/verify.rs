@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, InputError};
 use crate::lattice::Lattice;
-use crate::neighbours::{MAX_REPORTED_DIFFERENCES, NeighbourLists, SearchInput};
+use crate::neighbours::{MAX_REPORTED_DIFFERENCES, NeighbourLists, SearchInput, sorted_difference};
 use crate::solvers;
 
 /// How candidate lists are compared.
@@ -301,23 +301,6 @@ fn f64_reference(
                 .filter(|&&j| distance_squared(points[i], points[j as usize]) <= bound),
         );
     }))
-}
-
-/// Elements of `expected` not in `found`, and of `found` not in `expected` (both sorted).
-fn sorted_difference(expected: &[u32], found: &[u32]) -> (Vec<u32>, Vec<u32>) {
-    let mut found = found.to_vec();
-    found.sort_unstable();
-    let missing = expected
-        .iter()
-        .copied()
-        .filter(|j| found.binary_search(j).is_err())
-        .collect();
-    let extra = found
-        .iter()
-        .copied()
-        .filter(|j| expected.binary_search(j).is_err())
-        .collect();
-    (missing, extra)
 }
 
 /// How a lists file was read.

@@ -263,7 +263,7 @@ pub fn compare(reference: &NeighbourLists, candidate: &NeighbourLists) -> Compar
 
 /// Elements of `expected` not in `found`, and of `found` not in `expected`, for runs that are
 /// each sorted ascending (a candidate that breaks the order still gets an answer, not a panic).
-fn sorted_difference(expected: &[u32], found: &[u32]) -> (Vec<u32>, Vec<u32>) {
+pub fn sorted_difference(expected: &[u32], found: &[u32]) -> (Vec<u32>, Vec<u32>) {
     let mut expected = expected.to_vec();
     let mut found = found.to_vec();
     expected.sort_unstable();

@@ -16,7 +16,7 @@ pub use grid::UniformGrid;
 pub use kdtree::KdTree;
 pub use lists::{
     Comparison, MAX_PAIRS, MAX_REPORTED_DIFFERENCES, NeighbourLists, ParticleDifference, compare,
-    refuse_too_many_pairs,
+    refuse_too_many_pairs, sorted_difference,
 };
 
 use crate::error::Error;

@@ -164,17 +164,6 @@ fn with_footer<DB: DrawingBackend>(
     Ok(body)
 }
 
-/// Distinct labels in order of first appearance.
-fn labels<'a>(runs: impl Iterator<Item = &'a SolverRun>) -> Vec<String> {
-    let mut seen: Vec<String> = Vec::new();
-    for run in runs {
-        if !seen.contains(&run.label) {
-            seen.push(run.label.clone());
-        }
-    }
-    seen
-}
-
 /// Powers of two between `low` and `high`, every second one when there are many (4k, 16k,
 /// 64k, …), for the particle axis.
 fn powers_of_two_between(low: f64, high: f64) -> Vec<f64> {
@@ -244,7 +233,8 @@ fn time_per_step<DB: DrawingBackend>(
         .label_style(("sans-serif", 16))
         .draw()
         .map_err(error)?;
-    for (index, label) in labels(points.iter().map(|(r, _)| *r)).iter().enumerate() {
+    let runs: Vec<&SolverRun> = points.iter().map(|(r, _)| *r).collect();
+    for (index, label) in labels_by(&runs, |r| r.label.clone()).iter().enumerate() {
         let colour = series_colour(index);
         let mut series: Vec<(f64, f64)> = points
             .iter()
