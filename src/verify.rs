@@ -225,26 +225,22 @@ pub(crate) fn check_lists(lists: &NeighbourLists, particles: usize) -> Result<()
             ),
         ));
     }
+    let mut row = Vec::new();
     for i in 0..particles {
-        let mut row = lists.neighbours(i).to_vec();
+        row.clear();
+        row.extend_from_slice(lists.neighbours(i));
         row.sort_unstable();
-        let field = format!("particle {i}");
+        let refuse = |message: String| InputError::new(source, format!("particle {i}"), message);
         if let Some(&j) = row.iter().find(|&&j| j as usize >= particles) {
-            return Err(InputError::new(
-                source,
-                field,
-                format!("lists id {j}, out of range for {particles} points"),
-            ));
+            return Err(refuse(format!(
+                "lists id {j}, out of range for {particles} points"
+            )));
         }
         if row.contains(&(i as u32)) {
-            return Err(InputError::new(source, field, "lists itself"));
+            return Err(refuse("lists itself".into()));
         }
         if let Some(pair) = row.windows(2).find(|w| w[0] == w[1]) {
-            return Err(InputError::new(
-                source,
-                field,
-                format!("lists {} twice", pair[0]),
-            ));
+            return Err(refuse(format!("lists {} twice", pair[0])));
         }
     }
     Ok(())
