@@ -10,6 +10,7 @@ use neighbench::gpu::quadtree::traverse::TraverseParameters;
 use neighbench::gpu::reorder::bitonic::BitonicParameters;
 use neighbench::gpu::reorder::pca::PermuteParameters;
 use neighbench::gpu::reorder::random_swap::SwapParameters;
+use neighbench::gpu::scan::ScanParameters;
 use neighbench::gpu::shader::{KERNELS, LIBRARIES, Shader};
 use neighbench::gpu::sph::IntegrateParameters;
 
@@ -140,7 +141,7 @@ fn differences(host: &HostLayout, module: &naga::Module) -> Vec<String> {
 }
 
 fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
-    use neighbench::gpu::{mesh, quadtree, reorder, sph};
+    use neighbench::gpu::{mesh, quadtree, reorder, scan, sph};
     vec![
         (
             &quadtree::build::SHADER,
@@ -245,6 +246,15 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 _padding0,
                 _padding1,
                 _padding2,
+            }),
+        ),
+        (
+            &scan::SHADER,
+            host_layout!(ScanParameters {
+                count,
+                has_parent,
+                _padding0,
+                _padding1,
             }),
         ),
     ]

@@ -477,7 +477,13 @@ pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65_535;
 /// dimension cannot hold them, so that neither exceeds the limit and fewer than one row of
 /// workgroups is idle; shaders rebuild the index from `num_workgroups`.
 pub fn dispatch_size(invocations: u32) -> (u32, u32) {
-    let groups = invocations.div_ceil(WORKGROUP_SIZE).max(1);
+    dispatch_groups(invocations.div_ceil(WORKGROUP_SIZE))
+}
+
+/// `groups` workgroups (at least one) split evenly over x and y, as [`dispatch_size`] does;
+/// shaders rebuild the workgroup index as `x + y * num_workgroups.x`.
+pub fn dispatch_groups(groups: u32) -> (u32, u32) {
+    let groups = groups.max(1);
     let rows = groups.div_ceil(MAX_WORKGROUPS_PER_DIMENSION);
     (groups.div_ceil(rows), rows)
 }

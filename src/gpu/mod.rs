@@ -11,6 +11,7 @@ pub mod image;
 pub mod mesh;
 pub mod quadtree;
 pub mod reorder;
+pub mod scan;
 pub mod shader;
 pub mod sph;
 

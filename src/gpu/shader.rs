@@ -43,6 +43,14 @@ pub const TREE_WALK: Shader = Shader {
     libraries: &[],
 };
 
+/// The saturating scan of one value per thread across a workgroup, shared by the prefix sum
+/// and the radix sort (CPU twin: [`super::scan::exclusive_scan_cpu`]).
+pub const WORKGROUP_SCAN: Shader = Shader {
+    file: "workgroup_scan.wgsl",
+    body: include_str!("../../shaders/workgroup_scan.wgsl"),
+    libraries: &[],
+};
+
 /// Every kernel the pipelines load, with its libraries.
 pub const KERNELS: &[Shader] = &[
     super::quadtree::build::SHADER,
@@ -52,10 +60,11 @@ pub const KERNELS: &[Shader] = &[
     super::reorder::random_swap::SHADER,
     super::reorder::bitonic::SHADER,
     super::reorder::pca::SHADER,
+    super::scan::SHADER,
 ];
 
 /// Every library file (no entry points of its own).
-pub const LIBRARIES: &[Shader] = &[TREE_WALK];
+pub const LIBRARIES: &[Shader] = &[TREE_WALK, WORKGROUP_SCAN];
 
 /// WGSL declarations of the constants that the host shares with every shader, and the
 /// invocation index of a dispatch split over x and y (see [`super::context::dispatch_size`]).
