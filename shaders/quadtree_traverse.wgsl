@@ -1,20 +1,22 @@
 // Stackless traversal of the quadtree by hit and miss links (Section 3.2, Fig. 1), one
 // invocation per particle, with the sphere of radius h. The leaf test is the exact predicate
 // of DESIGN.md contract 1; internal tests are padded, so they may visit more, never miss.
-// What a leaf hit does is chosen per pipeline by the MODE override: write neighbour lists,
-// sum densities (poly6), or sum pressure and viscosity forces (spiky gradient, viscosity
-// Laplacian; Müller et al. 2003). The walk itself is tree_walk.wgsl's. Paired with
+// What a leaf hit does is chosen per pipeline by the MODE override: count neighbours, write
+// them at the query's CSR offset (lists are counted, scanned by scan.wgsl, then filled, for a
+// batch of queries at a time), sum densities (poly6), or sum pressure and viscosity forces
+// (spiky gradient, viscosity Laplacian; Müller et al. 2003). The walk itself is tree_walk.wgsl's. Paired with
 // src/gpu/quadtree/traverse.rs, whose `eval_cpu` is the CPU reference of list mode.
 
 override MODE: u32 = 0u;
 const MODE_LISTS: u32 = 0u;
 const MODE_DENSITY: u32 = 1u;
 const MODE_FORCES: u32 = 2u;
+const MODE_COUNT: u32 = 3u;
 
 struct TraverseParameters {
     particle_count: u32,
     leaf_base: u32,
-    capacity: u32,
+    batch_first: u32,
     clamp_negative_pressure: u32,
     support_radius: f32,
     radius_squared: f32,
@@ -26,8 +28,8 @@ struct TraverseParameters {
     viscosity: f32,
     rest_density: f32,
     gas_stiffness: f32,
-    _padding0: f32,
-    _padding1: f32,
+    batch_end: u32,
+    list_base: u32,
     gravity: vec4<f32>,
 }
 
@@ -42,6 +44,7 @@ struct TraverseParameters {
 @group(0) @binding(8) var<storage, read_write> neighbour_slots: array<u32>;
 @group(0) @binding(9) var<storage, read_write> density: array<f32>;
 @group(0) @binding(10) var<storage, read_write> acceleration: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read> neighbour_offsets: array<u32>;
 
 fn pressure(rho: f32) -> f32 {
     var p = parameters.gas_stiffness * (rho - parameters.rest_density);
@@ -57,6 +60,7 @@ var<private> query_position: vec3<f32>;
 var<private> own_pressure: f32;
 var<private> own_velocity: vec3<f32>;
 var<private> found: u32;
+var<private> list_start: u32;
 var<private> kernel_sum: f32;
 var<private> force: vec3<f32>;
 
@@ -82,9 +86,7 @@ fn visit_node(node: u32) -> bool {
         return false;
     }
     if MODE == MODE_LISTS {
-        if found < parameters.capacity {
-            neighbour_slots[query * parameters.capacity + found] = slot;
-        }
+        neighbour_slots[list_start + found] = slot;
     } else if MODE == MODE_DENSITY {
         let w = h2 - r2;
         kernel_sum += w * w * w;
@@ -108,8 +110,8 @@ fn visit_node(node: u32) -> bool {
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn traverse(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = invocation_index(id, groups);
-    if i >= parameters.particle_count {
+    let i = parameters.batch_first + invocation_index(id, groups);
+    if i >= parameters.batch_end {
         return;
     }
     query = i;
@@ -122,10 +124,13 @@ fn traverse(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
         own_velocity = velocities[i].xyz;
     }
     found = 0u;
+    if MODE == MODE_LISTS {
+        list_start = neighbour_offsets[i] - parameters.list_base;
+    }
     kernel_sum = h2 * h2 * h2; // the self term of the density sum
     force = vec3<f32>(0.0);
     visits[i] = walk_tree();
-    if MODE == MODE_LISTS {
+    if MODE == MODE_COUNT {
         neighbour_counts[i] = found;
     } else if MODE == MODE_DENSITY {
         neighbour_counts[i] = found;

@@ -15,6 +15,7 @@ use serde::Serialize;
 
 use crate::config::{self, Config};
 use crate::error::{Error, InputError};
+use crate::gpu::GpuContext;
 use crate::lattice::Lattice;
 use crate::neighbours::{
     self, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput, refuse_too_many_pairs,
@@ -364,7 +365,19 @@ impl Checker {
                 continue;
             }
             let description = solvers::describe(name).unwrap();
-            let candidate = match (description.create)() {
+            // Limits are checked before any work, as for a finder that cannot run at all.
+            let made = (description.create)().and_then(|finder| {
+                if description.device == Device::Gpu {
+                    let context = GpuContext::shared()?;
+                    if let Some(reason) =
+                        solvers::registry::exceeds_gpu_limits(description, particles, &context)
+                    {
+                        return Err(reason);
+                    }
+                }
+                Ok(finder)
+            });
+            let candidate = match made {
                 Ok(finder) => Candidate::Ready(finder),
                 Err(reason) => {
                     if explicit || (description.device == Device::Gpu && gpu_required()) {

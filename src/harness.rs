@@ -303,9 +303,9 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     // Every distinct scene is built once up front, so that bad input fails before anything
     // runs, and dropped again: a case builds its own when it runs, so a long sweep holds one
     // scene at a time.
-    let mut validated: Vec<&Config> = Vec::new();
+    let mut validated: Vec<(&Config, usize)> = Vec::new();
     for case in &cases {
-        if !validated.contains(&&case.config) {
+        if !validated.iter().any(|(c, _)| *c == &case.config) {
             let scene = Scene::from_config(&case.config, source)?;
             let dt = scene.parameters.time_step;
             if dt < 1e-9 {
@@ -315,10 +315,29 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
                     scene.parameters.gas_stiffness
                 ));
             }
-            validated.push(&case.config);
+            validated.push((&case.config, scene.state.len()));
         }
     }
     let gpu = open_gpu_if_needed(&cases)?;
+    // Limits are checked before any work: a GPU case whose buffers cannot fit the adapter
+    // is refused when it was named or a GPU is required (exit 2), and skipped otherwise.
+    let mut skip_reasons: Vec<Option<String>> = Vec::new();
+    for case in &cases {
+        let reason = match &gpu {
+            _ if case.entry.device == Device::Cpu => None,
+            Err(_) => Some(format!("{}: no GPU adapter", case.entry.name)),
+            Ok(context) => {
+                let (_, particles) = validated.iter().find(|(c, _)| *c == &case.config).unwrap();
+                solvers::registry::exceeds_gpu_limits(case.entry, *particles, context)
+            }
+        };
+        if let (Some(reason), Ok(_)) = (&reason, &gpu)
+            && (case.explicit || gpu_required())
+        {
+            return Err(Error::Unavailable(reason.clone()));
+        }
+        skip_reasons.push(reason);
+    }
     // The folder is checked and locked before any simulation; the run writes into a fresh
     // sibling that replaces it whole at the end.
     let folder = crate::io::OutputFolder::prepare(&options.out, "--out")?;
@@ -330,7 +349,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     for warning in &warnings {
         eprintln!("neighbench: warning: {warning}");
     }
-    let snapshot_case = snapshot_case(&cases, gpu.is_ok());
+    let snapshot_case = snapshot_case(&cases, &skip_reasons);
     let mut results = RunResults {
         schema_version: RESULTS_SCHEMA_VERSION,
         name: config.name.clone(),
@@ -353,7 +372,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
             scene,
             options,
             take_snapshots,
-            gpu.is_ok(),
+            skip_reasons[index].as_deref(),
             &mut results,
         )?;
     }
@@ -405,16 +424,16 @@ fn open_gpu_if_needed(cases: &[Case]) -> Result<Result<std::sync::Arc<GpuContext
     Ok(gpu)
 }
 
-/// The case whose snapshots feed the dam figure: the first runnable one at the largest size.
-fn snapshot_case(cases: &[Case], gpu_available: bool) -> Option<usize> {
+/// The case whose snapshots feed the dam figure: the first runnable one (not skipped) at the
+/// largest size.
+fn snapshot_case(cases: &[Case], skip_reasons: &[Option<String>]) -> Option<usize> {
     let largest = cases
         .iter()
         .map(|c| c.config.particle_counts()[0])
         .max()
         .unwrap_or(0);
-    cases.iter().position(|c| {
-        c.config.particle_counts()[0] == largest && (c.entry.device == Device::Cpu || gpu_available)
-    })
+    (0..cases.len())
+        .find(|&k| cases[k].config.particle_counts()[0] == largest && skip_reasons[k].is_none())
 }
 
 /// The steps of a case at which something is kept: checks, snapshots.
@@ -484,14 +503,14 @@ fn run_case(
     scene: Scene,
     options: &RunOptions,
     take_snapshots: bool,
-    gpu_available: bool,
+    skip_reason: Option<&str>,
     results: &mut RunResults,
 ) -> Result<bool, Error> {
     let mut run = new_run(case, &scene);
-    if case.entry.device == Device::Gpu && !gpu_available {
+    if let Some(reason) = skip_reason {
         run.status = "skipped".into();
-        run.reason = Some(format!("{}: no GPU adapter", case.entry.name));
-        eprintln!("{}: skipped, no GPU adapter", case.label);
+        run.reason = Some(reason.to_string());
+        eprintln!("{}: skipped: {reason}", case.label);
         results.runs.push(run);
         return Ok(false);
     }

@@ -355,7 +355,7 @@ fn a_check_whose_gpu_finder_fails_still_reports_the_others() {
             "--report",
             report.to_str().unwrap(),
         ],
-        &[("NEIGHBENCH_GPU_BINDING_LIMIT", "100")],
+        &[("NEIGHBENCH_TEST_FAIL_GPU", "gpu-quadtree")],
         &[],
     );
     let stderr = String::from_utf8_lossy(&output.stderr);
@@ -373,6 +373,38 @@ fn a_check_whose_gpu_finder_fails_still_reports_the_others() {
     assert_eq!(status("cpu-grid"), "identical");
     assert_eq!(status("cpu-kdtree"), "identical");
     assert_eq!(status("gpu-quadtree"), "failed");
+}
+
+#[test]
+fn a_gpu_finder_whose_buffers_cannot_fit_is_refused_before_any_work() {
+    let Some(_) = common::gpu_or_skip("a_gpu_finder_whose_buffers_cannot_fit") else {
+        return;
+    };
+    let points = scratch_file("unfit.csv", CLOUD);
+    let report = points.with_file_name("unfit-report.json");
+    let _ = std::fs::remove_file(&report);
+    // 40 bytes: the five-node tree of four points needs 80.
+    let output = neighbench_env(
+        &[
+            "check",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+            "--finders",
+            "cpu-grid,gpu-quadtree",
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        &[("NEIGHBENCH_GPU_BINDING_LIMIT", "40")],
+        &[],
+    );
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    for part in ["gpu-quadtree", "4 particles", "80 bytes", "(40 bytes)"] {
+        assert!(stderr.contains(part), "{part}: {stderr}");
+    }
+    assert!(!report.exists(), "nothing is written");
 }
 
 const DAM: &str = r#"{"scene": {"kind": "dam_break", "particles": 100, "column_width": 0.1,

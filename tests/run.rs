@@ -254,12 +254,39 @@ fn bad_configs_exit_2_naming_the_field() {
 }
 
 #[test]
+fn a_gpu_solver_whose_buffers_cannot_fit_is_refused_before_any_work() {
+    let Some(_) = common::gpu_or_skip("a_gpu_solver_whose_buffers_cannot_fit") else {
+        return;
+    };
+    let out = scratch("unfit");
+    let _ = std::fs::remove_dir_all(&out);
+    let output = common::neighbench_env(
+        &[
+            "run",
+            "bench-configs/ci.json",
+            "--out",
+            out.to_str().unwrap(),
+            "--finders",
+            "cpu-grid,gpu-quadtree",
+        ],
+        &[("NEIGHBENCH_GPU_BINDING_LIMIT", "1000")],
+        &[],
+    );
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    for part in ["finder gpu-quadtree cannot run at", "(1000 bytes)"] {
+        assert!(stderr.contains(part), "{part}: {stderr}");
+    }
+    assert!(!out.exists(), "nothing is written");
+}
+
+#[test]
 fn a_failing_solver_loses_nothing_of_the_others() {
     let Some(_) = common::gpu_or_skip("a_failing_solver_loses_nothing_of_the_others") else {
         return;
     };
     let out = scratch("failing");
-    // A 1,000-byte binding limit: the GPU solver cannot make its tree, the CPU ones run on.
+    // The GPU solver fails at its first submission, the CPU ones run on.
     let output = common::neighbench_env(
         &[
             "run",
@@ -271,7 +298,7 @@ fn a_failing_solver_loses_nothing_of_the_others() {
             "--steps",
             "6",
         ],
-        &[("NEIGHBENCH_GPU_BINDING_LIMIT", "1000")],
+        &[("NEIGHBENCH_TEST_FAIL_GPU", "gpu-quadtree")],
         &[],
     );
     let stderr = String::from_utf8_lossy(&output.stderr);
@@ -285,7 +312,7 @@ fn a_failing_solver_loses_nothing_of_the_others() {
             assert_eq!(run.status, "failed", "{}", run.label);
             let reason = run.reason.as_deref().unwrap();
             assert!(
-                reason.contains("gpu-quadtree") && reason.contains("1000 bytes"),
+                reason.contains("gpu-quadtree") && reason.contains("NEIGHBENCH_TEST_FAIL_GPU"),
                 "{reason}"
             );
         } else {

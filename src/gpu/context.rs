@@ -178,18 +178,23 @@ impl GpuContext {
         }
     }
 
-    /// Checks that `bytes` fits one storage binding of this device (or the smaller limit that
-    /// `NEIGHBENCH_GPU_BINDING_LIMIT`, in bytes, sets to act as a smaller adapter).
-    pub fn check_binding_size(&self, finder: &str, what: &str, bytes: u64) -> Result<(), Error> {
+    /// The largest storage binding of this device in bytes, or the smaller limit that
+    /// `NEIGHBENCH_GPU_BINDING_LIMIT` sets to act as a smaller adapter.
+    pub fn largest_binding(&self) -> u64 {
         let emulated = std::env::var("NEIGHBENCH_GPU_BINDING_LIMIT")
             .ok()
             .and_then(|v| v.trim().parse::<u64>().ok())
             .unwrap_or(u64::MAX);
-        let limit = self
-            .limits
+        self.limits
             .max_storage_buffer_binding_size
             .min(self.limits.max_buffer_size)
-            .min(emulated);
+            .min(emulated)
+    }
+
+    /// Checks that `bytes` fits one storage binding of this device (or the smaller limit that
+    /// `NEIGHBENCH_GPU_BINDING_LIMIT`, in bytes, sets to act as a smaller adapter).
+    pub fn check_binding_size(&self, finder: &str, what: &str, bytes: u64) -> Result<(), Error> {
+        let limit = self.largest_binding();
         if bytes > limit {
             return Err(Error::Finder {
                 finder: finder.into(),
@@ -303,11 +308,19 @@ impl GpuContext {
     }
 
     /// Submits `encoder` and waits for the GPU; an out-of-memory or a lost device is an error.
+    /// With `NEIGHBENCH_TEST_FAIL_GPU` set to `finder`'s name (tests only), fails at once, as
+    /// a device lost in the middle of a run would.
     pub fn submit_and_wait(
         &self,
         finder: &str,
         encoder: wgpu::CommandEncoder,
     ) -> Result<(), Error> {
+        if std::env::var("NEIGHBENCH_TEST_FAIL_GPU").is_ok_and(|name| name == finder) {
+            return Err(Error::Finder {
+                finder: finder.into(),
+                reason: "a GPU failure injected by NEIGHBENCH_TEST_FAIL_GPU (tests only)".into(),
+            });
+        }
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         self.queue.submit([encoder.finish()]);
         let error = pollster::block_on(scope.pop());

@@ -8,9 +8,11 @@ use super::cpu::CpuSolver;
 use super::gpu::GpuSolver;
 use super::{Device, ReorderSettings, Solver, SolverSetup, SweepPoint};
 use crate::error::{Error, InputError};
-use crate::gpu::QuadtreeFinder;
+use crate::gpu::quadtree::Quadtree;
 use crate::gpu::reorder::ReorderStrategy;
+use crate::gpu::{GpuContext, QuadtreeFinder};
 use crate::neighbours::{BruteForce, KdTree, NeighbourFinder, UniformGrid};
+use crate::tree::ImageLayout;
 
 /// A parameter that a solver can be swept over, named as the config field that lists it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -46,6 +48,9 @@ pub struct SolverEntry {
     pub create: FinderConstructor,
     /// Makes the whole solver at one sweep point.
     pub solver: SolverConstructor,
+    /// The largest GPU buffers it needs at a number of particles, each of which must fit one
+    /// storage binding; `None` on the CPU.
+    pub gpu_buffers: Option<fn(usize) -> Vec<(&'static str, u64)>>,
 }
 
 impl SolverEntry {
@@ -93,6 +98,7 @@ pub const FINDERS: &[SolverEntry] = &[
         reorder: None,
         create: || Ok(Box::new(BruteForce)),
         solver: |setup, _| Ok(Box::new(CpuSolver::new(Box::new(BruteForce), setup))),
+        gpu_buffers: None,
     },
     SolverEntry {
         name: "cpu-grid",
@@ -107,6 +113,7 @@ pub const FINDERS: &[SolverEntry] = &[
                 setup,
             )))
         },
+        gpu_buffers: None,
     },
     SolverEntry {
         name: "cpu-kdtree",
@@ -116,6 +123,7 @@ pub const FINDERS: &[SolverEntry] = &[
         reorder: None,
         create: || Ok(Box::new(KdTree)),
         solver: |setup, _| Ok(Box::new(CpuSolver::new(Box::new(KdTree), setup))),
+        gpu_buffers: None,
     },
     SolverEntry {
         name: "gpu-quadtree",
@@ -127,6 +135,7 @@ pub const FINDERS: &[SolverEntry] = &[
         solver: |setup, point| {
             GpuSolver::quadtree("gpu-quadtree", setup, point, ReorderStrategy::None)
         },
+        gpu_buffers: Some(quadtree_buffers),
     },
     SolverEntry {
         name: "gpu-quadtree-swap",
@@ -148,6 +157,7 @@ pub const FINDERS: &[SolverEntry] = &[
             };
             GpuSolver::quadtree("gpu-quadtree-swap", setup, point, strategy)
         },
+        gpu_buffers: Some(quadtree_buffers),
     },
     SolverEntry {
         name: "gpu-quadtree-bitonic",
@@ -164,6 +174,7 @@ pub const FINDERS: &[SolverEntry] = &[
                 ReorderStrategy::Bitonic,
             )
         },
+        gpu_buffers: Some(quadtree_buffers),
     },
     SolverEntry {
         name: "gpu-quadtree-pca",
@@ -178,8 +189,35 @@ pub const FINDERS: &[SolverEntry] = &[
             };
             GpuSolver::quadtree("gpu-quadtree-pca", setup, point, strategy)
         },
+        gpu_buffers: Some(quadtree_buffers),
     },
 ];
+
+/// The quadtree's largest buffers for `particles` particles.
+fn quadtree_buffers(particles: usize) -> Vec<(&'static str, u64)> {
+    Quadtree::largest_buffers(&ImageLayout::for_particles(particles)).to_vec()
+}
+
+/// Why `entry` cannot run at `particles` particles on `context`: the first of its buffers that
+/// is larger than one storage binding, named with its size and the limit. Checked before any
+/// work.
+pub fn exceeds_gpu_limits(
+    entry: &SolverEntry,
+    particles: usize,
+    context: &GpuContext,
+) -> Option<String> {
+    let limit = context.largest_binding();
+    let buffers = entry.gpu_buffers.map_or_else(Vec::new, |of| of(particles));
+    buffers
+        .into_iter()
+        .find(|&(_, bytes)| bytes > limit)
+        .map(|(what, bytes)| {
+            format!(
+                "finder {} cannot run at {particles} particles on {}: {what} needs {bytes} bytes, more than the adapter's largest storage binding ({limit} bytes)",
+                entry.name, context.adapter.name
+            )
+        })
+}
 
 fn quadtree_finder(
     name: &'static str,

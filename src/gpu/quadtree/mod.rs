@@ -14,30 +14,36 @@ pub use traverse::{TraverseMode, TraverseParameters, TraversePipelines};
 
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};
+use crate::gpu::scan::PrefixSum;
 use crate::tree::{ImageLayout, Links, Visits};
 
-/// Neighbour slots written by a list-mode traversal.
+/// CSR neighbour lists by query slot, as the count, scan and fill passes wrote them.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SlotLists {
-    /// Neighbours found per query slot.
-    pub counts: Vec<u32>,
-    /// `capacity` entries per query slot, the first `counts[s]` used.
+    /// `offsets[s]..offsets[s + 1]` index query slot `s`'s entries; one more than the queries.
+    pub offsets: Vec<u32>,
+    /// The neighbour slots of every query, in traversal order.
     pub slots: Vec<u32>,
-    /// Room per query slot.
-    pub capacity: u32,
 }
 
 impl SlotLists {
     /// The neighbour slots of query slot `s`, in traversal order.
     pub fn of(&self, s: usize) -> &[u32] {
-        let start = s * self.capacity as usize;
-        &self.slots[start..start + self.counts[s] as usize]
+        &self.slots[self.offsets[s] as usize..self.offsets[s + 1] as usize]
     }
 }
 
-/// Room per particle that list mode starts with, on the first request for lists; it grows
-/// when a particle has more. A tree that never makes lists (the SPH solver's) has none.
-const INITIAL_CAPACITY: u32 = 64;
+/// The buffers of list mode, made on the first request for lists (the SPH passes only count
+/// and sum, and never need them).
+struct ListBuffers {
+    /// The counts, then their exclusive scan: one more entry than the particles.
+    offsets: wgpu::Buffer,
+    prefix_sum: PrefixSum,
+    /// One batch of lists.
+    slots: wgpu::Buffer,
+    /// Entries `slots` holds.
+    room: u64,
+}
 
 /// The GPU buffers and pipelines of one particle image and its tree.
 pub struct Quadtree {
@@ -68,47 +74,24 @@ pub struct Quadtree {
     /// Accelerations by slot, `vec4` with `w` unused.
     pub acceleration: wgpu::Buffer,
     neighbour_counts: wgpu::Buffer,
-    neighbour_slots: wgpu::Buffer,
-    capacity: u32,
+    lists: Option<ListBuffers>,
+    /// Bound in place of the slots and the offsets while list mode has no buffers.
+    placeholders: [wgpu::Buffer; 2],
     parameters: TraverseParameters,
     parameters_buffer: wgpu::Buffer,
     build: TreeBuild,
     pipelines: TraversePipelines,
-    bind_group: wgpu::BindGroup,
-}
-
-/// The list-mode buffer: `capacity` slots per particle, refused past 32-bit indices or the
-/// adapter's binding size.
-fn slot_buffer(
-    context: &GpuContext,
-    finder: &'static str,
-    particles: u32,
-    capacity: u32,
-) -> Result<wgpu::Buffer, Error> {
-    let entries = particles.max(1) as u64 * capacity as u64;
-    if entries > u32::MAX as u64 {
-        return Err(Error::Finder {
-            finder: finder.into(),
-            reason: format!(
-                "{capacity} neighbours for each of {particles} particles overflow 32-bit slot indices"
-            ),
-        });
-    }
-    context.check_binding_size(
-        finder,
-        "the neighbour-slot buffer",
-        entries * size_of::<u32>() as u64,
-    )?;
-    Ok(context.zeroed_buffer::<u32>("neighbour slots", entries as usize))
+    /// Always present once built; rebuilt when list mode gets or grows its buffers.
+    bind_group: Option<wgpu::BindGroup>,
 }
 
 /// The traversal bind group over `buffers`, in binding order (parameters, positions,
 /// velocities, nodes, hit links, miss links, visits, neighbour counts, neighbour slots,
-/// density, acceleration).
+/// density, acceleration, neighbour offsets).
 fn traverse_group(
     context: &GpuContext,
     pipelines: &TraversePipelines,
-    buffers: [&wgpu::Buffer; 11],
+    buffers: [&wgpu::Buffer; 12],
 ) -> wgpu::BindGroup {
     use traverse::binding;
     let bindings = [
@@ -123,6 +106,7 @@ fn traverse_group(
         binding::NEIGHBOUR_SLOTS,
         binding::DENSITY,
         binding::ACCELERATION,
+        binding::NEIGHBOUR_OFFSETS,
     ];
     let entries: Vec<(u32, &wgpu::Buffer)> = bindings.into_iter().zip(buffers).collect();
     context.bind_buffers("quadtree traverse", &pipelines.bind_group_layout, &entries)
@@ -140,60 +124,31 @@ impl Quadtree {
     ) -> Result<Self, Error> {
         let slots = layout.slots() as usize;
         let nodes = layout.node_count() as usize;
-        context.check_binding_size(
-            finder,
-            "the node array",
-            (nodes * size_of::<[f32; 4]>()) as u64,
-        )?;
+        for (what, bytes) in Self::largest_buffers(&layout) {
+            context.check_binding_size(finder, what, bytes)?;
+        }
         let links = Links::new(&layout);
         let positions = context.zeroed_buffer::<[f32; 4]>("positions", slots);
         let node_buffer = context.zeroed_buffer::<[f32; 4]>("nodes", nodes);
         let build = TreeBuild::new(&context, &layout, lattice_spacing, &positions, &node_buffer);
         let pipelines = TraversePipelines::new(&context);
-        // No list room until lists are asked for: the SPH passes only count and sum.
-        let parameters = TraverseParameters {
-            capacity: 0,
-            ..parameters
-        };
-        let neighbour_slots = slot_buffer(&context, finder, layout.particles, 0)?;
         let parameters_buffer = context.uniform_buffer("traverse parameters", &parameters);
-        let velocities = context.zeroed_buffer::<[f32; 4]>("velocities", slots);
-        let hit_links = context.storage_buffer("hit links", &links.hit);
-        let miss_links = context.storage_buffer("miss links", &links.miss);
-        let visits = context.zeroed_buffer::<u32>("visits", slots);
-        let density = context.zeroed_buffer::<f32>("density", slots);
-        let acceleration = context.zeroed_buffer::<[f32; 4]>("acceleration", slots);
-        let neighbour_counts = context.zeroed_buffer::<u32>("neighbour counts", slots);
-        let bind_group = traverse_group(
-            &context,
-            &pipelines,
-            [
-                &parameters_buffer,
-                &positions,
-                &velocities,
-                &node_buffer,
-                &hit_links,
-                &miss_links,
-                &visits,
-                &neighbour_counts,
-                &neighbour_slots,
-                &density,
-                &acceleration,
-            ],
-        );
-        Ok(Self {
+        let mut tree = Self {
             ids: context.storage_buffer("ids", &vec![u32::MAX; slots]),
-            velocities,
-            hit_links,
-            miss_links,
-            visits,
-            density,
-            acceleration,
-            neighbour_counts,
-            neighbour_slots,
+            velocities: context.zeroed_buffer::<[f32; 4]>("velocities", slots),
+            hit_links: context.storage_buffer("hit links", &links.hit),
+            miss_links: context.storage_buffer("miss links", &links.miss),
+            visits: context.zeroed_buffer::<u32>("visits", slots),
+            density: context.zeroed_buffer::<f32>("density", slots),
+            acceleration: context.zeroed_buffer::<[f32; 4]>("acceleration", slots),
+            neighbour_counts: context.zeroed_buffer::<u32>("neighbour counts", slots),
+            lists: None,
+            placeholders: [
+                context.zeroed_buffer::<u32>("no neighbour slots", 1),
+                context.zeroed_buffer::<u32>("no neighbour offsets", 1),
+            ],
             parameters_buffer,
-            bind_group,
-            capacity: 0,
+            bind_group: None,
             positions,
             nodes: node_buffer,
             build,
@@ -203,21 +158,30 @@ impl Quadtree {
             lattice_spacing,
             context,
             finder,
-        })
+        };
+        tree.set_parameters(parameters);
+        tree.bind();
+        Ok(tree)
     }
 
-    /// Makes room for `capacity` neighbours per particle in list mode and rebinds.
-    fn allocate_lists(&mut self, capacity: u32) -> Result<(), Error> {
-        self.neighbour_slots =
-            slot_buffer(&self.context, self.finder, self.layout.particles, capacity)?;
-        self.capacity = capacity;
-        self.parameters.capacity = capacity;
-        self.context.queue.write_buffer(
-            &self.parameters_buffer,
-            0,
-            bytemuck::bytes_of(&self.parameters),
-        );
-        self.bind_group = traverse_group(
+    /// The largest buffers an image of `layout` needs, each of which must fit one storage
+    /// binding: what can be checked before any work.
+    pub fn largest_buffers(layout: &ImageLayout) -> [(&'static str, u64); 2] {
+        let vec4 = size_of::<[f32; 4]>() as u64;
+        [
+            ("the node array", layout.node_count() as u64 * vec4),
+            ("the positions by slot", layout.slots() as u64 * vec4),
+        ]
+    }
+
+    /// Builds the traversal bind group over the current buffers.
+    fn bind(&mut self) {
+        let [no_slots, no_offsets] = &self.placeholders;
+        let (slots, offsets) = match &self.lists {
+            Some(lists) => (&lists.slots, &lists.offsets),
+            None => (no_slots, no_offsets),
+        };
+        self.bind_group = Some(traverse_group(
             &self.context,
             &self.pipelines,
             [
@@ -229,20 +193,59 @@ impl Quadtree {
                 &self.miss_links,
                 &self.visits,
                 &self.neighbour_counts,
-                &self.neighbour_slots,
+                slots,
                 &self.density,
                 &self.acceleration,
+                offsets,
             ],
-        );
-        Ok(())
+        ));
     }
 
-    /// Replaces the traversal parameters (the capacity is kept).
+    /// Makes sure list mode has its offsets, its scan and room for `entries` list entries
+    /// (grown to the next power of two, within `largest` entries), rebinding when they change.
+    fn reserve_lists(&mut self, entries: u64, largest: u64) {
+        let particles = self.layout.particles;
+        let room = self.lists.as_ref().map_or(0, |lists| lists.room);
+        if self.lists.is_some() && room >= entries {
+            return;
+        }
+        let room = entries.max(1).next_power_of_two().min(largest).max(entries);
+        let slots = self
+            .context
+            .zeroed_buffer::<u32>("neighbour slots", room as usize);
+        match &mut self.lists {
+            Some(lists) => {
+                lists.slots = slots;
+                lists.room = room;
+            }
+            None => {
+                let offsets = self
+                    .context
+                    .zeroed_buffer::<u32>("neighbour offsets", particles as usize + 1);
+                let prefix_sum = PrefixSum::new(&self.context, &offsets, particles + 1);
+                self.lists = Some(ListBuffers {
+                    offsets,
+                    prefix_sum,
+                    slots,
+                    room,
+                });
+            }
+        }
+        self.bind();
+    }
+
+    /// Replaces the traversal parameters; every pass but a list batch covers all particles.
     pub fn set_parameters(&mut self, parameters: TraverseParameters) {
-        self.parameters = TraverseParameters {
-            capacity: self.capacity,
+        self.write_parameters(TraverseParameters {
+            batch_first: 0,
+            batch_end: self.layout.particles,
+            list_base: 0,
             ..parameters
-        };
+        });
+    }
+
+    fn write_parameters(&mut self, parameters: TraverseParameters) {
+        self.parameters = parameters;
         self.context.queue.write_buffer(
             &self.parameters_buffer,
             0,
@@ -307,56 +310,97 @@ impl Quadtree {
         self.build.encode(encoder, timer);
     }
 
-    /// Records one traversal of every active particle in `mode` (timed with a timer).
+    /// Records one traversal of the parameters' batch of query slots (every active particle
+    /// but in a list batch) in `mode` (timed with a timer).
     pub fn encode_traverse(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         mode: TraverseMode,
         timer: Option<(&PassTimer, u32)>,
     ) {
-        self.pipelines.encode(
-            encoder,
-            mode,
-            &self.bind_group,
-            self.layout.particles,
-            timer,
-        );
+        let queries = self.parameters.batch_end - self.parameters.batch_first;
+        let group = self.bind_group.as_ref().expect("bound in new");
+        self.pipelines.encode(encoder, mode, group, queries, timer);
     }
 
-    /// Builds the tree and writes every particle's neighbour slots, growing the room per
-    /// particle and running again when some particle has more neighbours: never truncated.
+    /// Builds the tree and writes every particle's neighbour slots as CSR lists: a count
+    /// pass, the GPU prefix sum of the counts, then fill passes, each over as many queries as
+    /// one storage binding holds the lists of. Never truncated, never run twice.
     pub fn neighbour_slots(&mut self) -> Result<SlotLists, Error> {
+        let largest = self.context.largest_binding() / size_of::<u32>() as u64;
+        self.neighbour_slots_in_batches(largest)
+    }
+
+    /// [`Quadtree::neighbour_slots`] with fill batches of at most `largest` list entries
+    /// (tests force many batches with a small one).
+    pub fn neighbour_slots_in_batches(&mut self, largest: u64) -> Result<SlotLists, Error> {
         let particles = self.layout.particles as usize;
-        if self.capacity == 0 {
-            self.allocate_lists(INITIAL_CAPACITY)?;
+        self.reserve_lists(1, largest);
+        let full = self.parameters;
+        let mut encoder = self
+            .context
+            .device
+            .create_command_encoder(&Default::default());
+        self.encode_build(&mut encoder, None);
+        self.encode_traverse(&mut encoder, TraverseMode::Count, None);
+        let lists = self.lists.as_ref().unwrap();
+        let bytes = (particles * size_of::<u32>()) as u64;
+        encoder.copy_buffer_to_buffer(&self.neighbour_counts, 0, &lists.offsets, 0, bytes);
+        encoder.clear_buffer(&lists.offsets, bytes, Some(size_of::<u32>() as u64));
+        lists.prefix_sum.encode(&mut encoder);
+        self.context.submit_and_wait(self.finder, encoder)?;
+        let offsets: Vec<u32> =
+            self.context
+                .read_buffer(self.finder, &lists.offsets, particles + 1)?;
+        let total = offsets[particles];
+        if total == u32::MAX {
+            return Err(Error::Finder {
+                finder: self.finder.into(),
+                reason: format!(
+                    "{particles} particles have {} or more neighbour pairs, more than 32-bit list offsets index",
+                    u32::MAX
+                ),
+            });
         }
-        loop {
+        let mut slots = Vec::with_capacity(total as usize);
+        let mut first = 0;
+        while first < particles {
+            let base = offsets[first];
+            let fits = offsets[first..].partition_point(|&o| (o - base) as u64 <= largest);
+            let end = first + fits - 1;
+            if end == first {
+                return Err(Error::Finder {
+                    finder: self.finder.into(),
+                    reason: format!(
+                        "particle slot {first} alone has {} neighbours, more than one storage binding holds",
+                        offsets[first + 1] - base
+                    ),
+                });
+            }
+            let entries = (offsets[end] - base) as u64;
+            self.reserve_lists(entries, largest);
+            self.write_parameters(TraverseParameters {
+                batch_first: first as u32,
+                batch_end: end as u32,
+                list_base: base,
+                ..full
+            });
             let mut encoder = self
                 .context
                 .device
                 .create_command_encoder(&Default::default());
-            self.encode_build(&mut encoder, None);
             self.encode_traverse(&mut encoder, TraverseMode::Lists, None);
             self.context.submit_and_wait(self.finder, encoder)?;
-            let counts: Vec<u32> =
-                self.context
-                    .read_buffer(self.finder, &self.neighbour_counts, particles)?;
-            let most = counts.iter().copied().max().unwrap_or(0);
-            if most > self.capacity {
-                self.allocate_lists(most.next_power_of_two())?;
-                continue;
-            }
-            let slots = self.context.read_buffer(
+            let batch: Vec<u32> = self.context.read_buffer(
                 self.finder,
-                &self.neighbour_slots,
-                particles * self.capacity as usize,
+                &self.lists.as_ref().unwrap().slots,
+                entries as usize,
             )?;
-            return Ok(SlotLists {
-                counts,
-                slots,
-                capacity: self.capacity,
-            });
+            slots.extend_from_slice(&batch);
+            first = end;
         }
+        self.write_parameters(full);
+        Ok(SlotLists { offsets, slots })
     }
 
     /// Nodes visited per query in the last traversal.

@@ -1,7 +1,8 @@
 //! Stackless traversal (Section 3.2), the Rust side of `shaders/quadtree_traverse.wgsl`: one
 //! invocation per particle follows hit and miss links from the root, counting every node it
-//! visits. One shader serves three pipelines, chosen by the `MODE` override constant: neighbour
-//! lists (for checks), the density pass and the force pass of the SPH step. The walk is the
+//! visits. One shader serves four pipelines, chosen by the `MODE` override constant: the count
+//! and fill passes of CSR neighbour lists (for checks), the density pass and the force pass of
+//! the SPH step. The walk is the
 //! shared one of `shaders/tree_walk.wgsl`; [`eval_cpu`] is list mode on the CPU, through the
 //! CPU twin of that walk, the reference the GPU traversal is tested against.
 
@@ -25,8 +26,8 @@ pub struct TraverseParameters {
     pub particle_count: u32,
     /// First leaf in the node array.
     pub leaf_base: u32,
-    /// Room per particle in the neighbour-slot buffer (list mode).
-    pub capacity: u32,
+    /// First query slot of the dispatch (fill passes run a batch of queries at a time).
+    pub batch_first: u32,
     /// 1 when negative pressures are raised to zero.
     pub clamp_negative_pressure: u32,
     /// `h`.
@@ -49,10 +50,10 @@ pub struct TraverseParameters {
     pub rest_density: f32,
     /// `k`.
     pub gas_stiffness: f32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding0: f32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding1: f32,
+    /// One past the last query slot of the dispatch.
+    pub batch_end: u32,
+    /// The CSR offset of the batch's first list: where the fill pass's buffer begins.
+    pub list_base: u32,
     /// Gravity, `w` unused.
     pub gravity: [f32; 4],
 }
@@ -68,7 +69,7 @@ impl TraverseParameters {
         Self {
             particle_count,
             leaf_base,
-            capacity: 0,
+            batch_first: 0,
             clamp_negative_pressure: 0,
             support_radius,
             radius_squared: crate::lattice::radius_squared(support_radius),
@@ -80,8 +81,8 @@ impl TraverseParameters {
             viscosity: 0.0,
             rest_density: 0.0,
             gas_stiffness: 0.0,
-            _padding0: 0.0,
-            _padding1: 0.0,
+            batch_end: particle_count,
+            list_base: 0,
             gravity: [0.0; 4],
         }
     }
@@ -131,32 +132,36 @@ pub mod binding {
     pub const MISS_LINKS: u32 = 5;
     /// `visits` per query slot, written.
     pub const VISITS: u32 = 6;
-    /// `neighbour_counts` per query slot, written in list mode.
+    /// `neighbour_counts` per query slot, written by the count and density passes.
     pub const NEIGHBOUR_COUNTS: u32 = 7;
-    /// `neighbour_slots`, `capacity` per query slot, written in list mode.
+    /// `neighbour_slots`, one batch of CSR lists, written by the fill pass.
     pub const NEIGHBOUR_SLOTS: u32 = 8;
     /// `density` per slot: written by the density pass, read by the force pass.
     pub const DENSITY: u32 = 9;
     /// `acceleration` per slot, written by the force pass.
     pub const ACCELERATION: u32 = 10;
+    /// `neighbour_offsets`, the scanned counts (CSR offsets), read by the fill pass.
+    pub const NEIGHBOUR_OFFSETS: u32 = 11;
 }
 
 /// What a traversal does at a leaf hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TraverseMode {
-    /// Write the neighbour's slot.
+    /// Write the neighbour's slot at the query's CSR offset (the fill pass).
     Lists = 0,
     /// Add the poly6 kernel to the density.
     Density = 1,
     /// Add the pressure and viscosity forces.
     Forces = 2,
+    /// Count the neighbours only (the count pass).
+    Count = 3,
 }
 
-/// The three traversal pipelines, sharing one bind-group layout.
+/// The four traversal pipelines, sharing one bind-group layout.
 pub struct TraversePipelines {
     /// The layout every traversal bind group uses.
     pub bind_group_layout: wgpu::BindGroupLayout,
-    pipelines: [wgpu::ComputePipeline; 3],
+    pipelines: [wgpu::ComputePipeline; 4],
 }
 
 impl TraversePipelines {
@@ -179,6 +184,7 @@ impl TraversePipelines {
                         storage_entry(binding::NEIGHBOUR_SLOTS, false),
                         storage_entry(binding::DENSITY, false),
                         storage_entry(binding::ACCELERATION, false),
+                        storage_entry(binding::NEIGHBOUR_OFFSETS, true),
                     ],
                 });
         let module = context.shader(&SHADER);
@@ -186,6 +192,7 @@ impl TraversePipelines {
             TraverseMode::Lists,
             TraverseMode::Density,
             TraverseMode::Forces,
+            TraverseMode::Count,
         ]
         .map(|mode| {
             context.compute_pipeline(
@@ -202,13 +209,13 @@ impl TraversePipelines {
         }
     }
 
-    /// Records one traversal of every active particle.
+    /// Records one traversal of `queries` query slots (from the parameters' `batch_first`).
     pub fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         mode: TraverseMode,
         group: &wgpu::BindGroup,
-        particles: u32,
+        queries: u32,
         timer: Option<(&PassTimer, u32)>,
     ) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -217,7 +224,7 @@ impl TraversePipelines {
         });
         pass.set_pipeline(&self.pipelines[mode as usize]);
         pass.set_bind_group(0, group, &[]);
-        let (x, y) = dispatch_size(particles);
+        let (x, y) = dispatch_size(queries);
         pass.dispatch_workgroups(x, y, 1);
     }
 }

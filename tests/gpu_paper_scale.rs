@@ -1,0 +1,106 @@
+//! The GPU finders at the paper's sizes, on the software driver: CSR lists of a million
+//! particles (about 20 neighbours each, and with hot spots of over 200), lists filled in many
+//! batches equal lists filled in one, and every one compared with `cpu-grid`. In CI on
+//! llvmpipe (NEIGHBENCH_REQUIRE_GPU=1); each test takes well under a minute there.
+
+mod common;
+
+use common::{Cloud, gpu_or_skip, random_points, side_for};
+use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
+use neighbench::neighbours::{self, NeighbourLists};
+use neighbench::rng::SplitMix64;
+use neighbench::solvers;
+use neighbench::tree::ImageLayout;
+
+/// The lists of registered finder `name` on `cloud`.
+fn lists_of(name: &str, cloud: &Cloud) -> NeighbourLists {
+    let mut finder = (solvers::describe(name).unwrap().create)().unwrap();
+    finder
+        .find(&cloud.input())
+        .unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn assert_identical(reference: &NeighbourLists, candidate: &NeighbourLists, case: &str) {
+    let comparison = neighbours::compare(reference, candidate);
+    assert!(
+        comparison.identical(),
+        "{case}: {} missing, {} extra, first {:?}",
+        comparison.missing,
+        comparison.extra,
+        comparison.first_differences.first()
+    );
+}
+
+/// `n` points at about `per_ball` neighbours, with `hot_spots` tight clusters of `per_spot`
+/// points each, where every point has more than `per_spot - 1` neighbours.
+fn cloud_with_hot_spots(n: usize, per_ball: f64, hot_spots: usize, per_spot: usize) -> Cloud {
+    let radius = 0.01;
+    let side = side_for(n, radius, per_ball);
+    let mut points = random_points(n - hot_spots * per_spot, side, [0.0; 3], 7);
+    let mut random = SplitMix64::new(8);
+    for _ in 0..hot_spots {
+        let centre: [f64; 3] = std::array::from_fn(|_| random.next_f64() * side);
+        for _ in 0..per_spot {
+            points.push(std::array::from_fn(|axis| {
+                centre[axis] + (random.next_f64() - 0.5) * radius
+            }));
+        }
+    }
+    Cloud::new(radius as f32, &points)
+}
+
+#[test]
+fn a_million_points_match_cpu_grid_through_gpu_quadtree_and_its_pca_variant() {
+    let Some(_) = gpu_or_skip("a_million_points_match_cpu_grid") else {
+        return;
+    };
+    let cloud = cloud_with_hot_spots(1 << 20, 20.0, 0, 0);
+    let reference = lists_of("cpu-grid", &cloud);
+    let mean = reference.pairs() as f64 / (1 << 20) as f64;
+    assert!((15.0..25.0).contains(&mean), "about 20 neighbours: {mean}");
+    for name in ["gpu-quadtree", "gpu-quadtree-pca"] {
+        assert_identical(&reference, &lists_of(name, &cloud), name);
+    }
+}
+
+#[test]
+fn a_million_points_with_hot_spots_of_over_200_neighbours_match_cpu_grid() {
+    let Some(_) = gpu_or_skip("a_million_points_with_hot_spots") else {
+        return;
+    };
+    let cloud = cloud_with_hot_spots(1 << 20, 20.0, 64, 300);
+    let reference = lists_of("cpu-grid", &cloud);
+    assert!(
+        reference.max_neighbours() > 200,
+        "{}",
+        reference.max_neighbours()
+    );
+    assert_identical(&reference, &lists_of("gpu-quadtree", &cloud), "hot spots");
+}
+
+#[test]
+fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
+    let Some(context) = gpu_or_skip("lists_filled_in_many_batches") else {
+        return;
+    };
+    let cloud = cloud_with_hot_spots(20_000, 30.0, 4, 100);
+    let layout = ImageLayout::for_particles(cloud.positions.len());
+    let spacing = cloud.lattice.spacing;
+    let n = layout.particles;
+    let parameters = TraverseParameters::search(n, layout.leaf_base(), cloud.radius, spacing);
+    let mut tree = Quadtree::new(context, "gpu-quadtree", layout, spacing, parameters).unwrap();
+    tree.upload_positions(&cloud.positions);
+    let whole = tree.neighbour_slots().unwrap();
+    let total = *whole.offsets.last().unwrap() as u64;
+    assert!(total > 500_000, "{total}");
+    // Room for 1,000 entries: hundreds of batches, some holding a single hot-spot query.
+    let batched = tree.neighbour_slots_in_batches(1_000).unwrap();
+    assert_eq!(batched, whole);
+    // A batch smaller than one query's list is refused, not truncated.
+    let error = tree.neighbour_slots_in_batches(50).unwrap_err().to_string();
+    assert!(error.contains("alone has"), "{error}");
+    // The lists themselves: the CPU finder's, slot = id here.
+    let reference = lists_of("cpu-grid", &cloud);
+    let found = NeighbourLists::from_queries(n as usize, |id, out| out.extend(whole.of(id)));
+    assert_identical(&reference, &found, "batched fill");
+}
