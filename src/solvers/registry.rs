@@ -28,6 +28,9 @@ pub enum SweepAxis {
 /// Makes a registered finder alone, or says why it cannot run here.
 pub type FinderConstructor = fn() -> Result<Box<dyn NeighbourFinder>, String>;
 
+/// The largest GPU buffers of a solver at a number of particles: what each holds and its bytes.
+pub type GpuBuffers = fn(usize) -> Vec<(&'static str, u64)>;
+
 /// Makes a registered solver at one sweep point.
 pub type SolverConstructor = fn(&SolverSetup, &SweepPoint) -> Result<Box<dyn Solver>, Error>;
 
@@ -50,7 +53,7 @@ pub struct SolverEntry {
     pub solver: SolverConstructor,
     /// The largest GPU buffers it needs at a number of particles, each of which must fit one
     /// storage binding; `None` on the CPU.
-    pub gpu_buffers: Option<fn(usize) -> Vec<(&'static str, u64)>>,
+    pub gpu_buffers: Option<GpuBuffers>,
 }
 
 impl SolverEntry {
