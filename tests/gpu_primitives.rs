@@ -6,6 +6,7 @@ mod common;
 
 use common::gpu_or_skip;
 use neighbench::gpu::GpuContext;
+use neighbench::gpu::radix_sort::{RadixSort, sort_cpu};
 use neighbench::gpu::scan::{BLOCK, PrefixSum, exclusive_scan_cpu};
 use neighbench::rng::SplitMix64;
 
@@ -64,4 +65,77 @@ fn a_scan_whose_total_overflows_saturates() {
     let scanned = gpu_scan(&context, &values);
     assert_eq!(scanned, exclusive_scan_cpu(&values));
     assert_eq!(*scanned.last().unwrap(), u32::MAX);
+}
+
+/// Sorts `(keys, values)` on the GPU with keys below `2^key_bits` and reads them back.
+fn gpu_sort(
+    context: &GpuContext,
+    keys: &[u32],
+    values: &[u32],
+    key_bits: u32,
+) -> (Vec<u32>, Vec<u32>) {
+    let sort = RadixSort::new(context, keys.len() as u32, key_bits);
+    context
+        .queue
+        .write_buffer(&sort.keys[0], 0, bytemuck::cast_slice(keys));
+    context
+        .queue
+        .write_buffer(&sort.values[0], 0, bytemuck::cast_slice(values));
+    let mut encoder = context.device.create_command_encoder(&Default::default());
+    sort.encode(&mut encoder);
+    context.submit_and_wait("sort test", encoder).unwrap();
+    (
+        context
+            .read_buffer("sort test", sort.sorted_keys(), keys.len())
+            .unwrap(),
+        context
+            .read_buffer("sort test", sort.sorted_values(), keys.len())
+            .unwrap(),
+    )
+}
+
+#[test]
+fn the_radix_sort_is_stable_a_permutation_and_equal_to_the_cpu_sort() {
+    let Some(context) = gpu_or_skip("the_radix_sort_is_stable") else {
+        return;
+    };
+    let mut cases: Vec<(usize, u32)> = vec![(0, 32), (1, 32), (2, 32)];
+    for k in [4u32, 8, 10, 16] {
+        let n = 1usize << k;
+        cases.extend([(n - 1, 32), (n + 1, 32)]);
+    }
+    // A million with many duplicates: keys of 13 bits (as grid cells), and of all 32 bits.
+    cases.extend([(1_000_000, 13), (1_000_000, 32), (300_000, 7)]);
+    for (k, &(n, key_bits)) in cases.iter().enumerate() {
+        let below = if key_bits == 32 {
+            1u64 << 32
+        } else {
+            1u64 << key_bits
+        };
+        // Fewer distinct keys than pairs, so equal keys are common.
+        let distinct = below.min((n as u64 / 3).max(2));
+        let mut random = SplitMix64::new(100 + k as u64);
+        let keys: Vec<u32> = (0..n)
+            .map(|_| ((random.next_u64() % distinct) * (below / distinct)) as u32)
+            .collect();
+        // Values are the input positions: stability is values ascending within a key.
+        let values: Vec<u32> = (0..n as u32).collect();
+        let (sorted_keys, sorted_values) = gpu_sort(&context, &keys, &values, key_bits);
+        let (expected_keys, expected_values) = sort_cpu(&keys, &values);
+        assert_eq!(
+            sorted_keys, expected_keys,
+            "keys, {n} pairs of {key_bits} bits"
+        );
+        assert_eq!(
+            sorted_values, expected_values,
+            "values (stability), {n} pairs of {key_bits} bits"
+        );
+        let mut seen = vec![false; n];
+        for &v in &sorted_values {
+            assert!(
+                !std::mem::replace(&mut seen[v as usize], true),
+                "a permutation"
+            );
+        }
+    }
 }

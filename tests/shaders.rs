@@ -7,6 +7,7 @@ use std::path::Path;
 use neighbench::gpu::mesh::MeshParameters;
 use neighbench::gpu::quadtree::build::BuildParameters;
 use neighbench::gpu::quadtree::traverse::TraverseParameters;
+use neighbench::gpu::radix_sort::SortParameters;
 use neighbench::gpu::reorder::bitonic::BitonicParameters;
 use neighbench::gpu::reorder::pca::PermuteParameters;
 use neighbench::gpu::reorder::random_swap::SwapParameters;
@@ -141,7 +142,7 @@ fn differences(host: &HostLayout, module: &naga::Module) -> Vec<String> {
 }
 
 fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
-    use neighbench::gpu::{mesh, quadtree, reorder, scan, sph};
+    use neighbench::gpu::{mesh, quadtree, radix_sort, reorder, scan, sph};
     vec![
         (
             &quadtree::build::SHADER,
@@ -255,6 +256,15 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 has_parent,
                 _padding0,
                 _padding1,
+            }),
+        ),
+        (
+            &radix_sort::SHADER,
+            host_layout!(SortParameters {
+                count,
+                shift,
+                tiles,
+                _padding0,
             }),
         ),
     ]

@@ -10,6 +10,7 @@ pub mod finder;
 pub mod image;
 pub mod mesh;
 pub mod quadtree;
+pub mod radix_sort;
 pub mod reorder;
 pub mod scan;
 pub mod shader;

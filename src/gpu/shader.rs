@@ -61,6 +61,7 @@ pub const KERNELS: &[Shader] = &[
     super::reorder::bitonic::SHADER,
     super::reorder::pca::SHADER,
     super::scan::SHADER,
+    super::radix_sort::SHADER,
 ];
 
 /// Every library file (no entry points of its own).
