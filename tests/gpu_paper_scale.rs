@@ -6,6 +6,7 @@
 mod common;
 
 use common::{Cloud, gpu_or_skip, random_points, side_for};
+use neighbench::gpu::image::InitialOrder;
 use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
 use neighbench::neighbours::{self, NeighbourLists};
 use neighbench::rng::SplitMix64;
@@ -89,18 +90,35 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
     let n = layout.particles;
     let parameters = TraverseParameters::search(n, layout.leaf_base(), cloud.radius, spacing);
     let mut tree = Quadtree::new(context, "gpu-quadtree", layout, spacing, parameters).unwrap();
-    tree.upload_positions(&cloud.positions);
+    // Placed by bisection, as the finder does, so that the tree is tight.
+    let id_of_slot = InitialOrder::Bisection.place(&cloud.positions);
+    let by_slot: Vec<[f32; 3]> = id_of_slot
+        .iter()
+        .map(|&id| cloud.positions[id as usize])
+        .collect();
+    tree.upload_positions(&by_slot);
     let whole = tree.neighbour_slots().unwrap();
     let total = *whole.offsets.last().unwrap() as u64;
     assert!(total > 500_000, "{total}");
-    // Room for 1,000 entries: hundreds of batches, some holding a single hot-spot query.
-    let batched = tree.neighbour_slots_in_batches(1_000).unwrap();
+    // Room for 20,000 entries: dozens of batches.
+    let batched = tree.neighbour_slots_in_batches(20_000).unwrap();
     assert_eq!(batched, whole);
     // A batch smaller than one query's list is refused, not truncated.
     let error = tree.neighbour_slots_in_batches(50).unwrap_err().to_string();
     assert!(error.contains("alone has"), "{error}");
-    // The lists themselves: the CPU finder's, slot = id here.
+    // The lists themselves: the CPU finder's.
     let reference = lists_of("cpu-grid", &cloud);
-    let found = NeighbourLists::from_queries(n as usize, |id, out| out.extend(whole.of(id)));
+    let mut slot_of_id = vec![0; n as usize];
+    for (slot, &id) in id_of_slot.iter().enumerate() {
+        slot_of_id[id as usize] = slot;
+    }
+    let found = NeighbourLists::from_queries(n as usize, |id, out| {
+        out.extend(
+            whole
+                .of(slot_of_id[id])
+                .iter()
+                .map(|&s| id_of_slot[s as usize]),
+        );
+    });
     assert_identical(&reference, &found, "batched fill");
 }

@@ -8,6 +8,7 @@
 pub mod context;
 pub mod finder;
 pub mod image;
+pub mod lists;
 pub mod mesh;
 pub mod quadtree;
 pub mod radix_sort;

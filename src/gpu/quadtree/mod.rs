@@ -14,36 +14,9 @@ pub use traverse::{TraverseMode, TraverseParameters, TraversePipelines};
 
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};
-use crate::gpu::scan::PrefixSum;
+pub use crate::gpu::lists::SlotLists;
+use crate::gpu::lists::{ListBuffers, plan_batches};
 use crate::tree::{ImageLayout, Links, Visits};
-
-/// CSR neighbour lists by query slot, as the count, scan and fill passes wrote them.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct SlotLists {
-    /// `offsets[s]..offsets[s + 1]` index query slot `s`'s entries; one more than the queries.
-    pub offsets: Vec<u32>,
-    /// The neighbour slots of every query, in traversal order.
-    pub slots: Vec<u32>,
-}
-
-impl SlotLists {
-    /// The neighbour slots of query slot `s`, in traversal order.
-    pub fn of(&self, s: usize) -> &[u32] {
-        &self.slots[self.offsets[s] as usize..self.offsets[s + 1] as usize]
-    }
-}
-
-/// The buffers of list mode, made on the first request for lists (the SPH passes only count
-/// and sum, and never need them).
-struct ListBuffers {
-    /// The counts, then their exclusive scan: one more entry than the particles.
-    offsets: wgpu::Buffer,
-    prefix_sum: PrefixSum,
-    /// One batch of lists.
-    slots: wgpu::Buffer,
-    /// Entries `slots` holds.
-    room: u64,
-}
 
 /// The GPU buffers and pipelines of one particle image and its tree.
 pub struct Quadtree {
@@ -202,36 +175,15 @@ impl Quadtree {
     }
 
     /// Makes sure list mode has its offsets, its scan and room for `entries` list entries
-    /// (grown to the next power of two, within `largest` entries), rebinding when they change.
+    /// (within `largest`), rebinding when a buffer changes.
     fn reserve_lists(&mut self, entries: u64, largest: u64) {
-        let particles = self.layout.particles;
-        let room = self.lists.as_ref().map_or(0, |lists| lists.room);
-        if self.lists.is_some() && room >= entries {
-            return;
+        let created = self.lists.is_none();
+        let lists = self
+            .lists
+            .get_or_insert_with(|| ListBuffers::new(&self.context, self.layout.particles));
+        if lists.reserve(&self.context, entries, largest) || created {
+            self.bind();
         }
-        let room = entries.max(1).next_power_of_two().min(largest).max(entries);
-        let slots = self
-            .context
-            .zeroed_buffer::<u32>("neighbour slots", room as usize);
-        match &mut self.lists {
-            Some(lists) => {
-                lists.slots = slots;
-                lists.room = room;
-            }
-            None => {
-                let offsets = self
-                    .context
-                    .zeroed_buffer::<u32>("neighbour offsets", particles as usize + 1);
-                let prefix_sum = PrefixSum::new(&self.context, &offsets, particles + 1);
-                self.lists = Some(ListBuffers {
-                    offsets,
-                    prefix_sum,
-                    slots,
-                    room,
-                });
-            }
-        }
-        self.bind();
     }
 
     /// Replaces the traversal parameters; every pass but a list batch covers all particles.
@@ -334,7 +286,6 @@ impl Quadtree {
     /// [`Quadtree::neighbour_slots`] with fill batches of at most `largest` list entries
     /// (tests force many batches with a small one).
     pub fn neighbour_slots_in_batches(&mut self, largest: u64) -> Result<SlotLists, Error> {
-        let particles = self.layout.particles as usize;
         self.reserve_lists(1, largest);
         let full = self.parameters;
         let mut encoder = self
@@ -344,45 +295,20 @@ impl Quadtree {
         self.encode_build(&mut encoder, None);
         self.encode_traverse(&mut encoder, TraverseMode::Count, None);
         let lists = self.lists.as_ref().unwrap();
-        let bytes = (particles * size_of::<u32>()) as u64;
-        encoder.copy_buffer_to_buffer(&self.neighbour_counts, 0, &lists.offsets, 0, bytes);
-        encoder.clear_buffer(&lists.offsets, bytes, Some(size_of::<u32>() as u64));
-        lists.prefix_sum.encode(&mut encoder);
+        lists.encode_offsets(&mut encoder, &self.neighbour_counts);
         self.context.submit_and_wait(self.finder, encoder)?;
-        let offsets: Vec<u32> =
-            self.context
-                .read_buffer(self.finder, &lists.offsets, particles + 1)?;
-        let total = offsets[particles];
-        if total == u32::MAX {
-            return Err(Error::Finder {
-                finder: self.finder.into(),
-                reason: format!(
-                    "{particles} particles have {} or more neighbour pairs, more than 32-bit list offsets index",
-                    u32::MAX
-                ),
-            });
-        }
-        let mut slots = Vec::with_capacity(total as usize);
-        let mut first = 0;
-        while first < particles {
-            let base = offsets[first];
-            let fits = offsets[first..].partition_point(|&o| (o - base) as u64 <= largest);
-            let end = first + fits - 1;
-            if end == first {
-                return Err(Error::Finder {
-                    finder: self.finder.into(),
-                    reason: format!(
-                        "particle slot {first} alone has {} neighbours, more than one storage binding holds",
-                        offsets[first + 1] - base
-                    ),
-                });
-            }
-            let entries = (offsets[end] - base) as u64;
-            self.reserve_lists(entries, largest);
+        let offsets = lists.read_offsets(&self.context, self.finder)?;
+        let batches = plan_batches(&offsets, largest).map_err(|reason| Error::Finder {
+            finder: self.finder.into(),
+            reason,
+        })?;
+        let mut slots = Vec::with_capacity(*offsets.last().unwrap() as usize);
+        for batch in batches {
+            self.reserve_lists(batch.entries, largest);
             self.write_parameters(TraverseParameters {
-                batch_first: first as u32,
-                batch_end: end as u32,
-                list_base: base,
+                batch_first: batch.first,
+                batch_end: batch.end,
+                list_base: batch.base,
                 ..full
             });
             let mut encoder = self
@@ -391,13 +317,8 @@ impl Quadtree {
                 .create_command_encoder(&Default::default());
             self.encode_traverse(&mut encoder, TraverseMode::Lists, None);
             self.context.submit_and_wait(self.finder, encoder)?;
-            let batch: Vec<u32> = self.context.read_buffer(
-                self.finder,
-                &self.lists.as_ref().unwrap().slots,
-                entries as usize,
-            )?;
-            slots.extend_from_slice(&batch);
-            first = end;
+            let lists = self.lists.as_ref().unwrap();
+            slots.extend(lists.read_slots(&self.context, self.finder, batch.entries)?);
         }
         self.write_parameters(full);
         Ok(SlotLists { offsets, slots })

@@ -1,0 +1,178 @@
+//! Exact CSR neighbour lists on the GPU, shared by `gpu-quadtree` and `gpu-grid`: a count
+//! pass writes each query's neighbour count, [`ListBuffers::encode_offsets`] turns the counts
+//! into CSR offsets with the GPU prefix sum, and fill passes write every list at its offset.
+//! No list has a capacity and nothing runs twice. Where the lists of all queries do not fit
+//! one storage binding, [`plan_batches`] splits the queries into batches whose lists each do,
+//! so that the size of a check is bounded by host memory, not by the adapter's binding limit.
+
+use crate::error::Error;
+use crate::gpu::context::GpuContext;
+use crate::gpu::scan::PrefixSum;
+
+/// CSR neighbour lists by query, as the count, scan and fill passes wrote them.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SlotLists {
+    /// `offsets[q]..offsets[q + 1]` index query `q`'s entries; one more than the queries.
+    pub offsets: Vec<u32>,
+    /// The neighbours of every query, in the order the finder found them.
+    pub slots: Vec<u32>,
+}
+
+impl SlotLists {
+    /// The neighbours of query `q`.
+    pub fn of(&self, q: usize) -> &[u32] {
+        &self.slots[self.offsets[q] as usize..self.offsets[q + 1] as usize]
+    }
+}
+
+/// A run of queries whose lists are filled by one pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Batch {
+    /// The first query.
+    pub first: u32,
+    /// One past the last query.
+    pub end: u32,
+    /// The CSR offset of the first query's list: where the batch's buffer begins.
+    pub base: u32,
+    /// List entries of the whole batch.
+    pub entries: u64,
+}
+
+/// Splits the queries of `offsets` into consecutive batches of at most `largest` list
+/// entries each, as few as possible; a single list longer than `largest` cannot be filled.
+pub fn plan_batches(offsets: &[u32], largest: u64) -> Result<Vec<Batch>, String> {
+    let queries = offsets.len().saturating_sub(1);
+    let mut batches = Vec::new();
+    let mut first = 0;
+    while first < queries {
+        let base = offsets[first];
+        let fits = offsets[first..].partition_point(|&o| (o - base) as u64 <= largest);
+        let end = first + fits - 1;
+        if end == first {
+            return Err(format!(
+                "query {first} alone has {} neighbours, more than one storage binding holds ({largest})",
+                offsets[first + 1] - base
+            ));
+        }
+        batches.push(Batch {
+            first: first as u32,
+            end: end as u32,
+            base,
+            entries: (offsets[end] - base) as u64,
+        });
+        first = end;
+    }
+    Ok(batches)
+}
+
+/// The buffers of list mode: offsets with their scan, and room for one batch of lists.
+pub struct ListBuffers {
+    queries: u32,
+    /// The counts, then their exclusive scan: one more entry than the queries, the last the
+    /// total.
+    pub offsets: wgpu::Buffer,
+    prefix_sum: PrefixSum,
+    /// One batch of lists.
+    pub slots: wgpu::Buffer,
+    room: u64,
+}
+
+impl ListBuffers {
+    /// Offsets for `queries` queries and room for one list entry.
+    pub fn new(context: &GpuContext, queries: u32) -> Self {
+        let offsets = context.zeroed_buffer::<u32>("neighbour offsets", queries as usize + 1);
+        let prefix_sum = PrefixSum::new(context, &offsets, queries + 1);
+        Self {
+            queries,
+            offsets,
+            prefix_sum,
+            slots: context.zeroed_buffer::<u32>("neighbour slots", 1),
+            room: 1,
+        }
+    }
+
+    /// Records the copy of `counts` (one per query) into the offsets and their scan.
+    pub fn encode_offsets(&self, encoder: &mut wgpu::CommandEncoder, counts: &wgpu::Buffer) {
+        let bytes = self.queries as u64 * size_of::<u32>() as u64;
+        if bytes > 0 {
+            encoder.copy_buffer_to_buffer(counts, 0, &self.offsets, 0, bytes);
+        }
+        encoder.clear_buffer(&self.offsets, bytes, Some(size_of::<u32>() as u64));
+        self.prefix_sum.encode(encoder);
+    }
+
+    /// The scanned offsets (waits for the GPU); a total past 32 bits is an error.
+    pub fn read_offsets(&self, context: &GpuContext, finder: &str) -> Result<Vec<u32>, Error> {
+        let offsets: Vec<u32> =
+            context.read_buffer(finder, &self.offsets, self.queries as usize + 1)?;
+        if offsets[self.queries as usize] == u32::MAX {
+            return Err(Error::Finder {
+                finder: finder.into(),
+                reason: format!(
+                    "{} queries have {} or more neighbour pairs, more than 32-bit list offsets index",
+                    self.queries,
+                    u32::MAX
+                ),
+            });
+        }
+        Ok(offsets)
+    }
+
+    /// Makes room for `entries` list entries (the next power of two, within `largest`);
+    /// true when the slot buffer was replaced and bind groups over it must be rebuilt.
+    pub fn reserve(&mut self, context: &GpuContext, entries: u64, largest: u64) -> bool {
+        if self.room >= entries {
+            return false;
+        }
+        self.room = entries.next_power_of_two().min(largest).max(entries);
+        self.slots = context.zeroed_buffer::<u32>("neighbour slots", self.room as usize);
+        true
+    }
+
+    /// The first `entries` list entries of the last fill (waits for the GPU).
+    pub fn read_slots(
+        &self,
+        context: &GpuContext,
+        finder: &str,
+        entries: u64,
+    ) -> Result<Vec<u32>, Error> {
+        context.read_buffer(finder, &self.slots, entries as usize)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn batches_cover_every_query_once_within_the_room() {
+        let counts = [3u32, 0, 5, 2, 2, 0, 0, 4, 1];
+        let mut offsets = vec![0];
+        for c in counts {
+            offsets.push(offsets.last().unwrap() + c);
+        }
+        for largest in [5u64, 6, 9, 100] {
+            let batches = plan_batches(&offsets, largest).unwrap();
+            let mut next = 0;
+            for batch in &batches {
+                assert_eq!(batch.first, next);
+                assert!(batch.end > batch.first && batch.entries <= largest);
+                assert_eq!(batch.base, offsets[batch.first as usize]);
+                next = batch.end;
+            }
+            assert_eq!(next as usize, counts.len());
+            // As few as possible: no two neighbours would fit together.
+            for pair in batches.windows(2) {
+                let together = offsets[pair[1].end as usize] - pair[0].base;
+                assert!(together as u64 > largest, "{largest}: {pair:?}");
+            }
+        }
+        assert_eq!(plan_batches(&offsets, 100).unwrap().len(), 1);
+        assert!(
+            plan_batches(&offsets, 4)
+                .unwrap_err()
+                .contains("query 2 alone has 5")
+        );
+        assert!(plan_batches(&[0], 1).unwrap().is_empty());
+    }
+}
