@@ -47,11 +47,7 @@ struct TraverseParameters {
 @group(0) @binding(11) var<storage, read> neighbour_offsets: array<u32>;
 
 fn pressure(rho: f32) -> f32 {
-    var p = parameters.gas_stiffness * (rho - parameters.rest_density);
-    if parameters.clamp_negative_pressure != 0u {
-        p = max(p, 0.0);
-    }
-    return p;
+    return sph_pressure(rho, parameters.gas_stiffness, parameters.rest_density, parameters.clamp_negative_pressure);
 }
 
 // One query's state while it walks the tree.
@@ -88,21 +84,14 @@ fn visit_node(node: u32) -> bool {
     if MODE == MODE_LISTS {
         neighbour_slots[list_start + found] = slot;
     } else if MODE == MODE_DENSITY {
-        let w = h2 - r2;
-        kernel_sum += w * w * w;
+        kernel_sum += sph_density_term(h2, r2);
     } else {
-        let r = sqrt(r2);
-        let falloff = h - r;
         let other_density = density[slot];
-        let delta = vec3<f32>(dx, dy, dz);
-        if r > 0.0 {
-            let scale = parameters.particle_mass * (own_pressure + pressure(other_density))
-                / (2.0 * other_density) * parameters.spiky_gradient * falloff * falloff / r;
-            force += scale * delta;
-        }
-        let damping = parameters.viscosity * parameters.particle_mass / other_density
-            * parameters.viscosity_laplacian * falloff;
-        force += damping * (velocities[slot].xyz - own_velocity);
+        force += sph_force_term(
+            h, r2, vec3<f32>(dx, dy, dz), own_pressure, pressure(other_density), other_density,
+            velocities[slot].xyz - own_velocity, parameters.particle_mass,
+            parameters.spiky_gradient, parameters.viscosity, parameters.viscosity_laplacian,
+        );
     }
     found += 1u;
     return false;

@@ -51,6 +51,14 @@ pub const WORKGROUP_SCAN: Shader = Shader {
     libraries: &[],
 };
 
+/// The pair terms of Müller et al.'s SPH (pressure, density and force terms), shared by the
+/// quadtree traversal and the grid's cell loop (CPU twin: [`crate::sph`]).
+pub const SPH_PAIR: Shader = Shader {
+    file: "sph_pair.wgsl",
+    body: include_str!("../../shaders/sph_pair.wgsl"),
+    libraries: &[],
+};
+
 /// Every kernel the pipelines load, with its libraries.
 pub const KERNELS: &[Shader] = &[
     super::quadtree::build::SHADER,
@@ -65,7 +73,7 @@ pub const KERNELS: &[Shader] = &[
 ];
 
 /// Every library file (no entry points of its own).
-pub const LIBRARIES: &[Shader] = &[TREE_WALK, WORKGROUP_SCAN];
+pub const LIBRARIES: &[Shader] = &[TREE_WALK, WORKGROUP_SCAN, SPH_PAIR];
 
 /// WGSL declarations of the constants that the host shares with every shader, and the
 /// invocation index of a dispatch split over x and y (see [`super::context::dispatch_size`]).

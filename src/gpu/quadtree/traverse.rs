@@ -7,7 +7,7 @@
 //! CPU twin of that walk, the reference the GPU traversal is tested against.
 
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
-use crate::gpu::shader::{Shader, TREE_WALK};
+use crate::gpu::shader::{SPH_PAIR, Shader, TREE_WALK};
 use crate::sph::{Kernels, SphParameters};
 use crate::tree::{ABSOLUTE_PADDING_STEPS, SphereTree, TraversalAction, sphere_overlaps};
 
@@ -15,7 +15,7 @@ use crate::tree::{ABSOLUTE_PADDING_STEPS, SphereTree, TraversalAction, sphere_ov
 pub const SHADER: Shader = Shader {
     file: "quadtree_traverse.wgsl",
     body: include_str!("../../../shaders/quadtree_traverse.wgsl"),
-    libraries: &[TREE_WALK],
+    libraries: &[TREE_WALK, SPH_PAIR],
 };
 
 /// Mirrors `TraverseParameters` in `shaders/quadtree_traverse.wgsl`.
