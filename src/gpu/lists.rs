@@ -140,6 +140,76 @@ impl ListBuffers {
     }
 }
 
+/// A GPU finder whose lists come from a count pass and fill passes over batches of queries:
+/// what [`neighbour_lists`] drives.
+pub trait ListPasses {
+    /// The context its buffers live on.
+    fn context(&self) -> std::sync::Arc<GpuContext>;
+    /// Its registry name, for errors.
+    fn finder(&self) -> &'static str;
+    /// Queries (active particles).
+    fn queries(&self) -> u32;
+    /// Its list buffers, `None` until lists are first asked for.
+    fn lists(&self) -> Option<&ListBuffers>;
+    /// The same, to make or grow them.
+    fn lists_mut(&mut self) -> &mut Option<ListBuffers>;
+    /// Rebuilds the bind groups after the list buffers were made or replaced.
+    fn bind_lists(&mut self);
+    /// Records what the search needs first (a tree build, a sort) and the count pass.
+    fn encode_count(&self, encoder: &mut wgpu::CommandEncoder);
+    /// Where the count pass writes one count per query.
+    fn counts(&self) -> &wgpu::Buffer;
+    /// Restricts the next fill pass to `batch`; `None` restores every query for the other
+    /// passes.
+    fn set_batch(&mut self, batch: Option<Batch>);
+    /// Records the fill pass over the current batch.
+    fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder);
+}
+
+/// Makes sure `passes` has list buffers with room for `entries` entries, rebinding when they
+/// change.
+fn reserve<P: ListPasses>(passes: &mut P, entries: u64, largest: u64) {
+    let context = passes.context();
+    let queries = passes.queries();
+    let lists = passes.lists_mut();
+    let created = lists.is_none();
+    let lists = lists.get_or_insert_with(|| ListBuffers::new(&context, queries));
+    if lists.reserve(&context, entries, largest) || created {
+        passes.bind_lists();
+    }
+}
+
+/// Every query's neighbours as CSR lists: the count pass, the GPU prefix sum, then fill
+/// passes in batches of at most `largest` entries. Never truncated, never run twice.
+pub fn neighbour_lists<P: ListPasses>(passes: &mut P, largest: u64) -> Result<SlotLists, Error> {
+    let (context, finder) = (passes.context(), passes.finder());
+    reserve(passes, 1, largest);
+    let mut encoder = context.device.create_command_encoder(&Default::default());
+    passes.encode_count(&mut encoder);
+    let lists = passes.lists().unwrap();
+    lists.encode_offsets(&mut encoder, passes.counts());
+    context.submit_and_wait(finder, encoder)?;
+    let lists = passes.lists().unwrap();
+    let offsets = lists.read_offsets(&context, finder)?;
+    let batches = plan_batches(&offsets, largest).map_err(|reason| Error::Finder {
+        finder: finder.into(),
+        reason,
+    })?;
+    let mut slots = Vec::with_capacity(*offsets.last().unwrap() as usize);
+    for batch in batches {
+        reserve(passes, batch.entries, largest);
+        passes.set_batch(Some(batch));
+        let mut encoder = context.device.create_command_encoder(&Default::default());
+        passes.encode_fill(&mut encoder);
+        let done = context.submit_and_wait(finder, encoder);
+        passes.set_batch(None);
+        done?;
+        let lists = passes.lists().unwrap();
+        slots.extend(lists.read_slots(&context, finder, batch.entries)?);
+    }
+    Ok(SlotLists { offsets, slots })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

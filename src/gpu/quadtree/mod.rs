@@ -15,7 +15,7 @@ pub use traverse::{TraverseMode, TraverseParameters, TraversePipelines};
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};
 pub use crate::gpu::lists::SlotLists;
-use crate::gpu::lists::{ListBuffers, plan_batches};
+use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
 use crate::tree::{ImageLayout, Links, Visits};
 
 /// The GPU buffers and pipelines of one particle image and its tree.
@@ -174,18 +174,6 @@ impl Quadtree {
         ));
     }
 
-    /// Makes sure list mode has its offsets, its scan and room for `entries` list entries
-    /// (within `largest`), rebinding when a buffer changes.
-    fn reserve_lists(&mut self, entries: u64, largest: u64) {
-        let created = self.lists.is_none();
-        let lists = self
-            .lists
-            .get_or_insert_with(|| ListBuffers::new(&self.context, self.layout.particles));
-        if lists.reserve(&self.context, entries, largest) || created {
-            self.bind();
-        }
-    }
-
     /// Replaces the traversal parameters; every pass but a list batch covers all particles.
     pub fn set_parameters(&mut self, parameters: TraverseParameters) {
         self.write_parameters(TraverseParameters {
@@ -286,42 +274,7 @@ impl Quadtree {
     /// [`Quadtree::neighbour_slots`] with fill batches of at most `largest` list entries
     /// (tests force many batches with a small one).
     pub fn neighbour_slots_in_batches(&mut self, largest: u64) -> Result<SlotLists, Error> {
-        self.reserve_lists(1, largest);
-        let full = self.parameters;
-        let mut encoder = self
-            .context
-            .device
-            .create_command_encoder(&Default::default());
-        self.encode_build(&mut encoder, None);
-        self.encode_traverse(&mut encoder, TraverseMode::Count, None);
-        let lists = self.lists.as_ref().unwrap();
-        lists.encode_offsets(&mut encoder, &self.neighbour_counts);
-        self.context.submit_and_wait(self.finder, encoder)?;
-        let offsets = lists.read_offsets(&self.context, self.finder)?;
-        let batches = plan_batches(&offsets, largest).map_err(|reason| Error::Finder {
-            finder: self.finder.into(),
-            reason,
-        })?;
-        let mut slots = Vec::with_capacity(*offsets.last().unwrap() as usize);
-        for batch in batches {
-            self.reserve_lists(batch.entries, largest);
-            self.write_parameters(TraverseParameters {
-                batch_first: batch.first,
-                batch_end: batch.end,
-                list_base: batch.base,
-                ..full
-            });
-            let mut encoder = self
-                .context
-                .device
-                .create_command_encoder(&Default::default());
-            self.encode_traverse(&mut encoder, TraverseMode::Lists, None);
-            self.context.submit_and_wait(self.finder, encoder)?;
-            let lists = self.lists.as_ref().unwrap();
-            slots.extend(lists.read_slots(&self.context, self.finder, batch.entries)?);
-        }
-        self.write_parameters(full);
-        Ok(SlotLists { offsets, slots })
+        lists::neighbour_lists(self, largest)
     }
 
     /// Nodes visited per query in the last traversal.
@@ -372,5 +325,55 @@ impl Quadtree {
     /// The finder or solver name its errors carry.
     pub fn finder(&self) -> &'static str {
         self.finder
+    }
+}
+
+impl ListPasses for Quadtree {
+    fn context(&self) -> Arc<GpuContext> {
+        self.context.clone()
+    }
+
+    fn finder(&self) -> &'static str {
+        self.finder
+    }
+
+    fn queries(&self) -> u32 {
+        self.layout.particles
+    }
+
+    fn lists(&self) -> Option<&ListBuffers> {
+        self.lists.as_ref()
+    }
+
+    fn lists_mut(&mut self) -> &mut Option<ListBuffers> {
+        &mut self.lists
+    }
+
+    fn bind_lists(&mut self) {
+        self.bind();
+    }
+
+    fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
+        self.encode_build(encoder, None);
+        self.encode_traverse(encoder, TraverseMode::Count, None);
+    }
+
+    fn counts(&self) -> &wgpu::Buffer {
+        &self.neighbour_counts
+    }
+
+    fn set_batch(&mut self, batch: Option<Batch>) {
+        let full = (0, self.layout.particles, 0);
+        let (batch_first, batch_end, list_base) = batch.map_or(full, |b| (b.first, b.end, b.base));
+        self.write_parameters(TraverseParameters {
+            batch_first,
+            batch_end,
+            list_base,
+            ..self.parameters
+        });
+    }
+
+    fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
+        self.encode_traverse(encoder, TraverseMode::Lists, None);
     }
 }

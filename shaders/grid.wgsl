@@ -1,0 +1,204 @@
+// gpu-grid: a uniform grid of cells of size h on the GPU, the modern baseline of Green 2008
+// and its successors (src/gpu/grid.rs drives it). `assign_cells` gives every particle the
+// bucket of its cell, from lattice coordinates exactly as cpu-grid computes them; the radix
+// sort orders particles by bucket; `gather` moves positions, velocities and ids into that
+// order (the grid's own re-ordering) and marks where each bucket's run starts and ends;
+// `query` then tests, for each particle, the candidates of its 27 cells with the exact
+// predicate of DESIGN.md contract 1. Buckets are the cells of the bounding box, or cells
+// folded onto fewer buckets when the box is large; a query visits each distinct bucket once,
+// so folding adds candidates, never a duplicate or a miss. What a neighbour does is chosen by
+// the MODE override, as in quadtree_traverse.wgsl: count, fill CSR lists, density, forces.
+
+override MODE: u32 = 0u;
+const MODE_LISTS: u32 = 0u;
+const MODE_DENSITY: u32 = 1u;
+const MODE_FORCES: u32 = 2u;
+const MODE_COUNT: u32 = 3u;
+
+struct GridParameters {
+    particle_count: u32,
+    bucket_count: u32,
+    // Lattice steps per cell: ceil(h / q).
+    cell_width: u32,
+    batch_first: u32,
+    batch_end: u32,
+    list_base: u32,
+    clamp_negative_pressure: u32,
+    _padding0: u32,
+    // The box's lowest cell (one below the lowest occupied); `w` unused.
+    low_cell: vec4<u32>,
+    // Cells of the box along x and y (z needs none); `zw` unused.
+    box_cells: vec4<u32>,
+    inverse_lattice_spacing: f32,
+    support_radius: f32,
+    radius_squared: f32,
+    particle_mass: f32,
+    poly6: f32,
+    spiky_gradient: f32,
+    viscosity_laplacian: f32,
+    viscosity: f32,
+    rest_density: f32,
+    gas_stiffness: f32,
+    _padding1: f32,
+    _padding2: f32,
+    gravity: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> parameters: GridParameters;
+
+fn cell_of(p: vec3<f32>) -> vec3<u32> {
+    // `x * (1 / q)` is an exact integer: q is a power of two.
+    return vec3<u32>(p * parameters.inverse_lattice_spacing) / parameters.cell_width;
+}
+
+// The bucket of a cell: its index in the box, folded onto the buckets (wrapping arithmetic,
+// the same function for every cell, inside the box or not).
+fn bucket_of(cell: vec3<u32>) -> u32 {
+    let d = cell - parameters.low_cell.xyz;
+    let index = (d.z * parameters.box_cells.y + d.y) * parameters.box_cells.x + d.x;
+    return index % parameters.bucket_count;
+}
+
+// ---- assign_cells: positions by slot -> (bucket, slot) pairs for the sort.
+@group(0) @binding(1) var<storage, read> assign_positions: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> sort_keys: array<u32>;
+@group(0) @binding(3) var<storage, read_write> sort_values: array<u32>;
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn assign_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = invocation_index(id, groups);
+    if i >= parameters.particle_count {
+        return;
+    }
+    sort_keys[i] = bucket_of(cell_of(assign_positions[i].xyz));
+    sort_values[i] = i;
+}
+
+// ---- gather: sorted order -> moved particle data and bucket runs.
+@group(0) @binding(4) var<storage, read> sorted_keys: array<u32>;
+@group(0) @binding(5) var<storage, read> sorted_slots: array<u32>;
+@group(0) @binding(6) var<storage, read> old_positions: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read> old_velocities: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read> old_ids: array<u32>;
+@group(0) @binding(9) var<storage, read_write> new_positions: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> new_velocities: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> new_ids: array<u32>;
+@group(0) @binding(12) var<storage, read_write> bucket_start: array<u32>;
+@group(0) @binding(13) var<storage, read_write> bucket_end: array<u32>;
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let k = invocation_index(id, groups);
+    let n = parameters.particle_count;
+    if k >= n {
+        return;
+    }
+    let from = sorted_slots[k];
+    new_positions[k] = old_positions[from];
+    new_velocities[k] = old_velocities[from];
+    new_ids[k] = old_ids[from];
+    let key = sorted_keys[k];
+    if k == 0u || sorted_keys[k - 1u] != key {
+        bucket_start[key] = k;
+    }
+    if k + 1u == n || sorted_keys[k + 1u] != key {
+        bucket_end[key] = k + 1u;
+    }
+}
+
+// ---- query: the 27 cells of each particle, in sorted order.
+@group(0) @binding(14) var<storage, read> positions: array<vec4<f32>>;
+@group(0) @binding(15) var<storage, read> velocities: array<vec4<f32>>;
+@group(0) @binding(16) var<storage, read> run_start: array<u32>;
+@group(0) @binding(17) var<storage, read> run_end: array<u32>;
+@group(0) @binding(18) var<storage, read_write> visits: array<u32>;
+@group(0) @binding(19) var<storage, read_write> neighbour_counts: array<u32>;
+@group(0) @binding(20) var<storage, read_write> neighbour_slots: array<u32>;
+@group(0) @binding(21) var<storage, read> neighbour_offsets: array<u32>;
+@group(0) @binding(22) var<storage, read_write> density: array<f32>;
+@group(0) @binding(23) var<storage, read_write> acceleration: array<vec4<f32>>;
+
+fn pressure(rho: f32) -> f32 {
+    return sph_pressure(rho, parameters.gas_stiffness, parameters.rest_density, parameters.clamp_negative_pressure);
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = parameters.batch_first + invocation_index(id, groups);
+    if i >= parameters.batch_end {
+        return;
+    }
+    let p = positions[i].xyz;
+    let h = parameters.support_radius;
+    let h2 = parameters.radius_squared;
+    var own_density = 0.0;
+    var own_pressure = 0.0;
+    var own_velocity = vec3<f32>(0.0);
+    if MODE == MODE_FORCES {
+        own_density = density[i];
+        own_pressure = pressure(own_density);
+        own_velocity = velocities[i].xyz;
+    }
+    var list_start = 0u;
+    if MODE == MODE_LISTS {
+        list_start = neighbour_offsets[i] - parameters.list_base;
+    }
+    var found = 0u;
+    var tested = 0u;
+    var kernel_sum = h2 * h2 * h2; // the self term of the density sum
+    var force = vec3<f32>(0.0);
+    let centre = cell_of(p);
+    var seen: array<u32, 27>;
+    var distinct = 0u;
+    for (var offset = 0u; offset < 27u; offset++) {
+        let step = vec3<u32>(offset % 3u, (offset / 3u) % 3u, offset / 9u);
+        // centre + step − 1, wrapping like the bucket function.
+        let bucket = bucket_of(centre + step - vec3<u32>(1u));
+        var repeated = false;
+        for (var e = 0u; e < distinct; e++) {
+            repeated = repeated || seen[e] == bucket;
+        }
+        if repeated {
+            continue;
+        }
+        seen[distinct] = bucket;
+        distinct += 1u;
+        let end = run_end[bucket];
+        for (var j = run_start[bucket]; j < end; j++) {
+            if j == i {
+                continue;
+            }
+            tested += 1u;
+            let q = positions[j].xyz;
+            let dx = p.x - q.x;
+            let dy = p.y - q.y;
+            let dz = p.z - q.z;
+            let r2 = dx * dx + dy * dy + dz * dz;
+            if r2 > h2 {
+                continue;
+            }
+            if MODE == MODE_LISTS {
+                neighbour_slots[list_start + found] = j;
+            } else if MODE == MODE_DENSITY {
+                kernel_sum += sph_density_term(h2, r2);
+            } else if MODE == MODE_FORCES {
+                let other_density = density[j];
+                force += sph_force_term(
+                    h, r2, vec3<f32>(dx, dy, dz), own_pressure, pressure(other_density), other_density,
+                    velocities[j].xyz - own_velocity, parameters.particle_mass,
+                    parameters.spiky_gradient, parameters.viscosity, parameters.viscosity_laplacian,
+                );
+            }
+            found += 1u;
+        }
+    }
+    visits[i] = tested;
+    if MODE == MODE_COUNT {
+        neighbour_counts[i] = found;
+    } else if MODE == MODE_DENSITY {
+        neighbour_counts[i] = found;
+        density[i] = parameters.particle_mass * parameters.poly6 * kernel_sum;
+    } else if MODE == MODE_FORCES {
+        acceleration[i] = vec4<f32>(force / own_density + parameters.gravity.xyz, 0.0);
+    }
+}
