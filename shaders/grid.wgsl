@@ -93,10 +93,10 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
     if k >= n {
         return;
     }
-    let from = sorted_slots[k];
-    new_positions[k] = old_positions[from];
-    new_velocities[k] = old_velocities[from];
-    new_ids[k] = old_ids[from];
+    let source = sorted_slots[k];
+    new_positions[k] = old_positions[source];
+    new_velocities[k] = old_velocities[source];
+    new_ids[k] = old_ids[source];
     let key = sorted_keys[k];
     if k == 0u || sorted_keys[k - 1u] != key {
         bucket_start[key] = k;

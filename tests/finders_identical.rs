@@ -1,8 +1,8 @@
-//! Every CPU finder returns exactly cpu-brute's neighbour sets (DESIGN.md contracts 1 and 2).
+//! Every registered finder (the GPU ones where an adapter is) returns exactly cpu-brute's neighbour sets (DESIGN.md contracts 1 and 2).
 
 mod common;
 
-use common::{Cloud, assert_cpu_finders_match_brute, brute, random_points, side_for};
+use common::{Cloud, assert_finders_match_brute, brute, random_points, side_for};
 use proptest::prelude::*;
 
 #[test]
@@ -35,7 +35,7 @@ fn awkward_sizes_of_seeded_clouds() {
         let seed = 1000 + case as u64;
         let side = side_for(n, radius, 25.0).max(radius * 0.5);
         let cloud = Cloud::new(radius as f32, &random_points(n, side, [0.0; 3], seed));
-        let lists = assert_cpu_finders_match_brute(&cloud, &format!("n={n} seed={seed}"));
+        let lists = assert_finders_match_brute(&cloud, &format!("n={n} seed={seed}"));
         assert_eq!(lists.particles(), n);
         if n > 1000 {
             assert!(
@@ -60,13 +60,13 @@ fn ties_at_exactly_the_radius_are_inside() {
         })
         .collect();
     let cloud = Cloud::new(s as f32, &points);
-    let lists = assert_cpu_finders_match_brute(&cloud, "axis ties");
+    let lists = assert_finders_match_brute(&cloud, "axis ties");
     let interior = 1 + 6 + 36; // (1, 1, 1)
     assert_eq!(lists.neighbours(interior).len(), 6);
 
     // Radius 5s on the same lattice: ties along the diagonals of 3-4-5 triangles too.
     let cloud = Cloud::new(5.0 * s as f32, &points);
-    let lists = assert_cpu_finders_match_brute(&cloud, "3-4-5 ties");
+    let lists = assert_finders_match_brute(&cloud, "3-4-5 ties");
     let corner = lists.neighbours(0);
     assert!(
         corner.contains(&(3 + 4 * 6)),
@@ -81,7 +81,7 @@ fn coincident_points() {
     points.extend(random_points(60, 0.3, [0.1, 0.35, 0.6], 7));
     points.extend(vec![[0.3, 0.5, 0.75]; 10]);
     let cloud = Cloud::new(0.1, &points);
-    let lists = assert_cpu_finders_match_brute(&cloud, "coincident");
+    let lists = assert_finders_match_brute(&cloud, "coincident");
     assert!(lists.neighbours(0).len() >= 39 + 10);
 }
 
@@ -89,7 +89,7 @@ fn coincident_points() {
 fn dense_cluster_sees_everyone() {
     let n = 700;
     let cloud = Cloud::new(1.0, &random_points(n, 0.5, [3.0, 3.0, 3.0], 11));
-    let lists = assert_cpu_finders_match_brute(&cloud, "dense cluster");
+    let lists = assert_finders_match_brute(&cloud, "dense cluster");
     assert_eq!(lists.pairs(), (n * (n - 1)) as u64);
 }
 
@@ -103,7 +103,7 @@ fn far_from_the_origin() {
         &random_points(n, side, [1.0e5, -3.0e5, 7.0e4], 13),
     );
     assert!(cloud.lattice.origin[0] > 9.9e4);
-    let lists = assert_cpu_finders_match_brute(&cloud, "far from origin");
+    let lists = assert_finders_match_brute(&cloud, "far from origin");
     assert!(lists.pairs() > 5 * n as u64);
 }
 
@@ -113,7 +113,7 @@ fn sparse_cloud_spanning_the_lattice() {
     let mut points = random_points(500, 3.0, [0.0; 3], 17);
     points.extend(random_points(500, 3.0, [8000.0, 7990.0, 4000.0], 19));
     let cloud = Cloud::new(1.0, &points);
-    let lists = assert_cpu_finders_match_brute(&cloud, "sparse");
+    let lists = assert_finders_match_brute(&cloud, "sparse");
     assert!(lists.pairs() > 500);
 }
 
@@ -150,11 +150,11 @@ fn any_id_order_gives_the_same_sets() {
         let key = |p: [f64; 3]| [p[2], p[1], p[0]].map(|c| (c / radius as f64).floor() as i64);
         key(made[b]).cmp(&key(made[a])).then(b.cmp(&a))
     });
-    let reference = assert_cpu_finders_match_brute(&Cloud::new(radius, &made), "as made");
+    let reference = assert_finders_match_brute(&Cloud::new(radius, &made), "as made");
     for (name, order) in [("shuffled", &shuffled), ("reverse cell order", &reversed)] {
         // order[new] = old: the point with new id `new` is the made point `order[new]`.
         let points: Vec<[f64; 3]> = order.iter().map(|&old| made[old]).collect();
-        let lists = assert_cpu_finders_match_brute(&Cloud::new(radius, &points), name);
+        let lists = assert_finders_match_brute(&Cloud::new(radius, &points), name);
         for (new, &old) in order.iter().enumerate() {
             let mut renamed: Vec<usize> = lists
                 .neighbours(new)
@@ -189,7 +189,7 @@ proptest! {
     ) {
         let side = side_for(n, radius, density);
         let cloud = Cloud::new(radius as f32, &random_points(n, side, corner, seed));
-        assert_cpu_finders_match_brute(
+        assert_finders_match_brute(
             &cloud,
             &format!("n={n} radius={radius} density={density} seed={seed} corner={corner:?}"),
         );

@@ -1,6 +1,7 @@
 //! The GPU finders at the paper's sizes, on the software driver: CSR lists of a million
-//! particles (about 20 neighbours each, and with hot spots of over 200), lists filled in many
-//! batches equal lists filled in one, and every one compared with `cpu-grid`. In CI on
+//! particles (about 20 neighbours each, and with hot spots of over 200), 4,200,000 particles
+//! (a dispatch split over x and y), lists filled in many batches equal lists filled in one,
+//! and every one compared with `cpu-grid`. In CI on
 //! llvmpipe (NEIGHBENCH_REQUIRE_GPU=1); each test takes well under a minute there.
 
 mod common;
@@ -76,7 +77,27 @@ fn a_million_points_with_hot_spots_of_over_200_neighbours_match_cpu_grid() {
         "{}",
         reference.max_neighbours()
     );
-    assert_identical(&reference, &lists_of("gpu-quadtree", &cloud), "hot spots");
+    for name in ["gpu-quadtree", "gpu-grid"] {
+        assert_identical(&reference, &lists_of(name, &cloud), name);
+    }
+}
+
+#[test]
+fn four_point_two_million_sparse_points_dispatch_over_two_dimensions_and_match_cpu_grid() {
+    let Some(_) = gpu_or_skip("four_point_two_million_sparse_points") else {
+        return;
+    };
+    // 4,200,000 / 64 = 65,625 workgroups: more than one dispatch dimension holds.
+    let n: usize = 4_200_000;
+    assert!(n.div_ceil(64) > 65_535);
+    let cloud = cloud_with_hot_spots(n, 4.0, 0, 0);
+    let reference = lists_of("cpu-grid", &cloud);
+    assert!(reference.pairs() > 2 * n as u64, "{}", reference.pairs());
+    assert_identical(
+        &reference,
+        &lists_of("gpu-grid", &cloud),
+        "gpu-grid at 4.2M",
+    );
 }
 
 #[test]

@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use neighbench::gpu::grid::GridParameters;
 use neighbench::gpu::mesh::MeshParameters;
 use neighbench::gpu::quadtree::build::BuildParameters;
 use neighbench::gpu::quadtree::traverse::TraverseParameters;
@@ -142,7 +143,7 @@ fn differences(host: &HostLayout, module: &naga::Module) -> Vec<String> {
 }
 
 fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
-    use neighbench::gpu::{mesh, quadtree, radix_sort, reorder, scan, sph};
+    use neighbench::gpu::{grid, mesh, quadtree, radix_sort, reorder, scan, sph};
     vec![
         (
             &quadtree::build::SHADER,
@@ -265,6 +266,34 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 shift,
                 tiles,
                 _padding0,
+            }),
+        ),
+        (
+            &grid::SHADER,
+            host_layout!(GridParameters {
+                particle_count,
+                bucket_count,
+                cell_width,
+                batch_first,
+                batch_end,
+                list_base,
+                clamp_negative_pressure,
+                _padding0,
+                low_cell,
+                box_cells,
+                inverse_lattice_spacing,
+                support_radius,
+                radius_squared,
+                particle_mass,
+                poly6,
+                spiky_gradient,
+                viscosity_laplacian,
+                viscosity,
+                rest_density,
+                gas_stiffness,
+                _padding1,
+                _padding2,
+                gravity,
             }),
         ),
     ]

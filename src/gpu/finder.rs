@@ -1,14 +1,16 @@
-//! `gpu-quadtree` and its re-ordering variants as neighbour finders, for checks. Each call
-//! places the particles in the image (by recursive bisection, the spatially coherent start of
+//! The GPU neighbour finders, for checks: `gpu-quadtree` with its re-ordering variants, and
+//! `gpu-grid`. On each call a quadtree finder places the particles in the image (by recursive bisection, the spatially coherent start of
 //! Section 3.3, unless told to keep the input order), applies the finder's re-ordering
 //! strategy on the GPU (none for `gpu-quadtree`), builds the tree, traverses it in list mode,
 //! reads the neighbour slots and the ids that the re-ordering moved, and maps slots to ids.
 //! Re-ordering changes only the order, so every variant must return exactly the same sets.
+//! The grid finder sorts by cell instead and maps slots to ids the same way.
 
 use std::sync::Arc;
 
 use crate::error::Error;
 use crate::gpu::context::GpuContext;
+use crate::gpu::grid::{CellBox, Grid};
 use crate::gpu::image::InitialOrder;
 use crate::gpu::quadtree::{Quadtree, TraverseParameters};
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
@@ -111,6 +113,84 @@ impl NeighbourFinder for QuadtreeFinder {
                         reason: format!(
                             "re-ordering broke the permutation at slot {slot} (id {id})"
                         ),
+                    });
+                }
+            }
+        }
+        Ok(NeighbourLists::from_queries(n, |id, out| {
+            let slot = slot_of_id[id] as usize;
+            out.extend(found.of(slot).iter().map(|&s| id_of_slot[s as usize]));
+        }))
+    }
+}
+
+/// `gpu-grid` as a neighbour finder: the particles are sorted by cell on the GPU and every
+/// query tests its 27 cells. Keeps its buffers while the size and the buckets stay the same.
+pub struct GridFinder {
+    context: Arc<GpuContext>,
+    grid: Option<Grid>,
+    last_visits: Option<Visits>,
+}
+
+impl GridFinder {
+    /// The finder on the shared GPU context, or why there is none.
+    pub fn new() -> Result<Self, String> {
+        Ok(Self {
+            context: GpuContext::shared()?,
+            grid: None,
+            last_visits: None,
+        })
+    }
+
+    /// Candidates tested per query in the last search.
+    pub fn last_visits(&self) -> Option<Visits> {
+        self.last_visits
+    }
+}
+
+impl NeighbourFinder for GridFinder {
+    fn name(&self) -> &'static str {
+        "gpu-grid"
+    }
+
+    fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        let n = input.positions.len();
+        if n == 0 {
+            return Ok(NeighbourLists::from_queries(0, |_, _| {}));
+        }
+        let spacing = input.lattice.spacing;
+        let cells = CellBox::around(input.positions, input.support_radius, spacing);
+        let reusable = self.grid.as_ref().is_some_and(|grid| {
+            grid.particles() as usize == n
+                && grid.cells.bucket_count == cells.bucket_count
+                && grid.cells.cell_width == cells.cell_width
+        });
+        if !reusable {
+            self.grid = None;
+            self.grid = Some(Grid::new(
+                self.context.clone(),
+                "gpu-grid",
+                n as u32,
+                cells,
+                spacing,
+            )?);
+        }
+        let grid = self.grid.as_mut().unwrap();
+        grid.set_cells(cells, spacing);
+        grid.set_search(input.support_radius);
+        let ids: Vec<u32> = (0..n as u32).collect();
+        grid.upload(input.positions, &vec![[0.0; 3]; n], &ids);
+        let found = grid.neighbour_slots()?;
+        self.last_visits = Some(Visits::from_counts(&grid.read_visits()?));
+        let id_of_slot = grid.read_ids()?;
+        let mut slot_of_id = vec![u32::MAX; n];
+        for (slot, &id) in id_of_slot.iter().enumerate() {
+            match slot_of_id.get_mut(id as usize) {
+                Some(entry) if *entry == u32::MAX => *entry = slot as u32,
+                _ => {
+                    return Err(Error::Finder {
+                        finder: "gpu-grid".into(),
+                        reason: format!("the sort broke the permutation at slot {slot} (id {id})"),
                     });
                 }
             }

@@ -7,6 +7,7 @@
 
 pub mod context;
 pub mod finder;
+pub mod grid;
 pub mod image;
 pub mod lists;
 pub mod mesh;

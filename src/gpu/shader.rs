@@ -70,6 +70,7 @@ pub const KERNELS: &[Shader] = &[
     super::reorder::pca::SHADER,
     super::scan::SHADER,
     super::radix_sort::SHADER,
+    super::grid::SHADER,
 ];
 
 /// Every library file (no entry points of its own).

@@ -8,6 +8,8 @@ use super::cpu::CpuSolver;
 use super::gpu::GpuSolver;
 use super::{Device, ReorderSettings, Solver, SolverSetup, SweepPoint};
 use crate::error::{Error, InputError};
+use crate::gpu::finder::GridFinder;
+use crate::gpu::grid::Grid;
 use crate::gpu::quadtree::Quadtree;
 use crate::gpu::reorder::ReorderStrategy;
 use crate::gpu::{GpuContext, QuadtreeFinder};
@@ -193,6 +195,20 @@ pub const FINDERS: &[SolverEntry] = &[
             GpuSolver::quadtree("gpu-quadtree-pca", setup, point, strategy)
         },
         gpu_buffers: Some(quadtree_buffers),
+    },
+    SolverEntry {
+        name: "gpu-grid",
+        summary: "uniform grid of cell size h on the GPU, radix-sorted by cell, 27 cells per query: the modern baseline",
+        device: Device::Gpu,
+        axes: &[],
+        reorder: None,
+        create: || Ok(Box::new(GridFinder::new()?)),
+        solver: |_, _| {
+            Err(Error::Unavailable(
+                "gpu-grid is a finder only for now: use it in check".into(),
+            ))
+        },
+        gpu_buffers: Some(Grid::largest_buffers),
     },
 ];
 

@@ -48,15 +48,19 @@ pub fn brute(cloud: &Cloud) -> NeighbourLists {
     finder.find(&cloud.input()).unwrap()
 }
 
-/// Every registered CPU finder must return exactly the oracle's lists; `case` names the cloud.
-pub fn assert_cpu_finders_match_brute(cloud: &Cloud, case: &str) -> NeighbourLists {
+/// Every registered finder must return exactly the oracle's lists; `case` names the cloud.
+/// The GPU finders run where an adapter is (and must, under `NEIGHBENCH_REQUIRE_GPU=1`).
+pub fn assert_finders_match_brute(cloud: &Cloud, case: &str) -> NeighbourLists {
     let reference = brute(cloud);
     reference
         .validate()
         .unwrap_or_else(|e| panic!("{case}: oracle lists invalid: {e}"));
-    for description in FINDERS.iter().filter(|f| f.device == Device::Cpu) {
+    let gpu = gpu_or_skip(case).is_some();
+    for description in FINDERS.iter().filter(|f| f.device == Device::Cpu || gpu) {
         let mut finder = (description.create)().unwrap();
-        let lists = finder.find(&cloud.input()).unwrap();
+        let lists = finder
+            .find(&cloud.input())
+            .unwrap_or_else(|e| panic!("{case}: {}: {e}", description.name));
         lists
             .validate()
             .unwrap_or_else(|e| panic!("{case}: {} lists invalid: {e}", description.name));

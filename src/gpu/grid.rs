@@ -1,0 +1,679 @@
+//! `gpu-grid`, the Rust side of `shaders/grid.wgsl`: the uniform grid of cell size `h` that a
+//! GPU code would use today (Green 2008; Hoetzlein 2014), as a modern baseline beside the
+//! paper's quadtree. Each search or step assigns every particle the bucket of its cell, sorts
+//! particles by bucket with the GPU [`RadixSort`], moves positions, velocities and ids into
+//! that order (so the grid's physical order is itself a re-ordering) and marks each bucket's
+//! run; queries then test the 27 cells around each particle with the exact predicate. Lists
+//! come from the shared count, scan and fill passes of [`super::lists`]; the SPH passes sum
+//! over the same loop. Visits are the candidates tested per query, comparable to node visits.
+
+use std::sync::Arc;
+
+use crate::error::Error;
+use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses, SlotLists};
+use crate::gpu::radix_sort::RadixSort;
+use crate::gpu::shader::{SPH_PAIR, Shader};
+use crate::sph::{Kernels, SphParameters};
+
+/// `shaders/grid.wgsl`, after the SPH pair terms.
+pub const SHADER: Shader = Shader {
+    file: "grid.wgsl",
+    body: include_str!("../../shaders/grid.wgsl"),
+    libraries: &[SPH_PAIR],
+};
+
+/// Mirrors `GridParameters` in `shaders/grid.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GridParameters {
+    /// Active particles.
+    pub particle_count: u32,
+    /// Buckets the cells fold onto.
+    pub bucket_count: u32,
+    /// Lattice steps per cell: `ceil(h / q)`.
+    pub cell_width: u32,
+    /// First query of the dispatch (fill passes run a batch of queries at a time).
+    pub batch_first: u32,
+    /// One past the last query of the dispatch.
+    pub batch_end: u32,
+    /// The CSR offset of the batch's first list.
+    pub list_base: u32,
+    /// 1 when negative pressures are raised to zero.
+    pub clamp_negative_pressure: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding0: u32,
+    /// The box's lowest cell, `w` unused.
+    pub low_cell: [u32; 4],
+    /// Cells of the box along x and y, `zw` unused.
+    pub box_cells: [u32; 4],
+    /// `1 / q`, exact.
+    pub inverse_lattice_spacing: f32,
+    /// `h`.
+    pub support_radius: f32,
+    /// `h²` as the same f32 bits every finder uses.
+    pub radius_squared: f32,
+    /// Particle mass.
+    pub particle_mass: f32,
+    /// `315 / (64 π h⁹)`.
+    pub poly6: f32,
+    /// `45 / (π h⁶)`.
+    pub spiky_gradient: f32,
+    /// `45 / (π h⁶)`.
+    pub viscosity_laplacian: f32,
+    /// `μ`.
+    pub viscosity: f32,
+    /// `ρ0`.
+    pub rest_density: f32,
+    /// `k`.
+    pub gas_stiffness: f32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding1: f32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding2: f32,
+    /// Gravity, `w` unused.
+    pub gravity: [f32; 4],
+}
+
+/// Boxes with at most this many cells per particle give every cell its own bucket; larger
+/// ones fold cells onto twice as many buckets as particles.
+const CELLS_PER_PARTICLE: u64 = 8;
+
+/// Where cells go: the box of cells (one empty layer on every side) and the buckets they map
+/// to, for a search radius on a lattice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CellBox {
+    /// Lattice steps per cell: `ceil(h / q)`, as in `cpu-grid`.
+    pub cell_width: u32,
+    /// The lowest cell of the box.
+    pub low_cell: [u32; 3],
+    /// Cells along each axis.
+    pub box_cells: [u32; 3],
+    /// Buckets: the box's cells, or `2n + 1` when the box has too many.
+    pub bucket_count: u32,
+}
+
+impl CellBox {
+    /// The cell of `p` along every axis, exactly as the shader computes it.
+    pub fn cell_of(p: [f32; 3], inverse_spacing: f32, cell_width: u32) -> [u32; 3] {
+        std::array::from_fn(|axis| (p[axis] * inverse_spacing) as u32 / cell_width)
+    }
+
+    /// The box around `positions` for radius `h` on lattice spacing `q`.
+    pub fn around(positions: &[[f32; 3]], support_radius: f32, lattice_spacing: f32) -> Self {
+        let inverse_spacing = 1.0 / lattice_spacing;
+        let cell_width = Self::width(support_radius, inverse_spacing);
+        let (mut low, mut high) = ([u32::MAX; 3], [0u32; 3]);
+        for &p in positions {
+            let cell = Self::cell_of(p, inverse_spacing, cell_width);
+            for axis in 0..3 {
+                low[axis] = low[axis].min(cell[axis]);
+                high[axis] = high[axis].max(cell[axis]);
+            }
+        }
+        Self::spanning(low, high, cell_width, positions.len())
+    }
+
+    /// The box around the tank `[low, high]`, which holds every particle of a simulation.
+    pub fn of_tank(
+        low: [f32; 3],
+        high: [f32; 3],
+        support_radius: f32,
+        lattice_spacing: f32,
+        particles: usize,
+    ) -> Self {
+        let inverse_spacing = 1.0 / lattice_spacing;
+        let cell_width = Self::width(support_radius, inverse_spacing);
+        let cell = |p| Self::cell_of(p, inverse_spacing, cell_width);
+        Self::spanning(cell(low), cell(high), cell_width, particles)
+    }
+
+    fn width(support_radius: f32, inverse_spacing: f32) -> u32 {
+        (support_radius * inverse_spacing).ceil().max(1.0) as u32
+    }
+
+    fn spanning(low: [u32; 3], high: [u32; 3], cell_width: u32, particles: usize) -> Self {
+        if low[0] > high[0] {
+            return Self {
+                cell_width,
+                low_cell: [0; 3],
+                box_cells: [1; 3],
+                bucket_count: 1,
+            };
+        }
+        // One empty layer on every side (wrapping below cell 0, as the shader does).
+        let low_cell = low.map(|c| c.wrapping_sub(1));
+        let box_cells: [u32; 3] = std::array::from_fn(|k| high[k] - low[k] + 3);
+        let cells = box_cells.iter().map(|&c| c as u64).product::<u64>();
+        let folded = 2 * particles as u64 + 1;
+        let bucket_count = if cells <= CELLS_PER_PARTICLE * particles as u64 + 64 {
+            cells
+        } else {
+            folded
+        }
+        .min(u32::MAX as u64) as u32;
+        Self {
+            cell_width,
+            low_cell,
+            box_cells,
+            bucket_count,
+        }
+    }
+
+    /// Key bits of the buckets: what the radix sort must sort.
+    pub fn key_bits(&self) -> u32 {
+        32 - (self.bucket_count - 1).leading_zeros()
+    }
+}
+
+/// What a query does with each neighbour.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QueryMode {
+    /// Write the neighbour's slot at the query's CSR offset (the fill pass).
+    Lists = 0,
+    /// Add the poly6 kernel to the density.
+    Density = 1,
+    /// Add the pressure and viscosity forces.
+    Forces = 2,
+    /// Count the neighbours only (the count pass).
+    Count = 3,
+}
+
+/// The GPU buffers and pipelines of a grid over a fixed number of particles and buckets.
+pub struct Grid {
+    context: Arc<GpuContext>,
+    finder: &'static str,
+    particles: u32,
+    /// The cells and buckets.
+    pub cells: CellBox,
+    parameters: GridParameters,
+    parameters_buffer: wgpu::Buffer,
+    /// Positions by slot (the order of the last sort), `vec4` with `w` unused.
+    pub positions: wgpu::Buffer,
+    /// Velocities by slot, `vec4` with `w` unused.
+    pub velocities: wgpu::Buffer,
+    /// The id of the particle in each slot.
+    pub ids: wgpu::Buffer,
+    moved: [wgpu::Buffer; 3],
+    bucket_start: wgpu::Buffer,
+    bucket_end: wgpu::Buffer,
+    sort: RadixSort,
+    /// Candidates tested by each slot's last query.
+    pub visits: wgpu::Buffer,
+    neighbour_counts: wgpu::Buffer,
+    /// Densities by slot.
+    pub density: wgpu::Buffer,
+    /// Accelerations by slot, `vec4` with `w` unused.
+    pub acceleration: wgpu::Buffer,
+    lists: Option<ListBuffers>,
+    placeholders: [wgpu::Buffer; 2],
+    assign: (wgpu::ComputePipeline, wgpu::BindGroup),
+    gather: (wgpu::ComputePipeline, wgpu::BindGroup),
+    query_layout: wgpu::BindGroupLayout,
+    queries: [wgpu::ComputePipeline; 4],
+    query_group: Option<wgpu::BindGroup>,
+}
+
+/// Binding indices of `shaders/grid.wgsl`'s three entry points.
+mod binding {
+    pub const PARAMETERS: u32 = 0;
+    pub const ASSIGN_POSITIONS: u32 = 1;
+    pub const SORT_KEYS: u32 = 2;
+    pub const SORT_VALUES: u32 = 3;
+    pub const SORTED_KEYS: u32 = 4;
+    pub const SORTED_SLOTS: u32 = 5;
+    pub const OLD_POSITIONS: u32 = 6;
+    pub const OLD_VELOCITIES: u32 = 7;
+    pub const OLD_IDS: u32 = 8;
+    pub const NEW_POSITIONS: u32 = 9;
+    pub const NEW_VELOCITIES: u32 = 10;
+    pub const NEW_IDS: u32 = 11;
+    pub const BUCKET_START: u32 = 12;
+    pub const BUCKET_END: u32 = 13;
+    pub const POSITIONS: u32 = 14;
+    pub const VELOCITIES: u32 = 15;
+    pub const RUN_START: u32 = 16;
+    pub const RUN_END: u32 = 17;
+    pub const VISITS: u32 = 18;
+    pub const NEIGHBOUR_COUNTS: u32 = 19;
+    pub const NEIGHBOUR_SLOTS: u32 = 20;
+    pub const NEIGHBOUR_OFFSETS: u32 = 21;
+    pub const DENSITY: u32 = 22;
+    pub const ACCELERATION: u32 = 23;
+}
+
+impl Grid {
+    /// The largest buffers a grid of `particles` particles needs (its bucket arrays hold at
+    /// most `2n + 1` or 8n + 64 entries, less than the positions).
+    pub fn largest_buffers(particles: usize) -> Vec<(&'static str, u64)> {
+        vec![(
+            "the positions by slot",
+            particles.max(1) as u64 * size_of::<[f32; 4]>() as u64,
+        )]
+    }
+
+    /// Allocates a grid for `particles` particles over `cells`; errors name `finder`.
+    pub fn new(
+        context: Arc<GpuContext>,
+        finder: &'static str,
+        particles: u32,
+        cells: CellBox,
+        lattice_spacing: f32,
+    ) -> Result<Self, Error> {
+        for (what, bytes) in Self::largest_buffers(particles as usize) {
+            context.check_binding_size(finder, what, bytes)?;
+        }
+        let n = particles as usize;
+        let vec4 = |label| context.zeroed_buffer::<[f32; 4]>(label, n);
+        let u32s = |label, count| context.zeroed_buffer::<u32>(label, count);
+        let buckets = cells.bucket_count as usize;
+        let sort = RadixSort::new(&context, particles, cells.key_bits());
+        let parameters = GridParameters {
+            particle_count: particles,
+            bucket_count: cells.bucket_count,
+            cell_width: cells.cell_width,
+            batch_first: 0,
+            batch_end: particles,
+            list_base: 0,
+            clamp_negative_pressure: 0,
+            _padding0: 0,
+            low_cell: [cells.low_cell[0], cells.low_cell[1], cells.low_cell[2], 0],
+            box_cells: [cells.box_cells[0], cells.box_cells[1], 0, 0],
+            inverse_lattice_spacing: 1.0 / lattice_spacing,
+            support_radius: 0.0,
+            radius_squared: 0.0,
+            particle_mass: 0.0,
+            poly6: 0.0,
+            spiky_gradient: 0.0,
+            viscosity_laplacian: 0.0,
+            viscosity: 0.0,
+            rest_density: 0.0,
+            gas_stiffness: 0.0,
+            _padding1: 0.0,
+            _padding2: 0.0,
+            gravity: [0.0; 4],
+        };
+        let parameters_buffer = context.uniform_buffer("grid parameters", &parameters);
+        let positions = vec4("grid positions");
+        let velocities = vec4("grid velocities");
+        let ids = context.storage_buffer("grid ids", &(0..particles).collect::<Vec<u32>>());
+        let moved = [
+            vec4("moved positions"),
+            vec4("moved velocities"),
+            u32s("moved ids", n),
+        ];
+        let bucket_start = u32s("bucket start", buckets);
+        let bucket_end = u32s("bucket end", buckets);
+        let module = context.shader(&SHADER);
+        let layout = |label, entries: &[wgpu::BindGroupLayoutEntry]| {
+            context
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some(label),
+                    entries,
+                })
+        };
+        use binding::*;
+        let assign_layout = layout(
+            "grid assign",
+            &[
+                uniform_entry(PARAMETERS),
+                storage_entry(ASSIGN_POSITIONS, true),
+                storage_entry(SORT_KEYS, false),
+                storage_entry(SORT_VALUES, false),
+            ],
+        );
+        let assign = (
+            context.compute_pipeline("grid assign", &module, "assign_cells", &assign_layout, &[]),
+            context.bind_buffers(
+                "grid assign",
+                &assign_layout,
+                &[
+                    (PARAMETERS, &parameters_buffer),
+                    (ASSIGN_POSITIONS, &positions),
+                    (SORT_KEYS, &sort.keys[0]),
+                    (SORT_VALUES, &sort.values[0]),
+                ],
+            ),
+        );
+        let gather_layout = layout(
+            "grid gather",
+            &[
+                uniform_entry(PARAMETERS),
+                storage_entry(SORTED_KEYS, true),
+                storage_entry(SORTED_SLOTS, true),
+                storage_entry(OLD_POSITIONS, true),
+                storage_entry(OLD_VELOCITIES, true),
+                storage_entry(OLD_IDS, true),
+                storage_entry(NEW_POSITIONS, false),
+                storage_entry(NEW_VELOCITIES, false),
+                storage_entry(NEW_IDS, false),
+                storage_entry(BUCKET_START, false),
+                storage_entry(BUCKET_END, false),
+            ],
+        );
+        let gather = (
+            context.compute_pipeline("grid gather", &module, "gather", &gather_layout, &[]),
+            context.bind_buffers(
+                "grid gather",
+                &gather_layout,
+                &[
+                    (PARAMETERS, &parameters_buffer),
+                    (SORTED_KEYS, sort.sorted_keys()),
+                    (SORTED_SLOTS, sort.sorted_values()),
+                    (OLD_POSITIONS, &positions),
+                    (OLD_VELOCITIES, &velocities),
+                    (OLD_IDS, &ids),
+                    (NEW_POSITIONS, &moved[0]),
+                    (NEW_VELOCITIES, &moved[1]),
+                    (NEW_IDS, &moved[2]),
+                    (BUCKET_START, &bucket_start),
+                    (BUCKET_END, &bucket_end),
+                ],
+            ),
+        );
+        let query_layout = layout(
+            "grid query",
+            &[
+                uniform_entry(PARAMETERS),
+                storage_entry(POSITIONS, true),
+                storage_entry(VELOCITIES, true),
+                storage_entry(RUN_START, true),
+                storage_entry(RUN_END, true),
+                storage_entry(VISITS, false),
+                storage_entry(NEIGHBOUR_COUNTS, false),
+                storage_entry(NEIGHBOUR_SLOTS, false),
+                storage_entry(NEIGHBOUR_OFFSETS, true),
+                storage_entry(DENSITY, false),
+                storage_entry(ACCELERATION, false),
+            ],
+        );
+        let queries = [
+            QueryMode::Lists,
+            QueryMode::Density,
+            QueryMode::Forces,
+            QueryMode::Count,
+        ]
+        .map(|mode| {
+            context.compute_pipeline(
+                &format!("grid query {mode:?}"),
+                &module,
+                "query",
+                &query_layout,
+                &[("MODE", mode as u32 as f64)],
+            )
+        });
+        let mut grid = Self {
+            visits: u32s("grid visits", n),
+            neighbour_counts: u32s("grid neighbour counts", n),
+            density: context.zeroed_buffer::<f32>("grid density", n),
+            acceleration: vec4("grid acceleration"),
+            placeholders: [
+                u32s("no neighbour slots", 1),
+                u32s("no neighbour offsets", 1),
+            ],
+            lists: None,
+            particles,
+            cells,
+            parameters,
+            parameters_buffer,
+            positions,
+            velocities,
+            ids,
+            moved,
+            bucket_start,
+            bucket_end,
+            sort,
+            assign,
+            gather,
+            query_layout,
+            queries,
+            query_group: None,
+            context,
+            finder,
+        };
+        grid.bind();
+        Ok(grid)
+    }
+
+    /// Builds the query bind group over the current list buffers.
+    fn bind(&mut self) {
+        use binding::*;
+        let [no_slots, no_offsets] = &self.placeholders;
+        let (slots, offsets) = match &self.lists {
+            Some(lists) => (&lists.slots, &lists.offsets),
+            None => (no_slots, no_offsets),
+        };
+        self.query_group = Some(self.context.bind_buffers(
+            "grid query",
+            &self.query_layout,
+            &[
+                (PARAMETERS, &self.parameters_buffer),
+                (POSITIONS, &self.positions),
+                (VELOCITIES, &self.velocities),
+                (RUN_START, &self.bucket_start),
+                (RUN_END, &self.bucket_end),
+                (VISITS, &self.visits),
+                (NEIGHBOUR_COUNTS, &self.neighbour_counts),
+                (NEIGHBOUR_SLOTS, slots),
+                (NEIGHBOUR_OFFSETS, offsets),
+                (DENSITY, &self.density),
+                (ACCELERATION, &self.acceleration),
+            ],
+        ));
+    }
+
+    fn write_parameters(&mut self, parameters: GridParameters) {
+        self.parameters = parameters;
+        self.context.queue.write_buffer(
+            &self.parameters_buffer,
+            0,
+            bytemuck::bytes_of(&self.parameters),
+        );
+    }
+
+    /// Moves the box of cells (same bucket count and cell width as the grid was made with).
+    pub fn set_cells(&mut self, cells: CellBox, lattice_spacing: f32) {
+        debug_assert_eq!(
+            (cells.bucket_count, cells.cell_width),
+            (self.cells.bucket_count, self.cells.cell_width)
+        );
+        self.cells = cells;
+        let [x, y, z] = cells.low_cell;
+        self.write_parameters(GridParameters {
+            low_cell: [x, y, z, 0],
+            box_cells: [cells.box_cells[0], cells.box_cells[1], 0, 0],
+            inverse_lattice_spacing: 1.0 / lattice_spacing,
+            ..self.parameters
+        });
+    }
+
+    /// Sets the search radius (`h` and the predicate's `h²`) for a search without SPH.
+    pub fn set_search(&mut self, support_radius: f32) {
+        self.write_parameters(GridParameters {
+            support_radius,
+            radius_squared: crate::lattice::radius_squared(support_radius),
+            ..self.parameters
+        });
+    }
+
+    /// Sets the SPH constants of the density and force passes.
+    pub fn set_sph(&mut self, parameters: &SphParameters) {
+        let kernels = Kernels::new(parameters.support_radius);
+        let g = parameters.gravity;
+        self.write_parameters(GridParameters {
+            support_radius: parameters.support_radius,
+            radius_squared: crate::lattice::radius_squared(parameters.support_radius),
+            particle_mass: parameters.particle_mass,
+            poly6: kernels.poly6,
+            spiky_gradient: kernels.spiky_gradient,
+            viscosity_laplacian: kernels.viscosity_laplacian,
+            viscosity: parameters.viscosity,
+            rest_density: parameters.rest_density,
+            gas_stiffness: parameters.gas_stiffness,
+            clamp_negative_pressure: parameters.clamp_negative_pressure as u32,
+            gravity: [g[0], g[1], g[2], 0.0],
+            ..self.parameters
+        });
+    }
+
+    /// Uploads positions, velocities and ids by slot.
+    pub fn upload(&self, positions: &[[f32; 3]], velocities: &[[f32; 3]], ids: &[u32]) {
+        let padded = |values: &[[f32; 3]]| -> Vec<[f32; 4]> {
+            values.iter().map(|v| [v[0], v[1], v[2], 0.0]).collect()
+        };
+        let queue = &self.context.queue;
+        queue.write_buffer(&self.positions, 0, bytemuck::cast_slice(&padded(positions)));
+        queue.write_buffer(
+            &self.velocities,
+            0,
+            bytemuck::cast_slice(&padded(velocities)),
+        );
+        queue.write_buffer(&self.ids, 0, bytemuck::cast_slice(ids));
+    }
+
+    /// Records the sort by bucket: assign, radix sort, clear the runs, gather into sorted
+    /// order and mark the runs, then move the sorted data into place (timed as span `span`).
+    pub fn encode_sort(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: Option<(&PassTimer, u32)>,
+    ) {
+        let (x, y) = dispatch_size(self.particles);
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("grid assign"),
+                timestamp_writes: timer.map(|(timer, span)| timer.writes(span, true, false)),
+            });
+            pass.set_pipeline(&self.assign.0);
+            pass.set_bind_group(0, &self.assign.1, &[]);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        self.sort.encode(encoder);
+        encoder.clear_buffer(&self.bucket_start, 0, None);
+        encoder.clear_buffer(&self.bucket_end, 0, None);
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("grid gather"),
+                timestamp_writes: timer.map(|(timer, span)| timer.writes(span, false, true)),
+            });
+            pass.set_pipeline(&self.gather.0);
+            pass.set_bind_group(0, &self.gather.1, &[]);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        for (moved, target) in self
+            .moved
+            .iter()
+            .zip([&self.positions, &self.velocities, &self.ids])
+        {
+            encoder.copy_buffer_to_buffer(moved, 0, target, 0, target.size().min(moved.size()));
+        }
+    }
+
+    /// Records one query of the parameters' batch (every particle but in a list batch).
+    pub fn encode_query(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        mode: QueryMode,
+        timer: Option<(&PassTimer, u32)>,
+    ) {
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("grid query"),
+            timestamp_writes: timer.map(|(timer, span)| timer.writes(span, true, true)),
+        });
+        pass.set_pipeline(&self.queries[mode as usize]);
+        pass.set_bind_group(0, self.query_group.as_ref().expect("bound in new"), &[]);
+        let (x, y) = dispatch_size(self.parameters.batch_end - self.parameters.batch_first);
+        pass.dispatch_workgroups(x, y, 1);
+    }
+
+    /// Sorts and writes every particle's neighbour slots as CSR lists (in batches that fit
+    /// one storage binding).
+    pub fn neighbour_slots(&mut self) -> Result<SlotLists, Error> {
+        let largest = self.context.largest_binding() / size_of::<u32>() as u64;
+        lists::neighbour_lists(self, largest)
+    }
+
+    /// The id in each slot, as on the GPU.
+    pub fn read_ids(&self) -> Result<Vec<u32>, Error> {
+        self.context
+            .read_buffer(self.finder, &self.ids, self.particles as usize)
+    }
+
+    /// Candidates tested by each slot's last query.
+    pub fn read_visits(&self) -> Result<Vec<u32>, Error> {
+        self.context
+            .read_buffer(self.finder, &self.visits, self.particles as usize)
+    }
+
+    /// Particles.
+    pub fn particles(&self) -> u32 {
+        self.particles
+    }
+
+    /// The context the buffers live on.
+    pub fn context(&self) -> &Arc<GpuContext> {
+        &self.context
+    }
+
+    /// The finder or solver name its errors carry.
+    pub fn finder(&self) -> &'static str {
+        self.finder
+    }
+
+    /// Neighbours found per slot by the last count or density pass.
+    pub fn read_neighbour_counts(&self) -> Result<Vec<u32>, Error> {
+        self.context
+            .read_buffer(self.finder, &self.neighbour_counts, self.particles as usize)
+    }
+}
+
+impl ListPasses for Grid {
+    fn context(&self) -> Arc<GpuContext> {
+        self.context.clone()
+    }
+
+    fn finder(&self) -> &'static str {
+        self.finder
+    }
+
+    fn queries(&self) -> u32 {
+        self.particles
+    }
+
+    fn lists(&self) -> Option<&ListBuffers> {
+        self.lists.as_ref()
+    }
+
+    fn lists_mut(&mut self) -> &mut Option<ListBuffers> {
+        &mut self.lists
+    }
+
+    fn bind_lists(&mut self) {
+        self.bind();
+    }
+
+    fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
+        self.encode_sort(encoder, None);
+        self.encode_query(encoder, QueryMode::Count, None);
+    }
+
+    fn counts(&self) -> &wgpu::Buffer {
+        &self.neighbour_counts
+    }
+
+    fn set_batch(&mut self, batch: Option<Batch>) {
+        let full = (0, self.particles, 0);
+        let (batch_first, batch_end, list_base) = batch.map_or(full, |b| (b.first, b.end, b.base));
+        self.write_parameters(GridParameters {
+            batch_first,
+            batch_end,
+            list_base,
+            ..self.parameters
+        });
+    }
+
+    fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
+        self.encode_query(encoder, QueryMode::Lists, None);
+    }
+}
