@@ -6,8 +6,10 @@ mod common;
 
 use common::{Cloud, brute, gpu_or_skip, random_points, side_for};
 use neighbench::config::Config;
+use neighbench::gpu::image::InitialOrder;
 use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
 use neighbench::gpu::quadtree::{build, traverse};
+use neighbench::gpu::sph::{SimulationPlan, Structure};
 use neighbench::gpu::{GpuSimulation, QuadtreeFinder};
 use neighbench::neighbours::{self, NeighbourFinder, SearchInput};
 use neighbench::scene::Scene;
@@ -188,6 +190,17 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
     let Some(context) = gpu_or_skip("one_gpu_sph_step_matches_the_cpu_step") else {
         return;
     };
+    assert_one_step_matches_the_cpu_step(context.clone(), "gpu-quadtree", Structure::Quadtree);
+    assert_one_step_matches_the_cpu_step(context, "gpu-grid", Structure::Grid);
+}
+
+/// The GPU step of `structure` against the CPU step on the same state: lists identical,
+/// densities within 1e-5 relative, accelerations within 1e-5 of the largest.
+fn assert_one_step_matches_the_cpu_step(
+    context: std::sync::Arc<neighbench::gpu::GpuContext>,
+    finder: &'static str,
+    structure: Structure,
+) {
     // A state with motion in it: the dam after 40 CPU steps.
     let config = dam_break(2500);
     let Scene {
@@ -201,13 +214,19 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
         let lists = grid.find(&input).unwrap();
         sph::step(&mut state, &lists, &parameters, step).unwrap();
     }
-    let mut gpu = GpuSimulation::on(context, &state, &parameters).unwrap();
+    let plan = SimulationPlan {
+        finder,
+        structure,
+        initial: InitialOrder::InputOrder,
+        ..SimulationPlan::default()
+    };
+    let mut gpu = GpuSimulation::with_plan(context, &state, &parameters, plan).unwrap();
     let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
     let reference = grid.find(&input).unwrap();
     let gpu_lists = gpu.neighbour_lists().unwrap();
     assert!(
         neighbours::compare(&reference, &gpu_lists).identical(),
-        "the GPU simulation's neighbour sets differ from cpu-grid's"
+        "{finder}: the GPU simulation's neighbour sets differ from cpu-grid's"
     );
 
     let mut cpu_state = state.clone();
@@ -217,7 +236,7 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
     for (i, (&g, &c)) in density.iter().zip(&cpu.density).enumerate() {
         assert!(
             (g - c).abs() <= 1e-5 * c.abs(),
-            "particle {i}: GPU density {g}, CPU {c}"
+            "{finder}: particle {i}: GPU density {g}, CPU {c}"
         );
     }
     // Pressure forces cancel in the bulk, so accelerations are compared relative to the
@@ -233,7 +252,7 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
         let difference = norm([g[0] - c[0], g[1] - c[1], g[2] - c[2]]);
         assert!(
             difference <= 1e-5 * scale,
-            "particle {i}: GPU acceleration {g:?}, CPU {c:?}"
+            "{finder}: particle {i}: GPU acceleration {g:?}, CPU {c:?}"
         );
     }
     // The integrated state stays on the lattice and in the tank.
@@ -247,7 +266,10 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
         .zip(&state.positions)
         .filter(|(a, b)| a != b)
         .count();
-    assert!(moved > 2000, "the GPU step moved {moved} particles");
+    assert!(
+        moved > 2000,
+        "{finder}: the GPU step moved {moved} particles"
+    );
 }
 
 #[test]

@@ -15,6 +15,7 @@ pub mod quadtree;
 pub mod radix_sort;
 pub mod reorder;
 pub mod scan;
+pub mod search;
 pub mod shader;
 pub mod sph;
 

@@ -8,10 +8,12 @@ use std::sync::Arc;
 
 use crate::error::{Error, SimulationError};
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::grid::{CellBox, Grid};
 use crate::gpu::image::InitialOrder;
 use crate::gpu::mesh::GpuObstacle;
-use crate::gpu::quadtree::{Quadtree, TraverseMode, TraverseParameters};
-use crate::gpu::reorder::{Reorder, ReorderStrategy};
+use crate::gpu::quadtree::{Quadtree, TraverseParameters};
+use crate::gpu::reorder::ReorderStrategy;
+use crate::gpu::search::Search;
 use crate::gpu::shader::Shader;
 use crate::mesh::Obstacle;
 use crate::neighbours::NeighbourLists;
@@ -91,6 +93,8 @@ pub struct SimulationPlan<'a> {
     pub schedule: ReorderSchedule,
     /// Where particles start in the image.
     pub initial: InitialOrder,
+    /// What searches neighbours.
+    pub structure: Structure,
     /// Obstacles the particles collide with every step.
     pub obstacles: &'a [Obstacle],
 }
@@ -102,9 +106,19 @@ impl Default for SimulationPlan<'_> {
             finder: "gpu-quadtree",
             schedule: ReorderSchedule::NONE,
             initial: InitialOrder::Bisection,
+            structure: Structure::Quadtree,
             obstacles: &[],
         }
     }
+}
+
+/// The neighbour structure a GPU simulation searches with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Structure {
+    /// The paper's bounding-sphere quadtree (its schedule re-orders it).
+    Quadtree,
+    /// The uniform grid, sorted by cell every step (no schedule).
+    Grid,
 }
 
 /// What one GPU step measured.
@@ -122,12 +136,9 @@ pub struct GpuStepTimes {
 
 /// A simulation that lives on the GPU.
 pub struct GpuSimulation {
-    tree: Quadtree,
+    search: Search,
     parameters: SphParameters,
     lattice: crate::lattice::Lattice,
-    reorder: Box<dyn Reorder>,
-    schedule: ReorderSchedule,
-    last_reorder_time: f64,
     integrate: wgpu::ComputePipeline,
     integrate_group: wgpu::BindGroup,
     integrate_parameters: IntegrateParameters,
@@ -138,6 +149,9 @@ pub struct GpuSimulation {
     obstacles: Vec<GpuObstacle>,
     previous: wgpu::Buffer,
     collision_visits: wgpu::Buffer,
+    /// The id of each slot when the last density and force passes ran, which the fields by
+    /// slot belong to (a later list request may sort the grid again).
+    field_ids: wgpu::Buffer,
 }
 
 impl GpuSimulation {
@@ -162,21 +176,50 @@ impl GpuSimulation {
             finder,
             schedule,
             initial,
+            structure,
             obstacles,
         } = plan;
         let n = state.len();
-        let layout = ImageLayout::for_particles(n.max(1));
         let spacing = state.lattice.spacing;
-        let traverse = TraverseParameters::sph(n as u32, layout.leaf_base(), parameters, spacing);
-        let tree = Quadtree::new(context.clone(), finder, layout, spacing, traverse)?;
         let id_of_slot = initial.place(&state.positions);
         let by_slot = |values: &[[f32; 3]]| -> Vec<[f32; 3]> {
             id_of_slot.iter().map(|&id| values[id as usize]).collect()
         };
-        tree.upload_positions(&by_slot(&state.positions));
-        tree.upload_velocities(&by_slot(&state.velocities));
-        tree.upload_ids(&id_of_slot);
-        let reorder = schedule.strategy.create(&tree);
+        let search = match structure {
+            Structure::Quadtree => {
+                let layout = ImageLayout::for_particles(n.max(1));
+                let traverse =
+                    TraverseParameters::sph(n as u32, layout.leaf_base(), parameters, spacing);
+                let tree = Quadtree::new(context.clone(), finder, layout, spacing, traverse)?;
+                tree.upload_positions(&by_slot(&state.positions));
+                tree.upload_velocities(&by_slot(&state.velocities));
+                tree.upload_ids(&id_of_slot);
+                Search::Quadtree {
+                    reorder: schedule.strategy.create(&tree),
+                    tree,
+                    schedule,
+                    last_reorder_time: 0.0,
+                }
+            }
+            Structure::Grid => {
+                let cells = CellBox::of_tank(
+                    parameters.tank_min,
+                    parameters.tank_max,
+                    parameters.support_radius,
+                    spacing,
+                    n,
+                );
+                let mut grid = Grid::new(context.clone(), finder, n.max(1) as u32, cells, spacing)?;
+                grid.set_sph(parameters);
+                grid.upload(
+                    &by_slot(&state.positions),
+                    &by_slot(&state.velocities),
+                    &id_of_slot,
+                );
+                Search::Grid(grid)
+            }
+        };
+        let slots = search.slots() as usize;
 
         let bind_group_layout =
             context
@@ -220,18 +263,15 @@ impl GpuSimulation {
             &bind_group_layout,
             &[
                 (binding::PARAMETERS, &integrate_buffer),
-                (binding::POSITIONS, &tree.positions),
-                (binding::VELOCITIES, &tree.velocities),
-                (binding::ACCELERATION, &tree.acceleration),
+                (binding::POSITIONS, search.positions()),
+                (binding::VELOCITIES, search.velocities()),
+                (binding::ACCELERATION, search.acceleration()),
                 (binding::FAILURE, &failure),
             ],
         );
-        let previous =
-            context.zeroed_buffer::<[f32; 4]>("previous positions", layout.slots() as usize);
-        let collision_visits =
-            context.zeroed_buffer::<u32>("collision visits", layout.slots() as usize);
-        let collision_hits =
-            context.zeroed_buffer::<[f32; 4]>("collision hits", layout.slots() as usize);
+        let previous = context.zeroed_buffer::<[f32; 4]>("previous positions", slots);
+        let collision_visits = context.zeroed_buffer::<u32>("collision visits", slots);
+        let collision_hits = context.zeroed_buffer::<[f32; 4]>("collision hits", slots);
         let obstacles = obstacles
             .iter()
             .enumerate()
@@ -243,8 +283,8 @@ impl GpuSimulation {
                     parameters,
                     spacing,
                     &previous,
-                    &tree.positions,
-                    &tree.velocities,
+                    search.positions(),
+                    search.velocities(),
                     &collision_visits,
                     &collision_hits,
                     k > 0,
@@ -256,12 +296,10 @@ impl GpuSimulation {
             previous,
             collision_visits,
             timer: PassTimer::new(&context, 5),
-            tree,
+            field_ids: context.zeroed_buffer::<u32>("field ids", slots),
+            search,
             parameters: *parameters,
             lattice: state.lattice,
-            reorder,
-            schedule,
-            last_reorder_time: 0.0,
             integrate,
             integrate_group,
             integrate_parameters,
@@ -282,23 +320,12 @@ impl GpuSimulation {
     pub fn step(&mut self, timed: bool) -> Result<GpuStepTimes, Error> {
         let mut times = GpuStepTimes::default();
         let step = self.steps_done + 1;
-        if self.schedule.strategy != ReorderStrategy::None {
-            let start = std::time::Instant::now();
-            times.reorder_lag = self.reorder.poll(&self.tree, step)?;
-            let due = self.time() - self.last_reorder_time >= self.schedule.every as f64 - 1e-9;
-            let mut reordered = times.reorder_lag.is_some();
-            if due && !self.reorder.pending() {
-                self.reorder.reorder(&self.tree, step)?;
-                self.last_reorder_time = self.time();
-                reordered = true;
-            }
-            if reordered {
-                times.reorder = Some(start.elapsed().as_secs_f64());
-            }
-        }
+        let reordered = self.search.reorder_before(step, self.time())?;
+        times.reorder = reordered.seconds;
+        times.reorder_lag = reordered.lag;
         self.steps_done = step;
         self.integrate_parameters.step = step as u32;
-        let context = self.tree.context().clone();
+        let context = self.search.context().clone();
         context.queue.write_buffer(
             &self.integrate_buffer,
             0,
@@ -306,14 +333,17 @@ impl GpuSimulation {
         );
         let timer = if timed { self.timer.as_ref() } else { None };
         let mut encoder = context.device.create_command_encoder(&Default::default());
-        self.tree.encode_build(&mut encoder, timer.map(|t| (t, 0)));
-        self.tree
-            .encode_traverse(&mut encoder, TraverseMode::Density, timer.map(|t| (t, 1)));
-        self.tree
-            .encode_traverse(&mut encoder, TraverseMode::Forces, timer.map(|t| (t, 2)));
+        self.search.encode_sums(&mut encoder, timer);
+        encoder.copy_buffer_to_buffer(
+            self.search.ids(),
+            0,
+            &self.field_ids,
+            0,
+            self.search.particles() as u64 * size_of::<u32>() as u64,
+        );
         if !self.obstacles.is_empty() {
             encoder.copy_buffer_to_buffer(
-                &self.tree.positions,
+                self.search.positions(),
                 0,
                 &self.previous,
                 0,
@@ -327,7 +357,7 @@ impl GpuSimulation {
             });
             pass.set_pipeline(&self.integrate);
             pass.set_bind_group(0, &self.integrate_group, &[]);
-            let (x, y) = dispatch_size(self.tree.layout.particles);
+            let (x, y) = dispatch_size(self.search.particles());
             pass.dispatch_workgroups(x, y, 1);
         }
         if !self.obstacles.is_empty() {
@@ -355,9 +385,9 @@ impl GpuSimulation {
             timer.resolve(&mut encoder);
         }
         if timed {
-            context.submit_and_wait(self.tree.finder(), encoder)?;
+            context.submit_and_wait(self.search.finder(), encoder)?;
             if let Some(timer) = timer {
-                let spans = timer.read(&context, self.tree.finder())?;
+                let spans = timer.read(&context, self.search.finder())?;
                 times.passes_ms = Some([spans[0], spans[1], spans[2], spans[3]]);
                 if !self.obstacles.is_empty() {
                     times.collide_ms = Some(spans[4]);
@@ -366,24 +396,24 @@ impl GpuSimulation {
         } else {
             context.queue.submit([encoder.finish()]);
             let _ = context.device.poll(wgpu::PollType::Poll);
-            context.check_alive(self.tree.finder())?;
+            context.check_alive(self.search.finder())?;
         }
         Ok(times)
     }
 
     /// Waits for every submitted step to finish.
     pub fn wait(&self) -> Result<(), Error> {
-        let context = self.tree.context();
+        let context = self.search.context();
         let encoder = context.device.create_command_encoder(&Default::default());
-        context.submit_and_wait(self.tree.finder(), encoder)
+        context.submit_and_wait(self.search.finder(), encoder)
     }
 
     /// Fails with the first step at which the GPU found a non-finite value or a lost particle.
     fn check_failure(&self, id_of_slot: &[u32]) -> Result<(), Error> {
         let failure: Vec<u32> =
-            self.tree
+            self.search
                 .context()
-                .read_buffer(self.tree.finder(), &self.failure, 3)?;
+                .read_buffer(self.search.finder(), &self.failure, 3)?;
         if failure[0] == u32::MAX {
             return Ok(());
         }
@@ -413,7 +443,7 @@ impl GpuSimulation {
 
     /// The id in each slot now.
     pub fn id_of_slot(&self) -> Result<Vec<u32>, Error> {
-        self.tree.read_ids()
+        self.search.read_ids()
     }
 
     /// The current state by id (waits for the GPU); fails if the GPU found a blow-up.
@@ -421,24 +451,26 @@ impl GpuSimulation {
         let id_of_slot = self.id_of_slot()?;
         self.check_failure(&id_of_slot)?;
         Ok(ParticleState {
-            positions: Self::by_id(&id_of_slot, &self.tree.read_positions()?),
-            velocities: Self::by_id(&id_of_slot, &self.tree.read_velocities()?),
+            positions: Self::by_id(
+                &id_of_slot,
+                &self.search.read_vectors(self.search.positions())?,
+            ),
+            velocities: Self::by_id(
+                &id_of_slot,
+                &self.search.read_vectors(self.search.velocities())?,
+            ),
             lattice: self.lattice,
         })
     }
 
     /// Densities and accelerations (gravity included) of the last step, by id.
     pub fn read_fields(&self) -> Result<(Vec<f32>, Vec<[f32; 3]>), Error> {
-        let context = self.tree.context();
-        let n = self.tree.layout.particles as usize;
-        let id_of_slot = self.id_of_slot()?;
-        let density: Vec<f32> = context.read_buffer(self.tree.finder(), &self.tree.density, n)?;
-        let acceleration: Vec<[f32; 4]> =
-            context.read_buffer(self.tree.finder(), &self.tree.acceleration, n)?;
-        let acceleration: Vec<[f32; 3]> = acceleration
-            .into_iter()
-            .map(|a| [a[0], a[1], a[2]])
-            .collect();
+        let context = self.search.context();
+        let n = self.search.particles() as usize;
+        let finder = self.search.finder();
+        let id_of_slot: Vec<u32> = context.read_buffer(finder, &self.field_ids, n)?;
+        let density: Vec<f32> = context.read_buffer(finder, self.search.density(), n)?;
+        let acceleration = self.search.read_vectors(self.search.acceleration())?;
         Ok((
             Self::by_id(&id_of_slot, &density),
             Self::by_id(&id_of_slot, &acceleration),
@@ -447,13 +479,13 @@ impl GpuSimulation {
 
     /// Densities of the last step by slot, and the pairs its density pass found.
     pub fn read_density_and_pairs(&self) -> Result<(Vec<f32>, u64), Error> {
-        let n = self.tree.layout.particles as usize;
+        let n = self.search.particles() as usize;
         let density: Vec<f32> =
-            self.tree
+            self.search
                 .context()
-                .read_buffer(self.tree.finder(), &self.tree.density, n)?;
+                .read_buffer(self.search.finder(), self.search.density(), n)?;
         let pairs = self
-            .tree
+            .search
             .read_neighbour_counts()?
             .iter()
             .map(|&c| c as u64)
@@ -463,8 +495,8 @@ impl GpuSimulation {
 
     /// Neighbour lists by id of the current positions, from the GPU tree (check mode).
     pub fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
-        let found = self.tree.neighbour_slots()?;
-        let n = self.tree.layout.particles as usize;
+        let found = self.search.neighbour_slots()?;
+        let n = self.search.particles() as usize;
         let id_of_slot = self.id_of_slot()?;
         let mut slot_of_id = vec![0u32; n];
         for (slot, &id) in id_of_slot.iter().enumerate() {
@@ -486,22 +518,25 @@ impl GpuSimulation {
         if self.obstacles.is_empty() {
             return Ok(None);
         }
-        let visits: Vec<u32> = self.tree.context().read_buffer(
-            self.tree.finder(),
+        let visits: Vec<u32> = self.search.context().read_buffer(
+            self.search.finder(),
             &self.collision_visits,
-            self.tree.layout.particles as usize,
+            self.search.particles() as usize,
         )?;
         Ok(Some(Visits::from_counts(&visits)))
     }
 
     /// Node visits per query of the last traversal.
     pub fn visit_statistics(&self) -> Result<Visits, Error> {
-        self.tree.visit_statistics()
+        self.search.visit_statistics()
     }
 
-    /// The tree, for structural checks.
-    pub fn tree(&self) -> &Quadtree {
-        &self.tree
+    /// The quadtree, for structural checks (`None` for the grid).
+    pub fn tree(&self) -> Option<&Quadtree> {
+        match &self.search {
+            Search::Quadtree { tree, .. } => Some(tree),
+            Search::Grid(_) => None,
+        }
     }
 
     /// The SPH parameters.

@@ -1,5 +1,6 @@
-//! The GPU solver: the paper's whole step on the GPU ([`crate::gpu::GpuSimulation`]), with one
-//! re-ordering schedule, reading back only what a record step or a check asks for.
+//! The GPU solvers: the whole SPH step on the GPU ([`crate::gpu::GpuSimulation`]), through the
+//! paper's quadtree with one re-ordering schedule or through the uniform grid, reading back
+//! only what a record step or a check asks for.
 
 use std::time::Instant;
 
@@ -7,12 +8,12 @@ use super::{Phases, Solver, SolverSetup, StepOutcome, SweepPoint, mean_density_e
 use crate::error::Error;
 use crate::gpu::image::InitialOrder;
 use crate::gpu::reorder::ReorderStrategy;
-use crate::gpu::sph::{ReorderSchedule, SimulationPlan};
+use crate::gpu::sph::{ReorderSchedule, SimulationPlan, Structure};
 use crate::gpu::{GpuContext, GpuSimulation};
 use crate::neighbours::NeighbourLists;
 use crate::sph::ParticleState;
 
-/// A GPU quadtree simulation with one re-ordering schedule.
+/// A GPU simulation: a quadtree with one re-ordering schedule, or the grid.
 pub struct GpuSolver {
     simulation: GpuSimulation,
 }
@@ -34,6 +35,21 @@ impl GpuSolver {
                 every: point.reorder_every.unwrap_or(0.0),
             },
             initial: InitialOrder::Bisection,
+            structure: Structure::Quadtree,
+            obstacles: setup.obstacles,
+        };
+        let simulation = GpuSimulation::with_plan(context, setup.state, setup.parameters, plan)?;
+        Ok(Box::new(Self { simulation }))
+    }
+
+    /// `gpu-grid` simulating `setup` on the shared GPU context: sorted by cell every step.
+    pub fn grid(name: &'static str, setup: &SolverSetup) -> Result<Box<dyn Solver>, Error> {
+        let context = GpuContext::shared().map_err(Error::Unavailable)?;
+        let plan = SimulationPlan {
+            finder: name,
+            schedule: ReorderSchedule::NONE,
+            initial: InitialOrder::InputOrder,
+            structure: Structure::Grid,
             obstacles: setup.obstacles,
         };
         let simulation = GpuSimulation::with_plan(context, setup.state, setup.parameters, plan)?;

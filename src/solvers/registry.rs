@@ -203,11 +203,7 @@ pub const FINDERS: &[SolverEntry] = &[
         axes: &[],
         reorder: None,
         create: || Ok(Box::new(GridFinder::new()?)),
-        solver: |_, _| {
-            Err(Error::Unavailable(
-                "gpu-grid is a finder only for now: use it in check".into(),
-            ))
-        },
+        solver: |setup, _| GpuSolver::grid("gpu-grid", setup),
         gpu_buffers: Some(Grid::largest_buffers),
     },
 ];

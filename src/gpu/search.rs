@@ -1,0 +1,209 @@
+//! What the GPU SPH step searches neighbours with: the paper's quadtree (re-ordered on a
+//! schedule, Section 3.3) or the uniform grid (sorted by cell every step). [`Search`] gives
+//! [`super::sph`] one view of either: the particle buffers by slot the integration and the
+//! obstacles bind, the passes of one step (build or sort, density, forces), lists, visits and
+//! ids, so the step itself is written once for both.
+
+use std::sync::Arc;
+
+use crate::error::Error;
+use crate::gpu::context::{GpuContext, PassTimer};
+use crate::gpu::grid::{Grid, QueryMode};
+use crate::gpu::lists::SlotLists;
+use crate::gpu::quadtree::{Quadtree, TraverseMode};
+use crate::gpu::reorder::{Reorder, ReorderStrategy};
+use crate::gpu::sph::ReorderSchedule;
+use crate::tree::Visits;
+
+/// The neighbour structure of a GPU simulation (one per simulation: the size of its
+/// variants does not matter).
+#[allow(clippy::large_enum_variant)]
+pub enum Search {
+    /// The bounding-sphere quadtree with its re-ordering.
+    Quadtree {
+        /// The tree and its particle image.
+        tree: Quadtree,
+        /// The re-ordering strategy's state.
+        reorder: Box<dyn Reorder>,
+        /// When it re-orders.
+        schedule: ReorderSchedule,
+        /// Simulated time of the last re-ordering.
+        last_reorder_time: f64,
+    },
+    /// The uniform grid, whose every step's sort is its re-ordering.
+    Grid(Grid),
+}
+
+/// What re-ordering did before a step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ReorderOutcome {
+    /// Wall time of the re-ordering (host side included), seconds, when one ran or landed.
+    pub seconds: Option<f64>,
+    /// Steps between reading positions and applying a permutation that landed.
+    pub lag: Option<usize>,
+}
+
+impl Search {
+    /// Slots of the particle buffers (the quadtree's image has inactive ones).
+    pub fn slots(&self) -> u32 {
+        match self {
+            Search::Quadtree { tree, .. } => tree.layout.slots(),
+            Search::Grid(grid) => grid.particles(),
+        }
+    }
+
+    /// Active particles.
+    pub fn particles(&self) -> u32 {
+        match self {
+            Search::Quadtree { tree, .. } => tree.layout.particles,
+            Search::Grid(grid) => grid.particles(),
+        }
+    }
+
+    /// Positions by slot.
+    pub fn positions(&self) -> &wgpu::Buffer {
+        match self {
+            Search::Quadtree { tree, .. } => &tree.positions,
+            Search::Grid(grid) => &grid.positions,
+        }
+    }
+
+    /// Velocities by slot.
+    pub fn velocities(&self) -> &wgpu::Buffer {
+        match self {
+            Search::Quadtree { tree, .. } => &tree.velocities,
+            Search::Grid(grid) => &grid.velocities,
+        }
+    }
+
+    /// The id in each slot.
+    pub fn ids(&self) -> &wgpu::Buffer {
+        match self {
+            Search::Quadtree { tree, .. } => &tree.ids,
+            Search::Grid(grid) => &grid.ids,
+        }
+    }
+
+    /// Densities by slot.
+    pub fn density(&self) -> &wgpu::Buffer {
+        match self {
+            Search::Quadtree { tree, .. } => &tree.density,
+            Search::Grid(grid) => &grid.density,
+        }
+    }
+
+    /// Accelerations by slot.
+    pub fn acceleration(&self) -> &wgpu::Buffer {
+        match self {
+            Search::Quadtree { tree, .. } => &tree.acceleration,
+            Search::Grid(grid) => &grid.acceleration,
+        }
+    }
+
+    /// The context.
+    pub fn context(&self) -> &Arc<GpuContext> {
+        match self {
+            Search::Quadtree { tree, .. } => tree.context(),
+            Search::Grid(grid) => grid.context(),
+        }
+    }
+
+    /// The solver's name, carried by every error.
+    pub fn finder(&self) -> &'static str {
+        match self {
+            Search::Quadtree { tree, .. } => tree.finder(),
+            Search::Grid(grid) => grid.finder(),
+        }
+    }
+
+    /// Re-orders the quadtree's image when its schedule says so at simulated time `time`
+    /// before step `step`, and applies asynchronous results that are due. The grid needs
+    /// nothing: it sorts every step.
+    pub fn reorder_before(&mut self, step: usize, time: f64) -> Result<ReorderOutcome, Error> {
+        let Search::Quadtree {
+            tree,
+            reorder,
+            schedule,
+            last_reorder_time,
+        } = self
+        else {
+            return Ok(ReorderOutcome::default());
+        };
+        let mut outcome = ReorderOutcome::default();
+        if schedule.strategy == ReorderStrategy::None {
+            return Ok(outcome);
+        }
+        let start = std::time::Instant::now();
+        outcome.lag = reorder.poll(tree, step)?;
+        let due = time - *last_reorder_time >= schedule.every as f64 - 1e-9;
+        let mut reordered = outcome.lag.is_some();
+        if due && !reorder.pending() {
+            reorder.reorder(tree, step)?;
+            *last_reorder_time = time;
+            reordered = true;
+        }
+        if reordered {
+            outcome.seconds = Some(start.elapsed().as_secs_f64());
+        }
+        Ok(outcome)
+    }
+
+    /// Records the search structure (tree build or cell sort, span 0), the density pass
+    /// (span 1) and the force pass (span 2).
+    pub fn encode_sums(&self, encoder: &mut wgpu::CommandEncoder, timer: Option<&PassTimer>) {
+        let span = |k| timer.map(|t| (t, k));
+        match self {
+            Search::Quadtree { tree, .. } => {
+                tree.encode_build(encoder, span(0));
+                tree.encode_traverse(encoder, TraverseMode::Density, span(1));
+                tree.encode_traverse(encoder, TraverseMode::Forces, span(2));
+            }
+            Search::Grid(grid) => {
+                grid.encode_sort(encoder, span(0));
+                grid.encode_query(encoder, QueryMode::Density, span(1));
+                grid.encode_query(encoder, QueryMode::Forces, span(2));
+            }
+        }
+    }
+
+    /// The id in each slot now.
+    pub fn read_ids(&self) -> Result<Vec<u32>, Error> {
+        match self {
+            Search::Quadtree { tree, .. } => tree.read_ids(),
+            Search::Grid(grid) => grid.read_ids(),
+        }
+    }
+
+    /// Neighbours found per slot by the last density pass.
+    pub fn read_neighbour_counts(&self) -> Result<Vec<u32>, Error> {
+        match self {
+            Search::Quadtree { tree, .. } => tree.read_neighbour_counts(),
+            Search::Grid(grid) => grid.read_neighbour_counts(),
+        }
+    }
+
+    /// Node visits (quadtree) or candidates tested (grid) per query of the last pass.
+    pub fn visit_statistics(&self) -> Result<Visits, Error> {
+        let visits = match self {
+            Search::Quadtree { tree, .. } => tree.read_visits()?,
+            Search::Grid(grid) => grid.read_visits()?,
+        };
+        Ok(Visits::from_counts(&visits))
+    }
+
+    /// CSR lists by slot of the current positions (a build or sort, count, scan, fill).
+    pub fn neighbour_slots(&mut self) -> Result<SlotLists, Error> {
+        match self {
+            Search::Quadtree { tree, .. } => tree.neighbour_slots(),
+            Search::Grid(grid) => grid.neighbour_slots(),
+        }
+    }
+
+    /// The first `count` elements of `buffer` as 3-vectors (`vec4` on the GPU).
+    pub fn read_vectors(&self, buffer: &wgpu::Buffer) -> Result<Vec<[f32; 3]>, Error> {
+        let raw: Vec<[f32; 4]> =
+            self.context()
+                .read_buffer(self.finder(), buffer, self.particles() as usize)?;
+        Ok(raw.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
+    }
+}
