@@ -1,6 +1,7 @@
 // GPU random swap (Section 3.3, Fig. 2 top): one pass of one bisection level. Every slot of
 // a region's lower half is compared with its partner at a random offset (modular) in the upper
-// half, along the level's axis; the two swap when the lower one has the greater coordinate.
+// half, along the level's axis (or, with AXIS_BY_EXTENT, the region's longest axis from
+// reorder_extent.wgsl); the two swap when the lower one has the greater coordinate.
 // The pairs form a perfect matching, so a pass has no conflicts. Inactive slots (past the
 // particles, always at the tail) never move. Paired with src/gpu/reorder/random_swap.rs.
 
@@ -15,6 +16,9 @@ struct SwapParameters {
 @group(0) @binding(1) var<storage, read_write> positions: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> ids: array<u32>;
+@group(0) @binding(4) var<storage, read> region_axes: array<u32>;
+
+const AXIS_BY_EXTENT: u32 = 3u;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn random_swap(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -27,9 +31,13 @@ fn random_swap(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgr
     if upper >= parameters.particle_count {
         return;
     }
+    var axis = parameters.axis;
+    if axis == AXIS_BY_EXTENT {
+        axis = region_axes[t / half];
+    }
     let a = positions[lower];
     let b = positions[upper];
-    if a[parameters.axis] > b[parameters.axis] {
+    if a[axis] > b[axis] {
         positions[lower] = b;
         positions[upper] = a;
         let velocity = velocities[lower];

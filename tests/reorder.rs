@@ -9,23 +9,43 @@ use neighbench::config::Config;
 use neighbench::gpu::QuadtreeFinder;
 use neighbench::gpu::image::InitialOrder;
 use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
-use neighbench::gpu::reorder::{ReorderStrategy, pca::principal_axis};
+use neighbench::gpu::reorder::{ReorderStrategy, SplitAxes, pca::principal_axis};
 use neighbench::neighbours::{self, NeighbourFinder};
 use neighbench::rng::SplitMix64;
 use neighbench::scene::Scene;
 use neighbench::solvers;
 use neighbench::tree::ImageLayout;
 
-const STRATEGIES: [(&str, ReorderStrategy); 4] = [
+const STRATEGIES: [(&str, ReorderStrategy); 6] = [
     (
         "gpu-quadtree-swap",
         ReorderStrategy::RandomSwap {
             passes: None,
             seed: 5,
+            axes: SplitAxes::Cycle,
         },
     ),
-    ("gpu-quadtree-bitonic", ReorderStrategy::Bitonic),
+    (
+        "gpu-quadtree-bitonic",
+        ReorderStrategy::Bitonic {
+            axes: SplitAxes::Cycle,
+        },
+    ),
     ("gpu-quadtree-pca", ReorderStrategy::Pca { lag_steps: 0 }),
+    (
+        "gpu-quadtree-swap-extent",
+        ReorderStrategy::RandomSwap {
+            passes: None,
+            seed: 5,
+            axes: SplitAxes::Extent,
+        },
+    ),
+    (
+        "gpu-quadtree-bitonic-extent",
+        ReorderStrategy::Bitonic {
+            axes: SplitAxes::Extent,
+        },
+    ),
     (
         "gpu-quadtree-pca-late",
         ReorderStrategy::Pca { lag_steps: 2 },
@@ -247,11 +267,44 @@ fn bitonic_and_pca_split_every_region_at_its_median() {
     for n in [1000usize, 4096] {
         let cloud = shuffled_dam_break(n, 9);
         let layout = ImageLayout::for_particles(n);
-        let positions = reorder_once(&cloud, ReorderStrategy::Bitonic).positions;
+        let cycle = ReorderStrategy::Bitonic {
+            axes: SplitAxes::Cycle,
+        };
+        let positions = reorder_once(&cloud, cycle).positions;
         let axis_aligned = |depth: u32, _: &[[f32; 3]]| -> [f32; 3] {
             std::array::from_fn(|k| if k as u32 == depth % 3 { 1.0 } else { 0.0 })
         };
         assert_halves_split(&layout, &positions, &axis_aligned, 0.0, "bitonic");
+
+        let extent = ReorderStrategy::Bitonic {
+            axes: SplitAxes::Extent,
+        };
+        let positions = reorder_once(&cloud, extent).positions;
+        // The region's longest axis, the first of equals (as the shader picks it).
+        let longest = |_: u32, region: &[[f32; 3]]| -> [f32; 3] {
+            let extent = |k: usize| {
+                let values = region.iter().map(|p| p[k]);
+                values.clone().fold(f32::MIN, f32::max) - values.fold(f32::MAX, f32::min)
+            };
+            let mut axis = 0;
+            for k in 1..3 {
+                if extent(k) > extent(axis) {
+                    axis = k;
+                }
+            }
+            std::array::from_fn(|k| if k == axis { 1.0 } else { 0.0 })
+        };
+        assert_halves_split(&layout, &positions, &longest, 0.0, "bitonic-extent");
+        // The dam's column is not a cube: the longest axis is not the cycle's at every depth,
+        // so a cycling sort fails this check (a wrong axis is caught).
+        let cycled = reorder_once(&cloud, cycle).positions;
+        let caught = std::panic::catch_unwind(|| {
+            assert_halves_split(&layout, &cycled, &longest, 0.0, "cycle as extent")
+        });
+        assert!(
+            caught.is_err(),
+            "n={n}: the extent check cannot tell the axes apart"
+        );
 
         let positions = reorder_once(&cloud, ReorderStrategy::Pca { lag_steps: 0 }).positions;
         let principal = |_: u32, region: &[[f32; 3]]| -> [f32; 3] {
@@ -271,6 +324,7 @@ fn random_swap_with_many_passes_approaches_the_sorted_split() {
     let strategy = ReorderStrategy::RandomSwap {
         passes: Some(48),
         seed: 2,
+        axes: SplitAxes::Cycle,
     };
     let positions = reorder_once(&cloud, strategy).positions;
     // Depth 0 splits the whole image along x: few of the lower half may lie above the median.
@@ -295,7 +349,10 @@ fn re_ordering_a_shuffled_start_lowers_the_max_visits() {
         .with_initial_order(InitialOrder::InputOrder);
     none.find(&cloud.input()).unwrap();
     let baseline = none.last_visits().unwrap();
-    for (name, strategy) in &STRATEGIES[..3] {
+    for (name, strategy) in STRATEGIES
+        .iter()
+        .filter(|(name, _)| !name.ends_with("late"))
+    {
         let mut finder = QuadtreeFinder::new(name, *strategy)
             .unwrap()
             .with_initial_order(InitialOrder::InputOrder);

@@ -10,6 +10,7 @@ use neighbench::gpu::quadtree::build::BuildParameters;
 use neighbench::gpu::quadtree::traverse::TraverseParameters;
 use neighbench::gpu::radix_sort::SortParameters;
 use neighbench::gpu::reorder::bitonic::BitonicParameters;
+use neighbench::gpu::reorder::extent::ExtentParameters;
 use neighbench::gpu::reorder::pca::PermuteParameters;
 use neighbench::gpu::reorder::random_swap::SwapParameters;
 use neighbench::gpu::scan::ScanParameters;
@@ -294,6 +295,15 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 _padding1,
                 _padding2,
                 gravity,
+            }),
+        ),
+        (
+            &reorder::extent::SHADER,
+            host_layout!(ExtentParameters {
+                region_size,
+                regions,
+                _padding0,
+                _padding1,
             }),
         ),
     ]

@@ -67,6 +67,7 @@ pub const KERNELS: &[Shader] = &[
     super::mesh::SHADER,
     super::reorder::random_swap::SHADER,
     super::reorder::bitonic::SHADER,
+    super::reorder::extent::SHADER,
     super::reorder::pca::SHADER,
     super::scan::SHADER,
     super::radix_sort::SHADER,

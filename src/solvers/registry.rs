@@ -11,7 +11,7 @@ use crate::error::{Error, InputError};
 use crate::gpu::finder::GridFinder;
 use crate::gpu::grid::Grid;
 use crate::gpu::quadtree::Quadtree;
-use crate::gpu::reorder::ReorderStrategy;
+use crate::gpu::reorder::{ReorderStrategy, SplitAxes};
 use crate::gpu::{GpuContext, QuadtreeFinder};
 use crate::neighbours::{BruteForce, KdTree, NeighbourFinder, UniformGrid};
 use crate::tree::ImageLayout;
@@ -144,39 +144,60 @@ pub const FINDERS: &[SolverEntry] = &[
     },
     SolverEntry {
         name: "gpu-quadtree-swap",
-        summary: "gpu-quadtree after GPU random-swap re-ordering (lg(w·h) passes per region)",
+        summary: "gpu-quadtree after GPU random-swap re-ordering (lg(w·h) passes per region), axes cycling x, y, z as in the paper",
         device: Device::Gpu,
         axes: &[SweepAxis::ReorderEvery, SweepAxis::SwapPasses],
         reorder: Some("random-swap"),
-        create: || {
-            let strategy = ReorderStrategy::RandomSwap {
-                passes: None,
-                seed: CHECK_SEED,
-            };
-            quadtree_finder("gpu-quadtree-swap", strategy)
-        },
+        create: || quadtree_finder("gpu-quadtree-swap", check_swap(SplitAxes::Cycle)),
         solver: |setup, point| {
-            let strategy = ReorderStrategy::RandomSwap {
-                passes: point.swap_passes,
-                seed: setup.seed,
-            };
+            let strategy = swap(setup, point, SplitAxes::Cycle);
             GpuSolver::quadtree("gpu-quadtree-swap", setup, point, strategy)
         },
         gpu_buffers: Some(quadtree_buffers),
     },
     SolverEntry {
+        name: "gpu-quadtree-swap-extent",
+        summary: "gpu-quadtree after GPU random swap, each region split along its longest axis",
+        device: Device::Gpu,
+        axes: &[SweepAxis::ReorderEvery, SweepAxis::SwapPasses],
+        reorder: Some("random-swap-extent"),
+        create: || quadtree_finder("gpu-quadtree-swap-extent", check_swap(SplitAxes::Extent)),
+        solver: |setup, point| {
+            let strategy = swap(setup, point, SplitAxes::Extent);
+            GpuSolver::quadtree("gpu-quadtree-swap-extent", setup, point, strategy)
+        },
+        gpu_buffers: Some(quadtree_buffers),
+    },
+    SolverEntry {
         name: "gpu-quadtree-bitonic",
-        summary: "gpu-quadtree after GPU bitonic-sort re-ordering",
+        summary: "gpu-quadtree after GPU bitonic-sort re-ordering, axes cycling x, y, z as in the paper",
         device: Device::Gpu,
         axes: &[SweepAxis::ReorderEvery],
         reorder: Some("bitonic"),
-        create: || quadtree_finder("gpu-quadtree-bitonic", ReorderStrategy::Bitonic),
+        create: || quadtree_finder("gpu-quadtree-bitonic", bitonic(SplitAxes::Cycle)),
         solver: |setup, point| {
             GpuSolver::quadtree(
                 "gpu-quadtree-bitonic",
                 setup,
                 point,
-                ReorderStrategy::Bitonic,
+                bitonic(SplitAxes::Cycle),
+            )
+        },
+        gpu_buffers: Some(quadtree_buffers),
+    },
+    SolverEntry {
+        name: "gpu-quadtree-bitonic-extent",
+        summary: "gpu-quadtree after GPU bitonic sort, each region split along its longest axis",
+        device: Device::Gpu,
+        axes: &[SweepAxis::ReorderEvery],
+        reorder: Some("bitonic-extent"),
+        create: || quadtree_finder("gpu-quadtree-bitonic-extent", bitonic(SplitAxes::Extent)),
+        solver: |setup, point| {
+            GpuSolver::quadtree(
+                "gpu-quadtree-bitonic-extent",
+                setup,
+                point,
+                bitonic(SplitAxes::Extent),
             )
         },
         gpu_buffers: Some(quadtree_buffers),
@@ -207,6 +228,28 @@ pub const FINDERS: &[SolverEntry] = &[
         gpu_buffers: Some(Grid::largest_buffers),
     },
 ];
+
+/// Random swap for checks: default passes, the check seed.
+fn check_swap(axes: SplitAxes) -> ReorderStrategy {
+    ReorderStrategy::RandomSwap {
+        passes: None,
+        seed: CHECK_SEED,
+        axes,
+    }
+}
+
+/// Random swap at one sweep point of a run.
+fn swap(setup: &SolverSetup, point: &SweepPoint, axes: SplitAxes) -> ReorderStrategy {
+    ReorderStrategy::RandomSwap {
+        passes: point.swap_passes,
+        seed: setup.seed,
+        axes,
+    }
+}
+
+fn bitonic(axes: SplitAxes) -> ReorderStrategy {
+    ReorderStrategy::Bitonic { axes }
+}
 
 /// The quadtree's largest buffers for `particles` particles.
 fn quadtree_buffers(particles: usize) -> Vec<(&'static str, u64)> {

@@ -1,8 +1,9 @@
 //! `bitonic` (GPU), the Rust side of `shaders/reorder_bitonic.wgsl`: the same bisection as
-//! random swap, with each region fully sorted along its level's axis by a bitonic network,
+//! random swap, with each region fully sorted along its axis (the level's, or the region's
+//! longest) by a bitonic network,
 //! so that every lower half lies below every upper half exactly. `O(lg² n)` stages per level.
 
-use super::{PassPipeline, Reorder, level_axis};
+use super::{PassPipeline, Reorder, SplitAxes};
 use crate::error::Error;
 use crate::gpu::quadtree::Quadtree;
 use crate::gpu::shader::Shader;
@@ -39,24 +40,41 @@ pub struct BitonicParameters {
 /// The bitonic strategy for one tree.
 pub struct Bitonic {
     pipeline: PassPipeline,
+    axes: SplitAxes,
 }
 
 impl Bitonic {
-    /// The strategy for `tree`.
-    pub fn new(tree: &Quadtree) -> Self {
-        let stages = schedule(tree.layout.levels, tree.layout.particles).len();
+    /// The strategy for `tree`, splitting along `axes`.
+    pub fn new(tree: &Quadtree, axes: SplitAxes) -> Self {
+        let stages = schedule(tree.layout.levels, tree.layout.particles, axes)
+            .0
+            .len();
         Self {
-            pipeline: PassPipeline::new::<BitonicParameters>(tree, &SHADER, "bitonic_step", stages),
+            pipeline: PassPipeline::new::<BitonicParameters>(
+                tree,
+                &SHADER,
+                "bitonic_step",
+                stages,
+                axes,
+            ),
+            axes,
         }
     }
 }
 
-/// Every compare-exchange stage of one whole re-ordering of a `4^levels` image, in order.
-pub fn schedule(levels: u32, particle_count: u32) -> Vec<BitonicParameters> {
+/// Every compare-exchange stage of one whole re-ordering of a `4^levels` image, in order,
+/// and the first stage of each level with its region size.
+pub fn schedule(
+    levels: u32,
+    particle_count: u32,
+    axes: SplitAxes,
+) -> (Vec<BitonicParameters>, Vec<(usize, u32)>) {
     let depth_count = 2 * levels;
     let mut stages = Vec::new();
+    let mut level_starts = Vec::new();
     for depth in 0..depth_count {
         let region_size = 1u32 << (depth_count - depth);
+        level_starts.push((stages.len(), region_size));
         let mut block = 2;
         while block <= region_size {
             let mut distance = block / 2;
@@ -66,7 +84,7 @@ pub fn schedule(levels: u32, particle_count: u32) -> Vec<BitonicParameters> {
                     region_size,
                     block,
                     distance,
-                    axis: level_axis(depth),
+                    axis: axes.axis(depth),
                     _padding0: 0,
                     _padding1: 0,
                     _padding2: 0,
@@ -76,15 +94,15 @@ pub fn schedule(levels: u32, particle_count: u32) -> Vec<BitonicParameters> {
             block *= 2;
         }
     }
-    stages
+    (stages, level_starts)
 }
 
 impl Reorder for Bitonic {
     fn reorder(&mut self, tree: &Quadtree, _step: usize) -> Result<(), Error> {
-        let stages = schedule(tree.layout.levels, tree.layout.particles);
+        let (stages, levels) = schedule(tree.layout.levels, tree.layout.particles, self.axes);
         if stages.is_empty() {
             return Ok(());
         }
-        self.pipeline.run(tree, &stages)
+        self.pipeline.run(tree, &stages, &levels)
     }
 }

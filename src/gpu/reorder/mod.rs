@@ -5,11 +5,13 @@
 //!
 //! Every strategy is recursive bisection of the image: each region (a contiguous slot range in
 //! Morton order) is halved, its lower half getting the particles lower along the region's
-//! axis. `random-swap` and `bitonic` run on the GPU with axis-aligned splits cycling x, y, z;
+//! axis. `random-swap` and `bitonic` run on the GPU with axis-aligned splits cycling x, y, z
+//! as in the paper, or (their `-extent` variants) along each region's longest axis;
 //! `pca` reads positions back and splits along each region's principal axis on the CPU,
 //! synchronously or a few steps late. `none` leaves the order alone.
 
 pub mod bitonic;
+pub mod extent;
 pub mod pca;
 pub mod random_swap;
 
@@ -36,9 +38,16 @@ pub enum ReorderStrategy {
         passes: Option<u32>,
         /// Seed of the random offsets.
         seed: u64,
+        /// How each region's split axis is chosen.
+        #[serde(default)]
+        axes: SplitAxes,
     },
     /// GPU bitonic sort of every region along its axis.
-    Bitonic,
+    Bitonic {
+        /// How each region's split axis is chosen.
+        #[serde(default)]
+        axes: SplitAxes,
+    },
     /// CPU recursive bisection along principal axes, applied `lag_steps` steps after the
     /// positions were read (0 = synchronous).
     Pca {
@@ -52,10 +61,10 @@ impl ReorderStrategy {
     pub fn create(&self, tree: &Quadtree) -> Box<dyn Reorder> {
         match *self {
             ReorderStrategy::None => Box::new(NoReorder),
-            ReorderStrategy::RandomSwap { passes, seed } => {
-                Box::new(RandomSwap::new(tree, passes, seed))
+            ReorderStrategy::RandomSwap { passes, seed, axes } => {
+                Box::new(RandomSwap::new(tree, passes, seed, axes))
             }
-            ReorderStrategy::Bitonic => Box::new(Bitonic::new(tree)),
+            ReorderStrategy::Bitonic { axes } => Box::new(Bitonic::new(tree, axes)),
             ReorderStrategy::Pca { lag_steps } => Box::new(Pca::new(tree, lag_steps)),
         }
     }
@@ -87,8 +96,33 @@ impl Reorder for NoReorder {
     }
 }
 
-/// The axis of bisection depth `depth` (0 = the whole image) for the GPU strategies: x, y, z
-/// in turn.
+/// How the GPU strategies choose the axis a region is split along.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SplitAxes {
+    /// x, y, z in turn by depth, as in the paper.
+    #[default]
+    Cycle,
+    /// Each region's longest axis, from its particles' bounding box.
+    Extent,
+}
+
+/// The `axis` parameter of the compare-exchange shaders meaning "the region's own axis, from
+/// `region_axes`".
+pub const AXIS_BY_EXTENT: u32 = 3;
+
+impl SplitAxes {
+    /// The `axis` parameter of bisection depth `depth` (0 = the whole image).
+    pub fn axis(self, depth: u32) -> u32 {
+        match self {
+            SplitAxes::Cycle => level_axis(depth),
+            SplitAxes::Extent => AXIS_BY_EXTENT,
+        }
+    }
+}
+
+/// The axis of bisection depth `depth` (0 = the whole image) for the paper's GPU
+/// strategies: x, y, z in turn.
 pub fn level_axis(depth: u32) -> u32 {
     depth % 3
 }
@@ -103,6 +137,8 @@ pub mod binding {
     pub const VELOCITIES: u32 = 2;
     /// `ids` by slot, permuted.
     pub const IDS: u32 = 3;
+    /// `region_axes`: each region's longest axis, read with [`super::AXIS_BY_EXTENT`].
+    pub const REGION_AXES: u32 = 4;
 }
 
 /// A compare-exchange pipeline run as many passes over one tree's image, each pass with its
@@ -116,6 +152,8 @@ pub(crate) struct PassPipeline {
     capacity: usize,
     group: wgpu::BindGroup,
     invocations: u32,
+    region_axes: wgpu::Buffer,
+    extent: Option<extent::RegionAxes>,
 }
 
 impl PassPipeline {
@@ -124,6 +162,7 @@ impl PassPipeline {
         shader: &Shader,
         entry_point: &str,
         passes: usize,
+        axes: SplitAxes,
     ) -> Self {
         let label = shader.file;
         let context: &GpuContext = tree.context();
@@ -145,6 +184,7 @@ impl PassPipeline {
                     storage_entry(binding::POSITIONS, false),
                     storage_entry(binding::VELOCITIES, false),
                     storage_entry(binding::IDS, false),
+                    storage_entry(binding::REGION_AXES, true),
                 ],
             });
         let module = context.shader(shader);
@@ -158,8 +198,25 @@ impl PassPipeline {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let group = Self::bind(context, &layout, &parameters, size_of::<T>() as u64, tree);
+        let region_axes = match axes {
+            SplitAxes::Cycle => context.zeroed_buffer::<u32>("no region axes", 1),
+            SplitAxes::Extent => {
+                context.zeroed_buffer::<u32>("region axes", (tree.layout.slots() / 2) as usize)
+            }
+        };
+        let extent =
+            (axes == SplitAxes::Extent).then(|| extent::RegionAxes::new(tree, &region_axes));
+        let group = Self::bind(
+            context,
+            &layout,
+            &parameters,
+            size_of::<T>() as u64,
+            tree,
+            &region_axes,
+        );
         Self {
+            region_axes,
+            extent,
             pipeline,
             layout,
             parameters,
@@ -176,6 +233,7 @@ impl PassPipeline {
         parameters: &wgpu::Buffer,
         size: u64,
         tree: &Quadtree,
+        region_axes: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
         context
             .device
@@ -203,15 +261,22 @@ impl PassPipeline {
                         binding: binding::IDS,
                         resource: tree.ids.as_entire_binding(),
                     },
+                    wgpu::BindGroupEntry {
+                        binding: binding::REGION_AXES,
+                        resource: region_axes.as_entire_binding(),
+                    },
                 ],
             })
     }
 
-    /// Runs one pass per entry of `passes`, in order, and waits for them.
+    /// Runs one pass per entry of `passes`, in order, and waits for them. `levels` lists the
+    /// first pass of each bisection level and its region size: with split axes by extent,
+    /// the regions' axes are found there, before the level's passes.
     pub(crate) fn run<T: bytemuck::Pod>(
         &mut self,
         tree: &Quadtree,
         passes: &[T],
+        levels: &[(usize, u32)],
     ) -> Result<(), Error> {
         let context = tree.context();
         if passes.len() > self.capacity {
@@ -228,6 +293,7 @@ impl PassPipeline {
                 &self.parameters,
                 size_of::<T>() as u64,
                 tree,
+                &self.region_axes,
             );
         }
         let mut bytes = vec![0u8; self.stride as usize * passes.len()];
@@ -238,6 +304,11 @@ impl PassPipeline {
         context.queue.write_buffer(&self.parameters, 0, &bytes);
         let mut encoder = context.device.create_command_encoder(&Default::default());
         for k in 0..passes.len() {
+            if let Some(extent) = &self.extent
+                && let Some(&(_, region_size)) = levels.iter().find(|(first, _)| *first == k)
+            {
+                extent.encode(&mut encoder, region_size);
+            }
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("compare-exchange"),
                 timestamp_writes: None,

@@ -1,10 +1,11 @@
 //! `random-swap` (GPU), the Rust side of `shaders/reorder_random_swap.wgsl`: recursive
-//! bisection of the image, the axis cycling x, y, z; at each level, passes in which every
+//! bisection of the image, the axis cycling x, y, z (or each region's longest, with
+//! [`SplitAxes::Extent`]); at each level, passes in which every
 //! particle of a region's lower half meets its partner at a random offset (modular) in the
 //! upper half, and the two swap when the lower one has the greater coordinate. The default
 //! is `lg(w·h)` passes for a region of `w·h` slots; more passes approach a full sort.
 
-use super::{PassPipeline, Reorder, level_axis};
+use super::{PassPipeline, Reorder, SplitAxes};
 use crate::error::Error;
 use crate::gpu::quadtree::Quadtree;
 use crate::gpu::shader::Shader;
@@ -36,47 +37,59 @@ pub struct RandomSwap {
     pipeline: PassPipeline,
     passes_per_region: Option<u32>,
     random: SplitMix64,
+    axes: SplitAxes,
 }
 
 impl RandomSwap {
-    /// The strategy for `tree`, with `passes` per region (`None`: `lg` of the region size).
-    pub fn new(tree: &Quadtree, passes: Option<u32>, seed: u64) -> Self {
+    /// The strategy for `tree`, with `passes` per region (`None`: `lg` of the region size),
+    /// splitting along `axes`.
+    pub fn new(tree: &Quadtree, passes: Option<u32>, seed: u64, axes: SplitAxes) -> Self {
         let levels = 2 * tree.layout.levels;
         let estimate = (1..=levels).map(|k| passes.unwrap_or(k) as usize).sum();
         Self {
-            pipeline: PassPipeline::new::<SwapParameters>(tree, &SHADER, "random_swap", estimate),
+            pipeline: PassPipeline::new::<SwapParameters>(
+                tree,
+                &SHADER,
+                "random_swap",
+                estimate,
+                axes,
+            ),
             passes_per_region: passes,
             random: SplitMix64::new(seed),
+            axes,
         }
     }
 
-    /// The passes of one whole re-ordering, in order.
-    pub fn schedule(&mut self, tree: &Quadtree) -> Vec<SwapParameters> {
+    /// The passes of one whole re-ordering, in order, and the first pass of each level with
+    /// its region size.
+    pub fn schedule(&mut self, tree: &Quadtree) -> (Vec<SwapParameters>, Vec<(usize, u32)>) {
         let depth_count = 2 * tree.layout.levels;
         let mut passes = Vec::new();
+        let mut levels = Vec::new();
         for depth in 0..depth_count {
             let region_bits = depth_count - depth;
             let half_size = 1u32 << (region_bits - 1);
+            levels.push((passes.len(), 2 * half_size));
             let count = self.passes_per_region.unwrap_or(region_bits);
             for _ in 0..count {
                 passes.push(SwapParameters {
                     particle_count: tree.layout.particles,
                     half_size,
-                    axis: level_axis(depth),
+                    axis: self.axes.axis(depth),
                     offset: (self.random.next_u64() % half_size as u64) as u32,
                 });
             }
         }
-        passes
+        (passes, levels)
     }
 }
 
 impl Reorder for RandomSwap {
     fn reorder(&mut self, tree: &Quadtree, _step: usize) -> Result<(), Error> {
-        let passes = self.schedule(tree);
+        let (passes, levels) = self.schedule(tree);
         if passes.is_empty() {
             return Ok(());
         }
-        self.pipeline.run(tree, &passes)
+        self.pipeline.run(tree, &passes, &levels)
     }
 }
