@@ -39,6 +39,8 @@ pub struct GpuContext {
     pub limits: wgpu::Limits,
     /// Set by the device-lost callback or the first uncaptured GPU error.
     lost: Arc<Mutex<Option<String>>>,
+    /// The read-back staging buffer, kept between reads and grown when a read needs more.
+    staging: Mutex<Option<wgpu::Buffer>>,
 }
 
 static SHARED: OnceLock<Result<Arc<GpuContext>, String>> = OnceLock::new();
@@ -164,6 +166,7 @@ impl GpuContext {
             queue,
             limits,
             lost,
+            staging: Mutex::new(None),
         })
     }
 
@@ -346,21 +349,49 @@ impl GpuContext {
         buffer: &wgpu::Buffer,
         count: usize,
     ) -> Result<Vec<T>, Error> {
-        if count == 0 {
-            return Ok(Vec::new());
-        }
         let bytes = (count * size_of::<T>()) as u64;
-        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("read-back"),
-            size: bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let mut read = self.read_buffers(finder, &[(buffer, bytes)])?;
+        Ok(bytemuck::pod_collect_to_vec(&read.pop().unwrap()))
+    }
+
+    /// Copies the first bytes of several buffers back to the CPU in one submission through
+    /// the kept staging buffer (waits for the GPU): a record step's reads cost one copy and
+    /// one wait, not one each. Sizes must be multiples of 4.
+    pub fn read_buffers(
+        &self,
+        finder: &str,
+        requests: &[(&wgpu::Buffer, u64)],
+    ) -> Result<Vec<Vec<u8>>, Error> {
+        // Each request starts at an aligned offset of the staging buffer.
+        let align = wgpu::MAP_ALIGNMENT.max(wgpu::COPY_BUFFER_ALIGNMENT);
+        let mut offsets = Vec::with_capacity(requests.len());
+        let mut total = 0u64;
+        for &(_, bytes) in requests {
+            offsets.push(total);
+            total += bytes.div_ceil(align) * align;
+        }
+        if total == 0 {
+            return Ok(requests.iter().map(|_| Vec::new()).collect());
+        }
+        let mut kept = self.staging.lock().unwrap();
+        if kept.as_ref().is_none_or(|staging| staging.size() < total) {
+            *kept = Some(self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("read-back"),
+                size: total.next_power_of_two(),
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }));
+        }
+        let staging = kept.as_ref().unwrap();
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, bytes);
+        for (&(buffer, bytes), &offset) in requests.iter().zip(&offsets) {
+            if bytes > 0 {
+                encoder.copy_buffer_to_buffer(buffer, 0, staging, offset, bytes);
+            }
+        }
         self.submit_and_wait(finder, encoder)?;
         let (sender, receiver) = std::sync::mpsc::channel();
-        staging.map_async(wgpu::MapMode::Read, .., move |result| {
+        staging.map_async(wgpu::MapMode::Read, ..total, move |result| {
             let _ = sender.send(result);
         });
         self.device
@@ -379,21 +410,43 @@ impl GpuContext {
             .map_err(|error| failure(format!("mapping a read-back failed: {error}")))?;
         let values = {
             let view = staging
-                .get_mapped_range(..)
+                .get_mapped_range(..total)
                 .map_err(|error| failure(format!("reading a mapped buffer failed: {error}")))?;
-            bytemuck::cast_slice::<u8, T>(&view).to_vec()
+            requests
+                .iter()
+                .zip(&offsets)
+                .map(|(&(_, bytes), &offset)| {
+                    view[offset as usize..(offset + bytes) as usize].to_vec()
+                })
+                .collect()
         };
         staging.unmap();
         Ok(values)
     }
 }
 
+/// Buffers in a [`PassTimer`]'s read-back ring: how many steps' timestamps may be in
+/// flight before the oldest must be waited for.
+const TIMESTAMP_RING: usize = 4;
+
+/// One step's timestamps on their way back: a mappable copy and whether it is mapped.
+struct RingSlot {
+    staging: wgpu::Buffer,
+    /// The step whose timestamps it holds while they are in flight.
+    step: Option<usize>,
+    mapped: Arc<std::sync::atomic::AtomicBool>,
+}
+
 /// GPU timestamps around a fixed number of passes, where the adapter has timestamp queries.
+/// Each step's timestamps are resolved and copied into one buffer of a small ring in the
+/// step's own submission, then mapped asynchronously and read when ready, a step or a few
+/// late: no second submission and no extra wait per step.
 pub struct PassTimer {
     queries: wgpu::QuerySet,
     resolve: wgpu::Buffer,
     passes: u32,
     period_ns: f32,
+    ring: Vec<RingSlot>,
 }
 
 impl PassTimer {
@@ -411,17 +464,31 @@ impl PassTimer {
             ty: wgpu::QueryType::Timestamp,
             count: 2 * passes,
         });
+        let bytes = (2 * passes as usize * size_of::<u64>()) as u64;
         let resolve = context.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("pass timestamps"),
-            size: (2 * passes as usize * size_of::<u64>()) as u64,
+            size: bytes,
             usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
             mapped_at_creation: false,
         });
+        let ring = (0..TIMESTAMP_RING)
+            .map(|_| RingSlot {
+                staging: context.device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("pass timestamps read-back"),
+                    size: bytes,
+                    usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                    mapped_at_creation: false,
+                }),
+                step: None,
+                mapped: Arc::new(std::sync::atomic::AtomicBool::new(false)),
+            })
+            .collect();
         Some(Self {
             queries,
             resolve,
             passes,
             period_ns: context.queue.get_timestamp_period(),
+            ring,
         })
     }
 
@@ -439,19 +506,74 @@ impl PassTimer {
         }
     }
 
-    /// Records the resolve of every timestamp; call after the timed passes.
-    pub fn resolve(&self, encoder: &mut wgpu::CommandEncoder) {
+    /// Records the resolve of every timestamp of step `step` into the ring, after the timed
+    /// passes. Waits first when the ring's buffer for this step still holds an unread step.
+    pub fn resolve(
+        &mut self,
+        context: &GpuContext,
+        finder: &str,
+        encoder: &mut wgpu::CommandEncoder,
+        step: usize,
+    ) -> Result<(), Error> {
+        let index = step % self.ring.len();
+        if self.ring[index].step.is_some() {
+            context
+                .device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|error| Error::Finder {
+                    finder: finder.into(),
+                    reason: format!("waiting for timestamps failed: {error}"),
+                })?;
+            // Everything submitted is done: every slot in flight is mapped now.
+            let _ = self.harvest();
+        }
         encoder.resolve_query_set(&self.queries, 0..2 * self.passes, &self.resolve, 0);
+        let slot = &mut self.ring[index];
+        encoder.copy_buffer_to_buffer(&self.resolve, 0, &slot.staging, 0, slot.staging.size());
+        slot.step = Some(step);
+        Ok(())
     }
 
-    /// Milliseconds of each pass span (waits for the GPU).
-    pub fn read(&self, context: &GpuContext, label: &str) -> Result<Vec<f64>, Error> {
-        let ticks: Vec<u64> =
-            context.read_buffer(label, &self.resolve, 2 * self.passes as usize)?;
-        Ok(ticks
-            .chunks(2)
-            .map(|pair| pair[1].saturating_sub(pair[0]) as f64 * self.period_ns as f64 / 1e6)
-            .collect())
+    /// Starts mapping step `step`'s timestamps; call after the submission holding them.
+    pub fn submitted(&self, step: usize) {
+        let slot = &self.ring[step % self.ring.len()];
+        let mapped = slot.mapped.clone();
+        mapped.store(false, std::sync::atomic::Ordering::Release);
+        slot.staging
+            .map_async(wgpu::MapMode::Read, .., move |result| {
+                if result.is_ok() {
+                    mapped.store(true, std::sync::atomic::Ordering::Release);
+                }
+            });
+    }
+
+    /// The newest step whose timestamps have arrived, with the milliseconds of each pass span;
+    /// frees every slot that has arrived. Never waits (the caller polls the device).
+    pub fn harvest(&mut self) -> Option<(usize, Vec<f64>)> {
+        let mut newest: Option<(usize, Vec<f64>)> = None;
+        for slot in &mut self.ring {
+            let Some(step) = slot.step else { continue };
+            if !slot.mapped.load(std::sync::atomic::Ordering::Acquire) {
+                continue;
+            }
+            let spans: Vec<f64> = {
+                let Ok(view) = slot.staging.get_mapped_range(..) else {
+                    continue;
+                };
+                bytemuck::pod_collect_to_vec::<u8, u64>(&view)
+                    .chunks(2)
+                    .map(|pair| {
+                        pair[1].saturating_sub(pair[0]) as f64 * self.period_ns as f64 / 1e6
+                    })
+                    .collect()
+            };
+            slot.staging.unmap();
+            slot.step = None;
+            if newest.as_ref().is_none_or(|(s, _)| step > *s) {
+                newest = Some((step, spans));
+            }
+        }
+        newest
     }
 }
 

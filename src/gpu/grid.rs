@@ -620,12 +620,6 @@ impl Grid {
     pub fn finder(&self) -> &'static str {
         self.finder
     }
-
-    /// Neighbours found per slot by the last count or density pass.
-    pub fn read_neighbour_counts(&self) -> Result<Vec<u32>, Error> {
-        self.context
-            .read_buffer(self.finder, &self.neighbour_counts, self.particles as usize)
-    }
 }
 
 impl ListPasses for Grid {

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};
 use crate::gpu::grid::{Grid, QueryMode};
-use crate::gpu::lists::SlotLists;
+use crate::gpu::lists::{ListPasses, SlotLists};
 use crate::gpu::quadtree::{Quadtree, TraverseMode};
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::gpu::sph::ReorderSchedule;
@@ -81,6 +81,22 @@ impl Search {
         match self {
             Search::Quadtree { tree, .. } => &tree.ids,
             Search::Grid(grid) => &grid.ids,
+        }
+    }
+
+    /// Node visits (quadtree) or candidates tested (grid) by slot in the last pass.
+    pub fn visits(&self) -> &wgpu::Buffer {
+        match self {
+            Search::Quadtree { tree, .. } => &tree.visits,
+            Search::Grid(grid) => &grid.visits,
+        }
+    }
+
+    /// Neighbours found by slot in the last count or density pass.
+    pub fn counts(&self) -> &wgpu::Buffer {
+        match self {
+            Search::Quadtree { tree, .. } => tree.counts(),
+            Search::Grid(grid) => grid.counts(),
         }
     }
 
@@ -171,14 +187,6 @@ impl Search {
         match self {
             Search::Quadtree { tree, .. } => tree.read_ids(),
             Search::Grid(grid) => grid.read_ids(),
-        }
-    }
-
-    /// Neighbours found per slot by the last density pass.
-    pub fn read_neighbour_counts(&self) -> Result<Vec<u32>, Error> {
-        match self {
-            Search::Quadtree { tree, .. } => tree.read_neighbour_counts(),
-            Search::Grid(grid) => grid.read_neighbour_counts(),
         }
     }
 

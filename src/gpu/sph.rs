@@ -128,10 +128,26 @@ pub struct GpuStepTimes {
     pub reorder: Option<f64>,
     /// Steps between reading positions and applying a permutation applied this step.
     pub reorder_lag: Option<usize>,
-    /// GPU milliseconds of build, density, forces and integrate, from timestamp queries.
+    /// GPU milliseconds of build, density, forces and integrate, from timestamp queries,
+    /// read back through a ring: those of the newest step that has arrived.
     pub passes_ms: Option<[f64; 4]>,
+    /// The step `passes_ms` and `collide_ms` were measured at (this one or a few before).
+    pub timed_step: Option<usize>,
     /// GPU milliseconds of the obstacle collisions, from timestamp queries.
     pub collide_ms: Option<f64>,
+}
+
+/// What a record step reads of the last step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepRecord {
+    /// Node visits (quadtree) or candidates tested (grid) per query.
+    pub visits: Visits,
+    /// Mesh-tree nodes visited per particle by the collision queries, with obstacles.
+    pub collision_visits: Option<Visits>,
+    /// Densities by slot.
+    pub density: Vec<f32>,
+    /// Neighbour pairs the density pass found.
+    pub pairs: u64,
 }
 
 /// A simulation that lives on the GPU.
@@ -332,6 +348,7 @@ impl GpuSimulation {
             bytemuck::bytes_of(&self.integrate_parameters),
         );
         let timer = if timed { self.timer.as_ref() } else { None };
+        let timing = timer.is_some();
         let mut encoder = context.device.create_command_encoder(&Default::default());
         self.search.encode_sums(&mut encoder, timer);
         encoder.copy_buffer_to_buffer(
@@ -381,16 +398,21 @@ impl GpuSimulation {
                 });
             }
         }
-        if let Some(timer) = timer {
-            timer.resolve(&mut encoder);
+        let finder = self.search.finder();
+        if timing && let Some(timer) = self.timer.as_mut() {
+            timer.resolve(&context, finder, &mut encoder, step)?;
         }
         if timed {
-            context.submit_and_wait(self.search.finder(), encoder)?;
-            if let Some(timer) = timer {
-                let spans = timer.read(&context, self.search.finder())?;
-                times.passes_ms = Some([spans[0], spans[1], spans[2], spans[3]]);
-                if !self.obstacles.is_empty() {
-                    times.collide_ms = Some(spans[4]);
+            context.submit_and_wait(finder, encoder)?;
+            if let Some(timer) = self.timer.as_mut().filter(|_| timing) {
+                timer.submitted(step);
+                let _ = context.device.poll(wgpu::PollType::Poll);
+                if let Some((measured, spans)) = timer.harvest() {
+                    times.timed_step = Some(measured);
+                    times.passes_ms = Some([spans[0], spans[1], spans[2], spans[3]]);
+                    if !self.obstacles.is_empty() {
+                        times.collide_ms = Some(spans[4]);
+                    }
                 }
             }
         } else {
@@ -477,20 +499,30 @@ impl GpuSimulation {
         ))
     }
 
-    /// Densities of the last step by slot, and the pairs its density pass found.
-    pub fn read_density_and_pairs(&self) -> Result<(Vec<f32>, u64), Error> {
-        let n = self.search.particles() as usize;
-        let density: Vec<f32> =
-            self.search
-                .context()
-                .read_buffer(self.search.finder(), self.search.density(), n)?;
-        let pairs = self
+    /// What a record step keeps, read back in one copy: visits per query, collision visits
+    /// (with obstacles), densities by slot and the pairs the density pass found.
+    pub fn read_record(&self) -> Result<StepRecord, Error> {
+        let n = self.search.particles() as u64;
+        let words = n * size_of::<u32>() as u64;
+        let mut requests = vec![
+            (self.search.visits(), words),
+            (self.search.density(), words),
+            (self.search.counts(), words),
+        ];
+        if !self.obstacles.is_empty() {
+            requests.push((&self.collision_visits, words));
+        }
+        let read = self
             .search
-            .read_neighbour_counts()?
-            .iter()
-            .map(|&c| c as u64)
-            .sum();
-        Ok((density, pairs))
+            .context()
+            .read_buffers(self.search.finder(), &requests)?;
+        let words = |bytes: &[u8]| bytemuck::pod_collect_to_vec::<u8, u32>(bytes);
+        Ok(StepRecord {
+            visits: Visits::from_counts(&words(&read[0])),
+            density: bytemuck::pod_collect_to_vec(&read[1]),
+            pairs: words(&read[2]).iter().map(|&c| c as u64).sum(),
+            collision_visits: read.get(3).map(|bytes| Visits::from_counts(&words(bytes))),
+        })
     }
 
     /// Neighbour lists by id of the current positions, from the GPU tree (check mode).

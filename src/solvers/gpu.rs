@@ -76,12 +76,12 @@ impl Solver for GpuSolver {
             ..StepOutcome::default()
         };
         if record {
-            outcome.visits = Some(self.simulation.visit_statistics()?);
-            outcome.collision_visits = self.simulation.collision_statistics()?;
-            let (density, pairs) = self.simulation.read_density_and_pairs()?;
-            outcome.pairs = Some(pairs);
+            let record = self.simulation.read_record()?;
+            outcome.visits = Some(record.visits);
+            outcome.collision_visits = record.collision_visits;
+            outcome.pairs = Some(record.pairs);
             outcome.density_error = Some(mean_density_error(
-                &density,
+                &record.density,
                 self.simulation.parameters().rest_density,
             ));
         }

@@ -232,15 +232,6 @@ impl Quadtree {
         Ok(raw.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
     }
 
-    /// Neighbours found per query by the last list or density traversal.
-    pub fn read_neighbour_counts(&self) -> Result<Vec<u32>, Error> {
-        self.context.read_buffer(
-            self.finder,
-            &self.neighbour_counts,
-            self.layout.particles as usize,
-        )
-    }
-
     /// Records the tree build (timed as span `span` with a timer).
     pub fn encode_build(
         &self,
