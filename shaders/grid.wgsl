@@ -24,7 +24,8 @@ struct GridParameters {
     batch_end: u32,
     list_base: u32,
     clamp_negative_pressure: u32,
-    _padding0: u32,
+    // 1 for the mirror walls (sph_pair.wgsl), 0 for the clamp alone.
+    walls: u32,
     // The box's lowest cell (one below the lowest occupied); `w` unused.
     low_cell: vec4<u32>,
     // Cells of the box along x and y (z needs none); `zw` unused.
@@ -42,6 +43,8 @@ struct GridParameters {
     _padding1: f32,
     _padding2: f32,
     gravity: vec4<f32>,
+    tank_min: vec4<f32>,
+    tank_max: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> parameters: GridParameters;
@@ -197,8 +200,15 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
         neighbour_counts[i] = found;
     } else if MODE == MODE_DENSITY {
         neighbour_counts[i] = found;
-        density[i] = parameters.particle_mass * parameters.poly6 * kernel_sum;
+        var wall = 0.0;
+        if parameters.walls != 0u {
+            wall = sph_wall_density(p, parameters.tank_min.xyz, parameters.tank_max.xyz, h, parameters.rest_density);
+        }
+        density[i] = parameters.particle_mass * parameters.poly6 * kernel_sum + wall;
     } else if MODE == MODE_FORCES {
+        if parameters.walls != 0u {
+            force += sph_wall_force(p, parameters.tank_min.xyz, parameters.tank_max.xyz, h, own_pressure);
+        }
         acceleration[i] = vec4<f32>(force / own_density + parameters.gravity.xyz, 0.0);
     }
 }

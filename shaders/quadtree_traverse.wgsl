@@ -31,6 +31,13 @@ struct TraverseParameters {
     batch_end: u32,
     list_base: u32,
     gravity: vec4<f32>,
+    // 1 for the mirror walls (sph_pair.wgsl), 0 for the clamp alone.
+    walls: u32,
+    _padding0: u32,
+    _padding1: u32,
+    _padding2: u32,
+    tank_min: vec4<f32>,
+    tank_max: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> parameters: TraverseParameters;
@@ -123,8 +130,15 @@ fn traverse(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
         neighbour_counts[i] = found;
     } else if MODE == MODE_DENSITY {
         neighbour_counts[i] = found;
-        density[i] = parameters.particle_mass * parameters.poly6 * kernel_sum;
+        var wall = 0.0;
+        if parameters.walls != 0u {
+            wall = sph_wall_density(query_position, parameters.tank_min.xyz, parameters.tank_max.xyz, parameters.support_radius, parameters.rest_density);
+        }
+        density[i] = parameters.particle_mass * parameters.poly6 * kernel_sum + wall;
     } else {
+        if parameters.walls != 0u {
+            force += sph_wall_force(query_position, parameters.tank_min.xyz, parameters.tank_max.xyz, parameters.support_radius, own_pressure);
+        }
         acceleration[i] = vec4<f32>(force / own_density + parameters.gravity.xyz, 0.0);
     }
 }

@@ -44,3 +44,39 @@ fn sph_force_term(
     let damping = viscosity * particle_mass / other_density * viscosity_laplacian * falloff;
     return force + damping * velocity_difference;
 }
+
+// The mirror walls (src/sph.rs, WallModel::Mirror): the fluid at rest mirrored beyond each
+// wall of the tank, integrated exactly over the half-space. The share of the poly6 support
+// beyond a wall at distance d, and the spiky kernel integrated over the wall plane.
+fn sph_wall_density_share(distance: f32, support_radius: f32) -> f32 {
+    let u = clamp(distance / support_radius, 0.0, 1.0);
+    let u2 = u * u;
+    let antiderivative = u * (1.0 + u2 * (-4.0 / 3.0 + u2 * (6.0 / 5.0 + u2 * (-4.0 / 7.0 + u2 / 9.0))));
+    return 315.0 / 256.0 * (128.0 / 315.0 - antiderivative);
+}
+
+fn sph_wall_force_share(distance: f32, support_radius: f32) -> f32 {
+    let s = 1.0 - clamp(distance / support_radius, 0.0, 1.0);
+    let s4 = s * s * s * s;
+    return 30.0 / support_radius * (s4 / 4.0 - s4 * s / 5.0);
+}
+
+// The walls' density at p.
+fn sph_wall_density(p: vec3<f32>, low: vec3<f32>, high: vec3<f32>, support_radius: f32, rest_density: f32) -> f32 {
+    var share = 0.0;
+    for (var axis = 0; axis < 3; axis++) {
+        share += sph_wall_density_share(p[axis] - low[axis], support_radius);
+        share += sph_wall_density_share(high[axis] - p[axis], support_radius);
+    }
+    return rest_density * share;
+}
+
+// The walls' pressure force at p (divide by the density).
+fn sph_wall_force(p: vec3<f32>, low: vec3<f32>, high: vec3<f32>, support_radius: f32, pressure: f32) -> vec3<f32> {
+    var push = vec3<f32>(0.0);
+    for (var axis = 0; axis < 3; axis++) {
+        push[axis] = pressure * (sph_wall_force_share(p[axis] - low[axis], support_radius)
+            - sph_wall_force_share(high[axis] - p[axis], support_radius));
+    }
+    return push;
+}

@@ -261,6 +261,9 @@ pub struct SphConfig {
     pub kernel_particles: f32,
     /// Fraction of normal velocity kept at a wall.
     pub wall_restitution: f32,
+    /// `clamp` (positions only, Müller's setup) or `mirror` (the fluid at rest mirrored
+    /// beyond every wall: density and pressure from the wall layer's missing half).
+    pub walls: crate::sph::WallModel,
 }
 
 impl Default for SphConfig {
@@ -273,6 +276,7 @@ impl Default for SphConfig {
             gravity: 9.81,
             kernel_particles: 20.0,
             wall_restitution: 0.5,
+            walls: crate::sph::WallModel::Clamp,
         }
     }
 }

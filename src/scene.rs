@@ -81,6 +81,7 @@ fn parameters(placement: &Placement, sph: &SphConfig, time_step: f32) -> SphPara
         time_step,
         tank_min: [0.0; 3],
         tank_max: placement.resolution.tank,
+        walls: sph.walls,
     };
     parameters.time_step =
         time_step.min(sph::stable_time_step(&parameters, placement.expected_speed));

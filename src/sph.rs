@@ -40,6 +40,74 @@ pub struct SphParameters {
     pub tank_min: [f32; 3],
     /// The tank, in lattice-relative coordinates: high corner.
     pub tank_max: [f32; 3],
+    /// How the tank's walls act on the fluid besides the position clamp.
+    pub walls: WallModel,
+}
+
+/// How the walls of the tank act on the fluid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallModel {
+    /// Positions clamped into the tank with restitution, nothing else (Müller's setup): the
+    /// particles in the layer within `h` of a wall miss the neighbours beyond it, so their
+    /// density is deficient and they stick to the wall.
+    #[default]
+    Clamp,
+    /// The clamp, plus a mirror of the fluid at rest beyond every wall, integrated exactly
+    /// over the half-space: it adds `ρ0 Φ(d)` to the density of a particle at distance `d < h`
+    /// and pushes it away with `p Ψ(d) / ρ` (a continuum of boundary particles in the sense of
+    /// Akinci et al. 2012, with no second point set to search).
+    Mirror,
+}
+
+/// The share of a particle's poly6 support beyond a wall at distance `d` (`u = d / h`):
+/// `∫ W dV` over the half-space, `1/2` at the wall, `0` from `h` on.
+pub fn wall_density_share(distance: f32, support_radius: f32) -> f32 {
+    let u = (distance / support_radius).clamp(0.0, 1.0);
+    let antiderivative = |u: f32| {
+        let u2 = u * u;
+        u * (1.0 + u2 * (-4.0 / 3.0 + u2 * (6.0 / 5.0 + u2 * (-4.0 / 7.0 + u2 / 9.0))))
+    };
+    315.0 / 256.0 * (128.0 / 315.0 - antiderivative(u))
+}
+
+/// The spiky kernel integrated over the wall plane at distance `d`: by the divergence theorem,
+/// the integral of its gradient over the half-space beyond the wall. `1.5 / h` at the wall.
+pub fn wall_force_share(distance: f32, support_radius: f32) -> f32 {
+    let s = 1.0 - (distance / support_radius).clamp(0.0, 1.0);
+    let s4 = s * s * s * s;
+    30.0 / support_radius * (s4 / 4.0 - s4 * s / 5.0)
+}
+
+impl SphParameters {
+    /// The mirror walls' density at `p` (zero with [`WallModel::Clamp`]).
+    pub fn wall_density(&self, p: [f32; 3]) -> f32 {
+        if self.walls != WallModel::Mirror {
+            return 0.0;
+        }
+        let h = self.support_radius;
+        let mut share = 0.0;
+        for axis in 0..3 {
+            share += wall_density_share(p[axis] - self.tank_min[axis], h);
+            share += wall_density_share(self.tank_max[axis] - p[axis], h);
+        }
+        self.rest_density * share
+    }
+
+    /// The mirror walls' pressure force at `p` with pressure `pressure`, away from each wall
+    /// within `h` (divide by the density; zero with [`WallModel::Clamp`]). The walls are
+    /// free-slip: a no-slip mirror with Müller's viscosity holds the column up at the wall.
+    pub fn wall_force(&self, p: [f32; 3], pressure: f32) -> [f32; 3] {
+        if self.walls != WallModel::Mirror {
+            return [0.0; 3];
+        }
+        let h = self.support_radius;
+        std::array::from_fn(|axis| {
+            pressure
+                * (wall_force_share(p[axis] - self.tank_min[axis], h)
+                    - wall_force_share(self.tank_max[axis] - p[axis], h))
+        })
+    }
 }
 
 impl SphParameters {
@@ -168,7 +236,7 @@ pub fn densities(
                     positions[j as usize],
                 ));
             }
-            mass * sum
+            mass * sum + parameters.wall_density(p)
         })
         .collect()
 }
@@ -215,7 +283,10 @@ pub fn accelerations(
                     force[axis] += damping * (w[axis] - v[axis]);
                 }
             }
-            std::array::from_fn(|axis| force[axis] / density[i] + parameters.gravity[axis])
+            let wall = parameters.wall_force(p, pressure[i]);
+            std::array::from_fn(|axis| {
+                (force[axis] + wall[axis]) / density[i] + parameters.gravity[axis]
+            })
         })
         .collect()
 }
@@ -307,6 +378,54 @@ pub fn step(
 
 #[cfg(test)]
 mod tests {
+
+    /// The half-space integrals against a direct sum over a fine lattice of the support.
+    #[test]
+    fn wall_shares_are_the_kernels_integrated_beyond_the_wall() {
+        let h = 0.5f32;
+        let kernels = Kernels::new(h);
+        let steps = 48;
+        let dv = (h / steps as f32).powi(3);
+        // Distances on cell faces, so that the wall cuts no cell.
+        for d in [0.0f32, 0.25, 0.5, 0.75] {
+            let (mut density, mut push) = (0.0f64, 0.0f64);
+            for i in -steps..steps {
+                for j in -steps..steps {
+                    for k in -steps..steps {
+                        let c = |n: i32| (n as f32 + 0.5) * h / steps as f32;
+                        let (x, y, z) = (c(i), c(j), c(k));
+                        // The wall plane at distance d below the particle: the mirrored
+                        // fluid lies at z < -d.
+                        if z >= -d * h {
+                            continue;
+                        }
+                        let r2 = x * x + y * y + z * z;
+                        density += (kernels.poly6(r2) * dv) as f64;
+                        let r = r2.sqrt();
+                        if r < h {
+                            // The spiky force on the particle from fluid at (x, y, z): along -z/r.
+                            push +=
+                                (kernels.spiky_gradient * (h - r) * (h - r) * (-z / r) * dv) as f64;
+                        }
+                    }
+                }
+            }
+            let (phi, psi) = (wall_density_share(d * h, h), wall_force_share(d * h, h));
+            assert!(
+                (density as f32 - phi).abs() < 0.01,
+                "d = {d} h: {density} vs {phi}"
+            );
+            assert!(
+                (push as f32 - psi).abs() < 0.01 * wall_force_share(0.0, h),
+                "d = {d} h: {push} vs {psi}"
+            );
+        }
+        assert!((wall_density_share(0.0, h) - 0.5).abs() < 1e-6);
+        assert!(wall_density_share(h, h).abs() < 1e-6);
+        assert!((wall_force_share(0.0, h) - 1.5 / h).abs() < 1e-5);
+        assert!(wall_force_share(h, h).abs() < 1e-6);
+    }
+
     use super::*;
 
     #[test]

@@ -13,7 +13,7 @@ use neighbench::gpu::sph::{SimulationPlan, Structure};
 use neighbench::gpu::{GpuSimulation, QuadtreeFinder};
 use neighbench::neighbours::{self, NeighbourFinder, SearchInput};
 use neighbench::scene::Scene;
-use neighbench::sph;
+use neighbench::sph::{self, WallModel};
 use neighbench::tree::{ImageLayout, Links, SphereTree};
 
 /// gpu-quadtree must equal cpu-brute on `cloud`, and its tree must pass the structural check.
@@ -190,8 +190,15 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
     let Some(context) = gpu_or_skip("one_gpu_sph_step_matches_the_cpu_step") else {
         return;
     };
-    assert_one_step_matches_the_cpu_step(context.clone(), "gpu-quadtree", Structure::Quadtree);
-    assert_one_step_matches_the_cpu_step(context, "gpu-grid", Structure::Grid);
+    for walls in [WallModel::Clamp, WallModel::Mirror] {
+        assert_one_step_matches_the_cpu_step(
+            context.clone(),
+            "gpu-quadtree",
+            Structure::Quadtree,
+            walls,
+        );
+        assert_one_step_matches_the_cpu_step(context.clone(), "gpu-grid", Structure::Grid, walls);
+    }
 }
 
 /// The GPU step of `structure` against the CPU step on the same state: lists identical,
@@ -200,9 +207,11 @@ fn assert_one_step_matches_the_cpu_step(
     context: std::sync::Arc<neighbench::gpu::GpuContext>,
     finder: &'static str,
     structure: Structure,
+    walls: WallModel,
 ) {
     // A state with motion in it: the dam after 40 CPU steps.
-    let config = dam_break(2500);
+    let mut config = dam_break(2500);
+    config.sph.walls = walls;
     let Scene {
         mut state,
         parameters,
@@ -226,7 +235,7 @@ fn assert_one_step_matches_the_cpu_step(
     let gpu_lists = gpu.neighbour_lists().unwrap();
     assert!(
         neighbours::compare(&reference, &gpu_lists).identical(),
-        "{finder}: the GPU simulation's neighbour sets differ from cpu-grid's"
+        "{finder}, {walls:?} walls: the GPU simulation's neighbour sets differ from cpu-grid's"
     );
 
     let mut cpu_state = state.clone();
@@ -236,7 +245,7 @@ fn assert_one_step_matches_the_cpu_step(
     for (i, (&g, &c)) in density.iter().zip(&cpu.density).enumerate() {
         assert!(
             (g - c).abs() <= 1e-5 * c.abs(),
-            "{finder}: particle {i}: GPU density {g}, CPU {c}"
+            "{finder}, {walls:?} walls: particle {i}: GPU density {g}, CPU {c}"
         );
     }
     // Pressure forces cancel in the bulk, so accelerations are compared relative to the
@@ -252,7 +261,7 @@ fn assert_one_step_matches_the_cpu_step(
         let difference = norm([g[0] - c[0], g[1] - c[1], g[2] - c[2]]);
         assert!(
             difference <= 1e-5 * scale,
-            "{finder}: particle {i}: GPU acceleration {g:?}, CPU {c:?}"
+            "{finder}, {walls:?} walls: particle {i}: GPU acceleration {g:?}, CPU {c:?}"
         );
     }
     // The integrated state stays on the lattice and in the tank.
@@ -268,7 +277,7 @@ fn assert_one_step_matches_the_cpu_step(
         .count();
     assert!(
         moved > 2000,
-        "{finder}: the GPU step moved {moved} particles"
+        "{finder}, {walls:?} walls: the GPU step moved {moved} particles"
     );
 }
 

@@ -87,6 +87,7 @@ fn open_space() -> SphParameters {
         time_step: 0.001,
         tank_min: [-10.0; 3],
         tank_max: [10.0; 3],
+        walls: neighbench::sph::WallModel::Clamp,
     }
 }
 

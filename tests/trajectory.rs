@@ -128,3 +128,68 @@ fn a_blow_up_names_the_step() {
     assert_eq!(error.step, 7);
     assert!(error.reason.contains("particle"), "{error}");
 }
+
+/// The resting column of `a_resting_column_settles_near_rest_density` with `walls`, after it
+/// settles: the mean density, and the mean density of the wall layer (particles within h/2 of
+/// a side wall, in the lower half of the column, away from the free surface).
+fn settled_column(walls: &str) -> (f32, f32, f32) {
+    let config = Config::parse(
+        &format!(
+            r#"{{"scene": {{"kind": "dam_break", "particles": 1500, "column_width": 0.1,
+                "column_depth": 0.05, "tank": [0.1, 0.3, 0.05]}}, "steps": 1500,
+                "sph": {{"gas_stiffness": 1000, "clamp_negative_pressure": true,
+                         "walls": "{walls}"}}}}"#
+        ),
+        "test",
+    )
+    .unwrap();
+    let Scene {
+        mut state,
+        parameters,
+        ..
+    } = Scene::from_config(&config, "test").unwrap();
+    let mut finder = neighbours::UniformGrid::default();
+    let mut last = None;
+    for step in 1..=config.steps {
+        let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
+        let lists = neighbours::NeighbourFinder::find(&mut finder, &input).unwrap();
+        let fields = sph::step(&mut state, &lists, &parameters, step)
+            .unwrap_or_else(|e| panic!("{walls}: the resting column blew up: {e}"));
+        last = Some(fields);
+    }
+    let density = last.unwrap().density;
+    let mean = density.iter().sum::<f32>() / density.len() as f32;
+    let top = state.positions.iter().map(|p| p[1]).fold(0.0f32, f32::max);
+    let h = parameters.support_radius;
+    let (low, high) = (parameters.tank_min, parameters.tank_max);
+    let layer: Vec<f32> = state
+        .positions
+        .iter()
+        .zip(&density)
+        .filter(|(p, _)| {
+            let near = [0, 2]
+                .iter()
+                .any(|&k| p[k] - low[k] < 0.5 * h || high[k] - p[k] < 0.5 * h);
+            near && p[1] < 0.5 * top && p[1] - low[1] > h
+        })
+        .map(|(_, &rho)| rho)
+        .collect();
+    assert!(layer.len() > 50, "{walls}: {} wall particles", layer.len());
+    let layer_mean = layer.iter().sum::<f32>() / layer.len() as f32;
+    (mean, layer_mean, parameters.rest_density)
+}
+
+#[test]
+fn mirror_walls_keep_the_wall_layer_at_rest_density() {
+    let (mean, layer, rest) = settled_column("mirror");
+    assert!(
+        (mean - rest).abs() < 0.03 * rest,
+        "mirror walls: mean density {mean} is not within 3% of {rest}"
+    );
+    assert!(
+        (layer - rest).abs() < 0.03 * rest,
+        "mirror walls: the wall layer's density {layer} is not within 3% of {rest}"
+    );
+    // The mirror's density is added on top of the particles' own: counted twice, or with the
+    // wrong share, the layer would settle visibly off ρ0.
+}

@@ -12,9 +12,10 @@ use std::sync::Arc;
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses, SlotLists};
+use crate::gpu::quadtree::traverse::four;
 use crate::gpu::radix_sort::RadixSort;
 use crate::gpu::shader::{SPH_PAIR, Shader};
-use crate::sph::{Kernels, SphParameters};
+use crate::sph::{Kernels, SphParameters, WallModel};
 
 /// `shaders/grid.wgsl`, after the SPH pair terms.
 pub const SHADER: Shader = Shader {
@@ -41,8 +42,8 @@ pub struct GridParameters {
     pub list_base: u32,
     /// 1 when negative pressures are raised to zero.
     pub clamp_negative_pressure: u32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding0: u32,
+    /// 1 for the mirror walls, 0 for the clamp alone.
+    pub walls: u32,
     /// The box's lowest cell, `w` unused.
     pub low_cell: [u32; 4],
     /// Cells of the box along x and y, `zw` unused.
@@ -73,6 +74,10 @@ pub struct GridParameters {
     pub _padding2: f32,
     /// Gravity, `w` unused.
     pub gravity: [f32; 4],
+    /// Tank low corner, `w` unused.
+    pub tank_min: [f32; 4],
+    /// Tank high corner, `w` unused.
+    pub tank_max: [f32; 4],
 }
 
 /// Boxes with at most this many cells per particle give every cell its own bucket; larger
@@ -276,7 +281,7 @@ impl Grid {
             batch_end: particles,
             list_base: 0,
             clamp_negative_pressure: 0,
-            _padding0: 0,
+            walls: 0,
             low_cell: [cells.low_cell[0], cells.low_cell[1], cells.low_cell[2], 0],
             box_cells: [cells.box_cells[0], cells.box_cells[1], 0, 0],
             inverse_lattice_spacing: 1.0 / lattice_spacing,
@@ -292,6 +297,8 @@ impl Grid {
             _padding1: 0.0,
             _padding2: 0.0,
             gravity: [0.0; 4],
+            tank_min: [0.0; 4],
+            tank_max: [0.0; 4],
         };
         let parameters_buffer = context.uniform_buffer("grid parameters", &parameters);
         let positions = vec4("grid positions");
@@ -513,6 +520,9 @@ impl Grid {
             gas_stiffness: parameters.gas_stiffness,
             clamp_negative_pressure: parameters.clamp_negative_pressure as u32,
             gravity: [g[0], g[1], g[2], 0.0],
+            walls: (parameters.walls == WallModel::Mirror) as u32,
+            tank_min: four(parameters.tank_min),
+            tank_max: four(parameters.tank_max),
             ..self.parameters
         });
     }

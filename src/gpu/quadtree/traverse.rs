@@ -8,7 +8,12 @@
 
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::shader::{SPH_PAIR, Shader, TREE_WALK};
-use crate::sph::{Kernels, SphParameters};
+use crate::sph::{Kernels, SphParameters, WallModel};
+
+/// A 3-vector as a WGSL `vec4`, `w` zero.
+pub fn four(v: [f32; 3]) -> [f32; 4] {
+    [v[0], v[1], v[2], 0.0]
+}
 use crate::tree::{ABSOLUTE_PADDING_STEPS, SphereTree, TraversalAction, sphere_overlaps};
 
 /// `shaders/quadtree_traverse.wgsl`, after the shared walk.
@@ -56,6 +61,18 @@ pub struct TraverseParameters {
     pub list_base: u32,
     /// Gravity, `w` unused.
     pub gravity: [f32; 4],
+    /// 1 for the mirror walls, 0 for the clamp alone.
+    pub walls: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding0: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding1: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding2: u32,
+    /// Tank low corner, `w` unused.
+    pub tank_min: [f32; 4],
+    /// Tank high corner, `w` unused.
+    pub tank_max: [f32; 4],
 }
 
 impl TraverseParameters {
@@ -84,6 +101,12 @@ impl TraverseParameters {
             batch_end: particle_count,
             list_base: 0,
             gravity: [0.0; 4],
+            walls: 0,
+            _padding0: 0,
+            _padding1: 0,
+            _padding2: 0,
+            tank_min: [0.0; 4],
+            tank_max: [0.0; 4],
         }
     }
 
@@ -106,6 +129,9 @@ impl TraverseParameters {
             gas_stiffness: parameters.gas_stiffness,
             clamp_negative_pressure: parameters.clamp_negative_pressure as u32,
             gravity: [g[0], g[1], g[2], 0.0],
+            walls: (parameters.walls == WallModel::Mirror) as u32,
+            tank_min: four(parameters.tank_min),
+            tank_max: four(parameters.tank_max),
             ..Self::search(
                 particle_count,
                 leaf_base,
