@@ -86,11 +86,12 @@ impl SphParameters {
             return 0.0;
         }
         let h = self.support_radius;
-        let mut share = 0.0;
-        for axis in 0..3 {
-            share += wall_density_share(p[axis] - self.tank_min[axis], h);
-            share += wall_density_share(self.tank_max[axis] - p[axis], h);
-        }
+        let share: f32 = (0..3)
+            .map(|axis| {
+                wall_density_share(p[axis] - self.tank_min[axis], h)
+                    + wall_density_share(self.tank_max[axis] - p[axis], h)
+            })
+            .sum();
         self.rest_density * share
     }
 
