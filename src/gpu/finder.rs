@@ -102,25 +102,7 @@ impl NeighbourFinder for QuadtreeFinder {
         reorder.poll(tree, usize::MAX)?;
         let found = tree.neighbour_slots()?;
         self.last_visits = Some(tree.visit_statistics()?);
-        let id_of_slot = tree.read_ids()?;
-        let mut slot_of_id = vec![u32::MAX; n];
-        for (slot, &id) in id_of_slot.iter().enumerate() {
-            match slot_of_id.get_mut(id as usize) {
-                Some(entry) if *entry == u32::MAX => *entry = slot as u32,
-                _ => {
-                    return Err(Error::Finder {
-                        finder: self.name.into(),
-                        reason: format!(
-                            "re-ordering broke the permutation at slot {slot} (id {id})"
-                        ),
-                    });
-                }
-            }
-        }
-        Ok(NeighbourLists::from_queries(n, |id, out| {
-            let slot = slot_of_id[id] as usize;
-            out.extend(found.of(slot).iter().map(|&s| id_of_slot[s as usize]));
-        }))
+        found.by_id(&tree.read_ids()?, self.name)
     }
 }
 
@@ -182,22 +164,6 @@ impl NeighbourFinder for GridFinder {
         grid.upload(input.positions, &vec![[0.0; 3]; n], &ids);
         let found = grid.neighbour_slots()?;
         self.last_visits = Some(Visits::from_counts(&grid.read_visits()?));
-        let id_of_slot = grid.read_ids()?;
-        let mut slot_of_id = vec![u32::MAX; n];
-        for (slot, &id) in id_of_slot.iter().enumerate() {
-            match slot_of_id.get_mut(id as usize) {
-                Some(entry) if *entry == u32::MAX => *entry = slot as u32,
-                _ => {
-                    return Err(Error::Finder {
-                        finder: "gpu-grid".into(),
-                        reason: format!("the sort broke the permutation at slot {slot} (id {id})"),
-                    });
-                }
-            }
-        }
-        Ok(NeighbourLists::from_queries(n, |id, out| {
-            let slot = slot_of_id[id] as usize;
-            out.extend(found.of(slot).iter().map(|&s| id_of_slot[s as usize]));
-        }))
+        found.by_id(&grid.read_ids()?, "gpu-grid")
     }
 }

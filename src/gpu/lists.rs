@@ -8,6 +8,7 @@
 use crate::error::Error;
 use crate::gpu::context::GpuContext;
 use crate::gpu::scan::PrefixSum;
+use crate::neighbours::NeighbourLists;
 
 /// CSR neighbour lists by query, as the count, scan and fill passes wrote them.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -22,6 +23,32 @@ impl SlotLists {
     /// The neighbours of query `q`.
     pub fn of(&self, q: usize) -> &[u32] {
         &self.slots[self.offsets[q] as usize..self.offsets[q + 1] as usize]
+    }
+}
+
+impl SlotLists {
+    /// The lists by id, given the id in each slot: checks that the ids are a permutation
+    /// (a re-ordering or a sort that broke one is an error of `finder`).
+    pub fn by_id(&self, id_of_slot: &[u32], finder: &str) -> Result<NeighbourLists, Error> {
+        let n = id_of_slot.len();
+        let mut slot_of_id = vec![u32::MAX; n];
+        for (slot, &id) in id_of_slot.iter().enumerate() {
+            match slot_of_id.get_mut(id as usize) {
+                Some(entry) if *entry == u32::MAX => *entry = slot as u32,
+                _ => {
+                    return Err(Error::Finder {
+                        finder: finder.into(),
+                        reason: format!(
+                            "the particle order is no permutation at slot {slot} (id {id})"
+                        ),
+                    });
+                }
+            }
+        }
+        Ok(NeighbourLists::from_queries(n, |id, out| {
+            let slot = slot_of_id[id] as usize;
+            out.extend(self.of(slot).iter().map(|&s| id_of_slot[s as usize]));
+        }))
     }
 }
 

@@ -528,20 +528,7 @@ impl GpuSimulation {
     /// Neighbour lists by id of the current positions, from the GPU tree (check mode).
     pub fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
         let found = self.search.neighbour_slots()?;
-        let n = self.search.particles() as usize;
-        let id_of_slot = self.id_of_slot()?;
-        let mut slot_of_id = vec![0u32; n];
-        for (slot, &id) in id_of_slot.iter().enumerate() {
-            slot_of_id[id as usize] = slot as u32;
-        }
-        Ok(NeighbourLists::from_queries(n, |id, out| {
-            out.extend(
-                found
-                    .of(slot_of_id[id] as usize)
-                    .iter()
-                    .map(|&s| id_of_slot[s as usize]),
-            );
-        }))
+        found.by_id(&self.id_of_slot()?, self.search.finder())
     }
 
     /// Mesh-tree nodes visited per particle by the last step's collision queries (all
