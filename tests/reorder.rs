@@ -16,7 +16,8 @@ use neighbench::scene::Scene;
 use neighbench::solvers;
 use neighbench::tree::ImageLayout;
 
-const STRATEGIES: [(&str, ReorderStrategy); 6] = [
+const STRATEGIES: [(&str, ReorderStrategy); 7] = [
+    ("gpu-quadtree-sort", ReorderStrategy::Sort),
     (
         "gpu-quadtree-swap",
         ReorderStrategy::RandomSwap {
@@ -313,6 +314,51 @@ fn bitonic_and_pca_split_every_region_at_its_median() {
         // The axis is recomputed from the region's particles in another order: allow rounding.
         assert_halves_split(&layout, &positions, &principal, 1e-5, "pca");
     }
+}
+
+/// The 3D Morton key the curve sort orders by, on the CPU: ten bits per axis of the lattice
+/// coordinates relative to their box, every axis shifted alike.
+fn morton_keys(cloud: &Cloud, positions: &[[f32; 3]]) -> Vec<u32> {
+    let inverse = 1.0 / cloud.lattice.spacing;
+    let lattice = |p: &[f32; 3]| p.map(|x| (x * inverse) as u32);
+    let (mut low, mut high) = ([u32::MAX; 3], [0u32; 3]);
+    for p in positions {
+        let c = lattice(p);
+        for k in 0..3 {
+            low[k] = low[k].min(c[k]);
+            high[k] = high[k].max(c[k]);
+        }
+    }
+    let extent = (0..3).map(|k| high[k] - low[k]).max().unwrap();
+    let shift = (32 - extent.leading_zeros()).saturating_sub(10);
+    let spread = |v: u32| (0..10).map(|b| ((v >> b) & 1) << (3 * b)).sum::<u32>();
+    positions
+        .iter()
+        .map(|p| {
+            let c = lattice(p);
+            (0..3).map(|k| spread((c[k] - low[k]) >> shift) << k).sum()
+        })
+        .collect()
+}
+
+#[test]
+fn the_curve_sort_orders_slots_along_the_morton_curve() {
+    let Some(_) = gpu_or_skip("the_curve_sort_orders_slots_along_the_morton_curve") else {
+        return;
+    };
+    let cloud = shuffled_dam_break(5000, 29);
+    let before = morton_keys(&cloud, &cloud.positions);
+    assert!(
+        before.windows(2).any(|w| w[0] > w[1]),
+        "the start is shuffled"
+    );
+    let positions = reorder_once(&cloud, ReorderStrategy::Sort).positions;
+    let keys = morton_keys(&cloud, &positions);
+    let descents = keys.windows(2).filter(|w| w[0] > w[1]).count();
+    assert_eq!(descents, 0, "slots out of curve order");
+    let mut sorted = before.clone();
+    sorted.sort_unstable();
+    assert_eq!(keys, sorted);
 }
 
 #[test]

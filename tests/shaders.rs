@@ -13,6 +13,7 @@ use neighbench::gpu::reorder::bitonic::BitonicParameters;
 use neighbench::gpu::reorder::extent::ExtentParameters;
 use neighbench::gpu::reorder::pca::PermuteParameters;
 use neighbench::gpu::reorder::random_swap::SwapParameters;
+use neighbench::gpu::reorder::sort::SortKeyParameters;
 use neighbench::gpu::scan::ScanParameters;
 use neighbench::gpu::shader::{KERNELS, LIBRARIES, Shader};
 use neighbench::gpu::sph::IntegrateParameters;
@@ -312,6 +313,15 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 regions,
                 _padding0,
                 _padding1,
+            }),
+        ),
+        (
+            &reorder::sort::SHADER,
+            host_layout!(SortKeyParameters {
+                particle_count,
+                _padding0,
+                _padding1,
+                inverse_lattice_spacing,
             }),
         ),
     ]

@@ -68,6 +68,7 @@ pub const KERNELS: &[Shader] = &[
     super::reorder::random_swap::SHADER,
     super::reorder::bitonic::SHADER,
     super::reorder::extent::SHADER,
+    super::reorder::sort::SHADER,
     super::reorder::pca::SHADER,
     super::scan::SHADER,
     super::radix_sort::SHADER,

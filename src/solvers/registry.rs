@@ -203,6 +203,18 @@ pub const FINDERS: &[SolverEntry] = &[
         gpu_buffers: Some(quadtree_buffers),
     },
     SolverEntry {
+        name: "gpu-quadtree-sort",
+        summary: "gpu-quadtree after one GPU radix sort along a 3D Morton curve (longest axis first)",
+        device: Device::Gpu,
+        axes: &[SweepAxis::ReorderEvery],
+        reorder: Some("sort"),
+        create: || quadtree_finder("gpu-quadtree-sort", ReorderStrategy::Sort),
+        solver: |setup, point| {
+            GpuSolver::quadtree("gpu-quadtree-sort", setup, point, ReorderStrategy::Sort)
+        },
+        gpu_buffers: Some(quadtree_buffers),
+    },
+    SolverEntry {
         name: "gpu-quadtree-pca",
         summary: "gpu-quadtree after CPU PCA-bisection re-ordering",
         device: Device::Gpu,

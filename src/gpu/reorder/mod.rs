@@ -7,13 +7,15 @@
 //! Morton order) is halved, its lower half getting the particles lower along the region's
 //! axis. `random-swap` and `bitonic` run on the GPU with axis-aligned splits cycling x, y, z
 //! as in the paper, or (their `-extent` variants) along each region's longest axis;
-//! `pca` reads positions back and splits along each region's principal axis on the CPU,
+//! `sort` orders particles along a 3D Morton curve with one GPU radix sort instead of
+//! bisection; `pca` reads positions back and splits along each region's principal axis on the CPU,
 //! synchronously or a few steps late. `none` leaves the order alone.
 
 pub mod bitonic;
 pub mod extent;
 pub mod pca;
 pub mod random_swap;
+pub mod sort;
 
 use serde::{Deserialize, Serialize};
 
@@ -48,6 +50,8 @@ pub enum ReorderStrategy {
         #[serde(default)]
         axes: SplitAxes,
     },
+    /// One GPU radix sort along a 3D Morton curve of the positions.
+    Sort,
     /// CPU recursive bisection along principal axes, applied `lag_steps` steps after the
     /// positions were read (0 = synchronous).
     Pca {
@@ -65,6 +69,7 @@ impl ReorderStrategy {
                 Box::new(RandomSwap::new(tree, passes, seed, axes))
             }
             ReorderStrategy::Bitonic { axes } => Box::new(Bitonic::new(tree, axes)),
+            ReorderStrategy::Sort => Box::new(sort::CurveSort::new(tree)),
             ReorderStrategy::Pca { lag_steps } => Box::new(Pca::new(tree, lag_steps)),
         }
     }
