@@ -18,7 +18,13 @@ use crate::results::{RunResults, SolverRun};
 pub const FIGURE_SIZE: (u32, u32) = (1200, 800);
 
 /// The figures `draw_all` writes, by file stem.
-pub const FIGURES: [&str; 4] = ["time_per_step", "visits", "dam", "dam_front"];
+pub const FIGURES: [&str; 5] = [
+    "time_per_step",
+    "reorder_cost",
+    "visits",
+    "dam",
+    "dam_front",
+];
 
 /// Martin & Moyce (1952), n² = 2: (series, non-dimensional time, value).
 const MARTIN_MOYCE: &str = include_str!("martin-moyce-1952-n2-2.csv");
@@ -196,11 +202,51 @@ fn time_per_step<DB: DrawingBackend>(
     results: &RunResults,
     _detail: Detail,
 ) -> Drawn {
+    against_particles(
+        root,
+        results,
+        ("Time per step against particle count", "median ms per step"),
+        |r| r.summary.median_ms,
+    )
+}
+
+/// What a re-ordering costs: the median time of the steps that re-order (host side
+/// included), per strategy and frequency, against the particle count.
+fn reorder_cost<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    results: &RunResults,
+    _detail: Detail,
+) -> Drawn {
+    against_particles(
+        root,
+        results,
+        (
+            "Re-ordering cost against particle count",
+            "median ms per re-ordering",
+        ),
+        |r| {
+            r.summary
+                .median_phases_ms
+                .get("reorder")
+                .copied()
+                .filter(|&ms| ms > 0.0)
+        },
+    )
+}
+
+/// One line per run label of `value` against the particle count, both axes logarithmic;
+/// `(title, y_desc)` name the figure and its y axis.
+fn against_particles<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    results: &RunResults,
+    (title, y_desc): (&str, &str),
+    value: impl Fn(&SolverRun) -> Option<f64>,
+) -> Drawn {
     let body = with_footer(root, results)?;
     let points: Vec<(&SolverRun, f64)> = results
         .runs
         .iter()
-        .filter_map(|r| r.summary.median_ms.map(|m| (r, m)))
+        .filter_map(|r| value(r).map(|m| (r, m)))
         .collect();
     let (x_low, x_high) = points.iter().fold((f64::MAX, f64::MIN), |(a, b), (r, _)| {
         (a.min(r.particles as f64), b.max(r.particles as f64))
@@ -214,7 +260,7 @@ fn time_per_step<DB: DrawingBackend>(
         (x_low / 1.5, x_high * 1.5, y_low / 1.5, y_high * 1.5)
     };
     let mut chart = ChartBuilder::on(&body)
-        .caption("Time per step against particle count", ("sans-serif", 26))
+        .caption(title, ("sans-serif", 26))
         .margin(20)
         .x_label_area_size(55)
         .y_label_area_size(80)
@@ -229,7 +275,7 @@ fn time_per_step<DB: DrawingBackend>(
         .configure_mesh()
         .x_label_formatter(&|x| binary_count(*x))
         .x_desc("particles")
-        .y_desc("median ms per step")
+        .y_desc(y_desc)
         .label_style(("sans-serif", 16))
         .draw()
         .map_err(error)?;
@@ -686,6 +732,7 @@ pub fn draw_all(results: &RunResults, folder: &Path) -> Result<Vec<PathBuf>, Err
     })?;
     let mut written = Vec::new();
     render_both!(time_per_step, results, folder, written);
+    render_both!(reorder_cost, results, folder, written);
     render_both!(visits, results, folder, written);
     render_both!(dam, results, folder, written);
     render_both!(dam_front, results, folder, written);
