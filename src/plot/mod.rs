@@ -1,5 +1,6 @@
 //! Figures from a results file alone (`neighbench plot results.json` redraws them without
-//! rerunning): time per step against particle count (Fig. 4, bottom left), max node visits
+//! rerunning): time per step against particle count (Fig. 4, bottom left), the cost of a
+//! re-ordering against particle count, max node visits
 //! against simulated time per re-ordering strategy (Fig. 4, bottom right), the breaking dam
 //! at several times coloured by speed (Fig. 4, top), and the dam's surge front and column
 //! height against Martin & Moyce (1952). Each is written as PNG and SVG, names the machine and
