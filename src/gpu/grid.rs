@@ -80,9 +80,12 @@ pub struct GridParameters {
     pub tank_max: [f32; 4],
 }
 
-/// Boxes with at most this many cells per particle give every cell its own bucket; larger
-/// ones fold cells onto twice as many buckets as particles.
-const CELLS_PER_PARTICLE: u64 = 8;
+/// Boxes with at most this many cells per particle (plus [`SMALL_BOX`]) give every cell its own
+/// bucket; larger ones fold cells onto twice as many buckets as particles.
+const CELLS_PER_PARTICLE: u64 = 4;
+
+/// Cells a box may have beyond [`CELLS_PER_PARTICLE`] per particle and still be unfolded.
+const SMALL_BOX: u64 = 64;
 
 /// Where cells go: the box of cells (one empty layer on every side) and the buckets they map
 /// to, for a search radius on a lattice.
@@ -151,7 +154,7 @@ impl CellBox {
         let box_cells: [u32; 3] = std::array::from_fn(|k| high[k] - low[k] + 3);
         let cells = box_cells.iter().map(|&c| c as u64).product::<u64>();
         let folded = 2 * particles as u64 + 1;
-        let bucket_count = if cells <= CELLS_PER_PARTICLE * particles as u64 + 64 {
+        let bucket_count = if cells <= CELLS_PER_PARTICLE * particles as u64 + SMALL_BOX {
             cells
         } else {
             folded
@@ -248,13 +251,15 @@ mod binding {
 }
 
 impl Grid {
-    /// The largest buffers a grid of `particles` particles needs (its bucket arrays hold at
-    /// most `2n + 1` or 8n + 64 entries, less than the positions).
+    /// The largest buffers a grid of `particles` particles needs: the positions by slot, and
+    /// each bucket array at its most (`4n + 64` buckets; folded boxes have `2n + 1`).
     pub fn largest_buffers(particles: usize) -> Vec<(&'static str, u64)> {
-        vec![(
-            "the positions by slot",
-            particles.max(1) as u64 * size_of::<[f32; 4]>() as u64,
-        )]
+        let n = particles.max(1) as u64;
+        let buckets = (CELLS_PER_PARTICLE * n + SMALL_BOX).max(2 * n + 1);
+        vec![
+            ("the positions by slot", n * size_of::<[f32; 4]>() as u64),
+            ("a bucket array", buckets * size_of::<u32>() as u64),
+        ]
     }
 
     /// Allocates a grid for `particles` particles over `cells`; errors name `finder`.
