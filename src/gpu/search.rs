@@ -13,7 +13,6 @@ use crate::gpu::lists::{ListPasses, SlotLists};
 use crate::gpu::quadtree::{Quadtree, TraverseMode};
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::gpu::sph::ReorderSchedule;
-use crate::tree::Visits;
 
 /// The neighbour structure of a GPU simulation (one per simulation: the size of its
 /// variants does not matter).
@@ -188,15 +187,6 @@ impl Search {
             Search::Quadtree { tree, .. } => tree.read_ids(),
             Search::Grid(grid) => grid.read_ids(),
         }
-    }
-
-    /// Node visits (quadtree) or candidates tested (grid) per query of the last pass.
-    pub fn visit_statistics(&self) -> Result<Visits, Error> {
-        let visits = match self {
-            Search::Quadtree { tree, .. } => tree.read_visits()?,
-            Search::Grid(grid) => grid.read_visits()?,
-        };
-        Ok(Visits::from_counts(&visits))
     }
 
     /// CSR lists by slot of the current positions (a build or sort, count, scan, fill).

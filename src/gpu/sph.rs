@@ -545,11 +545,6 @@ impl GpuSimulation {
         Ok(Some(Visits::from_counts(&visits)))
     }
 
-    /// Node visits per query of the last traversal.
-    pub fn visit_statistics(&self) -> Result<Visits, Error> {
-        self.search.visit_statistics()
-    }
-
     /// The quadtree, for structural checks (`None` for the grid).
     pub fn tree(&self) -> Option<&Quadtree> {
         match &self.search {
