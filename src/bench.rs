@@ -76,8 +76,9 @@ impl BenchReport {
 
     /// The table printed after a run.
     pub fn table(&self) -> String {
+        let width = crate::solvers::registry::NAME_WIDTH;
         let mut out = format!(
-            "{}: {} points, radius {}, {} timed calls each\n{:<22} {:>12} {:>11} {:>11} {:>11} {:>9}\n",
+            "{}: {} points, radius {}, {} timed calls each\n{:<width$} {:>12} {:>11} {:>11} {:>11} {:>9}\n",
             self.source,
             self.particles,
             self.radius,
@@ -91,7 +92,7 @@ impl BenchReport {
         );
         for f in &self.finders {
             out.push_str(&format!(
-                "{:<22} {:>12} {:>11.3} {:>11.3} {:>11.3} {:>9.2}\n",
+                "{:<width$} {:>12} {:>11.3} {:>11.3} {:>11.3} {:>9.2}\n",
                 f.name,
                 f.pairs,
                 f.median_ms,
@@ -101,7 +102,7 @@ impl BenchReport {
             ));
         }
         for s in &self.skipped {
-            out.push_str(&format!("{:<22} skipped: {}\n", s.name, s.reason));
+            out.push_str(&format!("{:<width$} skipped: {}\n", s.name, s.reason));
         }
         if self.machine.software_adapter && self.finders.iter().any(|f| f.name.starts_with("gpu")) {
             out.push_str(

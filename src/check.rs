@@ -208,18 +208,19 @@ impl CheckReport {
 
     /// The short table printed after a check.
     pub fn table(&self) -> String {
+        let width = crate::solvers::registry::NAME_WIDTH;
         let mut out = format!(
             "{}: {} particles, radius {}, reference {} ({} pairs)\n",
             self.source, self.particles, self.radius, self.reference, self.reference_pairs
         );
         out.push_str(&format!(
-            "{:<22} {:<10} {:>12} {:>6} {:>9} {:>9} {:>10}\n",
+            "{:<width$} {:<10} {:>12} {:>6} {:>9} {:>9} {:>10}\n",
             "finder", "status", "pairs", "max", "missing", "extra", "seconds"
         ));
         for f in &self.finders {
             let status = f.status.label();
             out.push_str(&format!(
-                "{:<22} {:<10} {:>12} {:>6} {:>9} {:>9} {:>10.4}\n",
+                "{:<width$} {:<10} {:>12} {:>6} {:>9} {:>9} {:>10.4}\n",
                 f.name, status, f.pairs, f.max_neighbours, f.missing, f.extra, f.seconds
             ));
             if let Some(reason) = &f.reason {
@@ -237,7 +238,7 @@ impl CheckReport {
         }
         if let Some(c) = &self.candidate {
             out.push_str(&format!(
-                "{:<22} {:<10} {:>12} {:>6} {:>9} {:>9}\n    {}: {}\n",
+                "{:<width$} {:<10} {:>12} {:>6} {:>9} {:>9}\n    {}: {}\n",
                 c.name,
                 c.status.label(),
                 c.pairs,

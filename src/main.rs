@@ -413,9 +413,10 @@ fn main() -> ExitCode {
             Ok(true)
         })()),
         Command::Finders => {
+            let width = neighbench::solvers::registry::NAME_WIDTH;
             for finder in FINDERS {
                 println!(
-                    "{:<22} {}  {}",
+                    "{:<width$} {}  {}",
                     finder.name,
                     finder.device.name(),
                     finder.summary

@@ -296,6 +296,20 @@ fn quadtree_finder(
     Ok(Box::new(QuadtreeFinder::new(name, strategy)?))
 }
 
+/// The width of the longest registered name: the first column of every table that lists
+/// finders.
+pub const NAME_WIDTH: usize = {
+    let mut width = 0;
+    let mut k = 0;
+    while k < FINDERS.len() {
+        if FINDERS[k].name.len() > width {
+            width = FINDERS[k].name.len();
+        }
+        k += 1;
+    }
+    width
+};
+
 /// The registry entry called `name`.
 pub fn describe(name: &str) -> Option<&'static SolverEntry> {
     FINDERS.iter().find(|finder| finder.name == name)
