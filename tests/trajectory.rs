@@ -66,13 +66,17 @@ fn fifty_dam_break_steps_are_bit_identical_across_cpu_finders() {
     }
 }
 
-#[test]
-fn a_resting_column_settles_near_rest_density() {
-    // A column as wide as the tank cannot flow; a stiff fluid keeps it near ρ0.
+/// A column as wide as the tank, which cannot flow, simulated until it rests with `walls`:
+/// its state, the densities of its last step and its parameters. A stiff fluid keeps it near
+/// ρ0.
+fn settle_column(walls: &str) -> (ParticleState, Vec<f32>, sph::SphParameters) {
     let config = Config::parse(
-        r#"{"scene": {"kind": "dam_break", "particles": 1500, "column_width": 0.1,
-            "column_depth": 0.05, "tank": [0.1, 0.3, 0.05]}, "steps": 1500,
-            "sph": {"gas_stiffness": 1000, "clamp_negative_pressure": true}}"#,
+        &format!(
+            r#"{{"scene": {{"kind": "dam_break", "particles": 1500, "column_width": 0.1,
+                "column_depth": 0.05, "tank": [0.1, 0.3, 0.05]}}, "steps": 1500,
+                "sph": {{"gas_stiffness": 1000, "clamp_negative_pressure": true,
+                         "walls": "{walls}"}}}}"#
+        ),
         "test",
     )
     .unwrap();
@@ -87,11 +91,16 @@ fn a_resting_column_settles_near_rest_density() {
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let lists = neighbours::NeighbourFinder::find(&mut finder, &input).unwrap();
         let fields = sph::step(&mut state, &lists, &parameters, step)
-            .unwrap_or_else(|e| panic!("the resting column blew up: {e}"));
+            .unwrap_or_else(|e| panic!("{walls}: the resting column blew up: {e}"));
         last = Some(fields);
     }
-    let fields = last.unwrap();
-    let mean = fields.density.iter().sum::<f32>() / fields.density.len() as f32;
+    (state, last.unwrap().density, parameters)
+}
+
+#[test]
+fn a_resting_column_settles_near_rest_density() {
+    let (state, density, parameters) = settle_column("clamp");
+    let mean = density.iter().sum::<f32>() / density.len() as f32;
     let rest = parameters.rest_density;
     assert!(
         (mean - rest).abs() < 0.03 * rest,
@@ -129,35 +138,11 @@ fn a_blow_up_names_the_step() {
     assert!(error.reason.contains("particle"), "{error}");
 }
 
-/// The resting column of `a_resting_column_settles_near_rest_density` with `walls`, after it
-/// settles: the mean density, and the mean density of the wall layer (particles within h/2 of
-/// a side wall, in the lower half of the column, away from the free surface).
+/// The resting column of [`settle_column`] with `walls`: the mean density, and the mean
+/// density of the wall layer (particles within h/2 of a side wall, in the lower half of the
+/// column, away from the free surface).
 fn settled_column(walls: &str) -> (f32, f32, f32) {
-    let config = Config::parse(
-        &format!(
-            r#"{{"scene": {{"kind": "dam_break", "particles": 1500, "column_width": 0.1,
-                "column_depth": 0.05, "tank": [0.1, 0.3, 0.05]}}, "steps": 1500,
-                "sph": {{"gas_stiffness": 1000, "clamp_negative_pressure": true,
-                         "walls": "{walls}"}}}}"#
-        ),
-        "test",
-    )
-    .unwrap();
-    let Scene {
-        mut state,
-        parameters,
-        ..
-    } = Scene::from_config(&config, "test").unwrap();
-    let mut finder = neighbours::UniformGrid::default();
-    let mut last = None;
-    for step in 1..=config.steps {
-        let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
-        let lists = neighbours::NeighbourFinder::find(&mut finder, &input).unwrap();
-        let fields = sph::step(&mut state, &lists, &parameters, step)
-            .unwrap_or_else(|e| panic!("{walls}: the resting column blew up: {e}"));
-        last = Some(fields);
-    }
-    let density = last.unwrap().density;
+    let (state, density, parameters) = settle_column(walls);
     let mean = density.iter().sum::<f32>() / density.len() as f32;
     let top = state.positions.iter().map(|p| p[1]).fold(0.0f32, f32::max);
     let h = parameters.support_radius;
