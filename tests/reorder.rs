@@ -16,8 +16,9 @@ use neighbench::scene::Scene;
 use neighbench::solvers;
 use neighbench::tree::ImageLayout;
 
-const STRATEGIES: [(&str, ReorderStrategy); 7] = [
+const STRATEGIES: [(&str, ReorderStrategy); 8] = [
     ("gpu-quadtree-sort", ReorderStrategy::Sort),
+    ("gpu-quadtree-sort-split", ReorderStrategy::SortThenSplit),
     (
         "gpu-quadtree-swap",
         ReorderStrategy::RandomSwap {

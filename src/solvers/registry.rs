@@ -215,6 +215,23 @@ pub const FINDERS: &[SolverEntry] = &[
         gpu_buffers: Some(quadtree_buffers),
     },
     SolverEntry {
+        name: "gpu-quadtree-sort-split",
+        summary: "gpu-quadtree-sort, then GPU bitonic median splits by extent within every run of 256 slots",
+        device: Device::Gpu,
+        axes: &[SweepAxis::ReorderEvery],
+        reorder: Some("sort-split"),
+        create: || quadtree_finder("gpu-quadtree-sort-split", ReorderStrategy::SortThenSplit),
+        solver: |setup, point| {
+            GpuSolver::quadtree(
+                "gpu-quadtree-sort-split",
+                setup,
+                point,
+                ReorderStrategy::SortThenSplit,
+            )
+        },
+        gpu_buffers: Some(quadtree_buffers),
+    },
+    SolverEntry {
         name: "gpu-quadtree-pca",
         summary: "gpu-quadtree after CPU PCA-bisection re-ordering",
         device: Device::Gpu,

@@ -41,14 +41,20 @@ pub struct BitonicParameters {
 pub struct Bitonic {
     pipeline: PassPipeline,
     axes: SplitAxes,
+    largest_region: u32,
 }
 
 impl Bitonic {
     /// The strategy for `tree`, splitting along `axes`.
     pub fn new(tree: &Quadtree, axes: SplitAxes) -> Self {
-        let stages = schedule(tree.layout.levels, tree.layout.particles, axes)
-            .0
-            .len();
+        Self::below(tree, axes, u32::MAX)
+    }
+
+    /// The same, sorting only the regions of at most `largest_region` slots (the lower levels
+    /// of the bisection), as a finish after an order that is already coarse-grained right.
+    pub fn below(tree: &Quadtree, axes: SplitAxes, largest_region: u32) -> Self {
+        let (levels, n) = (tree.layout.levels, tree.layout.particles);
+        let stages = schedule(levels, n, axes, largest_region).0.len();
         Self {
             pipeline: PassPipeline::new::<BitonicParameters>(
                 tree,
@@ -58,22 +64,28 @@ impl Bitonic {
                 axes,
             ),
             axes,
+            largest_region,
         }
     }
 }
 
-/// Every compare-exchange stage of one whole re-ordering of a `4^levels` image, in order,
-/// and the first stage of each level with its region size.
+/// Every compare-exchange stage of one re-ordering of a `4^levels` image, in order, over the
+/// levels whose regions have at most `largest_region` slots, and the first stage of each level
+/// with its region size.
 pub fn schedule(
     levels: u32,
     particle_count: u32,
     axes: SplitAxes,
+    largest_region: u32,
 ) -> (Vec<BitonicParameters>, Vec<(usize, u32)>) {
     let depth_count = 2 * levels;
     let mut stages = Vec::new();
     let mut level_starts = Vec::new();
     for depth in 0..depth_count {
         let region_size = 1u32 << (depth_count - depth);
+        if region_size > largest_region {
+            continue;
+        }
         level_starts.push((stages.len(), region_size));
         let mut block = 2;
         while block <= region_size {
@@ -99,7 +111,12 @@ pub fn schedule(
 
 impl Reorder for Bitonic {
     fn reorder(&mut self, tree: &Quadtree, _step: usize) -> Result<(), Error> {
-        let (stages, levels) = schedule(tree.layout.levels, tree.layout.particles, self.axes);
+        let (stages, levels) = schedule(
+            tree.layout.levels,
+            tree.layout.particles,
+            self.axes,
+            self.largest_region,
+        );
         if stages.is_empty() {
             return Ok(());
         }

@@ -52,6 +52,9 @@ pub enum ReorderStrategy {
     },
     /// One GPU radix sort along a 3D Morton curve of the positions.
     Sort,
+    /// The curve sort, then bitonic median splits by extent within every run of
+    /// [`sort::SPLIT_REGION`] slots.
+    SortThenSplit,
     /// CPU recursive bisection along principal axes, applied `lag_steps` steps after the
     /// positions were read (0 = synchronous).
     Pca {
@@ -70,6 +73,7 @@ impl ReorderStrategy {
             }
             ReorderStrategy::Bitonic { axes } => Box::new(Bitonic::new(tree, axes)),
             ReorderStrategy::Sort => Box::new(sort::CurveSort::new(tree)),
+            ReorderStrategy::SortThenSplit => Box::new(sort::SortThenSplit::new(tree)),
             ReorderStrategy::Pca { lag_steps } => Box::new(Pca::new(tree, lag_steps)),
         }
     }

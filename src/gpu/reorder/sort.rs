@@ -4,7 +4,7 @@
 //! node's consecutive slots then hold a compact run of the curve. A sort is `O(n)` per pass
 //! against the `O(n lg² n)` of a bitonic network.
 
-use super::Reorder;
+use super::{Bitonic, Reorder, SplitAxes};
 use crate::error::Error;
 use crate::gpu::context::{dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::quadtree::Quadtree;
@@ -145,5 +145,33 @@ impl Reorder for CurveSort {
         encoder.copy_buffer_to_buffer(&self.moved[1], 0, &tree.velocities, 0, vec4);
         encoder.copy_buffer_to_buffer(&self.moved[2], 0, &tree.ids, 0, word);
         context.submit_and_wait(tree.finder(), encoder)
+    }
+}
+
+/// Slots per run that [`SortThenSplit`] bisects exactly after the curve sort.
+pub const SPLIT_REGION: u32 = 256;
+
+/// The curve sort, then exact median splits by extent (bitonic) within every run of
+/// [`SPLIT_REGION`] consecutive slots: the curve orders the coarse levels cheaply, the splits
+/// make the fine ones as tight as bisection.
+pub struct SortThenSplit {
+    sort: CurveSort,
+    split: Bitonic,
+}
+
+impl SortThenSplit {
+    /// The strategy for `tree`.
+    pub fn new(tree: &Quadtree) -> Self {
+        Self {
+            sort: CurveSort::new(tree),
+            split: Bitonic::below(tree, SplitAxes::Extent, SPLIT_REGION),
+        }
+    }
+}
+
+impl Reorder for SortThenSplit {
+    fn reorder(&mut self, tree: &Quadtree, step: usize) -> Result<(), Error> {
+        self.sort.reorder(tree, step)?;
+        self.split.reorder(tree, step)
     }
 }
