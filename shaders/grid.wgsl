@@ -9,11 +9,9 @@
 // so folding adds candidates, never a duplicate or a miss. What a neighbour does is chosen by
 // the MODE override, as in quadtree_traverse.wgsl: count, fill CSR lists, density, forces.
 
+// Which pass this pipeline is: MODE_LISTS, MODE_DENSITY, MODE_FORCES or MODE_COUNT, declared
+// by the prelude from NeighbourPass (src/gpu/shader.rs).
 override MODE: u32 = 0u;
-const MODE_LISTS: u32 = 0u;
-const MODE_DENSITY: u32 = 1u;
-const MODE_FORCES: u32 = 2u;
-const MODE_COUNT: u32 = 3u;
 
 struct GridParameters {
     particle_count: u32,

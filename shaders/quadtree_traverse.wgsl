@@ -7,11 +7,9 @@
 // (spiky gradient, viscosity Laplacian; Müller et al. 2003). The walk itself is tree_walk.wgsl's. Paired with
 // src/gpu/quadtree/traverse.rs, whose `eval_cpu` is the CPU reference of list mode.
 
+// Which pass this pipeline is: MODE_LISTS, MODE_DENSITY, MODE_FORCES or MODE_COUNT, declared
+// by the prelude from NeighbourPass (src/gpu/shader.rs).
 override MODE: u32 = 0u;
-const MODE_LISTS: u32 = 0u;
-const MODE_DENSITY: u32 = 1u;
-const MODE_FORCES: u32 = 2u;
-const MODE_COUNT: u32 = 3u;
 
 struct TraverseParameters {
     particle_count: u32,

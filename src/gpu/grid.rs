@@ -14,7 +14,7 @@ use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, u
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses, SlotLists};
 use crate::gpu::quadtree::traverse::four;
 use crate::gpu::radix_sort::RadixSort;
-use crate::gpu::shader::{SPH_PAIR, Shader};
+use crate::gpu::shader::{NeighbourPass, SPH_PAIR, Shader};
 use crate::sph::{Kernels, SphParameters, WallModel};
 
 /// `shaders/grid.wgsl`, after the SPH pair terms.
@@ -172,19 +172,6 @@ impl CellBox {
     pub fn key_bits(&self) -> u32 {
         32 - (self.bucket_count - 1).leading_zeros()
     }
-}
-
-/// What a query does with each neighbour.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum QueryMode {
-    /// Write the neighbour's slot at the query's CSR offset (the fill pass).
-    Lists = 0,
-    /// Add the poly6 kernel to the density.
-    Density = 1,
-    /// Add the pressure and viscosity forces.
-    Forces = 2,
-    /// Count the neighbours only (the count pass).
-    Count = 3,
 }
 
 /// The GPU buffers and pipelines of a grid over a fixed number of particles and buckets.
@@ -400,13 +387,7 @@ impl Grid {
                 storage_entry(ACCELERATION, false),
             ],
         );
-        let queries = [
-            QueryMode::Lists,
-            QueryMode::Density,
-            QueryMode::Forces,
-            QueryMode::Count,
-        ]
-        .map(|mode| {
+        let queries = NeighbourPass::ALL.map(|mode| {
             context.compute_pipeline(
                 &format!("grid query {mode:?}"),
                 &module,
@@ -589,7 +570,7 @@ impl Grid {
     pub fn encode_query(
         &self,
         encoder: &mut wgpu::CommandEncoder,
-        mode: QueryMode,
+        mode: NeighbourPass,
         timer: Option<(&PassTimer, u32)>,
     ) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -664,7 +645,7 @@ impl ListPasses for Grid {
 
     fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_sort(encoder, None);
-        self.encode_query(encoder, QueryMode::Count, None);
+        self.encode_query(encoder, NeighbourPass::Count, None);
     }
 
     fn counts(&self) -> &wgpu::Buffer {
@@ -683,6 +664,6 @@ impl ListPasses for Grid {
     }
 
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
-        self.encode_query(encoder, QueryMode::Lists, None);
+        self.encode_query(encoder, NeighbourPass::Lists, None);
     }
 }

@@ -8,10 +8,11 @@ use std::sync::Arc;
 
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};
-use crate::gpu::grid::{Grid, QueryMode};
+use crate::gpu::grid::Grid;
 use crate::gpu::lists::{ListPasses, SlotLists};
-use crate::gpu::quadtree::{Quadtree, TraverseMode};
+use crate::gpu::quadtree::Quadtree;
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
+use crate::gpu::shader::NeighbourPass;
 use crate::gpu::sph::ReorderSchedule;
 
 /// The neighbour structure of a GPU simulation (one per simulation: the size of its
@@ -170,13 +171,13 @@ impl Search {
         match self {
             Search::Quadtree { tree, .. } => {
                 tree.encode_build(encoder, span(0));
-                tree.encode_traverse(encoder, TraverseMode::Density, span(1));
-                tree.encode_traverse(encoder, TraverseMode::Forces, span(2));
+                tree.encode_traverse(encoder, NeighbourPass::Density, span(1));
+                tree.encode_traverse(encoder, NeighbourPass::Forces, span(2));
             }
             Search::Grid(grid) => {
                 grid.encode_sort(encoder, span(0));
-                grid.encode_query(encoder, QueryMode::Density, span(1));
-                grid.encode_query(encoder, QueryMode::Forces, span(2));
+                grid.encode_query(encoder, NeighbourPass::Density, span(1));
+                grid.encode_query(encoder, NeighbourPass::Forces, span(2));
             }
         }
     }

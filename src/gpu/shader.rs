@@ -10,6 +10,41 @@ use crate::tree::{INACTIVE, OVERLAP_SLACK, RELATIVE_PADDING, TERMINAL};
 /// Threads per workgroup in every neighbench shader.
 pub const WORKGROUP_SIZE: u32 = 64;
 
+/// What a neighbour search pass does with each neighbour it finds: the `MODE` override of the
+/// quadtree traversal and of the grid query, whose WGSL names (`MODE_LISTS`, …) the prelude
+/// declares from these values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NeighbourPass {
+    /// Write the neighbour's slot at the query's CSR offset (the fill pass).
+    Lists = 0,
+    /// Add the poly6 kernel to the density.
+    Density = 1,
+    /// Add the pressure and viscosity forces.
+    Forces = 2,
+    /// Count the neighbours only (the count pass).
+    Count = 3,
+}
+
+impl NeighbourPass {
+    /// Every pass, in the order of their values (pipelines are indexed by it).
+    pub const ALL: [NeighbourPass; 4] = [
+        NeighbourPass::Lists,
+        NeighbourPass::Density,
+        NeighbourPass::Forces,
+        NeighbourPass::Count,
+    ];
+
+    /// The constant's name in WGSL.
+    fn wgsl_name(self) -> &'static str {
+        match self {
+            NeighbourPass::Lists => "MODE_LISTS",
+            NeighbourPass::Density => "MODE_DENSITY",
+            NeighbourPass::Forces => "MODE_FORCES",
+            NeighbourPass::Count => "MODE_COUNT",
+        }
+    }
+}
+
 /// One WGSL file of `shaders/` and the libraries it needs before it.
 #[derive(Debug, Clone, Copy)]
 pub struct Shader {
@@ -84,6 +119,10 @@ pub fn prelude() -> String {
     let [x, y, z, radius] = INACTIVE;
     // Written as the exact f64 value of each f32, so that no parser can round it elsewhere.
     let (slack, padding) = (OVERLAP_SLACK as f64, RELATIVE_PADDING as f64);
+    let passes: String = NeighbourPass::ALL
+        .iter()
+        .map(|&pass| format!("const {}: u32 = {}u;\n", pass.wgsl_name(), pass as u32))
+        .collect();
     format!(
         "// ---- prelude: generated from the host's constants (src/gpu/shader.rs) ----\n\
          const WORKGROUP_SIZE: u32 = {WORKGROUP_SIZE}u;\n\
@@ -91,6 +130,7 @@ pub fn prelude() -> String {
          const OVERLAP_SLACK: f32 = {slack:e};\n\
          const RELATIVE_PADDING: f32 = {padding:e};\n\
          const INACTIVE: vec4<f32> = vec4<f32>({x:?}, {y:?}, {z:?}, {radius:?});\n\
+         {passes}\
          fn invocation_index(id: vec3<u32>, groups: vec3<u32>) -> u32 {{\n    \
              return id.x + id.y * groups.x * WORKGROUP_SIZE;\n\
          }}\n"
@@ -112,6 +152,10 @@ mod tests {
             prelude.contains("const TERMINAL: u32 = 4294967295u;"),
             "{prelude}"
         );
+        for pass in NeighbourPass::ALL {
+            let line = format!("const {}: u32 = {}u;", pass.wgsl_name(), pass as u32);
+            assert!(prelude.contains(&line), "{prelude}");
+        }
         // Both paddings must read back as the same f32 bits.
         for (name, value) in [
             ("OVERLAP_SLACK", OVERLAP_SLACK),

@@ -10,12 +10,13 @@ pub mod traverse;
 use std::sync::Arc;
 
 pub use build::TreeBuild;
-pub use traverse::{TraverseMode, TraverseParameters, TraversePipelines};
+pub use traverse::{TraverseParameters, TraversePipelines};
 
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};
 pub use crate::gpu::lists::SlotLists;
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
+use crate::gpu::shader::NeighbourPass;
 use crate::tree::{ImageLayout, Links, Visits};
 
 /// The GPU buffers and pipelines of one particle image and its tree.
@@ -246,7 +247,7 @@ impl Quadtree {
     pub fn encode_traverse(
         &self,
         encoder: &mut wgpu::CommandEncoder,
-        mode: TraverseMode,
+        mode: NeighbourPass,
         timer: Option<(&PassTimer, u32)>,
     ) {
         let queries = self.parameters.batch_end - self.parameters.batch_first;
@@ -346,7 +347,7 @@ impl ListPasses for Quadtree {
 
     fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_build(encoder, None);
-        self.encode_traverse(encoder, TraverseMode::Count, None);
+        self.encode_traverse(encoder, NeighbourPass::Count, None);
     }
 
     fn counts(&self) -> &wgpu::Buffer {
@@ -365,6 +366,6 @@ impl ListPasses for Quadtree {
     }
 
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
-        self.encode_traverse(encoder, TraverseMode::Lists, None);
+        self.encode_traverse(encoder, NeighbourPass::Lists, None);
     }
 }

@@ -7,7 +7,7 @@
 //! CPU twin of that walk, the reference the GPU traversal is tested against.
 
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
-use crate::gpu::shader::{SPH_PAIR, Shader, TREE_WALK};
+use crate::gpu::shader::{NeighbourPass, SPH_PAIR, Shader, TREE_WALK};
 use crate::sph::{Kernels, SphParameters, WallModel};
 
 /// A 3-vector as a WGSL `vec4`, `w` zero.
@@ -170,19 +170,6 @@ pub mod binding {
     pub const NEIGHBOUR_OFFSETS: u32 = 11;
 }
 
-/// What a traversal does at a leaf hit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TraverseMode {
-    /// Write the neighbour's slot at the query's CSR offset (the fill pass).
-    Lists = 0,
-    /// Add the poly6 kernel to the density.
-    Density = 1,
-    /// Add the pressure and viscosity forces.
-    Forces = 2,
-    /// Count the neighbours only (the count pass).
-    Count = 3,
-}
-
 /// The four traversal pipelines, sharing one bind-group layout.
 pub struct TraversePipelines {
     /// The layout every traversal bind group uses.
@@ -214,13 +201,7 @@ impl TraversePipelines {
                     ],
                 });
         let module = context.shader(&SHADER);
-        let pipelines = [
-            TraverseMode::Lists,
-            TraverseMode::Density,
-            TraverseMode::Forces,
-            TraverseMode::Count,
-        ]
-        .map(|mode| {
+        let pipelines = NeighbourPass::ALL.map(|mode| {
             context.compute_pipeline(
                 &format!("quadtree traverse {mode:?}"),
                 &module,
@@ -239,7 +220,7 @@ impl TraversePipelines {
     pub fn encode(
         &self,
         encoder: &mut wgpu::CommandEncoder,
-        mode: TraverseMode,
+        mode: NeighbourPass,
         group: &wgpu::BindGroup,
         queries: u32,
         timer: Option<(&PassTimer, u32)>,
