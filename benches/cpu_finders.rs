@@ -40,10 +40,11 @@ fn settled_state() -> (ParticleState, f32) {
         ..
     } = Scene::from_config(&config, "bench").expect("bench scene");
     let mut grid = UniformGrid::default();
+    let mut wetting = sph::BedWetting::new(&parameters);
     for step in 1..=steps {
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let lists = grid.find(&input).expect("grid");
-        sph::step(&mut state, &lists, &parameters, step).expect("settling step");
+        sph::step(&mut state, &mut wetting, &lists, &parameters, step).expect("settling step");
     }
     (state, parameters.support_radius)
 }

@@ -1,5 +1,6 @@
-// Integration of the GPU SPH step: semi-implicit Euler, the tank's walls with restitution and
-// the lattice snap of DESIGN.md contract 1, the same model as the CPU step in src/sph.rs.
+// Integration of the GPU SPH step: semi-implicit Euler, the bed friction, the tank's walls
+// with restitution and the lattice snap of DESIGN.md contract 1, the same model as the CPU
+// step in src/sph.rs (`integrate`, `BedWetting`).
 // The density and force passes are traversals (quadtree_traverse.wgsl). A non-finite value or
 // a particle outside the tank records the first failing step instead of stopping the GPU;
 // the host reads it with the state. Paired with src/gpu/sph.rs.
@@ -7,14 +8,20 @@
 struct IntegrateParameters {
     particle_count: u32,
     step: u32,
-    _padding0: u32,
-    _padding1: u32,
+    // The floor's wetting record: bins along x and along z (0 when the bed friction is off).
+    bed_bins_x: u32,
+    bed_bins_z: u32,
     time_step: f32,
     lattice_spacing: f32,
     wall_restitution: f32,
     inverse_lattice_spacing: f32,
     tank_min: vec4<f32>,
     tank_max: vec4<f32>,
+    // ν of the floor's boundary layer (m²/s), the first layer's thickness s and 1 / s.
+    bed_friction_viscosity: f32,
+    bed_layer: f32,
+    bed_inverse_layer: f32,
+    _padding0: f32,
 }
 
 const NON_FINITE: u32 = 1u;
@@ -26,6 +33,10 @@ const ESCAPED: u32 = 2u;
 @group(0) @binding(3) var<storage, read> acceleration: array<vec4<f32>>;
 // [first failing step, failure kinds, first failing slot]
 @group(0) @binding(4) var<storage, read_write> failure: array<atomic<u32>, 3>;
+// The first step at which each bin of the floor was wet (u32 max while dry), x fastest.
+@group(0) @binding(5) var<storage, read_write> bed_first_wet_step: array<atomic<u32>>;
+
+const PI: f32 = 3.14159265358979;
 
 // WGSL may assume finite arithmetic, so NaN and infinity are found from the bits.
 fn finite(v: vec3<f32>) -> bool {
@@ -51,8 +62,25 @@ fn integrate(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgrou
     var x = positions[i].xyz;
     let low = parameters.tank_min.xyz;
     let high = parameters.tank_max.xyz;
+    v = v + a * dt;
+    // The bed friction (Stokes' first problem): a particle of the first layer wets the bin
+    // under it and its tangential velocity decays at √(ν / (π t)) / s, implicitly. Every
+    // particle that wets a bin in this step writes the same step, so the order is moot.
+    if parameters.bed_bins_x != 0u && x.y - low.y < parameters.bed_layer {
+        let cell = max(floor((x - low) * parameters.bed_inverse_layer), vec3<f32>(0.0));
+        let bin_x = min(u32(cell.x), parameters.bed_bins_x - 1u);
+        let bin_z = min(u32(cell.z), parameters.bed_bins_z - 1u);
+        let bin = bin_z * parameters.bed_bins_x + bin_x;
+        let first = min(atomicMin(&bed_first_wet_step[bin], parameters.step), parameters.step);
+        // The rate √(ν / (π t)) / s averaged over the step, as bed_friction_factor in src/sph.rs.
+        let wet_time = f32(parameters.step - first) * dt;
+        let rate = 2.0 * sqrt(parameters.bed_friction_viscosity / PI) * parameters.bed_inverse_layer
+            / (sqrt(wet_time + dt) + sqrt(wet_time));
+        let factor = 1.0 / (1.0 + rate * dt);
+        v.x = v.x * factor;
+        v.z = v.z * factor;
+    }
     for (var axis = 0; axis < 3; axis++) {
-        v[axis] = v[axis] + a[axis] * dt;
         x[axis] = x[axis] + v[axis] * dt;
         if x[axis] < low[axis] {
             x[axis] = low[axis];

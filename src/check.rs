@@ -631,6 +631,7 @@ pub fn check_config(
     )?;
     let mut steps = Vec::new();
     let mut stopped = None;
+    let mut wetting = crate::sph::BedWetting::new(&parameters);
     for step in 0..=config.total_steps() {
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let start = Instant::now();
@@ -654,8 +655,14 @@ pub fn check_config(
             });
         }
         if step < config.total_steps()
-            && let Err(error) =
-                solvers::cpu::advance(&mut state, &lists, &parameters, &obstacles, step + 1)
+            && let Err(error) = solvers::cpu::advance(
+                &mut state,
+                &lists,
+                &parameters,
+                &mut wetting,
+                &obstacles,
+                step + 1,
+            )
         {
             // The states checked so far are kept: the report says where it stopped.
             stopped = Some(error.to_string());

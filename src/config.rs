@@ -264,6 +264,13 @@ pub struct SphConfig {
     /// `clamp` (positions only, Müller's setup) or `mirror` (the fluid at rest mirrored
     /// beyond every wall: density and pressure from the wall layer's missing half).
     pub walls: crate::sph::WallModel,
+    /// Kinematic viscosity `ν` (m²/s) of the laminar boundary layer on the tank's floor, which
+    /// the particles are far too coarse to resolve: the floor then holds the first layer back
+    /// with Stokes' shear stress `ρ u √(ν / (π t))`, `t` the time since the bed got wet
+    /// (`sph::BedWetting`). 0 (the default) turns it off. For a run compared with an
+    /// experiment at another scale, it is water's viscosity scaled to the experiment's Reynolds
+    /// number: `ν_water (L / L_experiment)^(3/2)` at the run's length `L`.
+    pub bed_friction_viscosity: f32,
 }
 
 impl Default for SphConfig {
@@ -277,6 +284,7 @@ impl Default for SphConfig {
             kernel_particles: 20.0,
             wall_restitution: 0.5,
             walls: crate::sph::WallModel::Clamp,
+            bed_friction_viscosity: 0.0,
         }
     }
 }
@@ -391,6 +399,14 @@ impl SphConfig {
                 "sph.viscosity",
                 "a finite number >= 0",
                 self.viscosity,
+            ));
+        }
+        if !(self.bed_friction_viscosity.is_finite() && self.bed_friction_viscosity >= 0.0) {
+            return Err(out_of_range(
+                source,
+                "sph.bed_friction_viscosity",
+                "a finite number >= 0 (m²/s)",
+                self.bed_friction_viscosity,
             ));
         }
         if !(self.gravity.is_finite() && self.gravity.abs() <= 1000.0) {
@@ -738,5 +754,16 @@ mod tests {
             Config::parse(&small_tank, "dam.json").unwrap_err().field,
             "scene.tank[1]"
         );
+    }
+
+    #[test]
+    fn a_negative_bed_friction_is_refused_by_name() {
+        let negative = DAM.replace(
+            "\"steps\": 10",
+            "\"steps\": 10, \"sph\": {\"bed_friction_viscosity\": -1e-6}",
+        );
+        let error = Config::parse(&negative, "dam.json").unwrap_err();
+        assert_eq!(error.field, "sph.bed_friction_viscosity");
+        assert!(error.message.contains("-0.000001"), "{error}");
     }
 }

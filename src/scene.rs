@@ -53,6 +53,21 @@ impl Scene {
             SceneConfig::PointsFile(points) => place_points_file(points, sph, source)?,
         };
         let parameters = parameters(&placement, sph, config.time_step);
+        if parameters.bed_friction_viscosity > 0.0 {
+            let [x, z] = sph::BedWetting::bins_for(&parameters);
+            if x.saturating_mul(z) > sph::MOST_BED_BINS {
+                return Err(InputError::new(
+                    source,
+                    "sph.bed_friction_viscosity",
+                    format!(
+                        "the bed friction cuts the tank's floor into {x} × {z} bins of the rest \
+                         particle spacing, more than the {} allowed; use fewer particles or a \
+                         smaller tank",
+                        sph::MOST_BED_BINS
+                    ),
+                ));
+            }
+        }
         let obstacles = obstacles(config, &placement, source)?;
         let n = placement.positions.len();
         Ok(Scene {
@@ -82,6 +97,7 @@ fn parameters(placement: &Placement, sph: &SphConfig, time_step: f32) -> SphPara
         tank_min: [0.0; 3],
         tank_max: placement.resolution.tank,
         walls: sph.walls,
+        bed_friction_viscosity: sph.bed_friction_viscosity,
     };
     parameters.time_step =
         time_step.min(sph::stable_time_step(&parameters, placement.expected_speed));
@@ -263,5 +279,28 @@ mod tests {
             assert!(x[0] <= 0.2 && x[2] <= 0.1 && x[1] <= 0.45, "{x:?}");
             assert_eq!(*x, scene.state.lattice.snap_point(*x));
         }
+    }
+
+    #[test]
+    fn a_floor_too_large_for_the_bed_friction_is_refused() {
+        let config = |tank: &str| {
+            Config::parse(
+                &format!(
+                    r#"{{"scene": {{"kind": "dam_break", "particles": 100000, "column_width": 0.2,
+                        "column_depth": 0.1, "tank": {tank}}},
+                        "sph": {{"bed_friction_viscosity": 1e-5}}, "steps": 1}}"#
+                ),
+                "t",
+            )
+            .unwrap()
+        };
+        let scene = Scene::from_config(&config("[0.8, 0.5, 0.1]"), "t").unwrap();
+        let [x, z] = sph::BedWetting::bins_for(&scene.parameters);
+        let spacing = (scene.parameters.particle_mass / scene.parameters.rest_density).cbrt();
+        assert_eq!(x, (0.8 / spacing).ceil() as u64);
+        assert_eq!(z, (0.1 / spacing).ceil() as u64);
+        let error = Scene::from_config(&config("[60.0, 0.5, 60.0]"), "t").unwrap_err();
+        assert_eq!(error.field, "sph.bed_friction_viscosity");
+        assert!(error.message.contains("bins"), "{error}");
     }
 }

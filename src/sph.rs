@@ -2,11 +2,13 @@
 //!
 //! Kernels: poly6 for density (self term included), the spiky gradient for a symmetric
 //! pressure force, the viscosity Laplacian for viscosity; pressure `p = k (ρ − ρ0)`; gravity;
-//! the walls of an axis-aligned tank with restitution; semi-implicit (symplectic) Euler; then
-//! every position is snapped back onto the lattice. The CPU step consumes neighbour lists by id
-//! from any finder and sums each particle's neighbours in ascending id order, so every CPU
-//! solver produces bit-identical trajectories. The GPU step (in `shaders/`) uses the same model;
-//! collisions with obstacles come after this step, in the CPU solver (`solvers::cpu`).
+//! the walls of an axis-aligned tank with restitution, optionally mirrored ([`WallModel`]) and
+//! with a floor that holds the fluid back by its boundary layer ([`BedWetting`]);
+//! semi-implicit (symplectic) Euler; then every position is snapped back onto the lattice. The
+//! CPU step consumes neighbour lists by id from any finder and sums each particle's neighbours
+//! in ascending id order, so every CPU solver produces bit-identical trajectories. The GPU
+//! step (in `shaders/`) uses the same model; collisions with obstacles come after this step,
+//! in the CPU solver (`solvers::cpu`).
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -42,6 +44,9 @@ pub struct SphParameters {
     pub tank_max: [f32; 3],
     /// How the tank's walls act on the fluid besides the position clamp.
     pub walls: WallModel,
+    /// Kinematic viscosity `ν` (m²/s) of the laminar boundary layer on the tank's floor, far
+    /// thinner than a particle; 0 turns the bed friction off. See [`BedWetting`].
+    pub bed_friction_viscosity: f32,
 }
 
 /// How the walls of the tank act on the fluid.
@@ -109,6 +114,105 @@ impl SphParameters {
                     - wall_force_share(self.tank_max[axis] - p[axis], h))
         })
     }
+}
+
+/// The most bins a floor's wetting record may have (64 MiB of steps).
+pub const MOST_BED_BINS: u64 = 1 << 24;
+
+/// The wetting record of the tank's floor, for the bed friction: the floor (the low `y` wall,
+/// under gravity) cut into square bins one rest particle spacing wide, each holding the first
+/// step at which a particle of the first layer stood over it (`u32::MAX` while dry).
+///
+/// The floor's boundary layer is Stokes' first problem: fluid sliding at `u` over a bed that
+/// has been wet for a time `t` feels the shear stress `τ = ρ u √(ν / (π t))`. The particles
+/// of the first layer (within one rest spacing `s` of the floor) carry it over their
+/// footprint `s²`, so their tangential velocity decays at the rate `√(ν / (π t)) / s`,
+/// averaged over each step and integrated implicitly ([`bed_friction_factor`]). `t` is
+/// counted from the start of the step at which the bin under the particle was first wet; a
+/// bed under the fluid at the first step is wet from then.
+/// The GPU step (`shaders/sph.wgsl`) keeps the same record with `atomicMin`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BedWetting {
+    /// Bins along `x` and along `z`.
+    pub bins: [u32; 2],
+    /// The bins' width, and the first layer's thickness: the rest particle spacing `s` (m).
+    pub layer: f32,
+    /// `1 / s`.
+    pub inverse_layer: f32,
+    /// The first wet step of each bin, `x` fastest; empty when the bed friction is off.
+    pub first_wet_step: Vec<u32>,
+}
+
+impl BedWetting {
+    /// The bins along `x` and `z` that the floor of `parameters` is cut into.
+    pub fn bins_for(parameters: &SphParameters) -> [u64; 2] {
+        let layer = Self::layer_of(parameters) as f64;
+        let count = |axis: usize| {
+            (((parameters.tank_max[axis] - parameters.tank_min[axis]) as f64 / layer).ceil() as u64)
+                .max(1)
+        };
+        [count(0), count(2)]
+    }
+
+    /// The rest particle spacing `(m / ρ0)^(1/3)`.
+    fn layer_of(parameters: &SphParameters) -> f32 {
+        (parameters.particle_mass / parameters.rest_density).cbrt()
+    }
+
+    /// A dry floor for `parameters`, or an inactive record when the bed friction is off.
+    /// The scene bounds the bins by [`MOST_BED_BINS`].
+    pub fn new(parameters: &SphParameters) -> Self {
+        let layer = Self::layer_of(parameters);
+        let active = parameters.bed_friction_viscosity > 0.0;
+        let [x, z] = if active {
+            Self::bins_for(parameters)
+        } else {
+            [0, 0]
+        };
+        Self {
+            bins: [x as u32, z as u32],
+            layer,
+            inverse_layer: 1.0 / layer,
+            first_wet_step: vec![u32::MAX; (x * z) as usize],
+        }
+    }
+
+    /// Whether the bed friction acts.
+    pub fn is_active(&self) -> bool {
+        !self.first_wet_step.is_empty()
+    }
+
+    /// The bin under a particle at `p` of the first layer, or `None` above it.
+    #[inline]
+    pub fn bin(&self, p: [f32; 3], low: [f32; 3]) -> Option<usize> {
+        if !self.is_active() || p[1] - low[1] >= self.layer {
+            return None;
+        }
+        let index = |axis: usize, bins: u32| {
+            (((p[axis] - low[axis]) * self.inverse_layer)
+                .floor()
+                .max(0.0) as u32)
+                .min(bins - 1)
+        };
+        Some((index(2, self.bins[1]) * self.bins[0] + index(0, self.bins[0])) as usize)
+    }
+}
+
+/// The factor that the bed friction leaves of a first-layer particle's tangential velocity
+/// in one implicit step of `time_step`, the bed under it wet for `wet_time` (s) when the step
+/// starts, the layer `1 / inverse_layer` thick. The rate `√(ν / (π t)) / s` is averaged over
+/// the step, `2 √(ν / π) / ((√(t + dt) + √t) s)`, so that the impulses of successive steps
+/// add up to Stokes' exactly, from the singular first one on.
+#[inline]
+pub fn bed_friction_factor(
+    viscosity: f32,
+    wet_time: f32,
+    inverse_layer: f32,
+    time_step: f32,
+) -> f32 {
+    let rate = 2.0 * (viscosity / std::f32::consts::PI).sqrt() * inverse_layer
+        / ((wet_time + time_step).sqrt() + wet_time.sqrt());
+    1.0 / (1.0 + rate * time_step)
 }
 
 impl SphParameters {
@@ -292,18 +396,30 @@ pub fn accelerations(
         .collect()
 }
 
-/// Semi-implicit Euler, tank walls with restitution, lattice snap; fails on a non-finite value
-/// or a particle outside the tank, naming `step` and the particle.
+/// Semi-implicit Euler, the bed friction ([`BedWetting`]), tank walls with restitution,
+/// lattice snap; fails on a non-finite value or a particle outside the tank, naming `step`
+/// and the particle.
 pub fn integrate(
     state: &mut ParticleState,
     acceleration: &[[f32; 3]],
     parameters: &SphParameters,
+    wetting: &mut BedWetting,
     step: usize,
 ) -> Result<(), SimulationError> {
     let dt = parameters.time_step;
     let lattice = state.lattice;
     let (low, high) = (parameters.tank_min, parameters.tank_max);
     let restitution = parameters.wall_restitution;
+    // The first layer wets the bins under it, at the positions the step starts from.
+    if wetting.is_active() {
+        for &p in &state.positions {
+            if let Some(bin) = wetting.bin(p, low) {
+                let first = &mut wetting.first_wet_step[bin];
+                *first = (*first).min(step as u32);
+            }
+        }
+    }
+    let wetting = &*wetting;
     let bad = state
         .positions
         .par_iter_mut()
@@ -313,6 +429,19 @@ pub fn integrate(
         .filter_map(|(i, ((x, v), a))| {
             for axis in 0..3 {
                 v[axis] += a[axis] * dt;
+            }
+            if let Some(bin) = wetting.bin(*x, low) {
+                let wet_steps = step as u32 - wetting.first_wet_step[bin];
+                let factor = bed_friction_factor(
+                    parameters.bed_friction_viscosity,
+                    wet_steps as f32 * dt,
+                    wetting.inverse_layer,
+                    dt,
+                );
+                v[0] *= factor;
+                v[2] *= factor;
+            }
+            for axis in 0..3 {
                 x[axis] += v[axis] * dt;
                 if !(x[axis].is_finite() && v[axis].is_finite()) {
                     return Some((
@@ -368,12 +497,13 @@ pub fn fields(
 /// [`integrate`]. Obstacles are the CPU solver's business (`solvers::cpu`).
 pub fn step(
     state: &mut ParticleState,
+    wetting: &mut BedWetting,
     lists: &NeighbourLists,
     parameters: &SphParameters,
     step: usize,
 ) -> Result<StepFields, SimulationError> {
     let fields = fields(state, lists, parameters);
-    integrate(state, &fields.acceleration, parameters, step)?;
+    integrate(state, &fields.acceleration, parameters, wetting, step)?;
     Ok(fields)
 }
 
@@ -444,6 +574,136 @@ mod tests {
         }
         assert!((integral - 1.0).abs() < 1e-3, "{integral}");
         assert_eq!(kernels.poly6(h * h * 1.01), 0.0);
+    }
+
+    /// A block sliding over the floor, with no other force: the first layer loses momentum as
+    /// Stokes' boundary layer says, `2 ρ u √(ν T / π)` per unit area after a time `T`; the
+    /// layers above it and the vertical motion are untouched.
+    #[test]
+    fn a_sliding_block_loses_the_momentum_of_stokes_boundary_layer() {
+        let (rest_density, layer) = (1000.0f32, 0.01f32);
+        let support_radius = 1.7 * layer;
+        let parameters = SphParameters {
+            rest_density,
+            gas_stiffness: 1.0,
+            viscosity: 0.0,
+            clamp_negative_pressure: false,
+            gravity: [0.0; 3],
+            wall_restitution: 0.5,
+            particle_mass: rest_density * layer * layer * layer,
+            support_radius,
+            time_step: 1e-3,
+            tank_min: [0.0; 3],
+            tank_max: [0.2, 0.1, 0.1],
+            walls: WallModel::Clamp,
+            bed_friction_viscosity: 1e-6,
+        };
+        let lattice = Lattice::for_support_radius(support_radius).unwrap();
+        let (columns, layers) = (10usize, 3usize);
+        let mut positions = Vec::new();
+        for i in 0..columns {
+            for k in 0..columns {
+                for j in 0..layers {
+                    let centre = |n: usize| (n as f32 + 0.5) * layer;
+                    positions.push(lattice.snap_point([centre(i), centre(j), centre(k)]));
+                }
+            }
+        }
+        let n = positions.len();
+        let speed = 0.01f32;
+        let mut state = ParticleState {
+            positions,
+            velocities: vec![[speed, 0.0, speed]; n],
+            lattice,
+        };
+        let mut wetting = BedWetting::new(&parameters);
+        assert!((wetting.layer - layer).abs() < 1e-6 * layer);
+        let steps = 200;
+        for step in 1..=steps {
+            integrate(
+                &mut state,
+                &vec![[0.0; 3]; n],
+                &parameters,
+                &mut wetting,
+                step,
+            )
+            .unwrap();
+        }
+        // The first layer's velocity decays as exp(−2 √(ν T / π) / s) under Stokes' stress.
+        let time = steps as f32 * parameters.time_step;
+        let decay =
+            2.0 * (parameters.bed_friction_viscosity * time / std::f32::consts::PI).sqrt() / layer;
+        let mass = parameters.particle_mass;
+        let expected = (columns * columns) as f32 * mass * speed * (1.0 - (-decay).exp());
+        let lost: f32 = state.velocities.iter().map(|v| mass * (speed - v[0])).sum();
+        assert!(
+            (lost / expected - 1.0).abs() < 0.005,
+            "momentum lost {lost}, Stokes {expected}"
+        );
+        for (p, v) in state.positions.iter().zip(&state.velocities) {
+            assert_eq!(v[1], 0.0);
+            assert_eq!(v[0], v[2], "both tangential components decay alike");
+            if p[1] >= layer {
+                assert_eq!(v[0], speed, "a particle above the first layer at {p:?}");
+            }
+        }
+        // The bins under the block are wet from the first step, the rest stay dry.
+        let wet = wetting.first_wet_step.iter().filter(|&&s| s == 1).count();
+        assert_eq!(wet, columns * columns);
+        assert!(
+            wetting
+                .first_wet_step
+                .iter()
+                .all(|&s| s == 1 || s == u32::MAX)
+        );
+    }
+
+    /// Fluid arriving over a dry bin starts a new boundary layer there: its first step on the
+    /// bin is slowed as a fresh layer, harder than fluid over a bed wet for long.
+    #[test]
+    fn the_boundary_layer_restarts_where_the_fluid_arrives() {
+        let parameters = SphParameters {
+            rest_density: 1000.0,
+            gas_stiffness: 1.0,
+            viscosity: 0.0,
+            clamp_negative_pressure: false,
+            gravity: [0.0; 3],
+            wall_restitution: 0.5,
+            particle_mass: 1e-3,
+            support_radius: 0.017,
+            time_step: 1e-3,
+            tank_min: [0.0; 3],
+            tank_max: [0.1, 0.1, 0.1],
+            walls: WallModel::Clamp,
+            bed_friction_viscosity: 1e-6,
+        };
+        let mut wetting = BedWetting::new(&parameters);
+        let lattice = Lattice::for_support_radius(parameters.support_radius).unwrap();
+        // Two particles on the floor, far apart, at rest: only the first bin gets wet.
+        let mut state = ParticleState {
+            positions: vec![
+                lattice.snap_point([0.005, 0.0, 0.005]),
+                lattice.snap_point([0.005, 0.05, 0.005]),
+            ],
+            velocities: vec![[0.0; 3]; 2],
+            lattice,
+        };
+        for step in 1..=100 {
+            integrate(&mut state, &[[0.0; 3]; 2], &parameters, &mut wetting, step).unwrap();
+        }
+        // Now one particle in the old bin and one in a bin far away, both sliding.
+        state.positions = vec![
+            lattice.snap_point([0.005, 0.0, 0.005]),
+            lattice.snap_point([0.085, 0.0, 0.085]),
+        ];
+        state.velocities = vec![[1.0, 0.0, 0.0]; 2];
+        integrate(&mut state, &[[0.0; 3]; 2], &parameters, &mut wetting, 101).unwrap();
+        let dt = parameters.time_step;
+        let old = bed_friction_factor(1e-6, 100.0 * dt, wetting.inverse_layer, dt);
+        let new = bed_friction_factor(1e-6, 0.0, wetting.inverse_layer, dt);
+        assert_eq!(state.velocities[0][0], old);
+        assert_eq!(state.velocities[1][0], new);
+        assert!(new < old);
     }
 
     #[test]

@@ -170,6 +170,7 @@ fn identical_on_dam_break_states_after_some_steps() {
         ..
     } = Scene::from_config(&config, "test").unwrap();
     let mut grid = neighbours::UniformGrid::default();
+    let mut wetting = sph::BedWetting::new(&parameters);
     for step in 0..=config.steps {
         if step % 20 == 0 {
             let cloud = Cloud {
@@ -181,7 +182,7 @@ fn identical_on_dam_break_states_after_some_steps() {
         }
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let lists = grid.find(&input).unwrap();
-        sph::step(&mut state, &lists, &parameters, step + 1).unwrap();
+        sph::step(&mut state, &mut wetting, &lists, &parameters, step + 1).unwrap();
     }
 }
 
@@ -190,24 +191,38 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
     let Some(context) = gpu_or_skip("one_gpu_sph_step_matches_the_cpu_step") else {
         return;
     };
-    for walls in [WallModel::Clamp, WallModel::Mirror] {
-        assert_one_step_matches_the_cpu_step(
-            context.clone(),
-            "gpu-quadtree",
-            Structure::Quadtree,
-            walls,
-        );
-        assert_one_step_matches_the_cpu_step(context.clone(), "gpu-grid", Structure::Grid, walls);
+    // The last case turns the bed friction on, strongly, for the GPU step only: both sides
+    // start a dry wetting record there.
+    for (walls, bed_friction_viscosity) in [
+        (WallModel::Clamp, 0.0),
+        (WallModel::Mirror, 0.0),
+        (WallModel::Mirror, 1e-4),
+    ] {
+        for (finder, structure) in [
+            ("gpu-quadtree", Structure::Quadtree),
+            ("gpu-grid", Structure::Grid),
+        ] {
+            assert_one_step_matches_the_cpu_step(
+                context.clone(),
+                finder,
+                structure,
+                walls,
+                bed_friction_viscosity,
+            );
+        }
     }
 }
 
 /// The GPU step of `structure` against the CPU step on the same state: lists identical,
-/// densities within 1e-5 relative, accelerations within 1e-5 of the largest.
+/// densities within 1e-5 relative, accelerations within 1e-5 of the largest, velocities
+/// after the step within what those allow; with the bed friction on, the friction's share of
+/// the velocities must stand far above that tolerance.
 fn assert_one_step_matches_the_cpu_step(
     context: std::sync::Arc<neighbench::gpu::GpuContext>,
     finder: &'static str,
     structure: Structure,
     walls: WallModel,
+    bed_friction_viscosity: f32,
 ) {
     // A state with motion in it: the dam after 40 CPU steps.
     let mut config = dam_break(2500);
@@ -218,11 +233,15 @@ fn assert_one_step_matches_the_cpu_step(
         ..
     } = Scene::from_config(&config, "test").unwrap();
     let mut grid = neighbours::UniformGrid::default();
+    let mut wetting = sph::BedWetting::new(&parameters);
     for step in 1..=40 {
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let lists = grid.find(&input).unwrap();
-        sph::step(&mut state, &lists, &parameters, step).unwrap();
+        sph::step(&mut state, &mut wetting, &lists, &parameters, step).unwrap();
     }
+    let frictionless = parameters;
+    let mut parameters = parameters;
+    parameters.bed_friction_viscosity = bed_friction_viscosity;
     let plan = SimulationPlan {
         finder,
         structure,
@@ -239,7 +258,8 @@ fn assert_one_step_matches_the_cpu_step(
     );
 
     let mut cpu_state = state.clone();
-    let cpu = sph::step(&mut cpu_state, &reference, &parameters, 41).unwrap();
+    let mut wetting = sph::BedWetting::new(&parameters);
+    let cpu = sph::step(&mut cpu_state, &mut wetting, &reference, &parameters, 41).unwrap();
     gpu.step(true).unwrap();
     let (density, acceleration) = gpu.read_fields().unwrap();
     for (i, (&g, &c)) in density.iter().zip(&cpu.density).enumerate() {
@@ -264,8 +284,38 @@ fn assert_one_step_matches_the_cpu_step(
             "{finder}, {walls:?} walls: particle {i}: GPU acceleration {g:?}, CPU {c:?}"
         );
     }
-    // The integrated state stays on the lattice and in the tank.
+    // The integrated velocities: the acceleration's tolerance over one step, and rounding.
     let after = gpu.read_state().unwrap();
+    let dt = parameters.time_step;
+    let fastest = cpu_state
+        .velocities
+        .iter()
+        .map(|&v| norm(v))
+        .fold(0.0f32, f32::max);
+    let tolerance = 1e-5 * scale * dt + 1e-5 * fastest;
+    let largest_difference = |a: &[[f32; 3]], b: &[[f32; 3]]| {
+        a.iter()
+            .zip(b)
+            .map(|(g, c)| norm([g[0] - c[0], g[1] - c[1], g[2] - c[2]]))
+            .fold(0.0f32, f32::max)
+    };
+    let gpu_against_cpu = largest_difference(&after.velocities, &cpu_state.velocities);
+    assert!(
+        gpu_against_cpu <= tolerance,
+        "{finder}, {walls:?} walls, bed ν {bed_friction_viscosity}: GPU and CPU velocities \
+         differ by {gpu_against_cpu} (tolerance {tolerance})"
+    );
+    if bed_friction_viscosity > 0.0 {
+        let mut without = state.clone();
+        let mut dry = sph::BedWetting::new(&frictionless);
+        sph::step(&mut without, &mut dry, &reference, &frictionless, 41).unwrap();
+        let friction = largest_difference(&cpu_state.velocities, &without.velocities);
+        assert!(
+            friction > 100.0 * tolerance,
+            "{finder}: the bed friction changed velocities by only {friction}"
+        );
+    }
+    // The integrated state stays on the lattice and in the tank.
     for p in &after.positions {
         assert_eq!(*p, after.lattice.snap_point(*p));
     }

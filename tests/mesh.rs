@@ -88,6 +88,7 @@ fn open_space() -> SphParameters {
         tank_min: [-10.0; 3],
         tank_max: [10.0; 3],
         walls: neighbench::sph::WallModel::Clamp,
+        bed_friction_viscosity: 0.0,
     }
 }
 
@@ -313,14 +314,21 @@ fn closed_obstacles_stay_empty_on_the_cpu() {
         let scene = obstacle_scene(json);
         let (mut state, parameters) = (scene.state.clone(), scene.parameters);
         let mut grid = UniformGrid::default();
+        let mut wetting = neighbench::sph::BedWetting::new(&parameters);
         let mut hits = 0;
         for step in 1..=STEPS {
             let input =
                 SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
             let lists = grid.find(&input).unwrap();
-            let advanced =
-                solvers::cpu::advance(&mut state, &lists, &parameters, &scene.obstacles, step)
-                    .unwrap();
+            let advanced = solvers::cpu::advance(
+                &mut state,
+                &lists,
+                &parameters,
+                &mut wetting,
+                &scene.obstacles,
+                step,
+            )
+            .unwrap();
             hits += advanced.collisions.unwrap().hits;
             let inside = count_inside(
                 &scene,

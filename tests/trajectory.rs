@@ -25,10 +25,11 @@ fn simulate(config: &Config, finder_name: &str) -> ParticleState {
         ..
     } = Scene::from_config(config, "test").unwrap();
     let mut finder = (solvers::describe(finder_name).unwrap().create)().unwrap();
+    let mut wetting = sph::BedWetting::new(&parameters);
     for step in 1..=config.steps {
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let lists = finder.find(&input).unwrap();
-        sph::step(&mut state, &lists, &parameters, step).unwrap();
+        sph::step(&mut state, &mut wetting, &lists, &parameters, step).unwrap();
     }
     state
 }
@@ -87,10 +88,11 @@ fn settle_column(walls: &str) -> (ParticleState, Vec<f32>, sph::SphParameters) {
     } = Scene::from_config(&config, "test").unwrap();
     let mut finder = neighbours::UniformGrid::default();
     let mut last = None;
+    let mut wetting = sph::BedWetting::new(&parameters);
     for step in 1..=config.steps {
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let lists = neighbours::NeighbourFinder::find(&mut finder, &input).unwrap();
-        let fields = sph::step(&mut state, &lists, &parameters, step)
+        let fields = sph::step(&mut state, &mut wetting, &lists, &parameters, step)
             .unwrap_or_else(|e| panic!("{walls}: the resting column blew up: {e}"));
         last = Some(fields);
     }
@@ -133,7 +135,8 @@ fn a_blow_up_names_the_step() {
     state.velocities[17] = [f32::NAN, 0.0, 0.0];
     let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
     let lists = neighbours::NeighbourFinder::find(&mut neighbours::BruteForce, &input).unwrap();
-    let error = sph::step(&mut state, &lists, &parameters, 7).unwrap_err();
+    let mut wetting = sph::BedWetting::new(&parameters);
+    let error = sph::step(&mut state, &mut wetting, &lists, &parameters, 7).unwrap_err();
     assert_eq!(error.step, 7);
     assert!(error.reason.contains("particle"), "{error}");
 }

@@ -17,7 +17,7 @@ use crate::gpu::search::Search;
 use crate::gpu::shader::Shader;
 use crate::mesh::Obstacle;
 use crate::neighbours::NeighbourLists;
-use crate::sph::{ParticleState, SphParameters};
+use crate::sph::{BedWetting, ParticleState, SphParameters};
 use crate::tree::{ImageLayout, Visits};
 
 /// `shaders/sph.wgsl`.
@@ -33,12 +33,12 @@ pub const SHADER: Shader = Shader {
 pub struct IntegrateParameters {
     /// Active particles.
     pub particle_count: u32,
-    /// The step being integrated (counted from 1), for failure reports.
+    /// The step being integrated (counted from 1), for failure reports and the bed's wetting.
     pub step: u32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding0: u32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding1: u32,
+    /// Bins of the floor's wetting record along `x` (0: no bed friction).
+    pub bed_bins_x: u32,
+    /// Bins of the floor's wetting record along `z`.
+    pub bed_bins_z: u32,
     /// `dt`.
     pub time_step: f32,
     /// Lattice spacing `q`.
@@ -51,6 +51,14 @@ pub struct IntegrateParameters {
     pub tank_min: [f32; 4],
     /// Tank high corner, `w` unused.
     pub tank_max: [f32; 4],
+    /// `ν` of the floor's boundary layer (m²/s).
+    pub bed_friction_viscosity: f32,
+    /// The first layer's thickness and the bins' width `s` (m).
+    pub bed_layer: f32,
+    /// `1 / s`.
+    pub bed_inverse_layer: f32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding0: f32,
 }
 
 /// Binding indices of `shaders/sph.wgsl`.
@@ -65,6 +73,8 @@ pub mod binding {
     pub const ACCELERATION: u32 = 3;
     /// `failure`: first failing step, kinds, first failing slot.
     pub const FAILURE: u32 = 4;
+    /// `bed_first_wet_step`: the floor's wetting record, by bin.
+    pub const BED_FIRST_WET_STEP: u32 = 5;
 }
 
 /// When and how the image is re-ordered.
@@ -248,6 +258,7 @@ impl GpuSimulation {
                         storage_entry(binding::VELOCITIES, false),
                         storage_entry(binding::ACCELERATION, true),
                         storage_entry(binding::FAILURE, false),
+                        storage_entry(binding::BED_FIRST_WET_STEP, false),
                     ],
                 });
         let module = context.shader(&SHADER);
@@ -259,18 +270,26 @@ impl GpuSimulation {
             &[],
         );
         let (low, high) = (parameters.tank_min, parameters.tank_max);
+        // The same record as the CPU step's, dry at the first step.
+        let wetting = BedWetting::new(parameters);
         let integrate_parameters = IntegrateParameters {
             particle_count: n as u32,
             step: 0,
-            _padding0: 0,
-            _padding1: 0,
+            bed_bins_x: wetting.bins[0],
+            bed_bins_z: wetting.bins[1],
             time_step: parameters.time_step,
             lattice_spacing: spacing,
             wall_restitution: parameters.wall_restitution,
             inverse_lattice_spacing: 1.0 / spacing,
             tank_min: [low[0], low[1], low[2], 0.0],
             tank_max: [high[0], high[1], high[2], 0.0],
+            bed_friction_viscosity: parameters.bed_friction_viscosity,
+            bed_layer: wetting.layer,
+            bed_inverse_layer: wetting.inverse_layer,
+            _padding0: 0.0,
         };
+        let bed_first_wet_step =
+            context.storage_buffer("bed first wet step", &wetting.first_wet_step);
         let integrate_buffer =
             context.uniform_buffer("integrate parameters", &integrate_parameters);
         let failure = context.storage_buffer("failure", &[u32::MAX, 0, u32::MAX]);
@@ -283,6 +302,7 @@ impl GpuSimulation {
                 (binding::VELOCITIES, search.velocities()),
                 (binding::ACCELERATION, search.acceleration()),
                 (binding::FAILURE, &failure),
+                (binding::BED_FIRST_WET_STEP, &bed_first_wet_step),
             ],
         );
         let previous = context.zeroed_buffer::<[f32; 4]>("previous positions", slots);

@@ -8,7 +8,7 @@ use super::{Phases, Solver, SolverSetup, StepOutcome, mean_density_error};
 use crate::error::{Error, SimulationError};
 use crate::mesh::{CollisionStatistics, Obstacle, collide_all_cpu};
 use crate::neighbours::{NeighbourFinder, NeighbourLists, SearchInput};
-use crate::sph::{self, ParticleState, SphParameters, StepFields};
+use crate::sph::{self, BedWetting, ParticleState, SphParameters, StepFields};
 use crate::tree::Visits;
 
 /// What one CPU step computed after the search, and how long each part took.
@@ -32,6 +32,7 @@ pub fn advance(
     state: &mut ParticleState,
     lists: &NeighbourLists,
     parameters: &SphParameters,
+    wetting: &mut BedWetting,
     obstacles: &[Obstacle],
     step: usize,
 ) -> Result<Advanced, SimulationError> {
@@ -43,7 +44,7 @@ pub fn advance(
     } else {
         state.positions.clone()
     };
-    sph::integrate(state, &fields.acceleration, parameters, step)?;
+    sph::integrate(state, &fields.acceleration, parameters, wetting, step)?;
     let integrated = Instant::now();
     let dt = parameters.time_step as f64;
     let collisions = (!obstacles.is_empty()).then(|| {
@@ -76,6 +77,7 @@ pub struct CpuSolver {
     state: ParticleState,
     parameters: SphParameters,
     obstacles: Vec<Obstacle>,
+    wetting: BedWetting,
     steps: usize,
     density: Vec<f32>,
 }
@@ -88,6 +90,7 @@ impl CpuSolver {
             state: setup.state.clone(),
             parameters: *setup.parameters,
             obstacles: setup.obstacles.to_vec(),
+            wetting: BedWetting::new(setup.parameters),
             steps: 0,
             density: Vec::new(),
         }
@@ -113,6 +116,7 @@ impl Solver for CpuSolver {
             &mut self.state,
             &lists,
             &self.parameters,
+            &mut self.wetting,
             &self.obstacles,
             self.steps,
         )?;
