@@ -36,18 +36,30 @@ fn simulate(config: &Config, finder_name: &str) -> ParticleState {
 
 #[test]
 fn fifty_dam_break_steps_are_bit_identical_across_cpu_finders() {
-    let config = dam_break(2000, "", 50);
-    let initial = Scene::from_config(&config, "test").unwrap().state;
-    let reference = simulate(&config, "cpu-brute");
+    // Müller's walls, and the committed dam's: mirrored, with the bed friction.
+    for extra in [
+        "",
+        r#", "sph": {"walls": "mirror", "bed_friction_viscosity": 9.15e-6}"#,
+    ] {
+        assert_bit_identical_across_cpu_finders(&dam_break(2000, extra, 50), extra);
+    }
+}
+
+fn assert_bit_identical_across_cpu_finders(config: &Config, case: &str) {
+    let initial = Scene::from_config(config, "test").unwrap().state;
+    let reference = simulate(config, "cpu-brute");
     let moved = reference
         .positions
         .iter()
         .zip(&initial.positions)
         .filter(|(a, b)| a != b)
         .count();
-    assert!(moved > 1900, "the dam must actually move ({moved} moved)");
+    assert!(
+        moved > 1900,
+        "{case}: the dam must actually move ({moved} moved)"
+    );
     for finder in FINDERS.iter().filter(|f| f.device == Device::Cpu) {
-        let state = simulate(&config, finder.name);
+        let state = simulate(config, finder.name);
         let same_bits = |a: &[[f32; 3]], b: &[[f32; 3]]| {
             a.iter()
                 .flatten()
@@ -56,27 +68,31 @@ fn fifty_dam_break_steps_are_bit_identical_across_cpu_finders() {
         };
         assert!(
             same_bits(&state.positions, &reference.positions),
-            "{}: positions differ from cpu-brute's",
+            "{case} {}: positions differ from cpu-brute's",
             finder.name
         );
         assert!(
             same_bits(&state.velocities, &reference.velocities),
-            "{}: velocities differ from cpu-brute's",
+            "{case} {}: velocities differ from cpu-brute's",
             finder.name
         );
     }
 }
 
-/// A column as wide as the tank, which cannot flow, simulated until it rests with `walls`:
-/// its state, the densities of its last step and its parameters. A stiff fluid keeps it near
-/// ρ0.
-fn settle_column(walls: &str) -> (ParticleState, Vec<f32>, sph::SphParameters) {
+/// A column as wide as the tank, which cannot flow, simulated until it rests with `walls`
+/// (and the bed friction of `bed_friction_viscosity`): its state, the densities of its last
+/// step and its parameters. A stiff fluid keeps it near ρ0.
+fn settle_column(
+    walls: &str,
+    bed_friction_viscosity: f32,
+) -> (ParticleState, Vec<f32>, sph::SphParameters) {
     let config = Config::parse(
         &format!(
             r#"{{"scene": {{"kind": "dam_break", "particles": 1500, "column_width": 0.1,
                 "column_depth": 0.05, "tank": [0.1, 0.3, 0.05]}}, "steps": 1500,
                 "sph": {{"gas_stiffness": 1000, "clamp_negative_pressure": true,
-                         "walls": "{walls}"}}}}"#
+                         "walls": "{walls}",
+                         "bed_friction_viscosity": {bed_friction_viscosity}}}}}"#
         ),
         "test",
     )
@@ -101,7 +117,7 @@ fn settle_column(walls: &str) -> (ParticleState, Vec<f32>, sph::SphParameters) {
 
 #[test]
 fn a_resting_column_settles_near_rest_density() {
-    let (state, density, parameters) = settle_column("clamp");
+    let (state, density, parameters) = settle_column("clamp", 0.0);
     let mean = density.iter().sum::<f32>() / density.len() as f32;
     let rest = parameters.rest_density;
     assert!(
@@ -141,11 +157,11 @@ fn a_blow_up_names_the_step() {
     assert!(error.reason.contains("particle"), "{error}");
 }
 
-/// The resting column of [`settle_column`] with `walls`: the mean density, and the mean
-/// density of the wall layer (particles within h/2 of a side wall, in the lower half of the
-/// column, away from the free surface).
-fn settled_column(walls: &str) -> (f32, f32, f32) {
-    let (state, density, parameters) = settle_column(walls);
+/// The resting column of [`settle_column`] with `walls` and the bed friction: the mean
+/// density, and the mean density of the wall layer (particles within h/2 of a side wall, in
+/// the lower half of the column, away from the free surface).
+fn settled_column(walls: &str, bed_friction_viscosity: f32) -> (f32, f32, f32) {
+    let (state, density, parameters) = settle_column(walls, bed_friction_viscosity);
     let mean = density.iter().sum::<f32>() / density.len() as f32;
     let top = state.positions.iter().map(|p| p[1]).fold(0.0f32, f32::max);
     let h = parameters.support_radius;
@@ -169,7 +185,8 @@ fn settled_column(walls: &str) -> (f32, f32, f32) {
 
 #[test]
 fn mirror_walls_keep_the_wall_layer_at_rest_density() {
-    let (mean, layer, rest) = settled_column("mirror");
+    // The walls of the committed dam: mirrored, with the bed friction of its config.
+    let (mean, layer, rest) = settled_column("mirror", 9.15e-6);
     assert!(
         (mean - rest).abs() < 0.03 * rest,
         "mirror walls: mean density {mean} is not within 3% of {rest}"
