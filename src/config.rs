@@ -320,6 +320,14 @@ fn positive(source: &str, field: &str, value: f32) -> Result<(), InputError> {
     }
 }
 
+fn non_negative(source: &str, field: &str, value: f32) -> Result<(), InputError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(out_of_range(source, field, "a finite number >= 0", value))
+    }
+}
+
 fn particle_count(source: &str, field: &str, value: usize) -> Result<(), InputError> {
     if (1..=MAX_PARTICLES).contains(&value) {
         Ok(())
@@ -393,22 +401,12 @@ impl SphConfig {
     fn validate(&self, source: &str) -> Result<(), InputError> {
         positive(source, "sph.rest_density", self.rest_density)?;
         positive(source, "sph.gas_stiffness", self.gas_stiffness)?;
-        if !(self.viscosity.is_finite() && self.viscosity >= 0.0) {
-            return Err(out_of_range(
-                source,
-                "sph.viscosity",
-                "a finite number >= 0",
-                self.viscosity,
-            ));
-        }
-        if !(self.bed_friction_viscosity.is_finite() && self.bed_friction_viscosity >= 0.0) {
-            return Err(out_of_range(
-                source,
-                "sph.bed_friction_viscosity",
-                "a finite number >= 0 (m²/s)",
-                self.bed_friction_viscosity,
-            ));
-        }
+        non_negative(source, "sph.viscosity", self.viscosity)?;
+        non_negative(
+            source,
+            "sph.bed_friction_viscosity",
+            self.bed_friction_viscosity,
+        )?;
         if !(self.gravity.is_finite() && self.gravity.abs() <= 1000.0) {
             return Err(out_of_range(
                 source,

@@ -576,29 +576,34 @@ mod tests {
         assert_eq!(kernels.poly6(h * h * 1.01), 0.0);
     }
 
-    /// A block sliding over the floor, with no other force: the first layer loses momentum as
-    /// Stokes' boundary layer says, `2 ρ u √(ν T / π)` per unit area after a time `T`; the
-    /// layers above it and the vertical motion are untouched.
-    #[test]
-    fn a_sliding_block_loses_the_momentum_of_stokes_boundary_layer() {
-        let (rest_density, layer) = (1000.0f32, 0.01f32);
-        let support_radius = 1.7 * layer;
-        let parameters = SphParameters {
-            rest_density,
+    /// Water at rest density over a floor with the bed friction of `viscosity`, no other
+    /// force: particles of `particle_mass`, in a tank of `size` from the origin.
+    fn frictional_floor(viscosity: f32, particle_mass: f32, size: [f32; 3]) -> SphParameters {
+        SphParameters {
+            rest_density: 1000.0,
             gas_stiffness: 1.0,
             viscosity: 0.0,
             clamp_negative_pressure: false,
             gravity: [0.0; 3],
             wall_restitution: 0.5,
-            particle_mass: rest_density * layer * layer * layer,
-            support_radius,
+            particle_mass,
+            support_radius: 1.7 * (particle_mass / 1000.0).cbrt(),
             time_step: 1e-3,
             tank_min: [0.0; 3],
-            tank_max: [0.2, 0.1, 0.1],
+            tank_max: size,
             walls: WallModel::Clamp,
-            bed_friction_viscosity: 1e-6,
-        };
-        let lattice = Lattice::for_support_radius(support_radius).unwrap();
+            bed_friction_viscosity: viscosity,
+        }
+    }
+
+    /// A block sliding over the floor, with no other force: the first layer loses momentum as
+    /// Stokes' boundary layer says, `2 ρ u √(ν T / π)` per unit area after a time `T`; the
+    /// layers above it and the vertical motion are untouched.
+    #[test]
+    fn a_sliding_block_loses_the_momentum_of_stokes_boundary_layer() {
+        let layer = 0.01f32;
+        let parameters = frictional_floor(1e-6, 1000.0 * layer * layer * layer, [0.2, 0.1, 0.1]);
+        let lattice = Lattice::for_support_radius(parameters.support_radius).unwrap();
         let (columns, layers) = (10usize, 3usize);
         let mut positions = Vec::new();
         for i in 0..columns {
@@ -662,21 +667,7 @@ mod tests {
     /// bin is slowed as a fresh layer, harder than fluid over a bed wet for long.
     #[test]
     fn the_boundary_layer_restarts_where_the_fluid_arrives() {
-        let parameters = SphParameters {
-            rest_density: 1000.0,
-            gas_stiffness: 1.0,
-            viscosity: 0.0,
-            clamp_negative_pressure: false,
-            gravity: [0.0; 3],
-            wall_restitution: 0.5,
-            particle_mass: 1e-3,
-            support_radius: 0.017,
-            time_step: 1e-3,
-            tank_min: [0.0; 3],
-            tank_max: [0.1, 0.1, 0.1],
-            walls: WallModel::Clamp,
-            bed_friction_viscosity: 1e-6,
-        };
+        let parameters = frictional_floor(1e-6, 1e-3, [0.1; 3]);
         let mut wetting = BedWetting::new(&parameters);
         let lattice = Lattice::for_support_radius(parameters.support_radius).unwrap();
         // Two particles on the floor, far apart, at rest: only the first bin gets wet.
