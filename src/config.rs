@@ -505,6 +505,21 @@ impl Config {
         Ok(config)
     }
 
+    /// Every file the config names (its points file and obstacle meshes), each with what it
+    /// is, so that no output is written over one.
+    pub fn input_files(&self) -> Vec<(PathBuf, &'static str)> {
+        let mut files = Vec::new();
+        if let SceneConfig::PointsFile(points) = &self.scene {
+            files.push((points.path.clone(), "the scene's points file"));
+        }
+        for obstacle in &self.obstacles {
+            if let crate::mesh::ObstacleShape::File { path } = &obstacle.shape {
+                files.push((path.clone(), "an obstacle's mesh file"));
+            }
+        }
+        files
+    }
+
     /// Parses and validates config text; `source` names it in errors.
     pub fn parse(text: &str, source: &str) -> Result<Self, InputError> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);

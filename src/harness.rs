@@ -163,8 +163,9 @@ pub struct RunOptions {
 pub struct RunOutcome {
     /// Everything recorded.
     pub results: RunResults,
-    /// Where results.json is.
-    pub path: PathBuf,
+    /// The folder being written, holding results.json: draw the figures into its `path()`,
+    /// then `commit()` it into place.
+    pub folder: crate::io::OutputFolder,
     /// True when some solver's neighbour sets differed from the reference's.
     pub any_different: bool,
     /// Cases that failed while running (recorded with `"status": "failed"`).
@@ -293,7 +294,9 @@ fn slug(label: &str) -> String {
         .collect()
 }
 
-/// Runs every case of `config` and writes `results.json` into `options.out`.
+/// Runs every case of `config` and writes `results.json` into a staging folder for
+/// `options.out`, which the caller commits (after drawing the figures into it). The folder is
+/// checked before any simulation: one holding anything neighbench did not write is refused.
 pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOutcome, Error> {
     let (cases, mut warnings) = expand(config);
     warnings.extend(options.warnings.iter().cloned());
@@ -392,10 +395,9 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         ));
     }
     crate::io::write_compact_json_atomically(&path, &results)?;
-    let path = folder.commit()?.join("results.json");
     Ok(RunOutcome {
         results,
-        path,
+        folder,
         any_different,
         failures,
     })

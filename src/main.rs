@@ -38,6 +38,10 @@ enum Command {
         config: PathBuf,
         /// The folder for results.json and figures (default: results/local/<config name>,
         /// ignored by git; the committed references in results/ are written only by --out).
+        /// The run replaces the folder whole, so an existing one must hold only what an
+        /// earlier run wrote (its neighbench-manifest.json names every file): anything else,
+        /// or a mount point, is refused before any work and nothing is deleted. A symlink is
+        /// followed.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Writes particle states as VTK files (for ParaView) every this many steps.
@@ -182,6 +186,14 @@ fn run_check(arguments: CheckArgs) -> Result<CheckReport, Error> {
                 config.reference = Some(reference.clone());
             }
             config.validate(&source)?;
+            if let Some(report) = &report_path {
+                let named = config.input_files();
+                let inputs: Vec<(&Path, &str)> = named
+                    .iter()
+                    .map(|(path, origin)| (path.as_path(), *origin))
+                    .collect();
+                neighbench::io::refuse_overwriting_input(report, "--report", &inputs)?;
+            }
             check::check_config(&config, &source, |line| eprintln!("{line}"))?
         }
         (None, None) => {
@@ -250,9 +262,7 @@ fn run_config(
     let out = out.unwrap_or_else(|| harness::default_out(&config));
     // A run replaces its folder whole: it must not hold what the run reads.
     let mut inputs = vec![(config_path.to_path_buf(), "CONFIG")];
-    if let SceneConfig::PointsFile(points) = &config.scene {
-        inputs.push((points.path.clone(), "the scene's points file"));
-    }
+    inputs.extend(config.input_files());
     if let Ok(folder) = out.canonicalize() {
         for (input, origin) in &inputs {
             if input
@@ -300,8 +310,17 @@ fn run_config(
             );
         }
     }
-    let figures = neighbench::plot::draw_all(&outcome.results, &out)?;
-    println!("results: {}", outcome.path.display());
+    // The figures go into the staging folder, so that the folder lands whole or not at all;
+    // the results are committed even when a figure cannot be drawn.
+    let figures = neighbench::plot::draw_all(&outcome.results, outcome.folder.path());
+    let staging = outcome.folder.path().to_path_buf();
+    let out = outcome.folder.commit()?;
+    let figures: Vec<PathBuf> = figures?
+        .iter()
+        .map(|figure| out.join(figure.strip_prefix(&staging).unwrap_or(figure)))
+        .collect();
+    let results_path = out.join("results.json");
+    println!("results: {}", results_path.display());
     println!(
         "figures: {}",
         figures
@@ -321,7 +340,7 @@ fn run_config(
                 .reason
                 .as_deref()
                 .unwrap_or("some cases failed"),
-            outcome.path.display()
+            results_path.display()
         )));
     }
     Ok(!outcome.any_different)
@@ -407,6 +426,11 @@ fn main() -> ExitCode {
                 .filter(|p| !p.as_os_str().is_empty())
                 .unwrap_or(Path::new("."));
             let figures = neighbench::plot::draw_all(&loaded, folder)?;
+            // The figures, and the results file they were drawn from, are marked as
+            // neighbench's, so that a later `run --out` there may replace them.
+            let mut written = figures.clone();
+            written.push(results.clone());
+            neighbench::io::record_in_manifest(folder, &written)?;
             for figure in figures {
                 println!("{}", figure.display());
             }

@@ -327,8 +327,7 @@ fn a_failing_solver_loses_nothing_of_the_others() {
 #[test]
 fn a_run_replaces_its_folder_whole_and_refuses_what_it_cannot_write() {
     let out = scratch("replaced");
-    std::fs::write(out.join("stale.vtk"), "from an earlier run").unwrap();
-    let run = |out: &Path| {
+    let run_with = |out: &Path, vtk: &str| {
         neighbench(&[
             "run",
             "bench-configs/ci.json",
@@ -338,18 +337,23 @@ fn a_run_replaces_its_folder_whole_and_refuses_what_it_cannot_write() {
             "cpu-grid",
             "--steps",
             "3",
+            "--vtk",
+            vtk,
         ])
     };
-    let output = run(&out);
-    assert_eq!(
-        output.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    let run = |out: &Path| run_with(out, "0");
+    for vtk in ["1", "0"] {
+        let output = run_with(&out, vtk);
+        assert_eq!(
+            output.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+    }
     assert!(out.join("results.json").exists());
     assert!(
-        !out.join("stale.vtk").exists(),
+        !out.join("vtk").exists(),
         "a stale file of an earlier run survived"
     );
 

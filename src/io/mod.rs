@@ -1,10 +1,16 @@
 //! Reading JSON inputs and writing every output file. Inputs are read into typed structs with
 //! errors that name the file and the field's path; outputs (reports, `results.json`, VTK) are
 //! written atomically, through a temporary file beside the target, an fsync and a rename, so
-//! that an interrupted run never leaves a half-written file. Every layer above uses these.
+//! that an interrupted run never leaves a half-written file. A run's whole folder goes through
+//! [`OutputFolder`], which never deletes what neighbench did not write. Every layer above
+//! uses these.
+
+mod output_folder;
+
+pub use output_folder::{MANIFEST, OutputFolder, record_in_manifest};
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Serialize;
 
@@ -126,7 +132,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
 }
 
 /// `path` with every symlink on it followed (a dangling link resolves to where it points).
-fn resolve_symlinks(path: &Path) -> std::io::Result<std::path::PathBuf> {
+pub(crate) fn resolve_symlinks(path: &Path) -> std::io::Result<std::path::PathBuf> {
     let mut target = path.to_path_buf();
     for _ in 0..40 {
         match std::fs::symlink_metadata(&target) {
@@ -203,139 +209,4 @@ fn sync_folder(folder: &Path) -> std::io::Result<()> {
         let _ = handle.sync_all();
     }
     Ok(())
-}
-
-/// A results folder being written: runs write into a fresh sibling folder, which replaces the
-/// target whole when the run ends, so that no stale file of an earlier run survives and an
-/// interrupted run leaves the old folder as it was. A lock file beside it keeps a second run
-/// out while this one writes.
-#[derive(Debug)]
-pub struct OutputFolder {
-    target: PathBuf,
-    staging: PathBuf,
-    lock: PathBuf,
-    committed: bool,
-}
-
-impl OutputFolder {
-    /// Takes the lock for `target` and makes the staging folder, checking that both can be
-    /// written: an output that cannot be written is found before any simulation.
-    pub fn prepare(target: &Path, flag: &str) -> Result<Self, Error> {
-        let refused = |message: String| InputError::new(flag, "", message);
-        let name = target
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .ok_or_else(|| refused(format!("{} names no folder", target.display())))?;
-        let parent = target
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        if target.exists() && !target.is_dir() {
-            return Err(refused(format!("{} exists and is not a folder", target.display())).into());
-        }
-        std::fs::create_dir_all(parent)
-            .map_err(|error| refused(format!("cannot create {}: {error}", parent.display())))?;
-        let lock = parent.join(format!(".{name}.lock"));
-        take_lock(&lock).map_err(refused)?;
-        remove_abandoned_staging(parent, &name);
-        let staging = parent.join(format!(".{name}.{}.partial", std::process::id()));
-        let _ = std::fs::remove_dir_all(&staging);
-        let folder = Self {
-            target: target.to_path_buf(),
-            staging,
-            lock,
-            committed: false,
-        };
-        std::fs::create_dir_all(&folder.staging)
-            .map_err(|error| refused(format!("cannot write into {}: {error}", parent.display())))?;
-        Ok(folder)
-    }
-
-    /// Where the run writes until it ends.
-    pub fn path(&self) -> &Path {
-        &self.staging
-    }
-
-    /// Replaces the target by everything written; returns the target.
-    pub fn commit(mut self) -> Result<PathBuf, Error> {
-        let io_error = |source| Error::Io {
-            path: self.target.display().to_string(),
-            source,
-        };
-        let retired = self.staging.with_extension("old");
-        if self.target.exists() {
-            std::fs::rename(&self.target, &retired).map_err(io_error)?;
-        }
-        std::fs::rename(&self.staging, &self.target).map_err(io_error)?;
-        let _ = std::fs::remove_dir_all(&retired);
-        self.committed = true;
-        Ok(self.target.clone())
-    }
-}
-
-impl Drop for OutputFolder {
-    fn drop(&mut self) {
-        if !self.committed {
-            let _ = std::fs::remove_dir_all(&self.staging);
-        }
-        let _ = std::fs::remove_file(&self.lock);
-    }
-}
-
-/// Removes staging folders of `name` left by runs that were killed (their process is gone).
-fn remove_abandoned_staging(parent: &Path, name: &str) {
-    let Ok(entries) = std::fs::read_dir(parent) else {
-        return;
-    };
-    let prefix = format!(".{name}.");
-    for entry in entries.flatten() {
-        let file_name = entry.file_name().to_string_lossy().into_owned();
-        let Some(pid) = file_name
-            .strip_prefix(&prefix)
-            .and_then(|rest| rest.strip_suffix(".partial").or(rest.strip_suffix(".old")))
-        else {
-            continue;
-        };
-        let alive = pid
-            .parse::<u32>()
-            .is_ok_and(|pid| Path::new(&format!("/proc/{pid}")).exists());
-        if !alive {
-            let _ = std::fs::remove_dir_all(entry.path());
-        }
-    }
-}
-
-/// Creates `lock` holding this process's id; a lock left by a process that no longer runs is
-/// taken over.
-fn take_lock(lock: &Path) -> Result<(), String> {
-    use std::io::ErrorKind;
-    for _ in 0..2 {
-        match std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(lock)
-        {
-            Ok(mut file) => {
-                let _ = write!(file, "{}", std::process::id());
-                return Ok(());
-            }
-            Err(error) if error.kind() == ErrorKind::AlreadyExists => {
-                let holder = std::fs::read_to_string(lock).unwrap_or_default();
-                let alive = holder
-                    .trim()
-                    .parse::<u32>()
-                    .is_ok_and(|pid| Path::new(&format!("/proc/{pid}")).exists());
-                if alive {
-                    return Err(format!(
-                        "another run (process {}) is writing this folder; its lock is {}",
-                        holder.trim(),
-                        lock.display()
-                    ));
-                }
-                let _ = std::fs::remove_file(lock);
-            }
-            Err(error) => return Err(format!("cannot write {}: {error}", lock.display())),
-        }
-    }
-    Err(format!("cannot take the lock {}", lock.display()))
 }

@@ -1,0 +1,281 @@
+//! `run --out` never deletes what neighbench did not write, through the binary: foreign files
+//! are refused and kept, an earlier run's files are replaced whole, neighbouring and nested
+//! runs leave each other alone, a symlinked folder is followed, a config's inputs are never
+//! written over, and a lock whose process id was reused does not block the folder.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use common::neighbench;
+use neighbench::io::MANIFEST;
+
+fn scratch(name: &str) -> PathBuf {
+    let folder = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("output-folder")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).unwrap();
+    folder
+}
+
+/// A three-step `ci` run of `cpu-grid` into `out`.
+fn short_run(out: &Path) -> Output {
+    neighbench(&[
+        "run",
+        "bench-configs/ci.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--finders",
+        "cpu-grid",
+        "--steps",
+        "3",
+    ])
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// Every name in `folder`, sorted.
+fn names(folder: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(folder)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// A run that goes on until killed, into `out`, from a config written beside `out`.
+fn endless_run(out: &Path) -> Child {
+    let config = out.with_extension("config.json");
+    std::fs::write(
+        &config,
+        r#"{"name": "long", "scene": {"kind": "dam_break", "particles": 3000, "column_width": 0.1,
+            "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]}, "steps": 1000000,
+            "finders": ["cpu-grid"], "check": false}"#,
+    )
+    .unwrap();
+    Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args([
+            "run",
+            config.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits until `path` exists; panics after a minute.
+fn wait_for(path: &Path) {
+    let started = Instant::now();
+    while !path.exists() {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "{} never appeared",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn foreign_content_in_out_is_refused_and_kept() {
+    let out = scratch("foreign");
+    std::fs::write(out.join("notes.txt"), "my own notes").unwrap();
+    std::fs::create_dir(out.join("drafts")).unwrap();
+    std::fs::write(out.join("drafts").join("fig.png"), "mine").unwrap();
+    let before = names(out.parent().unwrap());
+    let output = short_run(&out);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    for needle in [
+        "--out",
+        "notes.txt",
+        "drafts/fig.png",
+        "nothing was touched",
+    ] {
+        assert!(
+            stderr(&output).contains(needle),
+            "{needle}: {}",
+            stderr(&output)
+        );
+    }
+    assert_eq!(names(&out), ["drafts", "notes.txt"]);
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "my own notes"
+    );
+    assert_eq!(
+        names(out.parent().unwrap()),
+        before,
+        "no lock or staging folder is left beside it"
+    );
+
+    // A folder holding an earlier run's folder is not itself a run's folder.
+    let parent = scratch("parent");
+    let output = short_run(&parent.join("run"));
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    let output = short_run(&parent);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(parent.join("run").join("results.json").exists());
+}
+
+#[test]
+fn an_earlier_runs_folder_is_replaced_unless_someone_changed_it() {
+    let out = scratch("earlier");
+    let output = short_run(&out);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    let manifest = std::fs::read_to_string(out.join(MANIFEST)).unwrap();
+    for written in ["results.json", "dam.png", "time_per_step.svg"] {
+        assert!(manifest.contains(&format!("\"{written}\"")), "{manifest}");
+    }
+    // The figures are in the folder before it lands: the manifest names them.
+    let output = short_run(&out);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+
+    // An edited results file is the user's now.
+    let results = out.join("results.json");
+    let mut edited = std::fs::read(&results).unwrap();
+    edited.push(b'\n');
+    std::fs::write(&results, &edited).unwrap();
+    let output = short_run(&out);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("results.json (changed since neighbench wrote it)"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(std::fs::read(&results).unwrap(), edited);
+
+    // Without its manifest the folder is nobody's; `plot` marks what it draws from and draws.
+    std::fs::remove_file(out.join(MANIFEST)).unwrap();
+    let output = short_run(&out);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    let output = neighbench(&["plot", results.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    let output = short_run(&out);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+}
+
+#[test]
+fn runs_on_neighbouring_and_nested_folders_leave_each_other_alone() {
+    let runs = scratch("neighbours");
+    let mut long = endless_run(&runs.join("run.2"));
+    let staging = runs.join(format!(".run.2.{}.partial", long.id()));
+    wait_for(&staging.join(MANIFEST));
+
+    let output = short_run(&runs.join("run"));
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    assert!(
+        staging.exists(),
+        "the neighbour's live staging folder survives"
+    );
+    assert!(runs.join(".run.2.lock").exists(), "and so does its lock");
+
+    let output = short_run(&runs);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains(".run.2.lock"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(staging.exists() && runs.join("run").join("results.json").exists());
+
+    // Killed, its staging folder is abandoned: the next run on the same folder cleans it.
+    long.kill().unwrap();
+    long.wait().unwrap();
+    assert!(staging.exists());
+    let output = short_run(&runs.join("run.2"));
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    assert!(
+        !staging.exists(),
+        "the dead run's staging folder is cleaned"
+    );
+    assert!(
+        names(&runs).iter().all(|name| !name.ends_with(".partial")),
+        "{:?}",
+        names(&runs)
+    );
+    assert!(runs.join("run").join("results.json").exists());
+}
+
+#[test]
+fn a_symlinked_out_is_followed_and_stays_a_link() {
+    let parent = scratch("symlink");
+    let real = parent.join("real");
+    let link = parent.join("link");
+    let output = short_run(&real);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    std::os::unix::fs::symlink("real", &link).unwrap();
+    let output = short_run(&link);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(real.join("results.json").exists());
+}
+
+#[test]
+fn a_configs_mesh_is_never_written_over() {
+    let folder = scratch("inputs");
+    let ramp = neighbench::mesh::GeometryImage::ramp(0.1, 0.05, 0.1, 3);
+    let mesh = folder.join("ramp.json");
+    let mesh_text =
+        serde_json::json!({"rows": ramp.rows, "columns": ramp.columns, "vertices": ramp.vertices})
+            .to_string();
+    std::fs::write(&mesh, &mesh_text).unwrap();
+    let config = scratch("inputs-config").join("obstacle.json");
+    std::fs::write(
+        &config,
+        serde_json::json!({
+            "name": "obstacle",
+            "scene": {"kind": "dam_break", "particles": 500, "column_width": 0.1,
+                      "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]},
+            "steps": 2, "finders": ["cpu-grid"],
+            "obstacles": [{"shape": "file", "path": mesh, "centre": [0.25, 0.05, 0.025]}]
+        })
+        .to_string(),
+    )
+    .unwrap();
+    let output = neighbench(&[
+        "run",
+        config.to_str().unwrap(),
+        "--out",
+        folder.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("an obstacle's mesh file"),
+        "{}",
+        stderr(&output)
+    );
+    let output = neighbench(&[
+        "check",
+        config.to_str().unwrap(),
+        "--report",
+        mesh.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(stderr(&output).contains("--report"), "{}", stderr(&output));
+    assert_eq!(std::fs::read_to_string(&mesh).unwrap(), mesh_text);
+}
+
+#[test]
+fn a_lock_whose_process_id_was_reused_does_not_block() {
+    let out = scratch("reused").join("run");
+    let lock = out.parent().unwrap().join(".run.lock");
+    // Our own process id, but started at another time: the run that held it is gone.
+    std::fs::write(&lock, format!("{} 1\n", std::process::id())).unwrap();
+    let output = short_run(&out);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    assert!(!lock.exists(), "the run releases the lock it took over");
+}
