@@ -84,6 +84,10 @@ pub enum Error {
     /// Some cases of a run failed while running; every result was written; exit code 3.
     #[error("{0}")]
     Failed(String),
+    /// SIGINT or SIGTERM stopped the work after the step in progress; every finished result
+    /// was written; exit code 128 + the signal.
+    #[error("interrupted by {}", crate::interrupt::signal_name(*.0))]
+    Interrupted(i32),
     /// Writing results failed; exit code 3.
     #[error("{path}: {source}")]
     Io {
@@ -96,11 +100,12 @@ pub enum Error {
 
 impl Error {
     /// The process exit code for this error: 2 for bad input or a required finder that cannot
-    /// run, 3 for a failure while running.
+    /// run, 3 for a failure while running, 128 + the signal for an interrupt.
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) | Error::Unavailable(_) => 2,
             Error::Finder { .. } | Error::Simulation(_) | Error::Failed(_) | Error::Io { .. } => 3,
+            Error::Interrupted(signal) => 128 + signal,
         }
     }
 }

@@ -170,6 +170,8 @@ pub struct RunOutcome {
     pub any_different: bool,
     /// Cases that failed while running (recorded with `"status": "failed"`).
     pub failures: usize,
+    /// The signal that stopped the run early, if one did (the run is `"interrupted"`).
+    pub interrupted: Option<i32>,
 }
 
 /// Reports progress on long runs: a bar on a terminal, plain lines otherwise.
@@ -368,6 +370,9 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     let path = options.out.join("results.json");
     let mut any_different = false;
     for (index, case) in cases.iter().enumerate() {
+        if crate::interrupt::requested().is_some() {
+            break;
+        }
         let scene = Scene::from_config(&case.config, source)?;
         let take_snapshots = snapshot_case == Some(index);
         any_different |= run_case(
@@ -394,12 +399,27 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
             failed.join("; ")
         ));
     }
+    let interrupted = crate::interrupt::requested();
+    if let Some(signal) = interrupted {
+        let finished = results
+            .runs
+            .iter()
+            .filter(|r| r.status != "interrupted")
+            .count();
+        results.status = "interrupted".into();
+        results.reason = Some(format!(
+            "interrupted by {}: {finished} of {} cases finished",
+            crate::interrupt::signal_name(signal),
+            cases.len()
+        ));
+    }
     crate::io::write_compact_json_atomically(&path, &results)?;
     Ok(RunOutcome {
         results,
         folder,
         any_different,
         failures,
+        interrupted,
     })
 }
 
@@ -536,6 +556,16 @@ fn run_case(
             run.reason = Some(error.to_string());
             false
         }
+        // An interrupted case keeps its records so far, marked as cut short.
+        Err(Error::Interrupted(signal)) => {
+            run.status = "interrupted".into();
+            run.reason = Some(format!(
+                "interrupted by {} after step {}",
+                crate::interrupt::signal_name(signal),
+                run.records.last().map_or(0, |r| r.step)
+            ));
+            false
+        }
         Err(other) => return Err(other),
     };
     run.summary = summarise(&run.records);
@@ -571,6 +601,9 @@ fn simulate(
     let mut any_different = false;
     let started = Instant::now();
     for step in 0..=plan.total_steps {
+        if let Some(signal) = crate::interrupt::requested() {
+            return Err(Error::Interrupted(signal));
+        }
         if step > 0 {
             let entry = record_step(solver.as_mut(), step, config, scene)?;
             run.records.push(entry);

@@ -9,7 +9,7 @@
 //! [`harness`] times every solver, [`results`] stores the records and [`plot`] draws them.
 //!
 //! The modules form layers, each importing only from those below it (bottom to top):
-//! [`error`], [`rng`], [`io`], [`lattice`], [`points`]; [`tree`]; [`neighbours`]; [`sph`]; [`mesh`];
+//! [`error`], [`rng`], [`io`], [`interrupt`], [`lattice`], [`points`]; [`tree`]; [`neighbours`]; [`sph`]; [`mesh`];
 //! [`gpu`]; [`solvers`]; [`config`], [`scene`]; [`bench`](mod@bench), [`check`], [`compare`](mod@compare), [`harness`], [`results`],
 //! [`plot`], [`verify`](mod@verify), [`vtk`]. [`verify()`](fn@verify) is the oracle for other
 //! codes' lists.
@@ -22,6 +22,7 @@ pub mod config;
 pub mod error;
 pub mod gpu;
 pub mod harness;
+pub mod interrupt;
 pub mod io;
 pub mod lattice;
 pub mod mesh;

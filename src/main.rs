@@ -22,7 +22,8 @@ const DEFAULT_CONFIG: &str = "bench-configs/default.json";
     about = "Fixed-radius neighbour search in particle fluids: exact cross-checks and benchmarks",
     after_help = "Exit codes: 0 success, 1 a finder differs, 2 bad input or a required finder \
                   cannot run, 3 something failed while running (a finder, a blow-up, a write); \
-                  every finished result is still written.\n\
+                  every finished result is still written. `run` stopped by SIGINT or SIGTERM \
+                  writes its finished cases and exits 130 or 143.\n\
                   With no command, runs `run bench-configs/default.json`."
 )]
 struct Cli {
@@ -282,6 +283,12 @@ fn run_config(
             }
         }
     }
+    // From here SIGINT and SIGTERM stop the run after its current step, with every finished
+    // case written.
+    neighbench::interrupt::install().map_err(|source| Error::Io {
+        path: "signal handlers".into(),
+        source,
+    })?;
     let outcome = harness::run(
         &config,
         &source,
@@ -331,6 +338,14 @@ fn run_config(
     );
     if vtk_every > 0 {
         println!("VTK files: {}", out.join("vtk").display());
+    }
+    if let Some(signal) = outcome.interrupted {
+        eprintln!(
+            "neighbench: {} (the finished cases are in {})",
+            outcome.results.reason.as_deref().unwrap_or("interrupted"),
+            results_path.display()
+        );
+        return Err(Error::Interrupted(signal));
     }
     if outcome.failures > 0 {
         return Err(Error::Failed(format!(

@@ -7,7 +7,7 @@ use std::path::Path;
 
 /// The layers, bottom to top, as the README lists them.
 const LAYERS: &[&[&str]] = &[
-    &["error", "rng", "io", "lattice", "points"],
+    &["error", "rng", "io", "interrupt", "lattice", "points"],
     &["tree"],
     &["neighbours"],
     &["sph"],

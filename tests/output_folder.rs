@@ -279,3 +279,67 @@ fn a_lock_whose_process_id_was_reused_does_not_block() {
     assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
     assert!(!lock.exists(), "the run releases the lock it took over");
 }
+
+#[test]
+fn sigint_and_sigterm_keep_the_finished_cases_and_leave_no_lock_or_staging() {
+    use std::io::BufRead;
+    for (signal, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143)] {
+        let runs = scratch(&format!("signal-{signal}"));
+        let out = runs.join("run");
+        let config = runs.join("two-sizes.json");
+        std::fs::write(
+            &config,
+            r#"{"name": "two-sizes", "scene": {"kind": "dam_break", "particles": [64, 3000],
+                "column_width": 0.1, "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]},
+                "steps": 20000, "finders": ["cpu-grid"], "check": false, "record_every": 100}"#,
+        )
+        .unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+            .args([
+                "run",
+                config.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Once the second case has started, the first has finished.
+        let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
+        let mut printed = String::new();
+        for line in lines.by_ref() {
+            let line = line.unwrap();
+            printed.push_str(&line);
+            printed.push('\n');
+            if line.contains("(3000 particles)") {
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        // SAFETY: sends a signal to the child this test started and has not yet reaped.
+        assert_eq!(unsafe { libc::kill(child.id() as i32, signal) }, 0);
+        printed.extend(lines.map(|l| l.unwrap() + "\n"));
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(code), "{printed}");
+        let results = neighbench::results::RunResults::load(&out.join("results.json")).unwrap();
+        assert_eq!(results.status, "interrupted", "{printed}");
+        assert_eq!(results.runs.len(), 2, "{printed}");
+        assert_eq!(results.runs[0].status, "completed");
+        assert_eq!(results.runs[0].records.len(), 20000);
+        assert_eq!(results.runs[1].status, "interrupted");
+        assert!(
+            results.runs[1].records.len() < 20000,
+            "the second case was cut short"
+        );
+        assert!(
+            out.join("time_per_step.png").exists(),
+            "the figures are drawn"
+        );
+        assert_eq!(
+            names(&runs),
+            ["run", "two-sizes.json"],
+            "no lock or staging folder is left"
+        );
+    }
+}
