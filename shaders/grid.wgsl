@@ -4,7 +4,7 @@
 // sort orders particles by bucket; `gather` moves positions, velocities and ids into that
 // order (the grid's own re-ordering) and marks where each bucket's run starts and ends;
 // `query` then tests, for each particle, the candidates of its 27 cells with the exact
-// predicate of DESIGN.md contract 1. Buckets are the cells of the bounding box, or cells
+// predicate of docs/design.md contract 1. Buckets are the cells of the bounding box, or cells
 // folded onto fewer buckets when the box is large; a query visits each distinct bucket once,
 // so folding adds candidates, never a duplicate or a miss. What a neighbour does is chosen by
 // the MODE override, as in quadtree_traverse.wgsl: count, fill CSR lists, density, forces.

@@ -1,6 +1,6 @@
 // Stackless traversal of the quadtree by hit and miss links (Section 3.2, Fig. 1), one
 // invocation per particle, with the sphere of radius h. The leaf test is the exact predicate
-// of DESIGN.md contract 1; internal tests are padded, so they may visit more, never miss.
+// of docs/design.md contract 1; internal tests are padded, so they may visit more, never miss.
 // What a leaf hit does is chosen per pipeline by the MODE override: count neighbours, write
 // them at the query's CSR offset (lists are counted, scanned by scan.wgsl, then filled, for a
 // batch of queries at a time), sum densities (poly6), or sum pressure and viscosity forces

@@ -1,5 +1,5 @@
 // Integration of the GPU SPH step: semi-implicit Euler, the bed friction, the tank's walls
-// with restitution and the lattice snap of DESIGN.md contract 1, the same model as the CPU
+// with restitution and the lattice snap of docs/design.md contract 1, the same model as the CPU
 // step in src/sph.rs (`integrate`, `BedWetting`).
 // The density and force passes are traversals (quadtree_traverse.wgsl). A non-finite value or
 // a particle outside the tank records the first failing step instead of stopping the GPU;

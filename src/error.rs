@@ -1,4 +1,4 @@
-//! Errors and the exit codes they map to (DESIGN.md contract 5).
+//! Errors and the exit codes they map to (docs/design.md contract 5).
 //!
 //! Bad input is an [`InputError`] that names its source (a file, or a command-line option),
 //! the field and what is allowed; it maps to exit code 2. A simulation that blows up is a

@@ -1,4 +1,4 @@
-//! The exact position lattice of DESIGN.md contract 1.
+//! The exact position lattice of docs/design.md contract 1.
 //!
 //! Every particle position lives on a lattice of spacing `q`, a power of two chosen from the
 //! support radius `h` (`q = 2^ceil(log2(h / 2048))`), relative to a lattice-aligned origin at

@@ -1,7 +1,7 @@
 //! The results file of `neighbench run` (`results/<run>/results.json`) and how it is written.
 //!
 //! A [`RunResults`] carries a `schema_version`, the config as given, the machine it ran on
-//! (CPU model and cores, GPU adapter, backend and device type, commit, date; DESIGN.md
+//! (CPU model and cores, GPU adapter, backend and device type, commit, date; docs/design.md
 //! contract 4) and one [`SolverRun`] per expanded case with every step's record. Files are
 //! written atomically (a temporary file, then a rename), so an interrupted run never leaves a
 //! half-written file; plotting only reads them.

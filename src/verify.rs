@@ -4,7 +4,7 @@
 //! is the same as a command; Rust users call [`verify`] in their own tests.
 //!
 //! Two modes. By default (lattice-snapped) the points are snapped onto neighbench's lattice
-//! for the radius (DESIGN.md contract 1) and the candidate must equal, bit for bit, the lists
+//! for the radius (docs/design.md contract 1) and the candidate must equal, bit for bit, the lists
 //! of `d² <= h²` there; a candidate computed on the same snapped points with `<=` matches
 //! exactly. With a tolerance of `K` ULPs the reference is `d² <= h²` in f64 on the points as
 //! given, and a difference at a pair whose distance lies within `K` f32 ULPs of `h` is counted

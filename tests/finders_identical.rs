@@ -1,4 +1,4 @@
-//! Every registered finder (the GPU ones where an adapter is) returns exactly cpu-brute's neighbour sets (DESIGN.md contracts 1 and 2).
+//! Every registered finder (the GPU ones where an adapter is) returns exactly cpu-brute's neighbour sets (docs/design.md contracts 1 and 2).
 
 mod common;
 

@@ -1,11 +1,11 @@
-//! The library's layers (README, "Layout"): each top-level module imports only from its own
+//! The library's layers (docs/architecture.md, "Layers"): each top-level module imports only from its own
 //! layer or the ones below, and no `crate::` imports form a cycle. Read from the sources, unit
 //! tests aside, so that a new import across the layers fails here rather than in review.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-/// The layers, bottom to top, as the README lists them.
+/// The layers, bottom to top, as docs/architecture.md lists them.
 const LAYERS: &[&[&str]] = &[
     &["error", "rng", "io", "interrupt", "lattice", "points"],
     &["tree"],
@@ -93,7 +93,7 @@ fn layer_of(module: &str) -> usize {
         .iter()
         .position(|layer| layer.contains(&module))
         .unwrap_or_else(|| {
-            panic!("module {module} is in no layer: add it to LAYERS and the README")
+            panic!("module {module} is in no layer: add it to LAYERS and docs/architecture.md")
         })
 }
 

@@ -12,7 +12,7 @@ use wgpu::util::DeviceExt;
 use super::shader::{Shader, WORKGROUP_SIZE};
 use crate::error::Error;
 
-/// What every record says of the adapter (DESIGN.md contract 4).
+/// What every record says of the adapter (docs/design.md contract 4).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct AdapterDescription {
     /// The adapter's name, e.g. "NVIDIA H100" or "llvmpipe (LLVM 15.0.6, 256 bits)".

@@ -1,6 +1,6 @@
 //! The particle image of Section 3.1: an N×N array of particles, stored as a flat buffer in
 //! Morton (Z) order so that every quadtree node's four children are adjacent and every
-//! bisection region of Section 3.3 is a contiguous range (DESIGN.md contract 3).
+//! bisection region of Section 3.3 is a contiguous range (docs/design.md contract 3).
 //!
 //! [`crate::tree::ImageLayout`] gives the sizes: `N = 2^L` with `N² >= n`, slots `n..N²` are
 //! inactive and no query ever hits them. This module places particles in the image:

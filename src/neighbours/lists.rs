@@ -1,4 +1,4 @@
-//! CSR neighbour lists by particle id, and their comparison (DESIGN.md contract 2).
+//! CSR neighbour lists by particle id, and their comparison (docs/design.md contract 2).
 //!
 //! Every finder returns [`NeighbourLists`]: `offsets[n + 1]` and `ids[]`, each particle's ids
 //! sorted ascending, so that the CPU SPH sums run in one order whatever finder fed them.

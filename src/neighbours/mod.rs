@@ -1,7 +1,7 @@
 //! The neighbour-finder interface, the exact predicate, CSR lists and their comparison, and the
 //! CPU finders.
 //!
-//! A finder takes lattice-snapped positions (DESIGN.md contract 1) and returns CSR lists by id
+//! A finder takes lattice-snapped positions (docs/design.md contract 1) and returns CSR lists by id
 //! (contract 2). It may use any conservative acceleration structure, but its final decision is
 //! always [`are_neighbours`]. Finders are named and listed by the registry in
 //! `crate::solvers`, above this module and the GPU finders alike.

@@ -1,4 +1,4 @@
-//! The paper's bounding-sphere quadtree on the GPU (DESIGN.md contract 3): buffers for one
+//! The paper's bounding-sphere quadtree on the GPU (docs/design.md contract 3): buffers for one
 //! particle image, built every step by reduction ([`build`]) and traversed without a stack by
 //! the precomputed hit and miss links of [`crate::tree`] ([`traverse`]). [`Quadtree`] owns the
 //! buffers; the finder and the GPU SPH step drive it; tests read it back and run
