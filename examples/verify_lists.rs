@@ -3,7 +3,7 @@
 //! when they differ. Run with `cargo run --release --example verify_lists`.
 
 use neighbench::neighbours::NeighbourLists;
-use neighbench::verify::{VerifyOptions, verify_with};
+use neighbench::verify::{JudgedOn, Precision, VerifyOptions, verify_with};
 
 /// A neighbour search under test: all pairs, in f32, with a strict `<` as some libraries use.
 fn my_search(points: &[[f64; 3]], radius: f32) -> NeighbourLists {
@@ -36,30 +36,41 @@ fn main() -> Result<(), neighbench::Error> {
         })
         .collect();
     let radius = 0.2;
-    let lists = my_search(&points, radius);
+    let lists = my_search(&points, radius as f32);
 
-    let exact = neighbench::verify(&points, radius, &lists)?;
+    // Judged as an f64 search would be: only differences within f64 rounding of h pass.
+    let as_f64 = neighbench::verify(&points, radius, &lists)?;
     println!(
-        "exact: {} missing, {} extra (of {} reference pairs)",
-        exact.missing, exact.extra, exact.reference_pairs
+        "judged as f64: passed = {}, {} missing, {} extra (of {} reference pairs)",
+        as_f64.passed(),
+        as_f64.missing,
+        as_f64.extra,
+        as_f64.reference_pairs
     );
-    if let Some(first) = exact.first_differences.first() {
+    if let Some(first) = as_f64.first_differences.first() {
         println!("  particle {} lacks {:?}", first.id, first.missing.first());
     }
 
-    let tolerant = verify_with(
+    // Judged as the f32 search it is: differences within f32 rounding of h are boundary.
+    let as_f32 = verify_with(
         &points,
         radius,
         &lists,
         VerifyOptions {
-            tolerance_ulps: 2,
+            judged_on: JudgedOn::Given,
+            precision: Precision::F32,
             reference: None,
         },
     )?;
     println!(
-        "within 2 ULPs: passed = {}, {} boundary pairs",
-        tolerant.passed(),
-        tolerant.boundary
+        "judged as f32: passed = {}, {} boundary pairs within {:.2e} m of h ({} pairs lie there)",
+        as_f32.passed(),
+        as_f32.boundary,
+        as_f32.band,
+        as_f32.pairs_near_radius
     );
+    for warning in &as_f32.warnings {
+        println!("  warning: {warning}");
+    }
     Ok(())
 }

@@ -23,12 +23,13 @@ use crate::neighbours::{
 use crate::scene::Scene;
 use crate::solvers::{self, Device, FINDERS, gpu_required};
 use crate::verify::{
-    BoundaryPair, CandidateDifference, ListFormat, Neighbour, Verification, VerifyOptions,
-    classify, read_lists, verify_with,
+    BoundaryPair, CandidateDifference, JudgedOn, ListFormat, Neighbour, Precision, Reference,
+    Verification, VerifyOptions, read_lists,
 };
 
-/// Version of the report layout below.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Version of the report layout below (2: the radius as given, and candidates judged on the
+/// points as given with a band, in place of a tolerance in ULPs).
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// The outcome for one finder.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -40,7 +41,7 @@ pub enum FinderStatus {
     Different,
     /// The finder could not run here; `reason` says why.
     Skipped,
-    /// Candidate lists differ only at pairs within the tolerance of the radius (passes).
+    /// Candidate lists differ only at pairs within the band of the radius (passes).
     Boundary,
     /// The finder failed while running (a device limit, a lost device); `reason` says why.
     Failed,
@@ -90,9 +91,9 @@ pub struct CheckReport {
     pub source: String,
     /// Number of particles.
     pub particles: usize,
-    /// Support radius `h`.
-    pub radius: f32,
-    /// The reference finder's name.
+    /// Support radius `h`, as given.
+    pub radius: f64,
+    /// The reference: a finder's name, or the exact predicate on the points as given.
     pub reference: String,
     /// Pairs the reference found (on the last state checked).
     pub reference_pairs: u64,
@@ -119,12 +120,26 @@ pub struct CandidateReport {
     pub lists: String,
     /// How the file was read.
     pub format: ListFormat,
-    /// Identical, boundary (differs only within the tolerance) or different.
+    /// Identical, boundary (differs only within the band) or different.
     pub status: FinderStatus,
+    /// What the verdict was computed on, in one line.
+    pub computed_on: String,
+    /// The points as given or snapped.
+    pub judged_on: JudgedOn,
+    /// The candidate's arithmetic the band is derived for.
+    pub precision: Precision,
+    /// Half-width of the band around `h` (m); 0 on snapped points.
+    pub band: f64,
+    /// The lattice spacing the points were snapped to, on snapped points.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lattice_spacing: Option<f64>,
+    /// Ordered pairs within the band of `h`, whose verdict the precision cannot decide.
+    pub pairs_near_radius: u64,
+    /// Ordered pairs at exactly `h`.
+    pub ties: u64,
     /// Ordered pairs in the candidate's lists.
     pub pairs: u64,
-    /// Ordered pairs in the reference it was compared with (with a tolerance, the f64
-    /// reference on the points as given).
+    /// Ordered pairs in the reference it was compared with.
     pub reference_pairs: u64,
     /// The longest candidate list.
     pub max_neighbours: u32,
@@ -132,10 +147,13 @@ pub struct CandidateReport {
     pub missing: u64,
     /// Candidate pairs the reference lacks (boundary pairs aside).
     pub extra: u64,
-    /// Differing pairs within the tolerance of the radius.
+    /// Differing pairs within the band of the radius.
     pub boundary: u64,
-    /// The tolerance, in f32 ULPs of the radius (0: lattice-snapped, exact).
-    pub tolerance_ulps: u32,
+    /// The largest `|d - h|` of any differing pair (m): the smallest band that would pass.
+    pub smallest_passing_band: Option<f64>,
+    /// What the user should know of the verdict (ties, a lattice whose spacing divides h).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
     /// The first differing particles, with the ids and distances of each difference.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub first_differences: Vec<CandidateDifference>,
@@ -162,13 +180,21 @@ impl CandidateReport {
             } else {
                 FinderStatus::Different
             },
+            computed_on: verification.computed_on,
+            judged_on: verification.judged_on,
+            precision: verification.precision,
+            band: verification.band,
+            lattice_spacing: verification.lattice_spacing,
+            pairs_near_radius: verification.pairs_near_radius,
+            ties: verification.ties,
             pairs: lists.pairs(),
             reference_pairs: verification.reference_pairs,
             max_neighbours: lists.max_neighbours(),
             missing: verification.missing,
             extra: verification.extra,
             boundary: verification.boundary,
-            tolerance_ulps: verification.tolerance_ulps,
+            smallest_passing_band: verification.smallest_passing_band,
+            warnings: verification.warnings,
             first_differences: verification.first_differences,
             first_boundary: verification.first_boundary,
         }
@@ -180,8 +206,10 @@ impl CandidateReport {
 pub struct ListsCheck<'a> {
     /// The lists file: pairs as CSV or CSR as JSON.
     pub path: &'a Path,
-    /// Differences within this many f32 ULPs of the radius are boundary, not errors.
-    pub tolerance_ulps: u32,
+    /// The points as given (exact, with a band) or snapped.
+    pub judged_on: JudgedOn,
+    /// The arithmetic the candidate's search used.
+    pub precision: Precision,
 }
 
 impl CheckReport {
@@ -262,11 +290,20 @@ impl CheckReport {
                     show(&d.extra)
                 ));
             }
-            if c.tolerance_ulps > 0 {
+            out.push_str(&format!("    judged on {}\n", c.computed_on));
+            if c.judged_on == JudgedOn::Given {
                 out.push_str(&format!(
-                    "    {} differing pairs within {} ULPs of the radius (boundary, not errors)\n",
-                    c.boundary, c.tolerance_ulps
+                    "    {} ordered pairs lie within the band; {} differing pairs are among them (boundary, not errors)\n",
+                    c.pairs_near_radius, c.boundary
                 ));
+            }
+            if let Some(band) = c.smallest_passing_band {
+                out.push_str(&format!(
+                    "    every difference lies within {band:.3e} m of h: the smallest band that would pass\n"
+                ));
+            }
+            for warning in &c.warnings {
+                out.push_str(&format!("    warning: {warning}\n"));
             }
         }
         out
@@ -521,20 +558,24 @@ pub fn load_cloud(path: &Path, radius: f32) -> Result<PointCloud, InputError> {
 }
 
 /// `neighbench check --points FILE --radius H [--lists LISTS]`: every finder (none by default
-/// when candidate lists are given) and the candidate lists on the points of a file.
+/// when candidate lists are given) on the points snapped onto the lattice, and the candidate
+/// lists against the exact reference on the points as given (or snapped, by name). The
+/// report's reference count is the candidate's reference where lists are given.
 pub fn check_points(
     path: &Path,
-    radius: f32,
+    radius: f64,
     finders: Option<&[String]>,
     reference: Option<&str>,
     lists: Option<ListsCheck>,
 ) -> Result<CheckReport, Error> {
     let source = path.display().to_string();
+    // The finders search the lattice of the radius in f32 (docs/design.md contract 1).
+    let search_radius = radius as f32;
     let PointCloud {
         points,
         lattice,
         positions,
-    } = load_cloud(path, radius)?;
+    } = load_cloud(path, search_radius)?;
     let reference = reference.unwrap_or(solvers::default_reference(positions.len()));
     let finders = match (finders, lists) {
         (None, Some(_)) => Some(&[][..]),
@@ -551,23 +592,37 @@ pub fn check_points(
             Ok((lists, candidate, format))
         })
         .transpose()?;
-    let input = SearchInput::new(&positions, lattice, radius);
+    let input = SearchInput::new(&positions, lattice, search_radius);
     refuse_too_many_pairs(&input, "--radius")?;
-    let start = Instant::now();
-    let reference_lists = checker.reference_lists(&input)?;
-    let reference_seconds = start.elapsed().as_secs_f64();
-    let finders = checker.compare_all(&input, &reference_lists, reference_seconds)?;
+    let mut reference_name = checker.reference_name().to_string();
+    let mut reference_pairs = 0;
+    let finders = if checker.candidates.is_empty() && candidate.is_some() {
+        Vec::new()
+    } else {
+        let start = Instant::now();
+        let reference_lists = checker.reference_lists(&input)?;
+        let reference_seconds = start.elapsed().as_secs_f64();
+        reference_pairs = reference_lists.pairs();
+        checker.compare_all(&input, &reference_lists, reference_seconds)?
+    };
     let candidate = candidate
         .map(|(lists, candidate, format)| -> Result<_, Error> {
             let options = VerifyOptions {
-                tolerance_ulps: lists.tolerance_ulps,
+                judged_on: lists.judged_on,
+                precision: lists.precision,
                 reference: Some(checker.reference_name()),
             };
-            let verification = if lists.tolerance_ulps == 0 {
-                classify(&points, radius, &reference_lists, &candidate, options)
-            } else {
-                verify_with(&points, radius, &candidate, options)?
-            };
+            let exact = Reference::compute(&points, radius, options)?;
+            let verification = exact.classify(&points, &candidate);
+            if finders.is_empty() {
+                reference_name = match lists.judged_on {
+                    JudgedOn::Given => "exact d² <= h² on the points as given".into(),
+                    JudgedOn::Snapped => {
+                        format!("{} on the snapped points", checker.reference_name())
+                    }
+                };
+                reference_pairs = verification.reference_pairs;
+            }
             Ok(CandidateReport::of(
                 lists.path,
                 format,
@@ -581,8 +636,8 @@ pub fn check_points(
         source,
         particles: positions.len(),
         radius,
-        reference: checker.reference_name().into(),
-        reference_pairs: reference_lists.pairs(),
+        reference: reference_name,
+        reference_pairs,
         finders,
         steps: None,
         candidate,
@@ -719,7 +774,7 @@ pub fn check_config(
         schema_version: SCHEMA_VERSION,
         source: source.into(),
         particles: state.len(),
-        radius: parameters.support_radius,
+        radius: parameters.support_radius as f64,
         reference: checker.reference_name().into(),
         reference_pairs: last.reference_pairs,
         finders,

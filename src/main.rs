@@ -117,17 +117,30 @@ struct CheckArgs {
     /// JSON `{"offsets": [...], "ids": [...]}`.
     #[arg(long, requires = "points")]
     lists: Option<PathBuf>,
-    /// With --lists: differences within this many f32 ULPs of the radius are reported as
-    /// boundary, not errors (distances in f64 on the points as given).
-    #[arg(long, requires = "lists", default_value_t = 0)]
-    tolerance_ulps: u32,
+    /// With --lists: what the verdict is computed on. `given` (default): the exact predicate
+    /// d² <= h² on the points and radius as given, differences within the rounding band of
+    /// --precision counted as boundary. `snapped`: the points snapped onto neighbench's
+    /// lattice, h in f32, no band (write them with --write-snapped).
+    #[arg(long, requires = "lists", value_parser = ["given", "snapped"], default_value = "given")]
+    points_as: String,
+    /// With --lists: the arithmetic the candidate's search used (f32 or f64), from which the
+    /// band of undecidable pairs near h is derived.
+    #[arg(long, requires = "lists", value_parser = ["f32", "f64"], default_value = "f64")]
+    precision: String,
+    /// Writes the points snapped onto neighbench's lattice for the radius, as CSV x,y,z, to
+    /// this file, so that another search can run on exactly the points `--points-as snapped`
+    /// judges.
+    #[arg(long, requires = "points")]
+    write_snapped: Option<PathBuf>,
     /// Writes the report as JSON to this file.
     #[arg(long)]
     report: Option<PathBuf>,
 }
 
-fn parse_radius(text: &str) -> Result<f32, InputError> {
-    let value: f32 = text
+/// The radius as typed, in f64; it must also be a positive finite f32, since the finders
+/// search the lattice of its f32.
+fn parse_radius(text: &str) -> Result<f64, InputError> {
+    let value: f64 = text
         .trim()
         .parse()
         .map_err(|_| InputError::new("--radius", "", format!("`{text}` is not a number")))?;
@@ -136,6 +149,16 @@ fn parse_radius(text: &str) -> Result<f32, InputError> {
             "--radius",
             "",
             format!("must be a positive finite number, got {text}"),
+        ));
+    }
+    let single = value as f32;
+    if !(single.is_finite() && single > 0.0) {
+        return Err(InputError::new(
+            "--radius",
+            "",
+            format!(
+                "{text} is out of f32's range (about 1.2e-38 to 3.4e38), which the finders search in"
+            ),
         ));
     }
     Ok(value)
@@ -149,22 +172,45 @@ fn run_check(arguments: CheckArgs) -> Result<CheckReport, Error> {
         finders,
         reference,
         lists,
-        tolerance_ulps,
+        points_as,
+        precision,
+        write_snapped,
         report: report_path,
     } = arguments;
+    let mut inputs: Vec<(&Path, &str)> = Vec::new();
+    inputs.extend(points.as_deref().map(|p| (p, "--points")));
+    inputs.extend(lists.as_deref().map(|p| (p, "--lists")));
+    inputs.extend(config.as_deref().map(|p| (p, "CONFIG")));
     if let Some(report) = &report_path {
-        let mut inputs: Vec<(&Path, &str)> = Vec::new();
-        inputs.extend(points.as_deref().map(|p| (p, "--points")));
-        inputs.extend(lists.as_deref().map(|p| (p, "--lists")));
-        inputs.extend(config.as_deref().map(|p| (p, "CONFIG")));
         neighbench::io::refuse_overwriting_input(report, "--report", &inputs)?;
+    }
+    if let Some(snapped) = &write_snapped {
+        neighbench::io::refuse_overwriting_input(snapped, "--write-snapped", &inputs)?;
     }
     let report = match (config, points) {
         (_, Some(points)) => {
             let radius = parse_radius(radius.as_deref().unwrap_or_default())?;
+            if let Some(snapped) = &write_snapped {
+                let read = neighbench::points::read_points(&points)?;
+                let written = neighbench::verify::write_snapped_points(&read, radius, snapped)?;
+                eprintln!(
+                    "wrote {written} points snapped onto the lattice of h = {} to {}",
+                    radius as f32,
+                    snapped.display()
+                );
+            }
             let lists = lists.as_deref().map(|path| check::ListsCheck {
                 path,
-                tolerance_ulps,
+                judged_on: if points_as == "snapped" {
+                    neighbench::verify::JudgedOn::Snapped
+                } else {
+                    neighbench::verify::JudgedOn::Given
+                },
+                precision: if precision == "f32" {
+                    neighbench::verify::Precision::F32
+                } else {
+                    neighbench::verify::Precision::F64
+                },
             });
             check::check_points(
                 &points,
@@ -369,7 +415,7 @@ fn run_bench(
     repeat: usize,
     report: Option<PathBuf>,
 ) -> Result<bool, Error> {
-    let radius = parse_radius(radius)?;
+    let radius = parse_radius(radius)? as f32;
     if let Some(report) = &report {
         neighbench::io::refuse_overwriting_input(report, "--report", &[(points, "--points")])?;
     }

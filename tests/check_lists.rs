@@ -1,7 +1,10 @@
-//! `neighbench check --lists`: other codes' neighbour lists against the exact reference. Our
-//! own finders' lists, written as pairs and as CSR, check as identical; a candidate with one
-//! pair missing and one extra is named pair by pair; bad lists are refused with their line;
-//! a candidate that uses `<` differs exactly at the ties, which a tolerance calls boundary.
+//! `neighbench check --lists`: other codes' neighbour lists against the exact reference. Lists
+//! computed in f64 on the points as given (as scipy's cKDTree computes them; written here in
+//! plain Rust) pass by default on random and lattice clouds; f32 lists from a tank far from
+//! the origin pass with `--precision f32` only; our own finders' lists, on the snapped points,
+//! pass with `--points-as snapped`; a candidate with one pair missing and one extra is named
+//! pair by pair; bad lists are refused with their line; a candidate that uses `<` differs
+//! exactly at the ties, which the band calls boundary and the snapped points call errors.
 
 mod common;
 
@@ -10,7 +13,7 @@ use std::path::{Path, PathBuf};
 use common::{Cloud, gpu_or_skip, neighbench, random_points, side_for};
 use neighbench::neighbours::NeighbourLists;
 use neighbench::solvers::{Device, FINDERS};
-use neighbench::verify::{VerifyOptions, verify_with};
+use neighbench::verify::{JudgedOn, VerifyOptions, verify_with};
 
 fn folder(test: &str) -> PathBuf {
     let folder = Path::new(env!("CARGO_TARGET_TMPDIR"))
@@ -23,7 +26,8 @@ fn folder(test: &str) -> PathBuf {
 fn write_points(path: &Path, points: &[[f64; 3]]) {
     let mut text = String::from("x,y,z\n");
     for p in points {
-        text.push_str(&format!("{},{},{}\n", p[0], p[1], p[2]));
+        // `{:?}` prints the shortest text that reads back to the same f64.
+        text.push_str(&format!("{:?},{:?},{:?}\n", p[0], p[1], p[2]));
     }
     std::fs::write(path, text).unwrap();
 }
@@ -55,7 +59,7 @@ fn write_lists(folder: &Path, name: &str, lists: &NeighbourLists) -> [PathBuf; 3
 /// code, stderr and the report (when one was written).
 fn check(
     points: &Path,
-    radius: f32,
+    radius: impl ToString,
     lists: &Path,
     extra: &[&str],
 ) -> (i32, String, Option<serde_json::Value>) {
@@ -104,7 +108,13 @@ fn every_finders_lists_in_every_format_check_as_identical() {
         );
         let formats = ["csv_ordered_pairs", "csv_unordered_pairs", "csr_json"];
         for (path, format) in write_lists(&folder, entry.name, &lists).iter().zip(formats) {
-            let (code, stderr, report) = check(&points_path, cloud.radius, path, &[]);
+            // Our finders search the snapped points: judged there, they must be identical.
+            let (code, stderr, report) = check(
+                &points_path,
+                cloud.radius,
+                path,
+                &["--points-as", "snapped"],
+            );
             assert_eq!(code, 0, "{} as {format}: {stderr}", entry.name);
             let candidate = &report.unwrap()["candidate"];
             assert_eq!(
@@ -118,18 +128,34 @@ fn every_finders_lists_in_every_format_check_as_identical() {
     }
 }
 
-/// A small cloud, its lists as ordered pairs, and one pair `(a, b)` that is in them.
-fn cloud_and_pairs(folder: &Path) -> (PathBuf, f32, Vec<(u32, u32)>, NeighbourLists) {
+/// The lists of `d² <= h²` computed in f64 on the points as given, by all pairs: what a
+/// correct f64 code (scipy's cKDTree, freud) returns.
+fn f64_lists(points: &[[f64; 3]], radius: f64) -> NeighbourLists {
+    let rows = (0..points.len())
+        .map(|i| {
+            (0..points.len())
+                .filter(|&j| {
+                    let d2: f64 = (0..3).map(|k| (points[i][k] - points[j][k]).powi(2)).sum();
+                    j != i && d2 <= radius * radius
+                })
+                .map(|j| j as u32)
+                .collect()
+        })
+        .collect();
+    NeighbourLists::from_unsorted(rows)
+}
+
+/// A small cloud, its f64 lists as ordered pairs, and the lists.
+fn cloud_and_pairs(folder: &Path) -> (PathBuf, f64, Vec<(u32, u32)>, NeighbourLists) {
     let radius = 0.1;
     let points = random_points(400, side_for(400, radius, 15.0), [0.0; 3], 5);
-    let cloud = Cloud::new(radius as f32, &points);
     let path = folder.join("cloud.csv");
     write_points(&path, &points);
-    let lists = common::brute(&cloud);
+    let lists = f64_lists(&points, radius);
     let pairs = (0..lists.particles())
         .flat_map(|i| lists.neighbours(i).iter().map(move |&j| (i as u32, j)))
         .collect();
-    (path, cloud.radius, pairs, lists)
+    (path, radius, pairs, lists)
 }
 
 fn pairs_file(path: &Path, pairs: &[(u32, u32)]) {
@@ -160,9 +186,9 @@ fn one_missing_and_one_extra_pair_are_each_named() {
     let differences = candidate["first_differences"].as_array().unwrap();
     let of = |id: u32| differences.iter().find(|d| d["id"] == id).unwrap();
     assert_eq!(of(removed.0)["missing"][0]["id"], removed.1);
-    assert!(of(removed.0)["missing"][0]["distance"].as_f64().unwrap() <= radius as f64 * 1.001);
+    assert!(of(removed.0)["missing"][0]["distance"].as_f64().unwrap() <= radius);
     assert_eq!(of(0)["extra"][0]["id"], far);
-    assert!(of(0)["extra"][0]["distance"].as_f64().unwrap() > radius as f64);
+    assert!(of(0)["extra"][0]["distance"].as_f64().unwrap() > radius);
 }
 
 #[test]
@@ -204,7 +230,7 @@ fn bad_lists_are_refused_naming_the_line() {
 
 /// A lattice cloud with exact ties: points at multiples of 1/8 and `h = 5/8`, so that axis
 /// neighbours 5 steps apart and 3-4-5 diagonals lie exactly at `h`.
-fn tie_cloud() -> (Vec<[f64; 3]>, f32) {
+fn tie_cloud() -> (Vec<[f64; 3]>, f64) {
     let mut points = Vec::new();
     for x in 0..9 {
         for y in 0..7 {
@@ -217,8 +243,8 @@ fn tie_cloud() -> (Vec<[f64; 3]>, f32) {
 }
 
 /// The lists of `d² < h²` in f64: what a library with a strict predicate returns.
-fn strict_lists(points: &[[f64; 3]], radius: f32) -> (NeighbourLists, u64) {
-    let bound = radius as f64 * radius as f64;
+fn strict_lists(points: &[[f64; 3]], radius: f64) -> (NeighbourLists, u64) {
+    let bound = radius * radius;
     let mut ties = 0;
     let mut rows = vec![Vec::new(); points.len()];
     for i in 0..points.len() {
@@ -236,7 +262,7 @@ fn strict_lists(points: &[[f64; 3]], radius: f32) -> (NeighbourLists, u64) {
 }
 
 #[test]
-fn a_strict_predicate_differs_exactly_at_the_ties_which_a_tolerance_calls_boundary() {
+fn a_strict_predicate_differs_exactly_at_the_ties_boundary_as_given_errors_when_snapped() {
     let folder = folder("ties");
     let (points, radius) = tie_cloud();
     let points_path = folder.join("lattice.csv");
@@ -245,44 +271,213 @@ fn a_strict_predicate_differs_exactly_at_the_ties_which_a_tolerance_calls_bounda
     assert!(ties > 100, "the cloud has {ties} ties");
     let [path, _, json] = write_lists(&folder, "strict", &strict);
 
-    let (code, stderr, report) = check(&points_path, radius, &path, &[]);
+    let (code, stderr, report) = check(&points_path, radius, &path, &["--points-as", "snapped"]);
     assert_eq!(code, 1, "{stderr}");
     let candidate = report.unwrap()["candidate"].clone();
     assert_eq!(candidate["missing"], ties);
     assert_eq!(candidate["extra"], 0);
     for difference in candidate["first_differences"].as_array().unwrap() {
         for missing in difference["missing"].as_array().unwrap() {
-            assert_eq!(
-                missing["distance"].as_f64().unwrap(),
-                radius as f64,
-                "{missing}"
-            );
+            assert_eq!(missing["distance"].as_f64().unwrap(), radius, "{missing}");
         }
     }
 
     for lists in [&path, &json] {
-        let (code, stderr, report) = check(&points_path, radius, lists, &["--tolerance-ulps", "1"]);
+        let (code, stderr, report) = check(&points_path, radius, lists, &[]);
         assert_eq!(code, 0, "{stderr}");
         let candidate = report.unwrap()["candidate"].clone();
         assert_eq!(candidate["status"], "boundary");
         assert_eq!(candidate["boundary"], ties);
+        assert_eq!(candidate["ties"], ties);
+        assert_eq!(candidate["smallest_passing_band"], 0.0);
         assert_eq!(
             (candidate["missing"].as_u64(), candidate["extra"].as_u64()),
             (Some(0), Some(0))
         );
+        assert!(
+            stderr.is_empty() || !stderr.contains("DIFFERENT"),
+            "{stderr}"
+        );
     }
 
     // The library says the same.
-    let options = VerifyOptions {
-        tolerance_ulps: 1,
-        reference: None,
-    };
-    let verification = verify_with(&points, radius, &strict, options).unwrap();
+    let verification = neighbench::verify(&points, radius, &strict).unwrap();
     assert!(verification.passed() && !verification.identical());
     assert_eq!(verification.boundary, ties);
+    let options = VerifyOptions {
+        judged_on: JudgedOn::Snapped,
+        ..VerifyOptions::default()
+    };
     assert!(
-        !neighbench::verify(&points, radius, &strict)
+        !verify_with(&points, radius, &strict, options)
             .unwrap()
             .passed()
+    );
+}
+
+#[test]
+fn correct_f64_lists_pass_by_default_on_random_and_lattice_clouds() {
+    let folder = folder("f64");
+    let random = random_points(2000, 0.25, [0.3, -0.1, 7.0], 11);
+    // A lattice whose spacing (0.01, not a binary fraction) divides h = 0.02: many pairs lie
+    // within rounding of h, where f64 arithmetic and the exact predicate may part.
+    let lattice: Vec<[f64; 3]> = (0..12 * 12 * 12)
+        .map(|i| {
+            [
+                (i % 12) as f64 * 0.01,
+                (i / 12 % 12) as f64 * 0.01,
+                (i / 144) as f64 * 0.01,
+            ]
+        })
+        .collect();
+    for (name, points, radius, near) in [
+        ("random", random, 0.025, false),
+        ("lattice", lattice, 0.02, true),
+    ] {
+        let points_path = folder.join(format!("{name}.csv"));
+        write_points(&points_path, &points);
+        let lists = f64_lists(&points, radius);
+        let [path, unordered, _] = write_lists(&folder, name, &lists);
+        for lists_path in [&path, &unordered] {
+            let (code, stderr, report) = check(&points_path, radius, lists_path, &[]);
+            assert_eq!(code, 0, "{name}: {stderr}");
+            let report = report.unwrap();
+            let candidate = &report["candidate"];
+            assert_eq!(
+                (candidate["missing"].as_u64(), candidate["extra"].as_u64()),
+                (Some(0), Some(0)),
+                "{name}: {candidate}"
+            );
+            assert_eq!(candidate["judged_on"], "given");
+            assert_eq!(candidate["precision"], "f64");
+            assert!(candidate["band"].as_f64().unwrap() < 1e-14, "{candidate}");
+            // One reference count everywhere: the header's is the candidate's.
+            assert_eq!(report["reference_pairs"], candidate["reference_pairs"]);
+            assert_eq!(report["radius"].as_f64(), Some(radius));
+            assert!(
+                candidate["computed_on"]
+                    .as_str()
+                    .unwrap()
+                    .contains("points as given")
+            );
+            assert_eq!(
+                candidate["warnings"].is_array(),
+                near,
+                "{name}: {candidate}"
+            );
+        }
+        // One pair dropped fails, naming it.
+        let mut pairs: Vec<(u32, u32)> = (0..lists.particles())
+            .flat_map(|i| lists.neighbours(i).iter().map(move |&j| (i as u32, j)))
+            .collect();
+        let dropped = pairs.remove(pairs.len() / 3);
+        let dropped_path = folder.join(format!("{name}-dropped.csv"));
+        pairs_file(&dropped_path, &pairs);
+        let (code, stderr, report) = check(&points_path, radius, &dropped_path, &[]);
+        assert_eq!(code, 1, "{name}: {stderr}");
+        let candidate = report.unwrap()["candidate"].clone();
+        assert_eq!(candidate["missing"], 1, "{name}: {candidate}");
+        assert_eq!(candidate["first_differences"][0]["id"], dropped.0);
+        assert_eq!(
+            candidate["first_differences"][0]["missing"][0]["id"],
+            dropped.1
+        );
+    }
+}
+
+#[test]
+fn f32_lists_of_a_tank_far_from_the_origin_pass_only_within_the_f32_band() {
+    let folder = folder("tank");
+    let radius = 0.05;
+    let points = random_points(5000, 0.5, [100.0, 100.0, 100.0], 23);
+    let points_path = folder.join("tank.csv");
+    write_points(&points_path, &points);
+    // An f32 search: coordinates, differences and sums in f32.
+    let single: Vec<[f32; 3]> = points.iter().map(|p| p.map(|v| v as f32)).collect();
+    let bound = (radius as f32) * (radius as f32);
+    let rows: Vec<Vec<u32>> = (0..single.len())
+        .map(|i| {
+            (0..single.len())
+                .filter(|&j| {
+                    let d2: f32 = (0..3).map(|k| (single[i][k] - single[j][k]).powi(2)).sum();
+                    j != i && d2 <= bound
+                })
+                .map(|j| j as u32)
+                .collect()
+        })
+        .collect();
+    let lists = NeighbourLists::from_unsorted(rows);
+    let [path, _, _] = write_lists(&folder, "f32", &lists);
+    let (code, stderr, report) = check(&points_path, radius, &path, &[]);
+    assert_eq!(
+        code, 1,
+        "f32 rounding 100 m out is far outside the f64 band: {stderr}"
+    );
+    let needed = report.unwrap()["candidate"]["smallest_passing_band"]
+        .as_f64()
+        .unwrap();
+    let (code, stderr, report) = check(&points_path, radius, &path, &["--precision", "f32"]);
+    assert_eq!(code, 0, "{stderr}");
+    let candidate = report.unwrap()["candidate"].clone();
+    assert_eq!(candidate["status"], "boundary", "{candidate}");
+    let band = candidate["band"].as_f64().unwrap();
+    assert!(
+        needed > 0.0 && needed <= band,
+        "needed {needed}, band {band}"
+    );
+    // One wrong pair outside the band still fails.
+    let far = (1..lists.particles() as u32)
+        .find(|&j| !lists.neighbours(0).contains(&j))
+        .unwrap();
+    let mut rows: Vec<Vec<u32>> = (0..lists.particles())
+        .map(|i| lists.neighbours(i).to_vec())
+        .collect();
+    rows[0].push(far);
+    rows[far as usize].push(0);
+    let [wrong, _, _] = write_lists(&folder, "f32-wrong", &NeighbourLists::from_unsorted(rows));
+    let (code, stderr, _) = check(&points_path, radius, &wrong, &["--precision", "f32"]);
+    assert_eq!(code, 1, "{stderr}");
+}
+
+#[test]
+fn the_radius_as_typed_is_the_radius_and_snapped_points_can_be_written() {
+    let folder = folder("radius");
+    // 0.1 rounds up in f32 by 1.5e-9: a pair 1e-12 beyond 0.1 is no pair.
+    let points = [[0.0, 0.0, 0.0], [0.1 + 1e-12, 0.0, 0.0], [5.0, 0.0, 0.0]];
+    let points_path = folder.join("two.csv");
+    write_points(&points_path, &points);
+    let none = folder.join("none.csv");
+    std::fs::write(&none, "i,j\n").unwrap();
+    let (code, stderr, report) = check(&points_path, "0.1", &none, &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(report.unwrap()["candidate"]["status"], "identical");
+    let pair = folder.join("pair.csv");
+    std::fs::write(&pair, "0,1\n").unwrap();
+    let (code, stderr, _) = check(&points_path, "0.1", &pair, &[]);
+    assert_eq!(code, 1, "{stderr}");
+
+    let snapped = folder.join("snapped.csv");
+    let output = neighbench(&[
+        "check",
+        "--points",
+        points_path.to_str().unwrap(),
+        "--radius",
+        "0.1",
+        "--lists",
+        none.to_str().unwrap(),
+        "--write-snapped",
+        snapped.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(0));
+    let read = neighbench::points::read_points(&snapped).unwrap();
+    let cloud = Cloud::new(0.1, &points);
+    let expected: Vec<[f64; 3]> = cloud
+        .positions
+        .iter()
+        .map(|p| cloud.lattice.to_world(*p))
+        .collect();
+    assert_eq!(
+        read, expected,
+        "the file holds the lattice's points exactly"
     );
 }

@@ -44,7 +44,7 @@ fn points_check_passes_and_writes_the_report() {
     assert_eq!(output.status.code(), Some(0), "{stdout}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
-    assert_eq!(json["schema_version"], 1);
+    assert_eq!(json["schema_version"], neighbench::check::SCHEMA_VERSION);
     assert_eq!(json["particles"], 4);
     assert_eq!(json["reference"], "cpu-brute");
     let finders = json["finders"].as_array().unwrap();

@@ -1,0 +1,858 @@
+//! The exact oracle for anyone's neighbour lists: [`verify`] compares candidate lists for a
+//! point set with the true neighbour sets, and [`read_lists`] reads them from the files other
+//! codes dump (pairs as CSV, or CSR as JSON). `neighbench check --lists` is the same as a
+//! command; Rust users call [`verify`] in their own tests.
+//!
+//! What the verdict is computed on ([`JudgedOn`]):
+//! - **The points as given** (the default). The reference is `d² <= h²` on the user's f64
+//!   coordinates and radius, decided exactly ([`exact`]): the radius is never rounded to f32.
+//!   A candidate that searched in a finite [`Precision`] cannot decide pairs whose distance
+//!   lies within its rounding error of `h`; differences inside that band (stated in metres,
+//!   from the coordinates' magnitude and `h`) are *boundary* pairs, counted and passed.
+//!   Differences outside it are errors.
+//! - **The points snapped** onto neighbench's lattice for the radius (docs/design.md contract
+//!   1), where the candidate must equal bit for bit the lists of `d² <= h²` with `h` in f32: a
+//!   search run on the same snapped points (`check --write-snapped`) matches exactly.
+
+mod exact;
+
+use std::cmp::Ordering;
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering as AtomicOrdering};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, InputError};
+use crate::lattice::Lattice;
+use crate::neighbours::{MAX_REPORTED_DIFFERENCES, NeighbourLists, SearchInput, sorted_difference};
+use crate::solvers;
+
+pub use exact::compare_squared_distance;
+
+/// What the reference lists are computed on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JudgedOn {
+    /// The points and radius as given, decided exactly; differences within the candidate's
+    /// rounding band of `h` are boundary pairs.
+    #[default]
+    Given,
+    /// The points snapped onto neighbench's lattice, the radius in f32; no band.
+    Snapped,
+}
+
+/// The arithmetic the candidate's search used, which sets how near `h` its verdicts can be
+/// trusted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Precision {
+    /// Single precision: coordinates, differences and sums rounded to f32.
+    F32,
+    /// Double precision.
+    #[default]
+    F64,
+}
+
+impl Precision {
+    /// The unit roundoff: half an ULP of 1.
+    fn unit_roundoff(self) -> f64 {
+        match self {
+            Precision::F32 => f32::EPSILON as f64 / 2.0,
+            Precision::F64 => f64::EPSILON / 2.0,
+        }
+    }
+
+    /// The name as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
+}
+
+/// How candidate lists are judged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct VerifyOptions {
+    /// The points as given (exact, with a band) or snapped onto the lattice (no band).
+    pub judged_on: JudgedOn,
+    /// The candidate's arithmetic, with [`JudgedOn::Given`].
+    pub precision: Precision,
+    /// The finder that computes the candidate pairs of the reference (registry name); `None`
+    /// for the default, `cpu-brute` up to 100,000 points and `cpu-grid` above.
+    pub reference: Option<&'static str>,
+}
+
+/// A neighbour and its distance (m, on the points as given).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Neighbour {
+    /// Its id.
+    pub id: u32,
+    /// Its distance from the particle.
+    pub distance: f64,
+}
+
+/// How one particle's candidate list differs from the reference, boundary pairs aside.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CandidateDifference {
+    /// The particle id.
+    pub id: u32,
+    /// Neighbours the reference has and the candidate lacks.
+    pub missing: Vec<Neighbour>,
+    /// Neighbours the candidate has and the reference lacks.
+    pub extra: Vec<Neighbour>,
+}
+
+/// A difference at a pair within the band of the radius.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BoundaryPair {
+    /// The particle.
+    pub id: u32,
+    /// Its neighbour.
+    pub neighbour: u32,
+    /// Their distance.
+    pub distance: f64,
+    /// True when the candidate lists it (and the reference does not).
+    pub listed_by_candidate: bool,
+}
+
+/// The outcome of [`verify`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verification {
+    /// Particles.
+    pub particles: usize,
+    /// The radius `h` as given.
+    pub radius: f64,
+    /// What the reference was computed on.
+    pub judged_on: JudgedOn,
+    /// The candidate's arithmetic the band was derived for (with [`JudgedOn::Given`]).
+    pub precision: Precision,
+    /// One line saying what the verdict was computed on, for reports.
+    pub computed_on: String,
+    /// Half-width of the band around `h` (m) within which a difference is a boundary pair;
+    /// 0 on snapped points.
+    pub band: f64,
+    /// The lattice spacing `q` the points were snapped to (with [`JudgedOn::Snapped`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lattice_spacing: Option<f64>,
+    /// Ordered pairs whose distance lies within the band of `h`, in the reference or not:
+    /// the pairs whose verdict the candidate's precision cannot decide.
+    pub pairs_near_radius: u64,
+    /// Ordered pairs at exactly `h` (points as given), which `<` and `<=` decide apart.
+    pub ties: u64,
+    /// Ordered pairs the reference has.
+    pub reference_pairs: u64,
+    /// Ordered pairs the candidate has.
+    pub candidate_pairs: u64,
+    /// Reference pairs the candidate lacks, boundary pairs aside.
+    pub missing: u64,
+    /// Candidate pairs the reference lacks, boundary pairs aside.
+    pub extra: u64,
+    /// Differing pairs within the band of the radius.
+    pub boundary: u64,
+    /// The largest `|d - h|` over every differing pair (m): the smallest band that would have
+    /// passed the candidate. `None` when the lists are identical.
+    pub smallest_passing_band: Option<f64>,
+    /// Particles with a difference that is not a boundary pair.
+    pub differing_particles: u64,
+    /// The first of them, by id, at most [`MAX_REPORTED_DIFFERENCES`].
+    pub first_differences: Vec<CandidateDifference>,
+    /// The first boundary pairs, at most [`MAX_REPORTED_DIFFERENCES`].
+    pub first_boundary: Vec<BoundaryPair>,
+    /// What a user should know about the verdict (ties at `h`, a lattice whose spacing
+    /// divides `h`).
+    pub warnings: Vec<String>,
+}
+
+impl Verification {
+    /// True when every difference is a boundary pair.
+    pub fn passed(&self) -> bool {
+        self.missing == 0 && self.extra == 0
+    }
+
+    /// True when the candidate equals the reference exactly.
+    pub fn identical(&self) -> bool {
+        self.passed() && self.boundary == 0
+    }
+}
+
+/// Checks `candidate` (lists by id for `points`) against the exact predicate `d² <= h²` on the
+/// points and radius as given, with the band of a search in f64 (see the module's
+/// documentation). Fails only on bad input: points too wide for the lattice the candidate
+/// pairs are searched on, or lists that are not lists of these points.
+///
+/// ```
+/// use neighbench::neighbours::NeighbourLists;
+/// let points = [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [2.0, 0.0, 0.0]];
+/// let candidate = NeighbourLists::from_unsorted(vec![vec![1], vec![0], vec![]]);
+/// let verification = neighbench::verify(&points, 1.0, &candidate).unwrap();
+/// assert!(verification.identical());
+/// ```
+pub fn verify(
+    points: &[[f64; 3]],
+    radius: f64,
+    candidate: &NeighbourLists,
+) -> Result<Verification, Error> {
+    verify_with(points, radius, candidate, VerifyOptions::default())
+}
+
+/// [`verify`] with options: what the reference is computed on, and the candidate's precision.
+pub fn verify_with(
+    points: &[[f64; 3]],
+    radius: f64,
+    candidate: &NeighbourLists,
+    options: VerifyOptions,
+) -> Result<Verification, Error> {
+    check_lists(candidate, points.len())?;
+    let reference = Reference::compute(points, radius, options)?;
+    Ok(reference.classify(points, candidate))
+}
+
+/// The true neighbour sets and what a verdict against them rests on.
+pub struct Reference {
+    /// The reference lists.
+    pub lists: NeighbourLists,
+    radius: f64,
+    options: VerifyOptions,
+    band: f64,
+    lattice_spacing: Option<f64>,
+    pairs_near_radius: u64,
+    ties: u64,
+}
+
+impl Reference {
+    /// The reference for `points` and `radius` under `options`.
+    pub fn compute(
+        points: &[[f64; 3]],
+        radius: f64,
+        options: VerifyOptions,
+    ) -> Result<Self, Error> {
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(InputError::new(
+                "radius",
+                "",
+                format!("must be a positive finite number, got {radius}"),
+            )
+            .into());
+        }
+        match options.judged_on {
+            JudgedOn::Snapped => {
+                let radius_f32 = radius as f32;
+                let (lists, lattice) = snapped_lists(points, radius_f32, options.reference)?;
+                Ok(Self {
+                    lists,
+                    radius,
+                    options,
+                    band: 0.0,
+                    lattice_spacing: Some(lattice.spacing as f64),
+                    pairs_near_radius: 0,
+                    ties: 0,
+                })
+            }
+            JudgedOn::Given => exact_reference(points, radius, options),
+        }
+    }
+
+    /// The band around `h` for these options.
+    pub fn band(&self) -> f64 {
+        self.band
+    }
+
+    /// One line saying what the verdict is computed on.
+    pub fn computed_on(&self) -> String {
+        match (self.options.judged_on, self.lattice_spacing) {
+            (JudgedOn::Snapped, Some(q)) => format!(
+                "points snapped onto neighbench's lattice (q = {q:e} m), d² <= h² with h = {} in f32, exact; no band",
+                self.radius as f32
+            ),
+            _ => format!(
+                "points as given, d² <= h² with h = {} exactly; differences within {:.3e} m of h (the rounding of a search in {}) are boundary",
+                self.radius,
+                self.band,
+                self.options.precision.name()
+            ),
+        }
+    }
+
+    /// Sorts the differences between `candidate` (checked lists for `points`) and the
+    /// reference into errors and boundary pairs.
+    pub fn classify(&self, points: &[[f64; 3]], candidate: &NeighbourLists) -> Verification {
+        let given = self.options.judged_on == JudgedOn::Given;
+        let near_radius = |d: f64| given && (d - self.radius).abs() <= self.band;
+        let mut verification = Verification {
+            particles: points.len(),
+            radius: self.radius,
+            judged_on: self.options.judged_on,
+            precision: self.options.precision,
+            computed_on: self.computed_on(),
+            band: self.band,
+            lattice_spacing: self.lattice_spacing,
+            pairs_near_radius: self.pairs_near_radius,
+            ties: self.ties,
+            reference_pairs: self.lists.pairs(),
+            candidate_pairs: candidate.pairs(),
+            missing: 0,
+            extra: 0,
+            boundary: 0,
+            smallest_passing_band: None,
+            differing_particles: 0,
+            first_differences: Vec::new(),
+            first_boundary: Vec::new(),
+            warnings: self.warnings(),
+        };
+        for i in 0..points.len() {
+            let (expected, found) = (self.lists.neighbours(i), candidate.neighbours(i));
+            if expected == found {
+                continue;
+            }
+            let mut difference = CandidateDifference {
+                id: i as u32,
+                missing: Vec::new(),
+                extra: Vec::new(),
+            };
+            let (missing, extra) = sorted_difference(expected, found);
+            for (ids, listed_by_candidate) in [(missing, false), (extra, true)] {
+                for j in ids {
+                    let neighbour = Neighbour {
+                        id: j,
+                        distance: distance(points[i], points[j as usize]),
+                    };
+                    let offset = (neighbour.distance - self.radius).abs();
+                    verification.smallest_passing_band = Some(
+                        verification
+                            .smallest_passing_band
+                            .map_or(offset, |band| band.max(offset)),
+                    );
+                    if near_radius(neighbour.distance) {
+                        verification.boundary += 1;
+                        if verification.first_boundary.len() < MAX_REPORTED_DIFFERENCES {
+                            verification.first_boundary.push(BoundaryPair {
+                                id: i as u32,
+                                neighbour: j,
+                                distance: neighbour.distance,
+                                listed_by_candidate,
+                            });
+                        }
+                    } else if listed_by_candidate {
+                        difference.extra.push(neighbour);
+                    } else {
+                        difference.missing.push(neighbour);
+                    }
+                }
+            }
+            if difference.missing.is_empty() && difference.extra.is_empty() {
+                continue;
+            }
+            verification.missing += difference.missing.len() as u64;
+            verification.extra += difference.extra.len() as u64;
+            verification.differing_particles += 1;
+            if verification.first_differences.len() < MAX_REPORTED_DIFFERENCES {
+                verification.first_differences.push(difference);
+            }
+        }
+        verification
+    }
+
+    /// What a user should know of this reference.
+    fn warnings(&self) -> Vec<String> {
+        let mut warnings = Vec::new();
+        if self.ties > 0 {
+            warnings.push(format!(
+                "{} ordered pairs lie at exactly h: a search that uses < instead of <= leaves them out (boundary pairs, not errors)",
+                self.ties
+            ));
+        }
+        let reference_pairs = self.lists.pairs().max(1);
+        if self.pairs_near_radius * 100 >= reference_pairs {
+            warnings.push(format!(
+                "{} ordered pairs ({:.1} % of the reference's) lie within the band of h: the points are likely a lattice whose spacing divides h, so rounding decides many pairs; a radius between two lattice distances makes the verdict sharp",
+                self.pairs_near_radius,
+                100.0 * self.pairs_near_radius as f64 / reference_pairs as f64
+            ));
+        }
+        warnings
+    }
+}
+
+/// Refuses lists that are not lists of `particles` points: another count, an id out of range,
+/// a particle listing itself, or an id listed twice.
+pub(crate) fn check_lists(lists: &NeighbourLists, particles: usize) -> Result<(), InputError> {
+    let source = "candidate lists";
+    if lists.particles() != particles {
+        return Err(InputError::new(
+            source,
+            "",
+            format!(
+                "cover {} particles, the points are {particles}",
+                lists.particles()
+            ),
+        ));
+    }
+    let mut row = Vec::new();
+    for i in 0..particles {
+        row.clear();
+        row.extend_from_slice(lists.neighbours(i));
+        row.sort_unstable();
+        let refuse = |message: String| InputError::new(source, format!("particle {i}"), message);
+        if let Some(&j) = row.iter().find(|&&j| j as usize >= particles) {
+            return Err(refuse(format!(
+                "lists id {j}, out of range for {particles} points"
+            )));
+        }
+        if row.contains(&(i as u32)) {
+            return Err(refuse("lists itself".into()));
+        }
+        if let Some(pair) = row.windows(2).find(|w| w[0] == w[1]) {
+            return Err(refuse(format!("lists {} twice", pair[0])));
+        }
+    }
+    Ok(())
+}
+
+/// The half-width (m) of the band around `radius` within which a search in `precision` on
+/// `points` cannot be trusted to decide `d <= h`.
+///
+/// Such a search rounds each coordinate (by at most `u·M`, with `M` the largest coordinate
+/// magnitude and `u` the unit roundoff), each difference, square and sum. With `|dx|` at most
+/// `h` near the radius, the computed `d²` is within `2√3·h·(2u·M) + 5u·h²` of the true one,
+/// and `h²` itself within `2u·h²`; divided by `2h`, a distance error of `2√3·u·M + 3.5u·h`.
+/// The band is twice that, for a search that also shifts or scales its coordinates.
+pub fn boundary_band(points: &[[f64; 3]], radius: f64, precision: Precision) -> f64 {
+    let magnitude = points
+        .iter()
+        .flat_map(|p| p.iter())
+        .fold(0.0f64, |largest, &v| largest.max(v.abs()));
+    let u = precision.unit_roundoff();
+    2.0 * (2.0 * 3f64.sqrt() * u * magnitude + 3.5 * u * radius)
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3)
+        .map(|k| (a[k] - b[k]) * (a[k] - b[k]))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The exact lists of contract 1: the reference finder's, on `points` snapped onto the lattice
+/// of `radius`, and that lattice.
+fn snapped_lists(
+    points: &[[f64; 3]],
+    radius: f32,
+    reference: Option<&'static str>,
+) -> Result<(NeighbourLists, Lattice), Error> {
+    let (lattice, positions) = Lattice::anchor_points(radius, points, "points")?;
+    let input = SearchInput::new(&positions, lattice, radius);
+    crate::neighbours::refuse_too_many_pairs(&input, "radius")?;
+    let name = reference.unwrap_or(solvers::default_reference(points.len()));
+    let entry = solvers::named(name, "reference", "")?;
+    let mut finder = (entry.create)().map_err(Error::Unavailable)?;
+    Ok((finder.find(&input)?, lattice))
+}
+
+/// `d² <= h²` exactly on the points as given: a lattice search with a radius wide enough to
+/// hold every pair within `h + band` after snapping, then each pair decided exactly.
+fn exact_reference(
+    points: &[[f64; 3]],
+    radius: f64,
+    options: VerifyOptions,
+) -> Result<Reference, Error> {
+    let band = boundary_band(points, radius, options.precision);
+    // The lattice of the wider radius has q <= r / 1024; snapping moves a distance by at most
+    // √3 q < r / 256, which the widening covers (rounded up to f32).
+    let wide = (radius + band) * (1.0 + 1.0 / 256.0);
+    let mut wide_f32 = wide as f32;
+    if (wide_f32 as f64) < wide {
+        wide_f32 = f32::from_bits(wide_f32.to_bits() + 1);
+    }
+    let (candidates, _) = snapped_lists(points, wide_f32, options.reference)?;
+    // Queries run in parallel: the counts are shared.
+    let ties = AtomicU64::new(0);
+    let pairs_near_radius = AtomicU64::new(0);
+    let lists = NeighbourLists::from_queries(points.len(), |i, out| {
+        for &j in candidates.neighbours(i) {
+            let (a, b) = (points[i], points[j as usize]);
+            if (distance(a, b) - radius).abs() <= band {
+                pairs_near_radius.fetch_add(1, AtomicOrdering::Relaxed);
+            }
+            match compare_squared_distance(a, b, radius) {
+                Ordering::Greater => {}
+                Ordering::Equal => {
+                    ties.fetch_add(1, AtomicOrdering::Relaxed);
+                    out.push(j);
+                }
+                Ordering::Less => out.push(j),
+            }
+        }
+    });
+    Ok(Reference {
+        lists,
+        radius,
+        options,
+        band,
+        lattice_spacing: None,
+        pairs_near_radius: pairs_near_radius.into_inner(),
+        ties: ties.into_inner(),
+    })
+}
+
+/// Writes `points` snapped onto the lattice of `radius` (in f32, as the snapped reference
+/// uses) as CSV `x,y,z` in world coordinates, each value printed so that it reads back to the
+/// same f64: a user runs their own search on these to compare with the snapped reference.
+pub fn write_snapped_points(points: &[[f64; 3]], radius: f64, path: &Path) -> Result<usize, Error> {
+    let (lattice, positions) = Lattice::anchor_points(radius as f32, points, "--points")?;
+    let mut text = String::with_capacity(positions.len() * 40 + 8);
+    text.push_str("x,y,z\n");
+    for p in &positions {
+        let world = lattice.to_world(*p);
+        text.push_str(&format!("{:?},{:?},{:?}\n", world[0], world[1], world[2]));
+    }
+    crate::io::write_atomically(path, text.as_bytes())?;
+    Ok(positions.len())
+}
+
+/// How a lists file was read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ListFormat {
+    /// CSV `i,j`, each ordered pair once (both directions listed).
+    CsvOrderedPairs,
+    /// CSV `i,j`, each unordered pair once (one direction listed, the other implied).
+    CsvUnorderedPairs,
+    /// JSON `{"offsets": [...], "ids": [...]}`.
+    CsrJson,
+}
+
+impl ListFormat {
+    /// One line for the report.
+    pub fn describe(self) -> &'static str {
+        match self {
+            ListFormat::CsvOrderedPairs => "CSV of pairs, each ordered pair once",
+            ListFormat::CsvUnorderedPairs => {
+                "CSV of pairs, each unordered pair once (the reverse implied)"
+            }
+            ListFormat::CsrJson => "CSR as JSON (offsets, ids)",
+        }
+    }
+}
+
+/// Reads candidate lists for `particles` points: a CSV of pairs `i,j` (an optional header
+/// `i,j`; ordered or unordered pairs, detected) or CSR as JSON `{"offsets", "ids"}` (by the
+/// extension `.json` or a leading `{`). Bad lists (an id out of range, a self pair, a repeated
+/// pair, a value that is not an id) are refused naming the line or the JSON field.
+pub fn read_lists(path: &Path, particles: usize) -> Result<(NeighbourLists, ListFormat), Error> {
+    let source = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let json = path.extension().is_some_and(|e| e == "json") || text.trim_start().starts_with('{');
+    if json {
+        Ok((
+            parse_csr_json(text, particles, &source)?,
+            ListFormat::CsrJson,
+        ))
+    } else {
+        Ok(parse_pairs_csv(text, particles, &source)?)
+    }
+}
+
+/// CSR as JSON.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CsrFile {
+    offsets: Vec<u64>,
+    ids: Vec<u64>,
+}
+
+/// Parses CSR JSON lists for `particles` points; `source` names the file in errors.
+pub fn parse_csr_json(
+    text: &str,
+    particles: usize,
+    source: &str,
+) -> Result<NeighbourLists, InputError> {
+    let file: CsrFile = crate::io::parse_json(text, source)?;
+    let error = |field: String, message: String| InputError::new(source, field, message);
+    if file.offsets.len() != particles + 1 {
+        return Err(error(
+            "offsets".into(),
+            format!(
+                "has {} entries; {particles} points need {}",
+                file.offsets.len(),
+                particles + 1
+            ),
+        ));
+    }
+    if file.offsets[0] != 0 {
+        return Err(error("offsets[0]".into(), "must be 0".into()));
+    }
+    if file.ids.len() > u32::MAX as usize {
+        return Err(error(
+            "ids".into(),
+            format!(
+                "holds {} ids, more than 32-bit offsets allow",
+                file.ids.len()
+            ),
+        ));
+    }
+    for k in 1..file.offsets.len() {
+        if file.offsets[k] < file.offsets[k - 1] {
+            return Err(error(
+                format!("offsets[{k}]"),
+                format!("{} is less than the offset before it", file.offsets[k]),
+            ));
+        }
+    }
+    let last = *file.offsets.last().unwrap();
+    if last != file.ids.len() as u64 {
+        return Err(error(
+            format!("offsets[{particles}]"),
+            format!("is {last}, but ids holds {} entries", file.ids.len()),
+        ));
+    }
+    let mut rows = Vec::with_capacity(particles);
+    for i in 0..particles {
+        let (start, end) = (file.offsets[i] as usize, file.offsets[i + 1] as usize);
+        let mut row: Vec<(u32, usize)> = Vec::with_capacity(end - start);
+        for k in start..end {
+            let j = file.ids[k];
+            let field = format!("ids[{k}]");
+            if j >= particles as u64 {
+                return Err(error(
+                    field,
+                    format!("particle {i} lists {j}, out of range for {particles} points"),
+                ));
+            }
+            if j == i as u64 {
+                return Err(error(field, format!("particle {i} lists itself")));
+            }
+            row.push((j as u32, k));
+        }
+        row.sort_unstable();
+        if let Some(pair) = row.windows(2).find(|w| w[0].0 == w[1].0) {
+            return Err(error(
+                format!("ids[{}]", pair[1].1.max(pair[0].1)),
+                format!("particle {i} lists {} twice", pair[0].0),
+            ));
+        }
+        rows.push(row.into_iter().map(|(j, _)| j).collect());
+    }
+    Ok(NeighbourLists::from_unsorted(rows))
+}
+
+/// Parses a CSV of pairs for `particles` points; `source` names the file in errors.
+pub fn parse_pairs_csv(
+    text: &str,
+    particles: usize,
+    source: &str,
+) -> Result<(NeighbourLists, ListFormat), InputError> {
+    let error =
+        |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
+    // (i, j, line)
+    let mut pairs: Vec<(u32, u32, usize)> = Vec::new();
+    let mut first = true;
+    for (index, line) in text.lines().enumerate() {
+        let number = index + 1;
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let header = first && line.replace(' ', "") == "i,j";
+        first = false;
+        if header {
+            continue;
+        }
+        let values: Vec<&str> = line.split(',').map(str::trim).collect();
+        if values.len() != 2 {
+            return Err(error(
+                number,
+                format!("expected a pair `i,j`, got `{line}`"),
+            ));
+        }
+        let mut ids = [0u32; 2];
+        for (k, value) in values.iter().enumerate() {
+            let id: u64 = value.parse().map_err(|_| {
+                error(
+                    number,
+                    format!(
+                        "`{value}` is not a particle id (0 to {})",
+                        particles.saturating_sub(1)
+                    ),
+                )
+            })?;
+            if id >= particles as u64 {
+                return Err(error(
+                    number,
+                    format!(
+                        "id {id} is out of range: the points are {particles} (ids 0 to {})",
+                        particles.saturating_sub(1)
+                    ),
+                ));
+            }
+            ids[k] = id as u32;
+        }
+        if ids[0] == ids[1] {
+            return Err(error(
+                number,
+                format!("a self pair ({}, {})", ids[0], ids[1]),
+            ));
+        }
+        pairs.push((ids[0], ids[1], number));
+    }
+    pairs.sort_unstable();
+    if let Some(w) = pairs
+        .windows(2)
+        .find(|w| (w[0].0, w[0].1) == (w[1].0, w[1].1))
+    {
+        let (a, b) = (w[0].2.min(w[1].2), w[0].2.max(w[1].2));
+        return Err(error(
+            b,
+            format!("the pair ({}, {}) repeats line {a}", w[0].0, w[0].1),
+        ));
+    }
+    let reverse_of = |&(i, j, _): &(u32, u32, usize)| {
+        pairs
+            .binary_search_by(|&(a, b, _)| (a, b).cmp(&(j, i)))
+            .ok()
+            .map(|k| pairs[k].2)
+    };
+    let mutual = pairs.iter().filter(|p| reverse_of(p).is_some()).count();
+    // Every pair (or most) listed both ways: ordered pairs, the rest show as missing. Few or
+    // none: unordered pairs, where a pair listed both ways is listed twice.
+    let ordered = mutual > 0 && 2 * mutual >= pairs.len();
+    if !ordered && let Some(pair) = pairs.iter().find(|p| reverse_of(p).is_some()) {
+        let other = reverse_of(pair).unwrap();
+        return Err(error(
+            pair.2.max(other),
+            format!(
+                "the pair ({}, {}) also appears reversed on line {}; a file of unordered pairs lists each pair once",
+                pair.0,
+                pair.1,
+                pair.2.min(other)
+            ),
+        ));
+    }
+    let mut rows = vec![Vec::new(); particles];
+    for &(i, j, _) in &pairs {
+        rows[i as usize].push(j);
+        if !ordered {
+            rows[j as usize].push(i);
+        }
+    }
+    let format = if ordered {
+        ListFormat::CsvOrderedPairs
+    } else {
+        ListFormat::CsvUnorderedPairs
+    };
+    Ok((NeighbourLists::from_unsorted(rows), format))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pairs_are_read_as_ordered_or_unordered() {
+        let (lists, format) = parse_pairs_csv("i,j\n0,1\n1,0\n1,2\n2,1\n", 3, "p").unwrap();
+        assert_eq!(format, ListFormat::CsvOrderedPairs);
+        assert_eq!(lists.neighbours(1), &[0, 2]);
+        let (lists, format) = parse_pairs_csv("0,1\n2,1\n", 3, "p").unwrap();
+        assert_eq!(format, ListFormat::CsvUnorderedPairs);
+        assert_eq!(lists.neighbours(1), &[0, 2]);
+        let mixed = parse_pairs_csv("0,1\n1,0\n0,2\n1,2\n2,3\n", 4, "p").unwrap_err();
+        assert_eq!(mixed.field, "line 2");
+        assert!(mixed.message.contains("unordered"), "{mixed}");
+    }
+
+    #[test]
+    fn bad_pairs_name_their_line() {
+        let cases = [
+            ("0,1\n1,1\n", "line 2", "self pair"),
+            ("0,1\n0,9\n", "line 2", "out of range"),
+            ("0,1\n0,x\n", "line 2", "not a particle id"),
+            ("0,1\n0,-1\n", "line 2", "not a particle id"),
+            ("0,1\n0,2\n0,1\n", "line 3", "repeats line 1"),
+            ("0,1,2\n", "line 1", "a pair"),
+        ];
+        for (text, field, words) in cases {
+            let error = parse_pairs_csv(text, 3, "p").unwrap_err();
+            assert_eq!(error.field, field, "{text:?}: {error}");
+            assert!(error.message.contains(words), "{text:?}: {error}");
+        }
+    }
+
+    #[test]
+    fn bad_csr_names_its_field() {
+        let ok = r#"{"offsets": [0, 1, 2], "ids": [1, 0]}"#;
+        assert_eq!(parse_csr_json(ok, 2, "c").unwrap().neighbours(0), &[1]);
+        let cases = [
+            (r#"{"offsets": [0, 1], "ids": [1]}"#, "offsets"),
+            (r#"{"offsets": [1, 1, 2], "ids": [1, 0]}"#, "offsets[0]"),
+            (r#"{"offsets": [0, 2, 1], "ids": [1, 0]}"#, "offsets[2]"),
+            (r#"{"offsets": [0, 1, 3], "ids": [1, 0]}"#, "offsets[2]"),
+            (r#"{"offsets": [0, 1, 2], "ids": [0, 0]}"#, "ids[0]"),
+            (r#"{"offsets": [0, 1, 2], "ids": [1, 5]}"#, "ids[1]"),
+            (r#"{"offsets": [0, 2, 2], "ids": [1, 1]}"#, "ids[1]"),
+            (r#"{"offsets": [0, 1, 2], "ids": [1, "a"]}"#, "ids[1]"),
+        ];
+        for (text, field) in cases {
+            let error = parse_csr_json(text, 2, "c").unwrap_err();
+            assert_eq!(error.field, field, "{text}: {error}");
+        }
+    }
+
+    #[test]
+    fn ties_are_boundary_pairs_within_the_band_and_errors_on_snapped_points() {
+        // Three points on a line, 1 apart: with h = 1 both pairs are ties (d == h).
+        let points = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];
+        let strict = NeighbourLists::from_unsorted(vec![vec![], vec![], vec![]]);
+        let given = verify(&points, 1.0, &strict).unwrap();
+        assert!(given.passed() && !given.identical());
+        assert_eq!((given.missing, given.boundary, given.ties), (0, 4, 4));
+        assert_eq!(given.smallest_passing_band, Some(0.0));
+        assert!(
+            given.warnings[0].contains("exactly h"),
+            "{:?}",
+            given.warnings
+        );
+        let snapped = verify_with(
+            &points,
+            1.0,
+            &strict,
+            VerifyOptions {
+                judged_on: JudgedOn::Snapped,
+                ..VerifyOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(!snapped.passed());
+        assert_eq!((snapped.missing, snapped.boundary), (4, 0));
+        assert_eq!(snapped.first_differences[0].missing[0].distance, 1.0);
+        let inclusive = NeighbourLists::from_unsorted(vec![vec![1], vec![0, 2], vec![1]]);
+        assert!(verify(&points, 1.0, &inclusive).unwrap().identical());
+    }
+
+    #[test]
+    fn the_radius_is_never_rounded_to_f32() {
+        // 0.1 is not an f32: its f32 is 1.49e-9 above it. A pair at 0.1 + 1e-12 is out for
+        // the f64 radius and in for the f32 one.
+        let points = [[0.0, 0.0, 0.0], [0.1 + 1e-12, 0.0, 0.0]];
+        assert!((0.1f32 as f64) > 0.1 + 1e-12);
+        let empty = NeighbourLists::from_unsorted(vec![vec![], vec![]]);
+        let verification = verify(&points, 0.1, &empty).unwrap();
+        assert_eq!(verification.reference_pairs, 0);
+        assert!(verification.identical());
+        let listed = NeighbourLists::from_unsorted(vec![vec![1], vec![0]]);
+        let verification = verify(&points, 0.1, &listed).unwrap();
+        assert_eq!(verification.extra, 2, "1e-12 is far outside the f64 band");
+    }
+
+    #[test]
+    fn the_band_grows_with_the_coordinates_and_the_precision() {
+        let near = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
+        let far = [[100.0, 0.0, 0.0], [101.0, 0.0, 0.0]];
+        let band = |points: &[[f64; 3]], precision| boundary_band(points, 0.01, precision);
+        assert!(band(&far, Precision::F32) > 50.0 * band(&near, Precision::F32));
+        assert!(band(&far, Precision::F32) > 1e8 * band(&far, Precision::F64));
+        // 100 m from the origin, f32 coordinates are 7.6e-6 m apart: the band must hold that.
+        assert!(band(&far, Precision::F32) > 7.6e-6);
+    }
+}
