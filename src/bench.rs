@@ -13,7 +13,7 @@ use crate::check::load_cloud;
 use crate::error::{Error, InputError};
 use crate::harness::median;
 use crate::neighbours::SearchInput;
-use crate::results::Machine;
+use crate::results::{Machine, Provenance};
 use crate::solvers::{self, Device, FINDERS, SolverEntry, gpu_required};
 
 /// Version of the report layout below.
@@ -61,6 +61,9 @@ pub struct BenchReport {
     pub radius: f32,
     /// Where it ran.
     pub machine: Machine,
+    /// What produced it: build, command line, the points file's hash, how times were taken.
+    #[serde(default)]
+    pub provenance: Option<Provenance>,
     /// One entry per finder timed.
     pub finders: Vec<FinderTiming>,
     /// Finders from the default list that could not run here.
@@ -161,6 +164,10 @@ pub fn bench_points(
         particles: positions.len(),
         radius,
         machine: Machine::current(None),
+        provenance: Some(Provenance::current(
+            &[(path, "points")],
+            "wall time (std::time::Instant) of each whole find call, lists included; GPU finders read their lists back to the host inside it",
+        )?),
         finders: Vec::new(),
         skipped: Vec::new(),
     };

@@ -20,6 +20,7 @@ use crate::lattice::Lattice;
 use crate::neighbours::{
     self, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput, refuse_too_many_pairs,
 };
+use crate::results::{Machine, Provenance};
 use crate::scene::Scene;
 use crate::solvers::{self, Device, FINDERS, gpu_required};
 use crate::verify::{
@@ -109,7 +110,29 @@ pub struct CheckReport {
     /// states checked before it are reported.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stopped: Option<String>,
+    /// Where it ran.
+    pub machine: Machine,
+    /// What produced it: build, command line, the inputs' hashes.
+    pub provenance: Provenance,
 }
+
+/// The machine of a check: with the GPU adapter when a GPU finder ran.
+fn machine_of(finders: &[FinderReport]) -> Machine {
+    let gpu_ran = finders.iter().any(|f| {
+        f.status != FinderStatus::Skipped
+            && solvers::FINDERS
+                .iter()
+                .any(|entry| entry.name == f.name && entry.device == Device::Gpu)
+    });
+    let context = gpu_ran
+        .then(crate::gpu::GpuContext::shared)
+        .and_then(Result::ok);
+    Machine::current(context.as_ref().map(|c| &c.adapter))
+}
+
+/// How a check times its finders.
+const CHECK_TIMING: &str =
+    "wall time (std::time::Instant) of each finder's call, for orientation only";
 
 /// The `candidate` entry of a report: lists from a file against the reference.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -631,6 +654,9 @@ pub fn check_points(
             ))
         })
         .transpose()?;
+    let mut inputs: Vec<(&Path, &str)> = vec![(path, "points")];
+    inputs.extend(lists.map(|lists| (lists.path, "lists")));
+    let machine = machine_of(&finders);
     Ok(CheckReport {
         schema_version: SCHEMA_VERSION,
         source,
@@ -642,6 +668,8 @@ pub fn check_points(
         steps: None,
         candidate,
         stopped: None,
+        machine,
+        provenance: Provenance::current(&inputs, CHECK_TIMING)?,
     })
 }
 
@@ -730,7 +758,7 @@ pub fn check_config(
             reason: stopped.unwrap_or_default(),
         }));
     };
-    let finders = last
+    let finders: Vec<FinderReport> = last
         .finders
         .iter()
         .map(|final_report| {
@@ -770,6 +798,13 @@ pub fn check_config(
             total
         })
         .collect();
+    let named = config.input_files();
+    let mut inputs: Vec<(&Path, &str)> = Vec::new();
+    if Path::new(source).is_file() {
+        inputs.push((Path::new(source), "config"));
+    }
+    inputs.extend(named.iter().map(|(path, role)| (path.as_path(), *role)));
+    let machine = machine_of(&finders);
     Ok(CheckReport {
         schema_version: SCHEMA_VERSION,
         source: source.into(),
@@ -781,5 +816,7 @@ pub fn check_config(
         steps: Some(steps),
         candidate: None,
         stopped,
+        machine,
+        provenance: Provenance::current(&inputs, CHECK_TIMING)?,
     })
 }

@@ -360,6 +360,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         name: config.name.clone(),
         config: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
         machine: Machine::current(gpu.as_ref().ok().map(|c| &c.adapter)),
+        provenance: Some(run_provenance(config, source)?),
         status: "completed".into(),
         reason: None,
         runs: Vec::new(),
@@ -421,6 +422,18 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         failures,
         interrupted,
     })
+}
+
+/// What produced a run: the config file (where `source` names one) and every file it names.
+fn run_provenance(config: &Config, source: &str) -> Result<crate::results::Provenance, Error> {
+    let named = config.input_files();
+    let mut inputs: Vec<(&std::path::Path, &str)> = Vec::new();
+    let config_path = std::path::Path::new(source);
+    if config_path.is_file() {
+        inputs.push((config_path, "config"));
+    }
+    inputs.extend(named.iter().map(|(path, role)| (path.as_path(), *role)));
+    crate::results::Provenance::current(&inputs, crate::results::RUN_TIMING)
 }
 
 /// The shared GPU context when some case runs on the GPU, or why there is none; an error when

@@ -33,11 +33,93 @@ pub struct Machine {
     pub device_type: Option<String>,
     /// True when the adapter is a software driver (llvmpipe): no speed claims.
     pub software_adapter: bool,
-    /// Git commit of the code, with `-dirty` when it had uncommitted changes.
+    /// The adapter's driver and its version.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub driver: Option<String>,
+    /// The neighbench commit this binary was built from (embedded at build time), with
+    /// `-dirty` when it had uncommitted changes; never the commit of the folder it runs in.
     pub commit: String,
     /// UTC date and time of the run, ISO 8601.
     pub date: String,
+    /// The operating system and architecture (`linux x86_64`).
+    #[serde(default)]
+    pub os: String,
+    /// The kernel's release, where the system tells.
+    #[serde(default)]
+    pub kernel: String,
+    /// Worker threads of the CPU finders' pool (rayon).
+    #[serde(default)]
+    pub threads: usize,
+    /// The CPU's vector features that the compiled code may use (`avx2`, `fma`, …).
+    #[serde(default)]
+    pub cpu_features: Vec<String>,
 }
+
+/// What produced a record: the program, its build, the command and the inputs. Written into
+/// `results.json` and the bench and check reports beside [`Machine`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// neighbench's version (Cargo.toml).
+    pub neighbench_version: String,
+    /// The commit the binary was built from (as [`Machine::commit`]).
+    pub build_commit: String,
+    /// The compiler that built it.
+    pub rustc: String,
+    /// The wgpu version it was built with.
+    pub wgpu: String,
+    /// The command line, as given.
+    pub command_line: Vec<String>,
+    /// Every input file, with what it is and its SHA-256.
+    pub inputs: Vec<InputFile>,
+    /// How times were taken.
+    pub timing: String,
+}
+
+/// One input of a record.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InputFile {
+    /// What it is: `config`, `points`, `lists`, a mesh.
+    pub role: String,
+    /// Its path as given.
+    pub path: String,
+    /// The SHA-256 of its content, in hex.
+    pub sha256: String,
+}
+
+/// How `run` times its phases.
+pub const RUN_TIMING: &str = "CPU phases: wall time (std::time::Instant) per phase; GPU phases: timestamp queries where the adapter has them, and wall time around each synchronised submit";
+
+impl Provenance {
+    /// This process's provenance; `inputs` are the files read, each with its role.
+    pub fn current(inputs: &[(&Path, &str)], timing: &str) -> Result<Self, crate::Error> {
+        let inputs = inputs
+            .iter()
+            .map(|(path, role)| {
+                Ok(InputFile {
+                    role: role.to_string(),
+                    path: path.display().to_string(),
+                    sha256: crate::io::sha256_file(path).map_err(|source| crate::Error::Io {
+                        path: path.display().to_string(),
+                        source,
+                    })?,
+                })
+            })
+            .collect::<Result<_, crate::Error>>()?;
+        Ok(Self {
+            neighbench_version: env!("CARGO_PKG_VERSION").into(),
+            build_commit: BUILD_COMMIT.into(),
+            rustc: env!("NEIGHBENCH_RUSTC").into(),
+            wgpu: env!("NEIGHBENCH_WGPU").into(),
+            command_line: std::env::args().collect(),
+            inputs,
+            timing: timing.into(),
+        })
+    }
+}
+
+/// The neighbench commit this binary was built from, `-dirty` when it had uncommitted changes
+/// (`unknown` outside a git checkout).
+pub const BUILD_COMMIT: &str = env!("NEIGHBENCH_BUILD_COMMIT");
 
 impl Machine {
     /// The machine this process runs on; `adapter` when a GPU context was opened.
@@ -58,8 +140,15 @@ impl Machine {
             backend: adapter.map(|a| a.backend.clone()),
             device_type: adapter.map(|a| a.device_type.clone()),
             software_adapter: adapter.is_some_and(|a| a.software),
-            commit: commit(),
+            driver: adapter.map(|a| a.driver.clone()).filter(|d| !d.is_empty()),
+            commit: BUILD_COMMIT.into(),
             date: utc_now(),
+            os: format!("{} {}", std::env::consts::OS, std::env::consts::ARCH),
+            kernel: std::fs::read_to_string("/proc/sys/kernel/osrelease")
+                .map(|release| release.trim().to_string())
+                .unwrap_or_default(),
+            threads: rayon::current_num_threads(),
+            cpu_features: cpu_features(),
         }
     }
 
@@ -82,23 +171,33 @@ impl Machine {
     }
 }
 
-fn commit() -> String {
-    let git = |args: &[&str]| {
-        std::process::Command::new("git")
-            .args(args)
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-    };
-    match git(&["rev-parse", "--short=12", "HEAD"]) {
-        Some(hash) => {
-            let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
-                .is_some_and(|s| !s.is_empty());
-            if dirty { format!("{hash}-dirty") } else { hash }
-        }
-        None => "unknown".into(),
+/// The vector features of this CPU that matter to the finders' speed.
+fn cpu_features() -> Vec<String> {
+    #[allow(unused_mut)]
+    let mut features: Vec<String> = Vec::new();
+    #[cfg(target_arch = "x86_64")]
+    {
+        let detected = [
+            ("sse4.2", std::arch::is_x86_feature_detected!("sse4.2")),
+            ("avx", std::arch::is_x86_feature_detected!("avx")),
+            ("avx2", std::arch::is_x86_feature_detected!("avx2")),
+            ("fma", std::arch::is_x86_feature_detected!("fma")),
+            ("avx512f", std::arch::is_x86_feature_detected!("avx512f")),
+        ];
+        features.extend(
+            detected
+                .iter()
+                .filter(|(_, on)| *on)
+                .map(|(name, _)| name.to_string()),
+        );
     }
+    #[cfg(target_arch = "aarch64")]
+    {
+        if std::arch::is_aarch64_feature_detected!("neon") {
+            features.push("neon".into());
+        }
+    }
+    features
 }
 
 /// Now as `YYYY-MM-DDTHH:MM:SSZ`.
@@ -244,6 +343,9 @@ pub struct RunResults {
     pub config: serde_json::Value,
     /// Where it ran.
     pub machine: Machine,
+    /// What produced it: build, command line, the inputs' hashes, how times were taken.
+    #[serde(default)]
+    pub provenance: Option<Provenance>,
     /// `completed`, or `stopped` when a simulation blew up (the runs so far are kept).
     pub status: String,
     /// Why it stopped.

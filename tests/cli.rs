@@ -704,3 +704,88 @@ fn require_gpu_hardware_refuses_a_software_adapter() {
         assert_eq!(output.status.code(), Some(0));
     }
 }
+
+#[test]
+fn records_name_the_build_of_neighbench_not_the_repository_they_run_in() {
+    let git = |folder: &Path, args: &[&str]| {
+        let output = Command::new("git")
+            .arg("-C")
+            .arg(folder)
+            .args(args)
+            .output()
+            .expect("git runs");
+        assert!(output.status.success(), "git {args:?}");
+        String::from_utf8_lossy(&output.stdout).trim().to_string()
+    };
+    // The checkout the binary was built from.
+    let ours = git(
+        Path::new(env!("CARGO_MANIFEST_DIR")),
+        &["rev-parse", "--short=12", "HEAD"],
+    );
+    assert!(
+        neighbench::results::BUILD_COMMIT.starts_with(&ours),
+        "embedded {} for checkout {ours}",
+        neighbench::results::BUILD_COMMIT
+    );
+    // A user's repository, with a commit of its own, as the working folder.
+    let theirs = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli-user-repository");
+    let _ = std::fs::remove_dir_all(&theirs);
+    std::fs::create_dir_all(&theirs).unwrap();
+    git(&theirs, &["init", "-q"]);
+    std::fs::write(theirs.join("cloud.csv"), CLOUD).unwrap();
+    git(&theirs, &["add", "cloud.csv"]);
+    git(
+        &theirs,
+        &[
+            "-c",
+            "user.name=u",
+            "-c",
+            "user.email=u@example.org",
+            "commit",
+            "-qm",
+            "points",
+        ],
+    );
+    let their_commit = git(&theirs, &["rev-parse", "--short=12", "HEAD"]);
+    let output = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args([
+            "check",
+            "--points",
+            "cloud.csv",
+            "--radius",
+            "1",
+            "--report",
+            "report.json",
+        ])
+        .current_dir(&theirs)
+        .output()
+        .unwrap();
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(theirs.join("report.json")).unwrap())
+            .unwrap();
+    let commit = report["machine"]["commit"].as_str().unwrap();
+    assert_eq!(commit, neighbench::results::BUILD_COMMIT);
+    assert!(!commit.starts_with(&their_commit));
+    let provenance = &report["provenance"];
+    assert_eq!(provenance["build_commit"], commit);
+    assert_eq!(provenance["neighbench_version"], env!("CARGO_PKG_VERSION"));
+    assert!(provenance["rustc"].as_str().unwrap().starts_with("rustc "));
+    assert_eq!(provenance["command_line"][1], "check");
+    assert_eq!(provenance["inputs"][0]["role"], "points");
+    // The SHA-256 of the points file, computed here without neighbench (coreutils).
+    let expected = Command::new("sha256sum")
+        .arg(theirs.join("cloud.csv"))
+        .output()
+        .expect("sha256sum runs");
+    let expected = String::from_utf8_lossy(&expected.stdout);
+    assert_eq!(
+        provenance["inputs"][0]["sha256"],
+        expected.split_whitespace().next().unwrap()
+    );
+}

@@ -135,6 +135,20 @@ fn an_earlier_runs_folder_is_replaced_unless_someone_changed_it() {
     for written in ["results.json", "dam.png", "time_per_step.svg"] {
         assert!(manifest.contains(&format!("\"{written}\"")), "{manifest}");
     }
+    // The results say what produced them: the config's hash, the command, the build.
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let provenance = &results["provenance"];
+    assert_eq!(provenance["inputs"][0]["role"], "config");
+    assert_eq!(
+        provenance["inputs"][0]["sha256"],
+        neighbench::io::sha256_file(Path::new("bench-configs/ci.json")).unwrap()
+    );
+    assert_eq!(provenance["command_line"][1], "run");
+    assert_eq!(
+        results["machine"]["commit"],
+        neighbench::results::BUILD_COMMIT
+    );
     // The figures are in the folder before it lands: the manifest names them.
     let output = short_run(&out);
     assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));

@@ -7,7 +7,7 @@
 
 mod output_folder;
 
-pub use output_folder::{MANIFEST, OutputFolder, record_in_manifest};
+pub use output_folder::{MANIFEST, OutputFolder, record_in_manifest, sha256_file};
 
 use std::io::Write;
 use std::path::Path;

@@ -126,8 +126,8 @@ impl Manifest {
     }
 }
 
-/// The SHA-256 of a file, in hex.
-fn file_hash(path: &Path) -> std::io::Result<String> {
+/// The SHA-256 of a file's content, in hex.
+pub fn sha256_file(path: &Path) -> std::io::Result<String> {
     let mut file = std::fs::File::open(path)?;
     let mut hasher = Sha256::new();
     let mut buffer = vec![0u8; 1 << 16];
@@ -182,7 +182,7 @@ fn foreign_entries(folder: &Path) -> std::io::Result<(Vec<String>, usize)> {
             _ if !kind.is_file() => "not a regular file",
             None if manifest.is_none() => "no neighbench manifest",
             None => "not written by neighbench",
-            Some(hash) if file_hash(&folder.join(&relative))? != *hash => {
+            Some(hash) if sha256_file(&folder.join(&relative))? != *hash => {
                 "changed since neighbench wrote it"
             }
             Some(_) => continue,
@@ -368,7 +368,7 @@ impl OutputFolder {
         let mut manifest = Manifest::new(None);
         for (relative, kind) in entries_below(&self.staging).map_err(io_error)? {
             if relative != MANIFEST && kind.is_file() {
-                let hash = file_hash(&self.staging.join(&relative)).map_err(io_error)?;
+                let hash = sha256_file(&self.staging.join(&relative)).map_err(io_error)?;
                 manifest.files.insert(relative, hash);
             }
         }
@@ -430,7 +430,7 @@ pub fn record_in_manifest(folder: &Path, files: &[PathBuf]) -> Result<(), Error>
         let Ok(relative) = file.strip_prefix(folder) else {
             continue;
         };
-        let hash = file_hash(file).map_err(|source| Error::Io {
+        let hash = sha256_file(file).map_err(|source| Error::Io {
             path: file.display().to_string(),
             source,
         })?;
