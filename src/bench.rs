@@ -35,8 +35,23 @@ pub struct FinderTiming {
     pub min_ms: f64,
     /// Slowest call.
     pub max_ms: f64,
+    /// The first quartile of the calls (ms).
+    pub q1_ms: f64,
+    /// The third quartile of the calls (ms).
+    pub q3_ms: f64,
     /// Timed calls.
     pub repeats: usize,
+    /// Every timed call, in order (ms).
+    pub samples_ms: Vec<f64>,
+}
+
+/// A finder that failed while it was timed; the others' timings are kept.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FailedFinder {
+    /// Registry name.
+    pub name: String,
+    /// What went wrong.
+    pub reason: String,
 }
 
 /// A finder that could not run here.
@@ -69,6 +84,9 @@ pub struct BenchReport {
     /// Finders from the default list that could not run here.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub skipped: Vec<SkippedFinder>,
+    /// Finders that failed while running (exit 3 once the report is written).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub failed: Vec<FailedFinder>,
 }
 
 impl BenchReport {
@@ -106,6 +124,9 @@ impl BenchReport {
         }
         for s in &self.skipped {
             out.push_str(&format!("{:<width$} skipped: {}\n", s.name, s.reason));
+        }
+        for f in &self.failed {
+            out.push_str(&format!("{:<width$} FAILED: {}\n", f.name, f.reason));
         }
         if self.machine.software_adapter && self.finders.iter().any(|f| f.name.starts_with("gpu")) {
             out.push_str(
@@ -170,6 +191,7 @@ pub fn bench_points(
         )?),
         finders: Vec::new(),
         skipped: Vec::new(),
+        failed: Vec::new(),
     };
     for entry in entries {
         let mut finder = match (entry.create)() {
@@ -197,27 +219,61 @@ pub fn bench_points(
             "{}: 1 untimed call, then {repeat} timed",
             entry.name
         ));
-        let pairs = finder.find(&input)?.pairs();
-        let mut times = Vec::with_capacity(repeat);
-        for _ in 0..repeat {
-            let start = Instant::now();
-            let lists = finder.find(&input)?;
-            times.push(start.elapsed().as_secs_f64() * 1e3);
-            drop(lists);
+        match time_finder(finder.as_mut(), &input, repeat) {
+            Ok((pairs, samples_ms)) => report.finders.push(timing(entry.name, pairs, samples_ms)),
+            // A finder that fails loses nothing of the others.
+            Err(error @ (Error::Finder { .. } | Error::Unavailable(_) | Error::Simulation(_))) => {
+                progress(&format!("{}: failed: {error}", entry.name));
+                report.failed.push(FailedFinder {
+                    name: entry.name.into(),
+                    reason: error.to_string(),
+                });
+            }
+            Err(other) => return Err(other),
         }
-        let (min_ms, max_ms) = times
-            .iter()
-            .fold((f64::INFINITY, 0.0f64), |(low, high), &t| {
-                (low.min(t), high.max(t))
-            });
-        report.finders.push(FinderTiming {
-            name: entry.name.into(),
-            pairs,
-            median_ms: median(times).unwrap_or(0.0),
-            min_ms,
-            max_ms,
-            repeats: repeat,
-        });
     }
     Ok(report)
+}
+
+/// One untimed call, then `repeat` timed ones: the pairs found and each call's milliseconds.
+fn time_finder(
+    finder: &mut dyn crate::neighbours::NeighbourFinder,
+    input: &SearchInput,
+    repeat: usize,
+) -> Result<(u64, Vec<f64>), Error> {
+    let pairs = finder.find(input)?.pairs();
+    let mut samples = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let start = Instant::now();
+        let lists = finder.find(input)?;
+        samples.push(start.elapsed().as_secs_f64() * 1e3);
+        drop(lists);
+    }
+    Ok((pairs, samples))
+}
+
+/// The summary of one finder's samples: median, extremes and quartiles (by linear
+/// interpolation between order statistics).
+fn timing(name: &str, pairs: u64, samples_ms: Vec<f64>) -> FinderTiming {
+    let mut sorted = samples_ms.clone();
+    sorted.sort_by(f64::total_cmp);
+    let quantile = |q: f64| -> f64 {
+        if sorted.is_empty() {
+            return 0.0;
+        }
+        let at = q * (sorted.len() - 1) as f64;
+        let (low, high) = (at.floor() as usize, at.ceil() as usize);
+        sorted[low] + (sorted[high] - sorted[low]) * (at - low as f64)
+    };
+    FinderTiming {
+        name: name.into(),
+        pairs,
+        median_ms: median(samples_ms.clone()).unwrap_or(0.0),
+        min_ms: sorted.first().copied().unwrap_or(0.0),
+        max_ms: sorted.last().copied().unwrap_or(0.0),
+        q1_ms: quantile(0.25),
+        q3_ms: quantile(0.75),
+        repeats: samples_ms.len(),
+        samples_ms,
+    }
 }

@@ -221,6 +221,14 @@ fn run_check(arguments: CheckArgs) -> Result<CheckReport, Error> {
             )?
         }
         (Some(path), None) => {
+            if radius.is_some() {
+                return Err(InputError::new(
+                    "--radius",
+                    "",
+                    "applies to --points only; a config's radius comes from its scene and sph fields",
+                )
+                .into());
+            }
             let mut config = Config::load(&path)?;
             let source = path.display().to_string();
             // Flags are checked as flags, so that an error blames the flag, not the file.
@@ -427,6 +435,13 @@ fn run_bench(
     if let Some(path) = report {
         neighbench::io::write_json_atomically(&path, &bench)?;
     }
+    if !bench.failed.is_empty() {
+        let names: Vec<&str> = bench.failed.iter().map(|f| f.name.as_str()).collect();
+        return Err(Error::Failed(format!(
+            "{} failed; every other finder's timings are kept",
+            names.join(", ")
+        )));
+    }
     Ok(bench.agree())
 }
 
@@ -451,6 +466,10 @@ fn main() -> ExitCode {
         neighbench::gpu::context::quiet_display_runtime()
     };
     let cli = Cli::parse();
+    if let Err(error) = neighbench::solvers::check_environment() {
+        eprintln!("neighbench: {error}");
+        return ExitCode::from(2);
+    }
     let command = cli.command.unwrap_or_else(|| {
         eprintln!("no command given: running `neighbench run {DEFAULT_CONFIG}`");
         Command::Run {

@@ -789,3 +789,93 @@ fn records_name_the_build_of_neighbench_not_the_repository_they_run_in() {
         expected.split_whitespace().next().unwrap()
     );
 }
+
+#[test]
+fn bench_keeps_every_finished_finder_when_one_fails() {
+    if common::gpu_or_skip("bench_keeps_every_finished_finder_when_one_fails").is_none() {
+        return;
+    }
+    let points = scratch_file("bench-failure.csv", CLOUD);
+    let report = points.with_file_name("bench-failure.json");
+    let _ = std::fs::remove_file(&report);
+    let output = neighbench_env(
+        &[
+            "bench",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+            "--finders",
+            "cpu-grid,gpu-grid,cpu-kdtree",
+            "--repeat",
+            "3",
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        &[("NEIGHBENCH_TEST_FAIL_GPU", "gpu-grid")],
+        &[],
+    );
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(3), "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let timed: Vec<&str> = json["finders"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        timed,
+        ["cpu-grid", "cpu-kdtree"],
+        "the finders before and after it"
+    );
+    assert_eq!(json["failed"][0]["name"], "gpu-grid");
+    let samples = json["finders"][0]["samples_ms"].as_array().unwrap();
+    assert_eq!(samples.len(), 3, "every timed call is kept");
+    let q1 = json["finders"][0]["q1_ms"].as_f64().unwrap();
+    let q3 = json["finders"][0]["q3_ms"].as_f64().unwrap();
+    assert!(q1 <= json["finders"][0]["median_ms"].as_f64().unwrap() && q3 >= q1);
+}
+
+#[test]
+fn unknown_values_of_our_environment_variables_are_refused() {
+    for (name, value) in [
+        ("NEIGHBENCH_REQUIRE_GPU", "true"),
+        ("NEIGHBENCH_REQUIRE_GPU", "yes"),
+        ("NEIGHBENCH_GPU_BINDING_LIMIT", "1GB"),
+    ] {
+        let output = neighbench_env(&["finders"], &[(name, value)], &[]);
+        assert_bad_input(&output, &[name, value]);
+    }
+    let output = neighbench_env(&["finders"], &[("NEIGHBENCH_REQUIRE_GPU", "0")], &[]);
+    assert_eq!(output.status.code(), Some(0));
+}
+
+#[test]
+fn a_report_goes_to_a_pipe() {
+    let points = scratch_file("pipe.csv", CLOUD);
+    let output = neighbench(&[
+        "check",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--report",
+        "/dev/stdout",
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(stdout.contains("\"schema_version\""), "{stdout}");
+}
+
+#[test]
+fn a_flag_that_does_not_apply_is_refused() {
+    let output = neighbench(&["check", "bench-configs/ci.json", "--radius", "0.5"]);
+    assert_bad_input(&output, &["--radius", "--points only"]);
+}

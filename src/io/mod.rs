@@ -97,6 +97,18 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
         path: path.display().to_string(),
         source,
     };
+    // A special file is written through wherever it is reached from: `/dev/stdout` is a link
+    // to `/proc/self/fd/1`, whose target (`pipe:[…]`) names no path, so it is opened as given.
+    if let Ok(metadata) = std::fs::metadata(path)
+        && !metadata.is_file()
+        && !metadata.is_dir()
+    {
+        let mut file = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(io_error)?;
+        return file.write_all(bytes).map_err(io_error);
+    }
     let target = resolve_symlinks(path).map_err(io_error)?;
     if let Ok(metadata) = std::fs::metadata(&target) {
         if metadata.is_dir() {

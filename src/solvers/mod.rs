@@ -41,6 +41,37 @@ impl Device {
     }
 }
 
+/// Refuses a value of neighbench's environment variables that it does not know, naming the
+/// variable, so that `NEIGHBENCH_REQUIRE_GPU=true` is an error rather than silently off.
+pub fn check_environment() -> Result<(), crate::InputError> {
+    let refuse = |name: &str, value: &str, allowed: &str| {
+        crate::InputError::new(
+            name,
+            "",
+            format!("`{value}` is not a value it takes: {allowed}"),
+        )
+    };
+    if let Ok(value) = std::env::var("NEIGHBENCH_REQUIRE_GPU")
+        && !matches!(value.as_str(), "" | "0" | "1" | "hardware")
+    {
+        return Err(refuse(
+            "NEIGHBENCH_REQUIRE_GPU",
+            &value,
+            "0 or empty (GPU finders may be skipped), 1 (every GPU finder must run), or hardware (and not on a software adapter)",
+        ));
+    }
+    if let Ok(value) = std::env::var("NEIGHBENCH_GPU_BINDING_LIMIT")
+        && value.trim().parse::<u64>().is_err()
+    {
+        return Err(refuse(
+            "NEIGHBENCH_GPU_BINDING_LIMIT",
+            &value,
+            "a whole number of bytes",
+        ));
+    }
+    Ok(())
+}
+
 /// True when `NEIGHBENCH_REQUIRE_GPU` is `1` or `hardware`: every GPU finder must run, none
 /// may be skipped (with `hardware`, the GPU context also refuses a software adapter).
 pub fn gpu_required() -> bool {
