@@ -567,6 +567,14 @@ impl Config {
                 self.steps,
             ));
         }
+        if self.warmup_steps > 10_000_000 {
+            return Err(out_of_range(
+                source,
+                "warmup_steps",
+                "between 0 and 10000000",
+                self.warmup_steps,
+            ));
+        }
         let name = self.name.trim();
         if name.is_empty() || name.contains(['/', '\\']) || name == "." || name == ".." {
             return Err(InputError::new(

@@ -312,6 +312,13 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     for case in &cases {
         if !validated.iter().any(|(c, _)| *c == &case.config) {
             let scene = Scene::from_config(&case.config, source)?;
+            // The same bound as `check`: lists that cannot fit are refused before any work.
+            let input = SearchInput::new(
+                &scene.state.positions,
+                scene.state.lattice,
+                scene.parameters.support_radius,
+            );
+            crate::neighbours::refuse_too_many_pairs(&input, source)?;
             let dt = scene.parameters.time_step;
             if dt < 1e-9 {
                 warnings.push(format!(
@@ -764,10 +771,11 @@ fn write_vtk(
     } else {
         solver.densities()?
     };
-    let file = options
-        .out
-        .join("vtk")
-        .join(format!("{}_{step:06}.vtk", slug(label)));
+    let file =
+        options
+            .out
+            .join("vtk")
+            .join(format!("{}_{}_{step:06}.vtk", slug(label), state.len()));
     crate::vtk::write_state(&file, state, &density, parameters)
 }
 

@@ -879,3 +879,41 @@ fn a_flag_that_does_not_apply_is_refused() {
     let output = neighbench(&["check", "bench-configs/ci.json", "--radius", "0.5"]);
     assert_bad_input(&output, &["--radius", "--points only"]);
 }
+
+#[test]
+fn coincident_points_are_refused_by_the_bound_in_check_and_run() {
+    // 300,000 copies of one point: 9e10 ordered pairs. The lower bound refuses them without
+    // counting pairs one by one ("at least"), and `run` refuses what `check` refuses.
+    let points = scratch_file(
+        "coincident.csv",
+        &format!("x,y,z\n{}", "0.5,0.5,0.5\n".repeat(300_000)),
+    );
+    let output = neighbench(&[
+        "check",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "0.1",
+        "--finders",
+        "cpu-grid",
+    ]);
+    assert_bad_input(
+        &output,
+        &["--radius", "at least 89999700000 ordered neighbour pairs"],
+    );
+    let config = scratch_file(
+        "coincident.json",
+        r#"{"name": "coincident", "scene": {"kind": "points_file", "path": "coincident.csv",
+            "support_radius": 0.1}, "steps": 2, "finders": ["cpu-grid"]}"#,
+    );
+    let out = config.with_file_name("coincident-out");
+    let _ = std::fs::remove_dir_all(&out);
+    let output = neighbench(&[
+        "run",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_bad_input(&output, &["coincident.json", "at least 89999700000"]);
+    assert!(!out.exists(), "nothing is written");
+}

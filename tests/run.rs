@@ -134,7 +134,9 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
         "one outline list per snapshot"
     );
     assert!(std::fs::read_dir(out.join("vtk")).unwrap().count() >= 3);
-    let vtk = std::fs::read_to_string(out.join("vtk").join("cpu-grid_000011.vtk")).unwrap();
+    // One file per case, size and step: the two sizes do not overwrite each other.
+    assert!(out.join("vtk").join("cpu-grid_500_000011.vtk").exists());
+    let vtk = std::fs::read_to_string(out.join("vtk").join("cpu-grid_1200_000011.vtk")).unwrap();
     assert!(
         vtk.starts_with("# vtk DataFile")
             && vtk.contains("SCALARS density")
@@ -251,6 +253,12 @@ fn bad_configs_exit_2_naming_the_field() {
         &["scene.particles"],
     );
     assert_bad_config("zero-count", &dam("[100, 0]", ""), &["scene.particles"]);
+    // It would wrap warmup_steps + steps to a few steps and run with exit 0.
+    assert_bad_config(
+        "huge-warmup",
+        &dam("100", r#", "warmup_steps": 18446744073709551614"#),
+        &["warmup_steps", "10000000"],
+    );
 }
 
 #[test]

@@ -21,23 +21,34 @@ pub struct NeighbourLists {
 pub const MAX_PAIRS: u64 = u32::MAX as u64;
 
 /// Refuses, before any list is made, a search whose lists would not fit 32-bit offsets or
-/// this machine's memory: counts its pairs with the grid (seconds, no storage) and names the
-/// count and the limit.
+/// this machine's memory, naming the count and the limit. Bounds come first, from cell
+/// occupancies in O(n): an upper bound (every pair of particles in neighbouring cells of side
+/// `h`) that clears most searches at once, and a lower bound (every pair sharing a cell of
+/// side below `h/√3`, which are all neighbours) that refuses dense clumps and coincident
+/// points at once. Only between the two are the pairs counted exactly.
 pub fn refuse_too_many_pairs(
     input: &super::SearchInput,
     source: &str,
 ) -> Result<(), crate::error::InputError> {
-    // Fewer than 2^16 particles can never have 2^32 ordered pairs, nor lists past a gigabyte.
-    if input.positions.len() < 1 << 16 {
+    // A finder holds its lists about twice while it builds them (its own buffers, the CSR).
+    let bytes_per_pair = 2 * size_of::<u32>() as u64;
+    let memory = available_memory();
+    let limit = memory.map_or(MAX_PAIRS, |bytes| MAX_PAIRS.min(bytes / bytes_per_pair));
+    let bounds = PairBounds::of(input);
+    if bounds.upper <= limit {
         return Ok(());
     }
-    let pairs = super::UniformGrid::default().count_pairs(input);
+    let (pairs, at_least) = if bounds.lower > limit {
+        (bounds.lower, "at least ")
+    } else {
+        (super::UniformGrid::default().count_pairs(input), "")
+    };
     let refuse = |limit: String| {
         crate::error::InputError::new(
             source,
             "",
             format!(
-                "{pairs} ordered neighbour pairs within radius {}: more than {limit}; use a smaller radius or fewer points",
+                "{at_least}{pairs} ordered neighbour pairs within radius {}: more than {limit}; use a smaller radius or fewer points",
                 input.support_radius
             ),
         )
@@ -47,9 +58,8 @@ pub fn refuse_too_many_pairs(
             "the {MAX_PAIRS} that 32-bit list offsets hold"
         )));
     }
-    // A finder holds its lists about twice while it builds them (its own buffers, the CSR).
-    let needed = pairs * 2 * size_of::<u32>() as u64;
-    if let Some(available) = available_memory()
+    let needed = pairs * bytes_per_pair;
+    if let Some(available) = memory
         && needed > available
     {
         return Err(refuse(format!(
@@ -57,6 +67,50 @@ pub fn refuse_too_many_pairs(
         )));
     }
     Ok(())
+}
+
+/// Bounds on the number of ordered neighbour pairs of a search, from cell occupancies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PairBounds {
+    /// Pairs that share a cell of side `h / 1.75` (diagonal below `h`): all neighbours.
+    pub lower: u64,
+    /// Pairs in the same or adjacent cells of side `h`: every neighbour pair is among them.
+    pub upper: u64,
+}
+
+impl PairBounds {
+    /// The bounds for `input`, in O(n) time and O(occupied cells) memory.
+    pub fn of(input: &super::SearchInput) -> Self {
+        let h = input.support_radius as f64;
+        let occupancy = |side: f64| {
+            let mut cells: std::collections::HashMap<[i64; 3], u64> =
+                std::collections::HashMap::new();
+            for p in input.positions {
+                let key = p.map(|v| (v as f64 / side).floor() as i64);
+                *cells.entry(key).or_insert(0) += 1;
+            }
+            cells
+        };
+        let lower = occupancy(h / 1.75)
+            .values()
+            .fold(0u64, |sum, &m| sum.saturating_add(m.saturating_mul(m - 1)));
+        let cells = occupancy(h);
+        let mut upper = 0u64;
+        for (key, &count) in &cells {
+            let mut around = 0u64;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let neighbour = [key[0] + dx, key[1] + dy, key[2] + dz];
+                        around += cells.get(&neighbour).copied().unwrap_or(0);
+                    }
+                }
+            }
+            // Every particle of the cell with every other particle around it.
+            upper = upper.saturating_add(count.saturating_mul(around - 1));
+        }
+        Self { lower, upper }
+    }
 }
 
 /// Memory available to new allocations (Linux `MemAvailable`), when the system says.
@@ -301,6 +355,34 @@ pub fn sorted_difference(expected: &[u32], found: &[u32]) -> (Vec<u32>, Vec<u32>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pair_bounds_hold_the_exact_count_between_them() {
+        let mut random = crate::rng::SplitMix64::new(3);
+        let radius = 0.1f32;
+        for (n, side) in [(2000usize, 0.5f64), (3000, 0.2), (500, 0.05)] {
+            let points: Vec<[f64; 3]> = (0..n)
+                .map(|_| std::array::from_fn(|_| random.next_f64() * side))
+                .collect();
+            let (lattice, positions) =
+                crate::lattice::Lattice::anchor_points(radius, &points, "test").unwrap();
+            let input = crate::neighbours::SearchInput::new(&positions, lattice, radius);
+            let exact = crate::neighbours::UniformGrid::default().count_pairs(&input);
+            let bounds = PairBounds::of(&input);
+            assert!(
+                bounds.lower <= exact && exact <= bounds.upper,
+                "{n} in {side}: {bounds:?} against {exact}"
+            );
+            assert!(bounds.lower > 0 || side > 0.1);
+        }
+        let same = vec![[0.25f32; 3]; 100];
+        let lattice = crate::lattice::Lattice::anchor_points(radius, &[[0.0; 3]], "t")
+            .unwrap()
+            .0;
+        let input = crate::neighbours::SearchInput::new(&same, lattice, radius);
+        let bounds = PairBounds::of(&input);
+        assert_eq!((bounds.lower, bounds.upper), (9900, 9900));
+    }
 
     fn lists(rows: &[&[u32]]) -> NeighbourLists {
         NeighbourLists::from_unsorted(rows.iter().map(|r| r.to_vec()).collect())

@@ -15,8 +15,8 @@ pub use brute::BruteForce;
 pub use grid::UniformGrid;
 pub use kdtree::KdTree;
 pub use lists::{
-    Comparison, MAX_PAIRS, MAX_REPORTED_DIFFERENCES, NeighbourLists, ParticleDifference, compare,
-    refuse_too_many_pairs, sorted_difference,
+    Comparison, MAX_PAIRS, MAX_REPORTED_DIFFERENCES, NeighbourLists, PairBounds,
+    ParticleDifference, compare, refuse_too_many_pairs, sorted_difference,
 };
 
 use crate::error::Error;
