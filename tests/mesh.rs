@@ -118,6 +118,10 @@ fn a_geometry_image_file_loads_as_an_obstacle() {
         error.to_string().contains("ramp.json") && error.to_string().contains("vertices"),
         "{error}"
     );
+    // Positional: the fields' values in order, with no names. Refused.
+    std::fs::write(&path, "[1, 1, [[0, 0, 0]]]").unwrap();
+    let error = Obstacle::from_config(&config, [0.0; 3], "test", 0).unwrap_err();
+    assert!(error.to_string().contains("positional"), "{error}");
     let sphere = r#"{"shape": "sphere", "radius": 0.01, "centre": [0.3, 0.1, 0.02]}"#;
     let torus = r#"{"shape": "torus", "centre": [0, 0, 0]}"#;
     let bad_shape = format!(

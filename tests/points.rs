@@ -240,3 +240,65 @@ fn truncated_and_corrupt_files_are_refused_with_their_position() {
     assert_eq!(field, "line 19", "{message}");
     assert!(message.contains("z of vertex 1"), "{message}");
 }
+
+#[test]
+fn ply_is_read_one_instance_a_line_and_counts_the_body_cannot_hold_are_refused() {
+    let header = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+    let ok = format!("{header}0 0 0\n\n1 1 1\n");
+    assert_eq!(
+        parse_points(ok.as_bytes(), PointFormat::Ply, "p").unwrap(),
+        [[0.0; 3], [1.0; 3]]
+    );
+    // One value too many on line 8 would have shifted every later vertex.
+    let long = format!("{header}0 0 0 7\n1 1 1\n");
+    let (field, message) = refusal(long.as_bytes(), PointFormat::Ply);
+    assert_eq!(field, "line 8", "{message}");
+    assert!(message.contains("1 more values"), "{message}");
+    // One too few would have taken the next line's first value.
+    let short = format!("{header}0 0\n1 1 1\n");
+    let (field, message) = refusal(short.as_bytes(), PointFormat::Ply);
+    assert_eq!(field, "line 8", "{message}");
+    assert!(message.contains("too few values"), "{message}");
+
+    // A count of 2^64 - 1 for an element with no properties takes no time: it takes no line.
+    let empty = "ply\nformat ascii 1.0\nelement nothing 18446744073709551615\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n2 3 4\n";
+    assert_eq!(
+        parse_points(empty.as_bytes(), PointFormat::Ply, "p").unwrap(),
+        [[2.0, 3.0, 4.0]]
+    );
+    // A count the body cannot hold is a corrupt header, refused before reading.
+    let many = "ply\nformat binary_little_endian 1.0\nelement face 18446744073709551615\nproperty list uchar int v\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+    let (field, message) = refusal(many.as_bytes(), PointFormat::Ply);
+    assert_eq!(field, "header", "{message}");
+    assert!(message.contains("`face`"), "{message}");
+    // A list length must be a whole-number type: a float one would be read as anything.
+    let float_count = "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list float int v\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+    let (field, message) = refusal(float_count.as_bytes(), PointFormat::Ply);
+    assert_eq!(field, "line 4", "{message}");
+    assert!(message.contains("integer type"), "{message}");
+}
+
+#[test]
+fn vtk_field_data_before_the_points_is_skipped() {
+    // As VTK's legacy writer puts a dataset's field data (a time and a cycle) before POINTS.
+    let ascii = "# vtk DataFile Version 5.1\nvtk output\nASCII\nDATASET POLYDATA\nFIELD FieldData 2\nTIME 1 1 double\n0.25\nCYCLE 1 2 int\n3 4\n\nPOINTS 2 float\n0 0 0 1 2 3\n";
+    assert_eq!(
+        parse_points(ascii.as_bytes(), PointFormat::Vtk, "f").unwrap(),
+        [[0.0; 3], [1.0, 2.0, 3.0]]
+    );
+    let mut binary = b"# vtk DataFile Version 5.1\nvtk output\nBINARY\nDATASET POLYDATA\nFIELD FieldData 1\nTIME 1 1 double\n".to_vec();
+    binary.extend_from_slice(&0.25f64.to_be_bytes());
+    binary.extend_from_slice(b"\nPOINTS 2 float\n");
+    for value in [0.0f32, 0.0, 0.0, 1.0, 2.0, 3.0] {
+        binary.extend_from_slice(&value.to_be_bytes());
+    }
+    binary.push(b'\n');
+    assert_eq!(
+        parse_points(&binary, PointFormat::Vtk, "f").unwrap(),
+        [[0.0; 3], [1.0, 2.0, 3.0]]
+    );
+    // A FIELD block that the file cannot hold is refused, not read past.
+    let cut = "# vtk DataFile Version 5.1\nvtk output\nASCII\nDATASET POLYDATA\nFIELD FieldData 1\nTIME 1 4 double\n0.25\n";
+    let (_, message) = refusal(cut.as_bytes(), PointFormat::Vtk);
+    assert!(message.contains("FIELD"), "{message}");
+}

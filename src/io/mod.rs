@@ -24,6 +24,32 @@ pub fn read_json_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, 
     parse_json(&text, &source)
 }
 
+/// Parses a JSON object into the record `T`, refusing the positional form (a record written
+/// as an array of its fields' values, which serde would otherwise accept): files name their
+/// fields. An error names `source` and the path of the field.
+pub fn parse_json_object<T: serde::de::DeserializeOwned>(
+    text: &str,
+    source: &str,
+) -> Result<T, InputError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    if !text.trim_start().starts_with('{') {
+        return Err(InputError::new(
+            source,
+            "",
+            "must be a JSON object with named fields, not a positional array or another value",
+        ));
+    }
+    parse_json(text, source)
+}
+
+/// Reads a JSON object file into the record `T`, as [`parse_json_object`].
+pub fn read_json_object_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, InputError> {
+    let source = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    parse_json_object(&text, &source)
+}
+
 /// Parses JSON text into `T`; an error names `source` and the path of the field.
 pub fn parse_json<T: serde::de::DeserializeOwned>(
     text: &str,

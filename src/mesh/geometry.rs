@@ -78,7 +78,7 @@ impl GeometryImage {
     /// Reads a geometry-image JSON file.
     pub fn load(path: &Path) -> Result<Self, InputError> {
         let source = path.display().to_string();
-        let file: GeometryImageFile = crate::io::read_json_file(path)?;
+        let file: GeometryImageFile = crate::io::read_json_object_file(path)?;
         Self::new(file.rows, file.columns, file.vertices, &source)
     }
 

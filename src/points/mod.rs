@@ -151,6 +151,12 @@ impl<'a> HeaderLines<'a> {
     fn line(&self) -> usize {
         self.line
     }
+
+    /// Moves to byte `offset`, which starts line `line` + 1 (after a body read by other means).
+    fn skip_to(&mut self, offset: usize, line: usize) {
+        self.offset = offset.min(self.bytes.len());
+        self.line = line;
+    }
 }
 
 /// Whitespace-separated tokens of a text body with their line numbers, from `start`.

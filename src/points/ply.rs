@@ -3,8 +3,11 @@
 //! `element` declarations with their `property` lines, `end_header`, then the elements in
 //! order. The points are the `x`, `y`, `z` properties of the `vertex` element, of any scalar
 //! type; elements before it (list properties included) are skipped, those after it ignored.
+//! ASCII bodies hold one element instance a line, and a line with more or fewer values than
+//! its element's properties is refused naming it; element counts are checked against what the
+//! body can hold before any reading, so a corrupt count fails at once.
 
-use super::{HeaderLines, Tokens, finite_point};
+use super::{HeaderLines, finite_point};
 use crate::error::InputError;
 
 /// How the body is stored.
@@ -165,10 +168,19 @@ fn parse_header(bytes: &[u8], source: &str) -> Result<Header, InputError> {
                     .ok_or_else(|| error(number, "a property before any element".into()))?;
                 let unknown = |t: &str| error(number, format!("unknown property type `{t}`"));
                 let kind = match rest {
-                    ["list", count, item, _] => PropertyKind::List {
-                        count: Scalar::parse(count).ok_or_else(|| unknown(count))?,
-                        item: Scalar::parse(item).ok_or_else(|| unknown(item))?,
-                    },
+                    ["list", count, item, _] => {
+                        let count_type = Scalar::parse(count).ok_or_else(|| unknown(count))?;
+                        if matches!(count_type, Scalar::F32 | Scalar::F64) {
+                            return Err(error(
+                                number,
+                                format!("a list's length must have an integer type, got `{count}`"),
+                            ));
+                        }
+                        PropertyKind::List {
+                            count: count_type,
+                            item: Scalar::parse(item).ok_or_else(|| unknown(item))?,
+                        }
+                    }
                     [scalar, _] => {
                         PropertyKind::Scalar(Scalar::parse(scalar).ok_or_else(|| unknown(scalar))?)
                     }
@@ -235,6 +247,7 @@ pub fn parse_ply(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError
             ),
         ));
     }
+    check_counts(bytes, &header, &header.elements[..=vertex_index], source)?;
     let before = &header.elements[..vertex_index];
     match header.encoding {
         Encoding::Ascii => read_ascii(bytes, &header, before, vertex, axes, source),
@@ -250,6 +263,124 @@ pub fn parse_ply(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError
     }
 }
 
+/// Refuses element counts that the body cannot hold: every instance of an element with
+/// properties takes at least one line (ASCII) or the widths of its scalars and list counts
+/// (binary), so a count beyond that is a corrupt header, refused before any reading.
+fn check_counts(
+    bytes: &[u8],
+    header: &Header,
+    elements: &[Element],
+    source: &str,
+) -> Result<(), InputError> {
+    let body = &bytes[header.body_offset.min(bytes.len())..];
+    let available = match header.encoding {
+        Encoding::Ascii => body.iter().filter(|&&b| b == b'\n').count() as u64 + 1,
+        _ => body.len() as u64,
+    };
+    let mut needed: u64 = 0;
+    for element in elements {
+        let per_instance: u64 = match header.encoding {
+            Encoding::Ascii => u64::from(!element.properties.is_empty()),
+            _ => element
+                .properties
+                .iter()
+                .map(|p| match p.kind {
+                    PropertyKind::Scalar(scalar) => scalar.width() as u64,
+                    PropertyKind::List { count, .. } => count.width() as u64,
+                })
+                .sum(),
+        };
+        needed = (element.count as u64)
+            .checked_mul(per_instance)
+            .and_then(|bytes| needed.checked_add(bytes))
+            .unwrap_or(u64::MAX);
+        if needed > available {
+            let unit = if header.encoding == Encoding::Ascii {
+                "lines"
+            } else {
+                "bytes"
+            };
+            return Err(InputError::new(
+                source,
+                "header",
+                format!(
+                    "element `{}` declares {} instances, more than the body's {available} {unit} can hold",
+                    element.name, element.count
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The body of an ASCII PLY file, one element instance a line (blank lines passed over).
+struct AsciiBody<'a> {
+    lines: std::iter::Enumerate<std::slice::Split<'a, u8, fn(&u8) -> bool>>,
+    first_line: usize,
+    source: &'a str,
+}
+
+impl<'a> AsciiBody<'a> {
+    /// The values of instance `k` of `element`, from its own line: exactly one value per
+    /// scalar, and a count then that many values per list; a line with more or fewer is
+    /// refused naming it.
+    fn instance(&mut self, element: &Element, k: usize) -> Result<Vec<f64>, InputError> {
+        let what = format!("{} {k}", element.name);
+        let (number, line) = loop {
+            let Some((index, line)) = self.lines.next() else {
+                return Err(InputError::new(
+                    self.source,
+                    "body",
+                    format!("the file ends before {what}"),
+                ));
+            };
+            let line = String::from_utf8_lossy(line);
+            if !line.trim().is_empty() {
+                break (self.first_line + index, line.into_owned());
+            }
+        };
+        let error =
+            |message: String| InputError::new(self.source, format!("line {number}"), message);
+        let mut tokens = line.split_ascii_whitespace();
+        let mut next = |name: &str| -> Result<f64, InputError> {
+            let token = tokens.next().ok_or_else(|| {
+                error(format!(
+                    "{what} has too few values: its line ends before `{name}`"
+                ))
+            })?;
+            token
+                .parse::<f64>()
+                .map_err(|_| error(format!("{name} of {what} is not a number: `{token}`")))
+        };
+        let mut values = Vec::with_capacity(element.properties.len());
+        for property in &element.properties {
+            match property.kind {
+                PropertyKind::Scalar(_) => values.push(next(&property.name)?),
+                PropertyKind::List { .. } => {
+                    let count = next(&property.name)?;
+                    if !(count.is_finite() && count >= 0.0 && count.fract() == 0.0) {
+                        return Err(error(format!(
+                            "a list length in {what} must be a whole number >= 0, got {count}"
+                        )));
+                    }
+                    for _ in 0..count as u64 {
+                        next(&property.name)?;
+                    }
+                    values.push(f64::NAN);
+                }
+            }
+        }
+        let extra = tokens.count();
+        if extra > 0 {
+            return Err(error(format!(
+                "{what} has {extra} more values than its {} properties",
+                element.properties.len()
+            )));
+        }
+        Ok(values)
+    }
+}
+
 fn read_ascii(
     bytes: &[u8],
     header: &Header,
@@ -258,47 +389,23 @@ fn read_ascii(
     axes: [usize; 3],
     source: &str,
 ) -> Result<Vec<[f64; 3]>, InputError> {
-    let mut tokens = Tokens::new(bytes, header.body_offset, header.body_line);
-    let read_instance = |element: &Element,
-                         tokens: &mut Tokens,
-                         k: usize|
-     -> Result<Vec<f64>, InputError> {
-        let mut values = Vec::with_capacity(element.properties.len());
-        for property in &element.properties {
-            let what = format!("{} of {} {k}", property.name, element.name);
-            match property.kind {
-                PropertyKind::Scalar(_) => values.push(tokens.number(source, &what)?),
-                PropertyKind::List { .. } => {
-                    let line = tokens.line;
-                    let count = tokens.number(source, &what)?;
-                    if !(count.is_finite() && count >= 0.0 && count.fract() == 0.0) {
-                        return Err(InputError::new(
-                            source,
-                            format!("line {line}"),
-                            format!(
-                                "a list length in {what} must be a whole number >= 0, got {count}"
-                            ),
-                        ));
-                    }
-                    for _ in 0..count as usize {
-                        tokens.number(source, &what)?;
-                    }
-                    values.push(f64::NAN);
-                }
-            }
-        }
-        Ok(values)
+    let body = &bytes[header.body_offset.min(bytes.len())..];
+    let newline: fn(&u8) -> bool = |&b| b == b'\n';
+    let mut lines = AsciiBody {
+        lines: body.split(newline).enumerate(),
+        first_line: header.body_line,
+        source,
     };
-    for element in before {
+    // Elements without properties take no line.
+    for element in before.iter().filter(|e| !e.properties.is_empty()) {
         for k in 0..element.count {
-            read_instance(element, &mut tokens, k)?;
+            lines.instance(element, k)?;
         }
     }
     (0..vertex.count)
         .map(|k| {
-            let line = tokens.line;
-            let values = read_instance(vertex, &mut tokens, k)?;
-            finite_point(axes.map(|a| values[a]), source, &format!("line {line}"))
+            let values = lines.instance(vertex, k)?;
+            finite_point(axes.map(|a| values[a]), source, &format!("vertex {k}"))
         })
         .collect()
 }
@@ -348,18 +455,20 @@ fn read_binary(
                             ),
                         ));
                     }
-                    let skip = items as usize * item.width();
-                    if bytes.len() < *offset + skip {
-                        return Err(ends(*offset, &what));
-                    }
-                    *offset += skip;
+                    let skip = (items as u64)
+                        .checked_mul(item.width() as u64)
+                        .and_then(|skip| skip.checked_add(*offset as u64))
+                        .filter(|&end| end <= bytes.len() as u64)
+                        .ok_or_else(|| ends(*offset, &what))?;
+                    *offset = skip as usize;
                     values.push(f64::NAN);
                 }
             }
         }
         Ok(values)
     };
-    for element in before {
+    // Elements without properties take no bytes.
+    for element in before.iter().filter(|e| !e.properties.is_empty()) {
         for k in 0..element.count {
             instance(element, &mut offset, k)?;
         }

@@ -2,8 +2,9 @@
 //! `# vtk DataFile Version x.y`, a title line, `ASCII` or `BINARY`, a `DATASET` of type
 //! `POLYDATA`, `UNSTRUCTURED_GRID` or `STRUCTURED_GRID`, then `POINTS n float|double` and its
 //! `3n` coordinates: whitespace-separated text, or big-endian binary right after the line.
-//! Everything after the points (cells, point data) is ignored. ParaView, VTK itself, meshio and
-//! neighbench's own `--vtk` output write such files.
+//! `FIELD` data before the points (as VTK's own writer puts a dataset's field data, a time
+//! value say) is skipped; everything after the points (cells, point data) is ignored.
+//! ParaView, VTK itself, meshio and neighbench's own `--vtk` output write such files.
 
 use super::{HeaderLines, Tokens, finite_point};
 use crate::error::InputError;
@@ -63,6 +64,7 @@ pub fn parse_vtk(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError
                 dataset = Some(kind);
             }
             Some("DIMENSIONS") if dataset.is_some() => {}
+            Some("FIELD") => skip_field(&mut lines, &words, binary, bytes, source)?,
             Some("POINTS") if dataset.is_some() => {
                 let count = words
                     .get(1)
@@ -118,6 +120,92 @@ pub fn parse_vtk(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError
             })
             .collect()
     }
+}
+
+/// Skips a `FIELD name n` block: `n` arrays, each a line `name components tuples type` and
+/// its `components · tuples` values (text tokens, or big-endian binary right after the line).
+fn skip_field(
+    lines: &mut HeaderLines,
+    words: &[&str],
+    binary: bool,
+    bytes: &[u8],
+    source: &str,
+) -> Result<(), InputError> {
+    let field_line = lines.line();
+    let error =
+        |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
+    let arrays = words
+        .get(2)
+        .and_then(|n| n.parse::<usize>().ok())
+        .ok_or_else(|| error(field_line, "a FIELD line is `FIELD name arrays`".into()))?;
+    for _ in 0..arrays {
+        let (number, line) = loop {
+            match lines.next_line() {
+                Some((_, line)) if line.trim().is_empty() => continue,
+                Some(found) => break found,
+                None => {
+                    return Err(error(
+                        lines.line(),
+                        "the file ends inside a FIELD block".into(),
+                    ));
+                }
+            }
+        };
+        let parts: Vec<&str> = line.split_whitespace().collect();
+        let (components, tuples, kind) = match parts.as_slice() {
+            [_, components, tuples, kind] => (
+                components.parse::<u64>().ok(),
+                tuples.parse::<u64>().ok(),
+                kind.to_ascii_lowercase(),
+            ),
+            _ => (None, None, String::new()),
+        };
+        let values = components
+            .zip(tuples)
+            .and_then(|(c, t)| c.checked_mul(t))
+            .ok_or_else(|| {
+                error(
+                    number,
+                    format!("a FIELD array line is `name components tuples type`, got `{line}`"),
+                )
+            })?;
+        if binary {
+            let width: u64 = match kind.as_str() {
+                "bit" | "char" | "unsigned_char" => 1,
+                "short" | "unsigned_short" => 2,
+                "int" | "unsigned_int" | "float" => 4,
+                "long" | "unsigned_long" | "double" | "vtkidtype" => 8,
+                other => {
+                    return Err(error(number, format!("unknown FIELD array type `{other}`")));
+                }
+            };
+            let end = values
+                .checked_mul(width)
+                .and_then(|size| size.checked_add(lines.offset() as u64))
+                .filter(|&end| end <= bytes.len() as u64)
+                .ok_or_else(|| error(number, "the file ends inside a FIELD array".into()))?;
+            // The binary values end with a newline of their own, which the next line read skips.
+            lines.skip_to(end as usize, lines.line());
+        } else {
+            let mut tokens = Tokens::new(bytes, lines.offset(), lines.line() + 1);
+            for _ in 0..values {
+                if tokens.next_token().is_none() {
+                    return Err(error(
+                        tokens.line,
+                        "the file ends inside a FIELD array".into(),
+                    ));
+                }
+            }
+            // Past the rest of the last value's line.
+            let rest = bytes[tokens.position..].iter().position(|&b| b == b'\n');
+            let (offset, line) = match rest {
+                Some(newline) => (tokens.position + newline + 1, tokens.line),
+                None => (bytes.len(), tokens.line),
+            };
+            lines.skip_to(offset, line);
+        }
+    }
+    Ok(())
 }
 
 /// `count` big-endian points of `width`-byte floats from byte `start`.

@@ -569,7 +569,7 @@ pub fn parse_csr_json(
     particles: usize,
     source: &str,
 ) -> Result<NeighbourLists, InputError> {
-    let file: CsrFile = crate::io::parse_json(text, source)?;
+    let file: CsrFile = crate::io::parse_json_object(text, source)?;
     let error = |field: String, message: String| InputError::new(source, field, message);
     if file.offsets.len() != particles + 1 {
         return Err(error(
@@ -783,6 +783,9 @@ mod tests {
     fn bad_csr_names_its_field() {
         let ok = r#"{"offsets": [0, 1, 2], "ids": [1, 0]}"#;
         assert_eq!(parse_csr_json(ok, 2, "c").unwrap().neighbours(0), &[1]);
+        // The same record as a positional array names no field: refused.
+        let positional = parse_csr_json("[[0, 1, 2], [1, 0]]", 2, "c").unwrap_err();
+        assert!(positional.message.contains("positional"), "{positional}");
         let cases = [
             (r#"{"offsets": [0, 1], "ids": [1]}"#, "offsets"),
             (r#"{"offsets": [1, 1, 2], "ids": [1, 0]}"#, "offsets[0]"),
