@@ -137,6 +137,15 @@ pub fn lattice_spacing(support_radius: f32) -> Result<f32, InputError> {
         exponent -= 1;
     }
     let spacing = 2f64.powi(exponent) as f32;
+    if !(spacing * spacing).is_finite() {
+        return Err(InputError::new(
+            "radius",
+            "support_radius",
+            format!(
+                "{support_radius} is too large: its lattice step squared overflows f32, so no distance could be compared"
+            ),
+        ));
+    }
     // Squared differences are multiples of q²: a subnormal q² may be flushed to zero by a GPU,
     // which would break the exact predicate there.
     if spacing == 0.0 || !spacing.is_normal() || !(spacing * spacing).is_normal() {

@@ -115,7 +115,17 @@ fn resolution(
 ) -> Result<Resolution, InputError> {
     let mass = sph::particle_mass(sph.rest_density, volume, n);
     let support_radius = sph::support_radius(sph.kernel_particles, mass, sph.rest_density);
-    let lattice = Lattice::for_support_radius(support_radius)?;
+    // The radius is derived, so an error names what the user wrote that it comes from.
+    let lattice = Lattice::for_support_radius(support_radius).map_err(|e| {
+        InputError::new(
+            source,
+            "scene.particles",
+            format!(
+                "the support radius derived from it, sph.kernel_particles and sph.rest_density (h = {support_radius} m) cannot be used: {}",
+                e.message
+            ),
+        )
+    })?;
     let tank = size.map(|s| lattice.snap(s));
     for (axis, &extent) in tank.iter().enumerate() {
         lattice.check_extent(extent as f64, axis, source)?;
@@ -200,7 +210,7 @@ fn place_points_file(
     let (lattice, positions) =
         Lattice::anchor_points(*support_radius, &points, &label).map_err(|e| {
             if e.source == "radius" {
-                e.with_source(source)
+                InputError::new(source, "scene.support_radius", e.message)
             } else {
                 e
             }

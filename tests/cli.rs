@@ -917,3 +917,26 @@ fn coincident_points_are_refused_by_the_bound_in_check_and_run() {
     assert_bad_input(&output, &["coincident.json", "at least 89999700000"]);
     assert!(!out.exists(), "nothing is written");
 }
+
+#[test]
+fn a_radius_too_large_is_called_too_large_and_blamed_on_the_field_given() {
+    let points = scratch_file("large-radius.csv", CLOUD);
+    let output = neighbench(&[
+        "check",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1e37",
+    ]);
+    assert_bad_input(&output, &["--radius", "too large"]);
+    let config = scratch_file(
+        "large-radius.json",
+        r#"{"name": "large", "scene": {"kind": "points_file", "path": "large-radius.csv",
+            "support_radius": 1e37}, "steps": 1, "finders": ["cpu-grid"]}"#,
+    );
+    let output = neighbench(&["check", config.to_str().unwrap()]);
+    assert_bad_input(
+        &output,
+        &["large-radius.json", "scene.support_radius", "too large"],
+    );
+}

@@ -313,9 +313,12 @@ fn check_counts(
     Ok(())
 }
 
+/// The lines of a byte slice, numbered from 0.
+type NumberedLines<'a> = std::iter::Enumerate<std::slice::Split<'a, u8, fn(&u8) -> bool>>;
+
 /// The body of an ASCII PLY file, one element instance a line (blank lines passed over).
 struct AsciiBody<'a> {
-    lines: std::iter::Enumerate<std::slice::Split<'a, u8, fn(&u8) -> bool>>,
+    lines: NumberedLines<'a>,
     first_line: usize,
     source: &'a str,
 }
