@@ -164,7 +164,9 @@ fn parse_radius(text: &str) -> Result<f64, InputError> {
     Ok(value)
 }
 
-fn run_check(arguments: CheckArgs) -> Result<CheckReport, Error> {
+/// `neighbench check`: the report, and where it is to be written (the caller prints the
+/// verdict first, so that a failed write never hides it).
+fn run_check(arguments: CheckArgs) -> Result<(CheckReport, Option<PathBuf>), Error> {
     let CheckArgs {
         config,
         points,
@@ -181,11 +183,14 @@ fn run_check(arguments: CheckArgs) -> Result<CheckReport, Error> {
     inputs.extend(points.as_deref().map(|p| (p, "--points")));
     inputs.extend(lists.as_deref().map(|p| (p, "--lists")));
     inputs.extend(config.as_deref().map(|p| (p, "CONFIG")));
+    // Outputs are checked before any work, so that a verdict is never lost to a bad path.
     if let Some(report) = &report_path {
         neighbench::io::refuse_overwriting_input(report, "--report", &inputs)?;
+        neighbench::io::check_writable(report, "--report")?;
     }
     if let Some(snapped) = &write_snapped {
         neighbench::io::refuse_overwriting_input(snapped, "--write-snapped", &inputs)?;
+        neighbench::io::check_writable(snapped, "--write-snapped")?;
     }
     let report = match (config, points) {
         (_, Some(points)) => {
@@ -260,10 +265,7 @@ fn run_check(arguments: CheckArgs) -> Result<CheckReport, Error> {
             .into());
         }
     };
-    if let Some(path) = report_path {
-        report.write(&path)?;
-    }
-    Ok(report)
+    Ok((report, report_path))
 }
 
 /// Command-line replacements for a config's values.
@@ -426,6 +428,7 @@ fn run_bench(
     let radius = parse_radius(radius)? as f32;
     if let Some(report) = &report {
         neighbench::io::refuse_overwriting_input(report, "--report", &[(points, "--points")])?;
+        neighbench::io::check_writable(report, "--report")?;
     }
     let bench =
         neighbench::bench::bench_points(points, radius, finders.as_deref(), repeat, |line| {
@@ -551,8 +554,14 @@ fn main() -> ExitCode {
             Ok(true)
         })()),
         Command::Check(arguments) => match run_check(arguments) {
-            Ok(report) => {
+            Ok((report, report_path)) => {
                 print!("{}", report.table());
+                if let Some(path) = report_path
+                    && let Err(error) = report.write(&path)
+                {
+                    eprintln!("neighbench: the report could not be written: {error}");
+                    return ExitCode::from(error.exit_code() as u8);
+                }
                 if report.any_failed() {
                     if let Some(reason) = &report.stopped {
                         eprintln!("neighbench: the simulation stopped: {reason}");

@@ -940,3 +940,23 @@ fn a_radius_too_large_is_called_too_large_and_blamed_on_the_field_given() {
         &["large-radius.json", "scene.support_radius", "too large"],
     );
 }
+
+#[test]
+fn an_unwritable_report_is_refused_before_any_work() {
+    let points = scratch_file("unwritable.csv", CLOUD);
+    let blocker = scratch_file("blocker", "a file, not a folder");
+    let report = blocker.join("report.json");
+    for command in ["check", "bench"] {
+        let output = neighbench(&[
+            command,
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert_bad_input(&output, &["--report", "blocker"]);
+        assert!(output.stdout.is_empty(), "{command}: no work was done");
+    }
+}

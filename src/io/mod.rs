@@ -90,6 +90,34 @@ pub fn refuse_overwriting_input(
     Ok(())
 }
 
+/// Checks, before any work, that `path` (given by `flag`) can be written as [`write_atomically`]
+/// writes it: a special file (a pipe, `/dev/stdout`) is written through; otherwise its folder
+/// must exist or be creatable and take a new file, and `path` must not be a folder.
+pub fn check_writable(path: &Path, flag: &str) -> Result<(), InputError> {
+    let refuse = |message: String| InputError::new(flag, "", message);
+    if let Ok(metadata) = std::fs::metadata(path) {
+        if metadata.is_dir() {
+            return Err(refuse(format!("{} is a folder", path.display())));
+        }
+        if !metadata.is_file() {
+            return Ok(());
+        }
+    }
+    let target = resolve_symlinks(path)
+        .map_err(|error| refuse(format!("cannot follow {}: {error}", path.display())))?;
+    let folder = target
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(folder)
+        .map_err(|error| refuse(format!("cannot create {}: {error}", folder.display())))?;
+    let probe = folder.join(format!(".neighbench-probe.{}", std::process::id()));
+    std::fs::File::create(&probe)
+        .map_err(|error| refuse(format!("cannot write into {}: {error}", folder.display())))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// Serialises `value` as compact JSON into `path` (results files hold thousands of records),
 /// atomically.
 pub fn write_compact_json_atomically<T: Serialize>(path: &Path, value: &T) -> Result<(), Error> {
