@@ -601,3 +601,56 @@ fn the_dam_snapshot_has_no_stride_aliasing() {
     let shown = columns(&mut kept.iter().copied());
     assert!(10 * shown >= 9 * all, "{shown} of {all} columns");
 }
+
+#[test]
+fn plot_finishes_on_extreme_values() {
+    let out = scratch("extreme");
+    let output = neighbench(&[
+        "run",
+        "bench-configs/ci.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--finders",
+        "cpu-grid",
+        "--steps",
+        "20",
+    ]);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let mut results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    // Values near f64::MAX, which a padded axis would turn into infinity.
+    for run in results["runs"].as_array_mut().unwrap() {
+        run["summary"]["median_ms"] = serde_json::json!(1.7e308);
+        for record in run["records"].as_array_mut().unwrap() {
+            record["front"] = serde_json::json!(1.7e308);
+            record["height"] = serde_json::json!(1.7e308);
+            record["phases_ms"]["total"] = serde_json::json!(1.7e308);
+        }
+    }
+    let extreme = scratch("extreme-plot").join("results.json");
+    std::fs::write(&extreme, results.to_string()).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args(["plot", extreme.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > std::time::Duration::from_secs(120) {
+            child.kill().unwrap();
+            panic!("plot did not finish on extreme values");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    };
+    assert_eq!(status.code(), Some(0));
+    assert_figures(extreme.parent().unwrap());
+}

@@ -248,6 +248,8 @@ fn against_particles<DB: DrawingBackend>(
         .runs
         .iter()
         .filter_map(|r| value(r).map(|m| (r, m)))
+        // A logarithmic axis holds positive finite values only; the rest cannot be drawn.
+        .filter(|(_, m)| m.is_finite() && *m > 0.0)
         .collect();
     let (x_low, x_high) = points.iter().fold((f64::MAX, f64::MIN), |(a, b), (r, _)| {
         (a.min(r.particles as f64), b.max(r.particles as f64))
@@ -258,7 +260,13 @@ fn against_particles<DB: DrawingBackend>(
     let (x_low, x_high, y_low, y_high) = if points.is_empty() {
         (1.0, 10.0, 1.0, 10.0)
     } else {
-        (x_low / 1.5, x_high * 1.5, y_low / 1.5, y_high * 1.5)
+        // Padded, but never to infinity or zero: plotters would never finish such an axis.
+        (
+            x_low / 1.5,
+            x_high * 1.5,
+            (y_low / 1.5).max(1e-300),
+            (y_high * 1.5).min(1e300),
+        )
     };
     let mut chart = ChartBuilder::on(&body)
         .caption(title, ("sans-serif", 26))
@@ -327,21 +335,20 @@ fn visits<DB: DrawingBackend>(
         .into_iter()
         .filter(|r| r.particles == largest)
         .collect();
-    let t_high = shown
-        .iter()
-        .flat_map(|r| r.records.iter().map(|s| s.time))
-        .fold(0.0f64, f64::max)
-        .max(1e-6);
-    let v_high = shown
-        .iter()
-        .flat_map(|r| {
+    let t_high = axis_top(
+        shown.iter().flat_map(|r| r.records.iter().map(|s| s.time)),
+        1.0,
+        1e-6,
+    );
+    let v_high = axis_top(
+        shown.iter().flat_map(|r| {
             r.records
                 .iter()
                 .filter_map(|s| s.visits.map(|v| v.max as f64))
-        })
-        .fold(0.0f64, f64::max)
-        .max(1.0)
-        * 1.1;
+        }),
+        1.1,
+        1.1,
+    );
     let title = if shown.is_empty() {
         "Max node visits per step (no GPU quadtree runs)".to_string()
     } else {
@@ -631,18 +638,22 @@ fn dam_front<DB: DrawingBackend>(
             })
             .collect();
         let reference = martin_moyce(series);
-        let x_high = curves
-            .iter()
-            .flat_map(|(_, c)| c.iter().map(|p| p.0))
-            .chain(reference.iter().map(|p| p.0))
-            .fold(0.0f64, f64::max)
-            * 1.05;
-        let y_high = curves
-            .iter()
-            .flat_map(|(_, c)| c.iter().map(|p| p.1))
-            .chain(reference.iter().map(|p| p.1))
-            .fold(0.0f64, f64::max)
-            * 1.1;
+        let x_high = axis_top(
+            curves
+                .iter()
+                .flat_map(|(_, c)| c.iter().map(|p| p.0))
+                .chain(reference.iter().map(|p| p.0)),
+            1.05,
+            1.0,
+        );
+        let y_high = axis_top(
+            curves
+                .iter()
+                .flat_map(|(_, c)| c.iter().map(|p| p.1))
+                .chain(reference.iter().map(|p| p.1)),
+            1.1,
+            1.0,
+        );
         let mut chart = ChartBuilder::on(&area)
             .caption(title, ("sans-serif", 22))
             .margin(15)
@@ -686,6 +697,14 @@ fn dam_front<DB: DrawingBackend>(
             .map_err(error)?;
     }
     Ok(())
+}
+
+/// The top of a linear axis from 0 holding `values`, padded by `pad`: non-finite values are
+/// left out and the top is capped far below f64's overflow, so that a corrupt or absurd record
+/// cannot make the axis infinite (which would never finish drawing).
+fn axis_top(values: impl Iterator<Item = f64>, pad: f64, floor: f64) -> f64 {
+    let largest = values.filter(|v| v.is_finite()).fold(0.0f64, f64::max);
+    (largest * pad).clamp(floor, 1e300)
 }
 
 macro_rules! render_both {
