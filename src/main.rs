@@ -84,12 +84,17 @@ enum Command {
         #[arg(long)]
         report: Option<PathBuf>,
     },
-    /// Compares two results files: per solver and size, both medians and their ratio.
+    /// Compares two results files or two bench reports: per solver and size, both medians
+    /// and their ratio, and the machine-independent values (pairs, visits, fronts, checks).
     Compare {
-        /// The first results.json (A).
+        /// The first results.json or bench report (A).
         a: PathBuf,
-        /// The second results.json (B).
+        /// The second (B).
         b: PathBuf,
+        /// A noise threshold (0.1 for 10 %): each row gets a verdict, and a slowdown beyond
+        /// it, or any machine-independent difference, exits 1.
+        #[arg(long)]
+        threshold: Option<f64>,
     },
     /// Lists the registered finders.
     Finders,
@@ -448,6 +453,41 @@ fn run_bench(
     Ok(bench.agree())
 }
 
+/// `neighbench compare`: the table, and with a threshold exit 1 on a regression beyond it or
+/// on any machine-independent difference.
+fn run_compare(a: &Path, b: &Path, threshold: Option<f64>) -> Result<ExitCode, Error> {
+    use neighbench::compare::{Compared, compare_files};
+    if let Some(t) = threshold
+        && !(t.is_finite() && t >= 0.0)
+    {
+        return Err(InputError::new(
+            "--threshold",
+            "",
+            format!("must be a fraction >= 0 (0.1 for 10 %), got {t}"),
+        )
+        .into());
+    }
+    let comparison = compare_files(&Compared::load(a)?, &Compared::load(b)?)?;
+    print!("{}", comparison.table_with(threshold));
+    let Some(threshold) = threshold else {
+        return Ok(ExitCode::SUCCESS);
+    };
+    let regressions = comparison.regressions(threshold);
+    for line in &regressions {
+        eprintln!("neighbench: regression: {line}");
+    }
+    if !comparison.machine_independent.is_empty() {
+        eprintln!("neighbench: machine-independent values differ (see the table)");
+    }
+    Ok(
+        if regressions.is_empty() && comparison.machine_independent.is_empty() {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::from(1)
+        },
+    )
+}
+
 fn exit_with(result: Result<bool, Error>) -> ExitCode {
     match result {
         Ok(true) => ExitCode::SUCCESS,
@@ -548,11 +588,13 @@ fn main() -> ExitCode {
                 ExitCode::from(error.exit_code() as u8)
             }
         },
-        Command::Compare { a, b } => exit_with((|| {
-            let (a, b) = (RunResults::load(&a)?, RunResults::load(&b)?);
-            print!("{}", neighbench::compare::compare(&a, &b).table());
-            Ok(true)
-        })()),
+        Command::Compare { a, b, threshold } => match run_compare(&a, &b, threshold) {
+            Ok(code) => code,
+            Err(error) => {
+                eprintln!("neighbench: {error}");
+                ExitCode::from(error.exit_code() as u8)
+            }
+        },
         Command::Check(arguments) => match run_check(arguments) {
             Ok((report, report_path)) => {
                 print!("{}", report.table());

@@ -654,3 +654,141 @@ fn plot_finishes_on_extreme_values() {
     assert_eq!(status.code(), Some(0));
     assert_figures(extreme.parent().unwrap());
 }
+
+#[test]
+fn compare_exits_non_zero_on_a_planted_regression_and_a_changed_result() {
+    let out = scratch("compare-regression");
+    let output = neighbench(&[
+        "run",
+        "bench-configs/ci.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--finders",
+        "cpu-grid,cpu-kdtree",
+        "--steps",
+        "10",
+    ]);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let a = out.join("results.json");
+    let original: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&a).unwrap()).unwrap();
+    let folder = scratch("compare-planted");
+    let write = |name: &str, value: &serde_json::Value| {
+        let path = folder.join(name);
+        std::fs::write(&path, value.to_string()).unwrap();
+        path
+    };
+    let compare = |b: &Path, extra: &[&str]| {
+        let mut args = vec!["compare", a.to_str().unwrap(), b.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        neighbench(&args)
+    };
+    // The same file: nothing changed, exit 0 with a threshold.
+    let same = compare(&a, &["--threshold", "0.1"]);
+    assert_eq!(
+        same.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&same.stdout)
+    );
+    // cpu-kdtree twice as slow in B.
+    let mut slower = original.clone();
+    for run in slower["runs"].as_array_mut().unwrap() {
+        if run["finder"] == "cpu-kdtree" {
+            let median = run["summary"]["median_ms"].as_f64().unwrap();
+            run["summary"]["median_ms"] = serde_json::json!(median * 2.0);
+        }
+    }
+    let slower = write("slower.json", &slower);
+    let output = compare(&slower, &["--threshold", "0.1"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("regression: cpu-kdtree"), "{stderr}");
+    assert!(!stderr.contains("regression: cpu-grid"), "{stderr}");
+    assert_eq!(
+        compare(&slower, &[]).status.code(),
+        Some(0),
+        "no threshold, no verdict"
+    );
+    // A pair count changed at one step: machine-independent, so it differs on any machine.
+    let mut changed = original.clone();
+    let record = changed["runs"][0]["records"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|r| r["pairs"].is_u64())
+        .unwrap();
+    record["pairs"] = serde_json::json!(record["pairs"].as_u64().unwrap() + 1);
+    let changed = write("changed.json", &changed);
+    let output = compare(&changed, &["--threshold", "0.1"]);
+    assert_eq!(output.status.code(), Some(1));
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        stdout.contains("DIFFER") && stdout.contains("pairs at step"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn compare_reads_bench_reports() {
+    let folder = scratch("compare-bench");
+    let points = folder.join("cloud.csv");
+    let mut text = String::from("x,y,z\n");
+    for i in 0..400 {
+        text.push_str(&format!(
+            "{},{},{}\n",
+            (i % 8) as f64 * 0.05,
+            (i / 8 % 8) as f64 * 0.05,
+            (i / 64) as f64 * 0.05
+        ));
+    }
+    std::fs::write(&points, text).unwrap();
+    let report = folder.join("a.json");
+    let output = neighbench(&[
+        "bench",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "0.06",
+        "--finders",
+        "cpu-grid,cpu-kdtree",
+        "--repeat",
+        "3",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let mut slower: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let median = slower["finders"][1]["median_ms"].as_f64().unwrap();
+    slower["finders"][1]["median_ms"] = serde_json::json!(median * 3.0);
+    let b = folder.join("b.json");
+    std::fs::write(&b, slower.to_string()).unwrap();
+    let output = neighbench(&[
+        "compare",
+        report.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "--threshold",
+        "0.2",
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("regression: cpu-kdtree"), "{stderr}");
+    // A run and a bench report are not of one kind.
+    let output = neighbench(&[
+        "compare",
+        report.to_str().unwrap(),
+        "results/default/results.json",
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+}
