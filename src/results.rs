@@ -91,20 +91,22 @@ pub const RUN_TIMING: &str = "CPU phases: wall time (std::time::Instant) per pha
 
 impl Provenance {
     /// This process's provenance; `inputs` are the files read, each with its role.
-    pub fn current(inputs: &[(&Path, &str)], timing: &str) -> Result<Self, crate::Error> {
+    pub fn current(inputs: &[(&Path, &str)], timing: &str) -> Result<Self, crate::error::Error> {
         let inputs = inputs
             .iter()
             .map(|(path, role)| {
                 Ok(InputFile {
                     role: role.to_string(),
                     path: path.display().to_string(),
-                    sha256: crate::io::sha256_file(path).map_err(|source| crate::Error::Io {
-                        path: path.display().to_string(),
-                        source,
+                    sha256: crate::io::sha256_file(path).map_err(|source| {
+                        crate::error::Error::Io {
+                            path: path.display().to_string(),
+                            source,
+                        }
                     })?,
                 })
             })
-            .collect::<Result<_, crate::Error>>()?;
+            .collect::<Result<_, crate::error::Error>>()?;
         Ok(Self {
             neighbench_version: env!("CARGO_PKG_VERSION").into(),
             build_commit: BUILD_COMMIT.into(),
@@ -303,7 +305,7 @@ pub struct SolverRun {
     pub time_step: f32,
     /// Dam break: column width `a` (m), for the Martin & Moyce comparison.
     pub column_width: Option<f32>,
-    /// `completed`, `skipped` or `failed`.
+    /// `completed`, `skipped`, `failed` or `interrupted` (cut short by SIGINT or SIGTERM).
     pub status: String,
     /// Why it was skipped or failed.
     pub reason: Option<String>,
@@ -346,7 +348,8 @@ pub struct RunResults {
     /// What produced it: build, command line, the inputs' hashes, how times were taken.
     #[serde(default)]
     pub provenance: Option<Provenance>,
-    /// `completed`, or `stopped` when a simulation blew up (the runs so far are kept).
+    /// `completed`; `failed` when some case failed (a blow-up, a finder failing; the others are
+    /// kept); `interrupted` when SIGINT or SIGTERM stopped the run (the finished cases are kept).
     pub status: String,
     /// Why it stopped.
     pub reason: Option<String>,

@@ -87,7 +87,9 @@ fn wait_for(path: &Path) {
 
 #[test]
 fn foreign_content_in_out_is_refused_and_kept() {
-    let out = scratch("foreign");
+    // Inside a folder of its own, so that other tests' runs do not change what lies beside it.
+    let out = scratch("foreign").join("out");
+    std::fs::create_dir(&out).unwrap();
     std::fs::write(out.join("notes.txt"), "my own notes").unwrap();
     std::fs::create_dir(out.join("drafts")).unwrap();
     std::fs::write(out.join("drafts").join("fig.png"), "mine").unwrap();

@@ -43,9 +43,9 @@ impl Device {
 
 /// Refuses a value of neighbench's environment variables that it does not know, naming the
 /// variable, so that `NEIGHBENCH_REQUIRE_GPU=true` is an error rather than silently off.
-pub fn check_environment() -> Result<(), crate::InputError> {
+pub fn check_environment() -> Result<(), crate::error::InputError> {
     let refuse = |name: &str, value: &str, allowed: &str| {
-        crate::InputError::new(
+        crate::error::InputError::new(
             name,
             "",
             format!("`{value}` is not a value it takes: {allowed}"),
@@ -130,7 +130,8 @@ pub struct Phases {
 /// How a solver re-orders its particle image, as recorded.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReorderSettings {
-    /// `none`, `random-swap`, `bitonic` or `pca`.
+    /// `none`, `random-swap`, `random-swap-extent`, `bitonic`, `bitonic-extent`, `pca`,
+    /// `sort` or `sort-split`.
     pub strategy: String,
     /// Seconds of simulated time between re-orderings (0 = every step).
     pub every: f32,
