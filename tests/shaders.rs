@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use neighbench::gpu::KERNELS;
 use neighbench::gpu::grid::GridParameters;
 use neighbench::gpu::mesh::MeshParameters;
 use neighbench::gpu::quadtree::build::BuildParameters;
@@ -15,7 +16,7 @@ use neighbench::gpu::reorder::pca::PermuteParameters;
 use neighbench::gpu::reorder::random_swap::SwapParameters;
 use neighbench::gpu::reorder::sort::SortKeyParameters;
 use neighbench::gpu::scan::ScanParameters;
-use neighbench::gpu::shader::{KERNELS, LIBRARIES, Shader};
+use neighbench::gpu::shader::{LIBRARIES, Shader};
 use neighbench::gpu::sph::IntegrateParameters;
 
 /// Parses and validates one kernel as the host compiles it.

@@ -25,3 +25,20 @@ pub mod sph;
 pub use context::{AdapterDescription, GpuContext};
 pub use finder::QuadtreeFinder;
 pub use sph::GpuSimulation;
+
+/// Every kernel the pipelines load, with its libraries: the list lives here, at the folder's
+/// hub, so that `shader` (which every kernel module uses) imports none of them.
+pub const KERNELS: &[shader::Shader] = &[
+    quadtree::build::SHADER,
+    quadtree::traverse::SHADER,
+    sph::SHADER,
+    mesh::SHADER,
+    reorder::random_swap::SHADER,
+    reorder::bitonic::SHADER,
+    reorder::extent::SHADER,
+    reorder::sort::SHADER,
+    reorder::pca::SHADER,
+    scan::SHADER,
+    radix_sort::SHADER,
+    grid::SHADER,
+];

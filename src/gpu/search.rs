@@ -11,9 +11,9 @@ use crate::gpu::context::{GpuContext, PassTimer};
 use crate::gpu::grid::Grid;
 use crate::gpu::lists::{ListPasses, SlotLists};
 use crate::gpu::quadtree::Quadtree;
+use crate::gpu::reorder::ReorderSchedule;
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::gpu::shader::NeighbourPass;
-use crate::gpu::sph::ReorderSchedule;
 
 /// The neighbour structure of a GPU simulation (one per simulation: the size of its
 /// variants does not matter).

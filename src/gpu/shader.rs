@@ -3,7 +3,7 @@
 //! slack, the padding, the inactive sphere), then the libraries a kernel uses (the one
 //! stackless walk of `shaders/tree_walk.wgsl`), then the kernel itself. So a constant is
 //! written once, in Rust, and the host and the shaders cannot drift apart. Each kernel is
-//! declared as a [`Shader`] beside the Rust file that drives it; [`KERNELS`] lists them all.
+//! declared as a [`Shader`] beside the Rust file that drives it; [`super::KERNELS`] lists them all.
 
 use crate::tree::{INACTIVE, OVERLAP_SLACK, RELATIVE_PADDING, TERMINAL};
 
@@ -93,22 +93,6 @@ pub const SPH_PAIR: Shader = Shader {
     body: include_str!("../../shaders/sph_pair.wgsl"),
     libraries: &[],
 };
-
-/// Every kernel the pipelines load, with its libraries.
-pub const KERNELS: &[Shader] = &[
-    super::quadtree::build::SHADER,
-    super::quadtree::traverse::SHADER,
-    super::sph::SHADER,
-    super::mesh::SHADER,
-    super::reorder::random_swap::SHADER,
-    super::reorder::bitonic::SHADER,
-    super::reorder::extent::SHADER,
-    super::reorder::sort::SHADER,
-    super::reorder::pca::SHADER,
-    super::scan::SHADER,
-    super::radix_sort::SHADER,
-    super::grid::SHADER,
-];
 
 /// Every library file (no entry points of its own).
 pub const LIBRARIES: &[Shader] = &[TREE_WALK, WORKGROUP_SCAN, SPH_PAIR];

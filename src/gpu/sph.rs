@@ -12,7 +12,7 @@ use crate::gpu::grid::{CellBox, Grid};
 use crate::gpu::image::InitialOrder;
 use crate::gpu::mesh::GpuObstacle;
 use crate::gpu::quadtree::{Quadtree, TraverseParameters};
-use crate::gpu::reorder::ReorderStrategy;
+use crate::gpu::reorder::ReorderSchedule;
 use crate::gpu::search::Search;
 use crate::gpu::shader::Shader;
 use crate::mesh::Obstacle;
@@ -75,23 +75,6 @@ pub mod binding {
     pub const FAILURE: u32 = 4;
     /// `bed_first_wet_step`: the floor's wetting record, by bin.
     pub const BED_FIRST_WET_STEP: u32 = 5;
-}
-
-/// When and how the image is re-ordered.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ReorderSchedule {
-    /// The strategy.
-    pub strategy: ReorderStrategy,
-    /// Seconds of simulated time between re-orderings; 0 re-orders before every step.
-    pub every: f32,
-}
-
-impl ReorderSchedule {
-    /// No re-ordering at all.
-    pub const NONE: Self = Self {
-        strategy: ReorderStrategy::None,
-        every: 0.0,
-    };
 }
 
 /// How a GPU simulation is set up beyond its state and parameters.

@@ -5,7 +5,7 @@
 //!
 //! What the verdict is computed on ([`JudgedOn`]):
 //! - **The points as given** (the default). The reference is `d² <= h²` on the user's f64
-//!   coordinates and radius, decided exactly ([`exact`]): the radius is never rounded to f32.
+//!   coordinates and radius, decided exactly ([`compare_squared_distance`]): the radius is never rounded to f32.
 //!   A candidate that searched in a finite [`Precision`] cannot decide pairs whose distance
 //!   lies within its rounding error of `h`; differences inside that band (stated in metres,
 //!   from the coordinates' magnitude and `h`) are *boundary* pairs, counted and passed.

@@ -330,3 +330,20 @@ impl PassPipeline {
         context.submit_and_wait(tree.finder(), encoder)
     }
 }
+
+/// When and how the image is re-ordered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReorderSchedule {
+    /// The strategy.
+    pub strategy: ReorderStrategy,
+    /// Seconds of simulated time between re-orderings; 0 re-orders before every step.
+    pub every: f32,
+}
+
+impl ReorderSchedule {
+    /// No re-ordering at all.
+    pub const NONE: Self = Self {
+        strategy: ReorderStrategy::None,
+        every: 0.0,
+    };
+}
