@@ -14,13 +14,10 @@ use crate::error::{Error, InputError};
 use crate::harness::median;
 use crate::neighbours::SearchInput;
 use crate::results::{Machine, Provenance};
-use crate::solvers::{self, Device, FINDERS, SolverEntry, gpu_required};
+use crate::solvers::{self, Device};
 
 /// Version of the report layout below.
 pub const BENCH_SCHEMA_VERSION: u32 = 1;
-
-/// `cpu-brute` is in the default list only up to this many points: it is O(n²).
-pub const BRUTE_DEFAULT_LIMIT: usize = 20_000;
 
 /// One finder's timings.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -137,30 +134,6 @@ impl BenchReport {
     }
 }
 
-/// The finders to time: the named ones, or by default every registered finder (`cpu-brute`
-/// only up to [`BRUTE_DEFAULT_LIMIT`] points).
-fn selected(
-    names: Option<&[String]>,
-    particles: usize,
-) -> Result<Vec<&'static SolverEntry>, InputError> {
-    match names {
-        Some(names) => {
-            let mut entries: Vec<&'static SolverEntry> = Vec::new();
-            for name in names {
-                let entry = solvers::named(name, "--finders", "")?;
-                if !entries.iter().any(|e| e.name == entry.name) {
-                    entries.push(entry);
-                }
-            }
-            Ok(entries)
-        }
-        None => Ok(FINDERS
-            .iter()
-            .filter(|f| f.name != "cpu-brute" || particles <= BRUTE_DEFAULT_LIMIT)
-            .collect()),
-    }
-}
-
 /// `neighbench bench --points FILE --radius H`: times each finder on the file's points.
 pub fn bench_points(
     path: &Path,
@@ -176,7 +149,20 @@ pub fn bench_points(
     let positions = cloud.positions;
     let lattice = cloud.lattice;
     let explicit = finders.is_some();
-    let entries = selected(finders, positions.len())?;
+    let entries = solvers::select::entries(finders, "--finders", "", positions.len())?;
+    // Every finder that cannot run is found before any is timed: an error when it was named.
+    let gpu = solvers::select::open_gpu_for(&entries);
+    let mut runnable = Vec::new();
+    let mut skipped = Vec::new();
+    for entry in entries {
+        match solvers::select::unavailable(entry, positions.len(), &gpu) {
+            None => runnable.push(entry),
+            Some(reason) => skipped.push(SkippedFinder {
+                name: entry.name.into(),
+                reason: solvers::select::skip_or_refuse(entry, explicit, reason)?,
+            }),
+        }
+    }
     let input = SearchInput::new(&positions, lattice, radius);
     crate::neighbours::refuse_too_many_pairs(&input, "--radius")?;
     let mut report = BenchReport {
@@ -190,31 +176,23 @@ pub fn bench_points(
             "wall time (std::time::Instant) of each whole find call, lists included; GPU finders read their lists back to the host inside it",
         )?),
         finders: Vec::new(),
-        skipped: Vec::new(),
+        skipped,
         failed: Vec::new(),
     };
-    for entry in entries {
+    if let (Ok(context), true) = (&gpu, runnable.iter().any(|e| e.device == Device::Gpu)) {
+        report.machine = Machine::current(Some(&context.adapter));
+    }
+    for entry in runnable {
         let mut finder = match (entry.create)() {
             Ok(finder) => finder,
             Err(reason) => {
-                if explicit || (entry.device == Device::Gpu && gpu_required()) {
-                    return Err(Error::Unavailable(format!(
-                        "finder {} cannot run: {reason}",
-                        entry.name
-                    )));
-                }
                 report.skipped.push(SkippedFinder {
                     name: entry.name.into(),
-                    reason,
+                    reason: solvers::select::skip_or_refuse(entry, explicit, reason)?,
                 });
                 continue;
             }
         };
-        if entry.device == Device::Gpu
-            && let Ok(context) = crate::gpu::GpuContext::shared()
-        {
-            report.machine = Machine::current(Some(&context.adapter));
-        }
         progress(&format!(
             "{}: 1 untimed call, then {repeat} timed",
             entry.name

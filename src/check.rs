@@ -15,14 +15,13 @@ use serde::Serialize;
 
 use crate::config::{self, Config};
 use crate::error::{Error, InputError};
-use crate::gpu::GpuContext;
 use crate::lattice::Lattice;
 use crate::neighbours::{
     self, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput, refuse_too_many_pairs,
 };
 use crate::results::{Machine, Provenance};
 use crate::scene::Scene;
-use crate::solvers::{self, Device, FINDERS, gpu_required};
+use crate::solvers::{self, Device};
 use crate::verify::{
     BoundaryPair, CandidateDifference, JudgedOn, ListFormat, Neighbour, Precision, Reference,
     Verification, VerifyOptions, read_lists,
@@ -384,14 +383,10 @@ impl<'a> Origin<'a> {
     }
 }
 
-/// `cpu-brute` is in the default list of `check` only up to this many points, where it is
-/// the reference anyway; above, it would take hours.
-pub const BRUTE_CHECK_LIMIT: usize = 100_000;
-
 impl Checker {
     /// Makes the reference and the finders for `particles` points; `names` is `None` for the
-    /// default list (every registered finder, `cpu-brute` only up to [`BRUTE_CHECK_LIMIT`]
-    /// points). Errors name where the reference and the names came from.
+    /// default list ([`solvers::select::entries`]). Errors name where the reference and the
+    /// names came from; a finder that cannot run follows [`solvers::select::skip_or_refuse`].
     pub fn new(
         reference: (&str, Origin),
         names: (Option<&[String]>, Origin),
@@ -404,52 +399,29 @@ impl Checker {
             Error::Unavailable(format!("reference finder {reference} cannot run: {reason}"))
         })?;
         let explicit = names.is_some();
-        let selected: Vec<&'static str> = match names {
-            // Only candidate lists are checked.
-            Some([]) => Vec::new(),
-            Some(names) => {
-                config::validate_finder_names(names_origin.source, names_origin.field, names)?;
-                names
-                    .iter()
-                    .map(|n| solvers::describe(n).unwrap().name)
-                    .collect()
-            }
-            None => FINDERS
-                .iter()
-                .filter(|f| f.name != "cpu-brute" || particles <= BRUTE_CHECK_LIMIT)
-                .map(|f| f.name)
-                .collect(),
-        };
+        // An empty list is no finder at all (only candidate lists are checked).
+        if let Some(names) = names
+            && !names.is_empty()
+        {
+            config::validate_finder_names(names_origin.source, names_origin.field, names)?;
+        }
+        let selected =
+            solvers::select::entries(names, names_origin.source, names_origin.field, particles)?;
+        let gpu = solvers::select::open_gpu_for(&selected);
         let mut candidates = Vec::new();
-        for name in selected {
-            if candidates.iter().any(|(n, _)| *n == name) {
-                continue;
-            }
-            let description = solvers::describe(name).unwrap();
+        for entry in selected {
             // Limits are checked before any work, as for a finder that cannot run at all.
-            let made = (description.create)().and_then(|finder| {
-                if description.device == Device::Gpu {
-                    let context = GpuContext::shared()?;
-                    if let Some(reason) =
-                        solvers::registry::exceeds_gpu_limits(description, particles, &context)
-                    {
-                        return Err(reason);
-                    }
-                }
-                Ok(finder)
-            });
+            let made = match solvers::select::unavailable(entry, particles, &gpu) {
+                Some(reason) => Err(reason),
+                None => (entry.create)(),
+            };
             let candidate = match made {
                 Ok(finder) => Candidate::Ready(finder),
                 Err(reason) => {
-                    if explicit || (description.device == Device::Gpu && gpu_required()) {
-                        return Err(Error::Unavailable(format!(
-                            "finder {name} cannot run: {reason}"
-                        )));
-                    }
-                    Candidate::Skipped(reason)
+                    Candidate::Skipped(solvers::select::skip_or_refuse(entry, explicit, reason)?)
                 }
             };
-            candidates.push((name, candidate));
+            candidates.push((entry.name, candidate));
         }
         Ok(Self {
             reference_name: reference_description.name,

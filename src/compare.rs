@@ -93,7 +93,7 @@ fn medians(results: &RunResults) -> Vec<(String, usize, f64, Option<f64>)> {
             let grid = results
                 .runs
                 .iter()
-                .find(|r| r.finder == "cpu-grid" && r.particles == run.particles)
+                .find(|r| r.finder == crate::solvers::BASELINE && r.particles == run.particles)
                 .and_then(|r| r.summary.median_ms);
             // Speed-up over the grid: how many grid steps one step of this solver is worth.
             let relative = grid.filter(|_| median > 0.0).map(|g| g / median);
@@ -220,7 +220,7 @@ pub fn compare_bench(a: &BenchSummary, b: &BenchSummary) -> Comparison {
         summary
             .finders
             .iter()
-            .find(|f| f.0 == "cpu-grid")
+            .find(|f| f.0 == crate::solvers::BASELINE)
             .filter(|_| median > 0.0)
             .map(|grid| grid.2 / median)
     };

@@ -14,7 +14,6 @@ use std::time::Instant;
 
 use crate::config::{Config, SceneConfig};
 use crate::error::{Error, InputError};
-use crate::gpu::GpuContext;
 use crate::neighbours::{self, SearchInput};
 use crate::results::{
     CheckRecord, Machine, RESULTS_SCHEMA_VERSION, RunResults, Snapshot, SolverRun, StepRecord,
@@ -22,8 +21,7 @@ use crate::results::{
 };
 use crate::scene::Scene;
 use crate::solvers::{
-    self, Device, FINDERS, Phases, Solver, SolverEntry, SolverSetup, SweepAxis, SweepPoint,
-    gpu_required,
+    self, FINDERS, Phases, Solver, SolverEntry, SolverSetup, SweepAxis, SweepPoint,
 };
 use crate::sph::ParticleState;
 
@@ -330,24 +328,16 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
             validated.push((&case.config, scene.state.len()));
         }
     }
-    let gpu = open_gpu_if_needed(&cases)?;
-    // Limits are checked before any work: a GPU case whose buffers cannot fit the adapter
-    // is refused when it was named or a GPU is required (exit 2), and skipped otherwise.
+    let entries: Vec<&SolverEntry> = cases.iter().map(|case| case.entry).collect();
+    let gpu = solvers::select::open_gpu_for(&entries);
+    // Limits are checked before any work, by the one rule of `solvers::select`: a case that
+    // cannot run is refused when it was named or a GPU is required (exit 2), else skipped.
     let mut skip_reasons: Vec<Option<String>> = Vec::new();
     for case in &cases {
-        let reason = match &gpu {
-            _ if case.entry.device == Device::Cpu => None,
-            Err(_) => Some(format!("{}: no GPU adapter", case.entry.name)),
-            Ok(context) => {
-                let (_, particles) = validated.iter().find(|(c, _)| *c == &case.config).unwrap();
-                solvers::registry::exceeds_gpu_limits(case.entry, *particles, context)
-            }
-        };
-        if let (Some(reason), Ok(_)) = (&reason, &gpu)
-            && (case.explicit || gpu_required())
-        {
-            return Err(Error::Unavailable(reason.clone()));
-        }
+        let (_, particles) = validated.iter().find(|(c, _)| *c == &case.config).unwrap();
+        let reason = solvers::select::unavailable(case.entry, *particles, &gpu)
+            .map(|reason| solvers::select::skip_or_refuse(case.entry, case.explicit, reason))
+            .transpose()?;
         skip_reasons.push(reason);
     }
     // The folder is checked and locked before any simulation; the run writes into a fresh
@@ -441,29 +431,6 @@ fn run_provenance(config: &Config, source: &str) -> Result<crate::results::Prove
     }
     inputs.extend(named.iter().map(|(path, role)| (path.as_path(), *role)));
     crate::results::Provenance::current(&inputs, crate::results::RUN_TIMING)
-}
-
-/// The shared GPU context when some case runs on the GPU, or why there is none; an error when
-/// a GPU case that cannot run was named explicitly or a GPU is required.
-fn open_gpu_if_needed(cases: &[Case]) -> Result<Result<std::sync::Arc<GpuContext>, String>, Error> {
-    let on_gpu = |c: &&Case| c.entry.device == Device::Gpu;
-    let gpu = if cases.iter().any(|c| on_gpu(&c)) {
-        GpuContext::shared()
-    } else {
-        Err("no GPU solver in this run".into())
-    };
-    if let Err(reason) = &gpu
-        && let Some(case) = cases
-            .iter()
-            .filter(on_gpu)
-            .find(|c| c.explicit || gpu_required())
-    {
-        return Err(Error::Unavailable(format!(
-            "finder {} cannot run: {reason}",
-            case.entry.name
-        )));
-    }
-    Ok(gpu)
 }
 
 /// The case whose snapshots feed the dam figure: the first runnable one (not skipped) at the
@@ -830,7 +797,7 @@ pub fn summary_table(results: &RunResults) -> String {
         let grid = results
             .runs
             .iter()
-            .find(|r| r.finder == "cpu-grid" && r.particles == run.particles)
+            .find(|r| r.finder == crate::solvers::BASELINE && r.particles == run.particles)
             .and_then(|r| r.summary.median_ms);
         let median = run.summary.median_ms;
         let speedup = match (grid, median) {

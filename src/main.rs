@@ -112,7 +112,7 @@ struct CheckArgs {
     #[arg(long, allow_hyphen_values = true)]
     radius: Option<String>,
     /// Finders to compare, comma-separated (default: every registered finder, cpu-brute only
-    /// up to 100,000 points; none with --lists).
+    /// up to 20,000 points; none with --lists).
     #[arg(long, value_delimiter = ',')]
     finders: Option<Vec<String>>,
     /// The reference finder (default: cpu-brute up to 100,000 particles, cpu-grid above).

@@ -515,11 +515,18 @@ fn a_report_is_never_written_over_an_input() {
 
 #[test]
 fn the_default_check_list_leaves_the_brute_oracle_out_above_its_size() {
-    use neighbench::check::{BRUTE_CHECK_LIMIT, Checker, Origin};
+    use neighbench::check::{Checker, Origin};
+    use neighbench::solvers::select::ORACLE_DEFAULT_LIMIT;
     let origin = Origin::flag("--finders");
     let small = Checker::new(("cpu-grid", origin), (None, origin), 1000).unwrap();
     assert!(small.finder_names().contains(&"cpu-brute"));
-    let large = Checker::new(("cpu-grid", origin), (None, origin), BRUTE_CHECK_LIMIT + 1).unwrap();
+    // The same limit as bench's: one rule for every command.
+    let large = Checker::new(
+        ("cpu-grid", origin),
+        (None, origin),
+        ORACLE_DEFAULT_LIMIT + 1,
+    )
+    .unwrap();
     assert!(!large.finder_names().contains(&"cpu-brute"));
     assert!(large.finder_names().contains(&"cpu-kdtree"));
 }
@@ -958,5 +965,33 @@ fn an_unwritable_report_is_refused_before_any_work() {
         ]);
         assert_bad_input(&output, &["--report", "blocker"]);
         assert!(output.stdout.is_empty(), "{command}: no work was done");
+    }
+}
+
+#[test]
+fn a_gpu_finder_too_large_for_the_adapter_is_refused_up_front_by_bench_and_check() {
+    if common::gpu_or_skip("a_gpu_finder_too_large_for_the_adapter_is_refused_up_front").is_none() {
+        return;
+    }
+    let points = scratch_file("oversized.csv", CLOUD);
+    for command in ["bench", "check"] {
+        let output = neighbench_env(
+            &[
+                command,
+                "--points",
+                points.to_str().unwrap(),
+                "--radius",
+                "1",
+                "--finders",
+                "cpu-grid,gpu-grid",
+            ],
+            &[("NEIGHBENCH_GPU_BINDING_LIMIT", "16")],
+            &[],
+        );
+        assert_bad_input(&output, &["gpu-grid", "largest storage binding"]);
+        assert!(
+            output.stdout.is_empty(),
+            "{command}: nothing was timed or checked"
+        );
     }
 }

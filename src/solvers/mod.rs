@@ -9,12 +9,12 @@
 pub mod cpu;
 pub mod gpu;
 pub mod registry;
+pub mod select;
 
 use serde::{Deserialize, Serialize};
 
-pub use registry::{
-    FINDERS, SolverEntry, SweepAxis, default_reference, describe, known_names, named,
-};
+pub use registry::{FINDERS, SolverEntry, SweepAxis, describe, known_names, named};
+pub use select::{BASELINE, ORACLE, default_reference};
 
 use crate::error::Error;
 use crate::mesh::Obstacle;

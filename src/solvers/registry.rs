@@ -353,16 +353,6 @@ pub fn known_names() -> String {
         .join(", ")
 }
 
-/// The default reference finder for `particles` particles: `cpu-brute` up to 100,000,
-/// `cpu-grid` above.
-pub fn default_reference(particles: usize) -> &'static str {
-    if particles <= 100_000 {
-        "cpu-brute"
-    } else {
-        "cpu-grid"
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

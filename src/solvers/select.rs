@@ -1,0 +1,142 @@
+//! The one rule by which `run`, `check` and `bench` choose their finders and decide what a
+//! finder that cannot run here means. A list is the names given (each once) or the default
+//! list: every registered finder, the O(n²) oracle only up to [`ORACLE_DEFAULT_LIMIT`] points.
+//! A finder that cannot run (no adapter, or buffers that do not fit the adapter's bindings,
+//! checked before any work) is skipped with its reason when it came from the default list; it
+//! is an error (exit 2) when it was named, or when `NEIGHBENCH_REQUIRE_GPU` requires every GPU
+//! finder. Roles, not name literals, say which finder is the oracle and which the baseline.
+
+use super::registry::{SolverEntry, describe, exceeds_gpu_limits, named};
+use super::{Device, FINDERS, gpu_required};
+use crate::error::{Error, InputError};
+use crate::gpu::GpuContext;
+
+/// The exact O(n²) finder every other one is held to.
+pub const ORACLE: &str = "cpu-brute";
+
+/// The CPU baseline that speed-ups are measured against, and the reference above
+/// [`ORACLE_REFERENCE_LIMIT`] points.
+pub const BASELINE: &str = "cpu-grid";
+
+/// The oracle is in a default list only up to this many points: it is O(n²), and `bench`
+/// times it a dozen times.
+pub const ORACLE_DEFAULT_LIMIT: usize = 20_000;
+
+/// The oracle is the default reference up to this many points, the baseline above.
+pub const ORACLE_REFERENCE_LIMIT: usize = 100_000;
+
+/// The default reference finder for `particles` particles.
+pub fn default_reference(particles: usize) -> &'static str {
+    if particles <= ORACLE_REFERENCE_LIMIT {
+        ORACLE
+    } else {
+        BASELINE
+    }
+}
+
+/// The finders of a list: `names` (each once, in order; an unknown one is an error naming
+/// `source` and `field`), or the default list for `particles` points when `names` is `None`.
+pub fn entries(
+    names: Option<&[String]>,
+    source: &str,
+    field: &str,
+    particles: usize,
+) -> Result<Vec<&'static SolverEntry>, InputError> {
+    match names {
+        Some(names) => {
+            let mut entries: Vec<&'static SolverEntry> = Vec::new();
+            for name in names {
+                let entry = named(name, source, field)?;
+                if !entries.iter().any(|e| e.name == entry.name) {
+                    entries.push(entry);
+                }
+            }
+            Ok(entries)
+        }
+        None => Ok(FINDERS
+            .iter()
+            .filter(|f| f.name != ORACLE || particles <= ORACLE_DEFAULT_LIMIT)
+            .collect()),
+    }
+}
+
+/// Why `entry` cannot run at `particles` particles here, or `None` when it can: a GPU finder
+/// needs an adapter (`gpu`, opened once by the caller) whose bindings hold its buffers.
+pub fn unavailable(
+    entry: &SolverEntry,
+    particles: usize,
+    gpu: &Result<std::sync::Arc<GpuContext>, String>,
+) -> Option<String> {
+    if entry.device == Device::Cpu {
+        return None;
+    }
+    match gpu {
+        Err(reason) => Some(format!("{}: no GPU adapter ({reason})", entry.name)),
+        Ok(context) => exceeds_gpu_limits(entry, particles, context),
+    }
+}
+
+/// The rule for a finder that cannot run, for `reason`: an error when it was named
+/// (`explicit`) or a GPU is required, else the reason it is skipped.
+pub fn skip_or_refuse(
+    entry: &SolverEntry,
+    explicit: bool,
+    reason: String,
+) -> Result<String, Error> {
+    if explicit || (entry.device == Device::Gpu && gpu_required()) {
+        return Err(Error::Unavailable(format!(
+            "finder {} cannot run: {reason}",
+            entry.name
+        )));
+    }
+    Ok(reason)
+}
+
+/// The adapter, opened only when some of `entries` runs on the GPU.
+pub fn open_gpu_for(entries: &[&SolverEntry]) -> Result<std::sync::Arc<GpuContext>, String> {
+    if entries.iter().any(|e| e.device == Device::Gpu) {
+        GpuContext::shared()
+    } else {
+        Err("no GPU finder was selected".into())
+    }
+}
+
+/// The registry entry of a role, which the registry must hold.
+pub fn role(name: &'static str) -> &'static SolverEntry {
+    describe(name).expect("the registry holds the oracle and the baseline")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_list_holds_the_oracle_only_while_it_is_cheap() {
+        let small = entries(None, "t", "", ORACLE_DEFAULT_LIMIT).unwrap();
+        assert!(small.iter().any(|e| e.name == ORACLE));
+        let large = entries(None, "t", "", ORACLE_DEFAULT_LIMIT + 1).unwrap();
+        assert!(!large.iter().any(|e| e.name == ORACLE));
+        assert_eq!(large.len(), FINDERS.len() - 1);
+        let named = ["cpu-grid".to_string(), "cpu-grid".to_string()];
+        assert_eq!(entries(Some(&named), "t", "", 1).unwrap().len(), 1);
+        let unknown = entries(Some(&["gpu-octree".into()]), "--finders", "", 1);
+        assert_eq!(
+            unknown.err().map(|e| e.source).as_deref(),
+            Some("--finders")
+        );
+        assert_eq!(role(ORACLE).name, ORACLE);
+        assert_eq!(default_reference(ORACLE_REFERENCE_LIMIT + 1), BASELINE);
+    }
+
+    #[test]
+    fn a_named_finder_that_cannot_run_is_an_error_and_a_default_one_is_skipped() {
+        let gpu = role("gpu-grid");
+        let missing: Result<std::sync::Arc<GpuContext>, String> = Err("none here".into());
+        let reason = unavailable(gpu, 100, &missing).unwrap();
+        assert!(unavailable(role(BASELINE), 100, &missing).is_none());
+        assert!(skip_or_refuse(gpu, true, reason.clone()).is_err());
+        if !gpu_required() {
+            assert_eq!(skip_or_refuse(gpu, false, reason.clone()).unwrap(), reason);
+        }
+    }
+}
