@@ -119,8 +119,8 @@ pub struct CheckReport {
 fn machine_of(finders: &[FinderReport]) -> Machine {
     let gpu_ran = finders.iter().any(|f| {
         f.status != FinderStatus::Skipped
-            && solvers::FINDERS
-                .iter()
+            && solvers::all()
+                .into_iter()
                 .any(|entry| entry.name == f.name && entry.device == Device::Gpu)
     });
     let context = gpu_ran

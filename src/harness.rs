@@ -20,9 +20,7 @@ use crate::results::{
     Summary,
 };
 use crate::scene::Scene;
-use crate::solvers::{
-    self, FINDERS, Phases, Solver, SolverEntry, SolverSetup, SweepAxis, SweepPoint,
-};
+use crate::solvers::{self, Phases, Solver, SolverEntry, SolverSetup, SweepAxis, SweepPoint};
 use crate::sph::ParticleState;
 
 /// One expanded case: a registry entry at one sweep point on a scene with one particle count.
@@ -105,7 +103,7 @@ pub fn expand(config: &Config) -> (Vec<Case>, Vec<String>) {
     let mut entries: Vec<&'static SolverEntry> = Vec::new();
     let listed: Vec<&'static SolverEntry> = match &config.finders {
         Some(names) => names.iter().filter_map(|n| solvers::describe(n)).collect(),
-        None => FINDERS.iter().collect(),
+        None => solvers::all(),
     };
     for entry in listed {
         if entries.iter().any(|e| e.name == entry.name) {

@@ -9,7 +9,6 @@ use neighbench::check::{self, CheckReport};
 use neighbench::config::{Config, MAX_PARTICLES, SceneConfig, validate_finder_names};
 use neighbench::harness;
 use neighbench::results::RunResults;
-use neighbench::solvers::FINDERS;
 use neighbench::{Error, InputError};
 
 /// The config that `neighbench` with no arguments runs.
@@ -561,7 +560,7 @@ fn main() -> ExitCode {
         })()),
         Command::Finders => {
             let width = neighbench::solvers::registry::NAME_WIDTH;
-            for finder in FINDERS {
+            for finder in neighbench::solvers::all() {
                 println!(
                     "{:<width$} {}  {}",
                     finder.name,

@@ -13,7 +13,7 @@ pub mod select;
 
 use serde::{Deserialize, Serialize};
 
-pub use registry::{FINDERS, SolverEntry, SweepAxis, describe, known_names, named};
+pub use registry::{FINDERS, SolverEntry, SweepAxis, all, describe, known_names, named, register};
 pub use select::{BASELINE, ORACLE, default_reference};
 
 use crate::error::Error;

@@ -329,7 +329,44 @@ pub const NAME_WIDTH: usize = {
 
 /// The registry entry called `name`.
 pub fn describe(name: &str) -> Option<&'static SolverEntry> {
-    FINDERS.iter().find(|finder| finder.name == name)
+    all().into_iter().find(|finder| finder.name == name)
+}
+
+/// Finders other crates registered with [`register`], in the order they came.
+static REGISTERED: std::sync::RwLock<Vec<&'static SolverEntry>> =
+    std::sync::RwLock::new(Vec::new());
+
+/// Adds a finder of another crate to the registry, so that `run`, `check` and `bench` take it
+/// by name, in default lists too, and hold it to the oracle like every built-in one. Its name
+/// must be new and made of lower-case letters, digits and `-` (it names results and files).
+pub fn register(entry: &'static SolverEntry) -> Result<(), InputError> {
+    let refuse = |message: String| InputError::new("register", entry.name, message);
+    let well_formed = !entry.name.is_empty()
+        && entry
+            .name
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-');
+    if !well_formed {
+        return Err(refuse(
+            "a finder's name is lower-case letters, digits and `-`".into(),
+        ));
+    }
+    let mut registered = REGISTERED.write().unwrap_or_else(|e| e.into_inner());
+    let taken = FINDERS
+        .iter()
+        .chain(registered.iter().copied())
+        .any(|f| f.name == entry.name);
+    if taken {
+        return Err(refuse("is already registered".into()));
+    }
+    registered.push(entry);
+    Ok(())
+}
+
+/// Every finder: the built-in [`FINDERS`], then those registered by other crates.
+pub fn all() -> Vec<&'static SolverEntry> {
+    let registered = REGISTERED.read().unwrap_or_else(|e| e.into_inner());
+    FINDERS.iter().chain(registered.iter().copied()).collect()
 }
 
 /// The registry entry called `name`, or an error about `field` of `source` naming the known
@@ -346,7 +383,7 @@ pub fn named(name: &str, source: &str, field: &str) -> Result<&'static SolverEnt
 
 /// Every registered name, comma-separated, for error messages.
 pub fn known_names() -> String {
-    FINDERS
+    all()
         .iter()
         .map(|finder| finder.name)
         .collect::<Vec<_>>()

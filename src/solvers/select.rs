@@ -7,7 +7,7 @@
 //! finder. Roles, not name literals, say which finder is the oracle and which the baseline.
 
 use super::registry::{SolverEntry, describe, exceeds_gpu_limits, named};
-use super::{Device, FINDERS, gpu_required};
+use super::{Device, gpu_required};
 use crate::error::{Error, InputError};
 use crate::gpu::GpuContext;
 
@@ -53,8 +53,8 @@ pub fn entries(
             }
             Ok(entries)
         }
-        None => Ok(FINDERS
-            .iter()
+        None => Ok(super::all()
+            .into_iter()
             .filter(|f| f.name != ORACLE || particles <= ORACLE_DEFAULT_LIMIT)
             .collect()),
     }
@@ -116,7 +116,7 @@ mod tests {
         assert!(small.iter().any(|e| e.name == ORACLE));
         let large = entries(None, "t", "", ORACLE_DEFAULT_LIMIT + 1).unwrap();
         assert!(!large.iter().any(|e| e.name == ORACLE));
-        assert_eq!(large.len(), FINDERS.len() - 1);
+        assert_eq!(large.len(), super::super::all().len() - 1);
         let named = ["cpu-grid".to_string(), "cpu-grid".to_string()];
         assert_eq!(entries(Some(&named), "t", "", 1).unwrap().len(), 1);
         let unknown = entries(Some(&["gpu-octree".into()]), "--finders", "", 1);
