@@ -139,3 +139,46 @@ fn the_radix_sort_is_stable_a_permutation_and_equal_to_the_cpu_sort() {
         }
     }
 }
+
+#[test]
+fn reads_larger_than_the_staging_chunk_come_back_whole_in_rounds() {
+    let Some(context) = gpu_or_skip("reads_larger_than_the_staging_chunk_come_back_whole") else {
+        return;
+    };
+    let long = random_values(10_001, u64::from(u32::MAX), 5);
+    let short = [7u32, 8, 9];
+    let buffers = [
+        context.storage_buffer("read test", &long),
+        context.storage_buffer("read test", &short),
+    ];
+    let bytes = |n: usize| (n * 4) as u64;
+    // Chunks far smaller than one request, of one word, and larger than both together.
+    for chunk in [8u64, 1000, 64 << 10] {
+        let read = context
+            .read_buffers_in_chunks(
+                "read test",
+                &[
+                    (&buffers[0], bytes(long.len())),
+                    (&buffers[1], bytes(3)),
+                    (&buffers[1], 0),
+                ],
+                chunk,
+            )
+            .unwrap();
+        assert_eq!(read.len(), 3, "chunk {chunk}");
+        assert_eq!(
+            bytemuck::cast_slice::<u8, u32>(&read[0]),
+            &long[..],
+            "chunk {chunk}"
+        );
+        assert_eq!(
+            bytemuck::cast_slice::<u8, u32>(&read[1]),
+            &short[..],
+            "chunk {chunk}"
+        );
+        assert!(read[2].is_empty());
+    }
+    // A part of a buffer is its first bytes only.
+    let first: Vec<u32> = context.read_buffer("read test", &buffers[0], 5).unwrap();
+    assert_eq!(first, &long[..5]);
+}

@@ -354,40 +354,85 @@ impl GpuContext {
         Ok(bytemuck::pod_collect_to_vec(&read.pop().unwrap()))
     }
 
-    /// Copies the first bytes of several buffers back to the CPU in one submission through
-    /// the kept staging buffer (waits for the GPU): a record step's reads cost one copy and
-    /// one wait, not one each. Sizes must be multiples of 4.
+    /// Copies the first bytes of several buffers back to the CPU through the kept staging
+    /// buffer (waits for the GPU): a record step's reads cost one copy and one wait, not one
+    /// each. Sizes must be multiples of 4. Reads larger than [`READ_CHUNK`] (or the adapter's
+    /// largest buffer) go in several rounds, so no read needs a staging buffer beyond it.
     pub fn read_buffers(
         &self,
         finder: &str,
         requests: &[(&wgpu::Buffer, u64)],
     ) -> Result<Vec<Vec<u8>>, Error> {
-        // Each request starts at an aligned offset of the staging buffer.
+        let chunk = READ_CHUNK.min(self.limits.max_buffer_size);
+        self.read_buffers_in_chunks(finder, requests, chunk)
+    }
+
+    /// [`Self::read_buffers`] through a staging buffer of at most `chunk` bytes (a multiple of
+    /// the map alignment, 8 at least).
+    pub fn read_buffers_in_chunks(
+        &self,
+        finder: &str,
+        requests: &[(&wgpu::Buffer, u64)],
+        chunk: u64,
+    ) -> Result<Vec<Vec<u8>>, Error> {
         let align = wgpu::MAP_ALIGNMENT.max(wgpu::COPY_BUFFER_ALIGNMENT);
-        let mut offsets = Vec::with_capacity(requests.len());
-        let mut total = 0u64;
-        for &(_, bytes) in requests {
-            offsets.push(total);
-            total += bytes.div_ceil(align) * align;
+        let chunk = (chunk / align).max(1) * align;
+        // Pieces of at most `chunk` bytes, each at an aligned offset of its round's staging.
+        let mut rounds: Vec<Vec<(usize, u64, u64, u64)>> = vec![Vec::new()];
+        let mut used = 0u64;
+        for (index, &(_, bytes)) in requests.iter().enumerate() {
+            let mut start = 0u64;
+            while start < bytes {
+                let length = (bytes - start).min(chunk);
+                let padded = length.div_ceil(align) * align;
+                if used + padded > chunk {
+                    rounds.push(Vec::new());
+                    used = 0;
+                }
+                rounds
+                    .last_mut()
+                    .unwrap()
+                    .push((index, start, length, used));
+                used += padded;
+                start += length;
+            }
         }
-        if total == 0 {
-            return Ok(requests.iter().map(|_| Vec::new()).collect());
+        let mut values: Vec<Vec<u8>> = requests
+            .iter()
+            .map(|&(_, bytes)| Vec::with_capacity(bytes as usize))
+            .collect();
+        for round in rounds.iter().filter(|round| !round.is_empty()) {
+            let &(_, _, length, offset) = round.last().unwrap();
+            let total = offset + length.div_ceil(align) * align;
+            self.read_round(finder, requests, round, total, &mut values)?;
         }
+        Ok(values)
+    }
+
+    /// One round of a read: copies `pieces` (request, source offset, length, staging offset)
+    /// into the staging buffer, sized to `total` bytes or more, maps it and appends each piece
+    /// to its request's bytes.
+    fn read_round(
+        &self,
+        finder: &str,
+        requests: &[(&wgpu::Buffer, u64)],
+        pieces: &[(usize, u64, u64, u64)],
+        total: u64,
+        values: &mut [Vec<u8>],
+    ) -> Result<(), Error> {
         let mut kept = self.staging.lock().unwrap();
         if kept.as_ref().is_none_or(|staging| staging.size() < total) {
             *kept = Some(self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("read-back"),
-                size: total.next_power_of_two(),
+                size: total,
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             }));
         }
         let staging = kept.as_ref().unwrap();
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        for (&(buffer, bytes), &offset) in requests.iter().zip(&offsets) {
-            if bytes > 0 {
-                encoder.copy_buffer_to_buffer(buffer, 0, staging, offset, bytes);
-            }
+        for &(index, source, length, offset) in pieces {
+            encoder.copy_buffer_to_buffer(requests[index].0, source, staging, offset, length);
         }
         self.submit_and_wait(finder, encoder)?;
         let (sender, receiver) = std::sync::mpsc::channel();
@@ -408,22 +453,22 @@ impl GpuContext {
             .recv()
             .map_err(|_| failure("the read-back was never answered".into()))?
             .map_err(|error| failure(format!("mapping a read-back failed: {error}")))?;
-        let values = {
+        {
             let view = staging
                 .get_mapped_range(..total)
                 .map_err(|error| failure(format!("reading a mapped buffer failed: {error}")))?;
-            requests
-                .iter()
-                .zip(&offsets)
-                .map(|(&(_, bytes), &offset)| {
-                    view[offset as usize..(offset + bytes) as usize].to_vec()
-                })
-                .collect()
-        };
+            for &(index, _, length, offset) in pieces {
+                values[index].extend_from_slice(&view[offset as usize..(offset + length) as usize]);
+            }
+        }
         staging.unmap();
-        Ok(values)
+        Ok(())
     }
 }
+
+/// The largest read-back staging buffer: larger reads go in rounds of this size, so that no
+/// read asks for a buffer beyond what AMD's and Intel's Vulkan drivers allow.
+pub const READ_CHUNK: u64 = 256 << 20;
 
 /// Buffers in a [`PassTimer`]'s read-back ring: how many steps' timestamps may be in
 /// flight before the oldest must be waited for.
