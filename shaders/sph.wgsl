@@ -31,10 +31,12 @@ const ESCAPED: u32 = 2u;
 @group(0) @binding(1) var<storage, read_write> positions: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> acceleration: array<vec4<f32>>;
-// [first failing step, failure kinds, first failing slot]
+// [first failing step, its failure kinds, the smallest id that failed in that step]
 @group(0) @binding(4) var<storage, read_write> failure: array<atomic<u32>, 3>;
 // The first step at which each bin of the floor was wet (u32 max while dry), x fastest.
 @group(0) @binding(5) var<storage, read_write> bed_first_wet_step: array<atomic<u32>>;
+// The particle id in each slot.
+@group(0) @binding(6) var<storage, read> ids: array<u32>;
 
 const PI: f32 = 3.14159265358979;
 
@@ -44,10 +46,14 @@ fn finite(v: vec3<f32>) -> bool {
     return all(exponent != vec3<u32>(0x7f800000u));
 }
 
+// Steps run one dispatch after another, so the first failing step is the first to write: a
+// later step, finding an earlier one recorded, leaves the kinds and the id as they are.
 fn fail(kind: u32, slot: u32) {
-    atomicMin(&failure[0], parameters.step);
-    atomicOr(&failure[1], kind);
-    atomicMin(&failure[2], slot);
+    let first = atomicMin(&failure[0], parameters.step);
+    if first >= parameters.step {
+        atomicOr(&failure[1], kind);
+        atomicMin(&failure[2], ids[slot]);
+    }
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)

@@ -332,8 +332,8 @@ fn assert_one_step_matches_the_cpu_step(
 }
 
 #[test]
-fn gpu_blow_up_names_the_step() {
-    let Some(context) = gpu_or_skip("gpu_blow_up_names_the_step") else {
+fn gpu_blow_up_names_the_step_and_the_particle() {
+    let Some(context) = gpu_or_skip("gpu_blow_up_names_the_step_and_the_particle") else {
         return;
     };
     let config = dam_break(300);
@@ -342,13 +342,25 @@ fn gpu_blow_up_names_the_step() {
         parameters,
         ..
     } = Scene::from_config(&config, "test").unwrap();
+    // Particle 123 alone in the tank's far upper corner, with no neighbour to share its fate
+    // within the step, and a velocity no step survives.
+    let h = parameters.support_radius;
+    let corner: [f32; 3] = std::array::from_fn(|axis| {
+        let middle = 0.5 * (parameters.tank_min[axis] + parameters.tank_max[axis]);
+        let far = parameters.tank_max[axis] - 3.0 * h;
+        state.lattice.snap(if axis == 2 { middle } else { far })
+    });
+    state.positions[123] = corner;
     state.velocities[123] = [f32::INFINITY, 0.0, 0.0];
     let mut gpu = GpuSimulation::on(context, &state, &parameters).unwrap();
-    gpu.step(false).unwrap();
-    gpu.step(false).unwrap();
+    // Later steps spread the non-finite values to its neighbours, which fail too: the report
+    // still names the particle that failed first, by its id.
+    for _ in 0..3 {
+        gpu.step(false).unwrap();
+    }
     let error = gpu.read_state().unwrap_err().to_string();
     assert!(
-        error.contains("step 1") && error.contains("particle"),
+        error.contains("step 1") && error.contains("particle 123 "),
         "{error}"
     );
 }

@@ -71,10 +71,13 @@ pub mod binding {
     pub const VELOCITIES: u32 = 2;
     /// `acceleration` by slot, read only.
     pub const ACCELERATION: u32 = 3;
-    /// `failure`: first failing step, kinds, first failing slot.
+    /// `failure`: first failing step, its failure kinds, and the id of a particle that
+    /// failed in that step.
     pub const FAILURE: u32 = 4;
     /// `bed_first_wet_step`: the floor's wetting record, by bin.
     pub const BED_FIRST_WET_STEP: u32 = 5;
+    /// `ids`: the particle id in each slot, read only.
+    pub const IDS: u32 = 6;
 }
 
 /// How a GPU simulation is set up beyond its state and parameters.
@@ -242,6 +245,7 @@ impl GpuSimulation {
                         storage_entry(binding::ACCELERATION, true),
                         storage_entry(binding::FAILURE, false),
                         storage_entry(binding::BED_FIRST_WET_STEP, false),
+                        storage_entry(binding::IDS, true),
                     ],
                 });
         let module = context.shader(&SHADER);
@@ -286,6 +290,7 @@ impl GpuSimulation {
                 (binding::ACCELERATION, search.acceleration()),
                 (binding::FAILURE, &failure),
                 (binding::BED_FIRST_WET_STEP, &bed_first_wet_step),
+                (binding::IDS, search.ids()),
             ],
         );
         let previous = context.zeroed_buffer::<[f32; 4]>("previous positions", slots);
@@ -434,7 +439,9 @@ impl GpuSimulation {
     }
 
     /// Fails with the first step at which the GPU found a non-finite value or a lost particle.
-    fn check_failure(&self, id_of_slot: &[u32]) -> Result<(), Error> {
+    /// The GPU records the id, not the slot, of a particle that failed in the first failing
+    /// step, so a re-ordering since then cannot make the report name another particle.
+    fn check_failure(&self) -> Result<(), Error> {
         let failure: Vec<u32> =
             self.search
                 .context()
@@ -442,10 +449,7 @@ impl GpuSimulation {
         if failure[0] == u32::MAX {
             return Ok(());
         }
-        let id = id_of_slot
-            .get(failure[2] as usize)
-            .copied()
-            .unwrap_or(u32::MAX);
+        let id = failure[2];
         let what = if failure[1] & 1 != 0 {
             "has a non-finite position or velocity"
         } else {
@@ -473,8 +477,8 @@ impl GpuSimulation {
 
     /// The current state by id (waits for the GPU); fails if the GPU found a blow-up.
     pub fn read_state(&self) -> Result<ParticleState, Error> {
+        self.check_failure()?;
         let id_of_slot = self.id_of_slot()?;
-        self.check_failure(&id_of_slot)?;
         Ok(ParticleState {
             positions: Self::by_id(
                 &id_of_slot,
