@@ -50,6 +50,20 @@ fn assert_figures(folder: &Path) {
     }
 }
 
+/// A short run of the `ci` config into `out` with `finders` for `steps` steps.
+fn ci_run(out: &Path, finders: &str, steps: &str) -> std::process::Output {
+    neighbench(&[
+        "run",
+        "bench-configs/ci.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--finders",
+        finders,
+        "--steps",
+        steps,
+    ])
+}
+
 #[test]
 fn the_ci_config_runs_end_to_end_through_plotting() {
     let out = scratch("ci");
@@ -521,16 +535,7 @@ fn the_quick_start_leaves_git_status_unchanged() {
 #[test]
 fn compare_lines_up_two_runs_and_says_when_the_machines_differ() {
     let out = scratch("compare");
-    let output = neighbench(&[
-        "run",
-        "bench-configs/ci.json",
-        "--out",
-        out.to_str().unwrap(),
-        "--finders",
-        "cpu-grid,cpu-kdtree",
-        "--steps",
-        "3",
-    ]);
+    let output = ci_run(&out, "cpu-grid,cpu-kdtree", "3");
     assert_eq!(output.status.code(), Some(0));
     // The run summary ends with the dam's agreement with the experiment, per solver.
     let summary = String::from_utf8_lossy(&output.stdout);
@@ -605,16 +610,7 @@ fn the_dam_snapshot_has_no_stride_aliasing() {
 #[test]
 fn plot_finishes_on_extreme_values() {
     let out = scratch("extreme");
-    let output = neighbench(&[
-        "run",
-        "bench-configs/ci.json",
-        "--out",
-        out.to_str().unwrap(),
-        "--finders",
-        "cpu-grid",
-        "--steps",
-        "20",
-    ]);
+    let output = ci_run(&out, "cpu-grid", "20");
     assert_eq!(
         output.status.code(),
         Some(0),
@@ -658,16 +654,7 @@ fn plot_finishes_on_extreme_values() {
 #[test]
 fn compare_exits_non_zero_on_a_planted_regression_and_a_changed_result() {
     let out = scratch("compare-regression");
-    let output = neighbench(&[
-        "run",
-        "bench-configs/ci.json",
-        "--out",
-        out.to_str().unwrap(),
-        "--finders",
-        "cpu-grid,cpu-kdtree",
-        "--steps",
-        "10",
-    ]);
+    let output = ci_run(&out, "cpu-grid,cpu-kdtree", "10");
     assert_eq!(
         output.status.code(),
         Some(0),

@@ -16,11 +16,17 @@ use serde::Serialize;
 
 use crate::error::{Error, InputError};
 
-/// Reads a JSON file into `T`; an error names the file and the path of the field.
-pub fn read_json_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, InputError> {
+/// The text of `path` and the name errors give it.
+fn read_text(path: &Path) -> Result<(String, String), InputError> {
     let source = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    Ok((text, source))
+}
+
+/// Reads a JSON file into `T`; an error names the file and the path of the field.
+pub fn read_json_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, InputError> {
+    let (text, source) = read_text(path)?;
     parse_json(&text, &source)
 }
 
@@ -44,9 +50,7 @@ pub fn parse_json_object<T: serde::de::DeserializeOwned>(
 
 /// Reads a JSON object file into the record `T`, as [`parse_json_object`].
 pub fn read_json_object_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, InputError> {
-    let source = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    let (text, source) = read_text(path)?;
     parse_json_object(&text, &source)
 }
 
