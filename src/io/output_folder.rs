@@ -332,7 +332,8 @@ impl OutputFolder {
             return Err(format!(
                 "{} holds what neighbench did not write: {}{more}. A run replaces its folder \
                  whole, so nothing was touched: give a new or empty folder, or one that an \
-                 earlier run wrote",
+                 earlier run wrote (a folder of a neighbench without manifests is marked by \
+                 `neighbench plot` on its results.json)",
                 target.display(),
                 foreign.join(", ")
             ));
