@@ -59,6 +59,11 @@ fn endless_run(out: &Path) -> Child {
             "finders": ["cpu-grid"], "check": false}"#,
     )
     .unwrap();
+    spawn_run(&config, out, Stdio::null())
+}
+
+/// `neighbench run CONFIG --out OUT` in the background, its standard error to `stderr`.
+fn spawn_run(config: &Path, out: &Path, stderr: Stdio) -> Child {
     Command::new(env!("CARGO_BIN_EXE_neighbench"))
         .args([
             "run",
@@ -67,7 +72,7 @@ fn endless_run(out: &Path) -> Child {
             out.to_str().unwrap(),
         ])
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(stderr)
         .spawn()
         .unwrap()
 }
@@ -310,17 +315,7 @@ fn sigint_and_sigterm_keep_the_finished_cases_and_leave_no_lock_or_staging() {
                 "steps": 20000, "finders": ["cpu-grid"], "check": false, "record_every": 100}"#,
         )
         .unwrap();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_neighbench"))
-            .args([
-                "run",
-                config.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+        let mut child = spawn_run(&config, &out, Stdio::piped());
         // Once the second case has started, the first has finished.
         let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
         let mut printed = String::new();
