@@ -83,7 +83,13 @@ pub fn demonstrate(folder: &Path) -> Result<(), Box<dyn std::error::Error>> {
 
     // bench: its time beside cpu-grid's.
     let both = ["sweep-x".to_string(), "cpu-grid".to_string()];
-    let bench = neighbench::bench::bench_points(&points, 0.05, Some(&both), 3, |_| {})?;
+    let bench = neighbench::bench::bench_points(
+        &points,
+        0.05,
+        Some(&both),
+        neighbench::bench::Sampling::calls(3),
+        |_| {},
+    )?;
     print!("{}", bench.table());
     if !bench.agree() {
         return Err("sweep-x and cpu-grid found different pair counts".into());

@@ -96,13 +96,13 @@ impl BenchReport {
     pub fn table(&self) -> String {
         let width = crate::solvers::registry::NAME_WIDTH;
         let mut out = format!(
-            "{}: {} points, radius {}, {} timed calls each\n{:<width$} {:>12} {:>11} {:>11} {:>11} {:>9}\n",
+            "{}: {} points, radius {}\n{:<width$} {:>12} {:>6} {:>11} {:>11} {:>11} {:>9}\n",
             self.source,
             self.particles,
             self.radius,
-            self.finders.first().map_or(0, |f| f.repeats),
             "finder",
             "pairs",
+            "calls",
             "median ms",
             "min ms",
             "max ms",
@@ -110,9 +110,10 @@ impl BenchReport {
         );
         for f in &self.finders {
             out.push_str(&format!(
-                "{:<width$} {:>12} {:>11.3} {:>11.3} {:>11.3} {:>9.2}\n",
+                "{:<width$} {:>12} {:>6} {:>11.3} {:>11.3} {:>11.3} {:>9.2}\n",
                 f.name,
                 f.pairs,
+                f.repeats,
                 f.median_ms,
                 f.min_ms,
                 f.max_ms,
@@ -134,17 +135,79 @@ impl BenchReport {
     }
 }
 
+/// How many timed calls each finder gets, as criterion's options have it: at least
+/// `repeat`, and more until `min_time` seconds have gone by; none once `max_time` seconds have
+/// gone by (one timed call always runs), whichever comes first.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sampling {
+    /// Timed calls at the least (`--repeat`).
+    pub repeat: usize,
+    /// Seconds of timed calls at the least (`--min-time`).
+    pub min_time: f64,
+    /// Seconds of timed calls at the most (`--max-time`), which wins over the other two.
+    pub max_time: Option<f64>,
+}
+
+/// The most timed calls `--min-time` may ask of one finder.
+pub const MAX_SAMPLES: usize = 100_000;
+
+impl Sampling {
+    /// Exactly `repeat` timed calls.
+    pub fn calls(repeat: usize) -> Self {
+        Self {
+            repeat,
+            min_time: 0.0,
+            max_time: None,
+        }
+    }
+
+    fn validate(&self) -> Result<(), InputError> {
+        if self.repeat == 0 {
+            return Err(InputError::new("--repeat", "", "must be at least 1"));
+        }
+        let seconds = |flag: &str, value: f64| {
+            if value.is_finite() && value >= 0.0 {
+                Ok(())
+            } else {
+                Err(InputError::new(
+                    flag,
+                    "",
+                    format!("must be a number of seconds >= 0, got {value}"),
+                ))
+            }
+        };
+        seconds("--min-time", self.min_time)?;
+        if let Some(max_time) = self.max_time {
+            seconds("--max-time", max_time)?;
+            if max_time < self.min_time {
+                return Err(InputError::new(
+                    "--max-time",
+                    "",
+                    format!("{max_time} s is less than --min-time ({} s)", self.min_time),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// True when `done` calls taking `elapsed` seconds in all are enough.
+    fn enough(&self, done: usize, elapsed: f64) -> bool {
+        let over_time = self.max_time.is_some_and(|max_time| elapsed >= max_time);
+        done >= MAX_SAMPLES
+            || (done >= 1 && over_time)
+            || (done >= self.repeat && elapsed >= self.min_time)
+    }
+}
+
 /// `neighbench bench --points FILE --radius H`: times each finder on the file's points.
 pub fn bench_points(
     path: &Path,
     radius: f32,
     finders: Option<&[String]>,
-    repeat: usize,
+    sampling: Sampling,
     mut progress: impl FnMut(&str),
 ) -> Result<BenchReport, Error> {
-    if repeat == 0 {
-        return Err(InputError::new("--repeat", "", "must be at least 1").into());
-    }
+    sampling.validate()?;
     let cloud = load_cloud(path, radius)?;
     let positions = cloud.positions;
     let lattice = cloud.lattice;
@@ -194,10 +257,16 @@ pub fn bench_points(
             }
         };
         progress(&format!(
-            "{}: 1 untimed call, then {repeat} timed",
-            entry.name
+            "{}: 1 untimed call, then {} timed{}",
+            entry.name,
+            sampling.repeat,
+            if sampling.min_time > 0.0 || sampling.max_time.is_some() {
+                " (or as the time limits say)"
+            } else {
+                ""
+            }
         ));
-        match time_finder(finder.as_mut(), &input, repeat) {
+        match time_finder(finder.as_mut(), &input, sampling) {
             Ok((pairs, samples_ms)) => report.finders.push(timing(entry.name, pairs, samples_ms)),
             // A finder that fails loses nothing of the others.
             Err(error @ (Error::Finder { .. } | Error::Unavailable(_) | Error::Simulation(_))) => {
@@ -213,15 +282,17 @@ pub fn bench_points(
     Ok(report)
 }
 
-/// One untimed call, then `repeat` timed ones: the pairs found and each call's milliseconds.
+/// One untimed call, then the timed ones `sampling` asks for: the pairs found and each call's
+/// milliseconds.
 fn time_finder(
     finder: &mut dyn crate::neighbours::NeighbourFinder,
     input: &SearchInput,
-    repeat: usize,
+    sampling: Sampling,
 ) -> Result<(u64, Vec<f64>), Error> {
     let pairs = finder.find(input)?.pairs();
-    let mut samples = Vec::with_capacity(repeat);
-    for _ in 0..repeat {
+    let mut samples = Vec::with_capacity(sampling.repeat);
+    let started = Instant::now();
+    while !sampling.enough(samples.len(), started.elapsed().as_secs_f64()) {
         let start = Instant::now();
         let lists = finder.find(input)?;
         samples.push(start.elapsed().as_secs_f64() * 1e3);

@@ -76,9 +76,16 @@ enum Command {
         /// only up to 20,000 points).
         #[arg(long, value_delimiter = ',')]
         finders: Option<Vec<String>>,
-        /// Timed calls per finder.
+        /// Timed calls per finder, at the least.
         #[arg(long, default_value_t = 11)]
         repeat: usize,
+        /// Goes on timing each finder until this many seconds of timed calls have passed.
+        #[arg(long, default_value_t = 0.0)]
+        min_time: f64,
+        /// Stops timing a finder once this many seconds of timed calls have passed (one call
+        /// at the least), even before --repeat calls.
+        #[arg(long)]
+        max_time: Option<f64>,
         /// Writes the report as JSON to this file.
         #[arg(long)]
         report: Option<PathBuf>,
@@ -426,7 +433,7 @@ fn run_bench(
     points: &Path,
     radius: &str,
     finders: Option<Vec<String>>,
-    repeat: usize,
+    sampling: neighbench::bench::Sampling,
     report: Option<PathBuf>,
 ) -> Result<bool, Error> {
     let radius = parse_radius(radius)? as f32;
@@ -435,7 +442,7 @@ fn run_bench(
         neighbench::io::check_writable(report, "--report")?;
     }
     let bench =
-        neighbench::bench::bench_points(points, radius, finders.as_deref(), repeat, |line| {
+        neighbench::bench::bench_points(points, radius, finders.as_deref(), sampling, |line| {
             eprintln!("{line}")
         })?;
     print!("{}", bench.table());
@@ -575,8 +582,20 @@ fn main() -> ExitCode {
             radius,
             finders,
             repeat,
+            min_time,
+            max_time,
             report,
-        } => match run_bench(&points, &radius, finders, repeat, report) {
+        } => match run_bench(
+            &points,
+            &radius,
+            finders,
+            neighbench::bench::Sampling {
+                repeat,
+                min_time,
+                max_time,
+            },
+            report,
+        ) {
             Ok(true) => ExitCode::SUCCESS,
             Ok(false) => {
                 eprintln!("neighbench: the finders found different numbers of pairs");

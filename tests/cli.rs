@@ -995,3 +995,55 @@ fn a_gpu_finder_too_large_for_the_adapter_is_refused_up_front_by_bench_and_check
         );
     }
 }
+
+#[test]
+fn bench_times_as_many_calls_as_the_time_limits_say() {
+    let points = scratch_file("sampling.csv", CLOUD);
+    let report = points.with_file_name("sampling.json");
+    let calls = |extra: &[&str]| -> u64 {
+        let mut args = vec![
+            "bench",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+            "--finders",
+            "cpu-grid",
+            "--report",
+            report.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let output = neighbench(&args);
+        assert_eq!(
+            output.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let finder = &json["finders"][0];
+        assert_eq!(
+            finder["samples_ms"].as_array().unwrap().len() as u64,
+            finder["repeats"]
+        );
+        finder["repeats"].as_u64().unwrap()
+    };
+    assert_eq!(calls(&["--repeat", "4"]), 4);
+    // Four points take microseconds a call: 0.2 s of calls is many more than 2.
+    assert!(calls(&["--repeat", "2", "--min-time", "0.2"]) > 2);
+    // No time at all: one call, however many --repeat asks for.
+    assert_eq!(calls(&["--repeat", "50", "--max-time", "0"]), 1);
+    let output = neighbench(&[
+        "bench",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--min-time",
+        "2",
+        "--max-time",
+        "1",
+    ]);
+    assert_bad_input(&output, &["--max-time", "--min-time"]);
+}
