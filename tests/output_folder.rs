@@ -23,16 +23,7 @@ fn scratch(name: &str) -> PathBuf {
 
 /// A three-step `ci` run of `cpu-grid` into `out`.
 fn short_run(out: &Path) -> Output {
-    neighbench(&[
-        "run",
-        "bench-configs/ci.json",
-        "--out",
-        out.to_str().unwrap(),
-        "--finders",
-        "cpu-grid",
-        "--steps",
-        "3",
-    ])
+    common::ci_run(out, "cpu-grid", "3")
 }
 
 fn stderr(output: &Output) -> String {

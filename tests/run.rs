@@ -6,7 +6,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use common::neighbench;
+use common::{ci_run, neighbench};
 
 use neighbench::plot::{FIGURE_SIZE, FIGURES};
 use neighbench::results::RunResults;
@@ -48,20 +48,6 @@ fn assert_figures(folder: &Path) {
             "{stem}.svg must flag a software adapter"
         );
     }
-}
-
-/// A short run of the `ci` config into `out` with `finders` for `steps` steps.
-fn ci_run(out: &Path, finders: &str, steps: &str) -> std::process::Output {
-    neighbench(&[
-        "run",
-        "bench-configs/ci.json",
-        "--out",
-        out.to_str().unwrap(),
-        "--finders",
-        finders,
-        "--steps",
-        steps,
-    ])
 }
 
 #[test]

@@ -114,3 +114,17 @@ pub fn neighbench_env(args: &[&str], set: &[(&str, &str)], unset: &[&str]) -> st
     }
     command.output().expect("the binary runs")
 }
+
+/// A short run of the `ci` config into `out` with `finders` for `steps` steps.
+pub fn ci_run(out: &std::path::Path, finders: &str, steps: &str) -> std::process::Output {
+    neighbench(&[
+        "run",
+        "bench-configs/ci.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--finders",
+        finders,
+        "--steps",
+        steps,
+    ])
+}
