@@ -99,7 +99,7 @@ fn cpu_finders(c: &mut Criterion) {
             if description.name == "cpu-brute" {
                 continue; // O(n²): seconds per call at this size; it is the oracle.
             }
-            let mut finder = (description.create)().unwrap();
+            let mut finder = description.create_default().unwrap();
             group.bench_with_input(
                 BenchmarkId::new(description.name, format!("{PARTICLES} {order}")),
                 &input,

@@ -48,9 +48,9 @@ static SWEEP_X: SolverEntry = SolverEntry {
     name: "sweep-x",
     summary: "sort and sweep along x (an example registered by another crate)",
     device: Device::Cpu,
-    axes: &[],
+    parameters: &[],
     reorder: None,
-    create: || Ok(Box::new(SweepX)),
+    create: |_| Ok(Box::new(SweepX)),
     solver: |setup, _| Ok(Box::new(CpuSolver::new(Box::new(SweepX), setup))),
     gpu_buffers: None,
 };

@@ -4,6 +4,7 @@
 //! finder must find the same number of pairs (a cheap agreement check; `check` is the exact
 //! one). Wall time on this machine, as any benchmark: compare within one run, quote medians.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
@@ -38,8 +39,14 @@ pub struct FinderTiming {
     pub q3_ms: f64,
     /// Timed calls.
     pub repeats: usize,
+    /// Ordered pairs found per second of the median call.
+    pub pairs_per_second: f64,
     /// Every timed call, in order (ms).
     pub samples_ms: Vec<f64>,
+    /// Counts the finder kept over every call, the untimed one included (`cpu-verlet`:
+    /// `rebuilds`, `calls`); absent for finders that keep none.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub counters: BTreeMap<String, u64>,
 }
 
 /// A finder that failed while it was timed; the others' timings are kept.
@@ -94,30 +101,42 @@ impl BenchReport {
 
     /// The table printed after a run.
     pub fn table(&self) -> String {
-        let width = crate::solvers::registry::NAME_WIDTH;
+        let names = self.finders.iter().map(|f| f.name.len());
+        let width = names.fold(crate::solvers::registry::NAME_WIDTH, usize::max);
         let mut out = format!(
-            "{}: {} points, radius {}\n{:<width$} {:>12} {:>6} {:>11} {:>11} {:>11} {:>9}\n",
+            "{}: {} points, radius {}, {} threads\n{:<width$} {:>12} {:>6} {:>11} {:>11} {:>11} {:>9} {:>9}\n",
             self.source,
             self.particles,
             self.radius,
+            self.machine.threads,
             "finder",
             "pairs",
             "calls",
             "median ms",
             "min ms",
             "max ms",
-            "ns/pair"
+            "ns/pair",
+            "Mpairs/s"
         );
         for f in &self.finders {
             out.push_str(&format!(
-                "{:<width$} {:>12} {:>6} {:>11.3} {:>11.3} {:>11.3} {:>9.2}\n",
+                "{:<width$} {:>12} {:>6} {:>11.3} {:>11.3} {:>11.3} {:>9.2} {:>9.1}\n",
                 f.name,
                 f.pairs,
                 f.repeats,
                 f.median_ms,
                 f.min_ms,
                 f.max_ms,
-                f.median_ms * 1e6 / f.pairs.max(1) as f64
+                f.median_ms * 1e6 / f.pairs.max(1) as f64,
+                f.pairs_per_second / 1e6
+            ));
+        }
+        for f in self.finders.iter().filter(|f| !f.counters.is_empty()) {
+            let counts: Vec<String> = f.counters.iter().map(|(k, v)| format!("{k} {v}")).collect();
+            out.push_str(&format!(
+                "{:<width$} {} (every call searched the same points: work kept between calls is reused)\n",
+                f.name,
+                counts.join(", ")
             ));
         }
         for s in &self.skipped {
@@ -146,7 +165,13 @@ pub struct Sampling {
     pub min_time: f64,
     /// Seconds of timed calls at the most (`--max-time`), which wins over the other two.
     pub max_time: Option<f64>,
+    /// Worker threads of the CPU finders (`--threads`); every core when `None`. The report's
+    /// `machine.threads` records the number used.
+    pub threads: Option<usize>,
 }
+
+/// The most worker threads `--threads` may ask for.
+pub const MAX_THREADS: usize = 4096;
 
 /// The most timed calls `--min-time` may ask of one finder.
 pub const MAX_SAMPLES: usize = 100_000;
@@ -158,12 +183,22 @@ impl Sampling {
             repeat,
             min_time: 0.0,
             max_time: None,
+            threads: None,
         }
     }
 
     fn validate(&self) -> Result<(), InputError> {
         if self.repeat == 0 {
             return Err(InputError::new("--repeat", "", "must be at least 1"));
+        }
+        if let Some(threads) = self.threads
+            && !(1..=MAX_THREADS).contains(&threads)
+        {
+            return Err(InputError::new(
+                "--threads",
+                "",
+                format!("must be between 1 and {MAX_THREADS}, got {threads}"),
+            ));
         }
         let seconds = |flag: &str, value: f64| {
             if value.is_finite() && value >= 0.0 {
@@ -199,30 +234,49 @@ impl Sampling {
     }
 }
 
-/// `neighbench bench --points FILE --radius H`: times each finder on the file's points.
+/// `neighbench bench --points FILE --radius H`: times each finder on the file's points, on
+/// `sampling.threads` worker threads where it says.
 pub fn bench_points(
+    path: &Path,
+    radius: f32,
+    finders: Option<&[String]>,
+    sampling: Sampling,
+    progress: impl FnMut(&str) + Send,
+) -> Result<BenchReport, Error> {
+    sampling.validate()?;
+    match sampling.threads {
+        None => bench_on_this_pool(path, radius, finders, sampling, progress),
+        Some(threads) => rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::Unavailable(format!("{threads} worker threads: {e}")))?
+            .install(|| bench_on_this_pool(path, radius, finders, sampling, progress)),
+    }
+}
+
+/// [`bench_points`] on the current thread pool.
+fn bench_on_this_pool(
     path: &Path,
     radius: f32,
     finders: Option<&[String]>,
     sampling: Sampling,
     mut progress: impl FnMut(&str),
 ) -> Result<BenchReport, Error> {
-    sampling.validate()?;
     let cloud = load_cloud(path, radius)?;
     let positions = cloud.positions;
     let lattice = cloud.lattice;
     let explicit = finders.is_some();
     let entries = solvers::select::entries(finders, "--finders", "", positions.len())?;
     // Every finder that cannot run is found before any is timed: an error when it was named.
-    let gpu = solvers::select::open_gpu_for(&entries);
+    let gpu = solvers::select::open_gpu_for(entries.iter().map(|c| c.entry));
     let mut runnable = Vec::new();
     let mut skipped = Vec::new();
-    for entry in entries {
-        match solvers::select::unavailable(entry, positions.len(), &gpu) {
-            None => runnable.push(entry),
+    for choice in entries {
+        match solvers::select::unavailable(choice.entry, positions.len(), &gpu) {
+            None => runnable.push(choice),
             Some(reason) => skipped.push(SkippedFinder {
-                name: entry.name.into(),
-                reason: solvers::select::skip_or_refuse(entry, explicit, reason)?,
+                name: choice.label(),
+                reason: solvers::select::skip_or_refuse(choice.entry, explicit, reason)?,
             }),
         }
     }
@@ -242,23 +296,24 @@ pub fn bench_points(
         skipped,
         failed: Vec::new(),
     };
-    if let (Ok(context), true) = (&gpu, runnable.iter().any(|e| e.device == Device::Gpu)) {
+    let gpu_runs = runnable.iter().any(|c| c.entry.device == Device::Gpu);
+    if let (Ok(context), true) = (&gpu, gpu_runs) {
         report.machine = Machine::current(Some(&context.adapter));
     }
-    for entry in runnable {
-        let mut finder = match (entry.create)() {
+    for choice in runnable {
+        let name = choice.label();
+        let mut finder = match choice.create() {
             Ok(finder) => finder,
             Err(reason) => {
                 report.skipped.push(SkippedFinder {
-                    name: entry.name.into(),
-                    reason: solvers::select::skip_or_refuse(entry, explicit, reason)?,
+                    name,
+                    reason: solvers::select::skip_or_refuse(choice.entry, explicit, reason)?,
                 });
                 continue;
             }
         };
         progress(&format!(
-            "{}: 1 untimed call, then {} timed{}",
-            entry.name,
+            "{name}: 1 untimed call, then {} timed{}",
             sampling.repeat,
             if sampling.min_time > 0.0 || sampling.max_time.is_some() {
                 " (or as the time limits say)"
@@ -267,12 +322,20 @@ pub fn bench_points(
             }
         ));
         match time_finder(finder.as_mut(), &input, sampling) {
-            Ok((pairs, samples_ms)) => report.finders.push(timing(entry.name, pairs, samples_ms)),
+            Ok((pairs, samples_ms)) => {
+                let mut timed = timing(&name, pairs, samples_ms);
+                timed.counters = finder
+                    .counters()
+                    .into_iter()
+                    .map(|(counter, count)| (counter.to_string(), count))
+                    .collect();
+                report.finders.push(timed);
+            }
             // A finder that fails loses nothing of the others.
             Err(error @ (Error::Finder { .. } | Error::Unavailable(_) | Error::Simulation(_))) => {
-                progress(&format!("{}: failed: {error}", entry.name));
+                progress(&format!("{name}: failed: {error}"));
                 report.failed.push(FailedFinder {
-                    name: entry.name.into(),
+                    name,
                     reason: error.to_string(),
                 });
             }
@@ -323,6 +386,9 @@ fn timing(name: &str, pairs: u64, samples_ms: Vec<f64>) -> FinderTiming {
         q1_ms: quantile(0.25),
         q3_ms: quantile(0.75),
         repeats: samples_ms.len(),
+        pairs_per_second: pairs as f64
+            / (median(samples_ms.clone()).unwrap_or(0.0) / 1e3).max(1e-12),
         samples_ms,
+        counters: BTreeMap::new(),
     }
 }

@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::config::{self, Config};
+use crate::config::Config;
 use crate::error::{Error, InputError};
 use crate::lattice::Lattice;
 use crate::neighbours::{
@@ -359,9 +359,10 @@ enum Candidate {
 
 /// The reference and the finders compared with it.
 pub struct Checker {
-    reference_name: &'static str,
+    reference_name: String,
+    reference_entry: &'static str,
     reference: Box<dyn NeighbourFinder>,
-    candidates: Vec<(&'static str, Candidate)>,
+    candidates: Vec<(String, Candidate)>,
 }
 
 /// Where a value came from, for errors: a file and the field in it, or a flag.
@@ -393,51 +394,55 @@ impl Checker {
         particles: usize,
     ) -> Result<Self, Error> {
         let ((reference, reference_origin), (names, names_origin)) = (reference, names);
-        let reference_description =
-            solvers::named(reference, reference_origin.source, reference_origin.field)?;
-        let reference_finder = (reference_description.create)().map_err(|reason| {
+        let reference_choice = solvers::FinderChoice::parse(
+            reference,
+            reference_origin.source,
+            reference_origin.field,
+        )?;
+        let reference_finder = reference_choice.create().map_err(|reason| {
             Error::Unavailable(format!("reference finder {reference} cannot run: {reason}"))
         })?;
         let explicit = names.is_some();
         // An empty list is no finder at all (only candidate lists are checked).
-        if let Some(names) = names
-            && !names.is_empty()
-        {
-            config::validate_finder_names(names_origin.source, names_origin.field, names)?;
-        }
         let selected =
             solvers::select::entries(names, names_origin.source, names_origin.field, particles)?;
-        let gpu = solvers::select::open_gpu_for(&selected);
+        let gpu = solvers::select::open_gpu_for(selected.iter().map(|c| c.entry));
         let mut candidates = Vec::new();
-        for entry in selected {
+        for choice in selected {
             // Limits are checked before any work, as for a finder that cannot run at all.
-            let made = match solvers::select::unavailable(entry, particles, &gpu) {
+            let made = match solvers::select::unavailable(choice.entry, particles, &gpu) {
                 Some(reason) => Err(reason),
-                None => (entry.create)(),
+                None => choice.create(),
             };
             let candidate = match made {
                 Ok(finder) => Candidate::Ready(finder),
-                Err(reason) => {
-                    Candidate::Skipped(solvers::select::skip_or_refuse(entry, explicit, reason)?)
-                }
+                Err(reason) => Candidate::Skipped(solvers::select::skip_or_refuse(
+                    choice.entry,
+                    explicit,
+                    reason,
+                )?),
             };
-            candidates.push((entry.name, candidate));
+            candidates.push((choice.label(), candidate));
         }
         Ok(Self {
-            reference_name: reference_description.name,
+            reference_name: reference_choice.label(),
+            reference_entry: reference_choice.entry.name,
             reference: reference_finder,
             candidates,
         })
     }
 
     /// The finders compared with the reference, in order.
-    pub fn finder_names(&self) -> Vec<&'static str> {
-        self.candidates.iter().map(|(name, _)| *name).collect()
+    pub fn finder_names(&self) -> Vec<&str> {
+        self.candidates
+            .iter()
+            .map(|(name, _)| name.as_str())
+            .collect()
     }
 
-    /// The reference finder's name.
-    pub fn reference_name(&self) -> &'static str {
-        self.reference_name
+    /// The reference finder's name (with its values, where a spec gave any).
+    pub fn reference_name(&self) -> &str {
+        &self.reference_name
     }
 
     /// The reference's lists for `input`.
@@ -605,7 +610,7 @@ pub fn check_points(
             let options = VerifyOptions {
                 judged_on: lists.judged_on,
                 precision: lists.precision,
-                reference: Some(checker.reference_name()),
+                reference: Some(checker.reference_entry),
             };
             let exact = Reference::compute(&points, radius, options)?;
             let verification = exact.classify(&points, &candidate);

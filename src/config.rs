@@ -6,6 +6,7 @@
 //! validates every value up front, so an error names the file, the field and what is allowed
 //! before anything runs.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -98,7 +99,8 @@ pub struct Config {
     /// Requested time step (s); the CFL bound may make it smaller.
     #[serde(default = "default_time_step")]
     pub time_step: f32,
-    /// Finders to compare, by registry name; every registered finder when absent.
+    /// Finders to compare, by registry name, each optionally with values of its parameters
+    /// (`cpu-verlet(skin=0.1)`); every registered finder when absent.
     #[serde(default)]
     pub finders: Option<Vec<String>>,
     /// The reference finder that drives the simulation and that others are compared with;
@@ -114,16 +116,20 @@ pub struct Config {
     /// Steps simulated first and recorded, but left out of timing summaries.
     #[serde(default)]
     pub warmup_steps: usize,
-    /// Seconds of simulated time between re-orderings (0 = every step), for the re-ordering
-    /// GPU finders; a list sweeps.
-    #[serde(default)]
-    pub reorder_every: Sweep<f32>,
-    /// Random-swap passes per bisection region; absent for `lg(w·h)`; a list sweeps.
-    #[serde(default)]
-    pub swap_passes: Option<Sweep<u32>>,
-    /// Steps by which the PCA permutation is applied late (0 = synchronous); a list sweeps.
-    #[serde(default)]
-    pub pca_lag_steps: Sweep<usize>,
+    /// Values of the finders' parameters, by parameter name (`neighbench finders` lists
+    /// them): a number, or a list that sweeps. Each finder runs over the parameters it
+    /// declares, every combination, and ignores the rest.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub sweeps: BTreeMap<String, Sweep<f64>>,
+    /// `sweeps.reorder_every`, as a top-level field (kept from older configs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reorder_every: Option<Sweep<f64>>,
+    /// `sweeps.swap_passes`, as a top-level field (kept from older configs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swap_passes: Option<Sweep<f64>>,
+    /// `sweeps.pca_lag_steps`, as a top-level field (kept from older configs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pca_lag_steps: Option<Sweep<f64>>,
     /// Read back and record node visits, pairs, density error and the dam front every this
     /// many steps (0 = never).
     #[serde(default = "default_record_every")]
@@ -341,7 +347,8 @@ fn particle_count(source: &str, field: &str, value: usize) -> Result<(), InputEr
     }
 }
 
-/// Checks that every name is a registered finder.
+/// Checks that every name is a registered finder, with values it takes where a spec gives
+/// them (`cpu-verlet(skin=0.1)`).
 pub fn validate_finder_names(
     source: &str,
     field: &str,
@@ -355,7 +362,7 @@ pub fn validate_finder_names(
         ));
     }
     for name in names {
-        solvers::named(name, source, field)?;
+        solvers::FinderChoice::parse(name, source, field)?;
     }
     Ok(())
 }
@@ -605,38 +612,72 @@ impl Config {
         Ok(())
     }
 
-    /// The sweep axes of the re-ordering solvers.
-    fn validate_sweeps(&self, source: &str) -> Result<(), InputError> {
-        for (k, &every) in self
-            .reorder_every
-            .values_checked(source, "reorder_every")?
-            .iter()
-            .enumerate()
-        {
-            if !(every.is_finite() && every >= 0.0) {
-                return Err(out_of_range(
-                    source,
-                    &format!("reorder_every[{k}]"),
-                    "a finite number of seconds >= 0",
-                    every,
-                ));
-            }
+    /// The top-level fields that stand for `sweeps` entries, with their values.
+    fn parameter_aliases(&self) -> [(&'static str, Option<&Sweep<f64>>); 3] {
+        [
+            ("reorder_every", self.reorder_every.as_ref()),
+            ("swap_passes", self.swap_passes.as_ref()),
+            ("pca_lag_steps", self.pca_lag_steps.as_ref()),
+        ]
+    }
+
+    /// The values the config gives the parameter `name` (its `sweeps` entry, or the top-level
+    /// field of that name), or `None` when it gives none.
+    pub fn parameter_sweep(&self, name: &str) -> Option<&[f64]> {
+        if let Some(sweep) = self.sweeps.get(name) {
+            return Some(sweep.values());
         }
-        if let Some(passes) = &self.swap_passes {
-            for &count in passes.values_checked(source, "swap_passes")? {
-                if !(1..=4096).contains(&count) {
-                    return Err(out_of_range(
+        self.parameter_aliases()
+            .into_iter()
+            .find(|(alias, _)| *alias == name)
+            .and_then(|(_, sweep)| sweep.map(Sweep::values))
+    }
+
+    /// Every parameter value against each finder that declares the parameter; a name no
+    /// finder declares, an empty list, or a parameter given twice is refused.
+    fn validate_sweeps(&self, source: &str) -> Result<(), InputError> {
+        let mut given: Vec<(String, &Sweep<f64>)> = Vec::new();
+        for (alias, sweep) in self.parameter_aliases() {
+            if let Some(sweep) = sweep {
+                if self.sweeps.contains_key(alias) {
+                    return Err(InputError::new(
                         source,
-                        "swap_passes",
-                        "between 1 and 4096",
-                        count,
+                        alias,
+                        format!(
+                            "is given twice: at the top level and in `sweeps`; give `sweeps.{alias}` only"
+                        ),
                     ));
                 }
+                given.push((alias.to_string(), sweep));
             }
         }
-        for &lag in self.pca_lag_steps.values_checked(source, "pca_lag_steps")? {
-            if lag > 100_000 {
-                return Err(out_of_range(source, "pca_lag_steps", "at most 100000", lag));
+        given.extend(self.sweeps.iter().map(|(n, s)| (format!("sweeps.{n}"), s)));
+        for (field, sweep) in given {
+            let name = field.strip_prefix("sweeps.").unwrap_or(&field);
+            let values = sweep.values_checked(source, &field)?;
+            let declared: Vec<&solvers::Parameter> = solvers::all()
+                .into_iter()
+                .flat_map(|entry| entry.parameters.iter())
+                .filter(|p| p.name == name)
+                .collect();
+            if declared.is_empty() {
+                return Err(InputError::new(
+                    source,
+                    &field,
+                    format!(
+                        "no finder takes a parameter `{name}`; the parameters are: {}",
+                        solvers::registry::parameter_names()
+                    ),
+                ));
+            }
+            for (k, &value) in values.iter().enumerate() {
+                for parameter in &declared {
+                    let at = match sweep {
+                        Sweep::One(_) => field.clone(),
+                        Sweep::Many(_) => format!("{field}[{k}]"),
+                    };
+                    parameter.validate(value, source, &at)?;
+                }
             }
         }
         Ok(())

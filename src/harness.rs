@@ -20,7 +20,9 @@ use crate::results::{
     Summary,
 };
 use crate::scene::Scene;
-use crate::solvers::{self, Phases, Solver, SolverEntry, SolverSetup, SweepAxis, SweepPoint};
+use crate::solvers::{
+    self, FinderChoice, ParameterValues, Phases, Solver, SolverEntry, SolverSetup,
+};
 use crate::sph::ParticleState;
 
 /// One expanded case: a registry entry at one sweep point on a scene with one particle count.
@@ -30,8 +32,8 @@ pub struct Case {
     pub config: Config,
     /// The registry entry.
     pub entry: &'static SolverEntry,
-    /// The entry's sweep point.
-    pub point: SweepPoint,
+    /// The entry's parameter values: one point of its sweep.
+    pub parameters: ParameterValues,
     /// Unique label: finder and parameters.
     pub label: String,
     /// Whether the finder was named in the config (a GPU finder that cannot run is then an
@@ -39,54 +41,25 @@ pub struct Case {
     pub explicit: bool,
 }
 
-/// The values a config gives one sweep axis, each as a sweep point's field would hold it.
-fn axis_values(config: &Config, axis: SweepAxis) -> Vec<SweepPoint> {
-    let point = SweepPoint::default();
-    match axis {
-        SweepAxis::ReorderEvery => config
-            .reorder_every
-            .values()
-            .iter()
-            .map(|&every| SweepPoint {
-                reorder_every: Some(every),
-                ..point
-            })
-            .collect(),
-        SweepAxis::SwapPasses => match &config.swap_passes {
-            Some(passes) => passes
-                .values()
-                .iter()
-                .map(|&passes| SweepPoint {
-                    swap_passes: Some(passes),
-                    ..point
-                })
-                .collect(),
-            None => vec![point],
-        },
-        SweepAxis::PcaLagSteps => config
-            .pca_lag_steps
-            .values()
-            .iter()
-            .map(|&lag| SweepPoint {
-                pca_lag_steps: Some(lag),
-                ..point
-            })
-            .collect(),
-    }
-}
-
-/// Every point of `entry`'s own axes, the first axis outermost.
-fn sweep_points(config: &Config, entry: &SolverEntry) -> Vec<SweepPoint> {
-    let mut points = vec![SweepPoint::default()];
-    for &axis in entry.axes {
-        let values = axis_values(config, axis);
+/// Every point of a finder's own parameters: one product over those the config's sweeps give
+/// values, the first declared outermost; the spec's values stay fixed, the others keep their
+/// defaults.
+fn sweep_points(config: &Config, choice: &FinderChoice) -> Vec<ParameterValues> {
+    let mut points = vec![choice.parameters.clone()];
+    for parameter in choice.entry.parameters {
+        if choice.given.contains(&parameter.name) {
+            continue;
+        }
+        let Some(values) = config.parameter_sweep(parameter.name) else {
+            continue;
+        };
         points = points
             .iter()
             .flat_map(|point| {
-                values.iter().map(move |value| SweepPoint {
-                    reorder_every: value.reorder_every.or(point.reorder_every),
-                    swap_passes: value.swap_passes.or(point.swap_passes),
-                    pca_lag_steps: value.pca_lag_steps.or(point.pca_lag_steps),
+                values.iter().map(move |&value| {
+                    let mut point = point.clone();
+                    point.set(parameter.name, value);
+                    point
                 })
             })
             .collect();
@@ -95,24 +68,31 @@ fn sweep_points(config: &Config, entry: &SolverEntry) -> Vec<SweepPoint> {
 }
 
 /// Every case of a config, in order: particle counts outermost, then finders, then each
-/// finder's own sweep axes. A finder or a particle count listed twice runs once; the
+/// finder's own parameters. A finder or a particle count listed twice runs once; the
 /// warnings say so.
 pub fn expand(config: &Config) -> (Vec<Case>, Vec<String>) {
     let explicit = config.finders.is_some();
     let mut warnings = Vec::new();
-    let mut entries: Vec<&'static SolverEntry> = Vec::new();
-    let listed: Vec<&'static SolverEntry> = match &config.finders {
-        Some(names) => names.iter().filter_map(|n| solvers::describe(n)).collect(),
-        None => solvers::all(),
+    let mut choices: Vec<FinderChoice> = Vec::new();
+    let listed: Vec<FinderChoice> = match &config.finders {
+        // The config was validated: every spec parses.
+        Some(specs) => specs
+            .iter()
+            .filter_map(|spec| FinderChoice::parse(spec, "finders", "").ok())
+            .collect(),
+        None => solvers::all().into_iter().map(FinderChoice::of).collect(),
     };
-    for entry in listed {
-        if entries.iter().any(|e| e.name == entry.name) {
+    for choice in listed {
+        let twice = choices
+            .iter()
+            .any(|c| c.entry.name == choice.entry.name && c.parameters == choice.parameters);
+        if twice {
             warnings.push(format!(
                 "finder {} is listed twice; it runs once",
-                entry.name
+                choice.label()
             ));
         } else {
-            entries.push(entry);
+            choices.push(choice);
         }
     }
     let mut counts: Vec<usize> = Vec::new();
@@ -125,16 +105,26 @@ pub fn expand(config: &Config) -> (Vec<Case>, Vec<String>) {
             counts.push(particles);
         }
     }
+    for name in config.sweeps.keys() {
+        let taken = choices
+            .iter()
+            .any(|c| c.entry.parameters.iter().any(|p| p.name == name));
+        if !taken {
+            warnings.push(format!(
+                "sweeps.{name}: no finder of this run takes it; it is ignored"
+            ));
+        }
+    }
     let mut cases = Vec::new();
     for particles in counts {
         let concrete = config.with_particles(particles);
-        for &entry in &entries {
-            for point in sweep_points(config, entry) {
+        for choice in &choices {
+            for point in sweep_points(config, choice) {
                 cases.push(Case {
                     config: concrete.clone(),
-                    entry,
-                    label: entry.label(&point),
-                    point,
+                    entry: choice.entry,
+                    label: choice.entry.label(&point),
+                    parameters: point,
                     explicit,
                 });
             }
@@ -327,7 +317,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         }
     }
     let entries: Vec<&SolverEntry> = cases.iter().map(|case| case.entry).collect();
-    let gpu = solvers::select::open_gpu_for(&entries);
+    let gpu = solvers::select::open_gpu_for(entries.iter().copied());
     // Limits are checked before any work, by the one rule of `solvers::select`: a case that
     // cannot run is refused when it was named or a GPU is required (exit 2), else skipped.
     let mut skip_reasons: Vec<Option<String>> = Vec::new();
@@ -483,7 +473,9 @@ fn new_run(case: &Case, scene: &Scene) -> SolverRun {
         label: case.label.clone(),
         finder: case.entry.name.to_string(),
         device: case.entry.device.name().into(),
-        reorder: case.entry.reorder_settings(&case.point),
+        reorder: case.entry.reorder_settings(&case.parameters),
+        parameters: case.parameters.record(),
+        counters: Default::default(),
         particles: scene.state.len(),
         support_radius: parameters.support_radius,
         time_step: parameters.time_step,
@@ -576,7 +568,7 @@ fn simulate(
         obstacles: &scene.obstacles,
         seed: config.seed,
     };
-    let mut solver = (case.entry.solver)(&setup, &case.point)?;
+    let mut solver = (case.entry.solver)(&setup, &case.parameters)?;
     let reference_name = config
         .reference
         .clone()
@@ -592,6 +584,11 @@ fn simulate(
         if step > 0 {
             let entry = record_step(solver.as_mut(), step, config, scene)?;
             run.records.push(entry);
+            run.counters = solver
+                .counters()
+                .into_iter()
+                .map(|(name, count)| (name.to_string(), count))
+                .collect();
             progress.advance(step, started);
         }
         let checking = plan.check_steps.binary_search(&step).is_ok();
@@ -655,11 +652,11 @@ struct ReferenceCheck {
 }
 
 impl ReferenceCheck {
-    fn new(name: &str) -> Result<Self, Error> {
-        let entry = solvers::named(name, "reference", "")?;
+    fn new(spec: &str) -> Result<Self, Error> {
+        let choice = solvers::FinderChoice::parse(spec, "reference", "")?;
         Ok(Self {
-            name: name.to_string(),
-            finder: (entry.create)().map_err(Error::Unavailable)?,
+            name: choice.label(),
+            finder: choice.create().map_err(Error::Unavailable)?,
         })
     }
 

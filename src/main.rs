@@ -9,6 +9,7 @@ use neighbench::check::{self, CheckReport};
 use neighbench::config::{Config, MAX_PARTICLES, SceneConfig, validate_finder_names};
 use neighbench::harness;
 use neighbench::results::RunResults;
+use neighbench::solvers::choice::split_specs;
 use neighbench::{Error, InputError};
 
 /// The config that `neighbench` with no arguments runs.
@@ -47,8 +48,9 @@ enum Command {
         /// Writes particle states as VTK files (for ParaView) every this many steps.
         #[arg(long, value_name = "EVERY", default_value_t = 0)]
         vtk: usize,
-        /// Replaces the config's finders (comma-separated).
-        #[arg(long, value_delimiter = ',')]
+        /// Replaces the config's finders (comma-separated; `name(parameter=value)` fixes a
+        /// parameter, as `neighbench finders` lists them).
+        #[arg(long)]
         finders: Option<Vec<String>>,
         /// Replaces the config's particle counts (comma-separated).
         #[arg(long, value_delimiter = ',')]
@@ -72,9 +74,10 @@ enum Command {
         /// The support radius h.
         #[arg(long, allow_hyphen_values = true)]
         radius: String,
-        /// Finders to time, comma-separated (default: every registered finder, cpu-brute
+        /// Finders to time, comma-separated, each optionally with parameter values as in
+        /// `cpu-verlet(skin=0.1)` (default: every registered finder at its defaults, cpu-brute
         /// only up to 20,000 points).
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long)]
         finders: Option<Vec<String>>,
         /// Timed calls per finder, at the least.
         #[arg(long, default_value_t = 11)]
@@ -86,6 +89,9 @@ enum Command {
         /// at the least), even before --repeat calls.
         #[arg(long)]
         max_time: Option<f64>,
+        /// Worker threads of the CPU finders (default: every core), to measure scaling.
+        #[arg(long)]
+        threads: Option<usize>,
         /// Writes the report as JSON to this file.
         #[arg(long)]
         report: Option<PathBuf>,
@@ -117,9 +123,10 @@ struct CheckArgs {
     /// The support radius h, with --points.
     #[arg(long, allow_hyphen_values = true)]
     radius: Option<String>,
-    /// Finders to compare, comma-separated (default: every registered finder, cpu-brute only
+    /// Finders to compare, comma-separated, each optionally with parameter values as in
+    /// `cpu-verlet(skin=0.1)` (default: every registered finder at its defaults, cpu-brute only
     /// up to 20,000 points; none with --lists).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long)]
     finders: Option<Vec<String>>,
     /// The reference finder (default: cpu-brute up to 100,000 particles, cpu-grid above).
     #[arg(long)]
@@ -519,7 +526,7 @@ fn main() -> ExitCode {
         eprintln!("neighbench: {error}");
         return ExitCode::from(2);
     }
-    let command = cli.command.unwrap_or_else(|| {
+    let mut command = cli.command.unwrap_or_else(|| {
         eprintln!("no command given: running `neighbench run {DEFAULT_CONFIG}`");
         Command::Run {
             config: PathBuf::from(DEFAULT_CONFIG),
@@ -530,6 +537,20 @@ fn main() -> ExitCode {
             steps: None,
         }
     });
+    // A finder list is split at the commas outside parentheses, so that a spec may hold
+    // several values: `cpu-grid,cpu-verlet(skin=0.1, other=2)`.
+    if let Command::Run { finders, .. }
+    | Command::Bench { finders, .. }
+    | Command::Check(CheckArgs { finders, .. }) = &mut command
+        && let Some(given) = finders.take()
+    {
+        let specs: Vec<String> = given.iter().flat_map(|g| split_specs(g)).collect();
+        if specs.is_empty() {
+            eprintln!("neighbench: --finders: must name at least one finder");
+            return ExitCode::from(2);
+        }
+        *finders = Some(specs);
+    }
     match command {
         Command::Run {
             config,
@@ -574,6 +595,23 @@ fn main() -> ExitCode {
                     finder.device.name(),
                     finder.summary
                 );
+                for parameter in finder.parameters {
+                    let default = parameter
+                        .default
+                        .map_or_else(|| "chosen by the finder".into(), |v| v.to_string());
+                    println!(
+                        "{:<width$}      {} ({}, default {default}{}): {}",
+                        "",
+                        parameter.name,
+                        parameter.describe_kind(),
+                        if parameter.runs_only {
+                            ", runs only"
+                        } else {
+                            ""
+                        },
+                        parameter.doc
+                    );
+                }
             }
             ExitCode::SUCCESS
         }
@@ -584,6 +622,7 @@ fn main() -> ExitCode {
             repeat,
             min_time,
             max_time,
+            threads,
             report,
         } => match run_bench(
             &points,
@@ -593,6 +632,7 @@ fn main() -> ExitCode {
                 repeat,
                 min_time,
                 max_time,
+                threads,
             },
             report,
         ) {

@@ -297,6 +297,13 @@ pub struct SolverRun {
     pub device: String,
     /// Re-ordering, for GPU quadtree solvers.
     pub reorder: Option<ReorderSettings>,
+    /// The finder's parameter values, by name: every one that has a value (absent in files
+    /// written before finders declared parameters).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub parameters: BTreeMap<String, f64>,
+    /// Counts the finder kept over the run (`cpu-verlet`: `rebuilds`), by name.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub counters: BTreeMap<String, u64>,
     /// Particles.
     pub particles: usize,
     /// Support radius `h` (m).

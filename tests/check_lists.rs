@@ -99,7 +99,11 @@ fn every_finders_lists_in_every_format_check_as_identical() {
     write_points(&points_path, &points);
     let gpu = gpu_or_skip("every_finders_lists_in_every_format_check_as_identical").is_some();
     for entry in FINDERS.iter().filter(|f| f.device == Device::Cpu || gpu) {
-        let lists = (entry.create)().unwrap().find(&cloud.input()).unwrap();
+        let lists = entry
+            .create_default()
+            .unwrap()
+            .find(&cloud.input())
+            .unwrap();
         assert!(
             lists.pairs() > 20_000,
             "{}: {} pairs",

@@ -1047,3 +1047,144 @@ fn bench_times_as_many_calls_as_the_time_limits_say() {
     ]);
     assert_bad_input(&output, &["--max-time", "--min-time"]);
 }
+
+#[test]
+fn check_and_bench_take_a_finders_parameter_values_in_its_spec() {
+    let points = scratch_file("specs.csv", CLOUD);
+    let report = points.with_file_name("specs-check.json");
+    let output = neighbench(&[
+        "check",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--finders",
+        "cpu-verlet(skin=0),cpu-verlet(skin=1.5), cpu-verlet",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(0), "{output:?}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let names: Vec<&str> = json["finders"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            assert_eq!(f["status"], "identical", "{f}");
+            assert_eq!(f["pairs"], 6, "{f}");
+            f["name"].as_str().unwrap()
+        })
+        .collect();
+    assert_eq!(
+        names,
+        ["cpu-verlet(skin=0)", "cpu-verlet(skin=1.5)", "cpu-verlet"]
+    );
+    let report = points.with_file_name("specs-bench.json");
+    let output = neighbench(&[
+        "bench",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--finders",
+        "cpu-verlet(skin=0.1)",
+        "--repeat",
+        "3",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("rebuilds 1"), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let timed = &json["finders"][0];
+    assert_eq!(timed["name"], "cpu-verlet(skin=0.1)");
+    // One untimed call and three timed ones on the same points: one build, reused.
+    assert_eq!(timed["counters"]["rebuilds"], 1, "{timed}");
+    assert_eq!(timed["counters"]["calls"], 4, "{timed}");
+    for (spec, needles) in [
+        ("cpu-verlet(skin=-0.5)", &["--finders", "skin"][..]),
+        ("cpu-verlet(shell=0.1)", &["no parameter `shell`", "skin"]),
+        (
+            "gpu-quadtree-swap(reorder_every=1)",
+            &["reorder_every", "sweeps"],
+        ),
+        (
+            "cpu-verlet(skin=0.1",
+            &["--finders", "name(parameter=value"],
+        ),
+    ] {
+        let output = neighbench(&[
+            "check",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+            "--finders",
+            spec,
+        ]);
+        assert_bad_input(&output, needles);
+    }
+}
+
+#[test]
+fn finders_lists_each_finders_parameters() {
+    let output = neighbench(&["finders"]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success());
+    assert!(stdout.contains("cpu-verlet"), "{stdout}");
+    assert!(
+        stdout.contains("skin (real in [0, 2], default 0.25)"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("reorder_every") && stdout.contains("runs only"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn bench_runs_on_the_threads_asked_for_and_reports_pairs_per_second() {
+    let points = scratch_file("threads.csv", CLOUD);
+    let report = points.with_file_name("threads-report.json");
+    let output = neighbench(&[
+        "bench",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--finders",
+        "cpu-grid",
+        "--threads",
+        "3",
+        "--repeat",
+        "2",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(0), "{stdout}");
+    assert!(
+        stdout.contains("3 threads") && stdout.contains("Mpairs/s"),
+        "{stdout}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(json["machine"]["threads"], 3);
+    let timed = &json["finders"][0];
+    let expected = 6.0 / (timed["median_ms"].as_f64().unwrap() / 1e3);
+    let reported = timed["pairs_per_second"].as_f64().unwrap();
+    assert!((reported - expected).abs() <= 1e-6 * expected, "{timed}");
+    let zero = neighbench(&[
+        "bench",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--threads",
+        "0",
+    ]);
+    assert_bad_input(&zero, &["--threads", "between 1"]);
+}

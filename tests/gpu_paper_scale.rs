@@ -16,7 +16,7 @@ use neighbench::tree::ImageLayout;
 
 /// The lists of registered finder `name` on `cloud`.
 fn lists_of(name: &str, cloud: &Cloud) -> NeighbourLists {
-    let mut finder = (solvers::describe(name).unwrap().create)().unwrap();
+    let mut finder = solvers::describe(name).unwrap().create_default().unwrap();
     finder
         .find(&cloud.input())
         .unwrap_or_else(|e| panic!("{name}: {e}"))

@@ -209,7 +209,7 @@ fn re_ordered_finders_match_brute() {
         "gpu-quadtree-bitonic",
         "gpu-quadtree-pca",
     ] {
-        let mut finder = (solvers::describe(name).unwrap().create)().unwrap();
+        let mut finder = solvers::describe(name).unwrap().create_default().unwrap();
         for (case, cloud) in &clouds {
             let comparison =
                 neighbours::compare(&brute(cloud), &finder.find(&cloud.input()).unwrap());

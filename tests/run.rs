@@ -74,10 +74,11 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
     assert_eq!(results.schema_version, 1);
     assert_eq!(results.name, "ci");
     assert!(!results.machine.cpu_model.is_empty() && results.machine.cores >= 1);
-    // 2 sizes × (cpu-grid, cpu-kdtree, gpu-quadtree, swap, bitonic, pca sync, pca late).
+    // 2 sizes × (cpu-grid, cpu-kdtree, cpu-verlet at two skins, gpu-quadtree, swap,
+    // bitonic, pca sync, pca late).
     assert_eq!(
         results.runs.len(),
-        14,
+        18,
         "{:?}",
         results.runs.iter().map(|r| &r.label).collect::<Vec<_>>()
     );
@@ -110,6 +111,17 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
                 run.label
             );
         }
+    }
+    // The swept skin is recorded, with what it bought.
+    let verlet: Vec<_> = results
+        .runs
+        .iter()
+        .filter(|r| r.finder == "cpu-verlet")
+        .collect();
+    assert_eq!(verlet.len(), 4);
+    for run in &verlet {
+        assert!(run.parameters.contains_key("skin"), "{}", run.label);
+        assert!(run.counters["rebuilds"] >= 1, "{}", run.label);
     }
     if gpu_ran {
         let late = results
@@ -764,4 +776,149 @@ fn compare_reads_bench_reports() {
         "results/default/results.json",
     ]);
     assert_eq!(output.status.code(), Some(2));
+}
+
+/// A dam config with `extra` fields, parsed.
+fn parsed_dam(extra: &str) -> Result<neighbench::config::Config, neighbench::error::InputError> {
+    neighbench::config::Config::parse(
+        &format!(
+            r#"{{"scene": {{"kind": "dam_break", "particles": [100, 200], "column_width": 0.1,
+                "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]}}, "steps": 3 {extra}}}"#
+        ),
+        "test.json",
+    )
+}
+
+#[test]
+fn sweeps_expand_each_finder_over_its_own_parameters_in_one_product() {
+    let config = parsed_dam(
+        r#", "finders": ["cpu-grid", "cpu-verlet", "gpu-quadtree-swap", "cpu-verlet(skin=0.05)"],
+            "sweeps": {"skin": [0.1, 0.5], "reorder_every": [0, 0.25], "swap_passes": 4}"#,
+    )
+    .unwrap();
+    let (cases, warnings) = neighbench::harness::expand(&config);
+    assert!(warnings.is_empty(), "{warnings:?}");
+    let labels: Vec<&str> = cases
+        .iter()
+        .filter(|c| c.config.particle_counts() == [100])
+        .map(|c| c.label.as_str())
+        .collect();
+    assert_eq!(
+        labels,
+        [
+            "cpu-grid",
+            "cpu-verlet skin 0.1 h",
+            "cpu-verlet skin 0.5 h",
+            "gpu-quadtree-swap every 0 s, 4 passes",
+            "gpu-quadtree-swap every 0.25 s, 4 passes",
+            // A value the spec fixes is not swept.
+            "cpu-verlet skin 0.05 h",
+        ]
+    );
+    assert_eq!(cases.len(), 12, "both sizes");
+    let verlet = cases
+        .iter()
+        .find(|c| c.label == "cpu-verlet skin 0.5 h")
+        .unwrap();
+    assert_eq!(verlet.parameters.record()["skin"], 0.5);
+    // The top-level fields of older configs are the same sweeps.
+    let old = parsed_dam(r#", "finders": ["gpu-quadtree-pca"], "pca_lag_steps": [0, 3]"#).unwrap();
+    let labels: Vec<String> = neighbench::harness::expand(&old)
+        .0
+        .into_iter()
+        .map(|c| c.label)
+        .collect();
+    assert_eq!(
+        &labels[..2],
+        [
+            "gpu-quadtree-pca every 0 s, sync",
+            "gpu-quadtree-pca every 0 s, 3 steps late"
+        ]
+    );
+    let ignored = parsed_dam(r#", "finders": ["cpu-grid"], "sweeps": {"skin": 0.1}"#).unwrap();
+    let (_, warnings) = neighbench::harness::expand(&ignored);
+    assert!(
+        warnings.iter().any(|w| w.contains("sweeps.skin")),
+        "{warnings:?}"
+    );
+}
+
+#[test]
+fn a_parameter_out_of_range_unknown_or_given_twice_is_refused_by_name() {
+    for (extra, needles) in [
+        (
+            r#", "sweeps": {"skin": [0.1, -1]}"#,
+            &["sweeps.skin[1]", "skin"][..],
+        ),
+        (
+            r#", "sweeps": {"swap_passes": 2.5}"#,
+            &["sweeps.swap_passes", "whole"],
+        ),
+        (r#", "sweeps": {"skins": 0.1}"#, &["sweeps.skins", "skin, "]),
+        (r#", "sweeps": {"skin": []}"#, &["sweeps.skin", "empty"]),
+        (
+            r#", "reorder_every": 0.1, "sweeps": {"reorder_every": 0.2}"#,
+            &["reorder_every", "twice"],
+        ),
+        (
+            r#", "finders": ["cpu-verlet(skin=9)"]"#,
+            &["finders", "skin"],
+        ),
+        (
+            r#", "finders": ["cpu-grid(skin=0.1)"]"#,
+            &["finders", "no parameter"],
+        ),
+        (r#", "reorder_every": -1"#, &["reorder_every"]),
+    ] {
+        let error = parsed_dam(extra)
+            .err()
+            .unwrap_or_else(|| panic!("{extra} was taken"));
+        let message = error.to_string();
+        for needle in needles {
+            assert!(message.contains(needle), "{extra}: {message}");
+        }
+    }
+}
+
+#[test]
+fn a_run_records_each_cases_parameters_and_counters() {
+    let folder = scratch("parameters");
+    let config = folder.join("verlet.json");
+    std::fs::write(
+        &config,
+        r#"{"name": "verlet", "scene": {"kind": "dam_break", "particles": 300, "column_width": 0.1,
+            "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]}, "steps": 12, "time_step": 0.002,
+            "finders": ["cpu-verlet"], "sweeps": {"skin": [0, 0.5]}, "snapshots": 0}"#,
+    )
+    .unwrap();
+    let out = folder.join("out");
+    let output = neighbench(&[
+        "run",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let results = RunResults::load(&out.join("results.json")).unwrap();
+    let rebuilds: Vec<(f64, u64)> = results
+        .runs
+        .iter()
+        .map(|r| (r.parameters["skin"], r.counters["rebuilds"]))
+        .collect();
+    assert_eq!(rebuilds.len(), 2);
+    assert!(
+        results
+            .runs
+            .iter()
+            .all(|r| r.checks.iter().all(|c| c.status == "identical"))
+    );
+    // Skin 0 rebuilds on every search of moved points (12 steps and the checks' own lists);
+    // skin 0.5 h reuses its candidates.
+    assert!(rebuilds[0].1 >= 12, "{rebuilds:?}");
+    assert!(rebuilds[1].1 < rebuilds[0].1, "{rebuilds:?}");
+    assert!(out.join("parameters.png").is_file());
 }

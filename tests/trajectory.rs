@@ -24,7 +24,10 @@ fn simulate(config: &Config, finder_name: &str) -> ParticleState {
         parameters,
         ..
     } = Scene::from_config(config, "test").unwrap();
-    let mut finder = (solvers::describe(finder_name).unwrap().create)().unwrap();
+    let mut finder = solvers::describe(finder_name)
+        .unwrap()
+        .create_default()
+        .unwrap();
     let mut wetting = sph::BedWetting::new(&parameters);
     for step in 1..=config.steps {
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
@@ -197,4 +200,56 @@ fn mirror_walls_keep_the_wall_layer_at_rest_density() {
     );
     // The mirror's density is added on top of the particles' own: counted twice, or with the
     // wrong share, the layer would settle visibly off ρ0.
+}
+
+#[test]
+fn cpu_verlet_keeps_the_oracles_lists_through_a_200_step_dam_with_several_rebuilds() {
+    let config = dam_break(1000, "", 200);
+    let Scene {
+        mut state,
+        parameters,
+        ..
+    } = Scene::from_config(&config, "test").unwrap();
+    let entry = solvers::describe("cpu-verlet").unwrap();
+    let points = entry.test_points();
+    assert!(points.len() >= 3, "cpu-verlet declares test skins");
+    let mut finders: Vec<_> = points
+        .iter()
+        .map(|values| (values.record(), (entry.create)(values).unwrap()))
+        .collect();
+    let mut oracle = solvers::describe("cpu-brute")
+        .unwrap()
+        .create_default()
+        .unwrap();
+    let mut wetting = sph::BedWetting::new(&parameters);
+    for step in 1..=config.steps {
+        let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
+        let expected = oracle.find(&input).unwrap();
+        for (values, finder) in &mut finders {
+            let lists = finder.find(&input).unwrap();
+            let comparison = neighbours::compare(&expected, &lists);
+            assert!(
+                comparison.identical(),
+                "step {step}: cpu-verlet {values:?}: {} missing, {} extra",
+                comparison.missing,
+                comparison.extra
+            );
+        }
+        sph::step(&mut state, &mut wetting, &expected, &parameters, step).unwrap();
+    }
+    let mut reused = false;
+    for (values, finder) in &finders {
+        let counters: std::collections::BTreeMap<_, _> = finder.counters().into_iter().collect();
+        let (rebuilds, skin) = (counters["rebuilds"], values["skin"]);
+        eprintln!("skin {skin} h: {rebuilds} rebuilds in 200 steps");
+        assert_eq!(counters["calls"], 200);
+        // Every skin rebuilds several times as the dam falls; skin 0 on every step it moves.
+        assert!(rebuilds >= 3, "skin {skin}: {rebuilds} rebuilds");
+        if skin == 0.0 {
+            assert!(rebuilds >= 190, "skin 0: {rebuilds} rebuilds");
+        }
+        // The widest skin must reuse its candidates on many steps, so that reuse is tested.
+        reused |= rebuilds < 150;
+    }
+    assert!(reused, "no skin reused its candidates");
 }

@@ -10,6 +10,7 @@ mod brute;
 mod grid;
 mod kdtree;
 mod lists;
+mod verlet;
 
 pub use brute::BruteForce;
 pub use grid::UniformGrid;
@@ -18,6 +19,7 @@ pub use lists::{
     Comparison, MAX_PAIRS, MAX_REPORTED_DIFFERENCES, NeighbourLists, PairBounds,
     ParticleDifference, compare, refuse_too_many_pairs, sorted_difference,
 };
+pub use verlet::VerletList;
 
 use crate::error::Error;
 use crate::lattice::{self, Lattice};
@@ -68,4 +70,9 @@ pub trait NeighbourFinder: Send {
     fn name(&self) -> &'static str;
     /// Every particle's neighbours, by id, sorted ascending.
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error>;
+    /// Counts the finder keeps over its calls, by name (`rebuilds` of a Verlet list); none
+    /// by default.
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        Vec::new()
+    }
 }

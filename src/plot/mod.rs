@@ -19,12 +19,13 @@ use crate::results::{RunResults, SolverRun};
 pub const FIGURE_SIZE: (u32, u32) = (1200, 800);
 
 /// The figures `draw_all` writes, by file stem.
-pub const FIGURES: [&str; 5] = [
+pub const FIGURES: [&str; 6] = [
     "time_per_step",
     "reorder_cost",
     "visits",
     "dam",
     "dam_front",
+    "parameters",
 ];
 
 /// Martin & Moyce (1952), n² = 2: (series, non-dimensional time, value).
@@ -314,6 +315,129 @@ fn against_particles<DB: DrawingBackend>(
         .border_style(BLACK)
         .label_font(("sans-serif", 15))
         .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(error)?;
+    Ok(())
+}
+
+/// The swept parameters of a run: each name with at least two values among the runs of one
+/// finder at one size, in order of first appearance.
+fn swept_parameters(results: &RunResults) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for run in &results.runs {
+        for (name, value) in &run.parameters {
+            let varies = results.runs.iter().any(|other| {
+                other.finder == run.finder
+                    && other.particles == run.particles
+                    && other.parameters.get(name).is_some_and(|v| v != value)
+            });
+            if varies && !names.contains(name) {
+                names.push(name.clone());
+            }
+        }
+    }
+    names
+}
+
+/// What each swept parameter buys: median ms per step against its value, a line per finder
+/// and size, one panel per parameter, each point labelled with the finder's counters
+/// (`cpu-verlet`'s rebuilds).
+fn parameters<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    results: &RunResults,
+    _detail: Detail,
+) -> Drawn {
+    let body = with_footer(root, results)?;
+    let swept = swept_parameters(results);
+    if swept.is_empty() {
+        body.draw(&Text::new(
+            "No finder parameter was swept in this run (a config's \"sweeps\" sweeps them).",
+            (40, 40),
+            ("sans-serif", 20).into_font(),
+        ))
+        .map_err(error)?;
+        return Ok(());
+    }
+    let panels = body.split_evenly((1, swept.len().min(4)));
+    for (panel, name) in panels.iter().zip(&swept) {
+        parameter_panel(panel, results, name)?;
+    }
+    Ok(())
+}
+
+/// One panel of [`parameters`]: the runs that record `name`.
+fn parameter_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    results: &RunResults,
+    name: &str,
+) -> Drawn {
+    let runs: Vec<(&SolverRun, f64, f64)> = results
+        .runs
+        .iter()
+        .filter_map(|r| Some((r, *r.parameters.get(name)?, r.summary.median_ms?)))
+        .filter(|(_, x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    let x_high = axis_top(runs.iter().map(|(_, x, _)| *x), 1.1, 1e-9);
+    let y_high = axis_top(runs.iter().map(|(_, _, y)| *y), 1.25, 1e-9);
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            format!("median ms per step against {name}"),
+            ("sans-serif", 22),
+        )
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..x_high, 0.0..y_high)
+        .map_err(error)?;
+    chart
+        .configure_mesh()
+        .x_desc(name)
+        .y_desc("median ms per step")
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(error)?;
+    let series_of = |r: &SolverRun| format!("{} ({} particles)", r.finder, r.particles);
+    let only: Vec<&SolverRun> = runs.iter().map(|(r, _, _)| *r).collect();
+    for (index, series) in labels_by(&only, series_of).iter().enumerate() {
+        let colour = series_colour(index);
+        let mut line: Vec<(&SolverRun, f64, f64)> = runs
+            .iter()
+            .filter(|(r, _, _)| &series_of(r) == series)
+            .copied()
+            .collect();
+        line.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let points: Vec<(f64, f64)> = line.iter().map(|(_, x, y)| (*x, *y)).collect();
+        chart
+            .draw_series(LineSeries::new(points.clone(), colour.stroke_width(2)))
+            .map_err(error)?
+            .label(series.as_str())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        chart
+            .draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
+            .map_err(error)?;
+        for (run, x, y) in &line {
+            if let Some(rebuilds) = run.counters.get("rebuilds") {
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        format!(
+                            "{rebuilds} rebuild{}",
+                            if *rebuilds == 1 { "" } else { "s" }
+                        ),
+                        (*x, *y),
+                        ("sans-serif", 13).into_font(),
+                    )))
+                    .map_err(error)?;
+            }
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
         .draw()
         .map_err(error)?;
     Ok(())
@@ -756,6 +880,7 @@ pub fn draw_all(results: &RunResults, folder: &Path) -> Result<Vec<PathBuf>, Err
     render_both!(visits, results, folder, written);
     render_both!(dam, results, folder, written);
     render_both!(dam_front, results, folder, written);
+    render_both!(parameters, results, folder, written);
     Ok(written)
 }
 

@@ -156,4 +156,8 @@ impl Solver for CpuSolver {
     fn densities(&mut self) -> Result<Vec<f32>, Error> {
         Ok(self.density.clone())
     }
+
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        self.finder.counters()
+    }
 }

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use super::{Phases, Solver, SolverSetup, StepOutcome, SweepPoint, mean_density_error};
+use super::{Phases, Solver, SolverSetup, StepOutcome, mean_density_error};
 use crate::error::Error;
 use crate::gpu::image::InitialOrder;
 use crate::gpu::reorder::ReorderSchedule;
@@ -21,20 +21,17 @@ pub struct GpuSolver {
 
 impl GpuSolver {
     /// The solver `name` simulating `setup` on the shared GPU context, re-ordering by
-    /// `strategy` every `point.reorder_every` seconds.
+    /// `strategy` every `every` seconds of simulated time (0: every step).
     pub fn quadtree(
         name: &'static str,
         setup: &SolverSetup,
-        point: &SweepPoint,
+        every: f32,
         strategy: ReorderStrategy,
     ) -> Result<Box<dyn Solver>, Error> {
         let context = GpuContext::shared().map_err(Error::Unavailable)?;
         let plan = SimulationPlan {
             finder: name,
-            schedule: ReorderSchedule {
-                strategy,
-                every: point.reorder_every.unwrap_or(0.0),
-            },
+            schedule: ReorderSchedule { strategy, every },
             initial: InitialOrder::Bisection,
             structure: Structure::Quadtree,
             obstacles: setup.obstacles,

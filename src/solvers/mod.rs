@@ -1,19 +1,24 @@
 //! Solvers: a neighbour finder and the SPH step that consumes it, and the registry that names
 //! them. This layer sits above the CPU finders, the SPH model, the mesh code and the GPU
 //! kernels, and below the commands: `check` asks it for finders by name, `run` for solvers
-//! and the sweep axes each one takes, and neither knows which finders exist. A CPU solver
+//! and the parameters each one takes, and neither knows which finders exist. A CPU solver
 //! ([`cpu`]) is a CPU finder with the CPU SPH step and the obstacle pass, written once; a GPU
-//! solver ([`gpu`]) keeps every particle on the GPU. Adding a finder is one entry in
-//! [`registry::FINDERS`].
+//! solver ([`gpu`]) keeps every particle on the GPU. Each entry declares its parameters
+//! ([`parameters`]), which runs sweep and specs set. Adding a finder is one file and one entry
+//! in [`registry::FINDERS`].
 
+pub mod choice;
 pub mod cpu;
 pub mod gpu;
+pub mod parameters;
 pub mod registry;
 pub mod select;
 
 use serde::{Deserialize, Serialize};
 
-pub use registry::{FINDERS, SolverEntry, SweepAxis, all, describe, known_names, named, register};
+pub use choice::FinderChoice;
+pub use parameters::{Parameter, ParameterKind, ParameterValues};
+pub use registry::{FINDERS, SolverEntry, all, describe, known_names, named, register};
 pub use select::{BASELINE, ORACLE, default_reference};
 
 use crate::error::Error;
@@ -76,17 +81,6 @@ pub fn check_environment() -> Result<(), crate::error::InputError> {
 /// may be skipped (with `hardware`, the GPU context also refuses a software adapter).
 pub fn gpu_required() -> bool {
     std::env::var("NEIGHBENCH_REQUIRE_GPU").is_ok_and(|v| v == "1" || v == "hardware")
-}
-
-/// One point of a solver's sweep: a value for each axis it takes, `None` for the others.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct SweepPoint {
-    /// Seconds of simulated time between re-orderings (0 = every step).
-    pub reorder_every: Option<f32>,
-    /// Random-swap passes per region (`None` also when the axis is given no value: `lg(w·h)`).
-    pub swap_passes: Option<u32>,
-    /// Steps by which the PCA permutation is applied late (0 = synchronous).
-    pub pca_lag_steps: Option<usize>,
 }
 
 /// What a solver starts from.
@@ -168,6 +162,10 @@ pub trait Solver {
     fn own_lists(&mut self) -> Result<NeighbourLists, Error>;
     /// Densities by id of the last step (for VTK output).
     fn densities(&mut self) -> Result<Vec<f32>, Error>;
+    /// Counts its finder kept so far (`rebuilds`), by name; none by default.
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        Vec::new()
+    }
 }
 
 /// Mean `|ρ − ρ0| / ρ0` over every particle.

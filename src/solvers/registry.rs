@@ -6,35 +6,25 @@
 
 use super::cpu::CpuSolver;
 use super::gpu::GpuSolver;
-use super::{Device, ReorderSettings, Solver, SolverSetup, SweepPoint};
+use super::parameters::{Parameter, ParameterKind, ParameterValues};
+use super::{Device, ReorderSettings, Solver, SolverSetup};
 use crate::error::{Error, InputError};
 use crate::gpu::finder::GridFinder;
 use crate::gpu::grid::Grid;
 use crate::gpu::quadtree::Quadtree;
 use crate::gpu::reorder::{ReorderStrategy, SplitAxes};
 use crate::gpu::{GpuContext, QuadtreeFinder};
-use crate::neighbours::{BruteForce, KdTree, NeighbourFinder, UniformGrid};
+use crate::neighbours::{BruteForce, KdTree, NeighbourFinder, UniformGrid, VerletList};
 use crate::tree::ImageLayout;
 
-/// A parameter that a solver can be swept over, named as the config field that lists it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SweepAxis {
-    /// `reorder_every`: seconds of simulated time between re-orderings.
-    ReorderEvery,
-    /// `swap_passes`: random-swap passes per bisection region.
-    SwapPasses,
-    /// `pca_lag_steps`: steps by which the PCA permutation is applied late.
-    PcaLagSteps,
-}
-
-/// Makes a registered finder alone, or says why it cannot run here.
-pub type FinderConstructor = fn() -> Result<Box<dyn NeighbourFinder>, String>;
+/// Makes a registered finder alone with its parameter values, or says why it cannot run here.
+pub type FinderConstructor = fn(&ParameterValues) -> Result<Box<dyn NeighbourFinder>, String>;
 
 /// The largest GPU buffers of a solver at a number of particles: what each holds and its bytes.
 pub type GpuBuffers = fn(usize) -> Vec<(&'static str, u64)>;
 
-/// Makes a registered solver at one sweep point.
-pub type SolverConstructor = fn(&SolverSetup, &SweepPoint) -> Result<Box<dyn Solver>, Error>;
+/// Makes a registered solver with its parameter values (one point of a run's sweep).
+pub type SolverConstructor = fn(&SolverSetup, &ParameterValues) -> Result<Box<dyn Solver>, Error>;
 
 /// One registered finder and the solver built on it.
 pub struct SolverEntry {
@@ -44,14 +34,14 @@ pub struct SolverEntry {
     pub summary: &'static str,
     /// Where it runs.
     pub device: Device,
-    /// The sweep axes it accepts, in the order they nest.
-    pub axes: &'static [SweepAxis],
+    /// The parameters it takes, in the order a run's sweep nests them.
+    pub parameters: &'static [Parameter],
     /// The re-ordering strategy it records (`none`, `random-swap`, …); `None` for finders
     /// that keep no particle image.
     pub reorder: Option<&'static str>,
-    /// Makes the finder alone (default settings), or says why it cannot run here.
+    /// Makes the finder alone, or says why it cannot run here.
     pub create: FinderConstructor,
-    /// Makes the whole solver at one sweep point.
+    /// Makes the whole solver.
     pub solver: SolverConstructor,
     /// The largest GPU buffers it needs at a number of particles, each of which must fit one
     /// storage binding; `None` on the CPU.
@@ -59,36 +49,124 @@ pub struct SolverEntry {
 }
 
 impl SolverEntry {
-    /// The label of this entry at `point`, unique among a run's cases of one size.
-    pub fn label(&self, point: &SweepPoint) -> String {
-        if self.axes.is_empty() {
-            return self.name.to_string();
+    /// The label of this entry with `values`, unique among a run's cases of one size: the
+    /// name, then each parameter that has a value as it declares (`every 0.25 s, 8 passes`).
+    pub fn label(&self, values: &ParameterValues) -> String {
+        let fragments: Vec<String> = self
+            .parameters
+            .iter()
+            .filter_map(|p| values.get(p.name).map(|v| (p.label)(v)))
+            .collect();
+        if fragments.is_empty() {
+            self.name.to_string()
+        } else {
+            format!("{} {}", self.name, fragments.join(", "))
         }
-        let mut label = self.name.to_string();
-        if let Some(every) = point.reorder_every {
-            label.push_str(&format!(" every {every} s"));
-        }
-        if let Some(passes) = point.swap_passes {
-            label.push_str(&format!(", {passes} passes"));
-        }
-        match point.pca_lag_steps {
-            Some(0) => label.push_str(", sync"),
-            Some(lag) => label.push_str(&format!(", {lag} steps late")),
-            None => {}
-        }
-        label
     }
 
-    /// What a results file records of this entry's re-ordering at `point`.
-    pub fn reorder_settings(&self, point: &SweepPoint) -> Option<ReorderSettings> {
+    /// Every parameter at its default.
+    pub fn defaults(&self) -> ParameterValues {
+        ParameterValues::defaults(self.parameters)
+    }
+
+    /// Makes the finder alone at its defaults, or says why it cannot run here.
+    pub fn create_default(&self) -> Result<Box<dyn NeighbourFinder>, String> {
+        (self.create)(&self.defaults())
+    }
+
+    /// The values the oracle tests hold the finder to: its defaults, then each test value of
+    /// each parameter a finder takes alone (not only runs), the others at their defaults.
+    pub fn test_points(&self) -> Vec<ParameterValues> {
+        let defaults = self.defaults();
+        let mut points = vec![defaults.clone()];
+        for parameter in self.parameters.iter().filter(|p| !p.runs_only) {
+            for &value in parameter.test_values {
+                let mut point = defaults.clone();
+                point.set(parameter.name, value);
+                if !points.contains(&point) {
+                    points.push(point);
+                }
+            }
+        }
+        points
+    }
+
+    /// Its parameters' names, comma-separated (`none` when it takes none), for messages.
+    pub fn parameter_names(&self) -> String {
+        if self.parameters.is_empty() {
+            return "none".into();
+        }
+        let names: Vec<&str> = self.parameters.iter().map(|p| p.name).collect();
+        names.join(", ")
+    }
+
+    /// What a results file records of this entry's re-ordering with `values`.
+    pub fn reorder_settings(&self, values: &ParameterValues) -> Option<ReorderSettings> {
         self.reorder.map(|strategy| ReorderSettings {
             strategy: strategy.to_string(),
-            every: point.reorder_every.unwrap_or(0.0),
-            passes: point.swap_passes,
-            lag_steps: point.pca_lag_steps,
+            every: values.real(REORDER_EVERY.name).unwrap_or(0.0),
+            passes: values.whole(SWAP_PASSES.name).map(|p| p as u32),
+            lag_steps: values.whole(PCA_LAG_STEPS.name).map(|l| l as usize),
         })
     }
 }
+
+/// The Verlet list's skin, in support radii.
+pub const SKIN: Parameter = Parameter {
+    name: "skin",
+    kind: ParameterKind::Real { min: 0.0, max: 2.0 },
+    default: Some(0.25),
+    doc: "how far beyond h the Verlet candidates reach, in support radii",
+    runs_only: false,
+    test_values: &[0.0, 0.05, 1.0],
+    label: |skin| format!("skin {skin} h"),
+};
+
+fn verlet(values: &ParameterValues) -> VerletList {
+    VerletList::new(values.get(SKIN.name).unwrap_or(0.25))
+}
+
+/// Seconds of simulated time between re-orderings of a GPU quadtree solver.
+pub const REORDER_EVERY: Parameter = Parameter {
+    name: "reorder_every",
+    kind: ParameterKind::Real { min: 0.0, max: 1e9 },
+    default: Some(0.0),
+    doc: "seconds of simulated time between re-orderings (0: every step)",
+    runs_only: true,
+    test_values: &[],
+    label: |every| format!("every {} s", every as f32),
+};
+
+/// Random-swap passes per bisection region.
+pub const SWAP_PASSES: Parameter = Parameter {
+    name: "swap_passes",
+    kind: ParameterKind::Whole { min: 1, max: 4096 },
+    default: None,
+    doc: "random-swap passes per bisection region (absent: lg(w·h))",
+    runs_only: false,
+    test_values: &[1.0, 8.0],
+    label: |passes| format!("{passes} passes"),
+};
+
+/// Steps by which the PCA permutation is applied late.
+pub const PCA_LAG_STEPS: Parameter = Parameter {
+    name: "pca_lag_steps",
+    kind: ParameterKind::Whole {
+        min: 0,
+        max: 100_000,
+    },
+    default: Some(0.0),
+    doc: "steps by which the PCA permutation is applied late (0: synchronous)",
+    runs_only: true,
+    test_values: &[],
+    label: |lag| {
+        if lag == 0.0 {
+            "sync".into()
+        } else {
+            format!("{lag} steps late")
+        }
+    },
+};
 
 /// The seed of a GPU re-ordering finder's random swaps in checks.
 const CHECK_SEED: u64 = 1;
@@ -99,9 +177,9 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "cpu-brute",
         summary: "all pairs, O(n²), in parallel: the oracle",
         device: Device::Cpu,
-        axes: &[],
+        parameters: &[],
         reorder: None,
-        create: || Ok(Box::new(BruteForce)),
+        create: |_| Ok(Box::new(BruteForce)),
         solver: |setup, _| Ok(Box::new(CpuSolver::new(Box::new(BruteForce), setup))),
         gpu_buffers: None,
     },
@@ -109,9 +187,9 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "cpu-grid",
         summary: "uniform grid of cell size h, counting-sorted, 27 cells per query",
         device: Device::Cpu,
-        axes: &[],
+        parameters: &[],
         reorder: None,
-        create: || Ok(Box::new(UniformGrid::default())),
+        create: |_| Ok(Box::new(UniformGrid::default())),
         solver: |setup, _| {
             Ok(Box::new(CpuSolver::new(
                 Box::new(UniformGrid::default()),
@@ -121,12 +199,22 @@ pub const FINDERS: &[SolverEntry] = &[
         gpu_buffers: None,
     },
     SolverEntry {
+        name: "cpu-verlet",
+        summary: "Verlet list: cpu-grid candidates within h (1 + skin), filtered exactly each call, rebuilt when a particle moved past skin h / 2",
+        device: Device::Cpu,
+        parameters: &[SKIN],
+        reorder: None,
+        create: |values| Ok(Box::new(verlet(values))),
+        solver: |setup, values| Ok(Box::new(CpuSolver::new(Box::new(verlet(values)), setup))),
+        gpu_buffers: None,
+    },
+    SolverEntry {
         name: "cpu-kdtree",
         summary: "kiddo 6 immutable kd-tree rebuilt per call, inclusive within queries",
         device: Device::Cpu,
-        axes: &[],
+        parameters: &[],
         reorder: None,
-        create: || Ok(Box::new(KdTree)),
+        create: |_| Ok(Box::new(KdTree)),
         solver: |setup, _| Ok(Box::new(CpuSolver::new(Box::new(KdTree), setup))),
         gpu_buffers: None,
     },
@@ -134,11 +222,11 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "gpu-quadtree",
         summary: "the paper's bounding-sphere quadtree on the GPU, stackless hit/miss traversal, no re-ordering",
         device: Device::Gpu,
-        axes: &[],
+        parameters: &[],
         reorder: Some("none"),
-        create: || quadtree_finder("gpu-quadtree", ReorderStrategy::None),
-        solver: |setup, point| {
-            GpuSolver::quadtree("gpu-quadtree", setup, point, ReorderStrategy::None)
+        create: |_| quadtree_finder("gpu-quadtree", ReorderStrategy::None),
+        solver: |setup, values| {
+            GpuSolver::quadtree("gpu-quadtree", setup, every(values), ReorderStrategy::None)
         },
         gpu_buffers: Some(quadtree_buffers),
     },
@@ -146,12 +234,12 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "gpu-quadtree-swap",
         summary: "gpu-quadtree after GPU random-swap re-ordering (lg(w·h) passes per region), axes cycling x, y, z as in the paper",
         device: Device::Gpu,
-        axes: &[SweepAxis::ReorderEvery, SweepAxis::SwapPasses],
+        parameters: &[REORDER_EVERY, SWAP_PASSES],
         reorder: Some("random-swap"),
-        create: || quadtree_finder("gpu-quadtree-swap", check_swap(SplitAxes::Cycle)),
-        solver: |setup, point| {
-            let strategy = swap(setup, point, SplitAxes::Cycle);
-            GpuSolver::quadtree("gpu-quadtree-swap", setup, point, strategy)
+        create: |values| quadtree_finder("gpu-quadtree-swap", check_swap(values, SplitAxes::Cycle)),
+        solver: |setup, values| {
+            let strategy = swap(setup, values, SplitAxes::Cycle);
+            GpuSolver::quadtree("gpu-quadtree-swap", setup, every(values), strategy)
         },
         gpu_buffers: Some(quadtree_buffers),
     },
@@ -159,12 +247,17 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "gpu-quadtree-swap-extent",
         summary: "gpu-quadtree after GPU random swap, each region split along its longest axis",
         device: Device::Gpu,
-        axes: &[SweepAxis::ReorderEvery, SweepAxis::SwapPasses],
+        parameters: &[REORDER_EVERY, SWAP_PASSES],
         reorder: Some("random-swap-extent"),
-        create: || quadtree_finder("gpu-quadtree-swap-extent", check_swap(SplitAxes::Extent)),
-        solver: |setup, point| {
-            let strategy = swap(setup, point, SplitAxes::Extent);
-            GpuSolver::quadtree("gpu-quadtree-swap-extent", setup, point, strategy)
+        create: |values| {
+            quadtree_finder(
+                "gpu-quadtree-swap-extent",
+                check_swap(values, SplitAxes::Extent),
+            )
+        },
+        solver: |setup, values| {
+            let strategy = swap(setup, values, SplitAxes::Extent);
+            GpuSolver::quadtree("gpu-quadtree-swap-extent", setup, every(values), strategy)
         },
         gpu_buffers: Some(quadtree_buffers),
     },
@@ -172,14 +265,14 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "gpu-quadtree-bitonic",
         summary: "gpu-quadtree after GPU bitonic-sort re-ordering, axes cycling x, y, z as in the paper",
         device: Device::Gpu,
-        axes: &[SweepAxis::ReorderEvery],
+        parameters: &[REORDER_EVERY],
         reorder: Some("bitonic"),
-        create: || quadtree_finder("gpu-quadtree-bitonic", bitonic(SplitAxes::Cycle)),
-        solver: |setup, point| {
+        create: |_| quadtree_finder("gpu-quadtree-bitonic", bitonic(SplitAxes::Cycle)),
+        solver: |setup, values| {
             GpuSolver::quadtree(
                 "gpu-quadtree-bitonic",
                 setup,
-                point,
+                every(values),
                 bitonic(SplitAxes::Cycle),
             )
         },
@@ -189,14 +282,14 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "gpu-quadtree-bitonic-extent",
         summary: "gpu-quadtree after GPU bitonic sort, each region split along its longest axis",
         device: Device::Gpu,
-        axes: &[SweepAxis::ReorderEvery],
+        parameters: &[REORDER_EVERY],
         reorder: Some("bitonic-extent"),
-        create: || quadtree_finder("gpu-quadtree-bitonic-extent", bitonic(SplitAxes::Extent)),
-        solver: |setup, point| {
+        create: |_| quadtree_finder("gpu-quadtree-bitonic-extent", bitonic(SplitAxes::Extent)),
+        solver: |setup, values| {
             GpuSolver::quadtree(
                 "gpu-quadtree-bitonic-extent",
                 setup,
-                point,
+                every(values),
                 bitonic(SplitAxes::Extent),
             )
         },
@@ -206,11 +299,16 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "gpu-quadtree-sort",
         summary: "gpu-quadtree after one GPU radix sort along a 3D Morton curve (longest axis first)",
         device: Device::Gpu,
-        axes: &[SweepAxis::ReorderEvery],
+        parameters: &[REORDER_EVERY],
         reorder: Some("sort"),
-        create: || quadtree_finder("gpu-quadtree-sort", ReorderStrategy::Sort),
-        solver: |setup, point| {
-            GpuSolver::quadtree("gpu-quadtree-sort", setup, point, ReorderStrategy::Sort)
+        create: |_| quadtree_finder("gpu-quadtree-sort", ReorderStrategy::Sort),
+        solver: |setup, values| {
+            GpuSolver::quadtree(
+                "gpu-quadtree-sort",
+                setup,
+                every(values),
+                ReorderStrategy::Sort,
+            )
         },
         gpu_buffers: Some(quadtree_buffers),
     },
@@ -218,14 +316,14 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "gpu-quadtree-sort-split",
         summary: "gpu-quadtree-sort, then GPU bitonic median splits by extent within every run of 256 slots",
         device: Device::Gpu,
-        axes: &[SweepAxis::ReorderEvery],
+        parameters: &[REORDER_EVERY],
         reorder: Some("sort-split"),
-        create: || quadtree_finder("gpu-quadtree-sort-split", ReorderStrategy::SortThenSplit),
-        solver: |setup, point| {
+        create: |_| quadtree_finder("gpu-quadtree-sort-split", ReorderStrategy::SortThenSplit),
+        solver: |setup, values| {
             GpuSolver::quadtree(
                 "gpu-quadtree-sort-split",
                 setup,
-                point,
+                every(values),
                 ReorderStrategy::SortThenSplit,
             )
         },
@@ -235,14 +333,14 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "gpu-quadtree-pca",
         summary: "gpu-quadtree after CPU PCA-bisection re-ordering",
         device: Device::Gpu,
-        axes: &[SweepAxis::ReorderEvery, SweepAxis::PcaLagSteps],
+        parameters: &[REORDER_EVERY, PCA_LAG_STEPS],
         reorder: Some("pca"),
-        create: || quadtree_finder("gpu-quadtree-pca", ReorderStrategy::Pca { lag_steps: 0 }),
-        solver: |setup, point| {
+        create: |_| quadtree_finder("gpu-quadtree-pca", ReorderStrategy::Pca { lag_steps: 0 }),
+        solver: |setup, values| {
             let strategy = ReorderStrategy::Pca {
-                lag_steps: point.pca_lag_steps.unwrap_or(0),
+                lag_steps: values.whole(PCA_LAG_STEPS.name).unwrap_or(0) as usize,
             };
-            GpuSolver::quadtree("gpu-quadtree-pca", setup, point, strategy)
+            GpuSolver::quadtree("gpu-quadtree-pca", setup, every(values), strategy)
         },
         gpu_buffers: Some(quadtree_buffers),
     },
@@ -250,30 +348,40 @@ pub const FINDERS: &[SolverEntry] = &[
         name: "gpu-grid",
         summary: "uniform grid of cell size h on the GPU, radix-sorted by cell, 27 cells per query: the modern baseline",
         device: Device::Gpu,
-        axes: &[],
+        parameters: &[],
         reorder: None,
-        create: || Ok(Box::new(GridFinder::new()?)),
+        create: |_| Ok(Box::new(GridFinder::new()?)),
         solver: |setup, _| GpuSolver::grid("gpu-grid", setup),
         gpu_buffers: Some(Grid::largest_buffers),
     },
 ];
 
-/// Random swap for checks: default passes, the check seed.
-fn check_swap(axes: SplitAxes) -> ReorderStrategy {
+/// Random swap for checks: the given passes, the check seed.
+fn check_swap(values: &ParameterValues, axes: SplitAxes) -> ReorderStrategy {
     ReorderStrategy::RandomSwap {
-        passes: None,
+        passes: passes(values),
         seed: CHECK_SEED,
         axes,
     }
 }
 
 /// Random swap at one sweep point of a run.
-fn swap(setup: &SolverSetup, point: &SweepPoint, axes: SplitAxes) -> ReorderStrategy {
+fn swap(setup: &SolverSetup, values: &ParameterValues, axes: SplitAxes) -> ReorderStrategy {
     ReorderStrategy::RandomSwap {
-        passes: point.swap_passes,
+        passes: passes(values),
         seed: setup.seed,
         axes,
     }
+}
+
+/// The random-swap passes given, if any.
+fn passes(values: &ParameterValues) -> Option<u32> {
+    values.whole(SWAP_PASSES.name).map(|p| p as u32)
+}
+
+/// Seconds between re-orderings in a run.
+fn every(values: &ParameterValues) -> f32 {
+    values.real(REORDER_EVERY.name).unwrap_or(0.0)
 }
 
 fn bitonic(axes: SplitAxes) -> ReorderStrategy {
@@ -381,6 +489,19 @@ pub fn named(name: &str, source: &str, field: &str) -> Result<&'static SolverEnt
     })
 }
 
+/// Every parameter some registered finder declares, each once, comma-separated.
+pub fn parameter_names() -> String {
+    let mut names: Vec<&str> = Vec::new();
+    for entry in all() {
+        for parameter in entry.parameters {
+            if !names.contains(&parameter.name) {
+                names.push(parameter.name);
+            }
+        }
+    }
+    names.join(", ")
+}
+
 /// Every registered name, comma-separated, for error messages.
 pub fn known_names() -> String {
     all()
@@ -395,39 +516,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn labels_and_records_follow_the_axes() {
+    fn labels_and_records_follow_the_parameters() {
         let swap = describe("gpu-quadtree-swap").unwrap();
-        let point = SweepPoint {
-            reorder_every: Some(0.25),
-            swap_passes: Some(8),
-            pca_lag_steps: None,
-        };
+        let mut values = swap.defaults();
+        values.set("reorder_every", 0.25);
+        values.set("swap_passes", 8.0);
         assert_eq!(
-            swap.label(&point),
+            swap.label(&values),
             "gpu-quadtree-swap every 0.25 s, 8 passes"
         );
-        let record = swap.reorder_settings(&point).unwrap();
+        let record = swap.reorder_settings(&values).unwrap();
         assert_eq!(
-            (record.strategy.as_str(), record.every),
-            ("random-swap", 0.25)
+            (record.strategy.as_str(), record.every, record.passes),
+            ("random-swap", 0.25, Some(8))
         );
         let pca = describe("gpu-quadtree-pca").unwrap();
-        let late = SweepPoint {
-            reorder_every: Some(0.0),
-            swap_passes: None,
-            pca_lag_steps: Some(3),
-        };
+        let mut late = pca.defaults();
+        assert_eq!(pca.label(&late), "gpu-quadtree-pca every 0 s, sync");
+        late.set("pca_lag_steps", 3.0);
         assert_eq!(pca.label(&late), "gpu-quadtree-pca every 0 s, 3 steps late");
         let grid = describe("cpu-grid").unwrap();
-        assert_eq!(grid.label(&SweepPoint::default()), "cpu-grid");
-        assert!(grid.reorder_settings(&SweepPoint::default()).is_none());
-        assert_eq!(
-            describe("gpu-quadtree")
-                .unwrap()
-                .reorder_settings(&SweepPoint::default())
-                .unwrap()
-                .every,
-            0.0
-        );
+        let none = grid.defaults();
+        assert_eq!(grid.label(&none), "cpu-grid");
+        assert!(grid.reorder_settings(&none).is_none());
+        let plain = describe("gpu-quadtree").unwrap();
+        let defaults = plain.defaults();
+        assert_eq!(plain.reorder_settings(&defaults).unwrap().every, 0.0);
     }
 }

@@ -6,7 +6,8 @@
 //! is an error (exit 2) when it was named, or when `NEIGHBENCH_REQUIRE_GPU` requires every GPU
 //! finder. Roles, not name literals, say which finder is the oracle and which the baseline.
 
-use super::registry::{SolverEntry, describe, exceeds_gpu_limits, named};
+use super::choice::FinderChoice;
+use super::registry::{SolverEntry, describe, exceeds_gpu_limits};
 use super::{Device, gpu_required};
 use crate::error::{Error, InputError};
 use crate::gpu::GpuContext;
@@ -34,28 +35,34 @@ pub fn default_reference(particles: usize) -> &'static str {
     }
 }
 
-/// The finders of a list: `names` (each once, in order; an unknown one is an error naming
-/// `source` and `field`), or the default list for `particles` points when `names` is `None`.
+/// The finders of a list: `specs` (registry names, optionally with parameter values as in
+/// `cpu-verlet(skin=0.1)`; each once, in order; an unknown one is an error naming `source`
+/// and `field`), or the default list for `particles` points, at their defaults, when `specs`
+/// is `None`.
 pub fn entries(
-    names: Option<&[String]>,
+    specs: Option<&[String]>,
     source: &str,
     field: &str,
     particles: usize,
-) -> Result<Vec<&'static SolverEntry>, InputError> {
-    match names {
-        Some(names) => {
-            let mut entries: Vec<&'static SolverEntry> = Vec::new();
-            for name in names {
-                let entry = named(name, source, field)?;
-                if !entries.iter().any(|e| e.name == entry.name) {
-                    entries.push(entry);
+) -> Result<Vec<FinderChoice>, InputError> {
+    match specs {
+        Some(specs) => {
+            let mut chosen: Vec<FinderChoice> = Vec::new();
+            for spec in specs {
+                let choice = FinderChoice::parse(spec, source, field)?;
+                let twice = chosen.iter().any(|c| {
+                    c.entry.name == choice.entry.name && c.parameters == choice.parameters
+                });
+                if !twice {
+                    chosen.push(choice);
                 }
             }
-            Ok(entries)
+            Ok(chosen)
         }
         None => Ok(super::all()
             .into_iter()
             .filter(|f| f.name != ORACLE || particles <= ORACLE_DEFAULT_LIMIT)
+            .map(FinderChoice::of)
             .collect()),
     }
 }
@@ -93,8 +100,10 @@ pub fn skip_or_refuse(
 }
 
 /// The adapter, opened only when some of `entries` runs on the GPU.
-pub fn open_gpu_for(entries: &[&SolverEntry]) -> Result<std::sync::Arc<GpuContext>, String> {
-    if entries.iter().any(|e| e.device == Device::Gpu) {
+pub fn open_gpu_for<'a>(
+    entries: impl IntoIterator<Item = &'a SolverEntry>,
+) -> Result<std::sync::Arc<GpuContext>, String> {
+    if entries.into_iter().any(|e| e.device == Device::Gpu) {
         GpuContext::shared()
     } else {
         Err("no GPU finder was selected".into())
@@ -113,12 +122,17 @@ mod tests {
     #[test]
     fn the_default_list_holds_the_oracle_only_while_it_is_cheap() {
         let small = entries(None, "t", "", ORACLE_DEFAULT_LIMIT).unwrap();
-        assert!(small.iter().any(|e| e.name == ORACLE));
+        assert!(small.iter().any(|c| c.entry.name == ORACLE));
         let large = entries(None, "t", "", ORACLE_DEFAULT_LIMIT + 1).unwrap();
-        assert!(!large.iter().any(|e| e.name == ORACLE));
+        assert!(!large.iter().any(|c| c.entry.name == ORACLE));
         assert_eq!(large.len(), super::super::all().len() - 1);
         let named = ["cpu-grid".to_string(), "cpu-grid".to_string()];
         assert_eq!(entries(Some(&named), "t", "", 1).unwrap().len(), 1);
+        let skins = [
+            "cpu-verlet(skin=0.1)".to_string(),
+            "cpu-verlet(skin=0.2)".into(),
+        ];
+        assert_eq!(entries(Some(&skins), "t", "", 1).unwrap().len(), 2);
         let unknown = entries(Some(&["gpu-octree".into()]), "--finders", "", 1);
         assert_eq!(
             unknown.err().map(|e| e.source).as_deref(),

@@ -445,7 +445,7 @@ fn snapped_lists(
     crate::neighbours::refuse_too_many_pairs(&input, "radius")?;
     let name = reference.unwrap_or(solvers::default_reference(points.len()));
     let entry = solvers::named(name, "reference", "")?;
-    let mut finder = (entry.create)().map_err(Error::Unavailable)?;
+    let mut finder = entry.create_default().map_err(Error::Unavailable)?;
     Ok((finder.find(&input)?, lattice))
 }
 

@@ -44,12 +44,16 @@ pub fn side_for(n: usize, radius: f64, per_ball: f64) -> f64 {
 
 /// The oracle's lists.
 pub fn brute(cloud: &Cloud) -> NeighbourLists {
-    let mut finder = (solvers::describe("cpu-brute").unwrap().create)().unwrap();
+    let mut finder = solvers::describe("cpu-brute")
+        .unwrap()
+        .create_default()
+        .unwrap();
     finder.find(&cloud.input()).unwrap()
 }
 
-/// Every registered finder must return exactly the oracle's lists; `case` names the cloud.
-/// The GPU finders run where an adapter is (and must, under `NEIGHBENCH_REQUIRE_GPU=1`).
+/// Every registered finder, at its defaults and at each of its declared test values, must
+/// return exactly the oracle's lists; `case` names the cloud. The GPU finders run where an
+/// adapter is (and must, under `NEIGHBENCH_REQUIRE_GPU=1`).
 pub fn assert_finders_match_brute(cloud: &Cloud, case: &str) -> NeighbourLists {
     let reference = brute(cloud);
     reference
@@ -57,22 +61,24 @@ pub fn assert_finders_match_brute(cloud: &Cloud, case: &str) -> NeighbourLists {
         .unwrap_or_else(|e| panic!("{case}: oracle lists invalid: {e}"));
     let gpu = gpu_or_skip(case).is_some();
     for description in FINDERS.iter().filter(|f| f.device == Device::Cpu || gpu) {
-        let mut finder = (description.create)().unwrap();
-        let lists = finder
-            .find(&cloud.input())
-            .unwrap_or_else(|e| panic!("{case}: {}: {e}", description.name));
-        lists
-            .validate()
-            .unwrap_or_else(|e| panic!("{case}: {} lists invalid: {e}", description.name));
-        let comparison = neighbours::compare(&reference, &lists);
-        assert!(
-            comparison.identical(),
-            "{case}: {} differs from cpu-brute: {} missing, {} extra, first {:?}",
-            description.name,
-            comparison.missing,
-            comparison.extra,
-            comparison.first_differences.first()
-        );
+        for values in description.test_points() {
+            let name = format!("{} {:?}", description.name, values.record());
+            let mut finder = (description.create)(&values).unwrap();
+            let lists = finder
+                .find(&cloud.input())
+                .unwrap_or_else(|e| panic!("{case}: {name}: {e}"));
+            lists
+                .validate()
+                .unwrap_or_else(|e| panic!("{case}: {name} lists invalid: {e}"));
+            let comparison = neighbours::compare(&reference, &lists);
+            assert!(
+                comparison.identical(),
+                "{case}: {name} differs from cpu-brute: {} missing, {} extra, first {:?}",
+                comparison.missing,
+                comparison.extra,
+                comparison.first_differences.first()
+            );
+        }
     }
     reference
 }
