@@ -74,11 +74,11 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
     assert_eq!(results.schema_version, 1);
     assert_eq!(results.name, "ci");
     assert!(!results.machine.cpu_model.is_empty() && results.machine.cores >= 1);
-    // 2 sizes × (cpu-grid, cpu-kdtree, cpu-verlet at two skins, gpu-quadtree, swap,
-    // bitonic, pca sync, pca late).
+    // 2 sizes × (cpu-grid, cpu-kdtree, cpu-octree, cpu-verlet at two skins, gpu-quadtree,
+    // swap, bitonic, pca sync, pca late).
     assert_eq!(
         results.runs.len(),
-        18,
+        20,
         "{:?}",
         results.runs.iter().map(|r| &r.label).collect::<Vec<_>>()
     );

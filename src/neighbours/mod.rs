@@ -10,6 +10,8 @@ mod brute;
 mod grid;
 mod kdtree;
 mod lists;
+mod octree;
+mod scan;
 mod verlet;
 
 pub use brute::BruteForce;
@@ -19,6 +21,7 @@ pub use lists::{
     Comparison, MAX_PAIRS, MAX_REPORTED_DIFFERENCES, NeighbourLists, PairBounds,
     ParticleDifference, compare, refuse_too_many_pairs, sorted_difference,
 };
+pub use octree::Octree;
 pub use verlet::VerletList;
 
 use crate::error::Error;

@@ -14,7 +14,7 @@ use crate::gpu::grid::Grid;
 use crate::gpu::quadtree::Quadtree;
 use crate::gpu::reorder::{ReorderStrategy, SplitAxes};
 use crate::gpu::{GpuContext, QuadtreeFinder};
-use crate::neighbours::{BruteForce, KdTree, NeighbourFinder, UniformGrid, VerletList};
+use crate::neighbours::{BruteForce, KdTree, NeighbourFinder, Octree, UniformGrid, VerletList};
 use crate::tree::ImageLayout;
 
 /// Makes a registered finder alone with its parameter values, or says why it cannot run here.
@@ -111,6 +111,24 @@ impl SolverEntry {
     }
 }
 
+/// The octree's largest leaf, in particles.
+pub const LEAF_SIZE: Parameter = Parameter {
+    name: "leaf_size",
+    kind: ParameterKind::Whole {
+        min: 1,
+        max: 65_536,
+    },
+    default: Some(32.0),
+    doc: "the most particles an octree leaf holds",
+    runs_only: false,
+    test_values: &[1.0, 3.0, 64.0],
+    label: |size| format!("leaves of {size}"),
+};
+
+fn octree(values: &ParameterValues) -> Octree {
+    Octree::new(values.whole(LEAF_SIZE.name).unwrap_or(32) as usize)
+}
+
 /// The Verlet list's skin, in support radii.
 pub const SKIN: Parameter = Parameter {
     name: "skin",
@@ -196,6 +214,16 @@ pub const FINDERS: &[SolverEntry] = &[
                 setup,
             )))
         },
+        gpu_buffers: None,
+    },
+    SolverEntry {
+        name: "cpu-octree",
+        summary: "adaptive octree on a Morton curve, leaves of at most leaf_size particles, stackless leaf-against-leaf candidates, 8-wide exact scans",
+        device: Device::Cpu,
+        parameters: &[LEAF_SIZE],
+        reorder: None,
+        create: |values| Ok(Box::new(octree(values))),
+        solver: |setup, values| Ok(Box::new(CpuSolver::new(Box::new(octree(values)), setup))),
         gpu_buffers: None,
     },
     SolverEntry {

@@ -1,0 +1,420 @@
+//! `cpu-octree`: an octree adapted to the particles, after Fernández-Fernández et al. 2022
+//! (TreeNSearch), written anew. Particles are sorted along a Morton curve of their lattice
+//! cells and packed as the grid packs them; the tree splits a node into its eight octants
+//! until it holds at most `leaf_size` particles, so leaves are small where the fluid is dense
+//! and large in sparse spray. Nodes are stored depth first with their subtree sizes, so the
+//! traversal is stackless as the paper's quadtree is: a node that cannot reach the query leaf
+//! is skipped by its miss link (`index + size`). For each leaf, the leaves whose boxes come
+//! within `h` of its box are gathered once; each of its particles then skips the candidate
+//! leaves whose box is farther than `h` from it and scans the rest, eight at a time, with the
+//! exact predicate (the grid's scan). Lists are assembled by id as the grid's are.
+
+use rayon::prelude::*;
+
+use super::scan::{Query, Scan, SortedParticles, TaskLists, lists_by_id};
+use super::{NeighbourFinder, NeighbourLists, SearchInput};
+use crate::error::Error;
+
+/// Bits of a Morton code per axis.
+const BITS: u32 = 21;
+
+/// Subtrees with more particles than this are built in parallel.
+const PARALLEL_BUILD: usize = 16_384;
+
+/// Particles per parallel task of the query phase (whole leaves).
+const PARTICLES_PER_TASK: usize = 512;
+
+/// Box tests are widened by this relative margin, so that rounding in them never prunes a
+/// pair that the exact predicate would keep.
+const PRUNING_MARGIN: f32 = 1e-5;
+
+/// One node: its particles' tight box, their slots, and its subtree's size.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    low: [f32; 3],
+    high: [f32; 3],
+    begin: u32,
+    end: u32,
+    /// Nodes in the subtree, itself included: the next node outside it is `index + size`.
+    size: u32,
+}
+
+impl Node {
+    fn is_leaf(&self) -> bool {
+        self.size == 1
+    }
+
+    /// Whether the box lies wholly outside `[low, high]` along some axis.
+    #[inline(always)]
+    fn outside(&self, low: &[f32; 3], high: &[f32; 3]) -> bool {
+        (0..3).any(|k| self.low[k] > high[k] || self.high[k] < low[k])
+    }
+}
+
+/// The adaptive octree finder; keeps its buffers between calls.
+#[derive(Debug)]
+pub struct Octree {
+    leaf_size: usize,
+    keys: Vec<(u64, u32)>,
+    codes: Vec<u64>,
+    sorted: SortedParticles,
+    nodes: Vec<Node>,
+}
+
+impl Octree {
+    /// An octree whose leaves hold at most `leaf_size` particles (at least 1).
+    pub fn new(leaf_size: usize) -> Self {
+        Self {
+            leaf_size: leaf_size.max(1),
+            keys: Vec::new(),
+            codes: Vec::new(),
+            sorted: SortedParticles::default(),
+            nodes: Vec::new(),
+        }
+    }
+
+    /// The largest number of particles a leaf holds.
+    pub fn leaf_size(&self) -> usize {
+        self.leaf_size
+    }
+
+    /// Sorts the particles along the Morton curve of their lattice coordinates.
+    fn sort(&mut self, input: &SearchInput) {
+        // `x / q` is an exact integer (q is a power of two); cells are coarsened only when
+        // the cloud spans more than 2^21 lattice steps.
+        let inverse_spacing = 1.0 / input.lattice.spacing;
+        let steps = |p: &[f32; 3], k: usize| (p[k] * inverse_spacing) as u64;
+        let largest = input
+            .positions
+            .par_iter()
+            .map(|p| steps(p, 0).max(steps(p, 1)).max(steps(p, 2)))
+            .max()
+            .unwrap_or(0);
+        let shift = (64 - largest.leading_zeros()).saturating_sub(BITS);
+        self.keys.clear();
+        self.keys
+            .par_extend(input.positions.par_iter().enumerate().map(|(id, p)| {
+                let code = (0..3).fold(0u64, |code, k| {
+                    code | spread((steps(p, k) >> shift) as u32) << k
+                });
+                (code, id as u32)
+            }));
+        self.keys.par_sort_unstable();
+        self.codes.clear();
+        self.codes
+            .par_extend(self.keys.par_iter().map(|&(code, _)| code));
+        let order: Vec<u32> = self.keys.par_iter().map(|&(_, id)| id).collect();
+        self.sorted.gather(input.positions, order);
+    }
+
+    /// Builds the nodes over the sorted particles, depth first.
+    fn build(&mut self) {
+        let n = self.codes.len();
+        let context = Build {
+            codes: &self.codes,
+            sorted: &self.sorted,
+            leaf_size: self.leaf_size,
+        };
+        self.nodes = context.subtree(0, n, 0);
+    }
+}
+
+/// What the recursive build reads.
+struct Build<'a> {
+    codes: &'a [u64],
+    sorted: &'a SortedParticles,
+    leaf_size: usize,
+}
+
+impl Build<'_> {
+    /// The nodes of the subtree over slots `begin..end`, whose codes agree above `level`
+    /// (3 bits a level, from the top), depth first.
+    fn subtree(&self, begin: usize, end: usize, mut level: u32) -> Vec<Node> {
+        let codes = &self.codes[begin..end];
+        // Levels at which every particle falls in one octant add no node.
+        while level < BITS && octant(codes[0], level) == octant(codes[codes.len() - 1], level) {
+            level += 1;
+        }
+        if end - begin <= self.leaf_size || level == BITS {
+            return vec![self.leaf(begin, end)];
+        }
+        let mut bounds = [begin; 9];
+        for (child, bound) in bounds.iter_mut().enumerate().skip(1) {
+            *bound = begin + codes.partition_point(|&c| octant(c, level) < child as u64);
+        }
+        bounds[8] = end;
+        let ranges: Vec<(usize, usize)> = bounds
+            .windows(2)
+            .map(|w| (w[0], w[1]))
+            .filter(|(b, e)| e > b)
+            .collect();
+        let children: Vec<Vec<Node>> = if end - begin > PARALLEL_BUILD {
+            ranges
+                .par_iter()
+                .map(|&(b, e)| self.subtree(b, e, level + 1))
+                .collect()
+        } else {
+            ranges
+                .iter()
+                .map(|&(b, e)| self.subtree(b, e, level + 1))
+                .collect()
+        };
+        let size: usize = 1 + children.iter().map(Vec::len).sum::<usize>();
+        let mut nodes = Vec::with_capacity(size);
+        let mut root = Node {
+            low: [f32::INFINITY; 3],
+            high: [f32::NEG_INFINITY; 3],
+            begin: begin as u32,
+            end: end as u32,
+            size: size as u32,
+        };
+        for child in &children {
+            for k in 0..3 {
+                root.low[k] = root.low[k].min(child[0].low[k]);
+                root.high[k] = root.high[k].max(child[0].high[k]);
+            }
+        }
+        nodes.push(root);
+        for child in children {
+            nodes.extend(child);
+        }
+        nodes
+    }
+
+    /// A leaf over slots `begin..end`, with its particles' tight box.
+    fn leaf(&self, begin: usize, end: usize) -> Node {
+        let mut node = Node {
+            low: [f32::INFINITY; 3],
+            high: [f32::NEG_INFINITY; 3],
+            begin: begin as u32,
+            end: end as u32,
+            size: 1,
+        };
+        let axes = [&self.sorted.x, &self.sorted.y, &self.sorted.z];
+        for (k, values) in axes.into_iter().enumerate() {
+            for &v in &values[begin..end] {
+                node.low[k] = node.low[k].min(v);
+                node.high[k] = node.high[k].max(v);
+            }
+        }
+        node
+    }
+}
+
+/// The octant (3 bits) of `code` below `level`.
+#[inline(always)]
+fn octant(code: u64, level: u32) -> u64 {
+    (code >> (3 * (BITS - 1 - level))) & 7
+}
+
+/// The 21 low bits of `v`, spread to every third bit.
+fn spread(v: u32) -> u64 {
+    let mut x = v as u64 & 0x1f_ffff;
+    x = (x | x << 32) & 0x001f_0000_0000_ffff;
+    x = (x | x << 16) & 0x001f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x
+}
+
+/// The candidate leaves of one query leaf, their boxes as packed arrays so that a particle's
+/// distances to all of them are computed in one loop the compiler vectorises.
+#[derive(Default)]
+struct Candidates {
+    low: [Vec<f32>; 3],
+    high: [Vec<f32>; 3],
+    slots: Vec<(usize, usize)>,
+    distance_squared: Vec<f32>,
+}
+
+impl Candidates {
+    fn clear(&mut self) {
+        for k in 0..3 {
+            self.low[k].clear();
+            self.high[k].clear();
+        }
+        self.slots.clear();
+    }
+
+    fn push(&mut self, node: &Node) {
+        for k in 0..3 {
+            self.low[k].push(node.low[k]);
+            self.high[k].push(node.high[k]);
+        }
+        self.slots.push((node.begin as usize, node.end as usize));
+    }
+
+    /// The squared distance from `p` to every candidate's box, into `distance_squared`.
+    fn distances_from(&mut self, p: [f32; 3]) {
+        let count = self.slots.len();
+        self.distance_squared.clear();
+        self.distance_squared.resize(count, 0.0);
+        for (k, &coordinate) in p.iter().enumerate() {
+            let (low, high) = (&self.low[k][..count], &self.high[k][..count]);
+            let out = &mut self.distance_squared[..count];
+            for c in 0..count {
+                let d = (low[c] - coordinate).max(coordinate - high[c]).max(0.0);
+                out[c] += d * d;
+            }
+        }
+    }
+}
+
+impl NeighbourFinder for Octree {
+    fn name(&self) -> &'static str {
+        "cpu-octree"
+    }
+
+    fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        let n = input.positions.len();
+        if n == 0 {
+            return Ok(NeighbourLists::from_queries(0, |_, _| {}));
+        }
+        self.sort(input);
+        self.build();
+        let (nodes, sorted) = (&self.nodes, &self.sorted);
+        let leaves: Vec<usize> = (0..nodes.len()).filter(|&i| nodes[i].is_leaf()).collect();
+        // Consecutive leaves cover consecutive slots: a task is a run of whole leaves.
+        let mut tasks_leaves: Vec<&[usize]> = Vec::new();
+        let mut first = 0;
+        let mut particles = 0;
+        for (k, &leaf) in leaves.iter().enumerate() {
+            particles += (nodes[leaf].end - nodes[leaf].begin) as usize;
+            if particles >= PARTICLES_PER_TASK || k + 1 == leaves.len() {
+                tasks_leaves.push(&leaves[first..=k]);
+                first = k + 1;
+                particles = 0;
+            }
+        }
+        let radius_squared = input.radius_squared;
+        let reach = input.support_radius * (1.0 + PRUNING_MARGIN);
+        let pruning_bound = radius_squared * (1.0 + 4.0 * PRUNING_MARGIN);
+        let scan = Scan::detect();
+        let tasks: Vec<TaskLists> = tasks_leaves
+            .par_iter()
+            .map(|task| {
+                let first_slot = nodes[task[0]].begin as usize;
+                let last_slot = nodes[task[task.len() - 1]].end as usize;
+                let mut lists = TaskLists {
+                    first_slot,
+                    counts: Vec::with_capacity(last_slot - first_slot),
+                    ids: Vec::with_capacity((last_slot - first_slot) * 32),
+                };
+                let mut candidates = Candidates::default();
+                let mut runs: Vec<(usize, usize)> = Vec::new();
+                for &leaf in task.iter() {
+                    let leaf = nodes[leaf];
+                    let low = leaf.low.map(|v| v - reach);
+                    let high = leaf.high.map(|v| v + reach);
+                    candidates.clear();
+                    let mut i = 0;
+                    while i < nodes.len() {
+                        let node = nodes[i];
+                        if node.outside(&low, &high) {
+                            i += node.size as usize;
+                            continue;
+                        }
+                        if node.is_leaf() {
+                            candidates.push(&node);
+                        }
+                        i += 1;
+                    }
+                    for s in leaf.begin as usize..leaf.end as usize {
+                        let query = Query {
+                            position: [sorted.x[s], sorted.y[s], sorted.z[s]],
+                            id: sorted.id[s],
+                            radius_squared,
+                        };
+                        runs.clear();
+                        candidates.distances_from(query.position);
+                        for (c, &(begin, end)) in candidates.slots.iter().enumerate() {
+                            if candidates.distance_squared[c] > pruning_bound {
+                                continue;
+                            }
+                            match runs.last_mut() {
+                                Some(last) if last.1 == begin => last.1 = end,
+                                _ => runs.push((begin, end)),
+                            }
+                        }
+                        let total: usize = runs.iter().map(|(b, e)| e - b).sum();
+                        let before = lists.ids.len();
+                        lists.ids.reserve(total + Scan::OVERHANG);
+                        let mut found = 0;
+                        for &(begin, end) in &runs {
+                            // SAFETY: `ids` has room for every candidate past `before`, plus
+                            // the overhang a vector store may write.
+                            found += unsafe {
+                                scan.run(
+                                    sorted,
+                                    begin..end,
+                                    &query,
+                                    lists.ids.as_mut_ptr().add(before + found),
+                                )
+                            };
+                        }
+                        // SAFETY: the scan wrote `found` ids past `before`, within capacity.
+                        unsafe { lists.ids.set_len(before + found) };
+                        lists.ids[before..].sort_unstable();
+                        lists.counts.push(found as u32);
+                    }
+                }
+                lists
+            })
+            .collect();
+        Ok(lists_by_id(&tasks, &sorted.id[..n]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::Lattice;
+    use crate::neighbours::BruteForce;
+    use crate::rng::SplitMix64;
+
+    #[test]
+    fn morton_codes_interleave_the_axes() {
+        assert_eq!(spread(1), 1);
+        assert_eq!(spread(0b11), 0b1001);
+        assert_eq!(spread(0x1f_ffff).count_ones(), 21);
+        assert_eq!(octant(0b101 << (3 * (BITS - 1)), 0), 0b101);
+    }
+
+    /// A dense clump inside a sparse cloud: leaves of every size, every one of them needed.
+    #[test]
+    fn every_leaf_size_gives_the_oracles_lists_on_an_uneven_cloud() {
+        let h = 0.05f32;
+        let mut random = SplitMix64::new(3);
+        let mut points: Vec<[f64; 3]> = (0..1500)
+            .map(|_| std::array::from_fn(|_| 0.3 + random.next_f64() * 0.08))
+            .collect();
+        points.extend((0..500).map(|_| std::array::from_fn(|_| random.next_f64())));
+        let (lattice, positions) = Lattice::anchor_points(h, &points, "test").unwrap();
+        let input = SearchInput::new(&positions, lattice, h);
+        let expected = BruteForce.find(&input).unwrap();
+        for leaf_size in [1, 2, 8, 32, 5000] {
+            let mut octree = Octree::new(leaf_size);
+            let lists = octree.find(&input).unwrap();
+            assert_eq!(lists, expected, "leaf size {leaf_size}");
+            let leaves = octree.nodes.iter().filter(|n| n.is_leaf()).count();
+            let largest = octree
+                .nodes
+                .iter()
+                .filter(|n| n.is_leaf())
+                .map(|n| n.end - n.begin)
+                .max()
+                .unwrap() as usize;
+            assert!(
+                largest <= leaf_size.max(1),
+                "leaf size {leaf_size}: {largest}"
+            );
+            assert!(
+                leaves >= points.len() / leaf_size.max(1),
+                "leaf size {leaf_size}"
+            );
+            // The miss links cover the tree: the root's subtree is every node.
+            assert_eq!(octree.nodes[0].size as usize, octree.nodes.len());
+        }
+    }
+}

@@ -1,0 +1,339 @@
+//! The candidate scan that the CPU grid and octree share: particles packed in the finder's
+//! order ([`SortedParticles`]), runs of consecutive slots tested against one query eight at a
+//! time with AVX2 where the processor has it (the same f32 operations in the same order as
+//! [`super::are_neighbours`], so every finder decides alike), and the assembly of lists found
+//! in slot order into CSR lists by id ([`lists_by_id`]).
+
+use rayon::prelude::*;
+
+use super::NeighbourLists;
+
+/// The particles in a finder's order (cells, or a curve): packed coordinates and ids, each
+/// array padded by [`Scan::OVERHANG`] far points so that vector loads may run past the end.
+#[derive(Debug, Default)]
+pub(super) struct SortedParticles {
+    pub(super) x: Vec<f32>,
+    pub(super) y: Vec<f32>,
+    pub(super) z: Vec<f32>,
+    pub(super) id: Vec<u32>,
+}
+
+impl SortedParticles {
+    /// Fills the arrays with `positions` in `order` (ids by slot), padded.
+    pub(super) fn gather(&mut self, positions: &[[f32; 3]], mut order: Vec<u32>) {
+        for (axis, values) in [&mut self.x, &mut self.y, &mut self.z]
+            .into_iter()
+            .enumerate()
+        {
+            values.clear();
+            values.par_extend(order.par_iter().map(|&id| positions[id as usize][axis]));
+            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
+        }
+        order.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
+        self.id = order;
+    }
+}
+
+/// What one task of the query phase found, for a run of consecutive sorted slots.
+pub(super) struct TaskLists {
+    /// The first sorted slot of the task.
+    pub(super) first_slot: usize,
+    /// Neighbours of each slot of the task, in order.
+    pub(super) counts: Vec<u32>,
+    /// Every slot's neighbours, sorted ascending per slot.
+    pub(super) ids: Vec<u32>,
+}
+
+/// The lists of every task, found in slot order, as CSR lists by id: counts by id, a prefix
+/// sum, then each slot's run copied to its id's place.
+pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32]) -> NeighbourLists {
+    let n = id_of_slot.len();
+    let mut counts_by_id = vec![0u32; n];
+    for task in tasks {
+        for (k, &count) in task.counts.iter().enumerate() {
+            counts_by_id[id_of_slot[task.first_slot + k] as usize] = count;
+        }
+    }
+    let total: u64 = counts_by_id.iter().map(|&c| c as u64).sum();
+    assert!(
+        total <= u32::MAX as u64,
+        "{total} neighbour pairs do not fit 32-bit offsets"
+    );
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0u32);
+    let mut running = 0u32;
+    for &count in &counts_by_id {
+        running += count;
+        offsets.push(running);
+    }
+    let mut ids: Vec<u32> = Vec::with_capacity(total as usize);
+    let destination = SharedSlice(ids.as_mut_ptr());
+    tasks.par_iter().for_each(|task| {
+        let destination = &destination;
+        let mut read = 0usize;
+        for (k, &count) in task.counts.iter().enumerate() {
+            let id = id_of_slot[task.first_slot + k] as usize;
+            let count = count as usize;
+            let source = &task.ids[read..read + count];
+            // SAFETY: every id appears in exactly one slot of one task, so the ranges
+            // `offsets[id]..offsets[id] + count` written here are disjoint, and each lies
+            // inside `ids`, whose length is the sum of all counts.
+            unsafe {
+                std::ptr::copy_nonoverlapping(
+                    source.as_ptr(),
+                    destination.0.add(offsets[id] as usize),
+                    count,
+                );
+            }
+            read += count;
+        }
+    });
+    // SAFETY: every one of the `total` ids was written above, each range by its one task.
+    unsafe { ids.set_len(total as usize) };
+    NeighbourLists { offsets, ids }
+}
+
+/// A raw pointer that tasks write disjoint ranges through.
+struct SharedSlice(*mut u32);
+
+// SAFETY: the writers touch disjoint ranges (see `lists_by_id`).
+unsafe impl Sync for SharedSlice {}
+
+/// One query of the scan: the particle, its id and the predicate's bound.
+pub(super) struct Query {
+    pub(super) position: [f32; 3],
+    pub(super) id: u32,
+    pub(super) radius_squared: f32,
+}
+
+/// How a run of candidates is scanned: eight at a time with AVX2 where the processor has it,
+/// one at a time otherwise. Both evaluate the same f32 operations in the same order, so both
+/// decide exactly as [`super::are_neighbours`] does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Scan {
+    /// One candidate at a time.
+    Scalar,
+    /// Eight at a time (x86-64 with AVX2).
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Scan {
+    /// How many ids past the found ones a scan may write (a whole vector store).
+    pub(super) const OVERHANG: usize = 8;
+
+    /// The fastest scan this processor runs.
+    pub(super) fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Scan::Avx2;
+        }
+        Scan::Scalar
+    }
+
+    /// Writes the ids of the candidates in `slots` that are neighbours of `query` to `out`,
+    /// in slot order, and returns how many.
+    ///
+    /// # Safety
+    /// `out` must be valid for writes of `slots.len() + Scan::OVERHANG` ids.
+    #[inline(always)]
+    pub(super) unsafe fn run(
+        self,
+        sorted: &SortedParticles,
+        slots: std::ops::Range<usize>,
+        query: &Query,
+        out: *mut u32,
+    ) -> usize {
+        let (x, y, z, id) = (
+            &sorted.x[slots.start..],
+            &sorted.y[slots.start..],
+            &sorted.z[slots.start..],
+            &sorted.id[slots.start..],
+        );
+        let length = slots.len();
+        match self {
+            // SAFETY: the caller's guarantee on `out`.
+            Scan::Scalar => unsafe {
+                scan_scalar(
+                    &x[..length],
+                    &y[..length],
+                    &z[..length],
+                    &id[..length],
+                    query,
+                    out,
+                )
+            },
+            // SAFETY: `detect` chose this only where AVX2 is present; the caller's guarantee
+            // on `out`.
+            #[cfg(target_arch = "x86_64")]
+            Scan::Avx2 => unsafe { scan_avx2(x, y, z, id, length, query, out) },
+        }
+    }
+}
+
+/// The scalar scan: branch-free compaction, one candidate at a time.
+///
+/// # Safety
+/// `out` must be valid for writes of `x.len()` ids; the slices have equal lengths.
+#[inline(always)]
+unsafe fn scan_scalar(
+    x: &[f32],
+    y: &[f32],
+    z: &[f32],
+    id: &[u32],
+    query: &Query,
+    out: *mut u32,
+) -> usize {
+    let [px, py, pz] = query.position;
+    let n = x.len();
+    let (y, z, id) = (&y[..n], &z[..n], &id[..n]);
+    let mut found = 0;
+    for k in 0..n {
+        let dx = px - x[k];
+        let dy = py - y[k];
+        let dz = pz - z[k];
+        let inside = dx * dx + dy * dy + dz * dz <= query.radius_squared;
+        // SAFETY: found <= k < n, within the caller's guarantee.
+        unsafe { out.add(found).write(id[k]) };
+        found += (inside & (id[k] != query.id)) as usize;
+    }
+    found
+}
+
+/// For each 8-bit mask, the lanes whose bit is set, first: the permutation that packs the
+/// selected ids of a vector to its front.
+#[cfg(target_arch = "x86_64")]
+const LEFT_PACK: [[u32; 8]; 256] = {
+    let mut table = [[0u32; 8]; 256];
+    let mut mask = 0;
+    while mask < 256 {
+        let mut lane = 0;
+        let mut next = 0;
+        while lane < 8 {
+            if mask & (1 << lane) != 0 {
+                table[mask][next] = lane as u32;
+                next += 1;
+            }
+            lane += 1;
+        }
+        mask += 1;
+    }
+    table
+};
+
+/// Lane numbers, for the mask of a partial vector.
+#[cfg(target_arch = "x86_64")]
+const LANES: [i32; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
+
+/// The AVX2 scan: eight distances at once, their mask (lanes past the run masked off), and the
+/// selected ids packed to the front of one vector store.
+///
+/// # Safety
+/// AVX2 must be present; the slices hold at least `length` rounded up to a multiple of 8
+/// values (the sorted arrays are padded); `out` must be valid for writes of
+/// `length + Scan::OVERHANG` ids.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn scan_avx2(
+    x: &[f32],
+    y: &[f32],
+    z: &[f32],
+    id: &[u32],
+    length: usize,
+    query: &Query,
+    out: *mut u32,
+) -> usize {
+    use std::arch::x86_64::*;
+    let [px, py, pz] = query.position;
+    let (vx, vy, vz) = (_mm256_set1_ps(px), _mm256_set1_ps(py), _mm256_set1_ps(pz));
+    let bound = _mm256_set1_ps(query.radius_squared);
+    let me = _mm256_set1_epi32(query.id as i32);
+    // SAFETY: eight lane numbers.
+    let lanes = unsafe { _mm256_loadu_si256(LANES.as_ptr() as *const __m256i) };
+    let mut found = 0;
+    let mut k = 0;
+    while k < length {
+        let chunk = length.min(k + 8);
+        assert!(k + 8 <= x.len() && k + 8 <= y.len() && k + 8 <= z.len() && k + 8 <= id.len());
+        // SAFETY: lanes k..k + 8 lie inside the (padded) slices, as just checked; `out` has
+        // room for found + 8 since found <= k.
+        unsafe {
+            let dx = _mm256_sub_ps(vx, _mm256_loadu_ps(x.as_ptr().add(k)));
+            let dy = _mm256_sub_ps(vy, _mm256_loadu_ps(y.as_ptr().add(k)));
+            let dz = _mm256_sub_ps(vz, _mm256_loadu_ps(z.as_ptr().add(k)));
+            let squared = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                _mm256_mul_ps(dz, dz),
+            );
+            let inside = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(squared, bound));
+            let in_run = _mm256_cmpgt_epi32(_mm256_set1_epi32((chunk - k) as i32), lanes);
+            let ids = _mm256_loadu_si256(id.as_ptr().add(k) as *const __m256i);
+            let other = _mm256_andnot_si256(_mm256_cmpeq_epi32(ids, me), inside);
+            let selected = _mm256_and_si256(other, in_run);
+            let mask = _mm256_movemask_ps(_mm256_castsi256_ps(selected)) as usize;
+            let pack = _mm256_loadu_si256(LEFT_PACK[mask].as_ptr() as *const __m256i);
+            _mm256_storeu_si256(
+                out.add(found) as *mut __m256i,
+                _mm256_permutevar8x32_epi32(ids, pack),
+            );
+            found += mask.count_ones() as usize;
+        }
+        k += 8;
+    }
+    found
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    /// Every scan this processor has decides exactly as the predicate, on runs of every
+    /// length with ties at the bound and the query itself among the candidates.
+    #[test]
+    fn every_scan_agrees_with_the_predicate() {
+        let mut random = SplitMix64::new(9);
+        let q = 1.0 / 64.0;
+        let mut scans = vec![Scan::Scalar];
+        if Scan::detect() != Scan::Scalar {
+            scans.push(Scan::detect());
+        }
+        for length in 0..40usize {
+            let lattice = |r: &mut SplitMix64| ((r.next_f64() * 16.0).floor() * q) as f32;
+            // Padded as the grid pads its arrays; the padding must never be selected.
+            let pad = |mut values: Vec<f32>| {
+                values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
+                values
+            };
+            let mut ids: Vec<u32> = (0..length as u32).map(|i| i * 3).collect();
+            ids.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
+            let sorted = SortedParticles {
+                x: pad((0..length).map(|_| lattice(&mut random)).collect()),
+                y: pad((0..length).map(|_| lattice(&mut random)).collect()),
+                z: pad((0..length).map(|_| lattice(&mut random)).collect()),
+                id: ids,
+            };
+            let query = Query {
+                position: [0.125, 0.125, 0.125],
+                id: 6,
+                radius_squared: 0.0078125, // (5/64)² + ... ties on the lattice
+            };
+            let expected: Vec<u32> = (0..length)
+                .filter(|&k| {
+                    super::super::are_neighbours(
+                        query.position,
+                        [sorted.x[k], sorted.y[k], sorted.z[k]],
+                        query.radius_squared,
+                    ) && sorted.id[k] != query.id
+                })
+                .map(|k| sorted.id[k])
+                .collect();
+            for &scan in &scans {
+                let mut out = vec![0u32; length + Scan::OVERHANG];
+                // SAFETY: `out` has room for the run and the overhang.
+                let found = unsafe { scan.run(&sorted, 0..length, &query, out.as_mut_ptr()) };
+                assert_eq!(&out[..found], &expected[..], "{scan:?}, length {length}");
+            }
+        }
+    }
+}
