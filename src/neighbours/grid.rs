@@ -264,11 +264,7 @@ impl NeighbourFinder for UniformGrid {
             .map(|cells| {
                 let first_slot = cells[0].begin as usize;
                 let last_slot = cells[cells.len() - 1].end as usize;
-                let mut lists = TaskLists {
-                    first_slot,
-                    counts: Vec::with_capacity(last_slot - first_slot),
-                    ids: Vec::with_capacity((last_slot - first_slot) * 32),
-                };
+                let mut lists = TaskLists::new(first_slot, last_slot - first_slot);
                 for cell in cells {
                     let runs = block_runs(index, cell.key as i64, row, slab);
                     let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
@@ -278,25 +274,7 @@ impl NeighbourFinder for UniformGrid {
                             id: sorted.id[s],
                             radius_squared,
                         };
-                        let before = lists.ids.len();
-                        lists.ids.reserve(candidates + Scan::OVERHANG);
-                        let mut found = 0;
-                        for &(begin, end) in &runs {
-                            // SAFETY: `ids` has room for every candidate of the block past
-                            // `before`, plus the overhang a vector store may write.
-                            found += unsafe {
-                                scan.run(
-                                    sorted,
-                                    begin..end,
-                                    &query,
-                                    lists.ids.as_mut_ptr().add(before + found),
-                                )
-                            };
-                        }
-                        // SAFETY: the scan wrote `found` ids past `before`, within capacity.
-                        unsafe { lists.ids.set_len(before + found) };
-                        lists.ids[before..].sort_unstable();
-                        lists.counts.push(found as u32);
+                        lists.push_scanned(scan, sorted, &runs, candidates, &query);
                     }
                 }
                 lists

@@ -296,11 +296,7 @@ impl NeighbourFinder for Octree {
             .map(|task| {
                 let first_slot = nodes[task[0]].begin as usize;
                 let last_slot = nodes[task[task.len() - 1]].end as usize;
-                let mut lists = TaskLists {
-                    first_slot,
-                    counts: Vec::with_capacity(last_slot - first_slot),
-                    ids: Vec::with_capacity((last_slot - first_slot) * 32),
-                };
+                let mut lists = TaskLists::new(first_slot, last_slot - first_slot);
                 let mut candidates = Candidates::default();
                 let mut runs: Vec<(usize, usize)> = Vec::new();
                 for &leaf in task.iter() {
@@ -338,25 +334,7 @@ impl NeighbourFinder for Octree {
                             }
                         }
                         let total: usize = runs.iter().map(|(b, e)| e - b).sum();
-                        let before = lists.ids.len();
-                        lists.ids.reserve(total + Scan::OVERHANG);
-                        let mut found = 0;
-                        for &(begin, end) in &runs {
-                            // SAFETY: `ids` has room for every candidate past `before`, plus
-                            // the overhang a vector store may write.
-                            found += unsafe {
-                                scan.run(
-                                    sorted,
-                                    begin..end,
-                                    &query,
-                                    lists.ids.as_mut_ptr().add(before + found),
-                                )
-                            };
-                        }
-                        // SAFETY: the scan wrote `found` ids past `before`, within capacity.
-                        unsafe { lists.ids.set_len(before + found) };
-                        lists.ids[before..].sort_unstable();
-                        lists.counts.push(found as u32);
+                        lists.push_scanned(scan, sorted, &runs, total, &query);
                     }
                 }
                 lists

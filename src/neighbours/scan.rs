@@ -44,6 +44,49 @@ pub(super) struct TaskLists {
     pub(super) ids: Vec<u32>,
 }
 
+impl TaskLists {
+    /// An empty task starting at sorted slot `first_slot`, with room for `slots` slots.
+    pub(super) fn new(first_slot: usize, slots: usize) -> Self {
+        Self {
+            first_slot,
+            counts: Vec::with_capacity(slots),
+            ids: Vec::with_capacity(slots * 32),
+        }
+    }
+
+    /// Appends the next slot's list: the neighbours of `query` among the candidates in
+    /// `runs` (`candidates` slots in all), found by `scan`, sorted ascending.
+    pub(super) fn push_scanned(
+        &mut self,
+        scan: Scan,
+        sorted: &SortedParticles,
+        runs: &[(usize, usize)],
+        candidates: usize,
+        query: &Query,
+    ) {
+        let before = self.ids.len();
+        self.ids.reserve(candidates + Scan::OVERHANG);
+        let mut found = 0;
+        for &(begin, end) in runs {
+            debug_assert!(found + end - begin <= candidates);
+            // SAFETY: `ids` has room for every candidate past `before`, plus the overhang a
+            // vector store may write.
+            found += unsafe {
+                scan.run(
+                    sorted,
+                    begin..end,
+                    query,
+                    self.ids.as_mut_ptr().add(before + found),
+                )
+            };
+        }
+        // SAFETY: the scan wrote `found` ids past `before`, within capacity.
+        unsafe { self.ids.set_len(before + found) };
+        self.ids[before..].sort_unstable();
+        self.counts.push(found as u32);
+    }
+}
+
 /// The lists of every task, found in slot order, as CSR lists by id: counts by id, a prefix
 /// sum, then each slot's run copied to its id's place.
 pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32]) -> NeighbourLists {
