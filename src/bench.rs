@@ -290,7 +290,7 @@ fn bench_on_this_pool(
         machine: Machine::current(None),
         provenance: Some(Provenance::current(
             &[(path, "points")],
-            "wall time (std::time::Instant) of each whole find call, lists included; GPU finders read their lists back to the host inside it",
+            "wall time (std::time::Instant) of each whole find_into call, lists included, into the list storage of the call before (reused as run reuses it); GPU finders read their lists back to the host inside it",
         )?),
         finders: Vec::new(),
         skipped,
@@ -352,14 +352,25 @@ fn time_finder(
     input: &SearchInput,
     sampling: Sampling,
 ) -> Result<(u64, Vec<f64>), Error> {
-    let pairs = finder.find(input)?.pairs();
+    // One list storage for every call, as `run` keeps one: each call may reuse it.
+    let mut lists = crate::neighbours::NeighbourLists::default();
+    finder.find_into(input, &mut lists)?;
+    let pairs = lists.pairs();
     let mut samples = Vec::with_capacity(sampling.repeat);
     let started = Instant::now();
     while !sampling.enough(samples.len(), started.elapsed().as_secs_f64()) {
         let start = Instant::now();
-        let lists = finder.find(input)?;
+        finder.find_into(input, &mut lists)?;
         samples.push(start.elapsed().as_secs_f64() * 1e3);
-        drop(lists);
+        if lists.pairs() != pairs {
+            return Err(Error::Finder {
+                finder: finder.name().to_string(),
+                reason: format!(
+                    "found {} pairs on a call after the first, which found {pairs}",
+                    lists.pairs()
+                ),
+            });
+        }
     }
     Ok((pairs, samples))
 }

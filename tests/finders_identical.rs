@@ -195,3 +195,55 @@ proptest! {
         );
     }
 }
+
+/// One finder and one list storage across calls on clouds that grow, shrink, move and change
+/// density give the lists that a fresh finder gives each call: nothing of a call survives
+/// into the next (storage reused through `find_into`, buffers kept by the finder).
+#[test]
+fn reused_storage_and_reused_finders_give_the_lists_of_fresh_ones() {
+    use neighbench::neighbours::NeighbourLists;
+    use neighbench::solvers::{Device, FINDERS};
+    let radius = 0.05f32;
+    let clouds: Vec<Cloud> = [
+        (3000usize, 25.0, 1u64),
+        (400, 60.0, 2),
+        (2500, 5.0, 3),
+        (3000, 25.0, 1),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(k, &(n, per_ball, seed))| {
+        let side = side_for(n, radius as f64, per_ball);
+        // Each cloud moves: a different corner each call.
+        let corner = [0.01 * k as f64, 0.0, 0.02 * k as f64];
+        Cloud::new(radius, &random_points(n, side, corner, seed))
+    })
+    .collect();
+    for entry in FINDERS.iter().filter(|f| f.device == Device::Cpu) {
+        for values in entry.test_points() {
+            let mut kept = (entry.create)(&values).unwrap();
+            let mut lists = NeighbourLists::default();
+            for (k, cloud) in clouds.iter().enumerate() {
+                kept.find_into(&cloud.input(), &mut lists).unwrap();
+                let fresh = (entry.create)(&values)
+                    .unwrap()
+                    .find(&cloud.input())
+                    .unwrap();
+                assert_eq!(
+                    lists,
+                    fresh,
+                    "{} {:?}, call {k}",
+                    entry.name,
+                    values.record()
+                );
+                assert_eq!(
+                    lists,
+                    brute(cloud),
+                    "{} {:?}, call {k}",
+                    entry.name,
+                    values.record()
+                );
+            }
+        }
+    }
+}

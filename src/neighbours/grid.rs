@@ -14,7 +14,7 @@
 
 use rayon::prelude::*;
 
-use super::scan::{Query, Scan, SortedParticles, TaskLists, lists_by_id};
+use super::scan::{Query, Scan, SortedParticles, TaskPool, lists_by_id};
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::error::Error;
 
@@ -71,6 +71,7 @@ pub struct UniformGrid {
     sorted: SortedParticles,
     index: CellIndex,
     cells: Vec<OccupiedCell>,
+    tasks: TaskPool,
 }
 
 /// The grid's geometry: cell coordinates of a position, and keys of cells.
@@ -246,9 +247,16 @@ impl NeighbourFinder for UniformGrid {
     }
 
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        let mut lists = NeighbourLists::default();
+        self.find_into(input, &mut lists)?;
+        Ok(lists)
+    }
+
+    fn find_into(&mut self, input: &SearchInput, lists: &mut NeighbourLists) -> Result<(), Error> {
         let n = input.positions.len();
         if n == 0 {
-            return Ok(NeighbourLists::from_queries(0, |_, _| {}));
+            *lists = NeighbourLists::from_queries(0, |_, _| {});
+            return Ok(());
         }
         let geometry = Geometry::of(input, &mut self.cell_of_particle);
         self.sort_into_cells(input, &geometry);
@@ -258,13 +266,12 @@ impl NeighbourFinder for UniformGrid {
         let slab = (geometry.dims[0] * geometry.dims[1]) as i64;
         let radius_squared = input.radius_squared;
         let scan = Scan::detect();
-        let tasks: Vec<TaskLists> = self
-            .cells
+        let tasks = self.tasks.take(self.cells.len().div_ceil(CELLS_PER_TASK));
+        self.cells
             .par_chunks(CELLS_PER_TASK)
-            .map(|cells| {
-                let first_slot = cells[0].begin as usize;
-                let last_slot = cells[cells.len() - 1].end as usize;
-                let mut lists = TaskLists::new(first_slot, last_slot - first_slot);
+            .zip(tasks.par_iter_mut())
+            .for_each(|(cells, lists)| {
+                lists.restart(cells[0].begin as usize);
                 for cell in cells {
                     let runs = block_runs(index, cell.key as i64, row, slab);
                     let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
@@ -277,10 +284,9 @@ impl NeighbourFinder for UniformGrid {
                         lists.push_scanned(scan, sorted, &runs, candidates, &query);
                     }
                 }
-                lists
-            })
-            .collect();
-        Ok(lists_by_id(&tasks, &sorted.id[..n]))
+            });
+        lists_by_id(tasks, &sorted.id[..n], lists);
+        Ok(())
     }
 }
 

@@ -73,6 +73,13 @@ pub trait NeighbourFinder: Send {
     fn name(&self) -> &'static str;
     /// Every particle's neighbours, by id, sorted ascending.
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error>;
+    /// [`find`](Self::find) into `lists`, whose storage a finder may reuse: a caller that
+    /// searches every step keeps one `lists` and stops paying fresh allocations. The lists
+    /// are the same as `find`'s, whatever `lists` held before.
+    fn find_into(&mut self, input: &SearchInput, lists: &mut NeighbourLists) -> Result<(), Error> {
+        *lists = self.find(input)?;
+        Ok(())
+    }
     /// Counts the finder keeps over its calls, by name (`rebuilds` of a Verlet list); none
     /// by default.
     fn counters(&self) -> Vec<(&'static str, u64)> {

@@ -11,7 +11,7 @@
 
 use rayon::prelude::*;
 
-use super::scan::{Query, Scan, SortedParticles, TaskLists, lists_by_id};
+use super::scan::{Query, Scan, SortedParticles, TaskPool, lists_by_id};
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::error::Error;
 
@@ -59,6 +59,7 @@ pub struct Octree {
     codes: Vec<u64>,
     sorted: SortedParticles,
     nodes: Vec<Node>,
+    tasks: TaskPool,
 }
 
 impl Octree {
@@ -70,6 +71,7 @@ impl Octree {
             codes: Vec::new(),
             sorted: SortedParticles::default(),
             nodes: Vec::new(),
+            tasks: TaskPool::default(),
         }
     }
 
@@ -267,9 +269,16 @@ impl NeighbourFinder for Octree {
     }
 
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        let mut lists = NeighbourLists::default();
+        self.find_into(input, &mut lists)?;
+        Ok(lists)
+    }
+
+    fn find_into(&mut self, input: &SearchInput, lists: &mut NeighbourLists) -> Result<(), Error> {
         let n = input.positions.len();
         if n == 0 {
-            return Ok(NeighbourLists::from_queries(0, |_, _| {}));
+            *lists = NeighbourLists::from_queries(0, |_, _| {});
+            return Ok(());
         }
         self.sort(input);
         self.build();
@@ -291,12 +300,12 @@ impl NeighbourFinder for Octree {
         let reach = input.support_radius * (1.0 + PRUNING_MARGIN);
         let pruning_bound = radius_squared * (1.0 + 4.0 * PRUNING_MARGIN);
         let scan = Scan::detect();
-        let tasks: Vec<TaskLists> = tasks_leaves
+        let tasks = self.tasks.take(tasks_leaves.len());
+        tasks_leaves
             .par_iter()
-            .map(|task| {
-                let first_slot = nodes[task[0]].begin as usize;
-                let last_slot = nodes[task[task.len() - 1]].end as usize;
-                let mut lists = TaskLists::new(first_slot, last_slot - first_slot);
+            .zip(tasks.par_iter_mut())
+            .for_each(|(task, lists)| {
+                lists.restart(nodes[task[0]].begin as usize);
                 let mut candidates = Candidates::default();
                 let mut runs: Vec<(usize, usize)> = Vec::new();
                 for &leaf in task.iter() {
@@ -337,10 +346,9 @@ impl NeighbourFinder for Octree {
                         lists.push_scanned(scan, sorted, &runs, total, &query);
                     }
                 }
-                lists
-            })
-            .collect();
-        Ok(lists_by_id(&tasks, &sorted.id[..n]))
+            });
+        lists_by_id(tasks, &sorted.id[..n], lists);
+        Ok(())
     }
 }
 

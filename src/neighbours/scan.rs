@@ -35,6 +35,7 @@ impl SortedParticles {
 }
 
 /// What one task of the query phase found, for a run of consecutive sorted slots.
+#[derive(Debug)]
 pub(super) struct TaskLists {
     /// The first sorted slot of the task.
     pub(super) first_slot: usize,
@@ -45,13 +46,11 @@ pub(super) struct TaskLists {
 }
 
 impl TaskLists {
-    /// An empty task starting at sorted slot `first_slot`, with room for `slots` slots.
-    pub(super) fn new(first_slot: usize, slots: usize) -> Self {
-        Self {
-            first_slot,
-            counts: Vec::with_capacity(slots),
-            ids: Vec::with_capacity(slots * 32),
-        }
+    /// Empties the task for a run of slots from `first_slot`, keeping its storage.
+    pub(super) fn restart(&mut self, first_slot: usize) {
+        self.first_slot = first_slot;
+        self.counts.clear();
+        self.ids.clear();
     }
 
     /// Appends the next slot's list: the neighbours of `query` among the candidates in
@@ -87,9 +86,30 @@ impl TaskLists {
     }
 }
 
-/// The lists of every task, found in slot order, as CSR lists by id: counts by id, a prefix
-/// sum, then each slot's run copied to its id's place.
-pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32]) -> NeighbourLists {
+/// Task storage kept between calls: the tasks of the last call, reused by the next, so that a
+/// finder called every step stops allocating (and faulting in) its lists afresh.
+#[derive(Debug, Default)]
+pub(super) struct TaskPool {
+    tasks: Vec<TaskLists>,
+}
+
+impl TaskPool {
+    /// `count` tasks, emptied, their storage kept.
+    pub(super) fn take(&mut self, count: usize) -> &mut [TaskLists] {
+        if self.tasks.len() < count {
+            self.tasks.resize_with(count, || TaskLists {
+                first_slot: 0,
+                counts: Vec::new(),
+                ids: Vec::new(),
+            });
+        }
+        &mut self.tasks[..count]
+    }
+}
+
+/// The lists of every task, found in slot order, as CSR lists by id into `lists` (its storage
+/// reused): counts by id, a prefix sum, then each slot's run copied to its id's place.
+pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut NeighbourLists) {
     let n = id_of_slot.len();
     let mut counts_by_id = vec![0u32; n];
     for task in tasks {
@@ -102,14 +122,19 @@ pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32]) -> NeighbourL
         total <= u32::MAX as u64,
         "{total} neighbour pairs do not fit 32-bit offsets"
     );
-    let mut offsets = Vec::with_capacity(n + 1);
+    let offsets = &mut lists.offsets;
+    offsets.clear();
+    offsets.reserve(n + 1);
     offsets.push(0u32);
     let mut running = 0u32;
     for &count in &counts_by_id {
         running += count;
         offsets.push(running);
     }
-    let mut ids: Vec<u32> = Vec::with_capacity(total as usize);
+    let offsets = &lists.offsets;
+    let ids = &mut lists.ids;
+    ids.clear();
+    ids.reserve(total as usize);
     let destination = SharedSlice(ids.as_mut_ptr());
     tasks.par_iter().for_each(|task| {
         let destination = &destination;
@@ -133,7 +158,6 @@ pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32]) -> NeighbourL
     });
     // SAFETY: every one of the `total` ids was written above, each range by its one task.
     unsafe { ids.set_len(total as usize) };
-    NeighbourLists { offsets, ids }
 }
 
 /// A raw pointer that tasks write disjoint ranges through.

@@ -80,6 +80,8 @@ pub struct CpuSolver {
     wetting: BedWetting,
     steps: usize,
     density: Vec<f32>,
+    /// The lists of the last step, whose storage the next search reuses.
+    lists: NeighbourLists,
 }
 
 impl CpuSolver {
@@ -93,23 +95,26 @@ impl CpuSolver {
             wetting: BedWetting::new(setup.parameters),
             steps: 0,
             density: Vec::new(),
+            lists: NeighbourLists::default(),
         }
     }
 
-    fn search(&mut self) -> Result<NeighbourLists, Error> {
+    /// Searches the current positions into `lists`, reusing their storage.
+    fn search_into(&mut self, lists: &mut NeighbourLists) -> Result<(), Error> {
         let input = SearchInput::new(
             &self.state.positions,
             self.state.lattice,
             self.parameters.support_radius,
         );
-        self.finder.find(&input)
+        self.finder.find_into(&input, lists)
     }
 }
 
 impl Solver for CpuSolver {
     fn step(&mut self, record: bool) -> Result<StepOutcome, Error> {
         let start = Instant::now();
-        let lists = self.search()?;
+        let mut lists = std::mem::take(&mut self.lists);
+        self.search_into(&mut lists)?;
         let search_ms = milliseconds(start, Instant::now());
         self.steps += 1;
         let advanced = advance(
@@ -121,6 +126,8 @@ impl Solver for CpuSolver {
             self.steps,
         )?;
         let total = milliseconds(start, Instant::now());
+        let pairs = lists.pairs();
+        self.lists = lists;
         let density = advanced.fields.density;
         let density_error =
             record.then(|| mean_density_error(&density, self.parameters.rest_density));
@@ -135,7 +142,7 @@ impl Solver for CpuSolver {
                 ..Phases::default()
             },
             visits: None,
-            pairs: Some(lists.pairs()),
+            pairs: Some(pairs),
             density_error,
             reorder_lag: None,
             collision_visits: advanced.collisions.map(|c| Visits {
@@ -150,7 +157,9 @@ impl Solver for CpuSolver {
     }
 
     fn own_lists(&mut self) -> Result<NeighbourLists, Error> {
-        self.search()
+        let mut lists = NeighbourLists::default();
+        self.search_into(&mut lists)?;
+        Ok(lists)
     }
 
     fn densities(&mut self) -> Result<Vec<f32>, Error> {
