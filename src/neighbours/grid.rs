@@ -181,32 +181,21 @@ impl UniformGrid {
                 .map(|&c| geometry.key_of(c)),
         );
         let total_cells = geometry.total_cells();
-        let mut order = vec![0u32; n];
+        let mut order = Vec::with_capacity(n);
         if total_cells <= (n as u64 * DENSE_CELLS_PER_PARTICLE).max(1 << 16) {
             let mut start = match std::mem::take(&mut self.index) {
                 CellIndex::Dense { start } => start,
                 _ => Vec::new(),
             };
-            start.clear();
-            start.resize(total_cells as usize + 1, 0);
-            for &key in &self.cell_keys {
-                start[key as usize + 1] += 1;
-            }
-            for c in 0..total_cells as usize {
-                start[c + 1] += start[c];
-            }
-            let mut cursor = start.clone();
-            for (id, &key) in self.cell_keys.iter().enumerate() {
-                let slot = &mut cursor[key as usize];
-                order[*slot as usize] = id as u32;
-                *slot += 1;
-            }
+            counting_sort(
+                &self.cell_keys,
+                total_cells as usize,
+                &mut start,
+                &mut order,
+            );
             self.index = CellIndex::Dense { start };
         } else {
-            order
-                .iter_mut()
-                .enumerate()
-                .for_each(|(slot, id)| *id = slot as u32);
+            order.extend(0..n as u32);
             let cell_keys = &self.cell_keys;
             order.par_sort_unstable_by_key(|&id| (cell_keys[id as usize], id));
             let mut keys = Vec::new();
@@ -288,6 +277,65 @@ impl NeighbourFinder for UniformGrid {
         lists_by_id(tasks, &sorted.id[..n], lists);
         Ok(())
     }
+}
+
+/// Particles per range of cells in [`counting_sort`], at the least.
+const PARTICLES_PER_SORT_RANGE: usize = 65_536;
+
+/// A stable counting sort of the particles by cell key, in parallel: `order` the ids in key
+/// order (ids ascending within a cell) and `start` each cell's first slot, for keys below
+/// `total_cells`. The keys are split into ranges of cells holding about equal numbers of
+/// particles (read from a sample); each range is counted and scattered by one task that reads
+/// every key and keeps its own, and the ranges' results are joined in order.
+fn counting_sort(keys: &[u64], total_cells: usize, start: &mut Vec<u32>, order: &mut Vec<u32>) {
+    let n = keys.len();
+    let ranges = (n / PARTICLES_PER_SORT_RANGE).clamp(1, rayon::current_num_threads().min(8));
+    let mut sample: Vec<u64> = keys.iter().step_by(64).copied().collect();
+    sample.sort_unstable();
+    let mut bounds: Vec<u64> = (0..=ranges)
+        .map(|r| match r {
+            0 => 0,
+            r if r == ranges => total_cells as u64,
+            r => sample[r * sample.len() / ranges],
+        })
+        .collect();
+    bounds.dedup();
+    let parts: Vec<(Vec<u32>, Vec<u32>)> = bounds
+        .par_windows(2)
+        .map(|range| {
+            let (low, high) = (range[0], range[1]);
+            let cells = (high - low) as usize;
+            let mut counts = vec![0u32; cells + 1];
+            for &key in keys {
+                if (low..high).contains(&key) {
+                    counts[(key - low) as usize + 1] += 1;
+                }
+            }
+            for c in 0..cells {
+                counts[c + 1] += counts[c];
+            }
+            let mut cursor = counts.clone();
+            let mut part = vec![0u32; counts[cells] as usize];
+            for (id, &key) in keys.iter().enumerate() {
+                if (low..high).contains(&key) {
+                    let slot = &mut cursor[(key - low) as usize];
+                    part[*slot as usize] = id as u32;
+                    *slot += 1;
+                }
+            }
+            (counts, part)
+        })
+        .collect();
+    start.clear();
+    start.reserve(total_cells + 1);
+    order.clear();
+    order.reserve(n);
+    for (counts, part) in &parts {
+        let base = order.len() as u32;
+        start.extend(counts[..counts.len() - 1].iter().map(|&c| c + base));
+        order.extend_from_slice(part);
+    }
+    start.push(n as u32);
 }
 
 /// The runs of sorted particles in the 27 cells around `key`: nine runs of three consecutive

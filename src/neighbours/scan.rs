@@ -111,12 +111,22 @@ impl TaskPool {
 /// reused): counts by id, a prefix sum, then each slot's run copied to its id's place.
 pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut NeighbourLists) {
     let n = id_of_slot.len();
-    let mut counts_by_id = vec![0u32; n];
-    for task in tasks {
+    let mut counts_by_id: Vec<u32> = Vec::with_capacity(n);
+    let counts = SharedSlice(counts_by_id.as_mut_ptr());
+    tasks.par_iter().for_each(|task| {
+        let counts = &counts;
         for (k, &count) in task.counts.iter().enumerate() {
-            counts_by_id[id_of_slot[task.first_slot + k] as usize] = count;
+            let id = id_of_slot[task.first_slot + k] as usize;
+            assert!(id < n);
+            // SAFETY: every id appears in exactly one slot of one task, so each entry of
+            // `counts_by_id` (capacity n, `id < n`) is written once, by one task.
+            unsafe { counts.0.add(id).write(count) };
         }
-    }
+    });
+    let slots: usize = tasks.iter().map(|task| task.counts.len()).sum();
+    assert_eq!(slots, n, "every slot has a list");
+    // SAFETY: the n slots hold the n ids once each, so all n entries were written above.
+    unsafe { counts_by_id.set_len(n) };
     let total: u64 = counts_by_id.iter().map(|&c| c as u64).sum();
     assert!(
         total <= u32::MAX as u64,
