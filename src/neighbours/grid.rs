@@ -66,6 +66,8 @@ struct OccupiedCell {
 /// The uniform-grid finder; keeps its buffers between calls.
 #[derive(Debug, Default)]
 pub struct UniformGrid {
+    /// Cells per support radius (1: cells of side h, 27 per block); 0 reads as 1.
+    cells_per_radius: u32,
     cell_of_particle: Vec<[u32; 3]>,
     cell_keys: Vec<u64>,
     sorted: SortedParticles,
@@ -77,18 +79,22 @@ pub struct UniformGrid {
 /// The grid's geometry: cell coordinates of a position, and keys of cells.
 struct Geometry {
     low: [u32; 3],
-    /// Cells along each axis, with one empty layer on every side.
+    /// Cells along each axis, with `reach` empty layers on every side.
     dims: [u64; 3],
+    /// Cells per support radius: a pair within `h` is at most this many cells apart.
+    reach: u32,
 }
 
 impl Geometry {
     /// The grid of `input`, and every particle's cell in `cells`.
-    fn of(input: &SearchInput, cells: &mut Vec<[u32; 3]>) -> Self {
+    fn of(input: &SearchInput, reach: u32, cells: &mut Vec<[u32; 3]>) -> Self {
         // `x / q` is an exact integer, and so is `x * (1 / q)`: q is a power of two.
         let inverse_spacing = 1.0 / input.lattice.spacing;
-        // Cell width in lattice steps: ceil(h / q) <= 2048, so |k_i - k_j| <= width for any
-        // pair within h and their cells differ by at most one.
-        let width = (input.support_radius * inverse_spacing).ceil().max(1.0) as u32;
+        // Cell width in lattice steps: ceil(h / (q reach)), so |k_i - k_j| <= h / q <=
+        // reach * width for any pair within h and their cells differ by at most `reach`.
+        let width = (input.support_radius * inverse_spacing / reach as f32)
+            .ceil()
+            .max(1.0) as u32;
         cells.clear();
         cells.par_extend(
             input
@@ -107,14 +113,16 @@ impl Geometry {
         );
         Self {
             low,
-            // One empty layer of cells on every side, so queries need no bounds tests.
-            dims: std::array::from_fn(|k| (high[k] - low[k]) as u64 + 3),
+            // `reach` empty layers of cells on every side, so queries need no bounds tests.
+            dims: std::array::from_fn(|k| (high[k] - low[k]) as u64 + 1 + 2 * reach as u64),
+            reach,
         }
     }
 
     #[inline(always)]
     fn key_of(&self, c: [u32; 3]) -> u64 {
-        let local: [u64; 3] = std::array::from_fn(|k| (c[k] - self.low[k]) as u64 + 1);
+        let local: [u64; 3] =
+            std::array::from_fn(|k| (c[k] - self.low[k]) as u64 + self.reach as u64);
         (local[2] * self.dims[1] + local[1]) * self.dims[0] + local[0]
     }
 
@@ -124,6 +132,19 @@ impl Geometry {
 }
 
 impl UniformGrid {
+    /// A grid of cells of side `h / cells_per_radius` (1 to [`MAX_CELLS_PER_RADIUS`]), each
+    /// query scanning the `(2 cells_per_radius + 1)³` cells around its own.
+    pub fn with_cells_per_radius(cells_per_radius: u32) -> Self {
+        Self {
+            cells_per_radius: cells_per_radius.clamp(1, MAX_CELLS_PER_RADIUS),
+            ..Self::default()
+        }
+    }
+
+    fn reach(&self) -> u32 {
+        self.cells_per_radius.clamp(1, MAX_CELLS_PER_RADIUS)
+    }
+
     /// The number of ordered pairs `find` would return, counted without storing them: how a
     /// caller learns, in seconds, that the lists would not fit 32-bit offsets or memory.
     pub fn count_pairs(&mut self, input: &SearchInput) -> u64 {
@@ -131,7 +152,7 @@ impl UniformGrid {
         if n == 0 {
             return 0;
         }
-        let geometry = Geometry::of(input, &mut self.cell_of_particle);
+        let geometry = Geometry::of(input, self.reach(), &mut self.cell_of_particle);
         self.sort_into_cells(input, &geometry);
         let (sorted, index) = (&self.sorted, &self.index);
         let row = geometry.dims[0] as i64;
@@ -143,7 +164,7 @@ impl UniformGrid {
                 let mut scratch: Vec<u32> = Vec::new();
                 let mut pairs = 0u64;
                 for cell in cells {
-                    let runs = block_runs(index, cell.key as i64, row, slab);
+                    let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
                     let longest = runs
                         .iter()
                         .map(|(begin, end)| end - begin)
@@ -156,7 +177,7 @@ impl UniformGrid {
                             id: sorted.id[s],
                             radius_squared: input.radius_squared,
                         };
-                        for &(begin, end) in &runs {
+                        for &(begin, end) in runs.iter() {
                             // SAFETY: `scratch` has room for the longest run and the overhang.
                             pairs += unsafe {
                                 scan.run(sorted, begin..end, &query, scratch.as_mut_ptr())
@@ -247,7 +268,7 @@ impl NeighbourFinder for UniformGrid {
             *lists = NeighbourLists::from_queries(0, |_, _| {});
             return Ok(());
         }
-        let geometry = Geometry::of(input, &mut self.cell_of_particle);
+        let geometry = Geometry::of(input, self.reach(), &mut self.cell_of_particle);
         self.sort_into_cells(input, &geometry);
         let sorted = &self.sorted;
         let index = &self.index;
@@ -262,7 +283,7 @@ impl NeighbourFinder for UniformGrid {
             .for_each(|(cells, lists)| {
                 lists.restart(cells[0].begin as usize);
                 for cell in cells {
-                    let runs = block_runs(index, cell.key as i64, row, slab);
+                    let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
                     let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
                     for s in cell.begin as usize..cell.end as usize {
                         let query = Query {
@@ -338,17 +359,36 @@ fn counting_sort(keys: &[u64], total_cells: usize, start: &mut Vec<u32>, order: 
     start.push(n as u32);
 }
 
-/// The runs of sorted particles in the 27 cells around `key`: nine runs of three consecutive
-/// cells along x, in ascending key order.
-fn block_runs(index: &CellIndex, key: i64, row: i64, slab: i64) -> [(usize, usize); 9] {
-    let mut runs = [(0, 0); 9];
-    let mut r = 0;
-    for dz in [-1i64, 0, 1] {
-        for dy in [-1i64, 0, 1] {
+/// The most cells per support radius a grid takes.
+pub const MAX_CELLS_PER_RADIUS: u32 = 3;
+
+/// The runs of sorted particles in the cells within `reach` of `key` on every axis: one run
+/// of `2 reach + 1` consecutive cells along x per (y, z) row, in ascending key order.
+fn block_runs(index: &CellIndex, key: i64, row: i64, slab: i64, reach: u32) -> BlockRuns {
+    let reach = reach as i64;
+    let mut runs = BlockRuns {
+        runs: [(0, 0); 49],
+        count: 0,
+    };
+    for dz in -reach..=reach {
+        for dy in -reach..=reach {
             let centre = (key + dz * slab + dy * row) as u64;
-            runs[r] = index.run(centre - 1, centre + 1);
-            r += 1;
+            runs.runs[runs.count] = index.run(centre - reach as u64, centre + reach as u64);
+            runs.count += 1;
         }
     }
     runs
+}
+
+/// The runs of one cell's block: at most 7 × 7.
+struct BlockRuns {
+    runs: [(usize, usize); 49],
+    count: usize,
+}
+
+impl std::ops::Deref for BlockRuns {
+    type Target = [(usize, usize)];
+    fn deref(&self) -> &Self::Target {
+        &self.runs[..self.count]
+    }
 }

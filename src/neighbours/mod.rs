@@ -15,7 +15,7 @@ mod scan;
 mod verlet;
 
 pub use brute::BruteForce;
-pub use grid::UniformGrid;
+pub use grid::{MAX_CELLS_PER_RADIUS, UniformGrid};
 pub use kdtree::KdTree;
 pub use lists::{
     Comparison, MAX_PAIRS, MAX_REPORTED_DIFFERENCES, NeighbourLists, PairBounds,

@@ -46,6 +46,9 @@ pub struct Parameter {
     pub test_values: &'static [f64],
     /// How a value reads in a run's label (`every 0.25 s`).
     pub label: fn(f64) -> String,
+    /// Whether a label shows the value even at its default; otherwise only a value that a
+    /// config's `sweeps` or a spec chose is shown.
+    pub labelled_at_default: bool,
 }
 
 impl Parameter {
@@ -83,9 +86,18 @@ impl Parameter {
 
 /// The values one finder is made with: one per declared parameter, in declaration order,
 /// `None` where the finder chooses.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct ParameterValues {
     values: Vec<(&'static str, Option<f64>)>,
+    /// The parameters given a value by [`set`](Self::set), not left at their defaults.
+    chosen: Vec<&'static str>,
+}
+
+/// Two sets of values are equal when every value is, however they were chosen.
+impl PartialEq for ParameterValues {
+    fn eq(&self, other: &Self) -> bool {
+        self.values == other.values
+    }
 }
 
 impl ParameterValues {
@@ -93,6 +105,7 @@ impl ParameterValues {
     pub fn defaults(parameters: &[Parameter]) -> Self {
         Self {
             values: parameters.iter().map(|p| (p.name, p.default)).collect(),
+            chosen: Vec::new(),
         }
     }
 
@@ -118,7 +131,15 @@ impl ParameterValues {
     pub fn set(&mut self, name: &str, value: f64) {
         if let Some(slot) = self.values.iter_mut().find(|(n, _)| *n == name) {
             slot.1 = Some(value);
+            if !self.chosen.contains(&slot.0) {
+                self.chosen.push(slot.0);
+            }
         }
+    }
+
+    /// Whether `name` was given a value by [`set`](Self::set).
+    pub fn is_chosen(&self, name: &str) -> bool {
+        self.chosen.contains(&name)
     }
 
     /// Every parameter that has a value, in declaration order.
@@ -143,6 +164,11 @@ mod tests {
         assert_eq!(values.get("reorder_every"), Some(0.0));
         assert_eq!(values.get("swap_passes"), None);
         assert_eq!(values.record().len(), 1);
-        assert!(describe("cpu-grid").unwrap().defaults().record().is_empty());
+        let grid = describe("cpu-grid").unwrap().defaults();
+        assert_eq!(grid.record()["cells_per_radius"], 1.0);
+        assert!(!grid.is_chosen("cells_per_radius"));
+        let mut chosen = grid.clone();
+        chosen.set("cells_per_radius", 1.0);
+        assert!(chosen.is_chosen("cells_per_radius") && chosen == grid);
     }
 }

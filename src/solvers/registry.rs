@@ -50,11 +50,13 @@ pub struct SolverEntry {
 
 impl SolverEntry {
     /// The label of this entry with `values`, unique among a run's cases of one size: the
-    /// name, then each parameter that has a value as it declares (`every 0.25 s, 8 passes`).
+    /// name, then each parameter that has a value, as it declares (`every 0.25 s, 8 passes`),
+    /// where a sweep or a spec chose it or the parameter is labelled at its default.
     pub fn label(&self, values: &ParameterValues) -> String {
         let fragments: Vec<String> = self
             .parameters
             .iter()
+            .filter(|p| p.labelled_at_default || values.is_chosen(p.name))
             .filter_map(|p| values.get(p.name).map(|v| (p.label)(v)))
             .collect();
         if fragments.is_empty() {
@@ -111,6 +113,25 @@ impl SolverEntry {
     }
 }
 
+/// The grid's cells per support radius.
+pub const CELLS_PER_RADIUS: Parameter = Parameter {
+    name: "cells_per_radius",
+    kind: ParameterKind::Whole {
+        min: 1,
+        max: crate::neighbours::MAX_CELLS_PER_RADIUS as u64,
+    },
+    default: Some(1.0),
+    doc: "cells of the uniform grid per support radius (1: cells of side h, 27 per query)",
+    runs_only: false,
+    test_values: &[2.0, 3.0],
+    label: |cells| format!("{cells} cells per h"),
+    labelled_at_default: false,
+};
+
+fn grid(values: &ParameterValues) -> UniformGrid {
+    UniformGrid::with_cells_per_radius(values.whole(CELLS_PER_RADIUS.name).unwrap_or(1) as u32)
+}
+
 /// The octree's largest leaf, in particles.
 pub const LEAF_SIZE: Parameter = Parameter {
     name: "leaf_size",
@@ -123,6 +144,7 @@ pub const LEAF_SIZE: Parameter = Parameter {
     runs_only: false,
     test_values: &[1.0, 3.0, 64.0],
     label: |size| format!("leaves of {size}"),
+    labelled_at_default: false,
 };
 
 fn octree(values: &ParameterValues) -> Octree {
@@ -138,6 +160,7 @@ pub const SKIN: Parameter = Parameter {
     runs_only: false,
     test_values: &[0.0, 0.05, 1.0],
     label: |skin| format!("skin {skin} h"),
+    labelled_at_default: false,
 };
 
 fn verlet(values: &ParameterValues) -> VerletList {
@@ -153,6 +176,7 @@ pub const REORDER_EVERY: Parameter = Parameter {
     runs_only: true,
     test_values: &[],
     label: |every| format!("every {} s", every as f32),
+    labelled_at_default: true,
 };
 
 /// Random-swap passes per bisection region.
@@ -164,6 +188,7 @@ pub const SWAP_PASSES: Parameter = Parameter {
     runs_only: false,
     test_values: &[1.0, 8.0],
     label: |passes| format!("{passes} passes"),
+    labelled_at_default: false,
 };
 
 /// Steps by which the PCA permutation is applied late.
@@ -184,6 +209,7 @@ pub const PCA_LAG_STEPS: Parameter = Parameter {
             format!("{lag} steps late")
         }
     },
+    labelled_at_default: true,
 };
 
 /// The seed of a GPU re-ordering finder's random swaps in checks.
@@ -203,17 +229,12 @@ pub const FINDERS: &[SolverEntry] = &[
     },
     SolverEntry {
         name: "cpu-grid",
-        summary: "uniform grid of cell size h, counting-sorted, 27 cells per query",
+        summary: "uniform grid of cell size h / cells_per_radius, counting-sorted, the (2 cells_per_radius + 1)³ cells around each query's",
         device: Device::Cpu,
-        parameters: &[],
+        parameters: &[CELLS_PER_RADIUS],
         reorder: None,
-        create: |_| Ok(Box::new(UniformGrid::default())),
-        solver: |setup, _| {
-            Ok(Box::new(CpuSolver::new(
-                Box::new(UniformGrid::default()),
-                setup,
-            )))
-        },
+        create: |values| Ok(Box::new(grid(values))),
+        solver: |setup, values| Ok(Box::new(CpuSolver::new(Box::new(grid(values)), setup))),
         gpu_buffers: None,
     },
     SolverEntry {
