@@ -111,7 +111,7 @@ pub fn demonstrate(folder: &Path) -> Result<(), Box<dyn std::error::Error>> {
             warnings: Vec::new(),
         },
     )?;
-    print!("{}", neighbench::harness::summary_table(&outcome.results));
+    print!("{}", neighbench::analysis::summary_table(&outcome.results));
     if outcome.any_different || outcome.failures > 0 {
         return Err("the run found different sets or failed".into());
     }

@@ -10,9 +10,9 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::analysis::median;
 use crate::check::load_cloud;
 use crate::error::{Error, InputError};
-use crate::harness::median;
 use crate::neighbours::SearchInput;
 use crate::results::{Machine, Provenance};
 use crate::solvers::{self, Device};

@@ -12,17 +12,16 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::analysis::{dam_front_and_height, summarise};
 use crate::config::{Config, SceneConfig};
 use crate::error::{Error, InputError};
 use crate::neighbours::{self, SearchInput};
 use crate::results::{
-    CheckRecord, Machine, RESULTS_SCHEMA_VERSION, RunResults, Snapshot, SolverRun, StepRecord,
-    Summary,
+    CheckRecord, CheckStatus, Machine, RESULTS_SCHEMA_VERSION, RunResults, RunStatus, Snapshot,
+    SolverRun, StepRecord, Summary,
 };
 use crate::scene::Scene;
-use crate::solvers::{
-    self, FinderChoice, ParameterValues, Phases, Solver, SolverEntry, SolverSetup,
-};
+use crate::solvers::{self, FinderChoice, ParameterValues, Solver, SolverEntry, SolverSetup};
 use crate::sph::ParticleState;
 
 /// One expanded case: a registry entry at one sweep point on a scene with one particle count.
@@ -217,19 +216,6 @@ impl Progress {
     }
 }
 
-/// The dam's surge front (largest x) and the residual column height at the wall (largest y
-/// among particles within `h` of the wall at x = 0), in metres.
-pub fn dam_front_and_height(state: &ParticleState, support_radius: f32) -> (f64, f64) {
-    let front = state.positions.iter().map(|p| p[0]).fold(0.0f32, f32::max);
-    let height = state
-        .positions
-        .iter()
-        .filter(|p| p[0] <= support_radius)
-        .map(|p| p[1])
-        .fold(0.0f32, f32::max);
-    (front as f64, height as f64)
-}
-
 /// The most particles a snapshot keeps.
 pub const SNAPSHOT_PARTICLES: usize = 20_000;
 
@@ -346,7 +332,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         config: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
         machine: Machine::current(gpu.as_ref().ok().map(|c| &c.adapter)),
         provenance: Some(run_provenance(config, source)?),
-        status: "completed".into(),
+        status: RunStatus::Completed,
         reason: None,
         runs: Vec::new(),
         snapshots: Vec::new(),
@@ -378,7 +364,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         .collect();
     let failures = failed.len();
     if failures > 0 {
-        results.status = "failed".into();
+        results.status = RunStatus::Failed;
         results.reason = Some(format!(
             "{failures} of {} cases failed: {}",
             results.runs.len(),
@@ -392,7 +378,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
             .iter()
             .filter(|r| r.status != "interrupted")
             .count();
-        results.status = "interrupted".into();
+        results.status = RunStatus::Interrupted;
         results.reason = Some(format!(
             "interrupted by {}: {finished} of {} cases finished",
             crate::interrupt::signal_name(signal),
@@ -480,7 +466,8 @@ fn new_run(case: &Case, scene: &Scene) -> SolverRun {
         support_radius: parameters.support_radius,
         time_step: parameters.time_step,
         column_width: dam_column_width(&case.config),
-        status: "completed".into(),
+        gravity: Some(parameters.gravity.iter().map(|g| g * g).sum::<f32>().sqrt()),
+        status: RunStatus::Completed,
         reason: None,
         records: Vec::new(),
         checks: Vec::new(),
@@ -507,7 +494,7 @@ fn run_case(
 ) -> Result<bool, Error> {
     let mut run = new_run(case, &scene);
     if let Some(reason) = skip_reason {
-        run.status = "skipped".into();
+        run.status = RunStatus::Skipped;
         run.reason = Some(reason.to_string());
         eprintln!("{}: skipped: {reason}", case.label);
         results.runs.push(run);
@@ -529,13 +516,13 @@ fn run_case(
         // A case that fails loses nothing of the others, nor its own records so far.
         Err(error @ (Error::Simulation(_) | Error::Finder { .. } | Error::Unavailable(_))) => {
             eprintln!("{}: failed: {error}", case.label);
-            run.status = "failed".into();
+            run.status = RunStatus::Failed;
             run.reason = Some(error.to_string());
             false
         }
         // An interrupted case keeps its records so far, marked as cut short.
         Err(Error::Interrupted(signal)) => {
-            run.status = "interrupted".into();
+            run.status = RunStatus::Interrupted;
             run.reason = Some(format!(
                 "interrupted by {} after step {}",
                 crate::interrupt::signal_name(signal),
@@ -686,11 +673,10 @@ impl ReferenceCheck {
         Ok(CheckRecord {
             step,
             status: if comparison.identical() {
-                "identical"
+                CheckStatus::Identical
             } else {
-                "different"
-            }
-            .into(),
+                CheckStatus::Different
+            },
             missing: comparison.missing,
             extra: comparison.extra,
         })
@@ -739,85 +725,6 @@ fn write_vtk(
             .join("vtk")
             .join(format!("{}_{}_{step:06}.vtk", slug(label), state.len()));
     crate::vtk::write_state(&file, state, &density, parameters)
-}
-
-/// The median of `values`, `None` for none.
-pub fn median(mut values: Vec<f64>) -> Option<f64> {
-    if values.is_empty() {
-        return None;
-    }
-    values.sort_by(f64::total_cmp);
-    let middle = values.len() / 2;
-    Some(if values.len() % 2 == 1 {
-        values[middle]
-    } else {
-        (values[middle - 1] + values[middle]) / 2.0
-    })
-}
-
-/// Medians over the timed (non-warm-up) steps.
-pub fn summarise(records: &[StepRecord]) -> Summary {
-    let timed: Vec<&StepRecord> = records.iter().filter(|r| !r.warmup).collect();
-    let mut phases = std::collections::BTreeMap::new();
-    type PhaseField = fn(&Phases) -> Option<f64>;
-    let pick: [(&str, PhaseField); 6] = [
-        ("collide", |p| p.collide),
-        ("build", |p| p.build),
-        ("search", |p| p.search),
-        ("sph", |p| p.sph),
-        ("integrate", |p| p.integrate),
-        ("reorder", |p| p.reorder),
-    ];
-    for (name, field) in pick {
-        if let Some(value) = median(timed.iter().filter_map(|r| field(&r.phases_ms)).collect()) {
-            phases.insert(name.to_string(), value);
-        }
-    }
-    Summary {
-        steps_timed: timed.len(),
-        median_ms: median(timed.iter().map(|r| r.phases_ms.total).collect()),
-        median_phases_ms: phases,
-        max_visits: records.iter().filter_map(|r| r.visits.map(|v| v.max)).max(),
-    }
-}
-
-/// The summary table printed at the end: median ms per step per solver and size, and the
-/// speed-up over `cpu-grid` at the same size.
-pub fn summary_table(results: &RunResults) -> String {
-    let mut out = format!(
-        "{:<44} {:>10} {:>12} {:>10} {:>10}\n",
-        "solver", "particles", "median ms", "vs grid", "max visits"
-    );
-    for run in &results.runs {
-        let grid = results
-            .runs
-            .iter()
-            .find(|r| r.finder == crate::solvers::BASELINE && r.particles == run.particles)
-            .and_then(|r| r.summary.median_ms);
-        let median = run.summary.median_ms;
-        let speedup = match (grid, median) {
-            (Some(g), Some(m)) if m > 0.0 => format!("{:.2}x", g / m),
-            _ => "-".into(),
-        };
-        out.push_str(&format!(
-            "{:<44} {:>10} {:>12} {:>10} {:>10}\n",
-            if run.status == "completed" {
-                run.label.clone()
-            } else {
-                format!("{} ({})", run.label, run.status)
-            },
-            run.particles,
-            median.map_or("-".into(), |m| format!("{m:.3}")),
-            speedup,
-            run.summary.max_visits.map_or("-".into(), |v| v.to_string()),
-        ));
-    }
-    if results.machine.software_adapter {
-        out.push_str(
-            "GPU figures are from a software driver: correctness only, not a speed measure.\n",
-        );
-    }
-    out
 }
 
 /// The default output folder of a config: `results/local/<name>`, ignored by git, so that a

@@ -15,6 +15,7 @@
 //! codes' lists.
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod bench;
 pub mod check;
 pub mod compare;

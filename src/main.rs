@@ -373,8 +373,8 @@ fn run_config(
         },
     );
     let outcome = outcome?;
-    print!("{}", harness::summary_table(&outcome.results));
-    let agreement = neighbench::plot::martin_moyce_agreement(&outcome.results);
+    print!("{}", neighbench::analysis::summary_table(&outcome.results));
+    let agreement = neighbench::analysis::martin_moyce_agreement(&outcome.results);
     if !agreement.is_empty() {
         println!(
             "against Martin & Moyce (1952): largest relative error of the front (T in [1, 3]) and of the column height (τ <= 3), and the settled density error"

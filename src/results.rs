@@ -260,13 +260,72 @@ pub struct StepRecord {
     pub reorder_lag: Option<usize>,
 }
 
+/// How a run or one of its cases ended, serialised as its lower-case name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunStatus {
+    /// Every step ran.
+    Completed,
+    /// The case could not run here (no adapter, buffers too large); a run is never skipped.
+    Skipped,
+    /// A case failed while running (a blow-up, a finder failing); the others are kept.
+    Failed,
+    /// SIGINT or SIGTERM stopped it; what finished is kept.
+    Interrupted,
+}
+
+/// The verdict of one check, serialised as its lower-case name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CheckStatus {
+    /// The same sets as the reference's.
+    Identical,
+    /// Some ids missing or extra.
+    Different,
+}
+
+/// The names of a status, as written in results files.
+macro_rules! status_names {
+    ($type:ty { $($variant:ident => $name:literal),* }) => {
+        impl $type {
+            /// The name written in results files.
+            pub fn as_str(self) -> &'static str {
+                match self {
+                    $(Self::$variant => $name),*
+                }
+            }
+        }
+
+        impl std::fmt::Display for $type {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.as_str())
+            }
+        }
+
+        /// A status equals the name it is written as.
+        impl PartialEq<&str> for $type {
+            fn eq(&self, name: &&str) -> bool {
+                self.as_str() == *name
+            }
+        }
+    };
+}
+
+status_names!(RunStatus {
+    Completed => "completed",
+    Skipped => "skipped",
+    Failed => "failed",
+    Interrupted => "interrupted"
+});
+status_names!(CheckStatus { Identical => "identical", Different => "different" });
+
 /// A check of a solver's own neighbour sets against the reference at one step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CheckRecord {
     /// The step (0 = the initial state).
     pub step: usize,
     /// `identical` or `different`.
-    pub status: String,
+    pub status: CheckStatus,
     /// Ids missing from the solver's lists, in total.
     pub missing: u64,
     /// Ids extra in the solver's lists, in total.
@@ -312,8 +371,12 @@ pub struct SolverRun {
     pub time_step: f32,
     /// Dam break: column width `a` (m), for the Martin & Moyce comparison.
     pub column_width: Option<f32>,
+    /// The magnitude of gravity (m/s²), for the dimensionless dam times (absent in files
+    /// written before runs recorded it: read from the config).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<f32>,
     /// `completed`, `skipped`, `failed` or `interrupted` (cut short by SIGINT or SIGTERM).
-    pub status: String,
+    pub status: RunStatus,
     /// Why it was skipped or failed.
     pub reason: Option<String>,
     /// Every step.
@@ -357,7 +420,7 @@ pub struct RunResults {
     pub provenance: Option<Provenance>,
     /// `completed`; `failed` when some case failed (a blow-up, a finder failing; the others are
     /// kept); `interrupted` when SIGINT or SIGTERM stopped the run (the finished cases are kept).
-    pub status: String,
+    pub status: RunStatus,
     /// Why it stopped.
     pub reason: Option<String>,
     /// One entry per expanded case.

@@ -16,8 +16,10 @@ const LAYERS: &[&[&str]] = &[
     &["gpu"],
     &["solvers"],
     &["config", "scene"],
+    &["results"],
+    &["analysis"],
     &[
-        "bench", "check", "compare", "harness", "results", "plot", "verify", "vtk",
+        "bench", "check", "compare", "harness", "plot", "verify", "vtk",
     ],
 ];
 

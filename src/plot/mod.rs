@@ -3,15 +3,17 @@
 //! re-ordering against particle count, max node visits
 //! against simulated time per re-ordering strategy (Fig. 4, bottom right), the breaking dam
 //! at several times coloured by speed (Fig. 4, top), and the dam's surge front and column
-//! height against Martin & Moyce (1952). Each is written as PNG and SVG, names the machine and
-//! the adapter, and says "software driver" when the adapter is a CPU one. Plotting never
-//! writes to the results file.
+//! height against Martin & Moyce (1952), and what each swept finder parameter buys. Each is
+//! written as PNG and SVG, names the machine and the adapter, and says "software driver" when
+//! the adapter is a CPU one. What the figures show is computed in `crate::analysis`; plotting
+//! only draws it, and never writes to the results file.
 
 use std::path::{Path, PathBuf};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::analysis::{gravity, martin_moyce};
 use crate::error::Error;
 use crate::results::{RunResults, SolverRun};
 
@@ -28,9 +30,6 @@ pub const FIGURES: [&str; 6] = [
     "parameters",
 ];
 
-/// Martin & Moyce (1952), n² = 2: (series, non-dimensional time, value).
-const MARTIN_MOYCE: &str = include_str!("martin-moyce-1952-n2-2.csv");
-
 fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
@@ -40,89 +39,6 @@ fn register_font() {
             include_bytes!("DejaVuSans.ttf"),
         );
     });
-}
-
-/// Martin & Moyce's points of one series (`front` or `height`).
-pub fn martin_moyce(series: &str) -> Vec<(f64, f64)> {
-    MARTIN_MOYCE
-        .lines()
-        .filter(|l| !l.starts_with('#'))
-        .skip(1)
-        .filter_map(|line| {
-            let fields: Vec<&str> = line.split(',').collect();
-            (fields.len() == 3 && fields[0] == series)
-                .then(|| Some((fields[1].parse().ok()?, fields[2].parse().ok()?)))
-                .flatten()
-        })
-        .collect()
-}
-
-/// How a dam-break run compares with Martin & Moyce (1952), the figures issue 14 aims at.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DamAgreement {
-    /// The run.
-    pub label: String,
-    /// Particles.
-    pub particles: usize,
-    /// Largest relative error of the surge front Z at the measured points with T in [1, 3].
-    pub front: Option<f64>,
-    /// Largest relative error of the column height H at the measured points with τ <= 3.
-    pub height: Option<f64>,
-    /// Mean density error `|ρ − ρ0| / ρ0`, median over the last quarter of the records.
-    pub density: Option<f64>,
-}
-
-/// Linear interpolation of `curve` (ascending in x) at `x`, inside its range.
-fn interpolate(curve: &[(f64, f64)], x: f64) -> Option<f64> {
-    let k = curve.windows(2).position(|w| w[0].0 <= x && x <= w[1].0)?;
-    let ((x0, y0), (x1, y1)) = (curve[k], curve[k + 1]);
-    Some(if x1 > x0 {
-        y0 + (y1 - y0) * (x - x0) / (x1 - x0)
-    } else {
-        y0
-    })
-}
-
-/// The agreement of every completed dam-break run of `results` with Martin & Moyce.
-pub fn martin_moyce_agreement(results: &RunResults) -> Vec<DamAgreement> {
-    let g = gravity(results);
-    results
-        .runs
-        .iter()
-        .filter(|r| r.status == "completed")
-        .filter_map(|run| {
-            let a = run.column_width? as f64;
-            let curve =
-                |value: fn(&crate::results::StepRecord) -> Option<f64>, time: f64, size: f64| {
-                    run.records
-                        .iter()
-                        .filter_map(|s| value(s).map(|v| (s.time * time, v / size)))
-                        .collect::<Vec<_>>()
-                };
-            let front = curve(|s| s.front, (2.0 * g / a).sqrt(), a);
-            let height = curve(|s| s.height, (g / a).sqrt(), 2.0 * a);
-            let worst = |simulated: &[(f64, f64)], series: &str, keep: &dyn Fn(f64) -> bool| {
-                martin_moyce(series)
-                    .into_iter()
-                    .filter(|(x, _)| keep(*x))
-                    .filter_map(|(x, measured)| {
-                        interpolate(simulated, x).map(|s| ((s - measured) / measured).abs())
-                    })
-                    .fold(None, |worst: Option<f64>, e| {
-                        Some(worst.map_or(e, |w| w.max(e)))
-                    })
-            };
-            let densities: Vec<f64> = run.records.iter().filter_map(|s| s.density_error).collect();
-            let settled = &densities[densities.len() * 3 / 4..];
-            Some(DamAgreement {
-                label: run.label.clone(),
-                particles: run.particles,
-                front: worst(&front, "front", &|t| (1.0..=3.0).contains(&t)),
-                height: worst(&height, "height", &|tau| tau <= 3.0),
-                density: crate::harness::median(settled.to_vec()),
-            })
-        })
-        .collect()
 }
 
 type Drawn = Result<(), String>;
@@ -571,7 +487,7 @@ fn labels_by(runs: &[&SolverRun], key: impl Fn(&SolverRun) -> String) -> Vec<Str
 fn frequency_of(run: &SolverRun) -> String {
     run.reorder
         .as_ref()
-        .filter(|r| r.strategy != "none")
+        .filter(|r| r.strategy != crate::solvers::Strategy::None)
         .map_or("never".to_string(), |r| format!("every {} s", r.every))
 }
 
@@ -683,16 +599,6 @@ fn dam<DB: DrawingBackend>(
         }
     }
     Ok(())
-}
-
-fn gravity(results: &RunResults) -> f64 {
-    results
-        .config
-        .pointer("/sph/gravity")
-        .and_then(|g| g.as_f64())
-        .unwrap_or(9.81)
-        .abs()
-        .max(1e-9)
 }
 
 fn dam_front<DB: DrawingBackend>(

@@ -121,12 +121,50 @@ pub struct Phases {
     pub total: f64,
 }
 
+/// The re-ordering strategy of a GPU quadtree solver, serialised as its kebab-case name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Strategy {
+    /// The initial Morton order, never re-ordered.
+    None,
+    /// GPU random swap, split axes cycling x, y, z.
+    RandomSwap,
+    /// GPU random swap, each region split along its longest axis.
+    RandomSwapExtent,
+    /// GPU bitonic sort, split axes cycling.
+    Bitonic,
+    /// GPU bitonic sort along each region's longest axis.
+    BitonicExtent,
+    /// CPU bisection along principal axes.
+    Pca,
+    /// One GPU radix sort along a Morton curve.
+    Sort,
+    /// The curve sort, then bitonic median splits within runs of 256 slots.
+    SortSplit,
+}
+
+impl Strategy {
+    /// The name written in results files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Strategy::None => "none",
+            Strategy::RandomSwap => "random-swap",
+            Strategy::RandomSwapExtent => "random-swap-extent",
+            Strategy::Bitonic => "bitonic",
+            Strategy::BitonicExtent => "bitonic-extent",
+            Strategy::Pca => "pca",
+            Strategy::Sort => "sort",
+            Strategy::SortSplit => "sort-split",
+        }
+    }
+}
+
 /// How a solver re-orders its particle image, as recorded.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReorderSettings {
     /// `none`, `random-swap`, `random-swap-extent`, `bitonic`, `bitonic-extent`, `pca`,
     /// `sort` or `sort-split`.
-    pub strategy: String,
+    pub strategy: Strategy,
     /// Seconds of simulated time between re-orderings (0 = every step).
     pub every: f32,
     /// Random-swap passes per region (absent: `lg(w·h)`).

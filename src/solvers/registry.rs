@@ -7,7 +7,7 @@
 use super::cpu::CpuSolver;
 use super::gpu::GpuSolver;
 use super::parameters::{Parameter, ParameterKind, ParameterValues};
-use super::{Device, ReorderSettings, Solver, SolverSetup};
+use super::{Device, ReorderSettings, Solver, SolverSetup, Strategy};
 use crate::error::{Error, InputError};
 use crate::gpu::finder::GridFinder;
 use crate::gpu::grid::Grid;
@@ -38,7 +38,7 @@ pub struct SolverEntry {
     pub parameters: &'static [Parameter],
     /// The re-ordering strategy it records (`none`, `random-swap`, …); `None` for finders
     /// that keep no particle image.
-    pub reorder: Option<&'static str>,
+    pub reorder: Option<Strategy>,
     /// Makes the finder alone, or says why it cannot run here.
     pub create: FinderConstructor,
     /// Makes the whole solver.
@@ -105,7 +105,7 @@ impl SolverEntry {
     /// What a results file records of this entry's re-ordering with `values`.
     pub fn reorder_settings(&self, values: &ParameterValues) -> Option<ReorderSettings> {
         self.reorder.map(|strategy| ReorderSettings {
-            strategy: strategy.to_string(),
+            strategy,
             every: values.real(REORDER_EVERY.name).unwrap_or(0.0),
             passes: values.whole(SWAP_PASSES.name).map(|p| p as u32),
             lag_steps: values.whole(PCA_LAG_STEPS.name).map(|l| l as usize),
@@ -272,7 +272,7 @@ pub const FINDERS: &[SolverEntry] = &[
         summary: "the paper's bounding-sphere quadtree on the GPU, stackless hit/miss traversal, no re-ordering",
         device: Device::Gpu,
         parameters: &[],
-        reorder: Some("none"),
+        reorder: Some(Strategy::None),
         create: |_| quadtree_finder("gpu-quadtree", ReorderStrategy::None),
         solver: |setup, values| {
             GpuSolver::quadtree("gpu-quadtree", setup, every(values), ReorderStrategy::None)
@@ -284,7 +284,7 @@ pub const FINDERS: &[SolverEntry] = &[
         summary: "gpu-quadtree after GPU random-swap re-ordering (lg(w·h) passes per region), axes cycling x, y, z as in the paper",
         device: Device::Gpu,
         parameters: &[REORDER_EVERY, SWAP_PASSES],
-        reorder: Some("random-swap"),
+        reorder: Some(Strategy::RandomSwap),
         create: |values| quadtree_finder("gpu-quadtree-swap", check_swap(values, SplitAxes::Cycle)),
         solver: |setup, values| {
             let strategy = swap(setup, values, SplitAxes::Cycle);
@@ -297,7 +297,7 @@ pub const FINDERS: &[SolverEntry] = &[
         summary: "gpu-quadtree after GPU random swap, each region split along its longest axis",
         device: Device::Gpu,
         parameters: &[REORDER_EVERY, SWAP_PASSES],
-        reorder: Some("random-swap-extent"),
+        reorder: Some(Strategy::RandomSwapExtent),
         create: |values| {
             quadtree_finder(
                 "gpu-quadtree-swap-extent",
@@ -315,7 +315,7 @@ pub const FINDERS: &[SolverEntry] = &[
         summary: "gpu-quadtree after GPU bitonic-sort re-ordering, axes cycling x, y, z as in the paper",
         device: Device::Gpu,
         parameters: &[REORDER_EVERY],
-        reorder: Some("bitonic"),
+        reorder: Some(Strategy::Bitonic),
         create: |_| quadtree_finder("gpu-quadtree-bitonic", bitonic(SplitAxes::Cycle)),
         solver: |setup, values| {
             GpuSolver::quadtree(
@@ -332,7 +332,7 @@ pub const FINDERS: &[SolverEntry] = &[
         summary: "gpu-quadtree after GPU bitonic sort, each region split along its longest axis",
         device: Device::Gpu,
         parameters: &[REORDER_EVERY],
-        reorder: Some("bitonic-extent"),
+        reorder: Some(Strategy::BitonicExtent),
         create: |_| quadtree_finder("gpu-quadtree-bitonic-extent", bitonic(SplitAxes::Extent)),
         solver: |setup, values| {
             GpuSolver::quadtree(
@@ -349,7 +349,7 @@ pub const FINDERS: &[SolverEntry] = &[
         summary: "gpu-quadtree after one GPU radix sort along a 3D Morton curve (longest axis first)",
         device: Device::Gpu,
         parameters: &[REORDER_EVERY],
-        reorder: Some("sort"),
+        reorder: Some(Strategy::Sort),
         create: |_| quadtree_finder("gpu-quadtree-sort", ReorderStrategy::Sort),
         solver: |setup, values| {
             GpuSolver::quadtree(
@@ -366,7 +366,7 @@ pub const FINDERS: &[SolverEntry] = &[
         summary: "gpu-quadtree-sort, then GPU bitonic median splits by extent within every run of 256 slots",
         device: Device::Gpu,
         parameters: &[REORDER_EVERY],
-        reorder: Some("sort-split"),
+        reorder: Some(Strategy::SortSplit),
         create: |_| quadtree_finder("gpu-quadtree-sort-split", ReorderStrategy::SortThenSplit),
         solver: |setup, values| {
             GpuSolver::quadtree(
@@ -383,7 +383,7 @@ pub const FINDERS: &[SolverEntry] = &[
         summary: "gpu-quadtree after CPU PCA-bisection re-ordering",
         device: Device::Gpu,
         parameters: &[REORDER_EVERY, PCA_LAG_STEPS],
-        reorder: Some("pca"),
+        reorder: Some(Strategy::Pca),
         create: |_| quadtree_finder("gpu-quadtree-pca", ReorderStrategy::Pca { lag_steps: 0 }),
         solver: |setup, values| {
             let strategy = ReorderStrategy::Pca {
@@ -576,8 +576,8 @@ mod tests {
         );
         let record = swap.reorder_settings(&values).unwrap();
         assert_eq!(
-            (record.strategy.as_str(), record.every, record.passes),
-            ("random-swap", 0.25, Some(8))
+            (record.strategy, record.every, record.passes),
+            (Strategy::RandomSwap, 0.25, Some(8))
         );
         let pca = describe("gpu-quadtree-pca").unwrap();
         let mut late = pca.defaults();

@@ -1,0 +1,201 @@
+//! The analysis of a run, below the commands that print and draw it: medians and the summary
+//! of a case's steps, the dam's front and column height, the Martin & Moyce (1952) agreement
+//! of a dam break, and the summary table. `harness` records through it, `plot` draws from it
+//! and `main` prints it; none of them computes these on its own.
+
+use crate::results::{RunResults, StepRecord, Summary};
+use crate::solvers::Phases;
+use crate::sph::ParticleState;
+
+/// Martin & Moyce (1952), n² = 2: (series, non-dimensional time, value).
+const MARTIN_MOYCE: &str = include_str!("martin-moyce-1952-n2-2.csv");
+
+/// The median of `values`, `None` for none.
+pub fn median(mut values: Vec<f64>) -> Option<f64> {
+    if values.is_empty() {
+        return None;
+    }
+    values.sort_by(f64::total_cmp);
+    let middle = values.len() / 2;
+    Some(if values.len() % 2 == 1 {
+        values[middle]
+    } else {
+        (values[middle - 1] + values[middle]) / 2.0
+    })
+}
+
+/// Medians over the timed (non-warm-up) steps.
+pub fn summarise(records: &[StepRecord]) -> Summary {
+    let timed: Vec<&StepRecord> = records.iter().filter(|r| !r.warmup).collect();
+    let mut phases = std::collections::BTreeMap::new();
+    type PhaseField = fn(&Phases) -> Option<f64>;
+    let pick: [(&str, PhaseField); 6] = [
+        ("collide", |p| p.collide),
+        ("build", |p| p.build),
+        ("search", |p| p.search),
+        ("sph", |p| p.sph),
+        ("integrate", |p| p.integrate),
+        ("reorder", |p| p.reorder),
+    ];
+    for (name, field) in pick {
+        if let Some(value) = median(timed.iter().filter_map(|r| field(&r.phases_ms)).collect()) {
+            phases.insert(name.to_string(), value);
+        }
+    }
+    Summary {
+        steps_timed: timed.len(),
+        median_ms: median(timed.iter().map(|r| r.phases_ms.total).collect()),
+        median_phases_ms: phases,
+        max_visits: records.iter().filter_map(|r| r.visits.map(|v| v.max)).max(),
+    }
+}
+
+/// The dam's surge front (largest x) and the residual column height at the wall (largest y
+/// among particles within `h` of the wall at x = 0), in metres.
+pub fn dam_front_and_height(state: &ParticleState, support_radius: f32) -> (f64, f64) {
+    let front = state.positions.iter().map(|p| p[0]).fold(0.0f32, f32::max);
+    let height = state
+        .positions
+        .iter()
+        .filter(|p| p[0] <= support_radius)
+        .map(|p| p[1])
+        .fold(0.0f32, f32::max);
+    (front as f64, height as f64)
+}
+
+/// Martin & Moyce's points of one series (`front` or `height`).
+pub fn martin_moyce(series: &str) -> Vec<(f64, f64)> {
+    MARTIN_MOYCE
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .filter_map(|line| {
+            let fields: Vec<&str> = line.split(',').collect();
+            (fields.len() == 3 && fields[0] == series)
+                .then(|| Some((fields[1].parse().ok()?, fields[2].parse().ok()?)))
+                .flatten()
+        })
+        .collect()
+}
+
+/// How a dam-break run compares with Martin & Moyce (1952), the figures issue 14 aims at.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DamAgreement {
+    /// The run.
+    pub label: String,
+    /// Particles.
+    pub particles: usize,
+    /// Largest relative error of the surge front Z at the measured points with T in [1, 3].
+    pub front: Option<f64>,
+    /// Largest relative error of the column height H at the measured points with τ <= 3.
+    pub height: Option<f64>,
+    /// Mean density error `|ρ − ρ0| / ρ0`, median over the last quarter of the records.
+    pub density: Option<f64>,
+}
+
+/// Linear interpolation of `curve` (ascending in x) at `x`, inside its range.
+fn interpolate(curve: &[(f64, f64)], x: f64) -> Option<f64> {
+    let k = curve.windows(2).position(|w| w[0].0 <= x && x <= w[1].0)?;
+    let ((x0, y0), (x1, y1)) = (curve[k], curve[k + 1]);
+    Some(if x1 > x0 {
+        y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+    } else {
+        y0
+    })
+}
+
+/// The agreement of every completed dam-break run of `results` with Martin & Moyce.
+pub fn martin_moyce_agreement(results: &RunResults) -> Vec<DamAgreement> {
+    let g = gravity(results);
+    results
+        .runs
+        .iter()
+        .filter(|r| r.status == "completed")
+        .filter_map(|run| {
+            let a = run.column_width? as f64;
+            let curve =
+                |value: fn(&crate::results::StepRecord) -> Option<f64>, time: f64, size: f64| {
+                    run.records
+                        .iter()
+                        .filter_map(|s| value(s).map(|v| (s.time * time, v / size)))
+                        .collect::<Vec<_>>()
+                };
+            let front = curve(|s| s.front, (2.0 * g / a).sqrt(), a);
+            let height = curve(|s| s.height, (g / a).sqrt(), 2.0 * a);
+            let worst = |simulated: &[(f64, f64)], series: &str, keep: &dyn Fn(f64) -> bool| {
+                martin_moyce(series)
+                    .into_iter()
+                    .filter(|(x, _)| keep(*x))
+                    .filter_map(|(x, measured)| {
+                        interpolate(simulated, x).map(|s| ((s - measured) / measured).abs())
+                    })
+                    .fold(None, |worst: Option<f64>, e| {
+                        Some(worst.map_or(e, |w| w.max(e)))
+                    })
+            };
+            let densities: Vec<f64> = run.records.iter().filter_map(|s| s.density_error).collect();
+            let settled = &densities[densities.len() * 3 / 4..];
+            Some(DamAgreement {
+                label: run.label.clone(),
+                particles: run.particles,
+                front: worst(&front, "front", &|t| (1.0..=3.0).contains(&t)),
+                height: worst(&height, "height", &|tau| tau <= 3.0),
+                density: median(settled.to_vec()),
+            })
+        })
+        .collect()
+}
+
+/// Gravity's magnitude (m/s²) of a run: as its runs record it, else (files written before
+/// runs recorded it) from the config, else standard gravity.
+pub fn gravity(results: &RunResults) -> f64 {
+    if let Some(g) = results.runs.iter().find_map(|r| r.gravity) {
+        return (g as f64).abs().max(1e-9);
+    }
+    results
+        .config
+        .pointer("/sph/gravity")
+        .and_then(|g| g.as_f64())
+        .unwrap_or(9.81)
+        .abs()
+        .max(1e-9)
+}
+
+/// The summary table printed at the end: median ms per step per solver and size, and the
+/// speed-up over `cpu-grid` at the same size.
+pub fn summary_table(results: &RunResults) -> String {
+    let mut out = format!(
+        "{:<44} {:>10} {:>12} {:>10} {:>10}\n",
+        "solver", "particles", "median ms", "vs grid", "max visits"
+    );
+    for run in &results.runs {
+        let grid = results
+            .runs
+            .iter()
+            .find(|r| r.finder == crate::solvers::BASELINE && r.particles == run.particles)
+            .and_then(|r| r.summary.median_ms);
+        let median = run.summary.median_ms;
+        let speedup = match (grid, median) {
+            (Some(g), Some(m)) if m > 0.0 => format!("{:.2}x", g / m),
+            _ => "-".into(),
+        };
+        out.push_str(&format!(
+            "{:<44} {:>10} {:>12} {:>10} {:>10}\n",
+            if run.status == "completed" {
+                run.label.clone()
+            } else {
+                format!("{} ({})", run.label, run.status)
+            },
+            run.particles,
+            median.map_or("-".into(), |m| format!("{m:.3}")),
+            speedup,
+            run.summary.max_visits.map_or("-".into(), |v| v.to_string()),
+        ));
+    }
+    if results.machine.software_adapter {
+        out.push_str(
+            "GPU figures are from a software driver: correctness only, not a speed measure.\n",
+        );
+    }
+    out
+}
