@@ -16,7 +16,11 @@ use crate::solvers::{Phases, ReorderSettings};
 use crate::tree::Visits;
 
 /// Version of the results layout below.
-pub const RESULTS_SCHEMA_VERSION: u32 = 1;
+pub const RESULTS_SCHEMA_VERSION: u32 = 2;
+
+/// The oldest results layout this neighbench still reads: schema 1 has no `parameters`,
+/// `counters` nor `gravity` (read from the config instead) and the same status names.
+pub const OLDEST_RESULTS_SCHEMA_VERSION: u32 = 1;
 
 /// The machine a run was measured on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -456,12 +460,13 @@ impl RunResults {
                 error.into_inner().to_string(),
             )
         })?;
-        if results.schema_version != RESULTS_SCHEMA_VERSION {
+        let readable = OLDEST_RESULTS_SCHEMA_VERSION..=RESULTS_SCHEMA_VERSION;
+        if !readable.contains(&results.schema_version) {
             return Err(InputError::new(
                 &source,
                 "schema_version",
                 format!(
-                    "is {}, this neighbench reads {RESULTS_SCHEMA_VERSION}",
+                    "is {}, this neighbench reads {OLDEST_RESULTS_SCHEMA_VERSION} to {RESULTS_SCHEMA_VERSION}",
                     results.schema_version
                 ),
             ));

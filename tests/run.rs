@@ -71,7 +71,7 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
 
     let results = RunResults::load(&out.join("results.json"))
         .expect("results.json parses against the schema");
-    assert_eq!(results.schema_version, 1);
+    assert_eq!(results.schema_version, 2);
     assert_eq!(results.name, "ci");
     assert!(!results.machine.cpu_model.is_empty() && results.machine.cores >= 1);
     // 2 sizes × (cpu-grid, cpu-kdtree, cpu-octree, cpu-verlet at two skins, gpu-quadtree,
@@ -921,4 +921,45 @@ fn a_run_records_each_cases_parameters_and_counters() {
     assert!(rebuilds[0].1 >= 12, "{rebuilds:?}");
     assert!(rebuilds[1].1 < rebuilds[0].1, "{rebuilds:?}");
     assert!(out.join("parameters.png").is_file());
+}
+
+#[test]
+fn schema_1_results_still_plot_and_compare_and_unknown_versions_are_refused_by_number() {
+    // results/default was written with schema 1: no parameters, counters nor gravity.
+    let committed = Path::new("results/default/results.json");
+    let old = RunResults::load(committed).unwrap();
+    assert_eq!(old.schema_version, 1);
+    assert!(
+        old.runs
+            .iter()
+            .all(|r| r.gravity.is_none() && r.parameters.is_empty())
+    );
+    assert!((neighbench::analysis::gravity(&old) - 9.81).abs() < 1e-6);
+    let folder = scratch("schema-1");
+    let copy = folder.join("results.json");
+    std::fs::copy(committed, &copy).unwrap();
+    let plotted = neighbench(&["plot", copy.to_str().unwrap()]);
+    assert!(
+        plotted.status.success(),
+        "{}",
+        String::from_utf8_lossy(&plotted.stderr)
+    );
+    let compared = neighbench(&["compare", copy.to_str().unwrap(), copy.to_str().unwrap()]);
+    assert!(
+        compared.status.success(),
+        "{}",
+        String::from_utf8_lossy(&compared.stderr)
+    );
+    let mut future: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(committed).unwrap()).unwrap();
+    future["schema_version"] = 99.into();
+    let path = folder.join("future.json");
+    std::fs::write(&path, future.to_string()).unwrap();
+    let refused = neighbench(&["plot", path.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("schema_version") && stderr.contains("99") && stderr.contains("1 to 2"),
+        "{stderr}"
+    );
 }
