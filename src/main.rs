@@ -537,19 +537,9 @@ fn main() -> ExitCode {
             steps: None,
         }
     });
-    // A finder list is split at the commas outside parentheses, so that a spec may hold
-    // several values: `cpu-grid,cpu-verlet(skin=0.1, other=2)`.
-    if let Command::Run { finders, .. }
-    | Command::Bench { finders, .. }
-    | Command::Check(CheckArgs { finders, .. }) = &mut command
-        && let Some(given) = finders.take()
-    {
-        let specs: Vec<String> = given.iter().flat_map(|g| split_specs(g)).collect();
-        if specs.is_empty() {
-            eprintln!("neighbench: --finders: must name at least one finder");
-            return ExitCode::from(2);
-        }
-        *finders = Some(specs);
+    if let Err(error) = split_finder_lists(&mut command) {
+        eprintln!("neighbench: {error}");
+        return ExitCode::from(2);
     }
     match command {
         Command::Run {
@@ -569,50 +559,9 @@ fn main() -> ExitCode {
                 steps,
             },
         )),
-        Command::Plot { results } => exit_with((|| {
-            let loaded = RunResults::load(&results)?;
-            let folder = results
-                .parent()
-                .filter(|p| !p.as_os_str().is_empty())
-                .unwrap_or(Path::new("."));
-            let figures = neighbench::plot::draw_all(&loaded, folder)?;
-            // The figures, and the results file they were drawn from, are marked as
-            // neighbench's, so that a later `run --out` there may replace them.
-            let mut written = figures.clone();
-            written.push(results.clone());
-            neighbench::io::record_in_manifest(folder, &written)?;
-            for figure in figures {
-                println!("{}", figure.display());
-            }
-            Ok(true)
-        })()),
+        Command::Plot { results } => exit_with(plot_results(&results)),
         Command::Finders => {
-            let width = neighbench::solvers::registry::NAME_WIDTH;
-            for finder in neighbench::solvers::all() {
-                println!(
-                    "{:<width$} {}  {}",
-                    finder.name,
-                    finder.device.name(),
-                    finder.summary
-                );
-                for parameter in finder.parameters {
-                    let default = parameter
-                        .default
-                        .map_or_else(|| "chosen by the finder".into(), |v| v.to_string());
-                    println!(
-                        "{:<width$}      {} ({}, default {default}{}): {}",
-                        "",
-                        parameter.name,
-                        parameter.describe_kind(),
-                        if parameter.runs_only {
-                            ", runs only"
-                        } else {
-                            ""
-                        },
-                        parameter.doc
-                    );
-                }
-            }
+            print!("{}", finders_listing());
             ExitCode::SUCCESS
         }
         Command::Bench {
@@ -624,63 +573,136 @@ fn main() -> ExitCode {
             max_time,
             threads,
             report,
-        } => match run_bench(
-            &points,
-            &radius,
-            finders,
-            neighbench::bench::Sampling {
+        } => {
+            let sampling = neighbench::bench::Sampling {
                 repeat,
                 min_time,
                 max_time,
                 threads,
-            },
-            report,
-        ) {
-            Ok(true) => ExitCode::SUCCESS,
-            Ok(false) => {
-                eprintln!("neighbench: the finders found different numbers of pairs");
-                ExitCode::from(1)
-            }
-            Err(error) => {
-                eprintln!("neighbench: {error}");
-                ExitCode::from(error.exit_code() as u8)
-            }
-        },
+            };
+            bench_exit(run_bench(&points, &radius, finders, sampling, report))
+        }
         Command::Compare { a, b, threshold } => match run_compare(&a, &b, threshold) {
             Ok(code) => code,
-            Err(error) => {
-                eprintln!("neighbench: {error}");
-                ExitCode::from(error.exit_code() as u8)
-            }
+            Err(error) => error_exit(&error),
         },
-        Command::Check(arguments) => match run_check(arguments) {
-            Ok((report, report_path)) => {
-                print!("{}", report.table());
-                if let Some(path) = report_path
-                    && let Err(error) = report.write(&path)
-                {
-                    eprintln!("neighbench: the report could not be written: {error}");
-                    return ExitCode::from(error.exit_code() as u8);
-                }
-                if report.any_failed() {
-                    if let Some(reason) = &report.stopped {
-                        eprintln!("neighbench: the simulation stopped: {reason}");
-                    }
-                    eprintln!("neighbench: a finder failed or the run stopped (see the table)");
-                    ExitCode::from(3)
-                } else if report.passed() {
-                    ExitCode::SUCCESS
-                } else {
-                    eprintln!(
-                        "neighbench: neighbour sets differ from the reference (see the table)"
-                    );
-                    ExitCode::from(1)
-                }
-            }
-            Err(error) => {
-                eprintln!("neighbench: {error}");
-                ExitCode::from(error.exit_code() as u8)
-            }
-        },
+        Command::Check(arguments) => check_exit(run_check(arguments)),
+    }
+}
+
+/// Splits each finder list at the commas outside parentheses, so that a spec may hold several
+/// values: `cpu-grid,cpu-verlet(skin=0.1, other=2)`. An empty list is refused.
+fn split_finder_lists(command: &mut Command) -> Result<(), InputError> {
+    if let Command::Run { finders, .. }
+    | Command::Bench { finders, .. }
+    | Command::Check(CheckArgs { finders, .. }) = command
+        && let Some(given) = finders.take()
+    {
+        let specs: Vec<String> = given.iter().flat_map(|g| split_specs(g)).collect();
+        if specs.is_empty() {
+            return Err(InputError::new(
+                "--finders",
+                "",
+                "must name at least one finder",
+            ));
+        }
+        *finders = Some(specs);
+    }
+    Ok(())
+}
+
+/// `neighbench plot`: redraws the figures beside the results file and marks them (and the
+/// file) as neighbench's, so that a later `run --out` there may replace them.
+fn plot_results(results: &Path) -> Result<bool, Error> {
+    let loaded = RunResults::load(results)?;
+    let folder = results
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let figures = neighbench::plot::draw_all(&loaded, folder)?;
+    let mut written = figures.clone();
+    written.push(results.to_path_buf());
+    neighbench::io::record_in_manifest(folder, &written)?;
+    for figure in figures {
+        println!("{}", figure.display());
+    }
+    Ok(true)
+}
+
+/// `neighbench finders`: every registered finder, and each of its parameters.
+fn finders_listing() -> String {
+    let width = neighbench::solvers::registry::NAME_WIDTH;
+    let mut out = String::new();
+    for finder in neighbench::solvers::all() {
+        out.push_str(&format!(
+            "{:<width$} {}  {}\n",
+            finder.name,
+            finder.device.name(),
+            finder.summary
+        ));
+        for parameter in finder.parameters {
+            let default = parameter
+                .default
+                .map_or_else(|| "chosen by the finder".into(), |v| v.to_string());
+            let runs_only = if parameter.runs_only {
+                ", runs only"
+            } else {
+                ""
+            };
+            out.push_str(&format!(
+                "{:<width$}      {} ({}, default {default}{runs_only}): {}\n",
+                "",
+                parameter.name,
+                parameter.describe_kind(),
+                parameter.doc
+            ));
+        }
+    }
+    out
+}
+
+/// The message and exit code of an error.
+fn error_exit(error: &Error) -> ExitCode {
+    eprintln!("neighbench: {error}");
+    ExitCode::from(error.exit_code() as u8)
+}
+
+/// `bench`'s exit: 0 when the finders agree on the pairs, 1 when they do not.
+fn bench_exit(outcome: Result<bool, Error>) -> ExitCode {
+    match outcome {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => {
+            eprintln!("neighbench: the finders found different numbers of pairs");
+            ExitCode::from(1)
+        }
+        Err(error) => error_exit(&error),
+    }
+}
+
+/// `check`'s table, report and exit: 3 when a finder failed or the run stopped, 1 when sets
+/// differ, 0 when every one is identical.
+fn check_exit(outcome: Result<(CheckReport, Option<PathBuf>), Error>) -> ExitCode {
+    let (report, report_path) = match outcome {
+        Ok(checked) => checked,
+        Err(error) => return error_exit(&error),
+    };
+    print!("{}", report.table());
+    if let Some(path) = report_path
+        && let Err(error) = report.write(&path)
+    {
+        eprintln!("neighbench: the report could not be written: {error}");
+        return ExitCode::from(error.exit_code() as u8);
+    }
+    if report.any_failed() {
+        if let Some(reason) = &report.stopped {
+            eprintln!("neighbench: the simulation stopped: {reason}");
+        }
+        eprintln!("neighbench: a finder failed or the run stopped (see the table)");
+        ExitCode::from(3)
+    } else if report.passed() {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("neighbench: neighbour sets differ from the reference (see the table)");
+        ExitCode::from(1)
     }
 }
