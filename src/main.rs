@@ -301,22 +301,68 @@ fn run_config(
 ) -> Result<bool, Error> {
     let mut config = Config::load(config_path)?;
     let source = config_path.display().to_string();
-    // Flags are checked as flags, so that an error blames the flag, not the file.
+    let warnings = apply_overrides(&mut config, overrides)?;
+    config.validate(&source)?;
+    let out = out.unwrap_or_else(|| harness::default_out(&config));
+    refuse_out_holding_inputs(&out, config_path, &config)?;
+    // From here SIGINT and SIGTERM stop the run after its current step, with every finished
+    // case written.
+    neighbench::interrupt::install().map_err(|source| Error::Io {
+        path: "signal handlers".into(),
+        source,
+    })?;
+    let outcome = harness::run(
+        &config,
+        &source,
+        &harness::RunOptions {
+            out: out.clone(),
+            vtk_every,
+            warnings,
+        },
+    )?;
+    print!("{}", neighbench::analysis::summary_table(&outcome.results));
+    print_dam_agreement(&outcome.results);
+    let interrupted = outcome.interrupted;
+    let (failures, any_different) = (outcome.failures, outcome.any_different);
+    let reason = outcome.results.reason.clone();
+    let results_path = land(outcome, vtk_every)?;
+    if let Some(signal) = interrupted {
+        eprintln!(
+            "neighbench: {} (the finished cases are in {})",
+            reason.as_deref().unwrap_or("interrupted"),
+            results_path.display()
+        );
+        return Err(Error::Interrupted(signal));
+    }
+    if failures > 0 {
+        return Err(Error::Failed(format!(
+            "{} (every other case is in {})",
+            reason.as_deref().unwrap_or("some cases failed"),
+            results_path.display()
+        )));
+    }
+    Ok(!any_different)
+}
+
+/// Applies the command line's replacements to `config`, checked as flags so that an error
+/// blames the flag, not the file; returns the warnings they raise.
+fn apply_overrides(config: &mut Config, overrides: Overrides) -> Result<Vec<String>, Error> {
     let mut warnings = Vec::new();
     if let Some(finders) = overrides.finders {
         validate_finder_names("--finders", "", &finders)?;
         config.finders = Some(finders);
     }
     if let Some(particles) = overrides.particles {
-        for &count in &particles {
-            if !(1..=MAX_PARTICLES).contains(&count) {
-                return Err(InputError::new(
-                    "--particles",
-                    "",
-                    format!("must be between 1 and {MAX_PARTICLES}, got {count}"),
-                )
-                .into());
-            }
+        if let Some(&count) = particles
+            .iter()
+            .find(|&&count| !(1..=MAX_PARTICLES).contains(&count))
+        {
+            return Err(InputError::new(
+                "--particles",
+                "",
+                format!("must be between 1 and {MAX_PARTICLES}, got {count}"),
+            )
+            .into());
         }
         if matches!(config.scene, SceneConfig::PointsFile(_)) {
             warnings.push("--particles is ignored: the scene is a points file".to_string());
@@ -333,66 +379,62 @@ fn run_config(
         config.steps = steps;
         config.check_steps = None;
     }
-    config.validate(&source)?;
-    let out = out.unwrap_or_else(|| harness::default_out(&config));
-    // A run replaces its folder whole: it must not hold what the run reads.
+    Ok(warnings)
+}
+
+/// A run replaces its folder whole: `out` must not hold the config or any file it names.
+fn refuse_out_holding_inputs(out: &Path, config_path: &Path, config: &Config) -> Result<(), Error> {
+    let Ok(folder) = out.canonicalize() else {
+        return Ok(());
+    };
     let mut inputs = vec![(config_path.to_path_buf(), "CONFIG")];
     inputs.extend(config.input_files());
-    if let Ok(folder) = out.canonicalize() {
-        for (input, origin) in &inputs {
-            if input
-                .canonicalize()
-                .is_ok_and(|input| input.starts_with(&folder))
-            {
-                return Err(InputError::new(
-                    "--out",
-                    "",
-                    format!(
-                        "{} holds {origin} {}; a run replaces its folder whole, so give another --out",
-                        out.display(),
-                        input.display()
-                    ),
-                )
-                .into());
-            }
+    for (input, origin) in &inputs {
+        if input
+            .canonicalize()
+            .is_ok_and(|input| input.starts_with(&folder))
+        {
+            return Err(InputError::new(
+                "--out",
+                "",
+                format!(
+                    "{} holds {origin} {}; a run replaces its folder whole, so give another --out",
+                    out.display(),
+                    input.display()
+                ),
+            )
+            .into());
         }
     }
-    // From here SIGINT and SIGTERM stop the run after its current step, with every finished
-    // case written.
-    neighbench::interrupt::install().map_err(|source| Error::Io {
-        path: "signal handlers".into(),
-        source,
-    })?;
-    let outcome = harness::run(
-        &config,
-        &source,
-        &harness::RunOptions {
-            out: out.clone(),
-            vtk_every,
-            warnings,
-        },
+    Ok(())
+}
+
+/// Prints how each dam-break run agrees with Martin & Moyce (1952), if any is one.
+fn print_dam_agreement(results: &RunResults) {
+    let agreement = neighbench::analysis::martin_moyce_agreement(results);
+    if agreement.is_empty() {
+        return;
+    }
+    println!(
+        "against Martin & Moyce (1952): largest relative error of the front (T in [1, 3]) and of the column height (τ <= 3), and the settled density error"
     );
-    let outcome = outcome?;
-    print!("{}", neighbench::analysis::summary_table(&outcome.results));
-    let agreement = neighbench::analysis::martin_moyce_agreement(&outcome.results);
-    if !agreement.is_empty() {
+    let percent = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1} %", 100.0 * v));
+    for a in agreement {
         println!(
-            "against Martin & Moyce (1952): largest relative error of the front (T in [1, 3]) and of the column height (τ <= 3), and the settled density error"
+            "  {:<40} {:>8} particles  front {:>8}  height {:>8}  density {:>8}",
+            a.label,
+            a.particles,
+            percent(a.front),
+            percent(a.height),
+            percent(a.density)
         );
-        let percent = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1} %", 100.0 * v));
-        for a in agreement {
-            println!(
-                "  {:<40} {:>8} particles  front {:>8}  height {:>8}  density {:>8}",
-                a.label,
-                a.particles,
-                percent(a.front),
-                percent(a.height),
-                percent(a.density)
-            );
-        }
     }
-    // The figures go into the staging folder, so that the folder lands whole or not at all;
-    // the results are committed even when a figure cannot be drawn.
+}
+
+/// Draws the figures into the staging folder and lands it, so that the folder arrives whole
+/// or not at all (the results are landed even when a figure cannot be drawn); prints where
+/// everything went and returns the results file's path.
+fn land(outcome: harness::RunOutcome, vtk_every: usize) -> Result<PathBuf, Error> {
     let figures = neighbench::plot::draw_all(&outcome.results, outcome.folder.path());
     let staging = outcome.folder.path().to_path_buf();
     let out = outcome.folder.commit()?;
@@ -413,26 +455,7 @@ fn run_config(
     if vtk_every > 0 {
         println!("VTK files: {}", out.join("vtk").display());
     }
-    if let Some(signal) = outcome.interrupted {
-        eprintln!(
-            "neighbench: {} (the finished cases are in {})",
-            outcome.results.reason.as_deref().unwrap_or("interrupted"),
-            results_path.display()
-        );
-        return Err(Error::Interrupted(signal));
-    }
-    if outcome.failures > 0 {
-        return Err(Error::Failed(format!(
-            "{} (every other case is in {})",
-            outcome
-                .results
-                .reason
-                .as_deref()
-                .unwrap_or("some cases failed"),
-            results_path.display()
-        )));
-    }
-    Ok(!outcome.any_different)
+    Ok(results_path)
 }
 
 /// `neighbench bench`: prints the table, writes the report; true when the finders agree.
