@@ -735,9 +735,36 @@ pub fn check_config(
             reason: stopped.unwrap_or_default(),
         }));
     };
-    let finders: Vec<FinderReport> = last
-        .finders
-        .iter()
+    let finders = totals_over_steps(&steps);
+    let named = config.input_files();
+    let mut inputs: Vec<(&Path, &str)> = Vec::new();
+    if Path::new(source).is_file() {
+        inputs.push((Path::new(source), "config"));
+    }
+    inputs.extend(named.iter().map(|(path, role)| (path.as_path(), *role)));
+    let machine = machine_of(&finders);
+    Ok(CheckReport {
+        schema_version: SCHEMA_VERSION,
+        source: source.into(),
+        particles: state.len(),
+        radius: parameters.support_radius as f64,
+        reference: checker.reference_name().into(),
+        reference_pairs: last.reference_pairs,
+        finders,
+        steps: Some(steps),
+        candidate: None,
+        stopped,
+        machine,
+        provenance: Provenance::current(&inputs, CHECK_TIMING)?,
+    })
+}
+
+/// Each finder's report over every checked step of a config: the totals of its missing and
+/// extra ids and of its seconds, failed at the first step it failed, else different from the
+/// first step it differed (with that step's first differences), else as at the last step.
+fn totals_over_steps(steps: &[StepCheck]) -> Vec<FinderReport> {
+    let last = steps.last().map_or(&[][..], |s| &s.finders[..]);
+    last.iter()
         .map(|final_report| {
             let mut total = final_report.clone();
             total.missing = 0;
@@ -745,7 +772,7 @@ pub fn check_config(
             total.seconds = 0.0;
             total.first_differences.clear();
             let mut first_difference_seen = false;
-            for step in &steps {
+            for step in steps {
                 let at_step = step
                     .finders
                     .iter()
@@ -774,26 +801,5 @@ pub fn check_config(
             }
             total
         })
-        .collect();
-    let named = config.input_files();
-    let mut inputs: Vec<(&Path, &str)> = Vec::new();
-    if Path::new(source).is_file() {
-        inputs.push((Path::new(source), "config"));
-    }
-    inputs.extend(named.iter().map(|(path, role)| (path.as_path(), *role)));
-    let machine = machine_of(&finders);
-    Ok(CheckReport {
-        schema_version: SCHEMA_VERSION,
-        source: source.into(),
-        particles: state.len(),
-        radius: parameters.support_radius as f64,
-        reference: checker.reference_name().into(),
-        reference_pairs: last.reference_pairs,
-        finders,
-        steps: Some(steps),
-        candidate: None,
-        stopped,
-        machine,
-        provenance: Provenance::current(&inputs, CHECK_TIMING)?,
-    })
+        .collect()
 }
