@@ -80,6 +80,40 @@ pub struct GridParameters {
     pub tank_max: [f32; 4],
 }
 
+impl GridParameters {
+    /// The parameters of a grid over `cells` for `particles` particles, before any step sets
+    /// the SPH fields.
+    fn for_grid(particles: u32, cells: &CellBox, lattice_spacing: f32) -> Self {
+        GridParameters {
+            particle_count: particles,
+            bucket_count: cells.bucket_count,
+            cell_width: cells.cell_width,
+            batch_first: 0,
+            batch_end: particles,
+            list_base: 0,
+            clamp_negative_pressure: 0,
+            walls: 0,
+            low_cell: [cells.low_cell[0], cells.low_cell[1], cells.low_cell[2], 0],
+            box_cells: [cells.box_cells[0], cells.box_cells[1], 0, 0],
+            inverse_lattice_spacing: 1.0 / lattice_spacing,
+            support_radius: 0.0,
+            radius_squared: 0.0,
+            particle_mass: 0.0,
+            poly6: 0.0,
+            spiky_gradient: 0.0,
+            viscosity_laplacian: 0.0,
+            viscosity: 0.0,
+            rest_density: 0.0,
+            gas_stiffness: 0.0,
+            _padding1: 0.0,
+            _padding2: 0.0,
+            gravity: [0.0; 4],
+            tank_min: [0.0; 4],
+            tank_max: [0.0; 4],
+        }
+    }
+}
+
 /// Boxes with at most this many cells per particle (plus [`SMALL_BOX`]) give every cell its own
 /// bucket; larger ones fold cells onto twice as many buckets as particles.
 const CELLS_PER_PARTICLE: u64 = 4;
@@ -265,33 +299,7 @@ impl Grid {
         let u32s = |label, count| context.zeroed_buffer::<u32>(label, count);
         let buckets = cells.bucket_count as usize;
         let sort = RadixSort::new(&context, particles, cells.key_bits());
-        let parameters = GridParameters {
-            particle_count: particles,
-            bucket_count: cells.bucket_count,
-            cell_width: cells.cell_width,
-            batch_first: 0,
-            batch_end: particles,
-            list_base: 0,
-            clamp_negative_pressure: 0,
-            walls: 0,
-            low_cell: [cells.low_cell[0], cells.low_cell[1], cells.low_cell[2], 0],
-            box_cells: [cells.box_cells[0], cells.box_cells[1], 0, 0],
-            inverse_lattice_spacing: 1.0 / lattice_spacing,
-            support_radius: 0.0,
-            radius_squared: 0.0,
-            particle_mass: 0.0,
-            poly6: 0.0,
-            spiky_gradient: 0.0,
-            viscosity_laplacian: 0.0,
-            viscosity: 0.0,
-            rest_density: 0.0,
-            gas_stiffness: 0.0,
-            _padding1: 0.0,
-            _padding2: 0.0,
-            gravity: [0.0; 4],
-            tank_min: [0.0; 4],
-            tank_max: [0.0; 4],
-        };
+        let parameters = GridParameters::for_grid(particles, &cells, lattice_spacing);
         let parameters_buffer = context.uniform_buffer("grid parameters", &parameters);
         let positions = vec4("grid positions");
         let velocities = vec4("grid velocities");
@@ -304,16 +312,9 @@ impl Grid {
         let bucket_start = u32s("bucket start", buckets);
         let bucket_end = u32s("bucket end", buckets);
         let module = context.shader(&SHADER);
-        let layout = |label, entries: &[wgpu::BindGroupLayoutEntry]| {
-            context
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some(label),
-                    entries,
-                })
-        };
         use binding::*;
-        let assign_layout = layout(
+        let assign_layout = bind_group_layout(
+            &context,
             "grid assign",
             &[
                 uniform_entry(PARAMETERS),
@@ -335,43 +336,17 @@ impl Grid {
                 ],
             ),
         );
-        let gather_layout = layout(
-            "grid gather",
-            &[
-                uniform_entry(PARAMETERS),
-                storage_entry(SORTED_KEYS, true),
-                storage_entry(SORTED_SLOTS, true),
-                storage_entry(OLD_POSITIONS, true),
-                storage_entry(OLD_VELOCITIES, true),
-                storage_entry(OLD_IDS, true),
-                storage_entry(NEW_POSITIONS, false),
-                storage_entry(NEW_VELOCITIES, false),
-                storage_entry(NEW_IDS, false),
-                storage_entry(BUCKET_START, false),
-                storage_entry(BUCKET_END, false),
-            ],
+        let gather = gather_pass(
+            &context,
+            &module,
+            &parameters_buffer,
+            &sort,
+            [&positions, &velocities, &ids],
+            &moved,
+            [&bucket_start, &bucket_end],
         );
-        let gather = (
-            context.compute_pipeline("grid gather", &module, "gather", &gather_layout, &[]),
-            context.bind_buffers(
-                "grid gather",
-                &gather_layout,
-                &[
-                    (PARAMETERS, &parameters_buffer),
-                    (SORTED_KEYS, sort.sorted_keys()),
-                    (SORTED_SLOTS, sort.sorted_values()),
-                    (OLD_POSITIONS, &positions),
-                    (OLD_VELOCITIES, &velocities),
-                    (OLD_IDS, &ids),
-                    (NEW_POSITIONS, &moved[0]),
-                    (NEW_VELOCITIES, &moved[1]),
-                    (NEW_IDS, &moved[2]),
-                    (BUCKET_START, &bucket_start),
-                    (BUCKET_END, &bucket_end),
-                ],
-            ),
-        );
-        let query_layout = layout(
+        let query_layout = bind_group_layout(
+            &context,
             "grid query",
             &[
                 uniform_entry(PARAMETERS),
@@ -666,4 +641,68 @@ impl ListPasses for Grid {
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_query(encoder, NeighbourPass::Lists, None);
     }
+}
+
+/// The gather pass: moves the particles into cell order and finds each bucket's run.
+fn gather_pass(
+    context: &GpuContext,
+    module: &wgpu::ShaderModule,
+    parameters: &wgpu::Buffer,
+    sort: &RadixSort,
+    old: [&wgpu::Buffer; 3],
+    moved: &[wgpu::Buffer; 3],
+    buckets: [&wgpu::Buffer; 2],
+) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
+    use binding::*;
+    let gather_layout = bind_group_layout(
+        context,
+        "grid gather",
+        &[
+            uniform_entry(PARAMETERS),
+            storage_entry(SORTED_KEYS, true),
+            storage_entry(SORTED_SLOTS, true),
+            storage_entry(OLD_POSITIONS, true),
+            storage_entry(OLD_VELOCITIES, true),
+            storage_entry(OLD_IDS, true),
+            storage_entry(NEW_POSITIONS, false),
+            storage_entry(NEW_VELOCITIES, false),
+            storage_entry(NEW_IDS, false),
+            storage_entry(BUCKET_START, false),
+            storage_entry(BUCKET_END, false),
+        ],
+    );
+    (
+        context.compute_pipeline("grid gather", module, "gather", &gather_layout, &[]),
+        context.bind_buffers(
+            "grid gather",
+            &gather_layout,
+            &[
+                (PARAMETERS, parameters),
+                (SORTED_KEYS, sort.sorted_keys()),
+                (SORTED_SLOTS, sort.sorted_values()),
+                (OLD_POSITIONS, old[0]),
+                (OLD_VELOCITIES, old[1]),
+                (OLD_IDS, old[2]),
+                (NEW_POSITIONS, &moved[0]),
+                (NEW_VELOCITIES, &moved[1]),
+                (NEW_IDS, &moved[2]),
+                (BUCKET_START, buckets[0]),
+                (BUCKET_END, buckets[1]),
+            ],
+        ),
+    )
+}
+
+/// A bind group layout of `entries`.
+fn bind_group_layout(
+    context: &GpuContext,
+    label: &str,
+    entries: &[wgpu::BindGroupLayoutEntry],
+) -> wgpu::BindGroupLayout {
+    context
+        .device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(label),
+            entries,
+        })
 }
