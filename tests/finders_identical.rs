@@ -244,6 +244,10 @@ fn reused_storage_and_reused_finders_give_the_lists_of_fresh_ones() {
                     values.record()
                 );
             }
+            // No points after some: the lists of no particles, nothing of the last call.
+            let none = Cloud::new(radius, &[]);
+            kept.find_into(&none.input(), &mut lists).unwrap();
+            assert_eq!(lists, brute(&none), "{} {:?}", entry.name, values.record());
         }
     }
 }

@@ -257,15 +257,13 @@ impl NeighbourFinder for UniformGrid {
     }
 
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
-        let mut lists = NeighbourLists::default();
-        self.find_into(input, &mut lists)?;
-        Ok(lists)
+        super::find_through_into(self, input)
     }
 
     fn find_into(&mut self, input: &SearchInput, lists: &mut NeighbourLists) -> Result<(), Error> {
         let n = input.positions.len();
         if n == 0 {
-            *lists = NeighbourLists::from_queries(0, |_, _| {});
+            lists.clear();
             return Ok(());
         }
         let geometry = Geometry::of(input, self.reach(), &mut self.cell_of_particle);

@@ -185,6 +185,13 @@ impl NeighbourLists {
         }
     }
 
+    /// Makes these the lists of no particles, keeping the storage.
+    pub fn clear(&mut self) {
+        self.offsets.clear();
+        self.offsets.push(0);
+        self.ids.clear();
+    }
+
     /// Number of particles.
     pub fn particles(&self) -> usize {
         self.offsets.len().saturating_sub(1)

@@ -67,6 +67,16 @@ pub fn are_neighbours(a: [f32; 3], b: [f32; 3], radius_squared: f32) -> bool {
     distance_squared(a, b) <= radius_squared
 }
 
+/// `finder.find` through its `find_into`, for finders whose own work is `find_into`.
+fn find_through_into<F: NeighbourFinder + ?Sized>(
+    finder: &mut F,
+    input: &SearchInput,
+) -> Result<NeighbourLists, Error> {
+    let mut lists = NeighbourLists::default();
+    finder.find_into(input, &mut lists)?;
+    Ok(lists)
+}
+
 /// A fixed-radius neighbour search.
 pub trait NeighbourFinder: Send {
     /// The registry name, as in configs and on the command line.

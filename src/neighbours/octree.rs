@@ -269,15 +269,13 @@ impl NeighbourFinder for Octree {
     }
 
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
-        let mut lists = NeighbourLists::default();
-        self.find_into(input, &mut lists)?;
-        Ok(lists)
+        super::find_through_into(self, input)
     }
 
     fn find_into(&mut self, input: &SearchInput, lists: &mut NeighbourLists) -> Result<(), Error> {
         let n = input.positions.len();
         if n == 0 {
-            *lists = NeighbourLists::from_queries(0, |_, _| {});
+            lists.clear();
             return Ok(());
         }
         self.sort(input);
