@@ -185,95 +185,10 @@ fn parse_radius(text: &str) -> Result<f64, InputError> {
 /// `neighbench check`: the report, and where it is to be written (the caller prints the
 /// verdict first, so that a failed write never hides it).
 fn run_check(arguments: CheckArgs) -> Result<(CheckReport, Option<PathBuf>), Error> {
-    let CheckArgs {
-        config,
-        points,
-        radius,
-        finders,
-        reference,
-        lists,
-        points_as,
-        precision,
-        write_snapped,
-        report: report_path,
-    } = arguments;
-    let mut inputs: Vec<(&Path, &str)> = Vec::new();
-    inputs.extend(points.as_deref().map(|p| (p, "--points")));
-    inputs.extend(lists.as_deref().map(|p| (p, "--lists")));
-    inputs.extend(config.as_deref().map(|p| (p, "CONFIG")));
-    // Outputs are checked before any work, so that a verdict is never lost to a bad path.
-    if let Some(report) = &report_path {
-        neighbench::io::refuse_overwriting_input(report, "--report", &inputs)?;
-        neighbench::io::check_writable(report, "--report")?;
-    }
-    if let Some(snapped) = &write_snapped {
-        neighbench::io::refuse_overwriting_input(snapped, "--write-snapped", &inputs)?;
-        neighbench::io::check_writable(snapped, "--write-snapped")?;
-    }
-    let report = match (config, points) {
-        (_, Some(points)) => {
-            let radius = parse_radius(radius.as_deref().unwrap_or_default())?;
-            if let Some(snapped) = &write_snapped {
-                let read = neighbench::points::read_points(&points)?;
-                let written = neighbench::verify::write_snapped_points(&read, radius, snapped)?;
-                eprintln!(
-                    "wrote {written} points snapped onto the lattice of h = {} to {}",
-                    radius as f32,
-                    snapped.display()
-                );
-            }
-            let lists = lists.as_deref().map(|path| check::ListsCheck {
-                path,
-                judged_on: if points_as == "snapped" {
-                    neighbench::verify::JudgedOn::Snapped
-                } else {
-                    neighbench::verify::JudgedOn::Given
-                },
-                precision: if precision == "f32" {
-                    neighbench::verify::Precision::F32
-                } else {
-                    neighbench::verify::Precision::F64
-                },
-            });
-            check::check_points(
-                &points,
-                radius,
-                finders.as_deref(),
-                reference.as_deref(),
-                lists,
-            )?
-        }
-        (Some(path), None) => {
-            if radius.is_some() {
-                return Err(InputError::new(
-                    "--radius",
-                    "",
-                    "applies to --points only; a config's radius comes from its scene and sph fields",
-                )
-                .into());
-            }
-            let mut config = Config::load(&path)?;
-            let source = path.display().to_string();
-            // Flags are checked as flags, so that an error blames the flag, not the file.
-            if let Some(finders) = &finders {
-                validate_finder_names("--finders", "", finders)?;
-                config.finders = Some(finders.clone());
-            }
-            if let Some(reference) = &reference {
-                validate_finder_names("--reference", "", std::slice::from_ref(reference))?;
-                config.reference = Some(reference.clone());
-            }
-            config.validate(&source)?;
-            if let Some(report) = &report_path {
-                let named = config.input_files();
-                let inputs: Vec<(&Path, &str)> = named
-                    .iter()
-                    .map(|(path, origin)| (path.as_path(), *origin))
-                    .collect();
-                neighbench::io::refuse_overwriting_input(report, "--report", &inputs)?;
-            }
-            check::check_config(&config, &source, |line| eprintln!("{line}"))?
-        }
+    refuse_bad_check_outputs(&arguments)?;
+    let report = match (&arguments.config, &arguments.points) {
+        (_, Some(points)) => check_points_given(&arguments, points)?,
+        (Some(path), None) => check_config_given(&arguments, path)?,
         (None, None) => {
             return Err(InputError::new(
                 "check",
@@ -283,7 +198,93 @@ fn run_check(arguments: CheckArgs) -> Result<(CheckReport, Option<PathBuf>), Err
             .into());
         }
     };
-    Ok((report, report_path))
+    Ok((report, arguments.report))
+}
+
+/// `check`'s outputs are checked before any work, so that a verdict is never lost to a bad
+/// path: neither may be one of the inputs, and both must be writable.
+fn refuse_bad_check_outputs(arguments: &CheckArgs) -> Result<(), Error> {
+    let mut inputs: Vec<(&Path, &str)> = Vec::new();
+    inputs.extend(arguments.points.as_deref().map(|p| (p, "--points")));
+    inputs.extend(arguments.lists.as_deref().map(|p| (p, "--lists")));
+    inputs.extend(arguments.config.as_deref().map(|p| (p, "CONFIG")));
+    for (output, flag) in [
+        (&arguments.report, "--report"),
+        (&arguments.write_snapped, "--write-snapped"),
+    ] {
+        if let Some(output) = output {
+            neighbench::io::refuse_overwriting_input(output, flag, &inputs)?;
+            neighbench::io::check_writable(output, flag)?;
+        }
+    }
+    Ok(())
+}
+
+/// `check --points FILE --radius H`, with `--lists`, `--write-snapped` and the rest.
+fn check_points_given(arguments: &CheckArgs, points: &Path) -> Result<CheckReport, Error> {
+    let radius = parse_radius(arguments.radius.as_deref().unwrap_or_default())?;
+    if let Some(snapped) = &arguments.write_snapped {
+        let read = neighbench::points::read_points(points)?;
+        let written = neighbench::verify::write_snapped_points(&read, radius, snapped)?;
+        eprintln!(
+            "wrote {written} points snapped onto the lattice of h = {} to {}",
+            radius as f32,
+            snapped.display()
+        );
+    }
+    let lists = arguments.lists.as_deref().map(|path| check::ListsCheck {
+        path,
+        judged_on: if arguments.points_as == "snapped" {
+            neighbench::verify::JudgedOn::Snapped
+        } else {
+            neighbench::verify::JudgedOn::Given
+        },
+        precision: if arguments.precision == "f32" {
+            neighbench::verify::Precision::F32
+        } else {
+            neighbench::verify::Precision::F64
+        },
+    });
+    check::check_points(
+        points,
+        radius,
+        arguments.finders.as_deref(),
+        arguments.reference.as_deref(),
+        lists,
+    )
+}
+
+/// `check CONFIG`: the flags replace the config's finders and reference, checked as flags so
+/// that an error blames the flag, not the file.
+fn check_config_given(arguments: &CheckArgs, path: &Path) -> Result<CheckReport, Error> {
+    if arguments.radius.is_some() {
+        return Err(InputError::new(
+            "--radius",
+            "",
+            "applies to --points only; a config's radius comes from its scene and sph fields",
+        )
+        .into());
+    }
+    let mut config = Config::load(path)?;
+    let source = path.display().to_string();
+    if let Some(finders) = &arguments.finders {
+        validate_finder_names("--finders", "", finders)?;
+        config.finders = Some(finders.clone());
+    }
+    if let Some(reference) = &arguments.reference {
+        validate_finder_names("--reference", "", std::slice::from_ref(reference))?;
+        config.reference = Some(reference.clone());
+    }
+    config.validate(&source)?;
+    if let Some(report) = &arguments.report {
+        let named = config.input_files();
+        let inputs: Vec<(&Path, &str)> = named
+            .iter()
+            .map(|(path, origin)| (path.as_path(), *origin))
+            .collect();
+        neighbench::io::refuse_overwriting_input(report, "--report", &inputs)?;
+    }
+    check::check_config(&config, &source, |line| eprintln!("{line}"))
 }
 
 /// Command-line replacements for a config's values.
