@@ -1,7 +1,7 @@
 //! `neighbench run`: the same SPH step through every solver, timed, recorded and checked.
 //!
-//! A config expands into cases ([`expand`]): every particle count × every finder × the sweep
-//! axes that finder's registry entry declares. Each case is a solver from the registry in
+//! A config expands into cases ([`expand`]): every particle count × every finder × the values
+//! `sweeps` gives the parameters that finder's registry entry declares. Each case is a solver from the registry in
 //! [`crate::solvers`]; this module is the run loop alone and knows no finder by name. The
 //! loop times every step (warm-up steps are recorded but not summarised), reads
 //! back visits, pairs, density error and the dam's front on record steps, cross-checks the

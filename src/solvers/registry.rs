@@ -1,8 +1,8 @@
 //! Every finder neighbench knows, as typed entries in the shape of ann-benchmarks'
 //! `definitions`: a name (as in configs and on the command line), where it runs, how to make
-//! the finder alone (for `check`) and the whole solver (for `run`), and the sweep axes the
-//! entry accepts. `run` expands each entry over its own axes and nothing else; adding a finder
-//! is one file and one entry in [`FINDERS`].
+//! the finder alone (for `check`) and the whole solver (for `run`), and the parameters the
+//! entry declares (`super::parameters`). `run` expands each entry over its own parameters and
+//! nothing else; adding a finder is one file and one entry in [`FINDERS`].
 
 use super::cpu::CpuSolver;
 use super::gpu::GpuSolver;
