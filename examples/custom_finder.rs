@@ -109,6 +109,7 @@ pub fn demonstrate(folder: &Path) -> Result<(), Box<dyn std::error::Error>> {
             out: folder.join("run"),
             vtk_every: 0,
             warnings: Vec::new(),
+            resume: false,
         },
     )?;
     print!("{}", neighbench::analysis::summary_table(&outcome.results));

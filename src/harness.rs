@@ -142,6 +142,9 @@ pub struct RunOptions {
     /// Warnings from the command line (ignored or replacing overrides), recorded with the
     /// run's own.
     pub warnings: Vec<String>,
+    /// Continue the earlier run of the same config into `out` (`run --resume`): its completed
+    /// cases are kept as they are, the others run.
+    pub resume: bool,
 }
 
 /// What a run produced.
@@ -271,61 +274,26 @@ fn slug(label: &str) -> String {
 /// Runs every case of `config` and writes `results.json` into a staging folder for
 /// `options.out`, which the caller commits (after drawing the figures into it). The folder is
 /// checked before any simulation: one holding anything neighbench did not write is refused.
+/// `results.json` is rewritten as each case finishes, so that a killed run loses at most the
+/// case it was in, and `options.resume` continues it.
 pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOutcome, Error> {
     let (cases, mut warnings) = expand(config);
     warnings.extend(options.warnings.iter().cloned());
     if cases.is_empty() {
         return Err(InputError::new(source, "finders", "expands to no case").into());
     }
-    // Every distinct scene is built once up front, so that bad input fails before anything
-    // runs, and dropped again: a case builds its own when it runs, so a long sweep holds one
-    // scene at a time.
-    let mut validated: Vec<(&Config, usize)> = Vec::new();
-    for case in &cases {
-        if !validated.iter().any(|(c, _)| *c == &case.config) {
-            let scene = Scene::from_config(&case.config, source)?;
-            // The same bound as `check`: lists that cannot fit are refused before any work.
-            let input = SearchInput::new(
-                &scene.state.positions,
-                scene.state.lattice,
-                scene.parameters.support_radius,
-            );
-            crate::neighbours::refuse_too_many_pairs(&input, source)?;
-            let dt = scene.parameters.time_step;
-            if dt < 1e-9 {
-                warnings.push(format!(
-                    "{} particles: the CFL bound makes the time step {dt:e} s (sph.gas_stiffness {} J/kg); the run will take very many steps per simulated second",
-                    scene.state.len(),
-                    scene.parameters.gas_stiffness
-                ));
-            }
-            validated.push((&case.config, scene.state.len()));
-        }
-    }
+    let particles = validate_scenes(&cases, source, &mut warnings)?;
     let entries: Vec<&SolverEntry> = cases.iter().map(|case| case.entry).collect();
     let gpu = solvers::select::open_gpu_for(entries.iter().copied());
     // Limits are checked before any work, by the one rule of `solvers::select`: a case that
     // cannot run is refused when it was named or a GPU is required (exit 2), else skipped.
     let mut skip_reasons: Vec<Option<String>> = Vec::new();
-    for case in &cases {
-        let (_, particles) = validated.iter().find(|(c, _)| *c == &case.config).unwrap();
+    for (case, particles) in cases.iter().zip(&particles) {
         let reason = solvers::select::unavailable(case.entry, *particles, &gpu)
             .map(|reason| solvers::select::skip_or_refuse(case.entry, case.explicit, reason))
             .transpose()?;
         skip_reasons.push(reason);
     }
-    // The folder is checked and locked before any simulation; the run writes into a fresh
-    // sibling that replaces it whole at the end.
-    let folder = crate::io::OutputFolder::prepare(&options.out, "--out")?;
-    let options = &RunOptions {
-        out: folder.path().to_path_buf(),
-        vtk_every: options.vtk_every,
-        warnings: Vec::new(),
-    };
-    for warning in &warnings {
-        eprintln!("neighbench: warning: {warning}");
-    }
-    let snapshot_case = snapshot_case(&cases, &skip_reasons);
     let mut results = RunResults {
         schema_version: RESULTS_SCHEMA_VERSION,
         name: config.name.clone(),
@@ -337,13 +305,45 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         runs: Vec::new(),
         snapshots: Vec::new(),
         obstacle_outlines: Vec::new(),
-        warnings,
+        warnings: Vec::new(),
+    };
+    // The folder is checked and locked before any simulation; the run writes into a fresh
+    // sibling that replaces it whole at the end.
+    let (folder, earlier) = prepare_folder(&options.out, options.resume, &results)?;
+    let snapshot_case = snapshot_case(&cases, &skip_reasons);
+    let kept = match earlier {
+        Some((earlier, from)) => {
+            let kept = keep_finished(&cases, snapshot_case, earlier, &mut results);
+            let finished = kept.iter().filter(|run| run.is_some()).count();
+            warnings.push(format!(
+                "resumed the run in {}: {finished} of {} cases had finished and are kept",
+                from.display(),
+                cases.len()
+            ));
+            kept
+        }
+        None => vec![None; cases.len()],
+    };
+    for warning in &warnings {
+        eprintln!("neighbench: warning: {warning}");
+    }
+    results.warnings = warnings;
+    let options = &RunOptions {
+        out: folder.path().to_path_buf(),
+        vtk_every: options.vtk_every,
+        warnings: Vec::new(),
+        resume: false,
     };
     let path = options.out.join("results.json");
     let mut any_different = false;
-    for (index, case) in cases.iter().enumerate() {
+    for (index, (case, kept)) in cases.iter().zip(kept).enumerate() {
         if crate::interrupt::requested().is_some() {
             break;
+        }
+        if let Some(run) = kept {
+            any_different |= run.checks.iter().any(|check| check.status != "identical");
+            results.runs.push(run);
+            continue;
         }
         let scene = Scene::from_config(&case.config, source)?;
         let take_snapshots = snapshot_case == Some(index);
@@ -355,7 +355,172 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
             skip_reasons[index].as_deref(),
             &mut results,
         )?;
+        write_progress(&path, &mut results, cases.len())?;
     }
+    let (failures, interrupted) = final_status(&mut results, cases.len());
+    crate::io::write_compact_json_atomically(&path, &results)?;
+    Ok(RunOutcome {
+        results,
+        folder,
+        any_different,
+        failures,
+        interrupted,
+    })
+}
+
+/// Builds every distinct scene of `cases` once, so that bad input fails before anything
+/// runs, and drops it again (a case builds its own when it runs, so a long sweep holds one
+/// scene at a time); returns each case's particle count.
+fn validate_scenes(
+    cases: &[Case],
+    source: &str,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<usize>, Error> {
+    let mut validated: Vec<(&Config, usize)> = Vec::new();
+    for case in cases {
+        if validated.iter().any(|(c, _)| *c == &case.config) {
+            continue;
+        }
+        let scene = Scene::from_config(&case.config, source)?;
+        // The same bound as `check`: lists that cannot fit are refused before any work.
+        let input = SearchInput::new(
+            &scene.state.positions,
+            scene.state.lattice,
+            scene.parameters.support_radius,
+        );
+        crate::neighbours::refuse_too_many_pairs(&input, source)?;
+        let dt = scene.parameters.time_step;
+        if dt < 1e-9 {
+            warnings.push(format!(
+                "{} particles: the CFL bound makes the time step {dt:e} s (sph.gas_stiffness {} J/kg); the run will take very many steps per simulated second",
+                scene.state.len(),
+                scene.parameters.gas_stiffness
+            ));
+        }
+        validated.push((&case.config, scene.state.len()));
+    }
+    Ok(cases
+        .iter()
+        .map(|case| {
+            validated
+                .iter()
+                .find(|(c, _)| *c == &case.config)
+                .unwrap()
+                .1
+        })
+        .collect())
+}
+
+/// Locks `out` and makes its staging folder; with `resume`, the staging folder starts as the
+/// earlier run's work, which is returned with where it came from once it is shown to be the
+/// same run (see [`resumable`]).
+fn prepare_folder(
+    out: &Path,
+    resume: bool,
+    results: &RunResults,
+) -> Result<(crate::io::OutputFolder, Option<(RunResults, PathBuf)>), Error> {
+    if !resume {
+        return Ok((crate::io::OutputFolder::prepare(out, "--out")?, None));
+    }
+    crate::io::OutputFolder::prepare_resuming(out, "--resume", |earlier| {
+        resumable(earlier, results)
+    })
+}
+
+/// The earlier results at `path`, where they are of the same run as `results` would be: the
+/// same config (after the command line's replacements), the same build and the same machine,
+/// so that the kept cases and the new ones measure the same thing.
+fn resumable(path: &Path, results: &RunResults) -> Result<RunResults, String> {
+    let earlier = RunResults::load(path).map_err(|error| error.to_string())?;
+    let refuse = |what: String| {
+        Err(format!(
+            "{} is not the same run, so it cannot be resumed ({what}); nothing was touched. Run              without --resume to start afresh, or give another --out",
+            path.display()
+        ))
+    };
+    if earlier.config != results.config {
+        return refuse("it ran another config, or other --finders, --particles or --steps".into());
+    }
+    let build = |r: &RunResults| r.provenance.as_ref().map(|p| p.build_commit.clone());
+    if build(&earlier) != build(results) {
+        return refuse(format!(
+            "it was run by the build of commit {}, this is {}",
+            build(&earlier).unwrap_or_else(|| "unknown".into()),
+            build(results).unwrap_or_else(|| "unknown".into())
+        ));
+    }
+    let (a, b) = (&earlier.machine, &results.machine);
+    if (&a.cpu_model, a.cores, a.threads, &a.adapter)
+        != (&b.cpu_model, b.cores, b.threads, &b.adapter)
+    {
+        return refuse(format!(
+            "it ran on {} ({} cores, {} threads, adapter {}), this machine is {} ({} cores, {} threads, adapter {})",
+            a.cpu_model,
+            a.cores,
+            a.threads,
+            a.adapter.as_deref().unwrap_or("none"),
+            b.cpu_model,
+            b.cores,
+            b.threads,
+            b.adapter.as_deref().unwrap_or("none")
+        ));
+    }
+    Ok(earlier)
+}
+
+/// The earlier run of each case where it completed (by label and particle count), and the
+/// snapshots where the snapshot case is among them; every other case runs again.
+fn keep_finished(
+    cases: &[Case],
+    snapshot_case: Option<usize>,
+    earlier: RunResults,
+    results: &mut RunResults,
+) -> Vec<Option<SolverRun>> {
+    let mut finished: Vec<SolverRun> = earlier
+        .runs
+        .into_iter()
+        .filter(|run| run.status == "completed")
+        .collect();
+    let kept: Vec<Option<SolverRun>> = cases
+        .iter()
+        .map(|case| {
+            let particles = case.config.particle_counts()[0];
+            let at = finished
+                .iter()
+                .position(|run| run.label == case.label && run.particles == particles)?;
+            Some(finished.swap_remove(at))
+        })
+        .collect();
+    if let Some(index) = snapshot_case.filter(|&index| kept[index].is_some()) {
+        let label = &cases[index].label;
+        for (snapshot, outline) in earlier.snapshots.into_iter().zip(earlier.obstacle_outlines) {
+            if &snapshot.label == label {
+                results.snapshots.push(snapshot);
+                results.obstacle_outlines.push(outline);
+            }
+        }
+    }
+    kept
+}
+
+/// Writes the results so far, marked `interrupted` with how many cases finished: what a run
+/// killed before its next write leaves, and `--resume` continues.
+fn write_progress(path: &Path, results: &mut RunResults, cases: usize) -> Result<(), Error> {
+    let (status, reason) = (results.status, results.reason.take());
+    results.status = RunStatus::Interrupted;
+    results.reason = Some(format!(
+        "in progress: {} of {cases} cases done; a run killed here continues with `run --resume`",
+        results.runs.len()
+    ));
+    let written = crate::io::write_compact_json_atomically(path, results);
+    results.status = status;
+    results.reason = reason;
+    written
+}
+
+/// Sets the run's status and reason from its cases; returns how many failed and the signal
+/// that stopped the run, if one did.
+fn final_status(results: &mut RunResults, cases: usize) -> (usize, Option<i32>) {
     let failed: Vec<String> = results
         .runs
         .iter()
@@ -380,19 +545,11 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
             .count();
         results.status = RunStatus::Interrupted;
         results.reason = Some(format!(
-            "interrupted by {}: {finished} of {} cases finished",
+            "interrupted by {}: {finished} of {cases} cases finished",
             crate::interrupt::signal_name(signal),
-            cases.len()
         ));
     }
-    crate::io::write_compact_json_atomically(&path, &results)?;
-    Ok(RunOutcome {
-        results,
-        folder,
-        any_different,
-        failures,
-        interrupted,
-    })
+    (failures, interrupted)
 }
 
 /// What produced a run: the config file (where `source` names one) and every file it names.

@@ -45,6 +45,13 @@ enum Command {
         /// followed.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Continues the earlier run of the same config into the same folder: the work a
+        /// killed run left beside it, or the finished cases a run stopped by a signal landed.
+        /// Completed cases are kept as they are; the others run. Refused (exit 2, nothing
+        /// touched) when the earlier run had another config or overrides, another build or
+        /// another machine. With no earlier run, starts afresh.
+        #[arg(long)]
+        resume: bool,
         /// Writes particle states as VTK files (for ParaView) every this many steps.
         #[arg(long, value_name = "EVERY", default_value_t = 0)]
         vtk: usize,
@@ -294,12 +301,19 @@ struct Overrides {
     steps: Option<usize>,
 }
 
-fn run_config(
-    config_path: &Path,
+/// Where `run` writes and how: `--out`, `--resume`, `--vtk`.
+struct RunOutput {
     out: Option<PathBuf>,
-    vtk_every: usize,
-    overrides: Overrides,
-) -> Result<bool, Error> {
+    resume: bool,
+    vtk: usize,
+}
+
+fn run_config(config_path: &Path, output: RunOutput, overrides: Overrides) -> Result<bool, Error> {
+    let RunOutput {
+        out,
+        resume,
+        vtk: vtk_every,
+    } = output;
     let mut config = Config::load(config_path)?;
     let source = config_path.display().to_string();
     let warnings = apply_overrides(&mut config, overrides)?;
@@ -319,6 +333,7 @@ fn run_config(
             out: out.clone(),
             vtk_every,
             warnings,
+            resume,
         },
     )?;
     print!("{}", neighbench::analysis::summary_table(&outcome.results));
@@ -555,6 +570,7 @@ fn main() -> ExitCode {
         Command::Run {
             config: PathBuf::from(DEFAULT_CONFIG),
             out: None,
+            resume: false,
             vtk: 0,
             finders: None,
             particles: None,
@@ -569,14 +585,14 @@ fn main() -> ExitCode {
         Command::Run {
             config,
             out,
+            resume,
             vtk,
             finders,
             particles,
             steps,
         } => exit_with(run_config(
             &config,
-            out,
-            vtk,
+            RunOutput { out, resume, vtk },
             Overrides {
                 finders,
                 particles,

@@ -345,3 +345,111 @@ fn sigint_and_sigterm_keep_the_finished_cases_and_leave_no_lock_or_staging() {
         );
     }
 }
+
+/// The staging folder a run into `out` is writing, once it exists.
+fn staging_of(out: &Path) -> Option<PathBuf> {
+    let name = out.file_name().unwrap().to_string_lossy().into_owned();
+    std::fs::read_dir(out.parent().unwrap())
+        .unwrap()
+        .map(|entry| entry.unwrap().path())
+        .find(|path| {
+            let file = path.file_name().unwrap().to_string_lossy();
+            file.starts_with(&format!(".{name}.")) && file.ends_with(".partial")
+        })
+}
+
+#[test]
+fn a_killed_or_stopped_run_resumes_keeping_its_finished_cases() {
+    for signal in [libc::SIGKILL, libc::SIGTERM] {
+        let runs = scratch(&format!("resume-{signal}"));
+        let out = runs.join("run");
+        let config = runs.join("two-sizes.json");
+        std::fs::write(
+            &config,
+            r#"{"name": "two-sizes", "scene": {"kind": "dam_break", "particles": [64, 3000],
+                "column_width": 0.1, "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]},
+                "steps": 3000, "finders": ["cpu-grid"], "check": false, "record_every": 100}"#,
+        )
+        .unwrap();
+        let mut child = spawn_run(&config, &out, Stdio::null());
+        // The results file appears in the staging folder once the first case has finished.
+        let started = Instant::now();
+        let written = loop {
+            if let Some(written) = staging_of(&out)
+                .map(|staging| staging.join("results.json"))
+                .filter(|file| file.exists())
+            {
+                break written;
+            }
+            assert!(
+                started.elapsed() < Duration::from_secs(60),
+                "no case finished"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        // SAFETY: sends a signal to the child this test started and has not yet reaped.
+        assert_eq!(unsafe { libc::kill(child.id() as i32, signal) }, 0);
+        child.wait().unwrap();
+        let left = if signal == libc::SIGKILL {
+            written
+        } else {
+            out.join("results.json")
+        };
+        let earlier = neighbench::results::RunResults::load(&left).unwrap();
+        assert_eq!(earlier.status, "interrupted");
+        assert_eq!(earlier.runs[0].status, "completed");
+        assert_eq!(earlier.runs[0].records.len(), 3000);
+
+        // Another config is not the same run: refused, and the earlier work is kept.
+        let shorter = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+            .args([
+                "run",
+                config.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(["--resume", "--steps", "5"])
+            .output()
+            .unwrap();
+        assert_eq!(shorter.status.code(), Some(2), "{}", stderr(&shorter));
+        assert!(
+            stderr(&shorter).contains("not the same run"),
+            "{}",
+            stderr(&shorter)
+        );
+        assert!(left.exists(), "a refused resume touches nothing");
+
+        let resumed = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+            .args([
+                "run",
+                config.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .arg("--resume")
+            .output()
+            .unwrap();
+        assert_eq!(resumed.status.code(), Some(0), "{}", stderr(&resumed));
+        let results = neighbench::results::RunResults::load(&out.join("results.json")).unwrap();
+        assert_eq!(results.status, "completed");
+        assert_eq!(results.runs.len(), 2);
+        // The finished case is kept as it was (its timings too), the cut one ran whole.
+        assert!(
+            results.runs[0] == earlier.runs[0],
+            "the finished case was run again"
+        );
+        assert_eq!(results.runs[1].status, "completed");
+        assert_eq!(results.runs[1].particles, 3000);
+        assert_eq!(results.runs[1].records.len(), 3000);
+        assert!(
+            results.warnings.iter().any(|w| w.contains("resumed")),
+            "{:?}",
+            results.warnings
+        );
+        assert_eq!(
+            names(&runs),
+            ["run", "two-sizes.json"],
+            "no lock or staging folder is left"
+        );
+    }
+}

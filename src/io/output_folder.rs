@@ -5,7 +5,8 @@
 //! touched) when the folder holds anything else: a file the manifest does not name, one whose
 //! content changed since, a link, or no manifest at all. The run writes into a staging folder
 //! beside the target that carries the same manifest naming its owner (process id and start
-//! time); only such folders, of the same target and with a dead owner, are ever cleaned up.
+//! time); only such folders, of the same target and with a dead owner, are ever cleaned up,
+//! unless `run --resume` takes one up to continue the killed run's work.
 
 use std::collections::BTreeMap;
 use std::io::Read;
@@ -272,6 +273,31 @@ impl OutputFolder {
     /// output that cannot be written is found before any simulation. A symlink `target` is
     /// followed: the folder it points to is replaced, the link stays.
     pub fn prepare(target: &Path, flag: &str) -> Result<Self, Error> {
+        let (folder, _) =
+            Self::prepare_with(target, flag, None::<fn(&Path) -> Result<(), String>>)?;
+        Ok(folder)
+    }
+
+    /// As [`OutputFolder::prepare`], for a run that continues an earlier one (`run --resume`):
+    /// the staging folder starts as the earlier run's work. That is the staging folder a
+    /// killed run left (its owner dead), the newest where several are; else a copy of what the
+    /// target holds, where it holds a `results.json` (a run stopped by a signal lands its
+    /// finished cases). `accept` is shown the earlier `results.json` first and may refuse it,
+    /// with nothing touched; what it returns comes back with the folder. `None` where there
+    /// was no earlier work: the run starts afresh.
+    pub fn prepare_resuming<T>(
+        target: &Path,
+        flag: &str,
+        accept: impl FnOnce(&Path) -> Result<T, String>,
+    ) -> Result<(Self, Option<(T, PathBuf)>), Error> {
+        Self::prepare_with(target, flag, Some(accept))
+    }
+
+    fn prepare_with<T>(
+        target: &Path,
+        flag: &str,
+        accept: Option<impl FnOnce(&Path) -> Result<T, String>>,
+    ) -> Result<(Self, Option<(T, PathBuf)>), Error> {
         let refused = |message: String| -> Error { InputError::new(flag, "", message).into() };
         let target = resolve_target(target).map_err(refused)?;
         let name = target
@@ -301,9 +327,38 @@ impl OutputFolder {
             committed: false,
         };
         folder.check_replaceable().map_err(refused)?;
+        let cannot_write = |error: std::io::Error| {
+            refused(format!("cannot write into {}: {error}", parent.display()))
+        };
+        // The earlier work a resumed run continues, shown to `accept` before anything moves.
+        let earlier = match accept {
+            None => None,
+            Some(accept) => {
+                let killed = newest_abandoned_staging(&parent, &name);
+                let source = killed.clone().or_else(|| {
+                    folder
+                        .target
+                        .join(RESULTS_FILE)
+                        .is_file()
+                        .then(|| folder.target.clone())
+                });
+                match source {
+                    None => None,
+                    Some(source) => {
+                        let accepted = accept(&source.join(RESULTS_FILE)).map_err(refused)?;
+                        match &killed {
+                            // Moved before the cleanup below, which would delete it.
+                            Some(killed) => std::fs::rename(killed, &folder.staging),
+                            None => copy_folder(&source, &folder.staging),
+                        }
+                        .map_err(cannot_write)?;
+                        Some((accepted, source))
+                    }
+                }
+            }
+        };
         remove_abandoned_staging(&parent, &name);
-        std::fs::create_dir_all(&folder.staging)
-            .map_err(|error| refused(format!("cannot write into {}: {error}", parent.display())))?;
+        std::fs::create_dir_all(&folder.staging).map_err(cannot_write)?;
         let marker = Manifest::new(Some(Staging {
             target: name,
             owner: Process::current(),
@@ -311,7 +366,7 @@ impl OutputFolder {
         marker
             .write(&folder.staging)
             .map_err(|error| refused(format!("cannot write into {}: {error}", parent.display())))?;
-        Ok(folder)
+        Ok((folder, earlier))
     }
 
     /// Refuses a target that a run could not replace without loss: one holding anything
@@ -445,15 +500,19 @@ pub fn record_in_manifest(folder: &Path, files: &[PathBuf]) -> Result<(), Error>
     manifest.write(folder)
 }
 
-/// Removes staging folders of `name` left by runs that were killed: only folders named as
-/// this target's staging (`.NAME.PID.partial`) whose manifest says they stage `name` for
-/// process PID, now dead. A retired folder (`.NAME.PID.old`) of a dead run goes too when it
-/// holds nothing neighbench did not write. Anything else is left alone.
-fn remove_abandoned_staging(parent: &Path, name: &str) {
+/// The file of a run's results in its folder.
+const RESULTS_FILE: &str = "results.json";
+
+/// Every folder beside the target left by runs of `name` that were killed, with whether it
+/// is a retired folder: staging folders named as this target's (`.NAME.PID.partial`) whose
+/// manifest says they stage `name` for process PID, now dead; and retired folders
+/// (`.NAME.PID.old`) of a dead run that hold nothing neighbench did not write.
+fn abandoned_staging(parent: &Path, name: &str) -> Vec<(PathBuf, bool)> {
     let Ok(entries) = std::fs::read_dir(parent) else {
-        return;
+        return Vec::new();
     };
     let prefix = format!(".{name}.");
+    let mut found = Vec::new();
     for entry in entries.flatten() {
         let file_name = entry.file_name().to_string_lossy().into_owned();
         let Some(rest) = file_name.strip_prefix(&prefix) else {
@@ -487,9 +546,50 @@ fn remove_abandoned_staging(parent: &Path, name: &str) {
                 })
         };
         if abandoned {
-            let _ = std::fs::remove_dir_all(&path);
+            found.push((path, retired));
         }
     }
+    found
+}
+
+/// Removes what [`abandoned_staging`] finds; anything else is left alone.
+fn remove_abandoned_staging(parent: &Path, name: &str) {
+    for (path, _) in abandoned_staging(parent, name) {
+        let _ = std::fs::remove_dir_all(&path);
+    }
+}
+
+/// The abandoned staging folder of `name` with the newest `results.json`: the work of the
+/// last killed run, which `run --resume` continues.
+fn newest_abandoned_staging(parent: &Path, name: &str) -> Option<PathBuf> {
+    abandoned_staging(parent, name)
+        .into_iter()
+        .filter(|(_, retired)| !retired)
+        .filter_map(|(path, _)| {
+            let written = std::fs::metadata(path.join(RESULTS_FILE))
+                .and_then(|m| m.modified())
+                .ok()?;
+            Some((written, path))
+        })
+        .max_by_key(|(written, _)| *written)
+        .map(|(_, path)| path)
+}
+
+/// Copies every file and folder of `from` into a new folder `to` (links are not followed:
+/// a folder a run wrote holds none).
+fn copy_folder(from: &Path, to: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(to)?;
+    for (relative, kind) in entries_below(from)? {
+        if !kind.is_file() || relative == MANIFEST {
+            continue;
+        }
+        let destination = to.join(&relative);
+        if let Some(folder) = destination.parent() {
+            std::fs::create_dir_all(folder)?;
+        }
+        std::fs::copy(from.join(&relative), destination)?;
+    }
+    Ok(())
 }
 
 /// Creates `lock` naming this process; a lock left by a process that no longer runs (or
