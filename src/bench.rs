@@ -91,6 +91,10 @@ pub struct BenchReport {
     /// Finders that failed while running (exit 3 once the report is written).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub failed: Vec<FailedFinder>,
+    /// Where SIGINT or SIGTERM stopped the bench: the signal, the finder being timed (its
+    /// calls so far are dropped) and those not timed; every finder timed before it is kept.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub interrupted: Option<String>,
 }
 
 impl BenchReport {
@@ -144,6 +148,9 @@ impl BenchReport {
         }
         for f in &self.failed {
             out.push_str(&format!("{:<width$} FAILED: {}\n", f.name, f.reason));
+        }
+        if let Some(reason) = &self.interrupted {
+            out.push_str(&format!("interrupted by {reason}\n"));
         }
         if self.machine.software_adapter && self.finders.iter().any(|f| f.name.starts_with("gpu")) {
             out.push_str(
@@ -295,13 +302,19 @@ fn bench_on_this_pool(
         finders: Vec::new(),
         skipped,
         failed: Vec::new(),
+        interrupted: None,
     };
     let gpu_runs = runnable.iter().any(|c| c.entry.device == Device::Gpu);
     if let (Ok(context), true) = (&gpu, gpu_runs) {
         report.machine = Machine::current(Some(&context.adapter));
     }
-    for choice in runnable {
+    let labels: Vec<String> = runnable.iter().map(|choice| choice.label()).collect();
+    for (index, choice) in runnable.into_iter().enumerate() {
         let name = choice.label();
+        if let Some(signal) = crate::interrupt::requested() {
+            report.interrupted = Some(interrupted_at(signal, None, &labels[index..]));
+            break;
+        }
         let mut finder = match choice.create() {
             Ok(finder) => finder,
             Err(reason) => {
@@ -339,10 +352,28 @@ fn bench_on_this_pool(
                     reason: error.to_string(),
                 });
             }
+            Err(Error::Interrupted(signal)) => {
+                report.interrupted =
+                    Some(interrupted_at(signal, Some(&name), &labels[index + 1..]));
+                break;
+            }
             Err(other) => return Err(other),
         }
     }
     Ok(report)
+}
+
+/// What the report says of an interrupted bench: the signal, the finder it cut short and the
+/// finders it left untimed.
+fn interrupted_at(signal: i32, cut: Option<&str>, untimed: &[String]) -> String {
+    let mut text = crate::interrupt::signal_name(signal);
+    if let Some(cut) = cut {
+        text.push_str(&format!(" while timing {cut} (its calls are dropped)"));
+    }
+    if !untimed.is_empty() {
+        text.push_str(&format!("; not timed: {}", untimed.join(", ")));
+    }
+    text
 }
 
 /// One untimed call, then the timed ones `sampling` asks for: the pairs found and each call's
@@ -359,6 +390,9 @@ fn time_finder(
     let mut samples = Vec::with_capacity(sampling.repeat);
     let started = Instant::now();
     while !sampling.enough(samples.len(), started.elapsed().as_secs_f64()) {
+        if let Some(signal) = crate::interrupt::requested() {
+            return Err(Error::Interrupted(signal));
+        }
         let start = Instant::now();
         finder.find_into(input, &mut lists)?;
         samples.push(start.elapsed().as_secs_f64() * 1e3);

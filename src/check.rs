@@ -109,6 +109,10 @@ pub struct CheckReport {
     /// states checked before it are reported.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stopped: Option<String>,
+    /// Where SIGINT or SIGTERM stopped the check (the signal, and the step or the finders it
+    /// left out); everything checked before it is reported.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub interrupted: Option<String>,
     /// Where it ran.
     pub machine: Machine,
     /// What produced it: build, command line, the inputs' hashes.
@@ -285,6 +289,9 @@ impl CheckReport {
         }
         if let Some(reason) = &self.stopped {
             out.push_str(&format!("stopped: {reason}\n"));
+        }
+        if let Some(reason) = &self.interrupted {
+            out.push_str(&format!("interrupted by {reason}\n"));
         }
         if let Some(c) = &self.candidate {
             out.push_str(&format!(
@@ -474,6 +481,11 @@ impl Checker {
             let report = match candidate {
                 Candidate::Skipped(reason) => not_run(FinderStatus::Skipped, reason),
                 Candidate::Failed(reason) => not_run(FinderStatus::Failed, reason),
+                // SIGINT or SIGTERM: the finders not yet run are reported as not run.
+                Candidate::Ready(_) if crate::interrupt::requested().is_some() => not_run(
+                    FinderStatus::Skipped,
+                    "not run: the check was interrupted before it",
+                ),
                 Candidate::Ready(finder) => {
                     // The reference's own entry reuses its lists: the same deterministic search.
                     let (lists, seconds) = if *name == self.reference_name {
@@ -605,7 +617,19 @@ pub fn check_points(
         reference_pairs = reference_lists.pairs();
         checker.compare_all(&input, &reference_lists, reference_seconds)?
     };
+    let interrupted = crate::interrupt::requested().map(|signal| {
+        format!(
+            "{} before {}",
+            crate::interrupt::signal_name(signal),
+            if candidate.is_some() {
+                "the candidate lists were judged"
+            } else {
+                "every finder had run"
+            }
+        )
+    });
     let candidate = candidate
+        .filter(|_| interrupted.is_none())
         .map(|(lists, candidate, format)| -> Result<_, Error> {
             let options = VerifyOptions {
                 judged_on: lists.judged_on,
@@ -645,6 +669,7 @@ pub fn check_points(
         steps: None,
         candidate,
         stopped: None,
+        interrupted,
         machine,
         provenance: Provenance::current(&inputs, CHECK_TIMING)?,
     })
@@ -691,8 +716,18 @@ pub fn check_config(
     )?;
     let mut steps = Vec::new();
     let mut stopped = None;
+    let mut interrupted = None;
     let mut wetting = crate::sph::BedWetting::new(&parameters);
     for step in 0..=config.total_steps() {
+        // SIGINT or SIGTERM: the states checked so far are reported.
+        if let Some(signal) = crate::interrupt::requested() {
+            interrupted = Some(format!(
+                "{} at step {step} of {}",
+                crate::interrupt::signal_name(signal),
+                config.total_steps()
+            ));
+            break;
+        }
         let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
         let start = Instant::now();
         let lists = checker.reference_lists(&input)?;
@@ -730,6 +765,9 @@ pub fn check_config(
         }
     }
     let Some(last) = steps.last() else {
+        if let Some(signal) = crate::interrupt::requested() {
+            return Err(Error::Interrupted(signal));
+        }
         return Err(Error::Simulation(crate::error::SimulationError {
             step: 1,
             reason: stopped.unwrap_or_default(),
@@ -754,6 +792,7 @@ pub fn check_config(
         steps: Some(steps),
         candidate: None,
         stopped,
+        interrupted,
         machine,
         provenance: Provenance::current(&inputs, CHECK_TIMING)?,
     })

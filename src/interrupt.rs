@@ -1,9 +1,11 @@
-//! Interrupts: `run` takes SIGINT and SIGTERM as a request to stop, not a kill. The handler
-//! only records the signal; the harness looks between steps, finishes the step it is in,
-//! writes every finished case, marks the cut case and the run `interrupted` and lands its
-//! folder, and the process exits with 128 + the signal (130, 143). A second signal, once the
-//! first is recorded, ends the process at once; what it leaves behind (a lock, a staging
-//! folder) names a dead process, which the next run on that folder cleans up.
+//! Interrupts: `run`, `check` and `bench` take SIGINT and SIGTERM as a request to stop, not
+//! a kill. The handler only records the signal; the harness looks between steps, finishes the
+//! step it is in, writes every finished case, marks the cut case and the run `interrupted`
+//! and lands its folder; `check` looks between finders and simulated steps, `bench` between
+//! timed calls, and each reports what finished. The process exits with 128 + the signal (130,
+//! 143). A second signal, once the first is recorded, ends the process at once; what it leaves
+//! behind (a lock, a staging folder) names a dead process, which the next run on that folder
+//! cleans up, or `run --resume` continues.
 
 use std::sync::Arc;
 use std::sync::OnceLock;

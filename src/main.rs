@@ -22,8 +22,8 @@ const DEFAULT_CONFIG: &str = "bench-configs/default.json";
     about = "Fixed-radius neighbour search in particle fluids: exact cross-checks and benchmarks",
     after_help = "Exit codes: 0 success, 1 a finder differs, 2 bad input or a required finder \
                   cannot run, 3 something failed while running (a finder, a blow-up, a write); \
-                  every finished result is still written. `run` stopped by SIGINT or SIGTERM \
-                  writes its finished cases and exits 130 or 143.\n\
+                  every finished result is still written. `run`, `check` and `bench` stopped by \
+                  SIGINT or SIGTERM write what they finished and exit 130 or 143.\n\
                   With no command, runs `run bench-configs/default.json`."
 )]
 struct Cli {
@@ -193,6 +193,7 @@ fn parse_radius(text: &str) -> Result<f64, InputError> {
 /// verdict first, so that a failed write never hides it).
 fn run_check(arguments: CheckArgs) -> Result<(CheckReport, Option<PathBuf>), Error> {
     refuse_bad_check_outputs(&arguments)?;
+    install_interrupts()?;
     let report = match (&arguments.config, &arguments.points) {
         (_, Some(points)) => check_points_given(&arguments, points)?,
         (Some(path), None) => check_config_given(&arguments, path)?,
@@ -294,6 +295,15 @@ fn check_config_given(arguments: &CheckArgs, path: &Path) -> Result<CheckReport,
     check::check_config(&config, &source, |line| eprintln!("{line}"))
 }
 
+/// From here SIGINT and SIGTERM ask the command to stop where it looks: it keeps what it
+/// finished, writes it and exits 130 or 143.
+fn install_interrupts() -> Result<(), Error> {
+    neighbench::interrupt::install().map_err(|source| Error::Io {
+        path: "signal handlers".into(),
+        source,
+    })
+}
+
 /// Command-line replacements for a config's values.
 struct Overrides {
     finders: Option<Vec<String>>,
@@ -322,10 +332,7 @@ fn run_config(config_path: &Path, output: RunOutput, overrides: Overrides) -> Re
     refuse_out_holding_inputs(&out, config_path, &config)?;
     // From here SIGINT and SIGTERM stop the run after its current step, with every finished
     // case written.
-    neighbench::interrupt::install().map_err(|source| Error::Io {
-        path: "signal handlers".into(),
-        source,
-    })?;
+    install_interrupts()?;
     let outcome = harness::run(
         &config,
         &source,
@@ -487,6 +494,7 @@ fn run_bench(
         neighbench::io::refuse_overwriting_input(report, "--report", &[(points, "--points")])?;
         neighbench::io::check_writable(report, "--report")?;
     }
+    install_interrupts()?;
     let bench =
         neighbench::bench::bench_points(points, radius, finders.as_deref(), sampling, |line| {
             eprintln!("{line}")
@@ -494,6 +502,10 @@ fn run_bench(
     print!("{}", bench.table());
     if let Some(path) = report {
         neighbench::io::write_json_atomically(&path, &bench)?;
+    }
+    // The table says what was cut short; the finders timed before are kept.
+    if let (Some(_), Some(signal)) = (&bench.interrupted, neighbench::interrupt::requested()) {
+        return Err(Error::Interrupted(signal));
     }
     if !bench.failed.is_empty() {
         let names: Vec<&str> = bench.failed.iter().map(|f| f.name.as_str()).collect();
@@ -732,6 +744,11 @@ fn check_exit(outcome: Result<(CheckReport, Option<PathBuf>), Error>) -> ExitCod
     {
         eprintln!("neighbench: the report could not be written: {error}");
         return ExitCode::from(error.exit_code() as u8);
+    }
+    if let (Some(reason), Some(signal)) = (&report.interrupted, neighbench::interrupt::requested())
+    {
+        eprintln!("neighbench: interrupted by {reason}; what was checked before is reported");
+        return ExitCode::from(Error::Interrupted(signal).exit_code() as u8);
     }
     if report.any_failed() {
         if let Some(reason) = &report.stopped {

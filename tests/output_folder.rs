@@ -453,3 +453,123 @@ fn a_killed_or_stopped_run_resumes_keeping_its_finished_cases() {
         );
     }
 }
+
+/// Runs `neighbench ARGS`, waits for a line of standard error containing `cue`, sends
+/// `signal`, and returns the exit code and everything printed.
+fn signal_at(args: &[&str], cue: &str, signal: i32) -> (Option<i32>, String) {
+    use std::io::BufRead;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
+    let mut printed = String::new();
+    for line in lines.by_ref() {
+        let line = line.unwrap();
+        printed.push_str(&line);
+        printed.push('\n');
+        if line.contains(cue) {
+            break;
+        }
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    // SAFETY: sends a signal to the child this test started and has not yet reaped.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, signal) }, 0);
+    printed.extend(lines.map(|l| l.unwrap() + "\n"));
+    let output = child.wait_with_output().unwrap();
+    printed.push_str(&String::from_utf8_lossy(&output.stdout));
+    (output.status.code(), printed)
+}
+
+#[test]
+fn sigint_and_sigterm_during_bench_keep_the_finders_timed_before() {
+    let folder = scratch("bench-signal");
+    let points = folder.join("cloud.csv");
+    let mut text = String::from("x,y,z\n");
+    for [x, y, z] in common::random_points(20_000, 1.0, [0.0; 3], 7) {
+        text.push_str(&format!("{x},{y},{z}\n"));
+    }
+    std::fs::write(&points, text).unwrap();
+    for (signal, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143)] {
+        let report = folder.join(format!("bench-{signal}.json"));
+        let (status, printed) = signal_at(
+            &[
+                "bench",
+                "--points",
+                points.to_str().unwrap(),
+                "--radius",
+                "0.03",
+                "--finders",
+                "cpu-grid,cpu-brute,cpu-kdtree",
+                // cpu-brute takes about 0.2 s a call here: the signal lands among its calls.
+                "--repeat",
+                "20",
+                "--report",
+                report.to_str().unwrap(),
+            ],
+            "cpu-brute:",
+            signal,
+        );
+        assert_eq!(status, Some(code), "{printed}");
+        let written: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let timed: Vec<&str> = written["finders"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(timed, ["cpu-grid"], "{printed}");
+        let interrupted = written["interrupted"].as_str().unwrap();
+        assert!(
+            interrupted.contains("while timing cpu-brute") && interrupted.contains("cpu-kdtree"),
+            "{interrupted}"
+        );
+        assert!(printed.contains("interrupted by"), "{printed}");
+    }
+}
+
+#[test]
+fn sigint_during_check_of_a_config_reports_the_steps_checked_before() {
+    let folder = scratch("check-signal");
+    let config = folder.join("long.json");
+    std::fs::write(
+        &config,
+        r#"{"name": "long", "scene": {"kind": "dam_break", "particles": 3000, "column_width": 0.1,
+            "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]}, "steps": 1000000,
+            "check_steps": [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10], "finders": ["cpu-grid", "cpu-kdtree"], "reference": "cpu-grid"}"#,
+    )
+    .unwrap();
+    let report = folder.join("check.json");
+    let (status, printed) = signal_at(
+        &[
+            "check",
+            config.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        "step 2:",
+        libc::SIGINT,
+    );
+    assert_eq!(status, Some(130), "{printed}");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert!(written["steps"].as_array().unwrap().len() >= 3, "{printed}");
+    assert!(
+        written["interrupted"]
+            .as_str()
+            .unwrap()
+            .starts_with("SIGINT at step"),
+        "{written}"
+    );
+    assert!(
+        written.get("stopped").is_none(),
+        "an interrupt is not a blow-up"
+    );
+    assert!(
+        printed.contains("identical"),
+        "the table is printed: {printed}"
+    );
+}
