@@ -414,14 +414,7 @@ fn time_finder(
 fn timing(name: &str, pairs: u64, samples_ms: Vec<f64>) -> FinderTiming {
     let mut sorted = samples_ms.clone();
     sorted.sort_by(f64::total_cmp);
-    let quantile = |q: f64| -> f64 {
-        if sorted.is_empty() {
-            return 0.0;
-        }
-        let at = q * (sorted.len() - 1) as f64;
-        let (low, high) = (at.floor() as usize, at.ceil() as usize);
-        sorted[low] + (sorted[high] - sorted[low]) * (at - low as f64)
-    };
+    let quantile = |q: f64| crate::analysis::quantile(&sorted, q).unwrap_or(0.0);
     FinderTiming {
         name: name.into(),
         pairs,

@@ -70,6 +70,14 @@ enum Command {
     Plot {
         /// A results.json written by `neighbench run`.
         results: PathBuf,
+        /// `screen` (default): PNG and SVG, 1200×800, with titles and the machine in a footer.
+        /// `paper`: SVG only (`STEM.paper.svg`), no title or footer, --width inches wide with
+        /// type at print size. Both write each figure's numbers as `STEM.csv`.
+        #[arg(long, value_parser = ["screen", "paper"], default_value = "screen")]
+        style: String,
+        /// With --style paper: the printed width in inches, 3.5 (one column) or 7 (a page).
+        #[arg(long, value_parser = ["3.5", "7"], default_value = "7", requires = "style")]
+        width: String,
     },
     /// Compares every finder with the reference on a points file or on a config's states.
     Check(CheckArgs),
@@ -611,7 +619,19 @@ fn main() -> ExitCode {
                 steps,
             },
         )),
-        Command::Plot { results } => exit_with(plot_results(&results)),
+        Command::Plot {
+            results,
+            style,
+            width,
+        } => {
+            let style = match style.as_str() {
+                "paper" => neighbench::plot::Style::Paper {
+                    width_inches: width.parse().unwrap_or(7.0),
+                },
+                _ => neighbench::plot::Style::Screen,
+            };
+            exit_with(plot_results(&results, style))
+        }
         Command::Finders => {
             print!("{}", finders_listing());
             ExitCode::SUCCESS
@@ -665,13 +685,13 @@ fn split_finder_lists(command: &mut Command) -> Result<(), InputError> {
 
 /// `neighbench plot`: redraws the figures beside the results file and marks them (and the
 /// file) as neighbench's, so that a later `run --out` there may replace them.
-fn plot_results(results: &Path) -> Result<bool, Error> {
+fn plot_results(results: &Path, style: neighbench::plot::Style) -> Result<bool, Error> {
     let loaded = RunResults::load(results)?;
     let folder = results
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    let figures = neighbench::plot::draw_all(&loaded, folder)?;
+    let figures = neighbench::plot::draw_all_styled(&loaded, folder, style)?;
     let mut written = figures.clone();
     written.push(results.to_path_buf());
     neighbench::io::record_in_manifest(folder, &written)?;

@@ -34,9 +34,20 @@ fn png_size(path: &Path) -> (u32, u32) {
     (word(16), word(20))
 }
 
+/// Every figure drawn in `folder` is whole, with its CSV beside it, and flags a software
+/// adapter; the time-per-step figure is always drawn. A figure without data is not drawn.
 fn assert_figures(folder: &Path) {
+    assert!(folder.join("time_per_step.png").is_file());
     for stem in FIGURES {
         let png = folder.join(format!("{stem}.png"));
+        if !png.exists() {
+            assert!(
+                !folder.join(format!("{stem}.svg")).exists(),
+                "{stem}.svg without its PNG"
+            );
+            continue;
+        }
+        assert!(folder.join(format!("{stem}.csv")).is_file(), "{stem}.csv");
         assert_eq!(png_size(&png), FIGURE_SIZE, "{}", png.display());
         let svg = std::fs::read_to_string(folder.join(format!("{stem}.svg"))).unwrap();
         assert!(
@@ -156,9 +167,10 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
     );
     assert_figures(&out);
 
-    // `plot` redraws the same set from the results file alone.
+    // `plot` redraws the same set from the results file alone; the CI config has data for
+    // every figure.
     for stem in FIGURES {
-        for extension in ["png", "svg"] {
+        for extension in ["png", "svg", "csv"] {
             std::fs::remove_file(out.join(format!("{stem}.{extension}"))).unwrap();
         }
     }

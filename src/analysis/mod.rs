@@ -50,6 +50,35 @@ pub fn summarise(records: &[StepRecord]) -> Summary {
     }
 }
 
+/// The `q`-quantile (0 to 1) of ascending `sorted` values, interpolated linearly between
+/// order statistics; `None` when there are none.
+pub fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
+    let last = sorted.len().checked_sub(1)?;
+    let at = q.clamp(0.0, 1.0) * last as f64;
+    let (low, high) = (at.floor() as usize, at.ceil() as usize);
+    Some(sorted[low] + (sorted[high] - sorted[low]) * (at - low as f64))
+}
+
+/// The first quartile, median and third quartile of one phase over a run's timed steps (the
+/// steps [`summarise`] takes its median from), where any step has it: the spread a figure
+/// draws around the median.
+pub fn phase_quartiles(
+    records: &[StepRecord],
+    phase: impl Fn(&Phases) -> Option<f64>,
+) -> Option<[f64; 3]> {
+    let mut values: Vec<f64> = records
+        .iter()
+        .filter(|r| !r.warmup)
+        .filter_map(|r| phase(&r.phases_ms))
+        .collect();
+    values.sort_by(f64::total_cmp);
+    Some([
+        quantile(&values, 0.25)?,
+        quantile(&values, 0.5)?,
+        quantile(&values, 0.75)?,
+    ])
+}
+
 /// The dam's surge front (largest x) and the residual column height at the wall (largest y
 /// among particles within `h` of the wall at x = 0), in metres.
 pub fn dam_front_and_height(state: &ParticleState, support_radius: f32) -> (f64, f64) {
