@@ -8,7 +8,7 @@ use std::process::{Command, Stdio};
 
 use common::{ci_run, neighbench};
 
-use neighbench::plot::{FIGURE_SIZE, FIGURES};
+use neighbench::plot::{FIGURES, figure_size};
 use neighbench::results::RunResults;
 
 fn scratch(name: &str) -> PathBuf {
@@ -48,10 +48,10 @@ fn assert_figures(folder: &Path) {
             continue;
         }
         assert!(folder.join(format!("{stem}.csv")).is_file(), "{stem}.csv");
-        assert_eq!(png_size(&png), FIGURE_SIZE, "{}", png.display());
+        assert_eq!(png_size(&png), figure_size(stem), "{}", png.display());
         let svg = std::fs::read_to_string(folder.join(format!("{stem}.svg"))).unwrap();
         assert!(
-            svg.contains("<svg") && svg.contains(&format!("width=\"{}\"", FIGURE_SIZE.0)),
+            svg.contains("<svg") && svg.contains(&format!("width=\"{}\"", figure_size(stem).0)),
             "{stem}.svg"
         );
         assert!(

@@ -26,14 +26,25 @@ use style::SeriesStyle;
 pub const FIGURE_SIZE: (u32, u32) = (1200, 800);
 
 /// The figures `draw_all` writes, by file stem.
-pub const FIGURES: [&str; 6] = [
+pub const FIGURES: [&str; 7] = [
     "time_per_step",
     "reorder_cost",
     "visits",
     "dam",
     "dam_front",
     "parameters",
+    "fig4",
 ];
+
+/// The pixel size of figure `stem`: the composite Fig. 4 is larger than the others, which
+/// are [`FIGURE_SIZE`].
+pub fn figure_size(stem: &str) -> (u32, u32) {
+    if stem == "fig4" {
+        (1800, 1350)
+    } else {
+        FIGURE_SIZE
+    }
+}
 
 fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
@@ -60,7 +71,7 @@ fn with_footer<DB: DrawingBackend>(
     detail: Detail,
 ) -> Result<DrawingArea<DB, Shift>, String> {
     root.fill(&WHITE).map_err(error)?;
-    if !detail.titles {
+    if !detail.footer {
         return Ok(root.clone());
     }
     let (_, height) = root.dim_in_pixel();
@@ -671,7 +682,7 @@ fn visits<DB: DrawingBackend>(
     let mut builder = ChartBuilder::on(&chart_area);
     if detail.titles {
         builder.caption(
-            format!("Max node visits per query against time ({largest} particles)"),
+            format!("Max node visits per query ({largest} particles)"),
             ("sans-serif", detail.font(26)),
         );
     }
@@ -750,8 +761,10 @@ fn frequency_of(run: &SolverRun) -> String {
 pub struct Detail {
     /// The most scatter points one panel draws.
     scatter_points: usize,
-    /// Titles and the machine footer drawn.
+    /// Titles drawn.
     titles: bool,
+    /// The machine footer drawn (a panel of a composite leaves it to the whole).
+    footer: bool,
     /// Type and margins, relative to the screen figures'.
     font_scale: f64,
 }
@@ -760,11 +773,13 @@ impl Detail {
     const RASTER: Self = Self {
         scatter_points: usize::MAX,
         titles: true,
+        footer: true,
         font_scale: 1.0,
     };
     const VECTOR: Self = Self {
         scatter_points: 2500,
         titles: true,
+        footer: true,
         font_scale: 1.0,
     };
 
@@ -842,7 +857,13 @@ fn dam<DB: DrawingBackend>(
     let width = panels_area.dim_in_pixel().0;
     let (panels_area, bar_area) = panels_area.split_horizontally(width - detail.font(110));
     colour_bar(&bar_area, fastest, detail)?;
-    let columns = snapshots.len().clamp(1, 2);
+    // Two columns, or one row where the area is wide (a panel of Fig. 4).
+    let (panels_width, panels_height) = panels_area.dim_in_pixel();
+    let columns = if panels_width > 2 * panels_height {
+        snapshots.len().clamp(1, 4)
+    } else {
+        snapshots.len().clamp(1, 2)
+    };
     let rows = snapshots.len().div_ceil(columns);
     let panels = panels_area.split_evenly((rows, columns));
     for (index, (snapshot, panel)) in snapshots.iter().zip(panels.iter()).enumerate() {
@@ -1090,6 +1111,69 @@ fn axis_top(values: impl Iterator<Item = f64>, pad: f64, floor: f64) -> f64 {
     (largest * pad).clamp(floor, 1e300)
 }
 
+/// The numbers behind the composite Fig. 4, one table for its three panels (`panel` says
+/// which; `x` and `y` are the panel's axes, `value` the dam's speed): empty unless the run
+/// has all three, snapshots, times and node visits, as the paper's figure does.
+fn fig4_table(results: &RunResults) -> Table {
+    let mut table = Table::new(&["panel", "label", "x", "y", "value"]);
+    let dam = dam_table(results);
+    let times = time_per_step_table(results);
+    let visits = visits_table(results);
+    if dam.rows.is_empty() || times.rows.is_empty() || visits.rows.is_empty() {
+        return table;
+    }
+    // Columns of each panel's own table: dam label,time,x,y,speed; time label,…,particles,
+    // median; visits label,…,time,max.
+    for row in &dam.rows {
+        table.rows.push(vec![
+            "dam".into(),
+            format!("{} at t = {} s", row[0], row[1]),
+            row[2].clone(),
+            row[3].clone(),
+            row[4].clone(),
+        ]);
+    }
+    for row in &times.rows {
+        table.rows.push(vec![
+            "time_per_step".into(),
+            row[0].clone(),
+            row[2].clone(),
+            row[3].clone(),
+            String::new(),
+        ]);
+    }
+    for row in &visits.rows {
+        table.rows.push(vec![
+            "visits".into(),
+            row[0].clone(),
+            row[4].clone(),
+            row[5].clone(),
+            String::new(),
+        ]);
+    }
+    table
+}
+
+/// The paper's Fig. 4 in one: the breaking dam along the top, time per step against the
+/// particle count bottom left, max node visits against time bottom right.
+fn fig4<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    results: &RunResults,
+    detail: Detail,
+) -> Drawn {
+    let body = with_footer(root, results, detail)?;
+    let panel = Detail {
+        footer: false,
+        ..detail
+    };
+    let (width, height) = body.dim_in_pixel();
+    let (top, bottom) = body.split_vertically(height * 2 / 5);
+    dam(&top, results, panel)?;
+    let (left, right) = bottom.split_horizontally(width / 2);
+    time_per_step(&left, results, panel)?;
+    visits(&right, results, panel)
+}
+
 /// How `plot` draws: the screen figures (PNG and SVG of [`FIGURE_SIZE`], titled, the machine
 /// in a footer), or the paper's (`plot --style paper`): SVG only, no title or footer, the
 /// width a journal column takes (3.5 inches) or a page (7), type at print size.
@@ -1104,20 +1188,28 @@ pub enum Style {
     },
 }
 
-/// The drawing size of a paper figure, in SVG pixels; its printed size is set in inches.
-const PAPER_SIZE: (u32, u32) = (1050, 700);
+/// The drawing size of a paper figure, in SVG pixels (its printed size is set in inches):
+/// 3 : 2, and the composite Fig. 4 square.
+fn paper_size(stem: &str) -> (u32, u32) {
+    if stem == "fig4" {
+        (1050, 1050)
+    } else {
+        (1050, 700)
+    }
+}
 
 /// Where a figure goes and what it takes: `(stem, table)`; the drawing is dispatched by stem.
 type FigureTable = fn(&RunResults) -> Table;
 
 /// Every figure's stem and its table, in the order of [`FIGURES`].
-const TABLES: [(&str, FigureTable); 6] = [
+const TABLES: [(&str, FigureTable); 7] = [
     ("time_per_step", time_per_step_table),
     ("reorder_cost", reorder_cost_table),
     ("visits", visits_table),
     ("dam", dam_table),
     ("dam_front", dam_front_table),
     ("parameters", parameters_table),
+    ("fig4", fig4_table),
 ];
 
 /// Draws the figure `stem` on `root`.
@@ -1134,6 +1226,7 @@ fn draw_figure<DB: DrawingBackend>(
         "dam" => dam(root, results, detail),
         "dam_front" => dam_front(root, results, detail),
         "parameters" => parameters(root, results, detail),
+        "fig4" => fig4(root, results, detail),
         other => Err(format!("no figure is called {other}")),
     }
 }
@@ -1154,12 +1247,12 @@ fn svg_text(
     Ok(text)
 }
 
-/// The figure `stem` as PNG bytes of [`FIGURE_SIZE`].
+/// The figure `stem` as PNG bytes of its [`figure_size`].
 fn png_bytes(stem: &str, results: &RunResults) -> Result<Vec<u8>, String> {
-    let (width, height) = FIGURE_SIZE;
+    let (width, height) = figure_size(stem);
     let mut pixels = vec![0u8; width as usize * height as usize * 3];
     {
-        let root = BitMapBackend::with_buffer(&mut pixels, FIGURE_SIZE).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
         draw_figure(stem, &root, results, Detail::RASTER)?;
         root.present().map_err(error)?;
     }
@@ -1211,23 +1304,24 @@ pub fn draw_all_styled(
                 crate::io::write_atomically(&png, &bytes)?;
                 written.push(png);
                 let svg = folder.join(format!("{stem}.svg"));
-                let text = svg_text(stem, results, FIGURE_SIZE, Detail::VECTOR)
+                let text = svg_text(stem, results, figure_size(stem), Detail::VECTOR)
                     .map_err(|e| fail(&svg, e))?;
                 crate::io::write_atomically(&svg, text.as_bytes())?;
                 written.push(svg);
             }
             Style::Paper { width_inches } => {
                 let svg = folder.join(format!("{stem}.paper.svg"));
-                let pixels_per_inch = PAPER_SIZE.0 as f64 / width_inches;
+                let size = paper_size(stem);
+                let pixels_per_inch = size.0 as f64 / width_inches;
                 let detail = Detail {
                     titles: false,
+                    footer: false,
                     // 150 pixels an inch is the screen figures' type at print size.
                     font_scale: pixels_per_inch / 150.0,
                     ..Detail::VECTOR
                 };
-                let text =
-                    svg_text(stem, results, PAPER_SIZE, detail).map_err(|e| fail(&svg, e))?;
-                let (w, h) = PAPER_SIZE;
+                let text = svg_text(stem, results, size, detail).map_err(|e| fail(&svg, e))?;
+                let (w, h) = size;
                 let text = text.replacen(
                     &format!("width=\"{w}\" height=\"{h}\""),
                     &format!(
