@@ -83,7 +83,8 @@ enum Command {
     Check(CheckArgs),
     /// Times finders on a point file: one untimed call, then --repeat timed calls each.
     Bench {
-        /// A point file: CSV with the header x,y,z, legacy VTK or PLY.
+        /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3), legacy VTK
+        /// or PLY.
         #[arg(long)]
         points: PathBuf,
         /// The support radius h.
@@ -132,7 +133,8 @@ enum Command {
 struct CheckArgs {
     /// A config file (bench-configs/*.json); omit when using --points.
     config: Option<PathBuf>,
-    /// A point file: CSV with the header x,y,z, legacy VTK or PLY (ids in file order).
+    /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3), legacy VTK or
+    /// PLY (ids in file order).
     #[arg(long, conflicts_with = "config", requires = "radius")]
     points: Option<PathBuf>,
     /// The support radius h, with --points.
@@ -146,8 +148,8 @@ struct CheckArgs {
     /// The reference finder (default: cpu-brute up to 100,000 particles, cpu-grid above).
     #[arg(long)]
     reference: Option<String>,
-    /// Candidate neighbour lists to check, with --points: pairs `i,j` as CSV, or CSR as
-    /// JSON `{"offsets": [...], "ids": [...]}`.
+    /// Candidate neighbour lists to check, with --points: pairs `i,j` as CSV or as a .npy
+    /// array of shape (M, 2), or CSR as JSON `{"offsets": [...], "ids": [...]}`.
     #[arg(long, requires = "points")]
     lists: Option<PathBuf>,
     /// With --lists: what the verdict is computed on. `given` (default): the exact predicate

@@ -485,3 +485,41 @@ fn the_radius_as_typed_is_the_radius_and_snapped_points_can_be_written() {
         "the file holds the lattice's points exactly"
     );
 }
+
+#[test]
+fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
+    // Written by NumPy itself: scripts/npy-fixtures.py (its docstring says what each file is).
+    // Copied, since the reports are written beside the lists.
+    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/npy");
+    let fixtures = folder("numpy");
+    for entry in std::fs::read_dir(&committed).unwrap() {
+        let path = entry.unwrap().path();
+        std::fs::copy(&path, fixtures.join(path.file_name().unwrap())).unwrap();
+    }
+    let points = fixtures.join("points.npy");
+    let csv = fixtures.join("points-extra-columns.csv");
+    for (points, lists) in [
+        (&points, "pairs-ordered.npy"),
+        (&points, "pairs-unordered.npy"),
+        (&csv, "pairs-ordered.npy"),
+    ] {
+        let (code, stderr, report) = check(points, "0.125", &fixtures.join(lists), &[]);
+        assert_eq!(code, 0, "{} with {lists}: {stderr}", points.display());
+        let candidate = &report.unwrap()["candidate"];
+        assert_eq!(candidate["status"], "identical", "{candidate}");
+        assert_eq!(candidate["pairs"], 650, "{candidate}");
+        let format = candidate["format"].as_str().unwrap();
+        assert!(format.starts_with("npy_"), "{format}");
+    }
+    // The same points every way they are stored: f64 C order, CSV by column name, f32 Fortran.
+    let read = neighbench::points::read_points(&points).unwrap();
+    assert_eq!(read.len(), 300);
+    assert_eq!(neighbench::points::read_points(&csv).unwrap(), read);
+    let single: Vec<[f64; 3]> = read.iter().map(|p| p.map(|v| v as f32 as f64)).collect();
+    let fortran = neighbench::points::read_points(&fixtures.join("points-f4-fortran.npy")).unwrap();
+    assert_eq!(fortran, single, "Fortran order is read row by row");
+    // A pair file given as points, and points given as pairs, are refused by shape.
+    let (code, stderr, _) = check(&fixtures.join("pairs-ordered.npy"), "0.125", &points, &[]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("shape"), "{stderr}");
+}

@@ -302,3 +302,28 @@ fn vtk_field_data_before_the_points_is_skipped() {
     let (_, message) = refusal(cut.as_bytes(), PointFormat::Vtk);
     assert!(message.contains("FIELD"), "{message}");
 }
+
+#[test]
+fn formats_that_are_not_read_are_refused_by_name() {
+    let folder = Path::new(env!("CARGO_TARGET_TMPDIR")).join("unsupported-points");
+    std::fs::create_dir_all(&folder).unwrap();
+    for (name, bytes, says) in [
+        (
+            "cloud.vtu",
+            &b"<?xml version=\"1.0\"?><VTKFile/>"[..],
+            "XML VTK",
+        ),
+        (
+            "cloud.dat",
+            &b"<?xml version=\"1.0\"?><VTKFile/>"[..],
+            "XML",
+        ),
+        ("cloud.h5", &b"\x89HDF\r\n"[..], "HDF5"),
+        ("cloud.npz", &b"PK\x03\x04"[..], "numpy.save"),
+    ] {
+        let path = folder.join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let error = read_points(&path).unwrap_err();
+        assert!(error.message.contains(says), "{name}: {error}");
+    }
+}

@@ -2,11 +2,13 @@
 //! errors that name the file and the field's path; outputs (reports, `results.json`, VTK) are
 //! written atomically, through a temporary file beside the target, an fsync and a rename, so
 //! that an interrupted run never leaves a half-written file. A run's whole folder goes through
-//! [`OutputFolder`], which never deletes what neighbench did not write. Every layer above
-//! uses these.
+//! [`OutputFolder`], which never deletes what neighbench did not write. NumPy `.npy` arrays
+//! (points, pairs) are read here too. Every layer above uses these.
 
+mod npy;
 mod output_folder;
 
+pub use npy::{NPY_MAGIC, NpyArray, NpyValues, parse_npy, write_npy_bytes};
 pub use output_folder::{MANIFEST, OutputFolder, record_in_manifest, sha256_file};
 
 use std::io::Write;

@@ -1,22 +1,61 @@
-//! CSV point files: the header `x,y,z`, then one point per line, three finite numbers. A
-//! UTF-8 byte-order mark and Windows line ends are accepted.
+//! CSV point files: a header naming the columns, then one point per line. The coordinates are
+//! the columns named `x`, `y` and `z` (any case, quoted or not), or ParaView's `Points:0`,
+//! `Points:1`, `Points:2`; other columns (ids, velocities, densities) are ignored, but every
+//! line must have as many fields as the header. A UTF-8 byte-order mark and Windows line ends
+//! are accepted.
 
 use super::finite_point;
 use crate::error::InputError;
+
+/// The column of each coordinate in a header's `columns`, by name.
+fn coordinate_columns(columns: &[String]) -> Result<[usize; 3], String> {
+    let mut found = [None; 3];
+    for (index, name) in columns.iter().enumerate() {
+        let axis = match name.as_str() {
+            "x" | "points:0" => 0,
+            "y" | "points:1" => 1,
+            "z" | "points:2" => 2,
+            _ => continue,
+        };
+        if let Some(before) = found[axis] {
+            return Err(format!(
+                "names {} twice (columns {} and {})",
+                ["x", "y", "z"][axis],
+                before + 1,
+                index + 1
+            ));
+        }
+        found[axis] = Some(index);
+    }
+    match found {
+        [Some(x), Some(y), Some(z)] => Ok([x, y, z]),
+        _ => {
+            let missing: Vec<&str> = (0..3)
+                .filter(|&axis| found[axis].is_none())
+                .map(|axis| ["x", "y", "z"][axis])
+                .collect();
+            Err(format!(
+                "must name the columns x, y and z (it lacks {})",
+                missing.join(", ")
+            ))
+        }
+    }
+}
 
 /// Parses CSV point text; `source` names it in errors.
 pub fn parse_csv(text: &str, source: &str) -> Result<Vec<[f64; 3]>, InputError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate();
     let header = lines.next().map(|(_, l)| l.trim()).unwrap_or("");
-    let columns: Vec<&str> = header.split(',').map(str::trim).collect();
-    if columns != ["x", "y", "z"] {
-        return Err(InputError::new(
+    let unquote = |field: &str| field.trim().trim_matches('"').trim().to_ascii_lowercase();
+    let columns: Vec<String> = header.split(',').map(unquote).collect();
+    let axes = coordinate_columns(&columns).map_err(|message| {
+        InputError::new(
             source,
             "line 1",
-            format!("the header must be `x,y,z`, got `{header}`"),
-        ));
-    }
+            format!("the header {message}: `{header}`"),
+        )
+    })?;
     let mut points = Vec::new();
     for (index, line) in lines {
         let line = line.trim();
@@ -24,16 +63,24 @@ pub fn parse_csv(text: &str, source: &str) -> Result<Vec<[f64; 3]>, InputError> 
             continue;
         }
         let field = format!("line {}", index + 1);
-        let values: Vec<&str> = line.split(',').map(str::trim).collect();
-        if values.len() != 3 {
+        let values: Vec<&str> = line
+            .split(',')
+            .map(|v| v.trim().trim_matches('"'))
+            .collect();
+        if values.len() != columns.len() {
             return Err(InputError::new(
                 source,
                 field,
-                format!("expected 3 values x,y,z, found {}: `{line}`", values.len()),
+                format!(
+                    "expected {} values as the header names, found {}: `{line}`",
+                    columns.len(),
+                    values.len()
+                ),
             ));
         }
         let mut point = [0.0f64; 3];
-        for (axis, value) in values.iter().enumerate() {
+        for (axis, column) in axes.iter().enumerate() {
+            let value = values[*column];
             point[axis] = value.parse().map_err(|_| {
                 InputError::new(
                     source,
@@ -80,5 +127,24 @@ mod tests {
         assert!(nan.message.contains("finite"), "{nan}");
         assert!(parse_csv("x,y,z\n1,two,3\n", "p.csv").is_err());
         assert!(parse_csv("x,y,z\n", "p.csv").is_err());
+    }
+
+    #[test]
+    fn columns_are_picked_by_name_and_the_others_ignored() {
+        let points =
+            parse_csv("id,Z,\"y\",X,density\n7,3,2,1,1000\n8,6,5,4,n/a\n", "p.csv").unwrap();
+        assert_eq!(points, [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+        let paraview = parse_csv(
+            "\"Points:0\",\"Points:1\",\"Points:2\",\"v\"\n1,2,3,0\n",
+            "p.csv",
+        );
+        assert_eq!(paraview.unwrap(), [[1.0, 2.0, 3.0]]);
+        let lacking = parse_csv("x,y,w\n1,2,3\n", "p.csv").unwrap_err();
+        assert!(lacking.message.contains("lacks z"), "{lacking}");
+        let twice = parse_csv("x,y,z,X\n1,2,3,4\n", "p.csv").unwrap_err();
+        assert!(twice.message.contains("x twice"), "{twice}");
+        let short = parse_csv("x,y,z,id\n1,2,3\n", "p.csv").unwrap_err();
+        assert_eq!(short.field, "line 2");
+        assert!(short.message.contains("expected 4 values"), "{short}");
     }
 }

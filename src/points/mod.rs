@@ -1,10 +1,11 @@
 //! Point clouds from files: wherever points are read (`check --points`, `bench`, `points_file`
-//! scenes), a CSV file with the header `x,y,z`, a legacy VTK file (the `POINTS` of poly data,
-//! an unstructured or a structured grid, ASCII or binary) or a PLY file (the `x`, `y`, `z` of
-//! its `vertex` element, ASCII or binary of either byte order). Ids are file order from 0.
+//! scenes), a CSV file whose header names columns `x`, `y` and `z` (others are ignored), a
+//! legacy VTK file (the `POINTS` of poly data, an unstructured or a structured grid, ASCII or
+//! binary), a PLY file (the `x`, `y`, `z` of its `vertex` element, ASCII or binary of either
+//! byte order) or a NumPy `.npy` array of shape (N, 3). Ids are file order from 0.
 //!
-//! The format is taken from the extension (`.csv`, `.vtk`, `.ply`), or else from the first
-//! bytes. Every reader checks what it reads: a malformed file is an [`InputError`] naming the
+//! The format is taken from the extension (`.csv`, `.vtk`, `.ply`, `.npy`), or else from the
+//! first bytes; XML VTK (`.vtu`, `.vtp`) is refused by name. Every reader checks what it reads: a malformed file is an [`InputError`] naming the
 //! line (text) or the byte offset (binary) and what was expected, never a panic. The readers
 //! are our own: `vtkio` 0.6 and `ply-rs` 0.1 build with our toolchain, but their parse errors
 //! carry no position (vtkio reports a bare `nom::ErrorKind`), which users of a checker need.
@@ -34,6 +35,8 @@ pub enum PointFormat {
     Vtk,
     /// PLY, ASCII or binary.
     Ply,
+    /// NumPy `.npy`, shape (N, 3).
+    Npy,
 }
 
 impl PointFormat {
@@ -46,8 +49,10 @@ impl PointFormat {
             Some("csv") => PointFormat::Csv,
             Some("vtk") => PointFormat::Vtk,
             Some("ply") => PointFormat::Ply,
+            Some("npy") => PointFormat::Npy,
             _ if bytes.starts_with(b"# vtk DataFile") => PointFormat::Vtk,
             _ if bytes.starts_with(b"ply") => PointFormat::Ply,
+            _ if bytes.starts_with(crate::io::NPY_MAGIC) => PointFormat::Npy,
             _ => PointFormat::Csv,
         }
     }
@@ -58,7 +63,37 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>, InputError> {
     let source = path.display().to_string();
     let bytes = std::fs::read(path)
         .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    refuse_unsupported(path, &bytes, &source)?;
     parse_points(&bytes, PointFormat::of(path, &bytes), &source)
+}
+
+/// Refuses, by name and with what to do instead, the formats users most often have that are
+/// not read: XML VTK, HDF5 and `.npz` archives.
+fn refuse_unsupported(path: &Path, bytes: &[u8], source: &str) -> Result<(), InputError> {
+    let extension = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let xml = bytes.starts_with(b"<?xml") || bytes.starts_with(b"<VTKFile");
+    let advice = match extension.as_str() {
+        "vtu" | "vtp" | "pvtu" | "pvtp" | "vtm" => Some(
+            "is XML VTK, which is not read yet: save it from ParaView as legacy VTK (.vtk) or CSV",
+        ),
+        _ if xml => Some(
+            "is XML (XML VTK?), which is not read yet: save it from ParaView as legacy VTK (.vtk) or CSV",
+        ),
+        "h5" | "hdf5" | "h5part" => {
+            Some("is HDF5, which is not read: write the points as .npy, CSV, VTK or PLY")
+        }
+        "npz" => Some(
+            "is a .npz archive, which is not read: save the (N, 3) array alone with numpy.save as .npy",
+        ),
+        _ => None,
+    };
+    match advice {
+        Some(advice) => Err(InputError::new(source, "", advice)),
+        None => Ok(()),
+    }
 }
 
 /// Parses the bytes of a point file in `format`; `source` names it in errors.
@@ -80,6 +115,7 @@ pub fn parse_points(
         }
         PointFormat::Vtk => parse_vtk(bytes, source)?,
         PointFormat::Ply => parse_ply(bytes, source)?,
+        PointFormat::Npy => parse_npy_points(bytes, source)?,
     };
     if points.is_empty() {
         return Err(InputError::new(source, "", "holds no points"));
@@ -92,6 +128,29 @@ pub fn parse_points(
         ));
     }
     Ok(points)
+}
+
+/// The points of a `.npy` array of shape (N, 3), floats or integers, row i being point i.
+fn parse_npy_points(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError> {
+    let array = crate::io::parse_npy(bytes, source)?;
+    let rows = array.rows_of(
+        3,
+        "points must have the shape (N, 3), one row x, y, z each",
+        source,
+    )?;
+    let values: Vec<f64> = match array.values {
+        crate::io::NpyValues::Float(values) => values,
+        crate::io::NpyValues::Integer(values) => values.into_iter().map(|v| v as f64).collect(),
+    };
+    (0..rows)
+        .map(|i| {
+            finite_point(
+                [values[3 * i], values[3 * i + 1], values[3 * i + 2]],
+                source,
+                &format!("row {i}"),
+            )
+        })
+        .collect()
 }
 
 /// A checked point: three finite coordinates, or an error about `field` of `source`.

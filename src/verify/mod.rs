@@ -520,6 +520,10 @@ pub enum ListFormat {
     CsvUnorderedPairs,
     /// JSON `{"offsets": [...], "ids": [...]}`.
     CsrJson,
+    /// `.npy` of shape (M, 2), each ordered pair once.
+    NpyOrderedPairs,
+    /// `.npy` of shape (M, 2), each unordered pair once (the reverse implied).
+    NpyUnorderedPairs,
 }
 
 impl ListFormat {
@@ -531,18 +535,33 @@ impl ListFormat {
                 "CSV of pairs, each unordered pair once (the reverse implied)"
             }
             ListFormat::CsrJson => "CSR as JSON (offsets, ids)",
+            ListFormat::NpyOrderedPairs => ".npy array of pairs, each ordered pair once",
+            ListFormat::NpyUnorderedPairs => {
+                ".npy array of pairs, each unordered pair once (the reverse implied)"
+            }
         }
     }
 }
 
 /// Reads candidate lists for `particles` points: a CSV of pairs `i,j` (an optional header
-/// `i,j`; ordered or unordered pairs, detected) or CSR as JSON `{"offsets", "ids"}` (by the
+/// `i,j`; ordered or unordered pairs, detected), a `.npy` array of pairs of shape (M, 2) (by
+/// the extension or NumPy's magic bytes) or CSR as JSON `{"offsets", "ids"}` (by the
 /// extension `.json` or a leading `{`). Bad lists (an id out of range, a self pair, a repeated
 /// pair, a value that is not an id) are refused naming the line or the JSON field.
 pub fn read_lists(path: &Path, particles: usize) -> Result<(NeighbourLists, ListFormat), Error> {
     let source = path.display().to_string();
-    let text = std::fs::read_to_string(path)
+    let bytes = std::fs::read(path)
         .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    if path.extension().is_some_and(|e| e == "npy") || bytes.starts_with(crate::io::NPY_MAGIC) {
+        return Ok(parse_pairs_npy(&bytes, particles, &source)?);
+    }
+    let text = String::from_utf8(bytes).map_err(|error| {
+        InputError::new(
+            &source,
+            format!("byte {}", error.utf8_error().valid_up_to()),
+            "is neither text (CSV pairs, CSR JSON) nor a .npy array",
+        )
+    })?;
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let json = path.extension().is_some_and(|e| e == "json") || text.trim_start().starts_with('{');
     if json {
@@ -697,6 +716,28 @@ pub fn parse_pairs_csv(
         }
         pairs.push((ids[0], ids[1], number));
     }
+    let (lists, ordered) =
+        lists_from_pairs(pairs, particles, source, |line| format!("line {line}"))?;
+    let format = if ordered {
+        ListFormat::CsvOrderedPairs
+    } else {
+        ListFormat::CsvUnorderedPairs
+    };
+    Ok((lists, format))
+}
+
+/// The lists of checked pairs `(i, j, place)` of `particles` points, ids in range and no self
+/// pairs: ordered pairs where (nearly) every pair is listed both ways, else unordered pairs
+/// with the reverse implied; returns the lists and whether the pairs were ordered. A repeated
+/// pair, or an unordered file listing a pair both ways, is refused naming its `place` (a
+/// line, a row) as `name_place` writes it.
+fn lists_from_pairs(
+    mut pairs: Vec<(u32, u32, usize)>,
+    particles: usize,
+    source: &str,
+    name_place: impl Fn(usize) -> String,
+) -> Result<(NeighbourLists, bool), InputError> {
+    let error = |place: usize, message: String| InputError::new(source, name_place(place), message);
     pairs.sort_unstable();
     if let Some(w) = pairs
         .windows(2)
@@ -705,7 +746,12 @@ pub fn parse_pairs_csv(
         let (a, b) = (w[0].2.min(w[1].2), w[0].2.max(w[1].2));
         return Err(error(
             b,
-            format!("the pair ({}, {}) repeats line {a}", w[0].0, w[0].1),
+            format!(
+                "the pair ({}, {}) repeats {}",
+                w[0].0,
+                w[0].1,
+                name_place(a)
+            ),
         ));
     }
     let reverse_of = |&(i, j, _): &(u32, u32, usize)| {
@@ -723,10 +769,10 @@ pub fn parse_pairs_csv(
         return Err(error(
             pair.2.max(other),
             format!(
-                "the pair ({}, {}) also appears reversed on line {}; a file of unordered pairs lists each pair once",
+                "the pair ({}, {}) also appears reversed on {}; a file of unordered pairs lists each pair once",
                 pair.0,
                 pair.1,
-                pair.2.min(other)
+                name_place(pair.2.min(other))
             ),
         ));
     }
@@ -737,12 +783,66 @@ pub fn parse_pairs_csv(
             rows[j as usize].push(i);
         }
     }
-    let format = if ordered {
-        ListFormat::CsvOrderedPairs
-    } else {
-        ListFormat::CsvUnorderedPairs
+    Ok((NeighbourLists::from_unsorted(rows), ordered))
+}
+
+/// Parses a `.npy` array of pairs, shape (M, 2) of integer ids, for `particles` points; each
+/// row is a pair, ordered or unordered as in a CSV of pairs.
+pub fn parse_pairs_npy(
+    bytes: &[u8],
+    particles: usize,
+    source: &str,
+) -> Result<(NeighbourLists, ListFormat), InputError> {
+    let array = crate::io::parse_npy(bytes, source)?;
+    let rows = array.rows_of(
+        2,
+        "pairs must have the shape (M, 2), one row i, j each",
+        source,
+    )?;
+    let crate::io::NpyValues::Integer(values) = array.values else {
+        return Err(InputError::new(
+            source,
+            "descr",
+            format!(
+                "is `{}`; pairs are particle ids, an integer type (int32, int64, uint32, uint64)",
+                array.descr
+            ),
+        ));
     };
-    Ok((NeighbourLists::from_unsorted(rows), format))
+    let mut pairs = Vec::with_capacity(rows);
+    for row in 0..rows {
+        let place = format!("row {row}");
+        let mut ids = [0u32; 2];
+        for (k, id) in ids.iter_mut().enumerate() {
+            let value = values[2 * row + k];
+            if value < 0 || value >= particles as i64 {
+                return Err(InputError::new(
+                    source,
+                    &place,
+                    format!(
+                        "id {value} is out of range: the points are {particles} (ids 0 to {})",
+                        particles.saturating_sub(1)
+                    ),
+                ));
+            }
+            *id = value as u32;
+        }
+        if ids[0] == ids[1] {
+            return Err(InputError::new(
+                source,
+                place,
+                format!("a self pair ({}, {})", ids[0], ids[1]),
+            ));
+        }
+        pairs.push((ids[0], ids[1], row));
+    }
+    let (lists, ordered) = lists_from_pairs(pairs, particles, source, |row| format!("row {row}"))?;
+    let format = if ordered {
+        ListFormat::NpyOrderedPairs
+    } else {
+        ListFormat::NpyUnorderedPairs
+    };
+    Ok((lists, format))
 }
 
 #[cfg(test)]
