@@ -1188,3 +1188,76 @@ fn bench_runs_on_the_threads_asked_for_and_reports_pairs_per_second() {
     ]);
     assert_bad_input(&zero, &["--threads", "between 1"]);
 }
+
+/// Runs the composite action's steps (`action/check-lists.sh`) with `inputs` as the action
+/// passes them, on the binary under test.
+fn run_action(inputs: &[(&str, &Path)], radius: &str) -> Output {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut command = Command::new("bash");
+    command
+        .arg(root.join("action/check-lists.sh"))
+        .env("NEIGHBENCH_BIN", env!("CARGO_BIN_EXE_neighbench"))
+        .env("NEIGHBENCH_ACTION_PATH", root)
+        .env("NEIGHBENCH_RADIUS", radius)
+        .env_remove("GITHUB_OUTPUT");
+    for (name, path) in inputs {
+        command.env(name, path);
+    }
+    command.output().unwrap()
+}
+
+#[test]
+fn the_github_action_passes_correct_lists_and_fails_a_wrong_one() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let fixtures = root.join("tests/fixtures/npy");
+    let folder = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli-action");
+    std::fs::create_dir_all(&folder).unwrap();
+    let report = folder.join("check.json");
+    let points = fixtures.join("points.npy");
+    let passed = run_action(
+        &[
+            ("NEIGHBENCH_POINTS", &points),
+            ("NEIGHBENCH_LISTS", &fixtures.join("pairs-ordered.npy")),
+            ("NEIGHBENCH_REPORT", &report),
+        ],
+        "0.125",
+    );
+    assert_eq!(
+        passed.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&passed.stderr)
+    );
+    let written = std::fs::read_to_string(&report).unwrap();
+    assert!(written.contains("\"status\": \"identical\""), "{written}");
+    // The same pairs less one: the step fails with exit 1.
+    let wrong = folder.join("wrong.csv");
+    let pairs = neighbench::verify::read_lists(&fixtures.join("pairs-ordered.npy"), 300)
+        .unwrap()
+        .0;
+    let mut text = String::new();
+    for i in 0..pairs.particles() {
+        for &j in pairs.neighbours(i) {
+            text.push_str(&format!("{i},{j}\n"));
+        }
+    }
+    let dropped: String = text
+        .lines()
+        .skip(1)
+        .map(|line| format!("{line}\n"))
+        .collect();
+    std::fs::write(&wrong, dropped).unwrap();
+    let failed = run_action(
+        &[
+            ("NEIGHBENCH_POINTS", &points),
+            ("NEIGHBENCH_LISTS", &wrong),
+            ("NEIGHBENCH_REPORT", &report),
+        ],
+        "0.125",
+    );
+    assert_eq!(failed.status.code(), Some(1));
+    // A missing input is named.
+    let missing = run_action(&[("NEIGHBENCH_POINTS", &points)], "0.125");
+    assert_ne!(missing.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("needs lists"));
+}
