@@ -19,6 +19,7 @@ struct Received {
 
 static RECEIVED: OnceLock<Received> = OnceLock::new();
 
+#[cfg(feature = "full")]
 /// Installs the handlers for SIGINT and SIGTERM; from then on the process stops only where
 /// it looks at [`requested`], or at a second signal. Call it once, early, in a command that
 /// looks.
@@ -52,8 +53,8 @@ pub fn requested() -> Option<i32> {
 /// A signal's conventional name, for messages.
 pub fn signal_name(signal: i32) -> String {
     match signal {
-        signal_hook::consts::SIGINT => "SIGINT".into(),
-        signal_hook::consts::SIGTERM => "SIGTERM".into(),
+        libc::SIGINT => "SIGINT".into(),
+        libc::SIGTERM => "SIGTERM".into(),
         other => format!("signal {other}"),
     }
 }

@@ -15,28 +15,42 @@
 //! codes' lists.
 #![warn(missing_docs)]
 
+#[cfg(feature = "full")]
 pub mod analysis;
+#[cfg(feature = "full")]
 pub mod bench;
+#[cfg(feature = "full")]
 pub mod check;
+#[cfg(feature = "full")]
 pub mod compare;
+#[cfg(feature = "full")]
 pub mod config;
 pub mod error;
+#[cfg(feature = "full")]
 pub mod gpu;
+#[cfg(feature = "full")]
 pub mod harness;
 pub mod interrupt;
 pub mod io;
 pub mod lattice;
+#[cfg(feature = "full")]
 pub mod mesh;
 pub mod neighbours;
+#[cfg(feature = "full")]
 pub mod plot;
 pub mod points;
+#[cfg(feature = "full")]
 pub mod results;
 pub mod rng;
+#[cfg(feature = "full")]
 pub mod scene;
+#[cfg(feature = "full")]
 pub mod solvers;
+#[cfg(feature = "full")]
 pub mod sph;
 pub mod tree;
 pub mod verify;
+#[cfg(feature = "full")]
 pub mod vtk;
 
 pub use error::{Error, InputError, SimulationError};

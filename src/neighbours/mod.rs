@@ -8,6 +8,7 @@
 
 mod brute;
 mod grid;
+#[cfg(feature = "full")]
 mod kdtree;
 mod lists;
 mod octree;
@@ -16,6 +17,7 @@ mod verlet;
 
 pub use brute::BruteForce;
 pub use grid::{MAX_CELLS_PER_RADIUS, UniformGrid};
+#[cfg(feature = "full")]
 pub use kdtree::KdTree;
 pub use lists::{
     Comparison, MAX_PAIRS, MAX_REPORTED_DIFFERENCES, NeighbourLists, PairBounds,

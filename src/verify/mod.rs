@@ -25,7 +25,6 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, InputError};
 use crate::lattice::Lattice;
 use crate::neighbours::{MAX_REPORTED_DIFFERENCES, NeighbourLists, SearchInput, sorted_difference};
-use crate::solvers;
 
 pub use exact::compare_squared_distance;
 
@@ -443,10 +442,47 @@ fn snapped_lists(
     let (lattice, positions) = Lattice::anchor_points(radius, points, "points")?;
     let input = SearchInput::new(&positions, lattice, radius);
     crate::neighbours::refuse_too_many_pairs(&input, "radius")?;
-    let name = reference.unwrap_or(solvers::default_reference(points.len()));
-    let entry = solvers::named(name, "reference", "")?;
-    let mut finder = entry.create_default().map_err(Error::Unavailable)?;
+    let mut finder = reference_finder(reference, points.len())?;
     Ok((finder.find(&input)?, lattice))
+}
+
+/// The finder named `reference` at its defaults, or the default reference for `particles`
+/// points (`cpu-brute` up to 100,000, `cpu-grid` above), from the registry.
+#[cfg(feature = "full")]
+fn reference_finder(
+    reference: Option<&str>,
+    particles: usize,
+) -> Result<Box<dyn crate::neighbours::NeighbourFinder>, Error> {
+    let name = reference.unwrap_or(crate::solvers::default_reference(particles));
+    let entry = crate::solvers::named(name, "reference", "")?;
+    entry.create_default().map_err(Error::Unavailable)
+}
+
+/// Without the `full` feature there is no registry: the reference is `cpu-brute` or
+/// `cpu-grid`, as in the full build, and any other name is refused.
+#[cfg(not(feature = "full"))]
+fn reference_finder(
+    reference: Option<&str>,
+    particles: usize,
+) -> Result<Box<dyn crate::neighbours::NeighbourFinder>, Error> {
+    use crate::neighbours::{BruteForce, UniformGrid};
+    let default = if particles <= 100_000 {
+        "cpu-brute"
+    } else {
+        "cpu-grid"
+    };
+    match reference.unwrap_or(default) {
+        "cpu-brute" => Ok(Box::new(BruteForce)),
+        "cpu-grid" => Ok(Box::new(UniformGrid::with_cells_per_radius(1))),
+        other => Err(InputError::new(
+            "reference",
+            "",
+            format!(
+                "`{other}` needs neighbench's `full` feature; this build has cpu-brute and cpu-grid"
+            ),
+        )
+        .into()),
+    }
 }
 
 /// `d² <= h²` exactly on the points as given: a lattice search with a radius wide enough to
