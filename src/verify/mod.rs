@@ -625,50 +625,58 @@ pub fn parse_csr_json(
     source: &str,
 ) -> Result<NeighbourLists, InputError> {
     let file: CsrFile = crate::io::parse_json_object(text, source)?;
+    lists_from_csr(&file.offsets, &file.ids, particles, source)
+}
+
+/// Checked CSR lists for `particles` points from `offsets` (`particles + 1` of them, from 0,
+/// never falling) and `ids` (in range, no self, no repeat within a list); an error names the
+/// entry (`offsets[3]`, `ids[17]`) of `source`.
+pub fn lists_from_csr(
+    offsets: &[u64],
+    ids: &[u64],
+    particles: usize,
+    source: &str,
+) -> Result<NeighbourLists, InputError> {
     let error = |field: String, message: String| InputError::new(source, field, message);
-    if file.offsets.len() != particles + 1 {
+    if offsets.len() != particles + 1 {
         return Err(error(
             "offsets".into(),
             format!(
                 "has {} entries; {particles} points need {}",
-                file.offsets.len(),
+                offsets.len(),
                 particles + 1
             ),
         ));
     }
-    if file.offsets[0] != 0 {
+    if offsets[0] != 0 {
         return Err(error("offsets[0]".into(), "must be 0".into()));
     }
-    if file.ids.len() > u32::MAX as usize {
+    if ids.len() > u32::MAX as usize {
         return Err(error(
             "ids".into(),
-            format!(
-                "holds {} ids, more than 32-bit offsets allow",
-                file.ids.len()
-            ),
+            format!("holds {} ids, more than 32-bit offsets allow", ids.len()),
         ));
     }
-    for k in 1..file.offsets.len() {
-        if file.offsets[k] < file.offsets[k - 1] {
+    for k in 1..offsets.len() {
+        if offsets[k] < offsets[k - 1] {
             return Err(error(
                 format!("offsets[{k}]"),
-                format!("{} is less than the offset before it", file.offsets[k]),
+                format!("{} is less than the offset before it", offsets[k]),
             ));
         }
     }
-    let last = *file.offsets.last().unwrap();
-    if last != file.ids.len() as u64 {
+    let last = *offsets.last().unwrap();
+    if last != ids.len() as u64 {
         return Err(error(
             format!("offsets[{particles}]"),
-            format!("is {last}, but ids holds {} entries", file.ids.len()),
+            format!("is {last}, but ids holds {} entries", ids.len()),
         ));
     }
     let mut rows = Vec::with_capacity(particles);
     for i in 0..particles {
-        let (start, end) = (file.offsets[i] as usize, file.offsets[i + 1] as usize);
+        let (start, end) = (offsets[i] as usize, offsets[i + 1] as usize);
         let mut row: Vec<(u32, usize)> = Vec::with_capacity(end - start);
-        for k in start..end {
-            let j = file.ids[k];
+        for (k, &j) in ids.iter().enumerate().take(end).skip(start) {
             let field = format!("ids[{k}]");
             if j >= particles as u64 {
                 return Err(error(
@@ -845,12 +853,35 @@ pub fn parse_pairs_npy(
             ),
         ));
     };
-    let mut pairs = Vec::with_capacity(rows);
-    for row in 0..rows {
+    let (lists, ordered) = lists_from_pair_ids(&values[..2 * rows], particles, source)?;
+    let format = if ordered {
+        ListFormat::NpyOrderedPairs
+    } else {
+        ListFormat::NpyUnorderedPairs
+    };
+    Ok((lists, format))
+}
+
+/// Checked lists for `particles` points from pairs given as a flat array of ids, `i, j` per
+/// row (as NumPy's (M, 2) array lies in memory): ordered or unordered pairs as in a CSV of
+/// pairs; returns the lists and whether the pairs were ordered. An error names the row.
+pub fn lists_from_pair_ids(
+    values: &[i64],
+    particles: usize,
+    source: &str,
+) -> Result<(NeighbourLists, bool), InputError> {
+    if values.len() % 2 != 0 {
+        return Err(InputError::new(
+            source,
+            "",
+            format!("holds {} ids, not whole pairs", values.len()),
+        ));
+    }
+    let mut pairs = Vec::with_capacity(values.len() / 2);
+    for (row, pair) in values.chunks_exact(2).enumerate() {
         let place = format!("row {row}");
         let mut ids = [0u32; 2];
-        for (k, id) in ids.iter_mut().enumerate() {
-            let value = values[2 * row + k];
+        for (id, &value) in ids.iter_mut().zip(pair) {
             if value < 0 || value >= particles as i64 {
                 return Err(InputError::new(
                     source,
@@ -872,13 +903,7 @@ pub fn parse_pairs_npy(
         }
         pairs.push((ids[0], ids[1], row));
     }
-    let (lists, ordered) = lists_from_pairs(pairs, particles, source, |row| format!("row {row}"))?;
-    let format = if ordered {
-        ListFormat::NpyOrderedPairs
-    } else {
-        ListFormat::NpyUnorderedPairs
-    };
-    Ok((lists, format))
+    lists_from_pairs(pairs, particles, source, |row| format!("row {row}"))
 }
 
 #[cfg(test)]

@@ -1,0 +1,84 @@
+"""neighbench from Python: the exact checker of neighbour lists and the CPU finders.
+
+Points are a NumPy array of shape (N, 3); ids are file order, row i being particle i.
+
+- ``verify(points, radius, pairs=None, offsets=None, ids=None, precision="f64")`` judges a
+  neighbour search's lists against ``d**2 <= h**2`` on the points and radius as given,
+  decided exactly. Give the lists as pairs (an (M, 2) array: each ordered pair once, or each
+  unordered pair once) or as CSR (``offsets`` of length N + 1 and ``ids``). Differences within
+  the rounding band of ``precision`` (the arithmetic your search used) are boundary pairs, not
+  errors. Returns a dict: ``status`` ("identical", "boundary" or "different"), ``passed``,
+  the counts, ``band``, ``computed_on`` and the first differences with their distances.
+- ``find(points, radius, finder="cpu-grid")`` returns a finder's CSR lists ``(offsets, ids)``
+  as NumPy uint32 arrays. neighbench's finders search the points snapped onto its exact
+  lattice (see its design notes), so pairs within about 1e-3 h of h may differ from a search
+  on the points as given; ``verify`` judges on the points as given.
+- ``bench(points, radius, finder="cpu-grid", repeat=11)`` times a finder: a dict with
+  ``median_ms``, ``min_ms``, ``max_ms``, ``samples_ms`` and ``pairs``.
+
+Finders: cpu-brute, cpu-grid, cpu-octree, cpu-verlet. Bad input raises ValueError naming the
+argument (and the row, for a bad pair).
+"""
+
+import json
+
+import numpy as np
+
+from . import _native
+
+__all__ = ["verify", "find", "bench", "FINDERS"]
+
+FINDERS = ("cpu-brute", "cpu-grid", "cpu-octree", "cpu-verlet")
+
+
+def _points(points):
+    array = np.ascontiguousarray(points, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] != 3:
+        raise ValueError(f"points: must have the shape (N, 3), got {array.shape}")
+    return array
+
+
+def _ids(values, name, columns=None):
+    array = np.asarray(values)
+    if array.dtype.kind not in "iu":
+        raise ValueError(f"{name}: must hold integer ids, got dtype {array.dtype}")
+    if columns is not None and (array.ndim != 2 or array.shape[1] != columns):
+        raise ValueError(f"{name}: must have the shape (M, {columns}), got {array.shape}")
+    if columns is None and array.ndim != 1:
+        raise ValueError(f"{name}: must be one-dimensional, got {array.shape}")
+    if array.dtype == np.uint64 and array.size and array.max() > np.iinfo(np.int64).max:
+        raise ValueError(f"{name}: holds an id beyond int64")
+    return np.ascontiguousarray(array, dtype=np.int64)
+
+
+def verify(points, radius, pairs=None, offsets=None, ids=None, precision="f64"):
+    """Judges neighbour lists against the exact predicate; see the module's doc."""
+    points = _points(points)
+    if pairs is not None and (offsets is not None or ids is not None):
+        raise ValueError("pairs: give either pairs or offsets and ids, not both")
+    if pairs is not None:
+        pairs = _ids(pairs, "pairs", columns=2)
+    if offsets is not None or ids is not None:
+        if offsets is None or ids is None:
+            raise ValueError("offsets: CSR lists need both offsets and ids")
+        offsets, ids = _ids(offsets, "offsets"), _ids(ids, "ids")
+    result = json.loads(
+        _native.verify(points, float(radius), pairs, offsets, ids, str(precision))
+    )
+    result["passed"] = result["missing"] == 0 and result["extra"] == 0
+    if result["passed"]:
+        result["status"] = "identical" if result["boundary"] == 0 else "boundary"
+    else:
+        result["status"] = "different"
+    return result
+
+
+def find(points, radius, finder="cpu-grid"):
+    """A finder's CSR lists (offsets, ids) as uint32 arrays; see the module's doc."""
+    offsets, ids = _native.find(_points(points), float(radius), str(finder))
+    return np.frombuffer(offsets, dtype="<u4"), np.frombuffer(ids, dtype="<u4")
+
+
+def bench(points, radius, finder="cpu-grid", repeat=11):
+    """Times a finder on the points; see the module's doc."""
+    return json.loads(_native.bench(_points(points), float(radius), str(finder), int(repeat)))

@@ -1,0 +1,221 @@
+//! `neighbench._native`: the Python extension behind `neighbench/__init__.py`. It takes
+//! NumPy arrays through the buffer protocol (float64 points, int64 ids, C order, which the
+//! Python wrapper makes them) and gives back results as JSON text (a verification, a bench)
+//! or little-endian bytes (CSR lists) that the wrapper views as NumPy arrays without a copy.
+//! Every refusal of the library (a bad shape, an id out of range, a radius too small for the
+//! points) is a `ValueError` whose message names the argument or the row.
+
+use std::time::Instant;
+
+use neighbench::lattice::Lattice;
+use neighbench::neighbours::{
+    BruteForce, NeighbourFinder, NeighbourLists, Octree, SearchInput, UniformGrid, VerletList,
+};
+use neighbench::verify::{
+    JudgedOn, Precision, VerifyOptions, lists_from_csr, lists_from_pair_ids, verify_with,
+};
+use pyo3::buffer::PyBuffer;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+
+/// A refusal of the library as the `ValueError` Python callers expect.
+fn value_error(error: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(error.to_string())
+}
+
+/// The points of a float64 buffer holding `rows` rows of x, y, z.
+fn points_of(py: Python<'_>, buffer: &PyBuffer<f64>) -> PyResult<Vec<[f64; 3]>> {
+    let values = buffer.to_vec(py)?;
+    if values.len() % 3 != 0 {
+        return Err(value_error(format!(
+            "points: {} values are not whole rows of x, y, z",
+            values.len()
+        )));
+    }
+    Ok(values.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect())
+}
+
+/// The finder of a name, at its defaults: those the light library has.
+fn finder_named(name: &str) -> PyResult<Box<dyn NeighbourFinder>> {
+    Ok(match name {
+        "cpu-brute" => Box::new(BruteForce),
+        "cpu-grid" => Box::new(UniformGrid::with_cells_per_radius(1)),
+        "cpu-octree" => Box::new(Octree::new(32)),
+        "cpu-verlet" => Box::new(VerletList::new(0.25)),
+        other => {
+            return Err(value_error(format!(
+                "finder: `{other}` is not one of cpu-brute, cpu-grid, cpu-octree, cpu-verlet (the GPU finders are in the neighbench command)"
+            )));
+        }
+    })
+}
+
+/// Snaps `points` onto the lattice of `radius` (as every neighbench finder searches them).
+fn snapped(points: &[[f64; 3]], radius: f64) -> PyResult<(Lattice, Vec<[f32; 3]>)> {
+    if !(radius.is_finite() && radius > 0.0) {
+        return Err(value_error(format!(
+            "radius: must be a positive number, got {radius}"
+        )));
+    }
+    Lattice::anchor_points(radius as f32, points, "points").map_err(value_error)
+}
+
+/// CSR lists as (offsets, ids) little-endian u32 bytes.
+fn lists_as_bytes<'py>(
+    py: Python<'py>,
+    lists: &NeighbourLists,
+) -> (Bound<'py, PyBytes>, Bound<'py, PyBytes>) {
+    let bytes =
+        |values: &[u32]| -> Vec<u8> { values.iter().flat_map(|v| v.to_le_bytes()).collect() };
+    (
+        PyBytes::new(py, &bytes(&lists.offsets)),
+        PyBytes::new(py, &bytes(&lists.ids)),
+    )
+}
+
+/// `verify(points, radius, pairs | (offsets, ids), precision)`: the verification as JSON.
+#[pyfunction]
+#[pyo3(signature = (points, radius, pairs=None, offsets=None, ids=None, precision="f64"))]
+fn verify(
+    py: Python<'_>,
+    points: PyBuffer<f64>,
+    radius: f64,
+    pairs: Option<PyBuffer<i64>>,
+    offsets: Option<PyBuffer<i64>>,
+    ids: Option<PyBuffer<i64>>,
+    precision: &str,
+) -> PyResult<String> {
+    let points = points_of(py, &points)?;
+    let precision = match precision {
+        "f64" => Precision::F64,
+        "f32" => Precision::F32,
+        other => {
+            return Err(value_error(format!(
+                "precision: must be \"f32\" or \"f64\", got \"{other}\""
+            )));
+        }
+    };
+    let candidate = match (pairs, offsets, ids) {
+        (Some(pairs), None, None) => {
+            lists_from_pair_ids(&pairs.to_vec(py)?, points.len(), "pairs")
+                .map_err(value_error)?
+                .0
+        }
+        (None, Some(offsets), Some(ids)) => {
+            let widen = |values: Vec<i64>, name: &str| -> PyResult<Vec<u64>> {
+                values
+                    .into_iter()
+                    .enumerate()
+                    .map(|(k, v)| {
+                        u64::try_from(v)
+                            .map_err(|_| value_error(format!("{name}[{k}]: {v} is negative")))
+                    })
+                    .collect()
+            };
+            let offsets = widen(offsets.to_vec(py)?, "offsets")?;
+            let ids = widen(ids.to_vec(py)?, "ids")?;
+            lists_from_csr(&offsets, &ids, points.len(), "lists").map_err(value_error)?
+        }
+        _ => {
+            return Err(value_error(
+                "pairs: give either pairs (an (M, 2) array of ids) or both offsets and ids (CSR)",
+            ));
+        }
+    };
+    let options = VerifyOptions {
+        judged_on: JudgedOn::Given,
+        precision,
+        reference: None,
+    };
+    let verification = py
+        .detach(|| verify_with(&points, radius, &candidate, options))
+        .map_err(value_error)?;
+    serde_json::to_string(&verification).map_err(value_error)
+}
+
+/// `find(points, radius, finder)`: the finder's CSR lists on the snapped points, as bytes.
+#[pyfunction]
+#[pyo3(signature = (points, radius, finder="cpu-grid"))]
+fn find<'py>(
+    py: Python<'py>,
+    points: PyBuffer<f64>,
+    radius: f64,
+    finder: &str,
+) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyBytes>)> {
+    let points = points_of(py, &points)?;
+    let mut finder = finder_named(finder)?;
+    let (lattice, positions) = snapped(&points, radius)?;
+    let lists = py
+        .detach(|| {
+            let input = SearchInput::new(&positions, lattice, radius as f32);
+            neighbench::neighbours::refuse_too_many_pairs(&input, "radius")?;
+            finder.find(&input)
+        })
+        .map_err(value_error)?;
+    Ok(lists_as_bytes(py, &lists))
+}
+
+/// `bench(points, radius, finder, repeat)`: one untimed call, then `repeat` timed ones, as
+/// JSON (`median_ms`, `min_ms`, `max_ms`, `samples_ms`, `pairs`).
+#[pyfunction]
+#[pyo3(name = "bench", signature = (points, radius, finder="cpu-grid", repeat=11))]
+fn bench_finder(
+    py: Python<'_>,
+    points: PyBuffer<f64>,
+    radius: f64,
+    finder: &str,
+    repeat: usize,
+) -> PyResult<String> {
+    if repeat == 0 {
+        return Err(value_error("repeat: must be at least 1"));
+    }
+    let points = points_of(py, &points)?;
+    let name = finder.to_string();
+    let mut finder = finder_named(finder)?;
+    let (lattice, positions) = snapped(&points, radius)?;
+    let (pairs, mut samples) = py
+        .detach(|| -> Result<(u64, Vec<f64>), neighbench::Error> {
+            let input = SearchInput::new(&positions, lattice, radius as f32);
+            neighbench::neighbours::refuse_too_many_pairs(&input, "radius")?;
+            let mut lists = NeighbourLists::default();
+            finder.find_into(&input, &mut lists)?;
+            let mut samples = Vec::with_capacity(repeat);
+            for _ in 0..repeat {
+                let start = Instant::now();
+                finder.find_into(&input, &mut lists)?;
+                samples.push(start.elapsed().as_secs_f64() * 1e3);
+            }
+            Ok((lists.pairs(), samples))
+        })
+        .map_err(value_error)?;
+    let in_order = samples.clone();
+    samples.sort_by(f64::total_cmp);
+    let middle = samples.len() / 2;
+    let median = if samples.len() % 2 == 1 {
+        samples[middle]
+    } else {
+        (samples[middle - 1] + samples[middle]) / 2.0
+    };
+    Ok(serde_json::json!({
+        "finder": name,
+        "particles": points.len(),
+        "radius": radius,
+        "pairs": pairs,
+        "repeats": repeat,
+        "median_ms": median,
+        "min_ms": samples[0],
+        "max_ms": samples[samples.len() - 1],
+        "samples_ms": in_order,
+    })
+    .to_string())
+}
+
+/// The extension module.
+#[pymodule]
+fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
+    module.add_function(wrap_pyfunction!(verify, module)?)?;
+    module.add_function(wrap_pyfunction!(find, module)?)?;
+    module.add_function(wrap_pyfunction!(bench_finder, module)?)?;
+    Ok(())
+}
