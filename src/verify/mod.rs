@@ -870,7 +870,7 @@ pub fn lists_from_pair_ids(
     particles: usize,
     source: &str,
 ) -> Result<(NeighbourLists, bool), InputError> {
-    if values.len() % 2 != 0 {
+    if !values.len().is_multiple_of(2) {
         return Err(InputError::new(
             source,
             "",
