@@ -697,6 +697,24 @@ fn plot_results(results: &Path, style: neighbench::plot::Style) -> Result<bool, 
     let mut written = figures.clone();
     written.push(results.to_path_buf());
     neighbench::io::record_in_manifest(folder, &written)?;
+    // A figure an earlier drawing made that has no data now (an empty figure of an older
+    // neighbench) goes, where neighbench wrote it and nobody has changed it since.
+    let extensions: &[&str] = match style {
+        neighbench::plot::Style::Screen => &["png", "svg", "csv"],
+        neighbench::plot::Style::Paper { .. } => &["paper.svg", "csv"],
+    };
+    let stale: Vec<PathBuf> = neighbench::plot::FIGURES
+        .iter()
+        .flat_map(|stem| {
+            extensions
+                .iter()
+                .map(move |e| folder.join(format!("{stem}.{e}")))
+        })
+        .filter(|file| !written.contains(file))
+        .collect();
+    for removed in neighbench::io::remove_recorded(folder, &stale)? {
+        println!("removed {} (no data to draw)", removed.display());
+    }
     for figure in figures {
         println!("{}", figure.display());
     }

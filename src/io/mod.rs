@@ -9,7 +9,7 @@ mod npy;
 mod output_folder;
 
 pub use npy::{NPY_MAGIC, NpyArray, NpyValues, parse_npy, write_npy_bytes};
-pub use output_folder::{MANIFEST, OutputFolder, record_in_manifest, sha256_file};
+pub use output_folder::{MANIFEST, OutputFolder, record_in_manifest, remove_recorded, sha256_file};
 
 use std::io::Write;
 use std::path::Path;

@@ -500,6 +500,38 @@ pub fn record_in_manifest(folder: &Path, files: &[PathBuf]) -> Result<(), Error>
     manifest.write(folder)
 }
 
+/// Removes those of `files` (inside `folder`) that its manifest names with the content they
+/// had when written, and drops them from the manifest: how `plot` takes away a figure an
+/// earlier drawing made that this one no longer draws. A file the manifest does not name, or
+/// one edited since, is left alone. Returns the files removed.
+pub fn remove_recorded(folder: &Path, files: &[PathBuf]) -> Result<Vec<PathBuf>, Error> {
+    let Some(mut manifest) = Manifest::read(folder).filter(|m| m.staging.is_none()) else {
+        return Ok(Vec::new());
+    };
+    let mut removed = Vec::new();
+    for file in files {
+        let Ok(relative) = file.strip_prefix(folder) else {
+            continue;
+        };
+        let relative = relative.to_string_lossy().replace('\\', "/");
+        let Some(hash) = manifest.files.get(&relative) else {
+            continue;
+        };
+        if sha256_file(file).is_ok_and(|now| now == *hash) {
+            std::fs::remove_file(file).map_err(|source| Error::Io {
+                path: file.display().to_string(),
+                source,
+            })?;
+            manifest.files.remove(&relative);
+            removed.push(file.clone());
+        }
+    }
+    if !removed.is_empty() {
+        manifest.write(folder)?;
+    }
+    Ok(removed)
+}
+
 /// The file of a run's results in its folder.
 const RESULTS_FILE: &str = "results.json";
 
@@ -719,6 +751,27 @@ mod tests {
         for kept in [&unmarked, &neighbour, &live] {
             assert!(kept.exists(), "{} was deleted", kept.display());
         }
+    }
+
+    #[test]
+    fn only_recorded_unchanged_files_are_removed() {
+        let folder = scratch("recorded");
+        let (ours, edited, foreign) = (
+            folder.join("a.png"),
+            folder.join("b.png"),
+            folder.join("c.png"),
+        );
+        for file in [&ours, &edited, &foreign] {
+            std::fs::write(file, "figure").unwrap();
+        }
+        record_in_manifest(&folder, &[ours.clone(), edited.clone()]).unwrap();
+        std::fs::write(&edited, "edited by hand").unwrap();
+        let removed =
+            remove_recorded(&folder, &[ours.clone(), edited.clone(), foreign.clone()]).unwrap();
+        assert_eq!(removed, [ours.clone()]);
+        assert!(!ours.exists() && edited.exists() && foreign.exists());
+        let manifest = Manifest::read(&folder).unwrap();
+        assert!(!manifest.files.contains_key("a.png") && manifest.files.contains_key("b.png"));
     }
 
     #[test]
