@@ -768,7 +768,7 @@ mod tests {
         std::fs::write(&edited, "edited by hand").unwrap();
         let removed =
             remove_recorded(&folder, &[ours.clone(), edited.clone(), foreign.clone()]).unwrap();
-        assert_eq!(removed, [ours.clone()]);
+        assert_eq!(removed, std::slice::from_ref(&ours));
         assert!(!ours.exists() && edited.exists() && foreign.exists());
         let manifest = Manifest::read(&folder).unwrap();
         assert!(!manifest.files.contains_key("a.png") && manifest.files.contains_key("b.png"));
