@@ -232,6 +232,16 @@ impl Sampling {
         Ok(())
     }
 
+    /// What the progress line says of the calls: "1 untimed call, then 11 timed".
+    fn describe(&self) -> String {
+        let limits = if self.min_time > 0.0 || self.max_time.is_some() {
+            " (or as the time limits say)"
+        } else {
+            ""
+        };
+        format!("1 untimed call, then {} timed{limits}", self.repeat)
+    }
+
     /// True when `done` calls taking `elapsed` seconds in all are enough.
     fn enough(&self, done: usize, elapsed: f64) -> bool {
         let over_time = self.max_time.is_some_and(|max_time| elapsed >= max_time);
@@ -273,20 +283,11 @@ fn bench_on_this_pool(
     let positions = cloud.positions;
     let lattice = cloud.lattice;
     let explicit = finders.is_some();
-    let entries = solvers::select::entries(finders, "--finders", "", positions.len())?;
-    // Every finder that cannot run is found before any is timed: an error when it was named.
-    let gpu = solvers::select::open_gpu_for(entries.iter().map(|c| c.entry));
-    let mut runnable = Vec::new();
-    let mut skipped = Vec::new();
-    for choice in entries {
-        match solvers::select::unavailable(choice.entry, positions.len(), &gpu) {
-            None => runnable.push(choice),
-            Some(reason) => skipped.push(SkippedFinder {
-                name: choice.label(),
-                reason: solvers::select::skip_or_refuse(choice.entry, explicit, reason)?,
-            }),
-        }
-    }
+    let Selection {
+        runnable,
+        skipped,
+        gpu,
+    } = runnable_finders(finders, positions.len())?;
     let input = SearchInput::new(&positions, lattice, radius);
     crate::neighbours::refuse_too_many_pairs(&input, "--radius")?;
     let mut report = BenchReport {
@@ -325,23 +326,11 @@ fn bench_on_this_pool(
                 continue;
             }
         };
-        progress(&format!(
-            "{name}: 1 untimed call, then {} timed{}",
-            sampling.repeat,
-            if sampling.min_time > 0.0 || sampling.max_time.is_some() {
-                " (or as the time limits say)"
-            } else {
-                ""
-            }
-        ));
+        progress(&format!("{name}: {}", sampling.describe()));
         match time_finder(finder.as_mut(), &input, sampling) {
             Ok((pairs, samples_ms)) => {
                 let mut timed = timing(&name, pairs, samples_ms);
-                timed.counters = finder
-                    .counters()
-                    .into_iter()
-                    .map(|(counter, count)| (counter.to_string(), count))
-                    .collect();
+                timed.counters = counters_of(finder.as_ref());
                 report.finders.push(timed);
             }
             // A finder that fails loses nothing of the others.
@@ -361,6 +350,47 @@ fn bench_on_this_pool(
         }
     }
     Ok(report)
+}
+
+/// The finders `specs` name (or the default list) split into those that can run on
+/// `particles` points here and those skipped, with the GPU they would use: every finder that
+/// cannot run is found before any is timed, and is an error when it was named.
+fn runnable_finders(specs: Option<&[String]>, particles: usize) -> Result<Selection, Error> {
+    let explicit = specs.is_some();
+    let entries = solvers::select::entries(specs, "--finders", "", particles)?;
+    let gpu = solvers::select::open_gpu_for(entries.iter().map(|c| c.entry));
+    let mut runnable = Vec::new();
+    let mut skipped = Vec::new();
+    for choice in entries {
+        match solvers::select::unavailable(choice.entry, particles, &gpu) {
+            None => runnable.push(choice),
+            Some(reason) => skipped.push(SkippedFinder {
+                name: choice.label(),
+                reason: solvers::select::skip_or_refuse(choice.entry, explicit, reason)?,
+            }),
+        }
+    }
+    Ok(Selection {
+        runnable,
+        skipped,
+        gpu,
+    })
+}
+
+/// What [`runnable_finders`] found.
+struct Selection {
+    runnable: Vec<solvers::FinderChoice>,
+    skipped: Vec<SkippedFinder>,
+    gpu: Result<std::sync::Arc<crate::gpu::GpuContext>, String>,
+}
+
+/// The counts a finder kept, by name, for the report.
+fn counters_of(finder: &dyn crate::neighbours::NeighbourFinder) -> BTreeMap<String, u64> {
+    finder
+        .counters()
+        .into_iter()
+        .map(|(counter, count)| (counter.to_string(), count))
+        .collect()
 }
 
 /// What the report says of an interrupted bench: the signal, the finder it cut short and the

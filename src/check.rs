@@ -457,6 +457,19 @@ impl Checker {
         self.reference.find(input)
     }
 
+    /// Runs the reference on `input`, then every finder, compared with it; returns the
+    /// finders' reports and the reference's pairs.
+    pub fn compare_all_with_reference(
+        &mut self,
+        input: &SearchInput,
+    ) -> Result<(Vec<FinderReport>, u64), Error> {
+        let start = Instant::now();
+        let reference = self.reference_lists(input)?;
+        let seconds = start.elapsed().as_secs_f64();
+        let finders = self.compare_all(input, &reference, seconds)?;
+        Ok((finders, reference.pairs()))
+    }
+
     /// Runs every finder on `input` and compares it with `reference` (the reference's lists
     /// for the same input).
     pub fn compare_all(
@@ -599,10 +612,7 @@ pub fn check_points(
         positions.len(),
     )?;
     let candidate = lists
-        .map(|lists| -> Result<_, Error> {
-            let (candidate, format) = read_lists(lists.path, points.len())?;
-            Ok((lists, candidate, format))
-        })
+        .map(|lists| read_lists(lists.path, points.len()).map(|(c, f)| (lists, c, f)))
         .transpose()?;
     let input = SearchInput::new(&positions, lattice, search_radius);
     refuse_too_many_pairs(&input, "--radius")?;
@@ -611,48 +621,29 @@ pub fn check_points(
     let finders = if checker.candidates.is_empty() && candidate.is_some() {
         Vec::new()
     } else {
-        let start = Instant::now();
-        let reference_lists = checker.reference_lists(&input)?;
-        let reference_seconds = start.elapsed().as_secs_f64();
-        reference_pairs = reference_lists.pairs();
-        checker.compare_all(&input, &reference_lists, reference_seconds)?
+        let (finders, pairs) = checker.compare_all_with_reference(&input)?;
+        reference_pairs = pairs;
+        finders
     };
-    let interrupted = crate::interrupt::requested().map(|signal| {
-        format!(
-            "{} before {}",
-            crate::interrupt::signal_name(signal),
-            if candidate.is_some() {
-                "the candidate lists were judged"
-            } else {
-                "every finder had run"
-            }
-        )
+    let interrupted = interrupted_before(if candidate.is_some() {
+        "the candidate lists were judged"
+    } else {
+        "every finder had run"
     });
     let candidate = candidate
         .filter(|_| interrupted.is_none())
         .map(|(lists, candidate, format)| -> Result<_, Error> {
-            let options = VerifyOptions {
-                judged_on: lists.judged_on,
-                precision: lists.precision,
-                reference: Some(checker.reference_entry),
-            };
-            let exact = Reference::compute(&points, radius, options)?;
-            let verification = exact.classify(&points, &candidate);
+            let (report, pairs) = judge_candidate(
+                (&points, radius),
+                &lists,
+                (&candidate, format),
+                checker.reference_entry,
+            )?;
             if finders.is_empty() {
-                reference_name = match lists.judged_on {
-                    JudgedOn::Given => "exact d² <= h² on the points as given".into(),
-                    JudgedOn::Snapped => {
-                        format!("{} on the snapped points", checker.reference_name())
-                    }
-                };
-                reference_pairs = verification.reference_pairs;
+                reference_name = lists.judged_on.reference_name(checker.reference_name());
+                reference_pairs = pairs;
             }
-            Ok(CandidateReport::of(
-                lists.path,
-                format,
-                &candidate,
-                verification,
-            ))
+            Ok(report)
         })
         .transpose()?;
     let mut inputs: Vec<(&Path, &str)> = vec![(path, "points")];
@@ -673,6 +664,46 @@ pub fn check_points(
         machine,
         provenance: Provenance::current(&inputs, CHECK_TIMING)?,
     })
+}
+
+impl JudgedOn {
+    /// The reference a check of candidate lists alone names: the exact predicate on the
+    /// points as given, or `finder` on the snapped points.
+    fn reference_name(self, finder: &str) -> String {
+        match self {
+            JudgedOn::Given => "exact d² <= h² on the points as given".into(),
+            JudgedOn::Snapped => format!("{finder} on the snapped points"),
+        }
+    }
+}
+
+/// Where a signal stopped a points check: before `what`; `None` when none came.
+fn interrupted_before(what: &str) -> Option<String> {
+    crate::interrupt::requested()
+        .map(|signal| format!("{} before {what}", crate::interrupt::signal_name(signal)))
+}
+
+/// Judges `candidate` lists (read as `format`) of `(points, radius)` against the exact
+/// reference the `lists` options name, its candidate pairs from `reference_entry`; returns the
+/// report and the reference's pairs.
+fn judge_candidate(
+    (points, radius): (&[[f64; 3]], f64),
+    lists: &ListsCheck,
+    (candidate, format): (&NeighbourLists, ListFormat),
+    reference_entry: &'static str,
+) -> Result<(CandidateReport, u64), Error> {
+    let options = VerifyOptions {
+        judged_on: lists.judged_on,
+        precision: lists.precision,
+        reference: Some(reference_entry),
+    };
+    let exact = Reference::compute(points, radius, options)?;
+    let verification = exact.classify(points, candidate);
+    let pairs = verification.reference_pairs;
+    Ok((
+        CandidateReport::of(lists.path, format, candidate, verification),
+        pairs,
+    ))
 }
 
 /// `neighbench check CONFIG.json`: simulates the config's scene with the reference solver and
@@ -709,15 +740,82 @@ pub fn check_config(
         ),
         state.len(),
     )?;
-    let check_steps = config.check_steps();
     refuse_too_many_pairs(
         &SearchInput::new(&state.positions, state.lattice, parameters.support_radius),
         source,
     )?;
+    let StateChecks {
+        steps,
+        stopped,
+        interrupted,
+    } = check_states(
+        config,
+        (&mut state, &parameters, &obstacles),
+        &mut checker,
+        &mut progress,
+    )?;
+    let Some(last) = steps.last() else {
+        if let Some(signal) = crate::interrupt::requested() {
+            return Err(Error::Interrupted(signal));
+        }
+        return Err(Error::Simulation(crate::error::SimulationError {
+            step: 1,
+            reason: stopped.unwrap_or_default(),
+        }));
+    };
+    let finders = totals_over_steps(&steps);
+    let named = config.input_files();
+    let mut inputs: Vec<(&Path, &str)> = Vec::new();
+    if Path::new(source).is_file() {
+        inputs.push((Path::new(source), "config"));
+    }
+    inputs.extend(named.iter().map(|(path, role)| (path.as_path(), *role)));
+    let machine = machine_of(&finders);
+    Ok(CheckReport {
+        schema_version: SCHEMA_VERSION,
+        source: source.into(),
+        particles: state.len(),
+        radius: parameters.support_radius as f64,
+        reference: checker.reference_name().into(),
+        reference_pairs: last.reference_pairs,
+        finders,
+        steps: Some(steps),
+        candidate: None,
+        stopped,
+        interrupted,
+        machine,
+        provenance: Provenance::current(&inputs, CHECK_TIMING)?,
+    })
+}
+
+/// What simulating a config's scene and checking its states found.
+struct StateChecks {
+    /// Every checked state, in step order.
+    steps: Vec<StepCheck>,
+    /// Why the simulation stopped before the last check step (a blow-up).
+    stopped: Option<String>,
+    /// Where SIGINT or SIGTERM stopped it.
+    interrupted: Option<String>,
+}
+
+/// Steps the scene `(state, parameters, obstacles)` with the reference's lists and compares
+/// every finder at the config's check steps; a blow-up or a signal ends it early, with every
+/// state checked before kept.
+fn check_states(
+    config: &Config,
+    (state, parameters, obstacles): (
+        &mut crate::sph::ParticleState,
+        &crate::sph::SphParameters,
+        &[crate::mesh::Obstacle],
+    ),
+    checker: &mut Checker,
+    progress: &mut impl FnMut(&str),
+) -> Result<StateChecks, Error> {
+    let check_steps = config.check_steps();
     let mut steps = Vec::new();
     let mut stopped = None;
     let mut interrupted = None;
-    let mut wetting = crate::sph::BedWetting::new(&parameters);
+    let mut wetting = crate::sph::BedWetting::new(parameters);
     for step in 0..=config.total_steps() {
         // SIGINT or SIGTERM: the states checked so far are reported.
         if let Some(signal) = crate::interrupt::requested() {
@@ -750,51 +848,18 @@ pub fn check_config(
             });
         }
         if step < config.total_steps()
-            && let Err(error) = solvers::cpu::advance(
-                &mut state,
-                &lists,
-                &parameters,
-                &mut wetting,
-                &obstacles,
-                step + 1,
-            )
+            && let Err(error) =
+                solvers::cpu::advance(state, &lists, parameters, &mut wetting, obstacles, step + 1)
         {
             // The states checked so far are kept: the report says where it stopped.
             stopped = Some(error.to_string());
             break;
         }
     }
-    let Some(last) = steps.last() else {
-        if let Some(signal) = crate::interrupt::requested() {
-            return Err(Error::Interrupted(signal));
-        }
-        return Err(Error::Simulation(crate::error::SimulationError {
-            step: 1,
-            reason: stopped.unwrap_or_default(),
-        }));
-    };
-    let finders = totals_over_steps(&steps);
-    let named = config.input_files();
-    let mut inputs: Vec<(&Path, &str)> = Vec::new();
-    if Path::new(source).is_file() {
-        inputs.push((Path::new(source), "config"));
-    }
-    inputs.extend(named.iter().map(|(path, role)| (path.as_path(), *role)));
-    let machine = machine_of(&finders);
-    Ok(CheckReport {
-        schema_version: SCHEMA_VERSION,
-        source: source.into(),
-        particles: state.len(),
-        radius: parameters.support_radius as f64,
-        reference: checker.reference_name().into(),
-        reference_pairs: last.reference_pairs,
-        finders,
-        steps: Some(steps),
-        candidate: None,
+    Ok(StateChecks {
+        steps,
         stopped,
         interrupted,
-        machine,
-        provenance: Provenance::current(&inputs, CHECK_TIMING)?,
     })
 }
 

@@ -52,8 +52,36 @@ impl NpyArray {
     }
 }
 
+/// What a `.npy` header says, checked against the file's length.
+struct Header {
+    descr: String,
+    fortran_order: bool,
+    shape: Vec<usize>,
+    little_endian: bool,
+    /// `f`, `i` or `u`.
+    kind: char,
+    /// Bytes per element.
+    size: usize,
+    /// Elements.
+    count: usize,
+    /// Where the data starts.
+    data_start: usize,
+}
+
 /// Parses the bytes of a `.npy` file; `source` names it in errors.
 pub fn parse_npy(bytes: &[u8], source: &str) -> Result<NpyArray, InputError> {
+    let header = read_header(bytes, source)?;
+    let values = decode(&bytes[header.data_start..], &header, source)?;
+    Ok(NpyArray {
+        shape: header.shape,
+        descr: header.descr,
+        values,
+    })
+}
+
+/// The header of a `.npy` file, its data's length checked.
+/// The header's text and where the data starts, after the magic bytes and the version.
+fn header_text<'a>(bytes: &'a [u8], source: &str) -> Result<(&'a str, usize), InputError> {
     let error = |field: &str, message: String| InputError::new(source, field, message);
     if !bytes.starts_with(NPY_MAGIC) || bytes.len() < 10 {
         return Err(error(
@@ -89,6 +117,12 @@ pub fn parse_npy(bytes: &[u8], source: &str) -> Result<NpyArray, InputError> {
         })?;
     let header = std::str::from_utf8(&bytes[header_start..data_start])
         .map_err(|_| error("header", "is not text".into()))?;
+    Ok((header, data_start))
+}
+
+fn read_header(bytes: &[u8], source: &str) -> Result<Header, InputError> {
+    let error = |field: &str, message: String| InputError::new(source, field, message);
+    let (header, data_start) = header_text(bytes, source)?;
     let descr = quoted_value(header, "descr")
         .ok_or_else(|| error("header", format!("names no 'descr': `{}`", header.trim())))?;
     let fortran_order = match word_value(header, "fortran_order") {
@@ -118,8 +152,8 @@ pub fn parse_npy(bytes: &[u8], source: &str) -> Result<NpyArray, InputError> {
     let expected = count
         .checked_mul(size)
         .ok_or_else(|| error("shape", "holds more bytes than memory can".into()))?;
-    let body = &bytes[data_start..];
-    if body.len() != expected {
+    let data_length = bytes.len() - data_start;
+    if data_length != expected {
         return Err(error(
             &format!("byte {data_start}"),
             format!(
@@ -129,10 +163,34 @@ pub fn parse_npy(bytes: &[u8], source: &str) -> Result<NpyArray, InputError> {
                     .map(|d| d.to_string())
                     .collect::<Vec<_>>()
                     .join(", "),
-                body.len()
+                data_length
             ),
         ));
     }
+    Ok(Header {
+        descr,
+        fortran_order,
+        shape,
+        little_endian,
+        kind,
+        size,
+        count,
+        data_start,
+    })
+}
+
+/// The values of `body`, the data `header` describes, row-major.
+fn decode(body: &[u8], header: &Header, source: &str) -> Result<NpyValues, InputError> {
+    let Header {
+        fortran_order,
+        ref shape,
+        little_endian,
+        kind,
+        size,
+        count,
+        data_start,
+        ..
+    } = *header;
     let word = |k: usize| -> [u8; 8] {
         let mut raw = [0u8; 8];
         let bytes = &body[k * size..(k + 1) * size];
@@ -187,8 +245,9 @@ pub fn parse_npy(bytes: &[u8], source: &str) -> Result<NpyArray, InputError> {
                     _ => u64::from_le_bytes(raw) as i128,
                 };
                 values.push(i64::try_from(value).map_err(|_| {
-                    error(
-                        &format!("byte {}", data_start + stored(k) * size),
+                    InputError::new(
+                        source,
+                        format!("byte {}", data_start + stored(k) * size),
                         format!("{value} is beyond the ids this reader takes"),
                     )
                 })?);
@@ -196,11 +255,7 @@ pub fn parse_npy(bytes: &[u8], source: &str) -> Result<NpyArray, InputError> {
             NpyValues::Integer(values)
         }
     };
-    Ok(NpyArray {
-        shape,
-        descr,
-        values,
-    })
+    Ok(values)
 }
 
 /// Byte order, kind (`f`, `i`, `u`) and size of a supported `descr`.
