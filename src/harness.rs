@@ -294,19 +294,8 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
             .transpose()?;
         skip_reasons.push(reason);
     }
-    let mut results = RunResults {
-        schema_version: RESULTS_SCHEMA_VERSION,
-        name: config.name.clone(),
-        config: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
-        machine: Machine::current(gpu.as_ref().ok().map(|c| &c.adapter)),
-        provenance: Some(run_provenance(config, source)?),
-        status: RunStatus::Completed,
-        reason: None,
-        runs: Vec::new(),
-        snapshots: Vec::new(),
-        obstacle_outlines: Vec::new(),
-        warnings: Vec::new(),
-    };
+    let adapter = gpu.as_ref().ok().map(|c| &c.adapter);
+    let mut results = new_results(config, source, adapter)?;
     // The folder is checked and locked before any simulation; the run writes into a fresh
     // sibling that replaces it whole at the end.
     let (folder, earlier) = prepare_folder(&options.out, options.resume, &results)?;
@@ -365,6 +354,27 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
         any_different,
         failures,
         interrupted,
+    })
+}
+
+/// The results file of a run before any case: what ran, where, and by which build.
+fn new_results(
+    config: &Config,
+    source: &str,
+    adapter: Option<&crate::gpu::AdapterDescription>,
+) -> Result<RunResults, Error> {
+    Ok(RunResults {
+        schema_version: RESULTS_SCHEMA_VERSION,
+        name: config.name.clone(),
+        config: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
+        machine: Machine::current(adapter),
+        provenance: Some(run_provenance(config, source)?),
+        status: RunStatus::Completed,
+        reason: None,
+        runs: Vec::new(),
+        snapshots: Vec::new(),
+        obstacle_outlines: Vec::new(),
+        warnings: Vec::new(),
     })
 }
 

@@ -625,15 +625,7 @@ fn main() -> ExitCode {
             results,
             style,
             width,
-        } => {
-            let style = match style.as_str() {
-                "paper" => neighbench::plot::Style::Paper {
-                    width_inches: width.parse().unwrap_or(7.0),
-                },
-                _ => neighbench::plot::Style::Screen,
-            };
-            exit_with(plot_results(&results, style))
-        }
+        } => exit_with(plot_results(&results, plot_style(&style, &width))),
         Command::Finders => {
             print!("{}", finders_listing());
             ExitCode::SUCCESS
@@ -687,6 +679,16 @@ fn split_finder_lists(command: &mut Command) -> Result<(), InputError> {
 
 /// `neighbench plot`: redraws the figures beside the results file and marks them (and the
 /// file) as neighbench's, so that a later `run --out` there may replace them.
+/// The figure style `plot --style S --width W` names (clap has checked both values).
+fn plot_style(style: &str, width: &str) -> neighbench::plot::Style {
+    match style {
+        "paper" => neighbench::plot::Style::Paper {
+            width_inches: width.parse().unwrap_or(7.0),
+        },
+        _ => neighbench::plot::Style::Screen,
+    }
+}
+
 fn plot_results(results: &Path, style: neighbench::plot::Style) -> Result<bool, Error> {
     let loaded = RunResults::load(results)?;
     let folder = results

@@ -289,24 +289,7 @@ fn against_particles<DB: DrawingBackend>(
         .collect();
     let labels: Vec<&str> = styles.iter().map(|s| s.label.as_str()).collect();
     let (chart_area, legend_area) = beside_legend(&body, &labels, detail.font(14));
-    let all = series.iter().flat_map(|s| s.points.iter());
-    let (x_low, x_high) = all.clone().fold((f64::MAX, f64::MIN), |(a, b), (x, _)| {
-        (a.min(*x), b.max(*x))
-    });
-    let (y_low, y_high) = all.fold((f64::MAX, f64::MIN), |(a, b), (_, q)| {
-        (a.min(q[0]), b.max(q[2]))
-    });
-    let (x_low, x_high, y_low, y_high) = if series.is_empty() {
-        (1.0, 10.0, 1.0, 10.0)
-    } else {
-        // Padded, but never to infinity or zero: plotters would never finish such an axis.
-        (
-            x_low / 1.5,
-            x_high * 1.5,
-            (y_low / 1.5).max(1e-300),
-            (y_high * 1.5).min(1e300),
-        )
-    };
+    let (x_low, x_high, y_low, y_high) = log_ranges(&series);
     let mut builder = ChartBuilder::on(&chart_area);
     if detail.titles {
         builder.caption(title, ("sans-serif", detail.font(26)));
@@ -364,6 +347,27 @@ fn against_particles<DB: DrawingBackend>(
         )?;
     }
     style::draw_legend(&legend_area, &styles, None, detail.font(14))
+}
+
+/// The padded logarithmic ranges (particles, then the quartiles) that hold every point of
+/// `series`: never reaching infinity or zero, where plotters would never finish an axis.
+fn log_ranges(series: &[ParticleSeries]) -> (f64, f64, f64, f64) {
+    if series.is_empty() {
+        return (1.0, 10.0, 1.0, 10.0);
+    }
+    let all = series.iter().flat_map(|s| s.points.iter());
+    let (x_low, x_high) = all.clone().fold((f64::MAX, f64::MIN), |(a, b), (x, _)| {
+        (a.min(*x), b.max(*x))
+    });
+    let (y_low, y_high) = all.fold((f64::MAX, f64::MIN), |(a, b), (_, q)| {
+        (a.min(q[0]), b.max(q[2]))
+    });
+    (
+        x_low / 1.5,
+        x_high * 1.5,
+        (y_low / 1.5).max(1e-300),
+        (y_high * 1.5).min(1e300),
+    )
 }
 
 /// Draws `points` as `style`'s line: solid, or dashed for a software-driver series.
@@ -633,6 +637,30 @@ fn visits_table(results: &RunResults) -> Table {
 /// The dashes that tell re-ordering frequencies apart within one strategy's colour.
 const FREQUENCY_DASHES: [Option<(u32, u32)>; 4] = [None, Some((10, 6)), Some((4, 4)), Some((2, 5))];
 
+/// The style of each run of the visits figure: a colour and marker per strategy (finder), a
+/// dash per re-ordering frequency. Visits are counts, the same on any driver: no series is
+/// greyed here.
+fn visit_styles(shown: &[&SolverRun]) -> Vec<SeriesStyle> {
+    let strategies = labels_by(shown, |r| r.finder.clone());
+    let frequencies = labels_by(shown, frequency_of);
+    shown
+        .iter()
+        .map(|run| {
+            let strategy = strategies
+                .iter()
+                .position(|s| *s == run.finder)
+                .unwrap_or(0);
+            let mut style = SeriesStyle::nth(strategy, &shown_label(&run.label), false);
+            let frequency = frequencies
+                .iter()
+                .position(|f| *f == frequency_of(run))
+                .unwrap_or(0);
+            style.dash = FREQUENCY_DASHES[frequency.min(FREQUENCY_DASHES.len() - 1)];
+            style
+        })
+        .collect()
+}
+
 fn visits<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     results: &RunResults,
@@ -642,27 +670,7 @@ fn visits<DB: DrawingBackend>(
     let (largest, shown) = visit_runs(results);
     // One colour and marker per strategy (finder), one dash per re-ordering frequency, so
     // that thirteen series read at a glance.
-    let strategies = labels_by(&shown, |r| r.finder.clone());
-    let frequencies = labels_by(&shown, frequency_of);
-    let styles: Vec<SeriesStyle> = shown
-        .iter()
-        .map(|run| {
-            let strategy = strategies
-                .iter()
-                .position(|s| *s == run.finder)
-                .unwrap_or(0);
-            // Visits are counts, the same on any driver: no series is greyed here.
-            let mut style = SeriesStyle::nth(strategy, &shown_label(&run.label), false);
-            let frequency = frequencies
-                .iter()
-                .position(|f| *f == frequency_of(run))
-                .unwrap_or(0);
-            if style.dash.is_none() {
-                style.dash = FREQUENCY_DASHES[frequency.min(FREQUENCY_DASHES.len() - 1)];
-            }
-            style
-        })
-        .collect();
+    let styles = visit_styles(&shown);
     let labels: Vec<&str> = styles.iter().map(|s| s.label.as_str()).collect();
     let (chart_area, legend) = beside_legend(&body, &labels, detail.font(14));
     let t_high = axis_top(
@@ -867,53 +875,66 @@ fn dam<DB: DrawingBackend>(
     let rows = snapshots.len().div_ceil(columns);
     let panels = panels_area.split_evenly((rows, columns));
     for (index, (snapshot, panel)) in snapshots.iter().zip(panels.iter()).enumerate() {
-        let mut chart = ChartBuilder::on(panel)
-            .caption(
-                format!("t = {:.3} s", snapshot.time),
-                ("sans-serif", detail.font(18)),
-            )
-            .margin(detail.font(10))
-            .x_label_area_size(detail.font(40))
-            .y_label_area_size(detail.font(55))
-            .build_cartesian_2d(0.0..snapshot.tank[0] as f64, 0.0..snapshot.tank[1] as f64)
-            .map_err(error)?;
-        chart
-            .configure_mesh()
-            .label_style(("sans-serif", detail.font(12)))
-            .x_labels(5)
-            .y_labels(5)
-            .x_desc("x (m)")
-            .y_desc("y (m)")
-            .draw()
-            .map_err(error)?;
-        // Snapshots are already a seeded random subsample, so every k-th of them is too.
-        let every = snapshot.x.len().div_ceil(detail.scatter_points).max(1);
+        let outline = results.obstacle_outlines.get(index).map(Vec::as_slice);
+        dam_panel(panel, snapshot, outline, fastest, detail)?;
+    }
+    Ok(())
+}
+
+/// One snapshot of the dam: its particles coloured by speed, with the obstacles' outline.
+fn dam_panel<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, Shift>,
+    snapshot: &crate::results::Snapshot,
+    outline: Option<&[[f32; 2]]>,
+    fastest: f64,
+    detail: Detail,
+) -> Drawn {
+    let mut chart = ChartBuilder::on(panel)
+        .caption(
+            format!("t = {:.3} s", snapshot.time),
+            ("sans-serif", detail.font(18)),
+        )
+        .margin(detail.font(10))
+        .x_label_area_size(detail.font(40))
+        .y_label_area_size(detail.font(55))
+        .build_cartesian_2d(0.0..snapshot.tank[0] as f64, 0.0..snapshot.tank[1] as f64)
+        .map_err(error)?;
+    chart
+        .configure_mesh()
+        .label_style(("sans-serif", detail.font(12)))
+        .x_labels(5)
+        .y_labels(5)
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .draw()
+        .map_err(error)?;
+    // Snapshots are already a seeded random subsample, so every k-th of them is too.
+    let every = snapshot.x.len().div_ceil(detail.scatter_points).max(1);
+    chart
+        .draw_series(
+            snapshot
+                .x
+                .iter()
+                .zip(&snapshot.y)
+                .zip(&snapshot.speed)
+                .step_by(every)
+                .map(|((&x, &y), &v)| {
+                    Circle::new(
+                        (x as f64, y as f64),
+                        2,
+                        speed_colour(v as f64 / fastest).filled(),
+                    )
+                }),
+        )
+        .map_err(error)?;
+    if let Some(outline) = outline {
         chart
             .draw_series(
-                snapshot
-                    .x
+                outline
                     .iter()
-                    .zip(&snapshot.y)
-                    .zip(&snapshot.speed)
-                    .step_by(every)
-                    .map(|((&x, &y), &v)| {
-                        Circle::new(
-                            (x as f64, y as f64),
-                            2,
-                            speed_colour(v as f64 / fastest).filled(),
-                        )
-                    }),
+                    .map(|v| Circle::new((v[0] as f64, v[1] as f64), 1, BLACK.mix(0.6).filled())),
             )
             .map_err(error)?;
-        if let Some(outline) = results.obstacle_outlines.get(index) {
-            chart
-                .draw_series(
-                    outline.iter().map(|v| {
-                        Circle::new((v[0] as f64, v[1] as f64), 1, BLACK.mix(0.6).filled())
-                    }),
-                )
-                .map_err(error)?;
-        }
     }
     Ok(())
 }
