@@ -9,11 +9,11 @@
 use super::{HeaderLines, Tokens, finite_point};
 use crate::error::InputError;
 
-/// Parses a legacy VTK file's points; `source` names it in errors.
-pub fn parse_vtk(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError> {
+/// The first three lines of a legacy VTK file: the version, the title, then ASCII or
+/// BINARY; returns whether the body is binary.
+fn read_preamble(lines: &mut HeaderLines, source: &str) -> Result<bool, InputError> {
     let error =
         |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
-    let mut lines = HeaderLines::new(bytes);
     match lines.next_line() {
         Some((_, first)) if first.starts_with("# vtk DataFile Version") => {}
         _ => {
@@ -26,15 +26,53 @@ pub fn parse_vtk(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError
     lines
         .next_line()
         .ok_or_else(|| error(2, "the file ends before its title line".into()))?;
-    let binary = match lines
+    match lines
         .next_line()
         .map(|(n, l)| (n, l.trim().to_ascii_uppercase()))
     {
-        Some((_, form)) if form == "ASCII" => false,
-        Some((_, form)) if form == "BINARY" => true,
-        Some((n, form)) => return Err(error(n, format!("must be ASCII or BINARY, got `{form}`"))),
-        None => return Err(error(3, "the file ends before ASCII or BINARY".into())),
+        Some((_, form)) if form == "ASCII" => Ok(false),
+        Some((_, form)) if form == "BINARY" => Ok(true),
+        Some((n, form)) => Err(error(n, format!("must be ASCII or BINARY, got `{form}`"))),
+        None => Err(error(3, "the file ends before ASCII or BINARY".into())),
+    }
+}
+
+/// The count and the width in bytes (4 or 8) of a `POINTS n float|double` line, `number`.
+fn points_line(
+    words: &[&str],
+    line: &str,
+    number: usize,
+    source: &str,
+) -> Result<(usize, usize), InputError> {
+    let error = |message: String| InputError::new(source, format!("line {number}"), message);
+    let count = words
+        .get(1)
+        .and_then(|n| n.parse::<usize>().ok())
+        .ok_or_else(|| error(format!("`{line}` must be `POINTS n float|double`")))?;
+    let width = match words.get(2).map(|t| t.to_ascii_lowercase()).as_deref() {
+        Some("float") => 4,
+        Some("double") => 8,
+        _ => {
+            return Err(error(format!(
+                "the points' type must be float or double: `{line}`"
+            )));
+        }
     };
+    if count > super::MAX_PARTICLES {
+        return Err(error(format!(
+            "{count} points, more than {}",
+            super::MAX_PARTICLES
+        )));
+    }
+    Ok((count, width))
+}
+
+/// Parses a legacy VTK file's points; `source` names it in errors.
+pub fn parse_vtk(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError> {
+    let error =
+        |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
+    let mut lines = HeaderLines::new(bytes);
+    let binary = read_preamble(&mut lines, source)?;
     // DATASET, then (structured grids) DIMENSIONS, then POINTS.
     let mut dataset = None;
     let (count, width) = loop {
@@ -66,29 +104,7 @@ pub fn parse_vtk(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError
             Some("DIMENSIONS") if dataset.is_some() => {}
             Some("FIELD") => skip_field(&mut lines, &words, binary, bytes, source)?,
             Some("POINTS") if dataset.is_some() => {
-                let count = words
-                    .get(1)
-                    .and_then(|n| n.parse::<usize>().ok())
-                    .ok_or_else(|| {
-                        error(number, format!("`{line}` must be `POINTS n float|double`"))
-                    })?;
-                let width = match words.get(2).map(|t| t.to_ascii_lowercase()).as_deref() {
-                    Some("float") => 4,
-                    Some("double") => 8,
-                    _ => {
-                        return Err(error(
-                            number,
-                            format!("the points' type must be float or double: `{line}`"),
-                        ));
-                    }
-                };
-                if count > super::MAX_PARTICLES {
-                    return Err(error(
-                        number,
-                        format!("{count} points, more than {}", super::MAX_PARTICLES),
-                    ));
-                }
-                break (count, width);
+                break points_line(&words, line, number, source)?;
             }
             Some(_) if dataset.is_none() => {
                 return Err(error(
