@@ -108,6 +108,47 @@ struct Header {
     body_line: usize,
 }
 
+/// The encoding a `format FORM VERSION` line names, or why it is refused.
+fn format_line(form: &str, version: &str) -> Result<Encoding, String> {
+    if version != "1.0" {
+        return Err(format!("only PLY version 1.0 is read, got {version}"));
+    }
+    match form {
+        "ascii" => Ok(Encoding::Ascii),
+        "binary_little_endian" => Ok(Encoding::LittleEndian),
+        "binary_big_endian" => Ok(Encoding::BigEndian),
+        other => Err(format!(
+            "the format must be ascii, binary_little_endian or binary_big_endian, got `{other}`"
+        )),
+    }
+}
+
+/// The type of a property from the words after `property` (`float x`, `list uchar int
+/// vertex_indices`) of header line `line`, or why it is refused.
+fn property_kind(rest: &[&str], line: &str) -> Result<PropertyKind, String> {
+    let unknown = |t: &str| format!("unknown property type `{t}`");
+    match rest {
+        ["list", count, item, _] => {
+            let count_type = Scalar::parse(count).ok_or_else(|| unknown(count))?;
+            if matches!(count_type, Scalar::F32 | Scalar::F64) {
+                return Err(format!(
+                    "a list's length must have an integer type, got `{count}`"
+                ));
+            }
+            Ok(PropertyKind::List {
+                count: count_type,
+                item: Scalar::parse(item).ok_or_else(|| unknown(item))?,
+            })
+        }
+        [scalar, _] => Ok(PropertyKind::Scalar(
+            Scalar::parse(scalar).ok_or_else(|| unknown(scalar))?,
+        )),
+        _ => Err(format!(
+            "a property line is `property TYPE NAME` or `property list COUNT ITEM NAME`, got `{line}`"
+        )),
+    }
+}
+
 fn parse_header(bytes: &[u8], source: &str) -> Result<Header, InputError> {
     let error =
         |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
@@ -129,25 +170,7 @@ fn parse_header(bytes: &[u8], source: &str) -> Result<Header, InputError> {
             [] => {}
             ["comment" | "obj_info", ..] => {}
             ["format", form, version] => {
-                if *version != "1.0" {
-                    return Err(error(
-                        number,
-                        format!("only PLY version 1.0 is read, got {version}"),
-                    ));
-                }
-                encoding = Some(match *form {
-                    "ascii" => Encoding::Ascii,
-                    "binary_little_endian" => Encoding::LittleEndian,
-                    "binary_big_endian" => Encoding::BigEndian,
-                    other => {
-                        return Err(error(
-                            number,
-                            format!(
-                                "the format must be ascii, binary_little_endian or binary_big_endian, got `{other}`"
-                            ),
-                        ));
-                    }
-                });
+                encoding = Some(format_line(form, version).map_err(|m| error(number, m))?);
             }
             ["element", name, count] => {
                 let count = count.parse::<usize>().map_err(|_| {
@@ -166,33 +189,7 @@ fn parse_header(bytes: &[u8], source: &str) -> Result<Header, InputError> {
                 let element = elements
                     .last_mut()
                     .ok_or_else(|| error(number, "a property before any element".into()))?;
-                let unknown = |t: &str| error(number, format!("unknown property type `{t}`"));
-                let kind = match rest {
-                    ["list", count, item, _] => {
-                        let count_type = Scalar::parse(count).ok_or_else(|| unknown(count))?;
-                        if matches!(count_type, Scalar::F32 | Scalar::F64) {
-                            return Err(error(
-                                number,
-                                format!("a list's length must have an integer type, got `{count}`"),
-                            ));
-                        }
-                        PropertyKind::List {
-                            count: count_type,
-                            item: Scalar::parse(item).ok_or_else(|| unknown(item))?,
-                        }
-                    }
-                    [scalar, _] => {
-                        PropertyKind::Scalar(Scalar::parse(scalar).ok_or_else(|| unknown(scalar))?)
-                    }
-                    _ => {
-                        return Err(error(
-                            number,
-                            format!(
-                                "a property line is `property TYPE NAME` or `property list COUNT ITEM NAME`, got `{line}`"
-                            ),
-                        ));
-                    }
-                };
+                let kind = property_kind(rest, line).map_err(|m| error(number, m))?;
                 element.properties.push(Property {
                     name: rest.last().unwrap().to_string(),
                     kind,
