@@ -138,6 +138,17 @@ pub fn parse_vtk(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError
     }
 }
 
+/// Bytes per value of a FIELD array's type in a binary legacy VTK file.
+fn field_type_width(kind: &str) -> Option<u64> {
+    match kind {
+        "bit" | "char" | "unsigned_char" => Some(1),
+        "short" | "unsigned_short" => Some(2),
+        "int" | "unsigned_int" | "float" => Some(4),
+        "long" | "unsigned_long" | "double" | "vtkidtype" => Some(8),
+        _ => None,
+    }
+}
+
 /// Skips a `FIELD name n` block: `n` arrays, each a line `name components tuples type` and
 /// its `components · tuples` values (text tokens, or big-endian binary right after the line).
 fn skip_field(
@@ -186,15 +197,8 @@ fn skip_field(
                 )
             })?;
         if binary {
-            let width: u64 = match kind.as_str() {
-                "bit" | "char" | "unsigned_char" => 1,
-                "short" | "unsigned_short" => 2,
-                "int" | "unsigned_int" | "float" => 4,
-                "long" | "unsigned_long" | "double" | "vtkidtype" => 8,
-                other => {
-                    return Err(error(number, format!("unknown FIELD array type `{other}`")));
-                }
-            };
+            let width = field_type_width(&kind)
+                .ok_or_else(|| error(number, format!("unknown FIELD array type `{kind}`")))?;
             let end = values
                 .checked_mul(width)
                 .and_then(|size| size.checked_add(lines.offset() as u64))
