@@ -77,6 +77,35 @@ pub unsafe fn quiet_display_runtime() {
     }
 }
 
+/// The adapter to open: the one whose name contains `WGPU_ADAPTER_NAME` where that is set,
+/// else wgpu's high-performance choice.
+async fn choose_adapter() -> Result<wgpu::Adapter, String> {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    Ok(match std::env::var("WGPU_ADAPTER_NAME") {
+        Ok(wanted) => {
+            let wanted = wanted.to_lowercase();
+            let adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
+            let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+            adapters
+                .into_iter()
+                .find(|a| a.get_info().name.to_lowercase().contains(&wanted))
+                .ok_or_else(|| {
+                    format!("no GPU adapter matches WGPU_ADAPTER_NAME={wanted} (found: {names:?})")
+                })?
+        }
+        Err(_) => instance
+            .request_adapter(&wgpu::RequestAdapterOptions {
+                power_preference: wgpu::PowerPreference::HighPerformance,
+                force_fallback_adapter: false,
+                compatible_surface: None,
+                ..Default::default()
+            })
+            .await
+            .map_err(|error| format!("no GPU adapter found ({error}); install a Vulkan driver, e.g. Mesa's lavapipe (mesa-vulkan-drivers)"))?,
+    })
+}
+
 impl GpuContext {
     /// The process-wide context, opened on first use; the error says why there is none.
     pub fn shared() -> Result<Arc<GpuContext>, String> {
@@ -93,30 +122,7 @@ impl GpuContext {
                 "WGPU_BACKEND={wanted} names no backend wgpu knows: use vulkan, metal, dx12 or gl (comma-separated), or unset it"
             ));
         }
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let adapter = match std::env::var("WGPU_ADAPTER_NAME") {
-            Ok(wanted) => {
-                let wanted = wanted.to_lowercase();
-                let adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
-                let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
-                adapters
-                    .into_iter()
-                    .find(|a| a.get_info().name.to_lowercase().contains(&wanted))
-                    .ok_or_else(|| {
-                        format!("no GPU adapter matches WGPU_ADAPTER_NAME={wanted} (found: {names:?})")
-                    })?
-            }
-            Err(_) => instance
-                .request_adapter(&wgpu::RequestAdapterOptions {
-                    power_preference: wgpu::PowerPreference::HighPerformance,
-                    force_fallback_adapter: false,
-                    compatible_surface: None,
-                    ..Default::default()
-                })
-                .await
-                .map_err(|error| format!("no GPU adapter found ({error}); install a Vulkan driver, e.g. Mesa's lavapipe (mesa-vulkan-drivers)"))?,
-        };
+        let adapter = choose_adapter().await?;
         let info = adapter.get_info();
         // A benchmark on real GPUs must not quietly fall back to a software driver.
         if info.device_type == wgpu::DeviceType::Cpu
