@@ -338,6 +338,39 @@ impl GpuSimulation {
         self.steps_done as f64 * self.parameters.time_step as f64
     }
 
+    /// Encodes every obstacle's collision passes for step `step`, bracketed by two empty
+    /// passes that carry the collide span's timestamps.
+    fn encode_collisions(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        context: &GpuContext,
+        timer: Option<&PassTimer>,
+        step: usize,
+    ) {
+        if self.obstacles.is_empty() {
+            return;
+        }
+        let dt = self.parameters.time_step as f64;
+        let (t0, t1) = ((step - 1) as f64 * dt, step as f64 * dt);
+        // The collide span brackets every obstacle's passes with two empty passes.
+        if let Some(timer) = timer {
+            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("collide start"),
+                timestamp_writes: Some(timer.writes(4, true, false)),
+            });
+        }
+        for obstacle in &self.obstacles {
+            obstacle.prepare(context, t0, t1);
+            obstacle.encode(encoder);
+        }
+        if let Some(timer) = timer {
+            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("collide end"),
+                timestamp_writes: Some(timer.writes(4, false, true)),
+            });
+        }
+    }
+
     /// Re-orders when the schedule says so (and applies asynchronous results that are due),
     /// then records and submits one whole step: build, density, forces, integrate. Waits for
     /// the GPU only when `timed`, reading the pass timestamps where the adapter has them.
@@ -385,27 +418,7 @@ impl GpuSimulation {
             let (x, y) = dispatch_size(self.search.particles());
             pass.dispatch_workgroups(x, y, 1);
         }
-        if !self.obstacles.is_empty() {
-            let dt = self.parameters.time_step as f64;
-            let (t0, t1) = ((step - 1) as f64 * dt, step as f64 * dt);
-            // The collide span brackets every obstacle's passes with two empty passes.
-            if let Some(timer) = timer {
-                encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("collide start"),
-                    timestamp_writes: Some(timer.writes(4, true, false)),
-                });
-            }
-            for obstacle in &self.obstacles {
-                obstacle.prepare(&context, t0, t1);
-                obstacle.encode(&mut encoder);
-            }
-            if let Some(timer) = timer {
-                encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("collide end"),
-                    timestamp_writes: Some(timer.writes(4, false, true)),
-                });
-            }
-        }
+        self.encode_collisions(&mut encoder, &context, timer, step);
         let finder = self.search.finder();
         if timing && let Some(timer) = self.timer.as_mut() {
             timer.resolve(&context, finder, &mut encoder, step)?;
