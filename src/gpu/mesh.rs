@@ -101,67 +101,41 @@ pub struct GpuObstacle {
     template: MeshParameters,
 }
 
-impl GpuObstacle {
-    /// Buffers for `obstacle` colliding with the particles in `positions`/`velocities`;
-    /// `previous` holds the positions before each step, `visits` receives per-particle counts
-    /// and `hits` each particle's nearest hit (normal, `t`).
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        context: &Arc<GpuContext>,
+/// The bindings of the mesh kernels: the uniform, the mesh's tree, and the particles.
+fn mesh_bind_group_layout(context: &GpuContext) -> wgpu::BindGroupLayout {
+    context
+        .device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("mesh"),
+            entries: &[
+                uniform_entry(binding::PARAMETERS),
+                storage_entry(binding::VERTICES, true),
+                storage_entry(binding::NODES, false),
+                storage_entry(binding::HIT_LINKS, true),
+                storage_entry(binding::MISS_LINKS, true),
+                storage_entry(binding::PREVIOUS, true),
+                storage_entry(binding::POSITIONS, false),
+                storage_entry(binding::VELOCITIES, false),
+                storage_entry(binding::VISITS, false),
+                storage_entry(binding::HITS, false),
+            ],
+        })
+}
+
+impl MeshParameters {
+    /// The uniform of `obstacle` before its first pose: the image's layout, the SPH and
+    /// lattice constants, its velocities, and the identity carry.
+    fn first(
         obstacle: &Obstacle,
         particles: u32,
         parameters: &SphParameters,
         lattice_spacing: f32,
-        previous: &wgpu::Buffer,
-        positions: &wgpu::Buffer,
-        velocities: &wgpu::Buffer,
-        visits: &wgpu::Buffer,
-        hits: &wgpu::Buffer,
         accumulate: bool,
     ) -> Self {
         let layout = obstacle.layout;
         let image = &obstacle.image;
-        let vertices = context.zeroed_buffer::<[f32; 4]>("mesh vertices", image.vertices.len());
-        let nodes = context.zeroed_buffer::<[f32; 4]>("mesh nodes", layout.node_count() as usize);
-        let hit = context.storage_buffer("mesh hit links", &obstacle.links.hit);
-        let miss = context.storage_buffer("mesh miss links", &obstacle.links.miss);
-        let build = TreeBuild::new(context, &layout, lattice_spacing, &vertices, &nodes);
-        let bind_group_layout =
-            context
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("mesh"),
-                    entries: &[
-                        uniform_entry(binding::PARAMETERS),
-                        storage_entry(binding::VERTICES, true),
-                        storage_entry(binding::NODES, false),
-                        storage_entry(binding::HIT_LINKS, true),
-                        storage_entry(binding::MISS_LINKS, true),
-                        storage_entry(binding::PREVIOUS, true),
-                        storage_entry(binding::POSITIONS, false),
-                        storage_entry(binding::VELOCITIES, false),
-                        storage_entry(binding::VISITS, false),
-                        storage_entry(binding::HITS, false),
-                    ],
-                });
-        let module = context.shader(&SHADER);
-        let constants = [("EDGE_SLACK", EDGE_SLACK as f64)];
-        let leaves = context.compute_pipeline(
-            "mesh leaves",
-            &module,
-            "mesh_leaves",
-            &bind_group_layout,
-            &constants,
-        );
-        let collide = context.compute_pipeline(
-            "mesh collide",
-            &module,
-            "collide",
-            &bind_group_layout,
-            &constants,
-        );
         let (low, high) = (parameters.tank_min, parameters.tank_max);
-        let template = MeshParameters {
+        MeshParameters {
             particle_count: particles,
             leaf_base: layout.leaf_base(),
             rows: image.rows as u32,
@@ -195,7 +169,54 @@ impl GpuObstacle {
             ],
             tank_min: [low[0], low[1], low[2], 0.0],
             tank_max: [high[0], high[1], high[2], 0.0],
-        };
+        }
+    }
+}
+
+impl GpuObstacle {
+    /// Buffers for `obstacle` colliding with the particles in `positions`/`velocities`;
+    /// `previous` holds the positions before each step, `visits` receives per-particle counts
+    /// and `hits` each particle's nearest hit (normal, `t`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        context: &Arc<GpuContext>,
+        obstacle: &Obstacle,
+        particles: u32,
+        parameters: &SphParameters,
+        lattice_spacing: f32,
+        previous: &wgpu::Buffer,
+        positions: &wgpu::Buffer,
+        velocities: &wgpu::Buffer,
+        visits: &wgpu::Buffer,
+        hits: &wgpu::Buffer,
+        accumulate: bool,
+    ) -> Self {
+        let layout = obstacle.layout;
+        let image = &obstacle.image;
+        let vertices = context.zeroed_buffer::<[f32; 4]>("mesh vertices", image.vertices.len());
+        let nodes = context.zeroed_buffer::<[f32; 4]>("mesh nodes", layout.node_count() as usize);
+        let hit = context.storage_buffer("mesh hit links", &obstacle.links.hit);
+        let miss = context.storage_buffer("mesh miss links", &obstacle.links.miss);
+        let build = TreeBuild::new(context, &layout, lattice_spacing, &vertices, &nodes);
+        let bind_group_layout = mesh_bind_group_layout(context);
+        let module = context.shader(&SHADER);
+        let constants = [("EDGE_SLACK", EDGE_SLACK as f64)];
+        let leaves = context.compute_pipeline(
+            "mesh leaves",
+            &module,
+            "mesh_leaves",
+            &bind_group_layout,
+            &constants,
+        );
+        let collide = context.compute_pipeline(
+            "mesh collide",
+            &module,
+            "collide",
+            &bind_group_layout,
+            &constants,
+        );
+        let template =
+            MeshParameters::first(obstacle, particles, parameters, lattice_spacing, accumulate);
         let uniform = context.uniform_buffer("mesh parameters", &template);
         let entries = [
             (binding::PARAMETERS, &uniform),
