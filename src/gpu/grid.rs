@@ -312,30 +312,7 @@ impl Grid {
         let bucket_start = u32s("bucket start", buckets);
         let bucket_end = u32s("bucket end", buckets);
         let module = context.shader(&SHADER);
-        use binding::*;
-        let assign_layout = bind_group_layout(
-            &context,
-            "grid assign",
-            &[
-                uniform_entry(PARAMETERS),
-                storage_entry(ASSIGN_POSITIONS, true),
-                storage_entry(SORT_KEYS, false),
-                storage_entry(SORT_VALUES, false),
-            ],
-        );
-        let assign = (
-            context.compute_pipeline("grid assign", &module, "assign_cells", &assign_layout, &[]),
-            context.bind_buffers(
-                "grid assign",
-                &assign_layout,
-                &[
-                    (PARAMETERS, &parameters_buffer),
-                    (ASSIGN_POSITIONS, &positions),
-                    (SORT_KEYS, &sort.keys[0]),
-                    (SORT_VALUES, &sort.values[0]),
-                ],
-            ),
-        );
+        let assign = assign_pass(&context, &module, &parameters_buffer, &positions, &sort);
         let gather = gather_pass(
             &context,
             &module,
@@ -345,32 +322,7 @@ impl Grid {
             &moved,
             [&bucket_start, &bucket_end],
         );
-        let query_layout = bind_group_layout(
-            &context,
-            "grid query",
-            &[
-                uniform_entry(PARAMETERS),
-                storage_entry(POSITIONS, true),
-                storage_entry(VELOCITIES, true),
-                storage_entry(RUN_START, true),
-                storage_entry(RUN_END, true),
-                storage_entry(VISITS, false),
-                storage_entry(NEIGHBOUR_COUNTS, false),
-                storage_entry(NEIGHBOUR_SLOTS, false),
-                storage_entry(NEIGHBOUR_OFFSETS, true),
-                storage_entry(DENSITY, false),
-                storage_entry(ACCELERATION, false),
-            ],
-        );
-        let queries = NeighbourPass::ALL.map(|mode| {
-            context.compute_pipeline(
-                &format!("grid query {mode:?}"),
-                &module,
-                "query",
-                &query_layout,
-                &[("MODE", mode as u32 as f64)],
-            )
-        });
+        let (query_layout, queries) = query_passes(&context, &module);
         let mut grid = Self {
             visits: u32s("grid visits", n),
             neighbour_counts: u32s("grid neighbour counts", n),
@@ -641,6 +593,75 @@ impl ListPasses for Grid {
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_query(encoder, NeighbourPass::Lists, None);
     }
+}
+
+/// The pass that gives each particle its cell key (and its slot as the sort's value).
+fn assign_pass(
+    context: &GpuContext,
+    module: &wgpu::ShaderModule,
+    parameters: &wgpu::Buffer,
+    positions: &wgpu::Buffer,
+    sort: &RadixSort,
+) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
+    use binding::*;
+    let assign_layout = bind_group_layout(
+        context,
+        "grid assign",
+        &[
+            uniform_entry(PARAMETERS),
+            storage_entry(ASSIGN_POSITIONS, true),
+            storage_entry(SORT_KEYS, false),
+            storage_entry(SORT_VALUES, false),
+        ],
+    );
+    (
+        context.compute_pipeline("grid assign", module, "assign_cells", &assign_layout, &[]),
+        context.bind_buffers(
+            "grid assign",
+            &assign_layout,
+            &[
+                (PARAMETERS, parameters),
+                (ASSIGN_POSITIONS, positions),
+                (SORT_KEYS, &sort.keys[0]),
+                (SORT_VALUES, &sort.values[0]),
+            ],
+        ),
+    )
+}
+
+/// The query's bind-group layout and its pipeline in each neighbour-pass mode.
+fn query_passes(
+    context: &GpuContext,
+    module: &wgpu::ShaderModule,
+) -> (wgpu::BindGroupLayout, [wgpu::ComputePipeline; 4]) {
+    use binding::*;
+    let query_layout = bind_group_layout(
+        context,
+        "grid query",
+        &[
+            uniform_entry(PARAMETERS),
+            storage_entry(POSITIONS, true),
+            storage_entry(VELOCITIES, true),
+            storage_entry(RUN_START, true),
+            storage_entry(RUN_END, true),
+            storage_entry(VISITS, false),
+            storage_entry(NEIGHBOUR_COUNTS, false),
+            storage_entry(NEIGHBOUR_SLOTS, false),
+            storage_entry(NEIGHBOUR_OFFSETS, true),
+            storage_entry(DENSITY, false),
+            storage_entry(ACCELERATION, false),
+        ],
+    );
+    let queries = NeighbourPass::ALL.map(|mode| {
+        context.compute_pipeline(
+            &format!("grid query {mode:?}"),
+            module,
+            "query",
+            &query_layout,
+            &[("MODE", mode as u32 as f64)],
+        )
+    });
+    (query_layout, queries)
 }
 
 /// The gather pass: moves the particles into cell order and finds each bucket's run.
