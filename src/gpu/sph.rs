@@ -166,6 +166,128 @@ pub struct GpuSimulation {
     field_ids: wgpu::Buffer,
 }
 
+/// Each obstacle's GPU state, colliding the particles of `search` (the first obstacle
+/// writes the step's collision record, the others add to it).
+fn gpu_obstacles(
+    context: &Arc<GpuContext>,
+    obstacles: &[Obstacle],
+    (particles, parameters, spacing): (u32, &SphParameters, f32),
+    search: &Search,
+    [previous, visits, hits]: [&wgpu::Buffer; 3],
+) -> Vec<GpuObstacle> {
+    obstacles
+        .iter()
+        .enumerate()
+        .map(|(k, obstacle)| {
+            GpuObstacle::new(
+                context,
+                obstacle,
+                particles,
+                parameters,
+                spacing,
+                previous,
+                search.positions(),
+                search.velocities(),
+                visits,
+                hits,
+                k > 0,
+            )
+        })
+        .collect()
+}
+
+/// The search structure of a simulation, its particles uploaded in the initial order's slots:
+/// the quadtree with its re-ordering schedule, or the grid.
+fn open_search(
+    context: &Arc<GpuContext>,
+    finder: &'static str,
+    state: &ParticleState,
+    parameters: &SphParameters,
+    (schedule, initial, structure): (ReorderSchedule, InitialOrder, Structure),
+) -> Result<Search, Error> {
+    let n = state.len();
+    let spacing = state.lattice.spacing;
+    let id_of_slot = initial.place(&state.positions);
+    let by_slot = |values: &[[f32; 3]]| -> Vec<[f32; 3]> {
+        id_of_slot.iter().map(|&id| values[id as usize]).collect()
+    };
+    Ok(match structure {
+        Structure::Quadtree => {
+            let layout = ImageLayout::for_particles(n.max(1));
+            let traverse =
+                TraverseParameters::sph(n as u32, layout.leaf_base(), parameters, spacing);
+            let tree = Quadtree::new(context.clone(), finder, layout, spacing, traverse)?;
+            tree.upload_positions(&by_slot(&state.positions));
+            tree.upload_velocities(&by_slot(&state.velocities));
+            tree.upload_ids(&id_of_slot);
+            Search::Quadtree {
+                reorder: schedule.strategy.create(&tree),
+                tree,
+                schedule,
+                last_reorder_time: 0.0,
+            }
+        }
+        Structure::Grid => {
+            let cells = CellBox::of_tank(
+                parameters.tank_min,
+                parameters.tank_max,
+                parameters.support_radius,
+                spacing,
+                n,
+            );
+            let mut grid = Grid::new(context.clone(), finder, n.max(1) as u32, cells, spacing)?;
+            grid.set_sph(parameters);
+            grid.upload(
+                &by_slot(&state.positions),
+                &by_slot(&state.velocities),
+                &id_of_slot,
+            );
+            Search::Grid(grid)
+        }
+    })
+}
+
+/// The bindings of the integration pass.
+fn integrate_bind_group_layout(context: &GpuContext) -> wgpu::BindGroupLayout {
+    context
+        .device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("sph integrate"),
+            entries: &[
+                uniform_entry(binding::PARAMETERS),
+                storage_entry(binding::POSITIONS, false),
+                storage_entry(binding::VELOCITIES, false),
+                storage_entry(binding::ACCELERATION, true),
+                storage_entry(binding::FAILURE, false),
+                storage_entry(binding::BED_FIRST_WET_STEP, false),
+                storage_entry(binding::IDS, true),
+            ],
+        })
+}
+
+impl IntegrateParameters {
+    /// The integration's uniform before the first step, its bed record `wetting` dry.
+    fn first(n: usize, parameters: &SphParameters, spacing: f32, wetting: &BedWetting) -> Self {
+        let (low, high) = (parameters.tank_min, parameters.tank_max);
+        IntegrateParameters {
+            particle_count: n as u32,
+            step: 0,
+            bed_bins_x: wetting.bins[0],
+            bed_bins_z: wetting.bins[1],
+            time_step: parameters.time_step,
+            lattice_spacing: spacing,
+            wall_restitution: parameters.wall_restitution,
+            inverse_lattice_spacing: 1.0 / spacing,
+            tank_min: [low[0], low[1], low[2], 0.0],
+            tank_max: [high[0], high[1], high[2], 0.0],
+            bed_friction_viscosity: parameters.bed_friction_viscosity,
+            bed_layer: wetting.layer,
+            bed_inverse_layer: wetting.inverse_layer,
+            _padding0: 0.0,
+        }
+    }
+}
+
 impl GpuSimulation {
     /// Uploads `state` onto `context` as `gpu-quadtree`: placed by recursive bisection,
     /// never re-ordered, no obstacles.
@@ -193,61 +315,15 @@ impl GpuSimulation {
         } = plan;
         let n = state.len();
         let spacing = state.lattice.spacing;
-        let id_of_slot = initial.place(&state.positions);
-        let by_slot = |values: &[[f32; 3]]| -> Vec<[f32; 3]> {
-            id_of_slot.iter().map(|&id| values[id as usize]).collect()
-        };
-        let search = match structure {
-            Structure::Quadtree => {
-                let layout = ImageLayout::for_particles(n.max(1));
-                let traverse =
-                    TraverseParameters::sph(n as u32, layout.leaf_base(), parameters, spacing);
-                let tree = Quadtree::new(context.clone(), finder, layout, spacing, traverse)?;
-                tree.upload_positions(&by_slot(&state.positions));
-                tree.upload_velocities(&by_slot(&state.velocities));
-                tree.upload_ids(&id_of_slot);
-                Search::Quadtree {
-                    reorder: schedule.strategy.create(&tree),
-                    tree,
-                    schedule,
-                    last_reorder_time: 0.0,
-                }
-            }
-            Structure::Grid => {
-                let cells = CellBox::of_tank(
-                    parameters.tank_min,
-                    parameters.tank_max,
-                    parameters.support_radius,
-                    spacing,
-                    n,
-                );
-                let mut grid = Grid::new(context.clone(), finder, n.max(1) as u32, cells, spacing)?;
-                grid.set_sph(parameters);
-                grid.upload(
-                    &by_slot(&state.positions),
-                    &by_slot(&state.velocities),
-                    &id_of_slot,
-                );
-                Search::Grid(grid)
-            }
-        };
+        let search = open_search(
+            &context,
+            finder,
+            state,
+            parameters,
+            (schedule, initial, structure),
+        )?;
         let slots = search.slots() as usize;
-
-        let bind_group_layout =
-            context
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("sph integrate"),
-                    entries: &[
-                        uniform_entry(binding::PARAMETERS),
-                        storage_entry(binding::POSITIONS, false),
-                        storage_entry(binding::VELOCITIES, false),
-                        storage_entry(binding::ACCELERATION, true),
-                        storage_entry(binding::FAILURE, false),
-                        storage_entry(binding::BED_FIRST_WET_STEP, false),
-                        storage_entry(binding::IDS, true),
-                    ],
-                });
+        let bind_group_layout = integrate_bind_group_layout(&context);
         let module = context.shader(&SHADER);
         let integrate = context.compute_pipeline(
             "sph integrate",
@@ -256,25 +332,9 @@ impl GpuSimulation {
             &bind_group_layout,
             &[],
         );
-        let (low, high) = (parameters.tank_min, parameters.tank_max);
         // The same record as the CPU step's, dry at the first step.
         let wetting = BedWetting::new(parameters);
-        let integrate_parameters = IntegrateParameters {
-            particle_count: n as u32,
-            step: 0,
-            bed_bins_x: wetting.bins[0],
-            bed_bins_z: wetting.bins[1],
-            time_step: parameters.time_step,
-            lattice_spacing: spacing,
-            wall_restitution: parameters.wall_restitution,
-            inverse_lattice_spacing: 1.0 / spacing,
-            tank_min: [low[0], low[1], low[2], 0.0],
-            tank_max: [high[0], high[1], high[2], 0.0],
-            bed_friction_viscosity: parameters.bed_friction_viscosity,
-            bed_layer: wetting.layer,
-            bed_inverse_layer: wetting.inverse_layer,
-            _padding0: 0.0,
-        };
+        let integrate_parameters = IntegrateParameters::first(n, parameters, spacing, &wetting);
         let bed_first_wet_step =
             context.storage_buffer("bed first wet step", &wetting.first_wet_step);
         let integrate_buffer =
@@ -296,25 +356,13 @@ impl GpuSimulation {
         let previous = context.zeroed_buffer::<[f32; 4]>("previous positions", slots);
         let collision_visits = context.zeroed_buffer::<u32>("collision visits", slots);
         let collision_hits = context.zeroed_buffer::<[f32; 4]>("collision hits", slots);
-        let obstacles = obstacles
-            .iter()
-            .enumerate()
-            .map(|(k, obstacle)| {
-                GpuObstacle::new(
-                    &context,
-                    obstacle,
-                    n as u32,
-                    parameters,
-                    spacing,
-                    &previous,
-                    search.positions(),
-                    search.velocities(),
-                    &collision_visits,
-                    &collision_hits,
-                    k > 0,
-                )
-            })
-            .collect();
+        let obstacles = gpu_obstacles(
+            &context,
+            obstacles,
+            (n as u32, parameters, spacing),
+            &search,
+            [&previous, &collision_visits, &collision_hits],
+        );
         Ok(Self {
             obstacles,
             previous,
