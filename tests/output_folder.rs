@@ -294,36 +294,22 @@ fn a_lock_whose_process_id_was_reused_does_not_block() {
 
 #[test]
 fn sigint_and_sigterm_keep_the_finished_cases_and_leave_no_lock_or_staging() {
-    use std::io::BufRead;
     for (signal, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143)] {
         let runs = scratch(&format!("signal-{signal}"));
         let out = runs.join("run");
-        let config = runs.join("two-sizes.json");
-        std::fs::write(
-            &config,
-            r#"{"name": "two-sizes", "scene": {"kind": "dam_break", "particles": [64, 3000],
-                "column_width": 0.1, "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]},
-                "steps": 20000, "finders": ["cpu-grid"], "check": false, "record_every": 100}"#,
-        )
-        .unwrap();
-        let mut child = spawn_run(&config, &out, Stdio::piped());
+        let config = two_sizes_config(&runs, 20000);
         // Once the second case has started, the first has finished.
-        let mut lines = std::io::BufReader::new(child.stderr.take().unwrap()).lines();
-        let mut printed = String::new();
-        for line in lines.by_ref() {
-            let line = line.unwrap();
-            printed.push_str(&line);
-            printed.push('\n');
-            if line.contains("(3000 particles)") {
-                break;
-            }
-        }
-        std::thread::sleep(Duration::from_millis(300));
-        // SAFETY: sends a signal to the child this test started and has not yet reaped.
-        assert_eq!(unsafe { libc::kill(child.id() as i32, signal) }, 0);
-        printed.extend(lines.map(|l| l.unwrap() + "\n"));
-        let status = child.wait().unwrap();
-        assert_eq!(status.code(), Some(code), "{printed}");
+        let (status, printed) = signal_at(
+            &[
+                "run",
+                config.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            "(3000 particles)",
+            signal,
+        );
+        assert_eq!(status, Some(code), "{printed}");
         let results = neighbench::results::RunResults::load(&out.join("results.json")).unwrap();
         assert_eq!(results.status, "interrupted", "{printed}");
         assert_eq!(results.runs.len(), 2, "{printed}");
@@ -346,6 +332,21 @@ fn sigint_and_sigterm_keep_the_finished_cases_and_leave_no_lock_or_staging() {
     }
 }
 
+/// A config beside `runs` of two dam sizes (64 and 3,000 particles), `steps` steps each.
+fn two_sizes_config(runs: &Path, steps: usize) -> PathBuf {
+    let config = runs.join("two-sizes.json");
+    std::fs::write(
+        &config,
+        format!(
+            r#"{{"name": "two-sizes", "scene": {{"kind": "dam_break", "particles": [64, 3000],
+                "column_width": 0.1, "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]}},
+                "steps": {steps}, "finders": ["cpu-grid"], "check": false, "record_every": 100}}"#
+        ),
+    )
+    .unwrap();
+    config
+}
+
 /// The staging folder a run into `out` is writing, once it exists.
 fn staging_of(out: &Path) -> Option<PathBuf> {
     let name = out.file_name().unwrap().to_string_lossy().into_owned();
@@ -363,14 +364,7 @@ fn a_killed_or_stopped_run_resumes_keeping_its_finished_cases() {
     for signal in [libc::SIGKILL, libc::SIGTERM] {
         let runs = scratch(&format!("resume-{signal}"));
         let out = runs.join("run");
-        let config = runs.join("two-sizes.json");
-        std::fs::write(
-            &config,
-            r#"{"name": "two-sizes", "scene": {"kind": "dam_break", "particles": [64, 3000],
-                "column_width": 0.1, "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]},
-                "steps": 3000, "finders": ["cpu-grid"], "check": false, "record_every": 100}"#,
-        )
-        .unwrap();
+        let config = two_sizes_config(&runs, 3000);
         let mut child = spawn_run(&config, &out, Stdio::null());
         // The results file appears in the staging folder once the first case has finished.
         let started = Instant::now();
