@@ -21,6 +21,8 @@ impl NeighbourFinder for SweepX {
     }
 
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, neighbench::Error> {
+        // One point set, one radius, an open box: the rest is refused by name.
+        input.refuse_extensions(self.name())?;
         let positions = input.positions;
         let mut order: Vec<u32> = (0..positions.len() as u32).collect();
         order.sort_by(|&a, &b| positions[a as usize][0].total_cmp(&positions[b as usize][0]));
@@ -53,6 +55,7 @@ static SWEEP_X: SolverEntry = SolverEntry {
     create: |_| Ok(Box::new(SweepX)),
     solver: |setup, _| Ok(Box::new(CpuSolver::new(Box::new(SweepX), setup))),
     gpu_buffers: None,
+    extended_search: false,
 };
 
 /// Registers `sweep-x`, then checks it against the oracle on a seeded cloud, times it beside
@@ -75,7 +78,8 @@ pub fn demonstrate(folder: &Path) -> Result<(), Box<dyn std::error::Error>> {
     }
     std::fs::write(&points, text)?;
     let finders = ["sweep-x".to_string()];
-    let report = neighbench::check::check_points(&points, 0.05, Some(&finders), None, None)?;
+    let search = neighbench::check::PointsFiles::single(&points, 0.05);
+    let report = neighbench::check::check_points(&search, Some(&finders), None, None)?;
     print!("{}", report.table());
     if !report.passed() {
         return Err("sweep-x differs from the oracle".into());
@@ -84,8 +88,7 @@ pub fn demonstrate(folder: &Path) -> Result<(), Box<dyn std::error::Error>> {
     // bench: its time beside cpu-grid's.
     let both = ["sweep-x".to_string(), "cpu-grid".to_string()];
     let bench = neighbench::bench::bench_points(
-        &points,
-        0.05,
+        &search,
         Some(&both),
         neighbench::bench::Sampling::calls(3),
         |_| {},

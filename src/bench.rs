@@ -5,13 +5,12 @@
 //! one). Wall time on this machine, as any benchmark: compare within one run, quote medians.
 
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::time::Instant;
 
 use serde::Serialize;
 
 use crate::analysis::median;
-use crate::check::load_cloud;
+use crate::check::{LoadedSearch, PointsFiles, SearchExtensions};
 use crate::error::{Error, InputError};
 use crate::neighbours::SearchInput;
 use crate::results::{Machine, Provenance};
@@ -76,8 +75,11 @@ pub struct BenchReport {
     pub source: String,
     /// Points.
     pub particles: usize,
-    /// The radius `h`.
+    /// The radius `h` (the largest, with per-particle radii).
     pub radius: f32,
+    /// A second point set, per-particle radii or a periodic box, where the bench had them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search: Option<SearchExtensions>,
     /// Where it ran.
     pub machine: Machine,
     /// What produced it: build, command line, the points file's hash, how times were taken.
@@ -108,9 +110,10 @@ impl BenchReport {
         let names = self.finders.iter().map(|f| f.name.len());
         let width = names.fold(crate::solvers::registry::NAME_WIDTH, usize::max);
         let mut out = format!(
-            "{}: {} points, radius {}, {} threads\n{:<width$} {:>12} {:>6} {:>11} {:>11} {:>11} {:>9} {:>9}\n",
+            "{}: {} points{}, radius {}, {} threads\n{:<width$} {:>12} {:>6} {:>11} {:>11} {:>11} {:>9} {:>9}\n",
             self.source,
             self.particles,
+            SearchExtensions::describe(self.search.as_ref()),
             self.radius,
             self.machine.threads,
             "finder",
@@ -254,50 +257,49 @@ impl Sampling {
 /// `neighbench bench --points FILE --radius H`: times each finder on the file's points, on
 /// `sampling.threads` worker threads where it says.
 pub fn bench_points(
-    path: &Path,
-    radius: f32,
+    files: &PointsFiles,
     finders: Option<&[String]>,
     sampling: Sampling,
     progress: impl FnMut(&str) + Send,
 ) -> Result<BenchReport, Error> {
     sampling.validate()?;
     match sampling.threads {
-        None => bench_on_this_pool(path, radius, finders, sampling, progress),
+        None => bench_on_this_pool(files, finders, sampling, progress),
         Some(threads) => rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|e| Error::Unavailable(format!("{threads} worker threads: {e}")))?
-            .install(|| bench_on_this_pool(path, radius, finders, sampling, progress)),
+            .install(|| bench_on_this_pool(files, finders, sampling, progress)),
     }
 }
 
 /// [`bench_points`] on the current thread pool.
 fn bench_on_this_pool(
-    path: &Path,
-    radius: f32,
+    files: &PointsFiles,
     finders: Option<&[String]>,
     sampling: Sampling,
     mut progress: impl FnMut(&str),
 ) -> Result<BenchReport, Error> {
-    let cloud = load_cloud(path, radius)?;
-    let positions = cloud.positions;
-    let lattice = cloud.lattice;
+    let source = files.points.display().to_string();
+    let search = LoadedSearch::load(files)?;
+    let snapped = search.snapped(&source)?;
+    let input = snapped.input();
     let explicit = finders.is_some();
     let Selection {
         runnable,
         skipped,
         gpu,
-    } = runnable_finders(finders, positions.len())?;
-    let input = SearchInput::new(&positions, lattice, radius);
+    } = runnable_finders(finders, search.points.len(), &input.extensions())?;
     crate::neighbours::refuse_too_many_pairs(&input, "--radius")?;
     let mut report = BenchReport {
         schema_version: BENCH_SCHEMA_VERSION,
-        source: path.display().to_string(),
-        particles: positions.len(),
-        radius,
+        source,
+        particles: search.searching,
+        radius: snapped.support_radius,
+        search: search.extensions(),
         machine: Machine::current(None),
         provenance: Some(Provenance::current(
-            &[(path, "points")],
+            &files.inputs(),
             "wall time (std::time::Instant) of each whole find_into call, lists included, into the list storage of the call before (reused as run reuses it); GPU finders read their lists back to the host inside it",
         )?),
         finders: Vec::new(),
@@ -355,14 +357,18 @@ fn bench_on_this_pool(
 /// The finders `specs` name (or the default list) split into those that can run on
 /// `particles` points here and those skipped, with the GPU they would use: every finder that
 /// cannot run is found before any is timed, and is an error when it was named.
-fn runnable_finders(specs: Option<&[String]>, particles: usize) -> Result<Selection, Error> {
+fn runnable_finders(
+    specs: Option<&[String]>,
+    particles: usize,
+    extensions: &[&str],
+) -> Result<Selection, Error> {
     let explicit = specs.is_some();
     let entries = solvers::select::entries(specs, "--finders", "", particles)?;
     let gpu = solvers::select::open_gpu_for(entries.iter().map(|c| c.entry));
     let mut runnable = Vec::new();
     let mut skipped = Vec::new();
     for choice in entries {
-        match solvers::select::unavailable(choice.entry, particles, &gpu) {
+        match solvers::select::unavailable(choice.entry, particles, extensions, &gpu) {
             None => runnable.push(choice),
             Some(reason) => skipped.push(SkippedFinder {
                 name: choice.label(),

@@ -289,7 +289,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     // cannot run is refused when it was named or a GPU is required (exit 2), else skipped.
     let mut skip_reasons: Vec<Option<String>> = Vec::new();
     for (case, particles) in cases.iter().zip(&particles) {
-        let reason = solvers::select::unavailable(case.entry, *particles, &gpu)
+        let reason = solvers::select::unavailable(case.entry, *particles, &[], &gpu)
             .map(|reason| solvers::select::skip_or_refuse(case.entry, case.explicit, reason))
             .transpose()?;
         skip_reasons.push(reason);

@@ -87,9 +87,12 @@ enum Command {
         /// or PLY.
         #[arg(long)]
         points: PathBuf,
-        /// The support radius h.
+        /// The support radius h (or --radii, one per point).
         #[arg(long, allow_hyphen_values = true)]
-        radius: String,
+        radius: Option<String>,
+        /// A second point set, per-particle radii, a periodic box.
+        #[command(flatten)]
+        search: SearchArgs,
         /// Finders to time, comma-separated, each optionally with parameter values as in
         /// `cpu-verlet(skin=0.1)` (default: every registered finder at its defaults, cpu-brute
         /// only up to 20,000 points).
@@ -135,11 +138,14 @@ struct CheckArgs {
     config: Option<PathBuf>,
     /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3), legacy VTK or
     /// PLY (ids in file order).
-    #[arg(long, conflicts_with = "config", requires = "radius")]
+    #[arg(long, conflicts_with = "config")]
     points: Option<PathBuf>,
-    /// The support radius h, with --points.
+    /// The support radius h, with --points (or --radii, one per point).
     #[arg(long, allow_hyphen_values = true)]
     radius: Option<String>,
+    /// A second point set, per-particle radii, a periodic box.
+    #[command(flatten)]
+    search: SearchArgs,
     /// Finders to compare, comma-separated, each optionally with parameter values as in
     /// `cpu-verlet(skin=0.1)` (default: every registered finder at its defaults, cpu-brute only
     /// up to 20,000 points; none with --lists).
@@ -170,6 +176,63 @@ struct CheckArgs {
     /// Writes the report as JSON to this file.
     #[arg(long)]
     report: Option<PathBuf>,
+}
+
+/// What `check --points` and `bench` may search beyond one point set with one radius in an
+/// open box. `cpu-brute` and `cpu-grid` search all of it; other finders are refused it by name.
+#[derive(clap::Args)]
+struct SearchArgs {
+    /// A second point set the points search against, such as boundary particles (any points
+    /// format): its points are found and do not search, and their ids in lists follow the
+    /// ids of --points.
+    #[arg(long, requires = "points")]
+    against: Option<PathBuf>,
+    /// A radius for each point of --points in place of --radius: one number per line, or a
+    /// .npy of shape (N,). A pair's radius is the larger of its two, so lists stay symmetric.
+    #[arg(long, requires = "points", conflicts_with = "radius")]
+    radii: Option<PathBuf>,
+    /// With --radii and --against: a radius for each point of --against.
+    #[arg(long, requires = "radii")]
+    against_radii: Option<PathBuf>,
+    /// A periodic box, LX,LY,LZ (or one length for a cube): distances are minimum images.
+    /// Each length must be above 2h, and the points must span less than it.
+    #[arg(long = "box", value_name = "LX,LY,LZ", requires = "points")]
+    periodic_box: Option<String>,
+}
+
+impl SearchArgs {
+    /// The files and values of the search, with `--points` and `--radius` as typed.
+    fn files<'a>(
+        &'a self,
+        points: &'a Path,
+        radius: Option<&str>,
+    ) -> Result<check::PointsFiles<'a>, InputError> {
+        Ok(check::PointsFiles {
+            points,
+            radius: radius.map(parse_radius).transpose()?,
+            against: self.against.as_deref(),
+            radii: self.radii.as_deref(),
+            against_radii: self.against_radii.as_deref(),
+            periodic_box: self
+                .periodic_box
+                .as_deref()
+                .map(check::parse_box)
+                .transpose()?,
+        })
+    }
+
+    /// The input files, with their flags, that an output must not overwrite.
+    fn inputs(&self) -> Vec<(&Path, &'static str)> {
+        let mut inputs = Vec::new();
+        inputs.extend(self.against.as_deref().map(|p| (p, "--against")));
+        inputs.extend(self.radii.as_deref().map(|p| (p, "--radii")));
+        inputs.extend(
+            self.against_radii
+                .as_deref()
+                .map(|p| (p, "--against-radii")),
+        );
+        inputs
+    }
 }
 
 /// The radius as typed, in f64; it must also be a positive finite f32, since the finders
@@ -226,6 +289,7 @@ fn refuse_bad_check_outputs(arguments: &CheckArgs) -> Result<(), Error> {
     inputs.extend(arguments.points.as_deref().map(|p| (p, "--points")));
     inputs.extend(arguments.lists.as_deref().map(|p| (p, "--lists")));
     inputs.extend(arguments.config.as_deref().map(|p| (p, "CONFIG")));
+    inputs.extend(arguments.search.inputs());
     for (output, flag) in [
         (&arguments.report, "--report"),
         (&arguments.write_snapped, "--write-snapped"),
@@ -240,8 +304,23 @@ fn refuse_bad_check_outputs(arguments: &CheckArgs) -> Result<(), Error> {
 
 /// `check --points FILE --radius H`, with `--lists`, `--write-snapped` and the rest.
 fn check_points_given(arguments: &CheckArgs, points: &Path) -> Result<CheckReport, Error> {
-    let radius = parse_radius(arguments.radius.as_deref().unwrap_or_default())?;
+    let files = arguments
+        .search
+        .files(points, arguments.radius.as_deref())?;
     if let Some(snapped) = &arguments.write_snapped {
+        let radius = match (files.radius, &files) {
+            (Some(radius), files) if files.against.is_none() && files.periodic_box.is_none() => {
+                radius
+            }
+            _ => {
+                return Err(InputError::new(
+                    "--write-snapped",
+                    "",
+                    "writes one point set snapped for one radius in an open box; a second set, per-particle radii and periodic boxes are judged on the points as given",
+                )
+                .into());
+            }
+        };
         let read = neighbench::points::read_points(points)?;
         let written = neighbench::verify::write_snapped_points(&read, radius, snapped)?;
         eprintln!(
@@ -264,8 +343,7 @@ fn check_points_given(arguments: &CheckArgs, points: &Path) -> Result<CheckRepor
         },
     });
     check::check_points(
-        points,
-        radius,
+        &files,
         arguments.finders.as_deref(),
         arguments.reference.as_deref(),
         lists,
@@ -493,22 +571,22 @@ fn land(outcome: harness::RunOutcome, vtk_every: usize) -> Result<PathBuf, Error
 
 /// `neighbench bench`: prints the table, writes the report; true when the finders agree.
 fn run_bench(
-    points: &Path,
-    radius: &str,
+    files: &check::PointsFiles,
+    search: &SearchArgs,
     finders: Option<Vec<String>>,
     sampling: neighbench::bench::Sampling,
     report: Option<PathBuf>,
 ) -> Result<bool, Error> {
-    let radius = parse_radius(radius)? as f32;
     if let Some(report) = &report {
-        neighbench::io::refuse_overwriting_input(report, "--report", &[(points, "--points")])?;
+        let mut inputs = vec![(files.points, "--points")];
+        inputs.extend(search.inputs());
+        neighbench::io::refuse_overwriting_input(report, "--report", &inputs)?;
         neighbench::io::check_writable(report, "--report")?;
     }
     install_interrupts()?;
-    let bench =
-        neighbench::bench::bench_points(points, radius, finders.as_deref(), sampling, |line| {
-            eprintln!("{line}")
-        })?;
+    let bench = neighbench::bench::bench_points(files, finders.as_deref(), sampling, |line| {
+        eprintln!("{line}")
+    })?;
     print!("{}", bench.table());
     if let Some(path) = report {
         neighbench::io::write_json_atomically(&path, &bench)?;
@@ -633,6 +711,7 @@ fn main() -> ExitCode {
         Command::Bench {
             points,
             radius,
+            search,
             finders,
             repeat,
             min_time,
@@ -646,7 +725,11 @@ fn main() -> ExitCode {
                 max_time,
                 threads,
             };
-            bench_exit(run_bench(&points, &radius, finders, sampling, report))
+            let files = match search.files(&points, radius.as_deref()) {
+                Ok(files) => files,
+                Err(error) => return error_exit(&error.into()),
+            };
+            bench_exit(run_bench(&files, &search, finders, sampling, report))
         }
         Command::Compare { a, b, threshold } => match run_compare(&a, &b, threshold) {
             Ok(code) => code,

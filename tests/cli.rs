@@ -518,13 +518,14 @@ fn the_default_check_list_leaves_the_brute_oracle_out_above_its_size() {
     use neighbench::check::{Checker, Origin};
     use neighbench::solvers::select::ORACLE_DEFAULT_LIMIT;
     let origin = Origin::flag("--finders");
-    let small = Checker::new(("cpu-grid", origin), (None, origin), 1000).unwrap();
+    let small = Checker::new(("cpu-grid", origin), (None, origin), 1000, &[]).unwrap();
     assert!(small.finder_names().contains(&"cpu-brute"));
     // The same limit as bench's: one rule for every command.
     let large = Checker::new(
         ("cpu-grid", origin),
         (None, origin),
         ORACLE_DEFAULT_LIMIT + 1,
+        &[],
     )
     .unwrap();
     assert!(!large.finder_names().contains(&"cpu-brute"));

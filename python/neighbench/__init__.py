@@ -13,6 +13,12 @@ Points are a NumPy array of shape (N, 3); ids are file order, row i being partic
   as NumPy uint32 arrays. neighbench's finders search the points snapped onto its exact
   lattice (see its design notes), so pairs within about 1e-3 h of h may differ from a search
   on the points as given; ``verify`` judges on the points as given.
+- SPH inputs, in ``verify`` and ``find``: ``against`` (an (M, 3) array of points that are found
+  and do not search, such as boundary particles; their ids follow the points' ids), ``radii``
+  (one radius per point, in place of ``radius``: a pair's radius is the larger of its two) with
+  ``against_radii`` for the second set, and ``box`` (a periodic box's lengths, one number for a
+  cube: distances are minimum images; each length above 2h). cpu-brute and cpu-grid search
+  them; the other finders raise ValueError naming what they lack.
 - ``bench(points, radius, finder="cpu-grid", repeat=11)`` times a finder: a dict with
   ``median_ms``, ``min_ms``, ``max_ms``, ``samples_ms`` and ``pairs``.
 
@@ -51,9 +57,35 @@ def _ids(values, name, columns=None):
     return np.ascontiguousarray(array, dtype=np.int64)
 
 
-def verify(points, radius, pairs=None, offsets=None, ids=None, precision="f64"):
-    """Judges neighbour lists against the exact predicate; see the module's doc."""
+def _search(points, radius, against, radii, against_radii, box):
+    """The arguments of a search as the native module takes them."""
     points = _points(points)
+    if against is not None:
+        against = _points(against)
+    if radius is not None:
+        radius = float(radius)
+    if radii is not None:
+        parts = [radii] + ([] if against_radii is None else [against_radii])
+        radii = np.ascontiguousarray(np.concatenate([np.ravel(r) for r in parts]), np.float64)
+        if against is not None and against_radii is None:
+            raise ValueError("against_radii: needed with radii and against")
+    elif against_radii is not None:
+        raise ValueError("against_radii: goes with radii")
+    if box is not None:
+        lengths = np.ravel(np.asarray(box, dtype=np.float64))
+        if lengths.size == 1:
+            lengths = np.repeat(lengths, 3)
+        if lengths.size != 3:
+            raise ValueError(f"box: give three lengths or one, got {lengths.size}")
+        box = tuple(float(v) for v in lengths)
+    return points, radius, against, radii, box
+
+
+def verify(points, radius=None, pairs=None, offsets=None, ids=None, precision="f64",
+           against=None, radii=None, against_radii=None, box=None):
+    """Judges neighbour lists against the exact predicate; see the module's doc."""
+    points, radius, against, radii, box = _search(
+        points, radius, against, radii, against_radii, box)
     if pairs is not None and (offsets is not None or ids is not None):
         raise ValueError("pairs: give either pairs or offsets and ids, not both")
     if pairs is not None:
@@ -63,7 +95,7 @@ def verify(points, radius, pairs=None, offsets=None, ids=None, precision="f64"):
             raise ValueError("offsets: CSR lists need both offsets and ids")
         offsets, ids = _ids(offsets, "offsets"), _ids(ids, "ids")
     result = json.loads(
-        _native.verify(points, float(radius), pairs, offsets, ids, str(precision))
+        _native.verify(points, radius, pairs, offsets, ids, str(precision), against, radii, box)
     )
     result["passed"] = result["missing"] == 0 and result["extra"] == 0
     if result["passed"]:
@@ -73,9 +105,12 @@ def verify(points, radius, pairs=None, offsets=None, ids=None, precision="f64"):
     return result
 
 
-def find(points, radius, finder="cpu-grid"):
+def find(points, radius=None, finder="cpu-grid", against=None, radii=None, against_radii=None,
+         box=None):
     """A finder's CSR lists (offsets, ids) as uint32 arrays; see the module's doc."""
-    offsets, ids = _native.find(_points(points), float(radius), str(finder))
+    points, radius, against, radii, box = _search(
+        points, radius, against, radii, against_radii, box)
+    offsets, ids = _native.find(points, radius, str(finder), against, radii, box)
     return np.frombuffer(offsets, dtype="<u4"), np.frombuffer(ids, dtype="<u4")
 
 

@@ -7,12 +7,13 @@
 
 use std::time::Instant;
 
-use neighbench::lattice::Lattice;
 use neighbench::neighbours::{
-    BruteForce, NeighbourFinder, NeighbourLists, Octree, SearchInput, UniformGrid, VerletList,
+    BruteForce, NeighbourFinder, NeighbourLists, Octree, SearchProblem, SnappedSearch, UniformGrid,
+    VerletList,
 };
 use neighbench::verify::{
-    JudgedOn, Precision, VerifyOptions, lists_from_csr, lists_from_pair_ids, verify_with,
+    JudgedOn, ListShape, Precision, VerifyOptions, lists_from_csr, lists_from_pair_ids,
+    verify_problem,
 };
 use pyo3::buffer::PyBuffer;
 use pyo3::exceptions::PyValueError;
@@ -51,14 +52,77 @@ fn finder_named(name: &str) -> PyResult<Box<dyn NeighbourFinder>> {
     })
 }
 
-/// Snaps `points` onto the lattice of `radius` (as every neighbench finder searches them).
-fn snapped(points: &[[f64; 3]], radius: f64) -> PyResult<(Lattice, Vec<[f32; 3]>)> {
-    if !(radius.is_finite() && radius > 0.0) {
-        return Err(value_error(format!(
-            "radius: must be a positive number, got {radius}"
-        )));
+/// A search as Python gives it: the points, a second set, radii and a box.
+struct Problem {
+    points: Vec<[f64; 3]>,
+    searching: usize,
+    radius: f64,
+    radii: Option<Vec<f64>>,
+    periodic_box: Option<[f64; 3]>,
+}
+
+impl Problem {
+    /// Reads and validates the arrays: `radii` covers `points` and then `against`; `radius`
+    /// may be `None` only where `radii` is given.
+    fn new(
+        py: Python<'_>,
+        points: &PyBuffer<f64>,
+        radius: Option<f64>,
+        against: Option<PyBuffer<f64>>,
+        radii: Option<PyBuffer<f64>>,
+        periodic_box: Option<[f64; 3]>,
+    ) -> PyResult<Self> {
+        let mut all = points_of(py, points)?;
+        let searching = all.len();
+        if let Some(against) = against {
+            all.extend(points_of(py, &against)?);
+        }
+        let radii = radii.map(|r| r.to_vec(py)).transpose()?;
+        let radius = match (radius, &radii) {
+            (Some(radius), None) => radius,
+            (None, Some(radii)) => radii.iter().copied().fold(0.0, f64::max),
+            (Some(_), Some(_)) => {
+                return Err(value_error(
+                    "radii: give one radius or one per point (radii), not both",
+                ));
+            }
+            (None, None) => return Err(value_error("radius: give a radius, or radii")),
+        };
+        let problem = Self {
+            points: all,
+            searching,
+            radius,
+            radii,
+            periodic_box,
+        };
+        problem
+            .view()
+            .validate(["radius", "radii", "box", "points"])
+            .map_err(value_error)?;
+        Ok(problem)
     }
-    Lattice::anchor_points(radius as f32, points, "points").map_err(value_error)
+
+    fn view(&self) -> SearchProblem<'_> {
+        SearchProblem {
+            points: &self.points,
+            searching: self.searching,
+            radius: self.radius,
+            radii: self.radii.as_deref(),
+            periodic_box: self.periodic_box,
+        }
+    }
+
+    /// On neighbench's lattice, as its finders search it.
+    fn snapped(&self) -> PyResult<SnappedSearch> {
+        self.view().snap(|h| h, "points").map_err(value_error)
+    }
+
+    fn shape(&self) -> ListShape {
+        ListShape {
+            searching: self.searching,
+            particles: self.points.len(),
+        }
+    }
 }
 
 /// CSR lists as (offsets, ids) little-endian u32 bytes.
@@ -74,19 +138,24 @@ fn lists_as_bytes<'py>(
     )
 }
 
-/// `verify(points, radius, pairs | (offsets, ids), precision)`: the verification as JSON.
+/// `verify(points, radius, pairs | (offsets, ids), precision, against, radii, box)`: the
+/// verification as JSON.
 #[pyfunction]
-#[pyo3(signature = (points, radius, pairs=None, offsets=None, ids=None, precision="f64"))]
+#[pyo3(signature = (points, radius, pairs=None, offsets=None, ids=None, precision="f64", against=None, radii=None, periodic_box=None))]
+#[allow(clippy::too_many_arguments)]
 fn verify(
     py: Python<'_>,
     points: PyBuffer<f64>,
-    radius: f64,
+    radius: Option<f64>,
     pairs: Option<PyBuffer<i64>>,
     offsets: Option<PyBuffer<i64>>,
     ids: Option<PyBuffer<i64>>,
     precision: &str,
+    against: Option<PyBuffer<f64>>,
+    radii: Option<PyBuffer<f64>>,
+    periodic_box: Option<[f64; 3]>,
 ) -> PyResult<String> {
-    let points = points_of(py, &points)?;
+    let problem = Problem::new(py, &points, radius, against, radii, periodic_box)?;
     let precision = match precision {
         "f64" => Precision::F64,
         "f32" => Precision::F32,
@@ -98,7 +167,7 @@ fn verify(
     };
     let candidate = match (pairs, offsets, ids) {
         (Some(pairs), None, None) => {
-            lists_from_pair_ids(&pairs.to_vec(py)?, points.len(), "pairs")
+            lists_from_pair_ids(&pairs.to_vec(py)?, problem.shape(), "pairs")
                 .map_err(value_error)?
                 .0
         }
@@ -115,7 +184,7 @@ fn verify(
             };
             let offsets = widen(offsets.to_vec(py)?, "offsets")?;
             let ids = widen(ids.to_vec(py)?, "ids")?;
-            lists_from_csr(&offsets, &ids, points.len(), "lists").map_err(value_error)?
+            lists_from_csr(&offsets, &ids, problem.shape(), "lists").map_err(value_error)?
         }
         _ => {
             return Err(value_error(
@@ -129,26 +198,30 @@ fn verify(
         reference: None,
     };
     let verification = py
-        .detach(|| verify_with(&points, radius, &candidate, options))
+        .detach(|| verify_problem(&problem.view(), &candidate, options))
         .map_err(value_error)?;
     serde_json::to_string(&verification).map_err(value_error)
 }
 
-/// `find(points, radius, finder)`: the finder's CSR lists on the snapped points, as bytes.
+/// `find(points, radius, finder, against, radii, box)`: the finder's CSR lists on the snapped
+/// points, as bytes.
 #[pyfunction]
-#[pyo3(signature = (points, radius, finder="cpu-grid"))]
+#[pyo3(signature = (points, radius, finder="cpu-grid", against=None, radii=None, periodic_box=None))]
 fn find<'py>(
     py: Python<'py>,
     points: PyBuffer<f64>,
-    radius: f64,
+    radius: Option<f64>,
     finder: &str,
+    against: Option<PyBuffer<f64>>,
+    radii: Option<PyBuffer<f64>>,
+    periodic_box: Option<[f64; 3]>,
 ) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyBytes>)> {
-    let points = points_of(py, &points)?;
+    let problem = Problem::new(py, &points, radius, against, radii, periodic_box)?;
     let mut finder = finder_named(finder)?;
-    let (lattice, positions) = snapped(&points, radius)?;
+    let snapped = problem.snapped()?;
     let lists = py
         .detach(|| {
-            let input = SearchInput::new(&positions, lattice, radius as f32);
+            let input = snapped.input();
             neighbench::neighbours::refuse_too_many_pairs(&input, "radius")?;
             finder.find(&input)
         })
@@ -170,13 +243,13 @@ fn bench_finder(
     if repeat == 0 {
         return Err(value_error("repeat: must be at least 1"));
     }
-    let points = points_of(py, &points)?;
+    let problem = Problem::new(py, &points, Some(radius), None, None, None)?;
     let name = finder.to_string();
     let mut finder = finder_named(finder)?;
-    let (lattice, positions) = snapped(&points, radius)?;
+    let snapped = problem.snapped()?;
     let (pairs, mut samples) = py
         .detach(|| -> Result<(u64, Vec<f64>), neighbench::Error> {
-            let input = SearchInput::new(&positions, lattice, radius as f32);
+            let input = snapped.input();
             neighbench::neighbours::refuse_too_many_pairs(&input, "radius")?;
             let mut lists = NeighbourLists::default();
             finder.find_into(&input, &mut lists)?;
@@ -199,7 +272,7 @@ fn bench_finder(
     };
     Ok(serde_json::json!({
         "finder": name,
-        "particles": points.len(),
+        "particles": problem.searching,
         "radius": radius,
         "pairs": pairs,
         "repeats": repeat,

@@ -103,3 +103,57 @@ def test_bad_input_raises_value_error_naming_the_argument(cloud):
         neighbench.find(points, radius, finder="gpu-grid")
     with pytest.raises(ValueError, match="radius"):
         neighbench.find(points, -1.0)
+
+
+def sph_pairs(points, searching, radii, box=None):
+    """Every ordered pair (i < searching, j != i) with the minimum image distance at most
+    max(h_i, h_j), in float64: the images are the 27 shifted copies, not a rounding formula."""
+    shifts = [np.zeros(3)]
+    if box is not None:
+        grid = np.array(np.meshgrid(*[[-1, 0, 1]] * 3)).reshape(3, -1).T
+        shifts = grid * np.asarray(box)
+    squared = np.full((searching, len(points)), np.inf)
+    for shift in shifts:
+        difference = points[None, :, :] + shift - points[:searching, None, :]
+        squared = np.minimum(squared, (difference**2).sum(axis=2))
+    bound = np.maximum(radii[:searching, None], radii[None, :]) ** 2
+    within = squared <= bound
+    within[np.arange(searching), np.arange(searching)] = False
+    i, j = np.nonzero(within)
+    return np.stack([i, j], axis=1)
+
+
+def test_two_sets_radii_and_a_periodic_box_agree_with_numpy():
+    rng = np.random.default_rng(11)
+    fluid, boundary = rng.random((1200, 3)), rng.random((500, 3))
+    radii = rng.uniform(0.03, 0.08, 1200)
+    against_radii = rng.uniform(0.03, 0.08, 500)
+    everything = np.vstack([fluid, boundary])
+    all_radii = np.concatenate([radii, against_radii])
+    cases = [
+        (dict(radius=0.06, against=boundary), sph_pairs(everything, 1200, np.full(1700, 0.06))),
+        (dict(radii=radii), sph_pairs(fluid, 1200, radii)),
+        (dict(radius=0.06, box=1.0), sph_pairs(fluid, 1200, np.full(1200, 0.06), [1.0] * 3)),
+        (
+            dict(against=boundary, radii=radii, against_radii=against_radii, box=[1.0, 1.0, 1.0]),
+            sph_pairs(everything, 1200, all_radii, [1.0] * 3),
+        ),
+    ]
+    for arguments, pairs in cases:
+        result = neighbench.verify(fluid, pairs=pairs, **arguments)
+        assert result["status"] == "identical", (arguments.keys(), result)
+        dropped = neighbench.verify(fluid, pairs=pairs[1:], **arguments)
+        assert dropped["missing"] == 1, arguments.keys()
+        assert dropped["first_differences"][0]["id"] == pairs[0, 0]
+        offsets, ids = neighbench.find(fluid, finder="cpu-grid", **arguments)
+        assert len(offsets) == 1201
+        # cpu-grid searches the snapped points: it differs only at pairs the snapping moved
+        # across their radius, a few at most.
+        found = neighbench.verify(fluid, offsets=offsets, ids=ids, **arguments)
+        assert found["missing"] + found["extra"] <= 3, (arguments.keys(), found)
+    with pytest.raises(ValueError, match="cpu-octree"):
+        neighbench.find(fluid, 0.06, finder="cpu-octree", box=1.0)
+    with pytest.raises(ValueError, match="box"):
+        neighbench.verify(fluid, 0.6, pairs=cases[0][1], box=1.0)
+    with pytest.raises(ValueError, match="against_radii"):
+        neighbench.verify(fluid, pairs=cases[0][1], against=boundary, radii=radii)

@@ -70,6 +70,7 @@ impl NeighbourFinder for QuadtreeFinder {
     }
 
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        input.refuse_extensions(self.name())?;
         let n = input.positions.len();
         if n == 0 {
             return Ok(NeighbourLists::from_queries(0, |_, _| {}));
@@ -136,6 +137,7 @@ impl NeighbourFinder for GridFinder {
     }
 
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        input.refuse_extensions(self.name())?;
         let n = input.positions.len();
         if n == 0 {
             return Ok(NeighbourLists::from_queries(0, |_, _| {}));

@@ -11,6 +11,8 @@
 //! by a prefix sum over the counts. A dense cell table is used when the grid's bounding box is
 //! small enough; otherwise occupied cells are kept sorted and found by binary search, so a
 //! sparse cloud spanning the whole lattice costs memory in proportion to its particles.
+//! Searches with extensions (a second point set, per-particle radii, a periodic box) go to the
+//! plain cell list of `super::cell_list` instead.
 
 use rayon::prelude::*;
 
@@ -152,6 +154,9 @@ impl UniformGrid {
         if n == 0 {
             return 0;
         }
+        if !input.is_plain() {
+            return super::cell_list::count_pairs(input);
+        }
         let geometry = Geometry::of(input, self.reach(), &mut self.cell_of_particle);
         self.sort_into_cells(input, &geometry);
         let (sorted, index) = (&self.sorted, &self.index);
@@ -264,6 +269,10 @@ impl NeighbourFinder for UniformGrid {
         let n = input.positions.len();
         if n == 0 {
             lists.clear();
+            return Ok(());
+        }
+        if !input.is_plain() {
+            *lists = super::cell_list::find(input);
             return Ok(());
         }
         let geometry = Geometry::of(input, self.reach(), &mut self.cell_of_particle);

@@ -21,6 +21,7 @@ impl NeighbourFinder for KdTree {
     }
 
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        input.refuse_extensions(self.name())?;
         let positions = input.positions;
         if positions.is_empty() {
             return Ok(NeighbourLists::from_queries(0, |_, _| {}));

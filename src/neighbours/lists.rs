@@ -79,8 +79,18 @@ pub struct PairBounds {
 }
 
 impl PairBounds {
-    /// The bounds for `input`, in O(n) time and O(occupied cells) memory.
+    /// The bounds for `input`, in O(n) time and O(occupied cells) memory (for a plain search;
+    /// with the extensions, 0 and every pair of a searching particle).
     pub fn of(input: &super::SearchInput) -> Self {
+        if !input.is_plain() {
+            // Pairs through a periodic box's sides are not in the cells below: with the
+            // extensions the only sure bound is every searching particle against every other.
+            let n = input.positions.len() as u64;
+            return Self {
+                lower: 0,
+                upper: (input.searching as u64).saturating_mul(n.saturating_sub(1)),
+            };
+        }
         let h = input.support_radius as f64;
         let occupancy = |side: f64| {
             let mut cells: std::collections::HashMap<[i64; 3], u64> =

@@ -7,11 +7,13 @@
 //! `crate::solvers`, above this module and the GPU finders alike.
 
 mod brute;
+mod cell_list;
 mod grid;
 #[cfg(feature = "full")]
 mod kdtree;
 mod lists;
 mod octree;
+mod problem;
 mod scan;
 mod verlet;
 
@@ -24,22 +26,36 @@ pub use lists::{
     ParticleDifference, compare, refuse_too_many_pairs, sorted_difference,
 };
 pub use octree::Octree;
+pub use problem::{SearchProblem, SnappedSearch};
 pub use verlet::VerletList;
 
 use crate::error::Error;
 use crate::lattice::{self, Lattice};
 
-/// What every finder searches: positions on one lattice and one radius.
+/// What every finder searches: positions on one lattice and one radius, and optionally a
+/// second point set, per-particle radii or a periodic box (the *extensions*, which
+/// `cpu-brute` and `cpu-grid` search; other finders refuse them by name, through
+/// [`SearchInput::refuse_extensions`]).
 #[derive(Debug, Clone, Copy)]
 pub struct SearchInput<'a> {
     /// Particle positions by id, relative to the lattice origin, snapped.
     pub positions: &'a [[f32; 3]],
     /// The lattice the positions lie on.
     pub lattice: Lattice,
-    /// The support radius `h`.
+    /// The support radius `h`; with per-particle radii, the largest.
     pub support_radius: f32,
     /// `h * h` rounded to f32 once: the predicate's bound, the same bits for every finder.
     pub radius_squared: f32,
+    /// How many particles, from the first, search: every one for one point set. The others
+    /// (a second set, such as boundary particles) are found but do not search, and the lists
+    /// hold a row for each searching particle only.
+    pub searching: usize,
+    /// Each particle's `h_i²`, rounded to f32 once as `radius_squared` is, where radii differ:
+    /// `i` and `j` are neighbours when `d² <= max(h_i², h_j²)`, which is symmetric.
+    pub radii_squared: Option<&'a [f32]>,
+    /// The lengths of a periodic box along x, y and z (multiples of the lattice spacing, each
+    /// above `2h`): distances are minimum images.
+    pub periodic_box: Option<[f32; 3]>,
 }
 
 impl<'a> SearchInput<'a> {
@@ -50,7 +66,89 @@ impl<'a> SearchInput<'a> {
             lattice,
             support_radius,
             radius_squared: lattice::radius_squared(support_radius),
+            searching: positions.len(),
+            radii_squared: None,
+            periodic_box: None,
         }
+    }
+
+    /// True for one point set with one radius in an open box, which every finder searches.
+    pub fn is_plain(&self) -> bool {
+        self.searching == self.positions.len()
+            && self.radii_squared.is_none()
+            && self.periodic_box.is_none()
+    }
+
+    /// The extensions this search uses, named for messages.
+    pub fn extensions(&self) -> Vec<&'static str> {
+        let mut used = Vec::new();
+        if self.searching != self.positions.len() {
+            used.push("a second point set");
+        }
+        if self.radii_squared.is_some() {
+            used.push("per-particle radii");
+        }
+        if self.periodic_box.is_some() {
+            used.push("a periodic box");
+        }
+        used
+    }
+
+    /// Refuses this search for `finder`, which searches plain inputs only, naming what it
+    /// lacks; `Ok` for a plain search.
+    pub fn refuse_extensions(&self, finder: &str) -> Result<(), Error> {
+        if self.is_plain() {
+            return Ok(());
+        }
+        Err(Error::Unavailable(format!(
+            "{finder} searches one point set with one radius in an open box; this search has {} (cpu-brute and cpu-grid search it)",
+            self.extensions().join(" and ")
+        )))
+    }
+
+    /// `b - a` along `axis`, the minimum image in a periodic box: exact on the lattice, since
+    /// both the difference and the box length are multiples of `q` below `2^24 q`.
+    #[inline(always)]
+    fn offset(&self, a: f32, b: f32, axis: usize) -> f32 {
+        let d = b - a;
+        match self.periodic_box {
+            None => d,
+            Some(lengths) => {
+                let length = lengths[axis];
+                if d > 0.5 * length {
+                    d - length
+                } else if d < -0.5 * length {
+                    d + length
+                } else {
+                    d
+                }
+            }
+        }
+    }
+
+    /// The squared distance of particles `i` and `j`, the minimum image in a periodic box.
+    #[inline(always)]
+    pub fn separation_squared(&self, i: usize, j: usize) -> f32 {
+        let (a, b) = (self.positions[i], self.positions[j]);
+        let dx = self.offset(a[0], b[0], 0);
+        let dy = self.offset(a[1], b[1], 1);
+        let dz = self.offset(a[2], b[2], 2);
+        dx * dx + dy * dy + dz * dz
+    }
+
+    /// The bound on `d²` for the pair `i`, `j`: `h²`, or `max(h_i², h_j²)`.
+    #[inline(always)]
+    pub fn bound(&self, i: usize, j: usize) -> f32 {
+        match self.radii_squared {
+            None => self.radius_squared,
+            Some(radii) => radii[i].max(radii[j]),
+        }
+    }
+
+    /// The exact predicate with every extension, less the `j != i` test.
+    #[inline(always)]
+    pub fn pair_within(&self, i: usize, j: usize) -> bool {
+        self.separation_squared(i, j) <= self.bound(i, j)
     }
 }
 

@@ -273,6 +273,7 @@ impl NeighbourFinder for Octree {
     }
 
     fn find_into(&mut self, input: &SearchInput, lists: &mut NeighbourLists) -> Result<(), Error> {
+        input.refuse_extensions(self.name())?;
         let n = input.positions.len();
         if n == 0 {
             lists.clear();

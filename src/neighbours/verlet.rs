@@ -107,6 +107,7 @@ impl NeighbourFinder for VerletList {
     }
 
     fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+        input.refuse_extensions(self.name())?;
         self.calls += 1;
         if !self.still_valid(input) {
             self.rebuild(input)?;

@@ -12,12 +12,14 @@
 
 mod csv;
 mod ply;
+mod radii;
 mod vtk;
 
 use std::path::Path;
 
 pub use csv::parse_csv;
 pub use ply::parse_ply;
+pub use radii::{parse_radii, read_radii};
 pub use vtk::parse_vtk;
 
 use crate::error::InputError;

@@ -46,6 +46,9 @@ pub struct SolverEntry {
     /// The largest GPU buffers it needs at a number of particles, each of which must fit one
     /// storage binding; `None` on the CPU.
     pub gpu_buffers: Option<GpuBuffers>,
+    /// True when it searches every extension of a search (a second point set, per-particle
+    /// radii, a periodic box); a finder that does not is refused such a search by name.
+    pub extended_search: bool,
 }
 
 impl SolverEntry {
@@ -226,6 +229,7 @@ pub const FINDERS: &[SolverEntry] = &[
         create: |_| Ok(Box::new(BruteForce)),
         solver: |setup, _| Ok(Box::new(CpuSolver::new(Box::new(BruteForce), setup))),
         gpu_buffers: None,
+        extended_search: true,
     },
     SolverEntry {
         name: "cpu-grid",
@@ -236,6 +240,7 @@ pub const FINDERS: &[SolverEntry] = &[
         create: |values| Ok(Box::new(grid(values))),
         solver: |setup, values| Ok(Box::new(CpuSolver::new(Box::new(grid(values)), setup))),
         gpu_buffers: None,
+        extended_search: true,
     },
     SolverEntry {
         name: "cpu-octree",
@@ -246,6 +251,7 @@ pub const FINDERS: &[SolverEntry] = &[
         create: |values| Ok(Box::new(octree(values))),
         solver: |setup, values| Ok(Box::new(CpuSolver::new(Box::new(octree(values)), setup))),
         gpu_buffers: None,
+        extended_search: false,
     },
     SolverEntry {
         name: "cpu-verlet",
@@ -256,6 +262,7 @@ pub const FINDERS: &[SolverEntry] = &[
         create: |values| Ok(Box::new(verlet(values))),
         solver: |setup, values| Ok(Box::new(CpuSolver::new(Box::new(verlet(values)), setup))),
         gpu_buffers: None,
+        extended_search: false,
     },
     SolverEntry {
         name: "cpu-kdtree",
@@ -266,6 +273,7 @@ pub const FINDERS: &[SolverEntry] = &[
         create: |_| Ok(Box::new(KdTree)),
         solver: |setup, _| Ok(Box::new(CpuSolver::new(Box::new(KdTree), setup))),
         gpu_buffers: None,
+        extended_search: false,
     },
     SolverEntry {
         name: "gpu-quadtree",
@@ -278,6 +286,7 @@ pub const FINDERS: &[SolverEntry] = &[
             GpuSolver::quadtree("gpu-quadtree", setup, every(values), ReorderStrategy::None)
         },
         gpu_buffers: Some(quadtree_buffers),
+        extended_search: false,
     },
     SolverEntry {
         name: "gpu-quadtree-swap",
@@ -291,6 +300,7 @@ pub const FINDERS: &[SolverEntry] = &[
             GpuSolver::quadtree("gpu-quadtree-swap", setup, every(values), strategy)
         },
         gpu_buffers: Some(quadtree_buffers),
+        extended_search: false,
     },
     SolverEntry {
         name: "gpu-quadtree-swap-extent",
@@ -309,6 +319,7 @@ pub const FINDERS: &[SolverEntry] = &[
             GpuSolver::quadtree("gpu-quadtree-swap-extent", setup, every(values), strategy)
         },
         gpu_buffers: Some(quadtree_buffers),
+        extended_search: false,
     },
     SolverEntry {
         name: "gpu-quadtree-bitonic",
@@ -326,6 +337,7 @@ pub const FINDERS: &[SolverEntry] = &[
             )
         },
         gpu_buffers: Some(quadtree_buffers),
+        extended_search: false,
     },
     SolverEntry {
         name: "gpu-quadtree-bitonic-extent",
@@ -343,6 +355,7 @@ pub const FINDERS: &[SolverEntry] = &[
             )
         },
         gpu_buffers: Some(quadtree_buffers),
+        extended_search: false,
     },
     SolverEntry {
         name: "gpu-quadtree-sort",
@@ -360,6 +373,7 @@ pub const FINDERS: &[SolverEntry] = &[
             )
         },
         gpu_buffers: Some(quadtree_buffers),
+        extended_search: false,
     },
     SolverEntry {
         name: "gpu-quadtree-sort-split",
@@ -377,6 +391,7 @@ pub const FINDERS: &[SolverEntry] = &[
             )
         },
         gpu_buffers: Some(quadtree_buffers),
+        extended_search: false,
     },
     SolverEntry {
         name: "gpu-quadtree-pca",
@@ -392,6 +407,7 @@ pub const FINDERS: &[SolverEntry] = &[
             GpuSolver::quadtree("gpu-quadtree-pca", setup, every(values), strategy)
         },
         gpu_buffers: Some(quadtree_buffers),
+        extended_search: false,
     },
     SolverEntry {
         name: "gpu-grid",
@@ -402,6 +418,7 @@ pub const FINDERS: &[SolverEntry] = &[
         create: |_| Ok(Box::new(GridFinder::new()?)),
         solver: |setup, _| GpuSolver::grid("gpu-grid", setup),
         gpu_buffers: Some(Grid::largest_buffers),
+        extended_search: false,
     },
 ];
 

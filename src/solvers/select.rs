@@ -67,13 +67,19 @@ pub fn entries(
     }
 }
 
-/// Why `entry` cannot run at `particles` particles here, or `None` when it can: a GPU finder
-/// needs an adapter (`gpu`, opened once by the caller) whose bindings hold its buffers.
+/// Why `entry` cannot run at `particles` particles here, or `None` when it can: a search
+/// with `extensions` (as `SearchInput::extensions` names them) needs a finder that searches
+/// them, and a GPU finder needs an adapter (`gpu`, opened once by the caller) whose bindings
+/// hold its buffers.
 pub fn unavailable(
     entry: &SolverEntry,
     particles: usize,
+    extensions: &[&str],
     gpu: &Result<std::sync::Arc<GpuContext>, String>,
 ) -> Option<String> {
+    if let Some(reason) = lacks_extensions(entry, extensions) {
+        return Some(reason);
+    }
     if entry.device == Device::Cpu {
         return None;
     }
@@ -81,6 +87,25 @@ pub fn unavailable(
         Err(reason) => Some(format!("{}: no GPU adapter ({reason})", entry.name)),
         Ok(context) => exceeds_gpu_limits(entry, particles, context),
     }
+}
+
+/// Why `entry` cannot search a search with `extensions` (a second point set, per-particle
+/// radii, a periodic box), or `None` when it can.
+pub fn lacks_extensions(entry: &SolverEntry, extensions: &[&str]) -> Option<String> {
+    if extensions.is_empty() || entry.extended_search {
+        return None;
+    }
+    let searching: Vec<&str> = super::all()
+        .into_iter()
+        .filter(|e| e.extended_search)
+        .map(|e| e.name)
+        .collect();
+    Some(format!(
+        "{} searches one point set with one radius in an open box, not {} ({} do)",
+        entry.name,
+        extensions.join(" and "),
+        searching.join(" and ")
+    ))
 }
 
 /// The rule for a finder that cannot run, for `reason`: an error when it was named
@@ -146,8 +171,13 @@ mod tests {
     fn a_named_finder_that_cannot_run_is_an_error_and_a_default_one_is_skipped() {
         let gpu = role("gpu-grid");
         let missing: Result<std::sync::Arc<GpuContext>, String> = Err("none here".into());
-        let reason = unavailable(gpu, 100, &missing).unwrap();
-        assert!(unavailable(role(BASELINE), 100, &missing).is_none());
+        let reason = unavailable(gpu, 100, &[], &missing).unwrap();
+        assert!(unavailable(role(BASELINE), 100, &[], &missing).is_none());
+        let periodic = ["a periodic box"];
+        assert!(unavailable(role(BASELINE), 100, &periodic, &missing).is_none());
+        assert!(unavailable(role(ORACLE), 100, &periodic, &missing).is_none());
+        let octree = unavailable(role("cpu-octree"), 100, &periodic, &missing).unwrap();
+        assert!(octree.contains("not a periodic box"), "{octree}");
         assert!(skip_or_refuse(gpu, true, reason.clone()).is_err());
         if !gpu_required() {
             assert_eq!(skip_or_refuse(gpu, false, reason.clone()).unwrap(), reason);

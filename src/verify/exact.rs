@@ -43,25 +43,59 @@ fn grow(expansion: &mut Vec<f64>, value: f64) {
 /// How `|a - b|²` compares with `radius²`, exactly (for coordinates whose differences do not
 /// underflow, that is, are zero or above about 1e-150 in magnitude).
 pub fn compare_squared_distance(a: [f64; 3], b: [f64; 3], radius: f64) -> Ordering {
-    let rounded: f64 = (0..3).map(|k| (a[k] - b[k]) * (a[k] - b[k])).sum();
+    compare_squared_separation(a, b, radius, None)
+}
+
+/// How the squared minimum image distance of `a` and `b` in a periodic box of `lengths`
+/// (`None`: an open box) compares with `radius²`, exactly. The image is chosen in f64, as
+/// `b - a - s L` with `s = round((b - a) / L)`; for points less than a box length apart and a
+/// radius below half of it, another choice could only matter at a distance near `L / 2`,
+/// above the radius either way.
+pub fn compare_squared_separation(
+    a: [f64; 3],
+    b: [f64; 3],
+    radius: f64,
+    lengths: Option<[f64; 3]>,
+) -> Ordering {
+    let shift: [f64; 3] = std::array::from_fn(|k| match lengths {
+        Some(l) => l[k] * ((b[k] - a[k]) / l[k]).round(),
+        None => 0.0,
+    });
+    let rounded_offsets: [f64; 3] = std::array::from_fn(|k| (b[k] - a[k]) - shift[k]);
+    let rounded: f64 = rounded_offsets.iter().map(|d| d * d).sum();
     let bound = radius * radius;
     // The rounded sum is within 8 ULPs of the exact one (three differences, three squares,
     // two additions) and so is the rounded square of the radius: a gap wider than that decides.
-    let margin = 1e-14 * (rounded + bound);
+    // A shift by a box length adds an absolute error of at most 2 ULPs of it to the offset.
+    let shifted_error: f64 = (0..3)
+        .filter(|&k| shift[k] != 0.0)
+        .map(|k| {
+            let error = 4.0 * f64::EPSILON * shift[k].abs();
+            2.0 * (rounded_offsets[k].abs() + error) * error
+        })
+        .sum();
+    let margin = 1e-14 * (rounded + bound) + 2.0 * shifted_error;
     if rounded > bound + margin {
         return Ordering::Greater;
     }
     if rounded < bound - margin {
         return Ordering::Less;
     }
-    let mut total = Vec::with_capacity(24);
+    let mut total = Vec::with_capacity(48);
     for k in 0..3 {
-        let (high, low) = two_sum(a[k], -b[k]);
-        // (high + low)² = high² + 2 high low + low², each product an exact pair.
-        for (x, y) in [(high, high), (2.0 * high, low), (low, low)] {
-            let (product, error) = two_product(x, y);
-            grow(&mut total, error);
-            grow(&mut total, product);
+        // The offset b - a - shift as an exact expansion of at most three components (the
+        // shift is a box length or zero, an f64 itself).
+        let mut offset = Vec::with_capacity(3);
+        grow(&mut offset, b[k]);
+        grow(&mut offset, -a[k]);
+        grow(&mut offset, -shift[k]);
+        // (Σ c_i)² = Σ_i Σ_j c_i c_j, each product an exact pair.
+        for &x in &offset {
+            for &y in &offset {
+                let (product, error) = two_product(x, y);
+                grow(&mut total, error);
+                grow(&mut total, product);
+            }
         }
     }
     let (square, error) = two_product(radius, radius);
@@ -118,6 +152,21 @@ mod tests {
         (scaled as u128, fraction_bits)
     }
 
+    /// For an integer offset `d`, a radius (in the same units) that is the f64 nearest `|d|`
+    /// or one ULP either side, by `case`, and how `|d|²` compares with its square in u128
+    /// arithmetic: the oracle.
+    fn radius_near(d: [i64; 3], case: usize) -> (f64, Ordering) {
+        let squared: u128 = d.iter().map(|&v| (v as i128 * v as i128) as u128).sum();
+        let nearest = (squared as f64).sqrt();
+        let radius_units = match case % 4 {
+            1 => f64::from_bits(nearest.to_bits() + 1),
+            2 => f64::from_bits(nearest.to_bits() - 1),
+            _ => nearest,
+        };
+        let (k, fraction_bits) = as_scaled_integer(radius_units);
+        (radius_units, (squared << (2 * fraction_bits)).cmp(&(k * k)))
+    }
+
     #[test]
     fn near_ties_agree_with_integer_arithmetic() {
         // Coordinates are integers of 2^-30 (exact in f64, and so are their differences), but
@@ -135,15 +184,7 @@ mod tests {
                 d = [d[0], 0, 0]; // an exact tie at the nearest radius
             }
             let b: [i64; 3] = std::array::from_fn(|k| a[k] + d[k]);
-            let squared: u128 = d.iter().map(|&v| (v as i128 * v as i128) as u128).sum();
-            let nearest = (squared as f64).sqrt();
-            let radius_units = match case % 4 {
-                1 => f64::from_bits(nearest.to_bits() + 1),
-                2 => f64::from_bits(nearest.to_bits() - 1),
-                _ => nearest,
-            };
-            let (k, fraction_bits) = as_scaled_integer(radius_units);
-            let expected = (squared << (2 * fraction_bits)).cmp(&(k * k));
+            let (radius_units, expected) = radius_near(d, case);
             let to_world = |p: [i64; 3]| p.map(|v| v as f64 * unit);
             let verdict = compare_squared_distance(to_world(a), to_world(b), radius_units * unit);
             assert_eq!(verdict, expected, "case {case}: {a:?} {b:?}");
@@ -153,5 +194,33 @@ mod tests {
             decided.iter().all(|&n| n > 0),
             "both sides and ties: {decided:?}"
         );
+    }
+
+    #[test]
+    fn periodic_images_agree_with_integer_arithmetic() {
+        // Integer coordinates of 2^-30 in a box of integer length: the minimum image offset is
+        // an exact integer, and u128 arithmetic is the oracle, across every face.
+        let mut random = crate::rng::SplitMix64::new(11);
+        let unit = (2.0f64).powi(-30);
+        let length: i64 = 1 << 36;
+        let mut decided = [0usize; 3];
+        for case in 0..20_000 {
+            let a: [i64; 3] = std::array::from_fn(|_| (random.next_f64() * length as f64) as i64);
+            let mut offset: [i64; 3] =
+                std::array::from_fn(|_| ((random.next_f64() - 0.5) * 2f64.powi(33)) as i64);
+            if case % 4 == 3 {
+                offset = [offset[0], 0, 0]; // an exact tie at the nearest radius
+            }
+            // b is a's neighbour through a face where that takes it out of [0, L).
+            let b: [i64; 3] = std::array::from_fn(|k| (a[k] + offset[k]).rem_euclid(length));
+            let (radius_units, expected) = radius_near(offset, case);
+            let to_world = |p: [i64; 3]| p.map(|v| v as f64 * unit);
+            let lengths = Some([length as f64 * unit; 3]);
+            let verdict =
+                compare_squared_separation(to_world(a), to_world(b), radius_units * unit, lengths);
+            assert_eq!(verdict, expected, "case {case}: {a:?} {b:?}");
+            decided[(verdict as i8 + 1) as usize] += 1;
+        }
+        assert!(decided.iter().all(|&n| n > 0), "{decided:?}");
     }
 }

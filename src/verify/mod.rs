@@ -24,9 +24,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, InputError};
 use crate::lattice::Lattice;
-use crate::neighbours::{MAX_REPORTED_DIFFERENCES, NeighbourLists, SearchInput, sorted_difference};
+use crate::neighbours::{
+    MAX_REPORTED_DIFFERENCES, NeighbourLists, SearchInput, SearchProblem, sorted_difference,
+};
 
-pub use exact::compare_squared_distance;
+pub use exact::{compare_squared_distance, compare_squared_separation};
 
 /// What the reference lists are computed on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -118,10 +120,19 @@ pub struct BoundaryPair {
 /// The outcome of [`verify`].
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Verification {
-    /// Particles.
+    /// Particles that search (every particle of one point set).
     pub particles: usize,
-    /// The radius `h` as given.
+    /// Points of the second set, searched against and not searching (0 for one set).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub against_points: usize,
+    /// The radius `h` as given; with per-particle radii, the largest.
     pub radius: f64,
+    /// True when each point has its own radius, a pair's being the larger of its two.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub per_particle_radii: bool,
+    /// The periodic box's lengths, where distances are minimum images.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub periodic_box: Option<[f64; 3]>,
     /// What the reference was computed on.
     pub judged_on: JudgedOn,
     /// The candidate's arithmetic the band was derived for (with [`JudgedOn::Given`]).
@@ -163,6 +174,10 @@ pub struct Verification {
     pub warnings: Vec<String>,
 }
 
+fn is_zero(value: &usize) -> bool {
+    *value == 0
+}
+
 impl Verification {
     /// True when every difference is a boundary pair.
     pub fn passed(&self) -> bool {
@@ -202,9 +217,37 @@ pub fn verify_with(
     candidate: &NeighbourLists,
     options: VerifyOptions,
 ) -> Result<Verification, Error> {
-    check_lists(candidate, points.len())?;
-    let reference = Reference::compute(points, radius, options)?;
-    Ok(reference.classify(points, candidate))
+    verify_problem(&SearchProblem::single(points, radius), candidate, options)
+}
+
+/// [`verify_with`] for any [`SearchProblem`]: a second point set, per-particle radii (a pair's
+/// radius the larger of its two) and a periodic box (minimum images). The candidate has a list
+/// for each searching point; its ids run over every point, the searching set first.
+///
+/// ```
+/// use neighbench::neighbours::{NeighbourLists, SearchProblem};
+/// use neighbench::verify::{VerifyOptions, verify_problem};
+/// // Two points 0.2 apart through the faces of a unit box, and a boundary point that is not
+/// // searching.
+/// let points = [[0.05, 0.5, 0.5], [0.85, 0.5, 0.5], [0.1, 0.5, 0.6]];
+/// let problem = SearchProblem {
+///     searching: 2,
+///     periodic_box: Some([1.0; 3]),
+///     ..SearchProblem::single(&points, 0.25)
+/// };
+/// let candidate = NeighbourLists::from_unsorted(vec![vec![1, 2], vec![0]]);
+/// let verification = verify_problem(&problem, &candidate, VerifyOptions::default()).unwrap();
+/// assert!(verification.identical());
+/// ```
+pub fn verify_problem(
+    problem: &SearchProblem,
+    candidate: &NeighbourLists,
+    options: VerifyOptions,
+) -> Result<Verification, Error> {
+    problem.validate(["radius", "radii", "periodic box", "points"])?;
+    check_lists_of(candidate, problem.searching, problem.points.len())?;
+    let reference = Reference::compute_problem(problem, options)?;
+    Ok(reference.classify_problem(problem, candidate))
 }
 
 /// The true neighbour sets and what a verdict against them rests on.
@@ -212,6 +255,9 @@ pub struct Reference {
     /// The reference lists.
     pub lists: NeighbourLists,
     radius: f64,
+    /// What the search adds to one point set in an open box, as `computed_on` says it.
+    extensions: String,
+    per_particle_radii: bool,
     options: VerifyOptions,
     band: f64,
     lattice_spacing: Option<f64>,
@@ -226,6 +272,13 @@ impl Reference {
         radius: f64,
         options: VerifyOptions,
     ) -> Result<Self, Error> {
+        Self::compute_problem(&SearchProblem::single(points, radius), options)
+    }
+
+    /// The reference for `problem` (validated) under `options`. Snapped points judge one
+    /// point set with one radius in an open box only.
+    pub fn compute_problem(problem: &SearchProblem, options: VerifyOptions) -> Result<Self, Error> {
+        let (points, radius) = (problem.points, problem.radius);
         if !(radius.is_finite() && radius > 0.0) {
             return Err(InputError::new(
                 "radius",
@@ -235,12 +288,20 @@ impl Reference {
             .into());
         }
         match options.judged_on {
+            JudgedOn::Snapped if !problem.is_plain() => Err(InputError::new(
+                "points as",
+                "",
+                "snapped points judge one point set with one radius in an open box; a second set, per-particle radii and periodic boxes are judged on the points as given",
+            )
+            .into()),
             JudgedOn::Snapped => {
                 let radius_f32 = radius as f32;
                 let (lists, lattice) = snapped_lists(points, radius_f32, options.reference)?;
                 Ok(Self {
                     lists,
                     radius,
+                    extensions: String::new(),
+                    per_particle_radii: false,
                     options,
                     band: 0.0,
                     lattice_spacing: Some(lattice.spacing as f64),
@@ -248,7 +309,7 @@ impl Reference {
                     ties: 0,
                 })
             }
-            JudgedOn::Given => exact_reference(points, radius, options),
+            JudgedOn::Given => exact_reference(problem, options),
         }
     }
 
@@ -265,8 +326,13 @@ impl Reference {
                 self.radius as f32
             ),
             _ => format!(
-                "points as given, d² <= h² with h = {} exactly; differences within {:.3e} m of h (the rounding of a search in {}) are boundary",
-                self.radius,
+                "points as given{}, d² <= h² with {} exactly; differences within {:.3e} m of h (the rounding of a search in {}) are boundary",
+                self.extensions,
+                if self.per_particle_radii {
+                    format!("h = max(h_i, h_j) (radii up to {})", self.radius)
+                } else {
+                    format!("h = {}", self.radius)
+                },
                 self.band,
                 self.options.precision.name()
             ),
@@ -276,11 +342,22 @@ impl Reference {
     /// Sorts the differences between `candidate` (checked lists for `points`) and the
     /// reference into errors and boundary pairs.
     pub fn classify(&self, points: &[[f64; 3]], candidate: &NeighbourLists) -> Verification {
+        self.classify_problem(&SearchProblem::single(points, self.radius), candidate)
+    }
+
+    /// [`classify`](Self::classify) for the problem the reference was computed for.
+    pub fn classify_problem(
+        &self,
+        problem: &SearchProblem,
+        candidate: &NeighbourLists,
+    ) -> Verification {
         let given = self.options.judged_on == JudgedOn::Given;
-        let near_radius = |d: f64| given && (d - self.radius).abs() <= self.band;
         let mut verification = Verification {
-            particles: points.len(),
+            particles: problem.searching,
+            against_points: problem.points.len() - problem.searching,
             radius: self.radius,
+            per_particle_radii: problem.radii.is_some(),
+            periodic_box: problem.periodic_box,
             judged_on: self.options.judged_on,
             precision: self.options.precision,
             computed_on: self.computed_on(),
@@ -299,7 +376,7 @@ impl Reference {
             first_boundary: Vec::new(),
             warnings: self.warnings(),
         };
-        for i in 0..points.len() {
+        for i in 0..problem.searching {
             let (expected, found) = (self.lists.neighbours(i), candidate.neighbours(i));
             if expected == found {
                 continue;
@@ -314,15 +391,15 @@ impl Reference {
                 for j in ids {
                     let neighbour = Neighbour {
                         id: j,
-                        distance: distance(points[i], points[j as usize]),
+                        distance: problem.distance(i, j as usize),
                     };
-                    let offset = (neighbour.distance - self.radius).abs();
+                    let offset = (neighbour.distance - problem.pair_radius(i, j as usize)).abs();
                     verification.smallest_passing_band = Some(
                         verification
                             .smallest_passing_band
                             .map_or(offset, |band| band.max(offset)),
                     );
-                    if near_radius(neighbour.distance) {
+                    if given && offset <= self.band {
                         verification.boundary += 1;
                         if verification.first_boundary.len() < MAX_REPORTED_DIFFERENCES {
                             verification.first_boundary.push(BoundaryPair {
@@ -373,22 +450,26 @@ impl Reference {
     }
 }
 
-/// Refuses lists that are not lists of `particles` points: another count, an id out of range,
-/// a particle listing itself, or an id listed twice.
-pub(crate) fn check_lists(lists: &NeighbourLists, particles: usize) -> Result<(), InputError> {
+/// Refuses lists that are not lists of the first `searching` of `particles` points: another
+/// count, an id out of range, a particle listing itself, or an id listed twice.
+pub(crate) fn check_lists_of(
+    lists: &NeighbourLists,
+    searching: usize,
+    particles: usize,
+) -> Result<(), InputError> {
     let source = "candidate lists";
-    if lists.particles() != particles {
+    if lists.particles() != searching {
         return Err(InputError::new(
             source,
             "",
             format!(
-                "cover {} particles, the points are {particles}",
+                "cover {} particles, the searching points are {searching}",
                 lists.particles()
             ),
         ));
     }
     let mut row = Vec::new();
-    for i in 0..particles {
+    for i in 0..searching {
         row.clear();
         row.extend_from_slice(lists.neighbours(i));
         row.sort_unstable();
@@ -423,13 +504,6 @@ pub fn boundary_band(points: &[[f64; 3]], radius: f64, precision: Precision) -> 
         .fold(0.0f64, |largest, &v| largest.max(v.abs()));
     let u = precision.unit_roundoff();
     2.0 * (2.0 * 3f64.sqrt() * u * magnitude + 3.5 * u * radius)
-}
-
-fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
-    (0..3)
-        .map(|k| (a[k] - b[k]) * (a[k] - b[k]))
-        .sum::<f64>()
-        .sqrt()
 }
 
 /// The exact lists of contract 1: the reference finder's, on `points` snapped onto the lattice
@@ -485,32 +559,30 @@ fn reference_finder(
     }
 }
 
-/// `d² <= h²` exactly on the points as given: a lattice search with a radius wide enough to
+/// `d² <= h²` exactly on the points as given: a lattice search with radii wide enough to
 /// hold every pair within `h + band` after snapping, then each pair decided exactly.
-fn exact_reference(
-    points: &[[f64; 3]],
-    radius: f64,
-    options: VerifyOptions,
-) -> Result<Reference, Error> {
-    let band = boundary_band(points, radius, options.precision);
-    // The lattice of the wider radius has q <= r / 1024; snapping moves a distance by at most
-    // √3 q < r / 256, which the widening covers (rounded up to f32).
-    let wide = (radius + band) * (1.0 + 1.0 / 256.0);
-    let mut wide_f32 = wide as f32;
-    if (wide_f32 as f64) < wide {
-        wide_f32 = f32::from_bits(wide_f32.to_bits() + 1);
-    }
-    let (candidates, _) = snapped_lists(points, wide_f32, options.reference)?;
+fn exact_reference(problem: &SearchProblem, options: VerifyOptions) -> Result<Reference, Error> {
+    let band = problem_band(problem, options.precision);
+    // The lattice of the widest radius has q <= r / 2048; snapping moves a distance by at most
+    // √3 q, and the box by at most √3 q / 2, which `widest / 256` covers for every radius.
+    let widest = (problem.radius + band) * (1.0 + 1.0 / 256.0);
+    let snapped = problem.snap(|h| h + band + widest / 256.0, "points")?;
+    let input = snapped.input();
+    crate::neighbours::refuse_too_many_pairs(&input, "radius")?;
+    let mut finder = reference_finder(options.reference, problem.points.len())?;
+    let candidates = finder.find(&input)?;
+    let points = problem.points;
     // Queries run in parallel: the counts are shared.
     let ties = AtomicU64::new(0);
     let pairs_near_radius = AtomicU64::new(0);
-    let lists = NeighbourLists::from_queries(points.len(), |i, out| {
+    let lists = NeighbourLists::from_queries(problem.searching, |i, out| {
         for &j in candidates.neighbours(i) {
-            let (a, b) = (points[i], points[j as usize]);
-            if (distance(a, b) - radius).abs() <= band {
+            let radius = problem.pair_radius(i, j as usize);
+            if (problem.distance(i, j as usize) - radius).abs() <= band {
                 pairs_near_radius.fetch_add(1, AtomicOrdering::Relaxed);
             }
-            match compare_squared_distance(a, b, radius) {
+            let (a, b) = (points[i], points[j as usize]);
+            match compare_squared_separation(a, b, radius, problem.periodic_box) {
                 Ordering::Greater => {}
                 Ordering::Equal => {
                     ties.fetch_add(1, AtomicOrdering::Relaxed);
@@ -522,13 +594,53 @@ fn exact_reference(
     });
     Ok(Reference {
         lists,
-        radius,
+        radius: problem.radius,
+        extensions: describe_extensions(problem),
+        per_particle_radii: problem.radii.is_some(),
         options,
         band,
         lattice_spacing: None,
         pairs_near_radius: pairs_near_radius.into_inner(),
         ties: ties.into_inner(),
     })
+}
+
+/// The band of [`boundary_band`] for `problem`: a periodic box's lengths count among the
+/// coordinates' magnitudes, since a search in finite precision subtracts them.
+fn problem_band(problem: &SearchProblem, precision: Precision) -> f64 {
+    let lengths = problem.periodic_box.unwrap_or([0.0; 3]);
+    let corner = [lengths];
+    let magnitude = |points: &[[f64; 3]]| {
+        points
+            .iter()
+            .flat_map(|p| p.iter())
+            .fold(0.0f64, |largest, &v| largest.max(v.abs()))
+    };
+    let largest = magnitude(problem.points).max(magnitude(&corner));
+    boundary_band(&[[largest, 0.0, 0.0]], problem.radius, precision)
+}
+
+/// What `problem` adds to one point set in an open box, for `computed_on` (empty for none).
+fn describe_extensions(problem: &SearchProblem) -> String {
+    let mut parts = Vec::new();
+    let against = problem.points.len() - problem.searching;
+    if against > 0 {
+        parts.push(format!(
+            "{} searching points against {against} more",
+            problem.searching
+        ));
+    }
+    if let Some(l) = problem.periodic_box {
+        parts.push(format!(
+            "in a periodic box {} x {} x {} (minimum images)",
+            l[0], l[1], l[2]
+        ));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", parts.join(", "))
+    }
 }
 
 /// Writes `points` snapped onto the lattice of `radius` (in f32, as the snapped reference
@@ -579,12 +691,35 @@ impl ListFormat {
     }
 }
 
-/// Reads candidate lists for `particles` points: a CSV of pairs `i,j` (an optional header
+/// Which lists a file holds: one for each of the first `searching` points, with ids below
+/// `particles` (the second set's points after the searching ones). A count alone is one set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ListShape {
+    /// Points with a list.
+    pub searching: usize,
+    /// Points an id may name.
+    pub particles: usize,
+}
+
+impl From<usize> for ListShape {
+    fn from(particles: usize) -> Self {
+        Self {
+            searching: particles,
+            particles,
+        }
+    }
+}
+
+/// Reads candidate lists for `particles` points (or a [`ListShape`] for two sets): a CSV of pairs `i,j` (an optional header
 /// `i,j`; ordered or unordered pairs, detected), a `.npy` array of pairs of shape (M, 2) (by
 /// the extension or NumPy's magic bytes) or CSR as JSON `{"offsets", "ids"}` (by the
 /// extension `.json` or a leading `{`). Bad lists (an id out of range, a self pair, a repeated
 /// pair, a value that is not an id) are refused naming the line or the JSON field.
-pub fn read_lists(path: &Path, particles: usize) -> Result<(NeighbourLists, ListFormat), Error> {
+pub fn read_lists(
+    path: &Path,
+    particles: impl Into<ListShape>,
+) -> Result<(NeighbourLists, ListFormat), Error> {
+    let particles = particles.into();
     let source = path.display().to_string();
     let bytes = std::fs::read(path)
         .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
@@ -621,7 +756,7 @@ struct CsrFile {
 /// Parses CSR JSON lists for `particles` points; `source` names the file in errors.
 pub fn parse_csr_json(
     text: &str,
-    particles: usize,
+    particles: impl Into<ListShape>,
     source: &str,
 ) -> Result<NeighbourLists, InputError> {
     let file: CsrFile = crate::io::parse_json_object(text, source)?;
@@ -634,17 +769,21 @@ pub fn parse_csr_json(
 pub fn lists_from_csr(
     offsets: &[u64],
     ids: &[u64],
-    particles: usize,
+    shape: impl Into<ListShape>,
     source: &str,
 ) -> Result<NeighbourLists, InputError> {
+    let ListShape {
+        searching,
+        particles,
+    } = shape.into();
     let error = |field: String, message: String| InputError::new(source, field, message);
-    if offsets.len() != particles + 1 {
+    if offsets.len() != searching + 1 {
         return Err(error(
             "offsets".into(),
             format!(
-                "has {} entries; {particles} points need {}",
+                "has {} entries; {searching} searching points need {}",
                 offsets.len(),
-                particles + 1
+                searching + 1
             ),
         ));
     }
@@ -668,12 +807,12 @@ pub fn lists_from_csr(
     let last = *offsets.last().unwrap();
     if last != ids.len() as u64 {
         return Err(error(
-            format!("offsets[{particles}]"),
+            format!("offsets[{searching}]"),
             format!("is {last}, but ids holds {} entries", ids.len()),
         ));
     }
-    let mut rows = Vec::with_capacity(particles);
-    for i in 0..particles {
+    let mut rows = Vec::with_capacity(searching);
+    for i in 0..searching {
         let (start, end) = (offsets[i] as usize, offsets[i + 1] as usize);
         let mut row: Vec<(u32, usize)> = Vec::with_capacity(end - start);
         for (k, &j) in ids.iter().enumerate().take(end).skip(start) {
@@ -704,9 +843,11 @@ pub fn lists_from_csr(
 /// Parses a CSV of pairs for `particles` points; `source` names the file in errors.
 pub fn parse_pairs_csv(
     text: &str,
-    particles: usize,
+    shape: impl Into<ListShape>,
     source: &str,
 ) -> Result<(NeighbourLists, ListFormat), InputError> {
+    let shape = shape.into();
+    let particles = shape.particles;
     let error =
         |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
     // (i, j, line)
@@ -760,8 +901,7 @@ pub fn parse_pairs_csv(
         }
         pairs.push((ids[0], ids[1], number));
     }
-    let (lists, ordered) =
-        lists_from_pairs(pairs, particles, source, |line| format!("line {line}"))?;
+    let (lists, ordered) = lists_from_pairs(pairs, shape, source, |line| format!("line {line}"))?;
     let format = if ordered {
         ListFormat::CsvOrderedPairs
     } else {
@@ -777,10 +917,11 @@ pub fn parse_pairs_csv(
 /// line, a row) as `name_place` writes it.
 fn lists_from_pairs(
     mut pairs: Vec<(u32, u32, usize)>,
-    particles: usize,
+    shape: ListShape,
     source: &str,
     name_place: impl Fn(usize) -> String,
 ) -> Result<(NeighbourLists, bool), InputError> {
+    let searching = shape.searching as u32;
     let error = |place: usize, message: String| InputError::new(source, name_place(place), message);
     pairs.sort_unstable();
     if let Some(w) = pairs
@@ -804,10 +945,17 @@ fn lists_from_pairs(
             .ok()
             .map(|k| pairs[k].2)
     };
-    let mutual = pairs.iter().filter(|p| reverse_of(p).is_some()).count();
+    // Only pairs of two searching points can be listed both ways.
+    let both_search = |p: &&(u32, u32, usize)| p.0 < searching && p.1 < searching;
+    let mutual = pairs
+        .iter()
+        .filter(both_search)
+        .filter(|p| reverse_of(p).is_some())
+        .count();
+    let within = pairs.iter().filter(both_search).count();
     // Every pair (or most) listed both ways: ordered pairs, the rest show as missing. Few or
     // none: unordered pairs, where a pair listed both ways is listed twice.
-    let ordered = mutual > 0 && 2 * mutual >= pairs.len();
+    let ordered = mutual > 0 && 2 * mutual >= within;
     if !ordered && let Some(pair) = pairs.iter().find(|p| reverse_of(p).is_some()) {
         let other = reverse_of(pair).unwrap();
         return Err(error(
@@ -820,10 +968,20 @@ fn lists_from_pairs(
             ),
         ));
     }
-    let mut rows = vec![Vec::new(); particles];
-    for &(i, j, _) in &pairs {
-        rows[i as usize].push(j);
-        if !ordered {
+    let mut rows = vec![Vec::new(); shape.searching];
+    for &(i, j, place) in &pairs {
+        if i >= searching && (ordered || j >= searching) {
+            return Err(error(
+                place,
+                format!(
+                    "lists a neighbour of point {i}, which is of the second set and does not search (ids from {searching})"
+                ),
+            ));
+        }
+        if i < searching {
+            rows[i as usize].push(j);
+        }
+        if !ordered && j < searching {
             rows[j as usize].push(i);
         }
     }
@@ -834,7 +992,7 @@ fn lists_from_pairs(
 /// row is a pair, ordered or unordered as in a CSV of pairs.
 pub fn parse_pairs_npy(
     bytes: &[u8],
-    particles: usize,
+    particles: impl Into<ListShape>,
     source: &str,
 ) -> Result<(NeighbourLists, ListFormat), InputError> {
     let array = crate::io::parse_npy(bytes, source)?;
@@ -867,9 +1025,11 @@ pub fn parse_pairs_npy(
 /// pairs; returns the lists and whether the pairs were ordered. An error names the row.
 pub fn lists_from_pair_ids(
     values: &[i64],
-    particles: usize,
+    shape: impl Into<ListShape>,
     source: &str,
 ) -> Result<(NeighbourLists, bool), InputError> {
+    let shape = shape.into();
+    let particles = shape.particles;
     if !values.len().is_multiple_of(2) {
         return Err(InputError::new(
             source,
@@ -903,7 +1063,7 @@ pub fn lists_from_pair_ids(
         }
         pairs.push((ids[0], ids[1], row));
     }
-    lists_from_pairs(pairs, particles, source, |row| format!("row {row}"))
+    lists_from_pairs(pairs, shape, source, |row| format!("row {row}"))
 }
 
 #[cfg(test)]

@@ -7,6 +7,10 @@
 //! run here (no GPU adapter) is `skipped` when it came from the default list, and an error
 //! when it was named explicitly or `NEIGHBENCH_REQUIRE_GPU=1` is set.
 
+mod search;
+
+pub use search::{LoadedSearch, PointsFiles, SearchExtensions, parse_box};
+
 use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
@@ -17,14 +21,15 @@ use crate::config::Config;
 use crate::error::{Error, InputError};
 use crate::lattice::Lattice;
 use crate::neighbours::{
-    self, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput, refuse_too_many_pairs,
+    self, NeighbourFinder, NeighbourLists, ParticleDifference, SearchInput, SearchProblem,
+    refuse_too_many_pairs,
 };
 use crate::results::{Machine, Provenance};
 use crate::scene::Scene;
 use crate::solvers::{self, Device};
 use crate::verify::{
-    BoundaryPair, CandidateDifference, JudgedOn, ListFormat, Neighbour, Precision, Reference,
-    Verification, VerifyOptions, read_lists,
+    BoundaryPair, CandidateDifference, JudgedOn, ListFormat, ListShape, Neighbour, Precision,
+    Reference, Verification, VerifyOptions, read_lists,
 };
 
 /// Version of the report layout below (2: the radius as given, and candidates judged on the
@@ -91,8 +96,11 @@ pub struct CheckReport {
     pub source: String,
     /// Number of particles.
     pub particles: usize,
-    /// Support radius `h`, as given.
+    /// Support radius `h`, as given (the largest, with per-particle radii).
     pub radius: f64,
+    /// A second point set, per-particle radii or a periodic box, where the check had them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub search: Option<SearchExtensions>,
     /// The reference: a finder's name, or the exact predicate on the points as given.
     pub reference: String,
     /// Pairs the reference found (on the last state checked).
@@ -264,8 +272,13 @@ impl CheckReport {
     pub fn table(&self) -> String {
         let width = crate::solvers::registry::NAME_WIDTH;
         let mut out = format!(
-            "{}: {} particles, radius {}, reference {} ({} pairs)\n",
-            self.source, self.particles, self.radius, self.reference, self.reference_pairs
+            "{}: {} particles{}, radius {}, reference {} ({} pairs)\n",
+            self.source,
+            self.particles,
+            SearchExtensions::describe(self.search.as_ref()),
+            self.radius,
+            self.reference,
+            self.reference_pairs
         );
         out.push_str(&format!(
             "{:<width$} {:<10} {:>12} {:>6} {:>9} {:>9} {:>10}\n",
@@ -399,6 +412,7 @@ impl Checker {
         reference: (&str, Origin),
         names: (Option<&[String]>, Origin),
         particles: usize,
+        extensions: &[&str],
     ) -> Result<Self, Error> {
         let ((reference, reference_origin), (names, names_origin)) = (reference, names);
         let reference_choice = solvers::FinderChoice::parse(
@@ -406,9 +420,14 @@ impl Checker {
             reference_origin.source,
             reference_origin.field,
         )?;
-        let reference_finder = reference_choice.create().map_err(|reason| {
-            Error::Unavailable(format!("reference finder {reference} cannot run: {reason}"))
-        })?;
+        let reference_finder =
+            match solvers::select::lacks_extensions(reference_choice.entry, extensions) {
+                Some(reason) => Err(reason),
+                None => reference_choice.create(),
+            }
+            .map_err(|reason| {
+                Error::Unavailable(format!("reference finder {reference} cannot run: {reason}"))
+            })?;
         let explicit = names.is_some();
         // An empty list is no finder at all (only candidate lists are checked).
         let selected =
@@ -417,7 +436,8 @@ impl Checker {
         let mut candidates = Vec::new();
         for choice in selected {
             // Limits are checked before any work, as for a finder that cannot run at all.
-            let made = match solvers::select::unavailable(choice.entry, particles, &gpu) {
+            let made = match solvers::select::unavailable(choice.entry, particles, extensions, &gpu)
+            {
                 Some(reason) => Err(reason),
                 None => choice.create(),
             };
@@ -585,23 +605,22 @@ pub fn load_cloud(path: &Path, radius: f32) -> Result<PointCloud, InputError> {
 /// `neighbench check --points FILE --radius H [--lists LISTS]`: every finder (none by default
 /// when candidate lists are given) on the points snapped onto the lattice, and the candidate
 /// lists against the exact reference on the points as given (or snapped, by name). The
-/// report's reference count is the candidate's reference where lists are given.
+/// report's reference count is the candidate's reference where lists are given. `files` may
+/// add a second point set, per-particle radii and a periodic box, which the finders that do
+/// not search them are refused by name.
 pub fn check_points(
-    path: &Path,
-    radius: f64,
+    files: &PointsFiles,
     finders: Option<&[String]>,
     reference: Option<&str>,
     lists: Option<ListsCheck>,
 ) -> Result<CheckReport, Error> {
-    let source = path.display().to_string();
+    let source = files.points.display().to_string();
+    let search = LoadedSearch::load(files)?;
     // The finders search the lattice of the radius in f32 (docs/design.md contract 1).
-    let search_radius = radius as f32;
-    let PointCloud {
-        points,
-        lattice,
-        positions,
-    } = load_cloud(path, search_radius)?;
-    let reference = reference.unwrap_or(solvers::default_reference(positions.len()));
+    let snapped = search.snapped(&source)?;
+    let input = snapped.input();
+    let particles = search.points.len();
+    let reference = reference.unwrap_or(solvers::default_reference(particles));
     let finders = match (finders, lists) {
         (None, Some(_)) => Some(&[][..]),
         _ => finders,
@@ -609,12 +628,16 @@ pub fn check_points(
     let mut checker = Checker::new(
         (reference, Origin::flag("--reference")),
         (finders, Origin::flag("--finders")),
-        positions.len(),
+        particles,
+        &input.extensions(),
     )?;
+    let shape = ListShape {
+        searching: search.searching,
+        particles,
+    };
     let candidate = lists
-        .map(|lists| read_lists(lists.path, points.len()).map(|(c, f)| (lists, c, f)))
+        .map(|lists| read_lists(lists.path, shape).map(|(c, f)| (lists, c, f)))
         .transpose()?;
-    let input = SearchInput::new(&positions, lattice, search_radius);
     refuse_too_many_pairs(&input, "--radius")?;
     let mut reference_name = checker.reference_name().to_string();
     let mut reference_pairs = 0;
@@ -634,7 +657,7 @@ pub fn check_points(
         .filter(|_| interrupted.is_none())
         .map(|(lists, candidate, format)| -> Result<_, Error> {
             let (report, pairs) = judge_candidate(
-                (&points, radius),
+                &search.problem(),
                 &lists,
                 (&candidate, format),
                 checker.reference_entry,
@@ -646,14 +669,15 @@ pub fn check_points(
             Ok(report)
         })
         .transpose()?;
-    let mut inputs: Vec<(&Path, &str)> = vec![(path, "points")];
+    let mut inputs = files.inputs();
     inputs.extend(lists.map(|lists| (lists.path, "lists")));
     let machine = machine_of(&finders);
     Ok(CheckReport {
         schema_version: SCHEMA_VERSION,
         source,
-        particles: positions.len(),
-        radius,
+        particles: search.searching,
+        radius: search.radius,
+        search: search.extensions(),
         reference: reference_name,
         reference_pairs,
         finders,
@@ -683,11 +707,11 @@ fn interrupted_before(what: &str) -> Option<String> {
         .map(|signal| format!("{} before {what}", crate::interrupt::signal_name(signal)))
 }
 
-/// Judges `candidate` lists (read as `format`) of `(points, radius)` against the exact
+/// Judges `candidate` lists (read as `format`) of `problem` against the exact
 /// reference the `lists` options name, its candidate pairs from `reference_entry`; returns the
 /// report and the reference's pairs.
 fn judge_candidate(
-    (points, radius): (&[[f64; 3]], f64),
+    problem: &SearchProblem,
     lists: &ListsCheck,
     (candidate, format): (&NeighbourLists, ListFormat),
     reference_entry: &'static str,
@@ -697,8 +721,13 @@ fn judge_candidate(
         precision: lists.precision,
         reference: Some(reference_entry),
     };
-    let exact = Reference::compute(points, radius, options)?;
-    let verification = exact.classify(points, candidate);
+    let exact = Reference::compute_problem(problem, options).map_err(|error| match error {
+        Error::Input(e) if e.source == "points as" => {
+            Error::Input(InputError::new("--points-as", "", e.message))
+        }
+        other => other,
+    })?;
+    let verification = exact.classify_problem(problem, candidate);
     let pairs = verification.reference_pairs;
     Ok((
         CandidateReport::of(lists.path, format, candidate, verification),
@@ -739,6 +768,7 @@ pub fn check_config(
             },
         ),
         state.len(),
+        &[],
     )?;
     refuse_too_many_pairs(
         &SearchInput::new(&state.positions, state.lattice, parameters.support_radius),
@@ -776,6 +806,7 @@ pub fn check_config(
         source: source.into(),
         particles: state.len(),
         radius: parameters.support_radius as f64,
+        search: None,
         reference: checker.reference_name().into(),
         reference_pairs: last.reference_pairs,
         finders,

@@ -1,0 +1,167 @@
+//! The general path of `cpu-grid`, for searches with extensions (a second point set,
+//! per-particle radii, a periodic box): a plain cell list in integer lattice coordinates, with
+//! cells at least as wide as the largest radius, so that a pair within its bound is at most
+//! one cell apart along each axis. Along a periodic axis the box's `m` lattice steps are cut
+//! into `n = m / width` cells and a coordinate `k` lies in cell `(k mod m) n / m`, so both
+//! images of a point share a cell and the cells wrap; where a box holds fewer than three cells
+//! the stencil visits each distinct cell once. Particles are sorted by cell key, each
+//! searching particle visits the runs of its up to 27 cells, and every candidate is decided by
+//! [`SearchInput::pair_within`]. The tuned block scan of `cpu-grid` serves plain searches.
+
+use rayon::prelude::*;
+
+use super::{NeighbourLists, SearchInput};
+
+/// One axis of the cell list.
+#[derive(Debug, Clone, Copy)]
+struct Axis {
+    /// Cells along the axis.
+    cells: u64,
+    /// Lattice steps per cell (an open axis), at least the largest radius.
+    width: u64,
+    /// The lowest occupied cell (an open axis).
+    low: u64,
+    /// The box length in lattice steps (a periodic axis).
+    period: Option<u64>,
+}
+
+impl Axis {
+    #[inline(always)]
+    fn cell(&self, steps: u64) -> u64 {
+        match self.period {
+            Some(period) => (steps % period) * self.cells / period,
+            None => steps / self.width - self.low,
+        }
+    }
+
+    /// The distinct cells next to `cell` (itself included), in `out`; returns how many.
+    #[inline(always)]
+    fn around(&self, cell: u64, out: &mut [u64; 3]) -> usize {
+        let mut count = 0;
+        let candidates: [Option<u64>; 3] = match self.period {
+            Some(_) => [
+                Some((cell + self.cells - 1) % self.cells),
+                Some(cell),
+                Some((cell + 1) % self.cells),
+            ],
+            None => [
+                cell.checked_sub(1),
+                Some(cell),
+                Some(cell + 1).filter(|&c| c < self.cells),
+            ],
+        };
+        for c in candidates.into_iter().flatten() {
+            if !out[..count].contains(&c) {
+                out[count] = c;
+                count += 1;
+            }
+        }
+        count
+    }
+}
+
+/// Particles sorted by cell.
+struct CellList {
+    axes: [Axis; 3],
+    /// Every particle's lattice steps along each axis.
+    steps: Vec<[u64; 3]>,
+    /// Cell keys, ascending, one per particle of `order`.
+    keys: Vec<u64>,
+    /// Particle ids in key order.
+    order: Vec<u32>,
+}
+
+impl CellList {
+    fn of(input: &SearchInput) -> Self {
+        let inverse_spacing = 1.0 / input.lattice.spacing as f64;
+        // Positions are non-negative multiples of q below 2^24 q: the steps are exact.
+        let steps: Vec<[u64; 3]> = input
+            .positions
+            .par_iter()
+            .map(|p| p.map(|v| (v as f64 * inverse_spacing) as u64))
+            .collect();
+        let width = ((input.support_radius as f64 * inverse_spacing).ceil() as u64).max(1);
+        let axes: [Axis; 3] = std::array::from_fn(|axis| match input.periodic_box {
+            Some(lengths) => {
+                let period = ((lengths[axis] as f64 * inverse_spacing) as u64).max(1);
+                Axis {
+                    cells: (period / width).max(1),
+                    width,
+                    low: 0,
+                    period: Some(period),
+                }
+            }
+            None => {
+                let (low, high) = steps.iter().fold((u64::MAX, 0), |(low, high), s| {
+                    (low.min(s[axis] / width), high.max(s[axis] / width))
+                });
+                Axis {
+                    cells: high.saturating_sub(low) + 1,
+                    width,
+                    low: low.min(high),
+                    period: None,
+                }
+            }
+        });
+        let key_of = |s: &[u64; 3]| {
+            let c: [u64; 3] = std::array::from_fn(|k| axes[k].cell(s[k]));
+            (c[2] * axes[1].cells + c[1]) * axes[0].cells + c[0]
+        };
+        let mut keyed: Vec<(u64, u32)> = steps
+            .par_iter()
+            .enumerate()
+            .map(|(i, s)| (key_of(s), i as u32))
+            .collect();
+        keyed.par_sort_unstable();
+        Self {
+            axes,
+            steps,
+            keys: keyed.iter().map(|&(key, _)| key).collect(),
+            order: keyed.iter().map(|&(_, id)| id).collect(),
+        }
+    }
+
+    /// Calls `visit(j)` for every neighbour `j` of searching particle `i`.
+    #[inline]
+    fn visit(&self, input: &SearchInput, i: usize, mut visit: impl FnMut(u32)) {
+        let cell: [u64; 3] = std::array::from_fn(|k| self.axes[k].cell(self.steps[i][k]));
+        let mut around = [[0u64; 3]; 3];
+        let counts: [usize; 3] =
+            std::array::from_fn(|k| self.axes[k].around(cell[k], &mut around[k]));
+        for &z in &around[2][..counts[2]] {
+            for &y in &around[1][..counts[1]] {
+                for &x in &around[0][..counts[0]] {
+                    let key = (z * self.axes[1].cells + y) * self.axes[0].cells + x;
+                    let begin = self.keys.partition_point(|&k| k < key);
+                    let end = begin + self.keys[begin..].partition_point(|&k| k == key);
+                    for &j in &self.order[begin..end] {
+                        if j as usize != i && input.pair_within(i, j as usize) {
+                            visit(j);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The lists of every searching particle of `input`.
+pub(super) fn find(input: &SearchInput) -> NeighbourLists {
+    let cells = CellList::of(input);
+    NeighbourLists::from_queries(input.searching, |i, out| {
+        cells.visit(input, i, |j| out.push(j))
+    })
+}
+
+/// The number of ordered pairs [`find`] would return, counted without storing them.
+pub(super) fn count_pairs(input: &SearchInput) -> u64 {
+    let cells = CellList::of(input);
+    (0..input.searching)
+        .into_par_iter()
+        .map(|i| {
+            let mut count = 0u64;
+            cells.visit(input, i, |_| count += 1);
+            count
+        })
+        .sum()
+}
