@@ -28,8 +28,8 @@ use crate::results::{Machine, Provenance};
 use crate::scene::Scene;
 use crate::solvers::{self, Device};
 use crate::verify::{
-    BoundaryPair, CandidateDifference, JudgedOn, ListFormat, ListShape, Neighbour, Precision,
-    Reference, Verification, VerifyOptions, read_lists,
+    BoundaryPair, CandidateDifference, JudgedOn, ListFormat, Neighbour, Precision, Reference,
+    Verification, VerifyOptions, read_lists,
 };
 
 /// Version of the report layout below (2: the radius as given, and candidates judged on the
@@ -268,10 +268,9 @@ impl CheckReport {
                 .is_none_or(|c| c.status != FinderStatus::Different)
     }
 
-    /// The short table printed after a check.
-    pub fn table(&self) -> String {
-        let width = crate::solvers::registry::NAME_WIDTH;
-        let mut out = format!(
+    /// The table's first line: what was checked against which reference.
+    fn header(&self) -> String {
+        format!(
             "{}: {} particles{}, radius {}, reference {} ({} pairs)\n",
             self.source,
             self.particles,
@@ -279,7 +278,13 @@ impl CheckReport {
             self.radius,
             self.reference,
             self.reference_pairs
-        );
+        )
+    }
+
+    /// The short table printed after a check.
+    pub fn table(&self) -> String {
+        let width = crate::solvers::registry::NAME_WIDTH;
+        let mut out = self.header();
         out.push_str(&format!(
             "{:<width$} {:<10} {:>12} {:>6} {:>9} {:>9} {:>10}\n",
             "finder", "status", "pairs", "max", "missing", "extra", "seconds"
@@ -395,6 +400,11 @@ pub struct Origin<'a> {
 }
 
 impl<'a> Origin<'a> {
+    /// A field of a file.
+    pub fn in_file(source: &'a str, field: &'a str) -> Self {
+        Self { source, field }
+    }
+
     /// A command-line flag.
     pub fn flag(flag: &'a str) -> Self {
         Self {
@@ -631,10 +641,7 @@ pub fn check_points(
         particles,
         &input.extensions(),
     )?;
-    let shape = ListShape {
-        searching: search.searching,
-        particles,
-    };
+    let shape = search.list_shape();
     let candidate = lists
         .map(|lists| read_lists(lists.path, shape).map(|(c, f)| (lists, c, f)))
         .transpose()?;
@@ -753,19 +760,10 @@ pub fn check_config(
         .as_deref()
         .unwrap_or(solvers::default_reference(state.len()));
     let mut checker = Checker::new(
-        (
-            reference,
-            Origin {
-                source,
-                field: "reference",
-            },
-        ),
+        (reference, Origin::in_file(source, "reference")),
         (
             config.finders.as_deref(),
-            Origin {
-                source,
-                field: "finders",
-            },
+            Origin::in_file(source, "finders"),
         ),
         state.len(),
         &[],

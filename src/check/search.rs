@@ -173,6 +173,14 @@ impl LoadedSearch {
         Ok(search)
     }
 
+    /// The shape of its lists: a row for each searching point, ids over every point.
+    pub fn list_shape(&self) -> crate::verify::ListShape {
+        crate::verify::ListShape {
+            searching: self.searching,
+            particles: self.points.len(),
+        }
+    }
+
     /// The problem the oracle decides.
     pub fn problem(&self) -> SearchProblem<'_> {
         SearchProblem {

@@ -117,9 +117,20 @@ impl<'a> SearchProblem<'a> {
                 ));
             }
         }
-        let Some(lengths) = self.periodic_box else {
-            return Ok(());
-        };
+        match self.periodic_box {
+            Some(lengths) => self.validate_box(lengths, box_name, points_name),
+            None => Ok(()),
+        }
+    }
+
+    /// Refuses a box length that is not positive or not above `2h`, or one the points span.
+    fn validate_box(
+        &self,
+        lengths: [f64; 3],
+        box_name: &str,
+        points_name: &str,
+    ) -> Result<(), InputError> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
         for (axis, &length) in lengths.iter().enumerate() {
             let name = ["x", "y", "z"][axis];
             if !positive(length) {

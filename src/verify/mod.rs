@@ -352,30 +352,7 @@ impl Reference {
         candidate: &NeighbourLists,
     ) -> Verification {
         let given = self.options.judged_on == JudgedOn::Given;
-        let mut verification = Verification {
-            particles: problem.searching,
-            against_points: problem.points.len() - problem.searching,
-            radius: self.radius,
-            per_particle_radii: problem.radii.is_some(),
-            periodic_box: problem.periodic_box,
-            judged_on: self.options.judged_on,
-            precision: self.options.precision,
-            computed_on: self.computed_on(),
-            band: self.band,
-            lattice_spacing: self.lattice_spacing,
-            pairs_near_radius: self.pairs_near_radius,
-            ties: self.ties,
-            reference_pairs: self.lists.pairs(),
-            candidate_pairs: candidate.pairs(),
-            missing: 0,
-            extra: 0,
-            boundary: 0,
-            smallest_passing_band: None,
-            differing_particles: 0,
-            first_differences: Vec::new(),
-            first_boundary: Vec::new(),
-            warnings: self.warnings(),
-        };
+        let mut verification = self.undifferenced(problem, candidate);
         for i in 0..problem.searching {
             let (expected, found) = (self.lists.neighbours(i), candidate.neighbours(i));
             if expected == found {
@@ -427,6 +404,34 @@ impl Reference {
             }
         }
         verification
+    }
+
+    /// The verification of `candidate` before any difference is counted.
+    fn undifferenced(&self, problem: &SearchProblem, candidate: &NeighbourLists) -> Verification {
+        Verification {
+            particles: problem.searching,
+            against_points: problem.points.len() - problem.searching,
+            radius: self.radius,
+            per_particle_radii: problem.radii.is_some(),
+            periodic_box: problem.periodic_box,
+            judged_on: self.options.judged_on,
+            precision: self.options.precision,
+            computed_on: self.computed_on(),
+            band: self.band,
+            lattice_spacing: self.lattice_spacing,
+            pairs_near_radius: self.pairs_near_radius,
+            ties: self.ties,
+            reference_pairs: self.lists.pairs(),
+            candidate_pairs: candidate.pairs(),
+            missing: 0,
+            extra: 0,
+            boundary: 0,
+            smallest_passing_band: None,
+            differing_particles: 0,
+            first_differences: Vec::new(),
+            first_boundary: Vec::new(),
+            warnings: self.warnings(),
+        }
     }
 
     /// What a user should know of this reference.
