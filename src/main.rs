@@ -83,7 +83,7 @@ enum Command {
     Check(CheckArgs),
     /// Times finders on a point file: one untimed call, then --repeat timed calls each.
     Bench {
-        /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3), legacy VTK
+        /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3), legacy or XML VTK
         /// or PLY.
         #[arg(long)]
         points: PathBuf,
@@ -136,7 +136,7 @@ enum Command {
 struct CheckArgs {
     /// A config file (bench-configs/*.json); omit when using --points.
     config: Option<PathBuf>,
-    /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3), legacy VTK or
+    /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3), legacy or XML VTK or
     /// PLY (ids in file order).
     #[arg(long, conflicts_with = "config")]
     points: Option<PathBuf>,

@@ -311,12 +311,12 @@ fn formats_that_are_not_read_are_refused_by_name() {
         (
             "cloud.vtu",
             &b"<?xml version=\"1.0\"?><VTKFile/>"[..],
-            "XML VTK",
+            "no <Piece>",
         ),
         (
-            "cloud.dat",
-            &b"<?xml version=\"1.0\"?><VTKFile/>"[..],
-            "XML",
+            "cloud.pvtu",
+            &b"<?xml version=\"1.0\"?>"[..],
+            "index of XML VTK",
         ),
         ("cloud.h5", &b"\x89HDF\r\n"[..], "HDF5"),
         ("cloud.npz", &b"PK\x03\x04"[..], "numpy.save"),
@@ -326,4 +326,87 @@ fn formats_that_are_not_read_are_refused_by_name() {
         let error = read_points(&path).unwrap_err();
         assert!(error.message.contains(says), "{name}: {error}");
     }
+}
+
+/// XML VTK files written by VTK 9's own writers (`scripts/vtk-xml-fixtures.py`): ASCII,
+/// inline base64, appended raw and appended base64; f32 and f64; little and big endian; UInt32
+/// and UInt64 headers; `.vtu` and `.vtp`, one piece and three. Each holds the 300 points of
+/// `points.csv`, exactly (f32 files: the points rounded to f32), beside a velocity array.
+#[test]
+fn xml_vtk_files_written_by_vtk_read_back_exactly() {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/vtk-xml");
+    let expected = read_points(&folder.join("points.csv")).unwrap();
+    assert_eq!(expected.len(), 300);
+    let as_f32: Vec<[f64; 3]> = expected
+        .iter()
+        .map(|p| p.map(|v| v as f32 as f64))
+        .collect();
+    for (name, points, pieces) in [
+        ("ascii-f64.vtu", &expected, 1),
+        ("binary-f32.vtu", &as_f32, 1),
+        ("binary-f64-header64-big-endian.vtu", &expected, 1),
+        ("appended-raw-f64.vtu", &expected, 1),
+        ("appended-base64-f32.vtu", &as_f32, 1),
+        ("appended-raw-f32.vtp", &as_f32, 1),
+        ("ascii-f64-three-pieces.vtp", &expected, 3),
+    ] {
+        let read = read_points(&folder.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(read, points.repeat(pieces), "{name}");
+    }
+    let compressed = read_points(&folder.join("zlib.vtu")).unwrap_err();
+    assert_eq!(compressed.field, "compressor", "{compressed}");
+    assert!(compressed.message.contains("uncompressed"), "{compressed}");
+}
+
+#[test]
+fn broken_xml_vtk_is_refused_naming_what_is_wrong() {
+    let piece = |array: &str| {
+        format!(
+            "<?xml version=\"1.0\"?><VTKFile type=\"PolyData\" byte_order=\"LittleEndian\"><PolyData><Piece NumberOfPoints=\"2\"><Points>{array}</Points></Piece></PolyData></VTKFile>"
+        )
+    };
+    let cases = [
+        (
+            piece(
+                r#"<DataArray type="Float64" NumberOfComponents="3" format="ascii">0 0 0 1 1</DataArray>"#,
+            ),
+            "holds 5 values",
+        ),
+        (
+            piece(
+                r#"<DataArray type="Float64" NumberOfComponents="2" format="ascii">0 0 0 1</DataArray>"#,
+            ),
+            "2 components",
+        ),
+        (
+            piece(
+                r#"<DataArray type="Float64" NumberOfComponents="3" format="binary">AAAA*AAA</DataArray>"#,
+            ),
+            "not base64",
+        ),
+        (
+            piece(
+                r#"<DataArray type="Float64" NumberOfComponents="3" format="appended" offset="0"/>"#,
+            ),
+            "no <AppendedData>",
+        ),
+        (
+            piece(
+                r#"<DataArray type="String" NumberOfComponents="3" format="ascii">a</DataArray>"#,
+            ),
+            "not a coordinate type",
+        ),
+    ];
+    for (text, says) in cases {
+        let error = parse_points(text.as_bytes(), PointFormat::VtkXml, "f").unwrap_err();
+        assert!(error.message.contains(says), "{text}: {error}");
+        assert!(error.field.starts_with("Piece 0"), "{error}");
+    }
+    let ok = piece(
+        r#"<DataArray type="Float32" NumberOfComponents="3" format="ascii">0 0 0 1 2 3</DataArray>"#,
+    );
+    assert_eq!(
+        parse_points(ok.as_bytes(), PointFormat::VtkXml, "f").unwrap(),
+        [[0.0; 3], [1.0, 2.0, 3.0]]
+    );
 }

@@ -1,11 +1,12 @@
 //! Point clouds from files: wherever points are read (`check --points`, `bench`, `points_file`
 //! scenes), a CSV file whose header names columns `x`, `y` and `z` (others are ignored), a
 //! legacy VTK file (the `POINTS` of poly data, an unstructured or a structured grid, ASCII or
-//! binary), a PLY file (the `x`, `y`, `z` of its `vertex` element, ASCII or binary of either
-//! byte order) or a NumPy `.npy` array of shape (N, 3). Ids are file order from 0.
+//! binary), an XML VTK file (`.vtu`, `.vtp`: ASCII, inline binary or appended, uncompressed), a
+//! PLY file (the `x`, `y`, `z` of its `vertex` element, ASCII or binary of either byte order)
+//! or a NumPy `.npy` array of shape (N, 3). Ids are file order from 0.
 //!
-//! The format is taken from the extension (`.csv`, `.vtk`, `.ply`, `.npy`), or else from the
-//! first bytes; XML VTK (`.vtu`, `.vtp`) is refused by name. Every reader checks what it reads: a malformed file is an [`InputError`] naming the
+//! The format is taken from the extension (`.csv`, `.vtk`, `.vtu`, `.vtp`, `.ply`, `.npy`), or
+//! else from the first bytes; HDF5, `.npz` and XML VTK index files are refused by name. Every reader checks what it reads: a malformed file is an [`InputError`] naming the
 //! line (text) or the byte offset (binary) and what was expected, never a panic. The readers
 //! are our own: `vtkio` 0.6 and `ply-rs` 0.1 build with our toolchain, but their parse errors
 //! carry no position (vtkio reports a bare `nom::ErrorKind`), which users of a checker need.
@@ -14,6 +15,7 @@ mod csv;
 mod ply;
 mod radii;
 mod vtk;
+mod vtk_xml;
 
 use std::path::Path;
 
@@ -21,6 +23,7 @@ pub use csv::parse_csv;
 pub use ply::parse_ply;
 pub use radii::{parse_radii, read_radii};
 pub use vtk::parse_vtk;
+pub use vtk_xml::parse_vtk_xml;
 
 use crate::error::InputError;
 
@@ -39,6 +42,8 @@ pub enum PointFormat {
     Ply,
     /// NumPy `.npy`, shape (N, 3).
     Npy,
+    /// XML VTK, `.vtu` or `.vtp`.
+    VtkXml,
 }
 
 impl PointFormat {
@@ -52,9 +57,13 @@ impl PointFormat {
             Some("vtk") => PointFormat::Vtk,
             Some("ply") => PointFormat::Ply,
             Some("npy") => PointFormat::Npy,
+            Some("vtu" | "vtp") => PointFormat::VtkXml,
             _ if bytes.starts_with(b"# vtk DataFile") => PointFormat::Vtk,
             _ if bytes.starts_with(b"ply") => PointFormat::Ply,
             _ if bytes.starts_with(crate::io::NPY_MAGIC) => PointFormat::Npy,
+            _ if bytes.starts_with(b"<?xml") || bytes.starts_with(b"<VTKFile") => {
+                PointFormat::VtkXml
+            }
             _ => PointFormat::Csv,
         }
     }
@@ -65,24 +74,20 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>, InputError> {
     let source = path.display().to_string();
     let bytes = std::fs::read(path)
         .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
-    refuse_unsupported(path, &bytes, &source)?;
+    refuse_unsupported(path, &source)?;
     parse_points(&bytes, PointFormat::of(path, &bytes), &source)
 }
 
 /// Refuses, by name and with what to do instead, the formats users most often have that are
-/// not read: XML VTK, HDF5 and `.npz` archives.
-fn refuse_unsupported(path: &Path, bytes: &[u8], source: &str) -> Result<(), InputError> {
+/// not read: XML VTK index files, HDF5 and `.npz` archives.
+fn refuse_unsupported(path: &Path, source: &str) -> Result<(), InputError> {
     let extension = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    let xml = bytes.starts_with(b"<?xml") || bytes.starts_with(b"<VTKFile");
     let advice = match extension.as_str() {
-        "vtu" | "vtp" | "pvtu" | "pvtp" | "vtm" => Some(
-            "is XML VTK, which is not read yet: save it from ParaView as legacy VTK (.vtk) or CSV",
-        ),
-        _ if xml => Some(
-            "is XML (XML VTK?), which is not read yet: save it from ParaView as legacy VTK (.vtk) or CSV",
+        "pvtu" | "pvtp" | "vtm" => Some(
+            "is an index of XML VTK pieces (parallel or multiblock), which holds no points itself: give one of its .vtu or .vtp files, or save the whole from ParaView as one .vtu",
         ),
         "h5" | "hdf5" | "h5part" => {
             Some("is HDF5, which is not read: write the points as .npy, CSV, VTK or PLY")
@@ -118,6 +123,7 @@ pub fn parse_points(
         PointFormat::Vtk => parse_vtk(bytes, source)?,
         PointFormat::Ply => parse_ply(bytes, source)?,
         PointFormat::Npy => parse_npy_points(bytes, source)?,
+        PointFormat::VtkXml => parse_vtk_xml(bytes, source)?,
     };
     if points.is_empty() {
         return Err(InputError::new(source, "", "holds no points"));
