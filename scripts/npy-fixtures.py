@@ -3,7 +3,8 @@
 reader is tested on files it did not write: 300 random points in f64 (C order), the same
 points in f32 Fortran order, a CSV of them with extra columns in another order, and their
 neighbour pairs within RADIUS found by brute force in f64 (d^2 <= h^2), as ordered int64 pairs
-and as unordered uint32 pairs (i < j).
+and as unordered uint32 pairs (i < j); and .npz archives: the points alone (numpy.savez) and
+the lists as CSR offsets and ids (numpy.savez_compressed, deflated).
 
     python3 scripts/npy-fixtures.py tests/fixtures/npy
 """
@@ -31,6 +32,9 @@ def main(folder: Path) -> None:
     np.save(folder / "pairs-ordered.npy", np.stack([i, j], axis=1).astype(np.int64))
     upper = i < j
     np.save(folder / "pairs-unordered.npy", np.stack([i[upper], j[upper]], axis=1).astype(np.uint32))
+    np.savez(folder / "points.npz", points=points)
+    offsets = np.concatenate([[0], np.cumsum(within.sum(axis=1))]).astype(np.uint32)
+    np.savez_compressed(folder / "lists-csr.npz", offsets=offsets, ids=j.astype(np.int32))
     print(f"{len(points)} points, {len(i)} ordered pairs within {RADIUS}")
 
 

@@ -498,10 +498,12 @@ fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
     }
     let points = fixtures.join("points.npy");
     let csv = fixtures.join("points-extra-columns.csv");
+    let archive = fixtures.join("points.npz");
     for (points, lists) in [
         (&points, "pairs-ordered.npy"),
         (&points, "pairs-unordered.npy"),
         (&csv, "pairs-ordered.npy"),
+        (&archive, "lists-csr.npz"),
     ] {
         let (code, stderr, report) = check(points, "0.125", &fixtures.join(lists), &[]);
         assert_eq!(code, 0, "{} with {lists}: {stderr}", points.display());
@@ -509,12 +511,19 @@ fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
         assert_eq!(candidate["status"], "identical", "{candidate}");
         assert_eq!(candidate["pairs"], 650, "{candidate}");
         let format = candidate["format"].as_str().unwrap();
-        assert!(format.starts_with("npy_"), "{format}");
+        let expected = if lists.ends_with(".npz") {
+            "npz_csr"
+        } else {
+            "npy_"
+        };
+        assert!(format.starts_with(expected), "{format}");
     }
-    // The same points every way they are stored: f64 C order, CSV by column name, f32 Fortran.
+    // The same points every way they are stored: f64 C order, CSV by column name, a .npz
+    // archive, f32 Fortran.
     let read = neighbench::points::read_points(&points).unwrap();
     assert_eq!(read.len(), 300);
     assert_eq!(neighbench::points::read_points(&csv).unwrap(), read);
+    assert_eq!(neighbench::points::read_points(&archive).unwrap(), read);
     let single: Vec<[f64; 3]> = read.iter().map(|p| p.map(|v| v as f32 as f64)).collect();
     let fortran = neighbench::points::read_points(&fixtures.join("points-f4-fortran.npy")).unwrap();
     assert_eq!(fortran, single, "Fortran order is read row by row");

@@ -319,7 +319,12 @@ fn formats_that_are_not_read_are_refused_by_name() {
             "index of XML VTK",
         ),
         ("cloud.h5", &b"\x89HDF\r\n"[..], "HDF5"),
-        ("cloud.npz", &b"PK\x03\x04"[..], "numpy.save"),
+        // A .npz is read; a broken one says where.
+        (
+            "cloud.npz",
+            &b"PK\x03\x04"[..],
+            "zip entry header is cut off",
+        ),
     ] {
         let path = folder.join(name);
         std::fs::write(&path, bytes).unwrap();

@@ -449,7 +449,7 @@ impl Checker {
             let made = match solvers::select::unavailable(choice.entry, particles, extensions, &gpu)
             {
                 Some(reason) => Err(reason),
-                None => choice.create(),
+                None => choice.create().map_err(solvers::select::Unavailable::from),
             };
             let candidate = match made {
                 Ok(finder) => Candidate::Ready(finder),

@@ -3,10 +3,11 @@
 //! legacy VTK file (the `POINTS` of poly data, an unstructured or a structured grid, ASCII or
 //! binary), an XML VTK file (`.vtu`, `.vtp`: ASCII, inline binary or appended, uncompressed), a
 //! PLY file (the `x`, `y`, `z` of its `vertex` element, ASCII or binary of either byte order)
-//! or a NumPy `.npy` array of shape (N, 3). Ids are file order from 0.
+//! or a NumPy `.npy` array of shape (N, 3) (or a `.npz` holding one, named `points` or alone).
+//! Ids are file order from 0.
 //!
 //! The format is taken from the extension (`.csv`, `.vtk`, `.vtu`, `.vtp`, `.ply`, `.npy`), or
-//! else from the first bytes; HDF5, `.npz` and XML VTK index files are refused by name. Every reader checks what it reads: a malformed file is an [`InputError`] naming the
+//! else from the first bytes; HDF5 and XML VTK index files are refused by name. Every reader checks what it reads: a malformed file is an [`InputError`] naming the
 //! line (text) or the byte offset (binary) and what was expected, never a panic. The readers
 //! are our own: `vtkio` 0.6 and `ply-rs` 0.1 build with our toolchain, but their parse errors
 //! carry no position (vtkio reports a bare `nom::ErrorKind`), which users of a checker need.
@@ -44,6 +45,8 @@ pub enum PointFormat {
     Npy,
     /// XML VTK, `.vtu` or `.vtp`.
     VtkXml,
+    /// NumPy `.npz`: the array `points`, or the only one.
+    Npz,
 }
 
 impl PointFormat {
@@ -57,10 +60,12 @@ impl PointFormat {
             Some("vtk") => PointFormat::Vtk,
             Some("ply") => PointFormat::Ply,
             Some("npy") => PointFormat::Npy,
+            Some("npz") => PointFormat::Npz,
             Some("vtu" | "vtp") => PointFormat::VtkXml,
             _ if bytes.starts_with(b"# vtk DataFile") => PointFormat::Vtk,
             _ if bytes.starts_with(b"ply") => PointFormat::Ply,
             _ if bytes.starts_with(crate::io::NPY_MAGIC) => PointFormat::Npy,
+            _ if bytes.starts_with(crate::io::NPZ_MAGIC) => PointFormat::Npz,
             _ if bytes.starts_with(b"<?xml") || bytes.starts_with(b"<VTKFile") => {
                 PointFormat::VtkXml
             }
@@ -79,7 +84,7 @@ pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>, InputError> {
 }
 
 /// Refuses, by name and with what to do instead, the formats users most often have that are
-/// not read: XML VTK index files, HDF5 and `.npz` archives.
+/// not read: XML VTK index files and HDF5.
 fn refuse_unsupported(path: &Path, source: &str) -> Result<(), InputError> {
     let extension = path
         .extension()
@@ -92,9 +97,6 @@ fn refuse_unsupported(path: &Path, source: &str) -> Result<(), InputError> {
         "h5" | "hdf5" | "h5part" => {
             Some("is HDF5, which is not read: write the points as .npy, CSV, VTK or PLY")
         }
-        "npz" => Some(
-            "is a .npz archive, which is not read: save the (N, 3) array alone with numpy.save as .npy",
-        ),
         _ => None,
     };
     match advice {
@@ -124,6 +126,7 @@ pub fn parse_points(
         PointFormat::Ply => parse_ply(bytes, source)?,
         PointFormat::Npy => parse_npy_points(bytes, source)?,
         PointFormat::VtkXml => parse_vtk_xml(bytes, source)?,
+        PointFormat::Npz => parse_npz_points(bytes, source)?,
     };
     if points.is_empty() {
         return Err(InputError::new(source, "", "holds no points"));
@@ -140,7 +143,33 @@ pub fn parse_points(
 
 /// The points of a `.npy` array of shape (N, 3), floats or integers, row i being point i.
 fn parse_npy_points(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError> {
-    let array = crate::io::parse_npy(bytes, source)?;
+    points_of_array(crate::io::parse_npy(bytes, source)?, source)
+}
+
+/// The points of a `.npz` archive: its array named `points`, or its only array.
+fn parse_npz_points(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError> {
+    let mut arrays = crate::io::parse_npz(bytes, source)?;
+    let index = match arrays.iter().position(|(name, _)| name == "points") {
+        Some(index) => index,
+        None if arrays.len() == 1 => 0,
+        None => {
+            let names: Vec<&str> = arrays.iter().map(|(name, _)| name.as_str()).collect();
+            return Err(InputError::new(
+                source,
+                "",
+                format!(
+                    "holds the arrays {}: name the points `points` (numpy.savez(file, points=...))",
+                    names.join(", ")
+                ),
+            ));
+        }
+    };
+    let (name, array) = arrays.swap_remove(index);
+    points_of_array(array, &format!("{source} ({name})"))
+}
+
+/// The points of an array of shape (N, 3), floats or integers, row i being point i.
+fn points_of_array(array: crate::io::NpyArray, source: &str) -> Result<Vec<[f64; 3]>, InputError> {
     let rows = array.rows_of(
         3,
         "points must have the shape (N, 3), one row x, y, z each",

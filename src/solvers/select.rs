@@ -70,16 +70,35 @@ pub fn entries(
 /// Why `entry` cannot run at `particles` particles here, or `None` when it can: a search
 /// with `extensions` (as `SearchInput::extensions` names them) needs a finder that searches
 /// them, and a GPU finder needs an adapter (`gpu`, opened once by the caller) whose bindings
-/// hold its buffers.
+/// hold its buffers. The first is what the finder is, not what this machine has, so
+/// [`skip_or_refuse`] skips it from a default list even where a GPU is required.
 pub fn unavailable(
     entry: &SolverEntry,
     particles: usize,
     extensions: &[&str],
     gpu: &Result<std::sync::Arc<GpuContext>, String>,
-) -> Option<String> {
+) -> Option<Unavailable> {
     if let Some(reason) = lacks_extensions(entry, extensions) {
-        return Some(reason);
+        return Some(Unavailable::Unsupported(reason));
     }
+    unavailable_here(entry, particles, gpu).map(Unavailable::Here)
+}
+
+/// Why a finder cannot run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Unavailable {
+    /// It does not search what this search has (a second set, radii, a box).
+    Unsupported(String),
+    /// This machine cannot run it: no adapter, or buffers beyond its bindings.
+    Here(String),
+}
+
+/// Why `entry` cannot run at `particles` particles on this machine.
+fn unavailable_here(
+    entry: &SolverEntry,
+    particles: usize,
+    gpu: &Result<std::sync::Arc<GpuContext>, String>,
+) -> Option<String> {
     if entry.device == Device::Cpu {
         return None;
     }
@@ -109,19 +128,31 @@ pub fn lacks_extensions(entry: &SolverEntry, extensions: &[&str]) -> Option<Stri
 }
 
 /// The rule for a finder that cannot run, for `reason`: an error when it was named
-/// (`explicit`) or a GPU is required, else the reason it is skipped.
+/// (`explicit`), or when a GPU is required and this machine cannot run it; else the reason
+/// it is skipped.
 pub fn skip_or_refuse(
     entry: &SolverEntry,
     explicit: bool,
-    reason: String,
+    reason: impl Into<Unavailable>,
 ) -> Result<String, Error> {
-    if explicit || (entry.device == Device::Gpu && gpu_required()) {
+    let (reason, here) = match reason.into() {
+        Unavailable::Unsupported(reason) => (reason, false),
+        Unavailable::Here(reason) => (reason, true),
+    };
+    if explicit || (here && entry.device == Device::Gpu && gpu_required()) {
         return Err(Error::Unavailable(format!(
             "finder {} cannot run: {reason}",
             entry.name
         )));
     }
     Ok(reason)
+}
+
+impl From<String> for Unavailable {
+    /// A reason from making the finder: this machine's.
+    fn from(reason: String) -> Self {
+        Unavailable::Here(reason)
+    }
 }
 
 /// The adapter, opened only when some of `entries` runs on the GPU.
@@ -172,15 +203,21 @@ mod tests {
         let gpu = role("gpu-grid");
         let missing: Result<std::sync::Arc<GpuContext>, String> = Err("none here".into());
         let reason = unavailable(gpu, 100, &[], &missing).unwrap();
-        assert!(unavailable(role(BASELINE), 100, &[], &missing).is_none());
         let periodic = ["a periodic box"];
+        let unsupported = unavailable(gpu, 100, &periodic, &missing).unwrap();
+        assert!(matches!(unsupported, Unavailable::Unsupported(_)));
+        // Skipped from a default list even where a GPU is required: it is what the finder is.
+        assert!(skip_or_refuse(gpu, false, unsupported.clone()).is_ok());
+        assert!(skip_or_refuse(gpu, true, unsupported).is_err());
+        assert!(unavailable(role(BASELINE), 100, &[], &missing).is_none());
         assert!(unavailable(role(BASELINE), 100, &periodic, &missing).is_none());
         assert!(unavailable(role(ORACLE), 100, &periodic, &missing).is_none());
-        let octree = unavailable(role("cpu-octree"), 100, &periodic, &missing).unwrap();
+        let octree = lacks_extensions(role("cpu-octree"), &periodic).unwrap();
         assert!(octree.contains("not a periodic box"), "{octree}");
         assert!(skip_or_refuse(gpu, true, reason.clone()).is_err());
         if !gpu_required() {
-            assert_eq!(skip_or_refuse(gpu, false, reason.clone()).unwrap(), reason);
+            let skipped = skip_or_refuse(gpu, false, reason.clone()).unwrap();
+            assert_eq!(Unavailable::Here(skipped), reason);
         }
     }
 }

@@ -677,6 +677,8 @@ pub enum ListFormat {
     NpyOrderedPairs,
     /// `.npy` of shape (M, 2), each unordered pair once (the reverse implied).
     NpyUnorderedPairs,
+    /// `.npz` with the arrays `offsets` and `ids` (CSR).
+    NpzCsr,
 }
 
 impl ListFormat {
@@ -692,6 +694,7 @@ impl ListFormat {
             ListFormat::NpyUnorderedPairs => {
                 ".npy array of pairs, each unordered pair once (the reverse implied)"
             }
+            ListFormat::NpzCsr => "CSR as .npz (offsets, ids)",
         }
     }
 }
@@ -730,6 +733,9 @@ pub fn read_lists(
         .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
     if path.extension().is_some_and(|e| e == "npy") || bytes.starts_with(crate::io::NPY_MAGIC) {
         return Ok(parse_pairs_npy(&bytes, particles, &source)?);
+    }
+    if path.extension().is_some_and(|e| e == "npz") || bytes.starts_with(crate::io::NPZ_MAGIC) {
+        return Ok(parse_lists_npz(&bytes, particles, &source)?);
     }
     let text = String::from_utf8(bytes).map_err(|error| {
         InputError::new(
@@ -1000,13 +1006,25 @@ pub fn parse_pairs_npy(
     particles: impl Into<ListShape>,
     source: &str,
 ) -> Result<(NeighbourLists, ListFormat), InputError> {
-    let array = crate::io::parse_npy(bytes, source)?;
+    pairs_of_array(
+        &crate::io::parse_npy(bytes, source)?,
+        particles.into(),
+        source,
+    )
+}
+
+/// The lists of an array of pairs of shape (M, 2) (from a `.npy` or a `.npz`).
+fn pairs_of_array(
+    array: &crate::io::NpyArray,
+    particles: ListShape,
+    source: &str,
+) -> Result<(NeighbourLists, ListFormat), InputError> {
     let rows = array.rows_of(
         2,
         "pairs must have the shape (M, 2), one row i, j each",
         source,
     )?;
-    let crate::io::NpyValues::Integer(values) = array.values else {
+    let crate::io::NpyValues::Integer(values) = &array.values else {
         return Err(InputError::new(
             source,
             "descr",
@@ -1023,6 +1041,59 @@ pub fn parse_pairs_npy(
         ListFormat::NpyUnorderedPairs
     };
     Ok((lists, format))
+}
+
+/// Parses a `.npz` archive of lists: CSR as the arrays `offsets` and `ids`
+/// (`numpy.savez(file, offsets=..., ids=...)`, compressed or not), or one array of pairs of
+/// shape (M, 2), read as a `.npy` of pairs is.
+pub fn parse_lists_npz(
+    bytes: &[u8],
+    particles: impl Into<ListShape>,
+    source: &str,
+) -> Result<(NeighbourLists, ListFormat), InputError> {
+    let arrays = crate::io::parse_npz(bytes, source)?;
+    let named = |name: &str| arrays.iter().find(|(n, _)| n == name).map(|(_, a)| a);
+    let ids_of = |array: &crate::io::NpyArray, name: &str| -> Result<Vec<u64>, InputError> {
+        let field = |message: String| InputError::new(source, name, message);
+        if array.shape.len() != 1 {
+            return Err(field(format!(
+                "has the shape {:?}; CSR arrays are 1-D",
+                array.shape
+            )));
+        }
+        match &array.values {
+            crate::io::NpyValues::Integer(values) => values
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| {
+                    u64::try_from(v).map_err(|_| field(format!("[{k}] is {v}, below 0")))
+                })
+                .collect(),
+            crate::io::NpyValues::Float(_) => Err(field(format!(
+                "is `{}`; CSR arrays hold integers",
+                array.descr
+            ))),
+        }
+    };
+    match (named("offsets"), named("ids"), &arrays[..]) {
+        (Some(offsets), Some(ids), _) => {
+            let (offsets, ids) = (ids_of(offsets, "offsets")?, ids_of(ids, "ids")?);
+            let lists = lists_from_csr(&offsets, &ids, particles, source)?;
+            Ok((lists, ListFormat::NpzCsr))
+        }
+        (_, _, [(_, pairs)]) => pairs_of_array(pairs, particles.into(), source),
+        _ => {
+            let names: Vec<&str> = arrays.iter().map(|(n, _)| n.as_str()).collect();
+            Err(InputError::new(
+                source,
+                "",
+                format!(
+                    "holds the arrays {}; lists are `offsets` and `ids` (CSR), or one array of pairs",
+                    names.join(", ")
+                ),
+            ))
+        }
+    }
 }
 
 /// Checked lists for `particles` points from pairs given as a flat array of ids, `i, j` per
