@@ -1,0 +1,548 @@
+//! Candidate lists from the files other codes dump: pairs as CSV or `.npy` (ordered or
+//! unordered, detected), CSR as JSON or `.npz`. Every reader checks ids, self pairs and
+//! repeats, naming the line, row or field; lists of two point sets have a row for each
+//! searching point ([`ListShape`]).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, InputError};
+use crate::neighbours::NeighbourLists;
+
+/// How a lists file was read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ListFormat {
+    /// CSV `i,j`, each ordered pair once (both directions listed).
+    CsvOrderedPairs,
+    /// CSV `i,j`, each unordered pair once (one direction listed, the other implied).
+    CsvUnorderedPairs,
+    /// JSON `{"offsets": [...], "ids": [...]}`.
+    CsrJson,
+    /// `.npy` of shape (M, 2), each ordered pair once.
+    NpyOrderedPairs,
+    /// `.npy` of shape (M, 2), each unordered pair once (the reverse implied).
+    NpyUnorderedPairs,
+    /// `.npz` with the arrays `offsets` and `ids` (CSR).
+    NpzCsr,
+}
+
+impl ListFormat {
+    /// One line for the report.
+    pub fn describe(self) -> &'static str {
+        match self {
+            ListFormat::CsvOrderedPairs => "CSV of pairs, each ordered pair once",
+            ListFormat::CsvUnorderedPairs => {
+                "CSV of pairs, each unordered pair once (the reverse implied)"
+            }
+            ListFormat::CsrJson => "CSR as JSON (offsets, ids)",
+            ListFormat::NpyOrderedPairs => ".npy array of pairs, each ordered pair once",
+            ListFormat::NpyUnorderedPairs => {
+                ".npy array of pairs, each unordered pair once (the reverse implied)"
+            }
+            ListFormat::NpzCsr => "CSR as .npz (offsets, ids)",
+        }
+    }
+}
+
+/// Which lists a file holds: one for each of the first `searching` points, with ids below
+/// `particles` (the second set's points after the searching ones). A count alone is one set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ListShape {
+    /// Points with a list.
+    pub searching: usize,
+    /// Points an id may name.
+    pub particles: usize,
+}
+
+impl From<usize> for ListShape {
+    fn from(particles: usize) -> Self {
+        Self {
+            searching: particles,
+            particles,
+        }
+    }
+}
+
+/// Reads candidate lists for `particles` points (or a [`ListShape`] for two sets): a CSV of pairs `i,j` (an optional header
+/// `i,j`; ordered or unordered pairs, detected), a `.npy` array of pairs of shape (M, 2) (by
+/// the extension or NumPy's magic bytes) or CSR as JSON `{"offsets", "ids"}` (by the
+/// extension `.json` or a leading `{`). Bad lists (an id out of range, a self pair, a repeated
+/// pair, a value that is not an id) are refused naming the line or the JSON field.
+pub fn read_lists(
+    path: &Path,
+    particles: impl Into<ListShape>,
+) -> Result<(NeighbourLists, ListFormat), Error> {
+    let particles = particles.into();
+    let source = path.display().to_string();
+    let bytes = std::fs::read(path)
+        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    if path.extension().is_some_and(|e| e == "npy") || bytes.starts_with(crate::io::NPY_MAGIC) {
+        return Ok(parse_pairs_npy(&bytes, particles, &source)?);
+    }
+    if path.extension().is_some_and(|e| e == "npz") || bytes.starts_with(crate::io::NPZ_MAGIC) {
+        return Ok(parse_lists_npz(&bytes, particles, &source)?);
+    }
+    let text = String::from_utf8(bytes).map_err(|error| {
+        InputError::new(
+            &source,
+            format!("byte {}", error.utf8_error().valid_up_to()),
+            "is neither text (CSV pairs, CSR JSON) nor a .npy array",
+        )
+    })?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let json = path.extension().is_some_and(|e| e == "json") || text.trim_start().starts_with('{');
+    if json {
+        Ok((
+            parse_csr_json(text, particles, &source)?,
+            ListFormat::CsrJson,
+        ))
+    } else {
+        Ok(parse_pairs_csv(text, particles, &source)?)
+    }
+}
+
+/// CSR as JSON.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CsrFile {
+    offsets: Vec<u64>,
+    ids: Vec<u64>,
+}
+
+/// Parses CSR JSON lists for `particles` points; `source` names the file in errors.
+pub fn parse_csr_json(
+    text: &str,
+    particles: impl Into<ListShape>,
+    source: &str,
+) -> Result<NeighbourLists, InputError> {
+    let file: CsrFile = crate::io::parse_json_object(text, source)?;
+    lists_from_csr(&file.offsets, &file.ids, particles, source)
+}
+
+/// Checked CSR lists for `particles` points from `offsets` (`particles + 1` of them, from 0,
+/// never falling) and `ids` (in range, no self, no repeat within a list); an error names the
+/// entry (`offsets[3]`, `ids[17]`) of `source`.
+pub fn lists_from_csr(
+    offsets: &[u64],
+    ids: &[u64],
+    shape: impl Into<ListShape>,
+    source: &str,
+) -> Result<NeighbourLists, InputError> {
+    let ListShape {
+        searching,
+        particles,
+    } = shape.into();
+    let error = |field: String, message: String| InputError::new(source, field, message);
+    if offsets.len() != searching + 1 {
+        return Err(error(
+            "offsets".into(),
+            format!(
+                "has {} entries; {searching} searching points need {}",
+                offsets.len(),
+                searching + 1
+            ),
+        ));
+    }
+    if offsets[0] != 0 {
+        return Err(error("offsets[0]".into(), "must be 0".into()));
+    }
+    if ids.len() > u32::MAX as usize {
+        return Err(error(
+            "ids".into(),
+            format!("holds {} ids, more than 32-bit offsets allow", ids.len()),
+        ));
+    }
+    for k in 1..offsets.len() {
+        if offsets[k] < offsets[k - 1] {
+            return Err(error(
+                format!("offsets[{k}]"),
+                format!("{} is less than the offset before it", offsets[k]),
+            ));
+        }
+    }
+    let last = *offsets.last().unwrap();
+    if last != ids.len() as u64 {
+        return Err(error(
+            format!("offsets[{searching}]"),
+            format!("is {last}, but ids holds {} entries", ids.len()),
+        ));
+    }
+    let mut rows = Vec::with_capacity(searching);
+    for i in 0..searching {
+        let (start, end) = (offsets[i] as usize, offsets[i + 1] as usize);
+        let mut row: Vec<(u32, usize)> = Vec::with_capacity(end - start);
+        for (k, &j) in ids.iter().enumerate().take(end).skip(start) {
+            let field = format!("ids[{k}]");
+            if j >= particles as u64 {
+                return Err(error(
+                    field,
+                    format!("particle {i} lists {j}, out of range for {particles} points"),
+                ));
+            }
+            if j == i as u64 {
+                return Err(error(field, format!("particle {i} lists itself")));
+            }
+            row.push((j as u32, k));
+        }
+        row.sort_unstable();
+        if let Some(pair) = row.windows(2).find(|w| w[0].0 == w[1].0) {
+            return Err(error(
+                format!("ids[{}]", pair[1].1.max(pair[0].1)),
+                format!("particle {i} lists {} twice", pair[0].0),
+            ));
+        }
+        rows.push(row.into_iter().map(|(j, _)| j).collect());
+    }
+    Ok(NeighbourLists::from_unsorted(rows))
+}
+
+/// Parses a CSV of pairs for `particles` points; `source` names the file in errors.
+pub fn parse_pairs_csv(
+    text: &str,
+    shape: impl Into<ListShape>,
+    source: &str,
+) -> Result<(NeighbourLists, ListFormat), InputError> {
+    let shape = shape.into();
+    let particles = shape.particles;
+    let error =
+        |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
+    // (i, j, line)
+    let mut pairs: Vec<(u32, u32, usize)> = Vec::new();
+    let mut first = true;
+    for (index, line) in text.lines().enumerate() {
+        let number = index + 1;
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let header = first && line.replace(' ', "") == "i,j";
+        first = false;
+        if header {
+            continue;
+        }
+        let values: Vec<&str> = line.split(',').map(str::trim).collect();
+        if values.len() != 2 {
+            return Err(error(
+                number,
+                format!("expected a pair `i,j`, got `{line}`"),
+            ));
+        }
+        let mut ids = [0u32; 2];
+        for (k, value) in values.iter().enumerate() {
+            let id: u64 = value.parse().map_err(|_| {
+                error(
+                    number,
+                    format!(
+                        "`{value}` is not a particle id (0 to {})",
+                        particles.saturating_sub(1)
+                    ),
+                )
+            })?;
+            if id >= particles as u64 {
+                return Err(error(
+                    number,
+                    format!(
+                        "id {id} is out of range: the points are {particles} (ids 0 to {})",
+                        particles.saturating_sub(1)
+                    ),
+                ));
+            }
+            ids[k] = id as u32;
+        }
+        if ids[0] == ids[1] {
+            return Err(error(
+                number,
+                format!("a self pair ({}, {})", ids[0], ids[1]),
+            ));
+        }
+        pairs.push((ids[0], ids[1], number));
+    }
+    let (lists, ordered) = lists_from_pairs(pairs, shape, source, |line| format!("line {line}"))?;
+    let format = if ordered {
+        ListFormat::CsvOrderedPairs
+    } else {
+        ListFormat::CsvUnorderedPairs
+    };
+    Ok((lists, format))
+}
+
+/// The lists of checked pairs `(i, j, place)` of `particles` points, ids in range and no self
+/// pairs: ordered pairs where (nearly) every pair is listed both ways, else unordered pairs
+/// with the reverse implied; returns the lists and whether the pairs were ordered. A repeated
+/// pair, or an unordered file listing a pair both ways, is refused naming its `place` (a
+/// line, a row) as `name_place` writes it.
+fn lists_from_pairs(
+    mut pairs: Vec<(u32, u32, usize)>,
+    shape: ListShape,
+    source: &str,
+    name_place: impl Fn(usize) -> String,
+) -> Result<(NeighbourLists, bool), InputError> {
+    let searching = shape.searching as u32;
+    let error = |place: usize, message: String| InputError::new(source, name_place(place), message);
+    pairs.sort_unstable();
+    if let Some(w) = pairs
+        .windows(2)
+        .find(|w| (w[0].0, w[0].1) == (w[1].0, w[1].1))
+    {
+        let (a, b) = (w[0].2.min(w[1].2), w[0].2.max(w[1].2));
+        return Err(error(
+            b,
+            format!(
+                "the pair ({}, {}) repeats {}",
+                w[0].0,
+                w[0].1,
+                name_place(a)
+            ),
+        ));
+    }
+    let reverse_of = |&(i, j, _): &(u32, u32, usize)| {
+        pairs
+            .binary_search_by(|&(a, b, _)| (a, b).cmp(&(j, i)))
+            .ok()
+            .map(|k| pairs[k].2)
+    };
+    // Only pairs of two searching points can be listed both ways.
+    let both_search = |p: &&(u32, u32, usize)| p.0 < searching && p.1 < searching;
+    let mutual = pairs
+        .iter()
+        .filter(both_search)
+        .filter(|p| reverse_of(p).is_some())
+        .count();
+    let within = pairs.iter().filter(both_search).count();
+    // Every pair (or most) listed both ways: ordered pairs, the rest show as missing. Few or
+    // none: unordered pairs, where a pair listed both ways is listed twice.
+    let ordered = mutual > 0 && 2 * mutual >= within;
+    if !ordered && let Some(pair) = pairs.iter().find(|p| reverse_of(p).is_some()) {
+        let other = reverse_of(pair).unwrap();
+        return Err(error(
+            pair.2.max(other),
+            format!(
+                "the pair ({}, {}) also appears reversed on {}; a file of unordered pairs lists each pair once",
+                pair.0,
+                pair.1,
+                name_place(pair.2.min(other))
+            ),
+        ));
+    }
+    let mut rows = vec![Vec::new(); shape.searching];
+    for &(i, j, place) in &pairs {
+        if i >= searching && (ordered || j >= searching) {
+            return Err(error(
+                place,
+                format!(
+                    "lists a neighbour of point {i}, which is of the second set and does not search (ids from {searching})"
+                ),
+            ));
+        }
+        if i < searching {
+            rows[i as usize].push(j);
+        }
+        if !ordered && j < searching {
+            rows[j as usize].push(i);
+        }
+    }
+    Ok((NeighbourLists::from_unsorted(rows), ordered))
+}
+
+/// Parses a `.npy` array of pairs, shape (M, 2) of integer ids, for `particles` points; each
+/// row is a pair, ordered or unordered as in a CSV of pairs.
+pub fn parse_pairs_npy(
+    bytes: &[u8],
+    particles: impl Into<ListShape>,
+    source: &str,
+) -> Result<(NeighbourLists, ListFormat), InputError> {
+    pairs_of_array(
+        &crate::io::parse_npy(bytes, source)?,
+        particles.into(),
+        source,
+    )
+}
+
+/// The lists of an array of pairs of shape (M, 2) (from a `.npy` or a `.npz`).
+fn pairs_of_array(
+    array: &crate::io::NpyArray,
+    particles: ListShape,
+    source: &str,
+) -> Result<(NeighbourLists, ListFormat), InputError> {
+    let rows = array.rows_of(
+        2,
+        "pairs must have the shape (M, 2), one row i, j each",
+        source,
+    )?;
+    let crate::io::NpyValues::Integer(values) = &array.values else {
+        return Err(InputError::new(
+            source,
+            "descr",
+            format!(
+                "is `{}`; pairs are particle ids, an integer type (int32, int64, uint32, uint64)",
+                array.descr
+            ),
+        ));
+    };
+    let (lists, ordered) = lists_from_pair_ids(&values[..2 * rows], particles, source)?;
+    let format = if ordered {
+        ListFormat::NpyOrderedPairs
+    } else {
+        ListFormat::NpyUnorderedPairs
+    };
+    Ok((lists, format))
+}
+
+/// Parses a `.npz` archive of lists: CSR as the arrays `offsets` and `ids`
+/// (`numpy.savez(file, offsets=..., ids=...)`, compressed or not), or one array of pairs of
+/// shape (M, 2), read as a `.npy` of pairs is.
+pub fn parse_lists_npz(
+    bytes: &[u8],
+    particles: impl Into<ListShape>,
+    source: &str,
+) -> Result<(NeighbourLists, ListFormat), InputError> {
+    let arrays = crate::io::parse_npz(bytes, source)?;
+    let named = |name: &str| arrays.iter().find(|(n, _)| n == name).map(|(_, a)| a);
+    let ids_of = |array: &crate::io::NpyArray, name: &str| -> Result<Vec<u64>, InputError> {
+        let field = |message: String| InputError::new(source, name, message);
+        if array.shape.len() != 1 {
+            return Err(field(format!(
+                "has the shape {:?}; CSR arrays are 1-D",
+                array.shape
+            )));
+        }
+        match &array.values {
+            crate::io::NpyValues::Integer(values) => values
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| {
+                    u64::try_from(v).map_err(|_| field(format!("[{k}] is {v}, below 0")))
+                })
+                .collect(),
+            crate::io::NpyValues::Float(_) => Err(field(format!(
+                "is `{}`; CSR arrays hold integers",
+                array.descr
+            ))),
+        }
+    };
+    match (named("offsets"), named("ids"), &arrays[..]) {
+        (Some(offsets), Some(ids), _) => {
+            let (offsets, ids) = (ids_of(offsets, "offsets")?, ids_of(ids, "ids")?);
+            let lists = lists_from_csr(&offsets, &ids, particles, source)?;
+            Ok((lists, ListFormat::NpzCsr))
+        }
+        (_, _, [(_, pairs)]) => pairs_of_array(pairs, particles.into(), source),
+        _ => {
+            let names: Vec<&str> = arrays.iter().map(|(n, _)| n.as_str()).collect();
+            Err(InputError::new(
+                source,
+                "",
+                format!(
+                    "holds the arrays {}; lists are `offsets` and `ids` (CSR), or one array of pairs",
+                    names.join(", ")
+                ),
+            ))
+        }
+    }
+}
+
+/// Checked lists for `particles` points from pairs given as a flat array of ids, `i, j` per
+/// row (as NumPy's (M, 2) array lies in memory): ordered or unordered pairs as in a CSV of
+/// pairs; returns the lists and whether the pairs were ordered. An error names the row.
+pub fn lists_from_pair_ids(
+    values: &[i64],
+    shape: impl Into<ListShape>,
+    source: &str,
+) -> Result<(NeighbourLists, bool), InputError> {
+    let shape = shape.into();
+    let particles = shape.particles;
+    if !values.len().is_multiple_of(2) {
+        return Err(InputError::new(
+            source,
+            "",
+            format!("holds {} ids, not whole pairs", values.len()),
+        ));
+    }
+    let mut pairs = Vec::with_capacity(values.len() / 2);
+    for (row, pair) in values.chunks_exact(2).enumerate() {
+        let place = format!("row {row}");
+        let mut ids = [0u32; 2];
+        for (id, &value) in ids.iter_mut().zip(pair) {
+            if value < 0 || value >= particles as i64 {
+                return Err(InputError::new(
+                    source,
+                    &place,
+                    format!(
+                        "id {value} is out of range: the points are {particles} (ids 0 to {})",
+                        particles.saturating_sub(1)
+                    ),
+                ));
+            }
+            *id = value as u32;
+        }
+        if ids[0] == ids[1] {
+            return Err(InputError::new(
+                source,
+                place,
+                format!("a self pair ({}, {})", ids[0], ids[1]),
+            ));
+        }
+        pairs.push((ids[0], ids[1], row));
+    }
+    lists_from_pairs(pairs, shape, source, |row| format!("row {row}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pairs_are_read_as_ordered_or_unordered() {
+        let (lists, format) = parse_pairs_csv("i,j\n0,1\n1,0\n1,2\n2,1\n", 3, "p").unwrap();
+        assert_eq!(format, ListFormat::CsvOrderedPairs);
+        assert_eq!(lists.neighbours(1), &[0, 2]);
+        let (lists, format) = parse_pairs_csv("0,1\n2,1\n", 3, "p").unwrap();
+        assert_eq!(format, ListFormat::CsvUnorderedPairs);
+        assert_eq!(lists.neighbours(1), &[0, 2]);
+        let mixed = parse_pairs_csv("0,1\n1,0\n0,2\n1,2\n2,3\n", 4, "p").unwrap_err();
+        assert_eq!(mixed.field, "line 2");
+        assert!(mixed.message.contains("unordered"), "{mixed}");
+    }
+
+    #[test]
+    fn bad_pairs_name_their_line() {
+        let cases = [
+            ("0,1\n1,1\n", "line 2", "self pair"),
+            ("0,1\n0,9\n", "line 2", "out of range"),
+            ("0,1\n0,x\n", "line 2", "not a particle id"),
+            ("0,1\n0,-1\n", "line 2", "not a particle id"),
+            ("0,1\n0,2\n0,1\n", "line 3", "repeats line 1"),
+            ("0,1,2\n", "line 1", "a pair"),
+        ];
+        for (text, field, words) in cases {
+            let error = parse_pairs_csv(text, 3, "p").unwrap_err();
+            assert_eq!(error.field, field, "{text:?}: {error}");
+            assert!(error.message.contains(words), "{text:?}: {error}");
+        }
+    }
+
+    #[test]
+    fn bad_csr_names_its_field() {
+        let ok = r#"{"offsets": [0, 1, 2], "ids": [1, 0]}"#;
+        assert_eq!(parse_csr_json(ok, 2, "c").unwrap().neighbours(0), &[1]);
+        // The same record as a positional array names no field: refused.
+        let positional = parse_csr_json("[[0, 1, 2], [1, 0]]", 2, "c").unwrap_err();
+        assert!(positional.message.contains("positional"), "{positional}");
+        let cases = [
+            (r#"{"offsets": [0, 1], "ids": [1]}"#, "offsets"),
+            (r#"{"offsets": [1, 1, 2], "ids": [1, 0]}"#, "offsets[0]"),
+            (r#"{"offsets": [0, 2, 1], "ids": [1, 0]}"#, "offsets[2]"),
+            (r#"{"offsets": [0, 1, 3], "ids": [1, 0]}"#, "offsets[2]"),
+            (r#"{"offsets": [0, 1, 2], "ids": [0, 0]}"#, "ids[0]"),
+            (r#"{"offsets": [0, 1, 2], "ids": [1, 5]}"#, "ids[1]"),
+            (r#"{"offsets": [0, 2, 2], "ids": [1, 1]}"#, "ids[1]"),
+            (r#"{"offsets": [0, 1, 2], "ids": [1, "a"]}"#, "ids[1]"),
+        ];
+        for (text, field) in cases {
+            let error = parse_csr_json(text, 2, "c").unwrap_err();
+            assert_eq!(error.field, field, "{text}: {error}");
+        }
+    }
+}
