@@ -168,9 +168,9 @@ pub struct Verification {
     pub smallest_passing_band: Option<f64>,
     /// Particles with a difference that is not a boundary pair.
     pub differing_particles: u64,
-    /// The first of them, by id, at most [`MAX_REPORTED_DIFFERENCES`].
+    /// The first of them, by id, at most [`crate::neighbours::MAX_REPORTED_DIFFERENCES`].
     pub first_differences: Vec<CandidateDifference>,
-    /// The first boundary pairs, at most [`MAX_REPORTED_DIFFERENCES`].
+    /// The first boundary pairs, at most [`crate::neighbours::MAX_REPORTED_DIFFERENCES`].
     pub first_boundary: Vec<BoundaryPair>,
     /// What a user should know about the verdict (ties at `h`, a lattice whose spacing
     /// divides `h`).
