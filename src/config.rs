@@ -488,6 +488,56 @@ fn check_tagged_fields(config: &serde_json::Value, source: &str) -> Result<(), I
     Ok(())
 }
 
+/// Command-line replacements for a config's values (`run --finders --particles --steps`).
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// `--finders`: the finder specs in place of the config's.
+    pub finders: Option<Vec<String>>,
+    /// `--particles`: the particle counts in place of the scene's.
+    pub particles: Option<Vec<usize>>,
+    /// `--steps`: the steps, the check steps then being the first and the last.
+    pub steps: Option<usize>,
+}
+
+impl Config {
+    /// Applies the command line's replacements to the config, checked as flags so that an error
+    /// blames the flag, not the file; returns the warnings they raise.
+    pub fn apply_overrides(&mut self, overrides: Overrides) -> Result<Vec<String>, InputError> {
+        let mut warnings = Vec::new();
+        if let Some(finders) = overrides.finders {
+            validate_finder_names("--finders", "", &finders)?;
+            self.finders = Some(finders);
+        }
+        if let Some(particles) = overrides.particles {
+            if let Some(&count) = particles
+                .iter()
+                .find(|&&count| !(1..=MAX_PARTICLES).contains(&count))
+            {
+                return Err(InputError::new(
+                    "--particles",
+                    "",
+                    format!("must be between 1 and {MAX_PARTICLES}, got {count}"),
+                ));
+            }
+            if matches!(self.scene, SceneConfig::PointsFile(_)) {
+                warnings.push("--particles is ignored: the scene is a points file".to_string());
+            }
+            self.set_particle_counts(particles);
+        }
+        if let Some(steps) = overrides.steps {
+            if steps == 0 {
+                return Err(InputError::new("--steps", "", "must be at least 1"));
+            }
+            if self.check_steps.is_some() {
+                warnings.push("--steps replaces the config's check_steps by [0, last step]".into());
+            }
+            self.steps = steps;
+            self.check_steps = None;
+        }
+        Ok(warnings)
+    }
+}
+
 impl Config {
     /// Reads, parses and validates a config file; relative scene paths are resolved against
     /// the file's folder.

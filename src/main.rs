@@ -6,9 +6,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use neighbench::check::{self, CheckReport};
-use neighbench::config::{Config, MAX_PARTICLES, SceneConfig, validate_finder_names};
+use neighbench::config::{Config, validate_finder_names};
 use neighbench::harness;
-use neighbench::results::RunResults;
 use neighbench::solvers::choice::split_specs;
 use neighbench::{Error, InputError};
 
@@ -392,13 +391,6 @@ fn install_interrupts() -> Result<(), Error> {
     })
 }
 
-/// Command-line replacements for a config's values.
-struct Overrides {
-    finders: Option<Vec<String>>,
-    particles: Option<Vec<usize>>,
-    steps: Option<usize>,
-}
-
 /// Where `run` writes and how: `--out`, `--resume`, `--vtk`.
 struct RunOutput {
     out: Option<PathBuf>,
@@ -406,7 +398,11 @@ struct RunOutput {
     vtk: usize,
 }
 
-fn run_config(config_path: &Path, output: RunOutput, overrides: Overrides) -> Result<bool, Error> {
+fn run_config(
+    config_path: &Path,
+    output: RunOutput,
+    overrides: neighbench::config::Overrides,
+) -> Result<bool, Error> {
     let RunOutput {
         out,
         resume,
@@ -414,10 +410,10 @@ fn run_config(config_path: &Path, output: RunOutput, overrides: Overrides) -> Re
     } = output;
     let mut config = Config::load(config_path)?;
     let source = config_path.display().to_string();
-    let warnings = apply_overrides(&mut config, overrides)?;
+    let warnings = config.apply_overrides(overrides)?;
     config.validate(&source)?;
     let out = out.unwrap_or_else(|| harness::default_out(&config));
-    refuse_out_holding_inputs(&out, config_path, &config)?;
+    harness::refuse_out_holding_inputs(&out, config_path, &config)?;
     // From here SIGINT and SIGTERM stop the run after its current step, with every finished
     // case written.
     install_interrupts()?;
@@ -432,7 +428,10 @@ fn run_config(config_path: &Path, output: RunOutput, overrides: Overrides) -> Re
         },
     )?;
     print!("{}", neighbench::analysis::summary_table(&outcome.results));
-    print_dam_agreement(&outcome.results);
+    print!(
+        "{}",
+        neighbench::analysis::dam_agreement_table(&outcome.results)
+    );
     let interrupted = outcome.interrupted;
     let (failures, any_different) = (outcome.failures, outcome.any_different);
     let reason = outcome.results.reason.clone();
@@ -453,93 +452,6 @@ fn run_config(config_path: &Path, output: RunOutput, overrides: Overrides) -> Re
         )));
     }
     Ok(!any_different)
-}
-
-/// Applies the command line's replacements to `config`, checked as flags so that an error
-/// blames the flag, not the file; returns the warnings they raise.
-fn apply_overrides(config: &mut Config, overrides: Overrides) -> Result<Vec<String>, Error> {
-    let mut warnings = Vec::new();
-    if let Some(finders) = overrides.finders {
-        validate_finder_names("--finders", "", &finders)?;
-        config.finders = Some(finders);
-    }
-    if let Some(particles) = overrides.particles {
-        if let Some(&count) = particles
-            .iter()
-            .find(|&&count| !(1..=MAX_PARTICLES).contains(&count))
-        {
-            return Err(InputError::new(
-                "--particles",
-                "",
-                format!("must be between 1 and {MAX_PARTICLES}, got {count}"),
-            )
-            .into());
-        }
-        if matches!(config.scene, SceneConfig::PointsFile(_)) {
-            warnings.push("--particles is ignored: the scene is a points file".to_string());
-        }
-        config.set_particle_counts(particles);
-    }
-    if let Some(steps) = overrides.steps {
-        if steps == 0 {
-            return Err(InputError::new("--steps", "", "must be at least 1").into());
-        }
-        if config.check_steps.is_some() {
-            warnings.push("--steps replaces the config's check_steps by [0, last step]".into());
-        }
-        config.steps = steps;
-        config.check_steps = None;
-    }
-    Ok(warnings)
-}
-
-/// A run replaces its folder whole: `out` must not hold the config or any file it names.
-fn refuse_out_holding_inputs(out: &Path, config_path: &Path, config: &Config) -> Result<(), Error> {
-    let Ok(folder) = out.canonicalize() else {
-        return Ok(());
-    };
-    let mut inputs = vec![(config_path.to_path_buf(), "CONFIG")];
-    inputs.extend(config.input_files());
-    for (input, origin) in &inputs {
-        if input
-            .canonicalize()
-            .is_ok_and(|input| input.starts_with(&folder))
-        {
-            return Err(InputError::new(
-                "--out",
-                "",
-                format!(
-                    "{} holds {origin} {}; a run replaces its folder whole, so give another --out",
-                    out.display(),
-                    input.display()
-                ),
-            )
-            .into());
-        }
-    }
-    Ok(())
-}
-
-/// Prints how each dam-break run agrees with Martin & Moyce (1952), if any is one.
-fn print_dam_agreement(results: &RunResults) {
-    let agreement = neighbench::analysis::martin_moyce_agreement(results);
-    if agreement.is_empty() {
-        return;
-    }
-    println!(
-        "against Martin & Moyce (1952): largest relative error of the front (T in [1, 3]) and of the column height (τ <= 3), and the settled density error"
-    );
-    let percent = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1} %", 100.0 * v));
-    for a in agreement {
-        println!(
-            "  {:<40} {:>8} particles  front {:>8}  height {:>8}  density {:>8}",
-            a.label,
-            a.particles,
-            percent(a.front),
-            percent(a.height),
-            percent(a.density)
-        );
-    }
 }
 
 /// Draws the figures into the staging folder and lands it, so that the folder arrives whole
@@ -693,7 +605,7 @@ fn main() -> ExitCode {
         } => exit_with(run_config(
             &config,
             RunOutput { out, resume, vtk },
-            Overrides {
+            neighbench::config::Overrides {
                 finders,
                 particles,
                 steps,
@@ -705,7 +617,7 @@ fn main() -> ExitCode {
             width,
         } => exit_with(plot_results(&results, plot_style(&style, &width))),
         Command::Finders => {
-            print!("{}", finders_listing());
+            print!("{}", neighbench::solvers::registry::listing());
             ExitCode::SUCCESS
         }
         Command::Bench {
@@ -773,69 +685,14 @@ fn plot_style(style: &str, width: &str) -> neighbench::plot::Style {
 }
 
 fn plot_results(results: &Path, style: neighbench::plot::Style) -> Result<bool, Error> {
-    let loaded = RunResults::load(results)?;
-    let folder = results
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let figures = neighbench::plot::draw_all_styled(&loaded, folder, style)?;
-    let mut written = figures.clone();
-    written.push(results.to_path_buf());
-    neighbench::io::record_in_manifest(folder, &written)?;
-    // A figure an earlier drawing made that has no data now (an empty figure of an older
-    // neighbench) goes, where neighbench wrote it and nobody has changed it since.
-    let extensions: &[&str] = match style {
-        neighbench::plot::Style::Screen => &["png", "svg", "csv"],
-        neighbench::plot::Style::Paper { .. } => &["paper.svg", "csv"],
-    };
-    let stale: Vec<PathBuf> = neighbench::plot::FIGURES
-        .iter()
-        .flat_map(|stem| {
-            extensions
-                .iter()
-                .map(move |e| folder.join(format!("{stem}.{e}")))
-        })
-        .filter(|file| !written.contains(file))
-        .collect();
-    for removed in neighbench::io::remove_recorded(folder, &stale)? {
+    let redrawn = neighbench::plot::redraw(results, style)?;
+    for removed in redrawn.removed {
         println!("removed {} (no data to draw)", removed.display());
     }
-    for figure in figures {
+    for figure in redrawn.figures {
         println!("{}", figure.display());
     }
     Ok(true)
-}
-
-/// `neighbench finders`: every registered finder, and each of its parameters.
-fn finders_listing() -> String {
-    let width = neighbench::solvers::registry::NAME_WIDTH;
-    let mut out = String::new();
-    for finder in neighbench::solvers::all() {
-        out.push_str(&format!(
-            "{:<width$} {}  {}\n",
-            finder.name,
-            finder.device.name(),
-            finder.summary
-        ));
-        for parameter in finder.parameters {
-            let default = parameter
-                .default
-                .map_or_else(|| "chosen by the finder".into(), |v| v.to_string());
-            let runs_only = if parameter.runs_only {
-                ", runs only"
-            } else {
-                ""
-            };
-            out.push_str(&format!(
-                "{:<width$}      {} ({}, default {default}{runs_only}): {}\n",
-                "",
-                parameter.name,
-                parameter.describe_kind(),
-                parameter.doc
-            ));
-        }
-    }
-    out
 }
 
 /// The message and exit code of an error.

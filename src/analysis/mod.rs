@@ -228,3 +228,27 @@ pub fn summary_table(results: &RunResults) -> String {
     }
     out
 }
+
+/// How each dam-break run agrees with Martin & Moyce (1952), as `run` prints it: a header
+/// and a line per run; empty where no run is a dam break.
+pub fn dam_agreement_table(results: &RunResults) -> String {
+    let agreement = martin_moyce_agreement(results);
+    if agreement.is_empty() {
+        return String::new();
+    }
+    let mut table = String::from(
+        "against Martin & Moyce (1952): largest relative error of the front (T in [1, 3]) and of the column height (τ <= 3), and the settled density error\n",
+    );
+    let percent = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1} %", 100.0 * v));
+    for a in agreement {
+        table.push_str(&format!(
+            "  {:<40} {:>8} particles  front {:>8}  height {:>8}  density {:>8}\n",
+            a.label,
+            a.particles,
+            percent(a.front),
+            percent(a.height),
+            percent(a.density)
+        ));
+    }
+    table
+}

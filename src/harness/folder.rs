@@ -4,7 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::error::Error;
+use crate::config::Config;
+use crate::error::{Error, InputError};
 use crate::results::{RunResults, RunStatus, SolverRun};
 
 use super::cases::Case;
@@ -152,4 +153,35 @@ pub(super) fn final_status(results: &mut RunResults, cases: usize) -> (usize, Op
         ));
     }
     (failures, interrupted)
+}
+
+/// A run replaces its folder whole: `out` must not hold the config or any file it names.
+pub fn refuse_out_holding_inputs(
+    out: &Path,
+    config_path: &Path,
+    config: &Config,
+) -> Result<(), Error> {
+    let Ok(folder) = out.canonicalize() else {
+        return Ok(());
+    };
+    let mut inputs = vec![(config_path.to_path_buf(), "CONFIG")];
+    inputs.extend(config.input_files());
+    for (input, origin) in &inputs {
+        if input
+            .canonicalize()
+            .is_ok_and(|input| input.starts_with(&folder))
+        {
+            return Err(InputError::new(
+                "--out",
+                "",
+                format!(
+                    "{} holds {origin} {}; a run replaces its folder whole, so give another --out",
+                    out.display(),
+                    input.display()
+                ),
+            )
+            .into());
+        }
+    }
+    Ok(())
 }

@@ -14,6 +14,7 @@ mod folder;
 
 pub use case::{SNAPSHOT_PARTICLES, snapshot_ids};
 pub use cases::{Case, expand};
+pub use folder::refuse_out_holding_inputs;
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};

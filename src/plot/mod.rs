@@ -1292,6 +1292,46 @@ pub fn draw_all(results: &RunResults, folder: &Path) -> Result<Vec<PathBuf>, Err
     draw_all_styled(results, folder, Style::Screen)
 }
 
+/// What [`redraw`] wrote and removed.
+#[derive(Debug, Clone, Default)]
+pub struct Redrawn {
+    /// Every figure and CSV drawn.
+    pub figures: Vec<PathBuf>,
+    /// Figures of an earlier drawing that have no data now, removed.
+    pub removed: Vec<PathBuf>,
+}
+
+/// `neighbench plot`: redraws every figure of the results file `results` beside it in
+/// `style`, records them in the folder's manifest, and removes a figure an earlier drawing
+/// made that has no data now (an empty figure of an older neighbench), where neighbench wrote
+/// it and nobody has changed it since.
+pub fn redraw(results: &Path, style: Style) -> Result<Redrawn, Error> {
+    let loaded = RunResults::load(results)?;
+    let folder = results
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let figures = draw_all_styled(&loaded, folder, style)?;
+    let mut written = figures.clone();
+    written.push(results.to_path_buf());
+    crate::io::record_in_manifest(folder, &written)?;
+    let extensions: &[&str] = match style {
+        Style::Screen => &["png", "svg", "csv"],
+        Style::Paper { .. } => &["paper.svg", "csv"],
+    };
+    let stale: Vec<PathBuf> = FIGURES
+        .iter()
+        .flat_map(|stem| {
+            extensions
+                .iter()
+                .map(move |e| folder.join(format!("{stem}.{e}")))
+        })
+        .filter(|file| !written.contains(file))
+        .collect();
+    let removed = crate::io::remove_recorded(folder, &stale)?;
+    Ok(Redrawn { figures, removed })
+}
+
 /// [`draw_all`] in `style`: the paper style writes `STEM.paper.svg` and the CSVs.
 pub fn draw_all_styled(
     results: &RunResults,

@@ -577,6 +577,39 @@ pub fn known_names() -> String {
         .join(", ")
 }
 
+/// `neighbench finders`: every registered finder, where it runs, what it is, and each of its
+/// parameters with its type, default and doc.
+pub fn listing() -> String {
+    let width = NAME_WIDTH;
+    let mut out = String::new();
+    for finder in super::all() {
+        out.push_str(&format!(
+            "{:<width$} {}  {}\n",
+            finder.name,
+            finder.device.name(),
+            finder.summary
+        ));
+        for parameter in finder.parameters {
+            let default = parameter
+                .default
+                .map_or_else(|| "chosen by the finder".into(), |v| v.to_string());
+            let runs_only = if parameter.runs_only {
+                ", runs only"
+            } else {
+                ""
+            };
+            out.push_str(&format!(
+                "{:<width$}      {} ({}, default {default}{runs_only}): {}\n",
+                "",
+                parameter.name,
+                parameter.describe_kind(),
+                parameter.doc
+            ));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
