@@ -500,6 +500,41 @@ fn a_blow_up_keeps_its_records_up_to_the_step_before_it() {
         results.warnings
     );
     assert_figures(&out);
+    // `check CONFIG` steps through the same loop: it stops at the same step and keeps the
+    // states it checked before it.
+    let text = std::fs::read_to_string(&config).unwrap();
+    let checked = config.with_file_name("blow-checked.json");
+    std::fs::write(
+        &checked,
+        text.replace(
+            r#""steps": 200"#,
+            r#""steps": 200, "check_steps": [0, 1, 199]"#,
+        ),
+    )
+    .unwrap();
+    let report = out.with_file_name("blow-check.json");
+    let output = neighbench(&[
+        "check",
+        checked.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(3), "{stderr}");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let stopped = written["stopped"].as_str().unwrap();
+    assert!(
+        stopped.contains(&format!("at step {step}:")),
+        "{stopped} against {reason}"
+    );
+    let steps: Vec<u64> = written["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["step"].as_u64().unwrap())
+        .collect();
+    assert_eq!(steps, [0, 1]);
 }
 
 /// `git status --porcelain` of the checkout, untracked files listed one by one.

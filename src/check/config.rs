@@ -9,7 +9,7 @@ use crate::error::Error;
 use crate::neighbours::{SearchInput, refuse_too_many_pairs};
 use crate::results::Provenance;
 use crate::scene::Scene;
-use crate::solvers;
+use crate::solvers::{self, Solver, stepping::Ended};
 
 use super::checker::{Checker, Origin};
 use super::report::{
@@ -25,7 +25,7 @@ pub fn check_config(
 ) -> Result<CheckReport, Error> {
     let scene = Scene::from_config(config, source)?;
     let Scene {
-        mut state,
+        state,
         parameters,
         obstacles,
     } = scene;
@@ -42,6 +42,12 @@ pub fn check_config(
         state.len(),
         &[],
     )?;
+    // A second instance of the reference drives the simulation; the first judges the states.
+    let driver = solvers::FinderChoice::parse(reference, source, "reference")?
+        .create()
+        .map_err(|reason| {
+            Error::Unavailable(format!("reference finder {reference} cannot run: {reason}"))
+        })?;
     refuse_too_many_pairs(
         &SearchInput::new(&state.positions, state.lattice, parameters.support_radius),
         source,
@@ -52,8 +58,8 @@ pub fn check_config(
         interrupted,
     } = check_states(
         config,
-        (&mut state, &parameters, &obstacles),
-        &mut checker,
+        (&state, &parameters, &obstacles),
+        (&mut checker, driver),
         &mut progress,
     )?;
     let Some(last) = steps.last() else {
@@ -101,39 +107,43 @@ struct StateChecks {
     interrupted: Option<String>,
 }
 
-/// Steps the scene `(state, parameters, obstacles)` with the reference's lists and compares
-/// every finder at the config's check steps; a blow-up or a signal ends it early, with every
-/// state checked before kept.
+/// Steps the scene `(state, parameters, obstacles)` with the CPU SPH step driven by the
+/// reference finder (a `CpuSolver`), through the stepping loop `run` uses, and compares every
+/// finder with the reference at the config's check steps; a blow-up or a signal ends it early,
+/// with every state checked before it kept.
 fn check_states(
     config: &Config,
     (state, parameters, obstacles): (
-        &mut crate::sph::ParticleState,
+        &crate::sph::ParticleState,
         &crate::sph::SphParameters,
         &[crate::mesh::Obstacle],
     ),
-    checker: &mut Checker,
+    (checker, driver): (&mut Checker, Box<dyn crate::neighbours::NeighbourFinder>),
     progress: &mut impl FnMut(&str),
 ) -> Result<StateChecks, Error> {
     let check_steps = config.check_steps();
+    let setup = solvers::SolverSetup {
+        state,
+        parameters,
+        obstacles,
+        seed: config.seed,
+    };
+    let mut solver = solvers::cpu::CpuSolver::new(driver, &setup);
     let mut steps = Vec::new();
-    let mut stopped = None;
-    let mut interrupted = None;
-    let mut wetting = crate::sph::BedWetting::new(parameters);
-    for step in 0..=config.total_steps() {
-        // SIGINT or SIGTERM: the states checked so far are reported.
-        if let Some(signal) = crate::interrupt::requested() {
-            interrupted = Some(format!(
-                "{} at step {step} of {}",
-                crate::interrupt::signal_name(signal),
-                config.total_steps()
-            ));
-            break;
-        }
-        let input = SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
-        let start = Instant::now();
-        let lists = checker.reference_lists(&input)?;
-        let reference_seconds = start.elapsed().as_secs_f64();
-        if check_steps.binary_search(&step).is_ok() {
+    let ended = solvers::stepping::step_through(
+        config.total_steps(),
+        &mut solver,
+        |solver, _| solver.step(false).map(|_| ()),
+        |solver, step| {
+            if check_steps.binary_search(&step).is_err() {
+                return Ok(());
+            }
+            let state = solver.state()?;
+            let input =
+                SearchInput::new(&state.positions, state.lattice, parameters.support_radius);
+            let start = Instant::now();
+            let lists = checker.reference_lists(&input)?;
+            let reference_seconds = start.elapsed().as_secs_f64();
             let finders = checker.compare_all(&input, &lists, reference_seconds)?;
             let differing = finders
                 .iter()
@@ -149,16 +159,22 @@ fn check_states(
                 reference_pairs: lists.pairs(),
                 finders,
             });
-        }
-        if step < config.total_steps()
-            && let Err(error) =
-                solvers::cpu::advance(state, &lists, parameters, &mut wetting, obstacles, step + 1)
-        {
-            // The states checked so far are kept: the report says where it stopped.
-            stopped = Some(error.to_string());
-            break;
-        }
-    }
+            Ok(())
+        },
+    )?;
+    let (stopped, interrupted) = match ended {
+        Ended::Finished => (None, None),
+        // The states checked so far are kept: the report says where it stopped.
+        Ended::BlewUp { error, .. } => (Some(error.to_string()), None),
+        Ended::Interrupted { signal, step } => (
+            None,
+            Some(format!(
+                "{} at step {step} of {}",
+                crate::interrupt::signal_name(signal),
+                config.total_steps()
+            )),
+        ),
+    };
     Ok(StateChecks {
         steps,
         stopped,

@@ -218,7 +218,7 @@ fn simulate(
         obstacles: &scene.obstacles,
         seed: config.seed,
     };
-    let mut solver = (case.entry.solver)(&setup, &case.parameters)?;
+    let solver = (case.entry.solver)(&setup, &case.parameters)?;
     let reference_name = config
         .reference
         .clone()
@@ -227,11 +227,11 @@ fn simulate(
     let plan = CasePlan::of(config, take_snapshots);
     let mut any_different = false;
     let started = Instant::now();
-    for step in 0..=plan.total_steps {
-        if let Some(signal) = crate::interrupt::requested() {
-            return Err(Error::Interrupted(signal));
-        }
-        if step > 0 {
+    let mut simulation = (solver, run);
+    let ended = solvers::stepping::step_through(
+        plan.total_steps,
+        &mut simulation,
+        |(solver, run), step| {
             let entry = record_step(solver.as_mut(), step, config, scene)?;
             run.records.push(entry);
             run.counters = solver
@@ -240,27 +240,32 @@ fn simulate(
                 .map(|(name, count)| (name.to_string(), count))
                 .collect();
             progress.advance(step, started);
-        }
-        let checking = plan.check_steps.binary_search(&step).is_ok();
-        let snapshotting = plan.snapshot_steps.contains(&step);
-        let writing_vtk = options.vtk_every > 0 && step.is_multiple_of(options.vtk_every);
-        if !(checking || snapshotting || writing_vtk) {
-            continue;
-        }
-        let state = solver.state()?;
-        let time = step as f64 * scene.parameters.time_step as f64;
-        if checking {
-            let check = checker.check(solver.as_mut(), &state, scene, step, &case.label)?;
-            any_different |= check.status != "identical";
-            run.checks.push(check);
-        }
-        if snapshotting {
-            keep_snapshot(results, &case.label, &state, scene, time);
-        }
-        if writing_vtk {
-            write_vtk(options, solver.as_mut(), &case.label, &state, scene, step)?;
-        }
-    }
+            Ok(())
+        },
+        |(solver, run), step| {
+            let checking = plan.check_steps.binary_search(&step).is_ok();
+            let snapshotting = plan.snapshot_steps.contains(&step);
+            let writing_vtk = options.vtk_every > 0 && step.is_multiple_of(options.vtk_every);
+            if !(checking || snapshotting || writing_vtk) {
+                return Ok(());
+            }
+            let state = solver.state()?;
+            let time = step as f64 * scene.parameters.time_step as f64;
+            if checking {
+                let check = checker.check(solver.as_mut(), &state, scene, step, &case.label)?;
+                any_different |= check.status != "identical";
+                run.checks.push(check);
+            }
+            if snapshotting {
+                keep_snapshot(results, &case.label, &state, scene, time);
+            }
+            if writing_vtk {
+                write_vtk(options, solver.as_mut(), &case.label, &state, scene, step)?;
+            }
+            Ok(())
+        },
+    )?;
+    ended.into_result()?;
     Ok(any_different)
 }
 

@@ -13,6 +13,7 @@ pub mod gpu;
 pub mod parameters;
 pub mod registry;
 pub mod select;
+pub mod stepping;
 
 use serde::{Deserialize, Serialize};
 
