@@ -454,31 +454,24 @@ fn run_config(
     Ok(!any_different)
 }
 
-/// Draws the figures into the staging folder and lands it, so that the folder arrives whole
-/// or not at all (the results are landed even when a figure cannot be drawn); prints where
-/// everything went and returns the results file's path.
+/// Lands the run's folder (`harness::land`) and prints where everything went; returns the
+/// results file's path.
 fn land(outcome: harness::RunOutcome, vtk_every: usize) -> Result<PathBuf, Error> {
-    let figures = neighbench::plot::draw_all(&outcome.results, outcome.folder.path());
-    let staging = outcome.folder.path().to_path_buf();
-    let out = outcome.folder.commit()?;
-    let figures: Vec<PathBuf> = figures?
-        .iter()
-        .map(|figure| out.join(figure.strip_prefix(&staging).unwrap_or(figure)))
-        .collect();
-    let results_path = out.join("results.json");
-    println!("results: {}", results_path.display());
+    let landed = harness::land(outcome)?;
+    println!("results: {}", landed.results.display());
     println!(
         "figures: {}",
-        figures
+        landed
+            .figures
             .iter()
             .map(|f| f.display().to_string())
             .collect::<Vec<_>>()
             .join(", ")
     );
     if vtk_every > 0 {
-        println!("VTK files: {}", out.join("vtk").display());
+        println!("VTK files: {}", landed.folder.join("vtk").display());
     }
-    Ok(results_path)
+    Ok(landed.results)
 }
 
 /// `neighbench bench`: prints the table, writes the report; true when the finders agree.

@@ -279,6 +279,35 @@ fn run_provenance(config: &Config, source: &str) -> Result<crate::results::Prove
     crate::results::Provenance::current(&inputs, crate::results::RUN_TIMING)
 }
 
+/// Where a landed run went.
+#[derive(Debug, Clone)]
+pub struct Landed {
+    /// The folder, `--out`.
+    pub folder: PathBuf,
+    /// Its `results.json`.
+    pub results: PathBuf,
+    /// Every figure and CSV drawn in it.
+    pub figures: Vec<PathBuf>,
+}
+
+/// Draws the figures into the staging folder and lands it, so that the folder arrives whole
+/// or not at all: the results are landed even when a figure cannot be drawn, and that error is
+/// returned after.
+pub fn land(outcome: RunOutcome) -> Result<Landed, Error> {
+    let figures = crate::plot::draw_all(&outcome.results, outcome.folder.path());
+    let staging = outcome.folder.path().to_path_buf();
+    let folder = outcome.folder.commit()?;
+    let figures: Vec<PathBuf> = figures?
+        .iter()
+        .map(|figure| folder.join(figure.strip_prefix(&staging).unwrap_or(figure)))
+        .collect();
+    Ok(Landed {
+        results: folder.join("results.json"),
+        folder,
+        figures,
+    })
+}
+
 /// The default output folder of a config: `results/local/<name>`, ignored by git, so that a
 /// local run never writes over the committed reference results in `results/<name>`.
 pub fn default_out(config: &Config) -> PathBuf {
