@@ -6,7 +6,8 @@
 // `query` then tests, for each particle, the candidates of its 27 cells with the exact
 // predicate of docs/design.md contract 1. Buckets are the cells of the bounding box, or cells
 // folded onto fewer buckets when the box is large; a query visits each distinct bucket once,
-// so folding adds candidates, never a duplicate or a miss. What a neighbour does is chosen by
+// so folding adds candidates, never a duplicate or a miss. In an unfolded box the 27 buckets
+// of a query are distinct box indices, found with no modulo and no duplicate check. What a neighbour does is chosen by
 // the MODE override, as in quadtree_traverse.wgsl: count, fill CSR lists, density, forces.
 
 // Which pass this pipeline is: MODE_LISTS, MODE_DENSITY, MODE_FORCES or MODE_COUNT, declared
@@ -26,7 +27,7 @@ struct GridParameters {
     walls: u32,
     // The box's lowest cell (one below the lowest occupied); `w` unused.
     low_cell: vec4<u32>,
-    // Cells of the box along x and y (z needs none); `zw` unused.
+    // Cells of the box along x, y and z; `w` unused.
     box_cells: vec4<u32>,
     inverse_lattice_spacing: f32,
     support_radius: f32,
@@ -38,7 +39,9 @@ struct GridParameters {
     viscosity: f32,
     rest_density: f32,
     gas_stiffness: f32,
-    _padding1: f32,
+    // 1 when every cell of the box has its own bucket (no folding): a query inside the box
+    // then indexes its 27 buckets directly, with no modulo and no duplicate check.
+    unfolded: u32,
     _padding2: f32,
     gravity: vec4<f32>,
     tank_min: vec4<f32>,
@@ -149,21 +152,32 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
     var kernel_sum = h2 * h2 * h2; // the self term of the density sum
     var force = vec3<f32>(0.0);
     let centre = cell_of(p);
+    // Unfolded, and the 27 cells inside the box (always, unless a particle left the tank):
+    // the buckets are the box indices themselves, all distinct.
+    let d = centre - parameters.low_cell.xyz;
+    let direct = parameters.unfolded != 0u && all(d >= vec3<u32>(1u))
+        && all(d + vec3<u32>(1u) < parameters.box_cells.xyz);
+    let box_x = parameters.box_cells.x;
+    let box_xy = box_x * parameters.box_cells.y;
+    let lowest = (d.z - 1u) * box_xy + (d.y - 1u) * box_x + d.x - 1u;
     var seen: array<u32, 27>;
     var distinct = 0u;
     for (var offset = 0u; offset < 27u; offset++) {
         let step = vec3<u32>(offset % 3u, (offset / 3u) % 3u, offset / 9u);
-        // centre + step − 1, wrapping like the bucket function.
-        let bucket = bucket_of(centre + step - vec3<u32>(1u));
-        var repeated = false;
-        for (var e = 0u; e < distinct; e++) {
-            repeated = repeated || seen[e] == bucket;
+        var bucket = lowest + step.z * box_xy + step.y * box_x + step.x;
+        if !direct {
+            // centre + step − 1, wrapping like the bucket function.
+            bucket = bucket_of(centre + step - vec3<u32>(1u));
+            var repeated = false;
+            for (var e = 0u; e < distinct; e++) {
+                repeated = repeated || seen[e] == bucket;
+            }
+            if repeated {
+                continue;
+            }
+            seen[distinct] = bucket;
+            distinct += 1u;
         }
-        if repeated {
-            continue;
-        }
-        seen[distinct] = bucket;
-        distinct += 1u;
         let end = run_end[bucket];
         for (var j = run_start[bucket]; j < end; j++) {
             if j == i {

@@ -1,6 +1,7 @@
 //! `neighbench bench`: times finders on one's own points. Each finder makes one untimed call,
 //! then `repeat` timed calls, each producing the full CSR lists by id; the table gives the
-//! pairs, the median, min and max milliseconds and the nanoseconds per pair found. Every
+//! pairs, the median, min and max milliseconds and the nanoseconds per pair found, and for a
+//! GPU finder its device time beside them (the GPU's timestamps of its own passes). Every
 //! finder must find the same number of pairs (a cheap agreement check; `check` is the exact
 //! one). Wall time on this machine, as any benchmark: compare within one run, quote medians.
 
@@ -42,6 +43,21 @@ pub struct FinderTiming {
     pub pairs_per_second: f64,
     /// Every timed call, in order (ms).
     pub samples_ms: Vec<f64>,
+    /// The device time of the median timed call (ms): a GPU finder's passes from the first
+    /// to the end of the last fill, by the GPU's timestamps, with the lists left on the GPU
+    /// (the host's uploads, waits, read-backs and list conversion are in `median_ms`, the
+    /// export time). Absent for CPU finders and adapters without timestamp queries.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub device_median_ms: Option<f64>,
+    /// The fastest call's device time (ms).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub device_min_ms: Option<f64>,
+    /// The slowest call's device time (ms).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub device_max_ms: Option<f64>,
+    /// Every timed call's device time, in order (ms).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub device_samples_ms: Vec<f64>,
     /// Counts the finder kept over every call, the untimed one included (`cpu-verlet`:
     /// `rebuilds`, `calls`); absent for finders that keep none.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
@@ -99,7 +115,32 @@ pub struct BenchReport {
     pub interrupted: Option<String>,
 }
 
+/// How `bench` times, as its reports' provenance says.
+const TIMING_METHOD: &str = "wall time (std::time::Instant) of each whole find_into call, lists included, into the list storage of the call before (reused as run reuses it); GPU finders read their lists back to the host inside it (the export time); their device_* fields sum GPU timestamp spans from the first pass of each submission to its end, read after the call's clock stopped";
+
 impl BenchReport {
+    /// An empty report of a bench of `search` (from `files`) at radius `radius` on `machine`.
+    fn new(
+        files: &PointsFiles,
+        search: &LoadedSearch,
+        radius: f32,
+        machine: Machine,
+    ) -> Result<Self, Error> {
+        Ok(BenchReport {
+            schema_version: BENCH_SCHEMA_VERSION,
+            source: files.points.display().to_string(),
+            particles: search.searching,
+            radius,
+            search: search.extensions(),
+            machine,
+            provenance: Some(Provenance::current(&files.inputs(), TIMING_METHOD)?),
+            finders: Vec::new(),
+            skipped: Vec::new(),
+            failed: Vec::new(),
+            interrupted: None,
+        })
+    }
+
     /// True when every finder found the same number of pairs.
     pub fn agree(&self) -> bool {
         self.finders.windows(2).all(|w| w[0].pairs == w[1].pairs)
@@ -110,7 +151,7 @@ impl BenchReport {
         let names = self.finders.iter().map(|f| f.name.len());
         let width = names.fold(crate::solvers::registry::NAME_WIDTH, usize::max);
         let mut out = format!(
-            "{}: {} points{}, radius {}, {} threads\n{:<width$} {:>12} {:>6} {:>11} {:>11} {:>11} {:>9} {:>9}\n",
+            "{}: {} points{}, radius {}, {} threads\n{:<width$} {:>12} {:>6} {:>11} {:>11} {:>11} {:>9} {:>9} {:>11} {:>11}\n",
             self.source,
             self.particles,
             SearchExtensions::describe(self.search.as_ref()),
@@ -123,11 +164,20 @@ impl BenchReport {
             "min ms",
             "max ms",
             "ns/pair",
-            "Mpairs/s"
+            "Mpairs/s",
+            "device ms",
+            "dev ns/pair"
         );
         for f in &self.finders {
+            let (device, device_per_pair) = match f.device_median_ms {
+                Some(ms) => (
+                    format!("{ms:.3}"),
+                    format!("{:.2}", ms * 1e6 / f.pairs.max(1) as f64),
+                ),
+                None => ("-".into(), "-".into()),
+            };
             out.push_str(&format!(
-                "{:<width$} {:>12} {:>6} {:>11.3} {:>11.3} {:>11.3} {:>9.2} {:>9.1}\n",
+                "{:<width$} {:>12} {:>6} {:>11.3} {:>11.3} {:>11.3} {:>9.2} {:>9.1} {device:>11} {device_per_pair:>11}\n",
                 f.name,
                 f.pairs,
                 f.repeats,
@@ -137,6 +187,11 @@ impl BenchReport {
                 f.median_ms * 1e6 / f.pairs.max(1) as f64,
                 f.pairs_per_second / 1e6
             ));
+        }
+        if self.finders.iter().any(|f| f.device_median_ms.is_some()) {
+            out.push_str(
+                "median ms is the export time (lists by id on the host); device ms is the GPU's own passes, by its timestamps\n",
+            );
         }
         for f in self.finders.iter().filter(|f| !f.counters.is_empty()) {
             let counts: Vec<String> = f.counters.iter().map(|(k, v)| format!("{k} {v}")).collect();
@@ -291,26 +346,14 @@ fn bench_on_this_pool(
         gpu,
     } = runnable_finders(finders, search.points.len(), &input.extensions())?;
     crate::neighbours::refuse_too_many_pairs(&input, "--radius")?;
-    let mut report = BenchReport {
-        schema_version: BENCH_SCHEMA_VERSION,
-        source,
-        particles: search.searching,
-        radius: snapped.support_radius,
-        search: search.extensions(),
-        machine: Machine::current(None),
-        provenance: Some(Provenance::current(
-            &files.inputs(),
-            "wall time (std::time::Instant) of each whole find_into call, lists included, into the list storage of the call before (reused as run reuses it); GPU finders read their lists back to the host inside it",
-        )?),
-        finders: Vec::new(),
-        skipped,
-        failed: Vec::new(),
-        interrupted: None,
-    };
     let gpu_runs = runnable.iter().any(|c| c.entry.device == Device::Gpu);
-    if let (Ok(context), true) = (&gpu, gpu_runs) {
-        report.machine = Machine::current(Some(&context.adapter));
+    let adapter = gpu.as_ref().ok().filter(|_| gpu_runs).map(|c| &c.adapter);
+    if let Some(adapter) = adapter {
+        progress(&adapter.summary());
     }
+    let machine = Machine::current(adapter);
+    let mut report = BenchReport::new(files, &search, snapped.support_radius, machine)?;
+    report.skipped = skipped;
     let labels: Vec<String> = runnable.iter().map(|choice| choice.label()).collect();
     for (index, choice) in runnable.into_iter().enumerate() {
         let name = choice.label();
@@ -330,8 +373,9 @@ fn bench_on_this_pool(
         };
         progress(&format!("{name}: {}", sampling.describe()));
         match time_finder(finder.as_mut(), &input, sampling) {
-            Ok((pairs, samples_ms)) => {
+            Ok((pairs, samples_ms, device_ms)) => {
                 let mut timed = timing(&name, pairs, samples_ms);
+                timed.with_device_samples(device_ms);
                 timed.counters = counters_of(finder.as_ref());
                 report.finders.push(timed);
             }
@@ -412,18 +456,20 @@ fn interrupted_at(signal: i32, cut: Option<&str>, untimed: &[String]) -> String 
     text
 }
 
-/// One untimed call, then the timed ones `sampling` asks for: the pairs found and each call's
-/// milliseconds.
+/// One untimed call, then the timed ones `sampling` asks for: the pairs found, each call's
+/// milliseconds, and each call's device milliseconds where the finder measures them (read
+/// after the call's clock has stopped; empty unless every call had one).
 fn time_finder(
     finder: &mut dyn crate::neighbours::NeighbourFinder,
     input: &SearchInput,
     sampling: Sampling,
-) -> Result<(u64, Vec<f64>), Error> {
+) -> Result<(u64, Vec<f64>, Vec<f64>), Error> {
     // One list storage for every call, as `run` keeps one: each call may reuse it.
     let mut lists = crate::neighbours::NeighbourLists::default();
     finder.find_into(input, &mut lists)?;
     let pairs = lists.pairs();
     let mut samples = Vec::with_capacity(sampling.repeat);
+    let mut device = Vec::with_capacity(sampling.repeat);
     let started = Instant::now();
     while !sampling.enough(samples.len(), started.elapsed().as_secs_f64()) {
         if let Some(signal) = crate::interrupt::requested() {
@@ -432,6 +478,7 @@ fn time_finder(
         let start = Instant::now();
         finder.find_into(input, &mut lists)?;
         samples.push(start.elapsed().as_secs_f64() * 1e3);
+        device.extend(finder.device_ms()?);
         if lists.pairs() != pairs {
             return Err(Error::Finder {
                 finder: finder.name().to_string(),
@@ -442,7 +489,10 @@ fn time_finder(
             });
         }
     }
-    Ok((pairs, samples))
+    if device.len() != samples.len() {
+        device.clear();
+    }
+    Ok((pairs, samples, device))
 }
 
 /// The summary of one finder's samples: median, extremes and quartiles (by linear
@@ -463,6 +513,25 @@ fn timing(name: &str, pairs: u64, samples_ms: Vec<f64>) -> FinderTiming {
         pairs_per_second: pairs as f64
             / (median(samples_ms.clone()).unwrap_or(0.0) / 1e3).max(1e-12),
         samples_ms,
+        device_median_ms: None,
+        device_min_ms: None,
+        device_max_ms: None,
+        device_samples_ms: Vec::new(),
         counters: BTreeMap::new(),
+    }
+}
+
+impl FinderTiming {
+    /// Records the device time of every timed call (none for a finder that measures none).
+    fn with_device_samples(&mut self, device_ms: Vec<f64>) {
+        if device_ms.is_empty() {
+            return;
+        }
+        let mut sorted = device_ms.clone();
+        sorted.sort_by(f64::total_cmp);
+        self.device_median_ms = median(device_ms.clone());
+        self.device_min_ms = sorted.first().copied();
+        self.device_max_ms = sorted.last().copied();
+        self.device_samples_ms = device_ms;
     }
 }

@@ -70,8 +70,9 @@ enum Command {
         /// A results.json written by `neighbench run`.
         results: PathBuf,
         /// `screen` (default): PNG and SVG, 1200×800, with titles and the machine in a footer.
-        /// `paper`: SVG only (`STEM.paper.svg`), no title or footer, --width inches wide with
-        /// type at print size. Both write each figure's numbers as `STEM.csv`.
+        /// `paper`: vector only (`STEM.paper.svg` and `STEM.paper.pdf`), no title or footer,
+        /// --width inches wide with type at print size. Both write each figure's numbers as
+        /// `STEM.csv`.
         #[arg(long, value_parser = ["screen", "paper"], default_value = "screen")]
         style: String,
         /// With --style paper: the printed width in inches, 3.5 (one column) or 7 (a page).

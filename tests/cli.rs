@@ -241,6 +241,77 @@ fn a_gpu_finder_without_an_adapter_is_skipped_from_the_default_list_only() {
 }
 
 #[test]
+fn bench_reports_a_gpu_finders_device_time_beside_its_export_time() {
+    let Some(context) = common::gpu_or_skip("bench device time") else {
+        return;
+    };
+    let timestamps = context
+        .device
+        .features()
+        .contains(wgpu::Features::TIMESTAMP_QUERY);
+    // A jittered 16³ lattice: a few thousand pairs, every finder the same.
+    let mut csv = String::from("x,y,z\n");
+    for i in 0..4096u32 {
+        let (x, y, z) = (i % 16, (i / 16) % 16, i / 256);
+        let jitter = (i.wrapping_mul(2_654_435_761) % 1000) as f32 * 1e-5;
+        csv.push_str(&format!(
+            "{},{},{}\n",
+            x as f32 * 0.1 + jitter,
+            y as f32 * 0.1,
+            z as f32 * 0.1
+        ));
+    }
+    let points = scratch_file("bench-device.csv", &csv);
+    let report = points.with_file_name("bench-device.json");
+    let output = neighbench(&[
+        "bench",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "0.15",
+        "--finders",
+        "cpu-grid,gpu-grid,gpu-quadtree",
+        "--repeat",
+        "4",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("device ms"), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    for finder in json["finders"].as_array().unwrap() {
+        let gpu = finder["name"].as_str().unwrap().starts_with("gpu");
+        if !gpu || !timestamps {
+            assert!(finder.get("device_median_ms").is_none(), "{finder}");
+            continue;
+        }
+        let samples = |key: &str| -> Vec<f64> {
+            let values = finder[key]
+                .as_array()
+                .unwrap_or_else(|| panic!("{key}: {finder}"));
+            values.iter().map(|v| v.as_f64().unwrap()).collect()
+        };
+        let (export, device) = (samples("samples_ms"), samples("device_samples_ms"));
+        assert_eq!(device.len(), export.len(), "{finder}");
+        // The device's passes run inside the call that the host clock times.
+        for (d, e) in device.iter().zip(&export) {
+            assert!(
+                *d > 0.0 && d <= e,
+                "device {d} ms against export {e} ms: {finder}"
+            );
+        }
+        let (min, median, max) = (
+            finder["device_min_ms"].as_f64().unwrap(),
+            finder["device_median_ms"].as_f64().unwrap(),
+            finder["device_max_ms"].as_f64().unwrap(),
+        );
+        assert!(min <= median && median <= max, "{finder}");
+    }
+}
+
+#[test]
 fn bench_times_each_finder_and_writes_the_report() {
     let points = scratch_file("bench.csv", CLOUD);
     let report = points.with_file_name("bench-report.json");

@@ -117,6 +117,30 @@ fn sparse_cloud_spanning_the_lattice() {
     assert!(lists.pairs() > 500);
 }
 
+/// `gpu-grid` has two query paths: direct bucket indices where every cell of the box has its
+/// own bucket, and folded buckets with a duplicate check where the box is too large. Both clouds
+/// here take the path they are meant to (the box says which), and all finders agree on both.
+#[test]
+fn gpu_grid_queries_unfolded_and_folded_boxes_alike() {
+    let dense = Cloud::new(
+        1.0,
+        &random_points(3000, side_for(3000, 1.0, 30.0), [2.0; 3], 23),
+    );
+    let mut points = random_points(400, 3.0, [0.0; 3], 29);
+    points.extend(random_points(400, 3.0, [900.0, 0.0, 3000.0], 31));
+    let sparse = Cloud::new(1.0, &points);
+    for (cloud, unfolded, case) in [(&dense, true, "unfolded"), (&sparse, false, "folded")] {
+        let cells = neighbench::gpu::grid::CellBox::around(
+            &cloud.positions,
+            cloud.radius,
+            cloud.lattice.spacing,
+        );
+        assert_eq!(cells.unfolded(), unfolded, "{case}: {cells:?}");
+        let lists = assert_finders_match_brute(cloud, case);
+        assert!(lists.pairs() > 3000, "{case}: {} pairs", lists.pairs());
+    }
+}
+
 /// The same cloud with ids in three orders: as made (z-slabs of a jittered lattice), shuffled,
 /// and reversed along the grid's cell order. The CPU finders must match the oracle in each,
 /// and the lists must be the same sets under the renaming.

@@ -304,7 +304,7 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 viscosity,
                 rest_density,
                 gas_stiffness,
-                _padding1,
+                unfolded,
                 _padding2,
                 gravity,
                 tank_min,

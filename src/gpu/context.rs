@@ -27,6 +27,22 @@ pub struct AdapterDescription {
     pub software: bool,
 }
 
+impl AdapterDescription {
+    /// One line for the start of a GPU run: name, backend, type and driver, and a warning
+    /// when it is a software driver.
+    pub fn summary(&self) -> String {
+        let software = if self.software {
+            " (a software driver: correctness only, never a GPU speed)"
+        } else {
+            ""
+        };
+        format!(
+            "GPU adapter: {}, {} {}, driver {}{software}",
+            self.name, self.backend, self.device_type, self.driver
+        )
+    }
+}
+
 /// An open device with its queue and the adapter it came from.
 pub struct GpuContext {
     /// The logical device.
@@ -480,13 +496,21 @@ pub const READ_CHUNK: u64 = 256 << 20;
 /// flight before the oldest must be waited for.
 const TIMESTAMP_RING: usize = 4;
 
-/// One step's timestamps on their way back: a mappable copy and whether it is mapped.
+/// One step's timestamps on their way back: a mappable copy and how its mapping went
+/// ([`MAPPING`], [`MAPPED`] or [`MAP_FAILED`]).
 struct RingSlot {
     staging: wgpu::Buffer,
     /// The step whose timestamps it holds while they are in flight.
     step: Option<usize>,
-    mapped: Arc<std::sync::atomic::AtomicBool>,
+    mapped: Arc<std::sync::atomic::AtomicU8>,
 }
+
+/// A ring slot's mapping has been asked for and has not answered.
+const MAPPING: u8 = 0;
+/// A ring slot is mapped: its timestamps can be read.
+const MAPPED: u8 = 1;
+/// A ring slot's mapping failed: its step goes untimed and the slot is free again.
+const MAP_FAILED: u8 = 2;
 
 /// GPU timestamps around a fixed number of passes, where the adapter has timestamp queries.
 /// Each step's timestamps are resolved and copied into one buffer of a small ring in the
@@ -531,7 +555,7 @@ impl PassTimer {
                     mapped_at_creation: false,
                 }),
                 step: None,
-                mapped: Arc::new(std::sync::atomic::AtomicBool::new(false)),
+                mapped: Arc::new(std::sync::atomic::AtomicU8::new(MAPPING)),
             })
             .collect();
         Some(Self {
@@ -589,37 +613,40 @@ impl PassTimer {
     pub fn submitted(&self, step: usize) {
         let slot = &self.ring[step % self.ring.len()];
         let mapped = slot.mapped.clone();
-        mapped.store(false, std::sync::atomic::Ordering::Release);
+        mapped.store(MAPPING, std::sync::atomic::Ordering::Release);
         slot.staging
             .map_async(wgpu::MapMode::Read, .., move |result| {
-                if result.is_ok() {
-                    mapped.store(true, std::sync::atomic::Ordering::Release);
-                }
+                let outcome = if result.is_ok() { MAPPED } else { MAP_FAILED };
+                mapped.store(outcome, std::sync::atomic::Ordering::Release);
             });
     }
 
     /// The newest step whose timestamps have arrived, with the milliseconds of each pass span;
-    /// frees every slot that has arrived. Never waits (the caller polls the device).
+    /// frees every slot that has arrived, and every slot whose mapping failed (its step goes
+    /// untimed). Never waits (the caller polls the device).
     pub fn harvest(&mut self) -> Option<(usize, Vec<f64>)> {
         let mut newest: Option<(usize, Vec<f64>)> = None;
         for slot in &mut self.ring {
             let Some(step) = slot.step else { continue };
-            if !slot.mapped.load(std::sync::atomic::Ordering::Acquire) {
-                continue;
-            }
-            let spans: Vec<f64> = {
-                let Ok(view) = slot.staging.get_mapped_range(..) else {
+            match slot.mapped.load(std::sync::atomic::Ordering::Acquire) {
+                MAPPED => {}
+                MAP_FAILED => {
+                    slot.step = None;
                     continue;
-                };
+                }
+                _ => continue,
+            }
+            let period_ns = self.period_ns as f64;
+            let spans: Option<Vec<f64>> = slot.staging.get_mapped_range(..).ok().map(|view| {
                 bytemuck::pod_collect_to_vec::<u8, u64>(&view)
                     .chunks(2)
-                    .map(|pair| {
-                        pair[1].saturating_sub(pair[0]) as f64 * self.period_ns as f64 / 1e6
-                    })
+                    .map(|pair| pair[1].saturating_sub(pair[0]) as f64 * period_ns / 1e6)
                     .collect()
-            };
+            });
+            // Freed whether or not the range could be read, so no slot is lost.
             slot.staging.unmap();
             slot.step = None;
+            let Some(spans) = spans else { continue };
             if newest.as_ref().is_none_or(|(s, _)| step > *s) {
                 newest = Some((step, spans));
             }

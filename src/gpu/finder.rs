@@ -4,11 +4,15 @@
 //! strategy on the GPU (none for `gpu-quadtree`), builds the tree, traverses it in list mode,
 //! reads the neighbour slots and the ids that the re-ordering moved, and maps slots to ids.
 //! Re-ordering changes only the order, so every variant must return exactly the same sets.
-//! The grid finder sorts by cell instead and maps slots to ids the same way.
+//! The grid finder sorts by cell instead and maps slots to ids the same way. Both keep a
+//! [`SearchClock`] over the submissions of each list search (the build or sort, count, scan
+//! and fills), so that `bench` can report the device time beside the host's; a quadtree
+//! finder's re-ordering runs in submissions of its own, before the clock starts.
 
 use std::sync::Arc;
 
 use crate::error::Error;
+use crate::gpu::clock::SearchClock;
 use crate::gpu::context::GpuContext;
 use crate::gpu::grid::{CellBox, Grid};
 use crate::gpu::image::InitialOrder;
@@ -26,6 +30,7 @@ pub struct QuadtreeFinder {
     context: Arc<GpuContext>,
     tree: Option<(Quadtree, Box<dyn Reorder>)>,
     last_visits: Option<Visits>,
+    clock: Option<SearchClock>,
 }
 
 impl QuadtreeFinder {
@@ -38,6 +43,7 @@ impl QuadtreeFinder {
             context: GpuContext::shared()?,
             tree: None,
             last_visits: None,
+            clock: None,
         })
     }
 
@@ -101,9 +107,19 @@ impl NeighbourFinder for QuadtreeFinder {
         tree.upload_ids(&placed);
         reorder.reorder(tree, 0)?;
         reorder.poll(tree, usize::MAX)?;
-        let found = tree.neighbour_slots()?;
+        if self.clock.is_none() {
+            self.clock = SearchClock::new(&self.context);
+        }
+        let found = tree.neighbour_slots_timed(self.clock.as_mut())?;
         self.last_visits = Some(tree.visit_statistics()?);
         found.by_id(&tree.read_ids()?, self.name)
+    }
+
+    fn device_ms(&mut self) -> Result<Option<f64>, Error> {
+        match &self.clock {
+            Some(clock) => clock.device_ms(&self.context, self.name),
+            None => Ok(None),
+        }
     }
 }
 
@@ -113,6 +129,7 @@ pub struct GridFinder {
     context: Arc<GpuContext>,
     grid: Option<Grid>,
     last_visits: Option<Visits>,
+    clock: Option<SearchClock>,
 }
 
 impl GridFinder {
@@ -122,6 +139,7 @@ impl GridFinder {
             context: GpuContext::shared()?,
             grid: None,
             last_visits: None,
+            clock: None,
         })
     }
 
@@ -164,8 +182,18 @@ impl NeighbourFinder for GridFinder {
         grid.set_search(input.support_radius);
         let ids: Vec<u32> = (0..n as u32).collect();
         grid.upload(input.positions, &vec![[0.0; 3]; n], &ids);
-        let found = grid.neighbour_slots()?;
+        if self.clock.is_none() {
+            self.clock = SearchClock::new(&self.context);
+        }
+        let found = grid.neighbour_slots_timed(self.clock.as_mut())?;
         self.last_visits = Some(Visits::from_counts(&grid.read_visits()?));
         found.by_id(&grid.read_ids()?, "gpu-grid")
+    }
+
+    fn device_ms(&mut self) -> Result<Option<f64>, Error> {
+        match &self.clock {
+            Some(clock) => clock.device_ms(&self.context, "gpu-grid"),
+            None => Ok(None),
+        }
     }
 }

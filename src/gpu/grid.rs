@@ -10,6 +10,7 @@
 use std::sync::Arc;
 
 use crate::error::Error;
+use crate::gpu::clock::SearchClock;
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses, SlotLists};
 use crate::gpu::quadtree::traverse::four;
@@ -46,7 +47,7 @@ pub struct GridParameters {
     pub walls: u32,
     /// The box's lowest cell, `w` unused.
     pub low_cell: [u32; 4],
-    /// Cells of the box along x and y, `zw` unused.
+    /// Cells of the box along x, y and z, `w` unused.
     pub box_cells: [u32; 4],
     /// `1 / q`, exact.
     pub inverse_lattice_spacing: f32,
@@ -68,8 +69,8 @@ pub struct GridParameters {
     pub rest_density: f32,
     /// `k`.
     pub gas_stiffness: f32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding1: f32,
+    /// 1 when every cell of the box has its own bucket ([`CellBox::unfolded`]).
+    pub unfolded: u32,
     /// Keeps the layout of the WGSL struct.
     pub _padding2: f32,
     /// Gravity, `w` unused.
@@ -94,7 +95,8 @@ impl GridParameters {
             clamp_negative_pressure: 0,
             walls: 0,
             low_cell: [cells.low_cell[0], cells.low_cell[1], cells.low_cell[2], 0],
-            box_cells: [cells.box_cells[0], cells.box_cells[1], 0, 0],
+            box_cells: cells.box_cells_four(),
+            unfolded: cells.unfolded() as u32,
             inverse_lattice_spacing: 1.0 / lattice_spacing,
             support_radius: 0.0,
             radius_squared: 0.0,
@@ -105,7 +107,6 @@ impl GridParameters {
             viscosity: 0.0,
             rest_density: 0.0,
             gas_stiffness: 0.0,
-            _padding1: 0.0,
             _padding2: 0.0,
             gravity: [0.0; 4],
             tank_min: [0.0; 4],
@@ -200,6 +201,18 @@ impl CellBox {
             box_cells,
             bucket_count,
         }
+    }
+
+    /// True when every cell of the box has its own bucket: queries inside the box then index
+    /// their buckets directly.
+    pub fn unfolded(&self) -> bool {
+        self.box_cells.iter().map(|&c| c as u64).product::<u64>() == self.bucket_count as u64
+    }
+
+    /// The box's cells along each axis, padded to the shader's `vec4`.
+    fn box_cells_four(&self) -> [u32; 4] {
+        let [x, y, z] = self.box_cells;
+        [x, y, z, 0]
     }
 
     /// Key bits of the buckets: what the radix sort must sort.
@@ -402,7 +415,8 @@ impl Grid {
         let [x, y, z] = cells.low_cell;
         self.write_parameters(GridParameters {
             low_cell: [x, y, z, 0],
-            box_cells: [cells.box_cells[0], cells.box_cells[1], 0, 0],
+            box_cells: cells.box_cells_four(),
+            unfolded: cells.unfolded() as u32,
             inverse_lattice_spacing: 1.0 / lattice_spacing,
             ..self.parameters
         });
@@ -513,8 +527,17 @@ impl Grid {
     /// Sorts and writes every particle's neighbour slots as CSR lists (in batches that fit
     /// one storage binding).
     pub fn neighbour_slots(&mut self) -> Result<SlotLists, Error> {
+        self.neighbour_slots_timed(None)
+    }
+
+    /// [`Grid::neighbour_slots`], each submission a span of `clock` (the sort, count, scan and
+    /// fill on the device).
+    pub fn neighbour_slots_timed(
+        &mut self,
+        clock: Option<&mut SearchClock>,
+    ) -> Result<SlotLists, Error> {
         let largest = self.context.largest_binding() / size_of::<u32>() as u64;
-        lists::neighbour_lists(self, largest)
+        lists::neighbour_lists(self, largest, clock)
     }
 
     /// The id in each slot, as on the GPU.

@@ -4,8 +4,10 @@
 //! No list has a capacity and nothing runs twice. Where the lists of all queries do not fit
 //! one storage binding, [`plan_batches`] splits the queries into batches whose lists each do,
 //! so that the size of a check is bounded by host memory, not by the adapter's binding limit.
+//! A [`SearchClock`] given to [`neighbour_lists`] times each of its submissions on the GPU.
 
 use crate::error::Error;
+use crate::gpu::clock::SearchClock;
 use crate::gpu::context::GpuContext;
 use crate::gpu::scan::PrefixSum;
 use crate::neighbours::NeighbourLists;
@@ -207,14 +209,26 @@ fn reserve<P: ListPasses>(passes: &mut P, entries: u64, largest: u64) {
 }
 
 /// Every query's neighbours as CSR lists: the count pass, the GPU prefix sum, then fill
-/// passes in batches of at most `largest` entries. Never truncated, never run twice.
-pub fn neighbour_lists<P: ListPasses>(passes: &mut P, largest: u64) -> Result<SlotLists, Error> {
+/// passes in batches of at most `largest` entries. Never truncated, never run twice. With a
+/// `clock`, each submission is one of its spans (the search's device time).
+pub fn neighbour_lists<P: ListPasses>(
+    passes: &mut P,
+    largest: u64,
+    mut clock: Option<&mut SearchClock>,
+) -> Result<SlotLists, Error> {
     let (context, finder) = (passes.context(), passes.finder());
     reserve(passes, 1, largest);
     let mut encoder = context.device.create_command_encoder(&Default::default());
+    let span = clock.as_deref_mut().and_then(|clock| {
+        clock.restart();
+        clock.open(&mut encoder)
+    });
     passes.encode_count(&mut encoder);
     let lists = passes.lists().unwrap();
     lists.encode_offsets(&mut encoder, passes.counts());
+    if let Some(clock) = clock.as_deref() {
+        clock.close(&mut encoder, span);
+    }
     context.submit_and_wait(finder, encoder)?;
     let lists = passes.lists().unwrap();
     let offsets = lists.read_offsets(&context, finder)?;
@@ -227,7 +241,13 @@ pub fn neighbour_lists<P: ListPasses>(passes: &mut P, largest: u64) -> Result<Sl
         reserve(passes, batch.entries, largest);
         passes.set_batch(Some(batch));
         let mut encoder = context.device.create_command_encoder(&Default::default());
+        let span = clock
+            .as_deref_mut()
+            .and_then(|clock| clock.open(&mut encoder));
         passes.encode_fill(&mut encoder);
+        if let Some(clock) = clock.as_deref() {
+            clock.close(&mut encoder, span);
+        }
         let done = context.submit_and_wait(finder, encoder);
         passes.set_batch(None);
         done?;

@@ -1,13 +1,15 @@
 //! The GPU half of neighbench: the paper's solver and a modern grid baseline in wgpu compute
 //! shaders. [`context`] opens one adapter and holds the helpers; [`shader`] assembles every kernel;
 //! [`scan`] and [`radix_sort`] are the portable GPU prefix sum and key-value sort; [`lists`]
-//! turns counts into exact CSR lists (count, scan, fill in batches); [`image`] lays particles
+//! turns counts into exact CSR lists (count, scan, fill in batches), timed on the device by
+//! [`clock`]; [`image`] lays particles
 //! out as the paper's N×N image in Morton order; [`quadtree`] builds the bounding-sphere tree by
 //! reduction and traverses it by hit and miss links; [`reorder`] keeps it tight by permuting the
 //! image; [`grid`] is the uniform grid sorted by cell; [`finder`] exposes both as neighbour
 //! finders; [`search`] gives the SPH step one view of either; [`sph`] runs the whole SPH step on
 //! the GPU with no per-step read-back; [`mesh`] collides particles with obstacle meshes.
 
+pub mod clock;
 pub mod context;
 pub mod finder;
 pub mod grid;

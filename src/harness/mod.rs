@@ -25,7 +25,7 @@ use crate::error::{Error, InputError};
 use crate::neighbours::SearchInput;
 use crate::results::{Machine, RESULTS_SCHEMA_VERSION, RunResults, RunStatus};
 use crate::scene::Scene;
-use crate::solvers::{self, SolverEntry};
+use crate::solvers::{self, Device, SolverEntry};
 
 use case::{run_case, slug, snapshot_case};
 use folder::{final_status, keep_finished, prepare_folder, write_progress};
@@ -117,6 +117,13 @@ impl Progress {
     }
 }
 
+/// Prints the adapter a run with GPU cases opened, before its first step.
+fn announce_adapter(adapter: Option<&crate::gpu::AdapterDescription>, entries: &[&SolverEntry]) {
+    if let Some(adapter) = adapter.filter(|_| entries.iter().any(|e| e.device == Device::Gpu)) {
+        eprintln!("neighbench: {}", adapter.summary());
+    }
+}
+
 /// Runs every case of `config` and writes `results.json` into a staging folder for
 /// `options.out`, which the caller commits (after drawing the figures into it). The folder is
 /// checked before any simulation: one holding anything neighbench did not write is refused.
@@ -162,6 +169,7 @@ pub fn run(config: &Config, source: &str, options: &RunOptions) -> Result<RunOut
     for warning in &warnings {
         eprintln!("neighbench: warning: {warning}");
     }
+    announce_adapter(adapter, &entries);
     results.warnings = warnings;
     let options = &RunOptions {
         out: folder.path().to_path_buf(),

@@ -19,8 +19,13 @@ use crate::analysis::{gravity, martin_moyce};
 use crate::error::Error;
 use crate::results::{RunResults, SolverRun};
 
+mod pdf;
 mod style;
 use style::SeriesStyle;
+
+/// DejaVu Sans, the figures' one font: registered with plotters for PNG and SVG layout, and
+/// drawn as glyph outlines into the PDFs.
+static FONT: &[u8] = include_bytes!("DejaVuSans.ttf");
 
 /// Pixel size of every figure.
 pub const FIGURE_SIZE: (u32, u32) = (1200, 800);
@@ -49,11 +54,7 @@ pub fn figure_size(stem: &str) -> (u32, u32) {
 fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            include_bytes!("DejaVuSans.ttf"),
-        );
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
     });
 }
 
@@ -1196,13 +1197,13 @@ fn fig4<DB: DrawingBackend>(
 }
 
 /// How `plot` draws: the screen figures (PNG and SVG of [`FIGURE_SIZE`], titled, the machine
-/// in a footer), or the paper's (`plot --style paper`): SVG only, no title or footer, the
+/// in a footer), or the paper's (`plot --style paper`): SVG and PDF, no title or footer, the
 /// width a journal column takes (3.5 inches) or a page (7), type at print size.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Style {
     /// PNG and SVG for screens and reports.
     Screen,
-    /// SVG for a paper, `width_inches` wide and two thirds as tall.
+    /// SVG and PDF for a paper, `width_inches` wide and two thirds as tall (Fig. 4 square).
     Paper {
         /// 3.5 (one column) or 7 (the page).
         width_inches: f64,
@@ -1268,6 +1269,25 @@ fn svg_text(
     Ok(text)
 }
 
+/// The figure `stem` as a one-page PDF, drawn at `size` pixels onto a page `width_inches`
+/// wide.
+fn pdf_bytes(
+    stem: &str,
+    results: &RunResults,
+    size: (u32, u32),
+    detail: Detail,
+    width_inches: f64,
+) -> Result<Vec<u8>, String> {
+    let mut bytes = Vec::new();
+    {
+        let backend = pdf::PdfBackend::with_buffer(&mut bytes, size, width_inches * 72.0, FONT)?;
+        let root = backend.into_drawing_area();
+        draw_figure(stem, &root, results, detail)?;
+        root.present().map_err(error)?;
+    }
+    Ok(bytes)
+}
+
 /// The figure `stem` as PNG bytes of its [`figure_size`].
 fn png_bytes(stem: &str, results: &RunResults) -> Result<Vec<u8>, String> {
     let (width, height) = figure_size(stem);
@@ -1317,7 +1337,7 @@ pub fn redraw(results: &Path, style: Style) -> Result<Redrawn, Error> {
     crate::io::record_in_manifest(folder, &written)?;
     let extensions: &[&str] = match style {
         Style::Screen => &["png", "svg", "csv"],
-        Style::Paper { .. } => &["paper.svg", "csv"],
+        Style::Paper { .. } => &["paper.svg", "paper.pdf", "csv"],
     };
     let stale: Vec<PathBuf> = FIGURES
         .iter()
@@ -1332,7 +1352,8 @@ pub fn redraw(results: &Path, style: Style) -> Result<Redrawn, Error> {
     Ok(Redrawn { figures, removed })
 }
 
-/// [`draw_all`] in `style`: the paper style writes `STEM.paper.svg` and the CSVs.
+/// [`draw_all`] in `style`: the paper style writes `STEM.paper.svg`, `STEM.paper.pdf` and the
+/// CSVs.
 pub fn draw_all_styled(
     results: &RunResults,
     folder: &Path,
@@ -1393,6 +1414,11 @@ pub fn draw_all_styled(
                 );
                 crate::io::write_atomically(&svg, text.as_bytes())?;
                 written.push(svg);
+                let pdf = folder.join(format!("{stem}.paper.pdf"));
+                let bytes = pdf_bytes(stem, results, size, detail, width_inches)
+                    .map_err(|e| fail(&pdf, e))?;
+                crate::io::write_atomically(&pdf, &bytes)?;
+                written.push(pdf);
             }
         }
     }
@@ -1512,6 +1538,24 @@ mod tests {
                 .iter()
                 .all(|p| p.extension().is_none_or(|e| e != "png"))
         );
+        // Beside every paper SVG, its PDF at the same printed size (72 points an inch).
+        for svg in paper
+            .iter()
+            .filter(|p| p.to_string_lossy().ends_with(".paper.svg"))
+        {
+            let pdf = svg.with_extension("pdf");
+            assert!(paper.contains(&pdf), "{} has no PDF", svg.display());
+            let bytes = std::fs::read(&pdf).unwrap();
+            assert!(bytes.starts_with(b"%PDF-1.4") && bytes.ends_with(b"%%EOF\n"));
+            let square = pdf.to_string_lossy().contains("fig4");
+            let media = if square {
+                "[0 0 252 252]"
+            } else {
+                "[0 0 252 168]"
+            };
+            let text = String::from_utf8_lossy(&bytes);
+            assert!(text.contains(media), "{}: {media}", pdf.display());
+        }
         let _ = std::fs::remove_dir_all(&folder);
     }
 

@@ -178,18 +178,27 @@ pub fn legend_width(labels: &[&str], font: u32) -> u32 {
 
 /// Draws a legend of `entries` (and `extra`: a label and a marker drawn in black, for a
 /// reference such as Martin & Moyce) into `area`, top to bottom, a line sample and a marker
-/// per entry; the spacing shrinks to fit many entries.
+/// per entry; the spacing shrinks to fit many entries, and the type to fit the longest label
+/// in the area's width (the inverse of [`legend_width`], for legends it had to cap).
 pub fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[SeriesStyle],
     extra: Option<&str>,
     font: u32,
 ) -> Result<(), String> {
-    let (_, height) = area.dim_in_pixel();
+    let (width, height) = area.dim_in_pixel();
     let count = entries.len() + usize::from(extra.is_some());
     if count == 0 {
         return Ok(());
     }
+    let longest = entries
+        .iter()
+        .map(|e| e.label.chars().count())
+        .chain(extra.map(|label| label.chars().count()))
+        .max()
+        .unwrap_or(1)
+        .max(1) as u32;
+    let font = font.min((width.saturating_sub(55) * 2 / longest).max(6));
     let spacing = ((height as i32 - 40) / count as i32).clamp(8, font as i32 + 8);
     let text_font = ("sans-serif", font.min(spacing as u32)).into_font();
     let error = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();

@@ -13,6 +13,7 @@ pub use build::TreeBuild;
 pub use traverse::{TraverseParameters, TraversePipelines};
 
 use crate::error::Error;
+use crate::gpu::clock::SearchClock;
 use crate::gpu::context::{GpuContext, PassTimer};
 pub use crate::gpu::lists::SlotLists;
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
@@ -259,14 +260,23 @@ impl Quadtree {
     /// pass, the GPU prefix sum of the counts, then fill passes, each over as many queries as
     /// one storage binding holds the lists of. Never truncated, never run twice.
     pub fn neighbour_slots(&mut self) -> Result<SlotLists, Error> {
+        self.neighbour_slots_timed(None)
+    }
+
+    /// [`Quadtree::neighbour_slots`], each submission a span of `clock` (the build, count,
+    /// scan and fill on the device).
+    pub fn neighbour_slots_timed(
+        &mut self,
+        clock: Option<&mut SearchClock>,
+    ) -> Result<SlotLists, Error> {
         let largest = self.context.largest_binding() / size_of::<u32>() as u64;
-        self.neighbour_slots_in_batches(largest)
+        lists::neighbour_lists(self, largest, clock)
     }
 
     /// [`Quadtree::neighbour_slots`] with fill batches of at most `largest` list entries
     /// (tests force many batches with a small one).
     pub fn neighbour_slots_in_batches(&mut self, largest: u64) -> Result<SlotLists, Error> {
-        lists::neighbour_lists(self, largest)
+        lists::neighbour_lists(self, largest, None)
     }
 
     /// Nodes visited per query in the last traversal.
