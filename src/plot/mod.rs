@@ -1499,8 +1499,24 @@ mod tests {
             }
         }
         assert!(
-            !names.iter().any(|n| n.starts_with("parameters")),
-            "no parameter was swept, so no parameters figure: {names:?}"
+            names.iter().any(|n| n == "parameters.png"),
+            "the default config sweeps cpu-verlet's skin: {names:?}"
+        );
+        // Without the finders it sweeps (cpu-verlet's skin, PCA's lag) no finder parameter
+        // is swept, and no parameters figure is drawn.
+        let mut unswept = results.clone();
+        unswept
+            .runs
+            .retain(|run| !["cpu-verlet", "gpu-quadtree-pca"].contains(&run.finder.as_str()));
+        let bare = folder.join("unswept");
+        let drawn = draw_all(&unswept, &bare).unwrap();
+        assert!(
+            !drawn.iter().any(|p| p
+                .file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("parameters")),
+            "no parameter was swept, so no parameters figure: {drawn:?}"
         );
         let csv = std::fs::read_to_string(folder.join("time_per_step.csv")).unwrap();
         let mut lines = csv.lines();
