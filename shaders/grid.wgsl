@@ -2,13 +2,17 @@
 // and its successors (src/gpu/grid.rs drives it). `assign_cells` gives every particle the
 // bucket of its cell, from lattice coordinates exactly as cpu-grid computes them; the radix
 // sort orders particles by bucket; `gather` moves positions, velocities and ids into that
-// order (the grid's own re-ordering) and marks where each bucket's run starts and ends;
+// order (the grid's own re-ordering) and marks where every bucket's run begins;
 // `query` then tests, for each particle, the candidates of its 27 cells with the exact
 // predicate of docs/design.md contract 1. Buckets are the cells of the bounding box, or cells
 // folded onto fewer buckets when the box is large; a query visits each distinct bucket once,
 // so folding adds candidates, never a duplicate or a miss. In an unfolded box the 27 buckets
-// of a query are distinct box indices, found with no modulo and no duplicate check. What a neighbour does is chosen by
+// of a query are distinct box indices, found with no modulo and no duplicate check, and each
+// row of 3 along x is one contiguous run of sorted slots: 9 runs per query. What a neighbour does is chosen by
 // the MODE override, as in quadtree_traverse.wgsl: count, fill CSR lists, density, forces.
+// The count pass also keeps up to `scratch_capacity` neighbours of each query, so that the
+// fill pass copies short lists instead of searching twice; the lists stay exact and have no
+// capacity, since a query with more neighbours searches again.
 
 // Which pass this pipeline is: MODE_LISTS, MODE_DENSITY, MODE_FORCES or MODE_COUNT, declared
 // by the prelude from NeighbourPass (src/gpu/shader.rs).
@@ -42,7 +46,9 @@ struct GridParameters {
     // 1 when every cell of the box has its own bucket (no folding): a query inside the box
     // then indexes its 27 buckets directly, with no modulo and no duplicate check.
     unfolded: u32,
-    _padding2: f32,
+    // Neighbours per query the count pass keeps in `scratch_slots` (0: none kept). A fill of a
+    // query with at most this many copies them instead of testing its candidates again.
+    scratch_capacity: u32,
     gravity: vec4<f32>,
     tank_min: vec4<f32>,
     tank_max: vec4<f32>,
@@ -87,8 +93,9 @@ fn assign_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workg
 @group(0) @binding(9) var<storage, read_write> new_positions: array<vec4<f32>>;
 @group(0) @binding(10) var<storage, read_write> new_velocities: array<vec4<f32>>;
 @group(0) @binding(11) var<storage, read_write> new_ids: array<u32>;
+// Every bucket's first sorted slot (an empty bucket's run begins where the next one's does),
+// then the particle count: bucket b's run is bucket_start[b]..bucket_start[b + 1].
 @group(0) @binding(12) var<storage, read_write> bucket_start: array<u32>;
-@group(0) @binding(13) var<storage, read_write> bucket_end: array<u32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -101,12 +108,20 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
     new_positions[k] = old_positions[source];
     new_velocities[k] = old_velocities[source];
     new_ids[k] = old_ids[source];
+    // Slot k begins the runs of every bucket after the previous slot's, up to its own: each
+    // entry of bucket_start is written once, by the slot that follows the gap it closes.
     let key = sorted_keys[k];
-    if k == 0u || sorted_keys[k - 1u] != key {
-        bucket_start[key] = k;
+    var first_bucket = 0u;
+    if k > 0u {
+        first_bucket = sorted_keys[k - 1u] + 1u;
     }
-    if k + 1u == n || sorted_keys[k + 1u] != key {
-        bucket_end[key] = k + 1u;
+    for (var b = first_bucket; b <= key; b++) {
+        bucket_start[b] = k;
+    }
+    if k + 1u == n {
+        for (var b = key + 1u; b <= parameters.bucket_count; b++) {
+            bucket_start[b] = n;
+        }
     }
 }
 
@@ -114,13 +129,13 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
 @group(0) @binding(14) var<storage, read> positions: array<vec4<f32>>;
 @group(0) @binding(15) var<storage, read> velocities: array<vec4<f32>>;
 @group(0) @binding(16) var<storage, read> run_start: array<u32>;
-@group(0) @binding(17) var<storage, read> run_end: array<u32>;
 @group(0) @binding(18) var<storage, read_write> visits: array<u32>;
 @group(0) @binding(19) var<storage, read_write> neighbour_counts: array<u32>;
 @group(0) @binding(20) var<storage, read_write> neighbour_slots: array<u32>;
 @group(0) @binding(21) var<storage, read> neighbour_offsets: array<u32>;
 @group(0) @binding(22) var<storage, read_write> density: array<f32>;
 @group(0) @binding(23) var<storage, read_write> acceleration: array<vec4<f32>>;
+@group(0) @binding(24) var<storage, read_write> scratch_slots: array<u32>;
 
 fn pressure(rho: f32) -> f32 {
     return sph_pressure(rho, parameters.gas_stiffness, parameters.rest_density, parameters.clamp_negative_pressure);
@@ -131,6 +146,20 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
     let i = parameters.batch_first + invocation_index(id, groups);
     if i >= parameters.batch_end {
         return;
+    }
+    let capacity = parameters.scratch_capacity;
+    if MODE == MODE_LISTS && capacity != 0u {
+        // The count pass of this search kept every neighbour of a query with at most
+        // `capacity`, in the order a search finds them: copy them (its visits stay the count
+        // pass's). Longer lists search again below.
+        let count = neighbour_counts[i];
+        if count <= capacity {
+            let start = neighbour_offsets[i] - parameters.list_base;
+            for (var k = 0u; k < count; k++) {
+                neighbour_slots[start + k] = scratch_slots[i * capacity + k];
+            }
+            return;
+        }
     }
     let p = positions[i].xyz;
     let h = parameters.support_radius;
@@ -162,12 +191,20 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
     let lowest = (d.z - 1u) * box_xy + (d.y - 1u) * box_x + d.x - 1u;
     var seen: array<u32, 27>;
     var distinct = 0u;
-    for (var offset = 0u; offset < 27u; offset++) {
-        let step = vec3<u32>(offset % 3u, (offset / 3u) % 3u, offset / 9u);
-        var bucket = lowest + step.z * box_xy + step.y * box_x + step.x;
-        if !direct {
+    // Direct: the 9 rows of 3 buckets contiguous along x, one run each. Folded: each distinct
+    // bucket of the 27 once.
+    let runs = select(27u, 9u, direct);
+    for (var r = 0u; r < runs; r++) {
+        var first = 0u;
+        var end = 0u;
+        if direct {
+            let row = lowest + (r / 3u) * box_xy + (r % 3u) * box_x;
+            first = run_start[row];
+            end = run_start[row + 3u];
+        } else {
             // centre + step − 1, wrapping like the bucket function.
-            bucket = bucket_of(centre + step - vec3<u32>(1u));
+            let step = vec3<u32>(r % 3u, (r / 3u) % 3u, r / 9u);
+            let bucket = bucket_of(centre + step - vec3<u32>(1u));
             var repeated = false;
             for (var e = 0u; e < distinct; e++) {
                 repeated = repeated || seen[e] == bucket;
@@ -177,9 +214,10 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
             }
             seen[distinct] = bucket;
             distinct += 1u;
+            first = run_start[bucket];
+            end = run_start[bucket + 1u];
         }
-        let end = run_end[bucket];
-        for (var j = run_start[bucket]; j < end; j++) {
+        for (var j = first; j < end; j++) {
             if j == i {
                 continue;
             }
@@ -194,6 +232,10 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
             }
             if MODE == MODE_LISTS {
                 neighbour_slots[list_start + found] = j;
+            } else if MODE == MODE_COUNT {
+                if found < capacity {
+                    scratch_slots[i * capacity + found] = j;
+                }
             } else if MODE == MODE_DENSITY {
                 kernel_sum += sph_density_term(h2, r2);
             } else if MODE == MODE_FORCES {

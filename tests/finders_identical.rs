@@ -120,14 +120,16 @@ fn sparse_cloud_spanning_the_lattice() {
 /// `gpu-grid` has two query paths: direct bucket indices where every cell of the box has its
 /// own bucket, and folded buckets with a duplicate check where the box is too large. Both clouds
 /// here take the path they are meant to (the box says which), and all finders agree on both.
+/// Each also holds a tight cluster of 200: lists longer than the count pass keeps for the fill
+/// to copy, which the fill searches again, beside the short ones it copies.
 #[test]
 fn gpu_grid_queries_unfolded_and_folded_boxes_alike() {
-    let dense = Cloud::new(
-        1.0,
-        &random_points(3000, side_for(3000, 1.0, 30.0), [2.0; 3], 23),
-    );
+    let mut points = random_points(3000, side_for(3000, 1.0, 30.0), [2.0; 3], 23);
+    points.extend(random_points(200, 0.4, [3.0; 3], 37));
+    let dense = Cloud::new(1.0, &points);
     let mut points = random_points(400, 3.0, [0.0; 3], 29);
     points.extend(random_points(400, 3.0, [900.0, 0.0, 3000.0], 31));
+    points.extend(random_points(200, 0.4, [1.0; 3], 41));
     let sparse = Cloud::new(1.0, &points);
     for (cloud, unfolded, case) in [(&dense, true, "unfolded"), (&sparse, false, "folded")] {
         let cells = neighbench::gpu::grid::CellBox::around(

@@ -972,8 +972,9 @@ fn a_run_records_each_cases_parameters_and_counters() {
 
 #[test]
 fn schema_1_results_still_plot_and_compare_and_unknown_versions_are_refused_by_number() {
-    // results/default was written with schema 1: no parameters, counters nor gravity.
-    let committed = Path::new("results/default/results.json");
+    // A cut of the results/default that schema 1 wrote (four runs of 40 steps, one snapshot
+    // of 400 particles): no parameters, counters nor gravity.
+    let committed = Path::new("tests/fixtures/results-schema-1.json");
     let old = RunResults::load(committed).unwrap();
     assert_eq!(old.schema_version, 1);
     assert!(

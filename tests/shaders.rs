@@ -305,7 +305,7 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 rest_density,
                 gas_stiffness,
                 unfolded,
-                _padding2,
+                scratch_capacity,
                 gravity,
                 tank_min,
                 tank_max,

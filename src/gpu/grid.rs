@@ -4,7 +4,8 @@
 //! particles by bucket with the GPU [`RadixSort`], moves positions, velocities and ids into
 //! that order (so the grid's physical order is itself a re-ordering) and marks each bucket's
 //! run; queries then test the 27 cells around each particle with the exact predicate. Lists
-//! come from the shared count, scan and fill passes of [`super::lists`]; the SPH passes sum
+//! come from the shared count, scan and fill passes of [`super::lists`], the count pass keeping
+//! each short list so that the fill copies it rather than searching again; the SPH passes sum
 //! over the same loop. Visits are the candidates tested per query, comparable to node visits.
 
 use std::sync::Arc;
@@ -71,8 +72,8 @@ pub struct GridParameters {
     pub gas_stiffness: f32,
     /// 1 when every cell of the box has its own bucket ([`CellBox::unfolded`]).
     pub unfolded: u32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding2: f32,
+    /// Neighbours per query the count pass keeps for the fill to copy (0: none).
+    pub scratch_capacity: u32,
     /// Gravity, `w` unused.
     pub gravity: [f32; 4],
     /// Tank low corner, `w` unused.
@@ -107,7 +108,7 @@ impl GridParameters {
             viscosity: 0.0,
             rest_density: 0.0,
             gas_stiffness: 0.0,
-            _padding2: 0.0,
+            scratch_capacity: 0,
             gravity: [0.0; 4],
             tank_min: [0.0; 4],
             tank_max: [0.0; 4],
@@ -121,6 +122,26 @@ const CELLS_PER_PARTICLE: u64 = 4;
 
 /// Cells a box may have beyond [`CELLS_PER_PARTICLE`] per particle and still be unfolded.
 const SMALL_BOX: u64 = 64;
+
+/// The most neighbours per query the count pass keeps for the fill pass to copy: more than an
+/// SPH particle has (about 30 to 60), so that a fill rarely searches again.
+const SCRATCH_CAPACITY: u64 = 64;
+
+/// Scratch capacities below this are not worth a buffer: the fill then always searches.
+const SMALLEST_SCRATCH: u64 = 16;
+
+/// Neighbours per query that the count pass keeps for `particles` particles within one
+/// binding of `largest` bytes: [`SCRATCH_CAPACITY`], fewer where that does not fit, 0 (none
+/// kept) below [`SMALLEST_SCRATCH`].
+pub fn scratch_capacity(particles: u64, largest: u64) -> u32 {
+    let fits = largest / (particles.max(1) * size_of::<u32>() as u64);
+    let capacity = fits.min(SCRATCH_CAPACITY);
+    if capacity < SMALLEST_SCRATCH {
+        0
+    } else {
+        capacity as u32
+    }
+}
 
 /// Where cells go: the box of cells (one empty layer on every side) and the buckets they map
 /// to, for a search radius on a lattice.
@@ -237,8 +258,9 @@ pub struct Grid {
     /// The id of the particle in each slot.
     pub ids: wgpu::Buffer,
     moved: [wgpu::Buffer; 3],
+    /// Where each bucket's run begins in sorted order, every bucket's (an empty one's run is
+    /// empty: it begins where the next begins), then the particle count.
     bucket_start: wgpu::Buffer,
-    bucket_end: wgpu::Buffer,
     sort: RadixSort,
     /// Candidates tested by each slot's last query.
     pub visits: wgpu::Buffer,
@@ -247,6 +269,8 @@ pub struct Grid {
     pub density: wgpu::Buffer,
     /// Accelerations by slot, `vec4` with `w` unused.
     pub acceleration: wgpu::Buffer,
+    /// Up to `scratch_capacity` neighbour slots of each query, kept by the count pass.
+    scratch: wgpu::Buffer,
     lists: Option<ListBuffers>,
     placeholders: [wgpu::Buffer; 2],
     assign: (wgpu::ComputePipeline, wgpu::BindGroup),
@@ -271,17 +295,16 @@ mod binding {
     pub const NEW_VELOCITIES: u32 = 10;
     pub const NEW_IDS: u32 = 11;
     pub const BUCKET_START: u32 = 12;
-    pub const BUCKET_END: u32 = 13;
     pub const POSITIONS: u32 = 14;
     pub const VELOCITIES: u32 = 15;
     pub const RUN_START: u32 = 16;
-    pub const RUN_END: u32 = 17;
     pub const VISITS: u32 = 18;
     pub const NEIGHBOUR_COUNTS: u32 = 19;
     pub const NEIGHBOUR_SLOTS: u32 = 20;
     pub const NEIGHBOUR_OFFSETS: u32 = 21;
     pub const DENSITY: u32 = 22;
     pub const ACCELERATION: u32 = 23;
+    pub const SCRATCH_SLOTS: u32 = 24;
 }
 
 impl Grid {
@@ -289,7 +312,7 @@ impl Grid {
     /// each bucket array at its most (`4n + 64` buckets; folded boxes have `2n + 1`).
     pub fn largest_buffers(particles: usize) -> Vec<(&'static str, u64)> {
         let n = particles.max(1) as u64;
-        let buckets = (CELLS_PER_PARTICLE * n + SMALL_BOX).max(2 * n + 1);
+        let buckets = (CELLS_PER_PARTICLE * n + SMALL_BOX).max(2 * n + 1) + 1;
         vec![
             ("the positions by slot", n * size_of::<[f32; 4]>() as u64),
             ("a bucket array", buckets * size_of::<u32>() as u64),
@@ -312,7 +335,11 @@ impl Grid {
         let u32s = |label, count| context.zeroed_buffer::<u32>(label, count);
         let buckets = cells.bucket_count as usize;
         let sort = RadixSort::new(&context, particles, cells.key_bits());
-        let parameters = GridParameters::for_grid(particles, &cells, lattice_spacing);
+        let scratch = scratch_capacity(particles as u64, context.largest_binding());
+        let parameters = GridParameters {
+            scratch_capacity: scratch,
+            ..GridParameters::for_grid(particles, &cells, lattice_spacing)
+        };
         let parameters_buffer = context.uniform_buffer("grid parameters", &parameters);
         let positions = vec4("grid positions");
         let velocities = vec4("grid velocities");
@@ -322,8 +349,7 @@ impl Grid {
             vec4("moved velocities"),
             u32s("moved ids", n),
         ];
-        let bucket_start = u32s("bucket start", buckets);
-        let bucket_end = u32s("bucket end", buckets);
+        let bucket_start = u32s("bucket start", buckets + 1);
         let module = context.shader(&SHADER);
         let assign = assign_pass(&context, &module, &parameters_buffer, &positions, &sort);
         let gather = gather_pass(
@@ -333,7 +359,7 @@ impl Grid {
             &sort,
             [&positions, &velocities, &ids],
             &moved,
-            [&bucket_start, &bucket_end],
+            &bucket_start,
         );
         let (query_layout, queries) = query_passes(&context, &module);
         let mut grid = Self {
@@ -341,6 +367,7 @@ impl Grid {
             neighbour_counts: u32s("grid neighbour counts", n),
             density: context.zeroed_buffer::<f32>("grid density", n),
             acceleration: vec4("grid acceleration"),
+            scratch: u32s("grid list scratch", (n * scratch as usize).max(1)),
             placeholders: [
                 u32s("no neighbour slots", 1),
                 u32s("no neighbour offsets", 1),
@@ -355,7 +382,6 @@ impl Grid {
             ids,
             moved,
             bucket_start,
-            bucket_end,
             sort,
             assign,
             gather,
@@ -385,13 +411,13 @@ impl Grid {
                 (POSITIONS, &self.positions),
                 (VELOCITIES, &self.velocities),
                 (RUN_START, &self.bucket_start),
-                (RUN_END, &self.bucket_end),
                 (VISITS, &self.visits),
                 (NEIGHBOUR_COUNTS, &self.neighbour_counts),
                 (NEIGHBOUR_SLOTS, slots),
                 (NEIGHBOUR_OFFSETS, offsets),
                 (DENSITY, &self.density),
                 (ACCELERATION, &self.acceleration),
+                (SCRATCH_SLOTS, &self.scratch),
             ],
         ));
     }
@@ -469,8 +495,8 @@ impl Grid {
         queue.write_buffer(&self.ids, 0, bytemuck::cast_slice(ids));
     }
 
-    /// Records the sort by bucket: assign, radix sort, clear the runs, gather into sorted
-    /// order and mark the runs, then move the sorted data into place (timed as span `span`).
+    /// Records the sort by bucket: assign, radix sort, gather into sorted order and mark where
+    /// every bucket's run begins, then move the sorted data into place (timed as span `span`).
     pub fn encode_sort(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -487,8 +513,6 @@ impl Grid {
             pass.dispatch_workgroups(x, y, 1);
         }
         self.sort.encode(encoder);
-        encoder.clear_buffer(&self.bucket_start, 0, None);
-        encoder.clear_buffer(&self.bucket_end, 0, None);
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("grid gather"),
@@ -666,13 +690,13 @@ fn query_passes(
             storage_entry(POSITIONS, true),
             storage_entry(VELOCITIES, true),
             storage_entry(RUN_START, true),
-            storage_entry(RUN_END, true),
             storage_entry(VISITS, false),
             storage_entry(NEIGHBOUR_COUNTS, false),
             storage_entry(NEIGHBOUR_SLOTS, false),
             storage_entry(NEIGHBOUR_OFFSETS, true),
             storage_entry(DENSITY, false),
             storage_entry(ACCELERATION, false),
+            storage_entry(SCRATCH_SLOTS, false),
         ],
     );
     let queries = NeighbourPass::ALL.map(|mode| {
@@ -695,7 +719,7 @@ fn gather_pass(
     sort: &RadixSort,
     old: [&wgpu::Buffer; 3],
     moved: &[wgpu::Buffer; 3],
-    buckets: [&wgpu::Buffer; 2],
+    bucket_start: &wgpu::Buffer,
 ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
     use binding::*;
     let gather_layout = bind_group_layout(
@@ -712,7 +736,6 @@ fn gather_pass(
             storage_entry(NEW_VELOCITIES, false),
             storage_entry(NEW_IDS, false),
             storage_entry(BUCKET_START, false),
-            storage_entry(BUCKET_END, false),
         ],
     );
     (
@@ -730,8 +753,7 @@ fn gather_pass(
                 (NEW_POSITIONS, &moved[0]),
                 (NEW_VELOCITIES, &moved[1]),
                 (NEW_IDS, &moved[2]),
-                (BUCKET_START, buckets[0]),
-                (BUCKET_END, buckets[1]),
+                (BUCKET_START, bucket_start),
             ],
         ),
     )
@@ -749,4 +771,18 @@ fn bind_group_layout(
             label: Some(label),
             entries,
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_count_pass_keeps_what_one_binding_holds_or_nothing() {
+        assert_eq!(scratch_capacity(1000, u64::MAX), 64);
+        // 1,048,576 particles in 128 MiB: 32 each; 4,194,304: 8, too few to be worth it.
+        assert_eq!(scratch_capacity(1 << 20, 128 << 20), 32);
+        assert_eq!(scratch_capacity(1 << 22, 128 << 20), 0);
+        assert_eq!(scratch_capacity(8, 128), 0);
+    }
 }
