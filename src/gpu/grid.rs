@@ -131,8 +131,7 @@ const SCRATCH_CAPACITY: u64 = 64;
 const SMALLEST_SCRATCH: u64 = 16;
 
 /// Neighbours per query that the count pass keeps for `particles` particles within one
-/// binding of `largest` bytes: [`SCRATCH_CAPACITY`], fewer where that does not fit, 0 (none
-/// kept) below [`SMALLEST_SCRATCH`].
+/// binding of `largest` bytes: 64, fewer where that does not fit, 0 (none kept) below 16.
 pub fn scratch_capacity(particles: u64, largest: u64) -> u32 {
     let fits = largest / (particles.max(1) * size_of::<u32>() as u64);
     let capacity = fits.min(SCRATCH_CAPACITY);
