@@ -8,8 +8,9 @@
 // folded onto fewer buckets when the box is large; a query visits each distinct bucket once,
 // so folding adds candidates, never a duplicate or a miss. In an unfolded box the 27 buckets
 // of a query are distinct box indices, found with no modulo and no duplicate check, and each
-// row of 3 along x is one contiguous run of sorted slots: 9 runs per query. What a neighbour does is chosen by
-// the MODE override, as in quadtree_traverse.wgsl: count, fill CSR lists, density, forces.
+// row of 3 along x is one contiguous run of sorted slots: 9 runs per query. What a neighbour
+// does is chosen by the MODE override, as in quadtree_traverse.wgsl: count, fill CSR lists,
+// density, forces.
 // The count pass also keeps up to `scratch_capacity` neighbours of each query, so that the
 // fill pass copies short lists instead of searching twice; the lists stay exact and have no
 // capacity, since a query with more neighbours searches again.
