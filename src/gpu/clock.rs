@@ -8,7 +8,7 @@
 //! its own clock, so reading them costs the timed call nothing.
 
 use crate::error::Error;
-use crate::gpu::context::GpuContext;
+use crate::gpu::context::{GpuContext, span_ms};
 
 /// Spans one search may open: the count submission and up to this many less one fill
 /// batches. A search with more batches is not timed (its device time is `None`).
@@ -101,16 +101,16 @@ impl SearchClock {
         encoder.resolve_query_set(&self.queries, 0..stamps, &self.resolve, 0);
         context.submit_and_wait(finder, encoder)?;
         let ticks: Vec<u64> = context.read_buffer(finder, &self.resolve, stamps as usize)?;
-        Ok(Some(span_ms(&ticks, self.period_ns)))
+        Ok(Some(spans_ms(&ticks, self.period_ns)))
     }
 }
 
-/// The milliseconds of `(begin, end)` tick pairs at `period_ns` nanoseconds a tick, summed;
-/// a pair whose end precedes its begin (a counter that wrapped or was reset) counts as zero.
-pub fn span_ms(ticks: &[u64], period_ns: f64) -> f64 {
+/// The milliseconds of `(begin, end)` tick pairs at `period_ns` nanoseconds a tick, summed
+/// ([`span_ms`] each).
+pub fn spans_ms(ticks: &[u64], period_ns: f64) -> f64 {
     ticks
         .chunks_exact(2)
-        .map(|pair| pair[1].saturating_sub(pair[0]) as f64 * period_ns / 1e6)
+        .map(|pair| span_ms(pair[0], pair[1], period_ns))
         .sum()
 }
 
@@ -122,8 +122,8 @@ mod tests {
     fn spans_add_up_and_a_reversed_span_counts_nothing() {
         // 1 ms and 2.5 ms at one nanosecond a tick; then a span whose end went back.
         let ticks = [1_000_000, 2_000_000, 5_000_000, 7_500_000, 9_000, 1_000];
-        assert_eq!(span_ms(&ticks, 1.0), 3.5);
-        assert_eq!(span_ms(&ticks[..2], 2.0), 2.0);
-        assert_eq!(span_ms(&[], 1.0), 0.0);
+        assert_eq!(spans_ms(&ticks, 1.0), 3.5);
+        assert_eq!(spans_ms(&ticks[..2], 2.0), 2.0);
+        assert_eq!(spans_ms(&[], 1.0), 0.0);
     }
 }

@@ -640,7 +640,7 @@ impl PassTimer {
             let spans: Option<Vec<f64>> = slot.staging.get_mapped_range(..).ok().map(|view| {
                 bytemuck::pod_collect_to_vec::<u8, u64>(&view)
                     .chunks(2)
-                    .map(|pair| pair[1].saturating_sub(pair[0]) as f64 * period_ns / 1e6)
+                    .map(|pair| span_ms(pair[0], pair[1], period_ns))
                     .collect()
             });
             // Freed whether or not the range could be read, so no slot is lost.
@@ -653,6 +653,12 @@ impl PassTimer {
         }
         newest
     }
+}
+
+/// The milliseconds from timestamp `begin` to `end` at `period_ns` nanoseconds a tick; an end
+/// before its begin (a counter that wrapped or was reset) counts as zero.
+pub fn span_ms(begin: u64, end: u64, period_ns: f64) -> f64 {
+    end.saturating_sub(begin) as f64 * period_ns / 1e6
 }
 
 /// A storage-buffer entry of a bind-group layout.

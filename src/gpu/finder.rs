@@ -30,20 +30,22 @@ pub struct QuadtreeFinder {
     context: Arc<GpuContext>,
     tree: Option<(Quadtree, Box<dyn Reorder>)>,
     last_visits: Option<Visits>,
+    /// The device clock of each search; `None` where the adapter has no timestamp queries.
     clock: Option<SearchClock>,
 }
 
 impl QuadtreeFinder {
     /// The finder called `name` with `strategy`, on the shared GPU context, or why there is none.
     pub fn new(name: &'static str, strategy: ReorderStrategy) -> Result<Self, String> {
+        let context = GpuContext::shared()?;
         Ok(Self {
             name,
             strategy,
             initial: InitialOrder::Bisection,
-            context: GpuContext::shared()?,
+            clock: SearchClock::new(&context),
+            context,
             tree: None,
             last_visits: None,
-            clock: None,
         })
     }
 
@@ -107,19 +109,14 @@ impl NeighbourFinder for QuadtreeFinder {
         tree.upload_ids(&placed);
         reorder.reorder(tree, 0)?;
         reorder.poll(tree, usize::MAX)?;
-        if self.clock.is_none() {
-            self.clock = SearchClock::new(&self.context);
-        }
         let found = tree.neighbour_slots_timed(self.clock.as_mut())?;
         self.last_visits = Some(tree.visit_statistics()?);
         found.by_id(&tree.read_ids()?, self.name)
     }
 
     fn device_ms(&mut self) -> Result<Option<f64>, Error> {
-        match &self.clock {
-            Some(clock) => clock.device_ms(&self.context, self.name),
-            None => Ok(None),
-        }
+        let clock = self.clock.as_ref();
+        clock.map_or(Ok(None), |clock| clock.device_ms(&self.context, self.name))
     }
 }
 
@@ -129,17 +126,19 @@ pub struct GridFinder {
     context: Arc<GpuContext>,
     grid: Option<Grid>,
     last_visits: Option<Visits>,
+    /// The device clock of each search; `None` where the adapter has no timestamp queries.
     clock: Option<SearchClock>,
 }
 
 impl GridFinder {
     /// The finder on the shared GPU context, or why there is none.
     pub fn new() -> Result<Self, String> {
+        let context = GpuContext::shared()?;
         Ok(Self {
-            context: GpuContext::shared()?,
+            clock: SearchClock::new(&context),
+            context,
             grid: None,
             last_visits: None,
-            clock: None,
         })
     }
 
@@ -182,18 +181,13 @@ impl NeighbourFinder for GridFinder {
         grid.set_search(input.support_radius);
         let ids: Vec<u32> = (0..n as u32).collect();
         grid.upload(input.positions, &vec![[0.0; 3]; n], &ids);
-        if self.clock.is_none() {
-            self.clock = SearchClock::new(&self.context);
-        }
         let found = grid.neighbour_slots_timed(self.clock.as_mut())?;
         self.last_visits = Some(Visits::from_counts(&grid.read_visits()?));
         found.by_id(&grid.read_ids()?, "gpu-grid")
     }
 
     fn device_ms(&mut self) -> Result<Option<f64>, Error> {
-        match &self.clock {
-            Some(clock) => clock.device_ms(&self.context, "gpu-grid"),
-            None => Ok(None),
-        }
+        let clock = self.clock.as_ref();
+        clock.map_or(Ok(None), |clock| clock.device_ms(&self.context, "gpu-grid"))
     }
 }
