@@ -36,7 +36,7 @@ if [ ! -f "$clouds/lattice-1048576.csv" ]; then
 fi
 for size in 65536 1048576; do
     "$binary" bench --points "$clouds/lattice-$size.csv" --radius 0.0166 \
-        --finders cpu-grid,gpu-grid,gpu-quadtree,gpu-quadtree-sort --repeat 11 \
+        --finders 'cpu-grid,gpu-grid,gpu-grid(cell_divisions=2),gpu-quadtree,gpu-quadtree-sort' --repeat 11 \
         --report "$out/bench-lattice-$size.json" | tee "$out/bench-lattice-$size.txt"
 done
 

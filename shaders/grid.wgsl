@@ -1,14 +1,16 @@
 // gpu-grid: a uniform grid of cells of size h on the GPU, the modern baseline of Green 2008
 // and its successors (src/gpu/grid.rs drives it). `assign_cells` gives every particle the
-// bucket of its cell, from lattice coordinates exactly as cpu-grid computes them; the radix
-// sort orders particles by bucket; `gather` moves positions, velocities and ids into that
-// order (the grid's own re-ordering) and marks where every bucket's run begins;
-// `query` then tests, for each particle, the candidates of its 27 cells with the exact
+// bucket of its cell, from lattice coordinates exactly as cpu-grid computes them; the
+// counting sort (counting_sort.wgsl) orders particles by bucket, stably, and its scan marks
+// where every bucket's run begins; `gather` moves positions, velocities and ids into that
+// order (the grid's own re-ordering); `query` then tests, for each particle, the candidates of its 27 cells with the exact
 // predicate of docs/design.md contract 1. Buckets are the cells of the bounding box, or cells
 // folded onto fewer buckets when the box is large; a query visits each distinct bucket once,
-// so folding adds candidates, never a duplicate or a miss. In an unfolded box the 27 buckets
-// of a query are distinct box indices, found with no modulo and no duplicate check, and each
-// row of 3 along x is one contiguous run of sorted slots: 9 runs per query. What a neighbour
+// so folding adds candidates, never a duplicate or a miss. In an unfolded box the buckets of a
+// query are distinct box indices, found with no modulo and no duplicate check; cells may there
+// be h / 2 (`reach` 2), and a query walks the (2 reach + 1)² rows along x around its cell, each
+// row of 2 reach + 1 cells one contiguous run of sorted slots: 9 runs per query with cells of
+// h, 25 with cells of h / 2. What a neighbour
 // does is chosen by the MODE override, as in quadtree_traverse.wgsl: count, fill CSR lists,
 // density, forces.
 // The count pass also keeps up to `scratch_capacity` neighbours of each query, so that the
@@ -44,9 +46,11 @@ struct GridParameters {
     viscosity: f32,
     rest_density: f32,
     gas_stiffness: f32,
-    // 1 when every cell of the box has its own bucket (no folding): a query inside the box
-    // then indexes its 27 buckets directly, with no modulo and no duplicate check.
-    unfolded: u32,
+    // Cells a query reaches on each side when every cell of the box has its own bucket (h
+    // spans at most this many cells: 1 or 2); a query inside the box then indexes its buckets
+    // directly, with no modulo and no duplicate check. 0 when the box is folded (cells of h,
+    // 27 buckets through the fold).
+    reach: u32,
     // Neighbours per query the count pass keeps in `scratch_slots` (0: none kept). A fill of a
     // query with at most this many copies them instead of testing its candidates again.
     scratch_capacity: u32,
@@ -70,10 +74,9 @@ fn bucket_of(cell: vec3<u32>) -> u32 {
     return index % parameters.bucket_count;
 }
 
-// ---- assign_cells: positions by slot -> (bucket, slot) pairs for the sort.
+// ---- assign_cells: positions by slot -> the bucket of each slot, the sort's keys.
 @group(0) @binding(1) var<storage, read> assign_positions: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> sort_keys: array<u32>;
-@group(0) @binding(3) var<storage, read_write> sort_values: array<u32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn assign_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -82,11 +85,9 @@ fn assign_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workg
         return;
     }
     sort_keys[i] = bucket_of(cell_of(assign_positions[i].xyz));
-    sort_values[i] = i;
 }
 
-// ---- gather: sorted order -> moved particle data and bucket runs.
-@group(0) @binding(4) var<storage, read> sorted_keys: array<u32>;
+// ---- gather: sorted order -> moved particle data.
 @group(0) @binding(5) var<storage, read> sorted_slots: array<u32>;
 @group(0) @binding(6) var<storage, read> old_positions: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read> old_velocities: array<vec4<f32>>;
@@ -94,9 +95,6 @@ fn assign_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workg
 @group(0) @binding(9) var<storage, read_write> new_positions: array<vec4<f32>>;
 @group(0) @binding(10) var<storage, read_write> new_velocities: array<vec4<f32>>;
 @group(0) @binding(11) var<storage, read_write> new_ids: array<u32>;
-// Every bucket's first sorted slot (an empty bucket's run begins where the next one's does),
-// then the particle count: bucket b's run is bucket_start[b]..bucket_start[b + 1].
-@group(0) @binding(12) var<storage, read_write> bucket_start: array<u32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -109,26 +107,13 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
     new_positions[k] = old_positions[source];
     new_velocities[k] = old_velocities[source];
     new_ids[k] = old_ids[source];
-    // Slot k begins the runs of every bucket after the previous slot's, up to its own: each
-    // entry of bucket_start is written once, by the slot that follows the gap it closes.
-    let key = sorted_keys[k];
-    var first_bucket = 0u;
-    if k > 0u {
-        first_bucket = sorted_keys[k - 1u] + 1u;
-    }
-    for (var b = first_bucket; b <= key; b++) {
-        bucket_start[b] = k;
-    }
-    if k + 1u == n {
-        for (var b = key + 1u; b <= parameters.bucket_count; b++) {
-            bucket_start[b] = n;
-        }
-    }
 }
 
 // ---- query: the 27 cells of each particle, in sorted order.
 @group(0) @binding(14) var<storage, read> positions: array<vec4<f32>>;
 @group(0) @binding(15) var<storage, read> velocities: array<vec4<f32>>;
+// Every bucket's first sorted slot (an empty bucket's run begins where the next one's does),
+// then the particle count: bucket b's run is run_start[b]..run_start[b + 1].
 @group(0) @binding(16) var<storage, read> run_start: array<u32>;
 @group(0) @binding(18) var<storage, read_write> visits: array<u32>;
 @group(0) @binding(19) var<storage, read_write> neighbour_counts: array<u32>;
@@ -182,26 +167,29 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
     var kernel_sum = h2 * h2 * h2; // the self term of the density sum
     var force = vec3<f32>(0.0);
     let centre = cell_of(p);
-    // Unfolded, and the 27 cells inside the box (always, unless a particle left the tank):
-    // the buckets are the box indices themselves, all distinct.
+    // Unfolded, and every cell within reach inside the box (always, unless a particle left
+    // the tank): the buckets are the box indices themselves, all distinct.
+    let reach = parameters.reach;
     let d = centre - parameters.low_cell.xyz;
-    let direct = parameters.unfolded != 0u && all(d >= vec3<u32>(1u))
-        && all(d + vec3<u32>(1u) < parameters.box_cells.xyz);
+    let direct = reach != 0u && all(d >= vec3<u32>(reach))
+        && all(d + vec3<u32>(reach) < parameters.box_cells.xyz);
     let box_x = parameters.box_cells.x;
-    let box_xy = box_x * parameters.box_cells.y;
-    let lowest = (d.z - 1u) * box_xy + (d.y - 1u) * box_x + d.x - 1u;
+    // Cells along each row, and rows along y.
+    let side = 2u * reach + 1u;
     var seen: array<u32, 27>;
     var distinct = 0u;
-    // Direct: the 9 rows of 3 buckets contiguous along x, one run each. Folded: each distinct
-    // bucket of the 27 once.
-    let runs = select(27u, 9u, direct);
+    // Direct: the rows along x of the (2 reach + 1)² cells around the query's, one run each.
+    // Folded: each distinct bucket of the 27 once.
+    let runs = select(27u, side * side, direct);
     for (var r = 0u; r < runs; r++) {
         var first = 0u;
         var end = 0u;
         if direct {
-            let row = lowest + (r / 3u) * box_xy + (r % 3u) * box_x;
+            // The row's first cell in box coordinates (no wrap: `d` is at least `reach`).
+            let row = ((d.z - reach + r / side) * parameters.box_cells.y + d.y - reach + r % side) * box_x
+                + d.x - reach;
             first = run_start[row];
-            end = run_start[row + 3u];
+            end = run_start[row + side];
         } else {
             // centre + step − 1, wrapping like the bucket function.
             let step = vec3<u32>(r % 3u, (r / 3u) % 3u, r / 9u);

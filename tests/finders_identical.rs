@@ -131,13 +131,22 @@ fn gpu_grid_queries_unfolded_and_folded_boxes_alike() {
     points.extend(random_points(400, 3.0, [900.0, 0.0, 3000.0], 31));
     points.extend(random_points(200, 0.4, [1.0; 3], 41));
     let sparse = Cloud::new(1.0, &points);
-    for (cloud, unfolded, case) in [(&dense, true, "unfolded"), (&sparse, false, "folded")] {
-        let cells = neighbench::gpu::grid::CellBox::around(
-            &cloud.positions,
-            cloud.radius,
-            cloud.lattice.spacing,
-        );
-        assert_eq!(cells.unfolded(), unfolded, "{case}: {cells:?}");
+    // The shader's reach with cells of h and of h / 2: direct in the dense cloud at both, and
+    // folded (cells of h, through the buckets) in the sparse one.
+    for (cloud, reaches, case) in [(&dense, [1, 2], "unfolded"), (&sparse, [0, 0], "folded")] {
+        for (divisions, reach) in [1, 2].into_iter().zip(reaches) {
+            let cells = neighbench::gpu::grid::CellBox::around(
+                &cloud.positions,
+                cloud.radius,
+                cloud.lattice.spacing,
+                divisions,
+            );
+            assert_eq!(
+                cells.direct_reach(),
+                reach,
+                "{case}, h / {divisions}: {cells:?}"
+            );
+        }
         let lists = assert_finders_match_brute(cloud, case);
         assert!(lists.pairs() > 3000, "{case}: {} pairs", lists.pairs());
     }

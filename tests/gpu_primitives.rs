@@ -1,11 +1,12 @@
 //! The GPU sort and scan primitives against their CPU twins: the exclusive prefix sum on the
-//! sizes where blocks and levels begin and end, and the radix sort on sizes around powers of
-//! two with duplicate keys. On the software driver in CI (NEIGHBENCH_REQUIRE_GPU=1).
+//! sizes where blocks and levels begin and end, and the radix and counting sorts on sizes
+//! around powers of two with duplicate keys. On the software driver in CI (NEIGHBENCH_REQUIRE_GPU=1).
 
 mod common;
 
 use common::gpu_or_skip;
 use neighbench::gpu::GpuContext;
+use neighbench::gpu::counting_sort::{CountingSort, counting_sort_cpu};
 use neighbench::gpu::radix_sort::{RadixSort, sort_cpu};
 use neighbench::gpu::scan::{BLOCK, PrefixSum, exclusive_scan_cpu};
 use neighbench::rng::SplitMix64;
@@ -137,6 +138,69 @@ fn the_radix_sort_is_stable_a_permutation_and_equal_to_the_cpu_sort() {
                 "a permutation"
             );
         }
+    }
+}
+
+/// Sorts slots by `keys` (below `bucket_count`) on the GPU: the run starts and the order.
+fn gpu_counting_sort(
+    context: &GpuContext,
+    keys: &[u32],
+    bucket_count: u32,
+) -> (Vec<u32>, Vec<u32>) {
+    let sort = CountingSort::new(context, keys.len() as u32, bucket_count);
+    context
+        .queue
+        .write_buffer(&sort.keys, 0, bytemuck::cast_slice(keys));
+    let mut encoder = context.device.create_command_encoder(&Default::default());
+    sort.encode(&mut encoder);
+    context
+        .submit_and_wait("counting sort test", encoder)
+        .unwrap();
+    let read = |buffer, count| {
+        context
+            .read_buffer("counting sort test", buffer, count)
+            .unwrap()
+    };
+    (
+        read(&sort.bucket_start, bucket_count as usize + 1),
+        read(&sort.sorted, keys.len()),
+    )
+}
+
+#[test]
+fn the_counting_sort_is_stable_and_equal_to_the_cpu_sort_with_hot_buckets() {
+    let Some(context) = gpu_or_skip("the_counting_sort_is_stable") else {
+        return;
+    };
+    // (slots, buckets, slots in one hot bucket): empty and single inputs, block boundaries of
+    // the bucket scan, a million over grid-sized buckets, and runs of thousands in one bucket.
+    let cases = [
+        (0usize, 1u32, 0usize),
+        (1, 1, 0),
+        (2, 7, 0),
+        (255, 257, 0),
+        (257, 255, 0),
+        (4097, 1, 0),
+        (100_000, 3 * 256 + 1, 5_000),
+        (1_000_000, 230_000, 2_000),
+    ];
+    for (k, &(n, buckets, hot)) in cases.iter().enumerate() {
+        let mut keys = random_values(n, buckets as u64, 200 + k as u64);
+        // A hot bucket scattered over the input, so that its run is long and its slots apart.
+        let mut random = SplitMix64::new(300 + k as u64);
+        for _ in 0..hot {
+            keys[(random.next_u64() % n as u64) as usize] = buckets / 2;
+        }
+        let (bucket_start, sorted) = gpu_counting_sort(&context, &keys, buckets);
+        let (expected_start, expected_sorted) = counting_sort_cpu(&keys, buckets);
+        assert_eq!(bucket_start, expected_start, "run starts, {n} slots");
+        assert_eq!(sorted, expected_sorted, "order (stability), {n} slots");
+        // The CPU twin itself: a permutation, in bucket order, ascending within a bucket.
+        for pair in expected_sorted.windows(2) {
+            let (a, b) = (pair[0] as usize, pair[1] as usize);
+            assert!((keys[a], a) < (keys[b], b), "the CPU twin sorts stably");
+        }
+        assert_eq!(expected_sorted.len(), n);
     }
 }
 

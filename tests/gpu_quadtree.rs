@@ -200,7 +200,8 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
     ] {
         for (finder, structure) in [
             ("gpu-quadtree", Structure::Quadtree),
-            ("gpu-grid", Structure::Grid),
+            ("gpu-grid", Structure::Grid { divisions: 1 }),
+            ("gpu-grid", Structure::Grid { divisions: 2 }),
         ] {
             assert_one_step_matches_the_cpu_step(
                 context.clone(),

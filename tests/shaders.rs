@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use neighbench::gpu::KERNELS;
+use neighbench::gpu::counting_sort::CountingParameters;
 use neighbench::gpu::grid::GridParameters;
 use neighbench::gpu::mesh::MeshParameters;
 use neighbench::gpu::quadtree::build::BuildParameters;
@@ -146,7 +147,7 @@ fn differences(host: &HostLayout, module: &naga::Module) -> Vec<String> {
 }
 
 fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
-    use neighbench::gpu::{grid, mesh, quadtree, radix_sort, reorder, scan, sph};
+    use neighbench::gpu::{counting_sort, grid, mesh, quadtree, radix_sort, reorder, scan, sph};
     vec![
         (
             &quadtree::build::SHADER,
@@ -282,6 +283,15 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
             }),
         ),
         (
+            &counting_sort::SHADER,
+            host_layout!(CountingParameters {
+                count,
+                bucket_count,
+                _padding0,
+                _padding1,
+            }),
+        ),
+        (
             &grid::SHADER,
             host_layout!(GridParameters {
                 particle_count,
@@ -304,7 +314,7 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 viscosity,
                 rest_density,
                 gas_stiffness,
-                unfolded,
+                reach,
                 scratch_capacity,
                 gravity,
                 tank_min,

@@ -121,9 +121,11 @@ impl NeighbourFinder for QuadtreeFinder {
 }
 
 /// `gpu-grid` as a neighbour finder: the particles are sorted by cell on the GPU and every
-/// query tests its 27 cells. Keeps its buffers while the size and the buckets stay the same.
+/// query tests the cells around its own (cells of `h / divisions` where the box stays
+/// unfolded). Keeps its buffers while the size and the buckets stay the same.
 pub struct GridFinder {
     context: Arc<GpuContext>,
+    divisions: u32,
     grid: Option<Grid>,
     last_visits: Option<Visits>,
     /// The device clock of each search; `None` where the adapter has no timestamp queries.
@@ -131,10 +133,12 @@ pub struct GridFinder {
 }
 
 impl GridFinder {
-    /// The finder on the shared GPU context, or why there is none.
-    pub fn new() -> Result<Self, String> {
+    /// The finder on the shared GPU context, with cells of `h / divisions` (1 or 2) where the
+    /// box stays unfolded, or why there is none.
+    pub fn new(divisions: u32) -> Result<Self, String> {
         let context = GpuContext::shared()?;
         Ok(Self {
+            divisions,
             clock: SearchClock::new(&context),
             context,
             grid: None,
@@ -160,11 +164,17 @@ impl NeighbourFinder for GridFinder {
             return Ok(NeighbourLists::from_queries(0, |_, _| {}));
         }
         let spacing = input.lattice.spacing;
-        let cells = CellBox::around(input.positions, input.support_radius, spacing);
+        let cells = CellBox::around(
+            input.positions,
+            input.support_radius,
+            spacing,
+            self.divisions,
+        );
         let reusable = self.grid.as_ref().is_some_and(|grid| {
             grid.particles() as usize == n
                 && grid.cells.bucket_count == cells.bucket_count
                 && grid.cells.cell_width == cells.cell_width
+                && grid.cells.reach == cells.reach
         });
         if !reusable {
             self.grid = None;

@@ -1,9 +1,9 @@
 //! `gpu-grid`, the Rust side of `shaders/grid.wgsl`: the uniform grid of cell size `h` that a
 //! GPU code would use today (Green 2008; Hoetzlein 2014), as a modern baseline beside the
 //! paper's quadtree. Each search or step assigns every particle the bucket of its cell, sorts
-//! particles by bucket with the GPU [`RadixSort`], moves positions, velocities and ids into
-//! that order (so the grid's physical order is itself a re-ordering) and marks each bucket's
-//! run; queries then test the 27 cells around each particle with the exact predicate. Lists
+//! particles by bucket with the GPU [`CountingSort`] (whose scan is each bucket's run), moves
+//! positions, velocities and ids into that order (so the grid's physical order is itself a
+//! re-ordering); queries then test the 27 cells around each particle with the exact predicate. Lists
 //! come from the shared count, scan and fill passes of [`super::lists`], the count pass keeping
 //! each short list so that the fill copies it rather than searching again; the SPH passes sum
 //! over the same loop. Visits are the candidates tested per query, comparable to node visits.
@@ -13,9 +13,9 @@ use std::sync::Arc;
 use crate::error::Error;
 use crate::gpu::clock::SearchClock;
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::counting_sort::CountingSort;
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses, SlotLists};
 use crate::gpu::quadtree::traverse::four;
-use crate::gpu::radix_sort::RadixSort;
 use crate::gpu::shader::{NeighbourPass, SPH_PAIR, Shader};
 use crate::sph::{Kernels, SphParameters, WallModel};
 
@@ -70,8 +70,9 @@ pub struct GridParameters {
     pub rest_density: f32,
     /// `k`.
     pub gas_stiffness: f32,
-    /// 1 when every cell of the box has its own bucket ([`CellBox::unfolded`]).
-    pub unfolded: u32,
+    /// Cells a query reaches on each side in an unfolded box ([`CellBox::reach`]); 0 when the
+    /// box is folded.
+    pub reach: u32,
     /// Neighbours per query the count pass keeps for the fill to copy (0: none).
     pub scratch_capacity: u32,
     /// Gravity, `w` unused.
@@ -97,7 +98,7 @@ impl GridParameters {
             walls: 0,
             low_cell: [cells.low_cell[0], cells.low_cell[1], cells.low_cell[2], 0],
             box_cells: cells.box_cells_four(),
-            unfolded: cells.unfolded() as u32,
+            reach: cells.direct_reach(),
             inverse_lattice_spacing: 1.0 / lattice_spacing,
             support_radius: 0.0,
             radius_squared: 0.0,
@@ -123,6 +124,9 @@ const CELLS_PER_PARTICLE: u64 = 4;
 /// Cells a box may have beyond [`CELLS_PER_PARTICLE`] per particle and still be unfolded.
 const SMALL_BOX: u64 = 64;
 
+/// The most cells a query reaches on each side: cells of `h / 2` at the finest.
+pub const MAX_REACH: u32 = 2;
+
 /// The most neighbours per query the count pass keeps for the fill pass to copy: more than an
 /// SPH particle has (about 30 to 60), so that a fill rarely searches again.
 const SCRATCH_CAPACITY: u64 = 64;
@@ -142,12 +146,15 @@ pub fn scratch_capacity(particles: u64, largest: u64) -> u32 {
     }
 }
 
-/// Where cells go: the box of cells (one empty layer on every side) and the buckets they map
-/// to, for a search radius on a lattice.
+/// Where cells go: the box of cells (as many empty layers on every side as a query reaches)
+/// and the buckets they map to, for a search radius on a lattice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CellBox {
-    /// Lattice steps per cell: `ceil(h / q)`, as in `cpu-grid`.
+    /// Lattice steps per cell: `ceil(h / (q reach))`, so that `reach` cells span at least `h`.
     pub cell_width: u32,
+    /// Cells a query reaches on each side of its own: 1 (cells of about `h`, as in `cpu-grid`)
+    /// or 2 (cells of about `h / 2`, in unfolded boxes only).
+    pub reach: u32,
     /// The lowest cell of the box.
     pub low_cell: [u32; 3],
     /// Cells along each axis.
@@ -162,51 +169,83 @@ impl CellBox {
         std::array::from_fn(|axis| (p[axis] * inverse_spacing) as u32 / cell_width)
     }
 
-    /// The box around `positions` for radius `h` on lattice spacing `q`.
-    pub fn around(positions: &[[f32; 3]], support_radius: f32, lattice_spacing: f32) -> Self {
+    /// The box around `positions` for radius `h` on lattice spacing `q`, with cells of
+    /// `h / divisions` (1 or 2) where that box stays unfolded, and of `h` where it would fold.
+    pub fn around(
+        positions: &[[f32; 3]],
+        support_radius: f32,
+        lattice_spacing: f32,
+        divisions: u32,
+    ) -> Self {
         let inverse_spacing = 1.0 / lattice_spacing;
-        let cell_width = Self::width(support_radius, inverse_spacing);
-        let (mut low, mut high) = ([u32::MAX; 3], [0u32; 3]);
-        for &p in positions {
-            let cell = Self::cell_of(p, inverse_spacing, cell_width);
-            for axis in 0..3 {
-                low[axis] = low[axis].min(cell[axis]);
-                high[axis] = high[axis].max(cell[axis]);
+        let with_reach = |reach| {
+            let cell_width = Self::width(support_radius, inverse_spacing, reach);
+            let (mut low, mut high) = ([u32::MAX; 3], [0u32; 3]);
+            for &p in positions {
+                let cell = Self::cell_of(p, inverse_spacing, cell_width);
+                for axis in 0..3 {
+                    low[axis] = low[axis].min(cell[axis]);
+                    high[axis] = high[axis].max(cell[axis]);
+                }
             }
-        }
-        Self::spanning(low, high, cell_width, positions.len())
+            Self::spanning(low, high, cell_width, reach, positions.len())
+        };
+        Self::finest(divisions, with_reach)
     }
 
-    /// The box around the tank `[low, high]`, which holds every particle of a simulation.
+    /// The box around the tank `[low, high]`, which holds every particle of a simulation, with
+    /// cells as in [`CellBox::around`].
     pub fn of_tank(
         low: [f32; 3],
         high: [f32; 3],
         support_radius: f32,
         lattice_spacing: f32,
         particles: usize,
+        divisions: u32,
     ) -> Self {
         let inverse_spacing = 1.0 / lattice_spacing;
-        let cell_width = Self::width(support_radius, inverse_spacing);
-        let cell = |p| Self::cell_of(p, inverse_spacing, cell_width);
-        Self::spanning(cell(low), cell(high), cell_width, particles)
+        Self::finest(divisions, |reach| {
+            let cell_width = Self::width(support_radius, inverse_spacing, reach);
+            let cell = |p| Self::cell_of(p, inverse_spacing, cell_width);
+            Self::spanning(cell(low), cell(high), cell_width, reach, particles)
+        })
     }
 
-    fn width(support_radius: f32, inverse_spacing: f32) -> u32 {
-        (support_radius * inverse_spacing).ceil().max(1.0) as u32
+    /// The box with cells of `h / divisions` if it is unfolded, else the box with cells of `h`.
+    fn finest(divisions: u32, with_reach: impl Fn(u32) -> Self) -> Self {
+        let fine = with_reach(divisions.clamp(1, MAX_REACH));
+        if fine.reach == 1 || fine.unfolded() {
+            fine
+        } else {
+            with_reach(1)
+        }
     }
 
-    fn spanning(low: [u32; 3], high: [u32; 3], cell_width: u32, particles: usize) -> Self {
+    fn width(support_radius: f32, inverse_spacing: f32, reach: u32) -> u32 {
+        (support_radius * inverse_spacing / reach as f32)
+            .ceil()
+            .max(1.0) as u32
+    }
+
+    fn spanning(
+        low: [u32; 3],
+        high: [u32; 3],
+        cell_width: u32,
+        reach: u32,
+        particles: usize,
+    ) -> Self {
         if low[0] > high[0] {
             return Self {
                 cell_width,
+                reach,
                 low_cell: [0; 3],
                 box_cells: [1; 3],
                 bucket_count: 1,
             };
         }
-        // One empty layer on every side (wrapping below cell 0, as the shader does).
-        let low_cell = low.map(|c| c.wrapping_sub(1));
-        let box_cells: [u32; 3] = std::array::from_fn(|k| high[k] - low[k] + 3);
+        // `reach` empty layers on every side (wrapping below cell 0, as the shader does).
+        let low_cell = low.map(|c| c.wrapping_sub(reach));
+        let box_cells: [u32; 3] = std::array::from_fn(|k| high[k] - low[k] + 1 + 2 * reach);
         let cells = box_cells.iter().map(|&c| c as u64).product::<u64>();
         let folded = 2 * particles as u64 + 1;
         let bucket_count = if cells <= CELLS_PER_PARTICLE * particles as u64 + SMALL_BOX {
@@ -217,6 +256,7 @@ impl CellBox {
         .min(u32::MAX as u64) as u32;
         Self {
             cell_width,
+            reach,
             low_cell,
             box_cells,
             bucket_count,
@@ -229,15 +269,16 @@ impl CellBox {
         self.box_cells.iter().map(|&c| c as u64).product::<u64>() == self.bucket_count as u64
     }
 
+    /// The shader's `reach`: the cells a query reaches on each side in an unfolded box, 0 in a
+    /// folded one.
+    pub fn direct_reach(&self) -> u32 {
+        if self.unfolded() { self.reach } else { 0 }
+    }
+
     /// The box's cells along each axis, padded to the shader's `vec4`.
     fn box_cells_four(&self) -> [u32; 4] {
         let [x, y, z] = self.box_cells;
         [x, y, z, 0]
-    }
-
-    /// Key bits of the buckets: what the radix sort must sort.
-    pub fn key_bits(&self) -> u32 {
-        32 - (self.bucket_count - 1).leading_zeros()
     }
 }
 
@@ -257,10 +298,8 @@ pub struct Grid {
     /// The id of the particle in each slot.
     pub ids: wgpu::Buffer,
     moved: [wgpu::Buffer; 3],
-    /// Where each bucket's run begins in sorted order, every bucket's (an empty one's run is
-    /// empty: it begins where the next begins), then the particle count.
-    bucket_start: wgpu::Buffer,
-    sort: RadixSort,
+    /// The sort by bucket, whose `bucket_start` the queries read.
+    sort: CountingSort,
     /// Candidates tested by each slot's last query.
     pub visits: wgpu::Buffer,
     neighbour_counts: wgpu::Buffer,
@@ -284,8 +323,6 @@ mod binding {
     pub const PARAMETERS: u32 = 0;
     pub const ASSIGN_POSITIONS: u32 = 1;
     pub const SORT_KEYS: u32 = 2;
-    pub const SORT_VALUES: u32 = 3;
-    pub const SORTED_KEYS: u32 = 4;
     pub const SORTED_SLOTS: u32 = 5;
     pub const OLD_POSITIONS: u32 = 6;
     pub const OLD_VELOCITIES: u32 = 7;
@@ -293,7 +330,6 @@ mod binding {
     pub const NEW_POSITIONS: u32 = 9;
     pub const NEW_VELOCITIES: u32 = 10;
     pub const NEW_IDS: u32 = 11;
-    pub const BUCKET_START: u32 = 12;
     pub const POSITIONS: u32 = 14;
     pub const VELOCITIES: u32 = 15;
     pub const RUN_START: u32 = 16;
@@ -332,8 +368,7 @@ impl Grid {
         let n = particles as usize;
         let vec4 = |label| context.zeroed_buffer::<[f32; 4]>(label, n);
         let u32s = |label, count| context.zeroed_buffer::<u32>(label, count);
-        let buckets = cells.bucket_count as usize;
-        let sort = RadixSort::new(&context, particles, cells.key_bits());
+        let sort = CountingSort::new(&context, particles, cells.bucket_count);
         let scratch = scratch_capacity(particles as u64, context.largest_binding());
         let parameters = GridParameters {
             scratch_capacity: scratch,
@@ -348,7 +383,6 @@ impl Grid {
             vec4("moved velocities"),
             u32s("moved ids", n),
         ];
-        let bucket_start = u32s("bucket start", buckets + 1);
         let module = context.shader(&SHADER);
         let assign = assign_pass(&context, &module, &parameters_buffer, &positions, &sort);
         let gather = gather_pass(
@@ -358,7 +392,6 @@ impl Grid {
             &sort,
             [&positions, &velocities, &ids],
             &moved,
-            &bucket_start,
         );
         let (query_layout, queries) = query_passes(&context, &module);
         let mut grid = Self {
@@ -380,7 +413,6 @@ impl Grid {
             velocities,
             ids,
             moved,
-            bucket_start,
             sort,
             assign,
             gather,
@@ -409,7 +441,7 @@ impl Grid {
                 (PARAMETERS, &self.parameters_buffer),
                 (POSITIONS, &self.positions),
                 (VELOCITIES, &self.velocities),
-                (RUN_START, &self.bucket_start),
+                (RUN_START, &self.sort.bucket_start),
                 (VISITS, &self.visits),
                 (NEIGHBOUR_COUNTS, &self.neighbour_counts),
                 (NEIGHBOUR_SLOTS, slots),
@@ -433,15 +465,19 @@ impl Grid {
     /// Moves the box of cells (same bucket count and cell width as the grid was made with).
     pub fn set_cells(&mut self, cells: CellBox, lattice_spacing: f32) {
         debug_assert_eq!(
-            (cells.bucket_count, cells.cell_width),
-            (self.cells.bucket_count, self.cells.cell_width)
+            (cells.bucket_count, cells.cell_width, cells.reach),
+            (
+                self.cells.bucket_count,
+                self.cells.cell_width,
+                self.cells.reach
+            )
         );
         self.cells = cells;
         let [x, y, z] = cells.low_cell;
         self.write_parameters(GridParameters {
             low_cell: [x, y, z, 0],
             box_cells: cells.box_cells_four(),
-            unfolded: cells.unfolded() as u32,
+            reach: cells.direct_reach(),
             inverse_lattice_spacing: 1.0 / lattice_spacing,
             ..self.parameters
         });
@@ -494,8 +530,9 @@ impl Grid {
         queue.write_buffer(&self.ids, 0, bytemuck::cast_slice(ids));
     }
 
-    /// Records the sort by bucket: assign, radix sort, gather into sorted order and mark where
-    /// every bucket's run begins, then move the sorted data into place (timed as span `span`).
+    /// Records the sort by bucket: assign, counting sort (which marks where every bucket's run
+    /// begins), gather into sorted order, then move the sorted data into place (timed as span
+    /// `span`).
     pub fn encode_sort(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -647,7 +684,7 @@ fn assign_pass(
     module: &wgpu::ShaderModule,
     parameters: &wgpu::Buffer,
     positions: &wgpu::Buffer,
-    sort: &RadixSort,
+    sort: &CountingSort,
 ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
     use binding::*;
     let assign_layout = bind_group_layout(
@@ -657,7 +694,6 @@ fn assign_pass(
             uniform_entry(PARAMETERS),
             storage_entry(ASSIGN_POSITIONS, true),
             storage_entry(SORT_KEYS, false),
-            storage_entry(SORT_VALUES, false),
         ],
     );
     (
@@ -668,8 +704,7 @@ fn assign_pass(
             &[
                 (PARAMETERS, parameters),
                 (ASSIGN_POSITIONS, positions),
-                (SORT_KEYS, &sort.keys[0]),
-                (SORT_VALUES, &sort.values[0]),
+                (SORT_KEYS, &sort.keys),
             ],
         ),
     )
@@ -710,15 +745,14 @@ fn query_passes(
     (query_layout, queries)
 }
 
-/// The gather pass: moves the particles into cell order and finds each bucket's run.
+/// The gather pass: moves the particles into cell order.
 fn gather_pass(
     context: &GpuContext,
     module: &wgpu::ShaderModule,
     parameters: &wgpu::Buffer,
-    sort: &RadixSort,
+    sort: &CountingSort,
     old: [&wgpu::Buffer; 3],
     moved: &[wgpu::Buffer; 3],
-    bucket_start: &wgpu::Buffer,
 ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
     use binding::*;
     let gather_layout = bind_group_layout(
@@ -726,7 +760,6 @@ fn gather_pass(
         "grid gather",
         &[
             uniform_entry(PARAMETERS),
-            storage_entry(SORTED_KEYS, true),
             storage_entry(SORTED_SLOTS, true),
             storage_entry(OLD_POSITIONS, true),
             storage_entry(OLD_VELOCITIES, true),
@@ -734,7 +767,6 @@ fn gather_pass(
             storage_entry(NEW_POSITIONS, false),
             storage_entry(NEW_VELOCITIES, false),
             storage_entry(NEW_IDS, false),
-            storage_entry(BUCKET_START, false),
         ],
     );
     (
@@ -744,15 +776,13 @@ fn gather_pass(
             &gather_layout,
             &[
                 (PARAMETERS, parameters),
-                (SORTED_KEYS, sort.sorted_keys()),
-                (SORTED_SLOTS, sort.sorted_values()),
+                (SORTED_SLOTS, &sort.sorted),
                 (OLD_POSITIONS, old[0]),
                 (OLD_VELOCITIES, old[1]),
                 (OLD_IDS, old[2]),
                 (NEW_POSITIONS, &moved[0]),
                 (NEW_VELOCITIES, &moved[1]),
                 (NEW_IDS, &moved[2]),
-                (BUCKET_START, bucket_start),
             ],
         ),
     )

@@ -1,6 +1,7 @@
 //! The GPU half of neighbench: the paper's solver and a modern grid baseline in wgpu compute
 //! shaders. [`context`] opens one adapter and holds the helpers; [`shader`] assembles every kernel;
-//! [`scan`] and [`radix_sort`] are the portable GPU prefix sum and key-value sort; [`lists`]
+//! [`scan`], [`radix_sort`] and [`counting_sort`] are the portable GPU prefix sum, key-value
+//! sort and sort by bucket; [`lists`]
 //! turns counts into exact CSR lists (count, scan, fill in batches), timed on the device by
 //! [`clock`]; [`image`] lays particles
 //! out as the paper's N×N image in Morton order; [`quadtree`] builds the bounding-sphere tree by
@@ -11,6 +12,7 @@
 
 pub mod clock;
 pub mod context;
+pub mod counting_sort;
 pub mod finder;
 pub mod grid;
 pub mod image;
@@ -42,5 +44,6 @@ pub const KERNELS: &[shader::Shader] = &[
     reorder::pca::SHADER,
     scan::SHADER,
     radix_sort::SHADER,
+    counting_sort::SHADER,
     grid::SHADER,
 ];

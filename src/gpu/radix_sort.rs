@@ -1,8 +1,9 @@
 //! The GPU key–value radix sort, the Rust side of `shaders/radix_sort.wgsl`: least significant
 //! digit first, four bits a pass, each pass a digit count per tile, the GPU prefix sum of
-//! [`super::scan`], and a stable scatter. Only as many passes run as the keys have bits, so
-//! sorting particles by grid cell costs a few passes, not eight. `gpu-grid` sorts its
-//! particles by cell with it; [`sort_cpu`] is its CPU twin, the reference of the tests.
+//! [`super::scan`], and a stable scatter. Only as many passes run as the keys have bits. The
+//! curve sort of `gpu-quadtree-sort` orders particles along a Morton curve with it (`gpu-grid`
+//! sorts by cell with the one-pass [`super::counting_sort`]); [`sort_cpu`] is its CPU twin,
+//! the reference of the tests.
 
 use crate::gpu::context::{GpuContext, dispatch_groups, storage_entry, uniform_entry};
 use crate::gpu::scan::PrefixSum;

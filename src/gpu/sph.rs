@@ -113,8 +113,12 @@ impl Default for SimulationPlan<'_> {
 pub enum Structure {
     /// The paper's bounding-sphere quadtree (its schedule re-orders it).
     Quadtree,
-    /// The uniform grid, sorted by cell every step (no schedule).
-    Grid,
+    /// The uniform grid, sorted by cell every step (no schedule), with cells of
+    /// `h / divisions` (1 or 2) where the tank's box of them stays unfolded.
+    Grid {
+        /// Cells per support radius: 1 or 2.
+        divisions: u32,
+    },
 }
 
 /// What one GPU step measured.
@@ -227,13 +231,14 @@ fn open_search(
                 last_reorder_time: 0.0,
             }
         }
-        Structure::Grid => {
+        Structure::Grid { divisions } => {
             let cells = CellBox::of_tank(
                 parameters.tank_min,
                 parameters.tank_max,
                 parameters.support_radius,
                 spacing,
                 n,
+                divisions,
             );
             let mut grid = Grid::new(context.clone(), finder, n.max(1) as u32, cells, spacing)?;
             grid.set_sph(parameters);

@@ -41,13 +41,17 @@ impl GpuSolver {
     }
 
     /// `gpu-grid` simulating `setup` on the shared GPU context: sorted by cell every step.
-    pub fn grid(name: &'static str, setup: &SolverSetup) -> Result<Box<dyn Solver>, Error> {
+    pub fn grid(
+        name: &'static str,
+        setup: &SolverSetup,
+        divisions: u32,
+    ) -> Result<Box<dyn Solver>, Error> {
         let context = GpuContext::shared().map_err(Error::Unavailable)?;
         let plan = SimulationPlan {
             finder: name,
             schedule: ReorderSchedule::NONE,
             initial: InitialOrder::InputOrder,
-            structure: Structure::Grid,
+            structure: Structure::Grid { divisions },
             obstacles: setup.obstacles,
         };
         let simulation = GpuSimulation::with_plan(context, setup.state, setup.parameters, plan)?;

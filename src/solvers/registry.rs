@@ -170,6 +170,22 @@ fn verlet(values: &ParameterValues) -> VerletList {
     VerletList::new(values.get(SKIN.name).unwrap_or(0.25))
 }
 
+/// Cells per support radius of `gpu-grid`.
+pub const CELL_DIVISIONS: Parameter = Parameter {
+    name: "cell_divisions",
+    kind: ParameterKind::Whole { min: 1, max: 2 },
+    default: Some(1.0),
+    doc: "cells per support radius of gpu-grid: 2 gives cells of h / 2 where the box of them stays unfolded (cells of h where it would fold), 1 always cells of h",
+    runs_only: false,
+    test_values: &[1.0, 2.0],
+    label: |divisions| format!("cells of h / {divisions}"),
+    labelled_at_default: false,
+};
+
+fn cell_divisions(values: &ParameterValues) -> u32 {
+    values.get(CELL_DIVISIONS.name).unwrap_or(1.0) as u32
+}
+
 /// Seconds of simulated time between re-orderings of a GPU quadtree solver.
 pub const REORDER_EVERY: Parameter = Parameter {
     name: "reorder_every",
@@ -411,12 +427,12 @@ pub const FINDERS: &[SolverEntry] = &[
     },
     SolverEntry {
         name: "gpu-grid",
-        summary: "uniform grid of cell size h on the GPU, radix-sorted by cell, 27 cells per query: the modern baseline",
+        summary: "uniform grid on the GPU, counting-sorted by cell, 27 cells of h per query (125 of h / 2 with cell_divisions=2): the modern baseline",
         device: Device::Gpu,
-        parameters: &[],
+        parameters: &[CELL_DIVISIONS],
         reorder: None,
-        create: |_| Ok(Box::new(GridFinder::new()?)),
-        solver: |setup, _| GpuSolver::grid("gpu-grid", setup),
+        create: |values| Ok(Box::new(GridFinder::new(cell_divisions(values))?)),
+        solver: |setup, values| GpuSolver::grid("gpu-grid", setup, cell_divisions(values)),
         gpu_buffers: Some(Grid::largest_buffers),
         extended_search: false,
     },

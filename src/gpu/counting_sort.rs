@@ -1,0 +1,195 @@
+//! The GPU stable counting sort of slots by bucket, the Rust side of
+//! `shaders/counting_sort.wgsl`: one atomic count per slot, the prefix sum of [`super::scan`]
+//! over the buckets, a scatter, and a pass that orders each bucket's run by slot, so the
+//! result is the stable sort whatever order the device's atomics ran in. It needs one scan over
+//! the buckets where the radix sort needs a pass per four key bits, and its scan is the
+//! buckets' run starts themselves. `gpu-grid` sorts its particles by cell with it;
+//! [`counting_sort_cpu`] is its CPU twin, the reference of the tests.
+
+use crate::gpu::context::{GpuContext, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::scan::PrefixSum;
+use crate::gpu::shader::Shader;
+
+/// `shaders/counting_sort.wgsl`.
+pub const SHADER: Shader = Shader {
+    file: "counting_sort.wgsl",
+    body: include_str!("../../shaders/counting_sort.wgsl"),
+    libraries: &[],
+};
+
+/// Mirrors `CountingParameters` in `shaders/counting_sort.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct CountingParameters {
+    /// Slots to sort.
+    pub count: u32,
+    /// Buckets: every key is below it.
+    pub bucket_count: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding0: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding1: u32,
+}
+
+/// The stable sort of slots by bucket that the GPU computes, on the CPU: where each bucket's
+/// run begins (every bucket's, then `keys.len()`), and the slots in bucket order, ascending
+/// within a bucket.
+pub fn counting_sort_cpu(keys: &[u32], bucket_count: u32) -> (Vec<u32>, Vec<u32>) {
+    let mut bucket_start = vec![0u32; bucket_count as usize + 1];
+    for &key in keys {
+        bucket_start[key as usize + 1] += 1;
+    }
+    for b in 0..bucket_count as usize {
+        bucket_start[b + 1] += bucket_start[b];
+    }
+    let mut next = bucket_start.clone();
+    let mut sorted = vec![0u32; keys.len()];
+    for (slot, &key) in keys.iter().enumerate() {
+        sorted[next[key as usize] as usize] = slot as u32;
+        next[key as usize] += 1;
+    }
+    (bucket_start, sorted)
+}
+
+/// Binding indices of `shaders/counting_sort.wgsl`.
+mod binding {
+    pub const PARAMETERS: u32 = 0;
+    pub const KEYS: u32 = 1;
+    pub const RANKS: u32 = 2;
+    pub const BUCKET_SIZES: u32 = 3;
+    pub const BUCKET_START: u32 = 4;
+    pub const SCATTERED: u32 = 5;
+    pub const SCATTERED_IN: u32 = 6;
+    pub const SORTED: u32 = 7;
+}
+
+/// A counting sort planned for `count` slots over `bucket_count` buckets: the caller fills
+/// [`Self::keys`]; [`Self::encode`] leaves the slots in bucket order in [`Self::sorted`] and
+/// each bucket's run start in [`Self::bucket_start`].
+pub struct CountingSort {
+    count: u32,
+    /// The bucket of each slot, below `bucket_count`: the input the caller fills.
+    pub keys: wgpu::Buffer,
+    /// Where each bucket's run begins in sorted order (an empty bucket's run begins where the
+    /// next one's does), then the slot count: bucket `b`'s run is
+    /// `bucket_start[b]..bucket_start[b + 1]`.
+    pub bucket_start: wgpu::Buffer,
+    /// The slots in bucket order, ascending within each bucket.
+    pub sorted: wgpu::Buffer,
+    prefix_sum: PrefixSum,
+    passes: [(wgpu::ComputePipeline, wgpu::BindGroup); 3],
+}
+
+impl CountingSort {
+    /// Plans the sort of `count` slots whose keys are below `bucket_count`.
+    pub fn new(context: &GpuContext, count: u32, bucket_count: u32) -> Self {
+        use binding::*;
+        let n = count as usize;
+        let keys = context.zeroed_buffer::<u32>("counting sort keys", n);
+        let ranks = context.zeroed_buffer::<u32>("counting sort ranks", n);
+        let scattered = context.zeroed_buffer::<u32>("counting sort scattered", n);
+        let sorted = context.zeroed_buffer::<u32>("counting sort sorted", n);
+        let bucket_start = context.zeroed_buffer::<u32>("bucket start", bucket_count as usize + 1);
+        let prefix_sum = PrefixSum::new(context, &bucket_start, bucket_count + 1);
+        let parameters = context.uniform_buffer(
+            "counting sort parameters",
+            &CountingParameters {
+                count,
+                bucket_count,
+                _padding0: 0,
+                _padding1: 0,
+            },
+        );
+        let module = context.shader(&SHADER);
+        let pass = |entry: &str, buffers: &[(u32, &wgpu::Buffer, bool)]| {
+            let mut entries = vec![uniform_entry(PARAMETERS)];
+            entries.extend(
+                buffers
+                    .iter()
+                    .map(|&(b, _, read_only)| storage_entry(b, read_only)),
+            );
+            let layout =
+                context
+                    .device
+                    .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                        label: Some(entry),
+                        entries: &entries,
+                    });
+            let mut bound = vec![(PARAMETERS, &parameters)];
+            bound.extend(buffers.iter().map(|&(b, buffer, _)| (b, buffer)));
+            (
+                context.compute_pipeline(entry, &module, entry, &layout, &[]),
+                context.bind_buffers(entry, &layout, &bound),
+            )
+        };
+        let passes = [
+            pass(
+                "count_buckets",
+                &[
+                    (KEYS, &keys, true),
+                    (RANKS, &ranks, false),
+                    (BUCKET_SIZES, &bucket_start, false),
+                ],
+            ),
+            pass(
+                "scatter",
+                &[
+                    (KEYS, &keys, true),
+                    (RANKS, &ranks, false),
+                    (BUCKET_START, &bucket_start, true),
+                    (SCATTERED, &scattered, false),
+                ],
+            ),
+            pass(
+                "order_runs",
+                &[
+                    (KEYS, &keys, true),
+                    (BUCKET_START, &bucket_start, true),
+                    (SCATTERED_IN, &scattered, true),
+                    (SORTED, &sorted, false),
+                ],
+            ),
+        ];
+        Self {
+            count,
+            keys,
+            bucket_start,
+            sorted,
+            prefix_sum,
+            passes,
+        }
+    }
+
+    /// Records the sort: zero the bucket sizes, count, scan, scatter, order each run.
+    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder) {
+        encoder.clear_buffer(&self.bucket_start, 0, None);
+        let [count, scatter, order] = &self.passes;
+        let dispatch = |encoder: &mut wgpu::CommandEncoder, label, (pipeline, group): &(_, _)| {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(label),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, group, &[]);
+            let (x, y) = dispatch_size(self.count);
+            pass.dispatch_workgroups(x, y, 1);
+        };
+        dispatch(encoder, "counting sort count", count);
+        self.prefix_sum.encode(encoder);
+        dispatch(encoder, "counting sort scatter", scatter);
+        dispatch(encoder, "counting sort order", order);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cpu_counting_sort_is_stable_and_marks_every_run() {
+        let (bucket_start, sorted) = counting_sort_cpu(&[3, 1, 3, 0, 1], 5);
+        assert_eq!(bucket_start, vec![0, 1, 3, 3, 5, 5]);
+        assert_eq!(sorted, vec![3, 1, 4, 0, 2]);
+        assert_eq!(counting_sort_cpu(&[], 1), (vec![0, 0], vec![]));
+    }
+}
