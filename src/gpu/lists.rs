@@ -47,9 +47,15 @@ impl SlotLists {
                 }
             }
         }
-        Ok(NeighbourLists::from_queries(n, |id, out| {
-            let slot = slot_of_id[id] as usize;
-            out.extend(self.of(slot).iter().map(|&s| id_of_slot[s as usize]));
+        let counts: Vec<u32> = slot_of_id
+            .iter()
+            .map(|&slot| self.of(slot as usize).len() as u32)
+            .collect();
+        Ok(NeighbourLists::from_counts(&counts, |id, out| {
+            let slots = self.of(slot_of_id[id] as usize);
+            for (entry, &slot) in out.iter_mut().zip(slots) {
+                *entry = id_of_slot[slot as usize];
+            }
         }))
     }
 }
@@ -236,7 +242,7 @@ pub fn neighbour_lists<P: ListPasses>(
         finder: finder.into(),
         reason,
     })?;
-    let mut slots = Vec::with_capacity(*offsets.last().unwrap() as usize);
+    let mut slots: Vec<u32> = Vec::new();
     for batch in batches {
         reserve(passes, batch.entries, largest);
         passes.set_batch(Some(batch));
@@ -252,7 +258,12 @@ pub fn neighbour_lists<P: ListPasses>(
         passes.set_batch(None);
         done?;
         let lists = passes.lists().unwrap();
-        slots.extend(lists.read_slots(&context, finder, batch.entries)?);
+        let read = lists.read_slots(&context, finder, batch.entries)?;
+        if slots.is_empty() {
+            slots = read;
+        } else {
+            slots.extend(read);
+        }
     }
     Ok(SlotLists { offsets, slots })
 }

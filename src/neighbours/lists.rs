@@ -176,6 +176,45 @@ impl NeighbourLists {
         Self { offsets, ids }
     }
 
+    /// Builds lists whose lengths are known first: particle `i` has `counts[i]` neighbours,
+    /// which `fill(i, out)` writes into `out` (exactly that long) in any order; they are sorted
+    /// here. The ids are one allocation, written in place in parallel, with no chunk to join.
+    pub fn from_counts<F>(counts: &[u32], fill: F) -> Self
+    where
+        F: Fn(usize, &mut [u32]) + Sync,
+    {
+        let mut offsets = Vec::with_capacity(counts.len() + 1);
+        offsets.push(0u32);
+        let mut running = 0u64;
+        for &count in counts {
+            running += count as u64;
+            assert!(
+                running <= u32::MAX as u64,
+                "{running} neighbour pairs do not fit 32-bit offsets"
+            );
+            offsets.push(running as u32);
+        }
+        let mut ids = vec![0u32; running as usize];
+        let mut pieces = Vec::with_capacity(counts.len().div_ceil(QUERY_CHUNK));
+        let mut rest = ids.as_mut_slice();
+        for start in (0..counts.len()).step_by(QUERY_CHUNK) {
+            let end = (start + QUERY_CHUNK).min(counts.len());
+            let (piece, tail) = rest.split_at_mut((offsets[end] - offsets[start]) as usize);
+            pieces.push((start, end, piece));
+            rest = tail;
+        }
+        pieces.into_par_iter().for_each(|(start, end, piece)| {
+            let base = offsets[start];
+            for i in start..end {
+                let out =
+                    &mut piece[(offsets[i] - base) as usize..(offsets[i + 1] - base) as usize];
+                fill(i, out);
+                out.sort_unstable();
+            }
+        });
+        Self { offsets, ids }
+    }
+
     /// Builds lists from one unsorted list per particle (for finders that gather otherwise).
     pub fn from_unsorted(mut lists: Vec<Vec<u32>>) -> Self {
         lists.par_iter_mut().for_each(|list| list.sort_unstable());
@@ -372,6 +411,31 @@ pub fn sorted_difference(expected: &[u32], found: &[u32]) -> (Vec<u32>, Vec<u32>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lists_of_known_lengths_equal_lists_gathered_per_query() {
+        // Lengths across chunk boundaries, empty lists among them, neighbours in any order.
+        let mut random = crate::rng::SplitMix64::new(5);
+        let lists: Vec<Vec<u32>> = (0..3 * QUERY_CHUNK + 7)
+            .map(|i| {
+                let length = if i % 5 == 0 {
+                    0
+                } else {
+                    random.next_u64() % 40
+                };
+                (0..length)
+                    .map(|_| (random.next_u64() % 10_000) as u32)
+                    .collect()
+            })
+            .collect();
+        let counts: Vec<u32> = lists.iter().map(|list| list.len() as u32).collect();
+        let known = NeighbourLists::from_counts(&counts, |i, out| out.copy_from_slice(&lists[i]));
+        let gathered = NeighbourLists::from_queries(lists.len(), |i, out| out.extend(&lists[i]));
+        assert_eq!(known, gathered);
+        assert_eq!(known.pairs(), counts.iter().map(|&c| c as u64).sum::<u64>());
+        assert!(known.neighbours(1).is_sorted());
+        assert_eq!(NeighbourLists::from_counts(&[], |_, _| {}).particles(), 0);
+    }
 
     #[test]
     fn pair_bounds_hold_the_exact_count_between_them() {
