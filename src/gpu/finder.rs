@@ -190,7 +190,7 @@ impl NeighbourFinder for GridFinder {
         grid.set_cells(cells, spacing);
         grid.set_search(input.support_radius);
         let ids: Vec<u32> = (0..n as u32).collect();
-        grid.upload(input.positions, &vec![[0.0; 3]; n], &ids);
+        grid.upload_positions(input.positions, &ids);
         let found = grid.neighbour_slots_timed(self.clock.as_mut())?;
         self.last_visits = Some(Visits::from_counts(&grid.read_visits()?));
         found.by_id(&grid.read_ids()?, "gpu-grid")

@@ -517,22 +517,25 @@ impl Grid {
 
     /// Uploads positions, velocities and ids by slot.
     pub fn upload(&self, positions: &[[f32; 3]], velocities: &[[f32; 3]], ids: &[u32]) {
-        let padded = |values: &[[f32; 3]]| -> Vec<[f32; 4]> {
-            values.iter().map(|v| [v[0], v[1], v[2], 0.0]).collect()
-        };
-        let queue = &self.context.queue;
-        queue.write_buffer(&self.positions, 0, bytemuck::cast_slice(&padded(positions)));
-        queue.write_buffer(
+        self.upload_positions(positions, ids);
+        self.context.queue.write_buffer(
             &self.velocities,
             0,
             bytemuck::cast_slice(&padded(velocities)),
         );
+    }
+
+    /// Uploads positions and ids by slot and leaves the velocities as they are: enough for a
+    /// neighbour search, whose passes never read them.
+    pub fn upload_positions(&self, positions: &[[f32; 3]], ids: &[u32]) {
+        let queue = &self.context.queue;
+        queue.write_buffer(&self.positions, 0, bytemuck::cast_slice(&padded(positions)));
         queue.write_buffer(&self.ids, 0, bytemuck::cast_slice(ids));
     }
 
     /// Records the sort by bucket: assign, counting sort (which marks where every bucket's run
-    /// begins), gather into sorted order, then move the sorted data into place (timed as span
-    /// `span`).
+    /// begins), gather into sorted order, then move the sorted data into place, all timed as
+    /// `timer`'s span (closed by an empty pass after the copies).
     pub fn encode_sort(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -552,7 +555,7 @@ impl Grid {
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("grid gather"),
-                timestamp_writes: timer.map(|(timer, span)| timer.writes(span, false, true)),
+                timestamp_writes: None,
             });
             pass.set_pipeline(&self.gather.0);
             pass.set_bind_group(0, &self.gather.1, &[]);
@@ -565,6 +568,11 @@ impl Grid {
         {
             encoder.copy_buffer_to_buffer(moved, 0, target, 0, target.size().min(moved.size()));
         }
+        // An empty pass after the copies closes the span, so that it covers them too.
+        let _ = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("grid sorted"),
+            timestamp_writes: timer.map(|(timer, span)| timer.writes(span, false, true)),
+        });
     }
 
     /// Records one query of the parameters' batch (every particle but in a list batch).
@@ -676,6 +684,11 @@ impl ListPasses for Grid {
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_query(encoder, NeighbourPass::Lists, None);
     }
+}
+
+/// 3-vectors as the shader's `vec4`, `w` zero.
+fn padded(values: &[[f32; 3]]) -> Vec<[f32; 4]> {
+    values.iter().map(|v| [v[0], v[1], v[2], 0.0]).collect()
 }
 
 /// The pass that gives each particle its cell key (and its slot as the sort's value).
