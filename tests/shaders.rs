@@ -17,21 +17,59 @@ use neighbench::gpu::reorder::pca::PermuteParameters;
 use neighbench::gpu::reorder::random_swap::SwapParameters;
 use neighbench::gpu::reorder::sort::SortKeyParameters;
 use neighbench::gpu::scan::ScanParameters;
-use neighbench::gpu::shader::{LIBRARIES, Shader};
+use neighbench::gpu::shader::{LIBRARIES, STORAGE_BUFFERS_PER_STAGE, Shader};
 use neighbench::gpu::sph::IntegrateParameters;
 
 /// Parses and validates one kernel as the host compiles it.
 fn module_of(shader: &Shader) -> naga::Module {
+    module_and_info(shader).0
+}
+
+/// [`module_of`], with what the validator learned: which globals each entry point uses.
+fn module_and_info(shader: &Shader) -> (naga::Module, naga::valid::ModuleInfo) {
     let source = shader.source();
     let module = naga::front::wgsl::parse_str(&source)
         .unwrap_or_else(|e| panic!("{}: {}", shader.file, e.emit_to_string(&source)));
-    naga::valid::Validator::new(
+    let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::default(),
     )
     .validate(&module)
     .unwrap_or_else(|e| panic!("{}: {}", shader.file, e.emit_to_string(&source)));
+    (module, info)
+}
+
+/// The storage buffers each entry point of `shader` uses, by name.
+fn storage_buffers_used(shader: &Shader) -> Vec<(String, u32)> {
+    let (module, info) = module_and_info(shader);
     module
+        .entry_points
+        .iter()
+        .enumerate()
+        .map(|(index, entry)| {
+            let uses = info.get_entry_point(index);
+            let storage = module
+                .global_variables
+                .iter()
+                .filter(|(handle, global)| {
+                    matches!(global.space, naga::AddressSpace::Storage { .. })
+                        && !uses[*handle].is_empty()
+                })
+                .count();
+            (format!("{} {}", shader.file, entry.name), storage as u32)
+        })
+        .collect()
+}
+
+#[test]
+fn no_entry_point_binds_more_storage_buffers_than_the_context_asks_for() {
+    let used: Vec<(String, u32)> = KERNELS.iter().flat_map(storage_buffers_used).collect();
+    let (widest, most) = used.iter().max_by_key(|(_, count)| *count).unwrap();
+    // Exact, so that the figure the context checks and the docs quote stays the real one.
+    assert_eq!(
+        *most, STORAGE_BUFFERS_PER_STAGE,
+        "the widest entry point is {widest}: {used:?}"
+    );
 }
 
 #[test]

@@ -150,6 +150,13 @@ impl GpuContext {
             ));
         }
         let limits = adapter.limits();
+        let needed = crate::gpu::shader::STORAGE_BUFFERS_PER_STAGE;
+        if limits.max_storage_buffers_per_shader_stage < needed {
+            return Err(format!(
+                "the GPU adapter {} allows {} storage buffers per shader stage, and neighbench's kernels bind up to {needed} (WebGPU's default is 8)",
+                info.name, limits.max_storage_buffers_per_shader_stage
+            ));
+        }
         let (device, queue) = adapter
             .request_device(&wgpu::DeviceDescriptor {
                 label: Some("neighbench"),

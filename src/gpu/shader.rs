@@ -10,6 +10,13 @@ use crate::tree::{INACTIVE, OVERLAP_SLACK, RELATIVE_PADDING, TERMINAL};
 /// Threads per workgroup in every neighbench shader.
 pub const WORKGROUP_SIZE: u32 = 64;
 
+/// The most storage buffers one neighbench entry point binds: the quadtree traversal's 11
+/// (positions, velocities, spheres, links, visits, counts, lists, offsets, densities,
+/// accelerations, ids). WebGPU's default limit is 8, so the context asks the adapter for its
+/// own limit and refuses one that allows fewer, by name; a test holds this figure to the
+/// bindings every kernel really uses.
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 11;
+
 /// What a neighbour search pass does with each neighbour it finds: the `MODE` override of the
 /// quadtree traversal and of the grid query, whose WGSL names (`MODE_LISTS`, …) the prelude
 /// declares from these values.
