@@ -134,6 +134,13 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
         return;
     }
     let capacity = parameters.scratch_capacity;
+    // A fill recorded before the host saw this search's total (src/gpu/lists.rs) may not have
+    // room for every list: a list that does not fit is left out, and the host, seeing the
+    // total, fills again.
+    if MODE == MODE_LISTS
+        && neighbour_offsets[i + 1u] - parameters.list_base > arrayLength(&neighbour_slots) {
+        return;
+    }
     if MODE == MODE_LISTS && capacity != 0u {
         // The count pass of this search kept every neighbour of a query with at most
         // `capacity`, in the order a search finds them: copy them (its visits stay the count

@@ -120,6 +120,12 @@ fn traverse(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroup
     found = 0u;
     if MODE == MODE_LISTS {
         list_start = neighbour_offsets[i] - parameters.list_base;
+        // A fill recorded before the host saw this search's total (src/gpu/lists.rs) may not
+        // have room for every list: a list that does not fit is left out, and the host, seeing
+        // the total, fills again.
+        if neighbour_offsets[i + 1u] - parameters.list_base > arrayLength(&neighbour_slots) {
+            return;
+        }
     }
     kernel_sum = h2 * h2 * h2; // the self term of the density sum
     force = vec3<f32>(0.0);

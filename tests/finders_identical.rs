@@ -231,6 +231,39 @@ proptest! {
     }
 }
 
+/// A GPU finder keeps its list buffers between calls and records the fill in the count's
+/// submission when the last call left room: a call with many more pairs than that room (the
+/// same points and box, so the same buffers) must see the overflow and fill again, and the
+/// calls after it must not keep anything stale.
+#[test]
+fn gpu_finders_fill_again_when_a_call_outgrows_the_last_calls_room() {
+    use neighbench::solvers::{Device, FINDERS};
+    if common::gpu_or_skip("gpu_finders_fill_again").is_none() {
+        return;
+    }
+    let radius = 0.05f32;
+    let n = 3000;
+    let side = side_for(n, radius as f64, 4.0);
+    // The cube's corners in every cloud, so that each has the same box of cells.
+    let corners: Vec<[f64; 3]> = (0..8)
+        .map(|k| std::array::from_fn(|axis| if k >> axis & 1 == 1 { side } else { 0.0 }))
+        .collect();
+    let sparse = [corners.clone(), random_points(n - 8, side, [0.0; 3], 51)].concat();
+    let ball = side_for(n - 8, radius as f64, 100.0);
+    let dense = [corners, random_points(n - 8, ball, [side / 3.0; 3], 53)].concat();
+    let (sparse, dense) = (Cloud::new(radius, &sparse), Cloud::new(radius, &dense));
+    let expected = [brute(&sparse), brute(&dense)];
+    assert!(expected[1].pairs() > 8 * expected[0].pairs().next_power_of_two());
+    for entry in FINDERS.iter().filter(|f| f.device == Device::Gpu) {
+        let mut kept = (entry.create)(&entry.defaults()).unwrap();
+        for (call, which) in [0, 1, 0, 1].into_iter().enumerate() {
+            let cloud = [&sparse, &dense][which];
+            let lists = kept.find(&cloud.input()).unwrap();
+            assert_eq!(lists, expected[which], "{}, call {call}", entry.name);
+        }
+    }
+}
+
 /// One finder and one list storage across calls on clouds that grow, shrink, move and change
 /// density give the lists that a fresh finder gives each call: nothing of a call survives
 /// into the next (storage reused through `find_into`, buffers kept by the finder).

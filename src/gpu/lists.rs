@@ -217,6 +217,11 @@ fn reserve<P: ListPasses>(passes: &mut P, entries: u64, largest: u64) {
 /// Every query's neighbours as CSR lists: the count pass, the GPU prefix sum, then fill
 /// passes in batches of at most `largest` entries. Never truncated, never run twice. With a
 /// `clock`, each submission is one of its spans (the search's device time).
+///
+/// Where an earlier search left room for lists (buffers are kept between calls, sized from
+/// the last total), the fill of every query is recorded in the count's submission: one
+/// submission and one wait per search. A list that does not fit that room is left out by the
+/// shader, and when the total shows that some were, the batches below fill again.
 pub fn neighbour_lists<P: ListPasses>(
     passes: &mut P,
     largest: u64,
@@ -224,6 +229,9 @@ pub fn neighbour_lists<P: ListPasses>(
 ) -> Result<SlotLists, Error> {
     let (context, finder) = (passes.context(), passes.finder());
     reserve(passes, 1, largest);
+    // Room left by an earlier search, and within one binding as this call counts it.
+    let room = passes.lists().unwrap().room;
+    let in_one = room > 1 && room <= largest;
     let mut encoder = context.device.create_command_encoder(&Default::default());
     let span = clock.as_deref_mut().and_then(|clock| {
         clock.restart();
@@ -232,12 +240,33 @@ pub fn neighbour_lists<P: ListPasses>(
     passes.encode_count(&mut encoder);
     let lists = passes.lists().unwrap();
     lists.encode_offsets(&mut encoder, passes.counts());
+    if in_one {
+        // The count pass's parameters already cover every query from CSR offset 0.
+        passes.encode_fill(&mut encoder);
+    }
     if let Some(clock) = clock.as_deref() {
         clock.close(&mut encoder, span);
     }
     context.submit_and_wait(finder, encoder)?;
     let lists = passes.lists().unwrap();
     let offsets = lists.read_offsets(&context, finder)?;
+    let total = *offsets.last().unwrap() as u64;
+    if in_one && total <= room {
+        let slots = lists.read_slots(&context, finder, total)?;
+        return Ok(SlotLists { offsets, slots });
+    }
+    fill_in_batches(passes, largest, clock, offsets)
+}
+
+/// The fill passes of [`neighbour_lists`] over batches of queries planned from `offsets`, one
+/// submission each.
+fn fill_in_batches<P: ListPasses>(
+    passes: &mut P,
+    largest: u64,
+    mut clock: Option<&mut SearchClock>,
+    offsets: Vec<u32>,
+) -> Result<SlotLists, Error> {
+    let (context, finder) = (passes.context(), passes.finder());
     let batches = plan_batches(&offsets, largest).map_err(|reason| Error::Finder {
         finder: finder.into(),
         reason,
