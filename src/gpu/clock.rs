@@ -1,8 +1,9 @@
 //! The device clock of one GPU neighbour search, for `bench`'s `device` column: what the GPU
 //! spent on the search itself, from its first pass to the end of its last fill, with none of
 //! the host's uploads, waits, read-backs or list conversion. A search submits its count pass
-//! and each fill batch separately (the host reads the offsets in between), so the clock keeps
-//! one span per submission, opened and closed by empty compute passes that carry only a
+//! and its fill together where an earlier search left room for the lists, and otherwise each
+//! fill batch separately (the host reads the offsets in between), so the clock keeps one span
+//! per submission, opened and closed by empty compute passes that carry only a
 //! timestamp, and the device time is the sum of the spans. The timestamps stay in the query
 //! set until [`SearchClock::device_ms`] resolves and reads them, after the caller has stopped
 //! its own clock, so reading them costs the timed call nothing.
