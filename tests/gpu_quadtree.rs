@@ -85,11 +85,54 @@ fn assert_matches_cpu_twins(
             lists.neighbours(id),
             "{case}: query slot {query}'s neighbours"
         );
-        assert_eq!(
-            visited, visits[query],
-            "{case}: query slot {query}'s visits"
+        // Where the GPU's arithmetic is the CPU's own (a software driver), the visits are
+        // the same; on hardware, a node at the overlap boundary may go either way (fused
+        // multiply-adds round differently), so the GPU's count lies between the walks with the
+        // test tightened and loosened by the f32 error bound.
+        if tree.context().adapter.software {
+            assert_eq!(
+                visited, visits[query],
+                "{case}: query slot {query}'s visits"
+            );
+        }
+        let (fewest, most) = visit_bounds(&cpu_tree, positions, &parameters, query as u32);
+        assert!(
+            fewest <= visits[query] && visits[query] <= most && fewest <= visited,
+            "{case}: query slot {query} visits {} on the GPU, {visited} on the CPU, bounds {fewest}..={most}",
+            visits[query]
         );
     }
+}
+
+/// The visits of `query`'s walk with the overlap test tightened and loosened by the error bound
+/// of its f32 arithmetic. The test compares `|p - c|²` with `reach²`, `reach = (h + r)(1 + s)
+/// + padding`: each operation is correctly rounded in WGSL as in Rust (relative error at most
+/// `ε = 2⁻²⁴`), about a dozen of them, so both sides are within `16 ε` of their exact values,
+/// and moving the reach by `16 ε` of its largest value (the root's) covers any rounding.
+fn visit_bounds(
+    tree: &SphereTree,
+    positions: &[[f32; 3]],
+    parameters: &TraverseParameters,
+    query: u32,
+) -> (u32, u32) {
+    let largest_radius = tree.nodes[..parameters.leaf_base as usize]
+        .iter()
+        .map(|node| node[3])
+        .fold(0.0f32, f32::max);
+    let largest_reach =
+        2.0 * (parameters.support_radius + largest_radius) + parameters.reach_padding;
+    let slack = 16.0 * f32::EPSILON / 2.0 * largest_reach;
+    let walk = |padding: f32| {
+        let shifted = TraverseParameters {
+            reach_padding: padding,
+            ..*parameters
+        };
+        traverse::eval_cpu(tree, positions, &shifted, query).1
+    };
+    (
+        walk(parameters.reach_padding - slack),
+        walk(parameters.reach_padding + slack),
+    )
 }
 
 #[test]
