@@ -1,0 +1,67 @@
+//! Where `gpu-grid`'s device time goes: each phase of one search recorded alone, submitted and
+//! waited for (the sort by cell with its copies, the count pass, and a density pass over the
+//! same cell loop for comparison), the median of 5 wall times each, and the candidates tested
+//! per query. Run with
+//! `cargo run --release --example gpu_grid_phases -- POINTS RADIUS [CELL_DIVISIONS]`.
+//! On a software driver (llvmpipe) the times are CPU work: a proxy for the work the kernels do,
+//! never a GPU speed.
+
+use std::path::Path;
+use std::time::Instant;
+
+use neighbench::gpu::GpuContext;
+use neighbench::gpu::grid::{CellBox, Grid};
+use neighbench::gpu::shader::NeighbourPass;
+use neighbench::lattice::Lattice;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let arguments: Vec<String> = std::env::args().skip(1).collect();
+    let [path, radius, rest @ ..] = arguments.as_slice() else {
+        return Err("usage: gpu_grid_phases POINTS RADIUS [CELL_DIVISIONS]".into());
+    };
+    let support_radius: f32 = radius.parse()?;
+    let divisions: u32 = rest.first().map_or(Ok(1), |d| d.parse())?;
+    let points = neighbench::points::read_points(Path::new(path))?;
+    let (lattice, positions) = Lattice::anchor_points(support_radius, &points, path)?;
+    let spacing = lattice.spacing;
+    let context = GpuContext::shared()?;
+    println!("{}", context.adapter.summary());
+    let cells = CellBox::around(&positions, support_radius, spacing, divisions);
+    let n = positions.len() as u32;
+    println!(
+        "{n} points, {} buckets, reach {} (0: folded)",
+        cells.bucket_count,
+        cells.direct_reach()
+    );
+    let mut grid = Grid::new(context.clone(), "gpu-grid", n, cells, spacing)?;
+    grid.set_cells(cells, spacing);
+    grid.set_search(support_radius);
+    let ids: Vec<u32> = (0..n).collect();
+    grid.upload_positions(&positions, &ids);
+    let time = |label: &str, record: &dyn Fn(&mut wgpu::CommandEncoder)| {
+        let mut samples: Vec<f64> = (0..5)
+            .map(|_| {
+                let mut encoder = context.device.create_command_encoder(&Default::default());
+                record(&mut encoder);
+                let start = Instant::now();
+                context.submit_and_wait("gpu_grid_phases", encoder).unwrap();
+                start.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        samples.sort_by(f64::total_cmp);
+        println!("{label:<40} {:>9.1} ms median", samples[2]);
+    };
+    time("sort by cell (assign .. copy-back)", &|e| {
+        grid.encode_sort(e, None)
+    });
+    time("count pass (and its scratch lists)", &|e| {
+        grid.encode_query(e, NeighbourPass::Count, None)
+    });
+    time("density pass, for comparison", &|e| {
+        grid.encode_query(e, NeighbourPass::Density, None)
+    });
+    let visits = grid.read_visits()?;
+    let mean = visits.iter().map(|&v| v as f64).sum::<f64>() / visits.len().max(1) as f64;
+    println!("candidates tested per query: {mean:.1}");
+    Ok(())
+}
