@@ -309,6 +309,39 @@ impl GpuContext {
         })
     }
 
+    /// The pipeline of `entry_point` of `module` and its bind group: the uniform at its binding,
+    /// then each storage buffer `(binding, buffer, read_only)`, in a layout of exactly those.
+    pub fn entry_pass(
+        &self,
+        module: &wgpu::ShaderModule,
+        entry_point: &str,
+        uniform: (u32, &wgpu::Buffer),
+        storage: &[(u32, &wgpu::Buffer, bool)],
+    ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
+        let mut entries = vec![uniform_entry(uniform.0)];
+        entries.extend(
+            storage
+                .iter()
+                .map(|&(binding, _, read_only)| storage_entry(binding, read_only)),
+        );
+        let layout = self
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some(entry_point),
+                entries: &entries,
+            });
+        let mut bound = vec![uniform];
+        bound.extend(
+            storage
+                .iter()
+                .map(|&(binding, buffer, _)| (binding, buffer)),
+        );
+        (
+            self.compute_pipeline(entry_point, module, entry_point, &layout, &[]),
+            self.bind_buffers(entry_point, &layout, &bound),
+        )
+    }
+
     /// A compute pipeline for `entry_point` with an explicit layout and override constants.
     pub fn compute_pipeline(
         &self,

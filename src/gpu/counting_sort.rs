@@ -6,7 +6,7 @@
 //! buckets' run starts themselves. `gpu-grid` sorts its particles by cell with it;
 //! [`counting_sort_cpu`] is its CPU twin, the reference of the tests.
 
-use crate::gpu::context::{GpuContext, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::context::{GpuContext, dispatch_size};
 use crate::gpu::scan::PrefixSum;
 use crate::gpu::shader::Shader;
 
@@ -101,26 +101,8 @@ impl CountingSort {
             },
         );
         let module = context.shader(&SHADER);
-        let pass = |entry: &str, buffers: &[(u32, &wgpu::Buffer, bool)]| {
-            let mut entries = vec![uniform_entry(PARAMETERS)];
-            entries.extend(
-                buffers
-                    .iter()
-                    .map(|&(b, _, read_only)| storage_entry(b, read_only)),
-            );
-            let layout =
-                context
-                    .device
-                    .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                        label: Some(entry),
-                        entries: &entries,
-                    });
-            let mut bound = vec![(PARAMETERS, &parameters)];
-            bound.extend(buffers.iter().map(|&(b, buffer, _)| (b, buffer)));
-            (
-                context.compute_pipeline(entry, &module, entry, &layout, &[]),
-                context.bind_buffers(entry, &layout, &bound),
-            )
+        let pass = |entry: &str, storage: &[(u32, &wgpu::Buffer, bool)]| {
+            context.entry_pass(&module, entry, (PARAMETERS, &parameters), storage)
         };
         let passes = [
             pass(

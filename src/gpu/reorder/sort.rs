@@ -6,7 +6,7 @@
 
 use super::{Bitonic, Reorder, SplitAxes};
 use crate::error::Error;
-use crate::gpu::context::{dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::context::dispatch_size;
 use crate::gpu::quadtree::Quadtree;
 use crate::gpu::radix_sort::RadixSort;
 use crate::gpu::shader::Shader;
@@ -63,22 +63,8 @@ impl CurveSort {
             context.zeroed_buffer::<u32>("sorted ids", n as usize),
         ];
         let module = context.shader(&SHADER);
-        let stage = |entry: &str, buffers: &[(u32, &wgpu::Buffer, bool)]| {
-            let mut entries = vec![uniform_entry(0)];
-            entries.extend(buffers.iter().map(|&(b, _, read)| storage_entry(b, read)));
-            let layout =
-                context
-                    .device
-                    .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                        label: Some(entry),
-                        entries: &entries,
-                    });
-            let mut bound = vec![(0, &uniform)];
-            bound.extend(buffers.iter().map(|&(b, buffer, _)| (b, buffer)));
-            (
-                context.compute_pipeline(entry, &module, entry, &layout, &[]),
-                context.bind_buffers(entry, &layout, &bound),
-            )
+        let stage = |entry: &str, storage: &[(u32, &wgpu::Buffer, bool)]| {
+            context.entry_pass(&module, entry, (0, &uniform), storage)
         };
         let passes = [
             stage(
