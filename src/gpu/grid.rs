@@ -1,12 +1,13 @@
-//! `gpu-grid`, the Rust side of `shaders/grid.wgsl`: the uniform grid of cell size `h` that a
-//! GPU code would use today (Green 2008; Hoetzlein 2014), as a modern baseline beside the
-//! paper's quadtree. Each search or step assigns every particle the bucket of its cell, sorts
-//! particles by bucket with the GPU [`CountingSort`] (whose scan is each bucket's run), moves
-//! positions, velocities and ids into that order (so the grid's physical order is itself a
-//! re-ordering); queries then test the 27 cells around each particle with the exact predicate. Lists
-//! come from the shared count, scan and fill passes of [`super::lists`], the count pass keeping
-//! each short list so that the fill copies it rather than searching again; the SPH passes sum
-//! over the same loop. Visits are the candidates tested per query, comparable to node visits.
+//! `gpu-grid`, the Rust side of `shaders/grid.wgsl`: the uniform grid of cell size `h` (or
+//! `h / 2`, [`CellBox::reach`]) that a GPU code would use today (Green 2008; Hoetzlein 2014),
+//! as a modern baseline beside the paper's quadtree. Each search or step assigns every particle
+//! the bucket of its cell, sorts particles by bucket with the GPU [`CountingSort`] (whose scan
+//! is each bucket's run), and moves positions, velocities and ids into that order (so the
+//! grid's physical order is itself a re-ordering); queries then test the cells around each
+//! particle (27 of size `h`) with the exact predicate. Lists come from the shared count, scan
+//! and fill passes of [`super::lists`], the count pass keeping each short list so that the fill
+//! copies it rather than searching again; the SPH passes sum over the same loop. Visits are the
+//! candidates tested per query, comparable to node visits.
 
 use std::sync::Arc;
 
