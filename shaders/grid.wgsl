@@ -74,6 +74,11 @@ fn bucket_of(cell: vec3<u32>) -> u32 {
     return index % parameters.bucket_count;
 }
 
+// The offset of cell `r` of a cube of `cube` cells a side, x fastest.
+fn cube_step(r: u32, cube: u32) -> vec3<u32> {
+    return vec3<u32>(r % cube, (r / cube) % cube, r / (cube * cube));
+}
+
 // ---- assign_cells: positions by slot -> the bucket of each slot, the sort's keys.
 @group(0) @binding(1) var<storage, read> assign_positions: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> sort_keys: array<u32>;
@@ -183,11 +188,15 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
     let box_x = parameters.box_cells.x;
     // Cells along each row, and rows along y.
     let side = 2u * reach + 1u;
+    // Elsewhere (a folded box, or a particle outside the box's inner cells) a query visits
+    // each distinct bucket of the (2 around + 1)³ cells around its own once: 27 cells of h,
+    // or 125 of h / 2.
+    let around = max(reach, 1u);
+    let cube = 2u * around + 1u;
     var seen: array<u32, 27>;
     var distinct = 0u;
     // Direct: the rows along x of the (2 reach + 1)² cells around the query's, one run each.
-    // Folded: each distinct bucket of the 27 once.
-    let runs = select(27u, side * side, direct);
+    let runs = select(cube * cube * cube, side * side, direct);
     for (var r = 0u; r < runs; r++) {
         var first = 0u;
         var end = 0u;
@@ -198,18 +207,26 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
             first = run_start[row];
             end = run_start[row + side];
         } else {
-            // centre + step − 1, wrapping like the bucket function.
-            let step = vec3<u32>(r % 3u, (r / 3u) % 3u, r / 9u);
-            let bucket = bucket_of(centre + step - vec3<u32>(1u));
+            // centre + step − around, wrapping like the bucket function.
+            let bucket = bucket_of(centre + cube_step(r, cube) - vec3<u32>(around));
             var repeated = false;
-            for (var e = 0u; e < distinct; e++) {
-                repeated = repeated || seen[e] == bucket;
+            if around == 1u {
+                for (var e = 0u; e < distinct; e++) {
+                    repeated = repeated || seen[e] == bucket;
+                }
+            } else {
+                // 125 cells: the earlier cells' buckets are computed again rather than kept.
+                for (var e = 0u; e < r; e++) {
+                    repeated = repeated || bucket_of(centre + cube_step(e, cube) - vec3<u32>(around)) == bucket;
+                }
             }
             if repeated {
                 continue;
             }
-            seen[distinct] = bucket;
-            distinct += 1u;
+            if around == 1u {
+                seen[distinct] = bucket;
+                distinct += 1u;
+            }
             first = run_start[bucket];
             end = run_start[bucket + 1u];
         }

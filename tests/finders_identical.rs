@@ -231,6 +231,72 @@ proptest! {
     }
 }
 
+/// A grid's box is made around the particles, so a query's cells are inside it; but a particle
+/// that leaves the tank in a simulation lands in the box's empty layers or beyond, where the
+/// query cannot index its cells directly and takes the path through the buckets instead. Such
+/// particles, with cells of h and of h / 2, still find exactly the neighbours `cpu-brute` does.
+#[test]
+fn gpu_grid_particles_outside_the_box_still_find_every_neighbour() {
+    use neighbench::gpu::grid::{CellBox, Grid};
+    let Some(context) = common::gpu_or_skip("gpu_grid_particles_outside_the_box") else {
+        return;
+    };
+    let radius = 0.05f64;
+    let inner = random_points(2000, side_for(2000, radius, 30.0), [0.0; 3], 61);
+    let high = (0..3).map(|axis| inner.iter().map(|p| p[axis]).fold(0.0, f64::max));
+    let high: Vec<f64> = high.collect();
+    let mut points = inner.clone();
+    // Just past the cloud's high x face (the box's empty layers), beside inner particles,
+    // and far beyond the box, in a pair.
+    for k in 0..40 {
+        let along = k as f64 / 40.0;
+        let past = [0.2, 0.45, 0.7, 0.95][k % 4] * radius;
+        points.push([high[0] + past, along * high[1], along * high[2]]);
+    }
+    points.push([high[0] + 40.0 * radius, 0.0, 0.0]);
+    points.push([high[0] + 40.5 * radius, 0.0, 0.0]);
+    let cloud = Cloud::new(radius as f32, &points);
+    let expected = brute(&cloud);
+    for divisions in [1, 2] {
+        let spacing = cloud.lattice.spacing;
+        let cells = CellBox::around(
+            &cloud.positions[..inner.len()],
+            cloud.radius,
+            spacing,
+            divisions,
+        );
+        assert_eq!(cells.direct_reach(), divisions, "{cells:?}");
+        // Some of the particles past the face sit in the box's empty layers, off the direct path.
+        let in_layers = cloud.positions[inner.len()..]
+            .iter()
+            .filter(|&&p| {
+                let cell = CellBox::cell_of(p, 1.0 / spacing, cells.cell_width);
+                let d = cell[0].wrapping_sub(cells.low_cell[0]);
+                d + cells.reach >= cells.box_cells[0]
+            })
+            .count();
+        assert!(
+            in_layers >= 10,
+            "h / {divisions}: {in_layers} past the inner cells"
+        );
+        let n = cloud.positions.len() as u32;
+        let mut grid = Grid::new(context.clone(), "gpu-grid", n, cells, spacing).unwrap();
+        grid.set_cells(cells, spacing);
+        grid.set_search(cloud.radius);
+        grid.upload_positions(&cloud.positions, &(0..n).collect::<Vec<u32>>());
+        let slots = grid.neighbour_slots().unwrap();
+        let lists = slots.by_id(&grid.read_ids().unwrap(), "gpu-grid").unwrap();
+        assert_eq!(lists, expected, "cells of h / {divisions}");
+    }
+    let outside: u32 = (inner.len()..points.len())
+        .map(|id| expected.neighbours(id).len() as u32)
+        .sum();
+    assert!(
+        outside > 40,
+        "the particles outside have {outside} neighbours in all"
+    );
+}
+
 /// A GPU finder keeps its list buffers between calls and records the fill in the count's
 /// submission when the last call left room: a call with many more pairs than that room (the
 /// same points and box, so the same buffers) must see the overflow and fill again, and the
