@@ -404,16 +404,48 @@ impl GpuContext {
         self.check_alive(finder)
     }
 
-    /// Copies the first `count` elements of `buffer` back to the CPU (waits for the GPU).
+    /// Copies the first `count` elements of `buffer` back to the CPU (waits for the GPU),
+    /// straight into the vector returned.
     pub fn read_buffer<T: bytemuck::Pod>(
         &self,
         finder: &str,
         buffer: &wgpu::Buffer,
         count: usize,
     ) -> Result<Vec<T>, Error> {
-        let bytes = (count * size_of::<T>()) as u64;
-        let mut read = self.read_buffers(finder, &[(buffer, bytes)])?;
-        Ok(bytemuck::pod_collect_to_vec(&read.pop().unwrap()))
+        let mut values = bytemuck::zeroed_vec::<T>(count);
+        let chunk = self.read_chunk();
+        self.read_into(
+            finder,
+            &[buffer],
+            &mut [bytemuck::cast_slice_mut(&mut values)],
+            chunk,
+        )?;
+        Ok(values)
+    }
+
+    /// The first `count` words of each buffer, in one copy and one wait, each read straight
+    /// into the vector returned for it.
+    pub fn read_words(
+        &self,
+        finder: &str,
+        requests: &[(&wgpu::Buffer, usize)],
+    ) -> Result<Vec<Vec<u32>>, Error> {
+        let mut values: Vec<Vec<u32>> = requests
+            .iter()
+            .map(|&(_, count)| bytemuck::zeroed_vec(count))
+            .collect();
+        let buffers: Vec<&wgpu::Buffer> = requests.iter().map(|&(buffer, _)| buffer).collect();
+        let mut destinations: Vec<&mut [u8]> = values
+            .iter_mut()
+            .map(|words| bytemuck::cast_slice_mut(words.as_mut_slice()))
+            .collect();
+        self.read_into(finder, &buffers, &mut destinations, self.read_chunk())?;
+        Ok(values)
+    }
+
+    /// The largest staging buffer a read uses.
+    fn read_chunk(&self) -> u64 {
+        READ_CHUNK.min(self.limits.max_buffer_size)
     }
 
     /// Copies the first bytes of several buffers back to the CPU through the kept staging
@@ -425,8 +457,7 @@ impl GpuContext {
         finder: &str,
         requests: &[(&wgpu::Buffer, u64)],
     ) -> Result<Vec<Vec<u8>>, Error> {
-        let chunk = READ_CHUNK.min(self.limits.max_buffer_size);
-        self.read_buffers_in_chunks(finder, requests, chunk)
+        self.read_buffers_in_chunks(finder, requests, self.read_chunk())
     }
 
     /// [`Self::read_buffers`] through a staging buffer of at most `chunk` bytes (a multiple of
@@ -437,12 +468,35 @@ impl GpuContext {
         requests: &[(&wgpu::Buffer, u64)],
         chunk: u64,
     ) -> Result<Vec<Vec<u8>>, Error> {
+        let mut values: Vec<Vec<u8>> = requests
+            .iter()
+            .map(|&(_, bytes)| vec![0u8; bytes as usize])
+            .collect();
+        let buffers: Vec<&wgpu::Buffer> = requests.iter().map(|&(buffer, _)| buffer).collect();
+        let mut destinations: Vec<&mut [u8]> = values
+            .iter_mut()
+            .map(|bytes| bytes.as_mut_slice())
+            .collect();
+        self.read_into(finder, &buffers, &mut destinations, chunk)?;
+        Ok(values)
+    }
+
+    /// Fills each destination with the first bytes of its buffer (as many as it is long, a
+    /// multiple of 4), in rounds through a staging buffer of at most `chunk` bytes.
+    fn read_into(
+        &self,
+        finder: &str,
+        buffers: &[&wgpu::Buffer],
+        destinations: &mut [&mut [u8]],
+        chunk: u64,
+    ) -> Result<(), Error> {
         let align = wgpu::MAP_ALIGNMENT.max(wgpu::COPY_BUFFER_ALIGNMENT);
         let chunk = (chunk / align).max(1) * align;
         // Pieces of at most `chunk` bytes, each at an aligned offset of its round's staging.
         let mut rounds: Vec<Vec<(usize, u64, u64, u64)>> = vec![Vec::new()];
         let mut used = 0u64;
-        for (index, &(_, bytes)) in requests.iter().enumerate() {
+        for (index, destination) in destinations.iter().enumerate() {
+            let bytes = destination.len() as u64;
             let mut start = 0u64;
             while start < bytes {
                 let length = (bytes - start).min(chunk);
@@ -459,28 +513,24 @@ impl GpuContext {
                 start += length;
             }
         }
-        let mut values: Vec<Vec<u8>> = requests
-            .iter()
-            .map(|&(_, bytes)| Vec::with_capacity(bytes as usize))
-            .collect();
         for round in rounds.iter().filter(|round| !round.is_empty()) {
             let &(_, _, length, offset) = round.last().unwrap();
             let total = offset + length.div_ceil(align) * align;
-            self.read_round(finder, requests, round, total, &mut values)?;
+            self.read_round(finder, buffers, round, total, destinations)?;
         }
-        Ok(values)
+        Ok(())
     }
 
-    /// One round of a read: copies `pieces` (request, source offset, length, staging offset)
-    /// into the staging buffer, sized to `total` bytes or more, maps it and appends each piece
-    /// to its request's bytes.
+    /// One round of a read: copies `pieces` (buffer, source offset, length, staging offset)
+    /// into the staging buffer, sized to `total` bytes or more, maps it and copies each piece
+    /// to the same offset of its buffer's destination.
     fn read_round(
         &self,
         finder: &str,
-        requests: &[(&wgpu::Buffer, u64)],
+        buffers: &[&wgpu::Buffer],
         pieces: &[(usize, u64, u64, u64)],
         total: u64,
-        values: &mut [Vec<u8>],
+        destinations: &mut [&mut [u8]],
     ) -> Result<(), Error> {
         let mut kept = self.staging.lock().unwrap();
         if kept.as_ref().is_none_or(|staging| staging.size() < total) {
@@ -494,7 +544,7 @@ impl GpuContext {
         let staging = kept.as_ref().unwrap();
         let mut encoder = self.device.create_command_encoder(&Default::default());
         for &(index, source, length, offset) in pieces {
-            encoder.copy_buffer_to_buffer(requests[index].0, source, staging, offset, length);
+            encoder.copy_buffer_to_buffer(buffers[index], source, staging, offset, length);
         }
         self.submit_and_wait(finder, encoder)?;
         let (sender, receiver) = std::sync::mpsc::channel();
@@ -519,8 +569,10 @@ impl GpuContext {
             let view = staging
                 .get_mapped_range(..total)
                 .map_err(|error| failure(format!("reading a mapped buffer failed: {error}")))?;
-            for &(index, _, length, offset) in pieces {
-                values[index].extend_from_slice(&view[offset as usize..(offset + length) as usize]);
+            for &(index, source, length, offset) in pieces {
+                let (source, length, offset) = (source as usize, length as usize, offset as usize);
+                destinations[index][source..source + length]
+                    .copy_from_slice(&view[offset..offset + length]);
             }
         }
         staging.unmap();
