@@ -1,6 +1,6 @@
 //! Where `gpu-grid`'s device time goes: each phase of one search recorded alone, submitted and
-//! waited for (the sort by cell with its copies, the count pass, and a density pass over the
-//! same cell loop for comparison), the median of 5 wall times each, and the candidates tested
+//! waited for (the sort by cell with its copies, the count pass, a density pass over the same
+//! cell loop for comparison, and the list phases: offsets, fill, lists by id), the median of 5 wall times each, and the candidates tested
 //! per query. Run with
 //! `cargo run --release --example gpu_grid_phases -- POINTS RADIUS [CELL_DIVISIONS]`.
 //! On a software driver (llvmpipe) the times are CPU work: a proxy for the work the kernels do,
@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use neighbench::gpu::GpuContext;
 use neighbench::gpu::grid::{CellBox, Grid};
+use neighbench::gpu::lists::ListPasses;
 use neighbench::gpu::shader::NeighbourPass;
 use neighbench::lattice::Lattice;
 
@@ -59,6 +60,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
     time("density pass, for comparison", &|e| {
         grid.encode_query(e, NeighbourPass::Density, None)
+    });
+    // The list phases, over the lists of one whole search (which makes their buffers).
+    let lists = grid.neighbour_lists()?;
+    println!("{} neighbour pairs", lists.ids.len());
+    let buffers = grid.lists().expect("made by the search");
+    time("offsets: copy, scan, scatter to ids, scan", &|e| {
+        buffers.encode_offsets(e, grid.counts())
+    });
+    time("fill pass (lists by slot)", &|e| grid.encode_fill(e));
+    time("lists by id, sorted", &|e| buffers.encode_by_id(e));
+    time("count pass again", &|e| {
+        grid.encode_query(e, NeighbourPass::Count, None)
     });
     let visits = grid.read_visits()?;
     let mean = visits.iter().map(|&v| v as f64).sum::<f64>() / visits.len().max(1) as f64;

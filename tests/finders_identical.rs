@@ -284,8 +284,7 @@ fn gpu_grid_particles_outside_the_box_still_find_every_neighbour() {
         grid.set_cells(cells, spacing);
         grid.set_search(cloud.radius);
         grid.upload_positions(&cloud.positions, &(0..n).collect::<Vec<u32>>());
-        let slots = grid.neighbour_slots().unwrap();
-        let lists = slots.by_id(&grid.read_ids().unwrap(), "gpu-grid").unwrap();
+        let lists = grid.neighbour_lists().unwrap();
         assert_eq!(lists, expected, "cells of h / {divisions}");
     }
     let outside: u32 = (inner.len()..points.len())

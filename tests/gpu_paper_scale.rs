@@ -118,28 +118,23 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
         .map(|&id| cloud.positions[id as usize])
         .collect();
     tree.upload_positions(&by_slot);
-    let whole = tree.neighbour_slots().unwrap();
+    // Ids that are no permutation (none uploaded: every slot's is u32::MAX) would let lists
+    // by id overwrite each other: refused, by slot.
+    let error = tree.neighbour_lists().unwrap_err().to_string();
+    assert!(error.contains("no permutation at slot 0"), "{error}");
+    tree.upload_ids(&id_of_slot);
+    // One batch: the lists by id written on the GPU.
+    let whole = tree.neighbour_lists().unwrap();
     let total = *whole.offsets.last().unwrap() as u64;
     assert!(total > 500_000, "{total}");
-    // Room for 20,000 entries: dozens of batches.
-    let batched = tree.neighbour_slots_in_batches(20_000).unwrap();
+    // Room for 20,000 entries: dozens of batches, whose slots the host maps to ids.
+    let batched = tree.neighbour_lists_in_batches(20_000).unwrap();
     assert_eq!(batched, whole);
     // A batch smaller than one query's list is refused, not truncated.
-    let error = tree.neighbour_slots_in_batches(50).unwrap_err().to_string();
+    let error = tree.neighbour_lists_in_batches(50).unwrap_err().to_string();
     assert!(error.contains("alone has"), "{error}");
     // The lists themselves: the CPU finder's.
     let reference = lists_of("cpu-grid", &cloud);
-    let mut slot_of_id = vec![0; n as usize];
-    for (slot, &id) in id_of_slot.iter().enumerate() {
-        slot_of_id[id as usize] = slot;
-    }
-    let found = NeighbourLists::from_queries(n as usize, |id, out| {
-        out.extend(
-            whole
-                .of(slot_of_id[id])
-                .iter()
-                .map(|&s| id_of_slot[s as usize]),
-        );
-    });
-    assert_identical(&reference, &found, "batched fill");
+    assert_identical(&reference, &whole, "one fill, lists by id on the GPU");
+    assert_identical(&reference, &batched, "batched fill");
 }

@@ -7,6 +7,7 @@ use std::path::Path;
 use neighbench::gpu::KERNELS;
 use neighbench::gpu::counting_sort::CountingParameters;
 use neighbench::gpu::grid::GridParameters;
+use neighbench::gpu::lists::ByIdParameters;
 use neighbench::gpu::mesh::MeshParameters;
 use neighbench::gpu::quadtree::build::BuildParameters;
 use neighbench::gpu::quadtree::traverse::TraverseParameters;
@@ -185,7 +186,9 @@ fn differences(host: &HostLayout, module: &naga::Module) -> Vec<String> {
 }
 
 fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
-    use neighbench::gpu::{counting_sort, grid, mesh, quadtree, radix_sort, reorder, scan, sph};
+    use neighbench::gpu::{
+        counting_sort, grid, lists, mesh, quadtree, radix_sort, reorder, scan, sph,
+    };
     vec![
         (
             &quadtree::build::SHADER,
@@ -327,6 +330,15 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 bucket_count,
                 _padding0,
                 _padding1,
+            }),
+        ),
+        (
+            &lists::SHADER,
+            host_layout!(ByIdParameters {
+                queries,
+                _padding0,
+                _padding1,
+                _padding2,
             }),
         ),
         (

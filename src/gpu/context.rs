@@ -791,6 +791,24 @@ pub fn dispatch_size(invocations: u32) -> (u32, u32) {
     dispatch_groups(invocations.div_ceil(WORKGROUP_SIZE))
 }
 
+/// Records a compute pass called `label` running `pipeline` with its bind group `group` over
+/// `invocations` invocations (one per slot, say), no timestamps.
+pub fn dispatch_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    label: &str,
+    (pipeline, group): &(wgpu::ComputePipeline, wgpu::BindGroup),
+    invocations: u32,
+) {
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: Some(label),
+        timestamp_writes: None,
+    });
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, group, &[]);
+    let (x, y) = dispatch_size(invocations);
+    pass.dispatch_workgroups(x, y, 1);
+}
+
 /// `groups` workgroups (at least one) split evenly over x and y, as [`dispatch_size`] does;
 /// shaders rebuild the workgroup index as `x + y * num_workgroups.x`.
 pub fn dispatch_groups(groups: u32) -> (u32, u32) {

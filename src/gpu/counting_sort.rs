@@ -6,7 +6,7 @@
 //! buckets' run starts themselves. `gpu-grid` sorts its particles by cell with it;
 //! [`counting_sort_cpu`] is its CPU twin, the reference of the tests.
 
-use crate::gpu::context::{GpuContext, dispatch_size};
+use crate::gpu::context::{GpuContext, dispatch_pass};
 use crate::gpu::scan::PrefixSum;
 use crate::gpu::shader::Shader;
 
@@ -146,20 +146,10 @@ impl CountingSort {
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder) {
         encoder.clear_buffer(&self.bucket_start, 0, None);
         let [count, scatter, order] = &self.passes;
-        let dispatch = |encoder: &mut wgpu::CommandEncoder, label, (pipeline, group): &(_, _)| {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some(label),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, group, &[]);
-            let (x, y) = dispatch_size(self.count);
-            pass.dispatch_workgroups(x, y, 1);
-        };
-        dispatch(encoder, "counting sort count", count);
+        dispatch_pass(encoder, "counting sort count", count, self.count);
         self.prefix_sum.encode(encoder);
-        dispatch(encoder, "counting sort scatter", scatter);
-        dispatch(encoder, "counting sort order", order);
+        dispatch_pass(encoder, "counting sort scatter", scatter, self.count);
+        dispatch_pass(encoder, "counting sort order", order, self.count);
     }
 }
 

@@ -2,11 +2,12 @@
 //! `gpu-grid`. On each call a quadtree finder places the particles in the image (by recursive bisection, the spatially coherent start of
 //! Section 3.3, unless told to keep the input order), applies the finder's re-ordering
 //! strategy on the GPU (none for `gpu-quadtree`), builds the tree, traverses it in list mode,
-//! reads the neighbour slots and the ids that the re-ordering moved, and maps slots to ids.
-//! Re-ordering changes only the order, so every variant must return exactly the same sets.
-//! The grid finder sorts by cell instead and maps slots to ids the same way. Both keep a
-//! [`SearchClock`] over the submissions of each list search (the build or sort, count, scan
-//! and fills), so that `bench` can report the device time beside the host's; a quadtree
+//! and reads the lists that [`crate::gpu::lists`] wrote by id on the GPU (the ids the
+//! re-ordering moved are read only to check that they are a permutation). Re-ordering changes
+//! only the order, so every variant must return exactly the same sets. The grid finder sorts by
+//! cell instead and gets its lists the same way. Both keep a [`SearchClock`] over the
+//! submissions of each list search (the build or sort, count, scans, fills and lists by id),
+//! so that `bench` can report the device time beside the host's; a quadtree
 //! finder's re-ordering runs in submissions of its own, before the clock starts.
 
 use std::sync::Arc;
@@ -109,9 +110,9 @@ impl NeighbourFinder for QuadtreeFinder {
         tree.upload_ids(&placed);
         reorder.reorder(tree, 0)?;
         reorder.poll(tree, usize::MAX)?;
-        let found = tree.neighbour_slots_timed(self.clock.as_mut())?;
+        let found = tree.neighbour_lists_timed(self.clock.as_mut())?;
         self.last_visits = Some(tree.visit_statistics()?);
-        found.by_id(&tree.read_ids()?, self.name)
+        Ok(found)
     }
 
     fn device_ms(&mut self) -> Result<Option<f64>, Error> {
@@ -191,9 +192,9 @@ impl NeighbourFinder for GridFinder {
         grid.set_search(input.support_radius);
         let ids: Vec<u32> = (0..n as u32).collect();
         grid.upload_positions(input.positions, &ids);
-        let found = grid.neighbour_slots_timed(self.clock.as_mut())?;
+        let found = grid.neighbour_lists_timed(self.clock.as_mut())?;
         self.last_visits = Some(Visits::from_counts(&grid.read_visits()?));
-        found.by_id(&grid.read_ids()?, "gpu-grid")
+        Ok(found)
     }
 
     fn device_ms(&mut self) -> Result<Option<f64>, Error> {

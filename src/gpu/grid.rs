@@ -15,9 +15,10 @@ use crate::error::Error;
 use crate::gpu::clock::SearchClock;
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::counting_sort::CountingSort;
-use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses, SlotLists};
+use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
 use crate::gpu::quadtree::traverse::four;
 use crate::gpu::shader::{NeighbourPass, SPH_PAIR, Shader};
+use crate::neighbours::NeighbourLists;
 use crate::sph::{Kernels, SphParameters, WallModel};
 
 /// `shaders/grid.wgsl`, after the SPH pair terms.
@@ -593,18 +594,18 @@ impl Grid {
         pass.dispatch_workgroups(x, y, 1);
     }
 
-    /// Sorts and writes every particle's neighbour slots as CSR lists (in batches that fit
-    /// one storage binding).
-    pub fn neighbour_slots(&mut self) -> Result<SlotLists, Error> {
-        self.neighbour_slots_timed(None)
+    /// Sorts and writes every particle's neighbours as CSR lists by id, each sorted (in
+    /// batches that fit one storage binding).
+    pub fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
+        self.neighbour_lists_timed(None)
     }
 
-    /// [`Grid::neighbour_slots`], each submission a span of `clock` (the sort, count, scan and
-    /// fill on the device).
-    pub fn neighbour_slots_timed(
+    /// [`Grid::neighbour_lists`], each submission a span of `clock` (the sort, count, scan,
+    /// fill and lists by id on the device).
+    pub fn neighbour_lists_timed(
         &mut self,
         clock: Option<&mut SearchClock>,
-    ) -> Result<SlotLists, Error> {
+    ) -> Result<NeighbourLists, Error> {
         let largest = self.context.largest_binding() / size_of::<u32>() as u64;
         lists::neighbour_lists(self, largest, clock)
     }
@@ -648,6 +649,10 @@ impl ListPasses for Grid {
 
     fn queries(&self) -> u32 {
         self.particles
+    }
+
+    fn ids(&self) -> &wgpu::Buffer {
+        &self.ids
     }
 
     fn lists(&self) -> Option<&ListBuffers> {

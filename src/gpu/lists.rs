@@ -1,16 +1,56 @@
-//! Exact CSR neighbour lists on the GPU, shared by `gpu-quadtree` and `gpu-grid`: a count
-//! pass writes each query's neighbour count, [`ListBuffers::encode_offsets`] turns the counts
-//! into CSR offsets with the GPU prefix sum, and fill passes write every list at its offset.
-//! No list has a capacity and nothing runs twice. Where the lists of all queries do not fit
-//! one storage binding, [`plan_batches`] splits the queries into batches whose lists each do,
-//! so that the size of a check is bounded by host memory, not by the adapter's binding limit.
-//! A [`SearchClock`] given to [`neighbour_lists`] times each of its submissions on the GPU.
+//! Exact CSR neighbour lists on the GPU, shared by `gpu-quadtree` and `gpu-grid`, delivered
+//! by id: a count pass writes each query's neighbour count, [`ListBuffers::encode_offsets`]
+//! turns the counts into CSR offsets with the GPU prefix sum (by slot, and moved to each
+//! particle's id, by id), fill passes write every list by slot at its offset, and
+//! `shaders/lists_by_id.wgsl` writes them again by id, each mapped to ids and sorted, so the
+//! host reads the harness's lists (docs/design.md) and only checks that the ids are a
+//! permutation. No list has a capacity and nothing runs twice. Where the lists of all queries
+//! do not fit one storage binding, [`plan_batches`] splits the queries into batches whose lists
+//! each do, and the host maps those slots to ids ([`SlotLists::by_id`]), so that the size of a
+//! check is bounded by host memory, not by the adapter's binding limit. A [`SearchClock`] given
+//! to [`neighbour_lists`] times each of its submissions on the GPU.
 
 use crate::error::Error;
 use crate::gpu::clock::SearchClock;
-use crate::gpu::context::GpuContext;
+use crate::gpu::context::{GpuContext, dispatch_pass};
 use crate::gpu::scan::PrefixSum;
+use crate::gpu::shader::{SORTING_NETWORKS, Shader};
 use crate::neighbours::NeighbourLists;
+
+/// `shaders/lists_by_id.wgsl`.
+pub const SHADER: Shader = Shader {
+    file: "lists_by_id.wgsl",
+    body: include_str!("../../shaders/lists_by_id.wgsl"),
+    libraries: &[SORTING_NETWORKS],
+};
+
+/// Mirrors `ByIdParameters` in `shaders/lists_by_id.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ByIdParameters {
+    /// Slots with lists (the queries).
+    pub queries: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding0: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding1: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding2: u32,
+}
+
+/// Binding indices of `shaders/lists_by_id.wgsl`.
+mod binding {
+    pub const PARAMETERS: u32 = 0;
+    pub const IDS: u32 = 1;
+    pub const SLOT_COUNTS: u32 = 2;
+    pub const ID_OFFSETS: u32 = 3;
+    pub const SLOT_OFFSETS: u32 = 4;
+    pub const SLOT_LISTS: u32 = 5;
+    pub const ID_OFFSETS_IN: u32 = 6;
+    pub const ID_LISTS: u32 = 7;
+    pub const SLOT_OF_ID: u32 = 8;
+    pub const SLOT_OF_ID_IN: u32 = 9;
+}
 
 /// CSR neighbour lists by query, as the count, scan and fill passes wrote them.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -32,21 +72,7 @@ impl SlotLists {
     /// The lists by id, given the id in each slot: checks that the ids are a permutation
     /// (a re-ordering or a sort that broke one is an error of `finder`).
     pub fn by_id(&self, id_of_slot: &[u32], finder: &str) -> Result<NeighbourLists, Error> {
-        let n = id_of_slot.len();
-        let mut slot_of_id = vec![u32::MAX; n];
-        for (slot, &id) in id_of_slot.iter().enumerate() {
-            match slot_of_id.get_mut(id as usize) {
-                Some(entry) if *entry == u32::MAX => *entry = slot as u32,
-                _ => {
-                    return Err(Error::Finder {
-                        finder: finder.into(),
-                        reason: format!(
-                            "the particle order is no permutation at slot {slot} (id {id})"
-                        ),
-                    });
-                }
-            }
-        }
+        let slot_of_id = slot_of_id(id_of_slot, finder)?;
         let counts: Vec<u32> = slot_of_id
             .iter()
             .map(|&slot| self.of(slot as usize).len() as u32)
@@ -58,6 +84,27 @@ impl SlotLists {
             }
         }))
     }
+}
+
+/// The slot of each id, given the id in each slot; an error of `finder` where the ids are no
+/// permutation (a re-ordering or a sort that broke one).
+pub fn slot_of_id(id_of_slot: &[u32], finder: &str) -> Result<Vec<u32>, Error> {
+    let n = id_of_slot.len();
+    let mut slot_of_id = vec![u32::MAX; n];
+    for (slot, &id) in id_of_slot.iter().enumerate() {
+        match slot_of_id.get_mut(id as usize) {
+            Some(entry) if *entry == u32::MAX => *entry = slot as u32,
+            _ => {
+                return Err(Error::Finder {
+                    finder: finder.into(),
+                    reason: format!(
+                        "the particle order is no permutation at slot {slot} (id {id})"
+                    ),
+                });
+            }
+        }
+    }
+    Ok(slot_of_id)
 }
 
 /// A run of queries whose lists are filled by one pass.
@@ -100,7 +147,8 @@ pub fn plan_batches(offsets: &[u32], largest: u64) -> Result<Vec<Batch>, String>
     Ok(batches)
 }
 
-/// The buffers of list mode: offsets with their scan, and room for one batch of lists.
+/// The buffers of list mode: offsets with their scan, room for one batch of lists, and the
+/// same lists by id with their offsets and the passes that write them.
 pub struct ListBuffers {
     queries: u32,
     /// The counts, then their exclusive scan: one more entry than the queries, the last the
@@ -109,6 +157,17 @@ pub struct ListBuffers {
     prefix_sum: PrefixSum,
     /// One batch of lists.
     pub slots: wgpu::Buffer,
+    /// The counts moved to their particles' ids, then scanned: the offsets of the lists by id.
+    pub id_offsets: wgpu::Buffer,
+    id_prefix_sum: PrefixSum,
+    /// The lists by id, each sorted ascending: the same room as [`Self::slots`].
+    pub id_lists: wgpu::Buffer,
+    /// The slot of each id, noted as the counts move to their ids.
+    slot_of_id: wgpu::Buffer,
+    by_id_parameters: wgpu::Buffer,
+    /// The scatter of counts to ids and the pass that writes the lists by id, bound to the
+    /// finder's ids and counts and to these buffers.
+    by_id: Option<[(wgpu::ComputePipeline, wgpu::BindGroup); 2]>,
     room: u64,
 }
 
@@ -117,16 +176,77 @@ impl ListBuffers {
     pub fn new(context: &GpuContext, queries: u32) -> Self {
         let offsets = context.zeroed_buffer::<u32>("neighbour offsets", queries as usize + 1);
         let prefix_sum = PrefixSum::new(context, &offsets, queries + 1);
+        let id_offsets =
+            context.zeroed_buffer::<u32>("neighbour offsets by id", queries as usize + 1);
+        let id_prefix_sum = PrefixSum::new(context, &id_offsets, queries + 1);
         Self {
             queries,
             offsets,
             prefix_sum,
             slots: context.zeroed_buffer::<u32>("neighbour slots", 1),
+            id_offsets,
+            id_prefix_sum,
+            id_lists: context.zeroed_buffer::<u32>("neighbour ids", 1),
+            slot_of_id: context.zeroed_buffer::<u32>("slot of id", queries.max(1) as usize),
+            by_id_parameters: context.uniform_buffer(
+                "lists by id parameters",
+                &ByIdParameters {
+                    queries,
+                    _padding0: 0,
+                    _padding1: 0,
+                    _padding2: 0,
+                },
+            ),
+            by_id: None,
             room: 1,
         }
     }
 
-    /// Records the copy of `counts` (one per query) into the offsets and their scan.
+    /// Binds the by-id passes to the finder's `ids` (by slot) and `counts` and to the current
+    /// list buffers; again after [`Self::reserve`] replaced them.
+    pub fn bind_by_id(&mut self, context: &GpuContext, ids: &wgpu::Buffer, counts: &wgpu::Buffer) {
+        use binding::*;
+        let module = context.shader(&SHADER);
+        let pass = |entry: &str, storage: &[(u32, &wgpu::Buffer, bool)]| {
+            context.entry_pass(
+                &module,
+                entry,
+                (PARAMETERS, &self.by_id_parameters),
+                storage,
+            )
+        };
+        self.by_id = Some([
+            pass(
+                "scatter_counts",
+                &[
+                    (IDS, ids, true),
+                    (SLOT_COUNTS, counts, true),
+                    (ID_OFFSETS, &self.id_offsets, false),
+                    (SLOT_OF_ID, &self.slot_of_id, false),
+                ],
+            ),
+            pass(
+                "lists_by_id",
+                &[
+                    (IDS, ids, true),
+                    (SLOT_OF_ID_IN, &self.slot_of_id, true),
+                    (SLOT_OFFSETS, &self.offsets, true),
+                    (SLOT_LISTS, &self.slots, true),
+                    (ID_OFFSETS_IN, &self.id_offsets, true),
+                    (ID_LISTS, &self.id_lists, false),
+                ],
+            ),
+        ]);
+    }
+
+    /// Records one by-id pass over every query.
+    fn dispatch_by_id(&self, encoder: &mut wgpu::CommandEncoder, which: usize, label: &str) {
+        let pass = &self.by_id.as_ref().expect("bound before use")[which];
+        dispatch_pass(encoder, label, pass, self.queries);
+    }
+
+    /// Records the copy of `counts` (one per query) into the offsets and their scan, and the
+    /// same counts moved to their ids and scanned into the offsets by id.
     pub fn encode_offsets(&self, encoder: &mut wgpu::CommandEncoder, counts: &wgpu::Buffer) {
         let bytes = self.queries as u64 * size_of::<u32>() as u64;
         if bytes > 0 {
@@ -134,33 +254,57 @@ impl ListBuffers {
         }
         encoder.clear_buffer(&self.offsets, bytes, Some(size_of::<u32>() as u64));
         self.prefix_sum.encode(encoder);
+        // Cleared first, so that ids that are no permutation leave no stale count behind.
+        encoder.clear_buffer(&self.id_offsets, 0, None);
+        self.dispatch_by_id(encoder, 0, "scatter counts to ids");
+        self.id_prefix_sum.encode(encoder);
     }
 
-    /// The scanned offsets (waits for the GPU); a total past 32 bits is an error.
+    /// Records the pass that writes every list by id, sorted, from the lists by slot of the
+    /// last fill; it writes nothing unless that fill held every list.
+    pub fn encode_by_id(&self, encoder: &mut wgpu::CommandEncoder) {
+        self.dispatch_by_id(encoder, 1, "lists by id");
+    }
+
+    /// The scanned offsets by slot (waits for the GPU); a total past 32 bits is an error.
     pub fn read_offsets(&self, context: &GpuContext, finder: &str) -> Result<Vec<u32>, Error> {
         let offsets: Vec<u32> =
             context.read_buffer(finder, &self.offsets, self.queries as usize + 1)?;
-        if offsets[self.queries as usize] == u32::MAX {
-            return Err(Error::Finder {
-                finder: finder.into(),
-                reason: format!(
-                    "{} queries have {} or more neighbour pairs, more than 32-bit list offsets index",
-                    self.queries,
-                    u32::MAX
-                ),
-            });
-        }
+        refuse_overflow(&offsets, finder)?;
         Ok(offsets)
     }
 
-    /// Makes room for `entries` list entries (the next power of two, within `largest`);
-    /// true when the slot buffer was replaced and bind groups over it must be rebuilt.
+    /// The lists by id that [`Self::encode_by_id`] wrote (waits for the GPU), after checking
+    /// that `ids` (the finder's, by slot) hold a permutation: the offsets, then the `entries`
+    /// ids, each read straight into the vector it is returned in.
+    pub fn read_by_id(
+        &self,
+        context: &GpuContext,
+        finder: &str,
+        ids: &wgpu::Buffer,
+    ) -> Result<NeighbourLists, Error> {
+        let n = self.queries as usize;
+        let [id_of_slot, offsets] = context
+            .read_words(finder, &[(ids, n), (&self.id_offsets, n + 1)])?
+            .try_into()
+            .expect("two reads");
+        slot_of_id(&id_of_slot, finder)?;
+        refuse_overflow(&offsets, finder)?;
+        let entries = offsets[n] as usize;
+        let ids = context.read_buffer(finder, &self.id_lists, entries)?;
+        Ok(NeighbourLists { offsets, ids })
+    }
+
+    /// Makes room for `entries` list entries (the next power of two, within `largest`), by
+    /// slot and by id; true when the buffers were replaced and bind groups over them must be
+    /// rebuilt.
     pub fn reserve(&mut self, context: &GpuContext, entries: u64, largest: u64) -> bool {
         if self.room >= entries {
             return false;
         }
         self.room = entries.next_power_of_two().min(largest).max(entries);
         self.slots = context.zeroed_buffer::<u32>("neighbour slots", self.room as usize);
+        self.id_lists = context.zeroed_buffer::<u32>("neighbour ids", self.room as usize);
         true
     }
 
@@ -175,6 +319,21 @@ impl ListBuffers {
     }
 }
 
+/// Scanned offsets whose total ran past 32 bits (the scan saturates there) are an error.
+fn refuse_overflow(offsets: &[u32], finder: &str) -> Result<(), Error> {
+    if *offsets.last().unwrap() == u32::MAX {
+        return Err(Error::Finder {
+            finder: finder.into(),
+            reason: format!(
+                "{} queries have {} or more neighbour pairs, more than 32-bit list offsets index",
+                offsets.len() - 1,
+                u32::MAX
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// A GPU finder whose lists come from a count pass and fill passes over batches of queries:
 /// what [`neighbour_lists`] drives.
 pub trait ListPasses {
@@ -184,6 +343,8 @@ pub trait ListPasses {
     fn finder(&self) -> &'static str;
     /// Queries (active particles).
     fn queries(&self) -> u32;
+    /// The id of the particle in each slot, as the search leaves them.
+    fn ids(&self) -> &wgpu::Buffer;
     /// Its list buffers, `None` until lists are first asked for.
     fn lists(&self) -> Option<&ListBuffers>;
     /// The same, to make or grow them.
@@ -206,27 +367,31 @@ pub trait ListPasses {
 fn reserve<P: ListPasses>(passes: &mut P, entries: u64, largest: u64) {
     let context = passes.context();
     let queries = passes.queries();
+    let (ids, counts) = (passes.ids().clone(), passes.counts().clone());
     let lists = passes.lists_mut();
     let created = lists.is_none();
     let lists = lists.get_or_insert_with(|| ListBuffers::new(&context, queries));
     if lists.reserve(&context, entries, largest) || created {
+        lists.bind_by_id(&context, &ids, &counts);
         passes.bind_lists();
     }
 }
 
-/// Every query's neighbours as CSR lists: the count pass, the GPU prefix sum, then fill
-/// passes in batches of at most `largest` entries. Never truncated, never run twice. With a
-/// `clock`, each submission is one of its spans (the search's device time).
+/// Every query's neighbours as CSR lists by id, each sorted ascending: the count pass, the
+/// GPU prefix sum, fill passes in batches of at most `largest` entries, then (where one batch
+/// held them all) the lists by id written on the GPU. Never truncated, never run twice. With
+/// a `clock`, each submission is one of its spans (the search's device time).
 ///
 /// Where an earlier search left room for lists (buffers are kept between calls, sized from
-/// the last total), the fill of every query is recorded in the count's submission: one
-/// submission and one wait per search. A list that does not fit that room is left out by the
-/// shader, and when the total shows that some were, the batches below fill again.
+/// the last total), the fill of every query and the lists by id are recorded in the count's
+/// submission: one submission per search, and the reads. A list that does not fit that room
+/// is left out by the shader, and when the total shows that some were, the batches below fill
+/// again.
 pub fn neighbour_lists<P: ListPasses>(
     passes: &mut P,
     largest: u64,
     mut clock: Option<&mut SearchClock>,
-) -> Result<SlotLists, Error> {
+) -> Result<NeighbourLists, Error> {
     let (context, finder) = (passes.context(), passes.finder());
     reserve(passes, 1, largest);
     // Room left by an earlier search, and within one binding as this call counts it.
@@ -243,6 +408,7 @@ pub fn neighbour_lists<P: ListPasses>(
     if in_one {
         // The count pass's parameters already cover every query from CSR offset 0.
         passes.encode_fill(&mut encoder);
+        lists.encode_by_id(&mut encoder);
     }
     if let Some(clock) = clock.as_deref() {
         clock.close(&mut encoder, span);
@@ -252,25 +418,26 @@ pub fn neighbour_lists<P: ListPasses>(
     let offsets = lists.read_offsets(&context, finder)?;
     let total = *offsets.last().unwrap() as u64;
     if in_one && total <= room {
-        let slots = lists.read_slots(&context, finder, total)?;
-        return Ok(SlotLists { offsets, slots });
+        return lists.read_by_id(&context, finder, passes.ids());
     }
     fill_in_batches(passes, largest, clock, offsets)
 }
 
 /// The fill passes of [`neighbour_lists`] over batches of queries planned from `offsets`, one
-/// submission each.
+/// submission each; one batch is then written by id on the GPU, several are mapped to ids by
+/// the host.
 fn fill_in_batches<P: ListPasses>(
     passes: &mut P,
     largest: u64,
     mut clock: Option<&mut SearchClock>,
     offsets: Vec<u32>,
-) -> Result<SlotLists, Error> {
+) -> Result<NeighbourLists, Error> {
     let (context, finder) = (passes.context(), passes.finder());
     let batches = plan_batches(&offsets, largest).map_err(|reason| Error::Finder {
         finder: finder.into(),
         reason,
     })?;
+    let whole = batches.len() <= 1;
     let mut slots: Vec<u32> = Vec::new();
     for batch in batches {
         reserve(passes, batch.entries, largest);
@@ -280,12 +447,18 @@ fn fill_in_batches<P: ListPasses>(
             .as_deref_mut()
             .and_then(|clock| clock.open(&mut encoder));
         passes.encode_fill(&mut encoder);
+        if whole {
+            passes.lists().unwrap().encode_by_id(&mut encoder);
+        }
         if let Some(clock) = clock.as_deref() {
             clock.close(&mut encoder, span);
         }
         let done = context.submit_and_wait(finder, encoder);
         passes.set_batch(None);
         done?;
+        if whole {
+            break;
+        }
         let lists = passes.lists().unwrap();
         let read = lists.read_slots(&context, finder, batch.entries)?;
         if slots.is_empty() {
@@ -294,7 +467,12 @@ fn fill_in_batches<P: ListPasses>(
             slots.extend(read);
         }
     }
-    Ok(SlotLists { offsets, slots })
+    let lists = passes.lists().unwrap();
+    if whole {
+        return lists.read_by_id(&context, finder, passes.ids());
+    }
+    let id_of_slot = context.read_buffer(finder, passes.ids(), passes.queries() as usize)?;
+    SlotLists { offsets, slots }.by_id(&id_of_slot, finder)
 }
 
 #[cfg(test)]

@@ -24,6 +24,7 @@ pub mod reorder;
 pub mod scan;
 pub mod search;
 pub mod shader;
+pub mod sorting_network;
 pub mod sph;
 
 pub use context::{AdapterDescription, GpuContext};
@@ -46,4 +47,5 @@ pub const KERNELS: &[shader::Shader] = &[
     radix_sort::SHADER,
     counting_sort::SHADER,
     grid::SHADER,
+    lists::SHADER,
 ];

@@ -9,11 +9,12 @@ use std::sync::Arc;
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};
 use crate::gpu::grid::Grid;
-use crate::gpu::lists::{ListPasses, SlotLists};
+use crate::gpu::lists::ListPasses;
 use crate::gpu::quadtree::Quadtree;
 use crate::gpu::reorder::ReorderSchedule;
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::gpu::shader::NeighbourPass;
+use crate::neighbours::NeighbourLists;
 
 /// The neighbour structure of a GPU simulation (one per simulation: the size of its
 /// variants does not matter).
@@ -190,11 +191,12 @@ impl Search {
         }
     }
 
-    /// CSR lists by slot of the current positions (a build or sort, count, scan, fill).
-    pub fn neighbour_slots(&mut self) -> Result<SlotLists, Error> {
+    /// CSR lists by id of the current positions (a build or sort, count, scan, fill, lists
+    /// by id).
+    pub fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
         match self {
-            Search::Quadtree { tree, .. } => tree.neighbour_slots(),
-            Search::Grid(grid) => grid.neighbour_slots(),
+            Search::Quadtree { tree, .. } => tree.neighbour_lists(),
+            Search::Grid(grid) => grid.neighbour_lists(),
         }
     }
 

@@ -101,8 +101,16 @@ pub const SPH_PAIR: Shader = Shader {
     libraries: &[],
 };
 
+/// The sorting networks of the lists by id, written by [`super::sorting_network::wgsl`]
+/// (CPU twin: [`super::sorting_network::comparators`]).
+pub const SORTING_NETWORKS: Shader = Shader {
+    file: "sorting_networks.wgsl",
+    body: include_str!("../../shaders/sorting_networks.wgsl"),
+    libraries: &[],
+};
+
 /// Every library file (no entry points of its own).
-pub const LIBRARIES: &[Shader] = &[TREE_WALK, WORKGROUP_SCAN, SPH_PAIR];
+pub const LIBRARIES: &[Shader] = &[TREE_WALK, WORKGROUP_SCAN, SPH_PAIR, SORTING_NETWORKS];
 
 /// WGSL declarations of the constants that the host shares with every shader, and the
 /// invocation index of a dispatch split over x and y (see [`super::context::dispatch_size`]).

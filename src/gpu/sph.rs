@@ -600,8 +600,7 @@ impl GpuSimulation {
 
     /// Neighbour lists by id of the current positions, from the GPU tree (check mode).
     pub fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
-        let found = self.search.neighbour_slots()?;
-        found.by_id(&self.id_of_slot()?, self.search.finder())
+        self.search.neighbour_lists()
     }
 
     /// Mesh-tree nodes visited per particle by the last step's collision queries (all

@@ -18,6 +18,7 @@ use crate::gpu::context::{GpuContext, PassTimer};
 pub use crate::gpu::lists::SlotLists;
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
 use crate::gpu::shader::NeighbourPass;
+use crate::neighbours::NeighbourLists;
 use crate::tree::{ImageLayout, Links, Visits};
 
 /// The GPU buffers and pipelines of one particle image and its tree.
@@ -256,26 +257,27 @@ impl Quadtree {
         self.pipelines.encode(encoder, mode, group, queries, timer);
     }
 
-    /// Builds the tree and writes every particle's neighbour slots as CSR lists: a count
-    /// pass, the GPU prefix sum of the counts, then fill passes, each over as many queries as
-    /// one storage binding holds the lists of. Never truncated, never run twice.
-    pub fn neighbour_slots(&mut self) -> Result<SlotLists, Error> {
-        self.neighbour_slots_timed(None)
+    /// Builds the tree and writes every particle's neighbours as CSR lists by id, each
+    /// sorted: a count pass, the GPU prefix sum of the counts, fill passes, each over as many
+    /// queries as one storage binding holds the lists of, and the lists by id. Never
+    /// truncated, never run twice.
+    pub fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
+        self.neighbour_lists_timed(None)
     }
 
-    /// [`Quadtree::neighbour_slots`], each submission a span of `clock` (the build, count,
-    /// scan and fill on the device).
-    pub fn neighbour_slots_timed(
+    /// [`Quadtree::neighbour_lists`], each submission a span of `clock` (the build, count,
+    /// scan, fill and lists by id on the device).
+    pub fn neighbour_lists_timed(
         &mut self,
         clock: Option<&mut SearchClock>,
-    ) -> Result<SlotLists, Error> {
+    ) -> Result<NeighbourLists, Error> {
         let largest = self.context.largest_binding() / size_of::<u32>() as u64;
         lists::neighbour_lists(self, largest, clock)
     }
 
-    /// [`Quadtree::neighbour_slots`] with fill batches of at most `largest` list entries
-    /// (tests force many batches with a small one).
-    pub fn neighbour_slots_in_batches(&mut self, largest: u64) -> Result<SlotLists, Error> {
+    /// [`Quadtree::neighbour_lists`] with fill batches of at most `largest` list entries
+    /// (tests force many batches with a small one, whose slots the host maps to ids).
+    pub fn neighbour_lists_in_batches(&mut self, largest: u64) -> Result<NeighbourLists, Error> {
         lists::neighbour_lists(self, largest, None)
     }
 
@@ -341,6 +343,10 @@ impl ListPasses for Quadtree {
 
     fn queries(&self) -> u32 {
         self.layout.particles
+    }
+
+    fn ids(&self) -> &wgpu::Buffer {
+        &self.ids
     }
 
     fn lists(&self) -> Option<&ListBuffers> {
