@@ -429,3 +429,87 @@ fn errors_name_the_finder_that_raised_them() {
         );
     }
 }
+
+/// Steps submitted back to back, the host never waiting between them, move the particles
+/// exactly as steps waited for one by one: through the quadtree with a re-ordering (whose
+/// schedule reads the step) and through the grid. Every timed step's pass times come back,
+/// once each and with their own step, though more steps were in flight than the timestamp
+/// ring holds.
+#[test]
+fn pipelined_steps_give_the_trajectories_of_synchronous_ones_and_every_timestamp_its_step() {
+    use neighbench::gpu::reorder::{ReorderSchedule, ReorderStrategy};
+    let Some(context) = gpu_or_skip("pipelined_steps") else {
+        return;
+    };
+    let config = dam_break(2000);
+    let Scene {
+        state, parameters, ..
+    } = Scene::from_config(&config, "test").unwrap();
+    let steps = 40;
+    for (finder, structure, schedule) in [
+        (
+            "gpu-quadtree-swap",
+            Structure::Quadtree,
+            ReorderSchedule {
+                strategy: ReorderStrategy::RandomSwap {
+                    passes: None,
+                    seed: 7,
+                    axes: Default::default(),
+                },
+                every: 0.0,
+            },
+        ),
+        (
+            "gpu-quadtree-pca",
+            Structure::Quadtree,
+            ReorderSchedule {
+                strategy: ReorderStrategy::Pca { lag_steps: 2 },
+                every: 0.02,
+            },
+        ),
+        (
+            "gpu-grid",
+            Structure::Grid { divisions: 1 },
+            ReorderSchedule::NONE,
+        ),
+    ] {
+        let plan = || SimulationPlan {
+            finder,
+            structure,
+            schedule,
+            initial: InitialOrder::Bisection,
+            ..SimulationPlan::default()
+        };
+        let mut waited =
+            GpuSimulation::with_plan(context.clone(), &state, &parameters, plan()).unwrap();
+        for _ in 0..steps {
+            waited.step(true).unwrap();
+            waited.wait().unwrap();
+        }
+        let mut pipelined =
+            GpuSimulation::with_plan(context.clone(), &state, &parameters, plan()).unwrap();
+        let mut timed = Vec::new();
+        for _ in 0..steps {
+            let times = pipelined.step(true).unwrap();
+            timed.extend(times.passes.iter().map(|p| p.step));
+        }
+        pipelined.wait().unwrap();
+        timed.extend(pipelined.arrived_pass_times().iter().map(|p| p.step));
+        let (a, b) = (
+            waited.read_state().unwrap(),
+            pipelined.read_state().unwrap(),
+        );
+        assert!(
+            a.positions == b.positions && a.velocities == b.velocities,
+            "{finder}: pipelined steps moved the particles otherwise"
+        );
+        assert!(
+            a.positions != state.positions,
+            "{finder}: the particles moved"
+        );
+        // Timestamps where the adapter has them (llvmpipe does): every step, once, in order.
+        if !timed.is_empty() {
+            assert_eq!(timed, (1..=steps).collect::<Vec<_>>(), "{finder}");
+        }
+    }
+}

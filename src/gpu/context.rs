@@ -380,6 +380,18 @@ impl GpuContext {
         finder: &str,
         encoder: wgpu::CommandEncoder,
     ) -> Result<(), Error> {
+        self.submit(finder, encoder, true)
+    }
+
+    /// Submits `encoder`, waiting for the GPU only when `wait`; an out-of-memory or a lost
+    /// device seen so far is an error (a pipelined step learns of a later loss at its next
+    /// submission or wait). `NEIGHBENCH_TEST_FAIL_GPU` as in [`Self::submit_and_wait`].
+    pub fn submit(
+        &self,
+        finder: &str,
+        encoder: wgpu::CommandEncoder,
+        wait: bool,
+    ) -> Result<(), Error> {
         if std::env::var("NEIGHBENCH_TEST_FAIL_GPU").is_ok_and(|name| name == finder) {
             return Err(Error::Finder {
                 finder: finder.into(),
@@ -389,12 +401,15 @@ impl GpuContext {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         self.queue.submit([encoder.finish()]);
         let error = pollster::block_on(scope.pop());
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|error| Error::Finder {
-                finder: finder.into(),
-                reason: format!("waiting for the GPU failed: {error}"),
-            })?;
+        let poll = if wait {
+            wgpu::PollType::wait_indefinitely()
+        } else {
+            wgpu::PollType::Poll
+        };
+        self.device.poll(poll).map_err(|error| Error::Finder {
+            finder: finder.into(),
+            reason: format!("waiting for the GPU failed: {error}"),
+        })?;
         if let Some(error) = error {
             return Err(Error::Finder {
                 finder: finder.into(),
@@ -586,7 +601,7 @@ pub const READ_CHUNK: u64 = 256 << 20;
 
 /// Buffers in a [`PassTimer`]'s read-back ring: how many steps' timestamps may be in
 /// flight before the oldest must be waited for.
-const TIMESTAMP_RING: usize = 4;
+const TIMESTAMP_RING: usize = 16;
 
 /// One step's timestamps on their way back: a mappable copy and how its mapping went
 /// ([`MAPPING`], [`MAPPED`] or [`MAP_FAILED`]).
@@ -614,6 +629,8 @@ pub struct PassTimer {
     passes: u32,
     period_ns: f32,
     ring: Vec<RingSlot>,
+    /// Steps whose timestamps have arrived and not yet been taken, with their spans.
+    arrived: Vec<(usize, Vec<f64>)>,
 }
 
 impl PassTimer {
@@ -656,6 +673,7 @@ impl PassTimer {
             passes,
             period_ns: context.queue.get_timestamp_period(),
             ring,
+            arrived: Vec::new(),
         })
     }
 
@@ -691,8 +709,9 @@ impl PassTimer {
                     finder: finder.into(),
                     reason: format!("waiting for timestamps failed: {error}"),
                 })?;
-            // Everything submitted is done: every slot in flight is mapped now.
-            let _ = self.harvest();
+            // Everything submitted is done: every slot in flight is mapped now, and kept
+            // until taken.
+            self.collect_arrived();
         }
         encoder.resolve_query_set(&self.queries, 0..2 * self.passes, &self.resolve, 0);
         let slot = &mut self.ring[index];
@@ -713,11 +732,20 @@ impl PassTimer {
             });
     }
 
-    /// The newest step whose timestamps have arrived, with the milliseconds of each pass span;
-    /// frees every slot that has arrived, and every slot whose mapping failed (its step goes
+    /// Every step whose timestamps have arrived since the last call, oldest first, each with
+    /// the milliseconds of each pass span: none is lost, however many steps were in flight.
+    /// Frees every slot that has arrived, and every slot whose mapping failed (its step goes
     /// untimed). Never waits (the caller polls the device).
-    pub fn harvest(&mut self) -> Option<(usize, Vec<f64>)> {
-        let mut newest: Option<(usize, Vec<f64>)> = None;
+    pub fn harvest(&mut self) -> Vec<(usize, Vec<f64>)> {
+        self.collect_arrived();
+        let mut arrived = std::mem::take(&mut self.arrived);
+        arrived.sort_by_key(|(step, _)| *step);
+        arrived
+    }
+
+    /// Moves every arrived slot's spans to `arrived`, freeing the slot.
+    fn collect_arrived(&mut self) {
+        let period_ns = self.period_ns as f64;
         for slot in &mut self.ring {
             let Some(step) = slot.step else { continue };
             match slot.mapped.load(std::sync::atomic::Ordering::Acquire) {
@@ -728,7 +756,6 @@ impl PassTimer {
                 }
                 _ => continue,
             }
-            let period_ns = self.period_ns as f64;
             let spans: Option<Vec<f64>> = slot.staging.get_mapped_range(..).ok().map(|view| {
                 bytemuck::pod_collect_to_vec::<u8, u64>(&view)
                     .chunks(2)
@@ -738,12 +765,10 @@ impl PassTimer {
             // Freed whether or not the range could be read, so no slot is lost.
             slot.staging.unmap();
             slot.step = None;
-            let Some(spans) = spans else { continue };
-            if newest.as_ref().is_none_or(|(s, _)| step > *s) {
-                newest = Some((step, spans));
+            if let Some(spans) = spans {
+                self.arrived.push((step, spans));
             }
         }
-        newest
     }
 }
 

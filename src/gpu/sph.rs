@@ -122,18 +122,26 @@ pub enum Structure {
 }
 
 /// What one GPU step measured.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct GpuStepTimes {
     /// Wall time of the re-ordering this step (host side included), seconds.
     pub reorder: Option<f64>,
     /// Steps between reading positions and applying a permutation applied this step.
     pub reorder_lag: Option<usize>,
-    /// GPU milliseconds of build, density, forces and integrate, from timestamp queries,
-    /// read back through a ring: those of the newest step that has arrived.
-    pub passes_ms: Option<[f64; 4]>,
-    /// The step `passes_ms` and `collide_ms` were measured at (this one or a few before).
-    pub timed_step: Option<usize>,
-    /// GPU milliseconds of the obstacle collisions, from timestamp queries.
+    /// The GPU pass times of the timed steps whose timestamps arrived by the end of this
+    /// step's submission (read back through a ring, so usually earlier steps), each with its
+    /// step.
+    pub passes: Vec<StepPassTimes>,
+}
+
+/// One step's GPU pass times, from timestamp queries.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepPassTimes {
+    /// The step they were measured at.
+    pub step: usize,
+    /// Milliseconds of build, density, forces and integrate.
+    pub passes_ms: [f64; 4],
+    /// Milliseconds of the obstacle collisions, with obstacles.
     pub collide_ms: Option<f64>,
 }
 
@@ -425,8 +433,11 @@ impl GpuSimulation {
     }
 
     /// Re-orders when the schedule says so (and applies asynchronous results that are due),
-    /// then records and submits one whole step: build, density, forces, integrate. Waits for
-    /// the GPU only when `timed`, reading the pass timestamps where the adapter has them.
+    /// then records and submits one whole step: build, density, forces, integrate. Never
+    /// waits for the GPU, except when more timed steps are in flight than the timestamp ring
+    /// holds: steps are pipelined, and a read or [`Self::wait`] waits for them. With `timed`,
+    /// records the pass timestamps where the adapter has them; those that have arrived come
+    /// back with their steps.
     pub fn step(&mut self, timed: bool) -> Result<GpuStepTimes, Error> {
         let mut times = GpuStepTimes::default();
         let step = self.steps_done + 1;
@@ -476,25 +487,34 @@ impl GpuSimulation {
         if timing && let Some(timer) = self.timer.as_mut() {
             timer.resolve(&context, finder, &mut encoder, step)?;
         }
-        if timed {
-            context.submit_and_wait(finder, encoder)?;
-            if let Some(timer) = self.timer.as_mut().filter(|_| timing) {
-                timer.submitted(step);
-                let _ = context.device.poll(wgpu::PollType::Poll);
-                if let Some((measured, spans)) = timer.harvest() {
-                    times.timed_step = Some(measured);
-                    times.passes_ms = Some([spans[0], spans[1], spans[2], spans[3]]);
-                    if !self.obstacles.is_empty() {
-                        times.collide_ms = Some(spans[4]);
-                    }
-                }
-            }
-        } else {
-            context.queue.submit([encoder.finish()]);
-            let _ = context.device.poll(wgpu::PollType::Poll);
-            context.check_alive(self.search.finder())?;
+        // Pipelined: the host goes on to the next step while the GPU runs this one; a read
+        // (a record, a check, the state) or `wait` waits for it.
+        context.submit(finder, encoder, false)?;
+        if let Some(timer) = self.timer.as_mut().filter(|_| timing) {
+            timer.submitted(step);
         }
+        times.passes = self.arrived_pass_times();
         Ok(times)
+    }
+
+    /// The GPU pass times of every timed step whose timestamps have arrived since the last
+    /// call (this step's, or earlier ones still in flight when they were asked for), each
+    /// with its step. Never waits.
+    pub fn arrived_pass_times(&mut self) -> Vec<StepPassTimes> {
+        let with_obstacles = !self.obstacles.is_empty();
+        let Some(timer) = self.timer.as_mut() else {
+            return Vec::new();
+        };
+        let _ = self.search.context().device.poll(wgpu::PollType::Poll);
+        timer
+            .harvest()
+            .into_iter()
+            .map(|(step, spans)| StepPassTimes {
+                step,
+                passes_ms: [spans[0], spans[1], spans[2], spans[3]],
+                collide_ms: with_obstacles.then(|| spans[4]),
+            })
+            .collect()
     }
 
     /// Waits for every submitted step to finish.

@@ -12,7 +12,7 @@ use crate::results::{
     CheckRecord, CheckStatus, RunResults, RunStatus, Snapshot, SolverRun, StepRecord, Summary,
 };
 use crate::scene::Scene;
-use crate::solvers::{self, Solver, SolverSetup};
+use crate::solvers::{self, Arrived, Solver, SolverSetup};
 use crate::sph::ParticleState;
 
 use super::cases::Case;
@@ -232,8 +232,9 @@ fn simulate(
         plan.total_steps,
         &mut simulation,
         |(solver, run), step| {
-            let entry = record_step(solver.as_mut(), step, config, scene)?;
+            let (entry, arrived) = record_step(solver.as_mut(), step, config, scene)?;
             run.records.push(entry);
+            apply_arrived(&mut run.records, arrived);
             run.counters = solver
                 .counters()
                 .into_iter()
@@ -249,6 +250,8 @@ fn simulate(
             if !(checking || snapshotting || writing_vtk) {
                 return Ok(());
             }
+            // The steps in flight end here, so that the reads below are no step's time.
+            apply_arrived(&mut run.records, solver.finish_steps()?);
             let state = solver.state()?;
             let time = step as f64 * scene.parameters.time_step as f64;
             if checking {
@@ -265,17 +268,46 @@ fn simulate(
             Ok(())
         },
     )?;
+    let (mut solver, run) = simulation;
+    // The last batch of a pipelined solver, however the loop ended (a failure there is the
+    // loop's own, already reported).
+    match solver.finish_steps() {
+        Ok(arrived) => apply_arrived(&mut run.records, arrived),
+        Err(error) if ended.is_finished() => return Err(error),
+        Err(_) => {}
+    }
     ended.into_result()?;
     Ok(any_different)
 }
 
-/// One step of `solver` and what a record step reads back.
+/// Gives the records of a pipelined solver what arrived after they were made: each step of
+/// an ended batch its share of the batch's wall time, and each step its GPU pass times.
+fn apply_arrived(records: &mut [StepRecord], arrived: Arrived) {
+    if let Some(batch) = arrived.batch {
+        let first = records.len().saturating_sub(batch.steps);
+        for record in &mut records[first..] {
+            record.phases_ms.total = batch.wall_ms / batch.steps as f64;
+        }
+    }
+    for (step, phases) in arrived.pass_phases {
+        // Records are in step order, one per step from 1.
+        if let Ok(k) = records.binary_search_by_key(&step, |record| record.step) {
+            let kept = &mut records[k].phases_ms;
+            kept.build = phases.build.or(kept.build);
+            kept.sph = phases.sph.or(kept.sph);
+            kept.integrate = phases.integrate.or(kept.integrate);
+            kept.collide = phases.collide.or(kept.collide);
+        }
+    }
+}
+
+/// One step of `solver` and what a record step reads back, with what arrived of earlier steps.
 fn record_step(
     solver: &mut dyn Solver,
     step: usize,
     config: &Config,
     scene: &Scene,
-) -> Result<StepRecord, Error> {
+) -> Result<(StepRecord, Arrived), Error> {
     let record = config.record_every > 0 && step.is_multiple_of(config.record_every);
     let outcome = solver.step(record)?;
     let mut entry = StepRecord {
@@ -297,7 +329,7 @@ fn record_step(
         entry.front = Some(front);
         entry.height = Some(height);
     }
-    Ok(entry)
+    Ok((entry, outcome.arrived))
 }
 
 /// The reference finder a case's own lists are compared with.
@@ -393,4 +425,54 @@ fn write_vtk(
             .join("vtk")
             .join(format!("{}_{}_{step:06}.vtk", slug(label), state.len()));
     crate::vtk::write_state(&file, state, &density, parameters)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solvers::{Phases, StepBatch};
+
+    fn record(step: usize, total: f64) -> StepRecord {
+        StepRecord {
+            step,
+            time: 0.0,
+            warmup: false,
+            phases_ms: Phases {
+                total,
+                ..Phases::default()
+            },
+            visits: None,
+            pairs: None,
+            density_error: None,
+            front: None,
+            height: None,
+            reorder_lag: None,
+            collision_visits: None,
+        }
+    }
+
+    #[test]
+    fn an_ended_batch_shares_its_wall_time_and_pass_times_land_on_their_steps() {
+        let mut records: Vec<StepRecord> = (1..=5).map(|step| record(step, 0.5)).collect();
+        let build = |ms| Phases {
+            build: Some(ms),
+            sph: Some(2.0 * ms),
+            ..Phases::default()
+        };
+        apply_arrived(
+            &mut records,
+            Arrived {
+                batch: Some(StepBatch {
+                    steps: 3,
+                    wall_ms: 30.0,
+                }),
+                pass_phases: vec![(2, build(1.0)), (5, build(4.0)), (9, build(9.0))],
+            },
+        );
+        let totals: Vec<f64> = records.iter().map(|r| r.phases_ms.total).collect();
+        assert_eq!(totals, [0.5, 0.5, 10.0, 10.0, 10.0]);
+        let builds: Vec<Option<f64>> = records.iter().map(|r| r.phases_ms.build).collect();
+        assert_eq!(builds, [None, Some(1.0), None, None, Some(4.0)]);
+        assert_eq!(records[1].phases_ms.sph, Some(2.0));
+    }
 }

@@ -149,6 +149,7 @@ impl Solver for CpuSolver {
                 max: c.max_visits,
                 mean: c.mean_visits,
             }),
+            arrived: Default::default(),
         })
     }
 

@@ -1,22 +1,32 @@
 //! The GPU solvers: the whole SPH step on the GPU ([`crate::gpu::GpuSimulation`]), through the
 //! paper's quadtree with one re-ordering schedule or through the uniform grid, reading back
-//! only what a record step or a check asks for.
+//! only what a record step or a check asks for. Steps are pipelined: each is submitted and the
+//! host goes on to the next without waiting, except on record steps, when the harness reads
+//! the state, and every [`BATCH_STEPS`] steps. The steps between two waits are a batch, and
+//! each step's time is the batch's wall time over its steps ([`StepBatch`]); the GPU's pass
+//! timestamps come back later, each with its step ([`Arrived`]).
 
 use std::time::Instant;
 
-use super::{Phases, Solver, SolverSetup, StepOutcome, mean_density_error};
+use super::{Arrived, Phases, Solver, SolverSetup, StepBatch, StepOutcome, mean_density_error};
 use crate::error::Error;
 use crate::gpu::image::InitialOrder;
 use crate::gpu::reorder::ReorderSchedule;
 use crate::gpu::reorder::ReorderStrategy;
-use crate::gpu::sph::{SimulationPlan, Structure};
+use crate::gpu::sph::{SimulationPlan, StepPassTimes, Structure};
 use crate::gpu::{GpuContext, GpuSimulation};
 use crate::neighbours::NeighbourLists;
 use crate::sph::ParticleState;
 
+/// The most steps a GPU solver submits before it waits for them: a batch is never longer,
+/// so that a long stretch between record steps still reports its time as it goes.
+pub const BATCH_STEPS: usize = 16;
+
 /// A GPU simulation: a quadtree with one re-ordering schedule, or the grid.
 pub struct GpuSolver {
     simulation: GpuSimulation,
+    /// The batch in flight: when its first step started, and its steps so far.
+    batch: Option<(Instant, usize)>,
 }
 
 impl GpuSolver {
@@ -37,7 +47,10 @@ impl GpuSolver {
             obstacles: setup.obstacles,
         };
         let simulation = GpuSimulation::with_plan(context, setup.state, setup.parameters, plan)?;
-        Ok(Box::new(Self { simulation }))
+        Ok(Box::new(Self {
+            simulation,
+            batch: None,
+        }))
     }
 
     /// `gpu-grid` simulating `setup` on the shared GPU context: sorted by cell every step.
@@ -55,28 +68,57 @@ impl GpuSolver {
             obstacles: setup.obstacles,
         };
         let simulation = GpuSimulation::with_plan(context, setup.state, setup.parameters, plan)?;
-        Ok(Box::new(Self { simulation }))
+        Ok(Box::new(Self {
+            simulation,
+            batch: None,
+        }))
     }
+}
+
+/// Device phases of arrived pass times, by step.
+fn pass_phases(passes: Vec<StepPassTimes>) -> Vec<(usize, Phases)> {
+    passes
+        .into_iter()
+        .map(|times| {
+            let p = times.passes_ms;
+            let phases = Phases {
+                build: Some(p[0]),
+                sph: Some(p[1] + p[2]),
+                integrate: Some(p[3]),
+                collide: times.collide_ms,
+                ..Phases::default()
+            };
+            (times.step, phases)
+        })
+        .collect()
 }
 
 impl Solver for GpuSolver {
     fn step(&mut self, record: bool) -> Result<StepOutcome, Error> {
         let start = Instant::now();
+        let (_, steps) = self.batch.get_or_insert((start, 0));
+        *steps += 1;
+        let full = *steps >= BATCH_STEPS;
         let times = self.simulation.step(true)?;
-        let total = start.elapsed().as_secs_f64() * 1e3;
         let mut outcome = StepOutcome {
             phases: Phases {
                 reorder: times.reorder.map(|s| s * 1e3),
-                build: times.passes_ms.map(|p| p[0]),
-                sph: times.passes_ms.map(|p| p[1] + p[2]),
-                integrate: times.passes_ms.map(|p| p[3]),
-                collide: times.collide_ms,
-                total,
+                // The host's part until the batch ends and gives the step its share.
+                total: start.elapsed().as_secs_f64() * 1e3,
                 ..Phases::default()
             },
             reorder_lag: times.reorder_lag,
+            arrived: Arrived {
+                batch: None,
+                pass_phases: pass_phases(times.passes),
+            },
             ..StepOutcome::default()
         };
+        if record || full {
+            let finished = self.finish_steps()?;
+            outcome.arrived.batch = finished.batch;
+            outcome.arrived.pass_phases.extend(finished.pass_phases);
+        }
         if record {
             let record = self.simulation.read_record()?;
             outcome.visits = Some(record.visits);
@@ -88,6 +130,18 @@ impl Solver for GpuSolver {
             ));
         }
         Ok(outcome)
+    }
+
+    fn finish_steps(&mut self) -> Result<Arrived, Error> {
+        let Some((start, steps)) = self.batch.take() else {
+            return Ok(Arrived::default());
+        };
+        self.simulation.wait()?;
+        let wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(Arrived {
+            batch: Some(StepBatch { steps, wall_ms }),
+            pass_phases: pass_phases(self.simulation.arrived_pass_times()),
+        })
     }
 
     fn state(&mut self) -> Result<ParticleState, Error> {

@@ -118,7 +118,9 @@ pub struct Phases {
     /// Obstacle collisions: mesh-tree build, segment queries and response.
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub collide: Option<f64>,
-    /// Wall time of the whole step, synchronised: always present.
+    /// Wall time of the whole step, always present: synchronised for CPU solvers; for the
+    /// pipelined GPU solvers, the wall time of the batch of steps between two host waits
+    /// divided among its steps ([`StepBatch`]).
     pub total: f64,
 }
 
@@ -189,6 +191,31 @@ pub struct StepOutcome {
     pub reorder_lag: Option<usize>,
     /// Mesh-tree nodes visited per particle by the collision queries, with obstacles.
     pub collision_visits: Option<Visits>,
+    /// What a pipelined solver learned during this step of the steps before it (and of this
+    /// one, where it waited here).
+    pub arrived: Arrived,
+}
+
+/// Steps that ran between two host waits of a pipelined solver, and their wall time: each
+/// step's `total` is the batch's wall time over its steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepBatch {
+    /// Steps in the batch, the last of them the one that waited.
+    pub steps: usize,
+    /// Wall time from the batch's first step starting to the wait for its last ending.
+    pub wall_ms: f64,
+}
+
+/// What a pipelined solver (the GPU's: it submits a step and goes on without waiting) learns
+/// after the steps it concerns have been returned: the batch that a host wait ended, and GPU
+/// pass times that arrived, each with its step.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Arrived {
+    /// The batch that ended with a host wait, where the solver waited.
+    pub batch: Option<StepBatch>,
+    /// Device phases (`build`, `sph`, `integrate`, `collide`) of earlier steps, or of this
+    /// one, by step.
+    pub pass_phases: Vec<(usize, Phases)>,
 }
 
 /// A finder plus the SPH step that consumes it.
@@ -201,6 +228,12 @@ pub trait Solver {
     fn own_lists(&mut self) -> Result<NeighbourLists, Error>;
     /// Densities by id of the last step (for VTK output).
     fn densities(&mut self) -> Result<Vec<f32>, Error>;
+    /// Waits for every step submitted so far, ending the current batch of a pipelined solver
+    /// (what the harness calls before it reads the state, and at the end of a run). Solvers
+    /// that finish each step before returning have nothing to report (the default).
+    fn finish_steps(&mut self) -> Result<Arrived, Error> {
+        Ok(Arrived::default())
+    }
     /// Counts its finder kept so far (`rebuilds`), by name; none by default.
     fn counters(&self) -> Vec<(&'static str, u64)> {
         Vec::new()

@@ -29,6 +29,11 @@ pub enum Ended {
 }
 
 impl Ended {
+    /// Whether every step ran.
+    pub fn is_finished(&self) -> bool {
+        matches!(self, Ended::Finished)
+    }
+
     /// The error `run` records for a case that did not finish: `Interrupted` or `Simulation`.
     pub fn into_result(self) -> Result<(), Error> {
         match self {
