@@ -456,6 +456,15 @@ impl GpuSimulation {
         let timing = timer.is_some();
         let mut encoder = context.device.create_command_encoder(&Default::default());
         self.search.encode_sums(&mut encoder, timer);
+        // The integrate span opens before the copies the step makes after the forces (the
+        // field ids; the positions the collisions start from), so that no GPU work of the
+        // step falls between spans.
+        if let Some(timer) = timer {
+            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("integrate begin"),
+                timestamp_writes: Some(timer.writes(3, true, false)),
+            });
+        }
         encoder.copy_buffer_to_buffer(
             self.search.ids(),
             0,
@@ -475,7 +484,7 @@ impl GpuSimulation {
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("sph integrate"),
-                timestamp_writes: timer.map(|t| t.writes(3, true, true)),
+                timestamp_writes: timer.map(|t| t.writes(3, false, true)),
             });
             pass.set_pipeline(&self.integrate);
             pass.set_bind_group(0, &self.integrate_group, &[]);

@@ -112,7 +112,7 @@ pub struct Phases {
     /// Density and forces (GPU: the two traversals, search included, timestamps).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub sph: Option<f64>,
-    /// Integration, walls and snap.
+    /// Integration, walls and snap (GPU: with the copies the step makes after the forces).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub integrate: Option<f64>,
     /// Obstacle collisions: mesh-tree build, segment queries and response.
