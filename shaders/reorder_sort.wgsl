@@ -1,6 +1,6 @@
 // gpu-quadtree-sort: the particle image re-ordered by one radix sort along a space-filling
 // curve (src/gpu/reorder/sort.rs). `bounds` finds the box of the particles' lattice
-// coordinates; `morton_keys` gives each particle the 3D Morton code of its coordinates
+// coordinates (each workgroup's first, in workgroup memory); `morton_keys` gives each particle the 3D Morton code of its coordinates
 // relative to the box, every axis shifted alike so that the longest axis is split first;
 // after the radix sort, `gather` moves positions, velocities and ids into curve order, so
 // that every node's consecutive slots hold a compact run of the curve.
@@ -32,16 +32,39 @@ fn lattice_of(slot: u32) -> vec3<u32> {
     return vec3<u32>(positions[slot].xyz * parameters.inverse_lattice_spacing);
 }
 
+// Each workgroup's box, joined in workgroup memory, so that the global box takes six atomics
+// per workgroup rather than per particle (same-address global atomics serialise).
+var<workgroup> group_box: array<atomic<u32>, 6>;
+
 @compute @workgroup_size(WORKGROUP_SIZE)
-fn bounds(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = invocation_index(id, groups);
-    if i >= parameters.particle_count {
-        return;
+fn bounds(
+    @builtin(global_invocation_id) id: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+) {
+    if local == 0u {
+        for (var axis = 0u; axis < 3u; axis++) {
+            atomicStore(&group_box[axis], 0xffffffffu);
+            atomicStore(&group_box[3u + axis], 0u);
+        }
     }
-    let c = lattice_of(i);
-    for (var axis = 0u; axis < 3u; axis++) {
-        atomicMin(&box[axis], c[axis]);
-        atomicMax(&box[3u + axis], c[axis]);
+    workgroupBarrier();
+    // No early return: every invocation reaches the barriers.
+    let i = invocation_index(id, groups);
+    if i < parameters.particle_count {
+        let c = lattice_of(i);
+        for (var axis = 0u; axis < 3u; axis++) {
+            atomicMin(&group_box[axis], c[axis]);
+            atomicMax(&group_box[3u + axis], c[axis]);
+        }
+    }
+    workgroupBarrier();
+    // A workgroup past the particles joins the empty box: no change.
+    if local == 0u {
+        for (var axis = 0u; axis < 3u; axis++) {
+            atomicMin(&box[axis], atomicLoad(&group_box[axis]));
+            atomicMax(&box[3u + axis], atomicLoad(&group_box[3u + axis]));
+        }
     }
 }
 
