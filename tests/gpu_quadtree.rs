@@ -488,13 +488,29 @@ fn pipelined_steps_give_the_trajectories_of_synchronous_ones_and_every_timestamp
         }
         let mut pipelined =
             GpuSimulation::with_plan(context.clone(), &state, &parameters, plan()).unwrap();
-        let mut timed = Vec::new();
+        let mut arrived = Vec::new();
         for _ in 0..steps {
-            let times = pipelined.step(true).unwrap();
-            timed.extend(times.passes.iter().map(|p| p.step));
+            arrived.extend(pipelined.step(true).unwrap().passes);
         }
         pipelined.wait().unwrap();
-        timed.extend(pipelined.arrived_pass_times().iter().map(|p| p.step));
+        arrived.extend(pipelined.arrived_pass_times());
+        let timed: Vec<usize> = arrived.iter().map(|p| p.step).collect();
+        // The re-ordering's device span: on every step for random swap, on some for PCA
+        // (every 0.02 s of 0.005 s steps), on none for the grid.
+        let reordered = arrived.iter().filter(|p| p.reorder_ms.is_some()).count();
+        if !timed.is_empty() {
+            let expected = match finder {
+                "gpu-quadtree-swap" => steps,
+                "gpu-grid" => 0,
+                _ => reordered.clamp(1, steps - 1),
+            };
+            assert_eq!(reordered, expected, "{finder}: re-ordered steps timed");
+            assert!(
+                arrived
+                    .iter()
+                    .all(|p| p.reorder_ms.is_none_or(|ms| ms >= 0.0))
+            );
+        }
         let (a, b) = (
             waited.read_state().unwrap(),
             pipelined.read_state().unwrap(),

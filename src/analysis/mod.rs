@@ -29,13 +29,14 @@ pub fn summarise(records: &[StepRecord]) -> Summary {
     let timed: Vec<&StepRecord> = records.iter().filter(|r| !r.warmup).collect();
     let mut phases = std::collections::BTreeMap::new();
     type PhaseField = fn(&Phases) -> Option<f64>;
-    let pick: [(&str, PhaseField); 6] = [
+    let pick: [(&str, PhaseField); 7] = [
         ("collide", |p| p.collide),
         ("build", |p| p.build),
         ("search", |p| p.search),
         ("sph", |p| p.sph),
         ("integrate", |p| p.integrate),
         ("reorder", |p| p.reorder),
+        ("reorder_device", |p| p.reorder_device),
     ];
     for (name, field) in pick {
         if let Some(value) = median(timed.iter().filter_map(|r| field(&r.phases_ms)).collect()) {

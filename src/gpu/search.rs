@@ -35,11 +35,17 @@ pub enum Search {
     Grid(Grid),
 }
 
+/// The pass-timer span of a step's re-ordering (after build, density, forces, integrate and
+/// collide).
+pub const REORDER_SPAN: u32 = 5;
+
 /// What re-ordering did before a step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ReorderOutcome {
     /// Wall time of the re-ordering (host side included), seconds, when one ran or landed.
     pub seconds: Option<f64>,
+    /// Whether the step's [`REORDER_SPAN`] was written and holds a re-ordering's device time.
+    pub timed: bool,
     /// Steps between reading positions and applying a permutation that landed.
     pub lag: Option<usize>,
 }
@@ -136,7 +142,12 @@ impl Search {
     /// Re-orders the quadtree's image when its schedule says so at simulated time `time`
     /// before step `step`, and applies asynchronous results that are due. The grid needs
     /// nothing: it sorts every step.
-    pub fn reorder_before(&mut self, step: usize, time: f64) -> Result<ReorderOutcome, Error> {
+    pub fn reorder_before(
+        &mut self,
+        step: usize,
+        time: f64,
+        timer: Option<&PassTimer>,
+    ) -> Result<ReorderOutcome, Error> {
         let Search::Quadtree {
             tree,
             reorder,
@@ -151,16 +162,41 @@ impl Search {
             return Ok(outcome);
         }
         let start = std::time::Instant::now();
-        outcome.lag = reorder.poll(tree, step)?;
+        // The re-ordering's device span (REORDER_SPAN) opens in a submission of its own before
+        // its first and closes in one after its last, whatever submissions it makes between.
+        let context = tree.context().clone();
+        let mark = |begin: bool| -> Result<(), Error> {
+            let Some(timer) = timer else { return Ok(()) };
+            let mut encoder = context.device.create_command_encoder(&Default::default());
+            encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(if begin {
+                    "reorder begin"
+                } else {
+                    "reorder end"
+                }),
+                timestamp_writes: Some(timer.writes(REORDER_SPAN, begin, !begin)),
+            });
+            context.submit(tree.finder(), encoder, false)
+        };
         let due = time - *last_reorder_time >= schedule.every as f64 - 1e-9;
+        // Marked only where there may be work: a re-ordering due, or one in flight to land.
+        let may_work = due || reorder.pending();
+        if may_work {
+            mark(true)?;
+        }
+        outcome.lag = reorder.poll(tree, step)?;
         let mut reordered = outcome.lag.is_some();
         if due && !reorder.pending() {
             reorder.reorder(tree, step)?;
             *last_reorder_time = time;
             reordered = true;
         }
+        if may_work {
+            mark(false)?;
+        }
         if reordered {
             outcome.seconds = Some(start.elapsed().as_secs_f64());
+            outcome.timed = timer.is_some();
         }
         Ok(outcome)
     }

@@ -13,7 +13,7 @@ use crate::gpu::image::InitialOrder;
 use crate::gpu::mesh::GpuObstacle;
 use crate::gpu::quadtree::{Quadtree, TraverseParameters};
 use crate::gpu::reorder::ReorderSchedule;
-use crate::gpu::search::Search;
+use crate::gpu::search::{REORDER_SPAN, Search};
 use crate::gpu::shader::Shader;
 use crate::mesh::Obstacle;
 use crate::neighbours::NeighbourLists;
@@ -143,6 +143,10 @@ pub struct StepPassTimes {
     pub passes_ms: [f64; 4],
     /// Milliseconds of the obstacle collisions, with obstacles.
     pub collide_ms: Option<f64>,
+    /// Milliseconds from the GPU starting the step's re-ordering to finishing it (every
+    /// submission it made, with any time the GPU waited between them for the host: PCA's
+    /// bisection on the CPU), on steps that re-ordered.
+    pub reorder_ms: Option<f64>,
 }
 
 /// What a record step reads of the last step.
@@ -169,6 +173,8 @@ pub struct GpuSimulation {
     integrate_buffer: wgpu::Buffer,
     failure: wgpu::Buffer,
     timer: Option<PassTimer>,
+    /// Timed steps that re-ordered, until their timestamps arrive.
+    reordered_steps: std::collections::BTreeSet<usize>,
     steps_done: usize,
     obstacles: Vec<GpuObstacle>,
     previous: wgpu::Buffer,
@@ -380,7 +386,8 @@ impl GpuSimulation {
             obstacles,
             previous,
             collision_visits,
-            timer: PassTimer::new(&context, 5),
+            timer: PassTimer::new(&context, REORDER_SPAN + 1),
+            reordered_steps: Default::default(),
             field_ids: context.zeroed_buffer::<u32>("field ids", slots),
             search,
             parameters: *parameters,
@@ -441,7 +448,11 @@ impl GpuSimulation {
     pub fn step(&mut self, timed: bool) -> Result<GpuStepTimes, Error> {
         let mut times = GpuStepTimes::default();
         let step = self.steps_done + 1;
-        let reordered = self.search.reorder_before(step, self.time())?;
+        let timer = if timed { self.timer.as_ref() } else { None };
+        let reordered = self.search.reorder_before(step, self.time(), timer)?;
+        if reordered.timed {
+            self.reordered_steps.insert(step);
+        }
         times.reorder = reordered.seconds;
         times.reorder_lag = reordered.lag;
         self.steps_done = step;
@@ -452,7 +463,6 @@ impl GpuSimulation {
             0,
             bytemuck::bytes_of(&self.integrate_parameters),
         );
-        let timer = if timed { self.timer.as_ref() } else { None };
         let timing = timer.is_some();
         let mut encoder = context.device.create_command_encoder(&Default::default());
         self.search.encode_sums(&mut encoder, timer);
@@ -515,6 +525,7 @@ impl GpuSimulation {
             return Vec::new();
         };
         let _ = self.search.context().device.poll(wgpu::PollType::Poll);
+        let reordered = &mut self.reordered_steps;
         timer
             .harvest()
             .into_iter()
@@ -522,6 +533,9 @@ impl GpuSimulation {
                 step,
                 passes_ms: [spans[0], spans[1], spans[2], spans[3]],
                 collide_ms: with_obstacles.then(|| spans[4]),
+                reorder_ms: reordered
+                    .remove(&step)
+                    .then(|| spans[REORDER_SPAN as usize]),
             })
             .collect()
     }

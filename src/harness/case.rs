@@ -297,6 +297,7 @@ fn apply_arrived(records: &mut [StepRecord], arrived: Arrived) {
             kept.sph = phases.sph.or(kept.sph);
             kept.integrate = phases.integrate.or(kept.integrate);
             kept.collide = phases.collide.or(kept.collide);
+            kept.reorder_device = phases.reorder_device.or(kept.reorder_device);
         }
     }
 }

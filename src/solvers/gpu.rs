@@ -86,6 +86,7 @@ fn pass_phases(passes: Vec<StepPassTimes>) -> Vec<(usize, Phases)> {
                 sph: Some(p[1] + p[2]),
                 integrate: Some(p[3]),
                 collide: times.collide_ms,
+                reorder_device: times.reorder_ms,
                 ..Phases::default()
             };
             (times.step, phases)

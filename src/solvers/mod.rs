@@ -100,9 +100,14 @@ pub struct SolverSetup<'a> {
 /// Times of one step's phases, milliseconds; a phase a solver does not have is absent.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Phases {
-    /// Re-ordering the particle image (GPU solvers with a strategy, on steps that re-order).
+    /// Re-ordering the particle image, the host's wall time (GPU solvers with a strategy, on
+    /// steps that re-order).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub reorder: Option<f64>,
+    /// The same re-ordering on the GPU's clock (timestamps), from its first submission
+    /// starting to its last ending; PCA's includes the time the GPU waits for the CPU.
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub reorder_device: Option<f64>,
     /// Building the acceleration structure (GPU: the quadtree reduction, timestamps).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub build: Option<f64>,

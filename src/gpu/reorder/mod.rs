@@ -81,7 +81,8 @@ impl ReorderStrategy {
 
 /// A re-ordering of one tree's particle image.
 pub trait Reorder: Send {
-    /// Re-orders now, or (asynchronous strategies) starts to; `step` is the current step.
+    /// Re-orders now, or (asynchronous strategies) starts to; `step` is the current step. GPU
+    /// work is submitted without waiting: it runs in order before whatever is submitted next.
     fn reorder(&mut self, tree: &Quadtree, step: usize) -> Result<(), Error>;
 
     /// Applies pending asynchronous work that has come due; returns its lag in steps when it
@@ -327,7 +328,7 @@ impl PassPipeline {
             let (x, y) = dispatch_size(self.invocations);
             pass.dispatch_workgroups(x, y, 1);
         }
-        context.submit_and_wait(tree.finder(), encoder)
+        context.submit(tree.finder(), encoder, false)
     }
 }
 

@@ -199,7 +199,7 @@ impl Pca {
             let (x, y) = dispatch_size(tree.layout.particles);
             pass.dispatch_workgroups(x, y, 1);
         }
-        context.submit_and_wait(tree.finder(), encoder)
+        context.submit(tree.finder(), encoder, false)
     }
 }
 

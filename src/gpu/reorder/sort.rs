@@ -130,7 +130,7 @@ impl Reorder for CurveSort {
         encoder.copy_buffer_to_buffer(&self.moved[0], 0, &tree.positions, 0, vec4);
         encoder.copy_buffer_to_buffer(&self.moved[1], 0, &tree.velocities, 0, vec4);
         encoder.copy_buffer_to_buffer(&self.moved[2], 0, &tree.ids, 0, word);
-        context.submit_and_wait(tree.finder(), encoder)
+        context.submit(tree.finder(), encoder, false)
     }
 }
 
