@@ -283,14 +283,38 @@ impl ListBuffers {
         finder: &str,
         ids: &wgpu::Buffer,
     ) -> Result<NeighbourLists, Error> {
+        let (id_of_slot, offsets) = self.read_id_offsets(context, finder, ids)?;
+        self.read_id_lists(context, finder, &id_of_slot, offsets)
+    }
+
+    /// The finder's ids by slot and the offsets by id, in one copy and one wait; a total past
+    /// 32 bits is an error.
+    fn read_id_offsets(
+        &self,
+        context: &GpuContext,
+        finder: &str,
+        ids: &wgpu::Buffer,
+    ) -> Result<(Vec<u32>, Vec<u32>), Error> {
         let n = self.queries as usize;
         let [id_of_slot, offsets] = context
             .read_words(finder, &[(ids, n), (&self.id_offsets, n + 1)])?
             .try_into()
             .expect("two reads");
-        slot_of_id(&id_of_slot, finder)?;
         refuse_overflow(&offsets, finder)?;
-        let entries = offsets[n] as usize;
+        Ok((id_of_slot, offsets))
+    }
+
+    /// The lists by id at `offsets` (read by [`Self::read_id_offsets`]), once `id_of_slot` is
+    /// known to be a permutation (else the offsets and lists by id mean nothing).
+    fn read_id_lists(
+        &self,
+        context: &GpuContext,
+        finder: &str,
+        id_of_slot: &[u32],
+        offsets: Vec<u32>,
+    ) -> Result<NeighbourLists, Error> {
+        slot_of_id(id_of_slot, finder)?;
+        let entries = *offsets.last().unwrap() as usize;
         let ids = context.read_buffer(finder, &self.id_lists, entries)?;
         Ok(NeighbourLists { offsets, ids })
     }
@@ -415,11 +439,15 @@ pub fn neighbour_lists<P: ListPasses>(
     }
     context.submit_and_wait(finder, encoder)?;
     let lists = passes.lists().unwrap();
-    let offsets = lists.read_offsets(&context, finder)?;
-    let total = *offsets.last().unwrap() as u64;
-    if in_one && total <= room {
-        return lists.read_by_id(&context, finder, passes.ids());
+    if in_one {
+        // The offsets by id give the total (the same as by slot, when the ids are a
+        // permutation: checked before the lists are read).
+        let (id_of_slot, offsets) = lists.read_id_offsets(&context, finder, passes.ids())?;
+        if *offsets.last().unwrap() as u64 <= room {
+            return lists.read_id_lists(&context, finder, &id_of_slot, offsets);
+        }
     }
+    let offsets = lists.read_offsets(&context, finder)?;
     fill_in_batches(passes, largest, clock, offsets)
 }
 
