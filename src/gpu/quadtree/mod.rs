@@ -15,7 +15,6 @@ pub use traverse::{TraverseParameters, TraversePipelines};
 use crate::error::Error;
 use crate::gpu::clock::SearchClock;
 use crate::gpu::context::{GpuContext, PassTimer};
-pub use crate::gpu::lists::SlotLists;
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
 use crate::gpu::shader::NeighbourPass;
 use crate::neighbours::NeighbourLists;
