@@ -246,3 +246,41 @@ fn reads_larger_than_the_staging_chunk_come_back_whole_in_rounds() {
     let first: Vec<u32> = context.read_buffer("read test", &buffers[0], 5).unwrap();
     assert_eq!(first, &long[..5]);
 }
+
+/// A context compiles each kernel once: a grid rebuilt for another particle count and another
+/// box of cells compiles nothing new, and still finds exactly the oracle's lists.
+#[test]
+fn a_structure_rebuilt_for_another_size_compiles_nothing_again() {
+    use common::{Cloud, brute, random_points, side_for};
+    use neighbench::gpu::grid::{CellBox, Grid};
+    if gpu_or_skip("a_structure_rebuilt_for_another_size_compiles_nothing_again").is_none() {
+        return;
+    }
+    // A context of its own, so that the other tests' compiling does not count.
+    let context = std::sync::Arc::new(GpuContext::open_private().unwrap());
+    assert_eq!(context.compiled(), (0, 0));
+    let mut after_first = None;
+    for (n, seed) in [(700usize, 5u64), (2500, 6), (90, 7)] {
+        let radius = 0.05;
+        let points = random_points(n, side_for(n, radius, 25.0), [0.3; 3], seed);
+        let cloud = Cloud::new(radius as f32, &points);
+        let cells = CellBox::around(&cloud.positions, cloud.radius, cloud.lattice.spacing, 1);
+        let mut grid = Grid::new(
+            context.clone(),
+            "gpu-grid",
+            n as u32,
+            cells,
+            cloud.lattice.spacing,
+        )
+        .unwrap();
+        grid.set_search(cloud.radius);
+        grid.upload_positions(&cloud.positions, &(0..n as u32).collect::<Vec<u32>>());
+        assert_eq!(grid.neighbour_lists().unwrap(), brute(&cloud), "n={n}");
+        let compiled = context.compiled();
+        assert!(compiled.0 > 0 && compiled.1 > 0, "{compiled:?}");
+        match after_first {
+            None => after_first = Some(compiled),
+            Some(first) => assert_eq!(compiled, first, "n={n} compiled again"),
+        }
+    }
+}

@@ -2,8 +2,10 @@
 //! the adapter's own limits requested (so buffers past the 128 MiB default binding size work
 //! where the adapter allows them), and the helpers every pipeline uses: storage buffers,
 //! explicit bind-group layouts, synchronised submits and read-backs that turn a lost device or
-//! an out-of-memory into a clear error instead of a hang.
+//! an out-of-memory into a clear error instead of a hang. It keeps every shader module, layout
+//! and pipeline it has made, so a structure rebuilt for a new size compiles nothing again.
 
+use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
 
 use serde::Serialize;
@@ -57,6 +59,34 @@ pub struct GpuContext {
     lost: Arc<Mutex<Option<String>>>,
     /// The read-back staging buffer, kept between reads and grown when a read needs more.
     staging: Mutex<Option<wgpu::Buffer>>,
+    /// What the device has compiled, kept for the process's life.
+    compiled: Mutex<Compiled>,
+}
+
+/// The shader modules, bind-group layouts and pipelines made so far, each under what defines it.
+/// A structure is rebuilt whenever the particle count changes its layout (a new size in
+/// `bench`, each cloud of a test), and compiling a pipeline is most of that rebuild's time
+/// (about 150 ms a structure on the software driver, against a few ms for a search). Layouts
+/// are kept too, so a kept pipeline always meets the very layout its bind groups were made for.
+#[derive(Default)]
+struct Compiled {
+    /// By the kernel's whole source text.
+    modules: HashMap<String, wgpu::ShaderModule>,
+    layouts: HashMap<Vec<wgpu::BindGroupLayoutEntry>, wgpu::BindGroupLayout>,
+    pipelines: HashMap<PipelineKey, wgpu::ComputePipeline>,
+    /// Shader modules and pipelines compiled, each time one was.
+    modules_compiled: usize,
+    pipelines_compiled: usize,
+}
+
+/// What defines a compute pipeline: its module, entry point, layout and override constants
+/// (each as the bits of its value).
+#[derive(PartialEq, Eq, Hash)]
+struct PipelineKey {
+    module: wgpu::ShaderModule,
+    entry_point: String,
+    layout: wgpu::BindGroupLayout,
+    constants: Vec<(String, u64)>,
 }
 
 static SHARED: OnceLock<Result<Arc<GpuContext>, String>> = OnceLock::new();
@@ -130,6 +160,18 @@ impl GpuContext {
             .clone()
     }
 
+    /// A context of its own, apart from the shared one, with nothing compiled yet (for tests
+    /// of what a context keeps; everything else uses [`GpuContext::shared`]).
+    pub fn open_private() -> Result<GpuContext, String> {
+        pollster::block_on(Self::open())
+    }
+
+    /// How many shader modules and compute pipelines this context has compiled so far.
+    pub fn compiled(&self) -> (usize, usize) {
+        let compiled = self.compiled.lock().unwrap();
+        (compiled.modules_compiled, compiled.pipelines_compiled)
+    }
+
     async fn open() -> Result<GpuContext, String> {
         if let Ok(wanted) = std::env::var("WGPU_BACKEND")
             && wgpu::Backends::from_comma_list(&wanted).is_empty()
@@ -196,6 +238,7 @@ impl GpuContext {
             limits,
             lost,
             staging: Mutex::new(None),
+            compiled: Mutex::new(Compiled::default()),
         })
     }
 
@@ -279,13 +322,44 @@ impl GpuContext {
             })
     }
 
-    /// Compiles a kernel: the shared prelude, its libraries, then its own file.
+    /// Compiles a kernel: the shared prelude, its libraries, then its own file; a kernel
+    /// compiled before is the module made then.
     pub fn shader(&self, shader: &Shader) -> wgpu::ShaderModule {
-        self.device
+        let source = shader.source();
+        let mut compiled = self.compiled.lock().unwrap();
+        if let Some(module) = compiled.modules.get(&source) {
+            return module.clone();
+        }
+        let module = self
+            .device
             .create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(shader.file),
-                source: wgpu::ShaderSource::Wgsl(shader.source().into()),
-            })
+                source: wgpu::ShaderSource::Wgsl(source.as_str().into()),
+            });
+        compiled.modules_compiled += 1;
+        compiled.modules.insert(source, module.clone());
+        module
+    }
+
+    /// The bind-group layout of exactly `entries`; the same entries give the same layout
+    /// (`label` names the first one made).
+    pub fn bind_group_layout(
+        &self,
+        label: &str,
+        entries: &[wgpu::BindGroupLayoutEntry],
+    ) -> wgpu::BindGroupLayout {
+        let mut compiled = self.compiled.lock().unwrap();
+        if let Some(layout) = compiled.layouts.get(entries) {
+            return layout.clone();
+        }
+        let layout = self
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some(label),
+                entries,
+            });
+        compiled.layouts.insert(entries.to_vec(), layout.clone());
+        layout
     }
 
     /// A bind group binding each listed buffer whole at its binding index.
@@ -324,12 +398,7 @@ impl GpuContext {
                 .iter()
                 .map(|&(binding, _, read_only)| storage_entry(binding, read_only)),
         );
-        let layout = self
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some(entry_point),
-                entries: &entries,
-            });
+        let layout = self.bind_group_layout(entry_point, &entries);
         let mut bound = vec![uniform];
         bound.extend(
             storage
@@ -342,8 +411,37 @@ impl GpuContext {
         )
     }
 
-    /// A compute pipeline for `entry_point` with an explicit layout and override constants.
+    /// A compute pipeline for `entry_point` with an explicit layout and override constants;
+    /// one made before from the same four is that pipeline (`label` names the first one made).
     pub fn compute_pipeline(
+        &self,
+        label: &str,
+        module: &wgpu::ShaderModule,
+        entry_point: &str,
+        layout: &wgpu::BindGroupLayout,
+        constants: &[(&str, f64)],
+    ) -> wgpu::ComputePipeline {
+        let key = PipelineKey {
+            module: module.clone(),
+            entry_point: entry_point.to_string(),
+            layout: layout.clone(),
+            constants: constants
+                .iter()
+                .map(|&(name, value)| (name.to_string(), value.to_bits()))
+                .collect(),
+        };
+        if let Some(pipeline) = self.compiled.lock().unwrap().pipelines.get(&key) {
+            return pipeline.clone();
+        }
+        let pipeline = self.create_compute_pipeline(label, module, entry_point, layout, constants);
+        let mut compiled = self.compiled.lock().unwrap();
+        compiled.pipelines_compiled += 1;
+        compiled.pipelines.insert(key, pipeline.clone());
+        pipeline
+    }
+
+    /// Compiles a compute pipeline.
+    fn create_compute_pipeline(
         &self,
         label: &str,
         module: &wgpu::ShaderModule,

@@ -706,8 +706,7 @@ fn assign_pass(
     sort: &CountingSort,
 ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
     use binding::*;
-    let assign_layout = bind_group_layout(
-        context,
+    let assign_layout = context.bind_group_layout(
         "grid assign",
         &[
             uniform_entry(PARAMETERS),
@@ -735,8 +734,7 @@ fn query_passes(
     module: &wgpu::ShaderModule,
 ) -> (wgpu::BindGroupLayout, [wgpu::ComputePipeline; 4]) {
     use binding::*;
-    let query_layout = bind_group_layout(
-        context,
+    let query_layout = context.bind_group_layout(
         "grid query",
         &[
             uniform_entry(PARAMETERS),
@@ -774,8 +772,7 @@ fn gather_pass(
     moved: &[wgpu::Buffer; 3],
 ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
     use binding::*;
-    let gather_layout = bind_group_layout(
-        context,
+    let gather_layout = context.bind_group_layout(
         "grid gather",
         &[
             uniform_entry(PARAMETERS),
@@ -805,20 +802,6 @@ fn gather_pass(
             ],
         ),
     )
-}
-
-/// A bind group layout of `entries`.
-fn bind_group_layout(
-    context: &GpuContext,
-    label: &str,
-    entries: &[wgpu::BindGroupLayoutEntry],
-) -> wgpu::BindGroupLayout {
-    context
-        .device
-        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some(label),
-            entries,
-        })
 }
 
 #[cfg(test)]

@@ -103,23 +103,21 @@ pub struct GpuObstacle {
 
 /// The bindings of the mesh kernels: the uniform, the mesh's tree, and the particles.
 fn mesh_bind_group_layout(context: &GpuContext) -> wgpu::BindGroupLayout {
-    context
-        .device
-        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("mesh"),
-            entries: &[
-                uniform_entry(binding::PARAMETERS),
-                storage_entry(binding::VERTICES, true),
-                storage_entry(binding::NODES, false),
-                storage_entry(binding::HIT_LINKS, true),
-                storage_entry(binding::MISS_LINKS, true),
-                storage_entry(binding::PREVIOUS, true),
-                storage_entry(binding::POSITIONS, false),
-                storage_entry(binding::VELOCITIES, false),
-                storage_entry(binding::VISITS, false),
-                storage_entry(binding::HITS, false),
-            ],
-        })
+    context.bind_group_layout(
+        "mesh",
+        &[
+            uniform_entry(binding::PARAMETERS),
+            storage_entry(binding::VERTICES, true),
+            storage_entry(binding::NODES, false),
+            storage_entry(binding::HIT_LINKS, true),
+            storage_entry(binding::MISS_LINKS, true),
+            storage_entry(binding::PREVIOUS, true),
+            storage_entry(binding::POSITIONS, false),
+            storage_entry(binding::VELOCITIES, false),
+            storage_entry(binding::VISITS, false),
+            storage_entry(binding::HITS, false),
+        ],
+    )
 }
 
 impl MeshParameters {

@@ -67,19 +67,17 @@ pub struct RadixSort {
 impl RadixSort {
     /// Plans the sort of `count` pairs whose keys are below `2^key_bits`.
     pub fn new(context: &GpuContext, count: u32, key_bits: u32) -> Self {
-        let layout = context
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("radix sort"),
-                entries: &[
-                    uniform_entry(0),
-                    storage_entry(1, true),
-                    storage_entry(2, true),
-                    storage_entry(3, false),
-                    storage_entry(4, false),
-                    storage_entry(5, false),
-                ],
-            });
+        let layout = context.bind_group_layout(
+            "radix sort",
+            &[
+                uniform_entry(0),
+                storage_entry(1, true),
+                storage_entry(2, true),
+                storage_entry(3, false),
+                storage_entry(4, false),
+                storage_entry(5, false),
+            ],
+        );
         let module = context.shader(&SHADER);
         let count_digits =
             context.compute_pipeline("radix count", &module, "count_digits", &layout, &[]);

@@ -64,16 +64,14 @@ pub struct PrefixSum {
 impl PrefixSum {
     /// Plans the exclusive scan of `values[..count]` in place.
     pub fn new(context: &GpuContext, values: &wgpu::Buffer, count: u32) -> Self {
-        let layout = context
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("prefix sum"),
-                entries: &[
-                    uniform_entry(0),
-                    storage_entry(1, false),
-                    storage_entry(2, false),
-                ],
-            });
+        let layout = context.bind_group_layout(
+            "prefix sum",
+            &[
+                uniform_entry(0),
+                storage_entry(1, false),
+                storage_entry(2, false),
+            ],
+        );
         let module = context.shader(&SHADER);
         let reduce =
             context.compute_pipeline("scan reduce", &module, "reduce_blocks", &layout, &[]);

@@ -268,20 +268,18 @@ fn open_search(
 
 /// The bindings of the integration pass.
 fn integrate_bind_group_layout(context: &GpuContext) -> wgpu::BindGroupLayout {
-    context
-        .device
-        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("sph integrate"),
-            entries: &[
-                uniform_entry(binding::PARAMETERS),
-                storage_entry(binding::POSITIONS, false),
-                storage_entry(binding::VELOCITIES, false),
-                storage_entry(binding::ACCELERATION, true),
-                storage_entry(binding::FAILURE, false),
-                storage_entry(binding::BED_FIRST_WET_STEP, false),
-                storage_entry(binding::IDS, true),
-            ],
-        })
+    context.bind_group_layout(
+        "sph integrate",
+        &[
+            uniform_entry(binding::PARAMETERS),
+            storage_entry(binding::POSITIONS, false),
+            storage_entry(binding::VELOCITIES, false),
+            storage_entry(binding::ACCELERATION, true),
+            storage_entry(binding::FAILURE, false),
+            storage_entry(binding::BED_FIRST_WET_STEP, false),
+            storage_entry(binding::IDS, true),
+        ],
+    )
 }
 
 impl IntegrateParameters {

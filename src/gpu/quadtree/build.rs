@@ -64,17 +64,14 @@ impl TreeBuild {
         positions: &wgpu::Buffer,
         nodes: &wgpu::Buffer,
     ) -> Self {
-        let bind_group_layout =
-            context
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("quadtree build"),
-                    entries: &[
-                        uniform_entry(binding::PARAMETERS),
-                        storage_entry(binding::POSITIONS, true),
-                        storage_entry(binding::NODES, false),
-                    ],
-                });
+        let bind_group_layout = context.bind_group_layout(
+            "quadtree build",
+            &[
+                uniform_entry(binding::PARAMETERS),
+                storage_entry(binding::POSITIONS, true),
+                storage_entry(binding::NODES, false),
+            ],
+        );
         let module = context.shader(&SHADER);
         let leaves = context.compute_pipeline(
             "quadtree leaves",

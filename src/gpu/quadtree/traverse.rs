@@ -180,26 +180,23 @@ pub struct TraversePipelines {
 impl TraversePipelines {
     /// Compiles the three pipelines.
     pub fn new(context: &GpuContext) -> Self {
-        let bind_group_layout =
-            context
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("quadtree traverse"),
-                    entries: &[
-                        uniform_entry(binding::PARAMETERS),
-                        storage_entry(binding::POSITIONS, true),
-                        storage_entry(binding::VELOCITIES, true),
-                        storage_entry(binding::NODES, true),
-                        storage_entry(binding::HIT_LINKS, true),
-                        storage_entry(binding::MISS_LINKS, true),
-                        storage_entry(binding::VISITS, false),
-                        storage_entry(binding::NEIGHBOUR_COUNTS, false),
-                        storage_entry(binding::NEIGHBOUR_SLOTS, false),
-                        storage_entry(binding::DENSITY, false),
-                        storage_entry(binding::ACCELERATION, false),
-                        storage_entry(binding::NEIGHBOUR_OFFSETS, true),
-                    ],
-                });
+        let bind_group_layout = context.bind_group_layout(
+            "quadtree traverse",
+            &[
+                uniform_entry(binding::PARAMETERS),
+                storage_entry(binding::POSITIONS, true),
+                storage_entry(binding::VELOCITIES, true),
+                storage_entry(binding::NODES, true),
+                storage_entry(binding::HIT_LINKS, true),
+                storage_entry(binding::MISS_LINKS, true),
+                storage_entry(binding::VISITS, false),
+                storage_entry(binding::NEIGHBOUR_COUNTS, false),
+                storage_entry(binding::NEIGHBOUR_SLOTS, false),
+                storage_entry(binding::DENSITY, false),
+                storage_entry(binding::ACCELERATION, false),
+                storage_entry(binding::NEIGHBOUR_OFFSETS, true),
+            ],
+        );
         let module = context.shader(&SHADER);
         let pipelines = NeighbourPass::ALL.map(|mode| {
             context.compute_pipeline(

@@ -55,15 +55,7 @@ impl RegionAxes {
     pub fn new(tree: &Quadtree, axes: &wgpu::Buffer) -> Self {
         use crate::gpu::context::uniform_entry;
         let context: &GpuContext = tree.context();
-        let layout_of = |label: &str, entries: &[wgpu::BindGroupLayoutEntry]| {
-            context
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some(label),
-                    entries,
-                })
-        };
-        let by_region_layout = layout_of(
+        let by_region_layout = context.bind_group_layout(
             "region axes",
             &[
                 uniform_entry(0),
@@ -72,7 +64,7 @@ impl RegionAxes {
                 storage_entry(3, false),
             ],
         );
-        let chunk_layout = layout_of(
+        let chunk_layout = context.bind_group_layout(
             "chunk boxes",
             &[
                 uniform_entry(0),
@@ -81,7 +73,7 @@ impl RegionAxes {
                 storage_entry(4, false),
             ],
         );
-        let from_chunks_layout = layout_of(
+        let from_chunks_layout = context.bind_group_layout(
             "region axes from chunks",
             &[
                 uniform_entry(0),

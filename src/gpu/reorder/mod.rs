@@ -176,27 +176,25 @@ impl PassPipeline {
     ) -> Self {
         let label = shader.file;
         let context: &GpuContext = tree.context();
-        let layout = context
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some(label),
-                entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: binding::PARAMETERS,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: true,
-                            min_binding_size: wgpu::BufferSize::new(size_of::<T>() as u64),
-                        },
-                        count: None,
+        let layout = context.bind_group_layout(
+            label,
+            &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: binding::PARAMETERS,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: true,
+                        min_binding_size: wgpu::BufferSize::new(size_of::<T>() as u64),
                     },
-                    storage_entry(binding::POSITIONS, false),
-                    storage_entry(binding::VELOCITIES, false),
-                    storage_entry(binding::IDS, false),
-                    storage_entry(binding::REGION_AXES, true),
-                ],
-            });
+                    count: None,
+                },
+                storage_entry(binding::POSITIONS, false),
+                storage_entry(binding::VELOCITIES, false),
+                storage_entry(binding::IDS, false),
+                storage_entry(binding::REGION_AXES, true),
+            ],
+        );
         let module = context.shader(shader);
         let pipeline = context.compute_pipeline(label, &module, entry_point, &layout, &[]);
         let alignment = context.limits.min_uniform_buffer_offset_alignment as u64;

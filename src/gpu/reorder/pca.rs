@@ -121,21 +121,19 @@ impl Pca {
     pub fn new(tree: &Quadtree, lag_steps: usize) -> Self {
         let context = tree.context();
         let slots = tree.layout.slots() as usize;
-        let layout = context
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("reorder permute"),
-                entries: &[
-                    uniform_entry(binding::PARAMETERS),
-                    storage_entry(binding::SOURCE_POSITIONS, true),
-                    storage_entry(binding::SOURCE_VELOCITIES, true),
-                    storage_entry(binding::SOURCE_IDS, true),
-                    storage_entry(binding::ORDER, true),
-                    storage_entry(binding::POSITIONS, false),
-                    storage_entry(binding::VELOCITIES, false),
-                    storage_entry(binding::IDS, false),
-                ],
-            });
+        let layout = context.bind_group_layout(
+            "reorder permute",
+            &[
+                uniform_entry(binding::PARAMETERS),
+                storage_entry(binding::SOURCE_POSITIONS, true),
+                storage_entry(binding::SOURCE_VELOCITIES, true),
+                storage_entry(binding::SOURCE_IDS, true),
+                storage_entry(binding::ORDER, true),
+                storage_entry(binding::POSITIONS, false),
+                storage_entry(binding::VELOCITIES, false),
+                storage_entry(binding::IDS, false),
+            ],
+        );
         let module = context.shader(&SHADER);
         let pipeline =
             context.compute_pipeline("reorder permute", &module, "permute", &layout, &[]);
