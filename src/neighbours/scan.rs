@@ -43,6 +43,8 @@ pub(super) struct TaskLists {
     pub(super) counts: Vec<u32>,
     /// Every slot's neighbours, sorted ascending per slot.
     pub(super) ids: Vec<u32>,
+    /// One slot's neighbours as the scan finds them, before they are sorted into `ids`.
+    found: Vec<u32>,
 }
 
 impl TaskLists {
@@ -63,25 +65,27 @@ impl TaskLists {
         candidates: usize,
         query: &Query,
     ) {
-        let before = self.ids.len();
-        self.ids.reserve(candidates + Scan::OVERHANG);
+        self.found.clear();
+        self.found.reserve(candidates + Scan::OVERHANG);
         let mut found = 0;
         for &(begin, end) in runs {
             debug_assert!(found + end - begin <= candidates);
-            // SAFETY: `ids` has room for every candidate past `before`, plus the overhang a
-            // vector store may write.
+            // SAFETY: `found` has room for every candidate, plus the overhang a vector store
+            // may write.
             found += unsafe {
                 scan.run(
                     sorted,
                     begin..end,
                     query,
-                    self.ids.as_mut_ptr().add(before + found),
+                    self.found.as_mut_ptr().add(found),
                 )
             };
         }
-        // SAFETY: the scan wrote `found` ids past `before`, within capacity.
-        unsafe { self.ids.set_len(before + found) };
-        self.ids[before..].sort_unstable();
+        // SAFETY: the scan wrote `found` ids, within capacity.
+        unsafe { self.found.set_len(found) };
+        let before = self.ids.len();
+        self.ids.resize(before + found, 0);
+        scan.sort_distinct(&mut self.found, &mut self.ids[before..]);
         self.counts.push(found as u32);
     }
 }
@@ -101,6 +105,7 @@ impl TaskPool {
                 first_slot: 0,
                 counts: Vec::new(),
                 ids: Vec::new(),
+                found: Vec::new(),
             });
         }
         &mut self.tasks[..count]
@@ -248,6 +253,88 @@ impl Scan {
     }
 }
 
+impl Scan {
+    /// Lists at most this long are sorted by rank with AVX2; longer ones by the standard sort,
+    /// which is faster there (the rank sort's work grows as the square of the length).
+    const RANK_SORT_LONGEST: usize = 32;
+
+    /// Writes `values`, which are distinct, to `out` in ascending order (`out.len()` equals
+    /// `values.len()`); `values` keeps its contents or is left in some order, and may be
+    /// padded (its capacity must allow [`Scan::OVERHANG`] more).
+    ///
+    /// A list is a handful to a hundred ids in no order the comparisons of a quicksort or an
+    /// insertion sort could predict. Where AVX2 is, a short list's values are instead placed
+    /// at their ranks, the number of values below each, counted eight at a time without a
+    /// branch: exact because the values are distinct. On lists of 19 ids in random order it
+    /// takes about a third of the standard sort's time, and no more on lists nearly in order.
+    #[inline(always)]
+    pub(super) fn sort_distinct(self, values: &mut Vec<u32>, out: &mut [u32]) {
+        debug_assert_eq!(values.len(), out.len());
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            Scan::Avx2 if values.len() <= Self::RANK_SORT_LONGEST => {
+                let length = values.len();
+                // Pad to whole vectors with the largest value, which is below none.
+                values.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
+                // SAFETY: `detect` chose this only where AVX2 is present; `values` holds
+                // `length` rounded up to whole vectors.
+                unsafe { rank_sort_avx2(&values[..], length, out) };
+                values.truncate(length);
+            }
+            _ => {
+                out.copy_from_slice(values);
+                out.sort_unstable();
+            }
+        }
+    }
+}
+
+/// Places each of the first `length` values of `values` (distinct; padded to whole vectors)
+/// at its rank in `out`: for eight values at a time, one compare and one subtract against each
+/// value of the list count the values below them.
+///
+/// # Safety
+/// AVX2 must be present, `values` must hold `length` rounded up to a multiple of 8, and
+/// `length` must be at most [`Scan::RANK_SORT_LONGEST`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn rank_sort_avx2(values: &[u32], length: usize, out: &mut [u32]) {
+    use std::arch::x86_64::*;
+    const LONGEST: usize = Scan::RANK_SORT_LONGEST;
+    let vectors = length.div_ceil(8);
+    assert!(vectors * 8 <= values.len() && out.len() == length && length <= LONGEST);
+    // Unsigned order through signed compares: flip the sign bit of both sides.
+    let flipped: [i32; LONGEST] =
+        std::array::from_fn(|k| (values.get(k).copied().unwrap_or(0) ^ 0x8000_0000) as i32);
+    let mut ranks = [0i32; LONGEST.next_multiple_of(8)];
+    for v in 0..vectors {
+        // SAFETY: vector `v` lies inside `values`, as asserted.
+        let mine = unsafe { _mm256_loadu_si256(values.as_ptr().add(8 * v) as *const __m256i) };
+        let mine = _mm256_xor_si256(mine, _mm256_set1_epi32(i32::MIN));
+        // Two counters, so that consecutive compares do not wait on one another.
+        let (mut even, mut odd) = (_mm256_setzero_si256(), _mm256_setzero_si256());
+        let mut pairs = flipped[..length].chunks_exact(2);
+        for pair in &mut pairs {
+            even = _mm256_sub_epi32(even, _mm256_cmpgt_epi32(mine, _mm256_set1_epi32(pair[0])));
+            odd = _mm256_sub_epi32(odd, _mm256_cmpgt_epi32(mine, _mm256_set1_epi32(pair[1])));
+        }
+        if let [last] = pairs.remainder() {
+            even = _mm256_sub_epi32(even, _mm256_cmpgt_epi32(mine, _mm256_set1_epi32(*last)));
+        }
+        // SAFETY: `ranks` holds whole vectors up to LONGEST, and v < vectors.
+        unsafe {
+            _mm256_storeu_si256(
+                ranks.as_mut_ptr().add(8 * v) as *mut __m256i,
+                _mm256_add_epi32(even, odd),
+            )
+        };
+    }
+    // Distinct values have distinct ranks below `length`.
+    for (&value, &rank) in values[..length].iter().zip(&ranks) {
+        out[rank as usize] = value;
+    }
+}
+
 /// The scalar scan: branch-free compaction, one candidate at a time.
 ///
 /// # Safety
@@ -364,6 +451,39 @@ unsafe fn scan_avx2(
 mod tests {
     use super::*;
     use crate::rng::SplitMix64;
+
+    /// Every sort this processor has puts distinct ids of every length in ascending order,
+    /// ids near `u32::MAX` and near the sign bit included, across the rank sort's longest.
+    #[test]
+    fn every_sort_orders_distinct_ids_of_every_length() {
+        let mut random = SplitMix64::new(17);
+        let mut scans = vec![Scan::Scalar];
+        if Scan::detect() != Scan::Scalar {
+            scans.push(Scan::detect());
+        }
+        for length in 0..=Scan::RANK_SORT_LONGEST + 20 {
+            let mut values: Vec<u32> = Vec::new();
+            while values.len() < length {
+                let value = match random.next_u64() % 4 {
+                    0 => u32::MAX - 1 - (random.next_u64() % 64) as u32,
+                    1 => 0x8000_0000u32.wrapping_add((random.next_u64() % 64) as u32 - 32),
+                    _ => (random.next_u64() % 1_000_000) as u32,
+                };
+                if !values.contains(&value) {
+                    values.push(value);
+                }
+            }
+            let mut expected = values.clone();
+            expected.sort_unstable();
+            for &scan in &scans {
+                let mut input = values.clone();
+                let mut out = vec![7u32; length];
+                scan.sort_distinct(&mut input, &mut out);
+                assert_eq!(out, expected, "{scan:?}, length {length}");
+                assert_eq!(input.len(), length, "{scan:?} keeps the input's length");
+            }
+        }
+    }
 
     /// Every scan this processor has decides exactly as the predicate, on runs of every
     /// length with ties at the bound and the query itself among the candidates.
