@@ -8,7 +8,8 @@
 //! gathered once into a small local array that every particle of the cell tests in one tight
 //! loop, so the memory a query touches is the same whether ids are coherent or shuffled. Each
 //! particle's list is sorted, counted, and finally written to its id's place in the CSR lists
-//! by a prefix sum over the counts. A dense cell table is used when the grid's bounding box is
+//! by a prefix sum over the counts. A dense cell (16 particles or more, as in a settled pool)
+//! instead orders its block's candidates by id once, so its particles find their lists sorted. A dense cell table is used when the grid's bounding box is
 //! small enough; otherwise occupied cells are kept sorted and found by binary search, so a
 //! sparse cloud spanning the whole lattice costs memory in proportion to its particles.
 //! Searches with extensions (a second point set, per-particle radii, a periodic box) go to the
@@ -53,6 +54,10 @@ impl CellIndex {
 
 /// Bounding boxes with more cells than this many per particle use the sparse index.
 const DENSE_CELLS_PER_PARTICLE: u64 = 8;
+
+/// Cells holding at least this many particles order their block's candidates by id once, so
+/// that their particles' lists need no sort of their own (see `TaskLists::push_scanned_in_order`).
+const SHARED_ORDER_CELL: usize = 16;
 
 /// Occupied cells per parallel task of the query phase.
 const CELLS_PER_TASK: usize = 256;
@@ -289,9 +294,25 @@ impl NeighbourFinder for UniformGrid {
             .zip(tasks.par_iter_mut())
             .for_each(|(cells, lists)| {
                 lists.restart(cells[0].begin as usize);
+                let mut by_id = SortedParticles::default();
+                let mut keys = Vec::new();
                 for cell in cells {
                     let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
                     let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
+                    if (cell.end - cell.begin) as usize >= SHARED_ORDER_CELL {
+                        // A dense cell: order its block's candidates by id once, and every
+                        // particle of the cell finds its list already sorted.
+                        let candidates = by_id.gather_by_id(sorted, &runs, &mut keys);
+                        for s in cell.begin as usize..cell.end as usize {
+                            let query = Query {
+                                position: [sorted.x[s], sorted.y[s], sorted.z[s]],
+                                id: sorted.id[s],
+                                radius_squared,
+                            };
+                            lists.push_scanned_in_order(scan, &by_id, candidates, &query);
+                        }
+                        continue;
+                    }
                     for s in cell.begin as usize..cell.end as usize {
                         let query = Query {
                             position: [sorted.x[s], sorted.y[s], sorted.z[s]],
@@ -397,5 +418,41 @@ impl std::ops::Deref for BlockRuns {
     type Target = [(usize, usize)];
     fn deref(&self) -> &Self::Target {
         &self.runs[..self.count]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::Lattice;
+    use crate::neighbours::BruteForce;
+    use crate::rng::SplitMix64;
+
+    /// A dense pool under a sparse spray, with shuffled ids: the pool's cells take the shared
+    /// order by id, the spray's the per-list sort, and both give the oracle's lists.
+    #[test]
+    fn dense_and_sparse_cells_give_the_oracles_lists() {
+        let h = 0.05f32;
+        let mut random = SplitMix64::new(21);
+        let mut points: Vec<[f64; 3]> = (0..4000)
+            .map(|_| std::array::from_fn(|_| 0.2 + random.next_f64() * 0.15))
+            .collect();
+        points.extend((0..1500).map(|_| std::array::from_fn(|_| random.next_f64())));
+        // Shuffle, so that ids follow no spatial order.
+        for i in (1..points.len()).rev() {
+            points.swap(i, (random.next_u64() % (i as u64 + 1)) as usize);
+        }
+        let (lattice, positions) = Lattice::anchor_points(h, &points, "test").unwrap();
+        let input = SearchInput::new(&positions, lattice, h);
+        let expected = BruteForce.find(&input).unwrap();
+        let mut grid = UniformGrid::default();
+        assert_eq!(grid.find(&input).unwrap(), expected);
+        let sizes = grid.cells.iter().map(|c| (c.end - c.begin) as usize);
+        let dense = sizes.clone().filter(|&s| s >= SHARED_ORDER_CELL).count();
+        let sparse = sizes.filter(|&s| s < SHARED_ORDER_CELL).count();
+        assert!(
+            dense >= 10 && sparse >= 100,
+            "{dense} dense, {sparse} sparse cells"
+        );
     }
 }

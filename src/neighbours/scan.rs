@@ -19,6 +19,37 @@ pub(super) struct SortedParticles {
 }
 
 impl SortedParticles {
+    /// Fills the arrays with the particles of `source`'s slots `runs`, ordered by id and
+    /// padded; `keys` is scratch. Returns how many.
+    pub(super) fn gather_by_id(
+        &mut self,
+        source: &SortedParticles,
+        runs: &[(usize, usize)],
+        keys: &mut Vec<u64>,
+    ) -> usize {
+        keys.clear();
+        for &(begin, end) in runs {
+            keys.extend((begin..end).map(|slot| (source.id[slot] as u64) << 32 | slot as u64));
+        }
+        keys.sort_unstable();
+        for values in [&mut self.x, &mut self.y, &mut self.z] {
+            values.clear();
+        }
+        self.id.clear();
+        for &key in keys.iter() {
+            let slot = key as u32 as usize;
+            self.x.push(source.x[slot]);
+            self.y.push(source.y[slot]);
+            self.z.push(source.z[slot]);
+            self.id.push((key >> 32) as u32);
+        }
+        for values in [&mut self.x, &mut self.y, &mut self.z] {
+            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
+        }
+        self.id.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
+        keys.len()
+    }
+
     /// Fills the arrays with `positions` in `order` (ids by slot), padded.
     pub(super) fn gather(&mut self, positions: &[[f32; 3]], mut order: Vec<u32>) {
         for (axis, values) in [&mut self.x, &mut self.y, &mut self.z]
@@ -86,6 +117,35 @@ impl TaskLists {
         let before = self.ids.len();
         self.ids.resize(before + found, 0);
         scan.sort_distinct(&mut self.found, &mut self.ids[before..]);
+        self.counts.push(found as u32);
+    }
+}
+
+impl TaskLists {
+    /// Appends the next slot's list: the neighbours of `query` among the first `candidates`
+    /// slots of `ordered`, whose ids ascend, so the scan finds them already sorted.
+    pub(super) fn push_scanned_in_order(
+        &mut self,
+        scan: Scan,
+        ordered: &SortedParticles,
+        candidates: usize,
+        query: &Query,
+    ) {
+        let before = self.ids.len();
+        self.ids.reserve(candidates + Scan::OVERHANG);
+        // SAFETY: `ids` has room for every candidate past `before`, plus the overhang a vector
+        // store may write.
+        let found = unsafe {
+            scan.run(
+                ordered,
+                0..candidates,
+                query,
+                self.ids.as_mut_ptr().add(before),
+            )
+        };
+        // SAFETY: the scan wrote `found` ids past `before`, within capacity.
+        unsafe { self.ids.set_len(before + found) };
+        debug_assert!(self.ids[before..].is_sorted());
         self.counts.push(found as u32);
     }
 }
