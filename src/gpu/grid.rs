@@ -16,6 +16,7 @@ use crate::gpu::clock::SearchClock;
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::counting_sort::CountingSort;
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
+use crate::gpu::particles::ParticleBuffers;
 use crate::gpu::quadtree::traverse::four;
 use crate::gpu::shader::{NeighbourPass, SPH_PAIR, Shader};
 use crate::neighbours::NeighbourLists;
@@ -288,27 +289,16 @@ impl CellBox {
 pub struct Grid {
     context: Arc<GpuContext>,
     finder: &'static str,
-    particles: u32,
+    particle_count: u32,
     /// The cells and buckets.
     pub cells: CellBox,
     parameters: GridParameters,
     parameters_buffer: wgpu::Buffer,
-    /// Positions by slot (the order of the last sort), `vec4` with `w` unused.
-    pub positions: wgpu::Buffer,
-    /// Velocities by slot, `vec4` with `w` unused.
-    pub velocities: wgpu::Buffer,
-    /// The id of the particle in each slot.
-    pub ids: wgpu::Buffer,
+    /// The particles by slot, in the order of the last sort (candidates tested as visits).
+    pub particles: ParticleBuffers,
     moved: [wgpu::Buffer; 3],
     /// The sort by bucket, whose `bucket_start` the queries read.
     sort: CountingSort,
-    /// Candidates tested by each slot's last query.
-    pub visits: wgpu::Buffer,
-    neighbour_counts: wgpu::Buffer,
-    /// Densities by slot.
-    pub density: wgpu::Buffer,
-    /// Accelerations by slot, `vec4` with `w` unused.
-    pub acceleration: wgpu::Buffer,
     /// Up to `scratch_capacity` neighbour slots of each query, kept by the count pass.
     scratch: wgpu::Buffer,
     lists: Option<ListBuffers>,
@@ -377,43 +367,41 @@ impl Grid {
             ..GridParameters::for_grid(particles, &cells, lattice_spacing)
         };
         let parameters_buffer = context.uniform_buffer("grid parameters", &parameters);
-        let positions = vec4("grid positions");
-        let velocities = vec4("grid velocities");
-        let ids = context.storage_buffer("grid ids", &(0..particles).collect::<Vec<u32>>());
+        let buffers = ParticleBuffers::new(&context, &(0..particles).collect::<Vec<u32>>());
         let moved = [
             vec4("moved positions"),
             vec4("moved velocities"),
             u32s("moved ids", n),
         ];
         let module = context.shader(&SHADER);
-        let assign = assign_pass(&context, &module, &parameters_buffer, &positions, &sort);
+        let assign = assign_pass(
+            &context,
+            &module,
+            &parameters_buffer,
+            &buffers.positions,
+            &sort,
+        );
         let gather = gather_pass(
             &context,
             &module,
             &parameters_buffer,
             &sort,
-            [&positions, &velocities, &ids],
+            [&buffers.positions, &buffers.velocities, &buffers.ids],
             &moved,
         );
         let (query_layout, queries) = query_passes(&context, &module);
         let mut grid = Self {
-            visits: u32s("grid visits", n),
-            neighbour_counts: u32s("grid neighbour counts", n),
-            density: context.zeroed_buffer::<f32>("grid density", n),
-            acceleration: vec4("grid acceleration"),
             scratch: u32s("grid list scratch", (n * scratch as usize).max(1)),
             placeholders: [
                 u32s("no neighbour slots", 1),
                 u32s("no neighbour offsets", 1),
             ],
             lists: None,
-            particles,
+            particle_count: particles,
+            particles: buffers,
             cells,
             parameters,
             parameters_buffer,
-            positions,
-            velocities,
-            ids,
             moved,
             sort,
             assign,
@@ -441,15 +429,15 @@ impl Grid {
             &self.query_layout,
             &[
                 (PARAMETERS, &self.parameters_buffer),
-                (POSITIONS, &self.positions),
-                (VELOCITIES, &self.velocities),
+                (POSITIONS, &self.particles.positions),
+                (VELOCITIES, &self.particles.velocities),
                 (RUN_START, &self.sort.bucket_start),
-                (VISITS, &self.visits),
-                (NEIGHBOUR_COUNTS, &self.neighbour_counts),
+                (VISITS, &self.particles.visits),
+                (NEIGHBOUR_COUNTS, &self.particles.neighbour_counts),
                 (NEIGHBOUR_SLOTS, slots),
                 (NEIGHBOUR_OFFSETS, offsets),
-                (DENSITY, &self.density),
-                (ACCELERATION, &self.acceleration),
+                (DENSITY, &self.particles.density),
+                (ACCELERATION, &self.particles.acceleration),
                 (SCRATCH_SLOTS, &self.scratch),
             ],
         ));
@@ -521,7 +509,7 @@ impl Grid {
     pub fn upload(&self, positions: &[[f32; 3]], velocities: &[[f32; 3]], ids: &[u32]) {
         self.upload_positions(positions, ids);
         self.context.queue.write_buffer(
-            &self.velocities,
+            &self.particles.velocities,
             0,
             bytemuck::cast_slice(&padded(velocities)),
         );
@@ -531,8 +519,12 @@ impl Grid {
     /// neighbour search, whose passes never read them.
     pub fn upload_positions(&self, positions: &[[f32; 3]], ids: &[u32]) {
         let queue = &self.context.queue;
-        queue.write_buffer(&self.positions, 0, bytemuck::cast_slice(&padded(positions)));
-        queue.write_buffer(&self.ids, 0, bytemuck::cast_slice(ids));
+        queue.write_buffer(
+            &self.particles.positions,
+            0,
+            bytemuck::cast_slice(&padded(positions)),
+        );
+        queue.write_buffer(&self.particles.ids, 0, bytemuck::cast_slice(ids));
     }
 
     /// Records the sort by bucket: assign, counting sort (which marks where every bucket's run
@@ -543,7 +535,7 @@ impl Grid {
         encoder: &mut wgpu::CommandEncoder,
         timer: Option<(&PassTimer, u32)>,
     ) {
-        let (x, y) = dispatch_size(self.particles);
+        let (x, y) = dispatch_size(self.particle_count);
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("grid assign"),
@@ -563,11 +555,11 @@ impl Grid {
             pass.set_bind_group(0, &self.gather.1, &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
-        for (moved, target) in self
-            .moved
-            .iter()
-            .zip([&self.positions, &self.velocities, &self.ids])
-        {
+        for (moved, target) in self.moved.iter().zip([
+            &self.particles.positions,
+            &self.particles.velocities,
+            &self.particles.ids,
+        ]) {
             encoder.copy_buffer_to_buffer(moved, 0, target, 0, target.size().min(moved.size()));
         }
         // An empty pass after the copies closes the span, so that it covers them too.
@@ -612,19 +604,25 @@ impl Grid {
 
     /// The id in each slot, as on the GPU.
     pub fn read_ids(&self) -> Result<Vec<u32>, Error> {
-        self.context
-            .read_buffer(self.finder, &self.ids, self.particles as usize)
+        self.context.read_buffer(
+            self.finder,
+            &self.particles.ids,
+            self.particle_count as usize,
+        )
     }
 
     /// Candidates tested by each slot's last query.
     pub fn read_visits(&self) -> Result<Vec<u32>, Error> {
-        self.context
-            .read_buffer(self.finder, &self.visits, self.particles as usize)
+        self.context.read_buffer(
+            self.finder,
+            &self.particles.visits,
+            self.particle_count as usize,
+        )
     }
 
     /// Particles.
     pub fn particles(&self) -> u32 {
-        self.particles
+        self.particle_count
     }
 
     /// The context the buffers live on.
@@ -648,11 +646,11 @@ impl ListPasses for Grid {
     }
 
     fn queries(&self) -> u32 {
-        self.particles
+        self.particle_count
     }
 
     fn ids(&self) -> &wgpu::Buffer {
-        &self.ids
+        &self.particles.ids
     }
 
     fn lists(&self) -> Option<&ListBuffers> {
@@ -673,11 +671,11 @@ impl ListPasses for Grid {
     }
 
     fn counts(&self) -> &wgpu::Buffer {
-        &self.neighbour_counts
+        &self.particles.neighbour_counts
     }
 
     fn set_batch(&mut self, batch: Option<Batch>) {
-        let full = (0, self.particles, 0);
+        let full = (0, self.particle_count, 0);
         let (batch_first, batch_end, list_base) = batch.map_or(full, |b| (b.first, b.end, b.base));
         self.write_parameters(GridParameters {
             batch_first,

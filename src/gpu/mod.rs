@@ -4,7 +4,8 @@
 //! sort and sort by bucket; [`lists`]
 //! turns counts into exact CSR lists (count, scan, fill in batches), timed on the device by
 //! [`clock`]; [`image`] lays particles
-//! out as the paper's N×N image in Morton order; [`quadtree`] builds the bounding-sphere tree by
+//! out as the paper's N×N image in Morton order; [`particles`] are the buffers by slot that
+//! every structure shares; [`quadtree`] builds the bounding-sphere tree by
 //! reduction and traverses it by hit and miss links; [`reorder`] keeps it tight by permuting the
 //! image; [`grid`] is the uniform grid sorted by cell; [`finder`] exposes both as neighbour
 //! finders; [`search`] gives the SPH step one view of either; [`sph`] runs the whole SPH step on
@@ -18,6 +19,7 @@ pub mod grid;
 pub mod image;
 pub mod lists;
 pub mod mesh;
+pub mod particles;
 pub mod quadtree;
 pub mod radix_sort;
 pub mod reorder;

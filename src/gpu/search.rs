@@ -1,38 +1,86 @@
 //! What the GPU SPH step searches neighbours with: the paper's quadtree (re-ordered on a
-//! schedule, Section 3.3) or the uniform grid (sorted by cell every step). [`Search`] gives
-//! [`super::sph`] one view of either: the particle buffers by slot the integration and the
-//! obstacles bind, the passes of one step (build or sort, density, forces), lists, visits and
-//! ids, so the step itself is written once for both.
+//! schedule, Section 3.3) or the uniform grid (sorted by cell every step). Each is a
+//! [`NeighbourStructure`]: it holds the shared particle buffers by slot
+//! ([`super::particles::ParticleBuffers`]) that the integration and the obstacles bind, and
+//! records each step's own passes (build or sort, density, forces), lists and ids, so the step
+//! itself ([`super::sph`]) is written once, over the trait.
 
 use std::sync::Arc;
 
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};
 use crate::gpu::grid::Grid;
-use crate::gpu::lists::ListPasses;
+use crate::gpu::particles::ParticleBuffers;
 use crate::gpu::quadtree::Quadtree;
 use crate::gpu::reorder::ReorderSchedule;
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::gpu::shader::NeighbourPass;
 use crate::neighbours::NeighbourLists;
 
-/// The neighbour structure of a GPU simulation (one per simulation: the size of its
-/// variants does not matter).
-#[allow(clippy::large_enum_variant)]
-pub enum Search {
-    /// The bounding-sphere quadtree with its re-ordering.
-    Quadtree {
-        /// The tree and its particle image.
-        tree: Quadtree,
-        /// The re-ordering strategy's state.
-        reorder: Box<dyn Reorder>,
-        /// When it re-orders.
-        schedule: ReorderSchedule,
-        /// Simulated time of the last re-ordering.
-        last_reorder_time: f64,
-    },
-    /// The uniform grid, whose every step's sort is its re-ordering.
-    Grid(Grid),
+/// A neighbour structure the GPU SPH step runs over: it holds the particle buffers by slot
+/// and records, each step, its own build or sort and the density and force passes over its
+/// candidates. [`super::sph::GpuSimulation`] is written once over this trait; a new GPU
+/// structure implements it (and `Structure` and `open_search` in `sph` name it).
+pub trait NeighbourStructure: Send {
+    /// The particle buffers by slot, which the integration and the obstacles bind.
+    fn buffers(&self) -> &ParticleBuffers;
+
+    /// Active particles (the first slots of the buffers hold them, after the re-ordering).
+    fn particles(&self) -> u32;
+
+    /// The context.
+    fn context(&self) -> &Arc<GpuContext>;
+
+    /// The solver's name, carried by every error.
+    fn finder(&self) -> &'static str;
+
+    /// Re-orders the particles when the structure's schedule says so at simulated time `time`
+    /// before step `step`, and applies asynchronous results that are due. A structure that
+    /// re-sorts every step as part of its build needs nothing here.
+    fn reorder_before(
+        &mut self,
+        _step: usize,
+        _time: f64,
+        _timer: Option<&PassTimer>,
+    ) -> Result<ReorderOutcome, Error> {
+        Ok(ReorderOutcome::default())
+    }
+
+    /// Records the search structure (tree build or cell sort, span 0), the density pass
+    /// (span 1) and the force pass (span 2).
+    fn encode_sums(&self, encoder: &mut wgpu::CommandEncoder, timer: Option<&PassTimer>);
+
+    /// The id in each slot now.
+    fn read_ids(&self) -> Result<Vec<u32>, Error>;
+
+    /// CSR lists by id of the current positions (a build or sort, count, scan, fill, lists
+    /// by id).
+    fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error>;
+
+    /// The quadtree, for structural checks (`None` for other structures).
+    fn quadtree(&self) -> Option<&Quadtree> {
+        None
+    }
+
+    /// The first `count` elements of `buffer` as 3-vectors (`vec4` on the GPU).
+    fn read_vectors(&self, buffer: &wgpu::Buffer) -> Result<Vec<[f32; 3]>, Error> {
+        let raw: Vec<[f32; 4]> =
+            self.context()
+                .read_buffer(self.finder(), buffer, self.particles() as usize)?;
+        Ok(raw.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
+    }
+}
+
+/// The paper's quadtree with its re-ordering and the schedule it runs on (Section 3.3).
+pub struct ReorderedQuadtree {
+    /// The tree and its particle image.
+    pub tree: Quadtree,
+    /// The re-ordering strategy's state.
+    pub reorder: Box<dyn Reorder>,
+    /// When it re-orders.
+    pub schedule: ReorderSchedule,
+    /// Simulated time of the last re-ordering.
+    pub last_reorder_time: f64,
 }
 
 /// The pass-timer span of a step's re-ordering (after build, density, forces, integrate and
@@ -50,113 +98,35 @@ pub struct ReorderOutcome {
     pub lag: Option<usize>,
 }
 
-impl Search {
-    /// Slots of the particle buffers (the quadtree's image has inactive ones).
-    pub fn slots(&self) -> u32 {
-        match self {
-            Search::Quadtree { tree, .. } => tree.layout.slots(),
-            Search::Grid(grid) => grid.particles(),
-        }
+impl NeighbourStructure for ReorderedQuadtree {
+    fn buffers(&self) -> &ParticleBuffers {
+        &self.tree.particles
     }
 
-    /// Active particles.
-    pub fn particles(&self) -> u32 {
-        match self {
-            Search::Quadtree { tree, .. } => tree.layout.particles,
-            Search::Grid(grid) => grid.particles(),
-        }
+    fn particles(&self) -> u32 {
+        self.tree.layout.particles
     }
 
-    /// Positions by slot.
-    pub fn positions(&self) -> &wgpu::Buffer {
-        match self {
-            Search::Quadtree { tree, .. } => &tree.positions,
-            Search::Grid(grid) => &grid.positions,
-        }
+    fn context(&self) -> &Arc<GpuContext> {
+        self.tree.context()
     }
 
-    /// Velocities by slot.
-    pub fn velocities(&self) -> &wgpu::Buffer {
-        match self {
-            Search::Quadtree { tree, .. } => &tree.velocities,
-            Search::Grid(grid) => &grid.velocities,
-        }
+    fn finder(&self) -> &'static str {
+        self.tree.finder()
     }
 
-    /// The id in each slot.
-    pub fn ids(&self) -> &wgpu::Buffer {
-        match self {
-            Search::Quadtree { tree, .. } => &tree.ids,
-            Search::Grid(grid) => &grid.ids,
-        }
-    }
-
-    /// Node visits (quadtree) or candidates tested (grid) by slot in the last pass.
-    pub fn visits(&self) -> &wgpu::Buffer {
-        match self {
-            Search::Quadtree { tree, .. } => &tree.visits,
-            Search::Grid(grid) => &grid.visits,
-        }
-    }
-
-    /// Neighbours found by slot in the last count or density pass.
-    pub fn counts(&self) -> &wgpu::Buffer {
-        match self {
-            Search::Quadtree { tree, .. } => tree.counts(),
-            Search::Grid(grid) => grid.counts(),
-        }
-    }
-
-    /// Densities by slot.
-    pub fn density(&self) -> &wgpu::Buffer {
-        match self {
-            Search::Quadtree { tree, .. } => &tree.density,
-            Search::Grid(grid) => &grid.density,
-        }
-    }
-
-    /// Accelerations by slot.
-    pub fn acceleration(&self) -> &wgpu::Buffer {
-        match self {
-            Search::Quadtree { tree, .. } => &tree.acceleration,
-            Search::Grid(grid) => &grid.acceleration,
-        }
-    }
-
-    /// The context.
-    pub fn context(&self) -> &Arc<GpuContext> {
-        match self {
-            Search::Quadtree { tree, .. } => tree.context(),
-            Search::Grid(grid) => grid.context(),
-        }
-    }
-
-    /// The solver's name, carried by every error.
-    pub fn finder(&self) -> &'static str {
-        match self {
-            Search::Quadtree { tree, .. } => tree.finder(),
-            Search::Grid(grid) => grid.finder(),
-        }
-    }
-
-    /// Re-orders the quadtree's image when its schedule says so at simulated time `time`
-    /// before step `step`, and applies asynchronous results that are due. The grid needs
-    /// nothing: it sorts every step.
-    pub fn reorder_before(
+    fn reorder_before(
         &mut self,
         step: usize,
         time: f64,
         timer: Option<&PassTimer>,
     ) -> Result<ReorderOutcome, Error> {
-        let Search::Quadtree {
+        let ReorderedQuadtree {
             tree,
             reorder,
             schedule,
             last_reorder_time,
-        } = self
-        else {
-            return Ok(ReorderOutcome::default());
-        };
+        } = self;
         let mut outcome = ReorderOutcome::default();
         if schedule.strategy == ReorderStrategy::None {
             return Ok(outcome);
@@ -201,46 +171,58 @@ impl Search {
         Ok(outcome)
     }
 
-    /// Records the search structure (tree build or cell sort, span 0), the density pass
-    /// (span 1) and the force pass (span 2).
-    pub fn encode_sums(&self, encoder: &mut wgpu::CommandEncoder, timer: Option<&PassTimer>) {
+    fn encode_sums(&self, encoder: &mut wgpu::CommandEncoder, timer: Option<&PassTimer>) {
         let span = |k| timer.map(|t| (t, k));
-        match self {
-            Search::Quadtree { tree, .. } => {
-                tree.encode_build(encoder, span(0));
-                tree.encode_traverse(encoder, NeighbourPass::Density, span(1));
-                tree.encode_traverse(encoder, NeighbourPass::Forces, span(2));
-            }
-            Search::Grid(grid) => {
-                grid.encode_sort(encoder, span(0));
-                grid.encode_query(encoder, NeighbourPass::Density, span(1));
-                grid.encode_query(encoder, NeighbourPass::Forces, span(2));
-            }
-        }
+        self.tree.encode_build(encoder, span(0));
+        self.tree
+            .encode_traverse(encoder, NeighbourPass::Density, span(1));
+        self.tree
+            .encode_traverse(encoder, NeighbourPass::Forces, span(2));
     }
 
-    /// The id in each slot now.
-    pub fn read_ids(&self) -> Result<Vec<u32>, Error> {
-        match self {
-            Search::Quadtree { tree, .. } => tree.read_ids(),
-            Search::Grid(grid) => grid.read_ids(),
-        }
+    fn read_ids(&self) -> Result<Vec<u32>, Error> {
+        self.tree.read_ids()
     }
 
-    /// CSR lists by id of the current positions (a build or sort, count, scan, fill, lists
-    /// by id).
-    pub fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
-        match self {
-            Search::Quadtree { tree, .. } => tree.neighbour_lists(),
-            Search::Grid(grid) => grid.neighbour_lists(),
-        }
+    fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
+        self.tree.neighbour_lists()
     }
 
-    /// The first `count` elements of `buffer` as 3-vectors (`vec4` on the GPU).
-    pub fn read_vectors(&self, buffer: &wgpu::Buffer) -> Result<Vec<[f32; 3]>, Error> {
-        let raw: Vec<[f32; 4]> =
-            self.context()
-                .read_buffer(self.finder(), buffer, self.particles() as usize)?;
-        Ok(raw.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
+    fn quadtree(&self) -> Option<&Quadtree> {
+        Some(&self.tree)
+    }
+}
+
+/// The uniform grid, whose every step's sort by cell is its re-ordering.
+impl NeighbourStructure for Grid {
+    fn buffers(&self) -> &ParticleBuffers {
+        &self.particles
+    }
+
+    fn particles(&self) -> u32 {
+        Grid::particles(self)
+    }
+
+    fn context(&self) -> &Arc<GpuContext> {
+        Grid::context(self)
+    }
+
+    fn finder(&self) -> &'static str {
+        Grid::finder(self)
+    }
+
+    fn encode_sums(&self, encoder: &mut wgpu::CommandEncoder, timer: Option<&PassTimer>) {
+        let span = |k| timer.map(|t| (t, k));
+        self.encode_sort(encoder, span(0));
+        self.encode_query(encoder, NeighbourPass::Density, span(1));
+        self.encode_query(encoder, NeighbourPass::Forces, span(2));
+    }
+
+    fn read_ids(&self) -> Result<Vec<u32>, Error> {
+        Grid::read_ids(self)
+    }
+
+    fn neighbour_lists(&mut self) -> Result<NeighbourLists, Error> {
+        Grid::neighbour_lists(self)
     }
 }

@@ -13,7 +13,7 @@ use crate::gpu::image::InitialOrder;
 use crate::gpu::mesh::GpuObstacle;
 use crate::gpu::quadtree::{Quadtree, TraverseParameters};
 use crate::gpu::reorder::ReorderSchedule;
-use crate::gpu::search::{REORDER_SPAN, Search};
+use crate::gpu::search::{NeighbourStructure, REORDER_SPAN, ReorderedQuadtree};
 use crate::gpu::shader::Shader;
 use crate::mesh::Obstacle;
 use crate::neighbours::NeighbourLists;
@@ -164,7 +164,7 @@ pub struct StepRecord {
 
 /// A simulation that lives on the GPU.
 pub struct GpuSimulation {
-    search: Search,
+    search: Box<dyn NeighbourStructure>,
     parameters: SphParameters,
     lattice: crate::lattice::Lattice,
     integrate: wgpu::ComputePipeline,
@@ -190,7 +190,7 @@ fn gpu_obstacles(
     context: &Arc<GpuContext>,
     obstacles: &[Obstacle],
     (particles, parameters, spacing): (u32, &SphParameters, f32),
-    search: &Search,
+    search: &dyn NeighbourStructure,
     [previous, visits, hits]: [&wgpu::Buffer; 3],
 ) -> Vec<GpuObstacle> {
     obstacles
@@ -204,8 +204,8 @@ fn gpu_obstacles(
                 parameters,
                 spacing,
                 previous,
-                search.positions(),
-                search.velocities(),
+                &search.buffers().positions,
+                &search.buffers().velocities,
                 visits,
                 hits,
                 k > 0,
@@ -222,7 +222,7 @@ fn open_search(
     state: &ParticleState,
     parameters: &SphParameters,
     (schedule, initial, structure): (ReorderSchedule, InitialOrder, Structure),
-) -> Result<Search, Error> {
+) -> Result<Box<dyn NeighbourStructure>, Error> {
     let n = state.len();
     let spacing = state.lattice.spacing;
     let id_of_slot = initial.place(&state.positions);
@@ -238,12 +238,12 @@ fn open_search(
             tree.upload_positions(&by_slot(&state.positions));
             tree.upload_velocities(&by_slot(&state.velocities));
             tree.upload_ids(&id_of_slot);
-            Search::Quadtree {
+            Box::new(ReorderedQuadtree {
                 reorder: schedule.strategy.create(&tree),
                 tree,
                 schedule,
                 last_reorder_time: 0.0,
-            }
+            })
         }
         Structure::Grid { divisions } => {
             let cells = CellBox::of_tank(
@@ -261,7 +261,7 @@ fn open_search(
                 &by_slot(&state.velocities),
                 &id_of_slot,
             );
-            Search::Grid(grid)
+            Box::new(grid)
         }
     })
 }
@@ -339,7 +339,7 @@ impl GpuSimulation {
             parameters,
             (schedule, initial, structure),
         )?;
-        let slots = search.slots() as usize;
+        let slots = search.buffers().slots as usize;
         let bind_group_layout = integrate_bind_group_layout(&context);
         let module = context.shader(&SHADER);
         let integrate = context.compute_pipeline(
@@ -362,12 +362,12 @@ impl GpuSimulation {
             &bind_group_layout,
             &[
                 (binding::PARAMETERS, &integrate_buffer),
-                (binding::POSITIONS, search.positions()),
-                (binding::VELOCITIES, search.velocities()),
-                (binding::ACCELERATION, search.acceleration()),
+                (binding::POSITIONS, &search.buffers().positions),
+                (binding::VELOCITIES, &search.buffers().velocities),
+                (binding::ACCELERATION, &search.buffers().acceleration),
                 (binding::FAILURE, &failure),
                 (binding::BED_FIRST_WET_STEP, &bed_first_wet_step),
-                (binding::IDS, search.ids()),
+                (binding::IDS, &search.buffers().ids),
             ],
         );
         let previous = context.zeroed_buffer::<[f32; 4]>("previous positions", slots);
@@ -377,7 +377,7 @@ impl GpuSimulation {
             &context,
             obstacles,
             (n as u32, parameters, spacing),
-            &search,
+            search.as_ref(),
             [&previous, &collision_visits, &collision_hits],
         );
         Ok(Self {
@@ -474,7 +474,7 @@ impl GpuSimulation {
             });
         }
         encoder.copy_buffer_to_buffer(
-            self.search.ids(),
+            &self.search.buffers().ids,
             0,
             &self.field_ids,
             0,
@@ -482,7 +482,7 @@ impl GpuSimulation {
         );
         if !self.obstacles.is_empty() {
             encoder.copy_buffer_to_buffer(
-                self.search.positions(),
+                &self.search.buffers().positions,
                 0,
                 &self.previous,
                 0,
@@ -589,11 +589,13 @@ impl GpuSimulation {
         Ok(ParticleState {
             positions: Self::by_id(
                 &id_of_slot,
-                &self.search.read_vectors(self.search.positions())?,
+                &self.search.read_vectors(&self.search.buffers().positions)?,
             ),
             velocities: Self::by_id(
                 &id_of_slot,
-                &self.search.read_vectors(self.search.velocities())?,
+                &self
+                    .search
+                    .read_vectors(&self.search.buffers().velocities)?,
             ),
             lattice: self.lattice,
         })
@@ -605,8 +607,10 @@ impl GpuSimulation {
         let n = self.search.particles() as usize;
         let finder = self.search.finder();
         let id_of_slot: Vec<u32> = context.read_buffer(finder, &self.field_ids, n)?;
-        let density: Vec<f32> = context.read_buffer(finder, self.search.density(), n)?;
-        let acceleration = self.search.read_vectors(self.search.acceleration())?;
+        let density: Vec<f32> = context.read_buffer(finder, &self.search.buffers().density, n)?;
+        let acceleration = self
+            .search
+            .read_vectors(&self.search.buffers().acceleration)?;
         Ok((
             Self::by_id(&id_of_slot, &density),
             Self::by_id(&id_of_slot, &acceleration),
@@ -619,9 +623,9 @@ impl GpuSimulation {
         let n = self.search.particles() as u64;
         let words = n * size_of::<u32>() as u64;
         let mut requests = vec![
-            (self.search.visits(), words),
-            (self.search.density(), words),
-            (self.search.counts(), words),
+            (&self.search.buffers().visits, words),
+            (&self.search.buffers().density, words),
+            (&self.search.buffers().neighbour_counts, words),
         ];
         if !self.obstacles.is_empty() {
             requests.push((&self.collision_visits, words));
@@ -660,10 +664,7 @@ impl GpuSimulation {
 
     /// The quadtree, for structural checks (`None` for the grid).
     pub fn tree(&self) -> Option<&Quadtree> {
-        match &self.search {
-            Search::Quadtree { tree, .. } => Some(tree),
-            Search::Grid(_) => None,
-        }
+        self.search.quadtree()
     }
 
     /// The SPH parameters.

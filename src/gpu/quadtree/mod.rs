@@ -16,6 +16,7 @@ use crate::error::Error;
 use crate::gpu::clock::SearchClock;
 use crate::gpu::context::{GpuContext, PassTimer};
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
+use crate::gpu::particles::ParticleBuffers;
 use crate::gpu::shader::NeighbourPass;
 use crate::neighbours::NeighbourLists;
 use crate::tree::{ImageLayout, Links, Visits};
@@ -29,26 +30,14 @@ pub struct Quadtree {
     pub layout: ImageLayout,
     /// Lattice spacing `q` of the positions.
     pub lattice_spacing: f32,
-    /// Positions by slot, `vec4` with `w` unused.
-    pub positions: wgpu::Buffer,
-    /// Velocities by slot, `vec4` with `w` unused.
-    pub velocities: wgpu::Buffer,
-    /// The stable id of the particle in each slot (`u32::MAX` for inactive slots); re-orderings
-    /// move it with the particle.
-    pub ids: wgpu::Buffer,
+    /// The image's particles by slot (nodes visited as visits).
+    pub particles: ParticleBuffers,
     /// Node spheres, root first.
     pub nodes: wgpu::Buffer,
     /// Hit links, like the node array.
     pub hit_links: wgpu::Buffer,
     /// Miss links, like the node array.
     pub miss_links: wgpu::Buffer,
-    /// Nodes visited by each query slot's last traversal.
-    pub visits: wgpu::Buffer,
-    /// Densities by slot.
-    pub density: wgpu::Buffer,
-    /// Accelerations by slot, `vec4` with `w` unused.
-    pub acceleration: wgpu::Buffer,
-    neighbour_counts: wgpu::Buffer,
     lists: Option<ListBuffers>,
     /// Bound in place of the slots and the offsets while list mode has no buffers.
     placeholders: [wgpu::Buffer; 2],
@@ -103,20 +92,20 @@ impl Quadtree {
             context.check_binding_size(finder, what, bytes)?;
         }
         let links = Links::new(&layout);
-        let positions = context.zeroed_buffer::<[f32; 4]>("positions", slots);
+        let particles = ParticleBuffers::new(&context, &vec![u32::MAX; slots]);
         let node_buffer = context.zeroed_buffer::<[f32; 4]>("nodes", nodes);
-        let build = TreeBuild::new(&context, &layout, lattice_spacing, &positions, &node_buffer);
+        let build = TreeBuild::new(
+            &context,
+            &layout,
+            lattice_spacing,
+            &particles.positions,
+            &node_buffer,
+        );
         let pipelines = TraversePipelines::new(&context);
         let parameters_buffer = context.uniform_buffer("traverse parameters", &parameters);
         let mut tree = Self {
-            ids: context.storage_buffer("ids", &vec![u32::MAX; slots]),
-            velocities: context.zeroed_buffer::<[f32; 4]>("velocities", slots),
             hit_links: context.storage_buffer("hit links", &links.hit),
             miss_links: context.storage_buffer("miss links", &links.miss),
-            visits: context.zeroed_buffer::<u32>("visits", slots),
-            density: context.zeroed_buffer::<f32>("density", slots),
-            acceleration: context.zeroed_buffer::<[f32; 4]>("acceleration", slots),
-            neighbour_counts: context.zeroed_buffer::<u32>("neighbour counts", slots),
             lists: None,
             placeholders: [
                 context.zeroed_buffer::<u32>("no neighbour slots", 1),
@@ -124,7 +113,7 @@ impl Quadtree {
             ],
             parameters_buffer,
             bind_group: None,
-            positions,
+            particles,
             nodes: node_buffer,
             build,
             pipelines,
@@ -161,16 +150,16 @@ impl Quadtree {
             &self.pipelines,
             [
                 &self.parameters_buffer,
-                &self.positions,
-                &self.velocities,
+                &self.particles.positions,
+                &self.particles.velocities,
                 &self.nodes,
                 &self.hit_links,
                 &self.miss_links,
-                &self.visits,
-                &self.neighbour_counts,
+                &self.particles.visits,
+                &self.particles.neighbour_counts,
                 slots,
-                &self.density,
-                &self.acceleration,
+                &self.particles.density,
+                &self.particles.acceleration,
                 offsets,
             ],
         ));
@@ -198,37 +187,44 @@ impl Quadtree {
     /// Uploads positions by slot (slots past the particles stay as they are: inactive).
     pub fn upload_positions(&self, by_slot: &[[f32; 3]]) {
         let padded: Vec<[f32; 4]> = by_slot.iter().map(|p| [p[0], p[1], p[2], 0.0]).collect();
-        self.context
-            .queue
-            .write_buffer(&self.positions, 0, bytemuck::cast_slice(&padded));
+        self.context.queue.write_buffer(
+            &self.particles.positions,
+            0,
+            bytemuck::cast_slice(&padded),
+        );
     }
 
     /// Uploads velocities by slot.
     pub fn upload_velocities(&self, by_slot: &[[f32; 3]]) {
         let padded: Vec<[f32; 4]> = by_slot.iter().map(|v| [v[0], v[1], v[2], 0.0]).collect();
-        self.context
-            .queue
-            .write_buffer(&self.velocities, 0, bytemuck::cast_slice(&padded));
+        self.context.queue.write_buffer(
+            &self.particles.velocities,
+            0,
+            bytemuck::cast_slice(&padded),
+        );
     }
 
     /// Uploads the id of each active slot.
     pub fn upload_ids(&self, id_of_slot: &[u32]) {
         self.context
             .queue
-            .write_buffer(&self.ids, 0, bytemuck::cast_slice(id_of_slot));
+            .write_buffer(&self.particles.ids, 0, bytemuck::cast_slice(id_of_slot));
     }
 
     /// The id in each active slot, as on the GPU.
     pub fn read_ids(&self) -> Result<Vec<u32>, Error> {
-        self.context
-            .read_buffer(self.finder, &self.ids, self.layout.particles as usize)
+        self.context.read_buffer(
+            self.finder,
+            &self.particles.ids,
+            self.layout.particles as usize,
+        )
     }
 
     /// Velocities by slot, as on the GPU.
     pub fn read_velocities(&self) -> Result<Vec<[f32; 3]>, Error> {
         let raw: Vec<[f32; 4]> = self.context.read_buffer(
             self.finder,
-            &self.velocities,
+            &self.particles.velocities,
             self.layout.particles as usize,
         )?;
         Ok(raw.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
@@ -306,15 +302,18 @@ impl Quadtree {
 
     /// Nodes visited by each active slot's last traversal.
     pub fn read_visits(&self) -> Result<Vec<u32>, Error> {
-        self.context
-            .read_buffer(self.finder, &self.visits, self.layout.particles as usize)
+        self.context.read_buffer(
+            self.finder,
+            &self.particles.visits,
+            self.layout.particles as usize,
+        )
     }
 
     /// Positions by slot, as on the GPU.
     pub fn read_positions(&self) -> Result<Vec<[f32; 3]>, Error> {
         let raw: Vec<[f32; 4]> = self.context.read_buffer(
             self.finder,
-            &self.positions,
+            &self.particles.positions,
             self.layout.particles as usize,
         )?;
         Ok(raw.into_iter().map(|p| [p[0], p[1], p[2]]).collect())
@@ -345,7 +344,7 @@ impl ListPasses for Quadtree {
     }
 
     fn ids(&self) -> &wgpu::Buffer {
-        &self.ids
+        &self.particles.ids
     }
 
     fn lists(&self) -> Option<&ListBuffers> {
@@ -366,7 +365,7 @@ impl ListPasses for Quadtree {
     }
 
     fn counts(&self) -> &wgpu::Buffer {
-        &self.neighbour_counts
+        &self.particles.neighbour_counts
     }
 
     fn set_batch(&mut self, batch: Option<Batch>) {

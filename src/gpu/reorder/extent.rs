@@ -109,8 +109,8 @@ impl RegionAxes {
                             &by_region_layout,
                             &[
                                 (0, &uniform),
-                                (1, &tree.positions),
-                                (2, &tree.ids),
+                                (1, &tree.particles.positions),
+                                (2, &tree.particles.ids),
                                 (3, axes),
                             ],
                         )
@@ -130,8 +130,8 @@ impl RegionAxes {
                 &chunk_layout,
                 &[
                     (0, &uniform(EXTENT_CHUNK)),
-                    (1, &tree.positions),
-                    (2, &tree.ids),
+                    (1, &tree.particles.positions),
+                    (2, &tree.particles.ids),
                     (4, &corners),
                 ],
             )

@@ -259,15 +259,15 @@ impl PassPipeline {
                     },
                     wgpu::BindGroupEntry {
                         binding: binding::POSITIONS,
-                        resource: tree.positions.as_entire_binding(),
+                        resource: tree.particles.positions.as_entire_binding(),
                     },
                     wgpu::BindGroupEntry {
                         binding: binding::VELOCITIES,
-                        resource: tree.velocities.as_entire_binding(),
+                        resource: tree.particles.velocities.as_entire_binding(),
                     },
                     wgpu::BindGroupEntry {
                         binding: binding::IDS,
-                        resource: tree.ids.as_entire_binding(),
+                        resource: tree.particles.ids.as_entire_binding(),
                     },
                     wgpu::BindGroupEntry {
                         binding: binding::REGION_AXES,

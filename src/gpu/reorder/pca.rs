@@ -158,9 +158,9 @@ impl Pca {
             (binding::SOURCE_VELOCITIES, &sources[1]),
             (binding::SOURCE_IDS, &sources[2]),
             (binding::ORDER, &order),
-            (binding::POSITIONS, &tree.positions),
-            (binding::VELOCITIES, &tree.velocities),
-            (binding::IDS, &tree.ids),
+            (binding::POSITIONS, &tree.particles.positions),
+            (binding::VELOCITIES, &tree.particles.velocities),
+            (binding::IDS, &tree.particles.ids),
         ];
         let group = context.bind_buffers("reorder permute", &layout, &entries);
         Self {
@@ -180,11 +180,11 @@ impl Pca {
             .queue
             .write_buffer(&self.order, 0, bytemuck::cast_slice(order));
         let mut encoder = context.device.create_command_encoder(&Default::default());
-        for (source, target) in
-            self.sources
-                .iter()
-                .zip([&tree.positions, &tree.velocities, &tree.ids])
-        {
+        for (source, target) in self.sources.iter().zip([
+            &tree.particles.positions,
+            &tree.particles.velocities,
+            &tree.particles.ids,
+        ]) {
             encoder.copy_buffer_to_buffer(target, 0, source, 0, target.size().min(source.size()));
         }
         {

@@ -69,12 +69,15 @@ impl CurveSort {
         let passes = [
             stage(
                 "bounds",
-                &[(1, &tree.positions, true), (4, &bounding_box, false)],
+                &[
+                    (1, &tree.particles.positions, true),
+                    (4, &bounding_box, false),
+                ],
             ),
             stage(
                 "morton_keys",
                 &[
-                    (1, &tree.positions, true),
+                    (1, &tree.particles.positions, true),
                     (4, &bounding_box, false),
                     (5, &sort.keys[0], false),
                     (6, &sort.values[0], false),
@@ -84,9 +87,9 @@ impl CurveSort {
                 "gather",
                 &[
                     (7, sort.sorted_values(), true),
-                    (1, &tree.positions, true),
-                    (2, &tree.velocities, true),
-                    (3, &tree.ids, true),
+                    (1, &tree.particles.positions, true),
+                    (2, &tree.particles.velocities, true),
+                    (3, &tree.particles.ids, true),
                     (8, &moved[0], false),
                     (9, &moved[1], false),
                     (10, &moved[2], false),
@@ -127,9 +130,9 @@ impl Reorder for CurveSort {
         run(&mut encoder, 2);
         let vec4 = size_of::<[f32; 4]>() as u64 * n as u64;
         let word = size_of::<u32>() as u64 * n as u64;
-        encoder.copy_buffer_to_buffer(&self.moved[0], 0, &tree.positions, 0, vec4);
-        encoder.copy_buffer_to_buffer(&self.moved[1], 0, &tree.velocities, 0, vec4);
-        encoder.copy_buffer_to_buffer(&self.moved[2], 0, &tree.ids, 0, word);
+        encoder.copy_buffer_to_buffer(&self.moved[0], 0, &tree.particles.positions, 0, vec4);
+        encoder.copy_buffer_to_buffer(&self.moved[1], 0, &tree.particles.velocities, 0, vec4);
+        encoder.copy_buffer_to_buffer(&self.moved[2], 0, &tree.particles.ids, 0, word);
         context.submit(tree.finder(), encoder, false)
     }
 }
