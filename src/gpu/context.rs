@@ -433,22 +433,6 @@ impl GpuContext {
         if let Some(pipeline) = self.compiled.lock().unwrap().pipelines.get(&key) {
             return pipeline.clone();
         }
-        let pipeline = self.create_compute_pipeline(label, module, entry_point, layout, constants);
-        let mut compiled = self.compiled.lock().unwrap();
-        compiled.pipelines_compiled += 1;
-        compiled.pipelines.insert(key, pipeline.clone());
-        pipeline
-    }
-
-    /// Compiles a compute pipeline.
-    fn create_compute_pipeline(
-        &self,
-        label: &str,
-        module: &wgpu::ShaderModule,
-        entry_point: &str,
-        layout: &wgpu::BindGroupLayout,
-        constants: &[(&str, f64)],
-    ) -> wgpu::ComputePipeline {
         let pipeline_layout = self
             .device
             .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -456,7 +440,8 @@ impl GpuContext {
                 bind_group_layouts: &[Some(layout)],
                 immediate_size: 0,
             });
-        self.device
+        let pipeline = self
+            .device
             .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(label),
                 layout: Some(&pipeline_layout),
@@ -467,7 +452,11 @@ impl GpuContext {
                     zero_initialize_workgroup_memory: false,
                 },
                 cache: None,
-            })
+            });
+        let mut compiled = self.compiled.lock().unwrap();
+        compiled.pipelines_compiled += 1;
+        compiled.pipelines.insert(key, pipeline.clone());
+        pipeline
     }
 
     /// Submits `encoder` and waits for the GPU; an out-of-memory or a lost device is an error.
