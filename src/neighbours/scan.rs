@@ -74,8 +74,6 @@ pub(super) struct TaskLists {
     pub(super) counts: Vec<u32>,
     /// Every slot's neighbours, sorted ascending per slot.
     pub(super) ids: Vec<u32>,
-    /// One slot's neighbours as the scan finds them, before they are sorted into `ids`.
-    found: Vec<u32>,
 }
 
 impl TaskLists {
@@ -96,27 +94,25 @@ impl TaskLists {
         candidates: usize,
         query: &Query,
     ) {
-        self.found.clear();
-        self.found.reserve(candidates + Scan::OVERHANG);
+        let before = self.ids.len();
+        self.ids.reserve(candidates + Scan::OVERHANG);
         let mut found = 0;
         for &(begin, end) in runs {
             debug_assert!(found + end - begin <= candidates);
-            // SAFETY: `found` has room for every candidate, plus the overhang a vector store
-            // may write.
+            // SAFETY: `ids` has room for every candidate past `before`, plus the overhang a
+            // vector store may write.
             found += unsafe {
                 scan.run(
                     sorted,
                     begin..end,
                     query,
-                    self.found.as_mut_ptr().add(found),
+                    self.ids.as_mut_ptr().add(before + found),
                 )
             };
         }
-        // SAFETY: the scan wrote `found` ids, within capacity.
-        unsafe { self.found.set_len(found) };
-        let before = self.ids.len();
-        self.ids.resize(before + found, 0);
-        scan.sort_distinct(&mut self.found, &mut self.ids[before..]);
+        // SAFETY: the scan wrote `found` ids past `before`, within capacity.
+        unsafe { self.ids.set_len(before + found) };
+        scan.sort_distinct(&mut self.ids[before..]);
         self.counts.push(found as u32);
     }
 }
@@ -165,7 +161,6 @@ impl TaskPool {
                 first_slot: 0,
                 counts: Vec::new(),
                 ids: Vec::new(),
-                found: Vec::new(),
             });
         }
         &mut self.tasks[..count]
@@ -318,9 +313,7 @@ impl Scan {
     /// which is faster there (the rank sort's work grows as the square of the length).
     const RANK_SORT_LONGEST: usize = 32;
 
-    /// Writes `values`, which are distinct, to `out` in ascending order (`out.len()` equals
-    /// `values.len()`); `values` keeps its contents or is left in some order, and may be
-    /// padded (its capacity must allow [`Scan::OVERHANG`] more).
+    /// Sorts `values`, which are distinct, in ascending order.
     ///
     /// A list is a handful to a hundred ids in no order the comparisons of a quicksort or an
     /// insertion sort could predict. Where AVX2 is, a short list's values are instead placed
@@ -328,23 +321,18 @@ impl Scan {
     /// branch: exact because the values are distinct. On lists of 19 ids in random order it
     /// takes about a third of the standard sort's time, and no more on lists nearly in order.
     #[inline(always)]
-    pub(super) fn sort_distinct(self, values: &mut Vec<u32>, out: &mut [u32]) {
-        debug_assert_eq!(values.len(), out.len());
+    pub(super) fn sort_distinct(self, values: &mut [u32]) {
         match self {
             #[cfg(target_arch = "x86_64")]
             Scan::Avx2 if values.len() <= Self::RANK_SORT_LONGEST => {
-                let length = values.len();
-                // Pad to whole vectors with the largest value, which is below none.
-                values.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
-                // SAFETY: `detect` chose this only where AVX2 is present; `values` holds
-                // `length` rounded up to whole vectors.
-                unsafe { rank_sort_avx2(&values[..], length, out) };
-                values.truncate(length);
+                // A copy padded to whole vectors with the largest value, which is below none.
+                let mut copy = [u32::MAX; Self::RANK_SORT_LONGEST.next_multiple_of(8)];
+                copy[..values.len()].copy_from_slice(values);
+                // SAFETY: `detect` chose this only where AVX2 is present; `copy` holds the
+                // values rounded up to whole vectors.
+                unsafe { rank_sort_avx2(&copy, values.len(), values) };
             }
-            _ => {
-                out.copy_from_slice(values);
-                out.sort_unstable();
-            }
+            _ => values.sort_unstable(),
         }
     }
 }
@@ -536,11 +524,9 @@ mod tests {
             let mut expected = values.clone();
             expected.sort_unstable();
             for &scan in &scans {
-                let mut input = values.clone();
-                let mut out = vec![7u32; length];
-                scan.sort_distinct(&mut input, &mut out);
-                assert_eq!(out, expected, "{scan:?}, length {length}");
-                assert_eq!(input.len(), length, "{scan:?} keeps the input's length");
+                let mut sorted = values.clone();
+                scan.sort_distinct(&mut sorted);
+                assert_eq!(sorted, expected, "{scan:?}, length {length}");
             }
         }
     }
