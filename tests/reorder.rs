@@ -110,22 +110,22 @@ fn reorder_once(cloud: &Cloud, strategy: ReorderStrategy) -> Reordered {
     tree.upload_positions(&cloud.positions);
     tree.upload_velocities(&velocities);
     tree.upload_ids(&(0..n as u32).collect::<Vec<_>>());
-    let mut reorder = strategy.create(&tree);
-    reorder.reorder(&tree, 10).unwrap();
+    let mut reorder = strategy.create(&tree.image());
+    reorder.reorder(&tree.image(), 10).unwrap();
     assert_eq!(
-        reorder.poll(&tree, 11).unwrap(),
+        reorder.poll(&tree.image(), 11).unwrap(),
         None,
         "a late permutation is not due yet"
     );
     // A late permutation is taken when its worker is ready, never waited for: poll step 12
     // until it is.
-    let mut lag = reorder.poll(&tree, 12).unwrap();
+    let mut lag = reorder.poll(&tree.image(), 12).unwrap();
     for _ in 0..2000 {
         if lag.is_some() || !reorder.pending() {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(1));
-        lag = reorder.poll(&tree, 12).unwrap();
+        lag = reorder.poll(&tree.image(), 12).unwrap();
     }
     if let ReorderStrategy::Pca { lag_steps: 2 } = strategy {
         assert_eq!(lag, Some(2));

@@ -95,7 +95,7 @@ impl NeighbourFinder for QuadtreeFinder {
         if !reusable {
             self.tree = None;
             let tree = Quadtree::new(self.context.clone(), self.name, layout, spacing, parameters)?;
-            let reorder = self.strategy.create(&tree);
+            let reorder = self.strategy.create(&tree.image());
             self.tree = Some((tree, reorder));
         }
         let (tree, reorder) = self.tree.as_mut().unwrap();
@@ -108,8 +108,8 @@ impl NeighbourFinder for QuadtreeFinder {
         tree.upload_positions(&by_slot);
         tree.upload_velocities(&vec![[0.0; 3]; n]);
         tree.upload_ids(&placed);
-        reorder.reorder(tree, 0)?;
-        reorder.poll(tree, usize::MAX)?;
+        reorder.reorder(&tree.image(), 0)?;
+        reorder.poll(&tree.image(), usize::MAX)?;
         let found = tree.neighbour_lists_timed(self.clock.as_mut())?;
         self.last_visits = Some(tree.visit_statistics()?);
         Ok(found)

@@ -154,10 +154,10 @@ impl NeighbourStructure for ReorderedQuadtree {
         if may_work {
             mark(true)?;
         }
-        outcome.lag = reorder.poll(tree, step)?;
+        outcome.lag = reorder.poll(&tree.image(), step)?;
         let mut reordered = outcome.lag.is_some();
         if due && !reorder.pending() {
-            reorder.reorder(tree, step)?;
+            reorder.reorder(&tree.image(), step)?;
             *last_reorder_time = time;
             reordered = true;
         }

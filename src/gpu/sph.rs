@@ -239,7 +239,7 @@ fn open_search(
             tree.upload_velocities(&by_slot(&state.velocities));
             tree.upload_ids(&id_of_slot);
             Box::new(ReorderedQuadtree {
-                reorder: schedule.strategy.create(&tree),
+                reorder: schedule.strategy.create(&tree.image()),
                 tree,
                 schedule,
                 last_reorder_time: 0.0,

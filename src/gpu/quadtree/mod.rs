@@ -311,12 +311,7 @@ impl Quadtree {
 
     /// Positions by slot, as on the GPU.
     pub fn read_positions(&self) -> Result<Vec<[f32; 3]>, Error> {
-        let raw: Vec<[f32; 4]> = self.context.read_buffer(
-            self.finder,
-            &self.particles.positions,
-            self.layout.particles as usize,
-        )?;
-        Ok(raw.into_iter().map(|p| [p[0], p[1], p[2]]).collect())
+        self.image().read_positions()
     }
 
     /// The context the buffers live on.
@@ -327,6 +322,56 @@ impl Quadtree {
     /// The finder or solver name its errors carry.
     pub fn finder(&self) -> &'static str {
         self.finder
+    }
+}
+
+impl Quadtree {
+    /// What a re-ordering permutes: the particle image, without the tree.
+    pub fn image(&self) -> ParticleImage<'_> {
+        ParticleImage {
+            particles: &self.particles,
+            layout: self.layout,
+            lattice_spacing: self.lattice_spacing,
+            context: &self.context,
+            finder: self.finder,
+        }
+    }
+}
+
+/// What a re-ordering reads and permutes (Section 3.3): the image's particle buffers, with its
+/// layout, lattice spacing and device. The tree (nodes and links) is not part of it: the next
+/// build remakes it from the permuted image.
+#[derive(Clone, Copy)]
+pub struct ParticleImage<'a> {
+    /// The particle buffers by slot.
+    pub particles: &'a ParticleBuffers,
+    /// The image's sizes.
+    pub layout: ImageLayout,
+    /// Lattice spacing `q` of the positions.
+    pub lattice_spacing: f32,
+    context: &'a Arc<GpuContext>,
+    finder: &'static str,
+}
+
+impl<'a> ParticleImage<'a> {
+    /// The context.
+    pub fn context(&self) -> &'a Arc<GpuContext> {
+        self.context
+    }
+
+    /// The finder or solver name its errors carry.
+    pub fn finder(&self) -> &'static str {
+        self.finder
+    }
+
+    /// The active particles' positions, by slot.
+    pub fn read_positions(&self) -> Result<Vec<[f32; 3]>, Error> {
+        let raw: Vec<[f32; 4]> = self.context.read_buffer(
+            self.finder,
+            &self.particles.positions,
+            self.layout.particles as usize,
+        )?;
+        Ok(raw.into_iter().map(|p| [p[0], p[1], p[2]]).collect())
     }
 }
 

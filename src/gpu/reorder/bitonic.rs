@@ -5,7 +5,7 @@
 
 use super::{PassPipeline, Reorder, SplitAxes};
 use crate::error::Error;
-use crate::gpu::quadtree::Quadtree;
+use crate::gpu::quadtree::ParticleImage;
 use crate::gpu::shader::Shader;
 
 /// `shaders/reorder_bitonic.wgsl`.
@@ -45,19 +45,19 @@ pub struct Bitonic {
 }
 
 impl Bitonic {
-    /// The strategy for `tree`, splitting along `axes`.
-    pub fn new(tree: &Quadtree, axes: SplitAxes) -> Self {
-        Self::below(tree, axes, u32::MAX)
+    /// The strategy for `image`, splitting along `axes`.
+    pub fn new(image: &ParticleImage, axes: SplitAxes) -> Self {
+        Self::below(image, axes, u32::MAX)
     }
 
     /// The same, sorting only the regions of at most `largest_region` slots (the lower levels
     /// of the bisection), as a finish after an order that is already coarse-grained right.
-    pub fn below(tree: &Quadtree, axes: SplitAxes, largest_region: u32) -> Self {
-        let (levels, n) = (tree.layout.levels, tree.layout.particles);
+    pub fn below(image: &ParticleImage, axes: SplitAxes, largest_region: u32) -> Self {
+        let (levels, n) = (image.layout.levels, image.layout.particles);
         let stages = schedule(levels, n, axes, largest_region).0.len();
         Self {
             pipeline: PassPipeline::new::<BitonicParameters>(
-                tree,
+                image,
                 &SHADER,
                 "bitonic_step",
                 stages,
@@ -110,16 +110,16 @@ pub fn schedule(
 }
 
 impl Reorder for Bitonic {
-    fn reorder(&mut self, tree: &Quadtree, _step: usize) -> Result<(), Error> {
+    fn reorder(&mut self, image: &ParticleImage, _step: usize) -> Result<(), Error> {
         let (stages, levels) = schedule(
-            tree.layout.levels,
-            tree.layout.particles,
+            image.layout.levels,
+            image.layout.particles,
             self.axes,
             self.largest_region,
         );
         if stages.is_empty() {
             return Ok(());
         }
-        self.pipeline.run(tree, &stages, &levels)
+        self.pipeline.run(image, &stages, &levels)
     }
 }

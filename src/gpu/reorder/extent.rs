@@ -7,7 +7,7 @@
 //! `-extent` variants use this.
 
 use crate::gpu::context::{GpuContext, dispatch_groups, storage_entry};
-use crate::gpu::quadtree::Quadtree;
+use crate::gpu::quadtree::ParticleImage;
 use crate::gpu::shader::Shader;
 
 /// `shaders/reorder_extent.wgsl`.
@@ -51,10 +51,10 @@ pub struct RegionAxes {
 }
 
 impl RegionAxes {
-    /// For `tree`'s image, writing into `axes` (at least `slots / 2` entries).
-    pub fn new(tree: &Quadtree, axes: &wgpu::Buffer) -> Self {
+    /// For `image`'s image, writing into `axes` (at least `slots / 2` entries).
+    pub fn new(image: &ParticleImage, axes: &wgpu::Buffer) -> Self {
         use crate::gpu::context::uniform_entry;
-        let context: &GpuContext = tree.context();
+        let context: &GpuContext = image.context();
         let by_region_layout = context.bind_group_layout(
             "region axes",
             &[
@@ -85,7 +85,7 @@ impl RegionAxes {
         let pipeline = |entry: &str, layout: &wgpu::BindGroupLayout| {
             context.compute_pipeline(entry, &module, entry, layout, &[])
         };
-        let slots = tree.layout.slots();
+        let slots = image.layout.slots();
         let chunks = slots / EXTENT_CHUNK;
         let corners =
             context.zeroed_buffer::<[f32; 4]>("chunk corners", 2 * chunks.max(1) as usize);
@@ -98,7 +98,7 @@ impl RegionAxes {
             };
             context.uniform_buffer("region axes parameters", &parameters)
         };
-        let groups = (0..=2 * tree.layout.levels)
+        let groups = (0..=2 * image.layout.levels)
             .map(|bits| {
                 let region_size = 1u32 << bits;
                 (region_size >= 2).then(|| {
@@ -109,8 +109,8 @@ impl RegionAxes {
                             &by_region_layout,
                             &[
                                 (0, &uniform),
-                                (1, &tree.particles.positions),
-                                (2, &tree.particles.ids),
+                                (1, &image.particles.positions),
+                                (2, &image.particles.ids),
                                 (3, axes),
                             ],
                         )
@@ -130,8 +130,8 @@ impl RegionAxes {
                 &chunk_layout,
                 &[
                     (0, &uniform(EXTENT_CHUNK)),
-                    (1, &tree.particles.positions),
-                    (2, &tree.particles.ids),
+                    (1, &image.particles.positions),
+                    (2, &image.particles.ids),
                     (4, &corners),
                 ],
             )

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, dispatch_size, storage_entry};
-use crate::gpu::quadtree::Quadtree;
+use crate::gpu::quadtree::ParticleImage;
 use crate::gpu::shader::Shader;
 
 pub use bitonic::Bitonic;
@@ -64,17 +64,17 @@ pub enum ReorderStrategy {
 }
 
 impl ReorderStrategy {
-    /// Makes the strategy for `tree`'s buffers.
-    pub fn create(&self, tree: &Quadtree) -> Box<dyn Reorder> {
+    /// Makes the strategy for `image`'s buffers.
+    pub fn create(&self, image: &ParticleImage) -> Box<dyn Reorder> {
         match *self {
             ReorderStrategy::None => Box::new(NoReorder),
             ReorderStrategy::RandomSwap { passes, seed, axes } => {
-                Box::new(RandomSwap::new(tree, passes, seed, axes))
+                Box::new(RandomSwap::new(image, passes, seed, axes))
             }
-            ReorderStrategy::Bitonic { axes } => Box::new(Bitonic::new(tree, axes)),
-            ReorderStrategy::Sort => Box::new(sort::CurveSort::new(tree)),
-            ReorderStrategy::SortThenSplit => Box::new(sort::SortThenSplit::new(tree)),
-            ReorderStrategy::Pca { lag_steps } => Box::new(Pca::new(tree, lag_steps)),
+            ReorderStrategy::Bitonic { axes } => Box::new(Bitonic::new(image, axes)),
+            ReorderStrategy::Sort => Box::new(sort::CurveSort::new(image)),
+            ReorderStrategy::SortThenSplit => Box::new(sort::SortThenSplit::new(image)),
+            ReorderStrategy::Pca { lag_steps } => Box::new(Pca::new(image, lag_steps)),
         }
     }
 }
@@ -83,11 +83,11 @@ impl ReorderStrategy {
 pub trait Reorder: Send {
     /// Re-orders now, or (asynchronous strategies) starts to; `step` is the current step. GPU
     /// work is submitted without waiting: it runs in order before whatever is submitted next.
-    fn reorder(&mut self, tree: &Quadtree, step: usize) -> Result<(), Error>;
+    fn reorder(&mut self, image: &ParticleImage, step: usize) -> Result<(), Error>;
 
     /// Applies pending asynchronous work that has come due; returns its lag in steps when it
     /// applied something.
-    fn poll(&mut self, _tree: &Quadtree, _step: usize) -> Result<Option<usize>, Error> {
+    fn poll(&mut self, _image: &ParticleImage, _step: usize) -> Result<Option<usize>, Error> {
         Ok(None)
     }
 
@@ -101,7 +101,7 @@ pub trait Reorder: Send {
 pub struct NoReorder;
 
 impl Reorder for NoReorder {
-    fn reorder(&mut self, _tree: &Quadtree, _step: usize) -> Result<(), Error> {
+    fn reorder(&mut self, _image: &ParticleImage, _step: usize) -> Result<(), Error> {
         Ok(())
     }
 }
@@ -168,14 +168,14 @@ pub(crate) struct PassPipeline {
 
 impl PassPipeline {
     pub(crate) fn new<T: bytemuck::Pod>(
-        tree: &Quadtree,
+        image: &ParticleImage,
         shader: &Shader,
         entry_point: &str,
         passes: usize,
         axes: SplitAxes,
     ) -> Self {
         let label = shader.file;
-        let context: &GpuContext = tree.context();
+        let context: &GpuContext = image.context();
         let layout = context.bind_group_layout(
             label,
             &[
@@ -209,17 +209,17 @@ impl PassPipeline {
         let region_axes = match axes {
             SplitAxes::Cycle => context.zeroed_buffer::<u32>("no region axes", 1),
             SplitAxes::Extent => {
-                context.zeroed_buffer::<u32>("region axes", (tree.layout.slots() / 2) as usize)
+                context.zeroed_buffer::<u32>("region axes", (image.layout.slots() / 2) as usize)
             }
         };
         let extent =
-            (axes == SplitAxes::Extent).then(|| extent::RegionAxes::new(tree, &region_axes));
+            (axes == SplitAxes::Extent).then(|| extent::RegionAxes::new(image, &region_axes));
         let group = Self::bind(
             context,
             &layout,
             &parameters,
             size_of::<T>() as u64,
-            tree,
+            image,
             &region_axes,
         );
         Self {
@@ -231,7 +231,7 @@ impl PassPipeline {
             stride,
             capacity,
             group,
-            invocations: tree.layout.slots() / 2,
+            invocations: image.layout.slots() / 2,
         }
     }
 
@@ -240,7 +240,7 @@ impl PassPipeline {
         layout: &wgpu::BindGroupLayout,
         parameters: &wgpu::Buffer,
         size: u64,
-        tree: &Quadtree,
+        image: &ParticleImage,
         region_axes: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
         context
@@ -259,15 +259,15 @@ impl PassPipeline {
                     },
                     wgpu::BindGroupEntry {
                         binding: binding::POSITIONS,
-                        resource: tree.particles.positions.as_entire_binding(),
+                        resource: image.particles.positions.as_entire_binding(),
                     },
                     wgpu::BindGroupEntry {
                         binding: binding::VELOCITIES,
-                        resource: tree.particles.velocities.as_entire_binding(),
+                        resource: image.particles.velocities.as_entire_binding(),
                     },
                     wgpu::BindGroupEntry {
                         binding: binding::IDS,
-                        resource: tree.particles.ids.as_entire_binding(),
+                        resource: image.particles.ids.as_entire_binding(),
                     },
                     wgpu::BindGroupEntry {
                         binding: binding::REGION_AXES,
@@ -282,11 +282,11 @@ impl PassPipeline {
     /// the regions' axes are found there, before the level's passes.
     pub(crate) fn run<T: bytemuck::Pod>(
         &mut self,
-        tree: &Quadtree,
+        image: &ParticleImage,
         passes: &[T],
         levels: &[(usize, u32)],
     ) -> Result<(), Error> {
-        let context = tree.context();
+        let context = image.context();
         if passes.len() > self.capacity {
             self.capacity = passes.len();
             self.parameters = context.device.create_buffer(&wgpu::BufferDescriptor {
@@ -300,7 +300,7 @@ impl PassPipeline {
                 &self.layout,
                 &self.parameters,
                 size_of::<T>() as u64,
-                tree,
+                image,
                 &self.region_axes,
             );
         }
@@ -326,7 +326,7 @@ impl PassPipeline {
             let (x, y) = dispatch_size(self.invocations);
             pass.dispatch_workgroups(x, y, 1);
         }
-        context.submit(tree.finder(), encoder, false)
+        context.submit(image.finder(), encoder, false)
     }
 }
 

@@ -13,7 +13,7 @@ use super::Reorder;
 use crate::error::Error;
 use crate::gpu::context::{dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::image::bisect;
-use crate::gpu::quadtree::Quadtree;
+use crate::gpu::quadtree::ParticleImage;
 use crate::gpu::shader::Shader;
 use crate::tree::ImageLayout;
 
@@ -117,10 +117,10 @@ pub struct Pca {
 }
 
 impl Pca {
-    /// The strategy for `tree`, applying each permutation `lag_steps` steps after reading.
-    pub fn new(tree: &Quadtree, lag_steps: usize) -> Self {
-        let context = tree.context();
-        let slots = tree.layout.slots() as usize;
+    /// The strategy for `image`, applying each permutation `lag_steps` steps after reading.
+    pub fn new(image: &ParticleImage, lag_steps: usize) -> Self {
+        let context = image.context();
+        let slots = image.layout.slots() as usize;
         let layout = context.bind_group_layout(
             "reorder permute",
             &[
@@ -146,7 +146,7 @@ impl Pca {
         let parameters = context.uniform_buffer(
             "permute parameters",
             &PermuteParameters {
-                particle_count: tree.layout.particles,
+                particle_count: image.layout.particles,
                 _padding0: 0,
                 _padding1: 0,
                 _padding2: 0,
@@ -158,9 +158,9 @@ impl Pca {
             (binding::SOURCE_VELOCITIES, &sources[1]),
             (binding::SOURCE_IDS, &sources[2]),
             (binding::ORDER, &order),
-            (binding::POSITIONS, &tree.particles.positions),
-            (binding::VELOCITIES, &tree.particles.velocities),
-            (binding::IDS, &tree.particles.ids),
+            (binding::POSITIONS, &image.particles.positions),
+            (binding::VELOCITIES, &image.particles.velocities),
+            (binding::IDS, &image.particles.ids),
         ];
         let group = context.bind_buffers("reorder permute", &layout, &entries);
         Self {
@@ -174,16 +174,16 @@ impl Pca {
     }
 
     /// Uploads `order` and permutes the image by it.
-    pub fn apply(&self, tree: &Quadtree, order: &[u32]) -> Result<(), Error> {
-        let context = tree.context();
+    pub fn apply(&self, image: &ParticleImage, order: &[u32]) -> Result<(), Error> {
+        let context = image.context();
         context
             .queue
             .write_buffer(&self.order, 0, bytemuck::cast_slice(order));
         let mut encoder = context.device.create_command_encoder(&Default::default());
         for (source, target) in self.sources.iter().zip([
-            &tree.particles.positions,
-            &tree.particles.velocities,
-            &tree.particles.ids,
+            &image.particles.positions,
+            &image.particles.velocities,
+            &image.particles.ids,
         ]) {
             encoder.copy_buffer_to_buffer(target, 0, source, 0, target.size().min(source.size()));
         }
@@ -194,29 +194,29 @@ impl Pca {
             });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &self.group, &[]);
-            let (x, y) = dispatch_size(tree.layout.particles);
+            let (x, y) = dispatch_size(image.layout.particles);
             pass.dispatch_workgroups(x, y, 1);
         }
-        context.submit(tree.finder(), encoder, false)
+        context.submit(image.finder(), encoder, false)
     }
 }
 
 impl Reorder for Pca {
-    fn reorder(&mut self, tree: &Quadtree, step: usize) -> Result<(), Error> {
+    fn reorder(&mut self, image: &ParticleImage, step: usize) -> Result<(), Error> {
         if self.pending.is_some() {
             return Ok(()); // the previous permutation has not been applied yet
         }
-        let positions = tree.read_positions()?;
-        let layout = tree.layout;
+        let positions = image.read_positions()?;
+        let layout = image.layout;
         if self.lag_steps == 0 {
-            return self.apply(tree, &order_for(&layout, &positions));
+            return self.apply(image, &order_for(&layout, &positions));
         }
         let worker = std::thread::spawn(move || order_for(&layout, &positions));
         self.pending = Some((worker, step));
         Ok(())
     }
 
-    fn poll(&mut self, tree: &Quadtree, step: usize) -> Result<Option<usize>, Error> {
+    fn poll(&mut self, image: &ParticleImage, step: usize) -> Result<Option<usize>, Error> {
         // Due once `lag_steps` have passed and the worker is done: the GPU steps on while the
         // CPU bisects, and the lag recorded is the real one. `usize::MAX` waits for it.
         let due = self.pending.as_ref().is_some_and(|(worker, started)| {
@@ -227,10 +227,10 @@ impl Reorder for Pca {
         }
         let (worker, started) = self.pending.take().unwrap();
         let order = worker.join().map_err(|_| Error::Finder {
-            finder: tree.finder().into(),
+            finder: image.finder().into(),
             reason: "the PCA worker thread panicked".into(),
         })?;
-        self.apply(tree, &order)?;
+        self.apply(image, &order)?;
         Ok(Some(step - started))
     }
 

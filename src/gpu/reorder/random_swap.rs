@@ -7,7 +7,7 @@
 
 use super::{PassPipeline, Reorder, SplitAxes};
 use crate::error::Error;
-use crate::gpu::quadtree::Quadtree;
+use crate::gpu::quadtree::ParticleImage;
 use crate::gpu::shader::Shader;
 use crate::rng::SplitMix64;
 
@@ -41,14 +41,14 @@ pub struct RandomSwap {
 }
 
 impl RandomSwap {
-    /// The strategy for `tree`, with `passes` per region (`None`: `lg` of the region size),
+    /// The strategy for `image`, with `passes` per region (`None`: `lg` of the region size),
     /// splitting along `axes`.
-    pub fn new(tree: &Quadtree, passes: Option<u32>, seed: u64, axes: SplitAxes) -> Self {
-        let levels = 2 * tree.layout.levels;
+    pub fn new(image: &ParticleImage, passes: Option<u32>, seed: u64, axes: SplitAxes) -> Self {
+        let levels = 2 * image.layout.levels;
         let estimate = (1..=levels).map(|k| passes.unwrap_or(k) as usize).sum();
         Self {
             pipeline: PassPipeline::new::<SwapParameters>(
-                tree,
+                image,
                 &SHADER,
                 "random_swap",
                 estimate,
@@ -62,8 +62,8 @@ impl RandomSwap {
 
     /// The passes of one whole re-ordering, in order, and the first pass of each level with
     /// its region size.
-    pub fn schedule(&mut self, tree: &Quadtree) -> (Vec<SwapParameters>, Vec<(usize, u32)>) {
-        let depth_count = 2 * tree.layout.levels;
+    pub fn schedule(&mut self, image: &ParticleImage) -> (Vec<SwapParameters>, Vec<(usize, u32)>) {
+        let depth_count = 2 * image.layout.levels;
         let mut passes = Vec::new();
         let mut levels = Vec::new();
         for depth in 0..depth_count {
@@ -73,7 +73,7 @@ impl RandomSwap {
             let count = self.passes_per_region.unwrap_or(region_bits);
             for _ in 0..count {
                 passes.push(SwapParameters {
-                    particle_count: tree.layout.particles,
+                    particle_count: image.layout.particles,
                     half_size,
                     axis: self.axes.axis(depth),
                     offset: (self.random.next_u64() % half_size as u64) as u32,
@@ -85,11 +85,11 @@ impl RandomSwap {
 }
 
 impl Reorder for RandomSwap {
-    fn reorder(&mut self, tree: &Quadtree, _step: usize) -> Result<(), Error> {
-        let (passes, levels) = self.schedule(tree);
+    fn reorder(&mut self, image: &ParticleImage, _step: usize) -> Result<(), Error> {
+        let (passes, levels) = self.schedule(image);
         if passes.is_empty() {
             return Ok(());
         }
-        self.pipeline.run(tree, &passes, &levels)
+        self.pipeline.run(image, &passes, &levels)
     }
 }

@@ -7,7 +7,7 @@
 use super::{Bitonic, Reorder, SplitAxes};
 use crate::error::Error;
 use crate::gpu::context::dispatch_size;
-use crate::gpu::quadtree::Quadtree;
+use crate::gpu::quadtree::ParticleImage;
 use crate::gpu::radix_sort::RadixSort;
 use crate::gpu::shader::Shader;
 
@@ -44,16 +44,16 @@ pub struct CurveSort {
 }
 
 impl CurveSort {
-    /// The strategy for `tree`.
-    pub fn new(tree: &Quadtree) -> Self {
-        let context = tree.context();
-        let n = tree.layout.particles;
+    /// The strategy for `image`.
+    pub fn new(image: &ParticleImage) -> Self {
+        let context = image.context();
+        let n = image.layout.particles;
         let sort = RadixSort::new(context, n, KEY_BITS);
         let parameters = SortKeyParameters {
             particle_count: n,
             _padding0: 0,
             _padding1: 0,
-            inverse_lattice_spacing: 1.0 / tree.lattice_spacing,
+            inverse_lattice_spacing: 1.0 / image.lattice_spacing,
         };
         let uniform = context.uniform_buffer("sort key parameters", &parameters);
         let bounding_box = context.zeroed_buffer::<u32>("particle box", 6);
@@ -70,14 +70,14 @@ impl CurveSort {
             stage(
                 "bounds",
                 &[
-                    (1, &tree.particles.positions, true),
+                    (1, &image.particles.positions, true),
                     (4, &bounding_box, false),
                 ],
             ),
             stage(
                 "morton_keys",
                 &[
-                    (1, &tree.particles.positions, true),
+                    (1, &image.particles.positions, true),
                     (4, &bounding_box, false),
                     (5, &sort.keys[0], false),
                     (6, &sort.values[0], false),
@@ -87,9 +87,9 @@ impl CurveSort {
                 "gather",
                 &[
                     (7, sort.sorted_values(), true),
-                    (1, &tree.particles.positions, true),
-                    (2, &tree.particles.velocities, true),
-                    (3, &tree.particles.ids, true),
+                    (1, &image.particles.positions, true),
+                    (2, &image.particles.velocities, true),
+                    (3, &image.particles.ids, true),
                     (8, &moved[0], false),
                     (9, &moved[1], false),
                     (10, &moved[2], false),
@@ -106,9 +106,9 @@ impl CurveSort {
 }
 
 impl Reorder for CurveSort {
-    fn reorder(&mut self, tree: &Quadtree, _step: usize) -> Result<(), Error> {
-        let context = tree.context();
-        let n = tree.layout.particles;
+    fn reorder(&mut self, image: &ParticleImage, _step: usize) -> Result<(), Error> {
+        let context = image.context();
+        let n = image.layout.particles;
         let empty = [u32::MAX, u32::MAX, u32::MAX, 0, 0, 0];
         context
             .queue
@@ -130,10 +130,10 @@ impl Reorder for CurveSort {
         run(&mut encoder, 2);
         let vec4 = size_of::<[f32; 4]>() as u64 * n as u64;
         let word = size_of::<u32>() as u64 * n as u64;
-        encoder.copy_buffer_to_buffer(&self.moved[0], 0, &tree.particles.positions, 0, vec4);
-        encoder.copy_buffer_to_buffer(&self.moved[1], 0, &tree.particles.velocities, 0, vec4);
-        encoder.copy_buffer_to_buffer(&self.moved[2], 0, &tree.particles.ids, 0, word);
-        context.submit(tree.finder(), encoder, false)
+        encoder.copy_buffer_to_buffer(&self.moved[0], 0, &image.particles.positions, 0, vec4);
+        encoder.copy_buffer_to_buffer(&self.moved[1], 0, &image.particles.velocities, 0, vec4);
+        encoder.copy_buffer_to_buffer(&self.moved[2], 0, &image.particles.ids, 0, word);
+        context.submit(image.finder(), encoder, false)
     }
 }
 
@@ -149,18 +149,18 @@ pub struct SortThenSplit {
 }
 
 impl SortThenSplit {
-    /// The strategy for `tree`.
-    pub fn new(tree: &Quadtree) -> Self {
+    /// The strategy for `image`.
+    pub fn new(image: &ParticleImage) -> Self {
         Self {
-            sort: CurveSort::new(tree),
-            split: Bitonic::below(tree, SplitAxes::Extent, SPLIT_REGION),
+            sort: CurveSort::new(image),
+            split: Bitonic::below(image, SplitAxes::Extent, SPLIT_REGION),
         }
     }
 }
 
 impl Reorder for SortThenSplit {
-    fn reorder(&mut self, tree: &Quadtree, step: usize) -> Result<(), Error> {
-        self.sort.reorder(tree, step)?;
-        self.split.reorder(tree, step)
+    fn reorder(&mut self, image: &ParticleImage, step: usize) -> Result<(), Error> {
+        self.sort.reorder(image, step)?;
+        self.split.reorder(image, step)
     }
 }
