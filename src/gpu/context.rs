@@ -506,6 +506,18 @@ impl GpuContext {
         self.check_alive(finder)
     }
 
+    /// The first `count` elements of a buffer of `vec4`s (positions, velocities,
+    /// accelerations by slot) as 3-vectors, `w` dropped; waits for the GPU.
+    pub fn read_vectors(
+        &self,
+        finder: &str,
+        buffer: &wgpu::Buffer,
+        count: usize,
+    ) -> Result<Vec<[f32; 3]>, Error> {
+        let raw: Vec<[f32; 4]> = self.read_buffer(finder, buffer, count)?;
+        Ok(raw.into_iter().map(|[x, y, z, _]| [x, y, z]).collect())
+    }
+
     /// Copies the first `count` elements of `buffer` back to the CPU (waits for the GPU),
     /// straight into the vector returned.
     pub fn read_buffer<T: bytemuck::Pod>(

@@ -64,10 +64,8 @@ pub trait NeighbourStructure: Send {
 
     /// The first `count` elements of `buffer` as 3-vectors (`vec4` on the GPU).
     fn read_vectors(&self, buffer: &wgpu::Buffer) -> Result<Vec<[f32; 3]>, Error> {
-        let raw: Vec<[f32; 4]> =
-            self.context()
-                .read_buffer(self.finder(), buffer, self.particles() as usize)?;
-        Ok(raw.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
+        self.context()
+            .read_vectors(self.finder(), buffer, self.particles() as usize)
     }
 }
 

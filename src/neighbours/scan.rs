@@ -94,6 +94,34 @@ impl TaskLists {
         candidates: usize,
         query: &Query,
     ) {
+        let before = self.scan_into_ids(scan, sorted, runs, candidates, query);
+        scan.sort_distinct(&mut self.ids[before..]);
+    }
+
+    /// Appends the next slot's list: the neighbours of `query` among the first `candidates`
+    /// slots of `ordered`, whose ids ascend, so the scan finds them already sorted.
+    pub(super) fn push_scanned_in_order(
+        &mut self,
+        scan: Scan,
+        ordered: &SortedParticles,
+        candidates: usize,
+        query: &Query,
+    ) {
+        let before = self.scan_into_ids(scan, ordered, &[(0, candidates)], candidates, query);
+        debug_assert!(self.ids[before..].is_sorted());
+    }
+
+    /// Appends the neighbours of `query` among the candidates in `runs` (`candidates` slots in
+    /// all) to `ids` in slot order and their count to `counts`; returns where they begin.
+    #[inline(always)]
+    fn scan_into_ids(
+        &mut self,
+        scan: Scan,
+        sorted: &SortedParticles,
+        runs: &[(usize, usize)],
+        candidates: usize,
+        query: &Query,
+    ) -> usize {
         let before = self.ids.len();
         self.ids.reserve(candidates + Scan::OVERHANG);
         let mut found = 0;
@@ -112,37 +140,8 @@ impl TaskLists {
         }
         // SAFETY: the scan wrote `found` ids past `before`, within capacity.
         unsafe { self.ids.set_len(before + found) };
-        scan.sort_distinct(&mut self.ids[before..]);
         self.counts.push(found as u32);
-    }
-}
-
-impl TaskLists {
-    /// Appends the next slot's list: the neighbours of `query` among the first `candidates`
-    /// slots of `ordered`, whose ids ascend, so the scan finds them already sorted.
-    pub(super) fn push_scanned_in_order(
-        &mut self,
-        scan: Scan,
-        ordered: &SortedParticles,
-        candidates: usize,
-        query: &Query,
-    ) {
-        let before = self.ids.len();
-        self.ids.reserve(candidates + Scan::OVERHANG);
-        // SAFETY: `ids` has room for every candidate past `before`, plus the overhang a vector
-        // store may write.
-        let found = unsafe {
-            scan.run(
-                ordered,
-                0..candidates,
-                query,
-                self.ids.as_mut_ptr().add(before),
-            )
-        };
-        // SAFETY: the scan wrote `found` ids past `before`, within capacity.
-        unsafe { self.ids.set_len(before + found) };
-        debug_assert!(self.ids[before..].is_sorted());
-        self.counts.push(found as u32);
+        before
     }
 }
 

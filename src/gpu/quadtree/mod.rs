@@ -222,12 +222,11 @@ impl Quadtree {
 
     /// Velocities by slot, as on the GPU.
     pub fn read_velocities(&self) -> Result<Vec<[f32; 3]>, Error> {
-        let raw: Vec<[f32; 4]> = self.context.read_buffer(
+        self.context.read_vectors(
             self.finder,
             &self.particles.velocities,
             self.layout.particles as usize,
-        )?;
-        Ok(raw.into_iter().map(|v| [v[0], v[1], v[2]]).collect())
+        )
     }
 
     /// Records the tree build (timed as span `span` with a timer).
@@ -366,12 +365,11 @@ impl<'a> ParticleImage<'a> {
 
     /// The active particles' positions, by slot.
     pub fn read_positions(&self) -> Result<Vec<[f32; 3]>, Error> {
-        let raw: Vec<[f32; 4]> = self.context.read_buffer(
+        self.context.read_vectors(
             self.finder,
             &self.particles.positions,
             self.layout.particles as usize,
-        )?;
-        Ok(raw.into_iter().map(|p| [p[0], p[1], p[2]]).collect())
+        )
     }
 }
 
