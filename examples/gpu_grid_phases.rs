@@ -6,6 +6,7 @@
 //! On a software driver (llvmpipe) the times are CPU work: a proxy for the work the kernels do,
 //! never a GPU speed.
 
+use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
 use std::path::Path;
 use std::time::Instant;
 
@@ -34,9 +35,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cells.bucket_count,
         cells.direct_reach()
     );
-    let mut grid = Grid::new(context.clone(), "gpu-grid", n, cells, spacing)?;
-    grid.set_cells(cells, spacing);
-    grid.set_search(support_radius);
+    let pass = NeighbourPassParameters::search(n, support_radius);
+    let mut grid = Grid::new(context.clone(), "gpu-grid", cells, spacing, pass)?;
     let ids: Vec<u32> = (0..n).collect();
     grid.upload_positions(&positions, &ids);
     let time = |label: &str, record: &dyn Fn(&mut wgpu::CommandEncoder)| {

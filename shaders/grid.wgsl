@@ -17,35 +17,11 @@
 // fill pass copies short lists instead of searching twice; the lists stay exact and have no
 // capacity, since a query with more neighbours searches again.
 
-// Which pass this pipeline is: MODE_LISTS, MODE_DENSITY, MODE_FORCES or MODE_COUNT, declared
-// by the prelude from NeighbourPass (src/gpu/shader.rs).
-override MODE: u32 = 0u;
-
 struct GridParameters {
-    particle_count: u32,
+    // Buckets the cells fold onto.
     bucket_count: u32,
     // Lattice steps per cell: ceil(h / q).
     cell_width: u32,
-    batch_first: u32,
-    batch_end: u32,
-    list_base: u32,
-    clamp_negative_pressure: u32,
-    // 1 for the mirror walls (sph_pair.wgsl), 0 for the clamp alone.
-    walls: u32,
-    // The box's lowest cell (one below the lowest occupied); `w` unused.
-    low_cell: vec4<u32>,
-    // Cells of the box along x, y and z; `w` unused.
-    box_cells: vec4<u32>,
-    inverse_lattice_spacing: f32,
-    support_radius: f32,
-    radius_squared: f32,
-    particle_mass: f32,
-    poly6: f32,
-    spiky_gradient: f32,
-    viscosity_laplacian: f32,
-    viscosity: f32,
-    rest_density: f32,
-    gas_stiffness: f32,
     // Cells a query reaches on each side when every cell of the box has its own bucket (h
     // spans at most this many cells: 1 or 2); a query inside the box then indexes its buckets
     // directly, with no modulo and no duplicate check. 0 when the box is folded (cells of h,
@@ -54,9 +30,14 @@ struct GridParameters {
     // Neighbours per query the count pass keeps in `scratch_slots` (0: none kept). A fill of a
     // query with at most this many copies them instead of testing its candidates again.
     scratch_capacity: u32,
-    gravity: vec4<f32>,
-    tank_min: vec4<f32>,
-    tank_max: vec4<f32>,
+    // The box's lowest cell (one below the lowest occupied); `w` unused.
+    low_cell: vec4<u32>,
+    // Cells of the box along x, y and z; `w` unused.
+    box_cells: vec4<u32>,
+    inverse_lattice_spacing: f32,
+    _padding0: u32,
+    _padding1: u32,
+    _padding2: u32,
 }
 
 @group(0) @binding(0) var<uniform> parameters: GridParameters;
@@ -86,7 +67,7 @@ fn cube_step(r: u32, cube: u32) -> vec3<u32> {
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn assign_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = invocation_index(id, groups);
-    if i >= parameters.particle_count {
+    if i >= pass_parameters.particle_count {
         return;
     }
     sort_keys[i] = bucket_of(cell_of(assign_positions[i].xyz));
@@ -104,8 +85,7 @@ fn assign_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workg
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let k = invocation_index(id, groups);
-    let n = parameters.particle_count;
-    if k >= n {
+    if k >= pass_parameters.particle_count {
         return;
     }
     let source = sorted_slots[k];
@@ -114,71 +94,34 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
     new_ids[k] = old_ids[source];
 }
 
-// ---- query: the 27 cells of each particle, in sorted order.
-@group(0) @binding(14) var<storage, read> positions: array<vec4<f32>>;
-@group(0) @binding(15) var<storage, read> velocities: array<vec4<f32>>;
+// ---- query: the 27 cells of each particle, in sorted order, through the shared pass.
 // Every bucket's first sorted slot (an empty bucket's run begins where the next one's does),
 // then the particle count: bucket b's run is run_start[b]..run_start[b + 1].
-@group(0) @binding(16) var<storage, read> run_start: array<u32>;
-@group(0) @binding(18) var<storage, read_write> visits: array<u32>;
-@group(0) @binding(19) var<storage, read_write> neighbour_counts: array<u32>;
-@group(0) @binding(20) var<storage, read_write> neighbour_slots: array<u32>;
-@group(0) @binding(21) var<storage, read> neighbour_offsets: array<u32>;
-@group(0) @binding(22) var<storage, read_write> density: array<f32>;
-@group(0) @binding(23) var<storage, read_write> acceleration: array<vec4<f32>>;
-@group(0) @binding(24) var<storage, read_write> scratch_slots: array<u32>;
-
-fn pressure(rho: f32) -> f32 {
-    return sph_pressure(rho, parameters.gas_stiffness, parameters.rest_density, parameters.clamp_negative_pressure);
-}
+@group(0) @binding(21) var<storage, read> run_start: array<u32>;
+@group(0) @binding(22) var<storage, read_write> scratch_slots: array<u32>;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = parameters.batch_first + invocation_index(id, groups);
-    if i >= parameters.batch_end {
+    let i = batch_query(invocation_index(id, groups));
+    if !begin_query(i) {
         return;
     }
     let capacity = parameters.scratch_capacity;
-    // A fill recorded before the host saw this search's total (src/gpu/lists.rs) may not have
-    // room for every list: a list that does not fit is left out, and the host, seeing the
-    // total, fills again.
-    if MODE == MODE_LISTS
-        && neighbour_offsets[i + 1u] - parameters.list_base > arrayLength(&neighbour_slots) {
-        return;
-    }
     if MODE == MODE_LISTS && capacity != 0u {
         // The count pass of this search kept every neighbour of a query with at most
         // `capacity`, in the order a search finds them: copy them (its visits stay the count
         // pass's). Longer lists search again below.
         let count = neighbour_counts[i];
         if count <= capacity {
-            let start = neighbour_offsets[i] - parameters.list_base;
             for (var k = 0u; k < count; k++) {
-                neighbour_slots[start + k] = scratch_slots[i * capacity + k];
+                neighbour_slots[list_start + k] = scratch_slots[i * capacity + k];
             }
             return;
         }
     }
-    let p = positions[i].xyz;
-    let h = parameters.support_radius;
-    let h2 = parameters.radius_squared;
-    var own_density = 0.0;
-    var own_pressure = 0.0;
-    var own_velocity = vec3<f32>(0.0);
-    if MODE == MODE_FORCES {
-        own_density = density[i];
-        own_pressure = pressure(own_density);
-        own_velocity = velocities[i].xyz;
-    }
-    var list_start = 0u;
-    if MODE == MODE_LISTS {
-        list_start = neighbour_offsets[i] - parameters.list_base;
-    }
-    var found = 0u;
-    var tested = 0u;
-    var kernel_sum = h2 * h2 * h2; // the self term of the density sum
-    var force = vec3<f32>(0.0);
-    let centre = cell_of(p);
+    // Candidates in the runs, the query's own slot among them exactly once.
+    var candidates = 0u;
+    let centre = cell_of(query_position);
     // Unfolded, and every cell within reach inside the box (always, unless a particle left
     // the tank): the buckets are the box indices themselves, all distinct.
     let reach = parameters.reach;
@@ -230,52 +173,13 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
             first = run_start[bucket];
             end = run_start[bucket + 1u];
         }
+        candidates += end - first;
         for (var j = first; j < end; j++) {
-            if j == i {
-                continue;
+            if visit_candidate(j) && MODE == MODE_COUNT && found <= capacity {
+                scratch_slots[i * capacity + found - 1u] = j;
             }
-            tested += 1u;
-            let q = positions[j].xyz;
-            let dx = p.x - q.x;
-            let dy = p.y - q.y;
-            let dz = p.z - q.z;
-            let r2 = dx * dx + dy * dy + dz * dz;
-            if r2 > h2 {
-                continue;
-            }
-            if MODE == MODE_LISTS {
-                neighbour_slots[list_start + found] = j;
-            } else if MODE == MODE_COUNT {
-                if found < capacity {
-                    scratch_slots[i * capacity + found] = j;
-                }
-            } else if MODE == MODE_DENSITY {
-                kernel_sum += sph_density_term(h2, r2);
-            } else if MODE == MODE_FORCES {
-                let other_density = density[j];
-                force += sph_force_term(
-                    h, r2, vec3<f32>(dx, dy, dz), own_pressure, pressure(other_density), other_density,
-                    velocities[j].xyz - own_velocity, parameters.particle_mass,
-                    parameters.spiky_gradient, parameters.viscosity, parameters.viscosity_laplacian,
-                );
-            }
-            found += 1u;
         }
     }
-    visits[i] = tested;
-    if MODE == MODE_COUNT {
-        neighbour_counts[i] = found;
-    } else if MODE == MODE_DENSITY {
-        neighbour_counts[i] = found;
-        var wall = 0.0;
-        if parameters.walls != 0u {
-            wall = sph_wall_density(p, parameters.tank_min.xyz, parameters.tank_max.xyz, h, parameters.rest_density);
-        }
-        density[i] = parameters.particle_mass * parameters.poly6 * kernel_sum + wall;
-    } else if MODE == MODE_FORCES {
-        if parameters.walls != 0u {
-            force += sph_wall_force(p, parameters.tank_min.xyz, parameters.tank_max.xyz, h, own_pressure);
-        }
-        acceleration[i] = vec4<f32>(force / own_density + parameters.gravity.xyz, 0.0);
-    }
+    // Visits are the candidates tested: every one but the query itself.
+    end_query(candidates - 1u);
 }

@@ -3,6 +3,7 @@
 mod common;
 
 use common::{Cloud, assert_finders_match_brute, brute, random_points, side_for};
+use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
 use proptest::prelude::*;
 
 #[test]
@@ -280,9 +281,8 @@ fn gpu_grid_particles_outside_the_box_still_find_every_neighbour() {
             "h / {divisions}: {in_layers} past the inner cells"
         );
         let n = cloud.positions.len() as u32;
-        let mut grid = Grid::new(context.clone(), "gpu-grid", n, cells, spacing).unwrap();
-        grid.set_cells(cells, spacing);
-        grid.set_search(cloud.radius);
+        let pass = NeighbourPassParameters::search(n, cloud.radius);
+        let mut grid = Grid::new(context.clone(), "gpu-grid", cells, spacing, pass).unwrap();
         grid.upload_positions(&cloud.positions, &(0..n).collect::<Vec<u32>>());
         let lists = grid.neighbour_lists().unwrap();
         assert_eq!(lists, expected, "cells of h / {divisions}");

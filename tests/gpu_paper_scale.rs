@@ -8,7 +8,8 @@ mod common;
 
 use common::{Cloud, gpu_or_skip, random_points, side_for};
 use neighbench::gpu::image::InitialOrder;
-use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
+use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
+use neighbench::gpu::quadtree::Quadtree;
 use neighbench::neighbours::{self, NeighbourLists};
 use neighbench::rng::SplitMix64;
 use neighbench::solvers;
@@ -109,8 +110,8 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
     let layout = ImageLayout::for_particles(cloud.positions.len());
     let spacing = cloud.lattice.spacing;
     let n = layout.particles;
-    let parameters = TraverseParameters::search(n, layout.leaf_base(), cloud.radius, spacing);
-    let mut tree = Quadtree::new(context, "gpu-quadtree", layout, spacing, parameters).unwrap();
+    let pass = NeighbourPassParameters::search(n, cloud.radius);
+    let mut tree = Quadtree::new(context, "gpu-quadtree", layout, spacing, pass).unwrap();
     // Placed by bisection, as the finder does, so that the tree is tight.
     let id_of_slot = InitialOrder::Bisection.place(&cloud.positions);
     let by_slot: Vec<[f32; 3]> = id_of_slot

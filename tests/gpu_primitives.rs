@@ -7,6 +7,7 @@ mod common;
 use common::gpu_or_skip;
 use neighbench::gpu::GpuContext;
 use neighbench::gpu::counting_sort::{CountingSort, counting_sort_cpu};
+use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
 use neighbench::gpu::radix_sort::{RadixSort, sort_cpu};
 use neighbench::gpu::scan::{BLOCK, PrefixSum, exclusive_scan_cpu};
 use neighbench::rng::SplitMix64;
@@ -265,15 +266,15 @@ fn a_structure_rebuilt_for_another_size_compiles_nothing_again() {
         let points = random_points(n, side_for(n, radius, 25.0), [0.3; 3], seed);
         let cloud = Cloud::new(radius as f32, &points);
         let cells = CellBox::around(&cloud.positions, cloud.radius, cloud.lattice.spacing, 1);
+        let pass = NeighbourPassParameters::search(n as u32, cloud.radius);
         let mut grid = Grid::new(
             context.clone(),
             "gpu-grid",
-            n as u32,
             cells,
             cloud.lattice.spacing,
+            pass,
         )
         .unwrap();
-        grid.set_search(cloud.radius);
         grid.upload_positions(&cloud.positions, &(0..n as u32).collect::<Vec<u32>>());
         assert_eq!(grid.neighbour_lists().unwrap(), brute(&cloud), "n={n}");
         let compiled = context.compiled();

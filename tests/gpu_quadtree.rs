@@ -7,9 +7,11 @@ mod common;
 use common::{Cloud, brute, gpu_or_skip, random_points, side_for};
 use neighbench::config::Config;
 use neighbench::gpu::image::InitialOrder;
+use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
 use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
 use neighbench::gpu::quadtree::{build, traverse};
-use neighbench::gpu::sph::{SimulationPlan, Structure};
+use neighbench::gpu::search::{GridPlan, QuadtreePlan, StructurePlan};
+use neighbench::gpu::sph::SimulationPlan;
 use neighbench::gpu::{GpuSimulation, QuadtreeFinder};
 use neighbench::neighbours::{self, NeighbourFinder, SearchInput};
 use neighbench::scene::Scene;
@@ -69,14 +71,15 @@ fn assert_matches_cpu_twins(
         );
     }
     let layout = tree.layout;
-    let parameters =
-        TraverseParameters::search(layout.particles, layout.leaf_base(), cloud.radius, spacing);
+    let walk = TraverseParameters::new(layout.leaf_base(), spacing);
+    let pass = NeighbourPassParameters::search(layout.particles, cloud.radius);
+    let parameters = (&walk, &pass);
     let visits = tree.read_visits().unwrap();
     let id_of_slot = tree.read_ids().unwrap();
     let cpu_tree = SphereTree::new(&tree.layout, nodes, links);
     let step = (layout.particles as usize / 97).max(1);
     for query in (0..layout.particles as usize).step_by(step) {
-        let (slots, visited) = traverse::eval_cpu(&cpu_tree, positions, &parameters, query as u32);
+        let (slots, visited) = traverse::eval_cpu(&cpu_tree, positions, parameters, query as u32);
         let mut ids: Vec<u32> = slots.iter().map(|&s| id_of_slot[s as usize]).collect();
         ids.sort_unstable();
         let id = id_of_slot[query] as usize;
@@ -95,7 +98,7 @@ fn assert_matches_cpu_twins(
                 "{case}: query slot {query}'s visits"
             );
         }
-        let (fewest, most) = visit_bounds(&cpu_tree, positions, &parameters, query as u32);
+        let (fewest, most) = visit_bounds(&cpu_tree, positions, parameters, query as u32);
         assert!(
             fewest <= visits[query] && visits[query] <= most && fewest <= visited,
             "{case}: query slot {query} visits {} on the GPU, {visited} on the CPU, bounds {fewest}..={most}",
@@ -112,22 +115,21 @@ fn assert_matches_cpu_twins(
 fn visit_bounds(
     tree: &SphereTree,
     positions: &[[f32; 3]],
-    parameters: &TraverseParameters,
+    (parameters, pass): (&TraverseParameters, &NeighbourPassParameters),
     query: u32,
 ) -> (u32, u32) {
     let largest_radius = tree.nodes[..parameters.leaf_base as usize]
         .iter()
         .map(|node| node[3])
         .fold(0.0f32, f32::max);
-    let largest_reach =
-        2.0 * (parameters.support_radius + largest_radius) + parameters.reach_padding;
+    let largest_reach = 2.0 * (pass.support_radius + largest_radius) + parameters.reach_padding;
     let slack = 16.0 * f32::EPSILON / 2.0 * largest_reach;
     let walk = |padding: f32| {
         let shifted = TraverseParameters {
             reach_padding: padding,
             ..*parameters
         };
-        traverse::eval_cpu(tree, positions, &shifted, query).1
+        traverse::eval_cpu(tree, positions, (&shifted, pass), query).1
     };
     (
         walk(parameters.reach_padding - slack),
@@ -242,9 +244,12 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
         (WallModel::Mirror, 1e-4),
     ] {
         for (finder, structure) in [
-            ("gpu-quadtree", Structure::Quadtree),
-            ("gpu-grid", Structure::Grid { divisions: 1 }),
-            ("gpu-grid", Structure::Grid { divisions: 2 }),
+            (
+                "gpu-quadtree",
+                &QuadtreePlan::NEVER_REORDERED as &dyn StructurePlan,
+            ),
+            ("gpu-grid", &GridPlan { divisions: 1 }),
+            ("gpu-grid", &GridPlan { divisions: 2 }),
         ] {
             assert_one_step_matches_the_cpu_step(
                 context.clone(),
@@ -264,7 +269,7 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
 fn assert_one_step_matches_the_cpu_step(
     context: std::sync::Arc<neighbench::gpu::GpuContext>,
     finder: &'static str,
-    structure: Structure,
+    structure: &dyn StructurePlan,
     walls: WallModel,
     bed_friction_viscosity: f32,
 ) {
@@ -417,7 +422,7 @@ fn errors_name_the_finder_that_raised_them() {
     // 2^30 slots: the node array alone is over 20 GB, past every adapter's binding limit,
     // so the refusal comes before any buffer is made.
     let layout = ImageLayout::for_particles(1 << 30);
-    let parameters = TraverseParameters::search(layout.particles, layout.leaf_base(), 0.1, 1e-4);
+    let parameters = NeighbourPassParameters::search(layout.particles, 0.1);
     for name in ["gpu-quadtree", "gpu-quadtree-bitonic"] {
         let Err(error) = Quadtree::new(context.clone(), name, layout, 1e-4, parameters) else {
             panic!("{name}: a 2^30-slot tree must be refused");
@@ -446,37 +451,34 @@ fn pipelined_steps_give_the_trajectories_of_synchronous_ones_and_every_timestamp
         state, parameters, ..
     } = Scene::from_config(&config, "test").unwrap();
     let steps = 40;
-    for (finder, structure, schedule) in [
+    for (finder, structure) in [
         (
             "gpu-quadtree-swap",
-            Structure::Quadtree,
-            ReorderSchedule {
-                strategy: ReorderStrategy::RandomSwap {
-                    passes: None,
-                    seed: 7,
-                    axes: Default::default(),
+            &QuadtreePlan {
+                schedule: ReorderSchedule {
+                    strategy: ReorderStrategy::RandomSwap {
+                        passes: None,
+                        seed: 7,
+                        axes: Default::default(),
+                    },
+                    every: 0.0,
                 },
-                every: 0.0,
-            },
+            } as &dyn StructurePlan,
         ),
         (
             "gpu-quadtree-pca",
-            Structure::Quadtree,
-            ReorderSchedule {
-                strategy: ReorderStrategy::Pca { lag_steps: 2 },
-                every: 0.02,
+            &QuadtreePlan {
+                schedule: ReorderSchedule {
+                    strategy: ReorderStrategy::Pca { lag_steps: 2 },
+                    every: 0.02,
+                },
             },
         ),
-        (
-            "gpu-grid",
-            Structure::Grid { divisions: 1 },
-            ReorderSchedule::NONE,
-        ),
+        ("gpu-grid", &GridPlan { divisions: 1 }),
     ] {
         let plan = || SimulationPlan {
             finder,
             structure,
-            schedule,
             initial: InitialOrder::Bisection,
             ..SimulationPlan::default()
         };

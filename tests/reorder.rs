@@ -8,7 +8,8 @@ use common::{Cloud, brute, gpu_or_skip, random_points, side_for};
 use neighbench::config::Config;
 use neighbench::gpu::QuadtreeFinder;
 use neighbench::gpu::image::InitialOrder;
-use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
+use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
+use neighbench::gpu::quadtree::Quadtree;
 use neighbench::gpu::reorder::{ReorderStrategy, SplitAxes, pca::principal_axis};
 use neighbench::neighbours::{self, NeighbourFinder};
 use neighbench::rng::SplitMix64;
@@ -92,12 +93,7 @@ fn reorder_once(cloud: &Cloud, strategy: ReorderStrategy) -> Reordered {
     let context = neighbench::gpu::GpuContext::shared().unwrap();
     let n = cloud.positions.len();
     let layout = ImageLayout::for_particles(n);
-    let parameters = TraverseParameters::search(
-        n as u32,
-        layout.leaf_base(),
-        cloud.radius,
-        cloud.lattice.spacing,
-    );
+    let parameters = NeighbourPassParameters::search(n as u32, cloud.radius);
     let tree = Quadtree::new(
         context,
         "gpu-quadtree",

@@ -18,7 +18,8 @@ use neighbench::gpu::reorder::pca::PermuteParameters;
 use neighbench::gpu::reorder::random_swap::SwapParameters;
 use neighbench::gpu::reorder::sort::SortKeyParameters;
 use neighbench::gpu::scan::ScanParameters;
-use neighbench::gpu::shader::{LIBRARIES, STORAGE_BUFFERS_PER_STAGE, Shader};
+use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
+use neighbench::gpu::shader::{LIBRARIES, NEIGHBOUR_PASS, STORAGE_BUFFERS_PER_STAGE, Shader};
 use neighbench::gpu::sph::IntegrateParameters;
 
 /// Parses and validates one kernel as the host compiles it.
@@ -206,13 +207,25 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
         (
             &quadtree::traverse::SHADER,
             host_layout!(TraverseParameters {
-                particle_count,
                 leaf_base,
+                reach_padding,
+                _padding0,
+                _padding1,
+            }),
+        ),
+        (
+            &NEIGHBOUR_PASS,
+            host_layout!(NeighbourPassParameters {
+                particle_count,
                 batch_first,
+                batch_end,
+                list_base,
                 clamp_negative_pressure,
+                walls,
+                _padding0,
+                _padding1,
                 support_radius,
                 radius_squared,
-                reach_padding,
                 particle_mass,
                 poly6,
                 spiky_gradient,
@@ -220,13 +233,10 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 viscosity,
                 rest_density,
                 gas_stiffness,
-                batch_end,
-                list_base,
-                gravity,
-                walls,
-                _padding0,
-                _padding1,
                 _padding2,
+                _padding3,
+                _padding4,
+                gravity,
                 tank_min,
                 tank_max,
             }),
@@ -344,31 +354,16 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
         (
             &grid::SHADER,
             host_layout!(GridParameters {
-                particle_count,
                 bucket_count,
                 cell_width,
-                batch_first,
-                batch_end,
-                list_base,
-                clamp_negative_pressure,
-                walls,
+                reach,
+                scratch_capacity,
                 low_cell,
                 box_cells,
                 inverse_lattice_spacing,
-                support_radius,
-                radius_squared,
-                particle_mass,
-                poly6,
-                spiky_gradient,
-                viscosity_laplacian,
-                viscosity,
-                rest_density,
-                gas_stiffness,
-                reach,
-                scratch_capacity,
-                gravity,
-                tank_min,
-                tank_max,
+                _padding0,
+                _padding1,
+                _padding2,
             }),
         ),
         (
@@ -395,7 +390,10 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
 #[test]
 fn every_host_mirror_matches_its_wgsl_struct_member_by_member() {
     let mirrors = mirrors();
-    assert_eq!(mirrors.len(), KERNELS.len(), "one mirror per kernel");
+    for kernel in KERNELS {
+        let mirrored = mirrors.iter().any(|(shader, _)| shader.file == kernel.file);
+        assert!(mirrored, "{} has no host mirror of its uniform", kernel.file);
+    }
     for (shader, host) in &mirrors {
         let problems = differences(host, &module_of(shader));
         assert!(

@@ -17,7 +17,8 @@ use crate::gpu::clock::SearchClock;
 use crate::gpu::context::GpuContext;
 use crate::gpu::grid::{CellBox, Grid};
 use crate::gpu::image::InitialOrder;
-use crate::gpu::quadtree::{Quadtree, TraverseParameters};
+use crate::gpu::neighbour_pass::NeighbourPassParameters;
+use crate::gpu::quadtree::Quadtree;
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::neighbours::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::tree::{ImageLayout, Visits};
@@ -86,20 +87,19 @@ impl NeighbourFinder for QuadtreeFinder {
         }
         let layout = ImageLayout::for_particles(n);
         let spacing = input.lattice.spacing;
-        let parameters =
-            TraverseParameters::search(n as u32, layout.leaf_base(), input.support_radius, spacing);
+        let pass = NeighbourPassParameters::search(n as u32, input.support_radius);
         let reusable = self
             .tree
             .as_ref()
             .is_some_and(|(tree, _)| tree.layout == layout && tree.lattice_spacing == spacing);
         if !reusable {
             self.tree = None;
-            let tree = Quadtree::new(self.context.clone(), self.name, layout, spacing, parameters)?;
+            let tree = Quadtree::new(self.context.clone(), self.name, layout, spacing, pass)?;
             let reorder = self.strategy.create(&tree.image());
             self.tree = Some((tree, reorder));
         }
         let (tree, reorder) = self.tree.as_mut().unwrap();
-        tree.set_parameters(parameters);
+        tree.set_pass(pass);
         let placed = self.initial.place(input.positions);
         let by_slot: Vec<[f32; 3]> = placed
             .iter()
@@ -171,6 +171,7 @@ impl NeighbourFinder for GridFinder {
             spacing,
             self.divisions,
         );
+        let pass = NeighbourPassParameters::search(n as u32, input.support_radius);
         let reusable = self.grid.as_ref().is_some_and(|grid| {
             grid.particles() as usize == n
                 && grid.cells.bucket_count == cells.bucket_count
@@ -182,14 +183,14 @@ impl NeighbourFinder for GridFinder {
             self.grid = Some(Grid::new(
                 self.context.clone(),
                 "gpu-grid",
-                n as u32,
                 cells,
                 spacing,
+                pass,
             )?);
         }
         let grid = self.grid.as_mut().unwrap();
         grid.set_cells(cells, spacing);
-        grid.set_search(input.support_radius);
+        grid.set_pass(pass);
         let ids: Vec<u32> = (0..n as u32).collect();
         grid.upload_positions(input.positions, &ids);
         let found = grid.neighbour_lists_timed(self.clock.as_mut())?;

@@ -16,106 +16,62 @@ use crate::gpu::clock::SearchClock;
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::counting_sort::CountingSort;
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
+use crate::gpu::neighbour_pass::{self, NeighbourPassParameters, PassBuffers};
 use crate::gpu::particles::ParticleBuffers;
-use crate::gpu::quadtree::traverse::four;
-use crate::gpu::shader::{NeighbourPass, SPH_PAIR, Shader};
+use crate::gpu::shader::{NEIGHBOUR_PASS, NeighbourPass, Shader};
 use crate::neighbours::NeighbourLists;
-use crate::sph::{Kernels, SphParameters, WallModel};
 
-/// `shaders/grid.wgsl`, after the SPH pair terms.
+/// `shaders/grid.wgsl`, after the shared neighbour pass.
 pub const SHADER: Shader = Shader {
     file: "grid.wgsl",
     body: include_str!("../../shaders/grid.wgsl"),
-    libraries: &[SPH_PAIR],
+    libraries: &[NEIGHBOUR_PASS],
 };
 
-/// Mirrors `GridParameters` in `shaders/grid.wgsl`.
+/// Mirrors `GridParameters` in `shaders/grid.wgsl`: the cells and buckets, beyond the
+/// neighbour pass's uniform.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GridParameters {
-    /// Active particles.
-    pub particle_count: u32,
     /// Buckets the cells fold onto.
     pub bucket_count: u32,
     /// Lattice steps per cell: `ceil(h / q)`.
     pub cell_width: u32,
-    /// First query of the dispatch (fill passes run a batch of queries at a time).
-    pub batch_first: u32,
-    /// One past the last query of the dispatch.
-    pub batch_end: u32,
-    /// The CSR offset of the batch's first list.
-    pub list_base: u32,
-    /// 1 when negative pressures are raised to zero.
-    pub clamp_negative_pressure: u32,
-    /// 1 for the mirror walls, 0 for the clamp alone.
-    pub walls: u32,
+    /// Cells a query reaches on each side in an unfolded box ([`CellBox::reach`]); 0 when the
+    /// box is folded.
+    pub reach: u32,
+    /// Neighbours per query the count pass keeps for the fill to copy (0: none).
+    pub scratch_capacity: u32,
     /// The box's lowest cell, `w` unused.
     pub low_cell: [u32; 4],
     /// Cells of the box along x, y and z, `w` unused.
     pub box_cells: [u32; 4],
     /// `1 / q`, exact.
     pub inverse_lattice_spacing: f32,
-    /// `h`.
-    pub support_radius: f32,
-    /// `h²` as the same f32 bits every finder uses.
-    pub radius_squared: f32,
-    /// Particle mass.
-    pub particle_mass: f32,
-    /// `315 / (64 π h⁹)`.
-    pub poly6: f32,
-    /// `45 / (π h⁶)`.
-    pub spiky_gradient: f32,
-    /// `45 / (π h⁶)`.
-    pub viscosity_laplacian: f32,
-    /// `μ`.
-    pub viscosity: f32,
-    /// `ρ0`.
-    pub rest_density: f32,
-    /// `k`.
-    pub gas_stiffness: f32,
-    /// Cells a query reaches on each side in an unfolded box ([`CellBox::reach`]); 0 when the
-    /// box is folded.
-    pub reach: u32,
-    /// Neighbours per query the count pass keeps for the fill to copy (0: none).
-    pub scratch_capacity: u32,
-    /// Gravity, `w` unused.
-    pub gravity: [f32; 4],
-    /// Tank low corner, `w` unused.
-    pub tank_min: [f32; 4],
-    /// Tank high corner, `w` unused.
-    pub tank_max: [f32; 4],
+    /// Keeps the layout of the WGSL struct.
+    pub _padding0: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding1: u32,
+    /// Keeps the layout of the WGSL struct.
+    pub _padding2: u32,
 }
 
 impl GridParameters {
-    /// The parameters of a grid over `cells` for `particles` particles, before any step sets
-    /// the SPH fields.
-    fn for_grid(particles: u32, cells: &CellBox, lattice_spacing: f32) -> Self {
+    /// The parameters of a grid over `cells` on lattice spacing `lattice_spacing`, the count
+    /// pass keeping `scratch_capacity` neighbours per query.
+    fn for_grid(cells: &CellBox, lattice_spacing: f32, scratch_capacity: u32) -> Self {
+        let [x, y, z] = cells.low_cell;
         GridParameters {
-            particle_count: particles,
             bucket_count: cells.bucket_count,
             cell_width: cells.cell_width,
-            batch_first: 0,
-            batch_end: particles,
-            list_base: 0,
-            clamp_negative_pressure: 0,
-            walls: 0,
-            low_cell: [cells.low_cell[0], cells.low_cell[1], cells.low_cell[2], 0],
-            box_cells: cells.box_cells_four(),
             reach: cells.direct_reach(),
+            scratch_capacity,
+            low_cell: [x, y, z, 0],
+            box_cells: cells.box_cells_four(),
             inverse_lattice_spacing: 1.0 / lattice_spacing,
-            support_radius: 0.0,
-            radius_squared: 0.0,
-            particle_mass: 0.0,
-            poly6: 0.0,
-            spiky_gradient: 0.0,
-            viscosity_laplacian: 0.0,
-            viscosity: 0.0,
-            rest_density: 0.0,
-            gas_stiffness: 0.0,
-            scratch_capacity: 0,
-            gravity: [0.0; 4],
-            tank_min: [0.0; 4],
-            tank_max: [0.0; 4],
+            _padding0: 0,
+            _padding1: 0,
+            _padding2: 0,
         }
     }
 }
@@ -301,8 +257,8 @@ pub struct Grid {
     sort: CountingSort,
     /// Up to `scratch_capacity` neighbour slots of each query, kept by the count pass.
     scratch: wgpu::Buffer,
-    lists: Option<ListBuffers>,
-    placeholders: [wgpu::Buffer; 2],
+    /// The neighbour pass's uniform and list buffers.
+    pass: PassBuffers,
     assign: (wgpu::ComputePipeline, wgpu::BindGroup),
     gather: (wgpu::ComputePipeline, wgpu::BindGroup),
     query_layout: wgpu::BindGroupLayout,
@@ -310,7 +266,8 @@ pub struct Grid {
     query_group: Option<wgpu::BindGroup>,
 }
 
-/// Binding indices of `shaders/grid.wgsl`'s three entry points.
+/// Binding indices of `shaders/grid.wgsl`'s three entry points (the query's neighbour pass
+/// adds [`neighbour_pass::binding`]'s, and the assignment and gather read its uniform).
 mod binding {
     pub const PARAMETERS: u32 = 0;
     pub const ASSIGN_POSITIONS: u32 = 1;
@@ -322,16 +279,9 @@ mod binding {
     pub const NEW_POSITIONS: u32 = 9;
     pub const NEW_VELOCITIES: u32 = 10;
     pub const NEW_IDS: u32 = 11;
-    pub const POSITIONS: u32 = 14;
-    pub const VELOCITIES: u32 = 15;
-    pub const RUN_START: u32 = 16;
-    pub const VISITS: u32 = 18;
-    pub const NEIGHBOUR_COUNTS: u32 = 19;
-    pub const NEIGHBOUR_SLOTS: u32 = 20;
-    pub const NEIGHBOUR_OFFSETS: u32 = 21;
-    pub const DENSITY: u32 = 22;
-    pub const ACCELERATION: u32 = 23;
-    pub const SCRATCH_SLOTS: u32 = 24;
+    pub const RUN_START: u32 = 21;
+    pub const SCRATCH_SLOTS: u32 = 22;
+    pub use super::neighbour_pass::binding::PASS_PARAMETERS;
 }
 
 impl Grid {
@@ -346,14 +296,16 @@ impl Grid {
         ]
     }
 
-    /// Allocates a grid for `particles` particles over `cells`; errors name `finder`.
+    /// Allocates a grid for `particles` particles over `cells`, the neighbour pass set to
+    /// `pass`; errors name `finder`.
     pub fn new(
         context: Arc<GpuContext>,
         finder: &'static str,
-        particles: u32,
         cells: CellBox,
         lattice_spacing: f32,
+        pass: NeighbourPassParameters,
     ) -> Result<Self, Error> {
+        let particles = pass.particle_count;
         for (what, bytes) in Self::largest_buffers(particles as usize) {
             context.check_binding_size(finder, what, bytes)?;
         }
@@ -362,11 +314,9 @@ impl Grid {
         let u32s = |label, count| context.zeroed_buffer::<u32>(label, count);
         let sort = CountingSort::new(&context, particles, cells.bucket_count);
         let scratch = scratch_capacity(particles as u64, context.largest_binding());
-        let parameters = GridParameters {
-            scratch_capacity: scratch,
-            ..GridParameters::for_grid(particles, &cells, lattice_spacing)
-        };
+        let parameters = GridParameters::for_grid(&cells, lattice_spacing, scratch);
         let parameters_buffer = context.uniform_buffer("grid parameters", &parameters);
+        let pass = PassBuffers::new(&context, pass);
         let buffers = ParticleBuffers::new(&context, &(0..particles).collect::<Vec<u32>>());
         let moved = [
             vec4("moved positions"),
@@ -374,17 +324,12 @@ impl Grid {
             u32s("moved ids", n),
         ];
         let module = context.shader(&SHADER);
-        let assign = assign_pass(
-            &context,
-            &module,
-            &parameters_buffer,
-            &buffers.positions,
-            &sort,
-        );
+        let uniforms = [&parameters_buffer, pass.uniform()];
+        let assign = assign_pass(&context, &module, uniforms, &buffers.positions, &sort);
         let gather = gather_pass(
             &context,
             &module,
-            &parameters_buffer,
+            uniforms,
             &sort,
             [&buffers.positions, &buffers.velocities, &buffers.ids],
             &moved,
@@ -392,11 +337,7 @@ impl Grid {
         let (query_layout, queries) = query_passes(&context, &module);
         let mut grid = Self {
             scratch: u32s("grid list scratch", (n * scratch as usize).max(1)),
-            placeholders: [
-                u32s("no neighbour slots", 1),
-                u32s("no neighbour offsets", 1),
-            ],
-            lists: None,
+            pass,
             particle_count: particles,
             particles: buffers,
             cells,
@@ -419,28 +360,16 @@ impl Grid {
     /// Builds the query bind group over the current list buffers.
     fn bind(&mut self) {
         use binding::*;
-        let [no_slots, no_offsets] = &self.placeholders;
-        let (slots, offsets) = match &self.lists {
-            Some(lists) => (&lists.slots, &lists.offsets),
-            None => (no_slots, no_offsets),
-        };
-        self.query_group = Some(self.context.bind_buffers(
-            "grid query",
-            &self.query_layout,
-            &[
-                (PARAMETERS, &self.parameters_buffer),
-                (POSITIONS, &self.particles.positions),
-                (VELOCITIES, &self.particles.velocities),
-                (RUN_START, &self.sort.bucket_start),
-                (VISITS, &self.particles.visits),
-                (NEIGHBOUR_COUNTS, &self.particles.neighbour_counts),
-                (NEIGHBOUR_SLOTS, slots),
-                (NEIGHBOUR_OFFSETS, offsets),
-                (DENSITY, &self.particles.density),
-                (ACCELERATION, &self.particles.acceleration),
-                (SCRATCH_SLOTS, &self.scratch),
-            ],
-        ));
+        let mut entries = self.pass.entries(&self.particles);
+        entries.extend([
+            (PARAMETERS, &self.parameters_buffer),
+            (RUN_START, &self.sort.bucket_start),
+            (SCRATCH_SLOTS, &self.scratch),
+        ]);
+        let group = self
+            .context
+            .bind_buffers("grid query", &self.query_layout, &entries);
+        self.query_group = Some(group);
     }
 
     fn write_parameters(&mut self, parameters: GridParameters) {
@@ -463,46 +392,14 @@ impl Grid {
             )
         );
         self.cells = cells;
-        let [x, y, z] = cells.low_cell;
-        self.write_parameters(GridParameters {
-            low_cell: [x, y, z, 0],
-            box_cells: cells.box_cells_four(),
-            reach: cells.direct_reach(),
-            inverse_lattice_spacing: 1.0 / lattice_spacing,
-            ..self.parameters
-        });
+        let scratch = self.parameters.scratch_capacity;
+        self.write_parameters(GridParameters::for_grid(&cells, lattice_spacing, scratch));
     }
 
-    /// Sets the search radius (`h` and the predicate's `h²`) for a search without SPH.
-    pub fn set_search(&mut self, support_radius: f32) {
-        self.write_parameters(GridParameters {
-            support_radius,
-            radius_squared: crate::lattice::radius_squared(support_radius),
-            ..self.parameters
-        });
-    }
-
-    /// Sets the SPH constants of the density and force passes.
-    pub fn set_sph(&mut self, parameters: &SphParameters) {
-        let kernels = Kernels::new(parameters.support_radius);
-        let g = parameters.gravity;
-        self.write_parameters(GridParameters {
-            support_radius: parameters.support_radius,
-            radius_squared: crate::lattice::radius_squared(parameters.support_radius),
-            particle_mass: parameters.particle_mass,
-            poly6: kernels.poly6,
-            spiky_gradient: kernels.spiky_gradient,
-            viscosity_laplacian: kernels.viscosity_laplacian,
-            viscosity: parameters.viscosity,
-            rest_density: parameters.rest_density,
-            gas_stiffness: parameters.gas_stiffness,
-            clamp_negative_pressure: parameters.clamp_negative_pressure as u32,
-            gravity: [g[0], g[1], g[2], 0.0],
-            walls: (parameters.walls == WallModel::Mirror) as u32,
-            tank_min: four(parameters.tank_min),
-            tank_max: four(parameters.tank_max),
-            ..self.parameters
-        });
+    /// Replaces the neighbour pass's parameters (the search radius, the SPH constants) for
+    /// every particle.
+    pub fn set_pass(&mut self, pass: NeighbourPassParameters) {
+        self.pass.set(&self.context, pass);
     }
 
     /// Uploads positions, velocities and ids by slot.
@@ -582,7 +479,7 @@ impl Grid {
         });
         pass.set_pipeline(&self.queries[mode as usize]);
         pass.set_bind_group(0, self.query_group.as_ref().expect("bound in new"), &[]);
-        let (x, y) = dispatch_size(self.parameters.batch_end - self.parameters.batch_first);
+        let (x, y) = dispatch_size(self.pass.queries());
         pass.dispatch_workgroups(x, y, 1);
     }
 
@@ -654,11 +551,11 @@ impl ListPasses for Grid {
     }
 
     fn lists(&self) -> Option<&ListBuffers> {
-        self.lists.as_ref()
+        self.pass.lists.as_ref()
     }
 
     fn lists_mut(&mut self) -> &mut Option<ListBuffers> {
-        &mut self.lists
+        &mut self.pass.lists
     }
 
     fn bind_lists(&mut self) {
@@ -675,14 +572,7 @@ impl ListPasses for Grid {
     }
 
     fn set_batch(&mut self, batch: Option<Batch>) {
-        let full = (0, self.particle_count, 0);
-        let (batch_first, batch_end, list_base) = batch.map_or(full, |b| (b.first, b.end, b.base));
-        self.write_parameters(GridParameters {
-            batch_first,
-            batch_end,
-            list_base,
-            ..self.parameters
-        });
+        self.pass.set_batch(&self.context, batch);
     }
 
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
@@ -699,7 +589,7 @@ fn padded(values: &[[f32; 3]]) -> Vec<[f32; 4]> {
 fn assign_pass(
     context: &GpuContext,
     module: &wgpu::ShaderModule,
-    parameters: &wgpu::Buffer,
+    [parameters, pass]: [&wgpu::Buffer; 2],
     positions: &wgpu::Buffer,
     sort: &CountingSort,
 ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
@@ -708,6 +598,7 @@ fn assign_pass(
         "grid assign",
         &[
             uniform_entry(PARAMETERS),
+            uniform_entry(PASS_PARAMETERS),
             storage_entry(ASSIGN_POSITIONS, true),
             storage_entry(SORT_KEYS, false),
         ],
@@ -719,6 +610,7 @@ fn assign_pass(
             &assign_layout,
             &[
                 (PARAMETERS, parameters),
+                (PASS_PARAMETERS, pass),
                 (ASSIGN_POSITIONS, positions),
                 (SORT_KEYS, &sort.keys),
             ],
@@ -736,17 +628,12 @@ fn query_passes(
         "grid query",
         &[
             uniform_entry(PARAMETERS),
-            storage_entry(POSITIONS, true),
-            storage_entry(VELOCITIES, true),
             storage_entry(RUN_START, true),
-            storage_entry(VISITS, false),
-            storage_entry(NEIGHBOUR_COUNTS, false),
-            storage_entry(NEIGHBOUR_SLOTS, false),
-            storage_entry(NEIGHBOUR_OFFSETS, true),
-            storage_entry(DENSITY, false),
-            storage_entry(ACCELERATION, false),
             storage_entry(SCRATCH_SLOTS, false),
-        ],
+        ]
+        .into_iter()
+        .chain(neighbour_pass::layout_entries())
+        .collect::<Vec<_>>(),
     );
     let queries = NeighbourPass::ALL.map(|mode| {
         context.compute_pipeline(
@@ -764,7 +651,7 @@ fn query_passes(
 fn gather_pass(
     context: &GpuContext,
     module: &wgpu::ShaderModule,
-    parameters: &wgpu::Buffer,
+    [parameters, pass]: [&wgpu::Buffer; 2],
     sort: &CountingSort,
     old: [&wgpu::Buffer; 3],
     moved: &[wgpu::Buffer; 3],
@@ -774,6 +661,7 @@ fn gather_pass(
         "grid gather",
         &[
             uniform_entry(PARAMETERS),
+            uniform_entry(PASS_PARAMETERS),
             storage_entry(SORTED_SLOTS, true),
             storage_entry(OLD_POSITIONS, true),
             storage_entry(OLD_VELOCITIES, true),
@@ -790,6 +678,7 @@ fn gather_pass(
             &gather_layout,
             &[
                 (PARAMETERS, parameters),
+                (PASS_PARAMETERS, pass),
                 (SORTED_SLOTS, &sort.sorted),
                 (OLD_POSITIONS, old[0]),
                 (OLD_VELOCITIES, old[1]),

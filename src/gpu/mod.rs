@@ -5,7 +5,8 @@
 //! turns counts into exact CSR lists (count, scan, fill in batches), timed on the device by
 //! [`clock`]; [`image`] lays particles
 //! out as the paper's N×N image in Morton order; [`particles`] are the buffers by slot that
-//! every structure shares; [`quadtree`] builds the bounding-sphere tree by
+//! every structure shares, and [`neighbour_pass`] the per-neighbour pass (density, forces,
+//! lists) that every structure runs over its candidates; [`quadtree`] builds the bounding-sphere tree by
 //! reduction and traverses it by hit and miss links; [`reorder`] keeps it tight by permuting the
 //! image; [`grid`] is the uniform grid sorted by cell; [`finder`] exposes both as neighbour
 //! finders; [`search`] gives the SPH step one view of either; [`sph`] runs the whole SPH step on
@@ -19,6 +20,7 @@ pub mod grid;
 pub mod image;
 pub mod lists;
 pub mod mesh;
+pub mod neighbour_pass;
 pub mod particles;
 pub mod quadtree;
 pub mod radix_sort;

@@ -3,24 +3,29 @@
 //! [`NeighbourStructure`]: it holds the shared particle buffers by slot
 //! ([`super::particles::ParticleBuffers`]) that the integration and the obstacles bind, and
 //! records each step's own passes (build or sort, density, forces), lists and ids, so the step
-//! itself ([`super::sph`]) is written once, over the trait.
+//! itself ([`super::sph`]) is written once, over the trait. A [`StructurePlan`] opens one
+//! for a simulation ([`QuadtreePlan`], [`GridPlan`]), so that nothing in the step names a
+//! structure: a new one is its own file, its `impl NeighbourStructure` and a plan.
 
 use std::sync::Arc;
 
 use crate::error::Error;
 use crate::gpu::context::{GpuContext, PassTimer};
-use crate::gpu::grid::Grid;
+use crate::gpu::grid::{CellBox, Grid};
+use crate::gpu::neighbour_pass::NeighbourPassParameters;
 use crate::gpu::particles::ParticleBuffers;
 use crate::gpu::quadtree::Quadtree;
 use crate::gpu::reorder::ReorderSchedule;
 use crate::gpu::reorder::{Reorder, ReorderStrategy};
 use crate::gpu::shader::NeighbourPass;
 use crate::neighbours::NeighbourLists;
+use crate::sph::SphParameters;
+use crate::tree::ImageLayout;
 
 /// A neighbour structure the GPU SPH step runs over: it holds the particle buffers by slot
 /// and records, each step, its own build or sort and the density and force passes over its
 /// candidates. [`super::sph::GpuSimulation`] is written once over this trait; a new GPU
-/// structure implements it (and `Structure` and `open_search` in `sph` name it).
+/// structure implements it, and a [`StructurePlan`] that opens it.
 pub trait NeighbourStructure: Send {
     /// The particle buffers by slot, which the integration and the obstacles bind.
     fn buffers(&self) -> &ParticleBuffers;
@@ -66,6 +71,109 @@ pub trait NeighbourStructure: Send {
     fn read_vectors(&self, buffer: &wgpu::Buffer) -> Result<Vec<[f32; 3]>, Error> {
         self.context()
             .read_vectors(self.finder(), buffer, self.particles() as usize)
+    }
+}
+
+/// A simulation's particles in the slots of its structure, as the initial order placed them.
+#[derive(Debug, Clone)]
+pub struct SlotParticles {
+    /// The id of the particle in each slot.
+    pub id_of_slot: Vec<u32>,
+    /// Positions by slot.
+    pub positions: Vec<[f32; 3]>,
+    /// Velocities by slot.
+    pub velocities: Vec<[f32; 3]>,
+    /// Lattice spacing `q` of the positions.
+    pub lattice_spacing: f32,
+}
+
+/// How a GPU simulation opens the structure it searches neighbours with: the structure's own
+/// settings, and what makes one. [`super::sph::SimulationPlan`] holds one.
+pub trait StructurePlan: std::fmt::Debug + Sync {
+    /// The structure over `particles`, uploaded, its neighbour pass set to `parameters`;
+    /// errors name `finder`.
+    fn open(
+        &self,
+        context: &Arc<GpuContext>,
+        finder: &'static str,
+        particles: &SlotParticles,
+        parameters: &SphParameters,
+    ) -> Result<Box<dyn NeighbourStructure>, Error>;
+}
+
+/// The paper's quadtree, re-ordered on `schedule`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuadtreePlan {
+    /// When and how the image is re-ordered.
+    pub schedule: ReorderSchedule,
+}
+
+impl QuadtreePlan {
+    /// The quadtree never re-ordered.
+    pub const NEVER_REORDERED: QuadtreePlan = QuadtreePlan {
+        schedule: ReorderSchedule::NONE,
+    };
+}
+
+impl StructurePlan for QuadtreePlan {
+    fn open(
+        &self,
+        context: &Arc<GpuContext>,
+        finder: &'static str,
+        particles: &SlotParticles,
+        parameters: &SphParameters,
+    ) -> Result<Box<dyn NeighbourStructure>, Error> {
+        let n = particles.id_of_slot.len();
+        let layout = ImageLayout::for_particles(n.max(1));
+        let pass = NeighbourPassParameters::sph(n as u32, parameters);
+        let spacing = particles.lattice_spacing;
+        let tree = Quadtree::new(context.clone(), finder, layout, spacing, pass)?;
+        tree.upload_positions(&particles.positions);
+        tree.upload_velocities(&particles.velocities);
+        tree.upload_ids(&particles.id_of_slot);
+        Ok(Box::new(ReorderedQuadtree {
+            reorder: self.schedule.strategy.create(&tree.image()),
+            tree,
+            schedule: self.schedule,
+            last_reorder_time: 0.0,
+        }))
+    }
+}
+
+/// The uniform grid over the tank, with cells of `h / divisions` where its box of them stays
+/// unfolded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GridPlan {
+    /// Cells per support radius: 1 or 2.
+    pub divisions: u32,
+}
+
+impl StructurePlan for GridPlan {
+    fn open(
+        &self,
+        context: &Arc<GpuContext>,
+        finder: &'static str,
+        particles: &SlotParticles,
+        parameters: &SphParameters,
+    ) -> Result<Box<dyn NeighbourStructure>, Error> {
+        let n = particles.id_of_slot.len();
+        let spacing = particles.lattice_spacing;
+        let cells = CellBox::of_tank(
+            parameters.tank_min,
+            parameters.tank_max,
+            parameters.support_radius,
+            spacing,
+            n,
+            self.divisions,
+        );
+        let pass = NeighbourPassParameters::sph(n.max(1) as u32, parameters);
+        let grid = Grid::new(context.clone(), finder, cells, spacing, pass)?;
+        grid.upload(
+            &particles.positions,
+            &particles.velocities,
+            &particles.id_of_slot,
+        );
+        Ok(Box::new(grid))
     }
 }
 

@@ -11,14 +11,15 @@ use crate::tree::{INACTIVE, OVERLAP_SLACK, RELATIVE_PADDING, TERMINAL};
 pub const WORKGROUP_SIZE: u32 = 64;
 
 /// The most storage buffers one neighbench entry point binds: the quadtree traversal's 11
-/// (positions, velocities, spheres, links, visits, counts, lists, offsets, densities,
-/// accelerations, ids). WebGPU's default limit is 8, so the context asks the adapter for its
+/// (the neighbour pass's eight: positions, velocities, visits, counts, lists, offsets,
+/// densities, accelerations; and the tree's spheres, hit links and miss links). WebGPU's default limit is 8, so the context asks the adapter for its
 /// own limit and refuses one that allows fewer, by name; a test holds this figure to the
 /// bindings every kernel really uses.
 pub const STORAGE_BUFFERS_PER_STAGE: u32 = 11;
 
-/// What a neighbour search pass does with each neighbour it finds: the `MODE` override of the
-/// quadtree traversal and of the grid query, whose WGSL names (`MODE_LISTS`, …) the prelude
+/// What a neighbour search pass does with each neighbour it finds: the `MODE` override of
+/// `shaders/neighbour_pass.wgsl`, which the quadtree traversal and the grid query run, whose
+/// WGSL names (`MODE_LISTS`, …) the prelude
 /// declares from these values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum NeighbourPass {
@@ -64,16 +65,27 @@ pub struct Shader {
 }
 
 impl Shader {
-    /// The whole module text: prelude, libraries, then this file.
+    /// The whole module text: prelude, libraries (each library's own before it, each file
+    /// once), then this file.
     pub fn source(&self) -> String {
+        let mut files = Vec::new();
+        self.gather(&mut files);
         let mut source = prelude();
-        for library in self.libraries {
-            source.push_str(&format!("// ---- {} ----\n", library.file));
-            source.push_str(library.body);
+        for shader in files {
+            source.push_str(&format!("// ---- {} ----\n", shader.file));
+            source.push_str(shader.body);
         }
-        source.push_str(&format!("// ---- {} ----\n", self.file));
-        source.push_str(self.body);
         source
+    }
+
+    /// This file after its libraries, depth first, leaving out files already in `files`.
+    fn gather(&self, files: &mut Vec<Shader>) {
+        for library in self.libraries {
+            library.gather(files);
+        }
+        if !files.iter().any(|f| f.file == self.file) {
+            files.push(*self);
+        }
     }
 }
 
@@ -101,6 +113,16 @@ pub const SPH_PAIR: Shader = Shader {
     libraries: &[],
 };
 
+/// The per-neighbour pass every GPU neighbour structure runs over its candidates (begin,
+/// visit a candidate, end; count, lists, density, forces), with its uniform and buffers; the
+/// host side is [`super::neighbour_pass`] (CPU twins: each structure's list mode and
+/// [`crate::sph`]).
+pub const NEIGHBOUR_PASS: Shader = Shader {
+    file: "neighbour_pass.wgsl",
+    body: include_str!("../../shaders/neighbour_pass.wgsl"),
+    libraries: &[SPH_PAIR],
+};
+
 /// The sorting networks of the lists by id, written by [`super::sorting_network::wgsl`]
 /// (CPU twin: [`super::sorting_network::comparators`]).
 pub const SORTING_NETWORKS: Shader = Shader {
@@ -110,7 +132,13 @@ pub const SORTING_NETWORKS: Shader = Shader {
 };
 
 /// Every library file (no entry points of its own).
-pub const LIBRARIES: &[Shader] = &[TREE_WALK, WORKGROUP_SCAN, SPH_PAIR, SORTING_NETWORKS];
+pub const LIBRARIES: &[Shader] = &[
+    TREE_WALK,
+    WORKGROUP_SCAN,
+    SPH_PAIR,
+    NEIGHBOUR_PASS,
+    SORTING_NETWORKS,
+];
 
 /// WGSL declarations of the constants that the host shares with every shader, and the
 /// invocation index of a dispatch split over x and y (see [`super::context::dispatch_size`]).

@@ -8,17 +8,17 @@ use std::sync::Arc;
 
 use crate::error::{Error, SimulationError};
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
-use crate::gpu::grid::{CellBox, Grid};
 use crate::gpu::image::InitialOrder;
 use crate::gpu::mesh::GpuObstacle;
-use crate::gpu::quadtree::{Quadtree, TraverseParameters};
-use crate::gpu::reorder::ReorderSchedule;
-use crate::gpu::search::{NeighbourStructure, REORDER_SPAN, ReorderedQuadtree};
+use crate::gpu::quadtree::Quadtree;
+use crate::gpu::search::{
+    NeighbourStructure, QuadtreePlan, REORDER_SPAN, SlotParticles, StructurePlan,
+};
 use crate::gpu::shader::Shader;
 use crate::mesh::Obstacle;
 use crate::neighbours::NeighbourLists;
 use crate::sph::{BedWetting, ParticleState, SphParameters};
-use crate::tree::{ImageLayout, Visits};
+use crate::tree::Visits;
 
 /// `shaders/sph.wgsl`.
 pub const SHADER: Shader = Shader {
@@ -85,12 +85,10 @@ pub mod binding {
 pub struct SimulationPlan<'a> {
     /// The solver's registry name, named in every error.
     pub finder: &'static str,
-    /// When and how the image is re-ordered.
-    pub schedule: ReorderSchedule,
-    /// Where particles start in the image.
+    /// Where particles start in the structure's slots.
     pub initial: InitialOrder,
-    /// What searches neighbours.
-    pub structure: Structure,
+    /// What searches neighbours (with its own settings, such as a re-ordering schedule).
+    pub structure: &'a dyn StructurePlan,
     /// Obstacles the particles collide with every step.
     pub obstacles: &'a [Obstacle],
 }
@@ -100,25 +98,11 @@ impl Default for SimulationPlan<'_> {
     fn default() -> Self {
         Self {
             finder: "gpu-quadtree",
-            schedule: ReorderSchedule::NONE,
             initial: InitialOrder::Bisection,
-            structure: Structure::Quadtree,
+            structure: &QuadtreePlan::NEVER_REORDERED,
             obstacles: &[],
         }
     }
-}
-
-/// The neighbour structure a GPU simulation searches with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Structure {
-    /// The paper's bounding-sphere quadtree (its schedule re-orders it).
-    Quadtree,
-    /// The uniform grid, sorted by cell every step (no schedule), with cells of
-    /// `h / divisions` (1 or 2) where the tank's box of them stays unfolded.
-    Grid {
-        /// Cells per support radius: 1 or 2.
-        divisions: u32,
-    },
 }
 
 /// What one GPU step measured.
@@ -214,56 +198,26 @@ fn gpu_obstacles(
         .collect()
 }
 
-/// The search structure of a simulation, its particles uploaded in the initial order's slots:
-/// the quadtree with its re-ordering schedule, or the grid.
+/// The search structure of a simulation, opened by `structure` with its particles uploaded in
+/// the initial order's slots.
 fn open_search(
     context: &Arc<GpuContext>,
     finder: &'static str,
-    state: &ParticleState,
-    parameters: &SphParameters,
-    (schedule, initial, structure): (ReorderSchedule, InitialOrder, Structure),
+    (state, parameters): (&ParticleState, &SphParameters),
+    initial: InitialOrder,
+    structure: &dyn StructurePlan,
 ) -> Result<Box<dyn NeighbourStructure>, Error> {
-    let n = state.len();
-    let spacing = state.lattice.spacing;
     let id_of_slot = initial.place(&state.positions);
     let by_slot = |values: &[[f32; 3]]| -> Vec<[f32; 3]> {
         id_of_slot.iter().map(|&id| values[id as usize]).collect()
     };
-    Ok(match structure {
-        Structure::Quadtree => {
-            let layout = ImageLayout::for_particles(n.max(1));
-            let traverse =
-                TraverseParameters::sph(n as u32, layout.leaf_base(), parameters, spacing);
-            let tree = Quadtree::new(context.clone(), finder, layout, spacing, traverse)?;
-            tree.upload_positions(&by_slot(&state.positions));
-            tree.upload_velocities(&by_slot(&state.velocities));
-            tree.upload_ids(&id_of_slot);
-            Box::new(ReorderedQuadtree {
-                reorder: schedule.strategy.create(&tree.image()),
-                tree,
-                schedule,
-                last_reorder_time: 0.0,
-            })
-        }
-        Structure::Grid { divisions } => {
-            let cells = CellBox::of_tank(
-                parameters.tank_min,
-                parameters.tank_max,
-                parameters.support_radius,
-                spacing,
-                n,
-                divisions,
-            );
-            let mut grid = Grid::new(context.clone(), finder, n.max(1) as u32, cells, spacing)?;
-            grid.set_sph(parameters);
-            grid.upload(
-                &by_slot(&state.positions),
-                &by_slot(&state.velocities),
-                &id_of_slot,
-            );
-            Box::new(grid)
-        }
-    })
+    let particles = SlotParticles {
+        positions: by_slot(&state.positions),
+        velocities: by_slot(&state.velocities),
+        lattice_spacing: state.lattice.spacing,
+        id_of_slot,
+    };
+    structure.open(context, finder, &particles, parameters)
 }
 
 /// The bindings of the integration pass.
@@ -325,20 +279,13 @@ impl GpuSimulation {
     ) -> Result<Self, Error> {
         let SimulationPlan {
             finder,
-            schedule,
             initial,
             structure,
             obstacles,
         } = plan;
         let n = state.len();
         let spacing = state.lattice.spacing;
-        let search = open_search(
-            &context,
-            finder,
-            state,
-            parameters,
-            (schedule, initial, structure),
-        )?;
+        let search = open_search(&context, finder, (state, parameters), initial, structure)?;
         let slots = search.buffers().slots as usize;
         let bind_group_layout = integrate_bind_group_layout(&context);
         let module = context.shader(&SHADER);

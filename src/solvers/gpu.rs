@@ -13,7 +13,8 @@ use crate::error::Error;
 use crate::gpu::image::InitialOrder;
 use crate::gpu::reorder::ReorderSchedule;
 use crate::gpu::reorder::ReorderStrategy;
-use crate::gpu::sph::{SimulationPlan, StepPassTimes, Structure};
+use crate::gpu::search::{GridPlan, QuadtreePlan};
+use crate::gpu::sph::{SimulationPlan, StepPassTimes};
 use crate::gpu::{GpuContext, GpuSimulation};
 use crate::neighbours::NeighbourLists;
 use crate::sph::ParticleState;
@@ -41,9 +42,10 @@ impl GpuSolver {
         let context = GpuContext::shared().map_err(Error::Unavailable)?;
         let plan = SimulationPlan {
             finder: name,
-            schedule: ReorderSchedule { strategy, every },
             initial: InitialOrder::Bisection,
-            structure: Structure::Quadtree,
+            structure: &QuadtreePlan {
+                schedule: ReorderSchedule { strategy, every },
+            },
             obstacles: setup.obstacles,
         };
         let simulation = GpuSimulation::with_plan(context, setup.state, setup.parameters, plan)?;
@@ -62,9 +64,8 @@ impl GpuSolver {
         let context = GpuContext::shared().map_err(Error::Unavailable)?;
         let plan = SimulationPlan {
             finder: name,
-            schedule: ReorderSchedule::NONE,
             initial: InitialOrder::InputOrder,
-            structure: Structure::Grid { divisions },
+            structure: &GridPlan { divisions },
             obstacles: setup.obstacles,
         };
         let simulation = GpuSimulation::with_plan(context, setup.state, setup.parameters, plan)?;

@@ -16,6 +16,7 @@ use crate::error::Error;
 use crate::gpu::clock::SearchClock;
 use crate::gpu::context::{GpuContext, PassTimer};
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
+use crate::gpu::neighbour_pass::{NeighbourPassParameters, PassBuffers};
 use crate::gpu::particles::ParticleBuffers;
 use crate::gpu::shader::NeighbourPass;
 use crate::neighbours::NeighbourLists;
@@ -38,10 +39,8 @@ pub struct Quadtree {
     pub hit_links: wgpu::Buffer,
     /// Miss links, like the node array.
     pub miss_links: wgpu::Buffer,
-    lists: Option<ListBuffers>,
-    /// Bound in place of the slots and the offsets while list mode has no buffers.
-    placeholders: [wgpu::Buffer; 2],
-    parameters: TraverseParameters,
+    /// The neighbour pass's uniform and list buffers.
+    pass: PassBuffers,
     parameters_buffer: wgpu::Buffer,
     build: TreeBuild,
     pipelines: TraversePipelines,
@@ -49,42 +48,15 @@ pub struct Quadtree {
     bind_group: Option<wgpu::BindGroup>,
 }
 
-/// The traversal bind group over `buffers`, in binding order (parameters, positions,
-/// velocities, nodes, hit links, miss links, visits, neighbour counts, neighbour slots,
-/// density, acceleration, neighbour offsets).
-fn traverse_group(
-    context: &GpuContext,
-    pipelines: &TraversePipelines,
-    buffers: [&wgpu::Buffer; 12],
-) -> wgpu::BindGroup {
-    use traverse::binding;
-    let bindings = [
-        binding::PARAMETERS,
-        binding::POSITIONS,
-        binding::VELOCITIES,
-        binding::NODES,
-        binding::HIT_LINKS,
-        binding::MISS_LINKS,
-        binding::VISITS,
-        binding::NEIGHBOUR_COUNTS,
-        binding::NEIGHBOUR_SLOTS,
-        binding::DENSITY,
-        binding::ACCELERATION,
-        binding::NEIGHBOUR_OFFSETS,
-    ];
-    let entries: Vec<(u32, &wgpu::Buffer)> = bindings.into_iter().zip(buffers).collect();
-    context.bind_buffers("quadtree traverse", &pipelines.bind_group_layout, &entries)
-}
-
 impl Quadtree {
-    /// Allocates the buffers of `layout`, uploads its links and compiles the pipelines; errors
-    /// name `finder`.
+    /// Allocates the buffers of `layout`, uploads its links and compiles the pipelines, the
+    /// neighbour pass set to `pass`; errors name `finder`.
     pub fn new(
         context: Arc<GpuContext>,
         finder: &'static str,
         layout: ImageLayout,
         lattice_spacing: f32,
-        parameters: TraverseParameters,
+        pass: NeighbourPassParameters,
     ) -> Result<Self, Error> {
         let slots = layout.slots() as usize;
         let nodes = layout.node_count() as usize;
@@ -102,28 +74,23 @@ impl Quadtree {
             &node_buffer,
         );
         let pipelines = TraversePipelines::new(&context);
+        let parameters = TraverseParameters::new(layout.leaf_base(), lattice_spacing);
         let parameters_buffer = context.uniform_buffer("traverse parameters", &parameters);
         let mut tree = Self {
             hit_links: context.storage_buffer("hit links", &links.hit),
             miss_links: context.storage_buffer("miss links", &links.miss),
-            lists: None,
-            placeholders: [
-                context.zeroed_buffer::<u32>("no neighbour slots", 1),
-                context.zeroed_buffer::<u32>("no neighbour offsets", 1),
-            ],
+            pass: PassBuffers::new(&context, pass),
             parameters_buffer,
             bind_group: None,
             particles,
             nodes: node_buffer,
             build,
             pipelines,
-            parameters,
             layout,
             lattice_spacing,
             context,
             finder,
         };
-        tree.set_parameters(parameters);
         tree.bind();
         Ok(tree)
     }
@@ -140,48 +107,30 @@ impl Quadtree {
 
     /// Builds the traversal bind group over the current buffers.
     fn bind(&mut self) {
-        let [no_slots, no_offsets] = &self.placeholders;
-        let (slots, offsets) = match &self.lists {
-            Some(lists) => (&lists.slots, &lists.offsets),
-            None => (no_slots, no_offsets),
-        };
-        self.bind_group = Some(traverse_group(
-            &self.context,
-            &self.pipelines,
-            [
-                &self.parameters_buffer,
-                &self.particles.positions,
-                &self.particles.velocities,
-                &self.nodes,
-                &self.hit_links,
-                &self.miss_links,
-                &self.particles.visits,
-                &self.particles.neighbour_counts,
-                slots,
-                &self.particles.density,
-                &self.particles.acceleration,
-                offsets,
-            ],
-        ));
+        use traverse::binding;
+        let mut entries = self.pass.entries(&self.particles);
+        entries.extend([
+            (binding::PARAMETERS, &self.parameters_buffer),
+            (binding::NODES, &self.nodes),
+            (binding::HIT_LINKS, &self.hit_links),
+            (binding::MISS_LINKS, &self.miss_links),
+        ]);
+        let layout = &self.pipelines.bind_group_layout;
+        let group = self
+            .context
+            .bind_buffers("quadtree traverse", layout, &entries);
+        self.bind_group = Some(group);
     }
 
-    /// Replaces the traversal parameters; every pass but a list batch covers all particles.
-    pub fn set_parameters(&mut self, parameters: TraverseParameters) {
-        self.write_parameters(TraverseParameters {
-            batch_first: 0,
-            batch_end: self.layout.particles,
-            list_base: 0,
-            ..parameters
-        });
+    /// Replaces the neighbour pass's parameters (the search radius, the SPH constants); every
+    /// pass but a list batch covers all particles.
+    pub fn set_pass(&mut self, pass: NeighbourPassParameters) {
+        self.pass.set(&self.context, pass);
     }
 
-    fn write_parameters(&mut self, parameters: TraverseParameters) {
-        self.parameters = parameters;
-        self.context.queue.write_buffer(
-            &self.parameters_buffer,
-            0,
-            bytemuck::bytes_of(&self.parameters),
-        );
+    /// The neighbour pass's parameters as last set.
+    pub fn pass_parameters(&self) -> &NeighbourPassParameters {
+        self.pass.parameters()
     }
 
     /// Uploads positions by slot (slots past the particles stay as they are: inactive).
@@ -246,8 +195,8 @@ impl Quadtree {
         mode: NeighbourPass,
         timer: Option<(&PassTimer, u32)>,
     ) {
-        let queries = self.parameters.batch_end - self.parameters.batch_first;
         let group = self.bind_group.as_ref().expect("bound in new");
+        let queries = self.pass.queries();
         self.pipelines.encode(encoder, mode, group, queries, timer);
     }
 
@@ -391,11 +340,11 @@ impl ListPasses for Quadtree {
     }
 
     fn lists(&self) -> Option<&ListBuffers> {
-        self.lists.as_ref()
+        self.pass.lists.as_ref()
     }
 
     fn lists_mut(&mut self) -> &mut Option<ListBuffers> {
-        &mut self.lists
+        &mut self.pass.lists
     }
 
     fn bind_lists(&mut self) {
@@ -412,14 +361,7 @@ impl ListPasses for Quadtree {
     }
 
     fn set_batch(&mut self, batch: Option<Batch>) {
-        let full = (0, self.layout.particles, 0);
-        let (batch_first, batch_end, list_base) = batch.map_or(full, |b| (b.first, b.end, b.base));
-        self.write_parameters(TraverseParameters {
-            batch_first,
-            batch_end,
-            list_base,
-            ..self.parameters
-        });
+        self.pass.set_batch(&self.context, batch);
     }
 
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
