@@ -9,6 +9,7 @@ use neighbench::gpu::counting_sort::CountingParameters;
 use neighbench::gpu::grid::GridParameters;
 use neighbench::gpu::lists::ByIdParameters;
 use neighbench::gpu::mesh::MeshParameters;
+use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
 use neighbench::gpu::quadtree::build::BuildParameters;
 use neighbench::gpu::quadtree::traverse::TraverseParameters;
 use neighbench::gpu::radix_sort::SortParameters;
@@ -18,7 +19,6 @@ use neighbench::gpu::reorder::pca::PermuteParameters;
 use neighbench::gpu::reorder::random_swap::SwapParameters;
 use neighbench::gpu::reorder::sort::SortKeyParameters;
 use neighbench::gpu::scan::ScanParameters;
-use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
 use neighbench::gpu::shader::{LIBRARIES, NEIGHBOUR_PASS, STORAGE_BUFFERS_PER_STAGE, Shader};
 use neighbench::gpu::sph::IntegrateParameters;
 
@@ -392,7 +392,11 @@ fn every_host_mirror_matches_its_wgsl_struct_member_by_member() {
     let mirrors = mirrors();
     for kernel in KERNELS {
         let mirrored = mirrors.iter().any(|(shader, _)| shader.file == kernel.file);
-        assert!(mirrored, "{} has no host mirror of its uniform", kernel.file);
+        assert!(
+            mirrored,
+            "{} has no host mirror of its uniform",
+            kernel.file
+        );
     }
     for (shader, host) in &mirrors {
         let problems = differences(host, &module_of(shader));

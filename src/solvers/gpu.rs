@@ -13,7 +13,7 @@ use crate::error::Error;
 use crate::gpu::image::InitialOrder;
 use crate::gpu::reorder::ReorderSchedule;
 use crate::gpu::reorder::ReorderStrategy;
-use crate::gpu::search::{GridPlan, QuadtreePlan};
+use crate::gpu::search::{GridPlan, QuadtreePlan, StructurePlan};
 use crate::gpu::sph::{SimulationPlan, StepPassTimes};
 use crate::gpu::{GpuContext, GpuSimulation};
 use crate::neighbours::NeighbourLists;
@@ -31,21 +31,20 @@ pub struct GpuSolver {
 }
 
 impl GpuSolver {
-    /// The solver `name` simulating `setup` on the shared GPU context, re-ordering by
-    /// `strategy` every `every` seconds of simulated time (0: every step).
-    pub fn quadtree(
+    /// The solver `name` simulating `setup` on the shared GPU context through the structure
+    /// `structure` opens, its particles starting in `initial` order: what every GPU solver
+    /// is, and all a new GPU structure's registry entry calls.
+    pub fn with_structure(
         name: &'static str,
         setup: &SolverSetup,
-        every: f32,
-        strategy: ReorderStrategy,
+        initial: InitialOrder,
+        structure: &dyn StructurePlan,
     ) -> Result<Box<dyn Solver>, Error> {
         let context = GpuContext::shared().map_err(Error::Unavailable)?;
         let plan = SimulationPlan {
             finder: name,
-            initial: InitialOrder::Bisection,
-            structure: &QuadtreePlan {
-                schedule: ReorderSchedule { strategy, every },
-            },
+            initial,
+            structure,
             obstacles: setup.obstacles,
         };
         let simulation = GpuSimulation::with_plan(context, setup.state, setup.parameters, plan)?;
@@ -55,24 +54,32 @@ impl GpuSolver {
         }))
     }
 
-    /// `gpu-grid` simulating `setup` on the shared GPU context: sorted by cell every step.
+    /// The quadtree solver `name`, placed by bisection and re-ordered by `strategy` every
+    /// `every` seconds of simulated time (0: every step).
+    pub fn quadtree(
+        name: &'static str,
+        setup: &SolverSetup,
+        every: f32,
+        strategy: ReorderStrategy,
+    ) -> Result<Box<dyn Solver>, Error> {
+        let schedule = ReorderSchedule { strategy, every };
+        let structure = QuadtreePlan { schedule };
+        Self::with_structure(name, setup, InitialOrder::Bisection, &structure)
+    }
+
+    /// `gpu-grid`, sorted by cell every step, with cells of `h / divisions` where the tank's
+    /// box of them stays unfolded.
     pub fn grid(
         name: &'static str,
         setup: &SolverSetup,
         divisions: u32,
     ) -> Result<Box<dyn Solver>, Error> {
-        let context = GpuContext::shared().map_err(Error::Unavailable)?;
-        let plan = SimulationPlan {
-            finder: name,
-            initial: InitialOrder::InputOrder,
-            structure: &GridPlan { divisions },
-            obstacles: setup.obstacles,
-        };
-        let simulation = GpuSimulation::with_plan(context, setup.state, setup.parameters, plan)?;
-        Ok(Box::new(Self {
-            simulation,
-            batch: None,
-        }))
+        Self::with_structure(
+            name,
+            setup,
+            InitialOrder::InputOrder,
+            &GridPlan { divisions },
+        )
     }
 }
 
