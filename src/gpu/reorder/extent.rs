@@ -53,34 +53,8 @@ pub struct RegionAxes {
 impl RegionAxes {
     /// For `image`'s image, writing into `axes` (at least `slots / 2` entries).
     pub fn new(image: &ParticleImage, axes: &wgpu::Buffer) -> Self {
-        use crate::gpu::context::uniform_entry;
         let context: &GpuContext = image.context();
-        let by_region_layout = context.bind_group_layout(
-            "region axes",
-            &[
-                uniform_entry(0),
-                storage_entry(1, true),
-                storage_entry(2, true),
-                storage_entry(3, false),
-            ],
-        );
-        let chunk_layout = context.bind_group_layout(
-            "chunk boxes",
-            &[
-                uniform_entry(0),
-                storage_entry(1, true),
-                storage_entry(2, true),
-                storage_entry(4, false),
-            ],
-        );
-        let from_chunks_layout = context.bind_group_layout(
-            "region axes from chunks",
-            &[
-                uniform_entry(0),
-                storage_entry(3, false),
-                storage_entry(5, true),
-            ],
-        );
+        let [by_region_layout, chunk_layout, from_chunks_layout] = layouts(context);
         let module = context.shader(&SHADER);
         let pipeline = |entry: &str, layout: &wgpu::BindGroupLayout| {
             context.compute_pipeline(entry, &module, entry, layout, &[])
@@ -170,6 +144,40 @@ impl RegionAxes {
         let (x, y) = dispatch_groups(self.slots / region_size);
         pass.dispatch_workgroups(x, y, 1);
     }
+}
+
+/// The bind-group layouts of the three entry points: the axes of small regions, the chunk
+/// boxes, and the axes of large regions from the chunk boxes.
+fn layouts(context: &GpuContext) -> [wgpu::BindGroupLayout; 3] {
+    use crate::gpu::context::uniform_entry;
+    [
+        context.bind_group_layout(
+            "region axes",
+            &[
+                uniform_entry(0),
+                storage_entry(1, true),
+                storage_entry(2, true),
+                storage_entry(3, false),
+            ],
+        ),
+        context.bind_group_layout(
+            "chunk boxes",
+            &[
+                uniform_entry(0),
+                storage_entry(1, true),
+                storage_entry(2, true),
+                storage_entry(4, false),
+            ],
+        ),
+        context.bind_group_layout(
+            "region axes from chunks",
+            &[
+                uniform_entry(0),
+                storage_entry(3, false),
+                storage_entry(5, true),
+            ],
+        ),
+    ]
 }
 
 #[cfg(test)]
