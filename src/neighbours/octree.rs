@@ -6,7 +6,7 @@
 //! traversal is stackless as the paper's quadtree is: a node that cannot reach the query leaf
 //! is skipped by its miss link (`index + size`). For each leaf, the leaves whose boxes come
 //! within `h` of its box are gathered once; each of its particles then skips the candidate
-//! leaves whose box is farther than `h` from it and scans the rest, eight at a time, with the
+//! leaves whose box is farther than `h` from it and scans the rest, eight or sixteen at a time, with the
 //! exact predicate (the grid's scan). Lists are assembled by id as the grid's are.
 
 use rayon::prelude::*;

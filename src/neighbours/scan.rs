@@ -1,6 +1,6 @@
 //! The candidate scan that the CPU grid and octree share: particles packed in the finder's
-//! order ([`SortedParticles`]), runs of consecutive slots tested against one query eight at a
-//! time with AVX2 where the processor has it (the same f32 operations in the same order as
+//! order ([`SortedParticles`]), runs of consecutive slots tested against one query sixteen at
+//! a time with AVX-512 or eight at a time with AVX2 where the processor has them (the same f32 operations in the same order as
 //! [`super::are_neighbours`], so every finder decides alike), and the assembly of lists found
 //! in slot order into CSR lists by id ([`lists_by_id`]).
 
@@ -242,8 +242,8 @@ pub(super) struct Query {
     pub(super) radius_squared: f32,
 }
 
-/// How a run of candidates is scanned: eight at a time with AVX2 where the processor has it,
-/// one at a time otherwise. Both evaluate the same f32 operations in the same order, so both
+/// How a run of candidates is scanned: sixteen at a time with AVX-512, eight at a time with
+/// AVX2, one at a time otherwise. All evaluate the same f32 operations in the same order, so all
 /// decide exactly as [`super::are_neighbours`] does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Scan {
@@ -252,19 +252,47 @@ pub(super) enum Scan {
     /// Eight at a time (x86-64 with AVX2).
     #[cfg(target_arch = "x86_64")]
     Avx2,
+    /// Sixteen at a time, the selected ids compressed in a register (x86-64 with AVX-512F;
+    /// such processors have AVX2 too, which the list sort uses).
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
 }
 
 impl Scan {
-    /// How many ids past the found ones a scan may write (a whole vector store).
-    pub(super) const OVERHANG: usize = 8;
+    /// How many ids past the found ones a scan may write (a whole vector store), and how far
+    /// the packed arrays are padded for vector loads: sixteen lanes.
+    pub(super) const OVERHANG: usize = 16;
 
     /// The fastest scan this processor runs.
     pub(super) fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return Scan::Avx2;
+        {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx2")
+            {
+                return Scan::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Scan::Avx2;
+            }
         }
         Scan::Scalar
+    }
+
+    /// Every scan this processor runs, for tests.
+    #[cfg(test)]
+    fn available() -> Vec<Self> {
+        let mut scans = vec![Scan::Scalar];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                scans.push(Scan::Avx2);
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    scans.push(Scan::Avx512);
+                }
+            }
+        }
+        scans
     }
 
     /// Writes the ids of the candidates in `slots` that are neighbours of `query` to `out`,
@@ -303,6 +331,10 @@ impl Scan {
             // on `out`.
             #[cfg(target_arch = "x86_64")]
             Scan::Avx2 => unsafe { scan_avx2(x, y, z, id, length, query, out) },
+            // SAFETY: `detect` chose this only where AVX-512F is present; the caller's
+            // guarantee on `out`.
+            #[cfg(target_arch = "x86_64")]
+            Scan::Avx512 => unsafe { scan_avx512(x, y, z, id, length, query, out) },
         }
     }
 }
@@ -323,41 +355,51 @@ impl Scan {
     pub(super) fn sort_distinct(self, values: &mut [u32]) {
         match self {
             #[cfg(target_arch = "x86_64")]
-            Scan::Avx2 if values.len() <= Self::RANK_SORT_LONGEST => {
-                // A copy padded to whole vectors with the largest value, which is below none.
-                let mut copy = [u32::MAX; Self::RANK_SORT_LONGEST.next_multiple_of(8)];
-                copy[..values.len()].copy_from_slice(values);
-                // SAFETY: `detect` chose this only where AVX2 is present; `copy` holds the
-                // values rounded up to whole vectors.
-                unsafe { rank_sort_avx2(&copy, values.len(), values) };
+            Scan::Avx2 | Scan::Avx512 if values.len() <= Self::RANK_SORT_LONGEST => {
+                // SAFETY: `detect` chose either only where AVX2 is present.
+                unsafe { rank_sort_avx2(values) };
             }
             _ => values.sort_unstable(),
         }
     }
 }
 
-/// Places each of the first `length` values of `values` (distinct; padded to whole vectors)
-/// at its rank in `out`: for eight values at a time, one compare and one subtract against each
-/// value of the list count the values below them.
+/// Sorts `values` (distinct, at most [`Scan::RANK_SORT_LONGEST`]) in place by placing each at
+/// its rank: for eight values at a time, one compare and one subtract against each value of
+/// the list count the values below them. The values are read once, into a stack array padded
+/// to whole vectors, and written back at their ranks.
 ///
 /// # Safety
-/// AVX2 must be present, `values` must hold `length` rounded up to a multiple of 8, and
-/// `length` must be at most [`Scan::RANK_SORT_LONGEST`].
+/// AVX2 must be present.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn rank_sort_avx2(values: &[u32], length: usize, out: &mut [u32]) {
+unsafe fn rank_sort_avx2(values: &mut [u32]) {
     use std::arch::x86_64::*;
     const LONGEST: usize = Scan::RANK_SORT_LONGEST;
+    let length = values.len();
+    assert!(length <= LONGEST);
     let vectors = length.div_ceil(8);
-    assert!(vectors * 8 <= values.len() && out.len() == length && length <= LONGEST);
-    // Unsigned order through signed compares: flip the sign bit of both sides.
-    let flipped: [i32; LONGEST] =
-        std::array::from_fn(|k| (values.get(k).copied().unwrap_or(0) ^ 0x8000_0000) as i32);
+    // The values with the sign bit flipped, so that signed compares order them as unsigned;
+    // lanes past the list are zero, and their ranks are never used.
+    let mut flipped = [0i32; LONGEST.next_multiple_of(8)];
+    // SAFETY: a lane's mask is set only below `length`, so the masked loads read only the
+    // list; `flipped` holds `vectors` whole vectors.
+    unsafe {
+        let lanes = _mm256_loadu_si256(LANES.as_ptr() as *const __m256i);
+        for v in 0..vectors {
+            let remaining = _mm256_set1_epi32((length - 8 * v) as i32);
+            let present = _mm256_cmpgt_epi32(remaining, lanes);
+            let loaded = _mm256_maskload_epi32(values.as_ptr().add(8 * v) as *const i32, present);
+            _mm256_storeu_si256(
+                flipped.as_mut_ptr().add(8 * v) as *mut __m256i,
+                _mm256_xor_si256(loaded, _mm256_set1_epi32(i32::MIN)),
+            );
+        }
+    }
     let mut ranks = [0i32; LONGEST.next_multiple_of(8)];
     for v in 0..vectors {
-        // SAFETY: vector `v` lies inside `values`, as asserted.
-        let mine = unsafe { _mm256_loadu_si256(values.as_ptr().add(8 * v) as *const __m256i) };
-        let mine = _mm256_xor_si256(mine, _mm256_set1_epi32(i32::MIN));
+        // SAFETY: vector `v` lies inside `flipped`.
+        let mine = unsafe { _mm256_loadu_si256(flipped.as_ptr().add(8 * v) as *const __m256i) };
         // Two counters, so that consecutive compares do not wait on one another.
         let (mut even, mut odd) = (_mm256_setzero_si256(), _mm256_setzero_si256());
         let mut pairs = flipped[..length].chunks_exact(2);
@@ -377,8 +419,8 @@ unsafe fn rank_sort_avx2(values: &[u32], length: usize, out: &mut [u32]) {
         };
     }
     // Distinct values have distinct ranks below `length`.
-    for (&value, &rank) in values[..length].iter().zip(&ranks) {
-        out[rank as usize] = value;
+    for (&value, &rank) in flipped[..length].iter().zip(&ranks) {
+        values[rank as usize] = (value ^ i32::MIN) as u32;
     }
 }
 
@@ -494,6 +536,62 @@ unsafe fn scan_avx2(
     found
 }
 
+/// The AVX-512 scan: sixteen distances at once, their mask (lanes past the run masked off),
+/// and the selected ids compressed to the front of one vector store.
+///
+/// # Safety
+/// AVX-512F must be present; the slices hold at least `length` rounded up to a multiple of 16
+/// values (the sorted arrays are padded by [`Scan::OVERHANG`]); `out` must be valid for writes
+/// of `length + Scan::OVERHANG` ids.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn scan_avx512(
+    x: &[f32],
+    y: &[f32],
+    z: &[f32],
+    id: &[u32],
+    length: usize,
+    query: &Query,
+    out: *mut u32,
+) -> usize {
+    use std::arch::x86_64::*;
+    let [px, py, pz] = query.position;
+    let (vx, vy, vz) = (_mm512_set1_ps(px), _mm512_set1_ps(py), _mm512_set1_ps(pz));
+    let bound = _mm512_set1_ps(query.radius_squared);
+    let me = _mm512_set1_epi32(query.id as i32);
+    let mut found = 0;
+    let mut k = 0;
+    while k < length {
+        let remaining = length - k;
+        let in_run: __mmask16 = if remaining >= 16 {
+            u16::MAX
+        } else {
+            (1u16 << remaining) - 1
+        };
+        assert!(k + 16 <= x.len() && k + 16 <= y.len() && k + 16 <= z.len() && k + 16 <= id.len());
+        // SAFETY: lanes k..k + 16 lie inside the (padded) slices, as just checked; `out` has
+        // room for found + 16 since found <= k.
+        unsafe {
+            // The same operations in the same order as the scalar test (no fused multiply-add).
+            let dx = _mm512_sub_ps(vx, _mm512_loadu_ps(x.as_ptr().add(k)));
+            let dy = _mm512_sub_ps(vy, _mm512_loadu_ps(y.as_ptr().add(k)));
+            let dz = _mm512_sub_ps(vz, _mm512_loadu_ps(z.as_ptr().add(k)));
+            let squared = _mm512_add_ps(
+                _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+                _mm512_mul_ps(dz, dz),
+            );
+            let inside = _mm512_mask_cmp_ps_mask::<_CMP_LE_OQ>(in_run, squared, bound);
+            let ids = _mm512_loadu_si512(id.as_ptr().add(k) as *const __m512i);
+            let selected = _mm512_mask_cmpneq_epi32_mask(inside, ids, me);
+            let packed = _mm512_maskz_compress_epi32(selected, ids);
+            _mm512_storeu_si512(out.add(found) as *mut __m512i, packed);
+            found += selected.count_ones() as usize;
+        }
+        k += 16;
+    }
+    found
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -536,10 +634,7 @@ mod tests {
     fn every_scan_agrees_with_the_predicate() {
         let mut random = SplitMix64::new(9);
         let q = 1.0 / 64.0;
-        let mut scans = vec![Scan::Scalar];
-        if Scan::detect() != Scan::Scalar {
-            scans.push(Scan::detect());
-        }
+        let scans = Scan::available();
         for length in 0..40usize {
             let lattice = |r: &mut SplitMix64| ((r.next_f64() * 16.0).floor() * q) as f32;
             // Padded as the grid pads its arrays; the padding must never be selected.
