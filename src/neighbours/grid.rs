@@ -175,24 +175,17 @@ impl UniformGrid {
                 let mut pairs = 0u64;
                 for cell in cells {
                     let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
-                    let longest = runs
-                        .iter()
-                        .map(|(begin, end)| end - begin)
-                        .max()
-                        .unwrap_or(0);
-                    scratch.reserve(longest + Scan::OVERHANG);
+                    let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
+                    scratch.reserve(candidates + Scan::OVERHANG);
                     for s in cell.begin as usize..cell.end as usize {
                         let query = Query {
                             position: [sorted.x[s], sorted.y[s], sorted.z[s]],
                             id: sorted.id[s],
                             radius_squared: input.radius_squared,
                         };
-                        for &(begin, end) in runs.iter() {
-                            // SAFETY: `scratch` has room for the longest run and the overhang.
-                            pairs += unsafe {
-                                scan.run(sorted, begin..end, &query, scratch.as_mut_ptr())
-                            } as u64;
-                        }
+                        // SAFETY: `scratch` has room for every candidate and the overhang.
+                        pairs += unsafe { scan.runs(sorted, &runs, &query, scratch.as_mut_ptr()) }
+                            as u64;
                     }
                 }
                 pairs

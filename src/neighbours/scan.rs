@@ -124,20 +124,13 @@ impl TaskLists {
     ) -> usize {
         let before = self.ids.len();
         self.ids.reserve(candidates + Scan::OVERHANG);
-        let mut found = 0;
-        for &(begin, end) in runs {
-            debug_assert!(found + end - begin <= candidates);
-            // SAFETY: `ids` has room for every candidate past `before`, plus the overhang a
-            // vector store may write.
-            found += unsafe {
-                scan.run(
-                    sorted,
-                    begin..end,
-                    query,
-                    self.ids.as_mut_ptr().add(before + found),
-                )
-            };
-        }
+        debug_assert_eq!(
+            runs.iter().map(|(begin, end)| end - begin).sum::<usize>(),
+            candidates
+        );
+        // SAFETY: `ids` has room for every candidate past `before`, plus the overhang a
+        // vector store may write.
+        let found = unsafe { scan.runs(sorted, runs, query, self.ids.as_mut_ptr().add(before)) };
         // SAFETY: the scan wrote `found` ids past `before`, within capacity.
         unsafe { self.ids.set_len(before + found) };
         self.counts.push(found as u32);
@@ -335,6 +328,37 @@ impl Scan {
             // guarantee on `out`.
             #[cfg(target_arch = "x86_64")]
             Scan::Avx512 => unsafe { scan_avx512(x, y, z, id, length, query, out) },
+        }
+    }
+}
+
+impl Scan {
+    /// [`Scan::run`] over every run of `runs` in turn, the found ids one after another: with
+    /// AVX-512 in one call, the query broadcast once for all the runs.
+    ///
+    /// # Safety
+    /// `out` must be valid for writes of the runs' total length plus `Scan::OVERHANG` ids.
+    #[inline(always)]
+    pub(super) unsafe fn runs(
+        self,
+        sorted: &SortedParticles,
+        runs: &[(usize, usize)],
+        query: &Query,
+        out: *mut u32,
+    ) -> usize {
+        match self {
+            // SAFETY: `detect` chose this only where AVX-512F is present; the caller's
+            // guarantee on `out`.
+            #[cfg(target_arch = "x86_64")]
+            Scan::Avx512 => unsafe { scan_runs_avx512(sorted, runs, query, out) },
+            _ => {
+                let mut found = 0;
+                for &(begin, end) in runs {
+                    // SAFETY: the caller's guarantee: room for every run and the overhang.
+                    found += unsafe { self.run(sorted, begin..end, query, out.add(found)) };
+                }
+                found
+            }
         }
     }
 }
@@ -592,6 +616,64 @@ unsafe fn scan_avx512(
     found
 }
 
+/// [`scan_avx512`] over several runs, the query's vectors made once.
+///
+/// # Safety
+/// As [`scan_avx512`], for every run, with `out` valid for writes of the runs' total length
+/// plus `Scan::OVERHANG` ids.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn scan_runs_avx512(
+    sorted: &SortedParticles,
+    runs: &[(usize, usize)],
+    query: &Query,
+    out: *mut u32,
+) -> usize {
+    use std::arch::x86_64::*;
+    let [px, py, pz] = query.position;
+    let (vx, vy, vz) = (_mm512_set1_ps(px), _mm512_set1_ps(py), _mm512_set1_ps(pz));
+    let bound = _mm512_set1_ps(query.radius_squared);
+    let me = _mm512_set1_epi32(query.id as i32);
+    let padded = sorted
+        .x
+        .len()
+        .min(sorted.y.len())
+        .min(sorted.z.len())
+        .min(sorted.id.len());
+    let mut found = 0;
+    for &(begin, end) in runs {
+        let mut k = begin;
+        while k < end {
+            let remaining = end - k;
+            let in_run: __mmask16 = if remaining >= 16 {
+                u16::MAX
+            } else {
+                (1u16 << remaining) - 1
+            };
+            assert!(k + 16 <= padded);
+            // SAFETY: lanes k..k + 16 lie inside the (padded) arrays, as just checked; `out`
+            // has room for found + 16, since found is at most the candidates before k.
+            unsafe {
+                let dx = _mm512_sub_ps(vx, _mm512_loadu_ps(sorted.x.as_ptr().add(k)));
+                let dy = _mm512_sub_ps(vy, _mm512_loadu_ps(sorted.y.as_ptr().add(k)));
+                let dz = _mm512_sub_ps(vz, _mm512_loadu_ps(sorted.z.as_ptr().add(k)));
+                let squared = _mm512_add_ps(
+                    _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
+                    _mm512_mul_ps(dz, dz),
+                );
+                let inside = _mm512_mask_cmp_ps_mask::<_CMP_LE_OQ>(in_run, squared, bound);
+                let ids = _mm512_loadu_si512(sorted.id.as_ptr().add(k) as *const __m512i);
+                let selected = _mm512_mask_cmpneq_epi32_mask(inside, ids, me);
+                let packed = _mm512_maskz_compress_epi32(selected, ids);
+                _mm512_storeu_si512(out.add(found) as *mut __m512i, packed);
+                found += selected.count_ones() as usize;
+            }
+            k += 16;
+        }
+    }
+    found
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -671,6 +753,49 @@ mod tests {
                 let found = unsafe { scan.run(&sorted, 0..length, &query, out.as_mut_ptr()) };
                 assert_eq!(&out[..found], &expected[..], "{scan:?}, length {length}");
             }
+        }
+    }
+
+    /// Several runs in one call find what the scalar scan finds run by run, one list after
+    /// the other, for every scan: empty runs, runs of a whole vector and of a partial one, and
+    /// runs that are not adjacent.
+    #[test]
+    fn every_scan_of_several_runs_concatenates_the_runs() {
+        let mut random = SplitMix64::new(4);
+        let q = 1.0 / 64.0;
+        let n = 200;
+        let lattice = |r: &mut SplitMix64| ((r.next_f64() * 12.0).floor() * q) as f32;
+        let pad = |mut values: Vec<f32>| {
+            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
+            values
+        };
+        let mut ids: Vec<u32> = (0..n as u32).map(|i| i * 7 + 1).collect();
+        ids.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
+        let sorted = SortedParticles {
+            x: pad((0..n).map(|_| lattice(&mut random)).collect()),
+            y: pad((0..n).map(|_| lattice(&mut random)).collect()),
+            z: pad((0..n).map(|_| lattice(&mut random)).collect()),
+            id: ids,
+        };
+        let query = Query {
+            position: [0.09375, 0.09375, 0.09375],
+            id: 8,
+            radius_squared: 0.0078125,
+        };
+        let runs = [(0, 5), (5, 5), (10, 26), (30, 47), (47, 80), (100, 117), (199, 200)];
+        let mut expected = Vec::new();
+        for &(begin, end) in &runs {
+            let mut out = vec![0u32; end - begin + Scan::OVERHANG];
+            // SAFETY: `out` has room for the run and the overhang.
+            let found = unsafe { Scan::Scalar.run(&sorted, begin..end, &query, out.as_mut_ptr()) };
+            expected.extend_from_slice(&out[..found]);
+        }
+        assert!(expected.len() > 10, "the test must find neighbours");
+        for scan in Scan::available() {
+            let mut out = vec![0u32; n + Scan::OVERHANG];
+            // SAFETY: `out` has room for every run and the overhang.
+            let found = unsafe { scan.runs(&sorted, &runs, &query, out.as_mut_ptr()) };
+            assert_eq!(&out[..found], &expected[..], "{scan:?}");
         }
     }
 }
