@@ -234,21 +234,32 @@ impl UniformGrid {
             start.push(n as u32);
             self.index = CellIndex::Sparse { keys, start };
         }
-        let cell_keys = &self.cell_keys;
         self.cells.clear();
-        let mut begin = 0usize;
-        while begin < n {
-            let key = cell_keys[order[begin] as usize];
-            let mut end = begin + 1;
-            while end < n && cell_keys[order[end] as usize] == key {
-                end += 1;
+        match &self.index {
+            CellIndex::Dense { start } => {
+                // Occupied cells from the runs, in key order, in parallel.
+                self.cells
+                    .par_extend(start.par_windows(2).enumerate().filter_map(|(key, run)| {
+                        (run[1] > run[0]).then_some(OccupiedCell {
+                            key: key as u64,
+                            begin: run[0],
+                            end: run[1],
+                        })
+                    }));
             }
-            self.cells.push(OccupiedCell {
-                key,
-                begin: begin as u32,
-                end: end as u32,
-            });
-            begin = end;
+            CellIndex::Sparse { keys, start } => {
+                self.cells
+                    .extend(
+                        keys.iter()
+                            .zip(start.windows(2))
+                            .map(|(&key, run)| OccupiedCell {
+                                key,
+                                begin: run[0],
+                                end: run[1],
+                            }),
+                    );
+            }
+            CellIndex::Empty => {}
         }
         self.sorted.gather(positions, order);
     }

@@ -50,16 +50,26 @@ impl SortedParticles {
         keys.len()
     }
 
-    /// Fills the arrays with `positions` in `order` (ids by slot), padded.
+    /// Fills the arrays with `positions` in `order` (ids by slot), padded: one parallel pass
+    /// that reads each position once.
     pub(super) fn gather(&mut self, positions: &[[f32; 3]], mut order: Vec<u32>) {
-        for (axis, values) in [&mut self.x, &mut self.y, &mut self.z]
-            .into_iter()
-            .enumerate()
-        {
+        const CHUNK: usize = 4096;
+        let n = order.len();
+        for values in [&mut self.x, &mut self.y, &mut self.z] {
             values.clear();
-            values.par_extend(order.par_iter().map(|&id| positions[id as usize][axis]));
-            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
+            values.resize(n + Scan::OVERHANG, f32::INFINITY);
         }
+        self.x[..n]
+            .par_chunks_mut(CHUNK)
+            .zip(self.y[..n].par_chunks_mut(CHUNK))
+            .zip(self.z[..n].par_chunks_mut(CHUNK))
+            .zip(order.par_chunks(CHUNK))
+            .for_each(|(((x, y), z), ids)| {
+                for (k, &id) in ids.iter().enumerate() {
+                    let [px, py, pz] = positions[id as usize];
+                    (x[k], y[k], z[k]) = (px, py, pz);
+                }
+            });
         order.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
         self.id = order;
     }
@@ -782,7 +792,15 @@ mod tests {
             id: 8,
             radius_squared: 0.0078125,
         };
-        let runs = [(0, 5), (5, 5), (10, 26), (30, 47), (47, 80), (100, 117), (199, 200)];
+        let runs = [
+            (0, 5),
+            (5, 5),
+            (10, 26),
+            (30, 47),
+            (47, 80),
+            (100, 117),
+            (199, 200),
+        ];
         let mut expected = Vec::new();
         for &(begin, end) in &runs {
             let mut out = vec![0u32; end - begin + Scan::OVERHANG];
