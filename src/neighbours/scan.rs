@@ -337,7 +337,9 @@ impl Scan {
             // SAFETY: `detect` chose this only where AVX-512F is present; the caller's
             // guarantee on `out`.
             #[cfg(target_arch = "x86_64")]
-            Scan::Avx512 => unsafe { scan_avx512(x, y, z, id, length, query, out) },
+            Scan::Avx512 => unsafe {
+                scan_runs_avx512(sorted, &[(slots.start, slots.end)], query, out)
+            },
         }
     }
 }
@@ -570,67 +572,14 @@ unsafe fn scan_avx2(
     found
 }
 
-/// The AVX-512 scan: sixteen distances at once, their mask (lanes past the run masked off),
-/// and the selected ids compressed to the front of one vector store.
+/// The AVX-512 scan of several runs, the query's vectors made once: sixteen distances at a
+/// time, their mask (lanes past the run masked off), and the selected ids compressed to the
+/// front of one vector store (`vpcompressd` in a register).
 ///
 /// # Safety
-/// AVX-512F must be present; the slices hold at least `length` rounded up to a multiple of 16
-/// values (the sorted arrays are padded by [`Scan::OVERHANG`]); `out` must be valid for writes
-/// of `length + Scan::OVERHANG` ids.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn scan_avx512(
-    x: &[f32],
-    y: &[f32],
-    z: &[f32],
-    id: &[u32],
-    length: usize,
-    query: &Query,
-    out: *mut u32,
-) -> usize {
-    use std::arch::x86_64::*;
-    let [px, py, pz] = query.position;
-    let (vx, vy, vz) = (_mm512_set1_ps(px), _mm512_set1_ps(py), _mm512_set1_ps(pz));
-    let bound = _mm512_set1_ps(query.radius_squared);
-    let me = _mm512_set1_epi32(query.id as i32);
-    let mut found = 0;
-    let mut k = 0;
-    while k < length {
-        let remaining = length - k;
-        let in_run: __mmask16 = if remaining >= 16 {
-            u16::MAX
-        } else {
-            (1u16 << remaining) - 1
-        };
-        assert!(k + 16 <= x.len() && k + 16 <= y.len() && k + 16 <= z.len() && k + 16 <= id.len());
-        // SAFETY: lanes k..k + 16 lie inside the (padded) slices, as just checked; `out` has
-        // room for found + 16 since found <= k.
-        unsafe {
-            // The same operations in the same order as the scalar test (no fused multiply-add).
-            let dx = _mm512_sub_ps(vx, _mm512_loadu_ps(x.as_ptr().add(k)));
-            let dy = _mm512_sub_ps(vy, _mm512_loadu_ps(y.as_ptr().add(k)));
-            let dz = _mm512_sub_ps(vz, _mm512_loadu_ps(z.as_ptr().add(k)));
-            let squared = _mm512_add_ps(
-                _mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)),
-                _mm512_mul_ps(dz, dz),
-            );
-            let inside = _mm512_mask_cmp_ps_mask::<_CMP_LE_OQ>(in_run, squared, bound);
-            let ids = _mm512_loadu_si512(id.as_ptr().add(k) as *const __m512i);
-            let selected = _mm512_mask_cmpneq_epi32_mask(inside, ids, me);
-            let packed = _mm512_maskz_compress_epi32(selected, ids);
-            _mm512_storeu_si512(out.add(found) as *mut __m512i, packed);
-            found += selected.count_ones() as usize;
-        }
-        k += 16;
-    }
-    found
-}
-
-/// [`scan_avx512`] over several runs, the query's vectors made once.
-///
-/// # Safety
-/// As [`scan_avx512`], for every run, with `out` valid for writes of the runs' total length
-/// plus `Scan::OVERHANG` ids.
+/// AVX-512F must be present; every run ends at least [`Scan::OVERHANG`] before the end of the
+/// (padded) arrays; `out` must be valid for writes of the runs' total length plus
+/// `Scan::OVERHANG` ids.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn scan_runs_avx512(
@@ -664,6 +613,8 @@ unsafe fn scan_runs_avx512(
             // SAFETY: lanes k..k + 16 lie inside the (padded) arrays, as just checked; `out`
             // has room for found + 16, since found is at most the candidates before k.
             unsafe {
+                // The same operations in the same order as the scalar test (no fused
+                // multiply-add), so it decides exactly as `are_neighbours` does.
                 let dx = _mm512_sub_ps(vx, _mm512_loadu_ps(sorted.x.as_ptr().add(k)));
                 let dy = _mm512_sub_ps(vy, _mm512_loadu_ps(sorted.y.as_ptr().add(k)));
                 let dz = _mm512_sub_ps(vz, _mm512_loadu_ps(sorted.z.as_ptr().add(k)));
