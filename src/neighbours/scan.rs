@@ -640,6 +640,30 @@ mod tests {
     use super::*;
     use crate::rng::SplitMix64;
 
+    /// `count` particles on a lattice of spacing 1/64 in a cube of side `side` (x of every
+    /// particle drawn first, then y, then z), ids `id_of(slot)`, padded as the finders pad
+    /// their arrays: the padding must never be selected.
+    fn lattice_particles(
+        random: &mut SplitMix64,
+        count: usize,
+        side: f64,
+        id_of: impl Fn(u32) -> u32,
+    ) -> SortedParticles {
+        let q = 1.0 / 64.0;
+        let steps = side / q;
+        let mut axis = || {
+            let mut values: Vec<f32> = (0..count)
+                .map(|_| ((random.next_f64() * steps).floor() * q) as f32)
+                .collect();
+            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
+            values
+        };
+        let (x, y, z) = (axis(), axis(), axis());
+        let mut id: Vec<u32> = (0..count as u32).map(id_of).collect();
+        id.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
+        SortedParticles { x, y, z, id }
+    }
+
     /// Every sort this processor has puts distinct ids of every length in ascending order,
     /// ids near `u32::MAX` and near the sign bit included, across the rank sort's longest.
     #[test]
@@ -679,20 +703,7 @@ mod tests {
         let q = 1.0 / 64.0;
         let scans = Scan::available();
         for length in 0..40usize {
-            let lattice = |r: &mut SplitMix64| ((r.next_f64() * 16.0).floor() * q) as f32;
-            // Padded as the grid pads its arrays; the padding must never be selected.
-            let pad = |mut values: Vec<f32>| {
-                values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
-                values
-            };
-            let mut ids: Vec<u32> = (0..length as u32).map(|i| i * 3).collect();
-            ids.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
-            let sorted = SortedParticles {
-                x: pad((0..length).map(|_| lattice(&mut random)).collect()),
-                y: pad((0..length).map(|_| lattice(&mut random)).collect()),
-                z: pad((0..length).map(|_| lattice(&mut random)).collect()),
-                id: ids,
-            };
+            let sorted = lattice_particles(&mut random, length, 16.0 * q, |i| i * 3);
             let query = Query {
                 position: [0.125, 0.125, 0.125],
                 id: 6,
@@ -723,21 +734,8 @@ mod tests {
     #[test]
     fn every_scan_of_several_runs_concatenates_the_runs() {
         let mut random = SplitMix64::new(4);
-        let q = 1.0 / 64.0;
         let n = 200;
-        let lattice = |r: &mut SplitMix64| ((r.next_f64() * 12.0).floor() * q) as f32;
-        let pad = |mut values: Vec<f32>| {
-            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
-            values
-        };
-        let mut ids: Vec<u32> = (0..n as u32).map(|i| i * 7 + 1).collect();
-        ids.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
-        let sorted = SortedParticles {
-            x: pad((0..n).map(|_| lattice(&mut random)).collect()),
-            y: pad((0..n).map(|_| lattice(&mut random)).collect()),
-            z: pad((0..n).map(|_| lattice(&mut random)).collect()),
-            id: ids,
-        };
+        let sorted = lattice_particles(&mut random, n, 12.0 / 64.0, |i| i * 7 + 1);
         let query = Query {
             position: [0.09375, 0.09375, 0.09375],
             id: 8,
