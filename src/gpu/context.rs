@@ -518,6 +518,14 @@ impl GpuContext {
         Ok(raw.into_iter().map(|[x, y, z, _]| [x, y, z]).collect())
     }
 
+    /// Writes 3-vectors to the start of a buffer of `vec4`s, `w` zero: the twin of
+    /// [`GpuContext::read_vectors`], for positions, velocities and mesh vertices.
+    pub fn write_vectors(&self, buffer: &wgpu::Buffer, values: &[[f32; 3]]) {
+        let padded: Vec<[f32; 4]> = values.iter().map(|&[x, y, z]| [x, y, z, 0.0]).collect();
+        self.queue
+            .write_buffer(buffer, 0, bytemuck::cast_slice(&padded));
+    }
+
     /// Copies the first `count` elements of `buffer` back to the CPU (waits for the GPU),
     /// straight into the vector returned.
     pub fn read_buffer<T: bytemuck::Pod>(

@@ -405,23 +405,17 @@ impl Grid {
     /// Uploads positions, velocities and ids by slot.
     pub fn upload(&self, positions: &[[f32; 3]], velocities: &[[f32; 3]], ids: &[u32]) {
         self.upload_positions(positions, ids);
-        self.context.queue.write_buffer(
-            &self.particles.velocities,
-            0,
-            bytemuck::cast_slice(&padded(velocities)),
-        );
+        self.context
+            .write_vectors(&self.particles.velocities, velocities);
     }
 
     /// Uploads positions and ids by slot and leaves the velocities as they are: enough for a
     /// neighbour search, whose passes never read them.
     pub fn upload_positions(&self, positions: &[[f32; 3]], ids: &[u32]) {
-        let queue = &self.context.queue;
-        queue.write_buffer(
-            &self.particles.positions,
-            0,
-            bytemuck::cast_slice(&padded(positions)),
-        );
-        queue.write_buffer(&self.particles.ids, 0, bytemuck::cast_slice(ids));
+        self.context
+            .write_vectors(&self.particles.positions, positions);
+        let ids = bytemuck::cast_slice(ids);
+        self.context.queue.write_buffer(&self.particles.ids, 0, ids);
     }
 
     /// Records the sort by bucket: assign, counting sort (which marks where every bucket's run
@@ -578,11 +572,6 @@ impl ListPasses for Grid {
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_query(encoder, NeighbourPass::Lists, None);
     }
-}
-
-/// 3-vectors as the shader's `vec4`, `w` zero.
-fn padded(values: &[[f32; 3]]) -> Vec<[f32; 4]> {
-    values.iter().map(|v| [v[0], v[1], v[2], 0.0]).collect()
 }
 
 /// The pass that gives each particle its cell key (and its slot as the sort's value).

@@ -246,15 +246,7 @@ impl GpuObstacle {
     /// submission that encodes [`Self::encode`].
     pub fn prepare(&self, context: &GpuContext, t0: f64, t1: f64) {
         let (before, after) = (self.obstacle.pose(t0), self.obstacle.pose(t1));
-        let world: Vec<[f32; 4]> = self
-            .obstacle
-            .world_vertices(t1)
-            .into_iter()
-            .map(|v| [v[0], v[1], v[2], 0.0])
-            .collect();
-        context
-            .queue
-            .write_buffer(&self.vertices, 0, bytemuck::cast_slice(&world));
+        context.write_vectors(&self.vertices, &self.obstacle.world_vertices(t1));
         // R_after · R_beforeᵀ, row by row.
         let carry: [[f32; 4]; 3] = std::array::from_fn(|i| {
             let row: [f32; 3] = std::array::from_fn(|j| {

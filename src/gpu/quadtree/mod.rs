@@ -135,22 +135,14 @@ impl Quadtree {
 
     /// Uploads positions by slot (slots past the particles stay as they are: inactive).
     pub fn upload_positions(&self, by_slot: &[[f32; 3]]) {
-        let padded: Vec<[f32; 4]> = by_slot.iter().map(|p| [p[0], p[1], p[2], 0.0]).collect();
-        self.context.queue.write_buffer(
-            &self.particles.positions,
-            0,
-            bytemuck::cast_slice(&padded),
-        );
+        self.context
+            .write_vectors(&self.particles.positions, by_slot);
     }
 
     /// Uploads velocities by slot.
     pub fn upload_velocities(&self, by_slot: &[[f32; 3]]) {
-        let padded: Vec<[f32; 4]> = by_slot.iter().map(|v| [v[0], v[1], v[2], 0.0]).collect();
-        self.context.queue.write_buffer(
-            &self.particles.velocities,
-            0,
-            bytemuck::cast_slice(&padded),
-        );
+        self.context
+            .write_vectors(&self.particles.velocities, by_slot);
     }
 
     /// Uploads the id of each active slot.
