@@ -107,9 +107,6 @@ fn begin_query(slot: u32) -> bool {
 // Tests candidate `slot` with the exact predicate and, for a neighbour, does what the mode
 // does; true when it is a neighbour (`found` then counts it). The query itself never is.
 fn visit_candidate(slot: u32) -> bool {
-    if slot == query_slot {
-        return false;
-    }
     let p = query_position;
     let q = positions[slot].xyz;
     let dx = p.x - q.x;
@@ -117,24 +114,25 @@ fn visit_candidate(slot: u32) -> bool {
     let dz = p.z - q.z;
     let r2 = dx * dx + dy * dy + dz * dz;
     let h2 = pass_parameters.radius_squared;
-    if r2 > h2 {
-        return false;
+    // Both tests, with no branch between them: one mask for a SIMD lane.
+    let neighbour = (r2 <= h2) & (slot != query_slot);
+    if neighbour {
+        if MODE == MODE_LISTS {
+            neighbour_slots[list_start + found] = slot;
+        } else if MODE == MODE_DENSITY {
+            kernel_sum += sph_density_term(h2, r2);
+        } else if MODE == MODE_FORCES {
+            let other_density = density[slot];
+            force += sph_force_term(
+                pass_parameters.support_radius, r2, vec3<f32>(dx, dy, dz), own_pressure,
+                pressure(other_density), other_density, velocities[slot].xyz - own_velocity,
+                pass_parameters.particle_mass, pass_parameters.spiky_gradient,
+                pass_parameters.viscosity, pass_parameters.viscosity_laplacian,
+            );
+        }
+        found += 1u;
     }
-    if MODE == MODE_LISTS {
-        neighbour_slots[list_start + found] = slot;
-    } else if MODE == MODE_DENSITY {
-        kernel_sum += sph_density_term(h2, r2);
-    } else if MODE == MODE_FORCES {
-        let other_density = density[slot];
-        force += sph_force_term(
-            pass_parameters.support_radius, r2, vec3<f32>(dx, dy, dz), own_pressure,
-            pressure(other_density), other_density, velocities[slot].xyz - own_velocity,
-            pass_parameters.particle_mass, pass_parameters.spiky_gradient,
-            pass_parameters.viscosity, pass_parameters.viscosity_laplacian,
-        );
-    }
-    found += 1u;
-    return true;
+    return neighbour;
 }
 
 // Ends the query: writes its `visited` (the structure's own measure of work: nodes, or
