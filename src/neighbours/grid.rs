@@ -9,7 +9,9 @@
 //! loop, so the memory a query touches is the same whether ids are coherent or shuffled. Each
 //! particle's list is sorted, counted, and finally written to its id's place in the CSR lists
 //! by a prefix sum over the counts. A dense cell (16 particles or more, as in a settled pool)
-//! instead orders its block's candidates by id once, so its particles find their lists sorted. A dense cell table is used when the grid's bounding box is
+//! instead orders its block's candidates by id once, so its particles find their lists sorted;
+//! the block is merged from its slices across x, each sorted once for a row of dense cells.
+//! A dense cell table is used when the grid's bounding box is
 //! small enough; otherwise occupied cells are kept sorted and found by binary search, so a
 //! sparse cloud spanning the whole lattice costs memory in proportion to its particles.
 //! Searches with extensions (a second point set, per-particle radii, a periodic box) go to the
@@ -299,14 +301,13 @@ impl NeighbourFinder for UniformGrid {
             .for_each(|(cells, lists)| {
                 lists.restart(cells[0].begin as usize);
                 let mut by_id = SortedParticles::default();
-                let mut keys = Vec::new();
+                let mut block = SlicedBlock::default();
                 for cell in cells {
-                    let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
-                    let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
                     if (cell.end - cell.begin) as usize >= SHARED_ORDER_CELL {
                         // A dense cell: order its block's candidates by id once, and every
                         // particle of the cell finds its list already sorted.
-                        let candidates = by_id.gather_by_id(sorted, &runs, &mut keys);
+                        let keys = block.by_id(index, sorted, &geometry, cell.key);
+                        let candidates = by_id.gather_keys(sorted, keys);
                         for s in cell.begin as usize..cell.end as usize {
                             let query = Query {
                                 position: [sorted.x[s], sorted.y[s], sorted.z[s]],
@@ -317,6 +318,8 @@ impl NeighbourFinder for UniformGrid {
                         }
                         continue;
                     }
+                    let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
+                    let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
                     for s in cell.begin as usize..cell.end as usize {
                         let query = Query {
                             position: [sorted.x[s], sorted.y[s], sorted.z[s]],
@@ -330,6 +333,109 @@ impl NeighbourFinder for UniformGrid {
         lists_by_id(tasks, &sorted.id[..n], lists);
         Ok(())
     }
+}
+
+/// The candidates of a dense cell's block in id order, as `id << 32 | slot` keys, built from
+/// the block's slices across x: the `(2 reach + 1)²` cells at one x offset. The block of the
+/// next cell along a row shares all its slices but one, so a row of dense cells sorts each
+/// slice once and merges, where sorting every block anew would sort each candidate
+/// `2 reach + 1` times.
+#[derive(Debug, Default)]
+struct SlicedBlock {
+    /// The cell whose block `slices` hold.
+    centre: Option<u64>,
+    /// The block's slices from low x to high, each ascending and ended by `u64::MAX`.
+    slices: std::collections::VecDeque<Vec<u64>>,
+    /// The merged block, ended by `u64::MAX`, and scratch for the merge.
+    merged: Vec<u64>,
+    spare: Vec<u64>,
+}
+
+impl SlicedBlock {
+    /// The block of cell `key`, ordered by id.
+    fn by_id(
+        &mut self,
+        index: &CellIndex,
+        sorted: &SortedParticles,
+        geometry: &Geometry,
+        key: u64,
+    ) -> &[u64] {
+        let reach = geometry.reach as u64;
+        let width = 2 * reach as usize + 1;
+        if self.centre.is_some_and(|centre| centre + 1 == key) && self.slices.len() == width {
+            // One cell on along the row: the lowest slice leaves, a new highest one comes.
+            let mut slice = self.slices.pop_front().expect("a full window");
+            fill_slice(&mut slice, index, sorted, geometry, key + reach);
+            self.slices.push_back(slice);
+        } else {
+            self.slices.resize_with(width, Vec::new);
+            for (offset, slice) in self.slices.iter_mut().enumerate() {
+                fill_slice(slice, index, sorted, geometry, key + offset as u64 - reach);
+            }
+        }
+        self.centre = Some(key);
+        merge_slices(
+            self.slices.make_contiguous(),
+            &mut self.merged,
+            &mut self.spare,
+        );
+        &self.merged[..self.merged.len() - 1]
+    }
+}
+
+/// Fills `slice` with the keys of the cells at x of `centre` within reach along y and z,
+/// ascending, ended by `u64::MAX`.
+fn fill_slice(
+    slice: &mut Vec<u64>,
+    index: &CellIndex,
+    sorted: &SortedParticles,
+    geometry: &Geometry,
+    centre: u64,
+) {
+    let reach = geometry.reach as i64;
+    let row = geometry.dims[0] as i64;
+    let slab = (geometry.dims[0] * geometry.dims[1]) as i64;
+    slice.clear();
+    for dz in -reach..=reach {
+        for dy in -reach..=reach {
+            let cell = (centre as i64 + dz * slab + dy * row) as u64;
+            let (begin, end) = index.run(cell, cell);
+            slice.extend((begin..end).map(|slot| (sorted.id[slot] as u64) << 32 | slot as u64));
+        }
+    }
+    slice.sort_unstable();
+    slice.push(u64::MAX);
+}
+
+/// Merges ascending `slices` (each ended by `u64::MAX`) into `merged`, ended by `u64::MAX`
+/// too: one branch-free two-way merge per slice after the first, into `spare` and back.
+fn merge_slices(slices: &[Vec<u64>], merged: &mut Vec<u64>, spare: &mut Vec<u64>) {
+    merged.clear();
+    merged.extend_from_slice(&slices[0]);
+    for slice in &slices[1..] {
+        merge_two(merged, slice, spare);
+        std::mem::swap(merged, spare);
+    }
+}
+
+/// `out` = the ascending merge of ascending `a` and `b`, each ended by `u64::MAX` (and so is
+/// `out`). The keys are distinct, so each step takes the smaller head, with no branch.
+fn merge_two(a: &[u64], b: &[u64], out: &mut Vec<u64>) {
+    let total = a.len() + b.len() - 2;
+    out.clear();
+    out.reserve(total + 1);
+    let (mut i, mut j) = (0, 0);
+    for k in 0..total {
+        let (x, y) = (a[i], b[j]);
+        let take_a = x < y;
+        // SAFETY: `total + 1` entries are reserved and `k < total`.
+        unsafe { out.as_mut_ptr().add(k).write(x.min(y)) };
+        i += take_a as usize;
+        j += !take_a as usize;
+    }
+    // SAFETY: entries `0..total` were written above.
+    unsafe { out.set_len(total) };
+    out.push(u64::MAX);
 }
 
 /// Particles per range of cells in [`counting_sort`], at the least.
@@ -431,6 +537,50 @@ mod tests {
     use crate::lattice::Lattice;
     use crate::neighbours::BruteForce;
     use crate::rng::SplitMix64;
+
+    /// Every block that the sliding slices give, walking the occupied cells in key order (so
+    /// that rows of neighbouring cells slide and gaps rebuild), holds exactly the block's
+    /// candidates in id order, at every reach.
+    #[test]
+    fn sliced_blocks_are_the_blocks_sorted_by_id() {
+        let h = 0.05f32;
+        let mut random = SplitMix64::new(5);
+        let mut points: Vec<[f64; 3]> = (0..3000)
+            .map(|_| std::array::from_fn(|_| random.next_f64() * 0.3))
+            .collect();
+        for i in (1..points.len()).rev() {
+            points.swap(i, (random.next_u64() % (i as u64 + 1)) as usize);
+        }
+        let (lattice, positions) = Lattice::anchor_points(h, &points, "test").unwrap();
+        let input = SearchInput::new(&positions, lattice, h);
+        for reach in 1..=MAX_CELLS_PER_RADIUS {
+            let mut grid = UniformGrid::with_cells_per_radius(reach);
+            let geometry = Geometry::of(&input, grid.reach(), &mut grid.cell_of_particle);
+            grid.sort_into_cells(&input, &geometry);
+            let row = geometry.dims[0] as i64;
+            let slab = (geometry.dims[0] * geometry.dims[1]) as i64;
+            let mut block = SlicedBlock::default();
+            let mut slid = 0;
+            for (k, cell) in grid.cells.iter().enumerate() {
+                slid += usize::from(k > 0 && grid.cells[k - 1].key + 1 == cell.key);
+                let runs = block_runs(&grid.index, cell.key as i64, row, slab, reach);
+                let mut expected: Vec<u64> = runs
+                    .iter()
+                    .flat_map(|&(begin, end)| begin..end)
+                    .map(|slot| (grid.sorted.id[slot] as u64) << 32 | slot as u64)
+                    .collect();
+                expected.sort_unstable();
+                let found = block.by_id(&grid.index, &grid.sorted, &geometry, cell.key);
+                assert_eq!(found, expected, "reach {reach}, cell {}", cell.key);
+            }
+            // Both paths are taken: slides along rows, and rebuilds after gaps.
+            let rebuilt = grid.cells.len() - slid;
+            assert!(
+                slid >= 100 && rebuilt >= 10,
+                "reach {reach}: {slid} slides, {rebuilt} rebuilds"
+            );
+        }
+    }
 
     /// A dense pool under a sparse spray, with shuffled ids: the pool's cells take the shared
     /// order by id, the spray's the per-list sort, and both give the oracle's lists.

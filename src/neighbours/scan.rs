@@ -19,35 +19,28 @@ pub(super) struct SortedParticles {
 }
 
 impl SortedParticles {
-    /// Fills the arrays with the particles of `source`'s slots `runs`, ordered by id and
-    /// padded; `keys` is scratch. Returns how many.
-    pub(super) fn gather_by_id(
-        &mut self,
-        source: &SortedParticles,
-        runs: &[(usize, usize)],
-        keys: &mut Vec<u64>,
-    ) -> usize {
-        keys.clear();
-        for &(begin, end) in runs {
-            keys.extend((begin..end).map(|slot| (source.id[slot] as u64) << 32 | slot as u64));
-        }
-        keys.sort_unstable();
+    /// Fills the arrays with the particles of `source` named by `keys` (`id << 32 | slot`,
+    /// in the order wanted), padded. Returns how many.
+    pub(super) fn gather_keys(&mut self, source: &SortedParticles, keys: &[u64]) -> usize {
+        let count = keys.len();
         for values in [&mut self.x, &mut self.y, &mut self.z] {
             values.clear();
+            values.resize(count + Scan::OVERHANG, f32::INFINITY);
         }
         self.id.clear();
-        for &key in keys.iter() {
+        self.id.resize(count + Scan::OVERHANG, u32::MAX);
+        let (x, y, z, id) = (
+            &mut self.x[..count],
+            &mut self.y[..count],
+            &mut self.z[..count],
+            &mut self.id[..count],
+        );
+        for (k, &key) in keys.iter().enumerate() {
             let slot = key as u32 as usize;
-            self.x.push(source.x[slot]);
-            self.y.push(source.y[slot]);
-            self.z.push(source.z[slot]);
-            self.id.push((key >> 32) as u32);
+            (x[k], y[k], z[k]) = (source.x[slot], source.y[slot], source.z[slot]);
+            id[k] = (key >> 32) as u32;
         }
-        for values in [&mut self.x, &mut self.y, &mut self.z] {
-            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
-        }
-        self.id.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
-        keys.len()
+        count
     }
 
     /// Fills the arrays with `positions` in `order` (ids by slot), padded: one parallel pass
