@@ -94,6 +94,16 @@ struct Geometry {
     reach: u32,
 }
 
+/// The cell of lattice coordinate `steps` (an exact integer below 2^24, as every coordinate
+/// of a [`crate::lattice::Lattice`] is) in cells of `width` steps: `steps / width` in integers,
+/// computed as one f32 division, which vectorizes where the integer one does not. It is
+/// exact: the quotient `x = steps / width` is below `2^24 / width`, so rounding moves it by less
+/// than `1 / width`, and so never across the next integer.
+#[inline(always)]
+fn cell_along(steps: f32, width: u32) -> u32 {
+    (steps / width as f32) as u32
+}
+
 impl Geometry {
     /// The grid of `input`, and every particle's cell in `cells`.
     fn of(input: &SearchInput, reach: u32, cells: &mut Vec<[u32; 3]>) -> Self {
@@ -104,22 +114,37 @@ impl Geometry {
         let width = (input.support_radius * inverse_spacing / reach as f32)
             .ceil()
             .max(1.0) as u32;
-        cells.clear();
-        cells.par_extend(
-            input
-                .positions
-                .par_iter()
-                .map(|p| std::array::from_fn(|axis| (p[axis] * inverse_spacing) as u32 / width)),
-        );
-        let (low, high) = cells.par_iter().map(|&c| (c, c)).reduce(
-            || ([u32::MAX; 3], [0; 3]),
-            |a, b| {
-                (
-                    std::array::from_fn(|k| a.0[k].min(b.0[k])),
-                    std::array::from_fn(|k| a.1[k].max(b.1[k])),
-                )
-            },
-        );
+        // Cells and their bounds in one pass, a chunk of particles per task.
+        const CHUNK: usize = 8192;
+        let n = input.positions.len();
+        // Every entry is written below: no clearing, so that a call on as many particles as
+        // the last one writes the array once.
+        cells.truncate(n);
+        cells.resize(n, [0; 3]);
+        let (low, high) = cells
+            .par_chunks_mut(CHUNK)
+            .zip(input.positions.par_chunks(CHUNK))
+            .map(|(cells, positions)| {
+                let (mut low, mut high) = ([u32::MAX; 3], [0u32; 3]);
+                for (cell, p) in cells.iter_mut().zip(positions) {
+                    *cell =
+                        std::array::from_fn(|axis| cell_along(p[axis] * inverse_spacing, width));
+                    for k in 0..3 {
+                        low[k] = low[k].min(cell[k]);
+                        high[k] = high[k].max(cell[k]);
+                    }
+                }
+                (low, high)
+            })
+            .reduce(
+                || ([u32::MAX; 3], [0; 3]),
+                |a, b| {
+                    (
+                        std::array::from_fn(|k| a.0[k].min(b.0[k])),
+                        std::array::from_fn(|k| a.1[k].max(b.1[k])),
+                    )
+                },
+            );
         Self {
             low,
             // `reach` empty layers of cells on every side, so queries need no bounds tests.
@@ -207,7 +232,9 @@ impl UniformGrid {
                 .map(|&c| geometry.key_of(c)),
         );
         let total_cells = geometry.total_cells();
-        let mut order = Vec::with_capacity(n);
+        // The last call's ids by slot are this call's order buffer: no fresh allocation.
+        let mut order = std::mem::take(&mut self.sorted.id);
+        order.clear();
         if total_cells <= (n as u64 * DENSE_CELLS_PER_PARTICLE).max(1 << 16) {
             let mut start = match std::mem::take(&mut self.index) {
                 CellIndex::Dense { start } => start,
@@ -444,8 +471,9 @@ const PARTICLES_PER_SORT_RANGE: usize = 65_536;
 /// A stable counting sort of the particles by cell key, in parallel: `order` the ids in key
 /// order (ids ascending within a cell) and `start` each cell's first slot, for keys below
 /// `total_cells`. The keys are split into ranges of cells holding about equal numbers of
-/// particles (read from a sample); each range is counted and scattered by one task that reads
-/// every key and keeps its own, and the ranges' results are joined in order.
+/// particles (read from a sample). Each range is counted by one task that reads every key and
+/// keeps its own; then, from the ranges' totals, each task writes its cells' starts and
+/// scatters its ids straight into its own part of `order` and `start`.
 fn counting_sort(keys: &[u64], total_cells: usize, start: &mut Vec<u32>, order: &mut Vec<u32>) {
     let n = keys.len();
     let ranges = (n / PARTICLES_PER_SORT_RANGE).clamp(1, rayon::current_num_threads().min(8));
@@ -459,42 +487,56 @@ fn counting_sort(keys: &[u64], total_cells: usize, start: &mut Vec<u32>, order: 
         })
         .collect();
     bounds.dedup();
-    let parts: Vec<(Vec<u32>, Vec<u32>)> = bounds
+    // Each range's cells counted, as first slots within the range, and its particles.
+    let counted: Vec<(Vec<u32>, u32)> = bounds
         .par_windows(2)
         .map(|range| {
             let (low, high) = (range[0], range[1]);
-            let cells = (high - low) as usize;
-            let mut counts = vec![0u32; cells + 1];
+            let mut firsts = vec![0u32; (high - low) as usize];
             for &key in keys {
                 if (low..high).contains(&key) {
-                    counts[(key - low) as usize + 1] += 1;
+                    firsts[(key - low) as usize] += 1;
                 }
             }
-            for c in 0..cells {
-                counts[c + 1] += counts[c];
+            let mut running = 0u32;
+            for first in &mut firsts {
+                (*first, running) = (running, running + *first);
             }
-            let mut cursor = counts.clone();
-            let mut part = vec![0u32; counts[cells] as usize];
+            (firsts, running)
+        })
+        .collect();
+    // Every entry is written below: kept, not cleared.
+    start.truncate(total_cells + 1);
+    start.resize(total_cells + 1, 0);
+    order.truncate(n);
+    order.resize(n, 0);
+    start[total_cells] = n as u32;
+    // The ranges' disjoint parts of `start` and `order`.
+    let mut parts = Vec::with_capacity(counted.len());
+    let (mut starts_left, mut order_left) = (&mut start[..total_cells], &mut order[..]);
+    let mut base = 0u32;
+    for (range, (firsts, particles)) in bounds.windows(2).zip(counted) {
+        let (starts, rest) = starts_left.split_at_mut(firsts.len());
+        starts_left = rest;
+        let (ids, rest) = order_left.split_at_mut(particles as usize);
+        order_left = rest;
+        parts.push((range[0], range[1], firsts, base, starts, ids));
+        base += particles;
+    }
+    parts
+        .into_par_iter()
+        .for_each(|(low, high, mut cursor, base, starts, ids)| {
+            for (start, &first) in starts.iter_mut().zip(&cursor) {
+                *start = first + base;
+            }
             for (id, &key) in keys.iter().enumerate() {
                 if (low..high).contains(&key) {
                     let slot = &mut cursor[(key - low) as usize];
-                    part[*slot as usize] = id as u32;
+                    ids[*slot as usize] = id as u32;
                     *slot += 1;
                 }
             }
-            (counts, part)
-        })
-        .collect();
-    start.clear();
-    start.reserve(total_cells + 1);
-    order.clear();
-    order.reserve(n);
-    for (counts, part) in &parts {
-        let base = order.len() as u32;
-        start.extend(counts[..counts.len() - 1].iter().map(|&c| c + base));
-        order.extend_from_slice(part);
-    }
-    start.push(n as u32);
+        });
 }
 
 /// The most cells per support radius a grid takes.
@@ -537,6 +579,46 @@ mod tests {
     use crate::lattice::Lattice;
     use crate::neighbours::BruteForce;
     use crate::rng::SplitMix64;
+
+    /// The parallel counting sort equals a stable sort by key, with 1 to 8 ranges, hot cells
+    /// (whose sample bounds repeat) and buffers reused from a larger call.
+    #[test]
+    fn the_counting_sort_is_a_stable_sort_by_cell() {
+        let mut random = SplitMix64::new(9);
+        let (mut start, mut order) = (Vec::new(), Vec::new());
+        for (threads, particles, total_cells) in [
+            (8, 600_000, 90_000),
+            (3, 200_000, 5_000),
+            (1, 1000, 70_000),
+            (8, 140_000, 1),
+        ] {
+            let keys: Vec<u64> = (0..particles)
+                .map(|_| match random.next_u64() % 4 {
+                    // A quarter of the particles in three hot cells.
+                    0 => {
+                        random.next_u64() % 3 * (total_cells as u64 / 3).max(1) % total_cells as u64
+                    }
+                    _ => random.next_u64() % total_cells as u64,
+                })
+                .collect();
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| counting_sort(&keys, total_cells, &mut start, &mut order));
+            let mut expected: Vec<u32> = (0..particles as u32).collect();
+            expected.sort_by_key(|&id| keys[id as usize]);
+            assert_eq!(order, expected, "{threads} threads, {particles} particles");
+            let mut below = vec![0u32; total_cells + 1];
+            for &key in &keys {
+                below[key as usize + 1] += 1;
+            }
+            for cell in 0..total_cells {
+                below[cell + 1] += below[cell];
+            }
+            assert_eq!(start, below, "{threads} threads, {particles} particles");
+        }
+    }
 
     /// Every block that the sliding slices give, walking the occupied cells in key order (so
     /// that rows of neighbouring cells slide and gaps rebuild), holds exactly the block's

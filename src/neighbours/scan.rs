@@ -49,8 +49,11 @@ impl SortedParticles {
         const CHUNK: usize = 4096;
         let n = order.len();
         for values in [&mut self.x, &mut self.y, &mut self.z] {
-            values.clear();
-            values.resize(n + Scan::OVERHANG, f32::INFINITY);
+            // The first n are all written below: kept, not cleared, so that a call on as many
+            // particles as the last writes them once. The padding is written afresh.
+            values.truncate(n);
+            values.resize(n, 0.0);
+            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
         }
         self.x[..n]
             .par_chunks_mut(CHUNK)
