@@ -470,13 +470,19 @@ const PARTICLES_PER_SORT_RANGE: usize = 65_536;
 
 /// A stable counting sort of the particles by cell key, in parallel: `order` the ids in key
 /// order (ids ascending within a cell) and `start` each cell's first slot, for keys below
-/// `total_cells`. The keys are split into ranges of cells holding about equal numbers of
-/// particles (read from a sample). Each range is counted by one task that reads every key and
+/// `total_cells`. Where one histogram of every cell per thread is small, this is
+/// [`counting_sort_by_chunks`]. Otherwise the keys are split into ranges of cells holding about
+/// equal numbers of particles (read from a sample). Each range is counted by one task that reads every key and
 /// keeps its own; then, from the ranges' totals, each task writes its cells' starts and
 /// scatters its ids straight into its own part of `order` and `start`.
 fn counting_sort(keys: &[u64], total_cells: usize, start: &mut Vec<u32>, order: &mut Vec<u32>) {
     let n = keys.len();
-    let ranges = (n / PARTICLES_PER_SORT_RANGE).clamp(1, rayon::current_num_threads().min(8));
+    let threads = rayon::current_num_threads();
+    let chunks = (n / PARTICLES_PER_SORT_RANGE).clamp(1, threads);
+    if chunks > 1 && chunks * total_cells <= HISTOGRAM_CELLS_PER_PARTICLE * n {
+        return counting_sort_by_chunks(keys, total_cells, start, order, chunks);
+    }
+    let ranges = (n / PARTICLES_PER_SORT_RANGE).clamp(1, threads.min(8));
     let mut sample: Vec<u64> = keys.iter().step_by(64).copied().collect();
     sample.sort_unstable();
     let mut bounds: Vec<u64> = (0..=ranges)
@@ -539,6 +545,103 @@ fn counting_sort(keys: &[u64], total_cells: usize, start: &mut Vec<u32>, order: 
         });
 }
 
+/// [`counting_sort`] by chunks of particles, where one histogram of every cell per chunk is
+/// small (at most this many entries per particle in all): each key is then read twice in all,
+/// whatever the number of threads, where the ranges of cells read every key each.
+const HISTOGRAM_CELLS_PER_PARTICLE: usize = 2;
+
+/// [`counting_sort`] as the textbook parallel one: `chunks` consecutive chunks of particles
+/// each count their keys into a histogram of every cell; the histograms become, cell by cell
+/// and chunk by chunk in order, where each chunk's particles of a cell go (a prefix sum over
+/// ranges of cells in parallel); each chunk then scatters its ids there. Chunks in order, and
+/// particles in order within a chunk, keep it stable.
+fn counting_sort_by_chunks(
+    keys: &[u64],
+    total_cells: usize,
+    start: &mut Vec<u32>,
+    order: &mut Vec<u32>,
+    chunks: usize,
+) {
+    let n = keys.len();
+    let chunk_length = n.div_ceil(chunks);
+    let mut histograms: Vec<Vec<u32>> = keys
+        .par_chunks(chunk_length)
+        .map(|chunk| {
+            let mut histogram = vec![0u32; total_cells];
+            for &key in chunk {
+                histogram[key as usize] += 1;
+            }
+            histogram
+        })
+        .collect();
+    // Every entry is written below: kept, not cleared.
+    start.truncate(total_cells + 1);
+    start.resize(total_cells + 1, 0);
+    order.truncate(n);
+    order.resize(n, 0);
+    start[total_cells] = n as u32;
+    // The prefix sum, over ranges of cells in parallel: each range's total, then from its
+    // base each cell's start and each chunk's first slot in the cell (in place of its count).
+    let cells_per_range = total_cells.div_ceil(chunks).max(1);
+    let mut ranges: Vec<Vec<&mut [u32]>> = Vec::new();
+    for histogram in histograms.iter_mut() {
+        for (range, piece) in histogram.chunks_mut(cells_per_range).enumerate() {
+            if ranges.len() <= range {
+                ranges.push(Vec::with_capacity(chunks));
+            }
+            ranges[range].push(piece);
+        }
+    }
+    let totals: Vec<u32> = ranges
+        .par_iter()
+        .map(|pieces| pieces.iter().map(|piece| piece.iter().sum::<u32>()).sum())
+        .collect();
+    let bases = totals.iter().scan(0u32, |running, &total| {
+        let base = *running;
+        *running += total;
+        Some(base)
+    });
+    let bases: Vec<u32> = bases.collect();
+    ranges
+        .into_par_iter()
+        .zip(start[..total_cells].par_chunks_mut(cells_per_range))
+        .zip(bases)
+        .for_each(|((mut pieces, starts), mut running)| {
+            for (cell, start) in starts.iter_mut().enumerate() {
+                *start = running;
+                for piece in pieces.iter_mut() {
+                    (piece[cell], running) = (running, running + piece[cell]);
+                }
+            }
+        });
+    let destination = SharedIds(order.as_mut_ptr());
+    keys.par_chunks(chunk_length)
+        .zip(histograms.par_iter_mut())
+        .enumerate()
+        .for_each(|(chunk, (keys, cursor))| {
+            let destination = &destination;
+            for (k, &key) in keys.iter().enumerate() {
+                let slot = &mut cursor[key as usize];
+                // SAFETY: the cursors of all chunks and cells run over disjoint ranges of
+                // slots that together are `0..n`, each slot taken once, so every write is
+                // inside `order` (length n) and no two tasks write the same slot.
+                unsafe {
+                    destination
+                        .0
+                        .add(*slot as usize)
+                        .write((chunk * chunk_length + k) as u32)
+                };
+                *slot += 1;
+            }
+        });
+}
+
+/// A raw pointer to ids that tasks write disjoint slots through.
+struct SharedIds(*mut u32);
+
+// SAFETY: the writers touch disjoint slots (see `counting_sort_by_chunks`).
+unsafe impl Sync for SharedIds {}
+
 /// The most cells per support radius a grid takes.
 pub const MAX_CELLS_PER_RADIUS: u32 = 3;
 
@@ -580,8 +683,9 @@ mod tests {
     use crate::neighbours::BruteForce;
     use crate::rng::SplitMix64;
 
-    /// The parallel counting sort equals a stable sort by key, with 1 to 8 ranges, hot cells
-    /// (whose sample bounds repeat) and buffers reused from a larger call.
+    /// The parallel counting sort equals a stable sort by key, by chunks (2 to 8) and by ranges
+    /// of cells (1 and 3), with hot cells (whose sample bounds repeat) and buffers reused from
+    /// a larger call.
     #[test]
     fn the_counting_sort_is_a_stable_sort_by_cell() {
         let mut random = SplitMix64::new(9);
@@ -589,6 +693,7 @@ mod tests {
         for (threads, particles, total_cells) in [
             (8, 600_000, 90_000),
             (3, 200_000, 5_000),
+            (4, 200_000, 1_500_000),
             (1, 1000, 70_000),
             (8, 140_000, 1),
         ] {

@@ -185,20 +185,8 @@ pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut N
     assert_eq!(slots, n, "every slot has a list");
     // SAFETY: the n slots hold the n ids once each, so all n entries were written above.
     unsafe { counts_by_id.set_len(n) };
-    let total: u64 = counts_by_id.iter().map(|&c| c as u64).sum();
-    assert!(
-        total <= u32::MAX as u64,
-        "{total} neighbour pairs do not fit 32-bit offsets"
-    );
-    let offsets = &mut lists.offsets;
-    offsets.clear();
-    offsets.reserve(n + 1);
-    offsets.push(0u32);
-    let mut running = 0u32;
-    for &count in &counts_by_id {
-        running += count;
-        offsets.push(running);
-    }
+    inclusive_offsets(&counts_by_id, &mut lists.offsets);
+    let total = *lists.offsets.last().unwrap() as u64;
     let offsets = &lists.offsets;
     let ids = &mut lists.ids;
     ids.clear();
@@ -226,6 +214,46 @@ pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut N
     });
     // SAFETY: every one of the `total` ids was written above, each range by its one task.
     unsafe { ids.set_len(total as usize) };
+}
+
+/// Ids per chunk of [`inclusive_offsets`]' parallel prefix sum.
+const OFFSETS_PER_CHUNK: usize = 1 << 16;
+
+/// `offsets` = 0 followed by the running sums of `counts`, in parallel: each chunk's total,
+/// then each chunk's running sums from its base. Panics when the total does not fit 32 bits.
+fn inclusive_offsets(counts: &[u32], offsets: &mut Vec<u32>) {
+    let totals: Vec<u64> = counts
+        .par_chunks(OFFSETS_PER_CHUNK)
+        .map(|chunk| chunk.iter().map(|&count| count as u64).sum())
+        .collect();
+    let total: u64 = totals.iter().sum();
+    assert!(
+        total <= u32::MAX as u64,
+        "{total} neighbour pairs do not fit 32-bit offsets"
+    );
+    // Every entry is written below: kept, not cleared.
+    offsets.truncate(counts.len() + 1);
+    offsets.resize(counts.len() + 1, 0);
+    offsets[0] = 0;
+    let mut base = 0u32;
+    let bases: Vec<u32> = totals
+        .iter()
+        .map(|&chunk_total| {
+            let chunk_base = base;
+            base += chunk_total as u32;
+            chunk_base
+        })
+        .collect();
+    offsets[1..]
+        .par_chunks_mut(OFFSETS_PER_CHUNK)
+        .zip(counts.par_chunks(OFFSETS_PER_CHUNK))
+        .zip(bases)
+        .for_each(|((offsets, counts), mut running)| {
+            for (offset, &count) in offsets.iter_mut().zip(counts) {
+                running += count;
+                *offset = running;
+            }
+        });
 }
 
 /// A raw pointer that tasks write disjoint ranges through.
@@ -635,6 +663,25 @@ unsafe fn scan_runs_avx512(
 mod tests {
     use super::*;
     use crate::rng::SplitMix64;
+
+    /// The parallel offsets are the running sums, over many chunks and a ragged last one, with
+    /// a longer array's storage reused.
+    #[test]
+    fn offsets_are_the_running_sums_of_the_counts() {
+        let mut random = SplitMix64::new(3);
+        let mut offsets = vec![7u32; 500_000];
+        for length in [3 * OFFSETS_PER_CHUNK + 17, 1, 0] {
+            let counts: Vec<u32> = (0..length)
+                .map(|_| (random.next_u64() % 40) as u32)
+                .collect();
+            inclusive_offsets(&counts, &mut offsets);
+            let mut expected = vec![0u32];
+            for &count in &counts {
+                expected.push(expected.last().unwrap() + count);
+            }
+            assert_eq!(offsets, expected, "{length} counts");
+        }
+    }
 
     /// `count` particles on a lattice of spacing 1/64 in a cube of side `side` (x of every
     /// particle drawn first, then y, then z), ids `id_of(slot)`, padded as the finders pad
