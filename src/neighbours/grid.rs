@@ -19,7 +19,7 @@
 
 use rayon::prelude::*;
 
-use super::scan::{Query, Scan, SortedParticles, TaskPool, lists_by_id};
+use super::scan::{Query, Scan, SortedParticles, TaskPool, lists_by_id, resize_for_overwrite};
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::error::Error;
 
@@ -117,10 +117,7 @@ impl Geometry {
         // Cells and their bounds in one pass, a chunk of particles per task.
         const CHUNK: usize = 8192;
         let n = input.positions.len();
-        // Every entry is written below: no clearing, so that a call on as many particles as
-        // the last one writes the array once.
-        cells.truncate(n);
-        cells.resize(n, [0; 3]);
+        resize_for_overwrite(cells, n);
         let (low, high) = cells
             .par_chunks_mut(CHUNK)
             .zip(input.positions.par_chunks(CHUNK))
@@ -511,12 +508,7 @@ fn counting_sort(keys: &[u64], total_cells: usize, start: &mut Vec<u32>, order: 
             (firsts, running)
         })
         .collect();
-    // Every entry is written below: kept, not cleared.
-    start.truncate(total_cells + 1);
-    start.resize(total_cells + 1, 0);
-    order.truncate(n);
-    order.resize(n, 0);
-    start[total_cells] = n as u32;
+    size_sort_outputs(start, order, total_cells, n);
     // The ranges' disjoint parts of `start` and `order`.
     let mut parts = Vec::with_capacity(counted.len());
     let (mut starts_left, mut order_left) = (&mut start[..total_cells], &mut order[..]);
@@ -543,6 +535,14 @@ fn counting_sort(keys: &[u64], total_cells: usize, start: &mut Vec<u32>, order: 
                 }
             }
         });
+}
+
+/// Sizes a counting sort's outputs, keeping their storage: `start` to `total_cells + 1`
+/// entries (the last one `n`, the others written by the sort) and `order` to `n`.
+fn size_sort_outputs(start: &mut Vec<u32>, order: &mut Vec<u32>, total_cells: usize, n: usize) {
+    resize_for_overwrite(start, total_cells + 1);
+    resize_for_overwrite(order, n);
+    start[total_cells] = n as u32;
 }
 
 /// [`counting_sort`] by chunks of particles, where one histogram of every cell per chunk is
@@ -574,12 +574,7 @@ fn counting_sort_by_chunks(
             histogram
         })
         .collect();
-    // Every entry is written below: kept, not cleared.
-    start.truncate(total_cells + 1);
-    start.resize(total_cells + 1, 0);
-    order.truncate(n);
-    order.resize(n, 0);
-    start[total_cells] = n as u32;
+    size_sort_outputs(start, order, total_cells, n);
     // The prefix sum, over ranges of cells in parallel: each range's total, then from its
     // base each cell's start and each chunk's first slot in the cell (in place of its count).
     let cells_per_range = total_cells.div_ceil(chunks).max(1);

@@ -49,10 +49,8 @@ impl SortedParticles {
         const CHUNK: usize = 4096;
         let n = order.len();
         for values in [&mut self.x, &mut self.y, &mut self.z] {
-            // The first n are all written below: kept, not cleared, so that a call on as many
-            // particles as the last writes them once. The padding is written afresh.
-            values.truncate(n);
-            values.resize(n, 0.0);
+            // The first n are all written below; the padding is written afresh.
+            resize_for_overwrite(values, n);
             values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
         }
         self.x[..n]
@@ -69,6 +67,14 @@ impl SortedParticles {
         order.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
         self.id = order;
     }
+}
+
+/// Sets `values` to `length` entries for a caller that writes every one of them: the storage
+/// and the entries already there are kept (a call on as many particles as the last writes
+/// its arrays once, with no clearing pass), and only new entries are zeroed.
+pub(super) fn resize_for_overwrite<T: Copy + Default>(values: &mut Vec<T>, length: usize) {
+    values.truncate(length);
+    values.resize(length, T::default());
 }
 
 /// What one task of the query phase found, for a run of consecutive sorted slots.
@@ -231,9 +237,7 @@ fn inclusive_offsets(counts: &[u32], offsets: &mut Vec<u32>) {
         total <= u32::MAX as u64,
         "{total} neighbour pairs do not fit 32-bit offsets"
     );
-    // Every entry is written below: kept, not cleared.
-    offsets.truncate(counts.len() + 1);
-    offsets.resize(counts.len() + 1, 0);
+    resize_for_overwrite(offsets, counts.len() + 1);
     offsets[0] = 0;
     let mut base = 0u32;
     let bases: Vec<u32> = totals
