@@ -19,7 +19,9 @@
 
 use rayon::prelude::*;
 
-use super::scan::{Query, Scan, SortedParticles, TaskPool, lists_by_id, resize_for_overwrite};
+use super::scan::{
+    Query, Scan, SortedParticles, TaskPool, exclusive_sums, lists_by_id, resize_for_overwrite,
+};
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::error::Error;
 
@@ -591,12 +593,7 @@ fn counting_sort_by_chunks(
         .par_iter()
         .map(|pieces| pieces.iter().map(|piece| piece.iter().sum::<u32>()).sum())
         .collect();
-    let bases = totals.iter().scan(0u32, |running, &total| {
-        let base = *running;
-        *running += total;
-        Some(base)
-    });
-    let bases: Vec<u32> = bases.collect();
+    let bases = exclusive_sums(totals.into_iter());
     ranges
         .into_par_iter()
         .zip(start[..total_cells].par_chunks_mut(cells_per_range))

@@ -222,6 +222,18 @@ pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut N
     unsafe { ids.set_len(total as usize) };
 }
 
+/// Where each part begins, given the parts' sizes in order: 0, then the running sums of all
+/// but the last.
+pub(super) fn exclusive_sums(sizes: impl Iterator<Item = u32>) -> Vec<u32> {
+    sizes
+        .scan(0u32, |running, size| {
+            let first = *running;
+            *running += size;
+            Some(first)
+        })
+        .collect()
+}
+
 /// Ids per chunk of [`inclusive_offsets`]' parallel prefix sum.
 const OFFSETS_PER_CHUNK: usize = 1 << 16;
 
@@ -239,15 +251,8 @@ fn inclusive_offsets(counts: &[u32], offsets: &mut Vec<u32>) {
     );
     resize_for_overwrite(offsets, counts.len() + 1);
     offsets[0] = 0;
-    let mut base = 0u32;
-    let bases: Vec<u32> = totals
-        .iter()
-        .map(|&chunk_total| {
-            let chunk_base = base;
-            base += chunk_total as u32;
-            chunk_base
-        })
-        .collect();
+    // Fits: the total does.
+    let bases = exclusive_sums(totals.iter().map(|&chunk_total| chunk_total as u32));
     offsets[1..]
         .par_chunks_mut(OFFSETS_PER_CHUNK)
         .zip(counts.par_chunks(OFFSETS_PER_CHUNK))
