@@ -366,7 +366,9 @@ impl Scan {
             // SAFETY: `detect` chose this only where AVX2 is present; the caller's guarantee
             // on `out`.
             #[cfg(target_arch = "x86_64")]
-            Scan::Avx2 => unsafe { scan_avx2(x, y, z, id, length, query, out) },
+            Scan::Avx2 => unsafe {
+                scan_runs_avx2(sorted, &[(slots.start, slots.end)], query, out)
+            },
             // SAFETY: `detect` chose this only where AVX-512F is present; the caller's
             // guarantee on `out`.
             #[cfg(target_arch = "x86_64")]
@@ -396,6 +398,10 @@ impl Scan {
             // guarantee on `out`.
             #[cfg(target_arch = "x86_64")]
             Scan::Avx512 => unsafe { scan_runs_avx512(sorted, runs, query, out) },
+            // SAFETY: `detect` chose this only where AVX2 is present; the caller's guarantee
+            // on `out`.
+            #[cfg(target_arch = "x86_64")]
+            Scan::Avx2 => unsafe { scan_runs_avx2(sorted, runs, query, out) },
             _ => {
                 let mut found = 0;
                 for &(begin, end) in runs {
@@ -547,21 +553,19 @@ const LEFT_PACK: [[u32; 8]; 256] = {
 #[cfg(target_arch = "x86_64")]
 const LANES: [i32; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
 
-/// The AVX2 scan: eight distances at once, their mask (lanes past the run masked off), and the
-/// selected ids packed to the front of one vector store.
+/// The AVX2 scan of several runs, the query's vectors made once: eight distances at a time,
+/// their mask (lanes past the run masked off), and the selected ids packed to the front of one
+/// vector store.
 ///
 /// # Safety
-/// AVX2 must be present; the slices hold at least `length` rounded up to a multiple of 8
-/// values (the sorted arrays are padded); `out` must be valid for writes of
-/// `length + Scan::OVERHANG` ids.
+/// AVX2 must be present; every run ends at least [`Scan::OVERHANG`] before the end of the
+/// (padded) arrays; `out` must be valid for writes of the runs' total length plus
+/// `Scan::OVERHANG` ids.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn scan_avx2(
-    x: &[f32],
-    y: &[f32],
-    z: &[f32],
-    id: &[u32],
-    length: usize,
+unsafe fn scan_runs_avx2(
+    sorted: &SortedParticles,
+    runs: &[(usize, usize)],
     query: &Query,
     out: *mut u32,
 ) -> usize {
@@ -572,35 +576,45 @@ unsafe fn scan_avx2(
     let me = _mm256_set1_epi32(query.id as i32);
     // SAFETY: eight lane numbers.
     let lanes = unsafe { _mm256_loadu_si256(LANES.as_ptr() as *const __m256i) };
+    let padded = sorted
+        .x
+        .len()
+        .min(sorted.y.len())
+        .min(sorted.z.len())
+        .min(sorted.id.len());
     let mut found = 0;
-    let mut k = 0;
-    while k < length {
-        let chunk = length.min(k + 8);
-        assert!(k + 8 <= x.len() && k + 8 <= y.len() && k + 8 <= z.len() && k + 8 <= id.len());
-        // SAFETY: lanes k..k + 8 lie inside the (padded) slices, as just checked; `out` has
-        // room for found + 8 since found <= k.
-        unsafe {
-            let dx = _mm256_sub_ps(vx, _mm256_loadu_ps(x.as_ptr().add(k)));
-            let dy = _mm256_sub_ps(vy, _mm256_loadu_ps(y.as_ptr().add(k)));
-            let dz = _mm256_sub_ps(vz, _mm256_loadu_ps(z.as_ptr().add(k)));
-            let squared = _mm256_add_ps(
-                _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
-                _mm256_mul_ps(dz, dz),
-            );
-            let inside = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(squared, bound));
-            let in_run = _mm256_cmpgt_epi32(_mm256_set1_epi32((chunk - k) as i32), lanes);
-            let ids = _mm256_loadu_si256(id.as_ptr().add(k) as *const __m256i);
-            let other = _mm256_andnot_si256(_mm256_cmpeq_epi32(ids, me), inside);
-            let selected = _mm256_and_si256(other, in_run);
-            let mask = _mm256_movemask_ps(_mm256_castsi256_ps(selected)) as usize;
-            let pack = _mm256_loadu_si256(LEFT_PACK[mask].as_ptr() as *const __m256i);
-            _mm256_storeu_si256(
-                out.add(found) as *mut __m256i,
-                _mm256_permutevar8x32_epi32(ids, pack),
-            );
-            found += mask.count_ones() as usize;
+    for &(begin, end) in runs {
+        let mut k = begin;
+        while k < end {
+            assert!(k + 8 <= padded);
+            // SAFETY: lanes k..k + 8 lie inside the (padded) arrays, as just checked; `out`
+            // has room for found + 8, since found is at most the candidates before k.
+            unsafe {
+                // The same operations in the same order as the scalar test (no fused
+                // multiply-add), so it decides exactly as `are_neighbours` does.
+                let dx = _mm256_sub_ps(vx, _mm256_loadu_ps(sorted.x.as_ptr().add(k)));
+                let dy = _mm256_sub_ps(vy, _mm256_loadu_ps(sorted.y.as_ptr().add(k)));
+                let dz = _mm256_sub_ps(vz, _mm256_loadu_ps(sorted.z.as_ptr().add(k)));
+                let squared = _mm256_add_ps(
+                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                    _mm256_mul_ps(dz, dz),
+                );
+                let inside = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(squared, bound));
+                let remaining = _mm256_set1_epi32((end - k).min(8) as i32);
+                let in_run = _mm256_cmpgt_epi32(remaining, lanes);
+                let ids = _mm256_loadu_si256(sorted.id.as_ptr().add(k) as *const __m256i);
+                let other = _mm256_andnot_si256(_mm256_cmpeq_epi32(ids, me), inside);
+                let selected = _mm256_and_si256(other, in_run);
+                let mask = _mm256_movemask_ps(_mm256_castsi256_ps(selected)) as usize;
+                let pack = _mm256_loadu_si256(LEFT_PACK[mask].as_ptr() as *const __m256i);
+                _mm256_storeu_si256(
+                    out.add(found) as *mut __m256i,
+                    _mm256_permutevar8x32_epi32(ids, pack),
+                );
+                found += mask.count_ones() as usize;
+            }
+            k += 8;
         }
-        k += 8;
     }
     found
 }
