@@ -346,14 +346,8 @@ impl NeighbourFinder for UniformGrid {
                     }
                     let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
                     let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
-                    for s in cell.begin as usize..cell.end as usize {
-                        let query = Query {
-                            position: [sorted.x[s], sorted.y[s], sorted.z[s]],
-                            id: sorted.id[s],
-                            radius_squared,
-                        };
-                        lists.push_scanned(scan, sorted, &runs, candidates, &query);
-                    }
+                    let queries = cell.begin as usize..cell.end as usize;
+                    lists.push_cell(scan, sorted, &runs, candidates, queries, radius_squared);
                 }
             });
         lists_by_id(tasks, &sorted.id[..n], lists);

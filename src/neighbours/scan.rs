@@ -98,6 +98,7 @@ impl TaskLists {
 
     /// Appends the next slot's list: the neighbours of `query` among the candidates in
     /// `runs` (`candidates` slots in all), found by `scan`, sorted ascending.
+    #[inline(always)]
     pub(super) fn push_scanned(
         &mut self,
         scan: Scan,
@@ -108,6 +109,102 @@ impl TaskLists {
     ) {
         let before = self.scan_into_ids(scan, sorted, runs, candidates, query);
         scan.sort_distinct(&mut self.ids[before..]);
+    }
+
+    /// Appends the lists of slots `queries`, which share their candidates: the neighbours of
+    /// each among the `candidates` slots in `runs`, sorted ascending. With AVX2 or AVX-512 the
+    /// whole loop is compiled for them, so that the scan and the sort of each list are inlined
+    /// into it rather than called once a query.
+    pub(super) fn push_cell(
+        &mut self,
+        scan: Scan,
+        sorted: &SortedParticles,
+        runs: &[(usize, usize)],
+        candidates: usize,
+        queries: std::ops::Range<usize>,
+        radius_squared: f32,
+    ) {
+        match scan {
+            // SAFETY: `detect` chose either only where AVX2 (and for AVX-512, AVX-512F) is
+            // present.
+            #[cfg(target_arch = "x86_64")]
+            Scan::Avx2 => unsafe {
+                self.push_cell_avx2(sorted, runs, candidates, queries, radius_squared)
+            },
+            #[cfg(target_arch = "x86_64")]
+            Scan::Avx512 => unsafe {
+                self.push_cell_avx512(sorted, runs, candidates, queries, radius_squared)
+            },
+            _ => self.push_cell_with(scan, sorted, runs, candidates, queries, radius_squared),
+        }
+    }
+
+    /// [`TaskLists::push_cell`] compiled for AVX2.
+    ///
+    /// # Safety
+    /// AVX2 must be present.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn push_cell_avx2(
+        &mut self,
+        sorted: &SortedParticles,
+        runs: &[(usize, usize)],
+        candidates: usize,
+        queries: std::ops::Range<usize>,
+        radius_squared: f32,
+    ) {
+        self.push_cell_with(
+            Scan::Avx2,
+            sorted,
+            runs,
+            candidates,
+            queries,
+            radius_squared,
+        )
+    }
+
+    /// [`TaskLists::push_cell`] compiled for AVX-512F (and AVX2, which the sort uses).
+    ///
+    /// # Safety
+    /// AVX-512F and AVX2 must be present.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2")]
+    unsafe fn push_cell_avx512(
+        &mut self,
+        sorted: &SortedParticles,
+        runs: &[(usize, usize)],
+        candidates: usize,
+        queries: std::ops::Range<usize>,
+        radius_squared: f32,
+    ) {
+        self.push_cell_with(
+            Scan::Avx512,
+            sorted,
+            runs,
+            candidates,
+            queries,
+            radius_squared,
+        )
+    }
+
+    #[inline(always)]
+    fn push_cell_with(
+        &mut self,
+        scan: Scan,
+        sorted: &SortedParticles,
+        runs: &[(usize, usize)],
+        candidates: usize,
+        queries: std::ops::Range<usize>,
+        radius_squared: f32,
+    ) {
+        for s in queries {
+            let query = Query {
+                position: [sorted.x[s], sorted.y[s], sorted.z[s]],
+                id: sorted.id[s],
+                radius_squared,
+            };
+            self.push_scanned(scan, sorted, runs, candidates, &query);
+        }
     }
 
     /// Appends the next slot's list: the neighbours of `query` among the first `candidates`
@@ -447,6 +544,7 @@ impl Scan {
 /// # Safety
 /// AVX2 must be present.
 #[cfg(target_arch = "x86_64")]
+#[inline]
 #[target_feature(enable = "avx2")]
 unsafe fn rank_sort_avx2(values: &mut [u32]) {
     use std::arch::x86_64::*;
@@ -562,6 +660,7 @@ const LANES: [i32; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
 /// (padded) arrays; `out` must be valid for writes of the runs' total length plus
 /// `Scan::OVERHANG` ids.
 #[cfg(target_arch = "x86_64")]
+#[inline]
 #[target_feature(enable = "avx2")]
 unsafe fn scan_runs_avx2(
     sorted: &SortedParticles,
@@ -628,6 +727,7 @@ unsafe fn scan_runs_avx2(
 /// (padded) arrays; `out` must be valid for writes of the runs' total length plus
 /// `Scan::OVERHANG` ids.
 #[cfg(target_arch = "x86_64")]
+#[inline]
 #[target_feature(enable = "avx512f")]
 unsafe fn scan_runs_avx512(
     sorted: &SortedParticles,
