@@ -512,9 +512,11 @@ impl Scan {
 }
 
 impl Scan {
-    /// Lists at most this long are sorted by rank with AVX2; longer ones by the standard sort,
-    /// which is faster there (the rank sort's work grows as the square of the length).
-    const RANK_SORT_LONGEST: usize = 32;
+    /// Lists at most this long are sorted by rank with AVX2; longer ones by the standard sort
+    /// (the rank sort's work grows as the square of the length). On random distinct ids
+    /// (AMD EPYC, AVX2) the rank sort took 41 against 158 ns at 16 ids, 373 against 653 at
+    /// 96 and 592 against 913 at 128.
+    const RANK_SORT_LONGEST: usize = 128;
 
     /// Sorts `values`, which are distinct, in ascending order.
     ///
@@ -522,7 +524,8 @@ impl Scan {
     /// insertion sort could predict. Where AVX2 is, a short list's values are instead placed
     /// at their ranks, the number of values below each, counted eight at a time without a
     /// branch: exact because the values are distinct. On lists of 19 ids in random order it
-    /// takes about a third of the standard sort's time, and no more on lists nearly in order.
+    /// takes about a third of the standard sort's time, and no more on lists nearly in order;
+    /// on the hundred-id lists of a dense pool, about half.
     #[inline(always)]
     pub(super) fn sort_distinct(self, values: &mut [u32]) {
         match self {
