@@ -22,7 +22,7 @@ pub const MAX_PAIRS: u64 = u32::MAX as u64;
 
 /// Refuses, before any list is made, a search whose lists would not fit 32-bit offsets or
 /// this machine's memory, naming the count and the limit. Bounds come first, from cell
-/// occupancies in O(n): an upper bound (every pair of particles in neighbouring cells of side
+/// occupancies (a parallel sort of the cells): an upper bound (every pair of particles in neighbouring cells of side
 /// `h`) that clears most searches at once, and a lower bound (every pair sharing a cell of
 /// side below `h/√3`, which are all neighbours) that refuses dense clumps and coincident
 /// points at once. Only between the two are the pairs counted exactly.
@@ -79,8 +79,9 @@ pub struct PairBounds {
 }
 
 impl PairBounds {
-    /// The bounds for `input`, in O(n) time and O(occupied cells) memory (for a plain search;
-    /// with the extensions, 0 and every pair of a searching particle).
+    /// The bounds for `input`, in O(n log n) time (a parallel sort of the particles' cells)
+    /// and O(n) memory (for a plain search; with the extensions, 0 and every pair of a
+    /// searching particle).
     pub fn of(input: &super::SearchInput) -> Self {
         if !input.is_plain() {
             // Pairs through a periodic box's sides are not in the cells below: with the
@@ -92,35 +93,64 @@ impl PairBounds {
             };
         }
         let h = input.support_radius as f64;
-        let occupancy = |side: f64| {
-            let mut cells: std::collections::HashMap<[i64; 3], u64> =
-                std::collections::HashMap::new();
-            for p in input.positions {
-                let key = p.map(|v| (v as f64 / side).floor() as i64);
-                *cells.entry(key).or_insert(0) += 1;
-            }
-            cells
-        };
-        let lower = occupancy(h / 1.75)
-            .values()
-            .fold(0u64, |sum, &m| sum.saturating_add(m.saturating_mul(m - 1)));
-        let cells = occupancy(h);
-        let mut upper = 0u64;
-        for (key, &count) in &cells {
-            let mut around = 0u64;
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        let neighbour = [key[0] + dx, key[1] + dy, key[2] + dz];
-                        around += cells.get(&neighbour).copied().unwrap_or(0);
+        let lower = occupied_cells(input.positions, h / 1.75)
+            .par_iter()
+            .map(|&(_, m)| m.saturating_mul(m - 1))
+            .reduce(|| 0, u64::saturating_add);
+        let cells = occupied_cells(input.positions, h);
+        // Cells are in (x, y, z) order, so the three cells (x + dx, y + dy, z - 1 ..= z + 1)
+        // of each of the nine (dx, dy) offsets are consecutive there, and where they begin
+        // ascends with the cell: each chunk of cells walks one cursor per offset forward.
+        let upper = cells
+            .par_chunks(4096)
+            .map(|chunk| {
+                let offsets = [-1i64, 0, 1];
+                let mut cursors: Vec<usize> = offsets
+                    .iter()
+                    .flat_map(|&dx| offsets.iter().map(move |&dy| (dx, dy)))
+                    .map(|(dx, dy)| {
+                        let [x, y, z] = chunk[0].0;
+                        let first = [x + dx, y + dy, z - 1];
+                        cells.partition_point(|(key, _)| *key < first)
+                    })
+                    .collect();
+                let mut sum = 0u64;
+                for &([x, y, z], count) in chunk {
+                    let mut around = 0u64;
+                    for (k, cursor) in cursors.iter_mut().enumerate() {
+                        let (dx, dy) = (offsets[k / 3], offsets[k % 3]);
+                        let (first, last) = ([x + dx, y + dy, z - 1], [x + dx, y + dy, z + 1]);
+                        while *cursor < cells.len() && cells[*cursor].0 < first {
+                            *cursor += 1;
+                        }
+                        around += cells[*cursor..]
+                            .iter()
+                            .take(3)
+                            .take_while(|(key, _)| *key <= last)
+                            .map(|&(_, m)| m)
+                            .sum::<u64>();
                     }
+                    // Every particle of the cell with every other particle around it.
+                    sum = sum.saturating_add(count.saturating_mul(around - 1));
                 }
-            }
-            // Every particle of the cell with every other particle around it.
-            upper = upper.saturating_add(count.saturating_mul(around - 1));
-        }
+                sum
+            })
+            .reduce(|| 0, u64::saturating_add);
         Self { lower, upper }
     }
+}
+
+/// The occupied cells of side `side` and their particle counts, in (x, y, z) order: the
+/// particles' cells sorted, in parallel, and counted run by run.
+fn occupied_cells(positions: &[[f32; 3]], side: f64) -> Vec<([i64; 3], u64)> {
+    let mut keys: Vec<[i64; 3]> = positions
+        .par_iter()
+        .map(|p| p.map(|v| (v as f64 / side).floor() as i64))
+        .collect();
+    keys.par_sort_unstable();
+    keys.chunk_by(|a, b| a == b)
+        .map(|run| (run[0], run.len() as u64))
+        .collect()
 }
 
 /// Memory available to new allocations (Linux `MemAvailable`), when the system says.
@@ -463,6 +493,69 @@ mod tests {
         let input = crate::neighbours::SearchInput::new(&same, lattice, radius);
         let bounds = PairBounds::of(&input);
         assert_eq!((bounds.lower, bounds.upper), (9900, 9900));
+    }
+
+    /// The bounds as first written: cells counted in hash maps, and the 27 cells around
+    /// each looked up one by one.
+    fn bounds_by_hash_maps(positions: &[[f32; 3]], h: f64) -> (u64, u64) {
+        let occupancy = |side: f64| {
+            let mut cells = std::collections::HashMap::<[i64; 3], u64>::new();
+            for p in positions {
+                *cells
+                    .entry(p.map(|v| (v as f64 / side).floor() as i64))
+                    .or_insert(0) += 1;
+            }
+            cells
+        };
+        let lower = occupancy(h / 1.75).values().map(|&m| m * (m - 1)).sum();
+        let cells = occupancy(h);
+        let mut upper = 0;
+        for (key, &count) in &cells {
+            let mut around = 0;
+            for d in 0..27i64 {
+                let neighbour = [
+                    key[0] + d % 3 - 1,
+                    key[1] + d / 3 % 3 - 1,
+                    key[2] + d / 9 - 1,
+                ];
+                around += cells.get(&neighbour).copied().unwrap_or(0);
+            }
+            upper += count * (around - 1);
+        }
+        (lower, upper)
+    }
+
+    /// The sorted cells with their cursors give the bounds that hash maps give, on clouds
+    /// from one chunk of cells to many, sparse and clumped.
+    #[test]
+    fn pair_bounds_are_those_of_hash_maps() {
+        let mut random = crate::rng::SplitMix64::new(11);
+        let radius = 0.05f32;
+        for (n, side, clump) in [
+            (300usize, 0.3f64, 0.0),
+            (20_000, 1.0, 0.0),
+            (20_000, 4.0, 0.9),
+        ] {
+            let points: Vec<[f64; 3]> = (0..n)
+                .map(|_| {
+                    let scale = if random.next_f64() < clump {
+                        0.05
+                    } else {
+                        side
+                    };
+                    std::array::from_fn(|_| random.next_f64() * scale)
+                })
+                .collect();
+            let (lattice, positions) =
+                crate::lattice::Lattice::anchor_points(radius, &points, "test").unwrap();
+            let input = crate::neighbours::SearchInput::new(&positions, lattice, radius);
+            let bounds = PairBounds::of(&input);
+            assert_eq!(
+                (bounds.lower, bounds.upper),
+                bounds_by_hash_maps(&positions, radius as f64),
+                "{n} points in {side}"
+            );
+        }
     }
 
     fn lists(rows: &[&[u32]]) -> NeighbourLists {
