@@ -125,8 +125,8 @@ impl TaskLists {
         radius_squared: f32,
     ) {
         match scan {
-            // SAFETY: `detect` chose either only where AVX2 (and for AVX-512, AVX-512F) is
-            // present.
+            // SAFETY: `available` offers either only where AVX2 and POPCNT (and for AVX-512,
+            // AVX-512F) are present.
             #[cfg(target_arch = "x86_64")]
             Scan::Avx2 => unsafe {
                 self.push_cell_avx2(sorted, runs, candidates, queries, radius_squared)
@@ -142,9 +142,9 @@ impl TaskLists {
     /// [`TaskLists::push_cell`] compiled for AVX2.
     ///
     /// # Safety
-    /// AVX2 must be present.
+    /// AVX2 and POPCNT must be present.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     unsafe fn push_cell_avx2(
         &mut self,
         sorted: &SortedParticles,
@@ -166,9 +166,9 @@ impl TaskLists {
     /// [`TaskLists::push_cell`] compiled for AVX-512F (and AVX2, which the sort uses).
     ///
     /// # Safety
-    /// AVX-512F and AVX2 must be present.
+    /// AVX-512F, AVX2 and POPCNT must be present.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx2")]
+    #[target_feature(enable = "avx512f,avx2,popcnt")]
     unsafe fn push_cell_avx512(
         &mut self,
         sorted: &SortedParticles,
@@ -398,27 +398,18 @@ impl Scan {
 
     /// The fastest scan this processor runs.
     pub(super) fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx2")
-            {
-                return Scan::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return Scan::Avx2;
-            }
-        }
-        Scan::Scalar
+        Self::available().pop().expect("the scalar scan")
     }
 
-    /// Every scan this processor runs, for tests.
-    #[cfg(test)]
-    fn available() -> Vec<Self> {
+    /// Every scan this processor runs, slowest first. The vector scans count the selected
+    /// lanes with POPCNT, which every processor with AVX2 has.
+    pub(super) fn available() -> Vec<Self> {
         let mut scans = vec![Scan::Scalar];
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("popcnt")
+            {
                 scans.push(Scan::Avx2);
                 if std::arch::is_x86_feature_detected!("avx512f") {
                     scans.push(Scan::Avx512);
@@ -460,13 +451,13 @@ impl Scan {
                     out,
                 )
             },
-            // SAFETY: `detect` chose this only where AVX2 is present; the caller's guarantee
+            // SAFETY: `available` offers this only where AVX2 and POPCNT are present; the caller's guarantee
             // on `out`.
             #[cfg(target_arch = "x86_64")]
             Scan::Avx2 => unsafe {
                 scan_runs_avx2(sorted, &[(slots.start, slots.end)], query, out)
             },
-            // SAFETY: `detect` chose this only where AVX-512F is present; the caller's
+            // SAFETY: `available` offers this only where AVX-512F and POPCNT are present; the caller's
             // guarantee on `out`.
             #[cfg(target_arch = "x86_64")]
             Scan::Avx512 => unsafe {
@@ -491,11 +482,11 @@ impl Scan {
         out: *mut u32,
     ) -> usize {
         match self {
-            // SAFETY: `detect` chose this only where AVX-512F is present; the caller's
+            // SAFETY: `available` offers this only where AVX-512F and POPCNT are present; the caller's
             // guarantee on `out`.
             #[cfg(target_arch = "x86_64")]
             Scan::Avx512 => unsafe { scan_runs_avx512(sorted, runs, query, out) },
-            // SAFETY: `detect` chose this only where AVX2 is present; the caller's guarantee
+            // SAFETY: `available` offers this only where AVX2 and POPCNT are present; the caller's guarantee
             // on `out`.
             #[cfg(target_arch = "x86_64")]
             Scan::Avx2 => unsafe { scan_runs_avx2(sorted, runs, query, out) },
@@ -531,7 +522,7 @@ impl Scan {
         match self {
             #[cfg(target_arch = "x86_64")]
             Scan::Avx2 | Scan::Avx512 if values.len() <= Self::RANK_SORT_LONGEST => {
-                // SAFETY: `detect` chose either only where AVX2 is present.
+                // SAFETY: `available` offers either only where AVX2 is present.
                 unsafe { rank_sort_avx2(values) };
             }
             _ => values.sort_unstable(),
@@ -545,10 +536,10 @@ impl Scan {
 /// to whole vectors, and written back at their ranks.
 ///
 /// # Safety
-/// AVX2 must be present.
+/// AVX2 and POPCNT must be present.
 #[cfg(target_arch = "x86_64")]
 #[inline]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 unsafe fn rank_sort_avx2(values: &mut [u32]) {
     use std::arch::x86_64::*;
     const LONGEST: usize = Scan::RANK_SORT_LONGEST;
@@ -659,12 +650,12 @@ const LANES: [i32; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
 /// vector store.
 ///
 /// # Safety
-/// AVX2 must be present; every run ends at least [`Scan::OVERHANG`] before the end of the
+/// AVX2 and POPCNT must be present; every run ends at least [`Scan::OVERHANG`] before the end of the
 /// (padded) arrays; `out` must be valid for writes of the runs' total length plus
 /// `Scan::OVERHANG` ids.
 #[cfg(target_arch = "x86_64")]
 #[inline]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 unsafe fn scan_runs_avx2(
     sorted: &SortedParticles,
     runs: &[(usize, usize)],
@@ -726,12 +717,12 @@ unsafe fn scan_runs_avx2(
 /// front of one vector store (`vpcompressd` in a register).
 ///
 /// # Safety
-/// AVX-512F must be present; every run ends at least [`Scan::OVERHANG`] before the end of the
+/// AVX-512F and POPCNT must be present; every run ends at least [`Scan::OVERHANG`] before the end of the
 /// (padded) arrays; `out` must be valid for writes of the runs' total length plus
 /// `Scan::OVERHANG` ids.
 #[cfg(target_arch = "x86_64")]
 #[inline]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,popcnt")]
 unsafe fn scan_runs_avx512(
     sorted: &SortedParticles,
     runs: &[(usize, usize)],
