@@ -86,6 +86,8 @@ pub(super) struct TaskLists {
     pub(super) counts: Vec<u32>,
     /// Every slot's neighbours, sorted ascending per slot.
     pub(super) ids: Vec<u32>,
+    /// Where the second query of a pair scanned together puts its neighbours first.
+    pub(super) second: Vec<u32>,
 }
 
 impl TaskLists {
@@ -153,12 +155,60 @@ impl TaskLists {
         queries: std::ops::Range<usize>,
         radius_squared: f32,
     ) {
+        let mut s = queries.start;
+        while s + 2 <= queries.end {
+            let query = |s: usize| Query {
+                position: [sorted.x[s], sorted.y[s], sorted.z[s]],
+                id: sorted.id[s],
+                radius_squared,
+            };
+            let (first, second) = (query(s), query(s + 1));
+            let before = self.ids.len();
+            self.ids.reserve(2 * candidates + Scan::OVERHANG);
+            self.second.clear();
+            self.second.reserve(candidates + Scan::OVERHANG);
+            // SAFETY: both outputs have room for every candidate and the overhang; AVX2 and
+            // POPCNT are present (this function's own requirement).
+            let (found_first, found_second) = unsafe {
+                scan_runs_pair_avx2(
+                    sorted,
+                    runs,
+                    [&first, &second],
+                    [self.ids.as_mut_ptr().add(before), self.second.as_mut_ptr()],
+                )
+            };
+            // SAFETY: the scan wrote that many ids to each.
+            unsafe {
+                self.ids.set_len(before + found_first);
+                self.second.set_len(found_second);
+            }
+            Scan::Avx2.sort_distinct(&mut self.ids[before..]);
+            self.counts.push(found_first as u32);
+            let middle = self.ids.len();
+            if found_second <= Scan::RANK_SORT_LONGEST {
+                // SAFETY: `ids` has room for `candidates` more (reserved above), and the two
+                // buffers are distinct; the sort writes every one of the `found_second`.
+                unsafe {
+                    rank_sort_avx2_into(
+                        self.second.as_ptr(),
+                        found_second,
+                        self.ids.as_mut_ptr().add(middle),
+                    );
+                    self.ids.set_len(middle + found_second);
+                }
+            } else {
+                self.ids.extend_from_slice(&self.second);
+                self.ids[middle..].sort_unstable();
+            }
+            self.counts.push(found_second as u32);
+            s += 2;
+        }
         self.push_cell_with(
             Scan::Avx2,
             sorted,
             runs,
             candidates,
-            queries,
+            s..queries.end,
             radius_squared,
         )
     }
@@ -262,6 +312,7 @@ impl TaskPool {
                 first_slot: 0,
                 counts: Vec::new(),
                 ids: Vec::new(),
+                second: Vec::new(),
             });
         }
         &mut self.tasks[..count]
@@ -541,9 +592,23 @@ impl Scan {
 #[inline]
 #[target_feature(enable = "avx2,popcnt")]
 unsafe fn rank_sort_avx2(values: &mut [u32]) {
+    let values_at = values.as_mut_ptr();
+    // SAFETY: the caller's guarantee; the sort reads every value before it writes any.
+    unsafe { rank_sort_avx2_into(values_at, values.len(), values_at) }
+}
+
+/// [`rank_sort_avx2`] of the `length` values at `source` into `destination`, which may be
+/// `source` itself: every value is read before any is written.
+///
+/// # Safety
+/// AVX2 and POPCNT must be present; `length` is at most [`Scan::RANK_SORT_LONGEST`]; `source` is valid
+/// for reads and `destination` for writes of `length` values, and the values are distinct.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+#[inline]
+unsafe fn rank_sort_avx2_into(source: *const u32, length: usize, destination: *mut u32) {
     use std::arch::x86_64::*;
     const LONGEST: usize = Scan::RANK_SORT_LONGEST;
-    let length = values.len();
     assert!(length <= LONGEST);
     let vectors = length.div_ceil(8);
     // The values with the sign bit flipped, so that signed compares order them as unsigned;
@@ -556,7 +621,7 @@ unsafe fn rank_sort_avx2(values: &mut [u32]) {
         for v in 0..vectors {
             let remaining = _mm256_set1_epi32((length - 8 * v) as i32);
             let present = _mm256_cmpgt_epi32(remaining, lanes);
-            let loaded = _mm256_maskload_epi32(values.as_ptr().add(8 * v) as *const i32, present);
+            let loaded = _mm256_maskload_epi32(source.add(8 * v) as *const i32, present);
             _mm256_storeu_si256(
                 flipped.as_mut_ptr().add(8 * v) as *mut __m256i,
                 _mm256_xor_si256(loaded, _mm256_set1_epi32(i32::MIN)),
@@ -587,7 +652,12 @@ unsafe fn rank_sort_avx2(values: &mut [u32]) {
     }
     // Distinct values have distinct ranks below `length`.
     for (&value, &rank) in flipped[..length].iter().zip(&ranks) {
-        values[rank as usize] = (value ^ i32::MIN) as u32;
+        // SAFETY: ranks are below `length`, within the caller's guarantee.
+        unsafe {
+            destination
+                .add(rank as usize)
+                .write((value ^ i32::MIN) as u32)
+        };
     }
 }
 
@@ -710,6 +780,96 @@ unsafe fn scan_runs_avx2(
         }
     }
     found
+}
+
+/// [`scan_runs_avx2`] for two queries over the same runs: each vector of candidates is loaded
+/// once and tested against both.
+///
+/// # Safety
+/// As [`scan_runs_avx2`], for each query and its output.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+#[inline]
+unsafe fn scan_runs_pair_avx2(
+    sorted: &SortedParticles,
+    runs: &[(usize, usize)],
+    queries: [&Query; 2],
+    out: [*mut u32; 2],
+) -> (usize, usize) {
+    use std::arch::x86_64::*;
+    let [px, py, pz] = queries[0].position;
+    let (ax, ay, az) = (_mm256_set1_ps(px), _mm256_set1_ps(py), _mm256_set1_ps(pz));
+    let a_id = _mm256_set1_epi32(queries[0].id as i32);
+    let [px, py, pz] = queries[1].position;
+    let (bx, by, bz) = (_mm256_set1_ps(px), _mm256_set1_ps(py), _mm256_set1_ps(pz));
+    let b_id = _mm256_set1_epi32(queries[1].id as i32);
+    let bound = _mm256_set1_ps(queries[0].radius_squared);
+    debug_assert_eq!(queries[0].radius_squared, queries[1].radius_squared);
+    // SAFETY: eight lane numbers.
+    let lanes = unsafe { _mm256_loadu_si256(LANES.as_ptr() as *const __m256i) };
+    let padded = sorted
+        .x
+        .len()
+        .min(sorted.y.len())
+        .min(sorted.z.len())
+        .min(sorted.id.len());
+    let (mut found_a, mut found_b) = (0, 0);
+    for &(begin, end) in runs {
+        let mut k = begin;
+        while k < end {
+            assert!(k + 8 <= padded);
+            // SAFETY: lanes k..k + 8 lie inside the (padded) arrays, as just checked; each
+            // output has room for its found + 8, since found is at most the candidates
+            // before k.
+            unsafe {
+                let x = _mm256_loadu_ps(sorted.x.as_ptr().add(k));
+                let y = _mm256_loadu_ps(sorted.y.as_ptr().add(k));
+                let z = _mm256_loadu_ps(sorted.z.as_ptr().add(k));
+                let ids = _mm256_loadu_si256(sorted.id.as_ptr().add(k) as *const __m256i);
+                let remaining = _mm256_set1_epi32((end - k).min(8) as i32);
+                let in_run = _mm256_cmpgt_epi32(remaining, lanes);
+                // The same operations in the same order as the scalar test.
+                let dx = _mm256_sub_ps(ax, x);
+                let dy = _mm256_sub_ps(ay, y);
+                let dz = _mm256_sub_ps(az, z);
+                let squared = _mm256_add_ps(
+                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                    _mm256_mul_ps(dz, dz),
+                );
+                let inside = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(squared, bound));
+                let other = _mm256_andnot_si256(_mm256_cmpeq_epi32(ids, a_id), inside);
+                let mask_a =
+                    _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_and_si256(other, in_run)))
+                        as usize;
+                let dx = _mm256_sub_ps(bx, x);
+                let dy = _mm256_sub_ps(by, y);
+                let dz = _mm256_sub_ps(bz, z);
+                let squared = _mm256_add_ps(
+                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+                    _mm256_mul_ps(dz, dz),
+                );
+                let inside = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(squared, bound));
+                let other = _mm256_andnot_si256(_mm256_cmpeq_epi32(ids, b_id), inside);
+                let mask_b =
+                    _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_and_si256(other, in_run)))
+                        as usize;
+                let pack_a = _mm256_loadu_si256(LEFT_PACK[mask_a].as_ptr() as *const __m256i);
+                let pack_b = _mm256_loadu_si256(LEFT_PACK[mask_b].as_ptr() as *const __m256i);
+                _mm256_storeu_si256(
+                    out[0].add(found_a) as *mut __m256i,
+                    _mm256_permutevar8x32_epi32(ids, pack_a),
+                );
+                _mm256_storeu_si256(
+                    out[1].add(found_b) as *mut __m256i,
+                    _mm256_permutevar8x32_epi32(ids, pack_b),
+                );
+                found_a += mask_a.count_ones() as usize;
+                found_b += mask_b.count_ones() as usize;
+            }
+            k += 8;
+        }
+    }
+    (found_a, found_b)
 }
 
 /// The AVX-512 scan of several runs, the query's vectors made once: sixteen distances at a
@@ -891,6 +1051,58 @@ mod tests {
     /// Several runs in one call find what the scalar scan finds run by run, one list after
     /// the other, for every scan: empty runs, runs of a whole vector and of a partial one, and
     /// runs that are not adjacent.
+    /// A cell's queries pushed together (with AVX2, two at a time, an odd one alone) give the
+    /// lists that the scalar scan and sort give, query by query, for one to seven queries.
+    #[test]
+    fn every_scan_pushes_a_cells_lists_as_the_scalar_scan_does() {
+        let mut random = SplitMix64::new(9);
+        let n = 240;
+        let sorted = lattice_particles(&mut random, n, 10.0 / 64.0, |i| (i * 37 + 5) % 1000);
+        let runs = [(0, 13), (20, 20), (25, 71), (90, 133), (200, 240)];
+        let candidates = runs.iter().map(|(begin, end)| end - begin).sum();
+        let radius_squared = 0.0078125;
+        for queries in 1..=7 {
+            let first = 30;
+            let mut expected = TaskLists {
+                first_slot: first,
+                counts: Vec::new(),
+                ids: Vec::new(),
+                second: Vec::new(),
+            };
+            for s in first..first + queries {
+                let query = Query {
+                    position: [sorted.x[s], sorted.y[s], sorted.z[s]],
+                    id: sorted.id[s],
+                    radius_squared,
+                };
+                expected.push_scanned(Scan::Scalar, &sorted, &runs, candidates, &query);
+            }
+            assert!(
+                expected.ids.len() > 2 * queries,
+                "the test must find neighbours"
+            );
+            for scan in Scan::available() {
+                let mut lists = TaskLists {
+                    first_slot: first,
+                    counts: vec![7],
+                    ids: vec![1, 2, 3],
+                    second: vec![4],
+                };
+                lists.restart(first);
+                lists.push_cell(
+                    scan,
+                    &sorted,
+                    &runs,
+                    candidates,
+                    first..first + queries,
+                    radius_squared,
+                );
+                assert_eq!(lists.counts, expected.counts, "{scan:?}, {queries} queries");
+                assert_eq!(lists.ids, expected.ids, "{scan:?}, {queries} queries");
+            }
+        }
+    }
+
     #[test]
     fn every_scan_of_several_runs_concatenates_the_runs() {
         let mut random = SplitMix64::new(4);
