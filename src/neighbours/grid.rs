@@ -20,7 +20,8 @@
 use rayon::prelude::*;
 
 use super::scan::{
-    Query, Scan, SortedParticles, TaskPool, exclusive_sums, lists_by_id, resize_for_overwrite,
+    CellQueries, Query, Scan, SortedParticles, TaskPool, exclusive_sums, lists_by_id,
+    resize_for_overwrite,
 };
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::error::Error;
@@ -346,8 +347,16 @@ impl NeighbourFinder for UniformGrid {
                     }
                     let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
                     let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
-                    let queries = cell.begin as usize..cell.end as usize;
-                    lists.push_cell(scan, sorted, &runs, candidates, queries, radius_squared);
+                    lists.push_cell(
+                        scan,
+                        &CellQueries {
+                            sorted,
+                            runs: &runs,
+                            candidates,
+                            queries: cell.begin as usize..cell.end as usize,
+                            radius_squared,
+                        },
+                    );
                 }
             });
         lists_by_id(tasks, &sorted.id[..n], lists);

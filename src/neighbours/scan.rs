@@ -43,6 +43,16 @@ impl SortedParticles {
         count
     }
 
+    /// The length of the shortest array, padding included: how far a vector load may read.
+    #[inline(always)]
+    fn padded_len(&self) -> usize {
+        self.x
+            .len()
+            .min(self.y.len())
+            .min(self.z.len())
+            .min(self.id.len())
+    }
+
     /// Fills the arrays with `positions` in `order` (ids by slot), padded: one parallel pass
     /// that reads each position once.
     pub(super) fn gather(&mut self, positions: &[[f32; 3]], mut order: Vec<u32>) {
@@ -113,66 +123,43 @@ impl TaskLists {
         scan.sort_distinct(&mut self.ids[before..]);
     }
 
-    /// Appends the lists of slots `queries`, which share their candidates: the neighbours of
-    /// each among the `candidates` slots in `runs`, sorted ascending. With AVX2 or AVX-512 the
-    /// whole loop is compiled for them, so that the scan and the sort of each list are inlined
-    /// into it rather than called once a query.
-    pub(super) fn push_cell(
-        &mut self,
-        scan: Scan,
-        sorted: &SortedParticles,
-        runs: &[(usize, usize)],
-        candidates: usize,
-        queries: std::ops::Range<usize>,
-        radius_squared: f32,
-    ) {
+    /// Appends the lists of `cell`'s particles, which share their candidates: the neighbours
+    /// of each, sorted ascending. With AVX2 or AVX-512 the whole loop is compiled for them, so
+    /// that the scan and the sort of each list are inlined into it rather than called once a
+    /// query; with AVX2, two queries are scanned at a time.
+    pub(super) fn push_cell(&mut self, scan: Scan, cell: &CellQueries) {
         match scan {
             // SAFETY: `available` offers either only where AVX2 and POPCNT (and for AVX-512,
             // AVX-512F) are present.
             #[cfg(target_arch = "x86_64")]
-            Scan::Avx2 => unsafe {
-                self.push_cell_avx2(sorted, runs, candidates, queries, radius_squared)
-            },
+            Scan::Avx2 => unsafe { self.push_cell_avx2(cell) },
             #[cfg(target_arch = "x86_64")]
-            Scan::Avx512 => unsafe {
-                self.push_cell_avx512(sorted, runs, candidates, queries, radius_squared)
-            },
-            _ => self.push_cell_with(scan, sorted, runs, candidates, queries, radius_squared),
+            Scan::Avx512 => unsafe { self.push_cell_avx512(cell) },
+            _ => self.push_cell_with(scan, cell, cell.queries.clone()),
         }
     }
 
-    /// [`TaskLists::push_cell`] compiled for AVX2.
+    /// [`TaskLists::push_cell`] compiled for AVX2, two queries at a time.
     ///
     /// # Safety
     /// AVX2 and POPCNT must be present.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,popcnt")]
-    unsafe fn push_cell_avx2(
-        &mut self,
-        sorted: &SortedParticles,
-        runs: &[(usize, usize)],
-        candidates: usize,
-        queries: std::ops::Range<usize>,
-        radius_squared: f32,
-    ) {
+    unsafe fn push_cell_avx2(&mut self, cell: &CellQueries) {
+        let (queries, candidates) = (cell.queries.clone(), cell.candidates);
         let mut s = queries.start;
         while s + 2 <= queries.end {
-            let query = |s: usize| Query {
-                position: [sorted.x[s], sorted.y[s], sorted.z[s]],
-                id: sorted.id[s],
-                radius_squared,
-            };
-            let (first, second) = (query(s), query(s + 1));
+            let (first, second) = (cell.query(s), cell.query(s + 1));
             let before = self.ids.len();
             self.ids.reserve(2 * candidates + Scan::OVERHANG);
             self.second.clear();
             self.second.reserve(candidates + Scan::OVERHANG);
             // SAFETY: both outputs have room for every candidate and the overhang; AVX2 and
             // POPCNT are present (this function's own requirement).
-            let (found_first, found_second) = unsafe {
-                scan_runs_pair_avx2(
-                    sorted,
-                    runs,
+            let [found_first, found_second] = unsafe {
+                scan_runs_of_avx2::<2>(
+                    cell.sorted,
+                    cell.runs,
                     [&first, &second],
                     [self.ids.as_mut_ptr().add(before), self.second.as_mut_ptr()],
                 )
@@ -203,14 +190,7 @@ impl TaskLists {
             self.counts.push(found_second as u32);
             s += 2;
         }
-        self.push_cell_with(
-            Scan::Avx2,
-            sorted,
-            runs,
-            candidates,
-            s..queries.end,
-            radius_squared,
-        )
+        self.push_cell_with(Scan::Avx2, cell, s..queries.end)
     }
 
     /// [`TaskLists::push_cell`] compiled for AVX-512F (and AVX2, which the sort uses).
@@ -219,41 +199,21 @@ impl TaskLists {
     /// AVX-512F, AVX2 and POPCNT must be present.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx2,popcnt")]
-    unsafe fn push_cell_avx512(
-        &mut self,
-        sorted: &SortedParticles,
-        runs: &[(usize, usize)],
-        candidates: usize,
-        queries: std::ops::Range<usize>,
-        radius_squared: f32,
-    ) {
-        self.push_cell_with(
-            Scan::Avx512,
-            sorted,
-            runs,
-            candidates,
-            queries,
-            radius_squared,
-        )
+    unsafe fn push_cell_avx512(&mut self, cell: &CellQueries) {
+        self.push_cell_with(Scan::Avx512, cell, cell.queries.clone())
     }
 
+    /// The lists of `cell`'s particles in `queries`, one query at a time.
     #[inline(always)]
-    fn push_cell_with(
-        &mut self,
-        scan: Scan,
-        sorted: &SortedParticles,
-        runs: &[(usize, usize)],
-        candidates: usize,
-        queries: std::ops::Range<usize>,
-        radius_squared: f32,
-    ) {
+    fn push_cell_with(&mut self, scan: Scan, cell: &CellQueries, queries: std::ops::Range<usize>) {
         for s in queries {
-            let query = Query {
-                position: [sorted.x[s], sorted.y[s], sorted.z[s]],
-                id: sorted.id[s],
-                radius_squared,
-            };
-            self.push_scanned(scan, sorted, runs, candidates, &query);
+            self.push_scanned(
+                scan,
+                cell.sorted,
+                cell.runs,
+                cell.candidates,
+                &cell.query(s),
+            );
         }
     }
 
@@ -294,6 +254,29 @@ impl TaskLists {
         unsafe { self.ids.set_len(before + found) };
         self.counts.push(found as u32);
         before
+    }
+}
+
+/// The particles of one cell, slots `queries` of `sorted`, and the candidates they share:
+/// `candidates` slots in `runs`.
+pub(super) struct CellQueries<'a> {
+    pub(super) sorted: &'a SortedParticles,
+    pub(super) runs: &'a [(usize, usize)],
+    pub(super) candidates: usize,
+    pub(super) queries: std::ops::Range<usize>,
+    pub(super) radius_squared: f32,
+}
+
+impl CellQueries<'_> {
+    /// The query of slot `s`.
+    #[inline(always)]
+    fn query(&self, s: usize) -> Query {
+        let sorted = self.sorted;
+        Query {
+            position: [sorted.x[s], sorted.y[s], sorted.z[s]],
+            id: sorted.id[s],
+            radius_squared: self.radius_squared,
+        }
     }
 }
 
@@ -715,105 +698,133 @@ const LEFT_PACK: [[u32; 8]; 256] = {
 #[cfg(target_arch = "x86_64")]
 const LANES: [i32; 8] = [0, 1, 2, 3, 4, 5, 6, 7];
 
+/// One query as the AVX2 scans test it: its coordinates and id in all eight lanes.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct QueryLanes {
+    x: std::arch::x86_64::__m256,
+    y: std::arch::x86_64::__m256,
+    z: std::arch::x86_64::__m256,
+    id: std::arch::x86_64::__m256i,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl QueryLanes {
+    /// `query` broadcast.
+    ///
+    /// # Safety
+    /// AVX2 must be present.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn of(query: &Query) -> Self {
+        use std::arch::x86_64::*;
+        let [x, y, z] = query.position;
+        Self {
+            x: _mm256_set1_ps(x),
+            y: _mm256_set1_ps(y),
+            z: _mm256_set1_ps(z),
+            id: _mm256_set1_epi32(query.id as i32),
+        }
+    }
+
+    /// The lanes of one vector of candidates (`x`, `y`, `z`, `ids`) that are the query's
+    /// neighbours, among those set in `in_run`, as a mask of eight bits: the same f32
+    /// operations in the same order as the scalar test (no fused multiply-add), so it decides
+    /// exactly as `are_neighbours` does.
+    ///
+    /// # Safety
+    /// AVX2 must be present.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn neighbours(
+        self,
+        [x, y, z]: [std::arch::x86_64::__m256; 3],
+        ids: std::arch::x86_64::__m256i,
+        in_run: std::arch::x86_64::__m256i,
+        bound: std::arch::x86_64::__m256,
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let dx = _mm256_sub_ps(self.x, x);
+        let dy = _mm256_sub_ps(self.y, y);
+        let dz = _mm256_sub_ps(self.z, z);
+        let squared = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+            _mm256_mul_ps(dz, dz),
+        );
+        let inside = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(squared, bound));
+        let other = _mm256_andnot_si256(_mm256_cmpeq_epi32(ids, self.id), inside);
+        _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_and_si256(other, in_run))) as usize
+    }
+}
+
+/// Writes the ids of the lanes set in `mask` to `out`, packed to the front of one vector
+/// store, and returns how many.
+///
+/// # Safety
+/// AVX2 and POPCNT must be present; `out` must be valid for writes of eight ids.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+#[inline]
+unsafe fn store_lanes(ids: std::arch::x86_64::__m256i, mask: usize, out: *mut u32) -> usize {
+    use std::arch::x86_64::*;
+    // SAFETY: `mask` is eight bits, a row of the table; the caller's guarantee on `out`.
+    unsafe {
+        let pack = _mm256_loadu_si256(LEFT_PACK[mask].as_ptr() as *const __m256i);
+        _mm256_storeu_si256(out as *mut __m256i, _mm256_permutevar8x32_epi32(ids, pack));
+    }
+    mask.count_ones() as usize
+}
+
 /// The AVX2 scan of several runs, the query's vectors made once: eight distances at a time,
 /// their mask (lanes past the run masked off), and the selected ids packed to the front of one
 /// vector store.
 ///
 /// # Safety
-/// AVX2 and POPCNT must be present; every run ends at least [`Scan::OVERHANG`] before the end of the
-/// (padded) arrays; `out` must be valid for writes of the runs' total length plus
+/// AVX2 and POPCNT must be present; every run ends at least [`Scan::OVERHANG`] before the end
+/// of the (padded) arrays; `out` must be valid for writes of the runs' total length plus
 /// `Scan::OVERHANG` ids.
 #[cfg(target_arch = "x86_64")]
-#[inline]
 #[target_feature(enable = "avx2,popcnt")]
+#[inline]
 unsafe fn scan_runs_avx2(
     sorted: &SortedParticles,
     runs: &[(usize, usize)],
     query: &Query,
     out: *mut u32,
 ) -> usize {
-    use std::arch::x86_64::*;
-    let [px, py, pz] = query.position;
-    let (vx, vy, vz) = (_mm256_set1_ps(px), _mm256_set1_ps(py), _mm256_set1_ps(pz));
-    let bound = _mm256_set1_ps(query.radius_squared);
-    let me = _mm256_set1_epi32(query.id as i32);
-    // SAFETY: eight lane numbers.
-    let lanes = unsafe { _mm256_loadu_si256(LANES.as_ptr() as *const __m256i) };
-    let padded = sorted
-        .x
-        .len()
-        .min(sorted.y.len())
-        .min(sorted.z.len())
-        .min(sorted.id.len());
-    let mut found = 0;
-    for &(begin, end) in runs {
-        let mut k = begin;
-        while k < end {
-            assert!(k + 8 <= padded);
-            // SAFETY: lanes k..k + 8 lie inside the (padded) arrays, as just checked; `out`
-            // has room for found + 8, since found is at most the candidates before k.
-            unsafe {
-                // The same operations in the same order as the scalar test (no fused
-                // multiply-add), so it decides exactly as `are_neighbours` does.
-                let dx = _mm256_sub_ps(vx, _mm256_loadu_ps(sorted.x.as_ptr().add(k)));
-                let dy = _mm256_sub_ps(vy, _mm256_loadu_ps(sorted.y.as_ptr().add(k)));
-                let dz = _mm256_sub_ps(vz, _mm256_loadu_ps(sorted.z.as_ptr().add(k)));
-                let squared = _mm256_add_ps(
-                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
-                    _mm256_mul_ps(dz, dz),
-                );
-                let inside = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(squared, bound));
-                let remaining = _mm256_set1_epi32((end - k).min(8) as i32);
-                let in_run = _mm256_cmpgt_epi32(remaining, lanes);
-                let ids = _mm256_loadu_si256(sorted.id.as_ptr().add(k) as *const __m256i);
-                let other = _mm256_andnot_si256(_mm256_cmpeq_epi32(ids, me), inside);
-                let selected = _mm256_and_si256(other, in_run);
-                let mask = _mm256_movemask_ps(_mm256_castsi256_ps(selected)) as usize;
-                let pack = _mm256_loadu_si256(LEFT_PACK[mask].as_ptr() as *const __m256i);
-                _mm256_storeu_si256(
-                    out.add(found) as *mut __m256i,
-                    _mm256_permutevar8x32_epi32(ids, pack),
-                );
-                found += mask.count_ones() as usize;
-            }
-            k += 8;
-        }
-    }
+    // SAFETY: the caller's guarantees, for one query.
+    let [found] = unsafe { scan_runs_of_avx2::<1>(sorted, runs, [query], [out]) };
     found
 }
 
-/// [`scan_runs_avx2`] for two queries over the same runs: each vector of candidates is loaded
-/// once and tested against both.
+/// The AVX2 scan of `QUERIES` queries over the same runs, each with its own output: each
+/// vector of candidates is loaded, and its run mask made, once for them all. Returns how many
+/// each found.
 ///
 /// # Safety
 /// As [`scan_runs_avx2`], for each query and its output.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,popcnt")]
 #[inline]
-unsafe fn scan_runs_pair_avx2(
+unsafe fn scan_runs_of_avx2<const QUERIES: usize>(
     sorted: &SortedParticles,
     runs: &[(usize, usize)],
-    queries: [&Query; 2],
-    out: [*mut u32; 2],
-) -> (usize, usize) {
+    queries: [&Query; QUERIES],
+    out: [*mut u32; QUERIES],
+) -> [usize; QUERIES] {
     use std::arch::x86_64::*;
-    let [px, py, pz] = queries[0].position;
-    let (ax, ay, az) = (_mm256_set1_ps(px), _mm256_set1_ps(py), _mm256_set1_ps(pz));
-    let a_id = _mm256_set1_epi32(queries[0].id as i32);
-    let [px, py, pz] = queries[1].position;
-    let (bx, by, bz) = (_mm256_set1_ps(px), _mm256_set1_ps(py), _mm256_set1_ps(pz));
-    let b_id = _mm256_set1_epi32(queries[1].id as i32);
+    // SAFETY: the caller's guarantee on the processor.
+    let lanes_of = queries.map(|query| unsafe { QueryLanes::of(query) });
     let bound = _mm256_set1_ps(queries[0].radius_squared);
-    debug_assert_eq!(queries[0].radius_squared, queries[1].radius_squared);
+    debug_assert!(
+        queries
+            .iter()
+            .all(|q| q.radius_squared == queries[0].radius_squared)
+    );
     // SAFETY: eight lane numbers.
     let lanes = unsafe { _mm256_loadu_si256(LANES.as_ptr() as *const __m256i) };
-    let padded = sorted
-        .x
-        .len()
-        .min(sorted.y.len())
-        .min(sorted.z.len())
-        .min(sorted.id.len());
-    let (mut found_a, mut found_b) = (0, 0);
+    let padded = sorted.padded_len();
+    let mut found = [0; QUERIES];
     for &(begin, end) in runs {
         let mut k = begin;
         while k < end {
@@ -822,54 +833,23 @@ unsafe fn scan_runs_pair_avx2(
             // output has room for its found + 8, since found is at most the candidates
             // before k.
             unsafe {
-                let x = _mm256_loadu_ps(sorted.x.as_ptr().add(k));
-                let y = _mm256_loadu_ps(sorted.y.as_ptr().add(k));
-                let z = _mm256_loadu_ps(sorted.z.as_ptr().add(k));
+                let candidates = [
+                    _mm256_loadu_ps(sorted.x.as_ptr().add(k)),
+                    _mm256_loadu_ps(sorted.y.as_ptr().add(k)),
+                    _mm256_loadu_ps(sorted.z.as_ptr().add(k)),
+                ];
                 let ids = _mm256_loadu_si256(sorted.id.as_ptr().add(k) as *const __m256i);
                 let remaining = _mm256_set1_epi32((end - k).min(8) as i32);
                 let in_run = _mm256_cmpgt_epi32(remaining, lanes);
-                // The same operations in the same order as the scalar test.
-                let dx = _mm256_sub_ps(ax, x);
-                let dy = _mm256_sub_ps(ay, y);
-                let dz = _mm256_sub_ps(az, z);
-                let squared = _mm256_add_ps(
-                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
-                    _mm256_mul_ps(dz, dz),
-                );
-                let inside = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(squared, bound));
-                let other = _mm256_andnot_si256(_mm256_cmpeq_epi32(ids, a_id), inside);
-                let mask_a =
-                    _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_and_si256(other, in_run)))
-                        as usize;
-                let dx = _mm256_sub_ps(bx, x);
-                let dy = _mm256_sub_ps(by, y);
-                let dz = _mm256_sub_ps(bz, z);
-                let squared = _mm256_add_ps(
-                    _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
-                    _mm256_mul_ps(dz, dz),
-                );
-                let inside = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(squared, bound));
-                let other = _mm256_andnot_si256(_mm256_cmpeq_epi32(ids, b_id), inside);
-                let mask_b =
-                    _mm256_movemask_ps(_mm256_castsi256_ps(_mm256_and_si256(other, in_run)))
-                        as usize;
-                let pack_a = _mm256_loadu_si256(LEFT_PACK[mask_a].as_ptr() as *const __m256i);
-                let pack_b = _mm256_loadu_si256(LEFT_PACK[mask_b].as_ptr() as *const __m256i);
-                _mm256_storeu_si256(
-                    out[0].add(found_a) as *mut __m256i,
-                    _mm256_permutevar8x32_epi32(ids, pack_a),
-                );
-                _mm256_storeu_si256(
-                    out[1].add(found_b) as *mut __m256i,
-                    _mm256_permutevar8x32_epi32(ids, pack_b),
-                );
-                found_a += mask_a.count_ones() as usize;
-                found_b += mask_b.count_ones() as usize;
+                for q in 0..QUERIES {
+                    let mask = lanes_of[q].neighbours(candidates, ids, in_run, bound);
+                    found[q] += store_lanes(ids, mask, out[q].add(found[q]));
+                }
             }
             k += 8;
         }
     }
-    (found_a, found_b)
+    found
 }
 
 /// The AVX-512 scan of several runs, the query's vectors made once: sixteen distances at a
@@ -894,12 +874,7 @@ unsafe fn scan_runs_avx512(
     let (vx, vy, vz) = (_mm512_set1_ps(px), _mm512_set1_ps(py), _mm512_set1_ps(pz));
     let bound = _mm512_set1_ps(query.radius_squared);
     let me = _mm512_set1_epi32(query.id as i32);
-    let padded = sorted
-        .x
-        .len()
-        .min(sorted.y.len())
-        .min(sorted.z.len())
-        .min(sorted.id.len());
+    let padded = sorted.padded_len();
     let mut found = 0;
     for &(begin, end) in runs {
         let mut k = begin;
@@ -1091,11 +1066,13 @@ mod tests {
                 lists.restart(first);
                 lists.push_cell(
                     scan,
-                    &sorted,
-                    &runs,
-                    candidates,
-                    first..first + queries,
-                    radius_squared,
+                    &CellQueries {
+                        sorted: &sorted,
+                        runs: &runs,
+                        candidates,
+                        queries: first..first + queries,
+                        radius_squared,
+                    },
                 );
                 assert_eq!(lists.counts, expected.counts, "{scan:?}, {queries} queries");
                 assert_eq!(lists.ids, expected.ids, "{scan:?}, {queries} queries");
