@@ -5,8 +5,9 @@
 //! a pair within `h` is never more than one cell apart, whatever the rounding. Particles are
 //! counting-sorted into cells and their coordinates stored as packed arrays in cell order.
 //! Queries then run cell by cell, not id by id: the candidates of a cell's 3×3×3 block are
-//! gathered once into a small local array that every particle of the cell tests in one tight
-//! loop, so the memory a query touches is the same whether ids are coherent or shuffled. Each
+//! its nine rows along x, each one run of consecutive slots, which every particle of the cell
+//! scans in one tight loop, so the memory a query touches is the same whether ids are coherent
+//! or shuffled. Each
 //! particle's list is sorted, counted, and finally written to its id's place in the CSR lists
 //! by a prefix sum over the counts. A dense cell (16 particles or more, as in a settled pool)
 //! instead orders its block's candidates by id once, so its particles find their lists sorted;

@@ -1,8 +1,10 @@
 //! The candidate scan that the CPU grid and octree share: particles packed in the finder's
 //! order ([`SortedParticles`]), runs of consecutive slots tested against one query sixteen at
-//! a time with AVX-512 or eight at a time with AVX2 where the processor has them (the same f32 operations in the same order as
-//! [`super::are_neighbours`], so every finder decides alike), and the assembly of lists found
-//! in slot order into CSR lists by id ([`lists_by_id`]).
+//! a time with AVX-512 or eight at a time with AVX2 where the processor has them (the same f32
+//! operations in the same order as [`super::are_neighbours`], so every finder decides alike;
+//! with AVX2, the particles of a grid cell two queries at a time), each list sorted by rank
+//! ([`Scan::sort_distinct`]), and the assembly of lists found in slot order into CSR lists by
+//! id ([`lists_by_id`]).
 
 use rayon::prelude::*;
 
