@@ -22,10 +22,10 @@ pub const MAX_PAIRS: u64 = u32::MAX as u64;
 
 /// Refuses, before any list is made, a search whose lists would not fit 32-bit offsets or
 /// this machine's memory, naming the count and the limit. Bounds come first, from cell
-/// occupancies (a parallel sort of the cells): an upper bound (every pair of particles in neighbouring cells of side
-/// `h`) that clears most searches at once, and a lower bound (every pair sharing a cell of
-/// side below `h/√3`, which are all neighbours) that refuses dense clumps and coincident
-/// points at once. Only between the two are the pairs counted exactly.
+/// occupancies (a parallel sort of the cells): an upper bound (every pair of particles in
+/// neighbouring cells of side `h`) that clears most searches at once, and a lower bound (every
+/// pair sharing a cell of side below `h/√3`, which are all neighbours) that refuses dense
+/// clumps and coincident points at once. Only between the two are the pairs counted exactly.
 pub fn refuse_too_many_pairs(
     input: &super::SearchInput,
     source: &str,
@@ -105,15 +105,11 @@ impl PairBounds {
             .par_chunks(4096)
             .map(|chunk| {
                 let offsets = [-1i64, 0, 1];
-                let mut cursors: Vec<usize> = offsets
-                    .iter()
-                    .flat_map(|&dx| offsets.iter().map(move |&dy| (dx, dy)))
-                    .map(|(dx, dy)| {
-                        let [x, y, z] = chunk[0].0;
-                        let first = [x + dx, y + dy, z - 1];
-                        cells.partition_point(|(key, _)| *key < first)
-                    })
-                    .collect();
+                let [x, y, z] = chunk[0].0;
+                let mut cursors: [usize; 9] = std::array::from_fn(|k| {
+                    let first = [x + offsets[k / 3], y + offsets[k % 3], z - 1];
+                    cells.partition_point(|(key, _)| *key < first)
+                });
                 let mut sum = 0u64;
                 for &([x, y, z], count) in chunk {
                     let mut around = 0u64;
