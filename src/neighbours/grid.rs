@@ -62,7 +62,7 @@ impl CellIndex {
 const DENSE_CELLS_PER_PARTICLE: u64 = 8;
 
 /// Cells holding at least this many particles order their block's candidates by id once, so
-/// that their particles' lists need no sort of their own (see `TaskLists::push_scanned_in_order`).
+/// that their particles' lists need no sort of their own (see `CellQueries::ordered`).
 const SHARED_ORDER_CELL: usize = 16;
 
 /// Occupied cells per parallel task of the query phase.
@@ -336,14 +336,18 @@ impl NeighbourFinder for UniformGrid {
                         // particle of the cell finds its list already sorted.
                         let keys = block.by_id(index, sorted, &geometry, cell.key);
                         let candidates = by_id.gather_keys(sorted, keys);
-                        for s in cell.begin as usize..cell.end as usize {
-                            let query = Query {
-                                position: [sorted.x[s], sorted.y[s], sorted.z[s]],
-                                id: sorted.id[s],
+                        lists.push_cell(
+                            scan,
+                            &CellQueries {
+                                queried: sorted,
+                                searched: &by_id,
+                                runs: &[(0, candidates)],
+                                candidates,
+                                ordered: true,
+                                queries: cell.begin as usize..cell.end as usize,
                                 radius_squared,
-                            };
-                            lists.push_scanned_in_order(scan, &by_id, candidates, &query);
-                        }
+                            },
+                        );
                         continue;
                     }
                     let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
@@ -351,9 +355,11 @@ impl NeighbourFinder for UniformGrid {
                     lists.push_cell(
                         scan,
                         &CellQueries {
-                            sorted,
+                            queried: sorted,
+                            searched: sorted,
                             runs: &runs,
                             candidates,
+                            ordered: false,
                             queries: cell.begin as usize..cell.end as usize,
                             radius_squared,
                         },

@@ -125,6 +125,18 @@ impl TaskLists {
         scan.sort_distinct(&mut self.ids[before..]);
     }
 
+    /// The next slot's list, as [`TaskLists::push_scanned`] finds it, from `cell`'s
+    /// candidates; not sorted again where the scan found it in order.
+    #[inline(always)]
+    fn push_scanned_of(&mut self, scan: Scan, cell: &CellQueries, query: &Query) {
+        let before = self.scan_into_ids(scan, cell.searched, cell.runs, cell.candidates, query);
+        if cell.ordered {
+            debug_assert!(self.ids[before..].is_sorted());
+        } else {
+            scan.sort_distinct(&mut self.ids[before..]);
+        }
+    }
+
     /// Appends the lists of `cell`'s particles, which share their candidates: the neighbours
     /// of each, sorted ascending. With AVX2 or AVX-512 the whole loop is compiled for them, so
     /// that the scan and the sort of each list are inlined into it rather than called once a
@@ -160,7 +172,7 @@ impl TaskLists {
             // POPCNT are present (this function's own requirement).
             let [found_first, found_second] = unsafe {
                 scan_runs_of_avx2::<2>(
-                    cell.sorted,
+                    cell.searched,
                     cell.runs,
                     [&first, &second],
                     [self.ids.as_mut_ptr().add(before), self.second.as_mut_ptr()],
@@ -171,10 +183,14 @@ impl TaskLists {
                 self.ids.set_len(before + found_first);
                 self.second.set_len(found_second);
             }
-            Scan::Avx2.sort_distinct(&mut self.ids[before..]);
+            if !cell.ordered {
+                Scan::Avx2.sort_distinct(&mut self.ids[before..]);
+            }
             self.counts.push(found_first as u32);
             let middle = self.ids.len();
-            if found_second <= Scan::RANK_SORT_LONGEST {
+            if cell.ordered {
+                self.ids.extend_from_slice(&self.second);
+            } else if found_second <= Scan::RANK_SORT_LONGEST {
                 // SAFETY: `ids` has room for `candidates` more (reserved above), and the two
                 // buffers are distinct; the sort writes every one of the `found_second`.
                 unsafe {
@@ -209,27 +225,8 @@ impl TaskLists {
     #[inline(always)]
     fn push_cell_with(&mut self, scan: Scan, cell: &CellQueries, queries: std::ops::Range<usize>) {
         for s in queries {
-            self.push_scanned(
-                scan,
-                cell.sorted,
-                cell.runs,
-                cell.candidates,
-                &cell.query(s),
-            );
+            self.push_scanned_of(scan, cell, &cell.query(s));
         }
-    }
-
-    /// Appends the next slot's list: the neighbours of `query` among the first `candidates`
-    /// slots of `ordered`, whose ids ascend, so the scan finds them already sorted.
-    pub(super) fn push_scanned_in_order(
-        &mut self,
-        scan: Scan,
-        ordered: &SortedParticles,
-        candidates: usize,
-        query: &Query,
-    ) {
-        let before = self.scan_into_ids(scan, ordered, &[(0, candidates)], candidates, query);
-        debug_assert!(self.ids[before..].is_sorted());
     }
 
     /// Appends the neighbours of `query` among the candidates in `runs` (`candidates` slots in
@@ -259,12 +256,16 @@ impl TaskLists {
     }
 }
 
-/// The particles of one cell, slots `queries` of `sorted`, and the candidates they share:
-/// `candidates` slots in `runs`.
+/// The particles of one cell, slots `queries` of `queried`, and the candidates they share:
+/// `candidates` slots in `runs` of `searched`. Where `searched` is ordered by id (a dense
+/// cell's block, `ordered`), every list comes out of the scan sorted; otherwise each is
+/// sorted after its scan.
 pub(super) struct CellQueries<'a> {
-    pub(super) sorted: &'a SortedParticles,
+    pub(super) queried: &'a SortedParticles,
+    pub(super) searched: &'a SortedParticles,
     pub(super) runs: &'a [(usize, usize)],
     pub(super) candidates: usize,
+    pub(super) ordered: bool,
     pub(super) queries: std::ops::Range<usize>,
     pub(super) radius_squared: f32,
 }
@@ -273,7 +274,7 @@ impl CellQueries<'_> {
     /// The query of slot `s`.
     #[inline(always)]
     fn query(&self, s: usize) -> Query {
-        let sorted = self.sorted;
+        let sorted = self.queried;
         Query {
             position: [sorted.x[s], sorted.y[s], sorted.z[s]],
             id: sorted.id[s],
@@ -1058,26 +1059,45 @@ mod tests {
                 expected.ids.len() > 2 * queries,
                 "the test must find neighbours"
             );
+            // The same candidates ordered by id, as a dense cell's block: lists found in order.
+            let mut keys: Vec<u64> = runs
+                .iter()
+                .flat_map(|&(begin, end)| begin..end)
+                .map(|slot| (sorted.id[slot] as u64) << 32 | slot as u64)
+                .collect();
+            keys.sort_unstable();
+            let mut by_id = SortedParticles::default();
+            by_id.gather_keys(&sorted, &keys);
             for scan in Scan::available() {
-                let mut lists = TaskLists {
-                    first_slot: first,
-                    counts: vec![7],
-                    ids: vec![1, 2, 3],
-                    second: vec![4],
-                };
-                lists.restart(first);
-                lists.push_cell(
-                    scan,
-                    &CellQueries {
-                        sorted: &sorted,
-                        runs: &runs,
-                        candidates,
-                        queries: first..first + queries,
-                        radius_squared,
-                    },
-                );
-                assert_eq!(lists.counts, expected.counts, "{scan:?}, {queries} queries");
-                assert_eq!(lists.ids, expected.ids, "{scan:?}, {queries} queries");
+                for ordered in [false, true] {
+                    let mut lists = TaskLists {
+                        first_slot: first,
+                        counts: vec![7],
+                        ids: vec![1, 2, 3],
+                        second: vec![4],
+                    };
+                    lists.restart(first);
+                    let (searched, searched_runs) = if ordered {
+                        (&by_id, &[(0, candidates)][..])
+                    } else {
+                        (&sorted, &runs[..])
+                    };
+                    lists.push_cell(
+                        scan,
+                        &CellQueries {
+                            queried: &sorted,
+                            searched,
+                            runs: searched_runs,
+                            candidates,
+                            ordered,
+                            queries: first..first + queries,
+                            radius_squared,
+                        },
+                    );
+                    let case = format!("{scan:?}, {queries} queries, ordered {ordered}");
+                    assert_eq!(lists.counts, expected.counts, "{case}");
+                    assert_eq!(lists.ids, expected.ids, "{case}");
+                }
             }
         }
     }
