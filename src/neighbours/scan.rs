@@ -313,8 +313,9 @@ pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut N
     let counts = SharedSlice(counts_by_id.as_mut_ptr());
     tasks.par_iter().for_each(|task| {
         let counts = &counts;
+        let slots = &id_of_slot[task.first_slot..task.first_slot + task.counts.len()];
         for (k, &count) in task.counts.iter().enumerate() {
-            let id = id_of_slot[task.first_slot + k] as usize;
+            let id = slots[k] as usize;
             assert!(id < n);
             // SAFETY: every id appears in exactly one slot of one task, so each entry of
             // `counts_by_id` (capacity n, `id < n`) is written once, by one task.
@@ -335,8 +336,20 @@ pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut N
     tasks.par_iter().for_each(|task| {
         let destination = &destination;
         let mut read = 0usize;
+        let slots = &id_of_slot[task.first_slot..task.first_slot + task.counts.len()];
         for (k, &count) in task.counts.iter().enumerate() {
-            let id = id_of_slot[task.first_slot + k] as usize;
+            let id = slots[k] as usize;
+            // Where ids are not in slot order, each list goes to a place of its own far from
+            // the last: ask for the place of a list a few slots on, and for the offset of one
+            // further still, so that neither waits on memory when its turn comes.
+            if let Some(&ahead) = slots.get(k + PREFETCH_LISTS_AHEAD) {
+                let place = destination.0.wrapping_add(offsets[ahead as usize] as usize);
+                prefetch(place);
+                prefetch(place.wrapping_add(16));
+            }
+            if let Some(&further) = slots.get(k + 2 * PREFETCH_LISTS_AHEAD) {
+                prefetch(offsets.as_ptr().wrapping_add(further as usize));
+            }
             let count = count as usize;
             let source = &task.ids[read..read + count];
             // SAFETY: every id appears in exactly one slot of one task, so the ranges
@@ -354,6 +367,22 @@ pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut N
     });
     // SAFETY: every one of the `total` ids was written above, each range by its one task.
     unsafe { ids.set_len(total as usize) };
+}
+
+/// How many slots ahead [`lists_by_id`] asks for a list's place in memory.
+const PREFETCH_LISTS_AHEAD: usize = 8;
+
+/// Asks the processor to bring the cache line at `address` in: a hint, never a fault.
+#[inline(always)]
+fn prefetch<T>(address: *const T) {
+    // SAFETY: a prefetch is a hint that reads nothing and never faults, whatever the address.
+    #[cfg(target_arch = "x86_64")]
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>(address as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = address;
 }
 
 /// Where each part begins, given the parts' sizes in order: 0, then the running sums of all
