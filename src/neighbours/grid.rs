@@ -335,7 +335,7 @@ impl NeighbourFinder for UniformGrid {
                         // A dense cell: order its block's candidates by id once, and every
                         // particle of the cell finds its list already sorted.
                         let keys = block.by_id(index, sorted, &geometry, cell.key);
-                        let candidates = by_id.gather_keys(sorted, keys);
+                        let candidates = by_id.gather_merged(sorted, keys);
                         lists.push_cell(
                             scan,
                             &CellQueries {
@@ -382,20 +382,24 @@ struct SlicedBlock {
     centre: Option<u64>,
     /// The block's slices from low x to high, each ascending and ended by `u64::MAX`.
     slices: std::collections::VecDeque<Vec<u64>>,
-    /// The merged block, ended by `u64::MAX`, and scratch for the merge.
+    /// The merge of every slice but the last, ended by `u64::MAX`, and scratch for the merge.
     merged: Vec<u64>,
     spare: Vec<u64>,
 }
 
 impl SlicedBlock {
     /// The block of cell `key`, ordered by id.
+    /// The block of cell `key` as two ascending runs of keys, each ended by `u64::MAX`, whose
+    /// merge is the block in id order: the merge of every slice but the last, and the last,
+    /// so that the caller's gather makes the final merge as it goes
+    /// ([`SortedParticles::gather_merged`]).
     fn by_id(
         &mut self,
         index: &CellIndex,
         sorted: &SortedParticles,
         geometry: &Geometry,
         key: u64,
-    ) -> &[u64] {
+    ) -> [&[u64]; 2] {
         let reach = geometry.reach as u64;
         let width = 2 * reach as usize + 1;
         if self.centre.is_some_and(|centre| centre + 1 == key) && self.slices.len() == width {
@@ -410,12 +414,13 @@ impl SlicedBlock {
             }
         }
         self.centre = Some(key);
-        merge_slices(
-            self.slices.make_contiguous(),
-            &mut self.merged,
-            &mut self.spare,
-        );
-        &self.merged[..self.merged.len() - 1]
+        let (last, others) = self
+            .slices
+            .make_contiguous()
+            .split_last()
+            .expect("a slice at least");
+        merge_slices(others, &mut self.merged, &mut self.spare);
+        [&self.merged, last]
     }
 }
 
@@ -446,11 +451,22 @@ fn fill_slice(
 /// Merges ascending `slices` (each ended by `u64::MAX`) into `merged`, ended by `u64::MAX`
 /// too: one branch-free two-way merge per slice after the first, into `spare` and back.
 fn merge_slices(slices: &[Vec<u64>], merged: &mut Vec<u64>, spare: &mut Vec<u64>) {
-    merged.clear();
-    merged.extend_from_slice(&slices[0]);
-    for slice in &slices[1..] {
-        merge_two(merged, slice, spare);
-        std::mem::swap(merged, spare);
+    match slices {
+        [] => {
+            merged.clear();
+            merged.push(u64::MAX);
+        }
+        [only] => {
+            merged.clear();
+            merged.extend_from_slice(only);
+        }
+        [first, second, rest @ ..] => {
+            merge_two(first, second, merged);
+            for slice in rest {
+                merge_two(merged, slice, spare);
+                std::mem::swap(merged, spare);
+            }
+        }
     }
 }
 
@@ -759,7 +775,10 @@ mod tests {
                     .map(|slot| (grid.sorted.id[slot] as u64) << 32 | slot as u64)
                     .collect();
                 expected.sort_unstable();
-                let found = block.by_id(&grid.index, &grid.sorted, &geometry, cell.key);
+                let [merged, last] = block.by_id(&grid.index, &grid.sorted, &geometry, cell.key);
+                let mut found = Vec::new();
+                merge_two(merged, last, &mut found);
+                found.pop();
                 assert_eq!(found, expected, "reach {reach}, cell {}", cell.key);
             }
             // Both paths are taken: slides along rows, and rebuilds after gaps.

@@ -21,23 +21,34 @@ pub(super) struct SortedParticles {
 }
 
 impl SortedParticles {
-    /// Fills the arrays with the particles of `source` named by `keys` (`id << 32 | slot`,
-    /// in the order wanted), padded. Returns how many.
-    pub(super) fn gather_keys(&mut self, source: &SortedParticles, keys: &[u64]) -> usize {
-        let count = keys.len();
+    /// Fills the arrays with the particles of `source` named by the merge of `a` and `b`:
+    /// ascending keys `id << 32 | slot`, distinct, each run ended by `u64::MAX`. The merge is
+    /// made as the particles are gathered, one step a particle with no branch. Padded; returns
+    /// how many.
+    pub(super) fn gather_merged(&mut self, source: &SortedParticles, [a, b]: [&[u64]; 2]) -> usize {
+        assert!(a.last() == Some(&u64::MAX) && b.last() == Some(&u64::MAX));
+        let count = a.len() + b.len() - 2;
         for values in [&mut self.x, &mut self.y, &mut self.z] {
-            values.clear();
-            values.resize(count + Scan::OVERHANG, f32::INFINITY);
+            resize_for_overwrite(values, count);
+            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
         }
-        self.id.clear();
-        self.id.resize(count + Scan::OVERHANG, u32::MAX);
+        resize_for_overwrite(&mut self.id, count);
+        self.id.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
         let (x, y, z, id) = (
             &mut self.x[..count],
             &mut self.y[..count],
             &mut self.z[..count],
             &mut self.id[..count],
         );
-        for (k, &key) in keys.iter().enumerate() {
+        let (mut i, mut j) = (0, 0);
+        for k in 0..count {
+            // Neither run is past its end marker: `count` steps take every key but the two
+            // markers, and a marker is never taken while the other run has a key left.
+            let (from_a, from_b) = (a[i], b[j]);
+            let take_a = from_a < from_b;
+            let key = from_a.min(from_b);
+            i += take_a as usize;
+            j += !take_a as usize;
             let slot = key as u32 as usize;
             (x[k], y[k], z[k]) = (source.x[slot], source.y[slot], source.z[slot]);
             id[k] = (key >> 32) as u32;
@@ -1095,8 +1106,9 @@ mod tests {
                 .map(|slot| (sorted.id[slot] as u64) << 32 | slot as u64)
                 .collect();
             keys.sort_unstable();
+            keys.push(u64::MAX);
             let mut by_id = SortedParticles::default();
-            by_id.gather_keys(&sorted, &keys);
+            by_id.gather_merged(&sorted, [&keys, &[u64::MAX]]);
             for scan in Scan::available() {
                 for ordered in [false, true] {
                     let mut lists = TaskLists {
