@@ -5,13 +5,14 @@
 //! and large in sparse spray. Nodes are stored depth first with their subtree sizes, so the
 //! traversal is stackless as the paper's quadtree is: a node that cannot reach the query leaf
 //! is skipped by its miss link (`index + size`). For each leaf, the leaves whose boxes come
-//! within `h` of its box are gathered once; each of its particles then skips the candidate
-//! leaves whose box is farther than `h` from it and scans the rest, eight or sixteen at a time, with the
-//! exact predicate (the grid's scan). Lists are assembled by id as the grid's are.
+//! within `h` of its box are gathered once; its particles, taken eight at a time, then skip
+//! the candidate leaves whose box is farther than `h` from all eight, and scan the rest with
+//! the exact predicate, eight or sixteen candidates at a time and two queries at once (the
+//! grid's scan). Lists are assembled by id as the grid's are.
 
 use rayon::prelude::*;
 
-use super::scan::{Query, Scan, SortedParticles, TaskPool, lists_by_id};
+use super::scan::{CellQueries, Scan, SortedParticles, TaskPool, lists_by_id};
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::error::Error;
 
@@ -27,6 +28,12 @@ const PARTICLES_PER_TASK: usize = 512;
 /// Box tests are widened by this relative margin, so that rounding in them never prunes a
 /// pair that the exact predicate would keep.
 const PRUNING_MARGIN: f32 = 1e-5;
+
+/// Queries of a leaf scanned together: they share the candidate leaves that any of them is
+/// near, and each vector of those candidates is loaded once for two of them. Measured on
+/// 262,144 points, 1 thread: 2 gave 114 / 200 ms (lattice / splash), 4 gave 108 / 200, 8
+/// gave 108 / 191, 32 gave 117 / 186.
+const GROUP: usize = 8;
 
 /// One node: its particles' tight box, their slots, and its subtree's size.
 #[derive(Debug, Clone, Copy)]
@@ -228,6 +235,7 @@ struct Candidates {
     high: [Vec<f32>; 3],
     slots: Vec<(usize, usize)>,
     distance_squared: Vec<f32>,
+    scratch: Vec<f32>,
 }
 
 impl Candidates {
@@ -247,17 +255,26 @@ impl Candidates {
         self.slots.push((node.begin as usize, node.end as usize));
     }
 
-    /// The squared distance from `p` to every candidate's box, into `distance_squared`.
-    fn distances_from(&mut self, p: [f32; 3]) {
+    /// The squared distance from the nearest of `points` to every candidate's box, into
+    /// `distance_squared`.
+    fn distances_from(&mut self, points: &[[f32; 3]]) {
         let count = self.slots.len();
         self.distance_squared.clear();
-        self.distance_squared.resize(count, 0.0);
-        for (k, &coordinate) in p.iter().enumerate() {
-            let (low, high) = (&self.low[k][..count], &self.high[k][..count]);
-            let out = &mut self.distance_squared[..count];
-            for c in 0..count {
-                let d = (low[c] - coordinate).max(coordinate - high[c]).max(0.0);
-                out[c] += d * d;
+        self.distance_squared.resize(count, f32::INFINITY);
+        self.scratch.clear();
+        self.scratch.resize(count, 0.0);
+        for p in points {
+            self.scratch.fill(0.0);
+            for (k, &coordinate) in p.iter().enumerate() {
+                let (low, high) = (&self.low[k][..count], &self.high[k][..count]);
+                let out = &mut self.scratch[..count];
+                for c in 0..count {
+                    let d = (low[c] - coordinate).max(coordinate - high[c]).max(0.0);
+                    out[c] += d * d;
+                }
+            }
+            for (nearest, &d) in self.distance_squared.iter_mut().zip(&self.scratch) {
+                *nearest = nearest.min(d);
             }
         }
     }
@@ -307,6 +324,7 @@ impl NeighbourFinder for Octree {
                 lists.restart(nodes[task[0]].begin as usize);
                 let mut candidates = Candidates::default();
                 let mut runs: Vec<(usize, usize)> = Vec::new();
+                let mut points: Vec<[f32; 3]> = Vec::new();
                 for &leaf in task.iter() {
                     let leaf = nodes[leaf];
                     let low = leaf.low.map(|v| v - reach);
@@ -324,14 +342,16 @@ impl NeighbourFinder for Octree {
                         }
                         i += 1;
                     }
-                    for s in leaf.begin as usize..leaf.end as usize {
-                        let query = Query {
-                            position: [sorted.x[s], sorted.y[s], sorted.z[s]],
-                            id: sorted.id[s],
-                            radius_squared,
-                        };
+                    // Two queries at a time, sharing the leaves either needs.
+                    let (mut s, end) = (leaf.begin as usize, leaf.end as usize);
+                    while s < end {
+                        let group = (end - s).min(GROUP);
                         runs.clear();
-                        candidates.distances_from(query.position);
+                        points.clear();
+                        points.extend(
+                            (s..s + group).map(|t| [sorted.x[t], sorted.y[t], sorted.z[t]]),
+                        );
+                        candidates.distances_from(&points);
                         for (c, &(begin, end)) in candidates.slots.iter().enumerate() {
                             if candidates.distance_squared[c] > pruning_bound {
                                 continue;
@@ -342,7 +362,19 @@ impl NeighbourFinder for Octree {
                             }
                         }
                         let total: usize = runs.iter().map(|(b, e)| e - b).sum();
-                        lists.push_scanned(scan, sorted, &runs, total, &query);
+                        lists.push_cell(
+                            scan,
+                            &CellQueries {
+                                queried: sorted,
+                                searched: sorted,
+                                runs: &runs,
+                                candidates: total,
+                                ordered: false,
+                                queries: s..s + group,
+                                radius_squared,
+                            },
+                        );
+                        s += group;
                     }
                 }
             });

@@ -123,7 +123,7 @@ impl TaskLists {
 
     /// Appends the next slot's list: the neighbours of `query` among the candidates in
     /// `runs` (`candidates` slots in all), found by `scan`, sorted ascending.
-    #[inline(always)]
+    #[cfg(test)]
     pub(super) fn push_scanned(
         &mut self,
         scan: Scan,
