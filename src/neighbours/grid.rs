@@ -351,18 +351,10 @@ impl NeighbourFinder for UniformGrid {
                         continue;
                     }
                     let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
-                    let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
+                    let queries = cell.begin as usize..cell.end as usize;
                     lists.push_cell(
                         scan,
-                        &CellQueries {
-                            queried: sorted,
-                            searched: sorted,
-                            runs: &runs,
-                            candidates,
-                            ordered: false,
-                            queries: cell.begin as usize..cell.end as usize,
-                            radius_squared,
-                        },
+                        &CellQueries::in_runs(sorted, &runs, queries, radius_squared),
                     );
                 }
             });
@@ -388,7 +380,6 @@ struct SlicedBlock {
 }
 
 impl SlicedBlock {
-    /// The block of cell `key`, ordered by id.
     /// The block of cell `key` as two ascending runs of keys, each ended by `u64::MAX`, whose
     /// merge is the block in id order: the merge of every slice but the last, and the last,
     /// so that the caller's gather makes the final merge as it goes

@@ -342,7 +342,7 @@ impl NeighbourFinder for Octree {
                         }
                         i += 1;
                     }
-                    // Two queries at a time, sharing the leaves either needs.
+                    // `GROUP` queries at a time, sharing the leaves that any of them needs.
                     let (mut s, end) = (leaf.begin as usize, leaf.end as usize);
                     while s < end {
                         let group = (end - s).min(GROUP);
@@ -361,18 +361,9 @@ impl NeighbourFinder for Octree {
                                 _ => runs.push((begin, end)),
                             }
                         }
-                        let total: usize = runs.iter().map(|(b, e)| e - b).sum();
                         lists.push_cell(
                             scan,
-                            &CellQueries {
-                                queried: sorted,
-                                searched: sorted,
-                                runs: &runs,
-                                candidates: total,
-                                ordered: false,
-                                queries: s..s + group,
-                                radius_squared,
-                            },
+                            &CellQueries::in_runs(sorted, &runs, s..s + group, radius_squared),
                         );
                         s += group;
                     }

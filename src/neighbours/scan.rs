@@ -281,7 +281,26 @@ pub(super) struct CellQueries<'a> {
     pub(super) radius_squared: f32,
 }
 
-impl CellQueries<'_> {
+impl<'a> CellQueries<'a> {
+    /// The particles of `queries`, slots of `sorted`, against the candidates of `runs` in the
+    /// same particles (lists sorted after their scan).
+    pub(super) fn in_runs(
+        sorted: &'a SortedParticles,
+        runs: &'a [(usize, usize)],
+        queries: std::ops::Range<usize>,
+        radius_squared: f32,
+    ) -> Self {
+        CellQueries {
+            queried: sorted,
+            searched: sorted,
+            runs,
+            candidates: runs.iter().map(|(begin, end)| end - begin).sum(),
+            ordered: false,
+            queries,
+            radius_squared,
+        }
+    }
+
     /// The query of slot `s`.
     #[inline(always)]
     fn query(&self, s: usize) -> Query {
