@@ -81,7 +81,6 @@ struct OccupiedCell {
 pub struct UniformGrid {
     /// Cells per support radius (1: cells of side h, 27 per block); 0 reads as 1.
     cells_per_radius: u32,
-    cell_of_particle: Vec<[u32; 3]>,
     cell_keys: Vec<u64>,
     sorted: SortedParticles,
     index: CellIndex,
@@ -96,6 +95,10 @@ struct Geometry {
     dims: [u64; 3],
     /// Cells per support radius: a pair within `h` is at most this many cells apart.
     reach: u32,
+    /// Lattice steps per unit of length: `x / q` as `x * inverse_spacing`.
+    inverse_spacing: f32,
+    /// Cell width in lattice steps.
+    width: u32,
 }
 
 /// The cell of lattice coordinate `steps` (an exact integer below 2^24, as every coordinate
@@ -108,9 +111,56 @@ fn cell_along(steps: f32, width: u32) -> u32 {
     (steps / width as f32) as u32
 }
 
+/// Coordinates per task of [`coordinate_bounds`]: a multiple of 3, so that a task's
+/// coordinate `k` lies along axis `k % 3`.
+const COORDINATES_PER_TASK: usize = 3 * 8192;
+
+/// Lanes of [`coordinate_bounds`]' running bounds: a multiple of 3 (lane `k` holds axis
+/// `k % 3`) and of the vector width, so the loop over them vectorizes.
+const BOUND_LANES: usize = 24;
+
+/// The lowest and highest coordinate along each axis of `positions` (not empty), in one pass
+/// over the coordinates as a flat array, in parallel.
+fn coordinate_bounds(positions: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    positions
+        .as_flattened()
+        .par_chunks(COORDINATES_PER_TASK)
+        .map(|coordinates| {
+            let mut low = [f32::INFINITY; BOUND_LANES];
+            let mut high = [f32::NEG_INFINITY; BOUND_LANES];
+            let mut lanes = coordinates.chunks_exact(BOUND_LANES);
+            for lane in &mut lanes {
+                for k in 0..BOUND_LANES {
+                    low[k] = if lane[k] < low[k] { lane[k] } else { low[k] };
+                    high[k] = if lane[k] > high[k] { lane[k] } else { high[k] };
+                }
+            }
+            for (k, &value) in lanes.remainder().iter().enumerate() {
+                low[k] = low[k].min(value);
+                high[k] = high[k].max(value);
+            }
+            let mut bounds = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+            for k in 0..BOUND_LANES {
+                bounds.0[k % 3] = bounds.0[k % 3].min(low[k]);
+                bounds.1[k % 3] = bounds.1[k % 3].max(high[k]);
+            }
+            bounds
+        })
+        .reduce(
+            || ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
+            |a, b| {
+                (
+                    std::array::from_fn(|k| a.0[k].min(b.0[k])),
+                    std::array::from_fn(|k| a.1[k].max(b.1[k])),
+                )
+            },
+        )
+}
+
 impl Geometry {
-    /// The grid of `input`, and every particle's cell in `cells`.
-    fn of(input: &SearchInput, reach: u32, cells: &mut Vec<[u32; 3]>) -> Self {
+    /// The grid of `input` (not empty): its cells' bounds are those of its positions, since
+    /// a position's cell along an axis grows with its coordinate.
+    fn of(input: &SearchInput, reach: u32) -> Self {
         // `x / q` is an exact integer, and so is `x * (1 / q)`: q is a power of two.
         let inverse_spacing = 1.0 / input.lattice.spacing;
         // Cell width in lattice steps: ceil(h / (q reach)), so |k_i - k_j| <= h / q <=
@@ -118,40 +168,26 @@ impl Geometry {
         let width = (input.support_radius * inverse_spacing / reach as f32)
             .ceil()
             .max(1.0) as u32;
-        // Cells and their bounds in one pass, a chunk of particles per task.
-        const CHUNK: usize = 8192;
-        let n = input.positions.len();
-        resize_for_overwrite(cells, n);
-        let (low, high) = cells
-            .par_chunks_mut(CHUNK)
-            .zip(input.positions.par_chunks(CHUNK))
-            .map(|(cells, positions)| {
-                let (mut low, mut high) = ([u32::MAX; 3], [0u32; 3]);
-                for (cell, p) in cells.iter_mut().zip(positions) {
-                    *cell =
-                        std::array::from_fn(|axis| cell_along(p[axis] * inverse_spacing, width));
-                    for k in 0..3 {
-                        low[k] = low[k].min(cell[k]);
-                        high[k] = high[k].max(cell[k]);
-                    }
-                }
-                (low, high)
-            })
-            .reduce(
-                || ([u32::MAX; 3], [0; 3]),
-                |a, b| {
-                    (
-                        std::array::from_fn(|k| a.0[k].min(b.0[k])),
-                        std::array::from_fn(|k| a.1[k].max(b.1[k])),
-                    )
-                },
-            );
+        let (low, high) = coordinate_bounds(input.positions);
+        let cell = |value: f32| cell_along(value * inverse_spacing, width);
+        let low: [u32; 3] = low.map(cell);
+        let high: [u32; 3] = high.map(cell);
         Self {
             low,
             // `reach` empty layers of cells on every side, so queries need no bounds tests.
             dims: std::array::from_fn(|k| (high[k] - low[k]) as u64 + 1 + 2 * reach as u64),
             reach,
+            inverse_spacing,
+            width,
         }
+    }
+
+    /// The key of the cell holding `position`.
+    #[inline(always)]
+    fn key_of_position(&self, position: &[f32; 3]) -> u64 {
+        self.key_of(std::array::from_fn(|axis| {
+            cell_along(position[axis] * self.inverse_spacing, self.width)
+        }))
     }
 
     #[inline(always)]
@@ -190,7 +226,7 @@ impl UniformGrid {
         if !input.is_plain() {
             return super::cell_list::count_pairs(input);
         }
-        let geometry = Geometry::of(input, self.reach(), &mut self.cell_of_particle);
+        let geometry = Geometry::of(input, self.reach());
         self.sort_into_cells(input, &geometry);
         let (sorted, index) = (&self.sorted, &self.index);
         let row = geometry.dims[0] as i64;
@@ -227,11 +263,8 @@ impl UniformGrid {
         let positions = input.positions;
         let n = positions.len();
         self.cell_keys.clear();
-        self.cell_keys.par_extend(
-            self.cell_of_particle
-                .par_iter()
-                .map(|&c| geometry.key_of(c)),
-        );
+        self.cell_keys
+            .par_extend(positions.par_iter().map(|p| geometry.key_of_position(p)));
         let total_cells = geometry.total_cells();
         // The last call's ids by slot are this call's order buffer: no fresh allocation.
         let mut order = std::mem::take(&mut self.sorted.id);
@@ -267,15 +300,18 @@ impl UniformGrid {
         self.cells.clear();
         match &self.index {
             CellIndex::Dense { start } => {
-                // Occupied cells from the runs, in key order, in parallel.
-                self.cells
-                    .par_extend(start.par_windows(2).enumerate().filter_map(|(key, run)| {
-                        (run[1] > run[0]).then_some(OccupiedCell {
+                // Occupied cells from the runs, in key order.
+                let mut begin = start[0];
+                for (key, &end) in start[1..].iter().enumerate() {
+                    if end > begin {
+                        self.cells.push(OccupiedCell {
                             key: key as u64,
-                            begin: run[0],
-                            end: run[1],
-                        })
-                    }));
+                            begin,
+                            end,
+                        });
+                    }
+                    begin = end;
+                }
             }
             CellIndex::Sparse { keys, start } => {
                 self.cells
@@ -314,7 +350,7 @@ impl NeighbourFinder for UniformGrid {
             *lists = super::cell_list::find(input);
             return Ok(());
         }
-        let geometry = Geometry::of(input, self.reach(), &mut self.cell_of_particle);
+        let geometry = Geometry::of(input, self.reach());
         self.sort_into_cells(input, &geometry);
         let sorted = &self.sorted;
         let index = &self.index;
@@ -751,7 +787,7 @@ mod tests {
         let input = SearchInput::new(&positions, lattice, h);
         for reach in 1..=MAX_CELLS_PER_RADIUS {
             let mut grid = UniformGrid::with_cells_per_radius(reach);
-            let geometry = Geometry::of(&input, grid.reach(), &mut grid.cell_of_particle);
+            let geometry = Geometry::of(&input, grid.reach());
             grid.sort_into_cells(&input, &geometry);
             let row = geometry.dims[0] as i64;
             let slab = (geometry.dims[0] * geometry.dims[1]) as i64;
