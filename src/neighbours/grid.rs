@@ -527,7 +527,12 @@ const PARTICLES_PER_SORT_RANGE: usize = 65_536;
 /// equal numbers of particles (read from a sample). Each range is counted by one task that reads every key and
 /// keeps its own; then, from the ranges' totals, each task writes its cells' starts and
 /// scatters its ids straight into its own part of `order` and `start`.
-fn counting_sort(keys: &[u64], total_cells: usize, start: &mut Vec<u32>, order: &mut Vec<u32>) {
+pub(super) fn counting_sort(
+    keys: &[u64],
+    total_cells: usize,
+    start: &mut Vec<u32>,
+    order: &mut Vec<u32>,
+) {
     let n = keys.len();
     let threads = rayon::current_num_threads();
     let chunks = (n / PARTICLES_PER_SORT_RANGE).clamp(1, threads);

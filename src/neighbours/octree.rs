@@ -12,12 +12,17 @@
 
 use rayon::prelude::*;
 
+use super::grid::counting_sort;
 use super::scan::{CellQueries, Scan, SortedParticles, TaskPool, lists_by_id};
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::error::Error;
 
 /// Bits of a Morton code per axis.
 const BITS: u32 = 21;
+
+/// The most top bits of the Morton codes the counting sort buckets by (a bucket table of 16M
+/// entries at the most).
+const MAX_BUCKET_BITS: u32 = 24;
 
 /// Subtrees with more particles than this are built in parallel.
 const PARALLEL_BUILD: usize = 16_384;
@@ -64,6 +69,8 @@ pub struct Octree {
     leaf_size: usize,
     keys: Vec<(u64, u32)>,
     codes: Vec<u64>,
+    buckets: Vec<u64>,
+    bucket_start: Vec<u32>,
     sorted: SortedParticles,
     nodes: Vec<Node>,
     tasks: TaskPool,
@@ -76,6 +83,8 @@ impl Octree {
             leaf_size: leaf_size.max(1),
             keys: Vec::new(),
             codes: Vec::new(),
+            buckets: Vec::new(),
+            bucket_start: Vec::new(),
             sorted: SortedParticles::default(),
             nodes: Vec::new(),
             tasks: TaskPool::default(),
@@ -91,28 +100,59 @@ impl Octree {
     fn sort(&mut self, input: &SearchInput) {
         // `x / q` is an exact integer (q is a power of two); cells are coarsened only when
         // the cloud spans more than 2^21 lattice steps.
+        let n = input.positions.len();
         let inverse_spacing = 1.0 / input.lattice.spacing;
-        let steps = |p: &[f32; 3], k: usize| (p[k] * inverse_spacing) as u64;
+        // Below 2^24: an exact u32.
+        let steps = |p: &[f32; 3], k: usize| (p[k] * inverse_spacing) as u32;
         let largest = input
             .positions
             .par_iter()
             .map(|p| steps(p, 0).max(steps(p, 1)).max(steps(p, 2)))
             .max()
             .unwrap_or(0);
-        let shift = (64 - largest.leading_zeros()).saturating_sub(BITS);
+        let shift = (32 - largest.leading_zeros()).saturating_sub(BITS);
+        // A counting sort by the codes' top bits, about one bucket per particle, leaves each
+        // bucket's few particles to sort by their whole codes. Codes have at most three bits
+        // for each bit of the largest step.
+        let used_bits = 3 * (32 - (largest >> shift).leading_zeros());
+        let bucket_bits = used_bits.min(
+            n.next_power_of_two()
+                .trailing_zeros()
+                .clamp(1, MAX_BUCKET_BITS),
+        );
+        let low_bits = used_bits - bucket_bits;
+        input
+            .positions
+            .par_iter()
+            .map(|p| {
+                let code = (0..3).fold(0u64, |code, k| code | spread(steps(p, k) >> shift) << k);
+                (code, code >> low_bits)
+            })
+            .unzip_into_vecs(&mut self.codes, &mut self.buckets);
+        let mut order = std::mem::take(&mut self.sorted.id);
+        order.clear();
+        counting_sort(
+            &self.buckets,
+            1 << bucket_bits,
+            &mut self.bucket_start,
+            &mut order,
+        );
+        let codes = &self.codes;
         self.keys.clear();
         self.keys
-            .par_extend(input.positions.par_iter().enumerate().map(|(id, p)| {
-                let code = (0..3).fold(0u64, |code, k| {
-                    code | spread((steps(p, k) >> shift) as u32) << k
-                });
-                (code, id as u32)
-            }));
-        self.keys.par_sort_unstable();
+            .par_extend(order.par_iter().map(|&id| (codes[id as usize], id)));
+        self.keys
+            .par_chunk_by_mut(|a, b| a.0 >> low_bits == b.0 >> low_bits)
+            .for_each(|bucket| {
+                if bucket.len() > 1 {
+                    bucket.sort_unstable();
+                }
+            });
         self.codes.clear();
         self.codes
             .par_extend(self.keys.par_iter().map(|&(code, _)| code));
-        let order: Vec<u32> = self.keys.par_iter().map(|&(_, id)| id).collect();
+        order.clear();
+        order.par_extend(self.keys.par_iter().map(|&(_, id)| id));
         self.sorted.gather(input.positions, order);
     }
 
@@ -216,15 +256,27 @@ fn octant(code: u64, level: u32) -> u64 {
     (code >> (3 * (BITS - 1 - level))) & 7
 }
 
-/// The 21 low bits of `v`, spread to every third bit.
+/// Bit `b` of the index moved to bit `3 b`, for every byte.
+const SPREAD_BYTE: [u64; 256] = {
+    let mut table = [0u64; 256];
+    let mut byte = 0;
+    while byte < 256 {
+        let mut bit = 0;
+        while bit < 8 {
+            table[byte] |= ((byte as u64 >> bit) & 1) << (3 * bit);
+            bit += 1;
+        }
+        byte += 1;
+    }
+    table
+};
+
+/// The 21 low bits of `v`, spread to every third bit: a table look-up a byte.
+#[inline(always)]
 fn spread(v: u32) -> u64 {
-    let mut x = v as u64 & 0x1f_ffff;
-    x = (x | x << 32) & 0x001f_0000_0000_ffff;
-    x = (x | x << 16) & 0x001f_0000_ff00_00ff;
-    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
-    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
-    x = (x | x << 2) & 0x1249_2492_4924_9249;
-    x
+    SPREAD_BYTE[(v & 0xff) as usize]
+        | SPREAD_BYTE[(v >> 8 & 0xff) as usize] << 24
+        | SPREAD_BYTE[(v >> 16 & 0x1f) as usize] << 48
 }
 
 /// The candidate leaves of one query leaf, their boxes as packed arrays so that a particle's
@@ -387,6 +439,59 @@ mod tests {
         assert_eq!(spread(0b11), 0b1001);
         assert_eq!(spread(0x1f_ffff).count_ones(), 21);
         assert_eq!(octant(0b101 << (3 * (BITS - 1)), 0), 0b101);
+    }
+
+    /// The code of lattice steps `steps`, bit by bit: bit `b` of axis `k` at bit `3 b + k`.
+    fn interleaved(steps: [u32; 3]) -> u64 {
+        (0..BITS)
+            .flat_map(|bit| (0..3).map(move |k| (bit, k)))
+            .map(|(bit, k)| ((steps[k] as u64 >> bit) & 1) << (3 * bit + k as u32))
+            .sum()
+    }
+
+    /// The bucketed sort puts the particles in (code, id) order, as one sort of every pair
+    /// would: on clouds whose codes crowd into few buckets (a clump, coincident points), on
+    /// sizes around powers of two, and on a cloud so wide that the steps are coarsened.
+    #[test]
+    fn the_sort_follows_the_morton_curve_then_the_ids() {
+        let h = 0.05f32;
+        let mut random = SplitMix64::new(11);
+        for (n, extent) in [(1, 1.0), (2, 1.0), (255, 1.0), (1025, 1.0), (3000, 300.0)] {
+            let mut points: Vec<[f64; 3]> = (0..n)
+                .map(|_| std::array::from_fn(|_| random.next_f64() * extent))
+                .collect();
+            // A clump crowding a few buckets (a third of the points), and coincident points
+            // (a sixth).
+            for point in &mut points[..n / 3] {
+                *point = std::array::from_fn(|_| 0.5 + random.next_f64() * 1e-3);
+            }
+            let first = points[0];
+            points[n / 3..n / 2].fill(first);
+            let (lattice, positions) = Lattice::anchor_points(h, &points, "test").unwrap();
+            let input = SearchInput::new(&positions, lattice, h);
+            let mut octree = Octree::new(8);
+            octree.sort(&input);
+            let inverse_spacing = 1.0 / lattice.spacing;
+            let steps: Vec<[u32; 3]> = positions
+                .iter()
+                .map(|p| p.map(|v| (v * inverse_spacing) as u32))
+                .collect();
+            let largest = steps.iter().flatten().copied().max().unwrap();
+            let shift = (32 - largest.leading_zeros()).saturating_sub(BITS);
+            let mut expected: Vec<(u64, u32)> = steps
+                .iter()
+                .enumerate()
+                .map(|(id, s)| (interleaved(s.map(|v| v >> shift)), id as u32))
+                .collect();
+            expected.sort_unstable();
+            let found: Vec<(u64, u32)> = octree
+                .codes
+                .iter()
+                .copied()
+                .zip(octree.sorted.id[..n].iter().copied())
+                .collect();
+            assert_eq!(found, expected, "{n} points over {extent}");
+        }
     }
 
     /// A dense clump inside a sparse cloud: leaves of every size, every one of them needed.
