@@ -1,6 +1,7 @@
 //! `cpu-octree`: an octree adapted to the particles, after Fernández-Fernández et al. 2022
 //! (TreeNSearch), written anew. Particles are sorted along a Morton curve of their lattice
-//! cells and packed as the grid packs them; the tree splits a node into its eight octants
+//! cells (a counting sort into about one bucket per particle by the codes' top bits, then each
+//! bucket by whole codes) and packed as the grid packs them; the tree splits a node into its eight octants
 //! until it holds at most `leaf_size` particles, so leaves are small where the fluid is dense
 //! and large in sparse spray. Nodes are stored depth first with their subtree sizes, so the
 //! traversal is stackless as the paper's quadtree is: a node that cannot reach the query leaf
