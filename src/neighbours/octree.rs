@@ -1,15 +1,16 @@
 //! `cpu-octree`: an octree adapted to the particles, after Fernández-Fernández et al. 2022
 //! (TreeNSearch), written anew. Particles are sorted along a Morton curve of their lattice
 //! cells (a counting sort into about one bucket per particle by the codes' top bits, then each
-//! bucket by whole codes) and packed as the grid packs them; the tree splits a node into its eight octants
-//! until it holds at most `leaf_size` particles, so leaves are small where the fluid is dense
-//! and large in sparse spray. Nodes are stored depth first with their subtree sizes, so the
-//! traversal is stackless as the paper's quadtree is: a node that cannot reach the query leaf
-//! is skipped by its miss link (`index + size`). For each leaf, the leaves whose boxes come
-//! within `h` of its box are gathered once; its particles, taken eight at a time, then skip
-//! the candidate leaves whose box is farther than `h` from all eight, and scan the rest with
-//! the exact predicate, eight or sixteen candidates at a time and two queries at once (the
-//! grid's scan). Lists are assembled by id as the grid's are.
+//! bucket by whole codes) and packed as the grid packs them; the tree splits a node into its
+//! eight octants until it holds at most `leaf_size` particles, so leaves are small where the
+//! fluid is dense and large in sparse spray. Nodes are stored depth first with their subtree
+//! sizes, so the traversal is stackless as the paper's quadtree is: a node that cannot reach
+//! the query box is skipped by its miss link (`index + size`). A few consecutive leaves close
+//! together walk the tree once, for the leaves within `h` of their joint box, and each keeps
+//! those within `h` of its own; its particles, taken eight at a time, then skip the candidate
+//! leaves whose box is farther than `h` from all eight, and scan the rest with the exact
+//! predicate, eight or sixteen candidates at a time and two queries at once (the grid's scan).
+//! Lists are assembled by id as the grid's are.
 
 use rayon::prelude::*;
 
@@ -24,6 +25,12 @@ const BITS: u32 = 21;
 /// The most top bits of the Morton codes the counting sort buckets by (a bucket table of 16M
 /// entries at the most).
 const MAX_BUCKET_BITS: u32 = 24;
+
+/// The most consecutive leaves that walk the tree together.
+const WALK_LEAVES: usize = 8;
+
+/// The widest joint box of leaves that walk the tree together, in support radii along each axis.
+const WALK_EXTENT: f32 = 2.0;
 
 /// Subtrees with more particles than this are built in parallel.
 const PARALLEL_BUILD: usize = 16_384;
@@ -251,6 +258,42 @@ impl Build<'_> {
     }
 }
 
+/// How many of `leaves` (consecutive, at least one) walk the tree together: the first, and
+/// those after it while their joint box spans at most `extent` along every axis and they number
+/// at most [`WALK_LEAVES`]; with that joint box.
+fn walk_run(nodes: &[Node], leaves: &[usize], extent: f32) -> (usize, [f32; 3], [f32; 3]) {
+    let (mut low, mut high) = (nodes[leaves[0]].low, nodes[leaves[0]].high);
+    let mut run = 1;
+    while run < leaves.len().min(WALK_LEAVES) {
+        let leaf = &nodes[leaves[run]];
+        let joint_low: [f32; 3] = std::array::from_fn(|k| low[k].min(leaf.low[k]));
+        let joint_high: [f32; 3] = std::array::from_fn(|k| high[k].max(leaf.high[k]));
+        if (0..3).any(|k| joint_high[k] - joint_low[k] > extent) {
+            break;
+        }
+        (low, high) = (joint_low, joint_high);
+        run += 1;
+    }
+    (run, low, high)
+}
+
+/// Every leaf whose box meets the box `[low, high]`, in depth-first order, onto `near`: a
+/// stackless walk that skips each node outside the box by its miss link.
+fn leaves_near(nodes: &[Node], low: &[f32; 3], high: &[f32; 3], near: &mut Vec<Node>) {
+    let mut i = 0;
+    while i < nodes.len() {
+        let node = nodes[i];
+        if node.outside(low, high) {
+            i += node.size as usize;
+            continue;
+        }
+        if node.is_leaf() {
+            near.push(node);
+        }
+        i += 1;
+    }
+}
+
 /// The octant (3 bits) of `code` below `level`.
 #[inline(always)]
 fn octant(code: u64, level: u32) -> u64 {
@@ -367,6 +410,7 @@ impl NeighbourFinder for Octree {
         }
         let radius_squared = input.radius_squared;
         let reach = input.support_radius * (1.0 + PRUNING_MARGIN);
+        let walk_extent = WALK_EXTENT * input.support_radius;
         let pruning_bound = radius_squared * (1.0 + 4.0 * PRUNING_MARGIN);
         let scan = Scan::detect();
         let tasks = self.tasks.take(tasks_leaves.len());
@@ -378,47 +422,56 @@ impl NeighbourFinder for Octree {
                 let mut candidates = Candidates::default();
                 let mut runs: Vec<(usize, usize)> = Vec::new();
                 let mut points: Vec<[f32; 3]> = Vec::new();
-                for &leaf in task.iter() {
-                    let leaf = nodes[leaf];
-                    let low = leaf.low.map(|v| v - reach);
-                    let high = leaf.high.map(|v| v + reach);
-                    candidates.clear();
-                    let mut i = 0;
-                    while i < nodes.len() {
-                        let node = nodes[i];
-                        if node.outside(&low, &high) {
-                            i += node.size as usize;
-                            continue;
-                        }
-                        if node.is_leaf() {
-                            candidates.push(&node);
-                        }
-                        i += 1;
-                    }
-                    // `GROUP` queries at a time, sharing the leaves that any of them needs.
-                    let (mut s, end) = (leaf.begin as usize, leaf.end as usize);
-                    while s < end {
-                        let group = (end - s).min(GROUP);
-                        runs.clear();
-                        points.clear();
-                        points.extend(
-                            (s..s + group).map(|t| [sorted.x[t], sorted.y[t], sorted.z[t]]),
-                        );
-                        candidates.distances_from(&points);
-                        for (c, &(begin, end)) in candidates.slots.iter().enumerate() {
-                            if candidates.distance_squared[c] > pruning_bound {
-                                continue;
-                            }
-                            match runs.last_mut() {
-                                Some(last) if last.1 == begin => last.1 = end,
-                                _ => runs.push((begin, end)),
+                let mut near: Vec<Node> = Vec::new();
+                let mut rest: &[usize] = task;
+                while !rest.is_empty() {
+                    // A few consecutive leaves close together walk the tree once, for the
+                    // leaves near their joint box; each then keeps those near its own.
+                    let (run, low, high) = walk_run(nodes, rest, walk_extent);
+                    let (walkers, after) = rest.split_at(run);
+                    rest = after;
+                    near.clear();
+                    leaves_near(
+                        nodes,
+                        &low.map(|v| v - reach),
+                        &high.map(|v| v + reach),
+                        &mut near,
+                    );
+                    for &leaf in walkers {
+                        let leaf = nodes[leaf];
+                        let low = leaf.low.map(|v| v - reach);
+                        let high = leaf.high.map(|v| v + reach);
+                        candidates.clear();
+                        for node in &near {
+                            if !node.outside(&low, &high) {
+                                candidates.push(node);
                             }
                         }
-                        lists.push_cell(
-                            scan,
-                            &CellQueries::in_runs(sorted, &runs, s..s + group, radius_squared),
-                        );
-                        s += group;
+                        // `GROUP` queries at a time, sharing the leaves that any of them needs.
+                        let (mut s, end) = (leaf.begin as usize, leaf.end as usize);
+                        while s < end {
+                            let group = (end - s).min(GROUP);
+                            runs.clear();
+                            points.clear();
+                            points.extend(
+                                (s..s + group).map(|t| [sorted.x[t], sorted.y[t], sorted.z[t]]),
+                            );
+                            candidates.distances_from(&points);
+                            for (c, &(begin, end)) in candidates.slots.iter().enumerate() {
+                                if candidates.distance_squared[c] > pruning_bound {
+                                    continue;
+                                }
+                                match runs.last_mut() {
+                                    Some(last) if last.1 == begin => last.1 = end,
+                                    _ => runs.push((begin, end)),
+                                }
+                            }
+                            lists.push_cell(
+                                scan,
+                                &CellQueries::in_runs(sorted, &runs, s..s + group, radius_squared),
+                            );
+                            s += group;
+                        }
                     }
                 }
             });
