@@ -331,7 +331,6 @@ struct Candidates {
     high: [Vec<f32>; 3],
     slots: Vec<(usize, usize)>,
     distance_squared: Vec<f32>,
-    scratch: Vec<f32>,
 }
 
 impl Candidates {
@@ -352,28 +351,38 @@ impl Candidates {
     }
 
     /// The squared distance from the nearest of `points` to every candidate's box, into
-    /// `distance_squared`.
+    /// `distance_squared`: one pass over the boxes a point.
     fn distances_from(&mut self, points: &[[f32; 3]]) {
         let count = self.slots.len();
         self.distance_squared.clear();
         self.distance_squared.resize(count, f32::INFINITY);
-        self.scratch.clear();
-        self.scratch.resize(count, 0.0);
-        for p in points {
-            self.scratch.fill(0.0);
-            for (k, &coordinate) in p.iter().enumerate() {
-                let (low, high) = (&self.low[k][..count], &self.high[k][..count]);
-                let out = &mut self.scratch[..count];
-                for c in 0..count {
-                    let d = (low[c] - coordinate).max(coordinate - high[c]).max(0.0);
-                    out[c] += d * d;
-                }
-            }
-            for (nearest, &d) in self.distance_squared.iter_mut().zip(&self.scratch) {
-                *nearest = nearest.min(d);
+        let [low_x, low_y, low_z] = &self.low;
+        let [high_x, high_y, high_z] = &self.high;
+        let (low_x, low_y, low_z) = (&low_x[..count], &low_y[..count], &low_z[..count]);
+        let (high_x, high_y, high_z) = (&high_x[..count], &high_y[..count], &high_z[..count]);
+        let nearest = &mut self.distance_squared[..count];
+        for &[x, y, z] in points {
+            for c in 0..count {
+                let dx = gap(low_x[c], high_x[c], x);
+                let dy = gap(low_y[c], high_y[c], y);
+                let dz = gap(low_z[c], high_z[c], z);
+                let squared = dx * dx + dy * dy + dz * dz;
+                nearest[c] = if squared < nearest[c] {
+                    squared
+                } else {
+                    nearest[c]
+                };
             }
         }
     }
+}
+
+/// How far `value` lies outside `[low, high]` (0 inside).
+#[inline(always)]
+fn gap(low: f32, high: f32, value: f32) -> f32 {
+    let (below, above) = (low - value, value - high);
+    let outside = if below > above { below } else { above };
+    if outside > 0.0 { outside } else { 0.0 }
 }
 
 impl NeighbourFinder for Octree {
