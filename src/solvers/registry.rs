@@ -142,16 +142,16 @@ pub const LEAF_SIZE: Parameter = Parameter {
         min: 1,
         max: 65_536,
     },
-    default: Some(32.0),
+    default: Some(64.0),
     doc: "the most particles an octree leaf holds",
     runs_only: false,
-    test_values: &[1.0, 3.0, 64.0],
+    test_values: &[1.0, 3.0, 32.0],
     label: |size| format!("leaves of {size}"),
     labelled_at_default: false,
 };
 
 fn octree(values: &ParameterValues) -> Octree {
-    Octree::new(values.whole(LEAF_SIZE.name).unwrap_or(32) as usize)
+    Octree::new(values.whole(LEAF_SIZE.name).unwrap_or(64) as usize)
 }
 
 /// The Verlet list's skin, in support radii.
