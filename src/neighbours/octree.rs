@@ -44,9 +44,9 @@ const PRUNING_MARGIN: f32 = 1e-5;
 
 /// Queries of a leaf scanned together: they share the candidate leaves that any of them is
 /// near, and each vector of those candidates is loaded once for two of them. Measured on
-/// 262,144 points, 1 thread: 2 gave 114 / 200 ms (lattice / splash), 4 gave 108 / 200, 8
-/// gave 108 / 191, 32 gave 117 / 186.
-const GROUP: usize = 8;
+/// 262,144 points, 1 thread, leaves of 64: 2 gave 70.3 / 180.8 ms (lattice / splash), 4 gave
+/// 73.1 / 172.0, 8 gave 79.9 / 169.7, 16 gave 87.0 / 169.3.
+const GROUP: usize = 4;
 
 /// One node: its particles' tight box, their slots, and its subtree's size.
 #[derive(Debug, Clone, Copy)]
