@@ -7,8 +7,8 @@
 //! sizes, so the traversal is stackless as the paper's quadtree is: a node that cannot reach
 //! the query box is skipped by its miss link (`index + size`). A few consecutive leaves close
 //! together walk the tree once, for the leaves within `h` of their joint box, and each keeps
-//! those within `h` of its own; its particles, taken eight at a time, then skip the candidate
-//! leaves whose box is farther than `h` from all eight, and scan the rest with the exact
+//! those within `h` of its own; its particles, taken four at a time, then skip the candidate
+//! leaves whose box is farther than `h` from all four, and scan the rest with the exact
 //! predicate, eight or sixteen candidates at a time and two queries at once (the grid's scan).
 //! Lists are assembled by id as the grid's are.
 
