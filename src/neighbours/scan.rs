@@ -885,33 +885,63 @@ unsafe fn scan_runs_of_avx2<const QUERIES: usize>(
     );
     // SAFETY: eight lane numbers.
     let lanes = unsafe { _mm256_loadu_si256(LANES.as_ptr() as *const __m256i) };
+    let all_lanes = _mm256_set1_epi32(-1);
     let padded = sorted.padded_len();
     let mut found = [0; QUERIES];
     for &(begin, end) in runs {
+        // The last vector of the run, from below `end`, ends before `end + 8`.
+        assert!(end + 8 <= padded);
         let mut k = begin;
-        while k < end {
-            assert!(k + 8 <= padded);
-            // SAFETY: lanes k..k + 8 lie inside the (padded) arrays, as just checked; each
-            // output has room for its found + 8, since found is at most the candidates
-            // before k.
-            unsafe {
-                let candidates = [
-                    _mm256_loadu_ps(sorted.x.as_ptr().add(k)),
-                    _mm256_loadu_ps(sorted.y.as_ptr().add(k)),
-                    _mm256_loadu_ps(sorted.z.as_ptr().add(k)),
-                ];
-                let ids = _mm256_loadu_si256(sorted.id.as_ptr().add(k) as *const __m256i);
-                let remaining = _mm256_set1_epi32((end - k).min(8) as i32);
-                let in_run = _mm256_cmpgt_epi32(remaining, lanes);
-                for q in 0..QUERIES {
-                    let mask = lanes_of[q].neighbours(candidates, ids, in_run, bound);
-                    found[q] += store_lanes(ids, mask, out[q].add(found[q]));
-                }
-            }
+        // Whole vectors of the run, every lane a candidate; then its last lanes, those past
+        // its end masked off.
+        while k + 8 <= end {
+            // SAFETY: the caller's guarantees; lanes k..k + 8 lie inside the arrays.
+            unsafe { scan_vector(sorted, k, all_lanes, &lanes_of, bound, out, &mut found) };
             k += 8;
+        }
+        if k < end {
+            let in_run = _mm256_cmpgt_epi32(_mm256_set1_epi32((end - k) as i32), lanes);
+            // SAFETY: as above, k + 8 < end + 8 <= padded; lanes past `end` are masked off.
+            unsafe { scan_vector(sorted, k, in_run, &lanes_of, bound, out, &mut found) };
         }
     }
     found
+}
+
+/// One vector of [`scan_runs_of_avx2`]: the candidates at slots `k..k + 8` (those set in
+/// `in_run`) tested against each query, whose neighbours among them are appended to its
+/// output.
+///
+/// # Safety
+/// AVX2 and POPCNT must be present; `k + 8` is at most the arrays' padded length; each
+/// output has room for its `found` + 8 ids.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+#[inline]
+unsafe fn scan_vector<const QUERIES: usize>(
+    sorted: &SortedParticles,
+    k: usize,
+    in_run: std::arch::x86_64::__m256i,
+    lanes_of: &[QueryLanes; QUERIES],
+    bound: std::arch::x86_64::__m256,
+    out: [*mut u32; QUERIES],
+    found: &mut [usize; QUERIES],
+) {
+    use std::arch::x86_64::*;
+    // SAFETY: lanes k..k + 8 lie inside the (padded) arrays, and the outputs have room: the
+    // caller's guarantees.
+    unsafe {
+        let candidates = [
+            _mm256_loadu_ps(sorted.x.as_ptr().add(k)),
+            _mm256_loadu_ps(sorted.y.as_ptr().add(k)),
+            _mm256_loadu_ps(sorted.z.as_ptr().add(k)),
+        ];
+        let ids = _mm256_loadu_si256(sorted.id.as_ptr().add(k) as *const __m256i);
+        for q in 0..QUERIES {
+            let mask = lanes_of[q].neighbours(candidates, ids, in_run, bound);
+            found[q] += store_lanes(ids, mask, out[q].add(found[q]));
+        }
+    }
 }
 
 /// The AVX-512 scan of several runs, the query's vectors made once: sixteen distances at a
