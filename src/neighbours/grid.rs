@@ -403,23 +403,28 @@ impl NeighbourFinder for UniformGrid {
 /// the block's slices across x: the `(2 reach + 1)²` cells at one x offset. The block of the
 /// next cell along a row shares all its slices but one, so a row of dense cells sorts each
 /// slice once and merges, where sorting every block anew would sort each candidate
-/// `2 reach + 1` times.
+/// `2 reach + 1` times. The merge of a block's slices but its first is also the merge of the
+/// next block's slices but its last, so along a row the slices are merged for every other
+/// cell only.
 #[derive(Debug, Default)]
 struct SlicedBlock {
     /// The cell whose block `slices` hold.
     centre: Option<u64>,
     /// The block's slices from low x to high, each ascending and ended by `u64::MAX`.
     slices: std::collections::VecDeque<Vec<u64>>,
-    /// The merge of every slice but the last, ended by `u64::MAX`, and scratch for the merge.
+    /// The merge of some of the slices, ended by `u64::MAX`, and scratch for the merge.
     merged: Vec<u64>,
     spare: Vec<u64>,
+    /// The cell whose block's slices but the first `merged` holds, if any.
+    merged_after_first: Option<u64>,
 }
 
 impl SlicedBlock {
     /// The block of cell `key` as two ascending runs of keys, each ended by `u64::MAX`, whose
-    /// merge is the block in id order: the merge of every slice but the last, and the last,
-    /// so that the caller's gather makes the final merge as it goes
-    /// ([`SortedParticles::gather_merged`]).
+    /// merge is the block in id order (the caller's gather makes that final merge as it goes,
+    /// [`SortedParticles::gather_merged`]): the block's first slice and the merge of the
+    /// others, or, one cell on from such a block, that same merge (now every slice but the
+    /// last) and the last slice.
     fn by_id(
         &mut self,
         index: &CellIndex,
@@ -429,7 +434,9 @@ impl SlicedBlock {
     ) -> [&[u64]; 2] {
         let reach = geometry.reach as u64;
         let width = 2 * reach as usize + 1;
-        if self.centre.is_some_and(|centre| centre + 1 == key) && self.slices.len() == width {
+        let slid =
+            self.centre.is_some_and(|centre| centre + 1 == key) && self.slices.len() == width;
+        if slid {
             // One cell on along the row: the lowest slice leaves, a new highest one comes.
             let mut slice = self.slices.pop_front().expect("a full window");
             fill_slice(&mut slice, index, sorted, geometry, key + reach);
@@ -441,13 +448,17 @@ impl SlicedBlock {
             }
         }
         self.centre = Some(key);
-        let (last, others) = self
-            .slices
-            .make_contiguous()
-            .split_last()
-            .expect("a slice at least");
+        let slices = self.slices.make_contiguous();
+        if slid && self.merged_after_first == Some(key - 1) {
+            // The last block's slices but its first are this block's but its last.
+            self.merged_after_first = None;
+            let last = slices.last().expect("a slice at least");
+            return [&self.merged, last];
+        }
+        let (first, others) = slices.split_first().expect("a slice at least");
         merge_slices(others, &mut self.merged, &mut self.spare);
-        [&self.merged, last]
+        self.merged_after_first = Some(key);
+        [first, &self.merged]
     }
 }
 
