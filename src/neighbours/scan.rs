@@ -2,8 +2,9 @@
 //! order ([`SortedParticles`]), runs of consecutive slots tested against one query sixteen at
 //! a time with AVX-512 or eight at a time with AVX2 where the processor has them (the same f32
 //! operations in the same order as [`super::are_neighbours`], so every finder decides alike;
-//! with AVX2, the particles of a grid cell two queries at a time), each list sorted by rank
-//! ([`Scan::sort_distinct`]), and the assembly of lists found in slot order into CSR lists by
+//! with AVX2, the particles of a grid cell two queries at a time), each list sorted with no
+//! branch on its ids (up to 32 by a sorting network in registers, up to 128 by rank:
+//! [`Scan::sort_distinct`]), and the assembly of lists found in slot order into CSR lists by
 //! id ([`lists_by_id`]).
 
 use rayon::prelude::*;
@@ -195,26 +196,29 @@ impl TaskLists {
                 self.second.set_len(found_second);
             }
             if !cell.ordered {
-                Scan::Avx2.sort_distinct(&mut self.ids[before..]);
+                // SAFETY: `ids` has room for `candidates` + the overhang past `before + found`
+                // (reserved above), more than the sort's 7 past the list.
+                unsafe {
+                    let list = self.ids.as_mut_ptr().add(before);
+                    sort_distinct_avx2_into(list, found_first, list);
+                }
             }
             self.counts.push(found_first as u32);
             let middle = self.ids.len();
             if cell.ordered {
                 self.ids.extend_from_slice(&self.second);
-            } else if found_second <= Scan::RANK_SORT_LONGEST {
-                // SAFETY: `ids` has room for `candidates` more (reserved above), and the two
-                // buffers are distinct; the sort writes every one of the `found_second`.
+            } else {
+                // SAFETY: `ids` has room for `candidates` + the overhang past `middle`
+                // (reserved above), and the two buffers are distinct; the sort writes every
+                // one of the `found_second`.
                 unsafe {
-                    rank_sort_avx2_into(
+                    sort_distinct_avx2_into(
                         self.second.as_ptr(),
                         found_second,
                         self.ids.as_mut_ptr().add(middle),
                     );
                     self.ids.set_len(middle + found_second);
                 }
-            } else {
-                self.ids.extend_from_slice(&self.second);
-                self.ids[middle..].sort_unstable();
             }
             self.counts.push(found_second as u32);
             s += 2;
@@ -605,23 +609,266 @@ impl Scan {
     /// 96 and 592 against 913 at 128.
     const RANK_SORT_LONGEST: usize = 128;
 
+    /// Lists at most this long are sorted by a sorting network in AVX2 registers
+    /// ([`network_sort_avx2_into`]).
+    const NETWORK_SORT_LONGEST: usize = 32;
+
     /// Sorts `values`, which are distinct, in ascending order.
     ///
     /// A list is a handful to a hundred ids in no order the comparisons of a quicksort or an
-    /// insertion sort could predict. Where AVX2 is, a short list's values are instead placed
-    /// at their ranks, the number of values below each, counted eight at a time without a
-    /// branch: exact because the values are distinct. On lists of 19 ids in random order it
-    /// takes about a third of the standard sort's time, and no more on lists nearly in order;
-    /// on the hundred-id lists of a dense pool, about half.
+    /// insertion sort could predict. Where AVX2 is, a list of up to 32 ids goes through a
+    /// bitonic sorting network held in four vector registers, with no branch on the values. A
+    /// longer list's values are instead placed at their ranks, the number of values below each,
+    /// counted eight at a time without a branch: exact because the values are distinct. On
+    /// lists of 19 ids in random order the rank sort takes about a third of the standard sort's
+    /// time, and no more on lists nearly in order; on the hundred-id lists of a dense pool,
+    /// about half.
     #[inline(always)]
     pub(super) fn sort_distinct(self, values: &mut [u32]) {
         match self {
+            #[cfg(target_arch = "x86_64")]
+            Scan::Avx2 | Scan::Avx512 if values.len() <= Self::NETWORK_SORT_LONGEST => {
+                let mut sorted = [0u32; Self::NETWORK_SORT_LONGEST];
+                // SAFETY: `available` offers either only where AVX2 is present; `sorted` has
+                // room for the whole vectors the network writes.
+                unsafe {
+                    network_sort_avx2_into(values.as_ptr(), values.len(), sorted.as_mut_ptr())
+                };
+                values.copy_from_slice(&sorted[..values.len()]);
+            }
             #[cfg(target_arch = "x86_64")]
             Scan::Avx2 | Scan::Avx512 if values.len() <= Self::RANK_SORT_LONGEST => {
                 // SAFETY: `available` offers either only where AVX2 is present.
                 unsafe { rank_sort_avx2(values) };
             }
             _ => values.sort_unstable(),
+        }
+    }
+}
+
+/// Sorts the `length` distinct values at `source` into `destination` (which may be `source`
+/// itself) as [`Scan::sort_distinct`] does, writing up to 7 values past the sorted ones.
+///
+/// # Safety
+/// AVX2 and POPCNT must be present; `source` is valid for reads of `length` values and
+/// `destination` for writes of `length + 7`; the values are distinct.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+#[inline]
+unsafe fn sort_distinct_avx2_into(source: *const u32, length: usize, destination: *mut u32) {
+    // SAFETY: the caller's guarantees, and each sort's own bound on `length`.
+    unsafe {
+        if length <= Scan::NETWORK_SORT_LONGEST {
+            network_sort_avx2_into(source, length, destination);
+        } else if length <= Scan::RANK_SORT_LONGEST {
+            rank_sort_avx2_into(source, length, destination);
+        } else {
+            std::ptr::copy(source, destination, length);
+            std::slice::from_raw_parts_mut(destination, length).sort_unstable();
+        }
+    }
+}
+
+/// Which lanes of a vector take the larger of their pair in one compare-exchange step of a
+/// bitonic sort: the step of sorted blocks of `block` values, pairs `distance` apart (within a
+/// vector: 1, 2 or 4). A lane is the upper of its pair when its `distance` bit is set; it takes
+/// the larger when its block ascends, the smaller when it descends. Blocks of up to 4 values lie
+/// inside a vector, and ascend or descend by lane; larger blocks hold whole vectors, and
+/// `descending` says which way the vector's block goes.
+const fn takes_larger(block: usize, distance: usize, descending: bool) -> i32 {
+    let mut mask = 0;
+    let mut lane = 0;
+    while lane < 8 {
+        let upper = lane & distance != 0;
+        let descends = if block < 8 {
+            lane & block != 0
+        } else {
+            descending
+        };
+        if upper != descends {
+            mask |= 1 << lane;
+        }
+        lane += 1;
+    }
+    mask
+}
+
+/// One compare-exchange step within a vector: each lane and the lane `DISTANCE` from it, the
+/// lanes of `LARGER` taking the larger of the two.
+///
+/// # Safety
+/// AVX2 must be present.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn exchange_lanes<const DISTANCE: usize, const LARGER: i32>(
+    v: std::arch::x86_64::__m256i,
+) -> std::arch::x86_64::__m256i {
+    use std::arch::x86_64::*;
+    let partner = match DISTANCE {
+        1 => _mm256_shuffle_epi32::<0b10_11_00_01>(v),
+        2 => _mm256_shuffle_epi32::<0b01_00_11_10>(v),
+        _ => _mm256_permute4x64_epi64::<0b01_00_11_10>(v),
+    };
+    _mm256_blend_epi32::<LARGER>(_mm256_min_epu32(v, partner), _mm256_max_epu32(v, partner))
+}
+
+/// The last three steps of a bitonic sort's block of 8 or more values, within one vector of
+/// that block: lanes 4, 2, then 1 apart, the larger value going up the lanes (or, where
+/// `DESCENDING`, down).
+///
+/// # Safety
+/// AVX2 must be present.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn merge_lanes<const DESCENDING: bool>(
+    v: std::arch::x86_64::__m256i,
+) -> std::arch::x86_64::__m256i {
+    // SAFETY: AVX2 is present (this function's requirement).
+    unsafe {
+        if DESCENDING {
+            let v = exchange_lanes::<4, { takes_larger(8, 4, true) }>(v);
+            let v = exchange_lanes::<2, { takes_larger(8, 2, true) }>(v);
+            exchange_lanes::<1, { takes_larger(8, 1, true) }>(v)
+        } else {
+            let v = exchange_lanes::<4, { takes_larger(8, 4, false) }>(v);
+            let v = exchange_lanes::<2, { takes_larger(8, 2, false) }>(v);
+            exchange_lanes::<1, { takes_larger(8, 1, false) }>(v)
+        }
+    }
+}
+
+/// A bitonic sort of one vector's eight lanes, ascending (or, where `DESCENDING`, descending)
+/// from the first lane: blocks of 2, then 4, then the whole vector.
+///
+/// # Safety
+/// AVX2 must be present.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn sort_lanes<const DESCENDING: bool>(
+    v: std::arch::x86_64::__m256i,
+) -> std::arch::x86_64::__m256i {
+    // SAFETY: AVX2 is present (this function's requirement).
+    unsafe {
+        let v = exchange_lanes::<1, { takes_larger(2, 1, false) }>(v);
+        let v = exchange_lanes::<2, { takes_larger(4, 2, false) }>(v);
+        let v = exchange_lanes::<1, { takes_larger(4, 1, false) }>(v);
+        merge_lanes::<DESCENDING>(v)
+    }
+}
+
+/// One compare-exchange step between whole vectors: the smaller of each pair of lanes to
+/// `low` and the larger to `high` (or, where `DESCENDING`, the other way).
+///
+/// # Safety
+/// AVX2 must be present.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn exchange_vectors<const DESCENDING: bool>(
+    low: &mut std::arch::x86_64::__m256i,
+    high: &mut std::arch::x86_64::__m256i,
+) {
+    use std::arch::x86_64::*;
+    let (smaller, larger) = (_mm256_min_epu32(*low, *high), _mm256_max_epu32(*low, *high));
+    (*low, *high) = if DESCENDING {
+        (larger, smaller)
+    } else {
+        (smaller, larger)
+    };
+}
+
+/// A bitonic sort of the `8 VECTORS` values of `v` (1, 2 or 4 vectors), ascending from the
+/// first lane of the first vector, every step written out: each vector sorted, alternately up
+/// and down, then blocks of 16 and 32 merged by compare-exchanges of whole vectors (pairs 8 or
+/// 16 apart) and of lanes within each vector.
+///
+/// # Safety
+/// AVX2 must be present.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn bitonic_sort<const VECTORS: usize>(v: &mut [std::arch::x86_64::__m256i; VECTORS]) {
+    // SAFETY: AVX2 is present (this function's requirement).
+    unsafe {
+        match v.as_mut_slice() {
+            [a] => *a = sort_lanes::<false>(*a),
+            [a, b] => {
+                (*a, *b) = (sort_lanes::<false>(*a), sort_lanes::<true>(*b));
+                exchange_vectors::<false>(a, b);
+                (*a, *b) = (merge_lanes::<false>(*a), merge_lanes::<false>(*b));
+            }
+            [a, b, c, d] => {
+                (*a, *b) = (sort_lanes::<false>(*a), sort_lanes::<true>(*b));
+                (*c, *d) = (sort_lanes::<false>(*c), sort_lanes::<true>(*d));
+                // Blocks of 16: the first ascending, the second descending.
+                exchange_vectors::<false>(a, b);
+                exchange_vectors::<true>(c, d);
+                (*a, *b) = (merge_lanes::<false>(*a), merge_lanes::<false>(*b));
+                (*c, *d) = (merge_lanes::<true>(*c), merge_lanes::<true>(*d));
+                // The block of 32, ascending.
+                exchange_vectors::<false>(a, c);
+                exchange_vectors::<false>(b, d);
+                exchange_vectors::<false>(a, b);
+                exchange_vectors::<false>(c, d);
+                (*a, *b) = (merge_lanes::<false>(*a), merge_lanes::<false>(*b));
+                (*c, *d) = (merge_lanes::<false>(*c), merge_lanes::<false>(*d));
+            }
+            _ => unreachable!("1, 2 or 4 vectors"),
+        }
+    }
+}
+
+/// Sorts the `length` (at most [`Scan::NETWORK_SORT_LONGEST`]) values at `source` into
+/// `destination` (which may be `source`) by a bitonic network in one, two or four vectors,
+/// the lanes past the list set to `u32::MAX` so that they sort last. Every value is read
+/// before any is written, and the sorted values are written as whole vectors: up to 7 past
+/// the list.
+///
+/// # Safety
+/// AVX2 must be present; `length` is at most [`Scan::NETWORK_SORT_LONGEST`]; `source` is valid
+/// for reads of `length` values and `destination` for writes of `length.next_multiple_of(8)`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn network_sort_avx2_into(source: *const u32, length: usize, destination: *mut u32) {
+    use std::arch::x86_64::*;
+    assert!(length <= Scan::NETWORK_SORT_LONGEST);
+    /// The list's first `8 VECTORS` values sorted and written, as whole vectors, to
+    /// `destination`: those vectors that hold any of the list.
+    ///
+    /// # Safety
+    /// As the caller's, with `length` at most `8 VECTORS`.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn sort<const VECTORS: usize>(source: *const u32, length: usize, destination: *mut u32) {
+        // SAFETY: eight lane numbers; a lane's mask is set only below `length`, so the masked
+        // loads read only the list.
+        let mut v: [__m256i; VECTORS] = unsafe {
+            let lanes = _mm256_loadu_si256(LANES.as_ptr() as *const __m256i);
+            std::array::from_fn(|a| {
+                let remaining = _mm256_set1_epi32(length as i32 - 8 * a as i32);
+                let present = _mm256_cmpgt_epi32(remaining, lanes);
+                let loaded = _mm256_maskload_epi32(source.add(8 * a) as *const i32, present);
+                // Absent lanes: u32::MAX.
+                _mm256_or_si256(loaded, _mm256_andnot_si256(present, _mm256_set1_epi32(-1)))
+            })
+        };
+        // SAFETY: AVX2 is present.
+        unsafe { bitonic_sort(&mut v) };
+        for (a, vector) in v.iter().enumerate().take(length.div_ceil(8)) {
+            // SAFETY: the caller's room for the list's whole vectors.
+            unsafe { _mm256_storeu_si256(destination.add(8 * a) as *mut __m256i, *vector) };
+        }
+    }
+    // SAFETY: the caller's guarantees, with `length` within each arm's bound.
+    unsafe {
+        match length {
+            0..=8 => sort::<1>(source, length, destination),
+            9..=16 => sort::<2>(source, length, destination),
+            _ => sort::<4>(source, length, destination),
         }
     }
 }
@@ -1061,23 +1308,51 @@ mod tests {
             scans.push(Scan::detect());
         }
         for length in 0..=Scan::RANK_SORT_LONGEST + 20 {
-            let mut values: Vec<u32> = Vec::new();
-            while values.len() < length {
-                let value = match random.next_u64() % 4 {
-                    0 => u32::MAX - 1 - (random.next_u64() % 64) as u32,
-                    1 => 0x8000_0000u32.wrapping_add((random.next_u64() % 64) as u32 - 32),
-                    _ => (random.next_u64() % 1_000_000) as u32,
-                };
-                if !values.contains(&value) {
-                    values.push(value);
+            // Several lists of each length the network sorts, one of each longer length.
+            let trials = if length <= Scan::NETWORK_SORT_LONGEST + 8 {
+                40
+            } else {
+                1
+            };
+            for _ in 0..trials {
+                let mut values: Vec<u32> = Vec::new();
+                while values.len() < length {
+                    let value = match random.next_u64() % 8 {
+                        0 => u32::MAX - (random.next_u64() % 64) as u32,
+                        1 => 0x8000_0000u32.wrapping_add((random.next_u64() % 64) as u32 - 32),
+                        2 => (random.next_u64() % 64) as u32,
+                        _ => (random.next_u64() % 1_000_000) as u32,
+                    };
+                    if !values.contains(&value) {
+                        values.push(value);
+                    }
                 }
-            }
-            let mut expected = values.clone();
-            expected.sort_unstable();
-            for &scan in &scans {
-                let mut sorted = values.clone();
-                scan.sort_distinct(&mut sorted);
-                assert_eq!(sorted, expected, "{scan:?}, length {length}");
+                let mut expected = values.clone();
+                expected.sort_unstable();
+                for &scan in &scans {
+                    let mut sorted = values.clone();
+                    scan.sort_distinct(&mut sorted);
+                    assert_eq!(sorted, expected, "{scan:?}, length {length}");
+                }
+                #[cfg(target_arch = "x86_64")]
+                if Scan::detect() != Scan::Scalar {
+                    // The pointer form, in place and into another buffer: the list sorted, and
+                    // nothing written past its 7 values of room.
+                    const GUARD: u32 = 0xdead_beef;
+                    let mut in_place = values.clone();
+                    in_place.resize(length + 7 + 8, GUARD);
+                    let mut into = vec![GUARD; length + 7 + 8];
+                    // SAFETY: AVX2 is present (detected); both buffers have the room.
+                    unsafe {
+                        let list = in_place.as_mut_ptr();
+                        sort_distinct_avx2_into(list, length, list);
+                        sort_distinct_avx2_into(values.as_ptr(), length, into.as_mut_ptr());
+                    }
+                    for buffer in [&in_place, &into] {
+                        assert_eq!(buffer[..length], expected[..], "length {length}");
+                        assert!(buffer[length + 7..].iter().all(|&v| v == GUARD));
+                    }
+                }
             }
         }
     }
