@@ -9,7 +9,7 @@
 //! scans in one tight loop, so the memory a query touches is the same whether ids are coherent
 //! or shuffled. Each
 //! particle's list is sorted, counted, and finally written to its id's place in the CSR lists
-//! by a prefix sum over the counts. A dense cell (16 particles or more, as in a settled pool)
+//! by a prefix sum over the counts. A dense cell (12 particles or more, as in a settled pool)
 //! instead orders its block's candidates by id once, so its particles find their lists sorted;
 //! the block is merged from its slices across x, each sorted once for a row of dense cells.
 //! A dense cell table is used when the grid's bounding box is
@@ -62,8 +62,10 @@ impl CellIndex {
 const DENSE_CELLS_PER_PARTICLE: u64 = 8;
 
 /// Cells holding at least this many particles order their block's candidates by id once, so
-/// that their particles' lists need no sort of their own (see `CellQueries::ordered`).
-const SHARED_ORDER_CELL: usize = 16;
+/// that their particles' lists need no sort of their own (see `CellQueries::ordered`). Above
+/// the 8 that a cell of a lattice at SPH spacing holds at most. On the splash (1 thread,
+/// against 16): 12 took 0.975 of the time, 10 and 9 the same as 12 within noise.
+const SHARED_ORDER_CELL: usize = 12;
 
 /// Occupied cells per parallel task of the query phase.
 const CELLS_PER_TASK: usize = 256;
