@@ -11,7 +11,8 @@
 //! particle's list is sorted, counted, and finally written to its id's place in the CSR lists
 //! by a prefix sum over the counts. A dense cell (12 particles or more, as in a settled pool)
 //! instead orders its block's candidates by id once, so its particles find their lists sorted;
-//! the block is merged from its slices across x, each sorted once for a row of dense cells.
+//! the block is merged from its slices across x, each made once for a row of dense cells, and
+//! each slice from its sticks of cells along z, each made once for the rows near it.
 //! A dense cell table is used when the grid's bounding box is
 //! small enough; otherwise occupied cells are kept sorted and found by binary search, so a
 //! sparse cloud spanning the whole lattice costs memory in proportion to its particles.
@@ -403,11 +404,13 @@ impl NeighbourFinder for UniformGrid {
 
 /// The candidates of a dense cell's block in id order, as `id << 32 | slot` keys, built from
 /// the block's slices across x: the `(2 reach + 1)²` cells at one x offset. The block of the
-/// next cell along a row shares all its slices but one, so a row of dense cells sorts each
+/// next cell along a row shares all its slices but one, so a row of dense cells makes each
 /// slice once and merges, where sorting every block anew would sort each candidate
 /// `2 reach + 1` times. The merge of a block's slices but its first is also the merge of the
 /// next block's slices but its last, so along a row the slices are merged for every other
-/// cell only.
+/// cell only. A slice is in turn merged from its sticks, the `2 reach + 1` cells along z at
+/// each y offset (a cell's particles are already in id order), and a stick serves the slices
+/// of `2 reach + 1` rows, so it is merged once for them all in place of a sort per slice.
 #[derive(Debug, Default)]
 struct SlicedBlock {
     /// The cell whose block `slices` hold.
@@ -419,6 +422,16 @@ struct SlicedBlock {
     spare: Vec<u64>,
     /// The cell whose block's slices but the first `merged` holds, if any.
     merged_after_first: Option<u64>,
+    /// Sticks: the keys of the `2 reach + 1` cells along z around a cell, ascending and ended by
+    /// `u64::MAX`, by that cell's key. A slice is the merge of its `2 reach + 1` sticks along y,
+    /// and each stick serves the slices of `2 reach + 1` rows, so it is kept while the rows
+    /// near it are built.
+    sticks: std::collections::HashMap<u64, Vec<u64>, std::hash::BuildHasherDefault<KeyHasher>>,
+    /// Storage of sticks no longer needed, and of the cells merged into a stick.
+    free: Vec<Vec<u64>>,
+    cells: Vec<Vec<u64>>,
+    /// The row of cells (`key / dims[0]`) the sticks were last kept for.
+    sticks_row: Option<u64>,
 }
 
 impl SlicedBlock {
@@ -441,12 +454,20 @@ impl SlicedBlock {
         if slid {
             // One cell on along the row: the lowest slice leaves, a new highest one comes.
             let mut slice = self.slices.pop_front().expect("a full window");
-            fill_slice(&mut slice, index, sorted, geometry, key + reach);
+            self.fill_slice(&mut slice, index, sorted, geometry, key + reach);
             self.slices.push_back(slice);
         } else {
             self.slices.resize_with(width, Vec::new);
-            for (offset, slice) in self.slices.iter_mut().enumerate() {
-                fill_slice(slice, index, sorted, geometry, key + offset as u64 - reach);
+            for offset in 0..width {
+                let mut slice = std::mem::take(&mut self.slices[offset]);
+                self.fill_slice(
+                    &mut slice,
+                    index,
+                    sorted,
+                    geometry,
+                    key + offset as u64 - reach,
+                );
+                self.slices[offset] = slice;
             }
         }
         self.centre = Some(key);
@@ -462,35 +483,102 @@ impl SlicedBlock {
         self.merged_after_first = Some(key);
         [first, &self.merged]
     }
-}
 
-/// Fills `slice` with the keys of the cells at x of `centre` within reach along y and z,
-/// ascending, ended by `u64::MAX`.
-fn fill_slice(
-    slice: &mut Vec<u64>,
-    index: &CellIndex,
-    sorted: &SortedParticles,
-    geometry: &Geometry,
-    centre: u64,
-) {
-    let reach = geometry.reach as i64;
-    let row = geometry.dims[0] as i64;
-    let slab = (geometry.dims[0] * geometry.dims[1]) as i64;
-    slice.clear();
-    for dz in -reach..=reach {
-        for dy in -reach..=reach {
-            let cell = (centre as i64 + dz * slab + dy * row) as u64;
-            let (begin, end) = index.run(cell, cell);
-            slice.extend((begin..end).map(|slot| (sorted.id[slot] as u64) << 32 | slot as u64));
+    /// Fills `slice` with the keys of the cells at x of `centre` within reach along y and z,
+    /// ascending, ended by `u64::MAX`: the merge of its sticks, each made once for the rows
+    /// that need it.
+    fn fill_slice(
+        &mut self,
+        slice: &mut Vec<u64>,
+        index: &CellIndex,
+        sorted: &SortedParticles,
+        geometry: &Geometry,
+        centre: u64,
+    ) {
+        let reach = geometry.reach as u64;
+        let row = geometry.dims[0];
+        let slab = geometry.dims[0] * geometry.dims[1];
+        // Cells come in key order: rows more than `reach` below this one are done with.
+        let this_row = centre / row;
+        if self.sticks_row != Some(this_row) {
+            let free = &mut self.free;
+            self.sticks.retain(|&stick, keys| {
+                let kept = stick / row + reach >= this_row;
+                if !kept {
+                    free.push(std::mem::take(keys));
+                }
+                kept
+            });
+            self.sticks_row = Some(this_row);
         }
+        for dy in 0..=2 * reach {
+            let stick = centre + dy * row - reach * row;
+            if self.sticks.contains_key(&stick) {
+                continue;
+            }
+            let mut keys = self.free.pop().unwrap_or_default();
+            self.cells.resize_with(2 * reach as usize + 1, Vec::new);
+            for (dz, cell_keys) in self.cells.iter_mut().enumerate() {
+                let cell = stick + dz as u64 * slab - reach * slab;
+                let (begin, end) = index.run(cell, cell);
+                cell_keys.clear();
+                // A cell's particles are in id order: its keys ascend.
+                cell_keys
+                    .extend((begin..end).map(|slot| (sorted.id[slot] as u64) << 32 | slot as u64));
+                cell_keys.push(u64::MAX);
+            }
+            let mut spare = self.free.pop().unwrap_or_default();
+            merge_slices(&self.cells, &mut keys, &mut spare);
+            self.free.push(spare);
+            self.sticks.insert(stick, keys);
+        }
+        let mut sticks = [&NO_KEYS; MAX_WIDTH];
+        for (dy, stick) in sticks.iter_mut().enumerate().take(2 * reach as usize + 1) {
+            *stick = &self.sticks[&(centre + dy as u64 * row - reach * row)];
+        }
+        let mut spare = self.free.pop().unwrap_or_default();
+        merge_runs(&sticks[..2 * reach as usize + 1], slice, &mut spare);
+        self.free.push(spare);
     }
-    slice.sort_unstable();
-    slice.push(u64::MAX);
 }
 
 /// Merges ascending `slices` (each ended by `u64::MAX`) into `merged`, ended by `u64::MAX`
 /// too: one branch-free two-way merge per slice after the first, into `spare` and back.
 fn merge_slices(slices: &[Vec<u64>], merged: &mut Vec<u64>, spare: &mut Vec<u64>) {
+    let mut runs = [&NO_KEYS; MAX_WIDTH];
+    for (run, slice) in runs.iter_mut().zip(slices) {
+        *run = slice;
+    }
+    merge_runs(&runs[..slices.len()], merged, spare);
+}
+
+/// The most cells across a block: `2 reach + 1`.
+const MAX_WIDTH: usize = 2 * MAX_CELLS_PER_RADIUS as usize + 1;
+
+/// No keys: what unused entries of a fixed array of runs point at.
+static NO_KEYS: Vec<u64> = Vec::new();
+
+/// A hasher for cell keys, which are distinct integers: one multiplication (Fibonacci
+/// hashing), where the standard hasher's resistance to chosen keys buys nothing.
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &byte in bytes {
+            self.0 = (self.0.rotate_left(8) ^ byte as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        }
+    }
+    fn write_u64(&mut self, key: u64) {
+        self.0 = key.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    }
+}
+
+/// [`merge_slices`] of runs held anywhere.
+fn merge_runs(slices: &[&Vec<u64>], merged: &mut Vec<u64>, spare: &mut Vec<u64>) {
     match slices {
         [] => {
             merged.clear();
