@@ -537,25 +537,37 @@ impl SlicedBlock {
             *stick = &self.sticks[&(centre + dy as u64 * row - reach * row)];
         }
         let mut spare = self.free.pop().unwrap_or_default();
-        merge_runs(&sticks[..2 * reach as usize + 1], slice, &mut spare);
+        merge_slices(&sticks[..2 * reach as usize + 1], slice, &mut spare);
         self.free.push(spare);
     }
 }
 
 /// Merges ascending `slices` (each ended by `u64::MAX`) into `merged`, ended by `u64::MAX`
 /// too: one branch-free two-way merge per slice after the first, into `spare` and back.
-fn merge_slices(slices: &[Vec<u64>], merged: &mut Vec<u64>, spare: &mut Vec<u64>) {
-    let mut runs = [&NO_KEYS; MAX_WIDTH];
-    for (run, slice) in runs.iter_mut().zip(slices) {
-        *run = slice;
+fn merge_slices<Run: AsRef<[u64]>>(slices: &[Run], merged: &mut Vec<u64>, spare: &mut Vec<u64>) {
+    match slices {
+        [] => {
+            merged.clear();
+            merged.push(u64::MAX);
+        }
+        [only] => {
+            merged.clear();
+            merged.extend_from_slice(only.as_ref());
+        }
+        [first, second, rest @ ..] => {
+            merge_two(first.as_ref(), second.as_ref(), merged);
+            for slice in rest {
+                merge_two(merged, slice.as_ref(), spare);
+                std::mem::swap(merged, spare);
+            }
+        }
     }
-    merge_runs(&runs[..slices.len()], merged, spare);
 }
 
 /// The most cells across a block: `2 reach + 1`.
 const MAX_WIDTH: usize = 2 * MAX_CELLS_PER_RADIUS as usize + 1;
 
-/// No keys: what unused entries of a fixed array of runs point at.
+/// No keys: what the unused entries of a slice's fixed array of sticks point at.
 static NO_KEYS: Vec<u64> = Vec::new();
 
 /// A hasher for cell keys, which are distinct integers: one multiplication (Fibonacci
@@ -574,27 +586,6 @@ impl std::hash::Hasher for KeyHasher {
     }
     fn write_u64(&mut self, key: u64) {
         self.0 = key.wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    }
-}
-
-/// [`merge_slices`] of runs held anywhere.
-fn merge_runs(slices: &[&Vec<u64>], merged: &mut Vec<u64>, spare: &mut Vec<u64>) {
-    match slices {
-        [] => {
-            merged.clear();
-            merged.push(u64::MAX);
-        }
-        [only] => {
-            merged.clear();
-            merged.extend_from_slice(only);
-        }
-        [first, second, rest @ ..] => {
-            merge_two(first, second, merged);
-            for slice in rest {
-                merge_two(merged, slice, spare);
-                std::mem::swap(merged, spare);
-            }
-        }
     }
 }
 

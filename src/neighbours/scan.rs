@@ -617,12 +617,12 @@ impl Scan {
     ///
     /// A list is a handful to a hundred ids in no order the comparisons of a quicksort or an
     /// insertion sort could predict. Where AVX2 is, a list of up to 32 ids goes through a
-    /// bitonic sorting network held in four vector registers, with no branch on the values. A
-    /// longer list's values are instead placed at their ranks, the number of values below each,
-    /// counted eight at a time without a branch: exact because the values are distinct. On
-    /// lists of 19 ids in random order the rank sort takes about a third of the standard sort's
-    /// time, and no more on lists nearly in order; on the hundred-id lists of a dense pool,
-    /// about half.
+    /// bitonic sorting network held in up to four vector registers, with no branch on the
+    /// values: on the lattices' lists of about 19 ids it made `cpu-grid` 3–5 % faster than the
+    /// rank sort it replaced there. A longer list's values are instead placed at their ranks,
+    /// the number of values below each, counted eight at a time without a branch: exact
+    /// because the values are distinct. On the hundred-id lists of a dense pool it takes about
+    /// half the standard sort's time.
     #[inline(always)]
     pub(super) fn sort_distinct(self, values: &mut [u32]) {
         match self {
