@@ -417,7 +417,7 @@ struct SlicedBlock {
     centre: Option<u64>,
     /// The block's slices from low x to high, each ascending and ended by `u64::MAX`.
     slices: std::collections::VecDeque<Vec<u64>>,
-    /// The merge of some of the slices, ended by `u64::MAX`, and scratch for the merge.
+    /// The merge of some of the slices, ended by `u64::MAX`, and scratch for every merge.
     merged: Vec<u64>,
     spare: Vec<u64>,
     /// The cell whose block's slices but the first `merged` holds, if any.
@@ -427,8 +427,9 @@ struct SlicedBlock {
     /// and each stick serves the slices of `2 reach + 1` rows, so it is kept while the rows
     /// near it are built.
     sticks: std::collections::HashMap<u64, Vec<u64>, std::hash::BuildHasherDefault<KeyHasher>>,
-    /// Storage of sticks no longer needed, and of the cells merged into a stick.
+    /// Storage of sticks no longer needed.
     free: Vec<Vec<u64>>,
+    /// The keys of each cell of the stick being merged.
     cells: Vec<Vec<u64>>,
     /// The row of cells (`key / dims[0]`) the sticks were last kept for.
     sticks_row: Option<u64>,
@@ -527,18 +528,14 @@ impl SlicedBlock {
                     .extend((begin..end).map(|slot| (sorted.id[slot] as u64) << 32 | slot as u64));
                 cell_keys.push(u64::MAX);
             }
-            let mut spare = self.free.pop().unwrap_or_default();
-            merge_slices(&self.cells, &mut keys, &mut spare);
-            self.free.push(spare);
+            merge_slices(&self.cells, &mut keys, &mut self.spare);
             self.sticks.insert(stick, keys);
         }
         let mut sticks = [&NO_KEYS; MAX_WIDTH];
         for (dy, stick) in sticks.iter_mut().enumerate().take(2 * reach as usize + 1) {
             *stick = &self.sticks[&(centre + dy as u64 * row - reach * row)];
         }
-        let mut spare = self.free.pop().unwrap_or_default();
-        merge_slices(&sticks[..2 * reach as usize + 1], slice, &mut spare);
-        self.free.push(spare);
+        merge_slices(&sticks[..2 * reach as usize + 1], slice, &mut self.spare);
     }
 }
 
