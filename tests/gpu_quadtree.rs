@@ -16,7 +16,9 @@ use neighbench::gpu::{GpuSimulation, QuadtreeFinder};
 use neighbench::neighbours::{self, NeighbourFinder, SearchInput};
 use neighbench::scene::Scene;
 use neighbench::sph::{self, WallModel};
-use neighbench::tree::{ImageLayout, Links, SphereTree};
+use neighbench::tree::{
+    ABSOLUTE_PADDING_STEPS, INACTIVE, ImageLayout, Links, SphereTree, enclosing_sphere,
+};
 
 /// gpu-quadtree must equal cpu-brute on `cloud`, and its tree must pass the structural check.
 fn assert_gpu_matches_brute(finder: &mut QuadtreeFinder, cloud: &Cloud, case: &str) {
@@ -62,13 +64,17 @@ fn assert_matches_cpu_twins(
     case: &str,
 ) {
     let spacing = cloud.lattice.spacing;
-    let reference = build::eval_cpu(&tree.layout, positions, spacing);
-    for (node, (gpu, cpu)) in nodes.iter().zip(&reference).enumerate() {
-        let scale = cpu[3].abs().max(1.0);
-        assert!(
-            (0..4).all(|k| (gpu[k] - cpu[k]).abs() <= 1e-5 * scale),
-            "{case}: node {node} is {gpu:?} on the GPU, {cpu:?} on the CPU"
-        );
+    assert_each_node_reduces_its_children(&tree.layout, nodes, positions, spacing, case);
+    // Where the GPU's arithmetic is the CPU's own (a software driver), the whole tree is the
+    // CPU build's, bit for bit.
+    if tree.context().adapter.software {
+        let reference = build::eval_cpu(&tree.layout, positions, spacing);
+        if let Some(node) = (0..nodes.len()).find(|&k| nodes[k] != reference[k]) {
+            panic!(
+                "{case}: node {node} is {:?} on the GPU, {:?} on the CPU",
+                nodes[node], reference[node]
+            );
+        }
     }
     let layout = tree.layout;
     let walk = TraverseParameters::new(layout.leaf_base(), spacing);
@@ -105,6 +111,169 @@ fn assert_matches_cpu_twins(
             visits[query]
         );
     }
+}
+
+/// The unit roundoff of f32, `2⁻²⁴`: the relative error of one correctly rounded operation.
+/// Vulkan rounds `+`, `−` and `×` correctly (a fused multiply-add rounds once, which only
+/// helps), allows 2.5 ULP for a division and, for a square root, what `1 / inversesqrt`
+/// gives (2 ULP, then a division): at most 10 unit roundoffs for a square root and 5 for a
+/// division, since one ULP of `x` is at most `2⁻²³ |x|`.
+const UNIT_ROUNDOFF: f32 = f32::EPSILON / 2.0;
+
+/// Every leaf holds its slot's position (or is inactive), and every parent is within one
+/// reduction step's rounding of [`enclosing_sphere`] applied to the GPU's own children, so
+/// that errors never compound over the levels. From the same children, with `M` the largest
+/// `|coordinate| + radius` among them and `u` the unit roundoff, each side's values lie
+/// within these of the exact ones:
+/// - the corners `c ± w`: `u M`; the centre, half their sum: `2 u M`;
+/// - each offset `c − centre`: `4 u M`, and its length `L ≤ 2√3 M`: the offsets' error
+///   (`4√3 u M`), the dot product's three roundings (`1.5 u L`) and the square root's ten
+///   (`10 u L`): `47 u M` in all;
+/// - the radius, `L + w`, then padded: one rounding of `L + w` and two of the padding
+///   (`3 u (2√3 + 1) M`), `61 u M` in all.
+///
+/// Two sides that each stay within a bound differ by at most twice it.
+fn assert_each_node_reduces_its_children(
+    layout: &ImageLayout,
+    nodes: &[[f32; 4]],
+    positions: &[[f32; 3]],
+    lattice_spacing: f32,
+    case: &str,
+) {
+    let leaf_base = layout.leaf_base() as usize;
+    for slot in 0..layout.slots() as usize {
+        let expected = match positions.get(slot) {
+            Some(p) if slot < layout.particles as usize => [p[0], p[1], p[2], 0.0],
+            _ => INACTIVE,
+        };
+        assert_eq!(
+            nodes[leaf_base + slot],
+            expected,
+            "{case}: leaf of slot {slot}"
+        );
+    }
+    let absolute_padding = ABSOLUTE_PADDING_STEPS * lattice_spacing;
+    let u = UNIT_ROUNDOFF;
+    for level in 1..=layout.levels {
+        let (base, child_base) = (layout.level_base(level), layout.level_base(level - 1));
+        for j in 0..layout.level_size(level) {
+            let first = (child_base + 4 * j) as usize;
+            let children = &nodes[first..first + 4];
+            let node = (base + j) as usize;
+            let (gpu, cpu) = (nodes[node], enclosing_sphere(children, absolute_padding));
+            if cpu == INACTIVE {
+                assert_eq!(gpu, INACTIVE, "{case}: node {node} has no active child");
+                continue;
+            }
+            let largest = children
+                .iter()
+                .filter(|c| c[3] >= 0.0)
+                .map(|c| c[0].abs().max(c[1].abs()).max(c[2].abs()) + c[3])
+                .fold(0.0f32, f32::max);
+            let centre_bound = 2.0 * 2.0 * u * largest;
+            let radius_bound = 2.0 * 61.0 * u * largest;
+            assert!(
+                (0..3).all(|k| (gpu[k] - cpu[k]).abs() <= centre_bound)
+                    && (gpu[3] - cpu[3]).abs() <= radius_bound,
+                "{case}: node {node} is {gpu:?} on the GPU, {cpu:?} from its GPU children \
+                 (bounds {centre_bound} and {radius_bound})"
+            );
+        }
+    }
+}
+
+/// How far one side's density of each particle may lie from the exact value of its f32
+/// inputs (positions and lists), to first order in the unit roundoff `u` ([`UNIT_ROUNDOFF`]),
+/// counting every rounding of the CPU step (src/sph.rs) and of the shaders (sph_pair.wgsl,
+/// neighbour_pass.wgsl), whichever has more. With `n` neighbours and `T = m poly6 h⁶` the
+/// largest term, each term `(h² − r²)³` is within `22 u h⁶` (five roundings of `r²` and one
+/// of the difference give `6 u h²` before the cube, then two in the cube and one for the CPU's
+/// factor), and summing `n + 1` terms of at most `T` adds `n u` of their sum: `u T (n + 1)
+/// (n + 24)` with the final products. The mirror walls add six shares of `ρ0`, each within
+/// `60 u` (a division and a Horner polynomial of five steps).
+fn density_bounds(
+    state: &neighbench::sph::ParticleState,
+    lists: &neighbench::neighbours::NeighbourLists,
+    parameters: &neighbench::sph::SphParameters,
+) -> Vec<f32> {
+    let u = UNIT_ROUNDOFF as f64;
+    let kernels = sph::Kernels::new(parameters.support_radius);
+    let largest_term = parameters.particle_mass as f64
+        * kernels.poly6 as f64
+        * (parameters.support_radius as f64).powi(6);
+    let walls = if parameters.walls == WallModel::Mirror {
+        6.0 * 60.0 * u * parameters.rest_density as f64
+    } else {
+        0.0
+    };
+    (0..state.len())
+        .map(|i| {
+            let n = lists.neighbours(i).len() as f64;
+            (largest_term * u * (n + 1.0) * (n + 24.0) + walls) as f32
+        })
+        .collect()
+}
+
+/// How far one side's acceleration of each particle may lie from the exact value of its f32
+/// inputs (positions, velocities, lists and the same `density` on both sides), to first order
+/// in `u` as in [`density_bounds`]. Each pair's pressure term is at most `P = m spiky h²
+/// (|p_i| + |p_j|) / 2ρ_j`, within `58 u P`: two roundings of each pressure, two divisions, the
+/// square root and the falloff `h − r`, whose error is `13 u h`. Its viscosity term is at most
+/// `V = μ m lap h |v_j − v_i| / ρ_j`, within `22 u V` and the rounding of the velocity
+/// difference. The `2n` sums add `2n u` of `Σ (P + V)`. The wall force is at most `3√3 |p_i| /
+/// h`, within `400 u / h` of each share. The division by `ρ_i` adds `5 u`, and gravity one
+/// rounding. The bound follows the sizes of the terms, not of their sum: pressure forces
+/// cancel in the bulk.
+fn acceleration_bounds(
+    state: &neighbench::sph::ParticleState,
+    lists: &neighbench::neighbours::NeighbourLists,
+    parameters: &neighbench::sph::SphParameters,
+    density: &[f32],
+    acceleration: &[[f32; 3]],
+) -> Vec<f32> {
+    let u = UNIT_ROUNDOFF as f64;
+    let kernels = sph::Kernels::new(parameters.support_radius);
+    let h = parameters.support_radius as f64;
+    let m = parameters.particle_mass as f64;
+    let mu = parameters.viscosity as f64;
+    let spiky = kernels.spiky_gradient as f64;
+    let laplacian = kernels.viscosity_laplacian as f64;
+    let pressure = |i: usize| (parameters.pressure(density[i]) as f64).abs();
+    let length = |a: [f32; 3]| {
+        let a = a.map(f64::from);
+        (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+    };
+    let gravity = length(parameters.gravity);
+    (0..state.len())
+        .map(|i| {
+            let v_i = state.velocities[i];
+            let (mut sizes, mut errors) = (0.0f64, 0.0f64);
+            let neighbours = lists.neighbours(i);
+            for &j in neighbours {
+                let j = j as usize;
+                let rho_j = density[j] as f64;
+                let pressure_term = m * spiky * h * h / (2.0 * rho_j) * (pressure(i) + pressure(j));
+                let v_j = state.velocities[j];
+                let viscosity_scale = mu * m * laplacian * h / rho_j;
+                let viscosity_term =
+                    viscosity_scale * length(std::array::from_fn(|a| v_j[a] - v_i[a]));
+                errors += 58.0 * u * pressure_term
+                    + 22.0 * u * viscosity_term
+                    + viscosity_scale * u * (length(v_i) + length(v_j));
+                sizes += pressure_term + viscosity_term;
+            }
+            errors += 2.0 * neighbours.len() as f64 * u * sizes;
+            if parameters.walls == WallModel::Mirror {
+                let wall = 3.0 * 3f64.sqrt() / h * pressure(i);
+                sizes += wall;
+                errors += 2.0 * 400.0 / 1.5 * u * wall;
+            }
+            let rho_i = density[i] as f64;
+            let bound =
+                errors / rho_i + 5.0 * u * sizes / rho_i + u * (length(acceleration[i]) + gravity);
+            bound as f32
+        })
+        .collect()
 }
 
 /// The visits of `query`'s walk with the overlap test tightened and loosened by the error bound
@@ -262,10 +431,10 @@ fn one_gpu_sph_step_matches_the_cpu_step() {
     }
 }
 
-/// The GPU step of `structure` against the CPU step on the same state: lists identical,
-/// densities within 1e-5 relative, accelerations within 1e-5 of the largest, velocities
-/// after the step within what those allow; with the bed friction on, the friction's share of
-/// the velocities must stand far above that tolerance.
+/// The GPU step of `structure` against the CPU step on the same state: lists identical, and
+/// densities, accelerations and velocities each within the f32 error bound of its stage
+/// ([`density_bounds`], [`acceleration_bounds`]); with the bed friction on, the friction's
+/// share of the velocities must stand far above the velocities' bound.
 fn assert_one_step_matches_the_cpu_step(
     context: std::sync::Arc<neighbench::gpu::GpuContext>,
     finder: &'static str,
@@ -310,50 +479,72 @@ fn assert_one_step_matches_the_cpu_step(
     let mut wetting = sph::BedWetting::new(&parameters);
     let cpu = sph::step(&mut cpu_state, &mut wetting, &reference, &parameters, 41).unwrap();
     gpu.step(true).unwrap();
+    // Each stage against the CPU's from the GPU's own inputs, so that no stage's rounding
+    // is amplified by the next (a density's error times the gas stiffness, in the pressure):
+    // the densities against the CPU's, the accelerations against the CPU's from the GPU's
+    // densities, the velocities against the CPU's integration of the GPU's accelerations.
+    // Two sides that each stay within a bound differ by at most twice it.
     let (density, acceleration) = gpu.read_fields().unwrap();
+    let density_bound = density_bounds(&state, &reference, &parameters);
     for (i, (&g, &c)) in density.iter().zip(&cpu.density).enumerate() {
         assert!(
-            (g - c).abs() <= 1e-5 * c.abs(),
-            "{finder}, {walls:?} walls: particle {i}: GPU density {g}, CPU {c}"
+            (g - c).abs() <= 2.0 * density_bound[i],
+            "{finder}, {walls:?} walls: particle {i}: GPU density {g}, CPU {c} (bound {})",
+            density_bound[i]
         );
     }
-    // Pressure forces cancel in the bulk, so accelerations are compared relative to the
-    // largest one; their sums run in another order on the GPU.
+    let pressure: Vec<f32> = density
+        .iter()
+        .map(|&rho| parameters.pressure(rho))
+        .collect();
+    let from_gpu_density = sph::accelerations(&state, &reference, &parameters, &density, &pressure);
+    let acceleration_bound =
+        acceleration_bounds(&state, &reference, &parameters, &density, &from_gpu_density);
     let norm = |a: [f32; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-    let scale = cpu
-        .acceleration
-        .iter()
-        .map(|&a| norm(a))
-        .fold(0.0f32, f32::max);
-    assert!(scale > 1.0, "a moving dam has accelerations ({scale})");
-    for (i, (&g, &c)) in acceleration.iter().zip(&cpu.acceleration).enumerate() {
-        let difference = norm([g[0] - c[0], g[1] - c[1], g[2] - c[2]]);
+    let distance = |a: [f32; 3], b: [f32; 3]| norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]);
+    for (i, (&g, &c)) in acceleration.iter().zip(&from_gpu_density).enumerate() {
         assert!(
-            difference <= 1e-5 * scale,
-            "{finder}, {walls:?} walls: particle {i}: GPU acceleration {g:?}, CPU {c:?}"
+            distance(g, c) <= 2.0 * acceleration_bound[i],
+            "{finder}, {walls:?} walls: particle {i}: GPU acceleration {g:?}, CPU {c:?} from the \
+             GPU's densities (bound {})",
+            acceleration_bound[i]
         );
     }
-    // The integrated velocities: the acceleration's tolerance over one step, and rounding.
+    // The update `v + a dt` (two roundings), the bed friction factor `1 / (1 + rate dt)` (its
+    // rate has three square roots and two divisions: 41 u in all) and its product: within
+    // `48 u` of `|v| + dt |a|`.
     let after = gpu.read_state().unwrap();
+    let mut integrated = state.clone();
+    let mut wetting = sph::BedWetting::new(&parameters);
+    sph::integrate(
+        &mut integrated,
+        &acceleration,
+        &parameters,
+        &mut wetting,
+        41,
+    )
+    .unwrap();
     let dt = parameters.time_step;
-    let fastest = cpu_state
-        .velocities
-        .iter()
-        .map(|&v| norm(v))
-        .fold(0.0f32, f32::max);
-    let tolerance = 1e-5 * scale * dt + 1e-5 * fastest;
+    let velocity_bound = |i: usize| {
+        2.0 * 48.0 * UNIT_ROUNDOFF * (norm(state.velocities[i]) + dt * norm(acceleration[i]))
+    };
+    let mut tolerance = 0.0f32;
+    for i in 0..state.len() {
+        let difference = distance(after.velocities[i], integrated.velocities[i]);
+        tolerance = tolerance.max(velocity_bound(i));
+        assert!(
+            difference <= velocity_bound(i),
+            "{finder}, {walls:?} walls, bed ν {bed_friction_viscosity}: particle {i}: GPU and \
+             CPU velocities differ by {difference} (bound {})",
+            velocity_bound(i)
+        );
+    }
     let largest_difference = |a: &[[f32; 3]], b: &[[f32; 3]]| {
         a.iter()
             .zip(b)
-            .map(|(g, c)| norm([g[0] - c[0], g[1] - c[1], g[2] - c[2]]))
+            .map(|(&g, &c)| distance(g, c))
             .fold(0.0f32, f32::max)
     };
-    let gpu_against_cpu = largest_difference(&after.velocities, &cpu_state.velocities);
-    assert!(
-        gpu_against_cpu <= tolerance,
-        "{finder}, {walls:?} walls, bed ν {bed_friction_viscosity}: GPU and CPU velocities \
-         differ by {gpu_against_cpu} (tolerance {tolerance})"
-    );
     if bed_friction_viscosity > 0.0 {
         let mut without = state.clone();
         let mut dry = sph::BedWetting::new(&frictionless);

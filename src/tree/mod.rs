@@ -15,7 +15,9 @@ mod tree_validation;
 
 pub use tree_layout::{ImageLayout, block_of_slot, morton_slot};
 pub use tree_links::{Links, TERMINAL};
-pub use tree_reduce::{ABSOLUTE_PADDING_STEPS, INACTIVE, RELATIVE_PADDING, reduce_levels};
+pub use tree_reduce::{
+    ABSOLUTE_PADDING_STEPS, INACTIVE, RELATIVE_PADDING, enclosing_sphere, reduce_levels,
+};
 pub use tree_traverse::{OVERLAP_SLACK, TraversalAction, Visits, sphere_overlaps};
 
 /// One built tree: its layout, its node spheres `[x, y, z, radius]` (root first; a negative

@@ -27,8 +27,10 @@ pub fn reduce_levels(layout: &ImageLayout, nodes: &mut [[f32; 4]], absolute: f32
     }
 }
 
-/// The padded sphere around the active ones of `children`, or [`INACTIVE`] when none is.
-fn enclosing_sphere(children: &[[f32; 4]], absolute: f32) -> [f32; 4] {
+/// The padded sphere around the active ones of `children`, or [`INACTIVE`] when none is: one
+/// step of the reduction, which GPU tests apply to the GPU's own children so that each
+/// parent is checked against one step's rounding, not a whole tree's.
+pub fn enclosing_sphere(children: &[[f32; 4]], absolute: f32) -> [f32; 4] {
     let active = || children.iter().filter(|c| c[3] >= 0.0);
     if active().next().is_none() {
         return INACTIVE;
