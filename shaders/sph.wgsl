@@ -28,6 +28,7 @@ const NON_FINITE: u32 = 1u;
 const ESCAPED: u32 = 2u;
 
 @group(0) @binding(0) var<uniform> parameters: IntegrateParameters;
+// Where the step ends, by slot: the structure's particle buffers.
 @group(0) @binding(1) var<storage, read_write> positions: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> velocities: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> acceleration: array<vec4<f32>>;
@@ -35,8 +36,14 @@ const ESCAPED: u32 = 2u;
 @group(0) @binding(4) var<storage, read_write> failure: array<atomic<u32>, 3>;
 // The first step at which each bin of the floor was wet (u32 max while dry), x fastest.
 @group(0) @binding(5) var<storage, read_write> bed_first_wet_step: array<atomic<u32>>;
-// The particle id in each slot.
-@group(0) @binding(6) var<storage, read> ids: array<u32>;
+// The particle id in each slot where the step ends.
+@group(0) @binding(6) var<storage, read_write> ids: array<u32>;
+// Where the step starts, in the same slots: what the density and force passes read (the
+// grid's sorted copy), or the buffers above themselves (the quadtree searches in place).
+// Declared read_write so that one buffer may be bound to both.
+@group(0) @binding(7) var<storage, read_write> start_positions: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> start_velocities: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> start_ids: array<u32>;
 
 const PI: f32 = 3.14159265358979;
 
@@ -52,7 +59,7 @@ fn fail(kind: u32, slot: u32) {
     let first = atomicMin(&failure[0], parameters.step);
     if first >= parameters.step {
         atomicOr(&failure[1], kind);
-        atomicMin(&failure[2], ids[slot]);
+        atomicMin(&failure[2], start_ids[slot]);
     }
 }
 
@@ -64,8 +71,9 @@ fn integrate(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgrou
     }
     let dt = parameters.time_step;
     let a = acceleration[i].xyz;
-    var v = velocities[i].xyz;
-    var x = positions[i].xyz;
+    var v = start_velocities[i].xyz;
+    var x = start_positions[i].xyz;
+    ids[i] = start_ids[i];
     let low = parameters.tank_min.xyz;
     let high = parameters.tank_max.xyz;
     v = v + a * dt;
@@ -101,6 +109,9 @@ fn integrate(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgrou
         }
     }
     if !finite(x) || !finite(v) {
+        // The particle stays where the step found it.
+        positions[i] = start_positions[i];
+        velocities[i] = start_velocities[i];
         fail(NON_FINITE, i);
         return;
     }

@@ -250,9 +250,14 @@ pub struct Grid {
     pub cells: CellBox,
     parameters: GridParameters,
     parameters_buffer: wgpu::Buffer,
-    /// The particles by slot, in the order of the last sort (candidates tested as visits).
+    /// The particles by slot: the state a search or a step starts from and a step ends in
+    /// (the sort reads its positions, velocities and ids; the integration writes them), and
+    /// what the passes write by sorted slot (visits, counts, densities, accelerations).
     pub particles: ParticleBuffers,
-    moved: [wgpu::Buffer; 3],
+    /// Positions, velocities and ids in the order of the last sort, which the queries read:
+    /// the gather writes them from [`Self::particles`], and a simulation step integrates
+    /// them back into it, slot for slot, so that nothing is copied back.
+    pub sorted: [wgpu::Buffer; 3],
     /// The sort by bucket, whose `bucket_start` the queries read.
     sort: CountingSort,
     /// Up to `scratch_capacity` neighbour slots of each query, kept by the count pass.
@@ -318,10 +323,10 @@ impl Grid {
         let parameters_buffer = context.uniform_buffer("grid parameters", &parameters);
         let pass = PassBuffers::new(&context, pass);
         let buffers = ParticleBuffers::new(&context, &(0..particles).collect::<Vec<u32>>());
-        let moved = [
-            vec4("moved positions"),
-            vec4("moved velocities"),
-            u32s("moved ids", n),
+        let sorted = [
+            vec4("sorted positions"),
+            vec4("sorted velocities"),
+            u32s("sorted ids", n),
         ];
         let module = context.shader(&SHADER);
         let uniforms = [&parameters_buffer, pass.uniform()];
@@ -332,7 +337,7 @@ impl Grid {
             uniforms,
             &sort,
             [&buffers.positions, &buffers.velocities, &buffers.ids],
-            &moved,
+            &sorted,
         );
         let (query_layout, queries) = query_passes(&context, &module);
         let mut grid = Self {
@@ -343,7 +348,7 @@ impl Grid {
             cells,
             parameters,
             parameters_buffer,
-            moved,
+            sorted,
             sort,
             assign,
             gather,
@@ -360,7 +365,10 @@ impl Grid {
     /// Builds the query bind group over the current list buffers.
     fn bind(&mut self) {
         use binding::*;
-        let mut entries = self.pass.entries(&self.particles);
+        let [positions, velocities, _] = &self.sorted;
+        let mut entries = self
+            .pass
+            .entries_over(&self.particles, [positions, velocities]);
         entries.extend([
             (PARAMETERS, &self.parameters_buffer),
             (RUN_START, &self.sort.bucket_start),
@@ -419,8 +427,8 @@ impl Grid {
     }
 
     /// Records the sort by bucket: assign, counting sort (which marks where every bucket's run
-    /// begins), gather into sorted order, then move the sorted data into place, all timed as
-    /// `timer`'s span (closed by an empty pass after the copies).
+    /// begins), and the gather of [`Self::particles`] into [`Self::sorted`], all timed as
+    /// `timer`'s span (closed by an empty pass).
     pub fn encode_sort(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -446,14 +454,7 @@ impl Grid {
             pass.set_bind_group(0, &self.gather.1, &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
-        for (moved, target) in self.moved.iter().zip([
-            &self.particles.positions,
-            &self.particles.velocities,
-            &self.particles.ids,
-        ]) {
-            encoder.copy_buffer_to_buffer(moved, 0, target, 0, target.size().min(moved.size()));
-        }
-        // An empty pass after the copies closes the span, so that it covers them too.
+        // An empty pass closes the span after the gather.
         let _ = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("grid sorted"),
             timestamp_writes: timer.map(|(timer, span)| timer.writes(span, false, true)),
@@ -493,7 +494,7 @@ impl Grid {
         lists::neighbour_lists(self, largest, clock)
     }
 
-    /// The id in each slot, as on the GPU.
+    /// The id in each slot of [`Self::particles`] (the state's), as on the GPU.
     pub fn read_ids(&self) -> Result<Vec<u32>, Error> {
         self.context.read_buffer(
             self.finder,
@@ -541,7 +542,7 @@ impl ListPasses for Grid {
     }
 
     fn ids(&self) -> &wgpu::Buffer {
-        &self.particles.ids
+        &self.sorted[2]
     }
 
     fn lists(&self) -> Option<&ListBuffers> {
@@ -643,7 +644,7 @@ fn gather_pass(
     [parameters, pass]: [&wgpu::Buffer; 2],
     sort: &CountingSort,
     old: [&wgpu::Buffer; 3],
-    moved: &[wgpu::Buffer; 3],
+    sorted: &[wgpu::Buffer; 3],
 ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
     use binding::*;
     let gather_layout = context.bind_group_layout(
@@ -672,9 +673,9 @@ fn gather_pass(
                 (OLD_POSITIONS, old[0]),
                 (OLD_VELOCITIES, old[1]),
                 (OLD_IDS, old[2]),
-                (NEW_POSITIONS, &moved[0]),
-                (NEW_VELOCITIES, &moved[1]),
-                (NEW_IDS, &moved[2]),
+                (NEW_POSITIONS, &sorted[0]),
+                (NEW_VELOCITIES, &sorted[1]),
+                (NEW_IDS, &sorted[2]),
             ],
         ),
     )

@@ -210,6 +210,16 @@ impl PassBuffers {
     /// The bind-group entries of the pass over `particles` and the current list buffers (or
     /// the placeholders), to which a structure adds its own.
     pub fn entries<'a>(&'a self, particles: &'a ParticleBuffers) -> Vec<(u32, &'a wgpu::Buffer)> {
+        self.entries_over(particles, [&particles.positions, &particles.velocities])
+    }
+
+    /// [`Self::entries`] with the positions and velocities the pass reads taken from
+    /// `searched` instead (the grid's sorted copy) and the rest from `particles`.
+    pub fn entries_over<'a>(
+        &'a self,
+        particles: &'a ParticleBuffers,
+        [positions, velocities]: [&'a wgpu::Buffer; 2],
+    ) -> Vec<(u32, &'a wgpu::Buffer)> {
         use binding::*;
         let [no_slots, no_offsets] = &self.placeholders;
         let (slots, offsets) = match &self.lists {
@@ -218,8 +228,8 @@ impl PassBuffers {
         };
         vec![
             (PASS_PARAMETERS, &self.uniform),
-            (POSITIONS, &particles.positions),
-            (VELOCITIES, &particles.velocities),
+            (POSITIONS, positions),
+            (VELOCITIES, velocities),
             (VISITS, &particles.visits),
             (NEIGHBOUR_COUNTS, &particles.neighbour_counts),
             (NEIGHBOUR_SLOTS, slots),

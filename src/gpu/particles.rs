@@ -1,10 +1,11 @@
 //! The particle buffers every GPU neighbour structure searches and the SPH step integrates:
 //! positions, velocities and ids by slot, and what the per-neighbour passes write by slot
 //! (visits, neighbour counts, densities, accelerations). The quadtree's image and the grid each
-//! hold one [`ParticleBuffers`] and keep beside it only their own structure (nodes and links,
-//! or cells and buckets); [`super::search`] hands it to the SPH step and the obstacles, and the
-//! re-orderings permute it. Slots are the structure's order: the quadtree's image has inactive
-//! slots past the particles (id `u32::MAX`), the grid none.
+//! hold one [`ParticleBuffers`] and keep beside it their own structure (nodes and links, or
+//! cells, buckets and the sorted copy of positions, velocities and ids that its queries read
+//! and each step integrates back from); [`super::search`] hands it to the SPH step and the
+//! obstacles, and the re-orderings permute it. Slots are the structure's order: the quadtree's
+//! image has inactive slots past the particles (id `u32::MAX`), the grid none.
 
 use super::context::GpuContext;
 

@@ -27,8 +27,19 @@ use crate::tree::ImageLayout;
 /// candidates. [`super::sph::GpuSimulation`] is written once over this trait; a new GPU
 /// structure implements it, and a [`StructurePlan`] that opens it.
 pub trait NeighbourStructure: Send {
-    /// The particle buffers by slot, which the integration and the obstacles bind.
+    /// The particle buffers by slot: the state each step ends in, which the integration
+    /// writes, the obstacles bind and reads read back.
     fn buffers(&self) -> &ParticleBuffers;
+
+    /// The positions, velocities and ids by slot that the density and force passes read and
+    /// each step integrates from. The grid's sort writes them apart from [`Self::buffers`],
+    /// and the integration writes its result back there in the same slots (the two copies
+    /// ping-pong, with no copy back); a structure that searches its buffers in place (the
+    /// quadtree) gives those.
+    fn searched(&self) -> [&wgpu::Buffer; 3] {
+        let buffers = self.buffers();
+        [&buffers.positions, &buffers.velocities, &buffers.ids]
+    }
 
     /// Active particles (the first slots of the buffers hold them, after the re-ordering).
     fn particles(&self) -> u32;
@@ -303,6 +314,10 @@ impl NeighbourStructure for ReorderedQuadtree {
 impl NeighbourStructure for Grid {
     fn buffers(&self) -> &ParticleBuffers {
         &self.particles
+    }
+
+    fn searched(&self) -> [&wgpu::Buffer; 3] {
+        self.sorted.each_ref()
     }
 
     fn particles(&self) -> u32 {

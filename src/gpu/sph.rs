@@ -65,9 +65,9 @@ pub struct IntegrateParameters {
 pub mod binding {
     /// `parameters`, uniform.
     pub const PARAMETERS: u32 = 0;
-    /// `positions` by slot, updated.
+    /// `positions` by slot where the step ends, written.
     pub const POSITIONS: u32 = 1;
-    /// `velocities` by slot, updated.
+    /// `velocities` by slot where the step ends, written.
     pub const VELOCITIES: u32 = 2;
     /// `acceleration` by slot, read only.
     pub const ACCELERATION: u32 = 3;
@@ -76,8 +76,15 @@ pub mod binding {
     pub const FAILURE: u32 = 4;
     /// `bed_first_wet_step`: the floor's wetting record, by bin.
     pub const BED_FIRST_WET_STEP: u32 = 5;
-    /// `ids`: the particle id in each slot, read only.
+    /// `ids`: the particle id in each slot where the step ends, written.
     pub const IDS: u32 = 6;
+    /// `start_positions`: positions by slot where the step starts (the structure's
+    /// searched copy, or the same buffer as [`POSITIONS`]).
+    pub const START_POSITIONS: u32 = 7;
+    /// `start_velocities`: velocities by slot where the step starts.
+    pub const START_VELOCITIES: u32 = 8;
+    /// `start_ids`: the id in each slot where the step starts.
+    pub const START_IDS: u32 = 9;
 }
 
 /// How a GPU simulation is set up beyond its state and parameters.
@@ -231,7 +238,10 @@ fn integrate_bind_group_layout(context: &GpuContext) -> wgpu::BindGroupLayout {
             storage_entry(binding::ACCELERATION, true),
             storage_entry(binding::FAILURE, false),
             storage_entry(binding::BED_FIRST_WET_STEP, false),
-            storage_entry(binding::IDS, true),
+            storage_entry(binding::IDS, false),
+            storage_entry(binding::START_POSITIONS, false),
+            storage_entry(binding::START_VELOCITIES, false),
+            storage_entry(binding::START_IDS, false),
         ],
     )
 }
@@ -304,6 +314,7 @@ impl GpuSimulation {
         let integrate_buffer =
             context.uniform_buffer("integrate parameters", &integrate_parameters);
         let failure = context.storage_buffer("failure", &[u32::MAX, 0, u32::MAX]);
+        let [start_positions, start_velocities, start_ids] = search.searched();
         let integrate_group = context.bind_buffers(
             "sph integrate",
             &bind_group_layout,
@@ -315,6 +326,9 @@ impl GpuSimulation {
                 (binding::FAILURE, &failure),
                 (binding::BED_FIRST_WET_STEP, &bed_first_wet_step),
                 (binding::IDS, &search.buffers().ids),
+                (binding::START_POSITIONS, start_positions),
+                (binding::START_VELOCITIES, start_velocities),
+                (binding::START_IDS, start_ids),
             ],
         );
         let previous = context.zeroed_buffer::<[f32; 4]>("previous positions", slots);
@@ -420,8 +434,9 @@ impl GpuSimulation {
                 timestamp_writes: Some(timer.writes(3, true, false)),
             });
         }
+        let [searched_positions, _, searched_ids] = self.search.searched();
         encoder.copy_buffer_to_buffer(
-            &self.search.buffers().ids,
+            searched_ids,
             0,
             &self.field_ids,
             0,
@@ -429,7 +444,7 @@ impl GpuSimulation {
         );
         if !self.obstacles.is_empty() {
             encoder.copy_buffer_to_buffer(
-                &self.search.buffers().positions,
+                searched_positions,
                 0,
                 &self.previous,
                 0,
