@@ -52,7 +52,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         samples.sort_by(f64::total_cmp);
         println!("{label:<40} {:>9.1} ms median", samples[2]);
     };
-    time("sort by cell (assign .. copy-back)", &|e| {
+    time("sort by cell (assign .. gather)", &|e| {
         grid.encode_sort(e, None)
     });
     time("count pass (and its scratch lists)", &|e| {
