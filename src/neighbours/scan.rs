@@ -780,7 +780,7 @@ unsafe fn exchange_vectors<const DESCENDING: bool>(
     };
 }
 
-/// A bitonic sort of the `8 VECTORS` values of `v` (1, 2 or 4 vectors), ascending from the
+/// A bitonic sort of the `8 VECTORS` values of `v` (1, 2, 3 or 4 vectors), ascending from the
 /// first lane of the first vector, every step written out: each vector sorted, alternately up
 /// and down, then blocks of 16 and 32 merged by compare-exchanges of whole vectors (pairs 8 or
 /// 16 apart) and of lanes within each vector.
@@ -816,13 +816,27 @@ unsafe fn bitonic_sort<const VECTORS: usize>(v: &mut [std::arch::x86_64::__m256i
                 (*a, *b) = (merge_lanes::<false>(*a), merge_lanes::<false>(*b));
                 (*c, *d) = (merge_lanes::<false>(*c), merge_lanes::<false>(*d));
             }
-            _ => unreachable!("1, 2 or 4 vectors"),
+            [a, b, c] => {
+                // The four-vector network with its last vector all u32::MAX, the steps that
+                // would move nothing left out: the block of 16 (c, MAX) descending is (MAX,
+                // c descending), and in the block of 32 the exchanges with a MAX vector only
+                // move c up; the vector of MAX it leaves last is dropped.
+                (*a, *b) = (sort_lanes::<false>(*a), sort_lanes::<true>(*b));
+                let mut d = sort_lanes::<true>(*c);
+                exchange_vectors::<false>(a, b);
+                (*a, *b) = (merge_lanes::<false>(*a), merge_lanes::<false>(*b));
+                exchange_vectors::<false>(b, &mut d);
+                exchange_vectors::<false>(a, b);
+                (*a, *b) = (merge_lanes::<false>(*a), merge_lanes::<false>(*b));
+                *c = merge_lanes::<false>(d);
+            }
+            _ => unreachable!("1, 2, 3 or 4 vectors"),
         }
     }
 }
 
 /// Sorts the `length` (at most [`Scan::NETWORK_SORT_LONGEST`]) values at `source` into
-/// `destination` (which may be `source`) by a bitonic network in one, two or four vectors,
+/// `destination` (which may be `source`) by a bitonic network in one to four vectors,
 /// the lanes past the list set to `u32::MAX` so that they sort last. Every value is read
 /// before any is written, and the sorted values are written as whole vectors: up to 7 past
 /// the list.
@@ -868,6 +882,7 @@ unsafe fn network_sort_avx2_into(source: *const u32, length: usize, destination:
         match length {
             0..=8 => sort::<1>(source, length, destination),
             9..=16 => sort::<2>(source, length, destination),
+            17..=24 => sort::<3>(source, length, destination),
             _ => sort::<4>(source, length, destination),
         }
     }
