@@ -28,7 +28,7 @@ use crate::tree::ImageLayout;
 /// structure implements it, and a [`StructurePlan`] that opens it.
 pub trait NeighbourStructure: Send {
     /// The particle buffers by slot: the state each step ends in, which the integration
-    /// writes, the obstacles bind and reads read back.
+    /// writes, the obstacles bind and the state is read back from.
     fn buffers(&self) -> &ParticleBuffers;
 
     /// The positions, velocities and ids by slot that the density and force passes read and
