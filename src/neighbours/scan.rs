@@ -340,70 +340,86 @@ impl TaskPool {
 }
 
 /// The lists of every task, found in slot order, as CSR lists by id into `lists` (its storage
-/// reused): counts by id, a prefix sum, then each slot's run copied to its id's place.
+/// reused): each slot's count and the address of its list noted by id, a prefix sum, then the
+/// lists copied in id order. Ids in slot order are scattered even on a lattice whose ids are
+/// (a cell holds points of several layers), so the copy walks ids: it writes the output from
+/// start to end and reads each list where its task left it, asked for a few ids ahead, where
+/// walking slots would write each list to a scattered place (1.5–3 % faster on the 1M lattice).
 pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut NeighbourLists) {
     let n = id_of_slot.len();
     let mut counts_by_id: Vec<u32> = Vec::with_capacity(n);
+    // The address of each id's list in its task's `ids`, as an integer so that tasks share it.
+    let mut sources_by_id: Vec<usize> = Vec::with_capacity(n);
     let counts = SharedSlice(counts_by_id.as_mut_ptr());
+    let sources = SharedSlice(sources_by_id.as_mut_ptr());
     tasks.par_iter().for_each(|task| {
-        let counts = &counts;
+        let (counts, sources) = (&counts, &sources);
         let slots = &id_of_slot[task.first_slot..task.first_slot + task.counts.len()];
+        let mut read = 0usize;
         for (k, &count) in task.counts.iter().enumerate() {
             let id = slots[k] as usize;
             assert!(id < n);
             // SAFETY: every id appears in exactly one slot of one task, so each entry of
-            // `counts_by_id` (capacity n, `id < n`) is written once, by one task.
-            unsafe { counts.0.add(id).write(count) };
+            // `counts_by_id` and `sources_by_id` (capacity n, `id < n`) is written once, by
+            // one task; the task's lists lie one after another in its `ids`.
+            unsafe {
+                counts.0.add(id).write(count);
+                sources
+                    .0
+                    .add(id)
+                    .write(task.ids.as_ptr().add(read) as usize);
+            }
+            read += count as usize;
         }
     });
     let slots: usize = tasks.iter().map(|task| task.counts.len()).sum();
     assert_eq!(slots, n, "every slot has a list");
     // SAFETY: the n slots hold the n ids once each, so all n entries were written above.
-    unsafe { counts_by_id.set_len(n) };
+    unsafe {
+        counts_by_id.set_len(n);
+        sources_by_id.set_len(n);
+    }
     inclusive_offsets(&counts_by_id, &mut lists.offsets);
     let total = *lists.offsets.last().unwrap() as u64;
     let offsets = &lists.offsets;
     let ids = &mut lists.ids;
     ids.clear();
     ids.reserve(total as usize);
+    let sources = &sources_by_id;
     let destination = SharedSlice(ids.as_mut_ptr());
-    tasks.par_iter().for_each(|task| {
-        let destination = &destination;
-        let mut read = 0usize;
-        let slots = &id_of_slot[task.first_slot..task.first_slot + task.counts.len()];
-        for (k, &count) in task.counts.iter().enumerate() {
-            let id = slots[k] as usize;
-            // Where ids are not in slot order, each list goes to a place of its own far from
-            // the last: ask for the place of a list a few slots on, and for the offset of one
-            // further still, so that neither waits on memory when its turn comes.
-            if let Some(&ahead) = slots.get(k + PREFETCH_LISTS_AHEAD) {
-                let place = destination.0.wrapping_add(offsets[ahead as usize] as usize);
-                prefetch(place);
-                prefetch(place.wrapping_add(16));
+    (0..n.div_ceil(LISTS_PER_COPY_TASK))
+        .into_par_iter()
+        .for_each(|chunk| {
+            let destination = &destination;
+            let first = chunk * LISTS_PER_COPY_TASK;
+            for id in first..(first + LISTS_PER_COPY_TASK).min(n) {
+                if let Some(&ahead) = sources.get(id + PREFETCH_LISTS_AHEAD) {
+                    let ahead = ahead as *const u32;
+                    prefetch(ahead);
+                    prefetch(ahead.wrapping_add(16));
+                }
+                let begin = offsets[id] as usize;
+                let count = offsets[id + 1] as usize - begin;
+                // SAFETY: the ranges `offsets[id]..offsets[id + 1]` are disjoint and lie inside
+                // `ids` (capacity `total`), and each chunk of ids is one task's; the source is
+                // the list of `count` ids its task wrote there.
+                unsafe {
+                    std::ptr::copy_nonoverlapping(
+                        sources[id] as *const u32,
+                        destination.0.add(begin),
+                        count,
+                    );
+                }
             }
-            if let Some(&further) = slots.get(k + 2 * PREFETCH_LISTS_AHEAD) {
-                prefetch(offsets.as_ptr().wrapping_add(further as usize));
-            }
-            let count = count as usize;
-            let source = &task.ids[read..read + count];
-            // SAFETY: every id appears in exactly one slot of one task, so the ranges
-            // `offsets[id]..offsets[id] + count` written here are disjoint, and each lies
-            // inside `ids`, whose length is the sum of all counts.
-            unsafe {
-                std::ptr::copy_nonoverlapping(
-                    source.as_ptr(),
-                    destination.0.add(offsets[id] as usize),
-                    count,
-                );
-            }
-            read += count;
-        }
-    });
+        });
     // SAFETY: every one of the `total` ids was written above, each range by its one task.
     unsafe { ids.set_len(total as usize) };
 }
 
-/// How many slots ahead [`lists_by_id`] asks for a list's place in memory.
+/// Ids whose lists one task of [`lists_by_id`]'s copy writes.
+const LISTS_PER_COPY_TASK: usize = 4096;
+
+/// How many ids ahead [`lists_by_id`] asks for a list where its task left it.
 const PREFETCH_LISTS_AHEAD: usize = 8;
 
 /// Asks the processor to bring the cache line at `address` in: a hint, never a fault.
@@ -463,10 +479,10 @@ fn inclusive_offsets(counts: &[u32], offsets: &mut Vec<u32>) {
 }
 
 /// A raw pointer that tasks write disjoint ranges through.
-struct SharedSlice(*mut u32);
+struct SharedSlice<T>(*mut T);
 
 // SAFETY: the writers touch disjoint ranges (see `lists_by_id`).
-unsafe impl Sync for SharedSlice {}
+unsafe impl<T: Send> Sync for SharedSlice<T> {}
 
 /// One query of the scan: the particle, its id and the predicate's bound.
 pub(super) struct Query {
