@@ -22,7 +22,7 @@
 use rayon::prelude::*;
 
 use super::scan::{
-    CellQueries, Query, Scan, SortedParticles, TaskPool, exclusive_sums, lists_by_id,
+    CellQueries, NearBox, Query, Scan, SortedParticles, TaskPool, exclusive_sums, lists_by_id,
     resize_for_overwrite,
 };
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
@@ -374,7 +374,10 @@ impl NeighbourFinder for UniformGrid {
                         // A dense cell: order its block's candidates by id once, and every
                         // particle of the cell finds its list already sorted.
                         let keys = block.by_id(index, sorted, &geometry, cell.key);
-                        let candidates = by_id.gather_merged(sorted, keys);
+                        let queries = cell.begin as usize..cell.end as usize;
+                        // Only candidates within reach of the cell's queries' box are kept.
+                        let near = NearBox::of(sorted, queries.clone(), radius_squared);
+                        let candidates = by_id.gather_merged(scan, sorted, keys, &near);
                         lists.push_cell(
                             scan,
                             &CellQueries {
@@ -383,7 +386,7 @@ impl NeighbourFinder for UniformGrid {
                                 runs: &[(0, candidates)],
                                 candidates,
                                 ordered: true,
-                                queries: cell.begin as usize..cell.end as usize,
+                                queries,
                                 radius_squared,
                             },
                         );

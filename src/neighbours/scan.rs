@@ -24,17 +24,22 @@ pub(super) struct SortedParticles {
 impl SortedParticles {
     /// Fills the arrays with the particles of `source` named by the merge of `a` and `b`:
     /// ascending keys `id << 32 | slot`, distinct, each run ended by `u64::MAX`. The merge is
-    /// made as the particles are gathered, one step a particle with no branch. Padded; returns
-    /// how many.
-    pub(super) fn gather_merged(&mut self, source: &SortedParticles, [a, b]: [&[u64]; 2]) -> usize {
+    /// made as the particles are gathered, one step a particle with no branch. Then only
+    /// those that may lie within the support radius of a point of `near` are kept, in order
+    /// ([`SortedParticles::keep_near`]). Padded; returns how many were kept.
+    pub(super) fn gather_merged(
+        &mut self,
+        scan: Scan,
+        source: &SortedParticles,
+        [a, b]: [&[u64]; 2],
+        near: &NearBox,
+    ) -> usize {
         assert!(a.last() == Some(&u64::MAX) && b.last() == Some(&u64::MAX));
         let count = a.len() + b.len() - 2;
         for values in [&mut self.x, &mut self.y, &mut self.z] {
-            resize_for_overwrite(values, count);
-            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
+            resize_for_overwrite(values, count + Scan::OVERHANG);
         }
-        resize_for_overwrite(&mut self.id, count);
-        self.id.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
+        resize_for_overwrite(&mut self.id, count + Scan::OVERHANG);
         let (x, y, z, id) = (
             &mut self.x[..count],
             &mut self.y[..count],
@@ -54,7 +59,85 @@ impl SortedParticles {
             (x[k], y[k], z[k]) = (source.x[slot], source.y[slot], source.z[slot]);
             id[k] = (key >> 32) as u32;
         }
-        count
+        let kept = self.keep_near(scan, count, near);
+        for values in [&mut self.x, &mut self.y, &mut self.z] {
+            values.truncate(kept);
+            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
+        }
+        self.id.truncate(kept);
+        self.id.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
+        kept
+    }
+
+    /// Moves the particles among the first `count` that `near` may reach to the front, in
+    /// order, and returns how many; the arrays must hold `count` + [`Scan::OVERHANG`].
+    fn keep_near(&mut self, scan: Scan, count: usize, near: &NearBox) -> usize {
+        assert!(self.padded_len() >= count + Scan::OVERHANG);
+        match scan {
+            // SAFETY: `available` offers these only where AVX2 and POPCNT are present; the
+            // arrays have room for a vector past `count` (asserted).
+            #[cfg(target_arch = "x86_64")]
+            Scan::Avx2 | Scan::Avx512 => unsafe { self.keep_near_avx2(count, near) },
+            _ => {
+                let mut kept = 0;
+                for k in 0..count {
+                    let position = [self.x[k], self.y[k], self.z[k]];
+                    (self.x[kept], self.y[kept], self.z[kept]) =
+                        (position[0], position[1], position[2]);
+                    self.id[kept] = self.id[k];
+                    kept += near.may_reach(position) as usize;
+                }
+                kept
+            }
+        }
+    }
+
+    /// [`SortedParticles::keep_near`] eight particles at a time: each vector's kept lanes
+    /// packed to the front of one store, which never reaches past the lanes already read.
+    ///
+    /// # Safety
+    /// AVX2 and POPCNT must be present; the arrays must hold `count` + 8.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,popcnt")]
+    unsafe fn keep_near_avx2(&mut self, count: usize, near: &NearBox) -> usize {
+        use std::arch::x86_64::*;
+        let mut kept = 0;
+        // SAFETY: lanes k..k + 8 lie inside the arrays (the caller's guarantee), and a store
+        // at `kept <= k` writes only lanes below k + 8.
+        unsafe {
+            let zero = _mm256_setzero_ps();
+            let limit = _mm256_set1_ps(near.limit);
+            let low = near.low.map(|value| _mm256_set1_ps(value));
+            let high = near.high.map(|value| _mm256_set1_ps(value));
+            let arrays = [
+                self.x.as_mut_ptr(),
+                self.y.as_mut_ptr(),
+                self.z.as_mut_ptr(),
+                self.id.as_mut_ptr() as *mut f32,
+            ];
+            let mut k = 0;
+            while k < count {
+                let lanes = arrays.map(|values| _mm256_loadu_ps(values.add(k)));
+                let mut distance = zero;
+                for axis in 0..3 {
+                    let below = _mm256_sub_ps(low[axis], lanes[axis]);
+                    let above = _mm256_sub_ps(lanes[axis], high[axis]);
+                    let gap = _mm256_max_ps(_mm256_max_ps(below, above), zero);
+                    distance = _mm256_add_ps(distance, _mm256_mul_ps(gap, gap));
+                }
+                let within = _mm256_cmp_ps::<_CMP_LE_OQ>(distance, limit);
+                let in_count = (1usize << (count - k).min(8)) - 1;
+                let mask = _mm256_movemask_ps(within) as usize & in_count;
+                let pack = _mm256_loadu_si256(LEFT_PACK[mask].as_ptr() as *const __m256i);
+                for (values, lane) in arrays.into_iter().zip(lanes) {
+                    let packed = _mm256_permutevar8x32_ps(lane, pack);
+                    _mm256_storeu_ps(values.add(kept), packed);
+                }
+                kept += mask.count_ones() as usize;
+                k += 8;
+            }
+        }
+        kept
     }
 
     /// The length of the shortest array, padding included: how far a vector load may read.
@@ -99,6 +182,69 @@ impl SortedParticles {
 pub(super) fn resize_for_overwrite<T: Copy + Default>(values: &mut Vec<T>, length: usize) {
     values.truncate(length);
     values.resize(length, T::default());
+}
+
+/// The bounding box of a set of queries, and the squared support radius: a candidate whose
+/// squared distance to the box, computed in f32, exceeds it is the neighbour of none of them.
+///
+/// No rounding can make it drop a neighbour. For a query `q` in the box and a candidate `c`
+/// below it along an axis, `0 <= low - c <= q - c` exactly, and rounding is monotone, so the
+/// rounded gap is at most the rounded difference [`super::are_neighbours`] computes; the same
+/// holds above the box, and inside it the gap is 0. The squares and the two sums, rounded in
+/// the predicate's order, keep that order: the box's squared distance is at most the
+/// predicate's, and so within the radius wherever the predicate is.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct NearBox {
+    low: [f32; 3],
+    high: [f32; 3],
+    limit: f32,
+}
+
+impl NearBox {
+    /// A box that every candidate may reach: nothing is dropped.
+    #[cfg(test)]
+    pub(super) fn everything() -> Self {
+        NearBox {
+            low: [f32::NEG_INFINITY; 3],
+            high: [f32::INFINITY; 3],
+            limit: f32::INFINITY,
+        }
+    }
+
+    /// The box of `queries`, slots of `sorted` (not empty), for radius² `radius_squared`.
+    pub(super) fn of(
+        sorted: &SortedParticles,
+        queries: std::ops::Range<usize>,
+        radius_squared: f32,
+    ) -> Self {
+        let mut low = [f32::INFINITY; 3];
+        let mut high = [f32::NEG_INFINITY; 3];
+        for s in queries {
+            for (axis, values) in [&sorted.x, &sorted.y, &sorted.z].into_iter().enumerate() {
+                low[axis] = low[axis].min(values[s]);
+                high[axis] = high[axis].max(values[s]);
+            }
+        }
+        NearBox {
+            low,
+            high,
+            limit: radius_squared,
+        }
+    }
+
+    /// Whether `position` may be the neighbour of a point in the box: its squared distance
+    /// to the box is at most the radius² (NaN never is, as no finder's predicate holds for
+    /// it).
+    #[inline(always)]
+    pub(super) fn may_reach(&self, position: [f32; 3]) -> bool {
+        let gap = |axis: usize| {
+            let below = self.low[axis] - position[axis];
+            let above = position[axis] - self.high[axis];
+            below.max(above).max(0.0)
+        };
+        let (gx, gy, gz) = (gap(0), gap(1), gap(2));
+        gx * gx + gy * gy + gz * gz <= self.limit
+    }
 }
 
 /// What one task of the query phase found, for a run of consecutive sorted slots.
@@ -1329,6 +1475,119 @@ mod tests {
         SortedParticles { x, y, z, id }
     }
 
+    /// Every gather keeps, in id order, exactly the candidates that the box of a run of
+    /// queries may reach, and among them every neighbour of those queries, ties at `d == h`
+    /// (3-4-5 steps) included, for every length of the merged runs up to 40 and beyond.
+    #[test]
+    fn every_gather_keeps_in_id_order_the_candidates_near_the_queries() {
+        let mut random = SplitMix64::new(29);
+        let count = 3000;
+        let mut sorted =
+            lattice_particles(&mut random, count, 0.5, |slot| (slot * 7919) % count as u32);
+        let radius_squared = (5.0f32 / 64.0).powi(2);
+        // The queries near each other, within 3 steps of (0.25, 0.25, 0.25).
+        let queries = 40..52;
+        for s in queries.clone() {
+            let step = |k: usize| 0.25 + (k % 4) as f32 / 64.0;
+            (sorted.x[s], sorted.y[s], sorted.z[s]) = (step(s), step(s / 2), step(s / 3));
+        }
+        let near = NearBox::of(&sorted, queries.clone(), radius_squared);
+        let key = |slot: usize| (sorted.id[slot] as u64) << 32 | slot as u64;
+        let (mut dropped, mut reached) = (0, 0);
+        for length in (0..=40).chain([count]) {
+            // The first `length` slots, dealt at random into two ascending runs.
+            let mut runs = [Vec::new(), Vec::new()];
+            for slot in 0..length {
+                runs[(random.next_u64() % 2) as usize].push(key(slot));
+            }
+            for run in &mut runs {
+                run.sort_unstable();
+                run.push(u64::MAX);
+            }
+            let mut all: Vec<u64> = (0..length).map(key).collect();
+            all.sort_unstable();
+            let position = |slot: usize| [sorted.x[slot], sorted.y[slot], sorted.z[slot]];
+            let expected: Vec<u32> = all
+                .iter()
+                .map(|&key| key as u32 as usize)
+                .filter(|&slot| near.may_reach(position(slot)))
+                .map(|slot| sorted.id[slot])
+                .collect();
+            for &key in &all {
+                let slot = key as u32 as usize;
+                let neighbour = queries.clone().any(|s| {
+                    super::super::are_neighbours(position(s), position(slot), radius_squared)
+                });
+                if neighbour {
+                    assert!(near.may_reach(position(slot)), "a neighbour dropped");
+                }
+                dropped += !near.may_reach(position(slot)) as usize;
+                reached += near.may_reach(position(slot)) as usize;
+            }
+            for scan in Scan::available() {
+                // Storage of a longer gather, reused: lanes past the candidates would be kept.
+                let mut by_id = SortedParticles {
+                    x: vec![0.25; 3 * count],
+                    y: vec![0.25; 3 * count],
+                    z: vec![0.25; 3 * count],
+                    id: vec![5; 3 * count],
+                };
+                let kept = by_id.gather_merged(scan, &sorted, [&runs[0], &runs[1]], &near);
+                assert_eq!(
+                    &by_id.id[..kept],
+                    &expected[..],
+                    "{scan:?}, {length} candidates"
+                );
+                let positions: Vec<[f32; 3]> = (0..kept)
+                    .map(|k| [by_id.x[k], by_id.y[k], by_id.z[k]])
+                    .collect();
+                let slots = all.iter().map(|&key| key as u32 as usize);
+                let expected_positions: Vec<[f32; 3]> = slots
+                    .filter(|&slot| near.may_reach(position(slot)))
+                    .map(position)
+                    .collect();
+                assert_eq!(
+                    positions, expected_positions,
+                    "{scan:?}, {length} candidates"
+                );
+                assert!(by_id.padded_len() >= kept + Scan::OVERHANG);
+                assert!(by_id.id[kept..kept + Scan::OVERHANG] == [u32::MAX; Scan::OVERHANG]);
+            }
+        }
+        assert!(
+            dropped > 100 && reached > 100,
+            "{dropped} dropped, {reached} kept"
+        );
+        // Off the lattice and far from the origin, where every difference rounds: candidates
+        // within a few ulps of the radius from a query are kept wherever the predicate holds.
+        let radius = 0.0166f32;
+        let mut boundary = 0;
+        for _ in 0..2000 {
+            let mut draw = |scale: f64| (1000.3 + (random.next_f64() - 0.5) * scale) as f32;
+            let points: Vec<[f32; 3]> = (0..4)
+                .map(|_| [draw(0.01), draw(0.01), draw(0.01)])
+                .collect();
+            let box_of = SortedParticles {
+                x: points.iter().map(|p| p[0]).collect(),
+                y: points.iter().map(|p| p[1]).collect(),
+                z: points.iter().map(|p| p[2]).collect(),
+                id: vec![0; 4],
+            };
+            let near = NearBox::of(&box_of, 0..4, radius * radius);
+            let query = points[(random.next_u64() % 4) as usize];
+            let direction: [f64; 3] = std::array::from_fn(|_| random.next_f64() - 0.5);
+            let length = direction.iter().map(|d| d * d).sum::<f64>().sqrt();
+            let stretch = radius as f64 * (1.0 + (random.next_f64() - 0.5) * 1e-6) / length;
+            let candidate: [f32; 3] =
+                std::array::from_fn(|k| (query[k] as f64 + direction[k] * stretch) as f32);
+            if super::super::are_neighbours(query, candidate, radius * radius) {
+                boundary += 1;
+                assert!(near.may_reach(candidate), "{query:?} reaches {candidate:?}");
+            }
+        }
+        assert!(boundary > 500, "{boundary} pairs at the radius");
+    }
+
     /// Every sort this processor has puts distinct ids of every length in ascending order,
     /// ids near `u32::MAX` and near the sign bit included, across the rank sort's longest.
     #[test]
@@ -1463,7 +1722,12 @@ mod tests {
             keys.sort_unstable();
             keys.push(u64::MAX);
             let mut by_id = SortedParticles::default();
-            by_id.gather_merged(&sorted, [&keys, &[u64::MAX]]);
+            by_id.gather_merged(
+                Scan::Scalar,
+                &sorted,
+                [&keys, &[u64::MAX]],
+                &NearBox::everything(),
+            );
             for scan in Scan::available() {
                 for ordered in [false, true] {
                     let mut lists = TaskLists {
