@@ -12,7 +12,9 @@
 //! by a prefix sum over the counts. A dense cell (12 particles or more, as in a settled pool)
 //! instead orders its block's candidates by id once, so its particles find their lists sorted;
 //! the block is merged from its slices across x, each made once for a row of dense cells, and
-//! each slice from its sticks of cells along z, each made once for the rows near it.
+//! each slice from its sticks of cells along z, each made once for the rows near it. Of the
+//! block, only the candidates within `h` of the box around the cell's particles are kept (about
+//! three quarters in an evenly filled cell), in one vector pass after the merge.
 //! A dense cell table is used when the grid's bounding box is
 //! small enough; otherwise occupied cells are kept sorted and found by binary search, so a
 //! sparse cloud spanning the whole lattice costs memory in proportion to its particles.
