@@ -60,12 +60,12 @@ impl SortedParticles {
             id[k] = (key >> 32) as u32;
         }
         let kept = self.keep_near(scan, count, near);
+        // The padding after the kept particles, in place: the arrays keep their length, so
+        // the next gather has no entry to zero.
         for values in [&mut self.x, &mut self.y, &mut self.z] {
-            values.truncate(kept);
-            values.extend_from_slice(&[f32::INFINITY; Scan::OVERHANG]);
+            values[kept..kept + Scan::OVERHANG].fill(f32::INFINITY);
         }
-        self.id.truncate(kept);
-        self.id.extend_from_slice(&[u32::MAX; Scan::OVERHANG]);
+        self.id[kept..kept + Scan::OVERHANG].fill(u32::MAX);
         kept
     }
 
