@@ -187,6 +187,113 @@ fn assert_blocks_inside_leaves(
     );
 }
 
+/// The unit roundoff of f32.
+const UNIT_ROUNDOFF: f64 = 1.0 / 16_777_216.0;
+
+/// `γ_k = k u / (1 - k u)`: the relative error bound of `k` roundings in a row.
+fn gamma(k: f64) -> f64 {
+    k * UNIT_ROUNDOFF / (1.0 - k * UNIT_ROUNDOFF)
+}
+
+/// How far apart two f32 evaluations of Möller–Trumbore's `t` and unit normal for segment
+/// `a → b` and `triangle` may lie: twice the bound on either's distance from the exact
+/// values for the same f32 inputs. Each evaluation rounds every operation correctly (fused
+/// multiply-adds only round less), but its reciprocal, square root and divisions may be off
+/// by 2.5 ulps each, which WGSL allows (ulp ≤ 2u relative: 5u; its square root is
+/// inherited from 1 / inverseSqrt, 2 + 2.5 ulps: 9u).
+///
+/// `t = N / D`, with `N = e2 · (s × e1)` and `D = e1 · (d × e2)`: each term of the triple
+/// products passes through 8 roundings at most (the difference that forms each input, the
+/// products and difference of the cross product, the product and two sums of the dot), so
+/// `|ΔN| ≤ γ_8 N_abs` and `|ΔD| ≤ γ_8 D_abs`, where `_abs` is the same product over the
+/// inputs' magnitudes. The normal is `C / |C|` with `C = e1 × e2`: `|ΔC_i| ≤ γ_4 C_abs_i`.
+fn hit_bounds(a: [f32; 3], b: [f32; 3], triangle: &[[f32; 3]; 3]) -> (f64, [f64; 3]) {
+    let u = UNIT_ROUNDOFF;
+    let vector = |p: [f32; 3], q: [f32; 3]| -> [f64; 3] {
+        std::array::from_fn(|k| p[k] as f64 - q[k] as f64)
+    };
+    let cross = |x: [f64; 3], y: [f64; 3]| -> [f64; 3] {
+        [
+            x[1] * y[2] - x[2] * y[1],
+            x[2] * y[0] - x[0] * y[2],
+            x[0] * y[1] - x[1] * y[0],
+        ]
+    };
+    let dot = |x: [f64; 3], y: [f64; 3]| -> f64 { (0..3).map(|k| x[k] * y[k]).sum() };
+    let magnitude = |x: [f64; 3]| x.map(f64::abs);
+    let cross_abs = |x: [f64; 3], y: [f64; 3]| -> [f64; 3] {
+        let (x, y) = (magnitude(x), magnitude(y));
+        [
+            x[1] * y[2] + x[2] * y[1],
+            x[2] * y[0] + x[0] * y[2],
+            x[0] * y[1] + x[1] * y[0],
+        ]
+    };
+    let direction = vector(b, a);
+    let edge1 = vector(triangle[1], triangle[0]);
+    let edge2 = vector(triangle[2], triangle[0]);
+    let s = vector(a, triangle[0]);
+    let numerator = dot(edge2, cross(s, edge1));
+    let numerator_abs = dot(magnitude(edge2), cross_abs(s, edge1));
+    let denominator = dot(edge1, cross(direction, edge2));
+    let denominator_abs = dot(magnitude(edge1), cross_abs(direction, edge2));
+    let t = numerator / denominator;
+    let relative_denominator = gamma(8.0) * denominator_abs / denominator.abs();
+    assert!(
+        relative_denominator < 0.5,
+        "a segment too near the triangle's plane"
+    );
+    // (N + ΔN) / ((D + ΔD)(1 + 5u)) (1 + u): the reciprocal's error, then the product's.
+    let t_error = (gamma(8.0) * numerator_abs + t.abs() * gamma(8.0) * denominator_abs)
+        / (denominator.abs() * (1.0 - relative_denominator))
+        * (1.0 + 6.0 * u)
+        + 6.0 * u * (1.0 + 6.0 * u) * t.abs();
+
+    let normal = cross(edge1, edge2);
+    let normal_abs = cross_abs(edge1, edge2);
+    let length_squared = dot(normal, normal);
+    // The squared length from the rounded components, then the dot's own 3 roundings.
+    let component_error: [f64; 3] = normal_abs.map(|c| gamma(4.0) * c);
+    let length_squared_error = (0..3)
+        .map(|k| 2.0 * normal[k].abs() * component_error[k] + component_error[k].powi(2))
+        .sum::<f64>()
+        + gamma(3.0) * (length_squared + 2.0 * dot(normal_abs, component_error));
+    // The square root halves the relative error and adds its own; the division adds 5u.
+    let relative_length = 0.5 * length_squared_error / length_squared + 9.0 * u;
+    assert!(relative_length < 0.5, "a degenerate triangle");
+    let length = length_squared.sqrt();
+    let normal_error: [f64; 3] = std::array::from_fn(|k| {
+        let moved = component_error[k] + normal[k].abs() * (relative_length + 5.0 * u);
+        moved / (length * (1.0 - relative_length)) * (1.0 + 5.0 * u)
+    });
+    (2.0 * t_error, normal_error.map(|e| 2.0 * e))
+}
+
+/// The triangle of `obstacle` (vertices `world`) that the segment `a → b` crosses first, by
+/// a test of every triangle.
+fn first_triangle_crossed(
+    obstacle: &Obstacle,
+    world: &[[f32; 3]],
+    a: [f32; 3],
+    b: [f32; 3],
+) -> [[f32; 3]; 3] {
+    let image = &obstacle.image;
+    let mut best: Option<(f32, [[f32; 3]; 3])> = None;
+    for row in 0..image.rows - 1 {
+        for column in 0..image.columns - 1 {
+            for triangle in image.triangles(world, row, column) {
+                if let Some((t, _)) =
+                    collide::segment_triangle_with_slack(a, b, &triangle, EDGE_SLACK)
+                    && best.is_none_or(|(best_t, _)| t < best_t)
+                {
+                    best = Some((t, triangle));
+                }
+            }
+        }
+    }
+    best.expect("a crossed triangle").1
+}
+
 #[test]
 fn gpu_and_cpu_collision_queries_agree() {
     let Some(context) = gpu_or_skip("gpu_and_cpu_collision_queries_agree") else {
@@ -262,16 +369,18 @@ fn gpu_and_cpu_collision_queries_agree() {
                         "{name} segment {k}: CPU hit at t = {}, GPU missed",
                         hit.t
                     );
-                    let length = (0..3).map(|i| (b[i] - a[i]).powi(2)).sum::<f32>().sqrt();
-                    let point_error = (gpu[3] - hit.t).abs() * length;
+                    let triangle = first_triangle_crossed(&obstacle, &world, a, b);
+                    let (t_bound, normal_bound) = hit_bounds(a, b, &triangle);
+                    let t_difference = (gpu[3] as f64 - hit.t as f64).abs();
                     assert!(
-                        point_error <= 1e-5 * (1.0 + length),
-                        "{name} segment {k}: hit points differ by {point_error}"
+                        t_difference <= t_bound,
+                        "{name} segment {k}: t differs by {t_difference}, bound {t_bound}"
                     );
                     for axis in 0..3 {
+                        let difference = (gpu[axis] as f64 - hit.normal[axis] as f64).abs();
                         assert!(
-                            (gpu[axis] - hit.normal[axis]).abs() <= 1e-5,
-                            "{name} segment {k}: normals {gpu:?} vs {:?}",
+                            difference <= normal_bound[axis],
+                            "{name} segment {k}: normals {gpu:?} vs {:?}, bound {normal_bound:?}",
                             hit.normal
                         );
                     }
