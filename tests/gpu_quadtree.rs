@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{Cloud, brute, gpu_or_skip, random_points, side_for};
+use common::{Cloud, UNIT_ROUNDOFF, brute, gpu_or_skip, random_points, side_for};
 use neighbench::config::Config;
 use neighbench::gpu::image::InitialOrder;
 use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
@@ -112,13 +112,6 @@ fn assert_matches_cpu_twins(
         );
     }
 }
-
-/// The unit roundoff of f32, `2⁻²⁴`: the relative error of one correctly rounded operation.
-/// Vulkan rounds `+`, `−` and `×` correctly (a fused multiply-add rounds once, which only
-/// helps), allows 2.5 ULP for a division and, for a square root, what `1 / inversesqrt`
-/// gives (2 ULP, then a division): at most 10 unit roundoffs for a square root and 5 for a
-/// division, since one ULP of `x` is at most `2⁻²³ |x|`.
-const UNIT_ROUNDOFF: f32 = f32::EPSILON / 2.0;
 
 /// Every leaf holds its slot's position (or is inactive), and every parent is within one
 /// reduction step's rounding of [`enclosing_sphere`] applied to the GPU's own children, so

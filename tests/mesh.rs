@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::gpu_or_skip;
+use common::{UNIT_ROUNDOFF, gpu_or_skip};
 use neighbench::config::Config;
 use neighbench::gpu::GpuSimulation;
 use neighbench::gpu::mesh::GpuObstacle;
@@ -187,20 +187,17 @@ fn assert_blocks_inside_leaves(
     );
 }
 
-/// The unit roundoff of f32.
-const UNIT_ROUNDOFF: f64 = 1.0 / 16_777_216.0;
-
 /// `γ_k = k u / (1 - k u)`: the relative error bound of `k` roundings in a row.
 fn gamma(k: f64) -> f64 {
-    k * UNIT_ROUNDOFF / (1.0 - k * UNIT_ROUNDOFF)
+    let u = UNIT_ROUNDOFF as f64;
+    k * u / (1.0 - k * u)
 }
 
 /// How far apart two f32 evaluations of Möller–Trumbore's `t` and unit normal for segment
 /// `a → b` and `triangle` may lie: twice the bound on either's distance from the exact
 /// values for the same f32 inputs. Each evaluation rounds every operation correctly (fused
-/// multiply-adds only round less), but its reciprocal, square root and divisions may be off
-/// by 2.5 ulps each, which WGSL allows (ulp ≤ 2u relative: 5u; its square root is
-/// inherited from 1 / inverseSqrt, 2 + 2.5 ulps: 9u).
+/// multiply-adds only round less), but its reciprocal and divisions may be off by 5 unit
+/// roundoffs and its square root by 10, as Vulkan allows ([`UNIT_ROUNDOFF`]).
 ///
 /// `t = N / D`, with `N = e2 · (s × e1)` and `D = e1 · (d × e2)`: each term of the triple
 /// products passes through 8 roundings at most (the difference that forms each input, the
@@ -208,7 +205,7 @@ fn gamma(k: f64) -> f64 {
 /// `|ΔN| ≤ γ_8 N_abs` and `|ΔD| ≤ γ_8 D_abs`, where `_abs` is the same product over the
 /// inputs' magnitudes. The normal is `C / |C|` with `C = e1 × e2`: `|ΔC_i| ≤ γ_4 C_abs_i`.
 fn hit_bounds(a: [f32; 3], b: [f32; 3], triangle: &[[f32; 3]; 3]) -> (f64, [f64; 3]) {
-    let u = UNIT_ROUNDOFF;
+    let u = UNIT_ROUNDOFF as f64;
     let vector = |p: [f32; 3], q: [f32; 3]| -> [f64; 3] {
         std::array::from_fn(|k| p[k] as f64 - q[k] as f64)
     };
@@ -259,7 +256,7 @@ fn hit_bounds(a: [f32; 3], b: [f32; 3], triangle: &[[f32; 3]; 3]) -> (f64, [f64;
         .sum::<f64>()
         + gamma(3.0) * (length_squared + 2.0 * dot(normal_abs, component_error));
     // The square root halves the relative error and adds its own; the division adds 5u.
-    let relative_length = 0.5 * length_squared_error / length_squared + 9.0 * u;
+    let relative_length = 0.5 * length_squared_error / length_squared + 10.0 * u;
     assert!(relative_length < 0.5, "a degenerate triangle");
     let length = length_squared.sqrt();
     let normal_error: [f64; 3] = std::array::from_fn(|k| {

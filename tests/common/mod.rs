@@ -6,6 +6,14 @@ use neighbench::neighbours::{self, NeighbourLists, SearchInput};
 use neighbench::rng::SplitMix64;
 use neighbench::solvers::{self, Device, FINDERS};
 
+/// The unit roundoff of f32, `2⁻²⁴`: the relative error of one correctly rounded operation.
+/// Vulkan rounds `+`, `−` and `×` correctly (a fused multiply-add rounds once, which only
+/// helps), allows 2.5 ULP for a division and, for a square root, what `1 / inversesqrt`
+/// gives (2 ULP, then a division): at most 10 unit roundoffs for a square root and 5 for a
+/// division, since one ULP of `x` is at most `2⁻²³ |x|`. The GPU tests' tolerances are
+/// derived from it.
+pub const UNIT_ROUNDOFF: f32 = f32::EPSILON / 2.0;
+
 /// A cloud in world coordinates, snapped onto the lattice for `radius`.
 pub struct Cloud {
     pub positions: Vec<[f32; 3]>,
