@@ -2,7 +2,9 @@
 // traversal (quadtree_traverse.wgsl) and the grid's query (grid.wgsl) only enumerate the
 // candidates of a query, each its own way, and hand each to this file. A query entry point
 // calls `begin_query(slot)`, then `visit_candidate(slot)` for every candidate (the query
-// itself among them or not), then `end_query(visits)`. The test is the exact predicate of
+// itself among them or not), then `end_query(visits)`; the structure also defines
+// `candidate_position(slot)`, where a candidate's position is read from (`positions[slot]`
+// or a copy of it). The test is the exact predicate of
 // docs/design.md contract 1, and what a neighbour does is chosen per pipeline by the MODE
 // override: count neighbours, write them at the query's CSR offset (lists are counted, scanned
 // by scan.wgsl, then filled, for a batch of queries at a time), sum densities (poly6), or sum
@@ -108,7 +110,7 @@ fn begin_query(slot: u32) -> bool {
 // does; true when it is a neighbour (`found` then counts it). The query itself never is.
 fn visit_candidate(slot: u32) -> bool {
     let p = query_position;
-    let q = positions[slot].xyz;
+    let q = candidate_position(slot);
     let dx = p.x - q.x;
     let dy = p.y - q.y;
     let dz = p.z - q.z;

@@ -33,6 +33,11 @@ fn visit_node(node: u32) -> bool {
     return false;
 }
 
+// A candidate's position for the neighbour pass: the positions themselves.
+fn candidate_position(slot: u32) -> vec3<f32> {
+    return positions[slot].xyz;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn traverse(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     if begin_query(batch_query(invocation_index(id, groups))) {

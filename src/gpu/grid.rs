@@ -4,7 +4,8 @@
 //! the bucket of its cell, sorts particles by bucket with the GPU [`CountingSort`] (whose scan
 //! is each bucket's run), and moves positions, velocities and ids into that order (so the
 //! grid's physical order is itself a re-ordering); queries then test the cells around each
-//! particle (27 of size `h`) with the exact predicate. Lists come from the shared count, scan
+//! particle (27 of size `h`) with the exact predicate, reading the candidates' positions from
+//! a texture that the sorted positions are copied into. Lists come from the shared count, scan
 //! and fill passes of [`super::lists`], the count pass keeping each short list so that the fill
 //! copies it rather than searching again; the SPH passes sum over the same loop. Visits are the
 //! candidates tested per query, comparable to node visits.
@@ -18,7 +19,7 @@ use crate::gpu::counting_sort::CountingSort;
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
 use crate::gpu::neighbour_pass::{self, NeighbourPassParameters, PassBuffers};
 use crate::gpu::particles::ParticleBuffers;
-use crate::gpu::shader::{NEIGHBOUR_PASS, NeighbourPass, Shader};
+use crate::gpu::shader::{NEIGHBOUR_PASS, NeighbourPass, POSITION_TEXTURE_ROW_BITS, Shader};
 use crate::neighbours::NeighbourLists;
 
 /// `shaders/grid.wgsl`, after the shared neighbour pass.
@@ -269,6 +270,87 @@ pub struct Grid {
     query_layout: wgpu::BindGroupLayout,
     queries: [wgpu::ComputePipeline; 4],
     query_group: Option<wgpu::BindGroup>,
+    /// The sorted positions copied into a texture after every gather, from which the queries
+    /// read their candidates (`shaders/grid.wgsl` says why).
+    position_texture: PositionTexture,
+}
+
+/// `gpu-grid`'s texture of sorted positions: rows of `2^POSITION_TEXTURE_ROW_BITS` texels of
+/// `rgba32float`, as many rows as the particles fill.
+struct PositionTexture {
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    rows: u32,
+}
+
+impl PositionTexture {
+    const ROW: u32 = 1 << POSITION_TEXTURE_ROW_BITS;
+
+    /// Rows for `particles` particles (one at the least).
+    fn rows(particles: u32) -> u32 {
+        particles.max(1).div_ceil(Self::ROW)
+    }
+
+    /// A texture for `particles` particles, or an error naming `finder` when the device's 2D
+    /// textures are too short for it.
+    fn new(context: &GpuContext, finder: &str, particles: u32) -> Result<Self, Error> {
+        let rows = Self::rows(particles);
+        let limit = context.limits.max_texture_dimension_2d;
+        if rows > limit {
+            return Err(Error::Finder {
+                finder: finder.into(),
+                reason: format!(
+                    "{particles} particles need a position texture of {rows} rows of {}, more than the adapter's 2D texture limit of {limit}",
+                    Self::ROW
+                ),
+            });
+        }
+        let texture = context.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("grid sorted position texture"),
+            size: Self::extent(rows),
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&Default::default());
+        Ok(Self {
+            texture,
+            view,
+            rows,
+        })
+    }
+
+    fn extent(rows: u32) -> wgpu::Extent3d {
+        wgpu::Extent3d {
+            width: Self::ROW,
+            height: rows,
+            depth_or_array_layers: 1,
+        }
+    }
+
+    /// Records the copy of `positions` (at least every texel's worth) into the texture.
+    fn encode_copy(&self, encoder: &mut wgpu::CommandEncoder, positions: &wgpu::Buffer) {
+        encoder.copy_buffer_to_texture(
+            wgpu::TexelCopyBufferInfo {
+                buffer: positions,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(Self::ROW * size_of::<[f32; 4]>() as u32),
+                    rows_per_image: Some(self.rows),
+                },
+            },
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            Self::extent(self.rows),
+        );
+    }
 }
 
 /// Binding indices of `shaders/grid.wgsl`'s three entry points (the query's neighbour pass
@@ -286,6 +368,7 @@ mod binding {
     pub const NEW_IDS: u32 = 11;
     pub const RUN_START: u32 = 21;
     pub const SCRATCH_SLOTS: u32 = 22;
+    pub const POSITION_TEXTURE: u32 = 23;
     pub use super::neighbour_pass::binding::PASS_PARAMETERS;
 }
 
@@ -295,8 +378,13 @@ impl Grid {
     pub fn largest_buffers(particles: usize) -> Vec<(&'static str, u64)> {
         let n = particles.max(1) as u64;
         let buckets = (CELLS_PER_PARTICLE * n + SMALL_BOX).max(2 * n + 1) + 1;
+        // The sorted positions fill the texture's last row.
+        let texels = PositionTexture::rows(particles as u32) as u64 * PositionTexture::ROW as u64;
         vec![
-            ("the positions by slot", n * size_of::<[f32; 4]>() as u64),
+            (
+                "the positions by slot",
+                texels * size_of::<[f32; 4]>() as u64,
+            ),
             ("a bucket array", buckets * size_of::<u32>() as u64),
         ]
     }
@@ -323,8 +411,11 @@ impl Grid {
         let parameters_buffer = context.uniform_buffer("grid parameters", &parameters);
         let pass = PassBuffers::new(&context, pass);
         let buffers = ParticleBuffers::new(&context, &(0..particles).collect::<Vec<u32>>());
+        let position_texture = PositionTexture::new(&context, finder, particles)?;
+        let texels = (position_texture.rows * PositionTexture::ROW) as usize;
         let sorted = [
-            vec4("sorted positions"),
+            // Whole rows, for the copy into the texture; the slots past the particles stay 0.
+            context.zeroed_buffer::<[f32; 4]>("sorted positions", texels),
             vec4("sorted velocities"),
             u32s("sorted ids", n),
         ];
@@ -355,6 +446,7 @@ impl Grid {
             query_layout,
             queries,
             query_group: None,
+            position_texture,
             context,
             finder,
         };
@@ -374,9 +466,25 @@ impl Grid {
             (RUN_START, &self.sort.bucket_start),
             (SCRATCH_SLOTS, &self.scratch),
         ]);
+        let mut group: Vec<wgpu::BindGroupEntry> = entries
+            .iter()
+            .map(|&(binding, buffer)| wgpu::BindGroupEntry {
+                binding,
+                resource: buffer.as_entire_binding(),
+            })
+            .collect();
+        group.push(wgpu::BindGroupEntry {
+            binding: POSITION_TEXTURE,
+            resource: wgpu::BindingResource::TextureView(&self.position_texture.view),
+        });
         let group = self
             .context
-            .bind_buffers("grid query", &self.query_layout, &entries);
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("grid query"),
+                layout: &self.query_layout,
+                entries: &group,
+            });
         self.query_group = Some(group);
     }
 
@@ -427,8 +535,9 @@ impl Grid {
     }
 
     /// Records the sort by bucket: assign, counting sort (which marks where every bucket's run
-    /// begins), and the gather of [`Self::particles`] into [`Self::sorted`], all timed as
-    /// `timer`'s span (closed by an empty pass).
+    /// begins), the gather of [`Self::particles`] into [`Self::sorted`] and the copy of its
+    /// positions into the texture the queries read, all timed as `timer`'s span (closed by an
+    /// empty pass).
     pub fn encode_sort(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -454,7 +563,8 @@ impl Grid {
             pass.set_bind_group(0, &self.gather.1, &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
-        // An empty pass closes the span after the gather.
+        self.position_texture.encode_copy(encoder, &self.sorted[0]);
+        // An empty pass closes the span after the gather and the copy.
         let _ = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("grid sorted"),
             timestamp_writes: timer.map(|(timer, span)| timer.writes(span, false, true)),
@@ -620,6 +730,16 @@ fn query_passes(
             uniform_entry(PARAMETERS),
             storage_entry(RUN_START, true),
             storage_entry(SCRATCH_SLOTS, false),
+            wgpu::BindGroupLayoutEntry {
+                binding: POSITION_TEXTURE,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
         ]
         .into_iter()
         .chain(neighbour_pass::layout_entries())
