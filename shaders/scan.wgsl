@@ -5,8 +5,7 @@
 // adding its parent's scanned sum. No workgroup waits on another, so no forward-progress
 // guarantee is needed. Sums saturate (workgroup_scan.wgsl).
 
-const ELEMENTS_PER_THREAD: u32 = 4u;
-const BLOCK: u32 = WORKGROUP_SIZE * ELEMENTS_PER_THREAD;
+const BLOCK: u32 = WORKGROUP_SIZE * SCAN_ELEMENTS_PER_THREAD;
 
 struct ScanParameters {
     // Values at this level.
@@ -32,9 +31,9 @@ fn reduce_blocks(
     @builtin(num_workgroups) groups: vec3<u32>,
 ) {
     let block = block_index(group, groups);
-    let first = block * BLOCK + local * ELEMENTS_PER_THREAD;
+    let first = block * BLOCK + local * SCAN_ELEMENTS_PER_THREAD;
     var sum = 0u;
-    for (var k = 0u; k < ELEMENTS_PER_THREAD; k++) {
+    for (var k = 0u; k < SCAN_ELEMENTS_PER_THREAD; k++) {
         if first + k < parameters.count {
             sum = saturating_add(sum, values[first + k]);
         }
@@ -52,10 +51,10 @@ fn scan_blocks(
     @builtin(num_workgroups) groups: vec3<u32>,
 ) {
     let block = block_index(group, groups);
-    let first = block * BLOCK + local * ELEMENTS_PER_THREAD;
-    var own: array<u32, ELEMENTS_PER_THREAD>;
+    let first = block * BLOCK + local * SCAN_ELEMENTS_PER_THREAD;
+    var own: array<u32, SCAN_ELEMENTS_PER_THREAD>;
     var sum = 0u;
-    for (var k = 0u; k < ELEMENTS_PER_THREAD; k++) {
+    for (var k = 0u; k < SCAN_ELEMENTS_PER_THREAD; k++) {
         own[k] = 0u;
         if first + k < parameters.count {
             own[k] = values[first + k];
@@ -70,7 +69,7 @@ fn scan_blocks(
     if parameters.has_parent != 0u {
         running = saturating_add(block_sums[block], before);
     }
-    for (var k = 0u; k < ELEMENTS_PER_THREAD; k++) {
+    for (var k = 0u; k < SCAN_ELEMENTS_PER_THREAD; k++) {
         if first + k < parameters.count {
             values[first + k] = running;
             running = saturating_add(running, own[k]);

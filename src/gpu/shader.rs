@@ -5,6 +5,7 @@
 //! written once, in Rust, and the host and the shaders cannot drift apart. Each kernel is
 //! declared as a [`Shader`] beside the Rust file that drives it; [`super::KERNELS`] lists them all.
 
+use crate::gpu::scan::ELEMENTS_PER_THREAD as SCAN_ELEMENTS_PER_THREAD;
 use crate::tree::{INACTIVE, OVERLAP_SLACK, RELATIVE_PADDING, TERMINAL};
 
 /// Threads per workgroup in every neighbench shader.
@@ -163,6 +164,7 @@ pub fn prelude() -> String {
          const RELATIVE_PADDING: f32 = {padding:e};\n\
          const INACTIVE: vec4<f32> = vec4<f32>({x:?}, {y:?}, {z:?}, {radius:?});\n\
          const POSITION_TEXTURE_ROW_BITS: u32 = {POSITION_TEXTURE_ROW_BITS}u;\n\
+         const SCAN_ELEMENTS_PER_THREAD: u32 = {SCAN_ELEMENTS_PER_THREAD}u;\n\
          {passes}\
          fn invocation_index(id: vec3<u32>, groups: vec3<u32>) -> u32 {{\n    \
              return id.x + id.y * groups.x * WORKGROUP_SIZE;\n\
@@ -187,6 +189,10 @@ mod tests {
         );
         assert!(
             prelude.contains("const POSITION_TEXTURE_ROW_BITS: u32 = 12u;"),
+            "{prelude}"
+        );
+        assert!(
+            prelude.contains("const SCAN_ELEMENTS_PER_THREAD: u32 = 16u;"),
             "{prelude}"
         );
         for pass in NeighbourPass::ALL {
