@@ -188,9 +188,29 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
             end = run_start[bucket + 1u];
         }
         candidates += end - first;
-        for (var j = first; j < end; j++) {
-            if visit_candidate(j) && MODE == MODE_COUNT && found <= capacity {
-                scratch_slots[i * capacity + found - 1u] = j;
+        if MODE == MODE_COUNT || MODE == MODE_LISTS {
+            // The run in chunks of 32: every candidate of a chunk tested into a mask of hits,
+            // then only the hits recorded, in order. A lane's stores then run once a
+            // neighbour rather than once a candidate (on llvmpipe, each store at a
+            // different index in each lane is a loop over the lanes).
+            for (var chunk = first; chunk < end; chunk += 32u) {
+                let size = min(end - chunk, 32u);
+                var hits = 0u;
+                for (var k = 0u; k < size; k++) {
+                    hits |= u32(is_neighbour(chunk + k)) << k;
+                }
+                while hits != 0u {
+                    let j = chunk + firstTrailingBit(hits);
+                    hits &= hits - 1u;
+                    if MODE == MODE_COUNT && found < capacity {
+                        scratch_slots[i * capacity + found] = j;
+                    }
+                    record_neighbour(j);
+                }
+            }
+        } else {
+            for (var j = first; j < end; j++) {
+                visit_candidate(j);
             }
         }
     }

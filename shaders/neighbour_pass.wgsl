@@ -106,17 +106,42 @@ fn begin_query(slot: u32) -> bool {
     return true;
 }
 
-// Tests candidate `slot` with the exact predicate and, for a neighbour, does what the mode
-// does; true when it is a neighbour (`found` then counts it). The query itself never is.
-fn visit_candidate(slot: u32) -> bool {
+// The query's position less candidate `slot`'s (x, y, z), and its square length (w): the
+// terms of the exact predicate, in its order of operations.
+fn candidate_offset(slot: u32) -> vec4<f32> {
     let p = query_position;
     let q = candidate_position(slot);
     let dx = p.x - q.x;
     let dy = p.y - q.y;
     let dz = p.z - q.z;
-    let r2 = dx * dx + dy * dy + dz * dz;
+    return vec4<f32>(dx, dy, dz, dx * dx + dy * dy + dz * dz);
+}
+
+// The exact predicate alone: true when candidate `slot` is a neighbour of the query (never
+// the query itself). Both tests, with no branch between them: one mask for a SIMD lane.
+fn is_neighbour(slot: u32) -> bool {
+    return (candidate_offset(slot).w <= pass_parameters.radius_squared) & (slot != query_slot);
+}
+
+// What the list and count modes do with a neighbour that `is_neighbour` found: the list mode
+// writes it at the query's next list entry; both count it in `found`. A structure may test a
+// run of candidates first and record the neighbours after, in the order it tested them.
+fn record_neighbour(slot: u32) {
+    if MODE == MODE_LISTS {
+        neighbour_slots[list_start + found] = slot;
+    }
+    found += 1u;
+}
+
+// Tests candidate `slot` with the exact predicate and, for a neighbour, does what the mode
+// does; true when it is a neighbour (`found` then counts it). The query itself never is.
+fn visit_candidate(slot: u32) -> bool {
+    let offset = candidate_offset(slot);
+    let dx = offset.x;
+    let dy = offset.y;
+    let dz = offset.z;
+    let r2 = offset.w;
     let h2 = pass_parameters.radius_squared;
-    // Both tests, with no branch between them: one mask for a SIMD lane.
     let neighbour = (r2 <= h2) & (slot != query_slot);
     if neighbour {
         if MODE == MODE_LISTS {
