@@ -99,19 +99,15 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
 // then the particle count: bucket b's run is run_start[b]..run_start[b + 1].
 @group(0) @binding(21) var<storage, read> run_start: array<u32>;
 @group(0) @binding(22) var<storage, read_write> scratch_slots: array<u32>;
-// The sorted positions again, copied after the gather into a texture of rows of
-// 2^POSITION_TEXTURE_ROW_BITS texels, from which the candidates' positions are read. The
-// values are the same bits; a texel fetch is a plain load on hardware, and on the software
-// driver (llvmpipe) it is one vector gather where a storage-buffer load at a different
-// index in each lane is a loop over the lanes, each component through the stack: the
-// candidate loop ran 3× faster with it there.
+// The sorted positions again, copied after the gather into a texture with a texel a slot
+// (src/gpu/slot_texture.rs), from which the candidates' positions are read: the same bits,
+// in one vector gather on the software driver where a storage-buffer load is a loop over the
+// lanes (the candidate loop ran 3× faster there).
 @group(0) @binding(23) var sorted_position_texture: texture_2d<f32>;
 
 // A candidate's position for the neighbour pass (neighbour_pass.wgsl).
 fn candidate_position(slot: u32) -> vec3<f32> {
-    let row_mask = (1u << POSITION_TEXTURE_ROW_BITS) - 1u;
-    let texel = vec2<u32>(slot & row_mask, slot >> POSITION_TEXTURE_ROW_BITS);
-    return textureLoad(sorted_position_texture, texel, 0).xyz;
+    return textureLoad(sorted_position_texture, slot_texel(slot), 0).xyz;
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)

@@ -30,10 +30,15 @@ struct ByIdParameters {
 @group(0) @binding(7) var<storage, read_write> id_lists: array<u32>;
 @group(0) @binding(8) var<storage, read_write> slot_of_id: array<u32>;
 @group(0) @binding(9) var<storage, read> slot_of_id_in: array<u32>;
+// The ids by slot again, copied before this pass into a texture with a texel a slot
+// (src/gpu/slot_texture.rs): the neighbours' ids are read from it, the same bits, in one
+// vector gather on the software driver where a storage-buffer load is a loop over the lanes
+// (this pass took 0.6 times as long without that load).
+@group(0) @binding(10) var id_texture: texture_2d<u32>;
 
 // The id of the `k`th neighbour of the slot list at `first` (what the networks sort).
 fn list_value(first: u32, k: u32) -> u32 {
-    return ids[slot_lists[first + k]];
+    return textureLoad(id_texture, slot_texel(slot_lists[first + k]), 0).x;
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -78,7 +83,7 @@ fn lists_by_id(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgr
     // in the owner's own range of the output, with Knuth's gaps (1, 4, 13, …): about
     // count^1.5 steps where insertion would take count².
     for (var k = 0u; k < count; k++) {
-        id_lists[out + k] = ids[slot_lists[first + k]];
+        id_lists[out + k] = list_value(first, k);
     }
     var gap = 1u;
     while gap < count / 3u {

@@ -19,7 +19,8 @@ use crate::gpu::counting_sort::CountingSort;
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
 use crate::gpu::neighbour_pass::{self, NeighbourPassParameters, PassBuffers};
 use crate::gpu::particles::ParticleBuffers;
-use crate::gpu::shader::{NEIGHBOUR_PASS, NeighbourPass, POSITION_TEXTURE_ROW_BITS, Shader};
+use crate::gpu::shader::{NEIGHBOUR_PASS, NeighbourPass, Shader};
+use crate::gpu::slot_texture::SlotTexture;
 use crate::neighbours::NeighbourLists;
 
 /// `shaders/grid.wgsl`, after the shared neighbour pass.
@@ -272,85 +273,7 @@ pub struct Grid {
     query_group: Option<wgpu::BindGroup>,
     /// The sorted positions copied into a texture after every gather, from which the queries
     /// read their candidates (`shaders/grid.wgsl` says why).
-    position_texture: PositionTexture,
-}
-
-/// `gpu-grid`'s texture of sorted positions: rows of `2^POSITION_TEXTURE_ROW_BITS` texels of
-/// `rgba32float`, as many rows as the particles fill.
-struct PositionTexture {
-    texture: wgpu::Texture,
-    view: wgpu::TextureView,
-    rows: u32,
-}
-
-impl PositionTexture {
-    const ROW: u32 = 1 << POSITION_TEXTURE_ROW_BITS;
-
-    /// Rows for `particles` particles (one at the least).
-    fn rows(particles: u32) -> u32 {
-        particles.max(1).div_ceil(Self::ROW)
-    }
-
-    /// A texture for `particles` particles, or an error naming `finder` when the device's 2D
-    /// textures are too short for it.
-    fn new(context: &GpuContext, finder: &str, particles: u32) -> Result<Self, Error> {
-        let rows = Self::rows(particles);
-        let limit = context.limits.max_texture_dimension_2d;
-        if rows > limit {
-            return Err(Error::Finder {
-                finder: finder.into(),
-                reason: format!(
-                    "{particles} particles need a position texture of {rows} rows of {}, more than the adapter's 2D texture limit of {limit}",
-                    Self::ROW
-                ),
-            });
-        }
-        let texture = context.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("grid sorted position texture"),
-            size: Self::extent(rows),
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba32Float,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        });
-        let view = texture.create_view(&Default::default());
-        Ok(Self {
-            texture,
-            view,
-            rows,
-        })
-    }
-
-    fn extent(rows: u32) -> wgpu::Extent3d {
-        wgpu::Extent3d {
-            width: Self::ROW,
-            height: rows,
-            depth_or_array_layers: 1,
-        }
-    }
-
-    /// Records the copy of `positions` (at least every texel's worth) into the texture.
-    fn encode_copy(&self, encoder: &mut wgpu::CommandEncoder, positions: &wgpu::Buffer) {
-        encoder.copy_buffer_to_texture(
-            wgpu::TexelCopyBufferInfo {
-                buffer: positions,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(Self::ROW * size_of::<[f32; 4]>() as u32),
-                    rows_per_image: Some(self.rows),
-                },
-            },
-            wgpu::TexelCopyTextureInfo {
-                texture: &self.texture,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            Self::extent(self.rows),
-        );
-    }
+    position_texture: SlotTexture,
 }
 
 /// Binding indices of `shaders/grid.wgsl`'s three entry points (the query's neighbour pass
@@ -378,13 +301,8 @@ impl Grid {
     pub fn largest_buffers(particles: usize) -> Vec<(&'static str, u64)> {
         let n = particles.max(1) as u64;
         let buckets = (CELLS_PER_PARTICLE * n + SMALL_BOX).max(2 * n + 1) + 1;
-        // The sorted positions fill the texture's last row.
-        let texels = PositionTexture::rows(particles as u32) as u64 * PositionTexture::ROW as u64;
         vec![
-            (
-                "the positions by slot",
-                texels * size_of::<[f32; 4]>() as u64,
-            ),
+            ("the positions by slot", n * size_of::<[f32; 4]>() as u64),
             ("a bucket array", buckets * size_of::<u32>() as u64),
         ]
     }
@@ -411,11 +329,15 @@ impl Grid {
         let parameters_buffer = context.uniform_buffer("grid parameters", &parameters);
         let pass = PassBuffers::new(&context, pass);
         let buffers = ParticleBuffers::new(&context, &(0..particles).collect::<Vec<u32>>());
-        let position_texture = PositionTexture::new(&context, finder, particles)?;
-        let texels = (position_texture.rows * PositionTexture::ROW) as usize;
+        let position_texture = SlotTexture::new(
+            &context,
+            finder,
+            "grid sorted position texture",
+            wgpu::TextureFormat::Rgba32Float,
+            particles,
+        )?;
         let sorted = [
-            // Whole rows, for the copy into the texture; the slots past the particles stay 0.
-            context.zeroed_buffer::<[f32; 4]>("sorted positions", texels),
+            vec4("sorted positions"),
             vec4("sorted velocities"),
             u32s("sorted ids", n),
         ];
@@ -473,10 +395,7 @@ impl Grid {
                 resource: buffer.as_entire_binding(),
             })
             .collect();
-        group.push(wgpu::BindGroupEntry {
-            binding: POSITION_TEXTURE,
-            resource: wgpu::BindingResource::TextureView(&self.position_texture.view),
-        });
+        group.push(self.position_texture.entry(POSITION_TEXTURE));
         let group = self
             .context
             .device
@@ -730,16 +649,7 @@ fn query_passes(
             uniform_entry(PARAMETERS),
             storage_entry(RUN_START, true),
             storage_entry(SCRATCH_SLOTS, false),
-            wgpu::BindGroupLayoutEntry {
-                binding: POSITION_TEXTURE,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            },
+            SlotTexture::layout_entry_of(POSITION_TEXTURE, wgpu::TextureFormat::Rgba32Float),
         ]
         .into_iter()
         .chain(neighbour_pass::layout_entries())

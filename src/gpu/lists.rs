@@ -12,9 +12,10 @@
 
 use crate::error::Error;
 use crate::gpu::clock::SearchClock;
-use crate::gpu::context::{GpuContext, dispatch_pass};
+use crate::gpu::context::{GpuContext, dispatch_pass, storage_entry, uniform_entry};
 use crate::gpu::scan::PrefixSum;
 use crate::gpu::shader::{SORTING_NETWORKS, Shader};
+use crate::gpu::slot_texture::SlotTexture;
 use crate::neighbours::NeighbourLists;
 
 /// `shaders/lists_by_id.wgsl`.
@@ -50,6 +51,7 @@ mod binding {
     pub const ID_LISTS: u32 = 7;
     pub const SLOT_OF_ID: u32 = 8;
     pub const SLOT_OF_ID_IN: u32 = 9;
+    pub const ID_TEXTURE: u32 = 10;
 }
 
 /// CSR neighbour lists by query, as the count, scan and fill passes wrote them.
@@ -168,18 +170,30 @@ pub struct ListBuffers {
     /// The scatter of counts to ids and the pass that writes the lists by id, bound to the
     /// finder's ids and counts and to these buffers.
     by_id: Option<[(wgpu::ComputePipeline, wgpu::BindGroup); 2]>,
+    /// The finder's ids by slot that [`Self::bind_by_id`] bound, and their copy that the
+    /// lists by id read the neighbours' ids from (`shaders/lists_by_id.wgsl` says why).
+    ids: Option<wgpu::Buffer>,
+    id_texture: SlotTexture,
     room: u64,
 }
 
 impl ListBuffers {
-    /// Offsets for `queries` queries and room for one list entry.
-    pub fn new(context: &GpuContext, queries: u32) -> Self {
+    /// Offsets for `queries` queries and room for one list entry; an error naming `finder`
+    /// when the device's textures are too small for the ids' copy.
+    pub fn new(context: &GpuContext, finder: &str, queries: u32) -> Result<Self, Error> {
+        let id_texture = SlotTexture::new(
+            context,
+            finder,
+            "ids by slot texture",
+            wgpu::TextureFormat::R32Uint,
+            queries,
+        )?;
         let offsets = context.zeroed_buffer::<u32>("neighbour offsets", queries as usize + 1);
         let prefix_sum = PrefixSum::new(context, &offsets, queries + 1);
         let id_offsets =
             context.zeroed_buffer::<u32>("neighbour offsets by id", queries as usize + 1);
         let id_prefix_sum = PrefixSum::new(context, &id_offsets, queries + 1);
-        Self {
+        Ok(Self {
             queries,
             offsets,
             prefix_sum,
@@ -198,8 +212,10 @@ impl ListBuffers {
                 },
             ),
             by_id: None,
+            ids: None,
+            id_texture,
             room: 1,
-        }
+        })
     }
 
     /// Binds the by-id passes to the finder's `ids` (by slot) and `counts` and to the current
@@ -225,18 +241,61 @@ impl ListBuffers {
                     (SLOT_OF_ID, &self.slot_of_id, false),
                 ],
             ),
-            pass(
-                "lists_by_id",
-                &[
-                    (IDS, ids, true),
-                    (SLOT_OF_ID_IN, &self.slot_of_id, true),
-                    (SLOT_OFFSETS, &self.offsets, true),
-                    (SLOT_LISTS, &self.slots, true),
-                    (ID_OFFSETS_IN, &self.id_offsets, true),
-                    (ID_LISTS, &self.id_lists, false),
-                ],
-            ),
+            self.lists_by_id_pass(context, &module),
         ]);
+        self.ids = Some(ids.clone());
+    }
+
+    /// The pass that writes the lists by id: the buffers it reads and writes, and the texture
+    /// of ids.
+    fn lists_by_id_pass(
+        &self,
+        context: &GpuContext,
+        module: &wgpu::ShaderModule,
+    ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
+        use binding::*;
+        let storage = [
+            (SLOT_OF_ID_IN, &self.slot_of_id, true),
+            (SLOT_OFFSETS, &self.offsets, true),
+            (SLOT_LISTS, &self.slots, true),
+            (ID_OFFSETS_IN, &self.id_offsets, true),
+            (ID_LISTS, &self.id_lists, false),
+        ];
+        let mut entries = vec![uniform_entry(PARAMETERS)];
+        entries.extend(
+            storage
+                .iter()
+                .map(|&(binding, _, read_only)| storage_entry(binding, read_only)),
+        );
+        entries.push(SlotTexture::layout_entry_of(
+            ID_TEXTURE,
+            wgpu::TextureFormat::R32Uint,
+        ));
+        let layout = context.bind_group_layout("lists_by_id", &entries);
+        let mut bound = vec![wgpu::BindGroupEntry {
+            binding: PARAMETERS,
+            resource: self.by_id_parameters.as_entire_binding(),
+        }];
+        bound.extend(
+            storage
+                .iter()
+                .map(|&(binding, buffer, _)| wgpu::BindGroupEntry {
+                    binding,
+                    resource: buffer.as_entire_binding(),
+                }),
+        );
+        bound.push(self.id_texture.entry(ID_TEXTURE));
+        let group = context
+            .device
+            .create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("lists_by_id"),
+                layout: &layout,
+                entries: &bound,
+            });
+        (
+            context.compute_pipeline("lists_by_id", module, "lists_by_id", &layout, &[]),
+            group,
+        )
     }
 
     /// Records one by-id pass over every query.
@@ -263,6 +322,8 @@ impl ListBuffers {
     /// Records the pass that writes every list by id, sorted, from the lists by slot of the
     /// last fill; it writes nothing unless that fill held every list.
     pub fn encode_by_id(&self, encoder: &mut wgpu::CommandEncoder) {
+        let ids = self.ids.as_ref().expect("bound before use");
+        self.id_texture.encode_copy(encoder, ids);
         self.dispatch_by_id(encoder, 1, "lists by id");
     }
 
@@ -388,17 +449,21 @@ pub trait ListPasses {
 
 /// Makes sure `passes` has list buffers with room for `entries` entries, rebinding when they
 /// change.
-fn reserve<P: ListPasses>(passes: &mut P, entries: u64, largest: u64) {
+fn reserve<P: ListPasses>(passes: &mut P, entries: u64, largest: u64) -> Result<(), Error> {
     let context = passes.context();
-    let queries = passes.queries();
+    let (finder, queries) = (passes.finder(), passes.queries());
     let (ids, counts) = (passes.ids().clone(), passes.counts().clone());
     let lists = passes.lists_mut();
     let created = lists.is_none();
-    let lists = lists.get_or_insert_with(|| ListBuffers::new(&context, queries));
+    if created {
+        *lists = Some(ListBuffers::new(&context, finder, queries)?);
+    }
+    let lists = lists.as_mut().unwrap();
     if lists.reserve(&context, entries, largest) || created {
         lists.bind_by_id(&context, &ids, &counts);
         passes.bind_lists();
     }
+    Ok(())
 }
 
 /// Every query's neighbours as CSR lists by id, each sorted ascending: the count pass, the
@@ -417,7 +482,7 @@ pub fn neighbour_lists<P: ListPasses>(
     mut clock: Option<&mut SearchClock>,
 ) -> Result<NeighbourLists, Error> {
     let (context, finder) = (passes.context(), passes.finder());
-    reserve(passes, 1, largest);
+    reserve(passes, 1, largest)?;
     // Room left by an earlier search, and within one binding as this call counts it.
     let room = passes.lists().unwrap().room;
     let in_one = room > 1 && room <= largest;
@@ -468,7 +533,7 @@ fn fill_in_batches<P: ListPasses>(
     let whole = batches.len() <= 1;
     let mut slots: Vec<u32> = Vec::new();
     for batch in batches {
-        reserve(passes, batch.entries, largest);
+        reserve(passes, batch.entries, largest)?;
         passes.set_batch(Some(batch));
         let mut encoder = context.device.create_command_encoder(&Default::default());
         let span = clock

@@ -28,6 +28,7 @@ pub mod reorder;
 pub mod scan;
 pub mod search;
 pub mod shader;
+pub mod slot_texture;
 pub mod sorting_network;
 pub mod sph;
 

@@ -18,10 +18,10 @@ pub const WORKGROUP_SIZE: u32 = 64;
 /// bindings every kernel really uses.
 pub const STORAGE_BUFFERS_PER_STAGE: u32 = 11;
 
-/// Texels per row of `gpu-grid`'s texture of sorted positions, as a power of two: slot `s` is
+/// Texels per row of a [`super::slot_texture::SlotTexture`], as a power of two: slot `s` is
 /// texel `(s mod 2^k, s / 2^k)` with `k` this (4096 a row, so a device's 2D texture limit of
-/// 8192 rows holds 33 million particles).
-pub const POSITION_TEXTURE_ROW_BITS: u32 = 12;
+/// 8192 rows holds 33 million particles). The prelude's `slot_texel` computes it.
+pub const SLOT_TEXTURE_ROW_BITS: u32 = 12;
 
 /// What a neighbour search pass does with each neighbour it finds: the `MODE` override of
 /// `shaders/neighbour_pass.wgsl`, which the quadtree traversal and the grid query run, whose
@@ -163,11 +163,14 @@ pub fn prelude() -> String {
          const OVERLAP_SLACK: f32 = {slack:e};\n\
          const RELATIVE_PADDING: f32 = {padding:e};\n\
          const INACTIVE: vec4<f32> = vec4<f32>({x:?}, {y:?}, {z:?}, {radius:?});\n\
-         const POSITION_TEXTURE_ROW_BITS: u32 = {POSITION_TEXTURE_ROW_BITS}u;\n\
+         const SLOT_TEXTURE_ROW_BITS: u32 = {SLOT_TEXTURE_ROW_BITS}u;\n\
          const SCAN_ELEMENTS_PER_THREAD: u32 = {SCAN_ELEMENTS_PER_THREAD}u;\n\
          {passes}\
          fn invocation_index(id: vec3<u32>, groups: vec3<u32>) -> u32 {{\n    \
              return id.x + id.y * groups.x * WORKGROUP_SIZE;\n\
+         }}\n\
+         fn slot_texel(slot: u32) -> vec2<u32> {{\n    \
+             return vec2<u32>(slot & ((1u << SLOT_TEXTURE_ROW_BITS) - 1u), slot >> SLOT_TEXTURE_ROW_BITS);\n\
          }}\n"
     )
 }
@@ -188,7 +191,7 @@ mod tests {
             "{prelude}"
         );
         assert!(
-            prelude.contains("const POSITION_TEXTURE_ROW_BITS: u32 = 12u;"),
+            prelude.contains("const SLOT_TEXTURE_ROW_BITS: u32 = 12u;"),
             "{prelude}"
         );
         assert!(
