@@ -82,6 +82,10 @@ fn assign_cells(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workg
 @group(0) @binding(10) var<storage, read_write> new_velocities: array<vec4<f32>>;
 @group(0) @binding(11) var<storage, read_write> new_ids: array<u32>;
 
+// False in the gather of a neighbour search, whose passes never read velocities: only the
+// positions and ids move (the next step's sort moves everything again from the state).
+override GATHER_VELOCITIES: bool = true;
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let k = invocation_index(id, groups);
@@ -90,7 +94,9 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
     }
     let source = sorted_slots[k];
     new_positions[k] = old_positions[source];
-    new_velocities[k] = old_velocities[source];
+    if GATHER_VELOCITIES {
+        new_velocities[k] = old_velocities[source];
+    }
     new_ids[k] = old_ids[source];
 }
 

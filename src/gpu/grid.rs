@@ -268,6 +268,8 @@ pub struct Grid {
     pass: PassBuffers,
     assign: (wgpu::ComputePipeline, wgpu::BindGroup),
     gather: (wgpu::ComputePipeline, wgpu::BindGroup),
+    /// The gather of a neighbour search, which leaves the velocities where they are.
+    search_gather: wgpu::ComputePipeline,
     query_layout: wgpu::BindGroupLayout,
     queries: [wgpu::ComputePipeline; 4],
     query_group: Option<wgpu::BindGroup>,
@@ -344,7 +346,7 @@ impl Grid {
         let module = context.shader(&SHADER);
         let uniforms = [&parameters_buffer, pass.uniform()];
         let assign = assign_pass(&context, &module, uniforms, &buffers.positions, &sort);
-        let gather = gather_pass(
+        let (gather, search_gather, gather_group) = gather_pass(
             &context,
             &module,
             uniforms,
@@ -364,7 +366,8 @@ impl Grid {
             sorted,
             sort,
             assign,
-            gather,
+            gather: (gather, gather_group),
+            search_gather,
             query_layout,
             queries,
             query_group: None,
@@ -456,10 +459,12 @@ impl Grid {
     /// Records the sort by bucket: assign, counting sort (which marks where every bucket's run
     /// begins), the gather of [`Self::particles`] into [`Self::sorted`] and the copy of its
     /// positions into the texture the queries read, all timed as `timer`'s span (closed by an
-    /// empty pass).
+    /// empty pass). Without `velocities` (a neighbour search) the gather leaves the sorted
+    /// velocities as they were.
     pub fn encode_sort(
         &self,
         encoder: &mut wgpu::CommandEncoder,
+        velocities: bool,
         timer: Option<(&PassTimer, u32)>,
     ) {
         let (x, y) = dispatch_size(self.particle_count);
@@ -478,7 +483,11 @@ impl Grid {
                 label: Some("grid gather"),
                 timestamp_writes: None,
             });
-            pass.set_pipeline(&self.gather.0);
+            pass.set_pipeline(if velocities {
+                &self.gather.0
+            } else {
+                &self.search_gather
+            });
             pass.set_bind_group(0, &self.gather.1, &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
@@ -587,7 +596,7 @@ impl ListPasses for Grid {
     }
 
     fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
-        self.encode_sort(encoder, None);
+        self.encode_sort(encoder, false, None);
         self.encode_query(encoder, NeighbourPass::Count, None);
     }
 
@@ -675,7 +684,11 @@ fn gather_pass(
     sort: &CountingSort,
     old: [&wgpu::Buffer; 3],
     sorted: &[wgpu::Buffer; 3],
-) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
+) -> (
+    wgpu::ComputePipeline,
+    wgpu::ComputePipeline,
+    wgpu::BindGroup,
+) {
     use binding::*;
     let gather_layout = context.bind_group_layout(
         "grid gather",
@@ -691,8 +704,16 @@ fn gather_pass(
             storage_entry(NEW_IDS, false),
         ],
     );
+    let search_gather = context.compute_pipeline(
+        "grid gather for a search",
+        module,
+        "gather",
+        &gather_layout,
+        &[("GATHER_VELOCITIES", 0.0)],
+    );
     (
         context.compute_pipeline("grid gather", module, "gather", &gather_layout, &[]),
+        search_gather,
         context.bind_buffers(
             "grid gather",
             &gather_layout,

@@ -334,7 +334,7 @@ impl NeighbourStructure for Grid {
 
     fn encode_sums(&self, encoder: &mut wgpu::CommandEncoder, timer: Option<&PassTimer>) {
         let span = |k| timer.map(|t| (t, k));
-        self.encode_sort(encoder, span(0));
+        self.encode_sort(encoder, true, span(0));
         self.encode_query(encoder, NeighbourPass::Density, span(1));
         self.encode_query(encoder, NeighbourPass::Forces, span(2));
     }
