@@ -53,7 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("{label:<40} {:>9.1} ms median", samples[2]);
     };
     time("sort by cell (assign .. gather)", &|e| {
-        grid.encode_sort(e, None)
+        grid.encode_sort(e, false, None)
     });
     time("count pass (and its scratch lists)", &|e| {
         grid.encode_query(e, NeighbourPass::Count, None)

@@ -35,7 +35,8 @@ struct GridParameters {
     // Cells of the box along x, y and z; `w` unused.
     box_cells: vec4<u32>,
     inverse_lattice_spacing: f32,
-    _padding0: u32,
+    // 1 when the fill copies the kept lists into the lists by slot (src/gpu/lists.rs).
+    fill_copies_kept: u32,
     _padding1: u32,
     _padding2: u32,
 }
@@ -125,12 +126,15 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
     let capacity = parameters.scratch_capacity;
     if MODE == MODE_LISTS && capacity != 0u {
         // The count pass of this search kept every neighbour of a query with at most
-        // `capacity`, in the order a search finds them: copy them (its visits stay the count
-        // pass's). Longer lists search again below.
+        // `capacity`, in the order a search finds them: the lists by id read them there, and
+        // they are copied only when the host maps the lists by slot itself (its visits stay
+        // the count pass's). Longer lists search again below.
         let count = neighbour_counts[i];
         if count <= capacity {
-            for (var k = 0u; k < count; k++) {
-                neighbour_slots[list_start + k] = scratch_slots[i * capacity + k];
+            if parameters.fill_copies_kept != 0u {
+                for (var k = 0u; k < count; k++) {
+                    neighbour_slots[list_start + k] = scratch_slots[i * capacity + k];
+                }
             }
             return;
         }

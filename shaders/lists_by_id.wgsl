@@ -15,7 +15,8 @@
 struct ByIdParameters {
     // Slots with lists (the queries).
     queries: u32,
-    _padding0: u32,
+    // Neighbours a query the count pass kept in `kept_lists` (0: none kept).
+    kept_capacity: u32,
     _padding1: u32,
     _padding2: u32,
 }
@@ -35,10 +36,24 @@ struct ByIdParameters {
 // vector gather on the software driver where a storage-buffer load is a loop over the lanes
 // (this pass took 0.6 times as long without that load).
 @group(0) @binding(10) var id_texture: texture_2d<u32>;
+// The lists the count pass kept, `kept_capacity` slots a query (src/gpu/lists.rs,
+// ListPasses::kept_lists): a list of at most that many is read here, where the count left
+// it, and the fill never copies it into `slot_lists`.
+@group(0) @binding(11) var<storage, read> kept_lists: array<u32>;
+
+// True while the list being written is a kept one: `list_value`'s `first` is then in
+// `kept_lists`.
+var<private> list_kept: bool;
 
 // The id of the `k`th neighbour of the slot list at `first` (what the networks sort).
 fn list_value(first: u32, k: u32) -> u32 {
-    return textureLoad(id_texture, slot_texel(slot_lists[first + k]), 0).x;
+    var slot: u32;
+    if list_kept {
+        slot = kept_lists[first + k];
+    } else {
+        slot = slot_lists[first + k];
+    }
+    return textureLoad(id_texture, slot_texel(slot), 0).x;
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -71,9 +86,14 @@ fn lists_by_id(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgr
         return;
     }
     let slot = slot_of_id_in[particle];
-    let first = slot_offsets[slot];
+    var first = slot_offsets[slot];
     let count = slot_offsets[slot + 1u] - first;
     let out = id_offsets_in[particle];
+    let capacity = parameters.kept_capacity;
+    list_kept = count <= capacity;
+    if list_kept {
+        first = slot * capacity;
+    }
     // Most lists: sorted in registers by a network of sorting_networks.wgsl.
     if count <= 32u {
         write_sorted_32(first, count, out);

@@ -7,6 +7,7 @@
 mod common;
 
 use common::{Cloud, gpu_or_skip, random_points, side_for};
+use neighbench::gpu::grid::{CellBox, Grid};
 use neighbench::gpu::image::InitialOrder;
 use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
 use neighbench::gpu::quadtree::Quadtree;
@@ -111,7 +112,7 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
     let spacing = cloud.lattice.spacing;
     let n = layout.particles;
     let pass = NeighbourPassParameters::search(n, cloud.radius);
-    let mut tree = Quadtree::new(context, "gpu-quadtree", layout, spacing, pass).unwrap();
+    let mut tree = Quadtree::new(context.clone(), "gpu-quadtree", layout, spacing, pass).unwrap();
     // Placed by bisection, as the finder does, so that the tree is tight.
     let id_of_slot = InitialOrder::Bisection.place(&cloud.positions);
     let by_slot: Vec<[f32; 3]> = id_of_slot
@@ -138,4 +139,26 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
     let reference = lists_of("cpu-grid", &cloud);
     assert_identical(&reference, &whole, "one fill, lists by id on the GPU");
     assert_identical(&reference, &batched, "batched fill");
+
+    // The grid alike. Its count pass keeps each list of at most 64 neighbours, which the
+    // lists by id read where it left them and the fill copies only for batches; the hot
+    // spots' longer lists are searched again by the fill.
+    let n = cloud.positions.len() as u32;
+    let cells = CellBox::around(&cloud.positions, cloud.radius, spacing, 1);
+    let pass = NeighbourPassParameters::search(n, cloud.radius);
+    let mut grid = Grid::new(context.clone(), "gpu-grid", cells, spacing, pass).unwrap();
+    let ids: Vec<u32> = (0..n).rev().collect();
+    let by_slot: Vec<[f32; 3]> = ids.iter().map(|&id| cloud.positions[id as usize]).collect();
+    grid.upload_positions(&by_slot, &ids);
+    let longest = (0..n as usize)
+        .map(|id| reference.neighbours(id).len())
+        .max();
+    assert!(longest > Some(64), "{longest:?}");
+    let whole = grid.neighbour_lists().unwrap();
+    assert_identical(&reference, &whole, "gpu-grid, one fill");
+    let batched = grid.neighbour_lists_in_batches(20_000).unwrap();
+    assert_identical(&reference, &batched, "gpu-grid, batched fill");
+    // And whole again after the batches, which had the fill copy the kept lists.
+    let again = grid.neighbour_lists().unwrap();
+    assert_identical(&reference, &again, "gpu-grid, one fill after batches");
 }

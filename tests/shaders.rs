@@ -19,7 +19,7 @@ use neighbench::gpu::reorder::pca::PermuteParameters;
 use neighbench::gpu::reorder::random_swap::SwapParameters;
 use neighbench::gpu::reorder::sort::SortKeyParameters;
 use neighbench::gpu::scan::ScanParameters;
-use neighbench::gpu::shader::{LIBRARIES, NEIGHBOUR_PASS, STORAGE_BUFFERS_PER_STAGE, Shader};
+use neighbench::gpu::shader::{LIBRARIES, STORAGE_BUFFERS_PER_STAGE, Shader};
 use neighbench::gpu::sph::IntegrateParameters;
 
 /// Parses and validates one kernel as the host compiles it.
@@ -214,7 +214,9 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
             }),
         ),
         (
-            &NEIGHBOUR_PASS,
+            // The shared neighbour pass, as the grid's kernel includes it (each structure
+            // defines the pass's `candidate_position`, so the library alone is no module).
+            &grid::SHADER,
             host_layout!(NeighbourPassParameters {
                 particle_count,
                 batch_first,
@@ -346,7 +348,7 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
             &lists::SHADER,
             host_layout!(ByIdParameters {
                 queries,
-                _padding0,
+                kept_capacity,
                 _padding1,
                 _padding2,
             }),
@@ -361,7 +363,7 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
                 low_cell,
                 box_cells,
                 inverse_lattice_spacing,
-                _padding0,
+                fill_copies_kept,
                 _padding1,
                 _padding2,
             }),

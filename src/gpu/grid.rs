@@ -50,8 +50,9 @@ pub struct GridParameters {
     pub box_cells: [u32; 4],
     /// `1 / q`, exact.
     pub inverse_lattice_spacing: f32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding0: u32,
+    /// 1 when the fill copies the lists the count pass kept into the lists by slot (which
+    /// [`lists`] asks for when the host maps batches of lists to ids itself).
+    pub fill_copies_kept: u32,
     /// Keeps the layout of the WGSL struct.
     pub _padding1: u32,
     /// Keeps the layout of the WGSL struct.
@@ -71,7 +72,7 @@ impl GridParameters {
             low_cell: [x, y, z, 0],
             box_cells: cells.box_cells_four(),
             inverse_lattice_spacing: 1.0 / lattice_spacing,
-            _padding0: 0,
+            fill_copies_kept: 0,
             _padding1: 0,
             _padding2: 0,
         }
@@ -431,7 +432,11 @@ impl Grid {
         );
         self.cells = cells;
         let scratch = self.parameters.scratch_capacity;
-        self.write_parameters(GridParameters::for_grid(&cells, lattice_spacing, scratch));
+        let copies = self.parameters.fill_copies_kept;
+        self.write_parameters(GridParameters {
+            fill_copies_kept: copies,
+            ..GridParameters::for_grid(&cells, lattice_spacing, scratch)
+        });
     }
 
     /// Replaces the neighbour pass's parameters (the search radius, the SPH constants) for
@@ -532,6 +537,12 @@ impl Grid {
         lists::neighbour_lists(self, largest, clock)
     }
 
+    /// [`Grid::neighbour_lists`] with fill batches of at most `largest` list entries (tests
+    /// force many batches with a small one, whose slots the host maps to ids).
+    pub fn neighbour_lists_in_batches(&mut self, largest: u64) -> Result<NeighbourLists, Error> {
+        lists::neighbour_lists(self, largest, None)
+    }
+
     /// The id in each slot of [`Self::particles`] (the state's), as on the GPU.
     pub fn read_ids(&self) -> Result<Vec<u32>, Error> {
         self.context.read_buffer(
@@ -610,6 +621,21 @@ impl ListPasses for Grid {
 
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_query(encoder, NeighbourPass::Lists, None);
+    }
+
+    fn kept_lists(&self) -> Option<(&wgpu::Buffer, u32)> {
+        let capacity = self.parameters.scratch_capacity;
+        (capacity != 0).then_some((&self.scratch, capacity))
+    }
+
+    fn set_fill_copies_kept(&mut self, copies: bool) {
+        if (self.parameters.fill_copies_kept != 0) != copies {
+            let parameters = GridParameters {
+                fill_copies_kept: copies as u32,
+                ..self.parameters
+            };
+            self.write_parameters(parameters);
+        }
     }
 }
 

@@ -31,8 +31,8 @@ pub const SHADER: Shader = Shader {
 pub struct ByIdParameters {
     /// Slots with lists (the queries).
     pub queries: u32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding0: u32,
+    /// Neighbours a query the count pass kept ([`ListPasses::kept_lists`]; 0: none kept).
+    pub kept_capacity: u32,
     /// Keeps the layout of the WGSL struct.
     pub _padding1: u32,
     /// Keeps the layout of the WGSL struct.
@@ -52,6 +52,7 @@ mod binding {
     pub const SLOT_OF_ID: u32 = 8;
     pub const SLOT_OF_ID_IN: u32 = 9;
     pub const ID_TEXTURE: u32 = 10;
+    pub const KEPT_LISTS: u32 = 11;
 }
 
 /// CSR neighbour lists by query, as the count, scan and fill passes wrote them.
@@ -206,7 +207,7 @@ impl ListBuffers {
                 "lists by id parameters",
                 &ByIdParameters {
                     queries,
-                    _padding0: 0,
+                    kept_capacity: 0,
                     _padding1: 0,
                     _padding2: 0,
                 },
@@ -218,10 +219,30 @@ impl ListBuffers {
         })
     }
 
-    /// Binds the by-id passes to the finder's `ids` (by slot) and `counts` and to the current
-    /// list buffers; again after [`Self::reserve`] replaced them.
-    pub fn bind_by_id(&mut self, context: &GpuContext, ids: &wgpu::Buffer, counts: &wgpu::Buffer) {
+    /// Binds the by-id passes to the finder's `ids` (by slot) and `counts`, the lists its
+    /// count pass `kept` (the buffer and the capacity, [`ListPasses::kept_lists`]) and the
+    /// current list buffers; again after [`Self::reserve`] replaced them.
+    pub fn bind_by_id(
+        &mut self,
+        context: &GpuContext,
+        ids: &wgpu::Buffer,
+        counts: &wgpu::Buffer,
+        kept: Option<(&wgpu::Buffer, u32)>,
+    ) {
         use binding::*;
+        let (kept_lists, kept_capacity) = match kept {
+            Some((buffer, capacity)) => (buffer.clone(), capacity),
+            None => (context.zeroed_buffer::<u32>("no kept lists", 1), 0),
+        };
+        let parameters = ByIdParameters {
+            queries: self.queries,
+            kept_capacity,
+            _padding1: 0,
+            _padding2: 0,
+        };
+        context
+            .queue
+            .write_buffer(&self.by_id_parameters, 0, bytemuck::bytes_of(&parameters));
         let module = context.shader(&SHADER);
         let pass = |entry: &str, storage: &[(u32, &wgpu::Buffer, bool)]| {
             context.entry_pass(
@@ -241,7 +262,7 @@ impl ListBuffers {
                     (SLOT_OF_ID, &self.slot_of_id, false),
                 ],
             ),
-            self.lists_by_id_pass(context, &module),
+            self.lists_by_id_pass(context, &module, &kept_lists),
         ]);
         self.ids = Some(ids.clone());
     }
@@ -252,9 +273,11 @@ impl ListBuffers {
         &self,
         context: &GpuContext,
         module: &wgpu::ShaderModule,
+        kept_lists: &wgpu::Buffer,
     ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
         use binding::*;
         let storage = [
+            (KEPT_LISTS, kept_lists, true),
             (SLOT_OF_ID_IN, &self.slot_of_id, true),
             (SLOT_OFFSETS, &self.offsets, true),
             (SLOT_LISTS, &self.slots, true),
@@ -445,6 +468,18 @@ pub trait ListPasses {
     fn set_batch(&mut self, batch: Option<Batch>);
     /// Records the fill pass over the current batch.
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder);
+    /// The lists the count pass kept, where a structure keeps them: a buffer of `capacity`
+    /// slots a query, every list of at most `capacity` neighbours at `slot * capacity`, in
+    /// the order the fill would write it. The lists by id then read those lists there, and
+    /// the fill leaves them out unless [`Self::set_fill_copies_kept`] asks for them.
+    fn kept_lists(&self) -> Option<(&wgpu::Buffer, u32)> {
+        None
+    }
+    /// Whether the next fills also write the kept lists into the lists by slot (when the
+    /// host maps the lists to ids itself, in batches).
+    fn set_fill_copies_kept(&mut self, copies: bool) {
+        let _ = copies;
+    }
 }
 
 /// Makes sure `passes` has list buffers with room for `entries` entries, rebinding when they
@@ -453,6 +488,9 @@ fn reserve<P: ListPasses>(passes: &mut P, entries: u64, largest: u64) -> Result<
     let context = passes.context();
     let (finder, queries) = (passes.finder(), passes.queries());
     let (ids, counts) = (passes.ids().clone(), passes.counts().clone());
+    let kept = passes
+        .kept_lists()
+        .map(|(buffer, capacity)| (buffer.clone(), capacity));
     let lists = passes.lists_mut();
     let created = lists.is_none();
     if created {
@@ -460,7 +498,8 @@ fn reserve<P: ListPasses>(passes: &mut P, entries: u64, largest: u64) -> Result<
     }
     let lists = lists.as_mut().unwrap();
     if lists.reserve(&context, entries, largest) || created {
-        lists.bind_by_id(&context, &ids, &counts);
+        let kept = kept.as_ref().map(|(buffer, capacity)| (buffer, *capacity));
+        lists.bind_by_id(&context, &ids, &counts, kept);
         passes.bind_lists();
     }
     Ok(())
@@ -486,6 +525,8 @@ pub fn neighbour_lists<P: ListPasses>(
     // Room left by an earlier search, and within one binding as this call counts it.
     let room = passes.lists().unwrap().room;
     let in_one = room > 1 && room <= largest;
+    // The lists by id read the kept lists where the count pass left them.
+    passes.set_fill_copies_kept(false);
     let mut encoder = context.device.create_command_encoder(&Default::default());
     let span = clock.as_deref_mut().and_then(|clock| {
         clock.restart();
@@ -531,6 +572,8 @@ fn fill_in_batches<P: ListPasses>(
         reason,
     })?;
     let whole = batches.len() <= 1;
+    // Batches are mapped to ids by the host, from the lists by slot alone.
+    passes.set_fill_copies_kept(!whole);
     let mut slots: Vec<u32> = Vec::new();
     for batch in batches {
         reserve(passes, batch.entries, largest)?;
