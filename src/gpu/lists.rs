@@ -1,10 +1,11 @@
 //! Exact CSR neighbour lists on the GPU, shared by `gpu-quadtree` and `gpu-grid`, delivered
 //! by id: a count pass writes each query's neighbour count, [`ListBuffers::encode_offsets`]
 //! turns the counts into CSR offsets with the GPU prefix sum (by slot, and moved to each
-//! particle's id, by id), fill passes write every list by slot at its offset, and
-//! `shaders/lists_by_id.wgsl` writes them again by id, each mapped to ids and sorted, so the
-//! host reads the harness's lists (docs/design.md) and only checks that the ids are a
-//! permutation. No list has a capacity and nothing runs twice. Where the lists of all queries
+//! particle's id, by id), fill passes write every list by slot at its offset (but for the
+//! short lists a structure's count pass already kept, [`ListPasses::kept_lists`]), and
+//! `shaders/lists_by_id.wgsl` writes them again by id, each mapped to ids (read from a
+//! [`SlotTexture`] of the ids by slot) and sorted, so the host reads the harness's lists
+//! (docs/design.md) and only checks that the ids are a permutation. No list has a capacity and nothing runs twice. Where the lists of all queries
 //! do not fit one storage binding, [`plan_batches`] splits the queries into batches whose lists
 //! each do, and the host maps those slots to ids ([`SlotLists::by_id`]), so that the size of a
 //! check is bounded by host memory, not by the adapter's binding limit. A [`SearchClock`] given
