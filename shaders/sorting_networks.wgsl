@@ -292,3 +292,1862 @@ fn write_sorted_32(first: u32, count: u32, out: u32) {
     if 30u < count { id_lists[out + 30u] = v30; }
     if 31u < count { id_lists[out + 31u] = v31; }
 }
+
+// Sorts the list of `count` (at most 128) values at `first` into `id_lists[out..]`.
+fn write_sorted_128(first: u32, count: u32, out: u32) {
+    var v0 = 0xffffffffu;
+    if 0u < count { v0 = list_value(first, 0u); }
+    var v1 = 0xffffffffu;
+    if 1u < count { v1 = list_value(first, 1u); }
+    var v2 = 0xffffffffu;
+    if 2u < count { v2 = list_value(first, 2u); }
+    var v3 = 0xffffffffu;
+    if 3u < count { v3 = list_value(first, 3u); }
+    var v4 = 0xffffffffu;
+    if 4u < count { v4 = list_value(first, 4u); }
+    var v5 = 0xffffffffu;
+    if 5u < count { v5 = list_value(first, 5u); }
+    var v6 = 0xffffffffu;
+    if 6u < count { v6 = list_value(first, 6u); }
+    var v7 = 0xffffffffu;
+    if 7u < count { v7 = list_value(first, 7u); }
+    var v8 = 0xffffffffu;
+    if 8u < count { v8 = list_value(first, 8u); }
+    var v9 = 0xffffffffu;
+    if 9u < count { v9 = list_value(first, 9u); }
+    var v10 = 0xffffffffu;
+    if 10u < count { v10 = list_value(first, 10u); }
+    var v11 = 0xffffffffu;
+    if 11u < count { v11 = list_value(first, 11u); }
+    var v12 = 0xffffffffu;
+    if 12u < count { v12 = list_value(first, 12u); }
+    var v13 = 0xffffffffu;
+    if 13u < count { v13 = list_value(first, 13u); }
+    var v14 = 0xffffffffu;
+    if 14u < count { v14 = list_value(first, 14u); }
+    var v15 = 0xffffffffu;
+    if 15u < count { v15 = list_value(first, 15u); }
+    var v16 = 0xffffffffu;
+    if 16u < count { v16 = list_value(first, 16u); }
+    var v17 = 0xffffffffu;
+    if 17u < count { v17 = list_value(first, 17u); }
+    var v18 = 0xffffffffu;
+    if 18u < count { v18 = list_value(first, 18u); }
+    var v19 = 0xffffffffu;
+    if 19u < count { v19 = list_value(first, 19u); }
+    var v20 = 0xffffffffu;
+    if 20u < count { v20 = list_value(first, 20u); }
+    var v21 = 0xffffffffu;
+    if 21u < count { v21 = list_value(first, 21u); }
+    var v22 = 0xffffffffu;
+    if 22u < count { v22 = list_value(first, 22u); }
+    var v23 = 0xffffffffu;
+    if 23u < count { v23 = list_value(first, 23u); }
+    var v24 = 0xffffffffu;
+    if 24u < count { v24 = list_value(first, 24u); }
+    var v25 = 0xffffffffu;
+    if 25u < count { v25 = list_value(first, 25u); }
+    var v26 = 0xffffffffu;
+    if 26u < count { v26 = list_value(first, 26u); }
+    var v27 = 0xffffffffu;
+    if 27u < count { v27 = list_value(first, 27u); }
+    var v28 = 0xffffffffu;
+    if 28u < count { v28 = list_value(first, 28u); }
+    var v29 = 0xffffffffu;
+    if 29u < count { v29 = list_value(first, 29u); }
+    var v30 = 0xffffffffu;
+    if 30u < count { v30 = list_value(first, 30u); }
+    var v31 = 0xffffffffu;
+    if 31u < count { v31 = list_value(first, 31u); }
+    var v32 = 0xffffffffu;
+    if 32u < count { v32 = list_value(first, 32u); }
+    var v33 = 0xffffffffu;
+    if 33u < count { v33 = list_value(first, 33u); }
+    var v34 = 0xffffffffu;
+    if 34u < count { v34 = list_value(first, 34u); }
+    var v35 = 0xffffffffu;
+    if 35u < count { v35 = list_value(first, 35u); }
+    var v36 = 0xffffffffu;
+    if 36u < count { v36 = list_value(first, 36u); }
+    var v37 = 0xffffffffu;
+    if 37u < count { v37 = list_value(first, 37u); }
+    var v38 = 0xffffffffu;
+    if 38u < count { v38 = list_value(first, 38u); }
+    var v39 = 0xffffffffu;
+    if 39u < count { v39 = list_value(first, 39u); }
+    var v40 = 0xffffffffu;
+    if 40u < count { v40 = list_value(first, 40u); }
+    var v41 = 0xffffffffu;
+    if 41u < count { v41 = list_value(first, 41u); }
+    var v42 = 0xffffffffu;
+    if 42u < count { v42 = list_value(first, 42u); }
+    var v43 = 0xffffffffu;
+    if 43u < count { v43 = list_value(first, 43u); }
+    var v44 = 0xffffffffu;
+    if 44u < count { v44 = list_value(first, 44u); }
+    var v45 = 0xffffffffu;
+    if 45u < count { v45 = list_value(first, 45u); }
+    var v46 = 0xffffffffu;
+    if 46u < count { v46 = list_value(first, 46u); }
+    var v47 = 0xffffffffu;
+    if 47u < count { v47 = list_value(first, 47u); }
+    var v48 = 0xffffffffu;
+    if 48u < count { v48 = list_value(first, 48u); }
+    var v49 = 0xffffffffu;
+    if 49u < count { v49 = list_value(first, 49u); }
+    var v50 = 0xffffffffu;
+    if 50u < count { v50 = list_value(first, 50u); }
+    var v51 = 0xffffffffu;
+    if 51u < count { v51 = list_value(first, 51u); }
+    var v52 = 0xffffffffu;
+    if 52u < count { v52 = list_value(first, 52u); }
+    var v53 = 0xffffffffu;
+    if 53u < count { v53 = list_value(first, 53u); }
+    var v54 = 0xffffffffu;
+    if 54u < count { v54 = list_value(first, 54u); }
+    var v55 = 0xffffffffu;
+    if 55u < count { v55 = list_value(first, 55u); }
+    var v56 = 0xffffffffu;
+    if 56u < count { v56 = list_value(first, 56u); }
+    var v57 = 0xffffffffu;
+    if 57u < count { v57 = list_value(first, 57u); }
+    var v58 = 0xffffffffu;
+    if 58u < count { v58 = list_value(first, 58u); }
+    var v59 = 0xffffffffu;
+    if 59u < count { v59 = list_value(first, 59u); }
+    var v60 = 0xffffffffu;
+    if 60u < count { v60 = list_value(first, 60u); }
+    var v61 = 0xffffffffu;
+    if 61u < count { v61 = list_value(first, 61u); }
+    var v62 = 0xffffffffu;
+    if 62u < count { v62 = list_value(first, 62u); }
+    var v63 = 0xffffffffu;
+    if 63u < count { v63 = list_value(first, 63u); }
+    var v64 = 0xffffffffu;
+    if 64u < count { v64 = list_value(first, 64u); }
+    var v65 = 0xffffffffu;
+    if 65u < count { v65 = list_value(first, 65u); }
+    var v66 = 0xffffffffu;
+    if 66u < count { v66 = list_value(first, 66u); }
+    var v67 = 0xffffffffu;
+    if 67u < count { v67 = list_value(first, 67u); }
+    var v68 = 0xffffffffu;
+    if 68u < count { v68 = list_value(first, 68u); }
+    var v69 = 0xffffffffu;
+    if 69u < count { v69 = list_value(first, 69u); }
+    var v70 = 0xffffffffu;
+    if 70u < count { v70 = list_value(first, 70u); }
+    var v71 = 0xffffffffu;
+    if 71u < count { v71 = list_value(first, 71u); }
+    var v72 = 0xffffffffu;
+    if 72u < count { v72 = list_value(first, 72u); }
+    var v73 = 0xffffffffu;
+    if 73u < count { v73 = list_value(first, 73u); }
+    var v74 = 0xffffffffu;
+    if 74u < count { v74 = list_value(first, 74u); }
+    var v75 = 0xffffffffu;
+    if 75u < count { v75 = list_value(first, 75u); }
+    var v76 = 0xffffffffu;
+    if 76u < count { v76 = list_value(first, 76u); }
+    var v77 = 0xffffffffu;
+    if 77u < count { v77 = list_value(first, 77u); }
+    var v78 = 0xffffffffu;
+    if 78u < count { v78 = list_value(first, 78u); }
+    var v79 = 0xffffffffu;
+    if 79u < count { v79 = list_value(first, 79u); }
+    var v80 = 0xffffffffu;
+    if 80u < count { v80 = list_value(first, 80u); }
+    var v81 = 0xffffffffu;
+    if 81u < count { v81 = list_value(first, 81u); }
+    var v82 = 0xffffffffu;
+    if 82u < count { v82 = list_value(first, 82u); }
+    var v83 = 0xffffffffu;
+    if 83u < count { v83 = list_value(first, 83u); }
+    var v84 = 0xffffffffu;
+    if 84u < count { v84 = list_value(first, 84u); }
+    var v85 = 0xffffffffu;
+    if 85u < count { v85 = list_value(first, 85u); }
+    var v86 = 0xffffffffu;
+    if 86u < count { v86 = list_value(first, 86u); }
+    var v87 = 0xffffffffu;
+    if 87u < count { v87 = list_value(first, 87u); }
+    var v88 = 0xffffffffu;
+    if 88u < count { v88 = list_value(first, 88u); }
+    var v89 = 0xffffffffu;
+    if 89u < count { v89 = list_value(first, 89u); }
+    var v90 = 0xffffffffu;
+    if 90u < count { v90 = list_value(first, 90u); }
+    var v91 = 0xffffffffu;
+    if 91u < count { v91 = list_value(first, 91u); }
+    var v92 = 0xffffffffu;
+    if 92u < count { v92 = list_value(first, 92u); }
+    var v93 = 0xffffffffu;
+    if 93u < count { v93 = list_value(first, 93u); }
+    var v94 = 0xffffffffu;
+    if 94u < count { v94 = list_value(first, 94u); }
+    var v95 = 0xffffffffu;
+    if 95u < count { v95 = list_value(first, 95u); }
+    var v96 = 0xffffffffu;
+    if 96u < count { v96 = list_value(first, 96u); }
+    var v97 = 0xffffffffu;
+    if 97u < count { v97 = list_value(first, 97u); }
+    var v98 = 0xffffffffu;
+    if 98u < count { v98 = list_value(first, 98u); }
+    var v99 = 0xffffffffu;
+    if 99u < count { v99 = list_value(first, 99u); }
+    var v100 = 0xffffffffu;
+    if 100u < count { v100 = list_value(first, 100u); }
+    var v101 = 0xffffffffu;
+    if 101u < count { v101 = list_value(first, 101u); }
+    var v102 = 0xffffffffu;
+    if 102u < count { v102 = list_value(first, 102u); }
+    var v103 = 0xffffffffu;
+    if 103u < count { v103 = list_value(first, 103u); }
+    var v104 = 0xffffffffu;
+    if 104u < count { v104 = list_value(first, 104u); }
+    var v105 = 0xffffffffu;
+    if 105u < count { v105 = list_value(first, 105u); }
+    var v106 = 0xffffffffu;
+    if 106u < count { v106 = list_value(first, 106u); }
+    var v107 = 0xffffffffu;
+    if 107u < count { v107 = list_value(first, 107u); }
+    var v108 = 0xffffffffu;
+    if 108u < count { v108 = list_value(first, 108u); }
+    var v109 = 0xffffffffu;
+    if 109u < count { v109 = list_value(first, 109u); }
+    var v110 = 0xffffffffu;
+    if 110u < count { v110 = list_value(first, 110u); }
+    var v111 = 0xffffffffu;
+    if 111u < count { v111 = list_value(first, 111u); }
+    var v112 = 0xffffffffu;
+    if 112u < count { v112 = list_value(first, 112u); }
+    var v113 = 0xffffffffu;
+    if 113u < count { v113 = list_value(first, 113u); }
+    var v114 = 0xffffffffu;
+    if 114u < count { v114 = list_value(first, 114u); }
+    var v115 = 0xffffffffu;
+    if 115u < count { v115 = list_value(first, 115u); }
+    var v116 = 0xffffffffu;
+    if 116u < count { v116 = list_value(first, 116u); }
+    var v117 = 0xffffffffu;
+    if 117u < count { v117 = list_value(first, 117u); }
+    var v118 = 0xffffffffu;
+    if 118u < count { v118 = list_value(first, 118u); }
+    var v119 = 0xffffffffu;
+    if 119u < count { v119 = list_value(first, 119u); }
+    var v120 = 0xffffffffu;
+    if 120u < count { v120 = list_value(first, 120u); }
+    var v121 = 0xffffffffu;
+    if 121u < count { v121 = list_value(first, 121u); }
+    var v122 = 0xffffffffu;
+    if 122u < count { v122 = list_value(first, 122u); }
+    var v123 = 0xffffffffu;
+    if 123u < count { v123 = list_value(first, 123u); }
+    var v124 = 0xffffffffu;
+    if 124u < count { v124 = list_value(first, 124u); }
+    var v125 = 0xffffffffu;
+    if 125u < count { v125 = list_value(first, 125u); }
+    var v126 = 0xffffffffu;
+    if 126u < count { v126 = list_value(first, 126u); }
+    var v127 = 0xffffffffu;
+    if 127u < count { v127 = list_value(first, 127u); }
+    { let low = min(v0, v1); v1 = max(v0, v1); v0 = low; }
+    { let low = min(v2, v3); v3 = max(v2, v3); v2 = low; }
+    { let low = min(v4, v5); v5 = max(v4, v5); v4 = low; }
+    { let low = min(v6, v7); v7 = max(v6, v7); v6 = low; }
+    { let low = min(v8, v9); v9 = max(v8, v9); v8 = low; }
+    { let low = min(v10, v11); v11 = max(v10, v11); v10 = low; }
+    { let low = min(v12, v13); v13 = max(v12, v13); v12 = low; }
+    { let low = min(v14, v15); v15 = max(v14, v15); v14 = low; }
+    { let low = min(v16, v17); v17 = max(v16, v17); v16 = low; }
+    { let low = min(v18, v19); v19 = max(v18, v19); v18 = low; }
+    { let low = min(v20, v21); v21 = max(v20, v21); v20 = low; }
+    { let low = min(v22, v23); v23 = max(v22, v23); v22 = low; }
+    { let low = min(v24, v25); v25 = max(v24, v25); v24 = low; }
+    { let low = min(v26, v27); v27 = max(v26, v27); v26 = low; }
+    { let low = min(v28, v29); v29 = max(v28, v29); v28 = low; }
+    { let low = min(v30, v31); v31 = max(v30, v31); v30 = low; }
+    { let low = min(v32, v33); v33 = max(v32, v33); v32 = low; }
+    { let low = min(v34, v35); v35 = max(v34, v35); v34 = low; }
+    { let low = min(v36, v37); v37 = max(v36, v37); v36 = low; }
+    { let low = min(v38, v39); v39 = max(v38, v39); v38 = low; }
+    { let low = min(v40, v41); v41 = max(v40, v41); v40 = low; }
+    { let low = min(v42, v43); v43 = max(v42, v43); v42 = low; }
+    { let low = min(v44, v45); v45 = max(v44, v45); v44 = low; }
+    { let low = min(v46, v47); v47 = max(v46, v47); v46 = low; }
+    { let low = min(v48, v49); v49 = max(v48, v49); v48 = low; }
+    { let low = min(v50, v51); v51 = max(v50, v51); v50 = low; }
+    { let low = min(v52, v53); v53 = max(v52, v53); v52 = low; }
+    { let low = min(v54, v55); v55 = max(v54, v55); v54 = low; }
+    { let low = min(v56, v57); v57 = max(v56, v57); v56 = low; }
+    { let low = min(v58, v59); v59 = max(v58, v59); v58 = low; }
+    { let low = min(v60, v61); v61 = max(v60, v61); v60 = low; }
+    { let low = min(v62, v63); v63 = max(v62, v63); v62 = low; }
+    { let low = min(v64, v65); v65 = max(v64, v65); v64 = low; }
+    { let low = min(v66, v67); v67 = max(v66, v67); v66 = low; }
+    { let low = min(v68, v69); v69 = max(v68, v69); v68 = low; }
+    { let low = min(v70, v71); v71 = max(v70, v71); v70 = low; }
+    { let low = min(v72, v73); v73 = max(v72, v73); v72 = low; }
+    { let low = min(v74, v75); v75 = max(v74, v75); v74 = low; }
+    { let low = min(v76, v77); v77 = max(v76, v77); v76 = low; }
+    { let low = min(v78, v79); v79 = max(v78, v79); v78 = low; }
+    { let low = min(v80, v81); v81 = max(v80, v81); v80 = low; }
+    { let low = min(v82, v83); v83 = max(v82, v83); v82 = low; }
+    { let low = min(v84, v85); v85 = max(v84, v85); v84 = low; }
+    { let low = min(v86, v87); v87 = max(v86, v87); v86 = low; }
+    { let low = min(v88, v89); v89 = max(v88, v89); v88 = low; }
+    { let low = min(v90, v91); v91 = max(v90, v91); v90 = low; }
+    { let low = min(v92, v93); v93 = max(v92, v93); v92 = low; }
+    { let low = min(v94, v95); v95 = max(v94, v95); v94 = low; }
+    { let low = min(v96, v97); v97 = max(v96, v97); v96 = low; }
+    { let low = min(v98, v99); v99 = max(v98, v99); v98 = low; }
+    { let low = min(v100, v101); v101 = max(v100, v101); v100 = low; }
+    { let low = min(v102, v103); v103 = max(v102, v103); v102 = low; }
+    { let low = min(v104, v105); v105 = max(v104, v105); v104 = low; }
+    { let low = min(v106, v107); v107 = max(v106, v107); v106 = low; }
+    { let low = min(v108, v109); v109 = max(v108, v109); v108 = low; }
+    { let low = min(v110, v111); v111 = max(v110, v111); v110 = low; }
+    { let low = min(v112, v113); v113 = max(v112, v113); v112 = low; }
+    { let low = min(v114, v115); v115 = max(v114, v115); v114 = low; }
+    { let low = min(v116, v117); v117 = max(v116, v117); v116 = low; }
+    { let low = min(v118, v119); v119 = max(v118, v119); v118 = low; }
+    { let low = min(v120, v121); v121 = max(v120, v121); v120 = low; }
+    { let low = min(v122, v123); v123 = max(v122, v123); v122 = low; }
+    { let low = min(v124, v125); v125 = max(v124, v125); v124 = low; }
+    { let low = min(v126, v127); v127 = max(v126, v127); v126 = low; }
+    { let low = min(v0, v2); v2 = max(v0, v2); v0 = low; }
+    { let low = min(v1, v3); v3 = max(v1, v3); v1 = low; }
+    { let low = min(v4, v6); v6 = max(v4, v6); v4 = low; }
+    { let low = min(v5, v7); v7 = max(v5, v7); v5 = low; }
+    { let low = min(v8, v10); v10 = max(v8, v10); v8 = low; }
+    { let low = min(v9, v11); v11 = max(v9, v11); v9 = low; }
+    { let low = min(v12, v14); v14 = max(v12, v14); v12 = low; }
+    { let low = min(v13, v15); v15 = max(v13, v15); v13 = low; }
+    { let low = min(v16, v18); v18 = max(v16, v18); v16 = low; }
+    { let low = min(v17, v19); v19 = max(v17, v19); v17 = low; }
+    { let low = min(v20, v22); v22 = max(v20, v22); v20 = low; }
+    { let low = min(v21, v23); v23 = max(v21, v23); v21 = low; }
+    { let low = min(v24, v26); v26 = max(v24, v26); v24 = low; }
+    { let low = min(v25, v27); v27 = max(v25, v27); v25 = low; }
+    { let low = min(v28, v30); v30 = max(v28, v30); v28 = low; }
+    { let low = min(v29, v31); v31 = max(v29, v31); v29 = low; }
+    { let low = min(v32, v34); v34 = max(v32, v34); v32 = low; }
+    { let low = min(v33, v35); v35 = max(v33, v35); v33 = low; }
+    { let low = min(v36, v38); v38 = max(v36, v38); v36 = low; }
+    { let low = min(v37, v39); v39 = max(v37, v39); v37 = low; }
+    { let low = min(v40, v42); v42 = max(v40, v42); v40 = low; }
+    { let low = min(v41, v43); v43 = max(v41, v43); v41 = low; }
+    { let low = min(v44, v46); v46 = max(v44, v46); v44 = low; }
+    { let low = min(v45, v47); v47 = max(v45, v47); v45 = low; }
+    { let low = min(v48, v50); v50 = max(v48, v50); v48 = low; }
+    { let low = min(v49, v51); v51 = max(v49, v51); v49 = low; }
+    { let low = min(v52, v54); v54 = max(v52, v54); v52 = low; }
+    { let low = min(v53, v55); v55 = max(v53, v55); v53 = low; }
+    { let low = min(v56, v58); v58 = max(v56, v58); v56 = low; }
+    { let low = min(v57, v59); v59 = max(v57, v59); v57 = low; }
+    { let low = min(v60, v62); v62 = max(v60, v62); v60 = low; }
+    { let low = min(v61, v63); v63 = max(v61, v63); v61 = low; }
+    { let low = min(v64, v66); v66 = max(v64, v66); v64 = low; }
+    { let low = min(v65, v67); v67 = max(v65, v67); v65 = low; }
+    { let low = min(v68, v70); v70 = max(v68, v70); v68 = low; }
+    { let low = min(v69, v71); v71 = max(v69, v71); v69 = low; }
+    { let low = min(v72, v74); v74 = max(v72, v74); v72 = low; }
+    { let low = min(v73, v75); v75 = max(v73, v75); v73 = low; }
+    { let low = min(v76, v78); v78 = max(v76, v78); v76 = low; }
+    { let low = min(v77, v79); v79 = max(v77, v79); v77 = low; }
+    { let low = min(v80, v82); v82 = max(v80, v82); v80 = low; }
+    { let low = min(v81, v83); v83 = max(v81, v83); v81 = low; }
+    { let low = min(v84, v86); v86 = max(v84, v86); v84 = low; }
+    { let low = min(v85, v87); v87 = max(v85, v87); v85 = low; }
+    { let low = min(v88, v90); v90 = max(v88, v90); v88 = low; }
+    { let low = min(v89, v91); v91 = max(v89, v91); v89 = low; }
+    { let low = min(v92, v94); v94 = max(v92, v94); v92 = low; }
+    { let low = min(v93, v95); v95 = max(v93, v95); v93 = low; }
+    { let low = min(v96, v98); v98 = max(v96, v98); v96 = low; }
+    { let low = min(v97, v99); v99 = max(v97, v99); v97 = low; }
+    { let low = min(v100, v102); v102 = max(v100, v102); v100 = low; }
+    { let low = min(v101, v103); v103 = max(v101, v103); v101 = low; }
+    { let low = min(v104, v106); v106 = max(v104, v106); v104 = low; }
+    { let low = min(v105, v107); v107 = max(v105, v107); v105 = low; }
+    { let low = min(v108, v110); v110 = max(v108, v110); v108 = low; }
+    { let low = min(v109, v111); v111 = max(v109, v111); v109 = low; }
+    { let low = min(v112, v114); v114 = max(v112, v114); v112 = low; }
+    { let low = min(v113, v115); v115 = max(v113, v115); v113 = low; }
+    { let low = min(v116, v118); v118 = max(v116, v118); v116 = low; }
+    { let low = min(v117, v119); v119 = max(v117, v119); v117 = low; }
+    { let low = min(v120, v122); v122 = max(v120, v122); v120 = low; }
+    { let low = min(v121, v123); v123 = max(v121, v123); v121 = low; }
+    { let low = min(v124, v126); v126 = max(v124, v126); v124 = low; }
+    { let low = min(v125, v127); v127 = max(v125, v127); v125 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v65, v66); v66 = max(v65, v66); v65 = low; }
+    { let low = min(v69, v70); v70 = max(v69, v70); v69 = low; }
+    { let low = min(v73, v74); v74 = max(v73, v74); v73 = low; }
+    { let low = min(v77, v78); v78 = max(v77, v78); v77 = low; }
+    { let low = min(v81, v82); v82 = max(v81, v82); v81 = low; }
+    { let low = min(v85, v86); v86 = max(v85, v86); v85 = low; }
+    { let low = min(v89, v90); v90 = max(v89, v90); v89 = low; }
+    { let low = min(v93, v94); v94 = max(v93, v94); v93 = low; }
+    { let low = min(v97, v98); v98 = max(v97, v98); v97 = low; }
+    { let low = min(v101, v102); v102 = max(v101, v102); v101 = low; }
+    { let low = min(v105, v106); v106 = max(v105, v106); v105 = low; }
+    { let low = min(v109, v110); v110 = max(v109, v110); v109 = low; }
+    { let low = min(v113, v114); v114 = max(v113, v114); v113 = low; }
+    { let low = min(v117, v118); v118 = max(v117, v118); v117 = low; }
+    { let low = min(v121, v122); v122 = max(v121, v122); v121 = low; }
+    { let low = min(v125, v126); v126 = max(v125, v126); v125 = low; }
+    { let low = min(v0, v4); v4 = max(v0, v4); v0 = low; }
+    { let low = min(v1, v5); v5 = max(v1, v5); v1 = low; }
+    { let low = min(v2, v6); v6 = max(v2, v6); v2 = low; }
+    { let low = min(v3, v7); v7 = max(v3, v7); v3 = low; }
+    { let low = min(v8, v12); v12 = max(v8, v12); v8 = low; }
+    { let low = min(v9, v13); v13 = max(v9, v13); v9 = low; }
+    { let low = min(v10, v14); v14 = max(v10, v14); v10 = low; }
+    { let low = min(v11, v15); v15 = max(v11, v15); v11 = low; }
+    { let low = min(v16, v20); v20 = max(v16, v20); v16 = low; }
+    { let low = min(v17, v21); v21 = max(v17, v21); v17 = low; }
+    { let low = min(v18, v22); v22 = max(v18, v22); v18 = low; }
+    { let low = min(v19, v23); v23 = max(v19, v23); v19 = low; }
+    { let low = min(v24, v28); v28 = max(v24, v28); v24 = low; }
+    { let low = min(v25, v29); v29 = max(v25, v29); v25 = low; }
+    { let low = min(v26, v30); v30 = max(v26, v30); v26 = low; }
+    { let low = min(v27, v31); v31 = max(v27, v31); v27 = low; }
+    { let low = min(v32, v36); v36 = max(v32, v36); v32 = low; }
+    { let low = min(v33, v37); v37 = max(v33, v37); v33 = low; }
+    { let low = min(v34, v38); v38 = max(v34, v38); v34 = low; }
+    { let low = min(v35, v39); v39 = max(v35, v39); v35 = low; }
+    { let low = min(v40, v44); v44 = max(v40, v44); v40 = low; }
+    { let low = min(v41, v45); v45 = max(v41, v45); v41 = low; }
+    { let low = min(v42, v46); v46 = max(v42, v46); v42 = low; }
+    { let low = min(v43, v47); v47 = max(v43, v47); v43 = low; }
+    { let low = min(v48, v52); v52 = max(v48, v52); v48 = low; }
+    { let low = min(v49, v53); v53 = max(v49, v53); v49 = low; }
+    { let low = min(v50, v54); v54 = max(v50, v54); v50 = low; }
+    { let low = min(v51, v55); v55 = max(v51, v55); v51 = low; }
+    { let low = min(v56, v60); v60 = max(v56, v60); v56 = low; }
+    { let low = min(v57, v61); v61 = max(v57, v61); v57 = low; }
+    { let low = min(v58, v62); v62 = max(v58, v62); v58 = low; }
+    { let low = min(v59, v63); v63 = max(v59, v63); v59 = low; }
+    { let low = min(v64, v68); v68 = max(v64, v68); v64 = low; }
+    { let low = min(v65, v69); v69 = max(v65, v69); v65 = low; }
+    { let low = min(v66, v70); v70 = max(v66, v70); v66 = low; }
+    { let low = min(v67, v71); v71 = max(v67, v71); v67 = low; }
+    { let low = min(v72, v76); v76 = max(v72, v76); v72 = low; }
+    { let low = min(v73, v77); v77 = max(v73, v77); v73 = low; }
+    { let low = min(v74, v78); v78 = max(v74, v78); v74 = low; }
+    { let low = min(v75, v79); v79 = max(v75, v79); v75 = low; }
+    { let low = min(v80, v84); v84 = max(v80, v84); v80 = low; }
+    { let low = min(v81, v85); v85 = max(v81, v85); v81 = low; }
+    { let low = min(v82, v86); v86 = max(v82, v86); v82 = low; }
+    { let low = min(v83, v87); v87 = max(v83, v87); v83 = low; }
+    { let low = min(v88, v92); v92 = max(v88, v92); v88 = low; }
+    { let low = min(v89, v93); v93 = max(v89, v93); v89 = low; }
+    { let low = min(v90, v94); v94 = max(v90, v94); v90 = low; }
+    { let low = min(v91, v95); v95 = max(v91, v95); v91 = low; }
+    { let low = min(v96, v100); v100 = max(v96, v100); v96 = low; }
+    { let low = min(v97, v101); v101 = max(v97, v101); v97 = low; }
+    { let low = min(v98, v102); v102 = max(v98, v102); v98 = low; }
+    { let low = min(v99, v103); v103 = max(v99, v103); v99 = low; }
+    { let low = min(v104, v108); v108 = max(v104, v108); v104 = low; }
+    { let low = min(v105, v109); v109 = max(v105, v109); v105 = low; }
+    { let low = min(v106, v110); v110 = max(v106, v110); v106 = low; }
+    { let low = min(v107, v111); v111 = max(v107, v111); v107 = low; }
+    { let low = min(v112, v116); v116 = max(v112, v116); v112 = low; }
+    { let low = min(v113, v117); v117 = max(v113, v117); v113 = low; }
+    { let low = min(v114, v118); v118 = max(v114, v118); v114 = low; }
+    { let low = min(v115, v119); v119 = max(v115, v119); v115 = low; }
+    { let low = min(v120, v124); v124 = max(v120, v124); v120 = low; }
+    { let low = min(v121, v125); v125 = max(v121, v125); v121 = low; }
+    { let low = min(v122, v126); v126 = max(v122, v126); v122 = low; }
+    { let low = min(v123, v127); v127 = max(v123, v127); v123 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v26, v28); v28 = max(v26, v28); v26 = low; }
+    { let low = min(v27, v29); v29 = max(v27, v29); v27 = low; }
+    { let low = min(v34, v36); v36 = max(v34, v36); v34 = low; }
+    { let low = min(v35, v37); v37 = max(v35, v37); v35 = low; }
+    { let low = min(v42, v44); v44 = max(v42, v44); v42 = low; }
+    { let low = min(v43, v45); v45 = max(v43, v45); v43 = low; }
+    { let low = min(v50, v52); v52 = max(v50, v52); v50 = low; }
+    { let low = min(v51, v53); v53 = max(v51, v53); v51 = low; }
+    { let low = min(v58, v60); v60 = max(v58, v60); v58 = low; }
+    { let low = min(v59, v61); v61 = max(v59, v61); v59 = low; }
+    { let low = min(v66, v68); v68 = max(v66, v68); v66 = low; }
+    { let low = min(v67, v69); v69 = max(v67, v69); v67 = low; }
+    { let low = min(v74, v76); v76 = max(v74, v76); v74 = low; }
+    { let low = min(v75, v77); v77 = max(v75, v77); v75 = low; }
+    { let low = min(v82, v84); v84 = max(v82, v84); v82 = low; }
+    { let low = min(v83, v85); v85 = max(v83, v85); v83 = low; }
+    { let low = min(v90, v92); v92 = max(v90, v92); v90 = low; }
+    { let low = min(v91, v93); v93 = max(v91, v93); v91 = low; }
+    { let low = min(v98, v100); v100 = max(v98, v100); v98 = low; }
+    { let low = min(v99, v101); v101 = max(v99, v101); v99 = low; }
+    { let low = min(v106, v108); v108 = max(v106, v108); v106 = low; }
+    { let low = min(v107, v109); v109 = max(v107, v109); v107 = low; }
+    { let low = min(v114, v116); v116 = max(v114, v116); v114 = low; }
+    { let low = min(v115, v117); v117 = max(v115, v117); v115 = low; }
+    { let low = min(v122, v124); v124 = max(v122, v124); v122 = low; }
+    { let low = min(v123, v125); v125 = max(v123, v125); v123 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v27, v28); v28 = max(v27, v28); v27 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v35, v36); v36 = max(v35, v36); v35 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v43, v44); v44 = max(v43, v44); v43 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v51, v52); v52 = max(v51, v52); v51 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v59, v60); v60 = max(v59, v60); v59 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v65, v66); v66 = max(v65, v66); v65 = low; }
+    { let low = min(v67, v68); v68 = max(v67, v68); v67 = low; }
+    { let low = min(v69, v70); v70 = max(v69, v70); v69 = low; }
+    { let low = min(v73, v74); v74 = max(v73, v74); v73 = low; }
+    { let low = min(v75, v76); v76 = max(v75, v76); v75 = low; }
+    { let low = min(v77, v78); v78 = max(v77, v78); v77 = low; }
+    { let low = min(v81, v82); v82 = max(v81, v82); v81 = low; }
+    { let low = min(v83, v84); v84 = max(v83, v84); v83 = low; }
+    { let low = min(v85, v86); v86 = max(v85, v86); v85 = low; }
+    { let low = min(v89, v90); v90 = max(v89, v90); v89 = low; }
+    { let low = min(v91, v92); v92 = max(v91, v92); v91 = low; }
+    { let low = min(v93, v94); v94 = max(v93, v94); v93 = low; }
+    { let low = min(v97, v98); v98 = max(v97, v98); v97 = low; }
+    { let low = min(v99, v100); v100 = max(v99, v100); v99 = low; }
+    { let low = min(v101, v102); v102 = max(v101, v102); v101 = low; }
+    { let low = min(v105, v106); v106 = max(v105, v106); v105 = low; }
+    { let low = min(v107, v108); v108 = max(v107, v108); v107 = low; }
+    { let low = min(v109, v110); v110 = max(v109, v110); v109 = low; }
+    { let low = min(v113, v114); v114 = max(v113, v114); v113 = low; }
+    { let low = min(v115, v116); v116 = max(v115, v116); v115 = low; }
+    { let low = min(v117, v118); v118 = max(v117, v118); v117 = low; }
+    { let low = min(v121, v122); v122 = max(v121, v122); v121 = low; }
+    { let low = min(v123, v124); v124 = max(v123, v124); v123 = low; }
+    { let low = min(v125, v126); v126 = max(v125, v126); v125 = low; }
+    { let low = min(v0, v8); v8 = max(v0, v8); v0 = low; }
+    { let low = min(v1, v9); v9 = max(v1, v9); v1 = low; }
+    { let low = min(v2, v10); v10 = max(v2, v10); v2 = low; }
+    { let low = min(v3, v11); v11 = max(v3, v11); v3 = low; }
+    { let low = min(v4, v12); v12 = max(v4, v12); v4 = low; }
+    { let low = min(v5, v13); v13 = max(v5, v13); v5 = low; }
+    { let low = min(v6, v14); v14 = max(v6, v14); v6 = low; }
+    { let low = min(v7, v15); v15 = max(v7, v15); v7 = low; }
+    { let low = min(v16, v24); v24 = max(v16, v24); v16 = low; }
+    { let low = min(v17, v25); v25 = max(v17, v25); v17 = low; }
+    { let low = min(v18, v26); v26 = max(v18, v26); v18 = low; }
+    { let low = min(v19, v27); v27 = max(v19, v27); v19 = low; }
+    { let low = min(v20, v28); v28 = max(v20, v28); v20 = low; }
+    { let low = min(v21, v29); v29 = max(v21, v29); v21 = low; }
+    { let low = min(v22, v30); v30 = max(v22, v30); v22 = low; }
+    { let low = min(v23, v31); v31 = max(v23, v31); v23 = low; }
+    { let low = min(v32, v40); v40 = max(v32, v40); v32 = low; }
+    { let low = min(v33, v41); v41 = max(v33, v41); v33 = low; }
+    { let low = min(v34, v42); v42 = max(v34, v42); v34 = low; }
+    { let low = min(v35, v43); v43 = max(v35, v43); v35 = low; }
+    { let low = min(v36, v44); v44 = max(v36, v44); v36 = low; }
+    { let low = min(v37, v45); v45 = max(v37, v45); v37 = low; }
+    { let low = min(v38, v46); v46 = max(v38, v46); v38 = low; }
+    { let low = min(v39, v47); v47 = max(v39, v47); v39 = low; }
+    { let low = min(v48, v56); v56 = max(v48, v56); v48 = low; }
+    { let low = min(v49, v57); v57 = max(v49, v57); v49 = low; }
+    { let low = min(v50, v58); v58 = max(v50, v58); v50 = low; }
+    { let low = min(v51, v59); v59 = max(v51, v59); v51 = low; }
+    { let low = min(v52, v60); v60 = max(v52, v60); v52 = low; }
+    { let low = min(v53, v61); v61 = max(v53, v61); v53 = low; }
+    { let low = min(v54, v62); v62 = max(v54, v62); v54 = low; }
+    { let low = min(v55, v63); v63 = max(v55, v63); v55 = low; }
+    { let low = min(v64, v72); v72 = max(v64, v72); v64 = low; }
+    { let low = min(v65, v73); v73 = max(v65, v73); v65 = low; }
+    { let low = min(v66, v74); v74 = max(v66, v74); v66 = low; }
+    { let low = min(v67, v75); v75 = max(v67, v75); v67 = low; }
+    { let low = min(v68, v76); v76 = max(v68, v76); v68 = low; }
+    { let low = min(v69, v77); v77 = max(v69, v77); v69 = low; }
+    { let low = min(v70, v78); v78 = max(v70, v78); v70 = low; }
+    { let low = min(v71, v79); v79 = max(v71, v79); v71 = low; }
+    { let low = min(v80, v88); v88 = max(v80, v88); v80 = low; }
+    { let low = min(v81, v89); v89 = max(v81, v89); v81 = low; }
+    { let low = min(v82, v90); v90 = max(v82, v90); v82 = low; }
+    { let low = min(v83, v91); v91 = max(v83, v91); v83 = low; }
+    { let low = min(v84, v92); v92 = max(v84, v92); v84 = low; }
+    { let low = min(v85, v93); v93 = max(v85, v93); v85 = low; }
+    { let low = min(v86, v94); v94 = max(v86, v94); v86 = low; }
+    { let low = min(v87, v95); v95 = max(v87, v95); v87 = low; }
+    { let low = min(v96, v104); v104 = max(v96, v104); v96 = low; }
+    { let low = min(v97, v105); v105 = max(v97, v105); v97 = low; }
+    { let low = min(v98, v106); v106 = max(v98, v106); v98 = low; }
+    { let low = min(v99, v107); v107 = max(v99, v107); v99 = low; }
+    { let low = min(v100, v108); v108 = max(v100, v108); v100 = low; }
+    { let low = min(v101, v109); v109 = max(v101, v109); v101 = low; }
+    { let low = min(v102, v110); v110 = max(v102, v110); v102 = low; }
+    { let low = min(v103, v111); v111 = max(v103, v111); v103 = low; }
+    { let low = min(v112, v120); v120 = max(v112, v120); v112 = low; }
+    { let low = min(v113, v121); v121 = max(v113, v121); v113 = low; }
+    { let low = min(v114, v122); v122 = max(v114, v122); v114 = low; }
+    { let low = min(v115, v123); v123 = max(v115, v123); v115 = low; }
+    { let low = min(v116, v124); v124 = max(v116, v124); v116 = low; }
+    { let low = min(v117, v125); v125 = max(v117, v125); v117 = low; }
+    { let low = min(v118, v126); v126 = max(v118, v126); v118 = low; }
+    { let low = min(v119, v127); v127 = max(v119, v127); v119 = low; }
+    { let low = min(v4, v8); v8 = max(v4, v8); v4 = low; }
+    { let low = min(v5, v9); v9 = max(v5, v9); v5 = low; }
+    { let low = min(v6, v10); v10 = max(v6, v10); v6 = low; }
+    { let low = min(v7, v11); v11 = max(v7, v11); v7 = low; }
+    { let low = min(v20, v24); v24 = max(v20, v24); v20 = low; }
+    { let low = min(v21, v25); v25 = max(v21, v25); v21 = low; }
+    { let low = min(v22, v26); v26 = max(v22, v26); v22 = low; }
+    { let low = min(v23, v27); v27 = max(v23, v27); v23 = low; }
+    { let low = min(v36, v40); v40 = max(v36, v40); v36 = low; }
+    { let low = min(v37, v41); v41 = max(v37, v41); v37 = low; }
+    { let low = min(v38, v42); v42 = max(v38, v42); v38 = low; }
+    { let low = min(v39, v43); v43 = max(v39, v43); v39 = low; }
+    { let low = min(v52, v56); v56 = max(v52, v56); v52 = low; }
+    { let low = min(v53, v57); v57 = max(v53, v57); v53 = low; }
+    { let low = min(v54, v58); v58 = max(v54, v58); v54 = low; }
+    { let low = min(v55, v59); v59 = max(v55, v59); v55 = low; }
+    { let low = min(v68, v72); v72 = max(v68, v72); v68 = low; }
+    { let low = min(v69, v73); v73 = max(v69, v73); v69 = low; }
+    { let low = min(v70, v74); v74 = max(v70, v74); v70 = low; }
+    { let low = min(v71, v75); v75 = max(v71, v75); v71 = low; }
+    { let low = min(v84, v88); v88 = max(v84, v88); v84 = low; }
+    { let low = min(v85, v89); v89 = max(v85, v89); v85 = low; }
+    { let low = min(v86, v90); v90 = max(v86, v90); v86 = low; }
+    { let low = min(v87, v91); v91 = max(v87, v91); v87 = low; }
+    { let low = min(v100, v104); v104 = max(v100, v104); v100 = low; }
+    { let low = min(v101, v105); v105 = max(v101, v105); v101 = low; }
+    { let low = min(v102, v106); v106 = max(v102, v106); v102 = low; }
+    { let low = min(v103, v107); v107 = max(v103, v107); v103 = low; }
+    { let low = min(v116, v120); v120 = max(v116, v120); v116 = low; }
+    { let low = min(v117, v121); v121 = max(v117, v121); v117 = low; }
+    { let low = min(v118, v122); v122 = max(v118, v122); v118 = low; }
+    { let low = min(v119, v123); v123 = max(v119, v123); v119 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v6, v8); v8 = max(v6, v8); v6 = low; }
+    { let low = min(v7, v9); v9 = max(v7, v9); v7 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v22, v24); v24 = max(v22, v24); v22 = low; }
+    { let low = min(v23, v25); v25 = max(v23, v25); v23 = low; }
+    { let low = min(v26, v28); v28 = max(v26, v28); v26 = low; }
+    { let low = min(v27, v29); v29 = max(v27, v29); v27 = low; }
+    { let low = min(v34, v36); v36 = max(v34, v36); v34 = low; }
+    { let low = min(v35, v37); v37 = max(v35, v37); v35 = low; }
+    { let low = min(v38, v40); v40 = max(v38, v40); v38 = low; }
+    { let low = min(v39, v41); v41 = max(v39, v41); v39 = low; }
+    { let low = min(v42, v44); v44 = max(v42, v44); v42 = low; }
+    { let low = min(v43, v45); v45 = max(v43, v45); v43 = low; }
+    { let low = min(v50, v52); v52 = max(v50, v52); v50 = low; }
+    { let low = min(v51, v53); v53 = max(v51, v53); v51 = low; }
+    { let low = min(v54, v56); v56 = max(v54, v56); v54 = low; }
+    { let low = min(v55, v57); v57 = max(v55, v57); v55 = low; }
+    { let low = min(v58, v60); v60 = max(v58, v60); v58 = low; }
+    { let low = min(v59, v61); v61 = max(v59, v61); v59 = low; }
+    { let low = min(v66, v68); v68 = max(v66, v68); v66 = low; }
+    { let low = min(v67, v69); v69 = max(v67, v69); v67 = low; }
+    { let low = min(v70, v72); v72 = max(v70, v72); v70 = low; }
+    { let low = min(v71, v73); v73 = max(v71, v73); v71 = low; }
+    { let low = min(v74, v76); v76 = max(v74, v76); v74 = low; }
+    { let low = min(v75, v77); v77 = max(v75, v77); v75 = low; }
+    { let low = min(v82, v84); v84 = max(v82, v84); v82 = low; }
+    { let low = min(v83, v85); v85 = max(v83, v85); v83 = low; }
+    { let low = min(v86, v88); v88 = max(v86, v88); v86 = low; }
+    { let low = min(v87, v89); v89 = max(v87, v89); v87 = low; }
+    { let low = min(v90, v92); v92 = max(v90, v92); v90 = low; }
+    { let low = min(v91, v93); v93 = max(v91, v93); v91 = low; }
+    { let low = min(v98, v100); v100 = max(v98, v100); v98 = low; }
+    { let low = min(v99, v101); v101 = max(v99, v101); v99 = low; }
+    { let low = min(v102, v104); v104 = max(v102, v104); v102 = low; }
+    { let low = min(v103, v105); v105 = max(v103, v105); v103 = low; }
+    { let low = min(v106, v108); v108 = max(v106, v108); v106 = low; }
+    { let low = min(v107, v109); v109 = max(v107, v109); v107 = low; }
+    { let low = min(v114, v116); v116 = max(v114, v116); v114 = low; }
+    { let low = min(v115, v117); v117 = max(v115, v117); v115 = low; }
+    { let low = min(v118, v120); v120 = max(v118, v120); v118 = low; }
+    { let low = min(v119, v121); v121 = max(v119, v121); v119 = low; }
+    { let low = min(v122, v124); v124 = max(v122, v124); v122 = low; }
+    { let low = min(v123, v125); v125 = max(v123, v125); v123 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v7, v8); v8 = max(v7, v8); v7 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v23, v24); v24 = max(v23, v24); v23 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v27, v28); v28 = max(v27, v28); v27 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v35, v36); v36 = max(v35, v36); v35 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v39, v40); v40 = max(v39, v40); v39 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v43, v44); v44 = max(v43, v44); v43 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v51, v52); v52 = max(v51, v52); v51 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v55, v56); v56 = max(v55, v56); v55 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v59, v60); v60 = max(v59, v60); v59 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v65, v66); v66 = max(v65, v66); v65 = low; }
+    { let low = min(v67, v68); v68 = max(v67, v68); v67 = low; }
+    { let low = min(v69, v70); v70 = max(v69, v70); v69 = low; }
+    { let low = min(v71, v72); v72 = max(v71, v72); v71 = low; }
+    { let low = min(v73, v74); v74 = max(v73, v74); v73 = low; }
+    { let low = min(v75, v76); v76 = max(v75, v76); v75 = low; }
+    { let low = min(v77, v78); v78 = max(v77, v78); v77 = low; }
+    { let low = min(v81, v82); v82 = max(v81, v82); v81 = low; }
+    { let low = min(v83, v84); v84 = max(v83, v84); v83 = low; }
+    { let low = min(v85, v86); v86 = max(v85, v86); v85 = low; }
+    { let low = min(v87, v88); v88 = max(v87, v88); v87 = low; }
+    { let low = min(v89, v90); v90 = max(v89, v90); v89 = low; }
+    { let low = min(v91, v92); v92 = max(v91, v92); v91 = low; }
+    { let low = min(v93, v94); v94 = max(v93, v94); v93 = low; }
+    { let low = min(v97, v98); v98 = max(v97, v98); v97 = low; }
+    { let low = min(v99, v100); v100 = max(v99, v100); v99 = low; }
+    { let low = min(v101, v102); v102 = max(v101, v102); v101 = low; }
+    { let low = min(v103, v104); v104 = max(v103, v104); v103 = low; }
+    { let low = min(v105, v106); v106 = max(v105, v106); v105 = low; }
+    { let low = min(v107, v108); v108 = max(v107, v108); v107 = low; }
+    { let low = min(v109, v110); v110 = max(v109, v110); v109 = low; }
+    { let low = min(v113, v114); v114 = max(v113, v114); v113 = low; }
+    { let low = min(v115, v116); v116 = max(v115, v116); v115 = low; }
+    { let low = min(v117, v118); v118 = max(v117, v118); v117 = low; }
+    { let low = min(v119, v120); v120 = max(v119, v120); v119 = low; }
+    { let low = min(v121, v122); v122 = max(v121, v122); v121 = low; }
+    { let low = min(v123, v124); v124 = max(v123, v124); v123 = low; }
+    { let low = min(v125, v126); v126 = max(v125, v126); v125 = low; }
+    { let low = min(v0, v16); v16 = max(v0, v16); v0 = low; }
+    { let low = min(v1, v17); v17 = max(v1, v17); v1 = low; }
+    { let low = min(v2, v18); v18 = max(v2, v18); v2 = low; }
+    { let low = min(v3, v19); v19 = max(v3, v19); v3 = low; }
+    { let low = min(v4, v20); v20 = max(v4, v20); v4 = low; }
+    { let low = min(v5, v21); v21 = max(v5, v21); v5 = low; }
+    { let low = min(v6, v22); v22 = max(v6, v22); v6 = low; }
+    { let low = min(v7, v23); v23 = max(v7, v23); v7 = low; }
+    { let low = min(v8, v24); v24 = max(v8, v24); v8 = low; }
+    { let low = min(v9, v25); v25 = max(v9, v25); v9 = low; }
+    { let low = min(v10, v26); v26 = max(v10, v26); v10 = low; }
+    { let low = min(v11, v27); v27 = max(v11, v27); v11 = low; }
+    { let low = min(v12, v28); v28 = max(v12, v28); v12 = low; }
+    { let low = min(v13, v29); v29 = max(v13, v29); v13 = low; }
+    { let low = min(v14, v30); v30 = max(v14, v30); v14 = low; }
+    { let low = min(v15, v31); v31 = max(v15, v31); v15 = low; }
+    { let low = min(v32, v48); v48 = max(v32, v48); v32 = low; }
+    { let low = min(v33, v49); v49 = max(v33, v49); v33 = low; }
+    { let low = min(v34, v50); v50 = max(v34, v50); v34 = low; }
+    { let low = min(v35, v51); v51 = max(v35, v51); v35 = low; }
+    { let low = min(v36, v52); v52 = max(v36, v52); v36 = low; }
+    { let low = min(v37, v53); v53 = max(v37, v53); v37 = low; }
+    { let low = min(v38, v54); v54 = max(v38, v54); v38 = low; }
+    { let low = min(v39, v55); v55 = max(v39, v55); v39 = low; }
+    { let low = min(v40, v56); v56 = max(v40, v56); v40 = low; }
+    { let low = min(v41, v57); v57 = max(v41, v57); v41 = low; }
+    { let low = min(v42, v58); v58 = max(v42, v58); v42 = low; }
+    { let low = min(v43, v59); v59 = max(v43, v59); v43 = low; }
+    { let low = min(v44, v60); v60 = max(v44, v60); v44 = low; }
+    { let low = min(v45, v61); v61 = max(v45, v61); v45 = low; }
+    { let low = min(v46, v62); v62 = max(v46, v62); v46 = low; }
+    { let low = min(v47, v63); v63 = max(v47, v63); v47 = low; }
+    { let low = min(v64, v80); v80 = max(v64, v80); v64 = low; }
+    { let low = min(v65, v81); v81 = max(v65, v81); v65 = low; }
+    { let low = min(v66, v82); v82 = max(v66, v82); v66 = low; }
+    { let low = min(v67, v83); v83 = max(v67, v83); v67 = low; }
+    { let low = min(v68, v84); v84 = max(v68, v84); v68 = low; }
+    { let low = min(v69, v85); v85 = max(v69, v85); v69 = low; }
+    { let low = min(v70, v86); v86 = max(v70, v86); v70 = low; }
+    { let low = min(v71, v87); v87 = max(v71, v87); v71 = low; }
+    { let low = min(v72, v88); v88 = max(v72, v88); v72 = low; }
+    { let low = min(v73, v89); v89 = max(v73, v89); v73 = low; }
+    { let low = min(v74, v90); v90 = max(v74, v90); v74 = low; }
+    { let low = min(v75, v91); v91 = max(v75, v91); v75 = low; }
+    { let low = min(v76, v92); v92 = max(v76, v92); v76 = low; }
+    { let low = min(v77, v93); v93 = max(v77, v93); v77 = low; }
+    { let low = min(v78, v94); v94 = max(v78, v94); v78 = low; }
+    { let low = min(v79, v95); v95 = max(v79, v95); v79 = low; }
+    { let low = min(v96, v112); v112 = max(v96, v112); v96 = low; }
+    { let low = min(v97, v113); v113 = max(v97, v113); v97 = low; }
+    { let low = min(v98, v114); v114 = max(v98, v114); v98 = low; }
+    { let low = min(v99, v115); v115 = max(v99, v115); v99 = low; }
+    { let low = min(v100, v116); v116 = max(v100, v116); v100 = low; }
+    { let low = min(v101, v117); v117 = max(v101, v117); v101 = low; }
+    { let low = min(v102, v118); v118 = max(v102, v118); v102 = low; }
+    { let low = min(v103, v119); v119 = max(v103, v119); v103 = low; }
+    { let low = min(v104, v120); v120 = max(v104, v120); v104 = low; }
+    { let low = min(v105, v121); v121 = max(v105, v121); v105 = low; }
+    { let low = min(v106, v122); v122 = max(v106, v122); v106 = low; }
+    { let low = min(v107, v123); v123 = max(v107, v123); v107 = low; }
+    { let low = min(v108, v124); v124 = max(v108, v124); v108 = low; }
+    { let low = min(v109, v125); v125 = max(v109, v125); v109 = low; }
+    { let low = min(v110, v126); v126 = max(v110, v126); v110 = low; }
+    { let low = min(v111, v127); v127 = max(v111, v127); v111 = low; }
+    { let low = min(v8, v16); v16 = max(v8, v16); v8 = low; }
+    { let low = min(v9, v17); v17 = max(v9, v17); v9 = low; }
+    { let low = min(v10, v18); v18 = max(v10, v18); v10 = low; }
+    { let low = min(v11, v19); v19 = max(v11, v19); v11 = low; }
+    { let low = min(v12, v20); v20 = max(v12, v20); v12 = low; }
+    { let low = min(v13, v21); v21 = max(v13, v21); v13 = low; }
+    { let low = min(v14, v22); v22 = max(v14, v22); v14 = low; }
+    { let low = min(v15, v23); v23 = max(v15, v23); v15 = low; }
+    { let low = min(v40, v48); v48 = max(v40, v48); v40 = low; }
+    { let low = min(v41, v49); v49 = max(v41, v49); v41 = low; }
+    { let low = min(v42, v50); v50 = max(v42, v50); v42 = low; }
+    { let low = min(v43, v51); v51 = max(v43, v51); v43 = low; }
+    { let low = min(v44, v52); v52 = max(v44, v52); v44 = low; }
+    { let low = min(v45, v53); v53 = max(v45, v53); v45 = low; }
+    { let low = min(v46, v54); v54 = max(v46, v54); v46 = low; }
+    { let low = min(v47, v55); v55 = max(v47, v55); v47 = low; }
+    { let low = min(v72, v80); v80 = max(v72, v80); v72 = low; }
+    { let low = min(v73, v81); v81 = max(v73, v81); v73 = low; }
+    { let low = min(v74, v82); v82 = max(v74, v82); v74 = low; }
+    { let low = min(v75, v83); v83 = max(v75, v83); v75 = low; }
+    { let low = min(v76, v84); v84 = max(v76, v84); v76 = low; }
+    { let low = min(v77, v85); v85 = max(v77, v85); v77 = low; }
+    { let low = min(v78, v86); v86 = max(v78, v86); v78 = low; }
+    { let low = min(v79, v87); v87 = max(v79, v87); v79 = low; }
+    { let low = min(v104, v112); v112 = max(v104, v112); v104 = low; }
+    { let low = min(v105, v113); v113 = max(v105, v113); v105 = low; }
+    { let low = min(v106, v114); v114 = max(v106, v114); v106 = low; }
+    { let low = min(v107, v115); v115 = max(v107, v115); v107 = low; }
+    { let low = min(v108, v116); v116 = max(v108, v116); v108 = low; }
+    { let low = min(v109, v117); v117 = max(v109, v117); v109 = low; }
+    { let low = min(v110, v118); v118 = max(v110, v118); v110 = low; }
+    { let low = min(v111, v119); v119 = max(v111, v119); v111 = low; }
+    { let low = min(v4, v8); v8 = max(v4, v8); v4 = low; }
+    { let low = min(v5, v9); v9 = max(v5, v9); v5 = low; }
+    { let low = min(v6, v10); v10 = max(v6, v10); v6 = low; }
+    { let low = min(v7, v11); v11 = max(v7, v11); v7 = low; }
+    { let low = min(v12, v16); v16 = max(v12, v16); v12 = low; }
+    { let low = min(v13, v17); v17 = max(v13, v17); v13 = low; }
+    { let low = min(v14, v18); v18 = max(v14, v18); v14 = low; }
+    { let low = min(v15, v19); v19 = max(v15, v19); v15 = low; }
+    { let low = min(v20, v24); v24 = max(v20, v24); v20 = low; }
+    { let low = min(v21, v25); v25 = max(v21, v25); v21 = low; }
+    { let low = min(v22, v26); v26 = max(v22, v26); v22 = low; }
+    { let low = min(v23, v27); v27 = max(v23, v27); v23 = low; }
+    { let low = min(v36, v40); v40 = max(v36, v40); v36 = low; }
+    { let low = min(v37, v41); v41 = max(v37, v41); v37 = low; }
+    { let low = min(v38, v42); v42 = max(v38, v42); v38 = low; }
+    { let low = min(v39, v43); v43 = max(v39, v43); v39 = low; }
+    { let low = min(v44, v48); v48 = max(v44, v48); v44 = low; }
+    { let low = min(v45, v49); v49 = max(v45, v49); v45 = low; }
+    { let low = min(v46, v50); v50 = max(v46, v50); v46 = low; }
+    { let low = min(v47, v51); v51 = max(v47, v51); v47 = low; }
+    { let low = min(v52, v56); v56 = max(v52, v56); v52 = low; }
+    { let low = min(v53, v57); v57 = max(v53, v57); v53 = low; }
+    { let low = min(v54, v58); v58 = max(v54, v58); v54 = low; }
+    { let low = min(v55, v59); v59 = max(v55, v59); v55 = low; }
+    { let low = min(v68, v72); v72 = max(v68, v72); v68 = low; }
+    { let low = min(v69, v73); v73 = max(v69, v73); v69 = low; }
+    { let low = min(v70, v74); v74 = max(v70, v74); v70 = low; }
+    { let low = min(v71, v75); v75 = max(v71, v75); v71 = low; }
+    { let low = min(v76, v80); v80 = max(v76, v80); v76 = low; }
+    { let low = min(v77, v81); v81 = max(v77, v81); v77 = low; }
+    { let low = min(v78, v82); v82 = max(v78, v82); v78 = low; }
+    { let low = min(v79, v83); v83 = max(v79, v83); v79 = low; }
+    { let low = min(v84, v88); v88 = max(v84, v88); v84 = low; }
+    { let low = min(v85, v89); v89 = max(v85, v89); v85 = low; }
+    { let low = min(v86, v90); v90 = max(v86, v90); v86 = low; }
+    { let low = min(v87, v91); v91 = max(v87, v91); v87 = low; }
+    { let low = min(v100, v104); v104 = max(v100, v104); v100 = low; }
+    { let low = min(v101, v105); v105 = max(v101, v105); v101 = low; }
+    { let low = min(v102, v106); v106 = max(v102, v106); v102 = low; }
+    { let low = min(v103, v107); v107 = max(v103, v107); v103 = low; }
+    { let low = min(v108, v112); v112 = max(v108, v112); v108 = low; }
+    { let low = min(v109, v113); v113 = max(v109, v113); v109 = low; }
+    { let low = min(v110, v114); v114 = max(v110, v114); v110 = low; }
+    { let low = min(v111, v115); v115 = max(v111, v115); v111 = low; }
+    { let low = min(v116, v120); v120 = max(v116, v120); v116 = low; }
+    { let low = min(v117, v121); v121 = max(v117, v121); v117 = low; }
+    { let low = min(v118, v122); v122 = max(v118, v122); v118 = low; }
+    { let low = min(v119, v123); v123 = max(v119, v123); v119 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v6, v8); v8 = max(v6, v8); v6 = low; }
+    { let low = min(v7, v9); v9 = max(v7, v9); v7 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v14, v16); v16 = max(v14, v16); v14 = low; }
+    { let low = min(v15, v17); v17 = max(v15, v17); v15 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v22, v24); v24 = max(v22, v24); v22 = low; }
+    { let low = min(v23, v25); v25 = max(v23, v25); v23 = low; }
+    { let low = min(v26, v28); v28 = max(v26, v28); v26 = low; }
+    { let low = min(v27, v29); v29 = max(v27, v29); v27 = low; }
+    { let low = min(v34, v36); v36 = max(v34, v36); v34 = low; }
+    { let low = min(v35, v37); v37 = max(v35, v37); v35 = low; }
+    { let low = min(v38, v40); v40 = max(v38, v40); v38 = low; }
+    { let low = min(v39, v41); v41 = max(v39, v41); v39 = low; }
+    { let low = min(v42, v44); v44 = max(v42, v44); v42 = low; }
+    { let low = min(v43, v45); v45 = max(v43, v45); v43 = low; }
+    { let low = min(v46, v48); v48 = max(v46, v48); v46 = low; }
+    { let low = min(v47, v49); v49 = max(v47, v49); v47 = low; }
+    { let low = min(v50, v52); v52 = max(v50, v52); v50 = low; }
+    { let low = min(v51, v53); v53 = max(v51, v53); v51 = low; }
+    { let low = min(v54, v56); v56 = max(v54, v56); v54 = low; }
+    { let low = min(v55, v57); v57 = max(v55, v57); v55 = low; }
+    { let low = min(v58, v60); v60 = max(v58, v60); v58 = low; }
+    { let low = min(v59, v61); v61 = max(v59, v61); v59 = low; }
+    { let low = min(v66, v68); v68 = max(v66, v68); v66 = low; }
+    { let low = min(v67, v69); v69 = max(v67, v69); v67 = low; }
+    { let low = min(v70, v72); v72 = max(v70, v72); v70 = low; }
+    { let low = min(v71, v73); v73 = max(v71, v73); v71 = low; }
+    { let low = min(v74, v76); v76 = max(v74, v76); v74 = low; }
+    { let low = min(v75, v77); v77 = max(v75, v77); v75 = low; }
+    { let low = min(v78, v80); v80 = max(v78, v80); v78 = low; }
+    { let low = min(v79, v81); v81 = max(v79, v81); v79 = low; }
+    { let low = min(v82, v84); v84 = max(v82, v84); v82 = low; }
+    { let low = min(v83, v85); v85 = max(v83, v85); v83 = low; }
+    { let low = min(v86, v88); v88 = max(v86, v88); v86 = low; }
+    { let low = min(v87, v89); v89 = max(v87, v89); v87 = low; }
+    { let low = min(v90, v92); v92 = max(v90, v92); v90 = low; }
+    { let low = min(v91, v93); v93 = max(v91, v93); v91 = low; }
+    { let low = min(v98, v100); v100 = max(v98, v100); v98 = low; }
+    { let low = min(v99, v101); v101 = max(v99, v101); v99 = low; }
+    { let low = min(v102, v104); v104 = max(v102, v104); v102 = low; }
+    { let low = min(v103, v105); v105 = max(v103, v105); v103 = low; }
+    { let low = min(v106, v108); v108 = max(v106, v108); v106 = low; }
+    { let low = min(v107, v109); v109 = max(v107, v109); v107 = low; }
+    { let low = min(v110, v112); v112 = max(v110, v112); v110 = low; }
+    { let low = min(v111, v113); v113 = max(v111, v113); v111 = low; }
+    { let low = min(v114, v116); v116 = max(v114, v116); v114 = low; }
+    { let low = min(v115, v117); v117 = max(v115, v117); v115 = low; }
+    { let low = min(v118, v120); v120 = max(v118, v120); v118 = low; }
+    { let low = min(v119, v121); v121 = max(v119, v121); v119 = low; }
+    { let low = min(v122, v124); v124 = max(v122, v124); v122 = low; }
+    { let low = min(v123, v125); v125 = max(v123, v125); v123 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v7, v8); v8 = max(v7, v8); v7 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v15, v16); v16 = max(v15, v16); v15 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v23, v24); v24 = max(v23, v24); v23 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v27, v28); v28 = max(v27, v28); v27 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v35, v36); v36 = max(v35, v36); v35 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v39, v40); v40 = max(v39, v40); v39 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v43, v44); v44 = max(v43, v44); v43 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v47, v48); v48 = max(v47, v48); v47 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v51, v52); v52 = max(v51, v52); v51 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v55, v56); v56 = max(v55, v56); v55 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v59, v60); v60 = max(v59, v60); v59 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v65, v66); v66 = max(v65, v66); v65 = low; }
+    { let low = min(v67, v68); v68 = max(v67, v68); v67 = low; }
+    { let low = min(v69, v70); v70 = max(v69, v70); v69 = low; }
+    { let low = min(v71, v72); v72 = max(v71, v72); v71 = low; }
+    { let low = min(v73, v74); v74 = max(v73, v74); v73 = low; }
+    { let low = min(v75, v76); v76 = max(v75, v76); v75 = low; }
+    { let low = min(v77, v78); v78 = max(v77, v78); v77 = low; }
+    { let low = min(v79, v80); v80 = max(v79, v80); v79 = low; }
+    { let low = min(v81, v82); v82 = max(v81, v82); v81 = low; }
+    { let low = min(v83, v84); v84 = max(v83, v84); v83 = low; }
+    { let low = min(v85, v86); v86 = max(v85, v86); v85 = low; }
+    { let low = min(v87, v88); v88 = max(v87, v88); v87 = low; }
+    { let low = min(v89, v90); v90 = max(v89, v90); v89 = low; }
+    { let low = min(v91, v92); v92 = max(v91, v92); v91 = low; }
+    { let low = min(v93, v94); v94 = max(v93, v94); v93 = low; }
+    { let low = min(v97, v98); v98 = max(v97, v98); v97 = low; }
+    { let low = min(v99, v100); v100 = max(v99, v100); v99 = low; }
+    { let low = min(v101, v102); v102 = max(v101, v102); v101 = low; }
+    { let low = min(v103, v104); v104 = max(v103, v104); v103 = low; }
+    { let low = min(v105, v106); v106 = max(v105, v106); v105 = low; }
+    { let low = min(v107, v108); v108 = max(v107, v108); v107 = low; }
+    { let low = min(v109, v110); v110 = max(v109, v110); v109 = low; }
+    { let low = min(v111, v112); v112 = max(v111, v112); v111 = low; }
+    { let low = min(v113, v114); v114 = max(v113, v114); v113 = low; }
+    { let low = min(v115, v116); v116 = max(v115, v116); v115 = low; }
+    { let low = min(v117, v118); v118 = max(v117, v118); v117 = low; }
+    { let low = min(v119, v120); v120 = max(v119, v120); v119 = low; }
+    { let low = min(v121, v122); v122 = max(v121, v122); v121 = low; }
+    { let low = min(v123, v124); v124 = max(v123, v124); v123 = low; }
+    { let low = min(v125, v126); v126 = max(v125, v126); v125 = low; }
+    { let low = min(v0, v32); v32 = max(v0, v32); v0 = low; }
+    { let low = min(v1, v33); v33 = max(v1, v33); v1 = low; }
+    { let low = min(v2, v34); v34 = max(v2, v34); v2 = low; }
+    { let low = min(v3, v35); v35 = max(v3, v35); v3 = low; }
+    { let low = min(v4, v36); v36 = max(v4, v36); v4 = low; }
+    { let low = min(v5, v37); v37 = max(v5, v37); v5 = low; }
+    { let low = min(v6, v38); v38 = max(v6, v38); v6 = low; }
+    { let low = min(v7, v39); v39 = max(v7, v39); v7 = low; }
+    { let low = min(v8, v40); v40 = max(v8, v40); v8 = low; }
+    { let low = min(v9, v41); v41 = max(v9, v41); v9 = low; }
+    { let low = min(v10, v42); v42 = max(v10, v42); v10 = low; }
+    { let low = min(v11, v43); v43 = max(v11, v43); v11 = low; }
+    { let low = min(v12, v44); v44 = max(v12, v44); v12 = low; }
+    { let low = min(v13, v45); v45 = max(v13, v45); v13 = low; }
+    { let low = min(v14, v46); v46 = max(v14, v46); v14 = low; }
+    { let low = min(v15, v47); v47 = max(v15, v47); v15 = low; }
+    { let low = min(v16, v48); v48 = max(v16, v48); v16 = low; }
+    { let low = min(v17, v49); v49 = max(v17, v49); v17 = low; }
+    { let low = min(v18, v50); v50 = max(v18, v50); v18 = low; }
+    { let low = min(v19, v51); v51 = max(v19, v51); v19 = low; }
+    { let low = min(v20, v52); v52 = max(v20, v52); v20 = low; }
+    { let low = min(v21, v53); v53 = max(v21, v53); v21 = low; }
+    { let low = min(v22, v54); v54 = max(v22, v54); v22 = low; }
+    { let low = min(v23, v55); v55 = max(v23, v55); v23 = low; }
+    { let low = min(v24, v56); v56 = max(v24, v56); v24 = low; }
+    { let low = min(v25, v57); v57 = max(v25, v57); v25 = low; }
+    { let low = min(v26, v58); v58 = max(v26, v58); v26 = low; }
+    { let low = min(v27, v59); v59 = max(v27, v59); v27 = low; }
+    { let low = min(v28, v60); v60 = max(v28, v60); v28 = low; }
+    { let low = min(v29, v61); v61 = max(v29, v61); v29 = low; }
+    { let low = min(v30, v62); v62 = max(v30, v62); v30 = low; }
+    { let low = min(v31, v63); v63 = max(v31, v63); v31 = low; }
+    { let low = min(v64, v96); v96 = max(v64, v96); v64 = low; }
+    { let low = min(v65, v97); v97 = max(v65, v97); v65 = low; }
+    { let low = min(v66, v98); v98 = max(v66, v98); v66 = low; }
+    { let low = min(v67, v99); v99 = max(v67, v99); v67 = low; }
+    { let low = min(v68, v100); v100 = max(v68, v100); v68 = low; }
+    { let low = min(v69, v101); v101 = max(v69, v101); v69 = low; }
+    { let low = min(v70, v102); v102 = max(v70, v102); v70 = low; }
+    { let low = min(v71, v103); v103 = max(v71, v103); v71 = low; }
+    { let low = min(v72, v104); v104 = max(v72, v104); v72 = low; }
+    { let low = min(v73, v105); v105 = max(v73, v105); v73 = low; }
+    { let low = min(v74, v106); v106 = max(v74, v106); v74 = low; }
+    { let low = min(v75, v107); v107 = max(v75, v107); v75 = low; }
+    { let low = min(v76, v108); v108 = max(v76, v108); v76 = low; }
+    { let low = min(v77, v109); v109 = max(v77, v109); v77 = low; }
+    { let low = min(v78, v110); v110 = max(v78, v110); v78 = low; }
+    { let low = min(v79, v111); v111 = max(v79, v111); v79 = low; }
+    { let low = min(v80, v112); v112 = max(v80, v112); v80 = low; }
+    { let low = min(v81, v113); v113 = max(v81, v113); v81 = low; }
+    { let low = min(v82, v114); v114 = max(v82, v114); v82 = low; }
+    { let low = min(v83, v115); v115 = max(v83, v115); v83 = low; }
+    { let low = min(v84, v116); v116 = max(v84, v116); v84 = low; }
+    { let low = min(v85, v117); v117 = max(v85, v117); v85 = low; }
+    { let low = min(v86, v118); v118 = max(v86, v118); v86 = low; }
+    { let low = min(v87, v119); v119 = max(v87, v119); v87 = low; }
+    { let low = min(v88, v120); v120 = max(v88, v120); v88 = low; }
+    { let low = min(v89, v121); v121 = max(v89, v121); v89 = low; }
+    { let low = min(v90, v122); v122 = max(v90, v122); v90 = low; }
+    { let low = min(v91, v123); v123 = max(v91, v123); v91 = low; }
+    { let low = min(v92, v124); v124 = max(v92, v124); v92 = low; }
+    { let low = min(v93, v125); v125 = max(v93, v125); v93 = low; }
+    { let low = min(v94, v126); v126 = max(v94, v126); v94 = low; }
+    { let low = min(v95, v127); v127 = max(v95, v127); v95 = low; }
+    { let low = min(v16, v32); v32 = max(v16, v32); v16 = low; }
+    { let low = min(v17, v33); v33 = max(v17, v33); v17 = low; }
+    { let low = min(v18, v34); v34 = max(v18, v34); v18 = low; }
+    { let low = min(v19, v35); v35 = max(v19, v35); v19 = low; }
+    { let low = min(v20, v36); v36 = max(v20, v36); v20 = low; }
+    { let low = min(v21, v37); v37 = max(v21, v37); v21 = low; }
+    { let low = min(v22, v38); v38 = max(v22, v38); v22 = low; }
+    { let low = min(v23, v39); v39 = max(v23, v39); v23 = low; }
+    { let low = min(v24, v40); v40 = max(v24, v40); v24 = low; }
+    { let low = min(v25, v41); v41 = max(v25, v41); v25 = low; }
+    { let low = min(v26, v42); v42 = max(v26, v42); v26 = low; }
+    { let low = min(v27, v43); v43 = max(v27, v43); v27 = low; }
+    { let low = min(v28, v44); v44 = max(v28, v44); v28 = low; }
+    { let low = min(v29, v45); v45 = max(v29, v45); v29 = low; }
+    { let low = min(v30, v46); v46 = max(v30, v46); v30 = low; }
+    { let low = min(v31, v47); v47 = max(v31, v47); v31 = low; }
+    { let low = min(v80, v96); v96 = max(v80, v96); v80 = low; }
+    { let low = min(v81, v97); v97 = max(v81, v97); v81 = low; }
+    { let low = min(v82, v98); v98 = max(v82, v98); v82 = low; }
+    { let low = min(v83, v99); v99 = max(v83, v99); v83 = low; }
+    { let low = min(v84, v100); v100 = max(v84, v100); v84 = low; }
+    { let low = min(v85, v101); v101 = max(v85, v101); v85 = low; }
+    { let low = min(v86, v102); v102 = max(v86, v102); v86 = low; }
+    { let low = min(v87, v103); v103 = max(v87, v103); v87 = low; }
+    { let low = min(v88, v104); v104 = max(v88, v104); v88 = low; }
+    { let low = min(v89, v105); v105 = max(v89, v105); v89 = low; }
+    { let low = min(v90, v106); v106 = max(v90, v106); v90 = low; }
+    { let low = min(v91, v107); v107 = max(v91, v107); v91 = low; }
+    { let low = min(v92, v108); v108 = max(v92, v108); v92 = low; }
+    { let low = min(v93, v109); v109 = max(v93, v109); v93 = low; }
+    { let low = min(v94, v110); v110 = max(v94, v110); v94 = low; }
+    { let low = min(v95, v111); v111 = max(v95, v111); v95 = low; }
+    { let low = min(v8, v16); v16 = max(v8, v16); v8 = low; }
+    { let low = min(v9, v17); v17 = max(v9, v17); v9 = low; }
+    { let low = min(v10, v18); v18 = max(v10, v18); v10 = low; }
+    { let low = min(v11, v19); v19 = max(v11, v19); v11 = low; }
+    { let low = min(v12, v20); v20 = max(v12, v20); v12 = low; }
+    { let low = min(v13, v21); v21 = max(v13, v21); v13 = low; }
+    { let low = min(v14, v22); v22 = max(v14, v22); v14 = low; }
+    { let low = min(v15, v23); v23 = max(v15, v23); v15 = low; }
+    { let low = min(v24, v32); v32 = max(v24, v32); v24 = low; }
+    { let low = min(v25, v33); v33 = max(v25, v33); v25 = low; }
+    { let low = min(v26, v34); v34 = max(v26, v34); v26 = low; }
+    { let low = min(v27, v35); v35 = max(v27, v35); v27 = low; }
+    { let low = min(v28, v36); v36 = max(v28, v36); v28 = low; }
+    { let low = min(v29, v37); v37 = max(v29, v37); v29 = low; }
+    { let low = min(v30, v38); v38 = max(v30, v38); v30 = low; }
+    { let low = min(v31, v39); v39 = max(v31, v39); v31 = low; }
+    { let low = min(v40, v48); v48 = max(v40, v48); v40 = low; }
+    { let low = min(v41, v49); v49 = max(v41, v49); v41 = low; }
+    { let low = min(v42, v50); v50 = max(v42, v50); v42 = low; }
+    { let low = min(v43, v51); v51 = max(v43, v51); v43 = low; }
+    { let low = min(v44, v52); v52 = max(v44, v52); v44 = low; }
+    { let low = min(v45, v53); v53 = max(v45, v53); v45 = low; }
+    { let low = min(v46, v54); v54 = max(v46, v54); v46 = low; }
+    { let low = min(v47, v55); v55 = max(v47, v55); v47 = low; }
+    { let low = min(v72, v80); v80 = max(v72, v80); v72 = low; }
+    { let low = min(v73, v81); v81 = max(v73, v81); v73 = low; }
+    { let low = min(v74, v82); v82 = max(v74, v82); v74 = low; }
+    { let low = min(v75, v83); v83 = max(v75, v83); v75 = low; }
+    { let low = min(v76, v84); v84 = max(v76, v84); v76 = low; }
+    { let low = min(v77, v85); v85 = max(v77, v85); v77 = low; }
+    { let low = min(v78, v86); v86 = max(v78, v86); v78 = low; }
+    { let low = min(v79, v87); v87 = max(v79, v87); v79 = low; }
+    { let low = min(v88, v96); v96 = max(v88, v96); v88 = low; }
+    { let low = min(v89, v97); v97 = max(v89, v97); v89 = low; }
+    { let low = min(v90, v98); v98 = max(v90, v98); v90 = low; }
+    { let low = min(v91, v99); v99 = max(v91, v99); v91 = low; }
+    { let low = min(v92, v100); v100 = max(v92, v100); v92 = low; }
+    { let low = min(v93, v101); v101 = max(v93, v101); v93 = low; }
+    { let low = min(v94, v102); v102 = max(v94, v102); v94 = low; }
+    { let low = min(v95, v103); v103 = max(v95, v103); v95 = low; }
+    { let low = min(v104, v112); v112 = max(v104, v112); v104 = low; }
+    { let low = min(v105, v113); v113 = max(v105, v113); v105 = low; }
+    { let low = min(v106, v114); v114 = max(v106, v114); v106 = low; }
+    { let low = min(v107, v115); v115 = max(v107, v115); v107 = low; }
+    { let low = min(v108, v116); v116 = max(v108, v116); v108 = low; }
+    { let low = min(v109, v117); v117 = max(v109, v117); v109 = low; }
+    { let low = min(v110, v118); v118 = max(v110, v118); v110 = low; }
+    { let low = min(v111, v119); v119 = max(v111, v119); v111 = low; }
+    { let low = min(v4, v8); v8 = max(v4, v8); v4 = low; }
+    { let low = min(v5, v9); v9 = max(v5, v9); v5 = low; }
+    { let low = min(v6, v10); v10 = max(v6, v10); v6 = low; }
+    { let low = min(v7, v11); v11 = max(v7, v11); v7 = low; }
+    { let low = min(v12, v16); v16 = max(v12, v16); v12 = low; }
+    { let low = min(v13, v17); v17 = max(v13, v17); v13 = low; }
+    { let low = min(v14, v18); v18 = max(v14, v18); v14 = low; }
+    { let low = min(v15, v19); v19 = max(v15, v19); v15 = low; }
+    { let low = min(v20, v24); v24 = max(v20, v24); v20 = low; }
+    { let low = min(v21, v25); v25 = max(v21, v25); v21 = low; }
+    { let low = min(v22, v26); v26 = max(v22, v26); v22 = low; }
+    { let low = min(v23, v27); v27 = max(v23, v27); v23 = low; }
+    { let low = min(v28, v32); v32 = max(v28, v32); v28 = low; }
+    { let low = min(v29, v33); v33 = max(v29, v33); v29 = low; }
+    { let low = min(v30, v34); v34 = max(v30, v34); v30 = low; }
+    { let low = min(v31, v35); v35 = max(v31, v35); v31 = low; }
+    { let low = min(v36, v40); v40 = max(v36, v40); v36 = low; }
+    { let low = min(v37, v41); v41 = max(v37, v41); v37 = low; }
+    { let low = min(v38, v42); v42 = max(v38, v42); v38 = low; }
+    { let low = min(v39, v43); v43 = max(v39, v43); v39 = low; }
+    { let low = min(v44, v48); v48 = max(v44, v48); v44 = low; }
+    { let low = min(v45, v49); v49 = max(v45, v49); v45 = low; }
+    { let low = min(v46, v50); v50 = max(v46, v50); v46 = low; }
+    { let low = min(v47, v51); v51 = max(v47, v51); v47 = low; }
+    { let low = min(v52, v56); v56 = max(v52, v56); v52 = low; }
+    { let low = min(v53, v57); v57 = max(v53, v57); v53 = low; }
+    { let low = min(v54, v58); v58 = max(v54, v58); v54 = low; }
+    { let low = min(v55, v59); v59 = max(v55, v59); v55 = low; }
+    { let low = min(v68, v72); v72 = max(v68, v72); v68 = low; }
+    { let low = min(v69, v73); v73 = max(v69, v73); v69 = low; }
+    { let low = min(v70, v74); v74 = max(v70, v74); v70 = low; }
+    { let low = min(v71, v75); v75 = max(v71, v75); v71 = low; }
+    { let low = min(v76, v80); v80 = max(v76, v80); v76 = low; }
+    { let low = min(v77, v81); v81 = max(v77, v81); v77 = low; }
+    { let low = min(v78, v82); v82 = max(v78, v82); v78 = low; }
+    { let low = min(v79, v83); v83 = max(v79, v83); v79 = low; }
+    { let low = min(v84, v88); v88 = max(v84, v88); v84 = low; }
+    { let low = min(v85, v89); v89 = max(v85, v89); v85 = low; }
+    { let low = min(v86, v90); v90 = max(v86, v90); v86 = low; }
+    { let low = min(v87, v91); v91 = max(v87, v91); v87 = low; }
+    { let low = min(v92, v96); v96 = max(v92, v96); v92 = low; }
+    { let low = min(v93, v97); v97 = max(v93, v97); v93 = low; }
+    { let low = min(v94, v98); v98 = max(v94, v98); v94 = low; }
+    { let low = min(v95, v99); v99 = max(v95, v99); v95 = low; }
+    { let low = min(v100, v104); v104 = max(v100, v104); v100 = low; }
+    { let low = min(v101, v105); v105 = max(v101, v105); v101 = low; }
+    { let low = min(v102, v106); v106 = max(v102, v106); v102 = low; }
+    { let low = min(v103, v107); v107 = max(v103, v107); v103 = low; }
+    { let low = min(v108, v112); v112 = max(v108, v112); v108 = low; }
+    { let low = min(v109, v113); v113 = max(v109, v113); v109 = low; }
+    { let low = min(v110, v114); v114 = max(v110, v114); v110 = low; }
+    { let low = min(v111, v115); v115 = max(v111, v115); v111 = low; }
+    { let low = min(v116, v120); v120 = max(v116, v120); v116 = low; }
+    { let low = min(v117, v121); v121 = max(v117, v121); v117 = low; }
+    { let low = min(v118, v122); v122 = max(v118, v122); v118 = low; }
+    { let low = min(v119, v123); v123 = max(v119, v123); v119 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v6, v8); v8 = max(v6, v8); v6 = low; }
+    { let low = min(v7, v9); v9 = max(v7, v9); v7 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v14, v16); v16 = max(v14, v16); v14 = low; }
+    { let low = min(v15, v17); v17 = max(v15, v17); v15 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v22, v24); v24 = max(v22, v24); v22 = low; }
+    { let low = min(v23, v25); v25 = max(v23, v25); v23 = low; }
+    { let low = min(v26, v28); v28 = max(v26, v28); v26 = low; }
+    { let low = min(v27, v29); v29 = max(v27, v29); v27 = low; }
+    { let low = min(v30, v32); v32 = max(v30, v32); v30 = low; }
+    { let low = min(v31, v33); v33 = max(v31, v33); v31 = low; }
+    { let low = min(v34, v36); v36 = max(v34, v36); v34 = low; }
+    { let low = min(v35, v37); v37 = max(v35, v37); v35 = low; }
+    { let low = min(v38, v40); v40 = max(v38, v40); v38 = low; }
+    { let low = min(v39, v41); v41 = max(v39, v41); v39 = low; }
+    { let low = min(v42, v44); v44 = max(v42, v44); v42 = low; }
+    { let low = min(v43, v45); v45 = max(v43, v45); v43 = low; }
+    { let low = min(v46, v48); v48 = max(v46, v48); v46 = low; }
+    { let low = min(v47, v49); v49 = max(v47, v49); v47 = low; }
+    { let low = min(v50, v52); v52 = max(v50, v52); v50 = low; }
+    { let low = min(v51, v53); v53 = max(v51, v53); v51 = low; }
+    { let low = min(v54, v56); v56 = max(v54, v56); v54 = low; }
+    { let low = min(v55, v57); v57 = max(v55, v57); v55 = low; }
+    { let low = min(v58, v60); v60 = max(v58, v60); v58 = low; }
+    { let low = min(v59, v61); v61 = max(v59, v61); v59 = low; }
+    { let low = min(v66, v68); v68 = max(v66, v68); v66 = low; }
+    { let low = min(v67, v69); v69 = max(v67, v69); v67 = low; }
+    { let low = min(v70, v72); v72 = max(v70, v72); v70 = low; }
+    { let low = min(v71, v73); v73 = max(v71, v73); v71 = low; }
+    { let low = min(v74, v76); v76 = max(v74, v76); v74 = low; }
+    { let low = min(v75, v77); v77 = max(v75, v77); v75 = low; }
+    { let low = min(v78, v80); v80 = max(v78, v80); v78 = low; }
+    { let low = min(v79, v81); v81 = max(v79, v81); v79 = low; }
+    { let low = min(v82, v84); v84 = max(v82, v84); v82 = low; }
+    { let low = min(v83, v85); v85 = max(v83, v85); v83 = low; }
+    { let low = min(v86, v88); v88 = max(v86, v88); v86 = low; }
+    { let low = min(v87, v89); v89 = max(v87, v89); v87 = low; }
+    { let low = min(v90, v92); v92 = max(v90, v92); v90 = low; }
+    { let low = min(v91, v93); v93 = max(v91, v93); v91 = low; }
+    { let low = min(v94, v96); v96 = max(v94, v96); v94 = low; }
+    { let low = min(v95, v97); v97 = max(v95, v97); v95 = low; }
+    { let low = min(v98, v100); v100 = max(v98, v100); v98 = low; }
+    { let low = min(v99, v101); v101 = max(v99, v101); v99 = low; }
+    { let low = min(v102, v104); v104 = max(v102, v104); v102 = low; }
+    { let low = min(v103, v105); v105 = max(v103, v105); v103 = low; }
+    { let low = min(v106, v108); v108 = max(v106, v108); v106 = low; }
+    { let low = min(v107, v109); v109 = max(v107, v109); v107 = low; }
+    { let low = min(v110, v112); v112 = max(v110, v112); v110 = low; }
+    { let low = min(v111, v113); v113 = max(v111, v113); v111 = low; }
+    { let low = min(v114, v116); v116 = max(v114, v116); v114 = low; }
+    { let low = min(v115, v117); v117 = max(v115, v117); v115 = low; }
+    { let low = min(v118, v120); v120 = max(v118, v120); v118 = low; }
+    { let low = min(v119, v121); v121 = max(v119, v121); v119 = low; }
+    { let low = min(v122, v124); v124 = max(v122, v124); v122 = low; }
+    { let low = min(v123, v125); v125 = max(v123, v125); v123 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v7, v8); v8 = max(v7, v8); v7 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v15, v16); v16 = max(v15, v16); v15 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v23, v24); v24 = max(v23, v24); v23 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v27, v28); v28 = max(v27, v28); v27 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v31, v32); v32 = max(v31, v32); v31 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v35, v36); v36 = max(v35, v36); v35 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v39, v40); v40 = max(v39, v40); v39 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v43, v44); v44 = max(v43, v44); v43 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v47, v48); v48 = max(v47, v48); v47 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v51, v52); v52 = max(v51, v52); v51 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v55, v56); v56 = max(v55, v56); v55 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v59, v60); v60 = max(v59, v60); v59 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v65, v66); v66 = max(v65, v66); v65 = low; }
+    { let low = min(v67, v68); v68 = max(v67, v68); v67 = low; }
+    { let low = min(v69, v70); v70 = max(v69, v70); v69 = low; }
+    { let low = min(v71, v72); v72 = max(v71, v72); v71 = low; }
+    { let low = min(v73, v74); v74 = max(v73, v74); v73 = low; }
+    { let low = min(v75, v76); v76 = max(v75, v76); v75 = low; }
+    { let low = min(v77, v78); v78 = max(v77, v78); v77 = low; }
+    { let low = min(v79, v80); v80 = max(v79, v80); v79 = low; }
+    { let low = min(v81, v82); v82 = max(v81, v82); v81 = low; }
+    { let low = min(v83, v84); v84 = max(v83, v84); v83 = low; }
+    { let low = min(v85, v86); v86 = max(v85, v86); v85 = low; }
+    { let low = min(v87, v88); v88 = max(v87, v88); v87 = low; }
+    { let low = min(v89, v90); v90 = max(v89, v90); v89 = low; }
+    { let low = min(v91, v92); v92 = max(v91, v92); v91 = low; }
+    { let low = min(v93, v94); v94 = max(v93, v94); v93 = low; }
+    { let low = min(v95, v96); v96 = max(v95, v96); v95 = low; }
+    { let low = min(v97, v98); v98 = max(v97, v98); v97 = low; }
+    { let low = min(v99, v100); v100 = max(v99, v100); v99 = low; }
+    { let low = min(v101, v102); v102 = max(v101, v102); v101 = low; }
+    { let low = min(v103, v104); v104 = max(v103, v104); v103 = low; }
+    { let low = min(v105, v106); v106 = max(v105, v106); v105 = low; }
+    { let low = min(v107, v108); v108 = max(v107, v108); v107 = low; }
+    { let low = min(v109, v110); v110 = max(v109, v110); v109 = low; }
+    { let low = min(v111, v112); v112 = max(v111, v112); v111 = low; }
+    { let low = min(v113, v114); v114 = max(v113, v114); v113 = low; }
+    { let low = min(v115, v116); v116 = max(v115, v116); v115 = low; }
+    { let low = min(v117, v118); v118 = max(v117, v118); v117 = low; }
+    { let low = min(v119, v120); v120 = max(v119, v120); v119 = low; }
+    { let low = min(v121, v122); v122 = max(v121, v122); v121 = low; }
+    { let low = min(v123, v124); v124 = max(v123, v124); v123 = low; }
+    { let low = min(v125, v126); v126 = max(v125, v126); v125 = low; }
+    { let low = min(v0, v64); v64 = max(v0, v64); v0 = low; }
+    { let low = min(v1, v65); v65 = max(v1, v65); v1 = low; }
+    { let low = min(v2, v66); v66 = max(v2, v66); v2 = low; }
+    { let low = min(v3, v67); v67 = max(v3, v67); v3 = low; }
+    { let low = min(v4, v68); v68 = max(v4, v68); v4 = low; }
+    { let low = min(v5, v69); v69 = max(v5, v69); v5 = low; }
+    { let low = min(v6, v70); v70 = max(v6, v70); v6 = low; }
+    { let low = min(v7, v71); v71 = max(v7, v71); v7 = low; }
+    { let low = min(v8, v72); v72 = max(v8, v72); v8 = low; }
+    { let low = min(v9, v73); v73 = max(v9, v73); v9 = low; }
+    { let low = min(v10, v74); v74 = max(v10, v74); v10 = low; }
+    { let low = min(v11, v75); v75 = max(v11, v75); v11 = low; }
+    { let low = min(v12, v76); v76 = max(v12, v76); v12 = low; }
+    { let low = min(v13, v77); v77 = max(v13, v77); v13 = low; }
+    { let low = min(v14, v78); v78 = max(v14, v78); v14 = low; }
+    { let low = min(v15, v79); v79 = max(v15, v79); v15 = low; }
+    { let low = min(v16, v80); v80 = max(v16, v80); v16 = low; }
+    { let low = min(v17, v81); v81 = max(v17, v81); v17 = low; }
+    { let low = min(v18, v82); v82 = max(v18, v82); v18 = low; }
+    { let low = min(v19, v83); v83 = max(v19, v83); v19 = low; }
+    { let low = min(v20, v84); v84 = max(v20, v84); v20 = low; }
+    { let low = min(v21, v85); v85 = max(v21, v85); v21 = low; }
+    { let low = min(v22, v86); v86 = max(v22, v86); v22 = low; }
+    { let low = min(v23, v87); v87 = max(v23, v87); v23 = low; }
+    { let low = min(v24, v88); v88 = max(v24, v88); v24 = low; }
+    { let low = min(v25, v89); v89 = max(v25, v89); v25 = low; }
+    { let low = min(v26, v90); v90 = max(v26, v90); v26 = low; }
+    { let low = min(v27, v91); v91 = max(v27, v91); v27 = low; }
+    { let low = min(v28, v92); v92 = max(v28, v92); v28 = low; }
+    { let low = min(v29, v93); v93 = max(v29, v93); v29 = low; }
+    { let low = min(v30, v94); v94 = max(v30, v94); v30 = low; }
+    { let low = min(v31, v95); v95 = max(v31, v95); v31 = low; }
+    { let low = min(v32, v96); v96 = max(v32, v96); v32 = low; }
+    { let low = min(v33, v97); v97 = max(v33, v97); v33 = low; }
+    { let low = min(v34, v98); v98 = max(v34, v98); v34 = low; }
+    { let low = min(v35, v99); v99 = max(v35, v99); v35 = low; }
+    { let low = min(v36, v100); v100 = max(v36, v100); v36 = low; }
+    { let low = min(v37, v101); v101 = max(v37, v101); v37 = low; }
+    { let low = min(v38, v102); v102 = max(v38, v102); v38 = low; }
+    { let low = min(v39, v103); v103 = max(v39, v103); v39 = low; }
+    { let low = min(v40, v104); v104 = max(v40, v104); v40 = low; }
+    { let low = min(v41, v105); v105 = max(v41, v105); v41 = low; }
+    { let low = min(v42, v106); v106 = max(v42, v106); v42 = low; }
+    { let low = min(v43, v107); v107 = max(v43, v107); v43 = low; }
+    { let low = min(v44, v108); v108 = max(v44, v108); v44 = low; }
+    { let low = min(v45, v109); v109 = max(v45, v109); v45 = low; }
+    { let low = min(v46, v110); v110 = max(v46, v110); v46 = low; }
+    { let low = min(v47, v111); v111 = max(v47, v111); v47 = low; }
+    { let low = min(v48, v112); v112 = max(v48, v112); v48 = low; }
+    { let low = min(v49, v113); v113 = max(v49, v113); v49 = low; }
+    { let low = min(v50, v114); v114 = max(v50, v114); v50 = low; }
+    { let low = min(v51, v115); v115 = max(v51, v115); v51 = low; }
+    { let low = min(v52, v116); v116 = max(v52, v116); v52 = low; }
+    { let low = min(v53, v117); v117 = max(v53, v117); v53 = low; }
+    { let low = min(v54, v118); v118 = max(v54, v118); v54 = low; }
+    { let low = min(v55, v119); v119 = max(v55, v119); v55 = low; }
+    { let low = min(v56, v120); v120 = max(v56, v120); v56 = low; }
+    { let low = min(v57, v121); v121 = max(v57, v121); v57 = low; }
+    { let low = min(v58, v122); v122 = max(v58, v122); v58 = low; }
+    { let low = min(v59, v123); v123 = max(v59, v123); v59 = low; }
+    { let low = min(v60, v124); v124 = max(v60, v124); v60 = low; }
+    { let low = min(v61, v125); v125 = max(v61, v125); v61 = low; }
+    { let low = min(v62, v126); v126 = max(v62, v126); v62 = low; }
+    { let low = min(v63, v127); v127 = max(v63, v127); v63 = low; }
+    { let low = min(v32, v64); v64 = max(v32, v64); v32 = low; }
+    { let low = min(v33, v65); v65 = max(v33, v65); v33 = low; }
+    { let low = min(v34, v66); v66 = max(v34, v66); v34 = low; }
+    { let low = min(v35, v67); v67 = max(v35, v67); v35 = low; }
+    { let low = min(v36, v68); v68 = max(v36, v68); v36 = low; }
+    { let low = min(v37, v69); v69 = max(v37, v69); v37 = low; }
+    { let low = min(v38, v70); v70 = max(v38, v70); v38 = low; }
+    { let low = min(v39, v71); v71 = max(v39, v71); v39 = low; }
+    { let low = min(v40, v72); v72 = max(v40, v72); v40 = low; }
+    { let low = min(v41, v73); v73 = max(v41, v73); v41 = low; }
+    { let low = min(v42, v74); v74 = max(v42, v74); v42 = low; }
+    { let low = min(v43, v75); v75 = max(v43, v75); v43 = low; }
+    { let low = min(v44, v76); v76 = max(v44, v76); v44 = low; }
+    { let low = min(v45, v77); v77 = max(v45, v77); v45 = low; }
+    { let low = min(v46, v78); v78 = max(v46, v78); v46 = low; }
+    { let low = min(v47, v79); v79 = max(v47, v79); v47 = low; }
+    { let low = min(v48, v80); v80 = max(v48, v80); v48 = low; }
+    { let low = min(v49, v81); v81 = max(v49, v81); v49 = low; }
+    { let low = min(v50, v82); v82 = max(v50, v82); v50 = low; }
+    { let low = min(v51, v83); v83 = max(v51, v83); v51 = low; }
+    { let low = min(v52, v84); v84 = max(v52, v84); v52 = low; }
+    { let low = min(v53, v85); v85 = max(v53, v85); v53 = low; }
+    { let low = min(v54, v86); v86 = max(v54, v86); v54 = low; }
+    { let low = min(v55, v87); v87 = max(v55, v87); v55 = low; }
+    { let low = min(v56, v88); v88 = max(v56, v88); v56 = low; }
+    { let low = min(v57, v89); v89 = max(v57, v89); v57 = low; }
+    { let low = min(v58, v90); v90 = max(v58, v90); v58 = low; }
+    { let low = min(v59, v91); v91 = max(v59, v91); v59 = low; }
+    { let low = min(v60, v92); v92 = max(v60, v92); v60 = low; }
+    { let low = min(v61, v93); v93 = max(v61, v93); v61 = low; }
+    { let low = min(v62, v94); v94 = max(v62, v94); v62 = low; }
+    { let low = min(v63, v95); v95 = max(v63, v95); v63 = low; }
+    { let low = min(v16, v32); v32 = max(v16, v32); v16 = low; }
+    { let low = min(v17, v33); v33 = max(v17, v33); v17 = low; }
+    { let low = min(v18, v34); v34 = max(v18, v34); v18 = low; }
+    { let low = min(v19, v35); v35 = max(v19, v35); v19 = low; }
+    { let low = min(v20, v36); v36 = max(v20, v36); v20 = low; }
+    { let low = min(v21, v37); v37 = max(v21, v37); v21 = low; }
+    { let low = min(v22, v38); v38 = max(v22, v38); v22 = low; }
+    { let low = min(v23, v39); v39 = max(v23, v39); v23 = low; }
+    { let low = min(v24, v40); v40 = max(v24, v40); v24 = low; }
+    { let low = min(v25, v41); v41 = max(v25, v41); v25 = low; }
+    { let low = min(v26, v42); v42 = max(v26, v42); v26 = low; }
+    { let low = min(v27, v43); v43 = max(v27, v43); v27 = low; }
+    { let low = min(v28, v44); v44 = max(v28, v44); v28 = low; }
+    { let low = min(v29, v45); v45 = max(v29, v45); v29 = low; }
+    { let low = min(v30, v46); v46 = max(v30, v46); v30 = low; }
+    { let low = min(v31, v47); v47 = max(v31, v47); v31 = low; }
+    { let low = min(v48, v64); v64 = max(v48, v64); v48 = low; }
+    { let low = min(v49, v65); v65 = max(v49, v65); v49 = low; }
+    { let low = min(v50, v66); v66 = max(v50, v66); v50 = low; }
+    { let low = min(v51, v67); v67 = max(v51, v67); v51 = low; }
+    { let low = min(v52, v68); v68 = max(v52, v68); v52 = low; }
+    { let low = min(v53, v69); v69 = max(v53, v69); v53 = low; }
+    { let low = min(v54, v70); v70 = max(v54, v70); v54 = low; }
+    { let low = min(v55, v71); v71 = max(v55, v71); v55 = low; }
+    { let low = min(v56, v72); v72 = max(v56, v72); v56 = low; }
+    { let low = min(v57, v73); v73 = max(v57, v73); v57 = low; }
+    { let low = min(v58, v74); v74 = max(v58, v74); v58 = low; }
+    { let low = min(v59, v75); v75 = max(v59, v75); v59 = low; }
+    { let low = min(v60, v76); v76 = max(v60, v76); v60 = low; }
+    { let low = min(v61, v77); v77 = max(v61, v77); v61 = low; }
+    { let low = min(v62, v78); v78 = max(v62, v78); v62 = low; }
+    { let low = min(v63, v79); v79 = max(v63, v79); v63 = low; }
+    { let low = min(v80, v96); v96 = max(v80, v96); v80 = low; }
+    { let low = min(v81, v97); v97 = max(v81, v97); v81 = low; }
+    { let low = min(v82, v98); v98 = max(v82, v98); v82 = low; }
+    { let low = min(v83, v99); v99 = max(v83, v99); v83 = low; }
+    { let low = min(v84, v100); v100 = max(v84, v100); v84 = low; }
+    { let low = min(v85, v101); v101 = max(v85, v101); v85 = low; }
+    { let low = min(v86, v102); v102 = max(v86, v102); v86 = low; }
+    { let low = min(v87, v103); v103 = max(v87, v103); v87 = low; }
+    { let low = min(v88, v104); v104 = max(v88, v104); v88 = low; }
+    { let low = min(v89, v105); v105 = max(v89, v105); v89 = low; }
+    { let low = min(v90, v106); v106 = max(v90, v106); v90 = low; }
+    { let low = min(v91, v107); v107 = max(v91, v107); v91 = low; }
+    { let low = min(v92, v108); v108 = max(v92, v108); v92 = low; }
+    { let low = min(v93, v109); v109 = max(v93, v109); v93 = low; }
+    { let low = min(v94, v110); v110 = max(v94, v110); v94 = low; }
+    { let low = min(v95, v111); v111 = max(v95, v111); v95 = low; }
+    { let low = min(v8, v16); v16 = max(v8, v16); v8 = low; }
+    { let low = min(v9, v17); v17 = max(v9, v17); v9 = low; }
+    { let low = min(v10, v18); v18 = max(v10, v18); v10 = low; }
+    { let low = min(v11, v19); v19 = max(v11, v19); v11 = low; }
+    { let low = min(v12, v20); v20 = max(v12, v20); v12 = low; }
+    { let low = min(v13, v21); v21 = max(v13, v21); v13 = low; }
+    { let low = min(v14, v22); v22 = max(v14, v22); v14 = low; }
+    { let low = min(v15, v23); v23 = max(v15, v23); v15 = low; }
+    { let low = min(v24, v32); v32 = max(v24, v32); v24 = low; }
+    { let low = min(v25, v33); v33 = max(v25, v33); v25 = low; }
+    { let low = min(v26, v34); v34 = max(v26, v34); v26 = low; }
+    { let low = min(v27, v35); v35 = max(v27, v35); v27 = low; }
+    { let low = min(v28, v36); v36 = max(v28, v36); v28 = low; }
+    { let low = min(v29, v37); v37 = max(v29, v37); v29 = low; }
+    { let low = min(v30, v38); v38 = max(v30, v38); v30 = low; }
+    { let low = min(v31, v39); v39 = max(v31, v39); v31 = low; }
+    { let low = min(v40, v48); v48 = max(v40, v48); v40 = low; }
+    { let low = min(v41, v49); v49 = max(v41, v49); v41 = low; }
+    { let low = min(v42, v50); v50 = max(v42, v50); v42 = low; }
+    { let low = min(v43, v51); v51 = max(v43, v51); v43 = low; }
+    { let low = min(v44, v52); v52 = max(v44, v52); v44 = low; }
+    { let low = min(v45, v53); v53 = max(v45, v53); v45 = low; }
+    { let low = min(v46, v54); v54 = max(v46, v54); v46 = low; }
+    { let low = min(v47, v55); v55 = max(v47, v55); v47 = low; }
+    { let low = min(v56, v64); v64 = max(v56, v64); v56 = low; }
+    { let low = min(v57, v65); v65 = max(v57, v65); v57 = low; }
+    { let low = min(v58, v66); v66 = max(v58, v66); v58 = low; }
+    { let low = min(v59, v67); v67 = max(v59, v67); v59 = low; }
+    { let low = min(v60, v68); v68 = max(v60, v68); v60 = low; }
+    { let low = min(v61, v69); v69 = max(v61, v69); v61 = low; }
+    { let low = min(v62, v70); v70 = max(v62, v70); v62 = low; }
+    { let low = min(v63, v71); v71 = max(v63, v71); v63 = low; }
+    { let low = min(v72, v80); v80 = max(v72, v80); v72 = low; }
+    { let low = min(v73, v81); v81 = max(v73, v81); v73 = low; }
+    { let low = min(v74, v82); v82 = max(v74, v82); v74 = low; }
+    { let low = min(v75, v83); v83 = max(v75, v83); v75 = low; }
+    { let low = min(v76, v84); v84 = max(v76, v84); v76 = low; }
+    { let low = min(v77, v85); v85 = max(v77, v85); v77 = low; }
+    { let low = min(v78, v86); v86 = max(v78, v86); v78 = low; }
+    { let low = min(v79, v87); v87 = max(v79, v87); v79 = low; }
+    { let low = min(v88, v96); v96 = max(v88, v96); v88 = low; }
+    { let low = min(v89, v97); v97 = max(v89, v97); v89 = low; }
+    { let low = min(v90, v98); v98 = max(v90, v98); v90 = low; }
+    { let low = min(v91, v99); v99 = max(v91, v99); v91 = low; }
+    { let low = min(v92, v100); v100 = max(v92, v100); v92 = low; }
+    { let low = min(v93, v101); v101 = max(v93, v101); v93 = low; }
+    { let low = min(v94, v102); v102 = max(v94, v102); v94 = low; }
+    { let low = min(v95, v103); v103 = max(v95, v103); v95 = low; }
+    { let low = min(v104, v112); v112 = max(v104, v112); v104 = low; }
+    { let low = min(v105, v113); v113 = max(v105, v113); v105 = low; }
+    { let low = min(v106, v114); v114 = max(v106, v114); v106 = low; }
+    { let low = min(v107, v115); v115 = max(v107, v115); v107 = low; }
+    { let low = min(v108, v116); v116 = max(v108, v116); v108 = low; }
+    { let low = min(v109, v117); v117 = max(v109, v117); v109 = low; }
+    { let low = min(v110, v118); v118 = max(v110, v118); v110 = low; }
+    { let low = min(v111, v119); v119 = max(v111, v119); v111 = low; }
+    { let low = min(v4, v8); v8 = max(v4, v8); v4 = low; }
+    { let low = min(v5, v9); v9 = max(v5, v9); v5 = low; }
+    { let low = min(v6, v10); v10 = max(v6, v10); v6 = low; }
+    { let low = min(v7, v11); v11 = max(v7, v11); v7 = low; }
+    { let low = min(v12, v16); v16 = max(v12, v16); v12 = low; }
+    { let low = min(v13, v17); v17 = max(v13, v17); v13 = low; }
+    { let low = min(v14, v18); v18 = max(v14, v18); v14 = low; }
+    { let low = min(v15, v19); v19 = max(v15, v19); v15 = low; }
+    { let low = min(v20, v24); v24 = max(v20, v24); v20 = low; }
+    { let low = min(v21, v25); v25 = max(v21, v25); v21 = low; }
+    { let low = min(v22, v26); v26 = max(v22, v26); v22 = low; }
+    { let low = min(v23, v27); v27 = max(v23, v27); v23 = low; }
+    { let low = min(v28, v32); v32 = max(v28, v32); v28 = low; }
+    { let low = min(v29, v33); v33 = max(v29, v33); v29 = low; }
+    { let low = min(v30, v34); v34 = max(v30, v34); v30 = low; }
+    { let low = min(v31, v35); v35 = max(v31, v35); v31 = low; }
+    { let low = min(v36, v40); v40 = max(v36, v40); v36 = low; }
+    { let low = min(v37, v41); v41 = max(v37, v41); v37 = low; }
+    { let low = min(v38, v42); v42 = max(v38, v42); v38 = low; }
+    { let low = min(v39, v43); v43 = max(v39, v43); v39 = low; }
+    { let low = min(v44, v48); v48 = max(v44, v48); v44 = low; }
+    { let low = min(v45, v49); v49 = max(v45, v49); v45 = low; }
+    { let low = min(v46, v50); v50 = max(v46, v50); v46 = low; }
+    { let low = min(v47, v51); v51 = max(v47, v51); v47 = low; }
+    { let low = min(v52, v56); v56 = max(v52, v56); v52 = low; }
+    { let low = min(v53, v57); v57 = max(v53, v57); v53 = low; }
+    { let low = min(v54, v58); v58 = max(v54, v58); v54 = low; }
+    { let low = min(v55, v59); v59 = max(v55, v59); v55 = low; }
+    { let low = min(v60, v64); v64 = max(v60, v64); v60 = low; }
+    { let low = min(v61, v65); v65 = max(v61, v65); v61 = low; }
+    { let low = min(v62, v66); v66 = max(v62, v66); v62 = low; }
+    { let low = min(v63, v67); v67 = max(v63, v67); v63 = low; }
+    { let low = min(v68, v72); v72 = max(v68, v72); v68 = low; }
+    { let low = min(v69, v73); v73 = max(v69, v73); v69 = low; }
+    { let low = min(v70, v74); v74 = max(v70, v74); v70 = low; }
+    { let low = min(v71, v75); v75 = max(v71, v75); v71 = low; }
+    { let low = min(v76, v80); v80 = max(v76, v80); v76 = low; }
+    { let low = min(v77, v81); v81 = max(v77, v81); v77 = low; }
+    { let low = min(v78, v82); v82 = max(v78, v82); v78 = low; }
+    { let low = min(v79, v83); v83 = max(v79, v83); v79 = low; }
+    { let low = min(v84, v88); v88 = max(v84, v88); v84 = low; }
+    { let low = min(v85, v89); v89 = max(v85, v89); v85 = low; }
+    { let low = min(v86, v90); v90 = max(v86, v90); v86 = low; }
+    { let low = min(v87, v91); v91 = max(v87, v91); v87 = low; }
+    { let low = min(v92, v96); v96 = max(v92, v96); v92 = low; }
+    { let low = min(v93, v97); v97 = max(v93, v97); v93 = low; }
+    { let low = min(v94, v98); v98 = max(v94, v98); v94 = low; }
+    { let low = min(v95, v99); v99 = max(v95, v99); v95 = low; }
+    { let low = min(v100, v104); v104 = max(v100, v104); v100 = low; }
+    { let low = min(v101, v105); v105 = max(v101, v105); v101 = low; }
+    { let low = min(v102, v106); v106 = max(v102, v106); v102 = low; }
+    { let low = min(v103, v107); v107 = max(v103, v107); v103 = low; }
+    { let low = min(v108, v112); v112 = max(v108, v112); v108 = low; }
+    { let low = min(v109, v113); v113 = max(v109, v113); v109 = low; }
+    { let low = min(v110, v114); v114 = max(v110, v114); v110 = low; }
+    { let low = min(v111, v115); v115 = max(v111, v115); v111 = low; }
+    { let low = min(v116, v120); v120 = max(v116, v120); v116 = low; }
+    { let low = min(v117, v121); v121 = max(v117, v121); v117 = low; }
+    { let low = min(v118, v122); v122 = max(v118, v122); v118 = low; }
+    { let low = min(v119, v123); v123 = max(v119, v123); v119 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v6, v8); v8 = max(v6, v8); v6 = low; }
+    { let low = min(v7, v9); v9 = max(v7, v9); v7 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v14, v16); v16 = max(v14, v16); v14 = low; }
+    { let low = min(v15, v17); v17 = max(v15, v17); v15 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v22, v24); v24 = max(v22, v24); v22 = low; }
+    { let low = min(v23, v25); v25 = max(v23, v25); v23 = low; }
+    { let low = min(v26, v28); v28 = max(v26, v28); v26 = low; }
+    { let low = min(v27, v29); v29 = max(v27, v29); v27 = low; }
+    { let low = min(v30, v32); v32 = max(v30, v32); v30 = low; }
+    { let low = min(v31, v33); v33 = max(v31, v33); v31 = low; }
+    { let low = min(v34, v36); v36 = max(v34, v36); v34 = low; }
+    { let low = min(v35, v37); v37 = max(v35, v37); v35 = low; }
+    { let low = min(v38, v40); v40 = max(v38, v40); v38 = low; }
+    { let low = min(v39, v41); v41 = max(v39, v41); v39 = low; }
+    { let low = min(v42, v44); v44 = max(v42, v44); v42 = low; }
+    { let low = min(v43, v45); v45 = max(v43, v45); v43 = low; }
+    { let low = min(v46, v48); v48 = max(v46, v48); v46 = low; }
+    { let low = min(v47, v49); v49 = max(v47, v49); v47 = low; }
+    { let low = min(v50, v52); v52 = max(v50, v52); v50 = low; }
+    { let low = min(v51, v53); v53 = max(v51, v53); v51 = low; }
+    { let low = min(v54, v56); v56 = max(v54, v56); v54 = low; }
+    { let low = min(v55, v57); v57 = max(v55, v57); v55 = low; }
+    { let low = min(v58, v60); v60 = max(v58, v60); v58 = low; }
+    { let low = min(v59, v61); v61 = max(v59, v61); v59 = low; }
+    { let low = min(v62, v64); v64 = max(v62, v64); v62 = low; }
+    { let low = min(v63, v65); v65 = max(v63, v65); v63 = low; }
+    { let low = min(v66, v68); v68 = max(v66, v68); v66 = low; }
+    { let low = min(v67, v69); v69 = max(v67, v69); v67 = low; }
+    { let low = min(v70, v72); v72 = max(v70, v72); v70 = low; }
+    { let low = min(v71, v73); v73 = max(v71, v73); v71 = low; }
+    { let low = min(v74, v76); v76 = max(v74, v76); v74 = low; }
+    { let low = min(v75, v77); v77 = max(v75, v77); v75 = low; }
+    { let low = min(v78, v80); v80 = max(v78, v80); v78 = low; }
+    { let low = min(v79, v81); v81 = max(v79, v81); v79 = low; }
+    { let low = min(v82, v84); v84 = max(v82, v84); v82 = low; }
+    { let low = min(v83, v85); v85 = max(v83, v85); v83 = low; }
+    { let low = min(v86, v88); v88 = max(v86, v88); v86 = low; }
+    { let low = min(v87, v89); v89 = max(v87, v89); v87 = low; }
+    { let low = min(v90, v92); v92 = max(v90, v92); v90 = low; }
+    { let low = min(v91, v93); v93 = max(v91, v93); v91 = low; }
+    { let low = min(v94, v96); v96 = max(v94, v96); v94 = low; }
+    { let low = min(v95, v97); v97 = max(v95, v97); v95 = low; }
+    { let low = min(v98, v100); v100 = max(v98, v100); v98 = low; }
+    { let low = min(v99, v101); v101 = max(v99, v101); v99 = low; }
+    { let low = min(v102, v104); v104 = max(v102, v104); v102 = low; }
+    { let low = min(v103, v105); v105 = max(v103, v105); v103 = low; }
+    { let low = min(v106, v108); v108 = max(v106, v108); v106 = low; }
+    { let low = min(v107, v109); v109 = max(v107, v109); v107 = low; }
+    { let low = min(v110, v112); v112 = max(v110, v112); v110 = low; }
+    { let low = min(v111, v113); v113 = max(v111, v113); v111 = low; }
+    { let low = min(v114, v116); v116 = max(v114, v116); v114 = low; }
+    { let low = min(v115, v117); v117 = max(v115, v117); v115 = low; }
+    { let low = min(v118, v120); v120 = max(v118, v120); v118 = low; }
+    { let low = min(v119, v121); v121 = max(v119, v121); v119 = low; }
+    { let low = min(v122, v124); v124 = max(v122, v124); v122 = low; }
+    { let low = min(v123, v125); v125 = max(v123, v125); v123 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v7, v8); v8 = max(v7, v8); v7 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v15, v16); v16 = max(v15, v16); v15 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v23, v24); v24 = max(v23, v24); v23 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v27, v28); v28 = max(v27, v28); v27 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v31, v32); v32 = max(v31, v32); v31 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v35, v36); v36 = max(v35, v36); v35 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v39, v40); v40 = max(v39, v40); v39 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v43, v44); v44 = max(v43, v44); v43 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v47, v48); v48 = max(v47, v48); v47 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v51, v52); v52 = max(v51, v52); v51 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v55, v56); v56 = max(v55, v56); v55 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v59, v60); v60 = max(v59, v60); v59 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v63, v64); v64 = max(v63, v64); v63 = low; }
+    { let low = min(v65, v66); v66 = max(v65, v66); v65 = low; }
+    { let low = min(v67, v68); v68 = max(v67, v68); v67 = low; }
+    { let low = min(v69, v70); v70 = max(v69, v70); v69 = low; }
+    { let low = min(v71, v72); v72 = max(v71, v72); v71 = low; }
+    { let low = min(v73, v74); v74 = max(v73, v74); v73 = low; }
+    { let low = min(v75, v76); v76 = max(v75, v76); v75 = low; }
+    { let low = min(v77, v78); v78 = max(v77, v78); v77 = low; }
+    { let low = min(v79, v80); v80 = max(v79, v80); v79 = low; }
+    { let low = min(v81, v82); v82 = max(v81, v82); v81 = low; }
+    { let low = min(v83, v84); v84 = max(v83, v84); v83 = low; }
+    { let low = min(v85, v86); v86 = max(v85, v86); v85 = low; }
+    { let low = min(v87, v88); v88 = max(v87, v88); v87 = low; }
+    { let low = min(v89, v90); v90 = max(v89, v90); v89 = low; }
+    { let low = min(v91, v92); v92 = max(v91, v92); v91 = low; }
+    { let low = min(v93, v94); v94 = max(v93, v94); v93 = low; }
+    { let low = min(v95, v96); v96 = max(v95, v96); v95 = low; }
+    { let low = min(v97, v98); v98 = max(v97, v98); v97 = low; }
+    { let low = min(v99, v100); v100 = max(v99, v100); v99 = low; }
+    { let low = min(v101, v102); v102 = max(v101, v102); v101 = low; }
+    { let low = min(v103, v104); v104 = max(v103, v104); v103 = low; }
+    { let low = min(v105, v106); v106 = max(v105, v106); v105 = low; }
+    { let low = min(v107, v108); v108 = max(v107, v108); v107 = low; }
+    { let low = min(v109, v110); v110 = max(v109, v110); v109 = low; }
+    { let low = min(v111, v112); v112 = max(v111, v112); v111 = low; }
+    { let low = min(v113, v114); v114 = max(v113, v114); v113 = low; }
+    { let low = min(v115, v116); v116 = max(v115, v116); v115 = low; }
+    { let low = min(v117, v118); v118 = max(v117, v118); v117 = low; }
+    { let low = min(v119, v120); v120 = max(v119, v120); v119 = low; }
+    { let low = min(v121, v122); v122 = max(v121, v122); v121 = low; }
+    { let low = min(v123, v124); v124 = max(v123, v124); v123 = low; }
+    { let low = min(v125, v126); v126 = max(v125, v126); v125 = low; }
+    if 0u < count { id_lists[out + 0u] = v0; }
+    if 1u < count { id_lists[out + 1u] = v1; }
+    if 2u < count { id_lists[out + 2u] = v2; }
+    if 3u < count { id_lists[out + 3u] = v3; }
+    if 4u < count { id_lists[out + 4u] = v4; }
+    if 5u < count { id_lists[out + 5u] = v5; }
+    if 6u < count { id_lists[out + 6u] = v6; }
+    if 7u < count { id_lists[out + 7u] = v7; }
+    if 8u < count { id_lists[out + 8u] = v8; }
+    if 9u < count { id_lists[out + 9u] = v9; }
+    if 10u < count { id_lists[out + 10u] = v10; }
+    if 11u < count { id_lists[out + 11u] = v11; }
+    if 12u < count { id_lists[out + 12u] = v12; }
+    if 13u < count { id_lists[out + 13u] = v13; }
+    if 14u < count { id_lists[out + 14u] = v14; }
+    if 15u < count { id_lists[out + 15u] = v15; }
+    if 16u < count { id_lists[out + 16u] = v16; }
+    if 17u < count { id_lists[out + 17u] = v17; }
+    if 18u < count { id_lists[out + 18u] = v18; }
+    if 19u < count { id_lists[out + 19u] = v19; }
+    if 20u < count { id_lists[out + 20u] = v20; }
+    if 21u < count { id_lists[out + 21u] = v21; }
+    if 22u < count { id_lists[out + 22u] = v22; }
+    if 23u < count { id_lists[out + 23u] = v23; }
+    if 24u < count { id_lists[out + 24u] = v24; }
+    if 25u < count { id_lists[out + 25u] = v25; }
+    if 26u < count { id_lists[out + 26u] = v26; }
+    if 27u < count { id_lists[out + 27u] = v27; }
+    if 28u < count { id_lists[out + 28u] = v28; }
+    if 29u < count { id_lists[out + 29u] = v29; }
+    if 30u < count { id_lists[out + 30u] = v30; }
+    if 31u < count { id_lists[out + 31u] = v31; }
+    if 32u < count { id_lists[out + 32u] = v32; }
+    if 33u < count { id_lists[out + 33u] = v33; }
+    if 34u < count { id_lists[out + 34u] = v34; }
+    if 35u < count { id_lists[out + 35u] = v35; }
+    if 36u < count { id_lists[out + 36u] = v36; }
+    if 37u < count { id_lists[out + 37u] = v37; }
+    if 38u < count { id_lists[out + 38u] = v38; }
+    if 39u < count { id_lists[out + 39u] = v39; }
+    if 40u < count { id_lists[out + 40u] = v40; }
+    if 41u < count { id_lists[out + 41u] = v41; }
+    if 42u < count { id_lists[out + 42u] = v42; }
+    if 43u < count { id_lists[out + 43u] = v43; }
+    if 44u < count { id_lists[out + 44u] = v44; }
+    if 45u < count { id_lists[out + 45u] = v45; }
+    if 46u < count { id_lists[out + 46u] = v46; }
+    if 47u < count { id_lists[out + 47u] = v47; }
+    if 48u < count { id_lists[out + 48u] = v48; }
+    if 49u < count { id_lists[out + 49u] = v49; }
+    if 50u < count { id_lists[out + 50u] = v50; }
+    if 51u < count { id_lists[out + 51u] = v51; }
+    if 52u < count { id_lists[out + 52u] = v52; }
+    if 53u < count { id_lists[out + 53u] = v53; }
+    if 54u < count { id_lists[out + 54u] = v54; }
+    if 55u < count { id_lists[out + 55u] = v55; }
+    if 56u < count { id_lists[out + 56u] = v56; }
+    if 57u < count { id_lists[out + 57u] = v57; }
+    if 58u < count { id_lists[out + 58u] = v58; }
+    if 59u < count { id_lists[out + 59u] = v59; }
+    if 60u < count { id_lists[out + 60u] = v60; }
+    if 61u < count { id_lists[out + 61u] = v61; }
+    if 62u < count { id_lists[out + 62u] = v62; }
+    if 63u < count { id_lists[out + 63u] = v63; }
+    if 64u < count { id_lists[out + 64u] = v64; }
+    if 65u < count { id_lists[out + 65u] = v65; }
+    if 66u < count { id_lists[out + 66u] = v66; }
+    if 67u < count { id_lists[out + 67u] = v67; }
+    if 68u < count { id_lists[out + 68u] = v68; }
+    if 69u < count { id_lists[out + 69u] = v69; }
+    if 70u < count { id_lists[out + 70u] = v70; }
+    if 71u < count { id_lists[out + 71u] = v71; }
+    if 72u < count { id_lists[out + 72u] = v72; }
+    if 73u < count { id_lists[out + 73u] = v73; }
+    if 74u < count { id_lists[out + 74u] = v74; }
+    if 75u < count { id_lists[out + 75u] = v75; }
+    if 76u < count { id_lists[out + 76u] = v76; }
+    if 77u < count { id_lists[out + 77u] = v77; }
+    if 78u < count { id_lists[out + 78u] = v78; }
+    if 79u < count { id_lists[out + 79u] = v79; }
+    if 80u < count { id_lists[out + 80u] = v80; }
+    if 81u < count { id_lists[out + 81u] = v81; }
+    if 82u < count { id_lists[out + 82u] = v82; }
+    if 83u < count { id_lists[out + 83u] = v83; }
+    if 84u < count { id_lists[out + 84u] = v84; }
+    if 85u < count { id_lists[out + 85u] = v85; }
+    if 86u < count { id_lists[out + 86u] = v86; }
+    if 87u < count { id_lists[out + 87u] = v87; }
+    if 88u < count { id_lists[out + 88u] = v88; }
+    if 89u < count { id_lists[out + 89u] = v89; }
+    if 90u < count { id_lists[out + 90u] = v90; }
+    if 91u < count { id_lists[out + 91u] = v91; }
+    if 92u < count { id_lists[out + 92u] = v92; }
+    if 93u < count { id_lists[out + 93u] = v93; }
+    if 94u < count { id_lists[out + 94u] = v94; }
+    if 95u < count { id_lists[out + 95u] = v95; }
+    if 96u < count { id_lists[out + 96u] = v96; }
+    if 97u < count { id_lists[out + 97u] = v97; }
+    if 98u < count { id_lists[out + 98u] = v98; }
+    if 99u < count { id_lists[out + 99u] = v99; }
+    if 100u < count { id_lists[out + 100u] = v100; }
+    if 101u < count { id_lists[out + 101u] = v101; }
+    if 102u < count { id_lists[out + 102u] = v102; }
+    if 103u < count { id_lists[out + 103u] = v103; }
+    if 104u < count { id_lists[out + 104u] = v104; }
+    if 105u < count { id_lists[out + 105u] = v105; }
+    if 106u < count { id_lists[out + 106u] = v106; }
+    if 107u < count { id_lists[out + 107u] = v107; }
+    if 108u < count { id_lists[out + 108u] = v108; }
+    if 109u < count { id_lists[out + 109u] = v109; }
+    if 110u < count { id_lists[out + 110u] = v110; }
+    if 111u < count { id_lists[out + 111u] = v111; }
+    if 112u < count { id_lists[out + 112u] = v112; }
+    if 113u < count { id_lists[out + 113u] = v113; }
+    if 114u < count { id_lists[out + 114u] = v114; }
+    if 115u < count { id_lists[out + 115u] = v115; }
+    if 116u < count { id_lists[out + 116u] = v116; }
+    if 117u < count { id_lists[out + 117u] = v117; }
+    if 118u < count { id_lists[out + 118u] = v118; }
+    if 119u < count { id_lists[out + 119u] = v119; }
+    if 120u < count { id_lists[out + 120u] = v120; }
+    if 121u < count { id_lists[out + 121u] = v121; }
+    if 122u < count { id_lists[out + 122u] = v122; }
+    if 123u < count { id_lists[out + 123u] = v123; }
+    if 124u < count { id_lists[out + 124u] = v124; }
+    if 125u < count { id_lists[out + 125u] = v125; }
+    if 126u < count { id_lists[out + 126u] = v126; }
+    if 127u < count { id_lists[out + 127u] = v127; }
+}

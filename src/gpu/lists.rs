@@ -54,6 +54,9 @@ mod binding {
     pub const SLOT_OF_ID_IN: u32 = 9;
     pub const ID_TEXTURE: u32 = 10;
     pub const KEPT_LISTS: u32 = 11;
+    pub const LONG_LISTS: u32 = 12;
+    pub const LONG_LIST_COUNT: u32 = 13;
+    pub const LONG_LIST_DISPATCH: u32 = 14;
 }
 
 /// CSR neighbour lists by query, as the count, scan and fill passes wrote them.
@@ -171,7 +174,12 @@ pub struct ListBuffers {
     by_id_parameters: wgpu::Buffer,
     /// The scatter of counts to ids and the pass that writes the lists by id, bound to the
     /// finder's ids and counts and to these buffers.
-    by_id: Option<[(wgpu::ComputePipeline, wgpu::BindGroup); 2]>,
+    by_id: Option<[(wgpu::ComputePipeline, wgpu::BindGroup); 4]>,
+    /// The particles whose lists the network of 128 sorts, their count, and the indirect
+    /// dispatch over them (`shaders/lists_by_id.wgsl`).
+    long_lists: wgpu::Buffer,
+    long_list_count: wgpu::Buffer,
+    long_list_dispatch: wgpu::Buffer,
     /// The finder's ids by slot that [`Self::bind_by_id`] bound, and their copy that the
     /// lists by id read the neighbours' ids from (`shaders/lists_by_id.wgsl` says why).
     ids: Option<wgpu::Buffer>,
@@ -214,6 +222,14 @@ impl ListBuffers {
                 },
             ),
             by_id: None,
+            long_lists: context.zeroed_buffer::<u32>("long lists", queries.max(1) as usize),
+            long_list_count: context.zeroed_buffer::<u32>("long list count", 1),
+            long_list_dispatch: context.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("long list dispatch"),
+                size: 3 * size_of::<u32>() as u64,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
+                mapped_at_creation: false,
+            }),
             ids: None,
             id_texture,
             room: 1,
@@ -261,23 +277,36 @@ impl ListBuffers {
                     (SLOT_COUNTS, counts, true),
                     (ID_OFFSETS, &self.id_offsets, false),
                     (SLOT_OF_ID, &self.slot_of_id, false),
+                    (LONG_LISTS, &self.long_lists, false),
+                    (LONG_LIST_COUNT, &self.long_list_count, false),
                 ],
             ),
-            self.lists_by_id_pass(context, &module, &kept_lists),
+            self.lists_by_id_pass(context, &module, "lists_by_id", &kept_lists),
+            pass(
+                "plan_long_lists",
+                &[
+                    (LONG_LIST_COUNT, &self.long_list_count, false),
+                    (LONG_LIST_DISPATCH, &self.long_list_dispatch, false),
+                ],
+            ),
+            self.lists_by_id_pass(context, &module, "long_lists_by_id", &kept_lists),
         ]);
         self.ids = Some(ids.clone());
     }
 
-    /// The pass that writes the lists by id: the buffers it reads and writes, and the texture
-    /// of ids.
+    /// A pass that writes lists by id (`entry`: `lists_by_id` or `long_lists_by_id`): the
+    /// buffers it reads and writes, and the texture of ids.
     fn lists_by_id_pass(
         &self,
         context: &GpuContext,
         module: &wgpu::ShaderModule,
+        entry: &str,
         kept_lists: &wgpu::Buffer,
     ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
         use binding::*;
         let storage = [
+            (LONG_LISTS, &self.long_lists, false),
+            (LONG_LIST_COUNT, &self.long_list_count, false),
             (KEPT_LISTS, kept_lists, true),
             (SLOT_OF_ID_IN, &self.slot_of_id, true),
             (SLOT_OFFSETS, &self.offsets, true),
@@ -295,7 +324,7 @@ impl ListBuffers {
             ID_TEXTURE,
             wgpu::TextureFormat::R32Uint,
         ));
-        let layout = context.bind_group_layout("lists_by_id", &entries);
+        let layout = context.bind_group_layout(entry, &entries);
         let mut bound = vec![wgpu::BindGroupEntry {
             binding: PARAMETERS,
             resource: self.by_id_parameters.as_entire_binding(),
@@ -312,12 +341,12 @@ impl ListBuffers {
         let group = context
             .device
             .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("lists_by_id"),
+                label: Some(entry),
                 layout: &layout,
                 entries: &bound,
             });
         (
-            context.compute_pipeline("lists_by_id", module, "lists_by_id", &layout, &[]),
+            context.compute_pipeline(entry, module, entry, &layout, &[]),
             group,
         )
     }
@@ -339,6 +368,7 @@ impl ListBuffers {
         self.prefix_sum.encode(encoder);
         // Cleared first, so that ids that are no permutation leave no stale count behind.
         encoder.clear_buffer(&self.id_offsets, 0, None);
+        encoder.clear_buffer(&self.long_list_count, 0, None);
         self.dispatch_by_id(encoder, 0, "scatter counts to ids");
         self.id_prefix_sum.encode(encoder);
     }
@@ -349,6 +379,16 @@ impl ListBuffers {
         let ids = self.ids.as_ref().expect("bound before use");
         self.id_texture.encode_copy(encoder, ids);
         self.dispatch_by_id(encoder, 1, "lists by id");
+        let passes = self.by_id.as_ref().expect("bound before use");
+        dispatch_pass(encoder, "plan long lists", &passes[2], 1);
+        let (pipeline, group) = &passes[3];
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("long lists by id"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, group, &[]);
+        pass.dispatch_workgroups_indirect(&self.long_list_dispatch, 0);
     }
 
     /// The scanned offsets by slot (waits for the GPU); a total past 32 bits is an error.

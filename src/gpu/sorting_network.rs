@@ -8,7 +8,7 @@
 //! (rewriting it and failing when it is not).
 
 /// The list lengths a network is written for, each a power of two.
-pub const NETWORK_SIZES: [u32; 1] = [32];
+pub const NETWORK_SIZES: [u32; 2] = [32, 128];
 
 /// Batcher's odd-even merge sort for `n` inputs (a power of two): the compare-exchanges in
 /// order, each `(low, high)` leaving the smaller value at `low`.
