@@ -10,6 +10,7 @@ use neighbench::gpu::counting_sort::{CountingSort, counting_sort_cpu};
 use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
 use neighbench::gpu::radix_sort::{RadixSort, sort_cpu};
 use neighbench::gpu::scan::{BLOCK, PrefixSum, exclusive_scan_cpu};
+use neighbench::gpu::slot_texture::SlotTexture;
 use neighbench::rng::SplitMix64;
 
 /// Scans `values` on the GPU and reads them back.
@@ -249,6 +250,56 @@ fn reads_larger_than_the_staging_chunk_come_back_whole_in_rounds() {
     // A part of a buffer is its first bytes only.
     let first: Vec<u32> = context.read_buffer("read test", &buffers[0], 5).unwrap();
     assert_eq!(first, &long[..5]);
+}
+
+/// A slot texture holds slot `s` at texel `(s mod 4096, s / 4096)`, copied in whole rows and
+/// the last row's rest, and a device whose 2D textures have too few rows is refused by name.
+#[test]
+fn a_slot_texture_holds_every_slot_in_rows_and_refuses_too_many() {
+    let Some(context) = gpu_or_skip("a_slot_texture_holds_every_slot_in_rows") else {
+        return;
+    };
+    let row = SlotTexture::ROW as usize;
+    let format = wgpu::TextureFormat::R32Uint;
+    for slots in [1usize, row - 1, row, 2 * row + 7] {
+        let values = random_values(slots, u64::from(u32::MAX), slots as u64);
+        let buffer = context.storage_buffer("slot texture test", &values);
+        let texture =
+            SlotTexture::new(&context, "test", "slot texture", format, slots as u32).unwrap();
+        let rows = slots.div_ceil(row);
+        let read_back = context.zeroed_buffer::<u32>("slot texture read", rows * row);
+        let mut encoder = context.device.create_command_encoder(&Default::default());
+        texture.encode_copy(&mut encoder, &buffer);
+        encoder.copy_texture_to_buffer(
+            texture.texture().as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &read_back,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(4 * row as u32),
+                    rows_per_image: Some(rows as u32),
+                },
+            },
+            wgpu::Extent3d {
+                width: row as u32,
+                height: rows as u32,
+                depth_or_array_layers: 1,
+            },
+        );
+        context.submit_and_wait("test", encoder).unwrap();
+        let texels: Vec<u32> = context.read_buffer("test", &read_back, rows * row).unwrap();
+        assert_eq!(&texels[..slots], &values[..], "{slots} slots");
+    }
+    let limit = context.limits.max_texture_dimension_2d;
+    let too_many = (limit as u64 * row as u64 + 1).min(u64::from(u32::MAX)) as u32;
+    let error = SlotTexture::new(&context, "gpu-grid", "slot texture", format, too_many)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        error.contains("gpu-grid") && error.contains("2D texture limit"),
+        "{error}"
+    );
 }
 
 /// A context compiles each kernel once: a grid rebuilt for another particle count and another

@@ -54,7 +54,9 @@ impl SlotTexture {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_DST
+                | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
         let view = texture.create_view(&Default::default());
@@ -87,6 +89,11 @@ impl SlotTexture {
             },
             count: None,
         }
+    }
+
+    /// The texture itself (tests read it back).
+    pub fn texture(&self) -> &wgpu::Texture {
+        &self.texture
     }
 
     /// The bind-group entry of this texture at `binding`.
