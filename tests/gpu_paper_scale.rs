@@ -140,7 +140,7 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
     assert_identical(&reference, &whole, "one fill, lists by id on the GPU");
     assert_identical(&reference, &batched, "batched fill");
 
-    // The grid alike. Its count pass keeps each list of at most 64 neighbours, which the
+    // The grid alike. Its count pass keeps each list of at most 128 neighbours, which the
     // lists by id read where it left them and the fill copies only for batches; the hot
     // spots' longer lists are searched again by the fill.
     let n = cloud.positions.len() as u32;
@@ -153,7 +153,7 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
     let longest = (0..n as usize)
         .map(|id| reference.neighbours(id).len())
         .max();
-    assert!(longest > Some(64), "{longest:?}");
+    assert!(longest > Some(128), "{longest:?}");
     let whole = grid.neighbour_lists().unwrap();
     assert_identical(&reference, &whole, "gpu-grid, one fill");
     let batched = grid.neighbour_lists_in_batches(20_000).unwrap();
