@@ -5,10 +5,11 @@
 //! short lists a structure's count pass already kept, [`ListPasses::kept_lists`]), and
 //! `shaders/lists_by_id.wgsl` writes them again by id, each mapped to ids (read from a
 //! [`SlotTexture`] of the ids by slot) and sorted, so the host reads the harness's lists
-//! (docs/design.md) and only checks that the ids are a permutation. No list has a capacity and nothing runs twice. Where the lists of all queries
-//! do not fit one storage binding, [`plan_batches`] splits the queries into batches whose lists
-//! each do, and the host maps those slots to ids ([`SlotLists::by_id`]), so that the size of a
-//! check is bounded by host memory, not by the adapter's binding limit. A [`SearchClock`] given
+//! (docs/design.md) and only checks that the ids are a permutation. No list has a capacity
+//! and nothing runs twice. Where the lists of all queries do not fit one storage binding,
+//! [`plan_batches`] splits the queries into batches whose lists each do, and the host maps
+//! those slots to ids ([`SlotLists::by_id`]), so that the size of a check is bounded by host
+//! memory, not by the adapter's binding limit. A [`SearchClock`] given
 //! to [`neighbour_lists`] times each of its submissions on the GPU.
 
 use crate::error::Error;
