@@ -101,8 +101,8 @@ const SCRATCH_BYTES: u64 = 1 << 30;
 const SMALLEST_SCRATCH: u64 = 16;
 
 /// Neighbours per query that the count pass keeps for `particles` particles within one
-/// binding of `largest` bytes and [`SCRATCH_BYTES`]: 128, fewer where that does not fit, 0
-/// (none kept) below 16.
+/// binding of `largest` bytes and in 1 GiB (`SCRATCH_BYTES`): 128, fewer where that does not
+/// fit, 0 (none kept) below 16.
 pub fn scratch_capacity(particles: u64, largest: u64) -> u32 {
     let fits = largest.min(SCRATCH_BYTES) / (particles.max(1) * size_of::<u32>() as u64);
     let capacity = fits.min(SCRATCH_CAPACITY);
