@@ -6,7 +6,7 @@
 //! fit 32 bits reads as `u32::MAX` and is refused by the caller rather than wrapped.
 
 use crate::gpu::context::{GpuContext, dispatch_groups, storage_entry, uniform_entry};
-use crate::gpu::shader::{Shader, WORKGROUP_SCAN, WORKGROUP_SIZE};
+use crate::gpu::shader::{SCAN_ELEMENTS_PER_THREAD, Shader, WORKGROUP_SCAN, WORKGROUP_SIZE};
 
 /// `shaders/scan.wgsl`, after the workgroup scan it calls.
 pub const SHADER: Shader = Shader {
@@ -15,14 +15,8 @@ pub const SHADER: Shader = Shader {
     libraries: &[WORKGROUP_SCAN],
 };
 
-/// Consecutive values each thread of the scan sums and writes (`SCAN_ELEMENTS_PER_THREAD` in
-/// the prelude). 16 rather than 4: the workgroup scan between them, with its barriers, then
-/// runs a quarter as often, and on llvmpipe the two scans of a million-point search's lists
-/// took 70 ms where they took 170.
-pub const ELEMENTS_PER_THREAD: u32 = 16;
-
 /// Values one workgroup scans.
-pub const BLOCK: u32 = WORKGROUP_SIZE * ELEMENTS_PER_THREAD;
+pub const BLOCK: u32 = WORKGROUP_SIZE * SCAN_ELEMENTS_PER_THREAD;
 
 /// Mirrors `ScanParameters` in `shaders/scan.wgsl`.
 #[repr(C)]

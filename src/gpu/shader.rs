@@ -5,7 +5,6 @@
 //! written once, in Rust, and the host and the shaders cannot drift apart. Each kernel is
 //! declared as a [`Shader`] beside the Rust file that drives it; [`super::KERNELS`] lists them all.
 
-use crate::gpu::scan::ELEMENTS_PER_THREAD as SCAN_ELEMENTS_PER_THREAD;
 use crate::tree::{INACTIVE, OVERLAP_SLACK, RELATIVE_PADDING, TERMINAL};
 
 /// Threads per workgroup in every neighbench shader.
@@ -17,6 +16,12 @@ pub const WORKGROUP_SIZE: u32 = 64;
 /// own limit and refuses one that allows fewer, by name; a test holds this figure to the
 /// bindings every kernel really uses.
 pub const STORAGE_BUFFERS_PER_STAGE: u32 = 11;
+
+/// Consecutive values each thread of the prefix sum (`shaders/scan.wgsl`) sums and writes.
+/// 16 rather than 4: the workgroup scan between them, with its barriers, then runs a quarter
+/// as often, and on llvmpipe the two scans of a million-point search's lists took 70 ms where
+/// they took 170.
+pub const SCAN_ELEMENTS_PER_THREAD: u32 = 16;
 
 /// Texels per row of a [`super::slot_texture::SlotTexture`], as a power of two: slot `s` is
 /// texel `(s mod 2^k, s / 2^k)` with `k` this (4096 a row, so a device's 2D texture limit of
