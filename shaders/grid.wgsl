@@ -120,10 +120,16 @@ fn candidate_position(slot: u32) -> vec3<f32> {
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = batch_query(invocation_index(id, groups));
+    let capacity = parameters.scratch_capacity;
+    // A list the count pass kept and the lists by id read where it lies: the fill has nothing
+    // to do for it, not even start the query (its offsets and position are loads too).
+    if MODE == MODE_LISTS && capacity != 0u && parameters.fill_copies_kept == 0u
+        && i < pass_parameters.batch_end && neighbour_counts[i] <= capacity {
+        return;
+    }
     if !begin_query(i) {
         return;
     }
-    let capacity = parameters.scratch_capacity;
     if MODE == MODE_LISTS && capacity != 0u {
         // The count pass of this search kept every neighbour of a query with at most
         // `capacity`, in the order a search finds them: the lists by id read them there, and
