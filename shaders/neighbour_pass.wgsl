@@ -144,9 +144,7 @@ fn visit_candidate(slot: u32) -> bool {
     let h2 = pass_parameters.radius_squared;
     let neighbour = (r2 <= h2) & (slot != query_slot);
     if neighbour {
-        if MODE == MODE_LISTS {
-            neighbour_slots[list_start + found] = slot;
-        } else if MODE == MODE_DENSITY {
+        if MODE == MODE_DENSITY {
             kernel_sum += sph_density_term(h2, r2);
         } else if MODE == MODE_FORCES {
             let other_density = density[slot];
@@ -157,7 +155,8 @@ fn visit_candidate(slot: u32) -> bool {
                 pass_parameters.viscosity, pass_parameters.viscosity_laplacian,
             );
         }
-        found += 1u;
+        // The list mode's write, and the count in every mode.
+        record_neighbour(slot);
     }
     return neighbour;
 }
