@@ -25,7 +25,7 @@ use rayon::prelude::*;
 
 use super::scan::{
     CellQueries, NearBox, Query, Scan, SortedParticles, TaskPool, exclusive_sums, lists_by_id,
-    resize_for_overwrite,
+    merge_into, resize_for_overwrite,
 };
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::error::Error;
@@ -592,23 +592,12 @@ impl std::hash::Hasher for KeyHasher {
 }
 
 /// `out` = the ascending merge of ascending `a` and `b`, each ended by `u64::MAX` (and so is
-/// `out`). The keys are distinct, so each step takes the smaller head, with no branch.
+/// `out`), through [`merge_into`].
 fn merge_two(a: &[u64], b: &[u64], out: &mut Vec<u64>) {
     let total = a.len() + b.len() - 2;
-    out.clear();
-    out.reserve(total + 1);
-    let (mut i, mut j) = (0, 0);
-    for k in 0..total {
-        let (x, y) = (a[i], b[j]);
-        let take_a = x < y;
-        // SAFETY: `total + 1` entries are reserved and `k < total`.
-        unsafe { out.as_mut_ptr().add(k).write(x.min(y)) };
-        i += take_a as usize;
-        j += !take_a as usize;
-    }
-    // SAFETY: entries `0..total` were written above.
-    unsafe { out.set_len(total) };
-    out.push(u64::MAX);
+    resize_for_overwrite(out, total + 1);
+    merge_into(a, b, &mut out[..total]);
+    out[total] = u64::MAX;
 }
 
 /// Particles per range of cells in [`counting_sort`], at the least.
