@@ -1507,7 +1507,7 @@ mod tests {
             keys.dedup();
             let (mut a, mut b) = (Vec::new(), Vec::new());
             for key in keys {
-                if random.next_u64() % 3 == 0 {
+                if random.next_u64().is_multiple_of(3) {
                     a.push(key)
                 } else {
                     b.push(key)
