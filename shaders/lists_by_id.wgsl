@@ -57,8 +57,22 @@ const LONG_NETWORK: u32 = 128u;
 @group(0) @binding(13) var<storage, read_write> long_list_count: atomic<u32>;
 @group(0) @binding(14) var<storage, read_write> long_list_dispatch: array<u32, 3>;
 
-// The id of the `k`th neighbour of the slot list at `first` (what the networks sort).
+// True when every list this pipeline's network sorts is one the count pass kept (its capacity
+// is at least the network's size; src/gpu/lists.rs sets it per pipeline): the network's
+// reads then come from `kept_lists` alone, with no branch to the lists by slot, which a SIMD
+// driver would run under a mask for every value all the same.
+override NETWORK_LISTS_KEPT: bool = false;
+
+// The id of the `k`th neighbour of the slot list at `first`, as the networks read it.
 fn list_value(first: u32, k: u32) -> u32 {
+    if NETWORK_LISTS_KEPT {
+        return textureLoad(id_texture, slot_texel(kept_lists[first + k]), 0).x;
+    }
+    return stored_list_value(first, k);
+}
+
+// The id of the `k`th neighbour of the slot list at `first`, kept or not.
+fn stored_list_value(first: u32, k: u32) -> u32 {
     var slot: u32;
     if list_kept {
         slot = kept_lists[first + k];
@@ -161,7 +175,7 @@ fn lists_by_id(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgr
     // in the owner's own range of the output, with Knuth's gaps (1, 4, 13, …): about
     // count^1.5 steps where insertion would take count².
     for (var k = 0u; k < count; k++) {
-        id_lists[out + k] = list_value(first, k);
+        id_lists[out + k] = stored_list_value(first, k);
     }
     var gap = 1u;
     while gap < count / 3u {

@@ -18,6 +18,7 @@ use crate::gpu::context::{GpuContext, dispatch_pass, storage_entry, uniform_entr
 use crate::gpu::scan::PrefixSum;
 use crate::gpu::shader::{SORTING_NETWORKS, Shader};
 use crate::gpu::slot_texture::SlotTexture;
+use crate::gpu::sorting_network::NETWORK_SIZES;
 use crate::neighbours::NeighbourLists;
 
 /// `shaders/lists_by_id.wgsl`.
@@ -282,7 +283,13 @@ impl ListBuffers {
                     (LONG_LIST_COUNT, &self.long_list_count, false),
                 ],
             ),
-            self.lists_by_id_pass(context, &module, "lists_by_id", &kept_lists),
+            self.lists_by_id_pass(
+                context,
+                &module,
+                "lists_by_id",
+                &kept_lists,
+                kept_capacity >= NETWORK_SIZES[0],
+            ),
             pass(
                 "plan_long_lists",
                 &[
@@ -290,19 +297,27 @@ impl ListBuffers {
                     (LONG_LIST_DISPATCH, &self.long_list_dispatch, false),
                 ],
             ),
-            self.lists_by_id_pass(context, &module, "long_lists_by_id", &kept_lists),
+            self.lists_by_id_pass(
+                context,
+                &module,
+                "long_lists_by_id",
+                &kept_lists,
+                kept_capacity >= NETWORK_SIZES[1],
+            ),
         ]);
         self.ids = Some(ids.clone());
     }
 
     /// A pass that writes lists by id (`entry`: `lists_by_id` or `long_lists_by_id`): the
-    /// buffers it reads and writes, and the texture of ids.
+    /// buffers it reads and writes, and the texture of ids; `network_lists_kept` when every
+    /// list its network sorts is one the count pass kept.
     fn lists_by_id_pass(
         &self,
         context: &GpuContext,
         module: &wgpu::ShaderModule,
         entry: &str,
         kept_lists: &wgpu::Buffer,
+        network_lists_kept: bool,
     ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
         use binding::*;
         let storage = [
@@ -347,7 +362,16 @@ impl ListBuffers {
                 entries: &bound,
             });
         (
-            context.compute_pipeline(entry, module, entry, &layout, &[]),
+            context.compute_pipeline(
+                entry,
+                module,
+                entry,
+                &layout,
+                &[(
+                    "NETWORK_LISTS_KEPT",
+                    f64::from(u8::from(network_lists_kept)),
+                )],
+            ),
             group,
         )
     }
