@@ -117,6 +117,36 @@ fn candidate_position(slot: u32) -> vec3<f32> {
     return textureLoad(sorted_position_texture, slot_texel(slot), 0).xyz;
 }
 
+// Tests the candidates of the run of sorted slots `first..end` for query `i` (whose count
+// pass keeps up to `capacity` neighbours) and does what the mode does with each neighbour.
+fn scan_run(first: u32, end: u32, i: u32, capacity: u32) {
+    if MODE == MODE_COUNT || MODE == MODE_LISTS {
+        // The run in chunks of 32: every candidate of a chunk tested into a mask of hits,
+        // then only the hits recorded, in order. A lane's stores then run once a
+        // neighbour rather than once a candidate (on llvmpipe, each store at a
+        // different index in each lane is a loop over the lanes).
+        for (var chunk = first; chunk < end; chunk += 32u) {
+            let size = min(end - chunk, 32u);
+            var hits = 0u;
+            for (var k = 0u; k < size; k++) {
+                hits |= u32(is_neighbour(chunk + k)) << k;
+            }
+            while hits != 0u {
+                let j = chunk + firstTrailingBit(hits);
+                hits &= hits - 1u;
+                if MODE == MODE_COUNT && found < capacity {
+                    scratch_slots[i * capacity + found] = j;
+                }
+                record_neighbour(j);
+            }
+        }
+    } else {
+        for (var j = first; j < end; j++) {
+            visit_candidate(j);
+        }
+    }
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = batch_query(invocation_index(id, groups));
@@ -154,28 +184,35 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
     let d = centre - parameters.low_cell.xyz;
     let direct = reach != 0u && all(d >= vec3<u32>(reach))
         && all(d + vec3<u32>(reach) < parameters.box_cells.xyz);
-    let box_x = parameters.box_cells.x;
-    // Cells along each row, and rows along y.
-    let side = 2u * reach + 1u;
-    // Elsewhere (a folded box, or a particle outside the box's inner cells) a query visits
-    // each distinct bucket of the (2 around + 1)³ cells around its own once: 27 cells of h,
-    // or 125 of h / 2.
-    let around = max(reach, 1u);
-    let cube = 2u * around + 1u;
-    var seen: array<u32, 27>;
-    var distinct = 0u;
-    // Direct: the rows along x of the (2 reach + 1)² cells around the query's, one run each.
-    let runs = select(cube * cube * cube, side * side, direct);
-    for (var r = 0u; r < runs; r++) {
-        var first = 0u;
-        var end = 0u;
-        if direct {
-            // The row's first cell in box coordinates (no wrap: `d` is at least `reach`).
-            let row = ((d.z - reach + r / side) * parameters.box_cells.y + d.y - reach + r % side) * box_x
-                + d.x - reach;
-            first = run_start[row];
-            end = run_start[row + side];
-        } else {
+    // The two ways are two loops, each under its own branch: a SIMD driver runs a branch's
+    // body under a mask whether a lane takes it or not, but skips a loop no lane is in, so
+    // the direct queries never pay for the fold's modulo, divisions and duplicate check.
+    if direct {
+        // The rows along x of the (2 reach + 1)² cells around the query's, one run each,
+        // walked by row and slab with no division.
+        let box_x = parameters.box_cells.x;
+        let slab = parameters.box_cells.y * box_x;
+        let side = 2u * reach + 1u;
+        // The first row's first cell in box coordinates (no wrap: `d` is at least `reach`).
+        let lowest = ((d.z - reach) * parameters.box_cells.y + d.y - reach) * box_x + d.x - reach;
+        for (var dz = 0u; dz < side; dz++) {
+            for (var dy = 0u; dy < side; dy++) {
+                let row = lowest + dz * slab + dy * box_x;
+                let first = run_start[row];
+                let end = run_start[row + side];
+                candidates += end - first;
+                scan_run(first, end, i, capacity);
+            }
+        }
+    } else {
+        // A folded box, or a particle outside the box's inner cells: the query visits each
+        // distinct bucket of the (2 around + 1)³ cells around its own once: 27 cells of h, or
+        // 125 of h / 2.
+        let around = max(reach, 1u);
+        let cube = 2u * around + 1u;
+        var seen: array<u32, 27>;
+        var distinct = 0u;
+        for (var r = 0u; r < cube * cube * cube; r++) {
             // centre + step − around, wrapping like the bucket function.
             let bucket = bucket_of(centre + cube_step(r, cube) - vec3<u32>(around));
             var repeated = false;
@@ -196,34 +233,10 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
                 seen[distinct] = bucket;
                 distinct += 1u;
             }
-            first = run_start[bucket];
-            end = run_start[bucket + 1u];
-        }
-        candidates += end - first;
-        if MODE == MODE_COUNT || MODE == MODE_LISTS {
-            // The run in chunks of 32: every candidate of a chunk tested into a mask of hits,
-            // then only the hits recorded, in order. A lane's stores then run once a
-            // neighbour rather than once a candidate (on llvmpipe, each store at a
-            // different index in each lane is a loop over the lanes).
-            for (var chunk = first; chunk < end; chunk += 32u) {
-                let size = min(end - chunk, 32u);
-                var hits = 0u;
-                for (var k = 0u; k < size; k++) {
-                    hits |= u32(is_neighbour(chunk + k)) << k;
-                }
-                while hits != 0u {
-                    let j = chunk + firstTrailingBit(hits);
-                    hits &= hits - 1u;
-                    if MODE == MODE_COUNT && found < capacity {
-                        scratch_slots[i * capacity + found] = j;
-                    }
-                    record_neighbour(j);
-                }
-            }
-        } else {
-            for (var j = first; j < end; j++) {
-                visit_candidate(j);
-            }
+            let first = run_start[bucket];
+            let end = run_start[bucket + 1u];
+            candidates += end - first;
+            scan_run(first, end, i, capacity);
         }
     }
     // Visits are the candidates tested: every one but the query itself.
