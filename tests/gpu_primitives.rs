@@ -151,13 +151,18 @@ fn gpu_counting_sort(
     context: &GpuContext,
     keys: &[u32],
     bucket_count: u32,
+    stable: bool,
 ) -> (Vec<u32>, Vec<u32>) {
     let sort = CountingSort::new(context, keys.len() as u32, bucket_count);
     context
         .queue
         .write_buffer(&sort.keys, 0, bytemuck::cast_slice(keys));
     let mut encoder = context.device.create_command_encoder(&Default::default());
-    sort.encode(&mut encoder);
+    if stable {
+        sort.encode(&mut encoder);
+    } else {
+        sort.encode_unordered(&mut encoder);
+    }
     context
         .submit_and_wait("counting sort test", encoder)
         .unwrap();
@@ -173,7 +178,8 @@ fn gpu_counting_sort(
 }
 
 #[test]
-fn the_counting_sort_is_stable_and_equal_to_the_cpu_sort_with_hot_buckets() {
+fn the_counting_sort_is_stable_and_equal_to_the_cpu_sort_with_hot_buckets_and_its_unordered_form_has_the_same_runs()
+ {
     let Some(context) = gpu_or_skip("the_counting_sort_is_stable") else {
         return;
     };
@@ -196,10 +202,24 @@ fn the_counting_sort_is_stable_and_equal_to_the_cpu_sort_with_hot_buckets() {
         for _ in 0..hot {
             keys[(random.next_u64() % n as u64) as usize] = buckets / 2;
         }
-        let (bucket_start, sorted) = gpu_counting_sort(&context, &keys, buckets);
+        let (bucket_start, sorted) = gpu_counting_sort(&context, &keys, buckets, true);
         let (expected_start, expected_sorted) = counting_sort_cpu(&keys, buckets);
         assert_eq!(bucket_start, expected_start, "run starts, {n} slots");
         assert_eq!(sorted, expected_sorted, "order (stability), {n} slots");
+        // The sort a neighbour search runs leaves out the order within a run: the same runs,
+        // each holding the same slots.
+        let (bucket_start, mut unordered) = gpu_counting_sort(&context, &keys, buckets, false);
+        assert_eq!(
+            bucket_start, expected_start,
+            "unordered run starts, {n} slots"
+        );
+        for run in bucket_start.windows(2) {
+            unordered[run[0] as usize..run[1] as usize].sort_unstable();
+        }
+        assert_eq!(
+            unordered, expected_sorted,
+            "each run's slots, unordered, {n} slots"
+        );
         // The CPU twin itself: a permutation, in bucket order, ascending within a bucket.
         for pair in expected_sorted.windows(2) {
             let (a, b) = (pair[0] as usize, pair[1] as usize);

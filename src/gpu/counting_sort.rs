@@ -3,8 +3,10 @@
 //! over the buckets, a scatter, and a pass that orders each bucket's run by slot, so the
 //! result is the stable sort whatever order the device's atomics ran in. It needs one scan over
 //! the buckets where the radix sort needs a pass per four key bits, and its scan is the
-//! buckets' run starts themselves. `gpu-grid` sorts its particles by cell with it;
-//! [`counting_sort_cpu`] is its CPU twin, the reference of the tests.
+//! buckets' run starts themselves. `gpu-grid` sorts its particles by cell with it (a
+//! neighbour search, whose results do not depend on the order within a cell, without the last
+//! pass: [`CountingSort::encode_unordered`]); [`counting_sort_cpu`] is its CPU twin, the
+//! reference of the tests.
 
 use crate::gpu::context::{GpuContext, dispatch_pass};
 use crate::gpu::scan::PrefixSum;
@@ -78,6 +80,8 @@ pub struct CountingSort {
     pub sorted: wgpu::Buffer,
     prefix_sum: PrefixSum,
     passes: [(wgpu::ComputePipeline, wgpu::BindGroup); 3],
+    /// The scatter straight into `sorted`, for [`Self::encode_unordered`].
+    scatter_unordered: (wgpu::ComputePipeline, wgpu::BindGroup),
 }
 
 impl CountingSort {
@@ -132,6 +136,15 @@ impl CountingSort {
                 ],
             ),
         ];
+        let scatter_unordered = pass(
+            "scatter",
+            &[
+                (KEYS, &keys, true),
+                (RANKS, &ranks, false),
+                (BUCKET_START, &bucket_start, true),
+                (SCATTERED, &sorted, false),
+            ],
+        );
         Self {
             count,
             keys,
@@ -139,6 +152,7 @@ impl CountingSort {
             sorted,
             prefix_sum,
             passes,
+            scatter_unordered,
         }
     }
 
@@ -150,6 +164,18 @@ impl CountingSort {
         self.prefix_sum.encode(encoder);
         dispatch_pass(encoder, "counting sort scatter", scatter, self.count);
         dispatch_pass(encoder, "counting sort order", order, self.count);
+    }
+
+    /// Records the sort without its last pass: the slots in bucket order, each bucket's run in
+    /// whatever order the device's atomics ran, so neither stable nor deterministic. For a
+    /// caller whose results do not depend on the order within a bucket.
+    pub fn encode_unordered(&self, encoder: &mut wgpu::CommandEncoder) {
+        encoder.clear_buffer(&self.bucket_start, 0, None);
+        let [count, _, _] = &self.passes;
+        dispatch_pass(encoder, "counting sort count", count, self.count);
+        self.prefix_sum.encode(encoder);
+        let scatter = &self.scatter_unordered;
+        dispatch_pass(encoder, "counting sort scatter", scatter, self.count);
     }
 }
 

@@ -470,7 +470,10 @@ impl Grid {
     /// begins), the gather of [`Self::particles`] into [`Self::sorted`] and the copy of its
     /// positions into the texture the queries read, all timed as `timer`'s span (closed by an
     /// empty pass). Without `velocities` (a neighbour search) the gather leaves the sorted
-    /// velocities as they were.
+    /// velocities as they were, and the sort leaves each bucket's run in the order the device's
+    /// atomics gave it ([`CountingSort::encode_unordered`]): a search's counts and visits do
+    /// not depend on that order, and its lists are sorted by id in the end. A step's sums do
+    /// (the order of a float sum), so its sort is the stable one.
     pub fn encode_sort(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -487,7 +490,11 @@ impl Grid {
             pass.set_bind_group(0, &self.assign.1, &[]);
             pass.dispatch_workgroups(x, y, 1);
         }
-        self.sort.encode(encoder);
+        if velocities {
+            self.sort.encode(encoder);
+        } else {
+            self.sort.encode_unordered(encoder);
+        }
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("grid gather"),
