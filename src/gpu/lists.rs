@@ -271,6 +271,16 @@ impl ListBuffers {
                 storage,
             )
         };
+        // A network's lists are all kept where the kept capacity is at least its size.
+        let by_id_pass = |entry: &str, network: u32| {
+            self.lists_by_id_pass(
+                context,
+                &module,
+                entry,
+                &kept_lists,
+                kept_capacity >= network,
+            )
+        };
         self.by_id = Some([
             pass(
                 "scatter_counts",
@@ -283,13 +293,7 @@ impl ListBuffers {
                     (LONG_LIST_COUNT, &self.long_list_count, false),
                 ],
             ),
-            self.lists_by_id_pass(
-                context,
-                &module,
-                "lists_by_id",
-                &kept_lists,
-                kept_capacity >= NETWORK_SIZES[0],
-            ),
+            by_id_pass("lists_by_id", NETWORK_SIZES[0]),
             pass(
                 "plan_long_lists",
                 &[
@@ -297,13 +301,7 @@ impl ListBuffers {
                     (LONG_LIST_DISPATCH, &self.long_list_dispatch, false),
                 ],
             ),
-            self.lists_by_id_pass(
-                context,
-                &module,
-                "long_lists_by_id",
-                &kept_lists,
-                kept_capacity >= NETWORK_SIZES[1],
-            ),
+            by_id_pass("long_lists_by_id", NETWORK_SIZES[1]),
         ]);
         self.ids = Some(ids.clone());
     }
