@@ -15,7 +15,8 @@
 // density, forces.
 // The count pass also keeps up to `scratch_capacity` neighbours of each query, so that the
 // fill pass copies short lists instead of searching twice; the lists stay exact and have no
-// capacity, since a query with more neighbours searches again.
+// capacity, since a query with more neighbours searches again. It notes those queries too, so
+// that a fill of every query at once dispatches over them alone (`fill_unkept`).
 
 struct GridParameters {
     // Buckets the cells fold onto.
@@ -112,6 +113,14 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
 // lanes (the candidate loop ran 3× faster there).
 @group(0) @binding(23) var sorted_position_texture: texture_2d<f32>;
 
+// The queries whose lists the count pass could not keep (more than `scratch_capacity`
+// neighbours): their number, then their slots, appended by the count pass (zeroed before). A
+// fill over every query in one dispatch (src/gpu/grid.rs) runs only these, through
+// `fill_unkept` and the indirect dispatch `plan_unkept_fill` writes, rather than start every
+// query to find its list already kept.
+@group(0) @binding(24) var<storage, read_write> unkept_queries: array<atomic<u32>>;
+@group(0) @binding(25) var<storage, read_write> unkept_fill_dispatch: array<u32, 3>;
+
 // A candidate's position for the neighbour pass (neighbour_pass.wgsl).
 fn candidate_position(slot: u32) -> vec3<f32> {
     return textureLoad(sorted_position_texture, slot_texel(slot), 0).xyz;
@@ -149,7 +158,32 @@ fn scan_run(first: u32, end: u32, i: u32, capacity: u32) {
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = batch_query(invocation_index(id, groups));
+    run_query(batch_query(invocation_index(id, groups)));
+}
+
+// The fill of the queries the count pass could not keep, one invocation each.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn fill_unkept(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let index = invocation_index(id, groups);
+    if index >= atomicLoad(&unkept_queries[0]) {
+        return;
+    }
+    run_query(atomicLoad(&unkept_queries[1u + index]));
+}
+
+// The workgroups of `fill_unkept` as an indirect dispatch, split over x and y as the host
+// splits a dispatch (src/gpu/context.rs, dispatch_groups); none when every list was kept.
+@compute @workgroup_size(1)
+fn plan_unkept_fill() {
+    let groups = (atomicLoad(&unkept_queries[0]) + WORKGROUP_SIZE - 1u) / WORKGROUP_SIZE;
+    let rows = max((groups + 65534u) / 65535u, 1u);
+    unkept_fill_dispatch[0] = (groups + rows - 1u) / rows;
+    unkept_fill_dispatch[1] = rows;
+    unkept_fill_dispatch[2] = 1u;
+}
+
+// Query `i` of the pass: its candidates, cell by cell, through the shared neighbour pass.
+fn run_query(i: u32) {
     let capacity = parameters.scratch_capacity;
     // A list the count pass kept and the lists by id read where it lies: the fill has nothing
     // to do for it, not even start the query (its offsets and position are loads too).
@@ -241,4 +275,7 @@ fn query(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) 
     }
     // Visits are the candidates tested: every one but the query itself.
     end_query(candidates - 1u);
+    if MODE == MODE_COUNT && capacity != 0u && found > capacity {
+        atomicStore(&unkept_queries[1u + atomicAdd(&unkept_queries[0], 1u)], i);
+    }
 }

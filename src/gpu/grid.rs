@@ -14,7 +14,9 @@ use std::sync::Arc;
 
 use crate::error::Error;
 use crate::gpu::clock::SearchClock;
-use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
+use crate::gpu::context::{
+    GpuContext, PassTimer, dispatch_pass, dispatch_size, storage_entry, uniform_entry,
+};
 use crate::gpu::counting_sort::CountingSort;
 use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
 use crate::gpu::neighbour_pass::{self, NeighbourPassParameters, PassBuffers};
@@ -279,6 +281,15 @@ pub struct Grid {
     query_layout: wgpu::BindGroupLayout,
     queries: [wgpu::ComputePipeline; 4],
     query_group: Option<wgpu::BindGroup>,
+    /// The queries whose lists the count pass could not keep (their number, then their
+    /// slots), the indirect dispatch over them, the pass that writes it, and the fill of
+    /// those queries alone ([`ListPasses::encode_fill`] outside a batch).
+    unkept_queries: wgpu::Buffer,
+    unkept_fill_dispatch: wgpu::Buffer,
+    plan_unkept_fill: (wgpu::ComputePipeline, wgpu::BindGroup),
+    fill_unkept: wgpu::ComputePipeline,
+    /// Whether the pass's parameters hold a batch of the fill ([`ListPasses::set_batch`]).
+    batched: bool,
     /// The sorted positions copied into a texture after every gather, from which the queries
     /// read their candidates (`shaders/grid.wgsl` says why).
     position_texture: SlotTexture,
@@ -300,6 +311,8 @@ mod binding {
     pub const RUN_START: u32 = 21;
     pub const SCRATCH_SLOTS: u32 = 22;
     pub const POSITION_TEXTURE: u32 = 23;
+    pub const UNKEPT_QUERIES: u32 = 24;
+    pub const UNKEPT_FILL_DISPATCH: u32 = 25;
     pub use super::neighbour_pass::binding::PASS_PARAMETERS;
 }
 
@@ -361,6 +374,29 @@ impl Grid {
             &sorted,
         );
         let (query_layout, queries) = query_passes(&context, &module);
+        let fill_unkept = context.compute_pipeline(
+            "grid fill of unkept lists",
+            &module,
+            "fill_unkept",
+            &query_layout,
+            &[("MODE", NeighbourPass::Lists as u32 as f64)],
+        );
+        let unkept_queries = u32s("grid unkept queries", n + 1);
+        let unkept_fill_dispatch = context.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("grid unkept fill dispatch"),
+            size: 3 * size_of::<u32>() as u64,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
+            mapped_at_creation: false,
+        });
+        let plan_unkept_fill = context.entry_pass(
+            &module,
+            "plan_unkept_fill",
+            (binding::PARAMETERS, &parameters_buffer),
+            &[
+                (binding::UNKEPT_QUERIES, &unkept_queries, false),
+                (binding::UNKEPT_FILL_DISPATCH, &unkept_fill_dispatch, false),
+            ],
+        );
         let mut grid = Self {
             scratch: u32s("grid list scratch", (n * scratch as usize).max(1)),
             pass,
@@ -377,6 +413,11 @@ impl Grid {
             query_layout,
             queries,
             query_group: None,
+            unkept_queries,
+            unkept_fill_dispatch,
+            plan_unkept_fill,
+            fill_unkept,
+            batched: false,
             position_texture,
             context,
             finder,
@@ -396,6 +437,7 @@ impl Grid {
             (PARAMETERS, &self.parameters_buffer),
             (RUN_START, &self.sort.bucket_start),
             (SCRATCH_SLOTS, &self.scratch),
+            (UNKEPT_QUERIES, &self.unkept_queries),
         ]);
         let mut group: Vec<wgpu::BindGroupEntry> = entries
             .iter()
@@ -620,7 +662,10 @@ impl ListPasses for Grid {
 
     fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_sort(encoder, false, None);
+        // The count pass appends the queries it could not keep, from none.
+        encoder.clear_buffer(&self.unkept_queries, 0, Some(size_of::<u32>() as u64));
         self.encode_query(encoder, NeighbourPass::Count, None);
+        dispatch_pass(encoder, "grid plan unkept fill", &self.plan_unkept_fill, 1);
     }
 
     fn counts(&self) -> &wgpu::Buffer {
@@ -628,11 +673,28 @@ impl ListPasses for Grid {
     }
 
     fn set_batch(&mut self, batch: Option<Batch>) {
+        self.batched = batch.is_some();
         self.pass.set_batch(&self.context, batch);
     }
 
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
-        self.encode_query(encoder, NeighbourPass::Lists, None);
+        if self.batched
+            || self.parameters.scratch_capacity == 0
+            || self.parameters.fill_copies_kept != 0
+        {
+            // A batch, or lists by slot the host maps itself: every query of the batch.
+            self.encode_query(encoder, NeighbourPass::Lists, None);
+            return;
+        }
+        // Every query at once, and the lists by id read the kept lists where they lie: only
+        // the queries the count pass could not keep have lists to fill.
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("grid fill of unkept lists"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&self.fill_unkept);
+        pass.set_bind_group(0, self.query_group.as_ref().expect("bound in new"), &[]);
+        pass.dispatch_workgroups_indirect(&self.unkept_fill_dispatch, 0);
     }
 
     fn kept_lists(&self) -> Option<(&wgpu::Buffer, u32)> {
@@ -696,6 +758,7 @@ fn query_passes(
             uniform_entry(PARAMETERS),
             storage_entry(RUN_START, true),
             storage_entry(SCRATCH_SLOTS, false),
+            storage_entry(UNKEPT_QUERIES, false),
             SlotTexture::layout_entry_of(POSITION_TEXTURE, wgpu::TextureFormat::Rgba32Float),
         ]
         .into_iter()
