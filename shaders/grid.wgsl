@@ -175,11 +175,10 @@ fn fill_unkept(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgr
 // splits a dispatch (src/gpu/context.rs, dispatch_groups); none when every list was kept.
 @compute @workgroup_size(1)
 fn plan_unkept_fill() {
-    let groups = (atomicLoad(&unkept_queries[0]) + WORKGROUP_SIZE - 1u) / WORKGROUP_SIZE;
-    let rows = max((groups + 65534u) / 65535u, 1u);
-    unkept_fill_dispatch[0] = (groups + rows - 1u) / rows;
-    unkept_fill_dispatch[1] = rows;
-    unkept_fill_dispatch[2] = 1u;
+    let groups = dispatch_over(atomicLoad(&unkept_queries[0]));
+    unkept_fill_dispatch[0] = groups.x;
+    unkept_fill_dispatch[1] = groups.y;
+    unkept_fill_dispatch[2] = groups.z;
 }
 
 // Query `i` of the pass: its candidates, cell by cell, through the shared neighbour pass.

@@ -106,11 +106,10 @@ fn scatter_counts(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_wor
 // host splits a dispatch (src/gpu/context.rs, dispatch_groups); none when no list is long.
 @compute @workgroup_size(1)
 fn plan_long_lists() {
-    let groups = (atomicLoad(&long_list_count) + WORKGROUP_SIZE - 1u) / WORKGROUP_SIZE;
-    let rows = max((groups + 65534u) / 65535u, 1u);
-    long_list_dispatch[0] = (groups + rows - 1u) / rows;
-    long_list_dispatch[1] = rows;
-    long_list_dispatch[2] = 1u;
+    let groups = dispatch_over(atomicLoad(&long_list_count));
+    long_list_dispatch[0] = groups.x;
+    long_list_dispatch[1] = groups.y;
+    long_list_dispatch[2] = groups.z;
 }
 
 // The lists of more than SHORT_NETWORK and at most LONG_NETWORK neighbours, one invocation

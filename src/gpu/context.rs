@@ -913,8 +913,7 @@ pub fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
-/// The most workgroups along one dispatch dimension (WebGPU's limit).
-pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65_535;
+pub use super::shader::MAX_WORKGROUPS_PER_DIMENSION;
 
 /// Workgroup counts covering `invocations` threads, split evenly over x and y when one
 /// dimension cannot hold them, so that neither exceeds the limit and fewer than one row of

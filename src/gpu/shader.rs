@@ -23,6 +23,11 @@ pub const STORAGE_BUFFERS_PER_STAGE: u32 = 11;
 /// they took 170.
 pub const SCAN_ELEMENTS_PER_THREAD: u32 = 16;
 
+/// The most workgroups along one dispatch dimension (WebGPU's limit): the host splits a larger
+/// dispatch over x and y ([`super::context::dispatch_groups`]), and so does the prelude's
+/// `dispatch_over` for an indirect one.
+pub const MAX_WORKGROUPS_PER_DIMENSION: u32 = 65_535;
+
 /// Texels per row of a [`super::slot_texture::SlotTexture`], as a power of two: slot `s` is
 /// texel `(s mod 2^k, s / 2^k)` with `k` this (4096 a row, so a device's 2D texture limit of
 /// 8192 rows holds 33 million particles). The prelude's `slot_texel` computes it.
@@ -151,8 +156,9 @@ pub const LIBRARIES: &[Shader] = &[
     SORTING_NETWORKS,
 ];
 
-/// WGSL declarations of the constants that the host shares with every shader, and the
-/// invocation index of a dispatch split over x and y (see [`super::context::dispatch_size`]).
+/// WGSL declarations of the constants that the host shares with every shader, the invocation
+/// index of a dispatch split over x and y (see [`super::context::dispatch_size`]), and
+/// `dispatch_over`: the workgroups of an indirect dispatch over `invocations`, split the same way.
 pub fn prelude() -> String {
     let [x, y, z, radius] = INACTIVE;
     // Written as the exact f64 value of each f32, so that no parser can round it elsewhere.
@@ -176,7 +182,13 @@ pub fn prelude() -> String {
          }}\n\
          fn slot_texel(slot: u32) -> vec2<u32> {{\n    \
              return vec2<u32>(slot & ((1u << SLOT_TEXTURE_ROW_BITS) - 1u), slot >> SLOT_TEXTURE_ROW_BITS);\n\
-         }}\n"
+         }}\n\
+         fn dispatch_over(invocations: u32) -> vec3<u32> {{\n    \
+             let groups = (invocations + WORKGROUP_SIZE - 1u) / WORKGROUP_SIZE;\n    \
+             let rows = max((groups + {most}u - 1u) / {most}u, 1u);\n    \
+             return vec3<u32>((groups + rows - 1u) / rows, rows, 1u);\n\
+         }}\n",
+        most = MAX_WORKGROUPS_PER_DIMENSION,
     )
 }
 
