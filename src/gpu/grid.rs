@@ -7,7 +7,8 @@
 //! particle (27 of size `h`) with the exact predicate, reading the candidates' positions from
 //! a texture that the sorted positions are copied into. Lists come from the shared count, scan
 //! and fill passes of [`super::lists`], the count pass keeping each short list so that the fill
-//! copies it rather than searching again; the SPH passes sum over the same loop. Visits are the
+//! need not search again, and noting the queries it could not keep, which a fill of every query
+//! at once runs alone; the SPH passes sum over the same loop. Visits are the
 //! candidates tested per query, comparable to node visits.
 
 use std::sync::Arc;

@@ -530,7 +530,8 @@ pub trait ListPasses {
     /// Restricts the next fill pass to `batch`; `None` restores every query for the other
     /// passes.
     fn set_batch(&mut self, batch: Option<Batch>);
-    /// Records the fill pass over the current batch.
+    /// Records the fill pass over the current batch (a structure may leave out the queries
+    /// whose lists its count pass already kept where the lists by id read them).
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder);
     /// The lists the count pass kept, where a structure keeps them: a buffer of `capacity`
     /// slots a query, every list of at most `capacity` neighbours at `slot * capacity`, in

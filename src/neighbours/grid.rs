@@ -442,8 +442,8 @@ struct SlicedBlock {
 
 impl SlicedBlock {
     /// The block of cell `key` as two ascending runs of keys, each ended by `u64::MAX`, whose
-    /// merge is the block in id order (the caller's gather makes that final merge as it goes,
-    /// [`SortedParticles::gather_merged`]): the block's first slice and the merge of the
+    /// merge is the block in id order (the caller's gather makes that final merge before it
+    /// gathers, [`SortedParticles::gather_merged`]): the block's first slice and the merge of the
     /// others, or, one cell on from such a block, that same merge (now every slice but the
     /// last) and the last slice.
     fn by_id(

@@ -25,8 +25,9 @@ pub(super) struct SortedParticles {
 
 impl SortedParticles {
     /// Fills the arrays with the particles of `source` named by the merge of `a` and `b`:
-    /// ascending keys `id << 32 | slot`, distinct, each run ended by `u64::MAX`. The merge is
-    /// made as the particles are gathered, one step a particle with no branch. Then only
+    /// ascending keys `id << 32 | slot`, distinct, each run ended by `u64::MAX`. The keys are
+    /// merged first ([`merge_into`], into scratch), then the particles gathered in their order,
+    /// each step independent of the last. Then only
     /// those that may lie within the support radius of a point of `near` are kept, in order
     /// ([`SortedParticles::keep_near`]). Padded; returns how many were kept.
     pub(super) fn gather_merged(
