@@ -110,10 +110,17 @@ struct Geometry {
 /// of a [`crate::lattice::Lattice`] is) in cells of `width` steps: `steps / width` in integers,
 /// computed as one f32 division, which vectorizes where the integer one does not. It is
 /// exact: the quotient `x = steps / width` is below `2^24 / width`, so rounding moves it by less
-/// than `1 / width`, and so never across the next integer.
+/// than `1 / width`, and so never across the next integer. The quotient is clamped to the
+/// lattice's range (a negative or NaN coordinate, outside it, lands in cell 0) and converted
+/// as a plain truncation, which vectorizes where Rust's saturating `as` does not.
 #[inline(always)]
 fn cell_along(steps: f32, width: u32) -> u32 {
-    (steps / width as f32) as u32
+    // `max` takes 0 for NaN.
+    let quotient = (steps / width as f32)
+        .max(0.0)
+        .min(crate::lattice::MAX_EXTENT_STEPS as f32);
+    // SAFETY: `quotient` is finite and in 0..=2^24, so it fits an i32.
+    unsafe { quotient.to_int_unchecked::<i32>() as u32 }
 }
 
 /// Coordinates per task of [`coordinate_bounds`]: a multiple of 3, so that a task's
@@ -195,6 +202,58 @@ impl Geometry {
         }))
     }
 
+    /// The key of every position's cell into `keys` (its storage reused), in parallel. Where
+    /// every key fits 32 bits (always, for a dense cell table), they are computed in 32-bit
+    /// integers, in a loop compiled for AVX2 where it is present: 8 positions a vector, where
+    /// the 64-bit multiplies and the f32 to u32 conversions otherwise run one position at a
+    /// time (4.6–4.9 → 1.7–2.1 ms at 1M points on one thread).
+    fn keys_into(&self, positions: &[[f32; 3]], keys: &mut Vec<u64>) {
+        const POSITIONS_PER_TASK: usize = 16_384;
+        resize_for_overwrite(keys, positions.len());
+        let narrow = self.total_cells() <= u32::MAX as u64;
+        keys.par_chunks_mut(POSITIONS_PER_TASK)
+            .zip(positions.par_chunks(POSITIONS_PER_TASK))
+            .for_each(|(keys, positions)| {
+                if !narrow {
+                    for (key, position) in keys.iter_mut().zip(positions) {
+                        *key = self.key_of_position(position);
+                    }
+                    return;
+                }
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: AVX2 is present.
+                    return unsafe { self.narrow_keys_avx2(positions, keys) };
+                }
+                self.narrow_keys(positions, keys);
+            });
+    }
+
+    /// [`Self::keys_into`]'s loop compiled for AVX2.
+    ///
+    /// # Safety
+    /// AVX2 must be present.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn narrow_keys_avx2(&self, positions: &[[f32; 3]], keys: &mut [u64]) {
+        self.narrow_keys(positions, keys);
+    }
+
+    /// The keys of `positions`, each below 2^32, computed in 32-bit integers: the same keys as
+    /// [`Self::key_of_position`].
+    #[inline(always)]
+    fn narrow_keys(&self, positions: &[[f32; 3]], keys: &mut [u64]) {
+        let low: [u32; 3] = std::array::from_fn(|k| self.low[k].wrapping_sub(self.reach));
+        let (row, slab) = (self.dims[0] as u32, (self.dims[0] * self.dims[1]) as u32);
+        for (key, position) in keys.iter_mut().zip(positions) {
+            let c: [u32; 3] = std::array::from_fn(|axis| {
+                cell_along(position[axis] * self.inverse_spacing, self.width)
+                    .wrapping_sub(low[axis])
+            });
+            *key = (c[2] * slab + c[1] * row + c[0]) as u64;
+        }
+    }
+
     #[inline(always)]
     fn key_of(&self, c: [u32; 3]) -> u64 {
         let local: [u64; 3] =
@@ -267,9 +326,7 @@ impl UniformGrid {
     fn sort_into_cells(&mut self, input: &SearchInput, geometry: &Geometry) {
         let positions = input.positions;
         let n = positions.len();
-        self.cell_keys.clear();
-        self.cell_keys
-            .par_extend(positions.par_iter().map(|p| geometry.key_of_position(p)));
+        geometry.keys_into(positions, &mut self.cell_keys);
         let total_cells = geometry.total_cells();
         // The last call's ids by slot are this call's order buffer: no fresh allocation.
         let mut order = std::mem::take(&mut self.sorted.id);
@@ -907,6 +964,46 @@ mod tests {
 
     /// A dense pool under a sparse spray, with shuffled ids: the pool's cells take the shared
     /// order by id, the spray's the per-list sort, and both give the oracle's lists.
+    /// The 32-bit keys (scalar and AVX2) equal the 64-bit ones, at both cell sizes, on
+    /// points that reach the lattice's far corner and its origin, and `cell_along` is the
+    /// quotient in integers on every lattice coordinate it meets.
+    #[test]
+    fn narrow_keys_are_the_cells_keys() {
+        let h = 0.05f32;
+        let mut random = SplitMix64::new(5);
+        let mut points: Vec<[f64; 3]> = (0..3000)
+            .map(|_| std::array::from_fn(|axis| random.next_f64() * [1.0, 7.0, 3.0][axis]))
+            .collect();
+        points.push([0.0; 3]);
+        points.push([1.0, 7.0, 3.0]);
+        let (lattice, positions) = Lattice::anchor_points(h, &points, "test").unwrap();
+        let input = SearchInput::new(&positions, lattice, h);
+        for reach in [1, 2] {
+            let geometry = Geometry::of(&input, reach);
+            for p in &positions {
+                for coordinate in p {
+                    let steps = coordinate * geometry.inverse_spacing;
+                    assert_eq!(
+                        cell_along(steps, geometry.width),
+                        steps as u32 / geometry.width
+                    );
+                }
+            }
+            let wide: Vec<u64> = positions
+                .iter()
+                .map(|p| geometry.key_of_position(p))
+                .collect();
+            let mut keys = vec![u64::MAX; 7];
+            geometry.keys_into(&positions, &mut keys);
+            assert_eq!(keys, wide);
+            let mut scalar = vec![0u64; positions.len()];
+            geometry.narrow_keys(&positions, &mut scalar);
+            assert_eq!(scalar, wide);
+        }
+        assert_eq!(cell_along(-3.0, 2), 0);
+        assert_eq!(cell_along(f32::NAN, 2), 0);
+    }
+
     #[test]
     fn dense_and_sparse_cells_give_the_oracles_lists() {
         let h = 0.05f32;
