@@ -17,6 +17,13 @@ use neighbench::gpu::shader::NeighbourPass;
 use neighbench::lattice::Lattice;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    // SAFETY: first thing in `main`, while the process has one thread. Run from
+    // `target/release/examples` rather than through cargo, the example has no runtime
+    // directory, and the Vulkan loader's Wayland client would say so.
+    #[cfg(unix)]
+    unsafe {
+        neighbench::gpu::context::quiet_display_runtime()
+    };
     let arguments: Vec<String> = std::env::args().skip(1).collect();
     let [path, radius, rest @ ..] = arguments.as_slice() else {
         return Err("usage: gpu_grid_phases POINTS RADIUS [CELL_DIVISIONS]".into());
