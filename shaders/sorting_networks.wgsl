@@ -2,6 +2,215 @@
 // `cargo test --lib sorting_network` rewrites it. Included by lists_by_id.wgsl, which
 // defines `list_value` and `id_lists`.
 
+// Sorts the list of `count` (at most 24) values at `first` into `id_lists[out..]`.
+// The network of 32 pruned to its first 24 wires.
+fn write_sorted_24(first: u32, count: u32, out: u32) {
+    var v0 = 0xffffffffu;
+    if 0u < count { v0 = list_value(first, 0u); }
+    var v1 = 0xffffffffu;
+    if 1u < count { v1 = list_value(first, 1u); }
+    var v2 = 0xffffffffu;
+    if 2u < count { v2 = list_value(first, 2u); }
+    var v3 = 0xffffffffu;
+    if 3u < count { v3 = list_value(first, 3u); }
+    var v4 = 0xffffffffu;
+    if 4u < count { v4 = list_value(first, 4u); }
+    var v5 = 0xffffffffu;
+    if 5u < count { v5 = list_value(first, 5u); }
+    var v6 = 0xffffffffu;
+    if 6u < count { v6 = list_value(first, 6u); }
+    var v7 = 0xffffffffu;
+    if 7u < count { v7 = list_value(first, 7u); }
+    var v8 = 0xffffffffu;
+    if 8u < count { v8 = list_value(first, 8u); }
+    var v9 = 0xffffffffu;
+    if 9u < count { v9 = list_value(first, 9u); }
+    var v10 = 0xffffffffu;
+    if 10u < count { v10 = list_value(first, 10u); }
+    var v11 = 0xffffffffu;
+    if 11u < count { v11 = list_value(first, 11u); }
+    var v12 = 0xffffffffu;
+    if 12u < count { v12 = list_value(first, 12u); }
+    var v13 = 0xffffffffu;
+    if 13u < count { v13 = list_value(first, 13u); }
+    var v14 = 0xffffffffu;
+    if 14u < count { v14 = list_value(first, 14u); }
+    var v15 = 0xffffffffu;
+    if 15u < count { v15 = list_value(first, 15u); }
+    var v16 = 0xffffffffu;
+    if 16u < count { v16 = list_value(first, 16u); }
+    var v17 = 0xffffffffu;
+    if 17u < count { v17 = list_value(first, 17u); }
+    var v18 = 0xffffffffu;
+    if 18u < count { v18 = list_value(first, 18u); }
+    var v19 = 0xffffffffu;
+    if 19u < count { v19 = list_value(first, 19u); }
+    var v20 = 0xffffffffu;
+    if 20u < count { v20 = list_value(first, 20u); }
+    var v21 = 0xffffffffu;
+    if 21u < count { v21 = list_value(first, 21u); }
+    var v22 = 0xffffffffu;
+    if 22u < count { v22 = list_value(first, 22u); }
+    var v23 = 0xffffffffu;
+    if 23u < count { v23 = list_value(first, 23u); }
+    { let low = min(v0, v1); v1 = max(v0, v1); v0 = low; }
+    { let low = min(v2, v3); v3 = max(v2, v3); v2 = low; }
+    { let low = min(v4, v5); v5 = max(v4, v5); v4 = low; }
+    { let low = min(v6, v7); v7 = max(v6, v7); v6 = low; }
+    { let low = min(v8, v9); v9 = max(v8, v9); v8 = low; }
+    { let low = min(v10, v11); v11 = max(v10, v11); v10 = low; }
+    { let low = min(v12, v13); v13 = max(v12, v13); v12 = low; }
+    { let low = min(v14, v15); v15 = max(v14, v15); v14 = low; }
+    { let low = min(v16, v17); v17 = max(v16, v17); v16 = low; }
+    { let low = min(v18, v19); v19 = max(v18, v19); v18 = low; }
+    { let low = min(v20, v21); v21 = max(v20, v21); v20 = low; }
+    { let low = min(v22, v23); v23 = max(v22, v23); v22 = low; }
+    { let low = min(v0, v2); v2 = max(v0, v2); v0 = low; }
+    { let low = min(v1, v3); v3 = max(v1, v3); v1 = low; }
+    { let low = min(v4, v6); v6 = max(v4, v6); v4 = low; }
+    { let low = min(v5, v7); v7 = max(v5, v7); v5 = low; }
+    { let low = min(v8, v10); v10 = max(v8, v10); v8 = low; }
+    { let low = min(v9, v11); v11 = max(v9, v11); v9 = low; }
+    { let low = min(v12, v14); v14 = max(v12, v14); v12 = low; }
+    { let low = min(v13, v15); v15 = max(v13, v15); v13 = low; }
+    { let low = min(v16, v18); v18 = max(v16, v18); v16 = low; }
+    { let low = min(v17, v19); v19 = max(v17, v19); v17 = low; }
+    { let low = min(v20, v22); v22 = max(v20, v22); v20 = low; }
+    { let low = min(v21, v23); v23 = max(v21, v23); v21 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v0, v4); v4 = max(v0, v4); v0 = low; }
+    { let low = min(v1, v5); v5 = max(v1, v5); v1 = low; }
+    { let low = min(v2, v6); v6 = max(v2, v6); v2 = low; }
+    { let low = min(v3, v7); v7 = max(v3, v7); v3 = low; }
+    { let low = min(v8, v12); v12 = max(v8, v12); v8 = low; }
+    { let low = min(v9, v13); v13 = max(v9, v13); v9 = low; }
+    { let low = min(v10, v14); v14 = max(v10, v14); v10 = low; }
+    { let low = min(v11, v15); v15 = max(v11, v15); v11 = low; }
+    { let low = min(v16, v20); v20 = max(v16, v20); v16 = low; }
+    { let low = min(v17, v21); v21 = max(v17, v21); v17 = low; }
+    { let low = min(v18, v22); v22 = max(v18, v22); v18 = low; }
+    { let low = min(v19, v23); v23 = max(v19, v23); v19 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v0, v8); v8 = max(v0, v8); v0 = low; }
+    { let low = min(v1, v9); v9 = max(v1, v9); v1 = low; }
+    { let low = min(v2, v10); v10 = max(v2, v10); v2 = low; }
+    { let low = min(v3, v11); v11 = max(v3, v11); v3 = low; }
+    { let low = min(v4, v12); v12 = max(v4, v12); v4 = low; }
+    { let low = min(v5, v13); v13 = max(v5, v13); v5 = low; }
+    { let low = min(v6, v14); v14 = max(v6, v14); v6 = low; }
+    { let low = min(v7, v15); v15 = max(v7, v15); v7 = low; }
+    { let low = min(v4, v8); v8 = max(v4, v8); v4 = low; }
+    { let low = min(v5, v9); v9 = max(v5, v9); v5 = low; }
+    { let low = min(v6, v10); v10 = max(v6, v10); v6 = low; }
+    { let low = min(v7, v11); v11 = max(v7, v11); v7 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v6, v8); v8 = max(v6, v8); v6 = low; }
+    { let low = min(v7, v9); v9 = max(v7, v9); v7 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v7, v8); v8 = max(v7, v8); v7 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v0, v16); v16 = max(v0, v16); v0 = low; }
+    { let low = min(v1, v17); v17 = max(v1, v17); v1 = low; }
+    { let low = min(v2, v18); v18 = max(v2, v18); v2 = low; }
+    { let low = min(v3, v19); v19 = max(v3, v19); v3 = low; }
+    { let low = min(v4, v20); v20 = max(v4, v20); v4 = low; }
+    { let low = min(v5, v21); v21 = max(v5, v21); v5 = low; }
+    { let low = min(v6, v22); v22 = max(v6, v22); v6 = low; }
+    { let low = min(v7, v23); v23 = max(v7, v23); v7 = low; }
+    { let low = min(v8, v16); v16 = max(v8, v16); v8 = low; }
+    { let low = min(v9, v17); v17 = max(v9, v17); v9 = low; }
+    { let low = min(v10, v18); v18 = max(v10, v18); v10 = low; }
+    { let low = min(v11, v19); v19 = max(v11, v19); v11 = low; }
+    { let low = min(v12, v20); v20 = max(v12, v20); v12 = low; }
+    { let low = min(v13, v21); v21 = max(v13, v21); v13 = low; }
+    { let low = min(v14, v22); v22 = max(v14, v22); v14 = low; }
+    { let low = min(v15, v23); v23 = max(v15, v23); v15 = low; }
+    { let low = min(v4, v8); v8 = max(v4, v8); v4 = low; }
+    { let low = min(v5, v9); v9 = max(v5, v9); v5 = low; }
+    { let low = min(v6, v10); v10 = max(v6, v10); v6 = low; }
+    { let low = min(v7, v11); v11 = max(v7, v11); v7 = low; }
+    { let low = min(v12, v16); v16 = max(v12, v16); v12 = low; }
+    { let low = min(v13, v17); v17 = max(v13, v17); v13 = low; }
+    { let low = min(v14, v18); v18 = max(v14, v18); v14 = low; }
+    { let low = min(v15, v19); v19 = max(v15, v19); v15 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v6, v8); v8 = max(v6, v8); v6 = low; }
+    { let low = min(v7, v9); v9 = max(v7, v9); v7 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v14, v16); v16 = max(v14, v16); v14 = low; }
+    { let low = min(v15, v17); v17 = max(v15, v17); v15 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v7, v8); v8 = max(v7, v8); v7 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v15, v16); v16 = max(v15, v16); v15 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    if 0u < count { id_lists[out + 0u] = v0; }
+    if 1u < count { id_lists[out + 1u] = v1; }
+    if 2u < count { id_lists[out + 2u] = v2; }
+    if 3u < count { id_lists[out + 3u] = v3; }
+    if 4u < count { id_lists[out + 4u] = v4; }
+    if 5u < count { id_lists[out + 5u] = v5; }
+    if 6u < count { id_lists[out + 6u] = v6; }
+    if 7u < count { id_lists[out + 7u] = v7; }
+    if 8u < count { id_lists[out + 8u] = v8; }
+    if 9u < count { id_lists[out + 9u] = v9; }
+    if 10u < count { id_lists[out + 10u] = v10; }
+    if 11u < count { id_lists[out + 11u] = v11; }
+    if 12u < count { id_lists[out + 12u] = v12; }
+    if 13u < count { id_lists[out + 13u] = v13; }
+    if 14u < count { id_lists[out + 14u] = v14; }
+    if 15u < count { id_lists[out + 15u] = v15; }
+    if 16u < count { id_lists[out + 16u] = v16; }
+    if 17u < count { id_lists[out + 17u] = v17; }
+    if 18u < count { id_lists[out + 18u] = v18; }
+    if 19u < count { id_lists[out + 19u] = v19; }
+    if 20u < count { id_lists[out + 20u] = v20; }
+    if 21u < count { id_lists[out + 21u] = v21; }
+    if 22u < count { id_lists[out + 22u] = v22; }
+    if 23u < count { id_lists[out + 23u] = v23; }
+}
+
 // Sorts the list of `count` (at most 32) values at `first` into `id_lists[out..]`.
 fn write_sorted_32(first: u32, count: u32, out: u32) {
     var v0 = 0xffffffffu;
@@ -291,6 +500,875 @@ fn write_sorted_32(first: u32, count: u32, out: u32) {
     if 29u < count { id_lists[out + 29u] = v29; }
     if 30u < count { id_lists[out + 30u] = v30; }
     if 31u < count { id_lists[out + 31u] = v31; }
+}
+
+// Sorts the list of `count` (at most 64) values at `first` into `id_lists[out..]`.
+// The network of 128 pruned to its first 64 wires.
+fn write_sorted_64(first: u32, count: u32, out: u32) {
+    var v0 = 0xffffffffu;
+    if 0u < count { v0 = list_value(first, 0u); }
+    var v1 = 0xffffffffu;
+    if 1u < count { v1 = list_value(first, 1u); }
+    var v2 = 0xffffffffu;
+    if 2u < count { v2 = list_value(first, 2u); }
+    var v3 = 0xffffffffu;
+    if 3u < count { v3 = list_value(first, 3u); }
+    var v4 = 0xffffffffu;
+    if 4u < count { v4 = list_value(first, 4u); }
+    var v5 = 0xffffffffu;
+    if 5u < count { v5 = list_value(first, 5u); }
+    var v6 = 0xffffffffu;
+    if 6u < count { v6 = list_value(first, 6u); }
+    var v7 = 0xffffffffu;
+    if 7u < count { v7 = list_value(first, 7u); }
+    var v8 = 0xffffffffu;
+    if 8u < count { v8 = list_value(first, 8u); }
+    var v9 = 0xffffffffu;
+    if 9u < count { v9 = list_value(first, 9u); }
+    var v10 = 0xffffffffu;
+    if 10u < count { v10 = list_value(first, 10u); }
+    var v11 = 0xffffffffu;
+    if 11u < count { v11 = list_value(first, 11u); }
+    var v12 = 0xffffffffu;
+    if 12u < count { v12 = list_value(first, 12u); }
+    var v13 = 0xffffffffu;
+    if 13u < count { v13 = list_value(first, 13u); }
+    var v14 = 0xffffffffu;
+    if 14u < count { v14 = list_value(first, 14u); }
+    var v15 = 0xffffffffu;
+    if 15u < count { v15 = list_value(first, 15u); }
+    var v16 = 0xffffffffu;
+    if 16u < count { v16 = list_value(first, 16u); }
+    var v17 = 0xffffffffu;
+    if 17u < count { v17 = list_value(first, 17u); }
+    var v18 = 0xffffffffu;
+    if 18u < count { v18 = list_value(first, 18u); }
+    var v19 = 0xffffffffu;
+    if 19u < count { v19 = list_value(first, 19u); }
+    var v20 = 0xffffffffu;
+    if 20u < count { v20 = list_value(first, 20u); }
+    var v21 = 0xffffffffu;
+    if 21u < count { v21 = list_value(first, 21u); }
+    var v22 = 0xffffffffu;
+    if 22u < count { v22 = list_value(first, 22u); }
+    var v23 = 0xffffffffu;
+    if 23u < count { v23 = list_value(first, 23u); }
+    var v24 = 0xffffffffu;
+    if 24u < count { v24 = list_value(first, 24u); }
+    var v25 = 0xffffffffu;
+    if 25u < count { v25 = list_value(first, 25u); }
+    var v26 = 0xffffffffu;
+    if 26u < count { v26 = list_value(first, 26u); }
+    var v27 = 0xffffffffu;
+    if 27u < count { v27 = list_value(first, 27u); }
+    var v28 = 0xffffffffu;
+    if 28u < count { v28 = list_value(first, 28u); }
+    var v29 = 0xffffffffu;
+    if 29u < count { v29 = list_value(first, 29u); }
+    var v30 = 0xffffffffu;
+    if 30u < count { v30 = list_value(first, 30u); }
+    var v31 = 0xffffffffu;
+    if 31u < count { v31 = list_value(first, 31u); }
+    var v32 = 0xffffffffu;
+    if 32u < count { v32 = list_value(first, 32u); }
+    var v33 = 0xffffffffu;
+    if 33u < count { v33 = list_value(first, 33u); }
+    var v34 = 0xffffffffu;
+    if 34u < count { v34 = list_value(first, 34u); }
+    var v35 = 0xffffffffu;
+    if 35u < count { v35 = list_value(first, 35u); }
+    var v36 = 0xffffffffu;
+    if 36u < count { v36 = list_value(first, 36u); }
+    var v37 = 0xffffffffu;
+    if 37u < count { v37 = list_value(first, 37u); }
+    var v38 = 0xffffffffu;
+    if 38u < count { v38 = list_value(first, 38u); }
+    var v39 = 0xffffffffu;
+    if 39u < count { v39 = list_value(first, 39u); }
+    var v40 = 0xffffffffu;
+    if 40u < count { v40 = list_value(first, 40u); }
+    var v41 = 0xffffffffu;
+    if 41u < count { v41 = list_value(first, 41u); }
+    var v42 = 0xffffffffu;
+    if 42u < count { v42 = list_value(first, 42u); }
+    var v43 = 0xffffffffu;
+    if 43u < count { v43 = list_value(first, 43u); }
+    var v44 = 0xffffffffu;
+    if 44u < count { v44 = list_value(first, 44u); }
+    var v45 = 0xffffffffu;
+    if 45u < count { v45 = list_value(first, 45u); }
+    var v46 = 0xffffffffu;
+    if 46u < count { v46 = list_value(first, 46u); }
+    var v47 = 0xffffffffu;
+    if 47u < count { v47 = list_value(first, 47u); }
+    var v48 = 0xffffffffu;
+    if 48u < count { v48 = list_value(first, 48u); }
+    var v49 = 0xffffffffu;
+    if 49u < count { v49 = list_value(first, 49u); }
+    var v50 = 0xffffffffu;
+    if 50u < count { v50 = list_value(first, 50u); }
+    var v51 = 0xffffffffu;
+    if 51u < count { v51 = list_value(first, 51u); }
+    var v52 = 0xffffffffu;
+    if 52u < count { v52 = list_value(first, 52u); }
+    var v53 = 0xffffffffu;
+    if 53u < count { v53 = list_value(first, 53u); }
+    var v54 = 0xffffffffu;
+    if 54u < count { v54 = list_value(first, 54u); }
+    var v55 = 0xffffffffu;
+    if 55u < count { v55 = list_value(first, 55u); }
+    var v56 = 0xffffffffu;
+    if 56u < count { v56 = list_value(first, 56u); }
+    var v57 = 0xffffffffu;
+    if 57u < count { v57 = list_value(first, 57u); }
+    var v58 = 0xffffffffu;
+    if 58u < count { v58 = list_value(first, 58u); }
+    var v59 = 0xffffffffu;
+    if 59u < count { v59 = list_value(first, 59u); }
+    var v60 = 0xffffffffu;
+    if 60u < count { v60 = list_value(first, 60u); }
+    var v61 = 0xffffffffu;
+    if 61u < count { v61 = list_value(first, 61u); }
+    var v62 = 0xffffffffu;
+    if 62u < count { v62 = list_value(first, 62u); }
+    var v63 = 0xffffffffu;
+    if 63u < count { v63 = list_value(first, 63u); }
+    { let low = min(v0, v1); v1 = max(v0, v1); v0 = low; }
+    { let low = min(v2, v3); v3 = max(v2, v3); v2 = low; }
+    { let low = min(v4, v5); v5 = max(v4, v5); v4 = low; }
+    { let low = min(v6, v7); v7 = max(v6, v7); v6 = low; }
+    { let low = min(v8, v9); v9 = max(v8, v9); v8 = low; }
+    { let low = min(v10, v11); v11 = max(v10, v11); v10 = low; }
+    { let low = min(v12, v13); v13 = max(v12, v13); v12 = low; }
+    { let low = min(v14, v15); v15 = max(v14, v15); v14 = low; }
+    { let low = min(v16, v17); v17 = max(v16, v17); v16 = low; }
+    { let low = min(v18, v19); v19 = max(v18, v19); v18 = low; }
+    { let low = min(v20, v21); v21 = max(v20, v21); v20 = low; }
+    { let low = min(v22, v23); v23 = max(v22, v23); v22 = low; }
+    { let low = min(v24, v25); v25 = max(v24, v25); v24 = low; }
+    { let low = min(v26, v27); v27 = max(v26, v27); v26 = low; }
+    { let low = min(v28, v29); v29 = max(v28, v29); v28 = low; }
+    { let low = min(v30, v31); v31 = max(v30, v31); v30 = low; }
+    { let low = min(v32, v33); v33 = max(v32, v33); v32 = low; }
+    { let low = min(v34, v35); v35 = max(v34, v35); v34 = low; }
+    { let low = min(v36, v37); v37 = max(v36, v37); v36 = low; }
+    { let low = min(v38, v39); v39 = max(v38, v39); v38 = low; }
+    { let low = min(v40, v41); v41 = max(v40, v41); v40 = low; }
+    { let low = min(v42, v43); v43 = max(v42, v43); v42 = low; }
+    { let low = min(v44, v45); v45 = max(v44, v45); v44 = low; }
+    { let low = min(v46, v47); v47 = max(v46, v47); v46 = low; }
+    { let low = min(v48, v49); v49 = max(v48, v49); v48 = low; }
+    { let low = min(v50, v51); v51 = max(v50, v51); v50 = low; }
+    { let low = min(v52, v53); v53 = max(v52, v53); v52 = low; }
+    { let low = min(v54, v55); v55 = max(v54, v55); v54 = low; }
+    { let low = min(v56, v57); v57 = max(v56, v57); v56 = low; }
+    { let low = min(v58, v59); v59 = max(v58, v59); v58 = low; }
+    { let low = min(v60, v61); v61 = max(v60, v61); v60 = low; }
+    { let low = min(v62, v63); v63 = max(v62, v63); v62 = low; }
+    { let low = min(v0, v2); v2 = max(v0, v2); v0 = low; }
+    { let low = min(v1, v3); v3 = max(v1, v3); v1 = low; }
+    { let low = min(v4, v6); v6 = max(v4, v6); v4 = low; }
+    { let low = min(v5, v7); v7 = max(v5, v7); v5 = low; }
+    { let low = min(v8, v10); v10 = max(v8, v10); v8 = low; }
+    { let low = min(v9, v11); v11 = max(v9, v11); v9 = low; }
+    { let low = min(v12, v14); v14 = max(v12, v14); v12 = low; }
+    { let low = min(v13, v15); v15 = max(v13, v15); v13 = low; }
+    { let low = min(v16, v18); v18 = max(v16, v18); v16 = low; }
+    { let low = min(v17, v19); v19 = max(v17, v19); v17 = low; }
+    { let low = min(v20, v22); v22 = max(v20, v22); v20 = low; }
+    { let low = min(v21, v23); v23 = max(v21, v23); v21 = low; }
+    { let low = min(v24, v26); v26 = max(v24, v26); v24 = low; }
+    { let low = min(v25, v27); v27 = max(v25, v27); v25 = low; }
+    { let low = min(v28, v30); v30 = max(v28, v30); v28 = low; }
+    { let low = min(v29, v31); v31 = max(v29, v31); v29 = low; }
+    { let low = min(v32, v34); v34 = max(v32, v34); v32 = low; }
+    { let low = min(v33, v35); v35 = max(v33, v35); v33 = low; }
+    { let low = min(v36, v38); v38 = max(v36, v38); v36 = low; }
+    { let low = min(v37, v39); v39 = max(v37, v39); v37 = low; }
+    { let low = min(v40, v42); v42 = max(v40, v42); v40 = low; }
+    { let low = min(v41, v43); v43 = max(v41, v43); v41 = low; }
+    { let low = min(v44, v46); v46 = max(v44, v46); v44 = low; }
+    { let low = min(v45, v47); v47 = max(v45, v47); v45 = low; }
+    { let low = min(v48, v50); v50 = max(v48, v50); v48 = low; }
+    { let low = min(v49, v51); v51 = max(v49, v51); v49 = low; }
+    { let low = min(v52, v54); v54 = max(v52, v54); v52 = low; }
+    { let low = min(v53, v55); v55 = max(v53, v55); v53 = low; }
+    { let low = min(v56, v58); v58 = max(v56, v58); v56 = low; }
+    { let low = min(v57, v59); v59 = max(v57, v59); v57 = low; }
+    { let low = min(v60, v62); v62 = max(v60, v62); v60 = low; }
+    { let low = min(v61, v63); v63 = max(v61, v63); v61 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v0, v4); v4 = max(v0, v4); v0 = low; }
+    { let low = min(v1, v5); v5 = max(v1, v5); v1 = low; }
+    { let low = min(v2, v6); v6 = max(v2, v6); v2 = low; }
+    { let low = min(v3, v7); v7 = max(v3, v7); v3 = low; }
+    { let low = min(v8, v12); v12 = max(v8, v12); v8 = low; }
+    { let low = min(v9, v13); v13 = max(v9, v13); v9 = low; }
+    { let low = min(v10, v14); v14 = max(v10, v14); v10 = low; }
+    { let low = min(v11, v15); v15 = max(v11, v15); v11 = low; }
+    { let low = min(v16, v20); v20 = max(v16, v20); v16 = low; }
+    { let low = min(v17, v21); v21 = max(v17, v21); v17 = low; }
+    { let low = min(v18, v22); v22 = max(v18, v22); v18 = low; }
+    { let low = min(v19, v23); v23 = max(v19, v23); v19 = low; }
+    { let low = min(v24, v28); v28 = max(v24, v28); v24 = low; }
+    { let low = min(v25, v29); v29 = max(v25, v29); v25 = low; }
+    { let low = min(v26, v30); v30 = max(v26, v30); v26 = low; }
+    { let low = min(v27, v31); v31 = max(v27, v31); v27 = low; }
+    { let low = min(v32, v36); v36 = max(v32, v36); v32 = low; }
+    { let low = min(v33, v37); v37 = max(v33, v37); v33 = low; }
+    { let low = min(v34, v38); v38 = max(v34, v38); v34 = low; }
+    { let low = min(v35, v39); v39 = max(v35, v39); v35 = low; }
+    { let low = min(v40, v44); v44 = max(v40, v44); v40 = low; }
+    { let low = min(v41, v45); v45 = max(v41, v45); v41 = low; }
+    { let low = min(v42, v46); v46 = max(v42, v46); v42 = low; }
+    { let low = min(v43, v47); v47 = max(v43, v47); v43 = low; }
+    { let low = min(v48, v52); v52 = max(v48, v52); v48 = low; }
+    { let low = min(v49, v53); v53 = max(v49, v53); v49 = low; }
+    { let low = min(v50, v54); v54 = max(v50, v54); v50 = low; }
+    { let low = min(v51, v55); v55 = max(v51, v55); v51 = low; }
+    { let low = min(v56, v60); v60 = max(v56, v60); v56 = low; }
+    { let low = min(v57, v61); v61 = max(v57, v61); v57 = low; }
+    { let low = min(v58, v62); v62 = max(v58, v62); v58 = low; }
+    { let low = min(v59, v63); v63 = max(v59, v63); v59 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v26, v28); v28 = max(v26, v28); v26 = low; }
+    { let low = min(v27, v29); v29 = max(v27, v29); v27 = low; }
+    { let low = min(v34, v36); v36 = max(v34, v36); v34 = low; }
+    { let low = min(v35, v37); v37 = max(v35, v37); v35 = low; }
+    { let low = min(v42, v44); v44 = max(v42, v44); v42 = low; }
+    { let low = min(v43, v45); v45 = max(v43, v45); v43 = low; }
+    { let low = min(v50, v52); v52 = max(v50, v52); v50 = low; }
+    { let low = min(v51, v53); v53 = max(v51, v53); v51 = low; }
+    { let low = min(v58, v60); v60 = max(v58, v60); v58 = low; }
+    { let low = min(v59, v61); v61 = max(v59, v61); v59 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v27, v28); v28 = max(v27, v28); v27 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v35, v36); v36 = max(v35, v36); v35 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v43, v44); v44 = max(v43, v44); v43 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v51, v52); v52 = max(v51, v52); v51 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v59, v60); v60 = max(v59, v60); v59 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v0, v8); v8 = max(v0, v8); v0 = low; }
+    { let low = min(v1, v9); v9 = max(v1, v9); v1 = low; }
+    { let low = min(v2, v10); v10 = max(v2, v10); v2 = low; }
+    { let low = min(v3, v11); v11 = max(v3, v11); v3 = low; }
+    { let low = min(v4, v12); v12 = max(v4, v12); v4 = low; }
+    { let low = min(v5, v13); v13 = max(v5, v13); v5 = low; }
+    { let low = min(v6, v14); v14 = max(v6, v14); v6 = low; }
+    { let low = min(v7, v15); v15 = max(v7, v15); v7 = low; }
+    { let low = min(v16, v24); v24 = max(v16, v24); v16 = low; }
+    { let low = min(v17, v25); v25 = max(v17, v25); v17 = low; }
+    { let low = min(v18, v26); v26 = max(v18, v26); v18 = low; }
+    { let low = min(v19, v27); v27 = max(v19, v27); v19 = low; }
+    { let low = min(v20, v28); v28 = max(v20, v28); v20 = low; }
+    { let low = min(v21, v29); v29 = max(v21, v29); v21 = low; }
+    { let low = min(v22, v30); v30 = max(v22, v30); v22 = low; }
+    { let low = min(v23, v31); v31 = max(v23, v31); v23 = low; }
+    { let low = min(v32, v40); v40 = max(v32, v40); v32 = low; }
+    { let low = min(v33, v41); v41 = max(v33, v41); v33 = low; }
+    { let low = min(v34, v42); v42 = max(v34, v42); v34 = low; }
+    { let low = min(v35, v43); v43 = max(v35, v43); v35 = low; }
+    { let low = min(v36, v44); v44 = max(v36, v44); v36 = low; }
+    { let low = min(v37, v45); v45 = max(v37, v45); v37 = low; }
+    { let low = min(v38, v46); v46 = max(v38, v46); v38 = low; }
+    { let low = min(v39, v47); v47 = max(v39, v47); v39 = low; }
+    { let low = min(v48, v56); v56 = max(v48, v56); v48 = low; }
+    { let low = min(v49, v57); v57 = max(v49, v57); v49 = low; }
+    { let low = min(v50, v58); v58 = max(v50, v58); v50 = low; }
+    { let low = min(v51, v59); v59 = max(v51, v59); v51 = low; }
+    { let low = min(v52, v60); v60 = max(v52, v60); v52 = low; }
+    { let low = min(v53, v61); v61 = max(v53, v61); v53 = low; }
+    { let low = min(v54, v62); v62 = max(v54, v62); v54 = low; }
+    { let low = min(v55, v63); v63 = max(v55, v63); v55 = low; }
+    { let low = min(v4, v8); v8 = max(v4, v8); v4 = low; }
+    { let low = min(v5, v9); v9 = max(v5, v9); v5 = low; }
+    { let low = min(v6, v10); v10 = max(v6, v10); v6 = low; }
+    { let low = min(v7, v11); v11 = max(v7, v11); v7 = low; }
+    { let low = min(v20, v24); v24 = max(v20, v24); v20 = low; }
+    { let low = min(v21, v25); v25 = max(v21, v25); v21 = low; }
+    { let low = min(v22, v26); v26 = max(v22, v26); v22 = low; }
+    { let low = min(v23, v27); v27 = max(v23, v27); v23 = low; }
+    { let low = min(v36, v40); v40 = max(v36, v40); v36 = low; }
+    { let low = min(v37, v41); v41 = max(v37, v41); v37 = low; }
+    { let low = min(v38, v42); v42 = max(v38, v42); v38 = low; }
+    { let low = min(v39, v43); v43 = max(v39, v43); v39 = low; }
+    { let low = min(v52, v56); v56 = max(v52, v56); v52 = low; }
+    { let low = min(v53, v57); v57 = max(v53, v57); v53 = low; }
+    { let low = min(v54, v58); v58 = max(v54, v58); v54 = low; }
+    { let low = min(v55, v59); v59 = max(v55, v59); v55 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v6, v8); v8 = max(v6, v8); v6 = low; }
+    { let low = min(v7, v9); v9 = max(v7, v9); v7 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v22, v24); v24 = max(v22, v24); v22 = low; }
+    { let low = min(v23, v25); v25 = max(v23, v25); v23 = low; }
+    { let low = min(v26, v28); v28 = max(v26, v28); v26 = low; }
+    { let low = min(v27, v29); v29 = max(v27, v29); v27 = low; }
+    { let low = min(v34, v36); v36 = max(v34, v36); v34 = low; }
+    { let low = min(v35, v37); v37 = max(v35, v37); v35 = low; }
+    { let low = min(v38, v40); v40 = max(v38, v40); v38 = low; }
+    { let low = min(v39, v41); v41 = max(v39, v41); v39 = low; }
+    { let low = min(v42, v44); v44 = max(v42, v44); v42 = low; }
+    { let low = min(v43, v45); v45 = max(v43, v45); v43 = low; }
+    { let low = min(v50, v52); v52 = max(v50, v52); v50 = low; }
+    { let low = min(v51, v53); v53 = max(v51, v53); v51 = low; }
+    { let low = min(v54, v56); v56 = max(v54, v56); v54 = low; }
+    { let low = min(v55, v57); v57 = max(v55, v57); v55 = low; }
+    { let low = min(v58, v60); v60 = max(v58, v60); v58 = low; }
+    { let low = min(v59, v61); v61 = max(v59, v61); v59 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v7, v8); v8 = max(v7, v8); v7 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v23, v24); v24 = max(v23, v24); v23 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v27, v28); v28 = max(v27, v28); v27 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v35, v36); v36 = max(v35, v36); v35 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v39, v40); v40 = max(v39, v40); v39 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v43, v44); v44 = max(v43, v44); v43 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v51, v52); v52 = max(v51, v52); v51 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v55, v56); v56 = max(v55, v56); v55 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v59, v60); v60 = max(v59, v60); v59 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v0, v16); v16 = max(v0, v16); v0 = low; }
+    { let low = min(v1, v17); v17 = max(v1, v17); v1 = low; }
+    { let low = min(v2, v18); v18 = max(v2, v18); v2 = low; }
+    { let low = min(v3, v19); v19 = max(v3, v19); v3 = low; }
+    { let low = min(v4, v20); v20 = max(v4, v20); v4 = low; }
+    { let low = min(v5, v21); v21 = max(v5, v21); v5 = low; }
+    { let low = min(v6, v22); v22 = max(v6, v22); v6 = low; }
+    { let low = min(v7, v23); v23 = max(v7, v23); v7 = low; }
+    { let low = min(v8, v24); v24 = max(v8, v24); v8 = low; }
+    { let low = min(v9, v25); v25 = max(v9, v25); v9 = low; }
+    { let low = min(v10, v26); v26 = max(v10, v26); v10 = low; }
+    { let low = min(v11, v27); v27 = max(v11, v27); v11 = low; }
+    { let low = min(v12, v28); v28 = max(v12, v28); v12 = low; }
+    { let low = min(v13, v29); v29 = max(v13, v29); v13 = low; }
+    { let low = min(v14, v30); v30 = max(v14, v30); v14 = low; }
+    { let low = min(v15, v31); v31 = max(v15, v31); v15 = low; }
+    { let low = min(v32, v48); v48 = max(v32, v48); v32 = low; }
+    { let low = min(v33, v49); v49 = max(v33, v49); v33 = low; }
+    { let low = min(v34, v50); v50 = max(v34, v50); v34 = low; }
+    { let low = min(v35, v51); v51 = max(v35, v51); v35 = low; }
+    { let low = min(v36, v52); v52 = max(v36, v52); v36 = low; }
+    { let low = min(v37, v53); v53 = max(v37, v53); v37 = low; }
+    { let low = min(v38, v54); v54 = max(v38, v54); v38 = low; }
+    { let low = min(v39, v55); v55 = max(v39, v55); v39 = low; }
+    { let low = min(v40, v56); v56 = max(v40, v56); v40 = low; }
+    { let low = min(v41, v57); v57 = max(v41, v57); v41 = low; }
+    { let low = min(v42, v58); v58 = max(v42, v58); v42 = low; }
+    { let low = min(v43, v59); v59 = max(v43, v59); v43 = low; }
+    { let low = min(v44, v60); v60 = max(v44, v60); v44 = low; }
+    { let low = min(v45, v61); v61 = max(v45, v61); v45 = low; }
+    { let low = min(v46, v62); v62 = max(v46, v62); v46 = low; }
+    { let low = min(v47, v63); v63 = max(v47, v63); v47 = low; }
+    { let low = min(v8, v16); v16 = max(v8, v16); v8 = low; }
+    { let low = min(v9, v17); v17 = max(v9, v17); v9 = low; }
+    { let low = min(v10, v18); v18 = max(v10, v18); v10 = low; }
+    { let low = min(v11, v19); v19 = max(v11, v19); v11 = low; }
+    { let low = min(v12, v20); v20 = max(v12, v20); v12 = low; }
+    { let low = min(v13, v21); v21 = max(v13, v21); v13 = low; }
+    { let low = min(v14, v22); v22 = max(v14, v22); v14 = low; }
+    { let low = min(v15, v23); v23 = max(v15, v23); v15 = low; }
+    { let low = min(v40, v48); v48 = max(v40, v48); v40 = low; }
+    { let low = min(v41, v49); v49 = max(v41, v49); v41 = low; }
+    { let low = min(v42, v50); v50 = max(v42, v50); v42 = low; }
+    { let low = min(v43, v51); v51 = max(v43, v51); v43 = low; }
+    { let low = min(v44, v52); v52 = max(v44, v52); v44 = low; }
+    { let low = min(v45, v53); v53 = max(v45, v53); v45 = low; }
+    { let low = min(v46, v54); v54 = max(v46, v54); v46 = low; }
+    { let low = min(v47, v55); v55 = max(v47, v55); v47 = low; }
+    { let low = min(v4, v8); v8 = max(v4, v8); v4 = low; }
+    { let low = min(v5, v9); v9 = max(v5, v9); v5 = low; }
+    { let low = min(v6, v10); v10 = max(v6, v10); v6 = low; }
+    { let low = min(v7, v11); v11 = max(v7, v11); v7 = low; }
+    { let low = min(v12, v16); v16 = max(v12, v16); v12 = low; }
+    { let low = min(v13, v17); v17 = max(v13, v17); v13 = low; }
+    { let low = min(v14, v18); v18 = max(v14, v18); v14 = low; }
+    { let low = min(v15, v19); v19 = max(v15, v19); v15 = low; }
+    { let low = min(v20, v24); v24 = max(v20, v24); v20 = low; }
+    { let low = min(v21, v25); v25 = max(v21, v25); v21 = low; }
+    { let low = min(v22, v26); v26 = max(v22, v26); v22 = low; }
+    { let low = min(v23, v27); v27 = max(v23, v27); v23 = low; }
+    { let low = min(v36, v40); v40 = max(v36, v40); v36 = low; }
+    { let low = min(v37, v41); v41 = max(v37, v41); v37 = low; }
+    { let low = min(v38, v42); v42 = max(v38, v42); v38 = low; }
+    { let low = min(v39, v43); v43 = max(v39, v43); v39 = low; }
+    { let low = min(v44, v48); v48 = max(v44, v48); v44 = low; }
+    { let low = min(v45, v49); v49 = max(v45, v49); v45 = low; }
+    { let low = min(v46, v50); v50 = max(v46, v50); v46 = low; }
+    { let low = min(v47, v51); v51 = max(v47, v51); v47 = low; }
+    { let low = min(v52, v56); v56 = max(v52, v56); v52 = low; }
+    { let low = min(v53, v57); v57 = max(v53, v57); v53 = low; }
+    { let low = min(v54, v58); v58 = max(v54, v58); v54 = low; }
+    { let low = min(v55, v59); v59 = max(v55, v59); v55 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v6, v8); v8 = max(v6, v8); v6 = low; }
+    { let low = min(v7, v9); v9 = max(v7, v9); v7 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v14, v16); v16 = max(v14, v16); v14 = low; }
+    { let low = min(v15, v17); v17 = max(v15, v17); v15 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v22, v24); v24 = max(v22, v24); v22 = low; }
+    { let low = min(v23, v25); v25 = max(v23, v25); v23 = low; }
+    { let low = min(v26, v28); v28 = max(v26, v28); v26 = low; }
+    { let low = min(v27, v29); v29 = max(v27, v29); v27 = low; }
+    { let low = min(v34, v36); v36 = max(v34, v36); v34 = low; }
+    { let low = min(v35, v37); v37 = max(v35, v37); v35 = low; }
+    { let low = min(v38, v40); v40 = max(v38, v40); v38 = low; }
+    { let low = min(v39, v41); v41 = max(v39, v41); v39 = low; }
+    { let low = min(v42, v44); v44 = max(v42, v44); v42 = low; }
+    { let low = min(v43, v45); v45 = max(v43, v45); v43 = low; }
+    { let low = min(v46, v48); v48 = max(v46, v48); v46 = low; }
+    { let low = min(v47, v49); v49 = max(v47, v49); v47 = low; }
+    { let low = min(v50, v52); v52 = max(v50, v52); v50 = low; }
+    { let low = min(v51, v53); v53 = max(v51, v53); v51 = low; }
+    { let low = min(v54, v56); v56 = max(v54, v56); v54 = low; }
+    { let low = min(v55, v57); v57 = max(v55, v57); v55 = low; }
+    { let low = min(v58, v60); v60 = max(v58, v60); v58 = low; }
+    { let low = min(v59, v61); v61 = max(v59, v61); v59 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v7, v8); v8 = max(v7, v8); v7 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v15, v16); v16 = max(v15, v16); v15 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v23, v24); v24 = max(v23, v24); v23 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v27, v28); v28 = max(v27, v28); v27 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v35, v36); v36 = max(v35, v36); v35 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v39, v40); v40 = max(v39, v40); v39 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v43, v44); v44 = max(v43, v44); v43 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v47, v48); v48 = max(v47, v48); v47 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v51, v52); v52 = max(v51, v52); v51 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v55, v56); v56 = max(v55, v56); v55 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v59, v60); v60 = max(v59, v60); v59 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v0, v32); v32 = max(v0, v32); v0 = low; }
+    { let low = min(v1, v33); v33 = max(v1, v33); v1 = low; }
+    { let low = min(v2, v34); v34 = max(v2, v34); v2 = low; }
+    { let low = min(v3, v35); v35 = max(v3, v35); v3 = low; }
+    { let low = min(v4, v36); v36 = max(v4, v36); v4 = low; }
+    { let low = min(v5, v37); v37 = max(v5, v37); v5 = low; }
+    { let low = min(v6, v38); v38 = max(v6, v38); v6 = low; }
+    { let low = min(v7, v39); v39 = max(v7, v39); v7 = low; }
+    { let low = min(v8, v40); v40 = max(v8, v40); v8 = low; }
+    { let low = min(v9, v41); v41 = max(v9, v41); v9 = low; }
+    { let low = min(v10, v42); v42 = max(v10, v42); v10 = low; }
+    { let low = min(v11, v43); v43 = max(v11, v43); v11 = low; }
+    { let low = min(v12, v44); v44 = max(v12, v44); v12 = low; }
+    { let low = min(v13, v45); v45 = max(v13, v45); v13 = low; }
+    { let low = min(v14, v46); v46 = max(v14, v46); v14 = low; }
+    { let low = min(v15, v47); v47 = max(v15, v47); v15 = low; }
+    { let low = min(v16, v48); v48 = max(v16, v48); v16 = low; }
+    { let low = min(v17, v49); v49 = max(v17, v49); v17 = low; }
+    { let low = min(v18, v50); v50 = max(v18, v50); v18 = low; }
+    { let low = min(v19, v51); v51 = max(v19, v51); v19 = low; }
+    { let low = min(v20, v52); v52 = max(v20, v52); v20 = low; }
+    { let low = min(v21, v53); v53 = max(v21, v53); v21 = low; }
+    { let low = min(v22, v54); v54 = max(v22, v54); v22 = low; }
+    { let low = min(v23, v55); v55 = max(v23, v55); v23 = low; }
+    { let low = min(v24, v56); v56 = max(v24, v56); v24 = low; }
+    { let low = min(v25, v57); v57 = max(v25, v57); v25 = low; }
+    { let low = min(v26, v58); v58 = max(v26, v58); v26 = low; }
+    { let low = min(v27, v59); v59 = max(v27, v59); v27 = low; }
+    { let low = min(v28, v60); v60 = max(v28, v60); v28 = low; }
+    { let low = min(v29, v61); v61 = max(v29, v61); v29 = low; }
+    { let low = min(v30, v62); v62 = max(v30, v62); v30 = low; }
+    { let low = min(v31, v63); v63 = max(v31, v63); v31 = low; }
+    { let low = min(v16, v32); v32 = max(v16, v32); v16 = low; }
+    { let low = min(v17, v33); v33 = max(v17, v33); v17 = low; }
+    { let low = min(v18, v34); v34 = max(v18, v34); v18 = low; }
+    { let low = min(v19, v35); v35 = max(v19, v35); v19 = low; }
+    { let low = min(v20, v36); v36 = max(v20, v36); v20 = low; }
+    { let low = min(v21, v37); v37 = max(v21, v37); v21 = low; }
+    { let low = min(v22, v38); v38 = max(v22, v38); v22 = low; }
+    { let low = min(v23, v39); v39 = max(v23, v39); v23 = low; }
+    { let low = min(v24, v40); v40 = max(v24, v40); v24 = low; }
+    { let low = min(v25, v41); v41 = max(v25, v41); v25 = low; }
+    { let low = min(v26, v42); v42 = max(v26, v42); v26 = low; }
+    { let low = min(v27, v43); v43 = max(v27, v43); v27 = low; }
+    { let low = min(v28, v44); v44 = max(v28, v44); v28 = low; }
+    { let low = min(v29, v45); v45 = max(v29, v45); v29 = low; }
+    { let low = min(v30, v46); v46 = max(v30, v46); v30 = low; }
+    { let low = min(v31, v47); v47 = max(v31, v47); v31 = low; }
+    { let low = min(v8, v16); v16 = max(v8, v16); v8 = low; }
+    { let low = min(v9, v17); v17 = max(v9, v17); v9 = low; }
+    { let low = min(v10, v18); v18 = max(v10, v18); v10 = low; }
+    { let low = min(v11, v19); v19 = max(v11, v19); v11 = low; }
+    { let low = min(v12, v20); v20 = max(v12, v20); v12 = low; }
+    { let low = min(v13, v21); v21 = max(v13, v21); v13 = low; }
+    { let low = min(v14, v22); v22 = max(v14, v22); v14 = low; }
+    { let low = min(v15, v23); v23 = max(v15, v23); v15 = low; }
+    { let low = min(v24, v32); v32 = max(v24, v32); v24 = low; }
+    { let low = min(v25, v33); v33 = max(v25, v33); v25 = low; }
+    { let low = min(v26, v34); v34 = max(v26, v34); v26 = low; }
+    { let low = min(v27, v35); v35 = max(v27, v35); v27 = low; }
+    { let low = min(v28, v36); v36 = max(v28, v36); v28 = low; }
+    { let low = min(v29, v37); v37 = max(v29, v37); v29 = low; }
+    { let low = min(v30, v38); v38 = max(v30, v38); v30 = low; }
+    { let low = min(v31, v39); v39 = max(v31, v39); v31 = low; }
+    { let low = min(v40, v48); v48 = max(v40, v48); v40 = low; }
+    { let low = min(v41, v49); v49 = max(v41, v49); v41 = low; }
+    { let low = min(v42, v50); v50 = max(v42, v50); v42 = low; }
+    { let low = min(v43, v51); v51 = max(v43, v51); v43 = low; }
+    { let low = min(v44, v52); v52 = max(v44, v52); v44 = low; }
+    { let low = min(v45, v53); v53 = max(v45, v53); v45 = low; }
+    { let low = min(v46, v54); v54 = max(v46, v54); v46 = low; }
+    { let low = min(v47, v55); v55 = max(v47, v55); v47 = low; }
+    { let low = min(v4, v8); v8 = max(v4, v8); v4 = low; }
+    { let low = min(v5, v9); v9 = max(v5, v9); v5 = low; }
+    { let low = min(v6, v10); v10 = max(v6, v10); v6 = low; }
+    { let low = min(v7, v11); v11 = max(v7, v11); v7 = low; }
+    { let low = min(v12, v16); v16 = max(v12, v16); v12 = low; }
+    { let low = min(v13, v17); v17 = max(v13, v17); v13 = low; }
+    { let low = min(v14, v18); v18 = max(v14, v18); v14 = low; }
+    { let low = min(v15, v19); v19 = max(v15, v19); v15 = low; }
+    { let low = min(v20, v24); v24 = max(v20, v24); v20 = low; }
+    { let low = min(v21, v25); v25 = max(v21, v25); v21 = low; }
+    { let low = min(v22, v26); v26 = max(v22, v26); v22 = low; }
+    { let low = min(v23, v27); v27 = max(v23, v27); v23 = low; }
+    { let low = min(v28, v32); v32 = max(v28, v32); v28 = low; }
+    { let low = min(v29, v33); v33 = max(v29, v33); v29 = low; }
+    { let low = min(v30, v34); v34 = max(v30, v34); v30 = low; }
+    { let low = min(v31, v35); v35 = max(v31, v35); v31 = low; }
+    { let low = min(v36, v40); v40 = max(v36, v40); v36 = low; }
+    { let low = min(v37, v41); v41 = max(v37, v41); v37 = low; }
+    { let low = min(v38, v42); v42 = max(v38, v42); v38 = low; }
+    { let low = min(v39, v43); v43 = max(v39, v43); v39 = low; }
+    { let low = min(v44, v48); v48 = max(v44, v48); v44 = low; }
+    { let low = min(v45, v49); v49 = max(v45, v49); v45 = low; }
+    { let low = min(v46, v50); v50 = max(v46, v50); v46 = low; }
+    { let low = min(v47, v51); v51 = max(v47, v51); v47 = low; }
+    { let low = min(v52, v56); v56 = max(v52, v56); v52 = low; }
+    { let low = min(v53, v57); v57 = max(v53, v57); v53 = low; }
+    { let low = min(v54, v58); v58 = max(v54, v58); v54 = low; }
+    { let low = min(v55, v59); v59 = max(v55, v59); v55 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v6, v8); v8 = max(v6, v8); v6 = low; }
+    { let low = min(v7, v9); v9 = max(v7, v9); v7 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v14, v16); v16 = max(v14, v16); v14 = low; }
+    { let low = min(v15, v17); v17 = max(v15, v17); v15 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v22, v24); v24 = max(v22, v24); v22 = low; }
+    { let low = min(v23, v25); v25 = max(v23, v25); v23 = low; }
+    { let low = min(v26, v28); v28 = max(v26, v28); v26 = low; }
+    { let low = min(v27, v29); v29 = max(v27, v29); v27 = low; }
+    { let low = min(v30, v32); v32 = max(v30, v32); v30 = low; }
+    { let low = min(v31, v33); v33 = max(v31, v33); v31 = low; }
+    { let low = min(v34, v36); v36 = max(v34, v36); v34 = low; }
+    { let low = min(v35, v37); v37 = max(v35, v37); v35 = low; }
+    { let low = min(v38, v40); v40 = max(v38, v40); v38 = low; }
+    { let low = min(v39, v41); v41 = max(v39, v41); v39 = low; }
+    { let low = min(v42, v44); v44 = max(v42, v44); v42 = low; }
+    { let low = min(v43, v45); v45 = max(v43, v45); v43 = low; }
+    { let low = min(v46, v48); v48 = max(v46, v48); v46 = low; }
+    { let low = min(v47, v49); v49 = max(v47, v49); v47 = low; }
+    { let low = min(v50, v52); v52 = max(v50, v52); v50 = low; }
+    { let low = min(v51, v53); v53 = max(v51, v53); v51 = low; }
+    { let low = min(v54, v56); v56 = max(v54, v56); v54 = low; }
+    { let low = min(v55, v57); v57 = max(v55, v57); v55 = low; }
+    { let low = min(v58, v60); v60 = max(v58, v60); v58 = low; }
+    { let low = min(v59, v61); v61 = max(v59, v61); v59 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v7, v8); v8 = max(v7, v8); v7 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v15, v16); v16 = max(v15, v16); v15 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v23, v24); v24 = max(v23, v24); v23 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v27, v28); v28 = max(v27, v28); v27 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v31, v32); v32 = max(v31, v32); v31 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v35, v36); v36 = max(v35, v36); v35 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v39, v40); v40 = max(v39, v40); v39 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v43, v44); v44 = max(v43, v44); v43 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v47, v48); v48 = max(v47, v48); v47 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v51, v52); v52 = max(v51, v52); v51 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v55, v56); v56 = max(v55, v56); v55 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v59, v60); v60 = max(v59, v60); v59 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    { let low = min(v16, v32); v32 = max(v16, v32); v16 = low; }
+    { let low = min(v17, v33); v33 = max(v17, v33); v17 = low; }
+    { let low = min(v18, v34); v34 = max(v18, v34); v18 = low; }
+    { let low = min(v19, v35); v35 = max(v19, v35); v19 = low; }
+    { let low = min(v20, v36); v36 = max(v20, v36); v20 = low; }
+    { let low = min(v21, v37); v37 = max(v21, v37); v21 = low; }
+    { let low = min(v22, v38); v38 = max(v22, v38); v22 = low; }
+    { let low = min(v23, v39); v39 = max(v23, v39); v23 = low; }
+    { let low = min(v24, v40); v40 = max(v24, v40); v24 = low; }
+    { let low = min(v25, v41); v41 = max(v25, v41); v25 = low; }
+    { let low = min(v26, v42); v42 = max(v26, v42); v26 = low; }
+    { let low = min(v27, v43); v43 = max(v27, v43); v27 = low; }
+    { let low = min(v28, v44); v44 = max(v28, v44); v28 = low; }
+    { let low = min(v29, v45); v45 = max(v29, v45); v29 = low; }
+    { let low = min(v30, v46); v46 = max(v30, v46); v30 = low; }
+    { let low = min(v31, v47); v47 = max(v31, v47); v31 = low; }
+    { let low = min(v8, v16); v16 = max(v8, v16); v8 = low; }
+    { let low = min(v9, v17); v17 = max(v9, v17); v9 = low; }
+    { let low = min(v10, v18); v18 = max(v10, v18); v10 = low; }
+    { let low = min(v11, v19); v19 = max(v11, v19); v11 = low; }
+    { let low = min(v12, v20); v20 = max(v12, v20); v12 = low; }
+    { let low = min(v13, v21); v21 = max(v13, v21); v13 = low; }
+    { let low = min(v14, v22); v22 = max(v14, v22); v14 = low; }
+    { let low = min(v15, v23); v23 = max(v15, v23); v15 = low; }
+    { let low = min(v24, v32); v32 = max(v24, v32); v24 = low; }
+    { let low = min(v25, v33); v33 = max(v25, v33); v25 = low; }
+    { let low = min(v26, v34); v34 = max(v26, v34); v26 = low; }
+    { let low = min(v27, v35); v35 = max(v27, v35); v27 = low; }
+    { let low = min(v28, v36); v36 = max(v28, v36); v28 = low; }
+    { let low = min(v29, v37); v37 = max(v29, v37); v29 = low; }
+    { let low = min(v30, v38); v38 = max(v30, v38); v30 = low; }
+    { let low = min(v31, v39); v39 = max(v31, v39); v31 = low; }
+    { let low = min(v40, v48); v48 = max(v40, v48); v40 = low; }
+    { let low = min(v41, v49); v49 = max(v41, v49); v41 = low; }
+    { let low = min(v42, v50); v50 = max(v42, v50); v42 = low; }
+    { let low = min(v43, v51); v51 = max(v43, v51); v43 = low; }
+    { let low = min(v44, v52); v52 = max(v44, v52); v44 = low; }
+    { let low = min(v45, v53); v53 = max(v45, v53); v45 = low; }
+    { let low = min(v46, v54); v54 = max(v46, v54); v46 = low; }
+    { let low = min(v47, v55); v55 = max(v47, v55); v47 = low; }
+    { let low = min(v4, v8); v8 = max(v4, v8); v4 = low; }
+    { let low = min(v5, v9); v9 = max(v5, v9); v5 = low; }
+    { let low = min(v6, v10); v10 = max(v6, v10); v6 = low; }
+    { let low = min(v7, v11); v11 = max(v7, v11); v7 = low; }
+    { let low = min(v12, v16); v16 = max(v12, v16); v12 = low; }
+    { let low = min(v13, v17); v17 = max(v13, v17); v13 = low; }
+    { let low = min(v14, v18); v18 = max(v14, v18); v14 = low; }
+    { let low = min(v15, v19); v19 = max(v15, v19); v15 = low; }
+    { let low = min(v20, v24); v24 = max(v20, v24); v20 = low; }
+    { let low = min(v21, v25); v25 = max(v21, v25); v21 = low; }
+    { let low = min(v22, v26); v26 = max(v22, v26); v22 = low; }
+    { let low = min(v23, v27); v27 = max(v23, v27); v23 = low; }
+    { let low = min(v28, v32); v32 = max(v28, v32); v28 = low; }
+    { let low = min(v29, v33); v33 = max(v29, v33); v29 = low; }
+    { let low = min(v30, v34); v34 = max(v30, v34); v30 = low; }
+    { let low = min(v31, v35); v35 = max(v31, v35); v31 = low; }
+    { let low = min(v36, v40); v40 = max(v36, v40); v36 = low; }
+    { let low = min(v37, v41); v41 = max(v37, v41); v37 = low; }
+    { let low = min(v38, v42); v42 = max(v38, v42); v38 = low; }
+    { let low = min(v39, v43); v43 = max(v39, v43); v39 = low; }
+    { let low = min(v44, v48); v48 = max(v44, v48); v44 = low; }
+    { let low = min(v45, v49); v49 = max(v45, v49); v45 = low; }
+    { let low = min(v46, v50); v50 = max(v46, v50); v46 = low; }
+    { let low = min(v47, v51); v51 = max(v47, v51); v47 = low; }
+    { let low = min(v52, v56); v56 = max(v52, v56); v52 = low; }
+    { let low = min(v53, v57); v57 = max(v53, v57); v53 = low; }
+    { let low = min(v54, v58); v58 = max(v54, v58); v54 = low; }
+    { let low = min(v55, v59); v59 = max(v55, v59); v55 = low; }
+    { let low = min(v2, v4); v4 = max(v2, v4); v2 = low; }
+    { let low = min(v3, v5); v5 = max(v3, v5); v3 = low; }
+    { let low = min(v6, v8); v8 = max(v6, v8); v6 = low; }
+    { let low = min(v7, v9); v9 = max(v7, v9); v7 = low; }
+    { let low = min(v10, v12); v12 = max(v10, v12); v10 = low; }
+    { let low = min(v11, v13); v13 = max(v11, v13); v11 = low; }
+    { let low = min(v14, v16); v16 = max(v14, v16); v14 = low; }
+    { let low = min(v15, v17); v17 = max(v15, v17); v15 = low; }
+    { let low = min(v18, v20); v20 = max(v18, v20); v18 = low; }
+    { let low = min(v19, v21); v21 = max(v19, v21); v19 = low; }
+    { let low = min(v22, v24); v24 = max(v22, v24); v22 = low; }
+    { let low = min(v23, v25); v25 = max(v23, v25); v23 = low; }
+    { let low = min(v26, v28); v28 = max(v26, v28); v26 = low; }
+    { let low = min(v27, v29); v29 = max(v27, v29); v27 = low; }
+    { let low = min(v30, v32); v32 = max(v30, v32); v30 = low; }
+    { let low = min(v31, v33); v33 = max(v31, v33); v31 = low; }
+    { let low = min(v34, v36); v36 = max(v34, v36); v34 = low; }
+    { let low = min(v35, v37); v37 = max(v35, v37); v35 = low; }
+    { let low = min(v38, v40); v40 = max(v38, v40); v38 = low; }
+    { let low = min(v39, v41); v41 = max(v39, v41); v39 = low; }
+    { let low = min(v42, v44); v44 = max(v42, v44); v42 = low; }
+    { let low = min(v43, v45); v45 = max(v43, v45); v43 = low; }
+    { let low = min(v46, v48); v48 = max(v46, v48); v46 = low; }
+    { let low = min(v47, v49); v49 = max(v47, v49); v47 = low; }
+    { let low = min(v50, v52); v52 = max(v50, v52); v50 = low; }
+    { let low = min(v51, v53); v53 = max(v51, v53); v51 = low; }
+    { let low = min(v54, v56); v56 = max(v54, v56); v54 = low; }
+    { let low = min(v55, v57); v57 = max(v55, v57); v55 = low; }
+    { let low = min(v58, v60); v60 = max(v58, v60); v58 = low; }
+    { let low = min(v59, v61); v61 = max(v59, v61); v59 = low; }
+    { let low = min(v1, v2); v2 = max(v1, v2); v1 = low; }
+    { let low = min(v3, v4); v4 = max(v3, v4); v3 = low; }
+    { let low = min(v5, v6); v6 = max(v5, v6); v5 = low; }
+    { let low = min(v7, v8); v8 = max(v7, v8); v7 = low; }
+    { let low = min(v9, v10); v10 = max(v9, v10); v9 = low; }
+    { let low = min(v11, v12); v12 = max(v11, v12); v11 = low; }
+    { let low = min(v13, v14); v14 = max(v13, v14); v13 = low; }
+    { let low = min(v15, v16); v16 = max(v15, v16); v15 = low; }
+    { let low = min(v17, v18); v18 = max(v17, v18); v17 = low; }
+    { let low = min(v19, v20); v20 = max(v19, v20); v19 = low; }
+    { let low = min(v21, v22); v22 = max(v21, v22); v21 = low; }
+    { let low = min(v23, v24); v24 = max(v23, v24); v23 = low; }
+    { let low = min(v25, v26); v26 = max(v25, v26); v25 = low; }
+    { let low = min(v27, v28); v28 = max(v27, v28); v27 = low; }
+    { let low = min(v29, v30); v30 = max(v29, v30); v29 = low; }
+    { let low = min(v31, v32); v32 = max(v31, v32); v31 = low; }
+    { let low = min(v33, v34); v34 = max(v33, v34); v33 = low; }
+    { let low = min(v35, v36); v36 = max(v35, v36); v35 = low; }
+    { let low = min(v37, v38); v38 = max(v37, v38); v37 = low; }
+    { let low = min(v39, v40); v40 = max(v39, v40); v39 = low; }
+    { let low = min(v41, v42); v42 = max(v41, v42); v41 = low; }
+    { let low = min(v43, v44); v44 = max(v43, v44); v43 = low; }
+    { let low = min(v45, v46); v46 = max(v45, v46); v45 = low; }
+    { let low = min(v47, v48); v48 = max(v47, v48); v47 = low; }
+    { let low = min(v49, v50); v50 = max(v49, v50); v49 = low; }
+    { let low = min(v51, v52); v52 = max(v51, v52); v51 = low; }
+    { let low = min(v53, v54); v54 = max(v53, v54); v53 = low; }
+    { let low = min(v55, v56); v56 = max(v55, v56); v55 = low; }
+    { let low = min(v57, v58); v58 = max(v57, v58); v57 = low; }
+    { let low = min(v59, v60); v60 = max(v59, v60); v59 = low; }
+    { let low = min(v61, v62); v62 = max(v61, v62); v61 = low; }
+    if 0u < count { id_lists[out + 0u] = v0; }
+    if 1u < count { id_lists[out + 1u] = v1; }
+    if 2u < count { id_lists[out + 2u] = v2; }
+    if 3u < count { id_lists[out + 3u] = v3; }
+    if 4u < count { id_lists[out + 4u] = v4; }
+    if 5u < count { id_lists[out + 5u] = v5; }
+    if 6u < count { id_lists[out + 6u] = v6; }
+    if 7u < count { id_lists[out + 7u] = v7; }
+    if 8u < count { id_lists[out + 8u] = v8; }
+    if 9u < count { id_lists[out + 9u] = v9; }
+    if 10u < count { id_lists[out + 10u] = v10; }
+    if 11u < count { id_lists[out + 11u] = v11; }
+    if 12u < count { id_lists[out + 12u] = v12; }
+    if 13u < count { id_lists[out + 13u] = v13; }
+    if 14u < count { id_lists[out + 14u] = v14; }
+    if 15u < count { id_lists[out + 15u] = v15; }
+    if 16u < count { id_lists[out + 16u] = v16; }
+    if 17u < count { id_lists[out + 17u] = v17; }
+    if 18u < count { id_lists[out + 18u] = v18; }
+    if 19u < count { id_lists[out + 19u] = v19; }
+    if 20u < count { id_lists[out + 20u] = v20; }
+    if 21u < count { id_lists[out + 21u] = v21; }
+    if 22u < count { id_lists[out + 22u] = v22; }
+    if 23u < count { id_lists[out + 23u] = v23; }
+    if 24u < count { id_lists[out + 24u] = v24; }
+    if 25u < count { id_lists[out + 25u] = v25; }
+    if 26u < count { id_lists[out + 26u] = v26; }
+    if 27u < count { id_lists[out + 27u] = v27; }
+    if 28u < count { id_lists[out + 28u] = v28; }
+    if 29u < count { id_lists[out + 29u] = v29; }
+    if 30u < count { id_lists[out + 30u] = v30; }
+    if 31u < count { id_lists[out + 31u] = v31; }
+    if 32u < count { id_lists[out + 32u] = v32; }
+    if 33u < count { id_lists[out + 33u] = v33; }
+    if 34u < count { id_lists[out + 34u] = v34; }
+    if 35u < count { id_lists[out + 35u] = v35; }
+    if 36u < count { id_lists[out + 36u] = v36; }
+    if 37u < count { id_lists[out + 37u] = v37; }
+    if 38u < count { id_lists[out + 38u] = v38; }
+    if 39u < count { id_lists[out + 39u] = v39; }
+    if 40u < count { id_lists[out + 40u] = v40; }
+    if 41u < count { id_lists[out + 41u] = v41; }
+    if 42u < count { id_lists[out + 42u] = v42; }
+    if 43u < count { id_lists[out + 43u] = v43; }
+    if 44u < count { id_lists[out + 44u] = v44; }
+    if 45u < count { id_lists[out + 45u] = v45; }
+    if 46u < count { id_lists[out + 46u] = v46; }
+    if 47u < count { id_lists[out + 47u] = v47; }
+    if 48u < count { id_lists[out + 48u] = v48; }
+    if 49u < count { id_lists[out + 49u] = v49; }
+    if 50u < count { id_lists[out + 50u] = v50; }
+    if 51u < count { id_lists[out + 51u] = v51; }
+    if 52u < count { id_lists[out + 52u] = v52; }
+    if 53u < count { id_lists[out + 53u] = v53; }
+    if 54u < count { id_lists[out + 54u] = v54; }
+    if 55u < count { id_lists[out + 55u] = v55; }
+    if 56u < count { id_lists[out + 56u] = v56; }
+    if 57u < count { id_lists[out + 57u] = v57; }
+    if 58u < count { id_lists[out + 58u] = v58; }
+    if 59u < count { id_lists[out + 59u] = v59; }
+    if 60u < count { id_lists[out + 60u] = v60; }
+    if 61u < count { id_lists[out + 61u] = v61; }
+    if 62u < count { id_lists[out + 62u] = v62; }
+    if 63u < count { id_lists[out + 63u] = v63; }
 }
 
 // Sorts the list of `count` (at most 128) values at `first` into `id_lists[out..]`.

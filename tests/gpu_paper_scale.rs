@@ -137,6 +137,19 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
     assert!(error.contains("alone has"), "{error}");
     // The lists themselves: the CPU finder's.
     let reference = lists_of("cpu-grid", &cloud);
+    // Lists for every network of the lists by id (src/gpu/sorting_network.rs, NETWORKS: the
+    // pass over every list sorts those of at most 24, the tiers those of 25-32, 33-64 and
+    // 65-128) and for the Shell sort past them, each many times.
+    let lengths: Vec<usize> = (0..cloud.positions.len())
+        .map(|id| reference.neighbours(id).len())
+        .collect();
+    for (shortest, longest) in [(0, 24), (25, 32), (33, 64), (65, 128), (129, usize::MAX)] {
+        let lists = lengths
+            .iter()
+            .filter(|&&length| (shortest..=longest).contains(&length))
+            .count();
+        assert!(lists >= 40, "{lists} lists of {shortest} to {longest}");
+    }
     assert_identical(&reference, &whole, "one fill, lists by id on the GPU");
     assert_identical(&reference, &batched, "batched fill");
 
@@ -150,10 +163,6 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
     let ids: Vec<u32> = (0..n).rev().collect();
     let by_slot: Vec<[f32; 3]> = ids.iter().map(|&id| cloud.positions[id as usize]).collect();
     grid.upload_positions(&by_slot, &ids);
-    let longest = (0..n as usize)
-        .map(|id| reference.neighbours(id).len())
-        .max();
-    assert!(longest > Some(128), "{longest:?}");
     let whole = grid.neighbour_lists().unwrap();
     assert_identical(&reference, &whole, "gpu-grid, one fill");
     let batched = grid.neighbour_lists_in_batches(20_000).unwrap();

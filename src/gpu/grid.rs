@@ -94,7 +94,8 @@ pub const MAX_REACH: u32 = 2;
 
 /// The most neighbours per query the count pass keeps for the lists by id to read: more than
 /// an SPH particle has (about 30 to 60) and than a splash's dense pool (about 95), so that a
-/// fill rarely searches again. The network of 128 of `shaders/lists_by_id.wgsl` sorts them.
+/// fill rarely searches again. The sorting networks of `shaders/lists_by_id.wgsl` (up to 128)
+/// sort them.
 const SCRATCH_CAPACITY: u64 = 128;
 
 /// The most bytes the kept lists take: 1 GiB, 64 neighbours a query at 4M particles.

@@ -18,7 +18,7 @@ use crate::gpu::context::{GpuContext, dispatch_pass, storage_entry, uniform_entr
 use crate::gpu::scan::PrefixSum;
 use crate::gpu::shader::{SORTING_NETWORKS, Shader};
 use crate::gpu::slot_texture::SlotTexture;
-use crate::gpu::sorting_network::NETWORK_SIZES;
+use crate::gpu::sorting_network::NETWORKS;
 use crate::neighbours::NeighbourLists;
 
 /// `shaders/lists_by_id.wgsl`.
@@ -43,6 +43,10 @@ pub struct ByIdParameters {
 }
 
 /// Binding indices of `shaders/lists_by_id.wgsl`.
+/// The tiers of long lists, each sorted by its own network of [`NETWORKS`] (all but the
+/// first, which sorts the short lists in the pass over every list).
+const LONG_LIST_TIERS: usize = NETWORKS.len() - 1;
+
 mod binding {
     pub const PARAMETERS: u32 = 0;
     pub const IDS: u32 = 1;
@@ -174,11 +178,12 @@ pub struct ListBuffers {
     /// The slot of each id, noted as the counts move to their ids.
     slot_of_id: wgpu::Buffer,
     by_id_parameters: wgpu::Buffer,
-    /// The scatter of counts to ids and the pass that writes the lists by id, bound to the
-    /// finder's ids and counts and to these buffers.
-    by_id: Option<[(wgpu::ComputePipeline, wgpu::BindGroup); 4]>,
-    /// The particles whose lists the network of 128 sorts, their count, and the indirect
-    /// dispatch over them (`shaders/lists_by_id.wgsl`).
+    /// The scatter of counts to ids, the pass that writes the lists by id, the plan of the
+    /// long lists' dispatches and the pass of each tier of long lists, bound to the finder's
+    /// ids and counts and to these buffers.
+    by_id: Option<[(wgpu::ComputePipeline, wgpu::BindGroup); 3 + LONG_LIST_TIERS]>,
+    /// The particles whose lists a tier's network sorts (room for every query in each tier),
+    /// each tier's count, and the indirect dispatch over each (`shaders/lists_by_id.wgsl`).
     long_lists: wgpu::Buffer,
     long_list_count: wgpu::Buffer,
     long_list_dispatch: wgpu::Buffer,
@@ -224,11 +229,12 @@ impl ListBuffers {
                 },
             ),
             by_id: None,
-            long_lists: context.zeroed_buffer::<u32>("long lists", queries.max(1) as usize),
-            long_list_count: context.zeroed_buffer::<u32>("long list count", 1),
+            long_lists: context
+                .zeroed_buffer::<u32>("long lists", LONG_LIST_TIERS * queries.max(1) as usize),
+            long_list_count: context.zeroed_buffer::<u32>("long list counts", LONG_LIST_TIERS),
             long_list_dispatch: context.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("long list dispatch"),
-                size: 3 * size_of::<u32>() as u64,
+                label: Some("long list dispatches"),
+                size: (3 * LONG_LIST_TIERS * size_of::<u32>()) as u64,
                 usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT,
                 mapped_at_creation: false,
             }),
@@ -271,14 +277,16 @@ impl ListBuffers {
                 storage,
             )
         };
-        // A network's lists are all kept where the kept capacity is at least its size.
-        let by_id_pass = |entry: &str, network: u32| {
+        // A network's lists are all kept where the kept capacity is at least its longest.
+        let by_id_pass = |entry: &str, tier: u32| {
+            let longest = NETWORKS[tier as usize].longest;
             self.lists_by_id_pass(
                 context,
                 &module,
                 entry,
                 &kept_lists,
-                kept_capacity >= network,
+                kept_capacity >= longest,
+                tier.checked_sub(1),
             )
         };
         self.by_id = Some([
@@ -293,7 +301,7 @@ impl ListBuffers {
                     (LONG_LIST_COUNT, &self.long_list_count, false),
                 ],
             ),
-            by_id_pass("lists_by_id", NETWORK_SIZES[0]),
+            by_id_pass("lists_by_id", 0),
             pass(
                 "plan_long_lists",
                 &[
@@ -301,14 +309,16 @@ impl ListBuffers {
                     (LONG_LIST_DISPATCH, &self.long_list_dispatch, false),
                 ],
             ),
-            by_id_pass("long_lists_by_id", NETWORK_SIZES[1]),
+            by_id_pass("long_lists_by_id", 1),
+            by_id_pass("long_lists_by_id", 2),
+            by_id_pass("long_lists_by_id", 3),
         ]);
         self.ids = Some(ids.clone());
     }
 
-    /// A pass that writes lists by id (`entry`: `lists_by_id` or `long_lists_by_id`): the
-    /// buffers it reads and writes, and the texture of ids; `network_lists_kept` when every
-    /// list its network sorts is one the count pass kept.
+    /// A pass that writes lists by id (`entry`: `lists_by_id`, or `long_lists_by_id` for
+    /// `long_tier`): the buffers it reads and writes, and the texture of ids;
+    /// `network_lists_kept` when every list its network sorts is one the count pass kept.
     fn lists_by_id_pass(
         &self,
         context: &GpuContext,
@@ -316,6 +326,7 @@ impl ListBuffers {
         entry: &str,
         kept_lists: &wgpu::Buffer,
         network_lists_kept: bool,
+        long_tier: Option<u32>,
     ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
         use binding::*;
         let storage = [
@@ -365,10 +376,13 @@ impl ListBuffers {
                 module,
                 entry,
                 &layout,
-                &[(
-                    "NETWORK_LISTS_KEPT",
-                    f64::from(u8::from(network_lists_kept)),
-                )],
+                &[
+                    (
+                        "NETWORK_LISTS_KEPT",
+                        f64::from(u8::from(network_lists_kept)),
+                    ),
+                    ("TIER", f64::from(long_tier.unwrap_or(0))),
+                ],
             ),
             group,
         )
@@ -404,14 +418,16 @@ impl ListBuffers {
         self.dispatch_by_id(encoder, 1, "lists by id");
         let passes = self.by_id.as_ref().expect("bound before use");
         dispatch_pass(encoder, "plan long lists", &passes[2], 1);
-        let (pipeline, group) = &passes[3];
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("long lists by id"),
             timestamp_writes: None,
         });
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, group, &[]);
-        pass.dispatch_workgroups_indirect(&self.long_list_dispatch, 0);
+        for (tier, (pipeline, group)) in passes[3..].iter().enumerate() {
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, group, &[]);
+            let offset = (3 * tier * size_of::<u32>()) as u64;
+            pass.dispatch_workgroups_indirect(&self.long_list_dispatch, offset);
+        }
     }
 
     /// The scanned offsets by slot (waits for the GPU); a total past 32 bits is an error.
