@@ -42,11 +42,11 @@ pub struct ByIdParameters {
     pub _padding2: u32,
 }
 
-/// Binding indices of `shaders/lists_by_id.wgsl`.
 /// The tiers of long lists, each sorted by its own network of [`NETWORKS`] (all but the
 /// first, which sorts the short lists in the pass over every list).
 const LONG_LIST_TIERS: usize = NETWORKS.len() - 1;
 
+/// Binding indices of `shaders/lists_by_id.wgsl`.
 mod binding {
     pub const PARAMETERS: u32 = 0;
     pub const IDS: u32 = 1;
@@ -277,16 +277,17 @@ impl ListBuffers {
                 storage,
             )
         };
-        // A network's lists are all kept where the kept capacity is at least its longest.
-        let by_id_pass = |entry: &str, tier: u32| {
-            let longest = NETWORKS[tier as usize].longest;
+        // The pass of `NETWORKS[network]`: the first sorts in the pass over every list, each
+        // other in the pass of its tier of long lists. Its lists are all kept where the kept
+        // capacity is at least its longest.
+        let by_id_pass = |entry: &str, network: u32| {
             self.lists_by_id_pass(
                 context,
                 &module,
                 entry,
                 &kept_lists,
-                kept_capacity >= longest,
-                tier.checked_sub(1),
+                kept_capacity >= NETWORKS[network as usize].longest,
+                network.checked_sub(1),
             )
         };
         self.by_id = Some([

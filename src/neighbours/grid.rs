@@ -211,6 +211,7 @@ impl Geometry {
         const POSITIONS_PER_TASK: usize = 16_384;
         resize_for_overwrite(keys, positions.len());
         let narrow = self.total_cells() <= u32::MAX as u64;
+        let scan = Scan::detect();
         keys.par_chunks_mut(POSITIONS_PER_TASK)
             .zip(positions.par_chunks(POSITIONS_PER_TASK))
             .for_each(|(keys, positions)| {
@@ -220,12 +221,12 @@ impl Geometry {
                     }
                     return;
                 }
-                #[cfg(target_arch = "x86_64")]
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: AVX2 is present.
-                    return unsafe { self.narrow_keys_avx2(positions, keys) };
+                match scan {
+                    // SAFETY: the vector scans are offered only where AVX2 is present.
+                    #[cfg(target_arch = "x86_64")]
+                    Scan::Avx2 | Scan::Avx512 => unsafe { self.narrow_keys_avx2(positions, keys) },
+                    _ => self.narrow_keys(positions, keys),
                 }
-                self.narrow_keys(positions, keys);
             });
     }
 
