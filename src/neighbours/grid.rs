@@ -425,6 +425,11 @@ impl NeighbourFinder for UniformGrid {
         self.cells
             .par_chunks(CELLS_PER_TASK)
             .zip(tasks.par_iter_mut())
+            // Every task a job of its own that an idle thread can take. Rayon's adaptive split
+            // otherwise stops at a few pieces per thread, and on an uneven cloud one piece
+            // holds most of the work: on the splash, whose pool lies in the first quarter of
+            // the cells, one of two threads did two thirds of the queries.
+            .with_max_len(1)
             .for_each(|(cells, lists)| {
                 lists.restart(cells[0].begin as usize);
                 let mut by_id = SortedParticles::default();

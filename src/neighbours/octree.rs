@@ -426,6 +426,8 @@ impl NeighbourFinder for Octree {
         tasks_leaves
             .par_iter()
             .zip(tasks.par_iter_mut())
+            // Every task a job of its own, as in cpu-grid: tasks of dense leaves cost far more.
+            .with_max_len(1)
             .for_each(|(task, lists)| {
                 lists.restart(nodes[task[0]].begin as usize);
                 let mut candidates = Candidates::default();

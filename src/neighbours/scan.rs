@@ -532,6 +532,8 @@ pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut N
     let destination = SharedSlice(ids.as_mut_ptr());
     (0..n.div_ceil(LISTS_PER_COPY_TASK))
         .into_par_iter()
+        // Every chunk a job of its own: long lists may all lie in a few chunks of ids.
+        .with_max_len(1)
         .for_each(|chunk| {
             let destination = &destination;
             let first = chunk * LISTS_PER_COPY_TASK;
