@@ -104,14 +104,17 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
 
 // ---- query: the 27 cells of each particle, in sorted order, through the shared pass.
 // Every bucket's first sorted slot (an empty bucket's run begins where the next one's does),
-// then the particle count: bucket b's run is run_start[b]..run_start[b + 1].
-@group(0) @binding(21) var<storage, read> run_start: array<u32>;
+// then the particle count: bucket b's run is run_start(b)..run_start(b + 1). The counting
+// sort's `bucket_start`, copied after the sort into a texture with a texel a bucket, read
+// like the positions below.
+@group(0) @binding(21) var run_start_texture: texture_storage_2d<r32uint, read>;
 @group(0) @binding(22) var<storage, read_write> scratch_slots: array<u32>;
 // The sorted positions again, copied after the gather into a texture with a texel a slot
 // (src/gpu/slot_texture.rs), from which the candidates' positions are read: the same bits,
 // in one vector gather on the software driver where a storage-buffer load is a loop over the
-// lanes (the candidate loop ran 3× faster there).
-@group(0) @binding(23) var sorted_position_texture: texture_2d<f32>;
+// lanes (the candidate loop ran 3× faster there), and a read-only storage texture, whose load
+// llvmpipe writes in line (as a sampled texture, the count pass took 1.5 times as long).
+@group(0) @binding(23) var sorted_position_texture: texture_storage_2d<rgba32float, read>;
 
 // The queries whose lists the count pass could not keep (more than `scratch_capacity`
 // neighbours): their number, then their slots, appended by the count pass (zeroed before). A
@@ -121,9 +124,15 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
 @group(0) @binding(24) var<storage, read_write> unkept_queries: array<atomic<u32>>;
 @group(0) @binding(25) var<storage, read_write> unkept_fill_dispatch: array<u32, 3>;
 
+// Where bucket `b`'s run of sorted slots begins (b < bucket_count), or the particle count
+// (b = bucket_count).
+fn run_start(b: u32) -> u32 {
+    return textureLoad(run_start_texture, slot_texel(b)).x;
+}
+
 // A candidate's position for the neighbour pass (neighbour_pass.wgsl).
 fn candidate_position(slot: u32) -> vec3<f32> {
-    return textureLoad(sorted_position_texture, slot_texel(slot), 0).xyz;
+    return textureLoad(sorted_position_texture, slot_texel(slot)).xyz;
 }
 
 // Tests the candidates of the run of sorted slots `first..end` for query `i` (whose count
@@ -231,8 +240,8 @@ fn run_query(i: u32) {
         for (var dz = 0u; dz < side; dz++) {
             for (var dy = 0u; dy < side; dy++) {
                 let row = lowest + dz * slab + dy * box_x;
-                let first = run_start[row];
-                let end = run_start[row + side];
+                let first = run_start(row);
+                let end = run_start(row + side);
                 candidates += end - first;
                 scan_run(first, end, i, capacity);
             }
@@ -266,8 +275,8 @@ fn run_query(i: u32) {
                 seen[distinct] = bucket;
                 distinct += 1u;
             }
-            let first = run_start[bucket];
-            let end = run_start[bucket + 1u];
+            let first = run_start(bucket);
+            let end = run_start(bucket + 1u);
             candidates += end - first;
             scan_run(first, end, i, capacity);
         }

@@ -33,11 +33,11 @@ struct ByIdParameters {
 @group(0) @binding(7) var<storage, read_write> id_lists: array<u32>;
 @group(0) @binding(8) var<storage, read_write> slot_of_id: array<u32>;
 @group(0) @binding(9) var<storage, read> slot_of_id_in: array<u32>;
-// The ids by slot again, copied before this pass into a texture with a texel a slot
-// (src/gpu/slot_texture.rs): the neighbours' ids are read from it, the same bits, in one
-// vector gather on the software driver where a storage-buffer load is a loop over the lanes
-// (this pass took 0.6 times as long without that load).
-@group(0) @binding(10) var id_texture: texture_2d<u32>;
+// The ids by slot again, copied before this pass into a read-only storage texture with a
+// texel a slot (src/gpu/slot_texture.rs): the neighbours' ids are read from it, the same
+// bits, in one vector gather on the software driver where a storage-buffer load is a loop
+// over the lanes (this pass took 0.6 times as long without that load).
+@group(0) @binding(10) var id_texture: texture_storage_2d<r32uint, read>;
 // The lists the count pass kept, `kept_capacity` slots a query (src/gpu/lists.rs,
 // ListPasses::kept_lists): a list of at most that many is read here, where the count left
 // it, and the fill never copies it into `slot_lists`.
@@ -78,7 +78,7 @@ override NETWORK_LISTS_KEPT: bool = false;
 // The id of the `k`th neighbour of the slot list at `first`, as the networks read it.
 fn list_value(first: u32, k: u32) -> u32 {
     if NETWORK_LISTS_KEPT {
-        return textureLoad(id_texture, slot_texel(kept_lists[first + k]), 0).x;
+        return textureLoad(id_texture, slot_texel(kept_lists[first + k])).x;
     }
     return stored_list_value(first, k);
 }
@@ -91,7 +91,7 @@ fn stored_list_value(first: u32, k: u32) -> u32 {
     } else {
         slot = slot_lists[first + k];
     }
-    return textureLoad(id_texture, slot_texel(slot), 0).x;
+    return textureLoad(id_texture, slot_texel(slot)).x;
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)

@@ -74,6 +74,46 @@ fn no_entry_point_binds_more_storage_buffers_than_the_context_asks_for() {
     );
 }
 
+/// The storage textures each entry point of `shader` uses, by name.
+fn storage_textures_used(shader: &Shader) -> Vec<(String, u32)> {
+    let (module, info) = module_and_info(shader);
+    module
+        .entry_points
+        .iter()
+        .enumerate()
+        .map(|(index, entry)| {
+            let uses = info.get_entry_point(index);
+            let textures = module
+                .global_variables
+                .iter()
+                .filter(|(handle, global)| {
+                    matches!(
+                        module.types[global.ty].inner,
+                        naga::TypeInner::Image {
+                            class: naga::ImageClass::Storage { .. },
+                            ..
+                        }
+                    ) && !uses[*handle].is_empty()
+                })
+                .count();
+            (format!("{} {}", shader.file, entry.name), textures as u32)
+        })
+        .collect()
+}
+
+#[test]
+fn no_entry_point_binds_more_storage_textures_than_webgpu_allows_by_default() {
+    // The context asks for no more than WebGPU's default `max_storage_textures_per_shader_stage`
+    // for the kernels that read slot textures (src/gpu/slot_texture.rs).
+    const WEBGPU_DEFAULT: u32 = 4;
+    let used: Vec<(String, u32)> = KERNELS.iter().flat_map(storage_textures_used).collect();
+    let (widest, most) = used.iter().max_by_key(|(_, count)| *count).unwrap();
+    assert!(
+        (1..=WEBGPU_DEFAULT).contains(most),
+        "the widest entry point is {widest}: {used:?}"
+    );
+}
+
 #[test]
 fn every_shader_parses_and_validates() {
     let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");

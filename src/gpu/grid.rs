@@ -4,8 +4,9 @@
 //! the bucket of its cell, sorts particles by bucket with the GPU [`CountingSort`] (whose scan
 //! is each bucket's run), and moves positions, velocities and ids into that order (so the
 //! grid's physical order is itself a re-ordering); queries then test the cells around each
-//! particle (27 of size `h`) with the exact predicate, reading the candidates' positions from
-//! a texture that the sorted positions are copied into. Lists come from the shared count, scan
+//! particle (27 of size `h`) with the exact predicate, reading the candidates' positions, and
+//! the buckets' run starts, from textures that the sorted positions and the sort's run starts
+//! are copied into. Lists come from the shared count, scan
 //! and fill passes of [`super::lists`], the count pass keeping each short list so that the fill
 //! need not search again, and noting the queries it could not keep, which a fill of every query
 //! at once runs alone; the SPH passes sum over the same loop. Visits are the
@@ -295,6 +296,9 @@ pub struct Grid {
     /// The sorted positions copied into a texture after every gather, from which the queries
     /// read their candidates (`shaders/grid.wgsl` says why).
     position_texture: SlotTexture,
+    /// Every bucket's run start (the sort's `bucket_start`) copied into a texture after every
+    /// sort, read by the queries for the same reason.
+    run_start_texture: SlotTexture,
 }
 
 /// Binding indices of `shaders/grid.wgsl`'s three entry points (the query's neighbour pass
@@ -359,6 +363,13 @@ impl Grid {
             wgpu::TextureFormat::Rgba32Float,
             particles,
         )?;
+        let run_start_texture = SlotTexture::new(
+            &context,
+            finder,
+            "grid run start texture",
+            wgpu::TextureFormat::R32Uint,
+            cells.bucket_count + 1,
+        )?;
         let sorted = [
             vec4("sorted positions"),
             vec4("sorted velocities"),
@@ -421,6 +432,7 @@ impl Grid {
             fill_unkept,
             batched: false,
             position_texture,
+            run_start_texture,
             context,
             finder,
         };
@@ -437,7 +449,6 @@ impl Grid {
             .entries_over(&self.particles, [positions, velocities]);
         entries.extend([
             (PARAMETERS, &self.parameters_buffer),
-            (RUN_START, &self.sort.bucket_start),
             (SCRATCH_SLOTS, &self.scratch),
             (UNKEPT_QUERIES, &self.unkept_queries),
         ]);
@@ -449,6 +460,7 @@ impl Grid {
             })
             .collect();
         group.push(self.position_texture.entry(POSITION_TEXTURE));
+        group.push(self.run_start_texture.entry(RUN_START));
         let group = self
             .context
             .device
@@ -553,6 +565,8 @@ impl Grid {
             pass.dispatch_workgroups(x, y, 1);
         }
         self.position_texture.encode_copy(encoder, &self.sorted[0]);
+        self.run_start_texture
+            .encode_copy(encoder, &self.sort.bucket_start);
         // An empty pass closes the span after the gather and the copy.
         let _ = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("grid sorted"),
@@ -758,7 +772,7 @@ fn query_passes(
         "grid query",
         &[
             uniform_entry(PARAMETERS),
-            storage_entry(RUN_START, true),
+            SlotTexture::layout_entry_of(RUN_START, wgpu::TextureFormat::R32Uint),
             storage_entry(SCRATCH_SLOTS, false),
             storage_entry(UNKEPT_QUERIES, false),
             SlotTexture::layout_entry_of(POSITION_TEXTURE, wgpu::TextureFormat::Rgba32Float),

@@ -1,11 +1,14 @@
-//! A texture holding one texel per particle slot, copied from a storage buffer of the same
-//! values, for the kernels that read it at a different slot in every invocation: the grid's
-//! candidates' positions and the lists' ids by slot. The bits are the buffer's own. On
-//! hardware a texel fetch is a plain load; on the software driver (llvmpipe) it is one vector
-//! gather, where a storage-buffer load at a different index in each lane is a loop over the
-//! lanes that moves each component through the stack (perf put half of the grid's search on
-//! those reloads). Slot `s` is texel `(s mod 2^k, s / 2^k)`, `k` being
-//! [`SLOT_TEXTURE_ROW_BITS`], which the shader prelude's `slot_texel` computes alike.
+//! A texture holding one texel per slot, copied from a storage buffer of the same values, for
+//! the kernels that read it at a different slot in every invocation: the grid's candidates'
+//! positions and its buckets' run starts, and the lists' ids by slot. The bits are the
+//! buffer's own. Kernels read it as a read-only storage texture (`texture_storage_2d<F,
+//! read>`, a format WebGPU guarantees for it). On hardware that is a plain load. On the
+//! software driver (llvmpipe) it is one vector gather written in line, where a storage-buffer
+//! load at a different index in each lane is a loop over the lanes that moves each component
+//! through the stack (perf put half of the grid's search on those reloads), and a sampled
+//! texture's `textureLoad` calls a shared texel fetch that works out the mip level of every
+//! lane (a third of the grid's count pass). Slot `s` is texel `(s mod 2^k, s / 2^k)`, `k`
+//! being [`SLOT_TEXTURE_ROW_BITS`], which the shader prelude's `slot_texel` computes alike.
 
 use crate::error::Error;
 use crate::gpu::context::GpuContext;
@@ -55,6 +58,7 @@ impl SlotTexture {
             dimension: wgpu::TextureDimension::D2,
             format,
             usage: wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::STORAGE_BINDING
                 | wgpu::TextureUsages::COPY_DST
                 | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
@@ -68,24 +72,20 @@ impl SlotTexture {
         })
     }
 
-    /// The layout entry of a texture of `format` at `binding`, read by compute shaders as
-    /// `texture_2d<f32>` (float formats) or `texture_2d<u32>` (`R32Uint`).
+    /// The layout entry of a texture of `format` at `binding`, read by compute shaders as a
+    /// read-only storage texture of that format (`texture_storage_2d<rgba32float, read>`,
+    /// `texture_storage_2d<r32uint, read>`).
     pub fn layout_entry_of(
         binding: u32,
         format: wgpu::TextureFormat,
     ) -> wgpu::BindGroupLayoutEntry {
-        let sample_type = if format == wgpu::TextureFormat::R32Uint {
-            wgpu::TextureSampleType::Uint
-        } else {
-            wgpu::TextureSampleType::Float { filterable: false }
-        };
         wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Texture {
-                sample_type,
+            ty: wgpu::BindingType::StorageTexture {
+                access: wgpu::StorageTextureAccess::ReadOnly,
+                format,
                 view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
             },
             count: None,
         }
