@@ -41,8 +41,11 @@ fn module_and_info(shader: &Shader) -> (naga::Module, naga::valid::ModuleInfo) {
     (module, info)
 }
 
-/// The storage buffers each entry point of `shader` uses, by name.
-fn storage_buffers_used(shader: &Shader) -> Vec<(String, u32)> {
+/// How many of the globals that `counts` selects each entry point of `shader` uses, by name.
+fn globals_used(
+    shader: &Shader,
+    counts: impl Fn(&naga::Module, &naga::GlobalVariable) -> bool,
+) -> Vec<(String, u32)> {
     let (module, info) = module_and_info(shader);
     module
         .entry_points
@@ -50,17 +53,21 @@ fn storage_buffers_used(shader: &Shader) -> Vec<(String, u32)> {
         .enumerate()
         .map(|(index, entry)| {
             let uses = info.get_entry_point(index);
-            let storage = module
+            let used = module
                 .global_variables
                 .iter()
-                .filter(|(handle, global)| {
-                    matches!(global.space, naga::AddressSpace::Storage { .. })
-                        && !uses[*handle].is_empty()
-                })
+                .filter(|(handle, global)| counts(&module, global) && !uses[*handle].is_empty())
                 .count();
-            (format!("{} {}", shader.file, entry.name), storage as u32)
+            (format!("{} {}", shader.file, entry.name), used as u32)
         })
         .collect()
+}
+
+/// The storage buffers each entry point of `shader` uses, by name.
+fn storage_buffers_used(shader: &Shader) -> Vec<(String, u32)> {
+    globals_used(shader, |_, global| {
+        matches!(global.space, naga::AddressSpace::Storage { .. })
+    })
 }
 
 #[test]
@@ -76,29 +83,15 @@ fn no_entry_point_binds_more_storage_buffers_than_the_context_asks_for() {
 
 /// The storage textures each entry point of `shader` uses, by name.
 fn storage_textures_used(shader: &Shader) -> Vec<(String, u32)> {
-    let (module, info) = module_and_info(shader);
-    module
-        .entry_points
-        .iter()
-        .enumerate()
-        .map(|(index, entry)| {
-            let uses = info.get_entry_point(index);
-            let textures = module
-                .global_variables
-                .iter()
-                .filter(|(handle, global)| {
-                    matches!(
-                        module.types[global.ty].inner,
-                        naga::TypeInner::Image {
-                            class: naga::ImageClass::Storage { .. },
-                            ..
-                        }
-                    ) && !uses[*handle].is_empty()
-                })
-                .count();
-            (format!("{} {}", shader.file, entry.name), textures as u32)
-        })
-        .collect()
+    globals_used(shader, |module, global| {
+        matches!(
+            module.types[global.ty].inner,
+            naga::TypeInner::Image {
+                class: naga::ImageClass::Storage { .. },
+                ..
+            }
+        )
+    })
 }
 
 #[test]
