@@ -523,13 +523,13 @@ impl Grid {
     }
 
     /// Records the sort by bucket: assign, counting sort (which marks where every bucket's run
-    /// begins), the gather of [`Self::particles`] into [`Self::sorted`] and the copy of its
-    /// positions into the texture the queries read, all timed as `timer`'s span (closed by an
-    /// empty pass). Without `velocities` (a neighbour search) the gather leaves the sorted
-    /// velocities as they were, and the sort leaves each bucket's run in the order the device's
-    /// atomics gave it ([`CountingSort::encode_unordered`]): a search's counts and visits do
-    /// not depend on that order, and its lists are sorted by id in the end. A step's sums do
-    /// (the order of a float sum), so its sort is the stable one.
+    /// begins), the gather of [`Self::particles`] into [`Self::sorted`], and the copies of its
+    /// positions and of the run starts into the textures the queries read, all timed as
+    /// `timer`'s span (closed by an empty pass). Without `velocities` (a neighbour search) the
+    /// gather leaves the sorted velocities as they were, and the sort leaves each bucket's run
+    /// in the order the device's atomics gave it ([`CountingSort::encode_unordered`]): a
+    /// search's counts and visits do not depend on that order, and its lists are sorted by id
+    /// in the end. A step's sums do (the order of a float sum), so its sort is the stable one.
     pub fn encode_sort(
         &self,
         encoder: &mut wgpu::CommandEncoder,
@@ -567,7 +567,7 @@ impl Grid {
         self.position_texture.encode_copy(encoder, &self.sorted[0]);
         self.run_start_texture
             .encode_copy(encoder, &self.sort.bucket_start);
-        // An empty pass closes the span after the gather and the copy.
+        // An empty pass closes the span after the gather and the copies.
         let _ = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("grid sorted"),
             timestamp_writes: timer.map(|(timer, span)| timer.writes(span, false, true)),
