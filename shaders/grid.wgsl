@@ -113,7 +113,7 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups)
 // (src/gpu/slot_texture.rs), from which the candidates' positions are read: the same bits,
 // in one vector gather on the software driver where a storage-buffer load is a loop over the
 // lanes (the candidate loop ran 3× faster there), and a read-only storage texture, whose load
-// llvmpipe writes in line (as a sampled texture, the count pass took 1.5 times as long).
+// llvmpipe writes in line (as a sampled texture, the count pass took 1.3-1.4 times as long).
 @group(0) @binding(23) var sorted_position_texture: texture_storage_2d<rgba32float, read>;
 
 // The queries whose lists the count pass could not keep (more than `scratch_capacity`
