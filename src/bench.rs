@@ -1,7 +1,8 @@
 //! `neighbench bench`: times finders on one's own points. Each finder makes one untimed call,
 //! then `repeat` timed calls, each producing the full CSR lists by id; the table gives the
 //! pairs, the median, min and max milliseconds and the nanoseconds per pair found, and for a
-//! GPU finder its device time beside them (the GPU's timestamps of its own passes). Every
+//! GPU finder its device time beside them (the GPU's timestamps of its own passes), and for a
+//! finder that times its phases (`cpu-grid`, `cpu-octree`) each phase's median. Every
 //! finder must find the same number of pairs (a cheap agreement check; `check` is the exact
 //! one). Wall time on this machine, as any benchmark: compare within one run, quote medians.
 
@@ -62,6 +63,23 @@ pub struct FinderTiming {
     /// `rebuilds`, `calls`); absent for finders that keep none.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub counters: BTreeMap<String, u64>,
+    /// Where the calls' time went, phase by phase in the order they ran, for a finder that
+    /// times its phases (`cpu-grid`, `cpu-octree`); absent for the others.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub phases: Vec<PhaseTiming>,
+}
+
+/// One phase of a finder's calls (`sort`, `query`, `lists by id`): its wall time over the
+/// timed calls. A phase's median is of that phase alone, so the medians of a finder's phases
+/// need not add up to its `median_ms`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhaseTiming {
+    /// The phase, as the finder names it.
+    pub name: String,
+    /// Its median milliseconds over the timed calls.
+    pub median_ms: f64,
+    /// Its fewest milliseconds.
+    pub min_ms: f64,
 }
 
 /// A finder that failed while it was timed; the others' timings are kept.
@@ -192,6 +210,18 @@ impl BenchReport {
             out.push_str(
                 "median ms is the export time (lists by id on the host); device ms is the GPU's own passes, by its timestamps\n",
             );
+        }
+        for f in self.finders.iter().filter(|f| !f.phases.is_empty()) {
+            let phases: Vec<String> = f
+                .phases
+                .iter()
+                .map(|phase| format!("{} {:.3}", phase.name, phase.median_ms))
+                .collect();
+            out.push_str(&format!(
+                "{:<width$} phases, median ms: {}\n",
+                f.name,
+                phases.join(", ")
+            ));
         }
         for f in self.finders.iter().filter(|f| !f.counters.is_empty()) {
             let counts: Vec<String> = f.counters.iter().map(|(k, v)| format!("{k} {v}")).collect();
@@ -373,9 +403,10 @@ fn bench_on_this_pool(
         };
         progress(&format!("{name}: {}", sampling.describe()));
         match time_finder(finder.as_mut(), &input, sampling) {
-            Ok((pairs, samples_ms, device_ms)) => {
-                let mut timed = timing(&name, pairs, samples_ms);
-                timed.with_device_samples(device_ms);
+            Ok(calls) => {
+                let mut timed = timing(&name, calls.pairs, calls.samples_ms);
+                timed.with_device_samples(calls.device_ms);
+                timed.phases = phase_timings(&calls.phases);
                 timed.counters = counters_of(finder.as_ref());
                 report.finders.push(timed);
             }
@@ -456,20 +487,32 @@ fn interrupted_at(signal: i32, cut: Option<&str>, untimed: &[String]) -> String 
     text
 }
 
-/// One untimed call, then the timed ones `sampling` asks for: the pairs found, each call's
-/// milliseconds, and each call's device milliseconds where the finder measures them (read
-/// after the call's clock has stopped; empty unless every call had one).
+/// What [`time_finder`] measured of one finder's timed calls.
+struct TimedCalls {
+    /// The pairs every call found.
+    pairs: u64,
+    /// Each call's milliseconds.
+    samples_ms: Vec<f64>,
+    /// Each call's device milliseconds where the finder measures them (read after the call's
+    /// clock has stopped; empty unless every call had one).
+    device_ms: Vec<f64>,
+    /// Each call's phases, as the finder timed them (read after the call's clock stopped).
+    phases: Vec<Vec<(&'static str, f64)>>,
+}
+
+/// One untimed call, then the timed ones `sampling` asks for.
 fn time_finder(
     finder: &mut dyn crate::neighbours::NeighbourFinder,
     input: &SearchInput,
     sampling: Sampling,
-) -> Result<(u64, Vec<f64>, Vec<f64>), Error> {
+) -> Result<TimedCalls, Error> {
     // One list storage for every call, as `run` keeps one: each call may reuse it.
     let mut lists = crate::neighbours::NeighbourLists::default();
     finder.find_into(input, &mut lists)?;
     let pairs = lists.pairs();
     let mut samples = Vec::with_capacity(sampling.repeat);
     let mut device = Vec::with_capacity(sampling.repeat);
+    let mut phases = Vec::with_capacity(sampling.repeat);
     let started = Instant::now();
     while !sampling.enough(samples.len(), started.elapsed().as_secs_f64()) {
         if let Some(signal) = crate::interrupt::requested() {
@@ -479,6 +522,7 @@ fn time_finder(
         finder.find_into(input, &mut lists)?;
         samples.push(start.elapsed().as_secs_f64() * 1e3);
         device.extend(finder.device_ms()?);
+        phases.push(finder.phases());
         if lists.pairs() != pairs {
             return Err(Error::Finder {
                 finder: finder.name().to_string(),
@@ -492,7 +536,36 @@ fn time_finder(
     if device.len() != samples.len() {
         device.clear();
     }
-    Ok((pairs, samples, device))
+    Ok(TimedCalls {
+        pairs,
+        samples_ms: samples,
+        device_ms: device,
+        phases,
+    })
+}
+
+/// Each phase's median and fewest milliseconds over `calls`, the phases of each timed call;
+/// none unless every call timed the same phases in the same order.
+fn phase_timings(calls: &[Vec<(&'static str, f64)>]) -> Vec<PhaseTiming> {
+    let Some(first) = calls.first() else {
+        return Vec::new();
+    };
+    let names = |phases: &Vec<(&'static str, f64)>| {
+        phases.iter().map(|(name, _)| *name).collect::<Vec<_>>()
+    };
+    if calls.iter().any(|phases| names(phases) != names(first)) {
+        return Vec::new();
+    }
+    (0..first.len())
+        .map(|k| {
+            let times: Vec<f64> = calls.iter().map(|phases| phases[k].1).collect();
+            PhaseTiming {
+                name: first[k].0.to_string(),
+                median_ms: median(times.clone()).unwrap_or(0.0),
+                min_ms: times.iter().copied().fold(f64::INFINITY, f64::min),
+            }
+        })
+        .collect()
 }
 
 /// The summary of one finder's samples: median, extremes and quartiles (by linear
@@ -518,6 +591,7 @@ fn timing(name: &str, pairs: u64, samples_ms: Vec<f64>) -> FinderTiming {
         device_max_ms: None,
         device_samples_ms: Vec::new(),
         counters: BTreeMap::new(),
+        phases: Vec::new(),
     }
 }
 

@@ -348,7 +348,36 @@ fn bench_times_each_finder_and_writes_the_report() {
             finder["max_ms"].as_f64().unwrap(),
         );
         assert!(min <= median && median <= max, "{finder}");
+        // cpu-grid times its phases; the others do not. No phase is slower at its fastest
+        // than the fastest whole call, and their fastest add up to no more than it.
+        if finder["name"] == "cpu-grid" {
+            let phases = finder["phases"].as_array().unwrap();
+            let names: Vec<&str> = phases.iter().map(|p| p["name"].as_str().unwrap()).collect();
+            assert_eq!(
+                names,
+                ["bounds", "sort", "query", "lists by id"],
+                "{finder}"
+            );
+            let fastest: Vec<f64> = phases
+                .iter()
+                .map(|p| p["min_ms"].as_f64().unwrap())
+                .collect();
+            for phase in phases {
+                let (min, median) = (
+                    phase["min_ms"].as_f64().unwrap(),
+                    phase["median_ms"].as_f64().unwrap(),
+                );
+                assert!(0.0 <= min && min <= median, "{finder}");
+            }
+            assert!(fastest.iter().sum::<f64>() <= min, "{finder}");
+        } else {
+            assert!(finder.get("phases").is_none(), "{finder}");
+        }
     }
+    assert!(
+        stdout.contains("cpu-grid") && stdout.contains("phases, median ms: bounds"),
+        "{stdout}"
+    );
 
     for radius in ["0", "-2", "x"] {
         assert_bad_input(

@@ -23,6 +23,7 @@
 
 use rayon::prelude::*;
 
+use super::phases::PhaseClock;
 use super::scan::{
     CellQueries, NearBox, Query, Scan, SortedParticles, TaskPool, exclusive_sums, lists_by_id,
     merge_into, resize_for_overwrite,
@@ -91,6 +92,7 @@ pub struct UniformGrid {
     index: CellIndex,
     cells: Vec<OccupiedCell>,
     tasks: TaskPool,
+    clock: PhaseClock,
 }
 
 /// The grid's geometry: cell coordinates of a position, and keys of cells.
@@ -406,15 +408,20 @@ impl NeighbourFinder for UniformGrid {
     fn find_into(&mut self, input: &SearchInput, lists: &mut NeighbourLists) -> Result<(), Error> {
         let n = input.positions.len();
         if n == 0 {
+            self.clock.clear();
             lists.clear();
             return Ok(());
         }
         if !input.is_plain() {
+            self.clock.clear();
             *lists = super::cell_list::find(input);
             return Ok(());
         }
+        self.clock.start();
         let geometry = Geometry::of(input, self.reach());
+        self.clock.end("bounds");
         self.sort_into_cells(input, &geometry);
+        self.clock.end("sort");
         let sorted = &self.sorted;
         let index = &self.index;
         let row = geometry.dims[0] as i64;
@@ -465,8 +472,14 @@ impl NeighbourFinder for UniformGrid {
                     );
                 }
             });
+        self.clock.end("query");
         lists_by_id(tasks, &sorted.id[..n], lists);
+        self.clock.end("lists by id");
         Ok(())
+    }
+
+    fn phases(&self) -> Vec<(&'static str, f64)> {
+        self.clock.phases()
     }
 }
 

@@ -13,6 +13,7 @@ mod grid;
 mod kdtree;
 mod lists;
 mod octree;
+mod phases;
 mod problem;
 mod scan;
 mod verlet;
@@ -201,5 +202,12 @@ pub trait NeighbourFinder: Send {
     /// queries. Reading it may wait for the GPU, so callers read it after their own clock.
     fn device_ms(&mut self) -> Result<Option<f64>, Error> {
         Ok(None)
+    }
+    /// What each phase of the last search took, in wall milliseconds, in the order they ran
+    /// (`cpu-grid`: `bounds`, `sort`, `query`, `lists by id`): where a CPU finder's time
+    /// goes. Empty for a finder that does not time its phases, and after a search that took
+    /// a path whose phases are not timed.
+    fn phases(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
     }
 }

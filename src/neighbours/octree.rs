@@ -15,6 +15,7 @@
 use rayon::prelude::*;
 
 use super::grid::counting_sort;
+use super::phases::PhaseClock;
 use super::scan::{CellQueries, Scan, SortedParticles, TaskPool, lists_by_id};
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::error::Error;
@@ -82,6 +83,7 @@ pub struct Octree {
     sorted: SortedParticles,
     nodes: Vec<Node>,
     tasks: TaskPool,
+    clock: PhaseClock,
 }
 
 impl Octree {
@@ -96,6 +98,7 @@ impl Octree {
             sorted: SortedParticles::default(),
             nodes: Vec::new(),
             tasks: TaskPool::default(),
+            clock: PhaseClock::default(),
         }
     }
 
@@ -395,14 +398,18 @@ impl NeighbourFinder for Octree {
     }
 
     fn find_into(&mut self, input: &SearchInput, lists: &mut NeighbourLists) -> Result<(), Error> {
+        self.clock.clear();
         input.refuse_extensions(self.name())?;
         let n = input.positions.len();
         if n == 0 {
             lists.clear();
             return Ok(());
         }
+        self.clock.start();
         self.sort(input);
+        self.clock.end("sort");
         self.build();
+        self.clock.end("tree");
         let (nodes, sorted) = (&self.nodes, &self.sorted);
         let leaves: Vec<usize> = (0..nodes.len()).filter(|&i| nodes[i].is_leaf()).collect();
         // Consecutive leaves cover consecutive slots: a task is a run of whole leaves.
@@ -486,8 +493,14 @@ impl NeighbourFinder for Octree {
                     }
                 }
             });
+        self.clock.end("query");
         lists_by_id(tasks, &sorted.id[..n], lists);
+        self.clock.end("lists by id");
         Ok(())
+    }
+
+    fn phases(&self) -> Vec<(&'static str, f64)> {
+        self.clock.phases()
     }
 }
 
