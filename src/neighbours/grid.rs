@@ -26,7 +26,7 @@ use rayon::prelude::*;
 use super::phases::PhaseClock;
 use super::scan::{
     CellQueries, NearBox, Query, Scan, SortedParticles, TaskPool, exclusive_sums, lists_by_id,
-    merge_into, resize_for_overwrite,
+    merge_into, prefetch, resize_for_overwrite,
 };
 use super::{NeighbourFinder, NeighbourLists, SearchInput};
 use crate::error::Error;
@@ -747,6 +747,12 @@ pub(super) fn counting_sort(
                 *start = first + base;
             }
             for (id, &key) in keys.iter().enumerate() {
+                if let Some(&ahead) = keys.get(id + SCATTER_PREFETCH_AHEAD)
+                    && (low..high).contains(&ahead)
+                {
+                    let slot = cursor[(ahead - low) as usize] as usize;
+                    prefetch(ids.as_ptr().wrapping_add(slot));
+                }
                 if (low..high).contains(&key) {
                     let slot = &mut cursor[(key - low) as usize];
                     ids[*slot as usize] = id as u32;
@@ -830,6 +836,11 @@ fn counting_sort_by_chunks(
         .for_each(|(chunk, (keys, cursor))| {
             let destination = &destination;
             for (k, &key) in keys.iter().enumerate() {
+                if let Some(&ahead) = keys.get(k + SCATTER_PREFETCH_AHEAD) {
+                    // Where that particle will go, give or take the particles of its cell
+                    // before it: a hint, read before its cell's cursor moves on.
+                    prefetch(destination.0.wrapping_add(cursor[ahead as usize] as usize));
+                }
                 let slot = &mut cursor[key as usize];
                 // SAFETY: the cursors of all chunks and cells run over disjoint ranges of
                 // slots that together are `0..n`, each slot taken once, so every write is
@@ -844,6 +855,10 @@ fn counting_sort_by_chunks(
             }
         });
 }
+
+/// How many particles ahead the scatters of [`counting_sort`] ask for the slot their particle
+/// will be written to.
+const SCATTER_PREFETCH_AHEAD: usize = 16;
 
 /// A raw pointer to ids that tasks write disjoint slots through.
 struct SharedIds(*mut u32);

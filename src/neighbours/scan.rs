@@ -164,6 +164,9 @@ impl SortedParticles {
             .zip(order.par_chunks(CHUNK))
             .for_each(|(((x, y), z), ids)| {
                 for (k, &id) in ids.iter().enumerate() {
+                    if let Some(&ahead) = ids.get(k + GATHER_PREFETCH_AHEAD) {
+                        prefetch(positions.as_ptr().wrapping_add(ahead as usize));
+                    }
                     let [px, py, pz] = positions[id as usize];
                     (x[k], y[k], z[k]) = (px, py, pz);
                 }
@@ -621,9 +624,12 @@ const LISTS_PER_COPY_TASK: usize = 4096;
 /// How many ids ahead [`lists_by_id`] asks for a list where its task left it.
 const PREFETCH_LISTS_AHEAD: usize = 8;
 
+/// How many particles ahead [`SortedParticles::gather`] asks for a position.
+const GATHER_PREFETCH_AHEAD: usize = 16;
+
 /// Asks the processor to bring the cache line at `address` in: a hint, never a fault.
 #[inline(always)]
-fn prefetch<T>(address: *const T) {
+pub(super) fn prefetch<T>(address: *const T) {
     // SAFETY: a prefetch is a hint that reads nothing and never faults, whatever the address.
     #[cfg(target_arch = "x86_64")]
     unsafe {
