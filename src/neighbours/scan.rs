@@ -503,6 +503,11 @@ pub(super) fn lists_by_id(tasks: &[TaskLists], id_of_slot: &[u32], lists: &mut N
         let slots = &id_of_slot[task.first_slot..task.first_slot + task.counts.len()];
         let mut read = 0usize;
         for (k, &count) in task.counts.iter().enumerate() {
+            if let Some(&ahead) = slots.get(k + PREFETCH_LISTS_AHEAD) {
+                // The scattered entries this loop writes a few slots on: a hint.
+                prefetch(counts.0.wrapping_add(ahead as usize));
+                prefetch(sources.0.wrapping_add(ahead as usize));
+            }
             let id = slots[k] as usize;
             assert!(id < n);
             // SAFETY: every id appears in exactly one slot of one task, so each entry of
@@ -621,8 +626,12 @@ fn merge_path(a: &[u64], b: &[u64], outputs: usize) -> (usize, usize) {
 /// Ids whose lists one task of [`lists_by_id`]'s copy writes.
 const LISTS_PER_COPY_TASK: usize = 4096;
 
-/// How many ids ahead [`lists_by_id`] asks for a list where its task left it.
-const PREFETCH_LISTS_AHEAD: usize = 8;
+/// How many ids ahead [`lists_by_id`] asks for a list where its task left it, and how many
+/// slots ahead for the entries by id its first loop writes. At 16 in place of 8 for the lists
+/// (and none for the entries), the copy by id of the shuffled 1M lattice took 46.1 in place of
+/// 53.4 ms on one thread (medians of 8 rounds), that of the 1M lattice 18.6 in place of 20.2 on
+/// two (6 rounds).
+const PREFETCH_LISTS_AHEAD: usize = 16;
 
 /// How many particles ahead [`SortedParticles::gather`] asks for a position.
 const GATHER_PREFETCH_AHEAD: usize = 16;
