@@ -627,10 +627,10 @@ fn merge_path(a: &[u64], b: &[u64], outputs: usize) -> (usize, usize) {
 const LISTS_PER_COPY_TASK: usize = 4096;
 
 /// How many ids ahead [`lists_by_id`] asks for a list where its task left it, and how many
-/// slots ahead for the entries by id its first loop writes. At 16 in place of 8 for the lists
-/// (and none for the entries), the copy by id of the shuffled 1M lattice took 46.1 in place of
-/// 53.4 ms on one thread (medians of 8 rounds), that of the 1M lattice 18.6 in place of 20.2 on
-/// two (6 rounds).
+/// slots ahead for the entries by id its first loop writes. With both at 16, where the lists
+/// were asked for 8 ahead and the entries not at all, the copy by id of the shuffled 1M
+/// lattice took 46.1 in place of 53.4 ms on one thread (medians of 8 rounds), and that of the
+/// 1M lattice 18.6 in place of 20.2 on two (6 rounds).
 const PREFETCH_LISTS_AHEAD: usize = 16;
 
 /// How many particles ahead [`SortedParticles::gather`] asks for a position.
