@@ -363,11 +363,11 @@ fn bench_times_each_finder_and_writes_the_report() {
                 .map(|p| p["min_ms"].as_f64().unwrap())
                 .collect();
             for phase in phases {
-                let (min, median) = (
+                let (phase_min, phase_median) = (
                     phase["min_ms"].as_f64().unwrap(),
                     phase["median_ms"].as_f64().unwrap(),
                 );
-                assert!(0.0 <= min && min <= median, "{finder}");
+                assert!(0.0 <= phase_min && phase_min <= phase_median, "{finder}");
             }
             assert!(fastest.iter().sum::<f64>() <= min, "{finder}");
         } else {

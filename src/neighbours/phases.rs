@@ -22,14 +22,15 @@ impl PhaseClock {
         self.began = Some(Instant::now());
     }
 
-    /// Ends the phase now running as `phase` and starts the next one.
+    /// Ends the phase now running as `phase` and starts the next one; outside a search, does
+    /// nothing.
     pub(super) fn end(&mut self, phase: &'static str) {
         let now = Instant::now();
         if let Some(began) = self.began {
             self.phases
                 .push((phase, now.duration_since(began).as_secs_f64() * 1e3));
+            self.began = Some(now);
         }
-        self.began = Some(now);
     }
 
     /// Forgets every phase: for a search that took a path whose phases are not timed, so that
@@ -123,6 +124,7 @@ mod tests {
         clock.clear();
         assert!(clock.phases().is_empty());
         clock.end("after a clear");
+        clock.end("after a clear, again");
         assert!(clock.phases().is_empty(), "no phase ends before a start");
     }
 }
