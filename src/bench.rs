@@ -2,7 +2,8 @@
 //! then `repeat` timed calls, each producing the full CSR lists by id; the table gives the
 //! pairs, the median, min and max milliseconds and the nanoseconds per pair found, and for a
 //! GPU finder its device time beside them (the GPU's timestamps of its own passes), and for a
-//! finder that times its phases (`cpu-grid`, `cpu-octree`) each phase's median. Every
+//! finder that times its phases (`cpu-grid`, `cpu-octree` by the wall clock, the GPU finders
+//! by the same timestamps as their device time) each phase's median. Every
 //! finder must find the same number of pairs (a cheap agreement check; `check` is the exact
 //! one). Wall time on this machine, as any benchmark: compare within one run, quote medians.
 
@@ -64,14 +65,20 @@ pub struct FinderTiming {
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub counters: BTreeMap<String, u64>,
     /// Where the calls' time went, phase by phase in the order they ran, for a finder that
-    /// times its phases (`cpu-grid`, `cpu-octree`); absent for the others.
+    /// times its phases (`cpu-grid`, `cpu-octree`; a GPU finder with device times, on the
+    /// device's timestamps); absent for the others.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub phases: Vec<PhaseTiming>,
+    /// The clock of `phases`: `wall` (a CPU finder's, from the host's clock) or `device` (a
+    /// GPU finder's timestamps, which add up to each call's device time); absent without
+    /// phases.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phases_clock: Option<String>,
 }
 
-/// One phase of a finder's calls (`sort`, `query`, `lists by id`): its wall time over the
-/// timed calls. A phase's median is of that phase alone, so the medians of a finder's phases
-/// need not add up to its `median_ms`.
+/// One phase of a finder's calls (`sort`, `query`, `lists by id`): its time over the timed
+/// calls, by the clock [`FinderTiming::phases_clock`] names. A phase's median is of that phase
+/// alone, so the medians of a finder's phases need not add up to its `median_ms`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PhaseTiming {
     /// The phase, as the finder names it.
@@ -217,8 +224,12 @@ impl BenchReport {
                 .iter()
                 .map(|phase| format!("{} {:.3}", phase.name, phase.median_ms))
                 .collect();
+            let clock = match f.phases_clock.as_deref() {
+                Some("device") => " (device)",
+                _ => "",
+            };
             out.push_str(&format!(
-                "{:<width$} phases, median ms: {}\n",
+                "{:<width$} phases{clock}, median ms: {}\n",
                 f.name,
                 phases.join(", ")
             ));
@@ -407,6 +418,15 @@ fn bench_on_this_pool(
                 let mut timed = timing(&name, calls.pairs, calls.samples_ms);
                 timed.with_device_samples(calls.device_ms);
                 timed.phases = phase_timings(&calls.phases);
+                if !timed.phases.is_empty() {
+                    // A finder with a device clock times its phases on it.
+                    let clock = if timed.device_median_ms.is_some() {
+                        "device"
+                    } else {
+                        "wall"
+                    };
+                    timed.phases_clock = Some(clock.into());
+                }
                 timed.counters = counters_of(finder.as_ref());
                 report.finders.push(timed);
             }
@@ -592,6 +612,7 @@ fn timing(name: &str, pairs: u64, samples_ms: Vec<f64>) -> FinderTiming {
         device_samples_ms: Vec::new(),
         counters: BTreeMap::new(),
         phases: Vec::new(),
+        phases_clock: None,
     }
 }
 

@@ -308,6 +308,29 @@ fn bench_reports_a_gpu_finders_device_time_beside_its_export_time() {
             finder["device_max_ms"].as_f64().unwrap(),
         );
         assert!(min <= median && median <= max, "{finder}");
+        // Its phases are on the device's clock, and each call's add up to its device time, so
+        // the phases' lowest add up to no more than the lowest call's.
+        assert_eq!(finder["phases_clock"], "device", "{finder}");
+        let phases = finder["phases"].as_array().unwrap();
+        let names: Vec<&str> = phases.iter().map(|p| p["name"].as_str().unwrap()).collect();
+        let structure = if finder["name"] == "gpu-grid" {
+            "sort"
+        } else {
+            "build"
+        };
+        assert_eq!(
+            names,
+            [structure, "count", "offsets", "fill", "lists by id"],
+            "{finder}"
+        );
+        let lowest: f64 = phases.iter().map(|p| p["min_ms"].as_f64().unwrap()).sum();
+        assert!(lowest > 0.0 && lowest <= min * (1.0 + 1e-9), "{finder}");
+        let name = finder["name"].as_str().unwrap();
+        assert!(
+            stdout.lines().any(|line| line.starts_with(name)
+                && line.contains(&format!(" phases (device), median ms: {structure} "))),
+            "{stdout}"
+        );
     }
 }
 

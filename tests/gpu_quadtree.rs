@@ -6,6 +6,7 @@ mod common;
 
 use common::{Cloud, UNIT_ROUNDOFF, brute, gpu_or_skip, random_points, side_for};
 use neighbench::config::Config;
+use neighbench::gpu::finder::GridFinder;
 use neighbench::gpu::image::InitialOrder;
 use neighbench::gpu::neighbour_pass::NeighbourPassParameters;
 use neighbench::gpu::quadtree::{Quadtree, TraverseParameters};
@@ -712,6 +713,55 @@ fn pipelined_steps_give_the_trajectories_of_synchronous_ones_and_every_timestamp
         // Timestamps where the adapter has them (llvmpipe does): every step, once, in order.
         if !timed.is_empty() {
             assert_eq!(timed, (1..=steps).collect::<Vec<_>>(), "{finder}");
+        }
+    }
+}
+
+/// A GPU finder's device phases, in the order they ran, must add up to its device time on the
+/// first search (the count submission, then the fill in a submission of its own, as no earlier
+/// search left room for the lists) and on the next ones (one submission).
+#[test]
+fn a_gpu_searchs_device_phases_add_up_to_its_device_time() {
+    let Some(context) = gpu_or_skip("a_gpu_searchs_device_phases_add_up_to_its_device_time") else {
+        return;
+    };
+    if !context
+        .device
+        .features()
+        .contains(wgpu::Features::TIMESTAMP_QUERY)
+    {
+        eprintln!("no timestamp queries on this adapter: no device phases to check");
+        return;
+    }
+    let radius = 0.05;
+    let n = 3000;
+    let cloud = Cloud::new(
+        radius as f32,
+        &random_points(n, side_for(n, radius, 25.0), [0.0; 3], 77),
+    );
+    let finders: [(Box<dyn NeighbourFinder>, &str); 2] = [
+        (Box::new(GridFinder::new(1).unwrap()), "sort"),
+        (Box::new(QuadtreeFinder::plain().unwrap()), "build"),
+    ];
+    for (mut finder, structure) in finders {
+        let name = finder.name();
+        assert!(finder.phases().is_empty(), "{name}: no search yet");
+        for call in 0..3 {
+            finder.find(&cloud.input()).unwrap();
+            let device = finder.device_ms().unwrap().expect("a device time");
+            let phases = finder.phases();
+            let names: Vec<&str> = phases.iter().map(|(phase, _)| *phase).collect();
+            assert_eq!(
+                names,
+                [structure, "count", "offsets", "fill", "lists by id"],
+                "{name}, call {call}"
+            );
+            let sum: f64 = phases.iter().map(|(_, ms)| ms).sum();
+            assert!(
+                (sum - device).abs() <= 1e-9 * device.max(1.0),
+                "{name}, call {call}: phases {phases:?} add up to {sum} ms, device {device} ms"
+            );
+            assert!(device > 0.0, "{name}, call {call}: {phases:?}");
         }
     }
 }

@@ -116,8 +116,14 @@ impl NeighbourFinder for QuadtreeFinder {
     }
 
     fn device_ms(&mut self) -> Result<Option<f64>, Error> {
-        let clock = self.clock.as_ref();
+        let clock = self.clock.as_mut();
         clock.map_or(Ok(None), |clock| clock.device_ms(&self.context, self.name))
+    }
+
+    fn phases(&self) -> Vec<(&'static str, f64)> {
+        self.clock
+            .as_ref()
+            .map_or_else(Vec::new, SearchClock::phases)
     }
 }
 
@@ -199,7 +205,13 @@ impl NeighbourFinder for GridFinder {
     }
 
     fn device_ms(&mut self) -> Result<Option<f64>, Error> {
-        let clock = self.clock.as_ref();
+        let clock = self.clock.as_mut();
         clock.map_or(Ok(None), |clock| clock.device_ms(&self.context, "gpu-grid"))
+    }
+
+    fn phases(&self) -> Vec<(&'static str, f64)> {
+        self.clock
+            .as_ref()
+            .map_or_else(Vec::new, SearchClock::phases)
     }
 }

@@ -676,8 +676,15 @@ impl ListPasses for Grid {
         self.bind();
     }
 
-    fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
+    fn encode_structure(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_sort(encoder, false, None);
+    }
+
+    fn structure_phase(&self) -> &'static str {
+        "sort"
+    }
+
+    fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
         // The count pass appends the queries it could not keep, from none.
         encoder.clear_buffer(&self.unkept_queries, 0, Some(size_of::<u32>() as u64));
         self.encode_query(encoder, NeighbourPass::Count, None);

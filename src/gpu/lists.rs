@@ -540,7 +540,11 @@ pub trait ListPasses {
     fn lists_mut(&mut self) -> &mut Option<ListBuffers>;
     /// Rebuilds the bind groups after the list buffers were made or replaced.
     fn bind_lists(&mut self);
-    /// Records what the search needs first (a tree build, a sort) and the count pass.
+    /// Records what the search needs before its count pass (a tree build, a sort by cell).
+    fn encode_structure(&self, encoder: &mut wgpu::CommandEncoder);
+    /// What [`Self::encode_structure`] is called among a search's device phases.
+    fn structure_phase(&self) -> &'static str;
+    /// Records the count pass, after [`Self::encode_structure`].
     fn encode_count(&self, encoder: &mut wgpu::CommandEncoder);
     /// Where the count pass writes one count per query.
     fn counts(&self) -> &wgpu::Buffer;
@@ -590,7 +594,9 @@ fn reserve<P: ListPasses>(passes: &mut P, entries: u64, largest: u64) -> Result<
 /// Every query's neighbours as CSR lists by id, each sorted ascending: the count pass, the
 /// GPU prefix sum, fill passes in batches of at most `largest` entries, then (where one batch
 /// held them all) the lists by id written on the GPU. Never truncated, never run twice. With
-/// a `clock`, each submission is one of its spans (the search's device time).
+/// a `clock`, each submission is one of its spans (the search's device time), divided into
+/// the structure's phase ([`ListPasses::structure_phase`]), `count`, `offsets`, `fill` and
+/// `lists by id`.
 ///
 /// Where an earlier search left room for lists (buffers are kept between calls, sized from
 /// the last total), the fill of every query and the lists by id are recorded in the count's
@@ -610,20 +616,33 @@ pub fn neighbour_lists<P: ListPasses>(
     // The lists by id read the kept lists where the count pass left them.
     passes.set_fill_copies_kept(false);
     let mut encoder = context.device.create_command_encoder(&Default::default());
-    let span = clock.as_deref_mut().and_then(|clock| {
+    let span = clock.as_deref_mut().map(|clock| {
         clock.restart();
         clock.open(&mut encoder)
     });
+    // Each phase's end stamped where the search has a clock.
+    let mut end = |encoder: &mut wgpu::CommandEncoder, phase: &'static str, last: bool| {
+        if let (Some(clock), Some(span)) = (clock.as_deref_mut(), span) {
+            if last {
+                clock.close(encoder, span, phase);
+            } else {
+                clock.mark(encoder, span, phase);
+            }
+        }
+    };
+    passes.encode_structure(&mut encoder);
+    end(&mut encoder, passes.structure_phase(), false);
     passes.encode_count(&mut encoder);
+    end(&mut encoder, "count", false);
     let lists = passes.lists().unwrap();
     lists.encode_offsets(&mut encoder, passes.counts());
+    end(&mut encoder, "offsets", !in_one);
     if in_one {
         // The count pass's parameters already cover every query from CSR offset 0.
         passes.encode_fill(&mut encoder);
+        end(&mut encoder, "fill", false);
         lists.encode_by_id(&mut encoder);
-    }
-    if let Some(clock) = clock.as_deref() {
-        clock.close(&mut encoder, span);
+        end(&mut encoder, "lists by id", true);
     }
     context.submit_and_wait(finder, encoder)?;
     let lists = passes.lists().unwrap();
@@ -661,15 +680,20 @@ fn fill_in_batches<P: ListPasses>(
         reserve(passes, batch.entries, largest)?;
         passes.set_batch(Some(batch));
         let mut encoder = context.device.create_command_encoder(&Default::default());
-        let span = clock
-            .as_deref_mut()
-            .and_then(|clock| clock.open(&mut encoder));
+        let span = clock.as_deref_mut().map(|clock| clock.open(&mut encoder));
         passes.encode_fill(&mut encoder);
+        let timed = clock.as_deref_mut().zip(span);
         if whole {
+            let timed = timed.map(|(clock, span)| {
+                clock.mark(&mut encoder, span, "fill");
+                (clock, span)
+            });
             passes.lists().unwrap().encode_by_id(&mut encoder);
-        }
-        if let Some(clock) = clock.as_deref() {
-            clock.close(&mut encoder, span);
+            if let Some((clock, span)) = timed {
+                clock.close(&mut encoder, span, "lists by id");
+            }
+        } else if let Some((clock, span)) = timed {
+            clock.close(&mut encoder, span, "fill");
         }
         let done = context.submit_and_wait(finder, encoder);
         passes.set_batch(None);

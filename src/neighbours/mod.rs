@@ -203,10 +203,13 @@ pub trait NeighbourFinder: Send {
     fn device_ms(&mut self) -> Result<Option<f64>, Error> {
         Ok(None)
     }
-    /// What each phase of the last search took, in wall milliseconds, in the order they ran
-    /// (`cpu-grid`: `bounds`, `sort`, `query`, `lists by id`): where a CPU finder's time
-    /// goes. Empty for a finder that does not time its phases, and after a search that took
-    /// a path whose phases are not timed.
+    /// What each phase of the last search took, in milliseconds, in the order they ran
+    /// (`cpu-grid`: `bounds`, `sort`, `query`, `lists by id`): where a finder's time goes.
+    /// A CPU finder's are wall milliseconds. A finder with a device clock times them on it,
+    /// read by [`NeighbourFinder::device_ms`], which a caller calls first, and they add up to
+    /// its device time (`gpu-grid`: `sort`, `count`, `offsets`, `fill`, `lists by id`).
+    /// Empty for a finder that does not time its phases, and after a search that took a path
+    /// whose phases are not timed.
     fn phases(&self) -> Vec<(&'static str, f64)> {
         Vec::new()
     }

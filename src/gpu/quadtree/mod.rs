@@ -343,8 +343,15 @@ impl ListPasses for Quadtree {
         self.bind();
     }
 
-    fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
+    fn encode_structure(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_build(encoder, None);
+    }
+
+    fn structure_phase(&self) -> &'static str {
+        "build"
+    }
+
+    fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_traverse(encoder, NeighbourPass::Count, None);
     }
 
