@@ -48,6 +48,7 @@ pub mod scene;
 pub mod solvers;
 #[cfg(feature = "full")]
 pub mod sph;
+pub mod timing;
 pub mod tree;
 pub mod verify;
 #[cfg(feature = "full")]

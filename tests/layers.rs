@@ -11,6 +11,7 @@ const LAYERS: &[&[&str]] = &[
     &["error", "rng", "io", "interrupt", "lattice", "points"],
     &["tree"],
     &["neighbours"],
+    &["timing"],
     &["sph"],
     &["mesh"],
     &["gpu"],

@@ -20,7 +20,10 @@ Points are a NumPy array of shape (N, 3); ids are file order, row i being partic
   cube: distances are minimum images; each length above 2h). cpu-brute and cpu-grid search
   them; the other finders raise ValueError naming what they lack.
 - ``bench(points, radius, finder="cpu-grid", repeat=11)`` times a finder: a dict with
-  ``median_ms``, ``min_ms``, ``max_ms``, ``samples_ms`` and ``pairs``.
+  ``median_ms``, ``min_ms``, ``max_ms``, ``samples_ms`` and ``pairs``, and the rest of the
+  entry ``neighbench bench --report`` writes for it: ``phases`` (each ``name``, ``median_ms``
+  and ``min_ms``) with ``phases_clock`` for cpu-grid and cpu-octree, ``counters`` for
+  cpu-verlet.
 
 Finders: cpu-brute, cpu-grid, cpu-octree, cpu-verlet. Bad input raises ValueError naming the
 argument (and the row, for a bad pair).

@@ -5,7 +5,6 @@
 //! Every refusal of the library (a bad shape, an id out of range, a radius too small for the
 //! points) is a `ValueError` whose message names the argument or the row.
 
-use std::time::Instant;
 
 use neighbench::neighbours::{
     BruteForce, NeighbourFinder, NeighbourLists, Octree, SearchProblem, SnappedSearch, UniformGrid,
@@ -230,7 +229,9 @@ fn find<'py>(
 }
 
 /// `bench(points, radius, finder, repeat)`: one untimed call, then `repeat` timed ones, as
-/// JSON (`median_ms`, `min_ms`, `max_ms`, `samples_ms`, `pairs`).
+/// JSON: the entry `neighbench bench --report` writes for the finder (`median_ms`, `min_ms`,
+/// `max_ms`, `samples_ms`, `pairs`, `phases`...), its `name` as `finder`, with `particles` and
+/// `radius`.
 #[pyfunction]
 #[pyo3(name = "bench", signature = (points, radius, finder="cpu-grid", repeat=11))]
 fn bench_finder(
@@ -247,41 +248,22 @@ fn bench_finder(
     let name = finder.to_string();
     let mut finder = finder_named(finder)?;
     let snapped = problem.snapped()?;
-    let (pairs, mut samples) = py
-        .detach(|| -> Result<(u64, Vec<f64>), neighbench::Error> {
+    let timed = py
+        .detach(|| -> Result<neighbench::timing::FinderTiming, neighbench::Error> {
             let input = snapped.input();
             neighbench::neighbours::refuse_too_many_pairs(&input, "radius")?;
-            let mut lists = NeighbourLists::default();
-            finder.find_into(&input, &mut lists)?;
-            let mut samples = Vec::with_capacity(repeat);
-            for _ in 0..repeat {
-                let start = Instant::now();
-                finder.find_into(&input, &mut lists)?;
-                samples.push(start.elapsed().as_secs_f64() * 1e3);
-            }
-            Ok((lists.pairs(), samples))
+            let sampling = neighbench::timing::Sampling::calls(repeat);
+            neighbench::timing::time_one(&name, finder.as_mut(), &input, sampling)
         })
         .map_err(value_error)?;
-    let in_order = samples.clone();
-    samples.sort_by(f64::total_cmp);
-    let middle = samples.len() / 2;
-    let median = if samples.len() % 2 == 1 {
-        samples[middle]
-    } else {
-        (samples[middle - 1] + samples[middle]) / 2.0
-    };
-    Ok(serde_json::json!({
-        "finder": name,
-        "particles": problem.searching,
-        "radius": radius,
-        "pairs": pairs,
-        "repeats": repeat,
-        "median_ms": median,
-        "min_ms": samples[0],
-        "max_ms": samples[samples.len() - 1],
-        "samples_ms": in_order,
-    })
-    .to_string())
+    // The CLI report's entry for the finder, named `finder`, with the search it timed.
+    let mut timing = serde_json::to_value(&timed).map_err(value_error)?;
+    let entry = timing.as_object_mut().expect("a finder's timing is an object");
+    entry.remove("name");
+    entry.insert("finder".into(), name.into());
+    entry.insert("particles".into(), problem.searching.into());
+    entry.insert("radius".into(), radius.into());
+    Ok(timing.to_string())
 }
 
 /// The extension module.

@@ -86,6 +86,17 @@ def test_bench_times_a_finder(cloud):
     timing = neighbench.bench(points, radius, finder="cpu-grid", repeat=3)
     assert len(timing["samples_ms"]) == 3 and timing["median_ms"] > 0
     assert timing["pairs"] == len(neighbench.find(points, radius)[1])
+    assert timing["finder"] == "cpu-grid" and timing["particles"] == len(points)
+    # Where the calls' time went, on the wall clock, as `neighbench bench` reports it: each
+    # phase no longer than the slowest call, and the lowest of each adding up to no more
+    # than the fastest call.
+    assert timing["phases_clock"] == "wall"
+    phases = timing["phases"]
+    assert [phase["name"] for phase in phases] == ["bounds", "sort", "query", "lists by id"]
+    assert all(0 <= phase["min_ms"] <= phase["median_ms"] <= timing["max_ms"] for phase in phases)
+    assert sum(phase["min_ms"] for phase in phases) <= timing["min_ms"]
+    # A finder that times no phases reports none.
+    assert "phases" not in neighbench.bench(points, radius, finder="cpu-brute", repeat=1)
 
 
 def test_bad_input_raises_value_error_naming_the_argument(cloud):

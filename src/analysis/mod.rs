@@ -6,23 +6,10 @@
 use crate::results::{RunResults, StepRecord, Summary};
 use crate::solvers::Phases;
 use crate::sph::ParticleState;
+pub use crate::timing::{median, quantile};
 
 /// Martin & Moyce (1952), n² = 2: (series, non-dimensional time, value).
 const MARTIN_MOYCE: &str = include_str!("martin-moyce-1952-n2-2.csv");
-
-/// The median of `values`, `None` for none.
-pub fn median(mut values: Vec<f64>) -> Option<f64> {
-    if values.is_empty() {
-        return None;
-    }
-    values.sort_by(f64::total_cmp);
-    let middle = values.len() / 2;
-    Some(if values.len() % 2 == 1 {
-        values[middle]
-    } else {
-        (values[middle - 1] + values[middle]) / 2.0
-    })
-}
 
 /// Medians over the timed (non-warm-up) steps.
 pub fn summarise(records: &[StepRecord]) -> Summary {
@@ -49,15 +36,6 @@ pub fn summarise(records: &[StepRecord]) -> Summary {
         median_phases_ms: phases,
         max_visits: records.iter().filter_map(|r| r.visits.map(|v| v.max)).max(),
     }
-}
-
-/// The `q`-quantile (0 to 1) of ascending `sorted` values, interpolated linearly between
-/// order statistics; `None` when there are none.
-pub fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
-    let last = sorted.len().checked_sub(1)?;
-    let at = q.clamp(0.0, 1.0) * last as f64;
-    let (low, high) = (at.floor() as usize, at.ceil() as usize);
-    Some(sorted[low] + (sorted[high] - sorted[low]) * (at - low as f64))
 }
 
 /// The first quartile, median and third quartile of one phase over a run's timed steps (the
