@@ -5,7 +5,6 @@
 //! Every refusal of the library (a bad shape, an id out of range, a radius too small for the
 //! points) is a `ValueError` whose message names the argument or the row.
 
-
 use neighbench::neighbours::{
     BruteForce, NeighbourFinder, NeighbourLists, Octree, SearchProblem, SnappedSearch, UniformGrid,
     VerletList,
@@ -249,16 +248,20 @@ fn bench_finder(
     let mut finder = finder_named(finder)?;
     let snapped = problem.snapped()?;
     let timed = py
-        .detach(|| -> Result<neighbench::timing::FinderTiming, neighbench::Error> {
-            let input = snapped.input();
-            neighbench::neighbours::refuse_too_many_pairs(&input, "radius")?;
-            let sampling = neighbench::timing::Sampling::calls(repeat);
-            neighbench::timing::time_one(&name, finder.as_mut(), &input, sampling)
-        })
+        .detach(
+            || -> Result<neighbench::timing::FinderTiming, neighbench::Error> {
+                let input = snapped.input();
+                neighbench::neighbours::refuse_too_many_pairs(&input, "radius")?;
+                let sampling = neighbench::timing::Sampling::calls(repeat);
+                neighbench::timing::time_one(&name, finder.as_mut(), &input, sampling)
+            },
+        )
         .map_err(value_error)?;
     // The CLI report's entry for the finder, named `finder`, with the search it timed.
     let mut timing = serde_json::to_value(&timed).map_err(value_error)?;
-    let entry = timing.as_object_mut().expect("a finder's timing is an object");
+    let entry = timing
+        .as_object_mut()
+        .expect("a finder's timing is an object");
     entry.remove("name");
     entry.insert("finder".into(), name.into());
     entry.insert("particles".into(), problem.searching.into());
