@@ -36,18 +36,12 @@ pub struct SearchClock {
     period_ns: f64,
     /// What each timestamp written by the current search marks, in order.
     stamps: Vec<Stamp>,
-    /// True while a span is open.
+    /// True while a span is open and timed (a span the full clock could not open is not).
     in_span: bool,
     /// True when the search wanted more than [`STAMPS`] timestamps.
     overflowed: bool,
     /// The phases of the last search that [`Self::device_ms`] read, in the order they ran.
     phases: Vec<(&'static str, f64)>,
-}
-
-/// A span opened by [`SearchClock::open`]: untimed where the clock was full.
-#[derive(Debug, Clone, Copy)]
-pub struct Span {
-    timed: bool,
 }
 
 impl SearchClock {
@@ -88,24 +82,22 @@ impl SearchClock {
     }
 
     /// Records an empty pass that stamps the start of a new span in `encoder`.
-    pub fn open(&mut self, encoder: &mut wgpu::CommandEncoder) -> Span {
+    pub fn open(&mut self, encoder: &mut wgpu::CommandEncoder) {
         assert!(!self.in_span, "a span opened inside another");
-        let opened = self.stamp(encoder, Stamp::Open);
-        self.in_span = opened;
-        Span { timed: opened }
+        self.in_span = self.stamp(encoder, Stamp::Open);
     }
 
-    /// Records an empty pass in `encoder` that ends `phase` of `span` after everything
+    /// Records an empty pass in `encoder` that ends `phase` of the open span after everything
     /// recorded before it: the next phase of the span begins there.
-    pub fn mark(&mut self, encoder: &mut wgpu::CommandEncoder, span: Span, phase: &'static str) {
-        if span.timed && self.in_span {
+    pub fn mark(&mut self, encoder: &mut wgpu::CommandEncoder, phase: &'static str) {
+        if self.in_span {
             self.in_span = self.stamp(encoder, Stamp::End(phase));
         }
     }
 
-    /// Records an empty pass in `encoder` that ends `phase` and with it `span`.
-    pub fn close(&mut self, encoder: &mut wgpu::CommandEncoder, span: Span, phase: &'static str) {
-        if span.timed && self.in_span {
+    /// Records an empty pass in `encoder` that ends `phase` and with it the open span.
+    pub fn close(&mut self, encoder: &mut wgpu::CommandEncoder, phase: &'static str) {
+        if self.in_span {
             self.stamp(encoder, Stamp::Close(phase));
         }
         self.in_span = false;

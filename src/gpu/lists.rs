@@ -616,33 +616,23 @@ pub fn neighbour_lists<P: ListPasses>(
     // The lists by id read the kept lists where the count pass left them.
     passes.set_fill_copies_kept(false);
     let mut encoder = context.device.create_command_encoder(&Default::default());
-    let span = clock.as_deref_mut().map(|clock| {
+    if let Some(clock) = clock.as_deref_mut() {
         clock.restart();
-        clock.open(&mut encoder)
-    });
-    // Each phase's end stamped where the search has a clock.
-    let mut end = |encoder: &mut wgpu::CommandEncoder, phase: &'static str, last: bool| {
-        if let (Some(clock), Some(span)) = (clock.as_deref_mut(), span) {
-            if last {
-                clock.close(encoder, span, phase);
-            } else {
-                clock.mark(encoder, span, phase);
-            }
-        }
-    };
+        clock.open(&mut encoder);
+    }
     passes.encode_structure(&mut encoder);
-    end(&mut encoder, passes.structure_phase(), false);
+    end_phase(&mut clock, &mut encoder, passes.structure_phase(), false);
     passes.encode_count(&mut encoder);
-    end(&mut encoder, "count", false);
+    end_phase(&mut clock, &mut encoder, "count", false);
     let lists = passes.lists().unwrap();
     lists.encode_offsets(&mut encoder, passes.counts());
-    end(&mut encoder, "offsets", !in_one);
+    end_phase(&mut clock, &mut encoder, "offsets", !in_one);
     if in_one {
         // The count pass's parameters already cover every query from CSR offset 0.
         passes.encode_fill(&mut encoder);
-        end(&mut encoder, "fill", false);
+        end_phase(&mut clock, &mut encoder, "fill", false);
         lists.encode_by_id(&mut encoder);
-        end(&mut encoder, "lists by id", true);
+        end_phase(&mut clock, &mut encoder, "lists by id", true);
     }
     context.submit_and_wait(finder, encoder)?;
     let lists = passes.lists().unwrap();
@@ -656,6 +646,21 @@ pub fn neighbour_lists<P: ListPasses>(
     }
     let offsets = lists.read_offsets(&context, finder)?;
     fill_in_batches(passes, largest, clock, offsets)
+}
+
+/// Stamps the end of `phase` in `encoder` where the search has a `clock`, and with it the end
+/// of the submission's span where `last`.
+fn end_phase(
+    clock: &mut Option<&mut SearchClock>,
+    encoder: &mut wgpu::CommandEncoder,
+    phase: &'static str,
+    last: bool,
+) {
+    match clock.as_deref_mut() {
+        Some(clock) if last => clock.close(encoder, phase),
+        Some(clock) => clock.mark(encoder, phase),
+        None => {}
+    }
 }
 
 /// The fill passes of [`neighbour_lists`] over batches of queries planned from `offsets`, one
@@ -680,20 +685,14 @@ fn fill_in_batches<P: ListPasses>(
         reserve(passes, batch.entries, largest)?;
         passes.set_batch(Some(batch));
         let mut encoder = context.device.create_command_encoder(&Default::default());
-        let span = clock.as_deref_mut().map(|clock| clock.open(&mut encoder));
+        if let Some(clock) = clock.as_deref_mut() {
+            clock.open(&mut encoder);
+        }
         passes.encode_fill(&mut encoder);
-        let timed = clock.as_deref_mut().zip(span);
+        end_phase(&mut clock, &mut encoder, "fill", !whole);
         if whole {
-            let timed = timed.map(|(clock, span)| {
-                clock.mark(&mut encoder, span, "fill");
-                (clock, span)
-            });
             passes.lists().unwrap().encode_by_id(&mut encoder);
-            if let Some((clock, span)) = timed {
-                clock.close(&mut encoder, span, "lists by id");
-            }
-        } else if let Some((clock, span)) = timed {
-            clock.close(&mut encoder, span, "fill");
+            end_phase(&mut clock, &mut encoder, "lists by id", true);
         }
         let done = context.submit_and_wait(finder, encoder);
         passes.set_batch(None);
