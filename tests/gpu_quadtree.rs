@@ -739,9 +739,18 @@ fn a_gpu_searchs_device_phases_add_up_to_its_device_time() {
         radius as f32,
         &random_points(n, side_for(n, radius, 25.0), [0.0; 3], 77),
     );
-    let finders: [(Box<dyn NeighbourFinder>, &str); 2] = [
-        (Box::new(GridFinder::new(1).unwrap()), "sort"),
-        (Box::new(QuadtreeFinder::plain().unwrap()), "build"),
+    // A re-ordering finder's re-ordering is a span of its own before the search's.
+    use neighbench::gpu::reorder::ReorderStrategy;
+    let bitonic = QuadtreeFinder::new(
+        "gpu-quadtree-bitonic",
+        ReorderStrategy::Bitonic {
+            axes: Default::default(),
+        },
+    );
+    let finders: [(Box<dyn NeighbourFinder>, &[&str]); 3] = [
+        (Box::new(GridFinder::new(1).unwrap()), &["sort"]),
+        (Box::new(QuadtreeFinder::plain().unwrap()), &["build"]),
+        (Box::new(bitonic.unwrap()), &["reorder", "build"]),
     ];
     for (mut finder, structure) in finders {
         let name = finder.name();
@@ -751,11 +760,8 @@ fn a_gpu_searchs_device_phases_add_up_to_its_device_time() {
             let device = finder.device_ms().unwrap().expect("a device time");
             let phases = finder.phases();
             let names: Vec<&str> = phases.iter().map(|(phase, _)| *phase).collect();
-            assert_eq!(
-                names,
-                [structure, "count", "offsets", "fill", "lists by id"],
-                "{name}, call {call}"
-            );
+            let expected = [structure, &["count", "offsets", "fill", "lists by id"]].concat();
+            assert_eq!(names, expected, "{name}, call {call}");
             let sum: f64 = phases.iter().map(|(_, ms)| ms).sum();
             assert!(
                 (sum - device).abs() <= 1e-9 * device.max(1.0),

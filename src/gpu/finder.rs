@@ -8,7 +8,8 @@
 //! cell instead and gets its lists the same way. Both keep a [`SearchClock`] over the
 //! submissions of each list search (the build or sort, count, scans, fills and lists by id),
 //! so that `bench` can report the device time beside the host's; a quadtree
-//! finder's re-ordering runs in submissions of its own, before the clock starts.
+//! finder's re-ordering runs in submissions of its own, in a span of that clock of its own
+//! (the phase `reorder`), opened before its first submission and closed after its last.
 
 use std::sync::Arc;
 
@@ -108,9 +109,33 @@ impl NeighbourFinder for QuadtreeFinder {
         tree.upload_positions(&by_slot);
         tree.upload_velocities(&vec![[0.0; 3]; n]);
         tree.upload_ids(&placed);
+        let mut clock = self.clock.as_mut();
+        if let Some(clock) = clock.as_deref_mut() {
+            clock.restart();
+        }
+        // The re-ordering's span opens in a submission of its own before its first and closes
+        // in one after its last, whatever it submits between (as a simulation's step does).
+        let timed_reorder = self.strategy != ReorderStrategy::None;
+        let stamp = |clock: &mut Option<&mut SearchClock>, open: bool| -> Result<(), Error> {
+            let Some(clock) = clock.as_deref_mut().filter(|_| timed_reorder) else {
+                return Ok(());
+            };
+            let mut encoder = self
+                .context
+                .device
+                .create_command_encoder(&Default::default());
+            if open {
+                clock.open(&mut encoder);
+            } else {
+                clock.close(&mut encoder, "reorder");
+            }
+            self.context.submit(self.name, encoder, false)
+        };
+        stamp(&mut clock, true)?;
         reorder.reorder(&tree.image(), 0)?;
         reorder.poll(&tree.image(), usize::MAX)?;
-        let found = tree.neighbour_lists_timed(self.clock.as_mut())?;
+        stamp(&mut clock, false)?;
+        let found = tree.neighbour_lists_timed(clock)?;
         self.last_visits = Some(tree.visit_statistics()?);
         Ok(found)
     }
@@ -199,6 +224,9 @@ impl NeighbourFinder for GridFinder {
         grid.set_pass(pass);
         let ids: Vec<u32> = (0..n as u32).collect();
         grid.upload_positions(input.positions, &ids);
+        if let Some(clock) = self.clock.as_mut() {
+            clock.restart();
+        }
         let found = grid.neighbour_lists_timed(self.clock.as_mut())?;
         self.last_visits = Some(Visits::from_counts(&grid.read_visits()?));
         Ok(found)

@@ -598,7 +598,7 @@ impl Grid {
     }
 
     /// [`Grid::neighbour_lists`], each submission a span of `clock` (the sort, count, scan,
-    /// fill and lists by id on the device).
+    /// fill and lists by id on the device), added to what it holds since the caller restarted it.
     pub fn neighbour_lists_timed(
         &mut self,
         clock: Option<&mut SearchClock>,

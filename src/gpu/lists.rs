@@ -596,7 +596,8 @@ fn reserve<P: ListPasses>(passes: &mut P, entries: u64, largest: u64) -> Result<
 /// held them all) the lists by id written on the GPU. Never truncated, never run twice. With
 /// a `clock`, each submission is one of its spans (the search's device time), divided into
 /// the structure's phase ([`ListPasses::structure_phase`]), `count`, `offsets`, `fill` and
-/// `lists by id`.
+/// `lists by id`. The caller restarts the clock before it: a finder may first time work of
+/// its own in it (a quadtree finder's re-ordering).
 ///
 /// Where an earlier search left room for lists (buffers are kept between calls, sized from
 /// the last total), the fill of every query and the lists by id are recorded in the count's
@@ -617,7 +618,6 @@ pub fn neighbour_lists<P: ListPasses>(
     passes.set_fill_copies_kept(false);
     let mut encoder = context.device.create_command_encoder(&Default::default());
     if let Some(clock) = clock.as_deref_mut() {
-        clock.restart();
         clock.open(&mut encoder);
     }
     passes.encode_structure(&mut encoder);

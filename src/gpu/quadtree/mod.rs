@@ -201,7 +201,8 @@ impl Quadtree {
     }
 
     /// [`Quadtree::neighbour_lists`], each submission a span of `clock` (the build, count,
-    /// scan, fill and lists by id on the device).
+    /// scan, fill and lists by id on the device), added to what it holds since the caller
+    /// restarted it.
     pub fn neighbour_lists_timed(
         &mut self,
         clock: Option<&mut SearchClock>,
