@@ -4,21 +4,29 @@
 // candidate for the shared per-neighbour pass of neighbour_pass.wgsl (the exact predicate,
 // then what the MODE override does: count, fill lists, density, forces). The walk itself is
 // tree_walk.wgsl's. Paired with src/gpu/quadtree/traverse.rs, whose `eval_cpu` is the CPU
-// reference of list mode.
+// reference of list mode. As the grid's query does, the count pass keeps up to
+// `kept_capacity` neighbours of each query, in the order the fill would write them, for the
+// lists by id to read where they lie (src/gpu/lists.rs); the fill then walks again only for
+// the queries with more, so a search walks the tree about once rather than twice.
 
 struct TraverseParameters {
     // First leaf in the node array.
     leaf_base: u32,
     // Absolute slack of the internal overlap test (four lattice steps).
     reach_padding: f32,
-    _padding0: u32,
-    _padding1: u32,
+    // Neighbours per query the count pass keeps in `kept_slots` (0: none kept).
+    kept_capacity: u32,
+    // 1 when the fill leaves out the queries whose lists the count pass kept (the lists by id
+    // read them there); 0 when it writes every list (the host then maps the lists to ids).
+    fill_skips_kept: u32,
 }
 
 @group(0) @binding(0) var<uniform> parameters: TraverseParameters;
 @group(0) @binding(1) var<storage, read> nodes: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> hit_links: array<u32>;
 @group(0) @binding(3) var<storage, read> miss_links: array<u32>;
+// Up to `kept_capacity` neighbour slots of each query, at `slot * kept_capacity`.
+@group(0) @binding(4) var<storage, read_write> kept_slots: array<u32>;
 
 // Internal nodes: descend when the query's ball may reach the sphere. Leaves: a candidate for
 // the neighbour pass (inactive slots past the particles are none).
@@ -28,7 +36,18 @@ fn visit_node(node: u32) -> bool {
     }
     let slot = node - parameters.leaf_base;
     if slot < pass_parameters.particle_count {
-        visit_candidate(slot);
+        let capacity = parameters.kept_capacity;
+        if MODE == MODE_COUNT && capacity != 0u {
+            // The predicate of visit_candidate, and the neighbour kept where there is room.
+            if is_neighbour(slot) {
+                if found < capacity {
+                    kept_slots[query_slot * capacity + found] = slot;
+                }
+                record_neighbour(slot);
+            }
+        } else {
+            visit_candidate(slot);
+        }
     }
     return false;
 }
@@ -40,7 +59,14 @@ fn candidate_position(slot: u32) -> vec3<f32> {
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn traverse(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    if begin_query(batch_query(invocation_index(id, groups))) {
+    let slot = batch_query(invocation_index(id, groups));
+    // A list the count pass kept: nothing for the fill to write (its visits stay the count
+    // pass's, the same walk).
+    if MODE == MODE_LISTS && parameters.fill_skips_kept != 0u && slot < pass_parameters.batch_end
+        && neighbour_counts[slot] <= parameters.kept_capacity {
+        return;
+    }
+    if begin_query(slot) {
         end_query(walk_tree());
     }
 }

@@ -125,7 +125,8 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
     let error = tree.neighbour_lists().unwrap_err().to_string();
     assert!(error.contains("no permutation at slot 0"), "{error}");
     tree.upload_ids(&id_of_slot);
-    // One batch: the lists by id written on the GPU.
+    // One batch: the lists by id written on the GPU, from the lists of at most 128 that the
+    // count pass kept and the hot spots' longer ones that the fill walked again for.
     let whole = tree.neighbour_lists().unwrap();
     let total = *whole.offsets.last().unwrap() as u64;
     assert!(total > 500_000, "{total}");
@@ -152,6 +153,9 @@ fn lists_filled_in_many_batches_equal_lists_filled_in_one() {
     }
     assert_identical(&reference, &whole, "one fill, lists by id on the GPU");
     assert_identical(&reference, &batched, "batched fill");
+    // And whole again after the batches, whose fills walked every query.
+    let again = tree.neighbour_lists().unwrap();
+    assert_identical(&reference, &again, "one fill after batches");
 
     // The grid alike. Its count pass keeps each list of at most 128 neighbours, which the
     // lists by id read where it left them and the fill copies only for batches; the hot

@@ -242,8 +242,8 @@ fn mirrors() -> Vec<(&'static Shader, HostLayout)> {
             host_layout!(TraverseParameters {
                 leaf_base,
                 reach_padding,
-                _padding0,
-                _padding1,
+                kept_capacity,
+                fill_skips_kept,
             }),
         ),
         (

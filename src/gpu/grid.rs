@@ -93,31 +93,6 @@ const SMALL_BOX: u64 = 64;
 /// The most cells a query reaches on each side: cells of `h / 2` at the finest.
 pub const MAX_REACH: u32 = 2;
 
-/// The most neighbours per query the count pass keeps for the lists by id to read: more than
-/// an SPH particle has (about 30 to 60) and than a splash's dense pool (about 95), so that a
-/// fill rarely searches again. The sorting networks of `shaders/lists_by_id.wgsl` (up to 128)
-/// sort them.
-const SCRATCH_CAPACITY: u64 = 128;
-
-/// The most bytes the kept lists take: 1 GiB, 64 neighbours a query at 4M particles.
-const SCRATCH_BYTES: u64 = 1 << 30;
-
-/// Scratch capacities below this are not worth a buffer: the fill then always searches.
-const SMALLEST_SCRATCH: u64 = 16;
-
-/// Neighbours per query that the count pass keeps for `particles` particles within one
-/// binding of `largest` bytes and in 1 GiB (`SCRATCH_BYTES`): 128, fewer where that does not
-/// fit, 0 (none kept) below 16.
-pub fn scratch_capacity(particles: u64, largest: u64) -> u32 {
-    let fits = largest.min(SCRATCH_BYTES) / (particles.max(1) * size_of::<u32>() as u64);
-    let capacity = fits.min(SCRATCH_CAPACITY);
-    if capacity < SMALLEST_SCRATCH {
-        0
-    } else {
-        capacity as u32
-    }
-}
-
 /// Where cells go: the box of cells (as many empty layers on every side as a query reaches)
 /// and the buckets they map to, for a search radius on a lattice.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -351,7 +326,7 @@ impl Grid {
         let vec4 = |label| context.zeroed_buffer::<[f32; 4]>(label, n);
         let u32s = |label, count| context.zeroed_buffer::<u32>(label, count);
         let sort = CountingSort::new(&context, particles, cells.bucket_count);
-        let scratch = scratch_capacity(particles as u64, context.largest_binding());
+        let scratch = lists::scratch_capacity(particles as u64, context.largest_binding());
         let parameters = GridParameters::for_grid(&cells, lattice_spacing, scratch);
         let parameters_buffer = context.uniform_buffer("grid parameters", &parameters);
         let pass = PassBuffers::new(&context, pass);
@@ -854,21 +829,4 @@ fn gather_pass(
             ],
         ),
     )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_count_pass_keeps_what_one_binding_holds_or_nothing() {
-        assert_eq!(scratch_capacity(1000, u64::MAX), 128);
-        // 1 GiB at the most: 128 a query at 2M particles, 64 at 4M.
-        assert_eq!(scratch_capacity(1 << 21, u64::MAX), 128);
-        assert_eq!(scratch_capacity(1 << 22, u64::MAX), 64);
-        // 1,048,576 particles in 128 MiB: 32 each; 4,194,304: 8, too few to be worth it.
-        assert_eq!(scratch_capacity(1 << 20, 128 << 20), 32);
-        assert_eq!(scratch_capacity(1 << 22, 128 << 20), 0);
-        assert_eq!(scratch_capacity(8, 128), 0);
-    }
 }

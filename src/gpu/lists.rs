@@ -99,6 +99,32 @@ impl SlotLists {
     }
 }
 
+/// The most neighbours per query a structure's count pass keeps for the lists by id to read
+/// ([`ListPasses::kept_lists`]): more than
+/// an SPH particle has (about 30 to 60) and than a splash's dense pool (about 95), so that a
+/// fill rarely searches again. The sorting networks of `shaders/lists_by_id.wgsl` (up to 128)
+/// sort them.
+const SCRATCH_CAPACITY: u64 = 128;
+
+/// The most bytes the kept lists take: 1 GiB, 64 neighbours a query at 4M particles.
+const SCRATCH_BYTES: u64 = 1 << 30;
+
+/// Scratch capacities below this are not worth a buffer: the fill then always searches.
+const SMALLEST_SCRATCH: u64 = 16;
+
+/// Neighbours per query that a count pass keeps for `particles` particles within one
+/// binding of `largest` bytes and in 1 GiB (`SCRATCH_BYTES`): 128, fewer where that does not
+/// fit, 0 (none kept) below 16.
+pub fn scratch_capacity(particles: u64, largest: u64) -> u32 {
+    let fits = largest.min(SCRATCH_BYTES) / (particles.max(1) * size_of::<u32>() as u64);
+    let capacity = fits.min(SCRATCH_CAPACITY);
+    if capacity < SMALLEST_SCRATCH {
+        0
+    } else {
+        capacity as u32
+    }
+}
+
 /// The slot of each id, given the id in each slot; an error of `finder` where the ids are no
 /// permutation (a re-ordering or a sort that broke one).
 pub fn slot_of_id(id_of_slot: &[u32], finder: &str) -> Result<Vec<u32>, Error> {
@@ -719,6 +745,18 @@ fn fill_in_batches<P: ListPasses>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_count_pass_keeps_what_one_binding_holds_or_nothing() {
+        assert_eq!(scratch_capacity(1000, u64::MAX), 128);
+        // 1 GiB at the most: 128 a query at 2M particles, 64 at 4M.
+        assert_eq!(scratch_capacity(1 << 21, u64::MAX), 128);
+        assert_eq!(scratch_capacity(1 << 22, u64::MAX), 64);
+        // 1,048,576 particles in 128 MiB: 32 each; 4,194,304: 8, too few to be worth it.
+        assert_eq!(scratch_capacity(1 << 20, 128 << 20), 32);
+        assert_eq!(scratch_capacity(1 << 22, 128 << 20), 0);
+        assert_eq!(scratch_capacity(8, 128), 0);
+    }
 
     #[test]
     fn batches_cover_every_query_once_within_the_room() {

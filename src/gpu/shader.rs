@@ -10,12 +10,13 @@ use crate::tree::{INACTIVE, OVERLAP_SLACK, RELATIVE_PADDING, TERMINAL};
 /// Threads per workgroup in every neighbench shader.
 pub const WORKGROUP_SIZE: u32 = 64;
 
-/// The most storage buffers one neighbench entry point binds: the quadtree traversal's 11
+/// The most storage buffers one neighbench entry point binds: the quadtree traversal's 12
 /// (the neighbour pass's eight: positions, velocities, visits, counts, lists, offsets,
-/// densities, accelerations; and the tree's spheres, hit links and miss links). WebGPU's default limit is 8, so the context asks the adapter for its
+/// densities, accelerations; and the tree's spheres, hit links and miss links, and the lists
+/// its count pass keeps). WebGPU's default limit is 8, so the context asks the adapter for its
 /// own limit and refuses one that allows fewer, by name; a test holds this figure to the
 /// bindings every kernel really uses.
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 11;
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 12;
 
 /// Consecutive values each thread of the prefix sum (`shaders/scan.wgsl`) sums and writes.
 /// 16 rather than 4: the workgroup scan between them, with its barriers, then runs a quarter

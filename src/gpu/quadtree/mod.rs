@@ -41,7 +41,12 @@ pub struct Quadtree {
     pub miss_links: wgpu::Buffer,
     /// The neighbour pass's uniform and list buffers.
     pass: PassBuffers,
+    /// The walk's uniform as last written to `parameters_buffer`.
+    parameters: TraverseParameters,
     parameters_buffer: wgpu::Buffer,
+    /// Up to `parameters.kept_capacity` neighbour slots of each query, kept by the count pass
+    /// for the lists by id; one word until the first list search makes it.
+    kept: wgpu::Buffer,
     build: TreeBuild,
     pipelines: TraversePipelines,
     /// Always present once built; rebuilt when list mode gets or grows its buffers.
@@ -80,7 +85,9 @@ impl Quadtree {
             hit_links: context.storage_buffer("hit links", &links.hit),
             miss_links: context.storage_buffer("miss links", &links.miss),
             pass: PassBuffers::new(&context, pass),
+            parameters,
             parameters_buffer,
+            kept: context.zeroed_buffer::<u32>("quadtree kept lists", 1),
             bind_group: None,
             particles,
             nodes: node_buffer,
@@ -114,12 +121,44 @@ impl Quadtree {
             (binding::NODES, &self.nodes),
             (binding::HIT_LINKS, &self.hit_links),
             (binding::MISS_LINKS, &self.miss_links),
+            (binding::KEPT_SLOTS, &self.kept),
         ]);
         let layout = &self.pipelines.bind_group_layout;
         let group = self
             .context
             .bind_buffers("quadtree traverse", layout, &entries);
         self.bind_group = Some(group);
+    }
+
+    fn write_parameters(&mut self, parameters: TraverseParameters) {
+        self.parameters = parameters;
+        let bytes = bytemuck::bytes_of(&self.parameters);
+        self.context
+            .queue
+            .write_buffer(&self.parameters_buffer, 0, bytes);
+    }
+
+    /// Makes, before the first list search, the buffer of the lists the count pass keeps:
+    /// [`lists::scratch_capacity`] slots a query, none where too few fit. A simulation that
+    /// never asks for lists never pays for it.
+    fn keep_lists(&mut self) {
+        if self.parameters.kept_capacity != 0 {
+            return;
+        }
+        let particles = self.layout.particles as u64;
+        let capacity = lists::scratch_capacity(particles, self.context.largest_binding());
+        if capacity == 0 {
+            return;
+        }
+        let words = particles as usize * capacity as usize;
+        self.kept = self
+            .context
+            .zeroed_buffer::<u32>("quadtree kept lists", words);
+        self.write_parameters(TraverseParameters {
+            kept_capacity: capacity,
+            ..self.parameters
+        });
+        self.bind();
     }
 
     /// Replaces the neighbour pass's parameters (the search radius, the SPH constants); every
@@ -208,12 +247,14 @@ impl Quadtree {
         clock: Option<&mut SearchClock>,
     ) -> Result<NeighbourLists, Error> {
         let largest = self.context.largest_binding() / size_of::<u32>() as u64;
+        self.keep_lists();
         lists::neighbour_lists(self, largest, clock)
     }
 
     /// [`Quadtree::neighbour_lists`] with fill batches of at most `largest` list entries
     /// (tests force many batches with a small one, whose slots the host maps to ids).
     pub fn neighbour_lists_in_batches(&mut self, largest: u64) -> Result<NeighbourLists, Error> {
+        self.keep_lists();
         lists::neighbour_lists(self, largest, None)
     }
 
@@ -366,5 +407,20 @@ impl ListPasses for Quadtree {
 
     fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
         self.encode_traverse(encoder, NeighbourPass::Lists, None);
+    }
+
+    fn kept_lists(&self) -> Option<(&wgpu::Buffer, u32)> {
+        let capacity = self.parameters.kept_capacity;
+        (capacity != 0).then_some((&self.kept, capacity))
+    }
+
+    fn set_fill_copies_kept(&mut self, copies: bool) {
+        let skips = u32::from(self.parameters.kept_capacity != 0 && !copies);
+        if self.parameters.fill_skips_kept != skips {
+            self.write_parameters(TraverseParameters {
+                fill_skips_kept: skips,
+                ..self.parameters
+            });
+        }
     }
 }

@@ -28,10 +28,11 @@ pub struct TraverseParameters {
     pub leaf_base: u32,
     /// Absolute slack of the internal overlap test (four lattice steps).
     pub reach_padding: f32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding0: u32,
-    /// Keeps the layout of the WGSL struct.
-    pub _padding1: u32,
+    /// Neighbours per query the count pass keeps in the kept slots (0: none).
+    pub kept_capacity: u32,
+    /// 1 when the fill leaves out the queries whose lists the count pass kept, which the lists
+    /// by id read where they lie; 0 when it writes every list.
+    pub fill_skips_kept: u32,
 }
 
 impl TraverseParameters {
@@ -41,8 +42,8 @@ impl TraverseParameters {
         Self {
             leaf_base,
             reach_padding: ABSOLUTE_PADDING_STEPS * lattice_spacing,
-            _padding0: 0,
-            _padding1: 0,
+            kept_capacity: 0,
+            fill_skips_kept: 0,
         }
     }
 }
@@ -58,6 +59,8 @@ pub mod binding {
     pub const HIT_LINKS: u32 = 2;
     /// `miss_links`, read only.
     pub const MISS_LINKS: u32 = 3;
+    /// `kept_slots`, the lists the count pass keeps.
+    pub const KEPT_SLOTS: u32 = 4;
 }
 
 /// The four traversal pipelines, sharing one bind-group layout.
@@ -77,6 +80,7 @@ impl TraversePipelines {
                 storage_entry(binding::NODES, true),
                 storage_entry(binding::HIT_LINKS, true),
                 storage_entry(binding::MISS_LINKS, true),
+                storage_entry(binding::KEPT_SLOTS, false),
             ]
             .into_iter()
             .chain(neighbour_pass::layout_entries())
