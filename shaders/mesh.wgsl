@@ -45,6 +45,15 @@ override EDGE_SLACK: f32;
 // The nearest hit of each particle's segment: (normal, t), or t = -1 for none.
 @group(0) @binding(9) var<storage, read_write> hits: array<vec4<f32>>;
 
+// The links, as tree_walk.wgsl reads them.
+fn hit_link(node: u32) -> u32 {
+    return hit_links[node];
+}
+
+fn miss_link(node: u32) -> u32 {
+    return miss_links[node];
+}
+
 fn compact(v: u32) -> u32 {
     var x = v & 0x55555555u;
     x = (x | (x >> 1u)) & 0x33333333u;

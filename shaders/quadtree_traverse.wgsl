@@ -7,7 +7,12 @@
 // reference of list mode. As the grid's query does, the count pass keeps up to
 // `kept_capacity` neighbours of each query, in the order the fill would write them, for the
 // lists by id to read where they lie (src/gpu/lists.rs); the fill then walks again only for
-// the queries with more, so a search walks the tree about once rather than twice.
+// the queries with more, so a search walks the tree about once rather than twice. The walk
+// reads the nodes, the links and the candidates' positions from read-only storage textures
+// with a texel a node or a slot (src/gpu/slot_texture.rs; the nodes and positions copied after
+// each build, the links once): the same bits, in one vector gather on the software driver,
+// where a storage-buffer load is a loop over the lanes (the count pass took 0.28 times as
+// long at 65,536 particles on llvmpipe).
 
 struct TraverseParameters {
     // First leaf in the node array.
@@ -22,17 +27,29 @@ struct TraverseParameters {
 }
 
 @group(0) @binding(0) var<uniform> parameters: TraverseParameters;
-@group(0) @binding(1) var<storage, read> nodes: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> hit_links: array<u32>;
-@group(0) @binding(3) var<storage, read> miss_links: array<u32>;
+// The node spheres, hit links and miss links, a texel a node.
+@group(0) @binding(1) var node_texture: texture_storage_2d<rgba32float, read>;
+@group(0) @binding(2) var hit_link_texture: texture_storage_2d<r32uint, read>;
+@group(0) @binding(3) var miss_link_texture: texture_storage_2d<r32uint, read>;
 // Up to `kept_capacity` neighbour slots of each query, at `slot * kept_capacity`.
 @group(0) @binding(4) var<storage, read_write> kept_slots: array<u32>;
+// The positions by slot, a texel a slot, as the build that made the nodes read them.
+@group(0) @binding(5) var position_texture: texture_storage_2d<rgba32float, read>;
+
+// The links, as tree_walk.wgsl reads them.
+fn hit_link(node: u32) -> u32 {
+    return textureLoad(hit_link_texture, slot_texel(node)).x;
+}
+
+fn miss_link(node: u32) -> u32 {
+    return textureLoad(miss_link_texture, slot_texel(node)).x;
+}
 
 // Internal nodes: descend when the query's ball may reach the sphere. Leaves: a candidate for
 // the neighbour pass (inactive slots past the particles are none).
 fn visit_node(node: u32) -> bool {
     if node < parameters.leaf_base {
-        return sphere_overlaps(nodes[node], query_position, pass_parameters.support_radius, parameters.reach_padding);
+        return sphere_overlaps(textureLoad(node_texture, slot_texel(node)), query_position, pass_parameters.support_radius, parameters.reach_padding);
     }
     let slot = node - parameters.leaf_base;
     if slot < pass_parameters.particle_count {
@@ -52,9 +69,9 @@ fn visit_node(node: u32) -> bool {
     return false;
 }
 
-// A candidate's position for the neighbour pass: the positions themselves.
+// A candidate's position for the neighbour pass: the positions' texture copy, the same bits.
 fn candidate_position(slot: u32) -> vec3<f32> {
-    return positions[slot].xyz;
+    return textureLoad(position_texture, slot_texel(slot)).xyz;
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)

@@ -1,7 +1,8 @@
 // The stackless walk by hit and miss links (Section 3.2, Fig. 1), written once for every tree
 // traversal: the particle quadtree's (quadtree_traverse.wgsl) and the mesh tree's (mesh.wgsl).
-// Its CPU twin is src/tree/tree_traverse.rs. The shader that uses it declares the arrays
-// `hit_links` and `miss_links` and the function `visit_node(node: u32) -> bool`, which handles
+// Its CPU twin is src/tree/tree_traverse.rs. The shader that uses it defines the functions
+// `hit_link(node: u32) -> u32` and `miss_link(node: u32) -> u32`, which read the links
+// wherever it keeps them, and `visit_node(node: u32) -> bool`, which handles
 // the node and answers whether to descend (the hit link) or skip its subtree (the miss link);
 // at a leaf both links are the same. Returns the number of nodes visited.
 
@@ -14,9 +15,9 @@ fn walk_tree() -> u32 {
         }
         visited += 1u;
         if visit_node(node) {
-            node = hit_links[node];
+            node = hit_link(node);
         } else {
-            node = miss_links[node];
+            node = miss_link(node);
         }
     }
     return visited;

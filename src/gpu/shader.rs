@@ -10,13 +10,12 @@ use crate::tree::{INACTIVE, OVERLAP_SLACK, RELATIVE_PADDING, TERMINAL};
 /// Threads per workgroup in every neighbench shader.
 pub const WORKGROUP_SIZE: u32 = 64;
 
-/// The most storage buffers one neighbench entry point binds: the quadtree traversal's 12
-/// (the neighbour pass's eight: positions, velocities, visits, counts, lists, offsets,
-/// densities, accelerations; and the tree's spheres, hit links and miss links, and the lists
-/// its count pass keeps). WebGPU's default limit is 8, so the context asks the adapter for its
+/// The most storage buffers one neighbench entry point binds: the grid query's 10 (the
+/// neighbour pass's eight: positions, velocities, visits, counts, lists, offsets, densities,
+/// accelerations; and the lists its count pass keeps and the queries it could not keep). WebGPU's default limit is 8, so the context asks the adapter for its
 /// own limit and refuses one that allows fewer, by name; a test holds this figure to the
 /// bindings every kernel really uses.
-pub const STORAGE_BUFFERS_PER_STAGE: u32 = 12;
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 10;
 
 /// Consecutive values each thread of the prefix sum (`shaders/scan.wgsl`) sums and writes.
 /// 16 rather than 4: the workgroup scan between them, with its barriers, then runs a quarter

@@ -130,16 +130,16 @@ impl TreeBuild {
         }
     }
 
-    /// Records the leaf pass and every reduction, bottom-up, into `encoder`; with a timer, the
-    /// whole build is timed as span `span`.
+    /// Records the leaf pass and every reduction, bottom-up, into `encoder`; with a timer, its
+    /// first pass opens span `span`, which the caller closes after whatever it adds (the
+    /// quadtree's texture copies).
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, timer: Option<(&PassTimer, u32)>) {
-        let last = self.passes.len() - 1;
         for (level, (group, invocations)) in self.passes.iter().enumerate() {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("quadtree build"),
                 timestamp_writes: timer
-                    .filter(|_| level == 0 || level == last)
-                    .map(|(timer, span)| timer.writes(span, level == 0, level == last)),
+                    .filter(|_| level == 0)
+                    .map(|(timer, span)| timer.writes(span, true, false)),
             });
             pass.set_pipeline(if level == 0 {
                 &self.leaves

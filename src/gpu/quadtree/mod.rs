@@ -19,6 +19,7 @@ use crate::gpu::lists::{self, Batch, ListBuffers, ListPasses};
 use crate::gpu::neighbour_pass::{NeighbourPassParameters, PassBuffers};
 use crate::gpu::particles::ParticleBuffers;
 use crate::gpu::shader::NeighbourPass;
+use crate::gpu::slot_texture::SlotTexture;
 use crate::neighbours::NeighbourLists;
 use crate::tree::{ImageLayout, Links, Visits};
 
@@ -39,6 +40,11 @@ pub struct Quadtree {
     pub hit_links: wgpu::Buffer,
     /// Miss links, like the node array.
     pub miss_links: wgpu::Buffer,
+    /// The copies the traversal reads (src/gpu/slot_texture.rs): the positions by slot and
+    /// the nodes, copied after every build, and the hit and miss links, copied once.
+    position_texture: SlotTexture,
+    node_texture: SlotTexture,
+    link_textures: [SlotTexture; 2],
     /// The neighbour pass's uniform and list buffers.
     pass: PassBuffers,
     /// The walk's uniform as last written to `parameters_buffer`.
@@ -81,7 +87,17 @@ impl Quadtree {
         let pipelines = TraversePipelines::new(&context);
         let parameters = TraverseParameters::new(layout.leaf_base(), lattice_spacing);
         let parameters_buffer = context.uniform_buffer("traverse parameters", &parameters);
+        use wgpu::TextureFormat::{R32Uint, Rgba32Float};
+        let texture = |label, format, texels: usize| {
+            SlotTexture::new(&context, finder, label, format, texels as u32)
+        };
         let mut tree = Self {
+            position_texture: texture("quadtree position texture", Rgba32Float, slots)?,
+            node_texture: texture("quadtree node texture", Rgba32Float, nodes)?,
+            link_textures: [
+                texture("quadtree hit link texture", R32Uint, nodes)?,
+                texture("quadtree miss link texture", R32Uint, nodes)?,
+            ],
             hit_links: context.storage_buffer("hit links", &links.hit),
             miss_links: context.storage_buffer("miss links", &links.miss),
             pass: PassBuffers::new(&context, pass),
@@ -99,6 +115,14 @@ impl Quadtree {
             finder,
         };
         tree.bind();
+        // The links never change: copied into their textures once, before any traversal.
+        let mut encoder = tree
+            .context
+            .device
+            .create_command_encoder(&Default::default());
+        tree.link_textures[0].encode_copy(&mut encoder, &tree.hit_links);
+        tree.link_textures[1].encode_copy(&mut encoder, &tree.miss_links);
+        tree.context.submit(finder, encoder, false)?;
         Ok(tree)
     }
 
@@ -118,15 +142,28 @@ impl Quadtree {
         let mut entries = self.pass.entries(&self.particles);
         entries.extend([
             (binding::PARAMETERS, &self.parameters_buffer),
-            (binding::NODES, &self.nodes),
-            (binding::HIT_LINKS, &self.hit_links),
-            (binding::MISS_LINKS, &self.miss_links),
             (binding::KEPT_SLOTS, &self.kept),
         ]);
         let layout = &self.pipelines.bind_group_layout;
-        let group = self
-            .context
-            .bind_buffers("quadtree traverse", layout, &entries);
+        let mut group: Vec<wgpu::BindGroupEntry> = entries
+            .iter()
+            .map(|&(binding, buffer)| wgpu::BindGroupEntry {
+                binding,
+                resource: buffer.as_entire_binding(),
+            })
+            .collect();
+        group.extend([
+            self.node_texture.entry(binding::NODE_TEXTURE),
+            self.link_textures[0].entry(binding::HIT_LINK_TEXTURE),
+            self.link_textures[1].entry(binding::MISS_LINK_TEXTURE),
+            self.position_texture.entry(binding::POSITION_TEXTURE),
+        ]);
+        let descriptor = wgpu::BindGroupDescriptor {
+            label: Some("quadtree traverse"),
+            layout,
+            entries: &group,
+        };
+        let group = self.context.device.create_bind_group(&descriptor);
         self.bind_group = Some(group);
     }
 
@@ -209,13 +246,22 @@ impl Quadtree {
         )
     }
 
-    /// Records the tree build (timed as span `span` with a timer).
+    /// Records the tree build and the copies of the positions and nodes it read and wrote into
+    /// the traversal's textures (timed as span `span` with a timer, closed by an empty pass
+    /// after the copies).
     pub fn encode_build(
         &self,
         encoder: &mut wgpu::CommandEncoder,
         timer: Option<(&PassTimer, u32)>,
     ) {
         self.build.encode(encoder, timer);
+        self.position_texture
+            .encode_copy(encoder, &self.particles.positions);
+        self.node_texture.encode_copy(encoder, &self.nodes);
+        let _ = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("quadtree built"),
+            timestamp_writes: timer.map(|(timer, span)| timer.writes(span, false, true)),
+        });
     }
 
     /// Records one traversal of the parameters' batch of query slots (every active particle

@@ -10,6 +10,7 @@
 use crate::gpu::context::{GpuContext, PassTimer, dispatch_size, storage_entry, uniform_entry};
 use crate::gpu::neighbour_pass::{self, NeighbourPassParameters};
 use crate::gpu::shader::{NEIGHBOUR_PASS, NeighbourPass, Shader, TREE_WALK};
+use crate::gpu::slot_texture::SlotTexture;
 use crate::tree::{ABSOLUTE_PADDING_STEPS, SphereTree, TraversalAction, sphere_overlaps};
 
 /// `shaders/quadtree_traverse.wgsl`, after the shared walk and the shared neighbour pass.
@@ -48,19 +49,21 @@ impl TraverseParameters {
     }
 }
 
-/// Binding indices of the traversal's own buffers (the neighbour pass's are
+/// Binding indices of the traversal's own buffers and textures (the neighbour pass's are
 /// [`neighbour_pass::binding`]).
 pub mod binding {
     /// `parameters`, uniform.
     pub const PARAMETERS: u32 = 0;
-    /// `nodes`, read only.
-    pub const NODES: u32 = 1;
-    /// `hit_links`, read only.
-    pub const HIT_LINKS: u32 = 2;
-    /// `miss_links`, read only.
-    pub const MISS_LINKS: u32 = 3;
+    /// `node_texture`, the node spheres (read-only storage texture, a texel a node).
+    pub const NODE_TEXTURE: u32 = 1;
+    /// `hit_link_texture`, the hit links (likewise).
+    pub const HIT_LINK_TEXTURE: u32 = 2;
+    /// `miss_link_texture`, the miss links (likewise).
+    pub const MISS_LINK_TEXTURE: u32 = 3;
     /// `kept_slots`, the lists the count pass keeps.
     pub const KEPT_SLOTS: u32 = 4;
+    /// `position_texture`, the positions by slot (a texel a slot).
+    pub const POSITION_TEXTURE: u32 = 5;
 }
 
 /// The four traversal pipelines, sharing one bind-group layout.
@@ -73,14 +76,16 @@ pub struct TraversePipelines {
 impl TraversePipelines {
     /// Compiles the four pipelines.
     pub fn new(context: &GpuContext) -> Self {
+        use wgpu::TextureFormat::{R32Uint, Rgba32Float};
         let bind_group_layout = context.bind_group_layout(
             "quadtree traverse",
             &[
                 uniform_entry(binding::PARAMETERS),
-                storage_entry(binding::NODES, true),
-                storage_entry(binding::HIT_LINKS, true),
-                storage_entry(binding::MISS_LINKS, true),
+                SlotTexture::layout_entry_of(binding::NODE_TEXTURE, Rgba32Float),
+                SlotTexture::layout_entry_of(binding::HIT_LINK_TEXTURE, R32Uint),
+                SlotTexture::layout_entry_of(binding::MISS_LINK_TEXTURE, R32Uint),
                 storage_entry(binding::KEPT_SLOTS, false),
+                SlotTexture::layout_entry_of(binding::POSITION_TEXTURE, Rgba32Float),
             ]
             .into_iter()
             .chain(neighbour_pass::layout_entries())
