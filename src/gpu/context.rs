@@ -369,12 +369,25 @@ impl GpuContext {
         layout: &wgpu::BindGroupLayout,
         buffers: &[(u32, &wgpu::Buffer)],
     ) -> wgpu::BindGroup {
+        self.bind_buffers_and(label, layout, buffers, Vec::new())
+    }
+
+    /// [`Self::bind_buffers`], with `others` (textures, as `SlotTexture::entry` gives them)
+    /// after the buffers.
+    pub fn bind_buffers_and(
+        &self,
+        label: &str,
+        layout: &wgpu::BindGroupLayout,
+        buffers: &[(u32, &wgpu::Buffer)],
+        others: Vec<wgpu::BindGroupEntry>,
+    ) -> wgpu::BindGroup {
         let entries: Vec<wgpu::BindGroupEntry> = buffers
             .iter()
             .map(|(binding, buffer)| wgpu::BindGroupEntry {
                 binding: *binding,
                 resource: buffer.as_entire_binding(),
             })
+            .chain(others)
             .collect();
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(label),

@@ -427,23 +427,14 @@ impl Grid {
             (SCRATCH_SLOTS, &self.scratch),
             (UNKEPT_QUERIES, &self.unkept_queries),
         ]);
-        let mut group: Vec<wgpu::BindGroupEntry> = entries
-            .iter()
-            .map(|&(binding, buffer)| wgpu::BindGroupEntry {
-                binding,
-                resource: buffer.as_entire_binding(),
-            })
-            .collect();
-        group.push(self.position_texture.entry(POSITION_TEXTURE));
-        group.push(self.run_start_texture.entry(RUN_START));
+        let textures = vec![
+            self.position_texture.entry(POSITION_TEXTURE),
+            self.run_start_texture.entry(RUN_START),
+        ];
+        let layout = &self.query_layout;
         let group = self
             .context
-            .device
-            .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("grid query"),
-                layout: &self.query_layout,
-                entries: &group,
-            });
+            .bind_buffers_and("grid query", layout, &entries, textures);
         self.query_group = Some(group);
     }
 

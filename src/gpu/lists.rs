@@ -377,26 +377,16 @@ impl ListBuffers {
             wgpu::TextureFormat::R32Uint,
         ));
         let layout = context.bind_group_layout(entry, &entries);
-        let mut bound = vec![wgpu::BindGroupEntry {
-            binding: PARAMETERS,
-            resource: self.by_id_parameters.as_entire_binding(),
-        }];
-        bound.extend(
-            storage
-                .iter()
-                .map(|&(binding, buffer, _)| wgpu::BindGroupEntry {
-                    binding,
-                    resource: buffer.as_entire_binding(),
-                }),
-        );
-        bound.push(self.id_texture.entry(ID_TEXTURE));
-        let group = context
-            .device
-            .create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some(entry),
-                layout: &layout,
-                entries: &bound,
-            });
+        let buffers: Vec<(u32, &wgpu::Buffer)> =
+            std::iter::once((PARAMETERS, &self.by_id_parameters))
+                .chain(
+                    storage
+                        .iter()
+                        .map(|&(binding, buffer, _)| (binding, buffer)),
+                )
+                .collect();
+        let texture = vec![self.id_texture.entry(ID_TEXTURE)];
+        let group = context.bind_buffers_and(entry, &layout, &buffers, texture);
         (
             context.compute_pipeline(
                 entry,

@@ -144,26 +144,16 @@ impl Quadtree {
             (binding::PARAMETERS, &self.parameters_buffer),
             (binding::KEPT_SLOTS, &self.kept),
         ]);
-        let layout = &self.pipelines.bind_group_layout;
-        let mut group: Vec<wgpu::BindGroupEntry> = entries
-            .iter()
-            .map(|&(binding, buffer)| wgpu::BindGroupEntry {
-                binding,
-                resource: buffer.as_entire_binding(),
-            })
-            .collect();
-        group.extend([
+        let textures = vec![
             self.node_texture.entry(binding::NODE_TEXTURE),
             self.link_textures[0].entry(binding::HIT_LINK_TEXTURE),
             self.link_textures[1].entry(binding::MISS_LINK_TEXTURE),
             self.position_texture.entry(binding::POSITION_TEXTURE),
-        ]);
-        let descriptor = wgpu::BindGroupDescriptor {
-            label: Some("quadtree traverse"),
-            layout,
-            entries: &group,
-        };
-        let group = self.context.device.create_bind_group(&descriptor);
+        ];
+        let layout = &self.pipelines.bind_group_layout;
+        let group = self
+            .context
+            .bind_buffers_and("quadtree traverse", layout, &entries, textures);
         self.bind_group = Some(group);
     }
 
