@@ -60,10 +60,10 @@ pub struct FinderTiming {
     pub pairs_per_second: f64,
     /// Every timed call, in order (ms).
     pub samples_ms: Vec<f64>,
-    /// The device time of the median timed call (ms): a GPU finder's passes from the first
-    /// to the end of the last fill, by the GPU's timestamps, with the lists left on the GPU
-    /// (the host's uploads, waits, read-backs and list conversion are in `median_ms`, the
-    /// export time). Absent for CPU finders and adapters without timestamp queries.
+    /// The device time of the median timed call (ms): a GPU finder's passes (a quadtree
+    /// finder's re-ordering first, where it has one) through the lists by id, by the GPU's
+    /// timestamps, with the lists left on the GPU (the host's uploads, waits, read-backs and
+    /// list conversion are in `median_ms`, the export time). Absent for CPU finders and adapters without timestamp queries.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub device_median_ms: Option<f64>,
     /// The fastest call's device time (ms).

@@ -1,8 +1,8 @@
 //! The device clock of one GPU neighbour search, for `bench`'s `device` column and its device
-//! phases: what the GPU spent on the search itself, from its first pass to the end of its last
-//! fill, with none of the host's uploads, waits, read-backs or list conversion, and where that
-//! time went (the structure's sort or build, the count pass, the offsets, the fill, the lists
-//! by id). A search submits its count pass and its fill together where an earlier search left
+//! phases: what the GPU spent on the search itself, from its first pass to the end of its lists
+//! by id, with none of the host's uploads, waits, read-backs or list conversion, and where that
+//! time went (a quadtree finder's re-ordering, in a span of its own, then the structure's sort
+//! or build, the count pass, the offsets, the fill, the lists by id). A search submits its count pass and its fill together where an earlier search left
 //! room for the lists, and otherwise each fill batch separately (the host reads the offsets in
 //! between), so the clock keeps one span per submission. Spans are opened, divided into phases
 //! and closed by empty compute passes that carry only a timestamp (written once every command

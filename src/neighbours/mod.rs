@@ -196,9 +196,9 @@ pub trait NeighbourFinder: Send {
     fn counters(&self) -> Vec<(&'static str, u64)> {
         Vec::new()
     }
-    /// What the last search took on a GPU, in milliseconds: its passes from the first to the
-    /// end of the last fill, by the device's timestamps, without the host's uploads, waits
-    /// and read-backs. `None` for a CPU finder, or where the adapter has no timestamp
+    /// What the last search took on a GPU, in milliseconds: its passes (a quadtree finder's
+    /// re-ordering first, where it has one) through the lists by id, by the device's
+    /// timestamps, without the host's uploads, waits and read-backs. `None` for a CPU finder, or where the adapter has no timestamp
     /// queries. Reading it may wait for the GPU, so callers read it after their own clock.
     fn device_ms(&mut self) -> Result<Option<f64>, Error> {
         Ok(None)
