@@ -714,12 +714,14 @@ pub(super) fn counting_sort(
         .par_windows(2)
         .map(|range| {
             let (low, high) = (range[0], range[1]);
-            let mut firsts = vec![0u32; (high - low) as usize];
+            let width = (high - low) as usize;
+            // One entry past the range's cells: where keys outside it count, with no branch
+            // on the key (on shuffled ids, about every other key would be a mispredicted one).
+            let mut firsts = vec![0u32; width + 1];
             for &key in keys {
-                if (low..high).contains(&key) {
-                    firsts[(key - low) as usize] += 1;
-                }
+                firsts[counter_in(key, low, width)] += 1;
             }
+            firsts.pop();
             let mut running = 0u32;
             for first in &mut firsts {
                 (*first, running) = (running, running + *first);
@@ -746,20 +748,37 @@ pub(super) fn counting_sort(
             for (start, &first) in starts.iter_mut().zip(&cursor) {
                 *start = first + base;
             }
+            let width = (high - low) as usize;
+            // The keys outside the range move a cursor of their own and write to a sink, so
+            // that the loop has no branch on the key.
+            cursor.push(0);
+            let mut sink = 0u32;
+            let (ids_length, ids) = (ids.len(), ids.as_mut_ptr());
             for (id, &key) in keys.iter().enumerate() {
-                if let Some(&ahead) = keys.get(id + SCATTER_PREFETCH_AHEAD)
-                    && (low..high).contains(&ahead)
-                {
-                    let slot = cursor[(ahead - low) as usize] as usize;
-                    prefetch(ids.as_ptr().wrapping_add(slot));
+                if let Some(&ahead) = keys.get(id + SCATTER_PREFETCH_AHEAD) {
+                    let slot = cursor[counter_in(ahead, low, width)] as usize;
+                    prefetch(ids.wrapping_add(slot));
                 }
-                if (low..high).contains(&key) {
-                    let slot = &mut cursor[(key - low) as usize];
-                    ids[*slot as usize] = id as u32;
-                    *slot += 1;
-                }
+                let counter = counter_in(key, low, width);
+                let slot = cursor[counter] as usize;
+                let inside = counter < width;
+                assert!(slot < ids_length || !inside);
+                let target =
+                    std::hint::select_unpredictable(inside, ids.wrapping_add(slot), &raw mut sink);
+                // SAFETY: `target` is either `ids[slot]`, inside the range's ids (asserted),
+                // or the sink; each slot of the range is written once, by this task.
+                unsafe { target.write(id as u32) };
+                cursor[counter] = slot as u32 + 1;
             }
         });
+}
+
+/// The counter of `key` in a range of `width` cells from `low`: its cell's, or `width` for a
+/// key outside the range, chosen with no branch.
+#[inline(always)]
+fn counter_in(key: u64, low: u64, width: usize) -> usize {
+    let offset = key.wrapping_sub(low);
+    std::hint::select_unpredictable(offset < width as u64, offset as usize, width)
 }
 
 /// Sizes a counting sort's outputs, keeping their storage: `start` to `total_cells + 1`
