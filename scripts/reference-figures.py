@@ -124,6 +124,11 @@ def bench(folder):
         m = report["machine"]
         cells = "  ".join(f"{f['name']} {f['median_ms']:.1f}" for f in report["finders"])
         print(f"  {name:<36} {m['commit']} threads {m['threads']}: {cells}")
+        for finder in report["finders"]:
+            phases = finder.get("phases") or []
+            if phases:
+                split = ", ".join(f"{p['name']} {p['median_ms']:.2f}" for p in phases)
+                print(f"    {finder['name']} phases (medians, ms): {split}")
 
 
 def main():
