@@ -14,7 +14,10 @@ use crate::error::Error;
 use crate::results::{Machine, Provenance};
 use crate::solvers::{self, Device};
 
-pub use crate::timing::{FinderTiming, MAX_SAMPLES, MAX_THREADS, PhaseTiming, Sampling, time_one};
+pub use crate::timing::{
+    FinderTiming, Interleaved, MAX_SAMPLES, MAX_THREADS, PhaseTiming, Sampling, time_interleaved,
+    time_one,
+};
 
 /// Version of the report layout below.
 pub const BENCH_SCHEMA_VERSION: u32 = 1;
@@ -64,11 +67,18 @@ pub struct BenchReport {
     /// Finders that failed while running (exit 3 once the report is written).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub failed: Vec<FailedFinder>,
+    /// True when the finders were timed in rounds, one call of each per round
+    /// (`--interleave`); absent when each finder's calls ran in a row.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub interleaved: bool,
     /// Where SIGINT or SIGTERM stopped the bench: the signal, the finder being timed (its
     /// calls so far are dropped) and those not timed; every finder timed before it is kept.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub interrupted: Option<String>,
 }
+
+/// What `bench --interleave` adds to [`TIMING_METHOD`].
+const INTERLEAVED_METHOD: &str = "; interleaved: after one untimed call of each finder, rounds of one timed call of each, forward in even rounds and backward in odd ones, each finder's time limits counted over its own calls";
 
 /// How `bench` times, as its reports' provenance says.
 const TIMING_METHOD: &str = "wall time (std::time::Instant) of each whole find_into call, lists included, into the list storage of the call before (reused as run reuses it); GPU finders read their lists back to the host inside it (the export time); their device_* fields sum GPU timestamp spans from the first pass of each submission to its end, read after the call's clock stopped; phases are a CPU finder's wall-clock spans between its phases, or a GPU finder's timestamp spans divided by stamps between its passes (phases_clock)";
@@ -80,7 +90,13 @@ impl BenchReport {
         search: &LoadedSearch,
         radius: f32,
         machine: Machine,
+        interleaved: bool,
     ) -> Result<Self, Error> {
+        let method = if interleaved {
+            format!("{TIMING_METHOD}{INTERLEAVED_METHOD}")
+        } else {
+            TIMING_METHOD.to_string()
+        };
         Ok(BenchReport {
             schema_version: BENCH_SCHEMA_VERSION,
             source: files.points.display().to_string(),
@@ -88,10 +104,11 @@ impl BenchReport {
             radius,
             search: search.extensions(),
             machine,
-            provenance: Some(Provenance::current(&files.inputs(), TIMING_METHOD)?),
+            provenance: Some(Provenance::current(&files.inputs(), &method)?),
             finders: Vec::new(),
             skipped: Vec::new(),
             failed: Vec::new(),
+            interleaved,
             interrupted: None,
         })
     }
@@ -106,12 +123,17 @@ impl BenchReport {
         let names = self.finders.iter().map(|f| f.name.len());
         let width = names.fold(crate::solvers::registry::NAME_WIDTH, usize::max);
         let mut out = format!(
-            "{}: {} points{}, radius {}, {} threads\n{:<width$} {:>12} {:>6} {:>11} {:>11} {:>11} {:>9} {:>9} {:>11} {:>11}\n",
+            "{}: {} points{}, radius {}, {} threads{}\n{:<width$} {:>12} {:>6} {:>11} {:>11} {:>11} {:>9} {:>9} {:>11} {:>11}\n",
             self.source,
             self.particles,
             SearchExtensions::describe(self.search.as_ref()),
             self.radius,
             self.machine.threads,
+            if self.interleaved {
+                ", interleaved"
+            } else {
+                ""
+            },
             "finder",
             "pairs",
             "calls",
@@ -233,8 +255,17 @@ fn bench_on_this_pool(
         progress(&adapter.summary());
     }
     let machine = Machine::current(adapter);
-    let mut report = BenchReport::new(files, &search, snapped.support_radius, machine)?;
+    let mut report = BenchReport::new(
+        files,
+        &search,
+        snapped.support_radius,
+        machine,
+        sampling.interleave,
+    )?;
     report.skipped = skipped;
+    if sampling.interleave {
+        return bench_interleaved(report, runnable, &input, sampling, explicit, progress);
+    }
     let labels: Vec<String> = runnable.iter().map(|choice| choice.label()).collect();
     for (index, choice) in runnable.into_iter().enumerate() {
         let name = choice.label();
@@ -270,6 +301,74 @@ fn bench_on_this_pool(
             }
             Err(other) => return Err(other),
         }
+    }
+    Ok(report)
+}
+
+/// The rest of [`bench_on_this_pool`] with `--interleave`: every finder made first (one that
+/// cannot be is skipped, as without it), then timed in rounds ([`time_interleaved`]).
+fn bench_interleaved(
+    mut report: BenchReport,
+    runnable: Vec<solvers::FinderChoice>,
+    input: &crate::neighbours::SearchInput,
+    sampling: Sampling,
+    explicit: bool,
+    mut progress: impl FnMut(&str),
+) -> Result<BenchReport, Error> {
+    let mut finders = Vec::with_capacity(runnable.len());
+    for choice in runnable {
+        match choice.create() {
+            Ok(finder) => finders.push((choice.label(), finder)),
+            Err(reason) => report.skipped.push(SkippedFinder {
+                name: choice.label(),
+                reason: solvers::select::skip_or_refuse(choice.entry, explicit, reason)?,
+            }),
+        }
+    }
+    let names: Vec<&str> = finders.iter().map(|(name, _)| name.as_str()).collect();
+    progress(&format!(
+        "{}, interleaved: {}",
+        names.join(", "),
+        sampling.describe_interleaved()
+    ));
+    let joined = names.join(", ");
+    let timed = match time_interleaved(finders, input, sampling, |line| {
+        progress(&format!("{joined}: {line}"))
+    }) {
+        Ok(timed) => timed,
+        Err(Error::Interrupted(signal)) => {
+            report.interrupted = Some(format!(
+                "{} during the untimed calls; nothing was timed",
+                crate::interrupt::signal_name(signal)
+            ));
+            return Ok(report);
+        }
+        Err(other) => return Err(other),
+    };
+    let mut untimed = Vec::new();
+    for (name, result) in timed.finders {
+        match result {
+            Ok(timing) => report.finders.push(timing),
+            Err(Error::Interrupted(_)) => untimed.push(name),
+            Err(error) => {
+                progress(&format!("{name}: failed: {error}"));
+                report.failed.push(FailedFinder {
+                    name,
+                    reason: error.to_string(),
+                });
+            }
+        }
+    }
+    if let Some(signal) = timed.interrupted {
+        let mut text = format!(
+            "{} in round {} of the interleaved calls (each finder keeps its calls so far)",
+            crate::interrupt::signal_name(signal),
+            timed.rounds
+        );
+        if !untimed.is_empty() {
+            text.push_str(&format!("; not timed: {}", untimed.join(", ")));
+        }
+        report.interrupted = Some(text);
     }
     Ok(report)
 }

@@ -111,6 +111,11 @@ enum Command {
         /// Worker threads of the CPU finders (default: every core), to measure scaling.
         #[arg(long)]
         threads: Option<usize>,
+        /// Times the finders in rounds, one call of each per round (the order reversed every
+        /// other round), rather than each finder's calls in a row: on a machine whose speed
+        /// drifts, their ratios then come from the same minutes.
+        #[arg(long)]
+        interleave: bool,
         /// Writes the report as JSON to this file.
         #[arg(long)]
         report: Option<PathBuf>,
@@ -623,6 +628,7 @@ fn main() -> ExitCode {
             min_time,
             max_time,
             threads,
+            interleave,
             report,
         } => {
             let sampling = neighbench::bench::Sampling {
@@ -630,6 +636,7 @@ fn main() -> ExitCode {
                 min_time,
                 max_time,
                 threads,
+                interleave,
             };
             let files = match search.files(&points, radius.as_deref()) {
                 Ok(files) => files,

@@ -2,9 +2,10 @@
 //! and the Python module's `bench` for one: an untimed call, then timed calls into the same
 //! list storage (as a run reuses it), each read by the wall clock, and after each call's clock
 //! has stopped the device time and phases the finder keeps; then their summary (median,
-//! extremes, quartiles, pairs per second, and each phase's median and lowest). It sits between
-//! the finders of `neighbours` and the reports that print and write it, and needs none of the
-//! GPU, the runs or the command line, so the checker-only build has it too.
+//! extremes, quartiles, pairs per second, and each phase's median and lowest); or, for
+//! `bench --interleave`, the calls of several finders in rounds, one call of each a round. It
+//! sits between the finders of `neighbours` and the reports that print and write it, and needs
+//! none of the GPU, the runs or the command line, so the checker-only build has it too.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -118,6 +119,10 @@ pub struct Sampling {
     /// Worker threads of the CPU finders (`--threads`); every core when `None`. The report's
     /// `machine.threads` records the number used.
     pub threads: Option<usize>,
+    /// Times the finders call by call in rounds, one call of each a round
+    /// ([`time_interleaved`], `--interleave`), rather than each finder's calls one after
+    /// another: a machine whose speed drifts then slows every finder alike.
+    pub interleave: bool,
 }
 
 /// The most worker threads `--threads` may ask for.
@@ -134,6 +139,7 @@ impl Sampling {
             min_time: 0.0,
             max_time: None,
             threads: None,
+            interleave: false,
         }
     }
 
@@ -187,12 +193,30 @@ impl Sampling {
         format!("1 untimed call, then {} timed{limits}", self.repeat)
     }
 
+    /// What the progress line of an interleaved bench says of the calls: "1 untimed call of
+    /// each, then 11 rounds of one timed call of each".
+    pub fn describe_interleaved(&self) -> String {
+        let limits = if self.min_time > 0.0 || self.max_time.is_some() {
+            " (or as the time limits say)"
+        } else {
+            ""
+        };
+        format!(
+            "1 untimed call of each, then {} rounds of one timed call of each{limits}",
+            self.repeat
+        )
+    }
+
     /// True when `done` calls taking `elapsed` seconds in all are enough.
     fn enough(&self, done: usize, elapsed: f64) -> bool {
+        self.capped(done, elapsed) || (done >= self.repeat && elapsed >= self.min_time)
+    }
+
+    /// True when `done` calls taking `elapsed` seconds in all may have no more: the most
+    /// samples, or past `max_time` with one call at the least.
+    fn capped(&self, done: usize, elapsed: f64) -> bool {
         let over_time = self.max_time.is_some_and(|max_time| elapsed >= max_time);
-        done >= MAX_SAMPLES
-            || (done >= 1 && over_time)
-            || (done >= self.repeat && elapsed >= self.min_time)
+        done >= MAX_SAMPLES || (done >= 1 && over_time)
     }
 }
 
@@ -207,6 +231,147 @@ pub fn time_one(
     sampling: Sampling,
 ) -> Result<FinderTiming, Error> {
     let calls = time_finder(finder, input, sampling)?;
+    Ok(summary(name, finder, calls))
+}
+
+/// What [`time_interleaved`] measured.
+#[derive(Debug)]
+pub struct Interleaved {
+    /// Each finder's name and timing, in the order given; an error for a finder that failed,
+    /// which left the rounds then, or [`Error::Interrupted`] for one stopped before any timed
+    /// call.
+    pub finders: Vec<(String, Result<FinderTiming, Error>)>,
+    /// Rounds begun.
+    pub rounds: usize,
+    /// The signal that stopped the rounds, where one did: each finder keeps its calls so far.
+    pub interrupted: Option<i32>,
+}
+
+/// Times several finders on `input` call by call: one untimed call of each, in order, then
+/// rounds of one timed call of each, forward in even rounds and backward in odd ones, so that
+/// a drift of the machine's speed (or a finder that leaves the caches cold for the next) slows
+/// each alike. Rounds go on until every finder has the calls `sampling` asks for, its time
+/// being the sum of its own calls; a finder past `max_time` sits the rest out. Each finder
+/// keeps its own list storage. A finder that fails (a finder, simulation or unavailability
+/// error) leaves the rounds and the others go on; any other error ends them. `progress` hears
+/// when the untimed calls are done.
+pub fn time_interleaved(
+    finders: Vec<(String, Box<dyn NeighbourFinder>)>,
+    input: &SearchInput,
+    sampling: Sampling,
+    mut progress: impl FnMut(&str),
+) -> Result<Interleaved, Error> {
+    struct Contender {
+        name: String,
+        finder: Box<dyn NeighbourFinder>,
+        lists: NeighbourLists,
+        pairs: u64,
+        calls: TimedCalls,
+        /// Seconds of timed calls.
+        elapsed: f64,
+        failure: Option<Error>,
+    }
+    let mut contenders = Vec::with_capacity(finders.len());
+    for (name, mut finder) in finders {
+        let mut lists = NeighbourLists::default();
+        let failure = finder.find_into(input, &mut lists).err();
+        if let Some(Error::Interrupted(signal)) = failure {
+            return Err(Error::Interrupted(signal));
+        }
+        contenders.push(Contender {
+            name,
+            finder,
+            pairs: lists.pairs(),
+            lists,
+            calls: TimedCalls::default(),
+            elapsed: 0.0,
+            failure,
+        });
+    }
+    let fails_alone = |error: &Error| {
+        matches!(
+            error,
+            Error::Finder { .. } | Error::Unavailable(_) | Error::Simulation(_)
+        )
+    };
+    if let Some(error) = contenders
+        .iter_mut()
+        .find(|c| c.failure.as_ref().is_some_and(|e| !fails_alone(e)))
+        .and_then(|c| c.failure.take())
+    {
+        return Err(error);
+    }
+    progress("untimed calls done; timing in rounds");
+    let mut rounds = 0;
+    let mut interrupted = None;
+    'rounds: loop {
+        let wanting = |c: &Contender| {
+            c.failure.is_none() && !sampling.enough(c.calls.samples_ms.len(), c.elapsed)
+        };
+        if !contenders.iter().any(wanting) {
+            break;
+        }
+        let order: Vec<usize> = if rounds % 2 == 0 {
+            (0..contenders.len()).collect()
+        } else {
+            (0..contenders.len()).rev().collect()
+        };
+        rounds += 1;
+        for k in order {
+            let c = &mut contenders[k];
+            if c.failure.is_some() || sampling.capped(c.calls.samples_ms.len(), c.elapsed) {
+                continue;
+            }
+            if let Some(signal) = crate::interrupt::requested() {
+                interrupted = Some(signal);
+                break 'rounds;
+            }
+            match timed_call(
+                c.finder.as_mut(),
+                input,
+                &mut c.lists,
+                c.pairs,
+                &mut c.calls,
+            ) {
+                Ok(seconds) => c.elapsed += seconds,
+                Err(Error::Interrupted(signal)) => {
+                    interrupted = Some(signal);
+                    break 'rounds;
+                }
+                Err(error) if fails_alone(&error) => c.failure = Some(error),
+                Err(error) => return Err(error),
+            }
+        }
+    }
+    let finders = contenders
+        .into_iter()
+        .map(|mut c| {
+            let timed = match (c.failure, interrupted) {
+                (Some(error), _) => Err(error),
+                (None, Some(signal)) if c.calls.samples_ms.is_empty() => {
+                    Err(Error::Interrupted(signal))
+                }
+                (None, _) => {
+                    c.calls.pairs = c.pairs;
+                    Ok(summary(&c.name, c.finder.as_mut(), c.calls))
+                }
+            };
+            (c.name, timed)
+        })
+        .collect();
+    Ok(Interleaved {
+        finders,
+        rounds,
+        interrupted,
+    })
+}
+
+/// The summary of `finder`'s timed `calls`, named `name`: the timing, device times, phases and
+/// counters.
+fn summary(name: &str, finder: &mut dyn NeighbourFinder, mut calls: TimedCalls) -> FinderTiming {
+    if calls.device_ms.len() != calls.samples_ms.len() {
+        calls.device_ms.clear();
+    }
     let mut timed = timing(name, calls.pairs, calls.samples_ms);
     timed.with_device_samples(calls.device_ms);
     timed.phases = phase_timings(&calls.phases);
@@ -220,7 +385,7 @@ pub fn time_one(
         timed.phases_clock = Some(clock.into());
     }
     timed.counters = counters_of(finder);
-    Ok(timed)
+    timed
 }
 
 /// The counts a finder kept, by name, for the report.
@@ -233,6 +398,7 @@ fn counters_of(finder: &dyn NeighbourFinder) -> BTreeMap<String, u64> {
 }
 
 /// What [`time_finder`] measured of one finder's timed calls.
+#[derive(Default)]
 struct TimedCalls {
     /// The pairs every call found.
     pairs: u64,
@@ -255,38 +421,46 @@ fn time_finder(
     let mut lists = NeighbourLists::default();
     finder.find_into(input, &mut lists)?;
     let pairs = lists.pairs();
-    let mut samples = Vec::with_capacity(sampling.repeat);
-    let mut device = Vec::with_capacity(sampling.repeat);
-    let mut phases = Vec::with_capacity(sampling.repeat);
+    let mut calls = TimedCalls {
+        pairs,
+        ..TimedCalls::default()
+    };
     let started = Instant::now();
-    while !sampling.enough(samples.len(), started.elapsed().as_secs_f64()) {
+    while !sampling.enough(calls.samples_ms.len(), started.elapsed().as_secs_f64()) {
         if let Some(signal) = crate::interrupt::requested() {
             return Err(Error::Interrupted(signal));
         }
-        let start = Instant::now();
-        finder.find_into(input, &mut lists)?;
-        samples.push(start.elapsed().as_secs_f64() * 1e3);
-        device.extend(finder.device_ms()?);
-        phases.push(finder.phases());
-        if lists.pairs() != pairs {
-            return Err(Error::Finder {
-                finder: finder.name().to_string(),
-                reason: format!(
-                    "found {} pairs on a call after the first, which found {pairs}",
-                    lists.pairs()
-                ),
-            });
-        }
+        timed_call(finder, input, &mut lists, pairs, &mut calls)?;
     }
-    if device.len() != samples.len() {
-        device.clear();
+    Ok(calls)
+}
+
+/// One timed call of `finder` into `lists`, noted in `calls` (its wall time, then its device
+/// time and phases, read after its clock stopped); an error unless it found `pairs` pairs, as
+/// the untimed call did. Returns its seconds.
+fn timed_call(
+    finder: &mut dyn NeighbourFinder,
+    input: &SearchInput,
+    lists: &mut NeighbourLists,
+    pairs: u64,
+    calls: &mut TimedCalls,
+) -> Result<f64, Error> {
+    let start = Instant::now();
+    finder.find_into(input, lists)?;
+    let seconds = start.elapsed().as_secs_f64();
+    calls.samples_ms.push(seconds * 1e3);
+    calls.device_ms.extend(finder.device_ms()?);
+    calls.phases.push(finder.phases());
+    if lists.pairs() != pairs {
+        return Err(Error::Finder {
+            finder: finder.name().to_string(),
+            reason: format!(
+                "found {} pairs on a call after the first, which found {pairs}",
+                lists.pairs()
+            ),
+        });
     }
-    Ok(TimedCalls {
-        pairs,
-        samples_ms: samples,
-        device_ms: device,
-        phases,
-    })
+    Ok(seconds)
 }
 
 /// Each phase's median and fewest milliseconds over `calls`, the phases of each timed call;
@@ -353,5 +527,118 @@ impl FinderTiming {
         self.device_min_ms = sorted.first().copied();
         self.device_max_ms = sorted.last().copied();
         self.device_samples_ms = device_ms;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::{Arc, Mutex};
+
+    use super::*;
+    use crate::lattice::Lattice;
+    use crate::neighbours::BruteForce;
+
+    /// A finder that notes each of its calls in a shared log, sleeps `sleep` a call, and fails
+    /// on its call `fails_on` (counting from 0, the untimed call).
+    struct Logged {
+        name: &'static str,
+        log: Arc<Mutex<Vec<&'static str>>>,
+        calls: usize,
+        sleep: std::time::Duration,
+        fails_on: Option<usize>,
+    }
+
+    impl NeighbourFinder for Logged {
+        fn name(&self) -> &'static str {
+            self.name
+        }
+        fn find(&mut self, input: &SearchInput) -> Result<NeighbourLists, Error> {
+            self.log.lock().unwrap().push(self.name);
+            self.calls += 1;
+            std::thread::sleep(self.sleep);
+            if self.fails_on == Some(self.calls - 1) {
+                return Err(Error::Finder {
+                    finder: self.name.into(),
+                    reason: "planted".into(),
+                });
+            }
+            BruteForce.find(input)
+        }
+    }
+
+    fn logged(
+        name: &'static str,
+        log: &Arc<Mutex<Vec<&'static str>>>,
+        sleep_ms: u64,
+        fails_on: Option<usize>,
+    ) -> (String, Box<dyn NeighbourFinder>) {
+        let finder = Logged {
+            name,
+            log: log.clone(),
+            calls: 0,
+            sleep: std::time::Duration::from_millis(sleep_ms),
+            fails_on,
+        };
+        (name.to_string(), Box::new(finder))
+    }
+
+    fn points() -> (Vec<[f32; 3]>, Lattice) {
+        let lattice = Lattice::for_support_radius(1.0).unwrap();
+        let positions = [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [3.0, 0.0, 0.0]];
+        (positions.map(|p| lattice.snap_point(p)).to_vec(), lattice)
+    }
+
+    /// One untimed call of each in order, then rounds of one call of each, backward every
+    /// other round; each finder's summary holds its own calls and the pairs it found.
+    #[test]
+    fn interleaved_rounds_call_each_finder_once_a_round_alternating_the_order() {
+        let (positions, lattice) = points();
+        let input = SearchInput::new(&positions, lattice, 1.0);
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let finders = vec![logged("a", &log, 0, None), logged("b", &log, 0, None)];
+        let timed = time_interleaved(finders, &input, Sampling::calls(3), |_| {}).unwrap();
+        assert_eq!(
+            *log.lock().unwrap(),
+            ["a", "b", "a", "b", "b", "a", "a", "b"]
+        );
+        assert_eq!(timed.rounds, 3);
+        assert_eq!(timed.interrupted, None);
+        for (name, result) in &timed.finders {
+            let timing = result.as_ref().unwrap();
+            assert_eq!(&timing.name, name);
+            assert_eq!(timing.repeats, 3);
+            assert_eq!(timing.samples_ms.len(), 3);
+            assert_eq!(timing.pairs, 2);
+        }
+    }
+
+    /// A finder past `max_time` sits the rounds out while the others go on to `repeat`; a
+    /// finder that fails leaves the rounds with its error, and the others keep theirs.
+    #[test]
+    fn interleaved_finders_leave_the_rounds_at_their_time_limit_or_failure() {
+        let (positions, lattice) = points();
+        let input = SearchInput::new(&positions, lattice, 1.0);
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let finders = vec![
+            logged("slow", &log, 30, None),
+            logged("fast", &log, 0, None),
+            logged("failing", &log, 0, Some(2)),
+        ];
+        let sampling = Sampling {
+            max_time: Some(0.05),
+            ..Sampling::calls(5)
+        };
+        let timed = time_interleaved(finders, &input, sampling, |_| {}).unwrap();
+        let calls = |name| log.lock().unwrap().iter().filter(|&&n| n == name).count();
+        // The untimed call, then two of 30 ms pass the 50 ms limit.
+        assert_eq!(calls("slow"), 3);
+        assert_eq!(calls("fast"), 6);
+        // Its untimed call and first timed one, then the failing call.
+        assert_eq!(calls("failing"), 3);
+        let result = |name: &str| &timed.finders.iter().find(|(n, _)| n == name).unwrap().1;
+        assert_eq!(result("slow").as_ref().unwrap().repeats, 2);
+        assert_eq!(result("fast").as_ref().unwrap().repeats, 5);
+        assert!(matches!(result("failing"), Err(Error::Finder { .. })));
+        assert_eq!(timed.rounds, 5);
     }
 }

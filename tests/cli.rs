@@ -921,6 +921,51 @@ fn records_name_the_build_of_neighbench_not_the_repository_they_run_in() {
     );
 }
 
+/// `bench --interleave` times the finders in rounds: each gets its calls, the table and the
+/// report say how they were timed, and a bench without it says nothing of rounds.
+#[test]
+fn bench_interleaves_the_finders_calls_when_asked() {
+    let points = scratch_file("bench-interleaved.csv", CLOUD);
+    let report = points.with_file_name("bench-interleaved.json");
+    let bench = |extra: &[&str]| {
+        let mut args = vec![
+            "bench",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+            "--finders",
+            "cpu-grid,cpu-kdtree",
+            "--repeat",
+            "3",
+            "--report",
+            report.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let output = neighbench(&args);
+        let stdout = String::from_utf8_lossy(&output.stdout).to_string();
+        assert_eq!(output.status.code(), Some(0), "{stdout}");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        (stdout, json)
+    };
+    let (stdout, json) = bench(&["--interleave"]);
+    assert!(stdout.contains("threads, interleaved"), "{stdout}");
+    assert_eq!(json["interleaved"], true);
+    let timing = json["provenance"]["timing"].as_str().unwrap();
+    assert!(
+        timing.contains("interleaved: after one untimed call"),
+        "{timing}"
+    );
+    for finder in json["finders"].as_array().unwrap() {
+        assert_eq!(finder["pairs"], 6, "{finder}");
+        assert_eq!(finder["repeats"], 3, "{finder}");
+    }
+    let (stdout, json) = bench(&[]);
+    assert!(!stdout.contains("threads, interleaved"), "{stdout}");
+    assert!(json.get("interleaved").is_none(), "{json}");
+}
+
 #[test]
 fn bench_keeps_every_finished_finder_when_one_fails() {
     if common::gpu_or_skip("bench_keeps_every_finished_finder_when_one_fails").is_none() {

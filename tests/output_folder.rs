@@ -477,15 +477,22 @@ fn signal_at(args: &[&str], cue: &str, signal: i32) -> (Option<i32>, String) {
     (output.status.code(), printed)
 }
 
-#[test]
-fn sigint_and_sigterm_during_bench_keep_the_finders_timed_before() {
-    let folder = scratch("bench-signal");
+/// `folder/cloud.csv`: 20,000 random points in the unit cube, on which `cpu-brute` takes about
+/// 0.2 s a call at radius 0.03.
+fn random_cloud(folder: &Path) -> PathBuf {
     let points = folder.join("cloud.csv");
     let mut text = String::from("x,y,z\n");
     for [x, y, z] in common::random_points(20_000, 1.0, [0.0; 3], 7) {
         text.push_str(&format!("{x},{y},{z}\n"));
     }
     std::fs::write(&points, text).unwrap();
+    points
+}
+
+#[test]
+fn sigint_and_sigterm_during_bench_keep_the_finders_timed_before() {
+    let folder = scratch("bench-signal");
+    let points = random_cloud(&folder);
     for (signal, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143)] {
         let report = folder.join(format!("bench-{signal}.json"));
         let (status, printed) = signal_at(
@@ -523,6 +530,57 @@ fn sigint_and_sigterm_during_bench_keep_the_finders_timed_before() {
         );
         assert!(printed.contains("interrupted by"), "{printed}");
     }
+}
+
+/// An interleaved bench stopped by SIGINT writes its report: the rounds it cut short are named,
+/// and each finder keeps only the calls it made (none had the time for all of them).
+#[test]
+fn sigint_during_an_interleaved_bench_keeps_each_finders_calls_so_far() {
+    let folder = scratch("bench-interleaved-signal");
+    let points = random_cloud(&folder);
+    let report = folder.join("bench.json");
+    let (status, printed) = signal_at(
+        &[
+            "bench",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "0.03",
+            "--finders",
+            "cpu-grid,cpu-brute",
+            // cpu-brute takes about 0.2 s a call here: 20 rounds take seconds.
+            "--repeat",
+            "20",
+            "--interleave",
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        "timing in rounds",
+        libc::SIGINT,
+    );
+    assert_eq!(status, Some(130), "{printed}");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(written["interleaved"], true);
+    let interrupted = written["interrupted"].as_str().unwrap();
+    assert!(
+        interrupted.contains("of the interleaved calls") || interrupted.contains("untimed calls"),
+        "{interrupted}"
+    );
+    // The signal came 0.2 s into the rounds: cpu-grid, first in the first round, was timed.
+    let finders = written["finders"].as_array().unwrap();
+    assert_eq!(finders[0]["name"], "cpu-grid", "{printed}");
+    for finder in finders {
+        let repeats = finder["repeats"].as_u64().unwrap();
+        assert!((1..20).contains(&repeats), "{finder}");
+    }
+    if finders.len() == 1 {
+        assert!(
+            interrupted.contains("not timed: cpu-brute"),
+            "{interrupted}"
+        );
+    }
+    assert!(printed.contains("interrupted by"), "{printed}");
 }
 
 #[test]
