@@ -10,13 +10,13 @@
 use serde::Serialize;
 
 use crate::check::{LoadedSearch, PointsFiles, SearchExtensions};
-use crate::error::Error;
+use crate::error::{Error, InputError};
 use crate::results::{Machine, Provenance};
 use crate::solvers::{self, Device};
 
 pub use crate::timing::{
-    FinderTiming, Interleaved, MAX_SAMPLES, MAX_THREADS, PhaseTiming, Sampling, time_interleaved,
-    time_one,
+    Contestant, FinderTiming, Interleaved, MAX_SAMPLES, MAX_THREADS, PhaseTiming, Sampling,
+    time_interleaved, time_one,
 };
 
 /// Version of the report layout below.
@@ -222,20 +222,92 @@ pub fn bench_points(
 ) -> Result<BenchReport, Error> {
     sampling.validate()?;
     match sampling.threads {
-        None => bench_on_this_pool(files, finders, sampling, progress),
+        None => bench_on_this_pool(files, finders, sampling, &[], progress),
         Some(threads) => rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|e| Error::Unavailable(format!("{threads} worker threads: {e}")))?
-            .install(|| bench_on_this_pool(files, finders, sampling, progress)),
+            .install(|| bench_on_this_pool(files, finders, sampling, &[], progress)),
     }
 }
 
-/// [`bench_points`] on the current thread pool.
+/// `neighbench bench --threads 1,2`: [`bench_points`] with each finder timed on each of
+/// `thread_counts` worker threads (at least two counts, each once), as a finder of its own,
+/// named with its count: `cpu-grid (1 thread)`. With `sampling.interleave`, every finder at
+/// every count takes part in the same rounds, so a ratio between counts comes from the same
+/// minutes. `sampling.threads` must be `None`.
+pub fn bench_points_across_threads(
+    files: &PointsFiles,
+    finders: Option<&[String]>,
+    sampling: Sampling,
+    thread_counts: &[usize],
+    progress: impl FnMut(&str) + Send,
+) -> Result<BenchReport, Error> {
+    sampling.validate()?;
+    assert!(sampling.threads.is_none(), "one count, or several");
+    let mut pools = Vec::with_capacity(thread_counts.len());
+    for (k, &threads) in thread_counts.iter().enumerate() {
+        Sampling {
+            threads: Some(threads),
+            ..sampling
+        }
+        .validate()?;
+        if thread_counts[..k].contains(&threads) {
+            return Err(
+                InputError::new("--threads", "", format!("{threads} is given twice")).into(),
+            );
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::Unavailable(format!("{threads} worker threads: {e}")))?;
+        pools.push(ThreadCount {
+            threads,
+            pool: std::sync::Arc::new(pool),
+        });
+    }
+    bench_on_this_pool(files, finders, sampling, &pools, progress)
+}
+
+/// One of the thread counts of [`bench_points_across_threads`], and its pool.
+struct ThreadCount {
+    threads: usize,
+    pool: std::sync::Arc<rayon::ThreadPool>,
+}
+
+/// A finder of the bench at one thread count (`None`: the pool the bench runs on).
+struct Entry<'a> {
+    choice: &'a solvers::FinderChoice,
+    count: Option<&'a ThreadCount>,
+}
+
+impl Entry<'_> {
+    /// The finder's name in the report: its label, and its thread count where it has one.
+    fn label(&self) -> String {
+        match self.count {
+            None => self.choice.label(),
+            Some(count) => {
+                let plural = if count.threads == 1 { "" } else { "s" };
+                format!("{} ({} thread{plural})", self.choice.label(), count.threads)
+            }
+        }
+    }
+
+    /// Runs `work` on the entry's pool.
+    fn install<R: Send>(&self, work: impl FnOnce() -> R + Send) -> R {
+        match self.count {
+            None => work(),
+            Some(count) => count.pool.install(work),
+        }
+    }
+}
+
+/// [`bench_points`] on the current thread pool, or with each finder at each of `pools`.
 fn bench_on_this_pool(
     files: &PointsFiles,
     finders: Option<&[String]>,
     sampling: Sampling,
+    pools: &[ThreadCount],
     mut progress: impl FnMut(&str),
 ) -> Result<BenchReport, Error> {
     let source = files.points.display().to_string();
@@ -263,12 +335,21 @@ fn bench_on_this_pool(
         sampling.interleave,
     )?;
     report.skipped = skipped;
+    let counts: Vec<Option<&ThreadCount>> = if pools.is_empty() {
+        vec![None]
+    } else {
+        pools.iter().map(Some).collect()
+    };
+    let entries: Vec<Entry> = runnable
+        .iter()
+        .flat_map(|choice| counts.iter().map(move |&count| Entry { choice, count }))
+        .collect();
     if sampling.interleave {
-        return bench_interleaved(report, runnable, &input, sampling, explicit, progress);
+        return bench_interleaved(report, &entries, &input, sampling, explicit, progress);
     }
-    let labels: Vec<String> = runnable.iter().map(|choice| choice.label()).collect();
-    for (index, choice) in runnable.into_iter().enumerate() {
-        let name = choice.label();
+    let labels: Vec<String> = entries.iter().map(Entry::label).collect();
+    for (index, entry) in entries.iter().enumerate() {
+        let (name, choice) = (entry.label(), entry.choice);
         if let Some(signal) = crate::interrupt::requested() {
             report.interrupted = Some(interrupted_at(signal, None, &labels[index..]));
             break;
@@ -284,7 +365,12 @@ fn bench_on_this_pool(
             }
         };
         progress(&format!("{name}: {}", sampling.describe()));
-        match time_one(&name, finder.as_mut(), &input, sampling) {
+        let timed = entry.install(|| {
+            let threads = entry.count.map(|_| rayon::current_num_threads());
+            time_one(&name, finder.as_mut(), &input, sampling)
+                .map(|timed| FinderTiming { threads, ..timed })
+        });
+        match timed {
             Ok(timed) => report.finders.push(timed),
             // A finder that fails loses nothing of the others.
             Err(error @ (Error::Finder { .. } | Error::Unavailable(_) | Error::Simulation(_))) => {
@@ -309,23 +395,27 @@ fn bench_on_this_pool(
 /// cannot be is skipped, as without it), then timed in rounds ([`time_interleaved`]).
 fn bench_interleaved(
     mut report: BenchReport,
-    runnable: Vec<solvers::FinderChoice>,
+    entries: &[Entry],
     input: &crate::neighbours::SearchInput,
     sampling: Sampling,
     explicit: bool,
     mut progress: impl FnMut(&str),
 ) -> Result<BenchReport, Error> {
-    let mut finders = Vec::with_capacity(runnable.len());
-    for choice in runnable {
-        match choice.create() {
-            Ok(finder) => finders.push((choice.label(), finder)),
+    let mut finders = Vec::with_capacity(entries.len());
+    for entry in entries {
+        match entry.choice.create() {
+            Ok(finder) => finders.push(Contestant {
+                name: entry.label(),
+                finder,
+                pool: entry.count.map(|count| count.pool.clone()),
+            }),
             Err(reason) => report.skipped.push(SkippedFinder {
-                name: choice.label(),
-                reason: solvers::select::skip_or_refuse(choice.entry, explicit, reason)?,
+                name: entry.label(),
+                reason: solvers::select::skip_or_refuse(entry.choice.entry, explicit, reason)?,
             }),
         }
     }
-    let names: Vec<&str> = finders.iter().map(|(name, _)| name.as_str()).collect();
+    let names: Vec<&str> = finders.iter().map(|c| c.name.as_str()).collect();
     progress(&format!(
         "{}, interleaved: {}",
         names.join(", "),

@@ -108,9 +108,10 @@ enum Command {
         /// at the least), even before --repeat calls.
         #[arg(long)]
         max_time: Option<f64>,
-        /// Worker threads of the CPU finders (default: every core), to measure scaling.
-        #[arg(long)]
-        threads: Option<usize>,
+        /// Worker threads of the CPU finders (default: every core), to measure scaling; with
+        /// several counts (`1,2`), each finder is timed at each, as a finder of its own.
+        #[arg(long, value_delimiter = ',')]
+        threads: Vec<usize>,
         /// Times the finders in rounds, one call of each per round (the order reversed every
         /// other round), rather than each finder's calls in a row: on a machine whose speed
         /// drifts, their ratios then come from the same minutes.
@@ -486,6 +487,7 @@ fn run_bench(
     search: &SearchArgs,
     finders: Option<Vec<String>>,
     sampling: neighbench::bench::Sampling,
+    thread_counts: &[usize],
     report: Option<PathBuf>,
 ) -> Result<bool, Error> {
     if let Some(report) = &report {
@@ -495,9 +497,18 @@ fn run_bench(
         neighbench::io::check_writable(report, "--report")?;
     }
     install_interrupts()?;
-    let bench = neighbench::bench::bench_points(files, finders.as_deref(), sampling, |line| {
-        eprintln!("{line}")
-    })?;
+    let progress = |line: &str| eprintln!("{line}");
+    let bench = if thread_counts.len() > 1 {
+        neighbench::bench::bench_points_across_threads(
+            files,
+            finders.as_deref(),
+            sampling,
+            thread_counts,
+            progress,
+        )?
+    } else {
+        neighbench::bench::bench_points(files, finders.as_deref(), sampling, progress)?
+    };
     print!("{}", bench.table());
     if let Some(path) = report {
         neighbench::io::write_json_atomically(&path, &bench)?;
@@ -635,14 +646,16 @@ fn main() -> ExitCode {
                 repeat,
                 min_time,
                 max_time,
-                threads,
+                threads: (threads.len() == 1).then(|| threads[0]),
                 interleave,
             };
             let files = match search.files(&points, radius.as_deref()) {
                 Ok(files) => files,
                 Err(error) => return error_exit(&error.into()),
             };
-            bench_exit(run_bench(&files, &search, finders, sampling, report))
+            bench_exit(run_bench(
+                &files, &search, finders, sampling, &threads, report,
+            ))
         }
         Command::Compare { a, b, threshold } => match run_compare(&a, &b, threshold) {
             Ok(code) => code,

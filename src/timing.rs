@@ -57,6 +57,10 @@ pub struct FinderTiming {
     pub q3_ms: f64,
     /// Timed calls.
     pub repeats: usize,
+    /// The worker threads of its calls, where a bench timed its finders at several counts
+    /// (`--threads 1,2`; the name says it too); absent otherwise (`machine.threads`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threads: Option<usize>,
     /// Ordered pairs found per second of the median call.
     pub pairs_per_second: f64,
     /// Every timed call, in order (ms).
@@ -234,6 +238,28 @@ pub fn time_one(
     Ok(summary(name, finder, calls))
 }
 
+/// A finder taking part in [`time_interleaved`]: its name in the report, and the pool its
+/// calls run on (`None`: the caller's).
+pub struct Contestant {
+    /// Its name in the report.
+    pub name: String,
+    /// The finder.
+    pub finder: Box<dyn NeighbourFinder>,
+    /// The worker threads its calls run on, where not the caller's.
+    pub pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+}
+
+/// Runs `work` on `pool`, or on the caller's pool for `None`.
+fn install<R: Send>(
+    pool: &Option<std::sync::Arc<rayon::ThreadPool>>,
+    work: impl FnOnce() -> R + Send,
+) -> R {
+    match pool {
+        None => work(),
+        Some(pool) => pool.install(work),
+    }
+}
+
 /// What [`time_interleaved`] measured.
 #[derive(Debug)]
 pub struct Interleaved {
@@ -252,11 +278,12 @@ pub struct Interleaved {
 /// a drift of the machine's speed (or a finder that leaves the caches cold for the next) slows
 /// each alike. Rounds go on until every finder has the calls `sampling` asks for, its time
 /// being the sum of its own calls; a finder past `max_time` sits the rest out. Each finder
-/// keeps its own list storage. A finder that fails (a finder, simulation or unavailability
-/// error) leaves the rounds and the others go on; any other error ends them. `progress` hears
-/// when the untimed calls are done.
+/// keeps its own list storage, and one with a pool of its own runs its calls there (its
+/// summary's `threads` says how many it saw). A finder that fails (a finder, simulation or
+/// unavailability error) leaves the rounds and the others go on; any other error ends them.
+/// `progress` hears when the untimed calls are done.
 pub fn time_interleaved(
-    finders: Vec<(String, Box<dyn NeighbourFinder>)>,
+    finders: Vec<Contestant>,
     input: &SearchInput,
     sampling: Sampling,
     mut progress: impl FnMut(&str),
@@ -264,6 +291,9 @@ pub fn time_interleaved(
     struct Contender {
         name: String,
         finder: Box<dyn NeighbourFinder>,
+        pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+        /// The worker threads its calls saw, where it has a pool of its own.
+        threads: Option<usize>,
         lists: NeighbourLists,
         pairs: u64,
         calls: TimedCalls,
@@ -272,15 +302,25 @@ pub fn time_interleaved(
         failure: Option<Error>,
     }
     let mut contenders = Vec::with_capacity(finders.len());
-    for (name, mut finder) in finders {
+    for Contestant {
+        name,
+        mut finder,
+        pool,
+    } in finders
+    {
         let mut lists = NeighbourLists::default();
-        let failure = finder.find_into(input, &mut lists).err();
+        let (failure, threads) = install(&pool, || {
+            let threads = pool.as_ref().map(|_| rayon::current_num_threads());
+            (finder.find_into(input, &mut lists).err(), threads)
+        });
         if let Some(Error::Interrupted(signal)) = failure {
             return Err(Error::Interrupted(signal));
         }
         contenders.push(Contender {
             name,
             finder,
+            pool,
+            threads,
             pairs: lists.pairs(),
             lists,
             calls: TimedCalls::default(),
@@ -326,13 +366,9 @@ pub fn time_interleaved(
                 interrupted = Some(signal);
                 break 'rounds;
             }
-            match timed_call(
-                c.finder.as_mut(),
-                input,
-                &mut c.lists,
-                c.pairs,
-                &mut c.calls,
-            ) {
+            let (finder, lists, calls) = (c.finder.as_mut(), &mut c.lists, &mut c.calls);
+            let pairs = c.pairs;
+            match install(&c.pool, || timed_call(finder, input, lists, pairs, calls)) {
                 Ok(seconds) => c.elapsed += seconds,
                 Err(Error::Interrupted(signal)) => {
                     interrupted = Some(signal);
@@ -353,7 +389,11 @@ pub fn time_interleaved(
                 }
                 (None, _) => {
                     c.calls.pairs = c.pairs;
-                    Ok(summary(&c.name, c.finder.as_mut(), c.calls))
+                    let timing = summary(&c.name, c.finder.as_mut(), c.calls);
+                    Ok(FinderTiming {
+                        threads: c.threads,
+                        ..timing
+                    })
                 }
             };
             (c.name, timed)
@@ -502,6 +542,7 @@ fn timing(name: &str, pairs: u64, samples_ms: Vec<f64>) -> FinderTiming {
         q1_ms: quantile(0.25),
         q3_ms: quantile(0.75),
         repeats: samples_ms.len(),
+        threads: None,
         pairs_per_second: pairs as f64
             / (median(samples_ms.clone()).unwrap_or(0.0) / 1e3).max(1e-12),
         samples_ms,
@@ -571,7 +612,7 @@ mod tests {
         log: &Arc<Mutex<Vec<&'static str>>>,
         sleep_ms: u64,
         fails_on: Option<usize>,
-    ) -> (String, Box<dyn NeighbourFinder>) {
+    ) -> Contestant {
         let finder = Logged {
             name,
             log: log.clone(),
@@ -579,7 +620,11 @@ mod tests {
             sleep: std::time::Duration::from_millis(sleep_ms),
             fails_on,
         };
-        (name.to_string(), Box::new(finder))
+        Contestant {
+            name: name.to_string(),
+            finder: Box::new(finder),
+            pool: None,
+        }
     }
 
     fn points() -> (Vec<[f32; 3]>, Lattice) {

@@ -1358,6 +1358,72 @@ fn bench_runs_on_the_threads_asked_for_and_reports_pairs_per_second() {
     assert_bad_input(&zero, &["--threads", "between 1"]);
 }
 
+/// `--threads 1,3` times each finder at each count, as finders of their own named with it,
+/// their calls on pools of that many threads (which each reports it saw), in a row or
+/// interleaved; a count given twice is refused.
+#[test]
+fn bench_times_each_finder_at_each_thread_count() {
+    let points = scratch_file("thread-counts.csv", CLOUD);
+    let report = points.with_file_name("thread-counts.json");
+    for extra in [None, Some("--interleave")] {
+        let mut args = vec![
+            "bench",
+            "--points",
+            points.to_str().unwrap(),
+            "--radius",
+            "1",
+            "--finders",
+            "cpu-grid,cpu-kdtree",
+            "--threads",
+            "1,3",
+            "--repeat",
+            "2",
+            "--report",
+            report.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let output = neighbench(&args);
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert_eq!(output.status.code(), Some(0), "{stdout}");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+        let timed: Vec<(&str, u64, u64)> = json["finders"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| {
+                let name = f["name"].as_str().unwrap();
+                (
+                    name,
+                    f["threads"].as_u64().unwrap(),
+                    f["repeats"].as_u64().unwrap(),
+                )
+            })
+            .collect();
+        assert_eq!(
+            timed,
+            [
+                ("cpu-grid (1 thread)", 1, 2),
+                ("cpu-grid (3 threads)", 3, 2),
+                ("cpu-kdtree (1 thread)", 1, 2),
+                ("cpu-kdtree (3 threads)", 3, 2),
+            ],
+            "{extra:?}: {stdout}"
+        );
+        assert!(stdout.contains("cpu-grid (3 threads)"), "{stdout}");
+    }
+    let twice = neighbench(&[
+        "bench",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "1",
+        "--threads",
+        "2,2",
+    ]);
+    assert_bad_input(&twice, &["--threads", "2 is given twice"]);
+}
+
 /// Runs the composite action's steps (`action/check-lists.sh`) with `inputs` as the action
 /// passes them, on the binary under test.
 fn run_action(inputs: &[(&str, &Path)], radius: &str) -> Output {
