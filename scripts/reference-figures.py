@@ -123,7 +123,8 @@ def bench(folder):
             report = json.load(f)
         m = report["machine"]
         cells = "  ".join(f"{f['name']} {f['median_ms']:.1f}" for f in report["finders"])
-        print(f"  {name:<36} {m['commit']} threads {m['threads']}: {cells}")
+        rounds = ", interleaved" if report.get("interleaved") else ""
+        print(f"  {name:<36} {m['commit']} threads {m['threads']}{rounds}: {cells}")
         for finder in report["finders"]:
             phases = finder.get("phases") or []
             if phases:

@@ -36,14 +36,16 @@ step "$binary" run bench-configs/visits-every-step.json --particles 2048 --steps
 step "$binary" run bench-configs/paper-fig4-visits.json --particles 2048 --steps 4000 \
     --out results/paper-fig4-visits
 
-# The CPU finders on the held-out clouds of issue 23: reports and the printed tables.
+# The CPU finders on the held-out clouds of issue 23: reports and the printed tables. The finders
+# of each report are interleaved (one call of each a round), so that their ratios, and the
+# thread scaling, come from the same minutes on a machine whose speed drifts.
 step python3 scripts/held-out-clouds.py "$clouds"
 mkdir -p results/bench-cpu
 bench() {
     local cloud=$1 repeat=$2 report=$3
     shift 3
     (cd "$clouds" && "$binary" bench --points "$cloud.csv" --radius 0.0166 --repeat "$repeat" \
-        --report "../../results/bench-cpu/$report.json" "$@") | tee "results/bench-cpu/$report.txt"
+        --interleave --report "../../results/bench-cpu/$report.json" "$@") | tee "results/bench-cpu/$report.txt"
 }
 all=cpu-grid,cpu-octree,cpu-verlet,cpu-kdtree
 for size in 65536 262144; do
@@ -53,7 +55,4 @@ done
 step bench splash-262144 11 splash-262144 --finders "$all"
 step bench lattice-1048576 7 lattice-1048576 --finders "$all"
 step bench shuffled-1048576 7 shuffled-1048576 --finders "$all"
-for threads in 1 2; do
-    step bench lattice-1048576 7 "lattice-1048576-threads-$threads" --finders cpu-grid,cpu-octree \
-        --threads "$threads"
-done
+step bench lattice-1048576 7 lattice-1048576-threads --finders cpu-grid,cpu-octree --threads 1,2
