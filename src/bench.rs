@@ -1,5 +1,7 @@
 //! `neighbench bench`: times finders on one's own points. Each finder makes one untimed call,
-//! then `repeat` timed calls, each producing the full CSR lists by id; the table gives the
+//! then `repeat` timed calls, each producing the full CSR lists by id: in a row, or with
+//! `--interleave` in rounds of one call of each finder, and with several `--threads` counts
+//! each finder at each count as a finder of its own; the table gives the
 //! pairs, the median, min and max milliseconds and the nanoseconds per pair found, and for a
 //! GPU finder its device time beside them (the GPU's timestamps of its own passes), and for a
 //! finder that times its phases (`cpu-grid`, `cpu-octree` by the wall clock, the GPU finders
