@@ -205,8 +205,9 @@ impl Sampling {
         } else {
             ""
         };
+        let rounds = if self.repeat == 1 { "round" } else { "rounds" };
         format!(
-            "1 untimed call of each, then {} rounds of one timed call of each{limits}",
+            "1 untimed call of each, then {} {rounds} of one timed call of each{limits}",
             self.repeat
         )
     }
