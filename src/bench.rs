@@ -375,7 +375,7 @@ fn bench_on_this_pool(
         match timed {
             Ok(timed) => report.finders.push(timed),
             // A finder that fails loses nothing of the others.
-            Err(error @ (Error::Finder { .. } | Error::Unavailable(_) | Error::Simulation(_))) => {
+            Err(error) if error.fails_one_finder() => {
                 progress(&format!("{name}: failed: {error}"));
                 report.failed.push(FailedFinder {
                     name,

@@ -108,4 +108,13 @@ impl Error {
             Error::Interrupted(signal) => 128 + signal,
         }
     }
+
+    /// True for a failure of one finder's own (a finder error, a device it cannot have, a
+    /// simulation that blew up), after which a bench or check goes on with the others.
+    pub fn fails_one_finder(&self) -> bool {
+        matches!(
+            self,
+            Error::Finder { .. } | Error::Unavailable(_) | Error::Simulation(_)
+        )
+    }
 }

@@ -296,7 +296,7 @@ pub fn time_interleaved(
         /// The worker threads its calls saw, where it has a pool of its own.
         threads: Option<usize>,
         lists: NeighbourLists,
-        pairs: u64,
+        /// Its timed calls, and the pairs of its untimed one.
         calls: TimedCalls,
         /// Seconds of timed calls.
         elapsed: f64,
@@ -322,22 +322,18 @@ pub fn time_interleaved(
             finder,
             pool,
             threads,
-            pairs: lists.pairs(),
+            calls: TimedCalls {
+                pairs: lists.pairs(),
+                ..TimedCalls::default()
+            },
             lists,
-            calls: TimedCalls::default(),
             elapsed: 0.0,
             failure,
         });
     }
-    let fails_alone = |error: &Error| {
-        matches!(
-            error,
-            Error::Finder { .. } | Error::Unavailable(_) | Error::Simulation(_)
-        )
-    };
     if let Some(error) = contenders
         .iter_mut()
-        .find(|c| c.failure.as_ref().is_some_and(|e| !fails_alone(e)))
+        .find(|c| c.failure.as_ref().is_some_and(|e| !e.fails_one_finder()))
         .and_then(|c| c.failure.take())
     {
         return Err(error);
@@ -368,14 +364,14 @@ pub fn time_interleaved(
                 break 'rounds;
             }
             let (finder, lists, calls) = (c.finder.as_mut(), &mut c.lists, &mut c.calls);
-            let pairs = c.pairs;
+            let pairs = calls.pairs;
             match install(&c.pool, || timed_call(finder, input, lists, pairs, calls)) {
                 Ok(seconds) => c.elapsed += seconds,
                 Err(Error::Interrupted(signal)) => {
                     interrupted = Some(signal);
                     break 'rounds;
                 }
-                Err(error) if fails_alone(&error) => c.failure = Some(error),
+                Err(error) if error.fails_one_finder() => c.failure = Some(error),
                 Err(error) => return Err(error),
             }
         }
@@ -389,7 +385,6 @@ pub fn time_interleaved(
                     Err(Error::Interrupted(signal))
                 }
                 (None, _) => {
-                    c.calls.pairs = c.pairs;
                     let timing = summary(&c.name, c.finder.as_mut(), c.calls);
                     Ok(FinderTiming {
                         threads: c.threads,
