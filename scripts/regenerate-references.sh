@@ -45,7 +45,8 @@ bench() {
     local cloud=$1 repeat=$2 report=$3
     shift 3
     (cd "$clouds" && "$binary" bench --points "$cloud.csv" --radius 0.0166 --repeat "$repeat" \
-        --interleave --report "../../results/bench-cpu/$report.json" "$@") | tee "results/bench-cpu/$report.txt"
+        --interleave --report "../../results/bench-cpu/$report.json" "$@") |
+        tee "results/bench-cpu/$report.txt"
 }
 all=cpu-grid,cpu-octree,cpu-verlet,cpu-kdtree
 for size in 65536 262144; do

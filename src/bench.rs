@@ -237,7 +237,7 @@ pub fn bench_points(
 /// `thread_counts` worker threads (at least two counts, each once), as a finder of its own,
 /// named with its count: `cpu-grid (1 thread)`. With `sampling.interleave`, every finder at
 /// every count takes part in the same rounds, so a ratio between counts comes from the same
-/// minutes. `sampling.threads` must be `None`.
+/// minutes. `sampling.threads` must be `None` (refused otherwise).
 pub fn bench_points_across_threads(
     files: &PointsFiles,
     finders: Option<&[String]>,
@@ -246,7 +246,9 @@ pub fn bench_points_across_threads(
     progress: impl FnMut(&str) + Send,
 ) -> Result<BenchReport, Error> {
     sampling.validate()?;
-    assert!(sampling.threads.is_none(), "one count, or several");
+    if sampling.threads.is_some() {
+        return Err(InputError::new("--threads", "", "one count, or several, not both").into());
+    }
     let mut pools = Vec::with_capacity(thread_counts.len());
     for (k, &threads) in thread_counts.iter().enumerate() {
         Sampling {
