@@ -71,6 +71,9 @@ const DENSE_CELLS_PER_PARTICLE: u64 = 8;
 /// against 16): 12 took 0.975 of the time, 10 and 9 the same as 12 within noise.
 const SHARED_ORDER_CELL: usize = 12;
 
+/// Cells of a dense table per parallel task of the scan for occupied cells.
+const CELLS_PER_OCCUPANCY_TASK: usize = 16_384;
+
 /// Occupied cells per parallel task of the query phase.
 const CELLS_PER_TASK: usize = 256;
 
@@ -365,18 +368,20 @@ impl UniformGrid {
         self.cells.clear();
         match &self.index {
             CellIndex::Dense { start } => {
-                // Occupied cells from the runs, in key order.
-                let mut begin = start[0];
-                for (key, &end) in start[1..].iter().enumerate() {
-                    if end > begin {
-                        self.cells.push(OccupiedCell {
+                // Occupied cells from the runs, in key order, in parallel: on the splash
+                // the table has about three cells a particle.
+                self.cells.par_extend(
+                    start
+                        .par_windows(2)
+                        .enumerate()
+                        .with_min_len(CELLS_PER_OCCUPANCY_TASK)
+                        .filter(|(_, run)| run[1] > run[0])
+                        .map(|(key, run)| OccupiedCell {
                             key: key as u64,
-                            begin,
-                            end,
-                        });
-                    }
-                    begin = end;
-                }
+                            begin: run[0],
+                            end: run[1],
+                        }),
+                );
             }
             CellIndex::Sparse { keys, start } => {
                 self.cells
@@ -791,8 +796,10 @@ fn size_sort_outputs(start: &mut Vec<u32>, order: &mut Vec<u32>, total_cells: us
 
 /// [`counting_sort`] by chunks of particles, where one histogram of every cell per chunk is
 /// small (at most this many entries per particle in all): each key is then read twice in all,
-/// whatever the number of threads, where the ranges of cells read every key each.
-const HISTOGRAM_CELLS_PER_PARTICLE: usize = 2;
+/// whatever the number of threads, where the ranges of cells read every key each. On the
+/// splash (about three cells a particle) on two threads, 8 in place of 2 took the sort from the
+/// ranges to the chunks: 3.69 in place of 4.37 ms (medians of 6 alternating runs).
+const HISTOGRAM_CELLS_PER_PARTICLE: usize = 8;
 
 /// [`counting_sort`] as the textbook parallel one: `chunks` consecutive chunks of particles
 /// each count their keys into a histogram of every cell; the histograms become, cell by cell
