@@ -121,6 +121,20 @@ def bench(folder):
             continue
         with open(os.path.join(path, name)) as f:
             report = json.load(f)
+        if "rounds" in report:
+            # scripts/size-scaling.py's rounds of separate processes.
+            med = report["medians"]
+            print(f"  {name:<36} {report['build_commit']} {len(report['rounds'])} rounds of "
+                  f"{report['finder']}: {report['small_points']} points {med['small_ms']:.2f} ms, "
+                  f"{report['large_points']} {med['large_ms']:.2f} (1 thread "
+                  f"{med['large_one_thread_ms']:.2f}); slope median {med['slope']:.3f} "
+                  f"(of the medians {report['slope_of_medians']:.3f}, rounds "
+                  f"{min(r['slope'] for r in report['rounds']):.3f} to "
+                  f"{max(r['slope'] for r in report['rounds']):.3f}); 2 threads against 1 median "
+                  f"{med['thread_speedup']:.2f}x (rounds "
+                  f"{min(r['thread_speedup'] for r in report['rounds']):.2f} to "
+                  f"{max(r['thread_speedup'] for r in report['rounds']):.2f})")
+            continue
         m = report["machine"]
         cells = "  ".join(f"{f['name']} {f['median_ms']:.1f}" for f in report["finders"])
         rounds = ", interleaved" if report.get("interleaved") else ""

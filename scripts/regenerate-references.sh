@@ -57,3 +57,6 @@ step bench splash-262144 11 splash-262144 --finders "$all"
 step bench lattice-1048576 7 lattice-1048576 --finders "$all"
 step bench shuffled-1048576 7 shuffled-1048576 --finders "$all"
 step bench lattice-1048576 7 lattice-1048576-threads --finders cpu-grid,cpu-octree --threads 1,2
+# Issue 23's slope from 65,536 to 1,048,576 points and its two-thread ratio, from rounds of
+# separate processes (each cloud's calls in a row), their medians over the rounds.
+step python3 scripts/size-scaling.py --rounds 11 --out results/bench-cpu/scaling "$binary" "$clouds"
