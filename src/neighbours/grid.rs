@@ -307,8 +307,15 @@ impl UniformGrid {
             .map(|cells| {
                 let mut scratch: Vec<u32> = Vec::new();
                 let mut pairs = 0u64;
+                let mut cursors = RowCursors::default();
                 for cell in cells {
-                    let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
+                    let runs = index.block_runs_in_order(
+                        &mut cursors,
+                        cell.key as i64,
+                        row,
+                        slab,
+                        geometry.reach,
+                    );
                     let candidates: usize = runs.iter().map(|(begin, end)| end - begin).sum();
                     scratch.reserve(candidates + Scan::OVERHANG);
                     for s in cell.begin as usize..cell.end as usize {
@@ -446,6 +453,7 @@ impl NeighbourFinder for UniformGrid {
                 lists.restart(cells[0].begin as usize);
                 let mut by_id = SortedParticles::default();
                 let mut block = SlicedBlock::default();
+                let mut cursors = RowCursors::default();
                 for cell in cells {
                     if (cell.end - cell.begin) as usize >= SHARED_ORDER_CELL {
                         // A dense cell: order its block's candidates by id once, and every
@@ -469,7 +477,13 @@ impl NeighbourFinder for UniformGrid {
                         );
                         continue;
                     }
-                    let runs = block_runs(index, cell.key as i64, row, slab, geometry.reach);
+                    let runs = index.block_runs_in_order(
+                        &mut cursors,
+                        cell.key as i64,
+                        row,
+                        slab,
+                        geometry.reach,
+                    );
                     let queries = cell.begin as usize..cell.end as usize;
                     lists.push_cell(
                         scan,
@@ -895,6 +909,81 @@ unsafe impl Sync for SharedIds {}
 /// The most cells per support radius a grid takes.
 pub const MAX_CELLS_PER_RADIUS: u32 = 3;
 
+/// Where each row of a block begins and ends among a sparse index's occupied cells, kept from
+/// one cell to the next by a task that walks its cells in ascending key order: every row's
+/// first and last keys then only grow, so each bound moves forward from where it was, by a
+/// galloping search, in place of two binary searches over every occupied cell for each row of
+/// each cell. A fresh one (all bounds 0) serves any first cell.
+#[derive(Debug, Clone, Copy)]
+struct RowCursors {
+    /// Per row of the block, in [`block_runs`]' order: the first occupied cell at or after
+    /// the row's first key, and the first after its last key.
+    bounds: [(usize, usize); 49],
+}
+
+impl Default for RowCursors {
+    fn default() -> Self {
+        Self {
+            bounds: [(0, 0); 49],
+        }
+    }
+}
+
+/// The first index at or after `from` whose key is not before `target` (`<` it, or `<=` it
+/// where `inclusive`), in ascending `keys` whose keys before `from` are all before `target`:
+/// steps of 1, 2, 4, … until one lands past it, then a binary search within the last step.
+#[inline(always)]
+fn gallop(keys: &[u64], from: usize, target: u64, inclusive: bool) -> usize {
+    let before = |key: u64| key < target || (inclusive && key == target);
+    if from >= keys.len() || !before(keys[from]) {
+        return from;
+    }
+    // `keys[low]` is before the target; the answer lies in `low + 1..=high`.
+    let (mut low, mut step) = (from, 1);
+    let mut high = from + 1;
+    while high < keys.len() && before(keys[high]) {
+        low = high;
+        step *= 2;
+        high = low + step;
+    }
+    let high = high.min(keys.len());
+    low + 1 + keys[low + 1..high].partition_point(|&key| before(key))
+}
+
+impl CellIndex {
+    /// [`block_runs`] for cells given in ascending key order with the same `cursors`: with
+    /// a sparse index, each run's bounds are found from the last cell's by [`gallop`].
+    #[inline(always)]
+    fn block_runs_in_order(
+        &self,
+        cursors: &mut RowCursors,
+        key: i64,
+        row: i64,
+        slab: i64,
+        reach: u32,
+    ) -> BlockRuns {
+        let CellIndex::Sparse { keys, start } = self else {
+            return block_runs(self, key, row, slab, reach);
+        };
+        let reach = reach as i64;
+        let mut runs = BlockRuns {
+            runs: [(0, 0); 49],
+            count: 0,
+        };
+        for dz in -reach..=reach {
+            for dy in -reach..=reach {
+                let centre = (key + dz * slab + dy * row) as u64;
+                let (low, high) = &mut cursors.bounds[runs.count];
+                *low = gallop(keys, *low, centre - reach as u64, false);
+                *high = gallop(keys, (*high).max(*low), centre + reach as u64, true);
+                runs.runs[runs.count] = (start[*low] as usize, start[*high] as usize);
+                runs.count += 1;
+            }
+        }
+        runs
+    }
+}
+
 /// The runs of sorted particles in the cells within `reach` of `key` on every axis: one run
 /// of `2 reach + 1` consecutive cells along x per (y, z) row, in ascending key order.
 fn block_runs(index: &CellIndex, key: i64, row: i64, slab: i64, reach: u32) -> BlockRuns {
@@ -1062,6 +1151,78 @@ mod tests {
         }
         assert_eq!(cell_along(-3.0, 2), 0);
         assert_eq!(cell_along(f32::NAN, 2), 0);
+    }
+
+    #[test]
+    fn gallop_finds_the_partition_point_from_any_start_before_it() {
+        let mut random = SplitMix64::new(33);
+        for length in [0usize, 1, 2, 3, 7, 64, 1000] {
+            let mut keys: Vec<u64> = (0..length).map(|_| random.next_u64() % 3000).collect();
+            keys.sort_unstable();
+            keys.dedup();
+            for _ in 0..200 {
+                let target = random.next_u64() % 3100;
+                for inclusive in [false, true] {
+                    let answer =
+                        keys.partition_point(|&k| k < target || (inclusive && k == target));
+                    let from = (random.next_u64() as usize) % (answer + 1);
+                    assert_eq!(
+                        gallop(&keys, from, target, inclusive),
+                        answer,
+                        "{length} keys, target {target}, inclusive {inclusive}, from {from}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn row_cursors_give_every_cells_block_runs_in_a_sparse_index() {
+        let h = 0.01f32;
+        let mut random = SplitMix64::new(34);
+        // Clumps of a few points far apart: a bounding box of far more cells than particles.
+        let mut points: Vec<[f64; 3]> = Vec::new();
+        for _ in 0..300 {
+            let centre: [f64; 3] = std::array::from_fn(|_| random.next_f64());
+            for _ in 0..1 + random.next_u64() % 6 {
+                points.push(std::array::from_fn(|k| {
+                    centre[k] + random.next_f64() * 0.02
+                }));
+            }
+        }
+        let (lattice, positions) = Lattice::anchor_points(h, &points, "test").unwrap();
+        let input = SearchInput::new(&positions, lattice, h);
+        for reach in 1..=MAX_CELLS_PER_RADIUS {
+            let mut grid = UniformGrid::with_cells_per_radius(reach);
+            let geometry = Geometry::of(&input, grid.reach());
+            grid.sort_into_cells(&input, &geometry);
+            assert!(
+                matches!(grid.index, CellIndex::Sparse { .. }),
+                "a sparse index"
+            );
+            let row = geometry.dims[0] as i64;
+            let slab = (geometry.dims[0] * geometry.dims[1]) as i64;
+            let mut cursors = RowCursors::default();
+            let mut occupied_runs = 0;
+            for (k, cell) in grid.cells.iter().enumerate() {
+                if k % 97 == 0 {
+                    // A task's first cell: fresh cursors.
+                    cursors = RowCursors::default();
+                }
+                let key = cell.key as i64;
+                let expected = block_runs(&grid.index, key, row, slab, reach);
+                let found = grid
+                    .index
+                    .block_runs_in_order(&mut cursors, key, row, slab, reach);
+                assert_eq!(*found, *expected, "reach {reach}, cell {k}");
+                occupied_runs += expected.iter().filter(|(b, e)| e > b).count();
+            }
+            // Each cell's own row at least, and rows of its clump's other cells.
+            assert!(
+                occupied_runs > grid.cells.len(),
+                "{occupied_runs} occupied runs"
+            );
+        }
     }
 
     #[test]
