@@ -357,9 +357,21 @@ impl UniformGrid {
             );
             self.index = CellIndex::Dense { start };
         } else {
-            order.extend(0..n as u32);
             let cell_keys = &self.cell_keys;
-            order.par_sort_unstable_by_key(|&id| (cell_keys[id as usize], id));
+            if total_cells <= u32::MAX as u64 {
+                // Key and id in one integer: a sort of plain integers, with no load through the
+                // id for every comparison.
+                let mut packed: Vec<u64> = cell_keys
+                    .par_iter()
+                    .enumerate()
+                    .map(|(id, &key)| key << 32 | id as u64)
+                    .collect();
+                packed.par_sort_unstable();
+                order.par_extend(packed.par_iter().map(|&entry| entry as u32));
+            } else {
+                order.extend(0..n as u32);
+                order.par_sort_unstable_by_key(|&id| (cell_keys[id as usize], id));
+            }
             let mut keys = Vec::new();
             let mut start = Vec::new();
             for (slot, &id) in order.iter().enumerate() {
