@@ -16,8 +16,9 @@
 //! block, only the candidates within `h` of the box around the cell's particles are kept (about
 //! three quarters in an evenly filled cell), in one vector pass after the merge.
 //! A dense cell table is used when the grid's bounding box is
-//! small enough; otherwise occupied cells are kept sorted and found by binary search, so a
-//! sparse cloud spanning the whole lattice costs memory in proportion to its particles.
+//! small enough; otherwise occupied cells are kept sorted, so a sparse cloud spanning the whole
+//! lattice costs memory in proportion to its particles, and each task finds its cells' rows
+//! there by galloping on from where the last cell's rows lay.
 //! Searches with extensions (a second point set, per-particle radii, a periodic box) go to the
 //! plain cell list of `super::cell_list` instead.
 
