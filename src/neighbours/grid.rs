@@ -981,12 +981,23 @@ impl Default for RowCursors {
     }
 }
 
+/// Steps [`gallop`] takes one at a time before it doubles them.
+const LINEAR_GALLOP_STEPS: usize = 4;
+
 /// The first index at or after `from` whose key is not before `target` (`<` it, or `<=` it
 /// where `inclusive`), in ascending `keys` whose keys before `from` are all before `target`:
 /// steps of 1, 2, 4, … until one lands past it, then a binary search within the last step.
 #[inline(always)]
 fn gallop(keys: &[u64], from: usize, target: u64, inclusive: bool) -> usize {
     let before = |key: u64| key < target || (inclusive && key == target);
+    // Most calls move a few cells at most: those steps one at a time.
+    let mut from = from;
+    for _ in 0..LINEAR_GALLOP_STEPS {
+        if from >= keys.len() || !before(keys[from]) {
+            return from;
+        }
+        from += 1;
+    }
     if from >= keys.len() || !before(keys[from]) {
         return from;
     }
