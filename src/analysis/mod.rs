@@ -172,8 +172,21 @@ pub fn gravity(results: &RunResults) -> f64 {
 /// The summary table printed at the end: median ms per step per solver and size, and the
 /// speed-up over `cpu-grid` at the same size.
 pub fn summary_table(results: &RunResults) -> String {
+    let label = |run: &crate::results::SolverRun| {
+        if run.status == "completed" {
+            run.label.clone()
+        } else {
+            format!("{} ({})", run.label, run.status)
+        }
+    };
+    // The solver column fits the longest label.
+    let width = results
+        .runs
+        .iter()
+        .map(|run| label(run).chars().count())
+        .fold(44, usize::max);
     let mut out = format!(
-        "{:<44} {:>10} {:>12} {:>10} {:>10}\n",
+        "{:<width$} {:>10} {:>12} {:>10} {:>10}\n",
         "solver", "particles", "median ms", "vs grid", "max visits"
     );
     for run in &results.runs {
@@ -188,12 +201,8 @@ pub fn summary_table(results: &RunResults) -> String {
             _ => "-".into(),
         };
         out.push_str(&format!(
-            "{:<44} {:>10} {:>12} {:>10} {:>10}\n",
-            if run.status == "completed" {
-                run.label.clone()
-            } else {
-                format!("{} ({})", run.label, run.status)
-            },
+            "{:<width$} {:>10} {:>12} {:>10} {:>10}\n",
+            label(run),
             run.particles,
             median.map_or("-".into(), |m| format!("{m:.3}")),
             speedup,
@@ -219,9 +228,14 @@ pub fn dam_agreement_table(results: &RunResults) -> String {
         "against Martin & Moyce (1952): largest relative error of the front (T in [1, 3]) and of the column height (τ <= 3), and the settled density error\n",
     );
     let percent = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.1} %", 100.0 * v));
+    // The label column fits the longest label.
+    let width = agreement
+        .iter()
+        .map(|a| a.label.chars().count())
+        .fold(40, usize::max);
     for a in agreement {
         table.push_str(&format!(
-            "  {:<40} {:>8} particles  front {:>8}  height {:>8}  density {:>8}\n",
+            "  {:<width$} {:>8} particles  front {:>8}  height {:>8}  density {:>8}\n",
             a.label,
             a.particles,
             percent(a.front),
@@ -230,4 +244,50 @@ pub fn dam_agreement_table(results: &RunResults) -> String {
         ));
     }
     table
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The committed reference run of the default config, whose labels include one longer
+    /// than the dam table's narrowest label column (`gpu-quadtree-pca every 0.01 s, 5 steps
+    /// late`).
+    fn default_reference() -> RunResults {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/default/results.json");
+        RunResults::load(&path).unwrap()
+    }
+
+    #[test]
+    fn the_tables_columns_line_up_whatever_the_labels_length() {
+        let results = default_reference();
+        let longest = results.runs.iter().map(|r| r.label.len()).max().unwrap();
+        assert!(
+            longest > 40,
+            "no label longer than 40 characters: {longest}"
+        );
+        let summary = summary_table(&results);
+        let rows: Vec<&str> = summary.lines().skip(1).collect();
+        let particles_at: Vec<usize> = results
+            .runs
+            .iter()
+            .zip(&rows)
+            .map(|(run, row)| row.find(&format!(" {:>10} ", run.particles)).unwrap())
+            .collect();
+        assert!(
+            particles_at.windows(2).all(|w| w[0] == w[1]),
+            "the particles column moves:\n{summary}"
+        );
+        let dam = dam_agreement_table(&results);
+        let dam_particles_at: Vec<usize> = dam
+            .lines()
+            .skip(1)
+            .map(|row| row.find(" particles  front").unwrap())
+            .collect();
+        assert!(
+            dam_particles_at.windows(2).all(|w| w[0] == w[1]),
+            "the particles column moves:\n{dam}"
+        );
+    }
 }
