@@ -49,10 +49,13 @@ def main():
         scipy_ms.append(statistics.median(calls))
         with tempfile.TemporaryDirectory() as folder:
             report = os.path.join(folder, "report.json")
-            subprocess.run([os.path.realpath(arguments.binary), "bench", "--points", cloud,
-                            "--radius", str(RADIUS), "--finders", arguments.finder,
-                            "--repeat", "21", "--report", report],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, check=True)
+            command = [os.path.realpath(arguments.binary), "bench", "--points", cloud,
+                       "--radius", str(RADIUS), "--finders", arguments.finder,
+                       "--repeat", "21", "--report", report]
+            done = subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                  text=True)
+            if done.returncode != 0:
+                sys.exit(f"{' '.join(command)}: exit {done.returncode}\n{done.stderr}")
             with open(report) as f:
                 finder_ms.append(json.load(f)["finders"][0]["median_ms"])
         print(f"round {number}: scipy {scipy_ms[-1]:.1f} ms ({len(pairs)} pairs), "

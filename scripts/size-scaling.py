@@ -39,7 +39,10 @@ def bench(binary, cloud, finder, extra):
         report = os.path.join(folder, "report.json")
         command = [binary, "bench", "--points", cloud, "--radius", RADIUS, "--finders", finder,
                    "--report", report, *extra]
-        subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, check=True)
+        done = subprocess.run(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              text=True)
+        if done.returncode != 0:
+            sys.exit(f"{' '.join(command)}: exit {done.returncode}\n{done.stderr}")
         with open(report) as f:
             return json.load(f)
 
