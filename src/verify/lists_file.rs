@@ -208,8 +208,9 @@ pub fn parse_pairs_csv(
     let particles = shape.particles;
     let error =
         |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
-    // (i, j, line)
-    let mut pairs: Vec<(u32, u32, usize)> = Vec::new();
+    // The pairs as keys, and the line of each.
+    let mut pairs: Vec<u64> = Vec::new();
+    let mut lines: Vec<usize> = Vec::new();
     let mut first = true;
     for (index, line) in text.lines().enumerate() {
         let number = index + 1;
@@ -257,9 +258,11 @@ pub fn parse_pairs_csv(
                 format!("a self pair ({}, {})", ids[0], ids[1]),
             ));
         }
-        pairs.push((ids[0], ids[1], number));
+        pairs.push(pair_key(ids[0], ids[1]));
+        lines.push(number);
     }
-    let (lists, ordered) = lists_from_pairs(pairs, shape, source, |line| format!("line {line}"))?;
+    let (lists, ordered) =
+        lists_from_pairs(pairs, shape, source, |k| format!("line {}", lines[k]))?;
     let format = if ordered {
         ListFormat::CsvOrderedPairs
     } else {
@@ -268,82 +271,164 @@ pub fn parse_pairs_csv(
     Ok((lists, format))
 }
 
-/// The lists of checked pairs `(i, j, place)` of `particles` points, ids in range and no self
-/// pairs: ordered pairs where (nearly) every pair is listed both ways, else unordered pairs
-/// with the reverse implied; returns the lists and whether the pairs were ordered. A repeated
-/// pair, or an unordered file listing a pair both ways, is refused naming its `place` (a
-/// line, a row) as `name_place` writes it.
+/// A pair `(i, j)` as one sortable key: `i` in the high 32 bits, `j` in the low.
+fn pair_key(i: u32, j: u32) -> u64 {
+    (i as u64) << 32 | j as u64
+}
+
+/// The pair of a [`pair_key`].
+fn key_pair(key: u64) -> (u32, u32) {
+    ((key >> 32) as u32, key as u32)
+}
+
+/// The lists of checked pairs of `particles` points, as [`pair_key`]s in the file's order
+/// (ids in range and no self pairs): ordered pairs where (nearly) every pair is listed both
+/// ways, else unordered pairs with the reverse implied; returns the lists and whether the pairs
+/// were ordered. A repeated pair, or an unordered file listing a pair both ways, is refused
+/// naming its place (a line, a row) as `name_place` writes it for a pair's index in the file.
+///
+/// The keys are sorted in parallel, and every check is a walk or a merge of sorted keys; the
+/// places are looked up in the file's order only for the pair an error names.
 fn lists_from_pairs(
-    mut pairs: Vec<(u32, u32, usize)>,
+    keys: Vec<u64>,
     shape: ListShape,
     source: &str,
     name_place: impl Fn(usize) -> String,
 ) -> Result<(NeighbourLists, bool), InputError> {
+    use rayon::prelude::*;
     let searching = shape.searching as u32;
     let error = |place: usize, message: String| InputError::new(source, name_place(place), message);
-    pairs.sort_unstable();
-    if let Some(w) = pairs
-        .windows(2)
-        .find(|w| (w[0].0, w[0].1) == (w[1].0, w[1].1))
+    // The index in the file of the `nth` pair equal to `key` (there is one, or two for a
+    // repeat): the place an error names.
+    let place_of = |key: u64, nth: usize| {
+        keys.iter()
+            .enumerate()
+            .filter(|&(_, &k)| k == key)
+            .nth(nth)
+            .map(|(index, _)| index)
+            .expect("the key is one of the file's pairs")
+    };
+    let mut sorted = keys.clone();
+    sorted.par_sort_unstable();
+    if let Some(k) = (1..sorted.len())
+        .into_par_iter()
+        .find_first(|&k| sorted[k - 1] == sorted[k])
     {
-        let (a, b) = (w[0].2.min(w[1].2), w[0].2.max(w[1].2));
+        let (i, j) = key_pair(sorted[k]);
         return Err(error(
-            b,
+            place_of(sorted[k], 1),
             format!(
-                "the pair ({}, {}) repeats {}",
-                w[0].0,
-                w[0].1,
-                name_place(a)
+                "the pair ({i}, {j}) repeats {}",
+                name_place(place_of(sorted[k], 0))
             ),
         ));
     }
-    let reverse_of = |&(i, j, _): &(u32, u32, usize)| {
-        pairs
-            .binary_search_by(|&(a, b, _)| (a, b).cmp(&(j, i)))
-            .ok()
-            .map(|k| pairs[k].2)
+    let reverse = |key: u64| {
+        let (i, j) = key_pair(key);
+        pair_key(j, i)
     };
     // Only pairs of two searching points can be listed both ways.
-    let both_search = |p: &&(u32, u32, usize)| p.0 < searching && p.1 < searching;
-    let mutual = pairs
-        .iter()
-        .filter(both_search)
-        .filter(|p| reverse_of(p).is_some())
-        .count();
-    let within = pairs.iter().filter(both_search).count();
+    let both_search = |key: u64| {
+        let (i, j) = key_pair(key);
+        i < searching && j < searching
+    };
+    // Every pair reversed, sorted: the pairs listed both ways are those in both, found by one
+    // merge, where a search of each pair's reverse would miss the cache at every pair.
+    let mut reversed: Vec<u64> = sorted.par_iter().map(|&key| reverse(key)).collect();
+    reversed.par_sort_unstable();
+    let (mut mutual, mut first_mutual) = (0usize, None);
+    let (mut a, mut b) = (0, 0);
+    while a < sorted.len() && b < reversed.len() {
+        match sorted[a].cmp(&reversed[b]) {
+            std::cmp::Ordering::Less => a += 1,
+            std::cmp::Ordering::Greater => b += 1,
+            std::cmp::Ordering::Equal => {
+                first_mutual = first_mutual.or(Some(sorted[a]));
+                mutual += both_search(sorted[a]) as usize;
+                a += 1;
+                b += 1;
+            }
+        }
+    }
+    let within = sorted.par_iter().filter(|&&key| both_search(key)).count();
     // Every pair (or most) listed both ways: ordered pairs, the rest show as missing. Few or
     // none: unordered pairs, where a pair listed both ways is listed twice.
     let ordered = mutual > 0 && 2 * mutual >= within;
-    if !ordered && let Some(pair) = pairs.iter().find(|p| reverse_of(p).is_some()) {
-        let other = reverse_of(pair).unwrap();
+    if !ordered && let Some(key) = first_mutual {
+        let (i, j) = key_pair(key);
+        let (here, there) = (place_of(key, 0), place_of(reverse(key), 0));
         return Err(error(
-            pair.2.max(other),
+            here.max(there),
             format!(
-                "the pair ({}, {}) also appears reversed on {}; a file of unordered pairs lists each pair once",
-                pair.0,
-                pair.1,
-                name_place(pair.2.min(other))
+                "the pair ({i}, {j}) also appears reversed on {}; a file of unordered pairs lists each pair once",
+                name_place(here.min(there))
             ),
         ));
     }
-    let mut rows = vec![Vec::new(); shape.searching];
-    for &(i, j, place) in &pairs {
-        if i >= searching && (ordered || j >= searching) {
-            return Err(error(
-                place,
-                format!(
-                    "lists a neighbour of point {i}, which is of the second set and does not search (ids from {searching})"
-                ),
-            ));
-        }
-        if i < searching {
-            rows[i as usize].push(j);
-        }
-        if !ordered && j < searching {
-            rows[j as usize].push(i);
-        }
+    if let Some(&key) = sorted.par_iter().find_first(|&&key| {
+        let (i, j) = key_pair(key);
+        i >= searching && (ordered || j >= searching)
+    }) {
+        let i = key_pair(key).0;
+        return Err(error(
+            place_of(key, 0),
+            format!(
+                "lists a neighbour of point {i}, which is of the second set and does not search (ids from {searching})"
+            ),
+        ));
     }
-    Ok((NeighbourLists::from_unsorted(rows), ordered))
+    if !ordered {
+        // Each unordered pair in the list of each of its searching points: the pairs and
+        // their reverses (none in both, as checked above) merged, each kept where it is a
+        // searching point's.
+        let searches = |key: &&u64| key_pair(**key).0 < searching;
+        let mut merged = Vec::with_capacity(2 * sorted.len());
+        let mut forward = sorted.iter().filter(searches).peekable();
+        let mut backward = reversed.iter().filter(searches).peekable();
+        while let (Some(&&f), Some(&&r)) = (forward.peek(), backward.peek()) {
+            if f < r {
+                merged.push(f);
+                forward.next();
+            } else {
+                merged.push(r);
+                backward.next();
+            }
+        }
+        merged.extend(forward);
+        merged.extend(backward);
+        sorted = merged;
+    }
+    drop(reversed);
+    let total = u32::try_from(sorted.len()).map_err(|_| {
+        error(
+            keys.len() - 1,
+            format!(
+                "{} ordered pairs are more than the {} that 32-bit list offsets hold",
+                sorted.len(),
+                u32::MAX
+            ),
+        )
+    })?;
+    let offsets: Vec<u32> = row_starts(&sorted, shape.searching)
+        .into_iter()
+        .map(|start| start as u32)
+        .collect();
+    debug_assert_eq!(offsets.last(), Some(&total));
+    let ids = sorted.par_iter().map(|&key| key_pair(key).1).collect();
+    Ok((NeighbourLists { offsets, ids }, ordered))
+}
+
+/// Where each row of `sorted` keys begins: `rows + 1` entries, row `i` the keys with `i` in
+/// their high half, `starts[i]..starts[i + 1]` (every key's row is below `rows`).
+fn row_starts(sorted: &[u64], rows: usize) -> Vec<usize> {
+    let mut starts = vec![0usize; rows + 1];
+    for &key in sorted {
+        starts[key_pair(key).0 as usize + 1] += 1;
+    }
+    for row in 0..rows {
+        starts[row + 1] += starts[row];
+    }
+    starts
 }
 
 /// Parses a `.npy` array of pairs, shape (M, 2) of integer ids, for `particles` points; each
@@ -462,13 +547,13 @@ pub fn lists_from_pair_ids(
     }
     let mut pairs = Vec::with_capacity(values.len() / 2);
     for (row, pair) in values.chunks_exact(2).enumerate() {
-        let place = format!("row {row}");
+        let place = || format!("row {row}");
         let mut ids = [0u32; 2];
         for (id, &value) in ids.iter_mut().zip(pair) {
             if value < 0 || value >= particles as i64 {
                 return Err(InputError::new(
                     source,
-                    &place,
+                    place(),
                     format!(
                         "id {value} is out of range: the points are {particles} (ids 0 to {})",
                         particles.saturating_sub(1)
@@ -480,11 +565,11 @@ pub fn lists_from_pair_ids(
         if ids[0] == ids[1] {
             return Err(InputError::new(
                 source,
-                place,
+                place(),
                 format!("a self pair ({}, {})", ids[0], ids[1]),
             ));
         }
-        pairs.push((ids[0], ids[1], row));
+        pairs.push(pair_key(ids[0], ids[1]));
     }
     lists_from_pairs(pairs, shape, source, |row| format!("row {row}"))
 }
@@ -520,6 +605,108 @@ mod tests {
             let error = parse_pairs_csv(text, 3, "p").unwrap_err();
             assert_eq!(error.field, field, "{text:?}: {error}");
             assert!(error.message.contains(words), "{text:?}: {error}");
+        }
+    }
+
+    /// The lists of `pairs` built the plain way: each ordered pair in its searching point's
+    /// list, each unordered one in both points' lists where they search, sorted.
+    fn lists_the_plain_way(pairs: &[(u32, u32)], searching: usize, ordered: bool) -> Vec<Vec<u32>> {
+        let mut rows = vec![std::collections::BTreeSet::new(); searching];
+        for &(i, j) in pairs {
+            if (i as usize) < searching {
+                rows[i as usize].insert(j);
+            }
+            if !ordered && (j as usize) < searching {
+                rows[j as usize].insert(i);
+            }
+        }
+        rows.into_iter()
+            .map(|row| row.into_iter().collect())
+            .collect()
+    }
+
+    #[test]
+    fn pairs_in_any_order_give_the_lists_of_a_plain_build() {
+        // Several seeds, so that either run of the unordered merge may end first.
+        for seed in 0..16 {
+            pairs_give_the_lists_of_a_plain_build(seed);
+        }
+    }
+
+    fn pairs_give_the_lists_of_a_plain_build(seed: u64) {
+        let mut random = crate::rng::SplitMix64::new(seed);
+        let (searching, particles) = (30u32, 40u32);
+        let mut unordered = std::collections::BTreeSet::new();
+        while unordered.len() < 200 {
+            let i = (random.next_u64() % particles as u64) as u32;
+            let j = (random.next_u64() % particles as u64) as u32;
+            if i != j && (i < searching || j < searching) && !unordered.contains(&(j, i)) {
+                unordered.insert((i, j));
+            }
+        }
+        // Ordered: every pair from each of its searching points.
+        let mut ordered: Vec<(u32, u32)> = Vec::new();
+        for &(i, j) in &unordered {
+            if i < searching {
+                ordered.push((i, j));
+            }
+            if j < searching {
+                ordered.push((j, i));
+            }
+        }
+        let mut unordered: Vec<(u32, u32)> = unordered.into_iter().collect();
+        let shape = ListShape {
+            searching: searching as usize,
+            particles: particles as usize,
+        };
+        for (pairs, is_ordered) in [(&mut ordered, true), (&mut unordered, false)] {
+            // The file's order is no order.
+            for k in (1..pairs.len()).rev() {
+                pairs.swap(k, (random.next_u64() % (k as u64 + 1)) as usize);
+            }
+            let values: Vec<i64> = pairs
+                .iter()
+                .flat_map(|&(i, j)| [i as i64, j as i64])
+                .collect();
+            let (lists, found_ordered) = lists_from_pair_ids(&values, shape, "p").unwrap();
+            assert_eq!(found_ordered, is_ordered);
+            let plain = lists_the_plain_way(pairs, searching as usize, is_ordered);
+            assert_eq!(lists.particles(), searching as usize);
+            for (i, row) in plain.iter().enumerate() {
+                assert_eq!(
+                    lists.neighbours(i),
+                    row.as_slice(),
+                    "seed {seed}, point {i}, ordered {is_ordered}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bad_pair_arrays_name_their_rows() {
+        let shape = ListShape {
+            searching: 5,
+            particles: 7,
+        };
+        let cases: [(&[i64], &str, &str); 5] = [
+            // A pair three times: its second row repeats its first.
+            (&[0, 1, 2, 1, 0, 1, 1, 0, 0, 1], "row 2", "repeats row 0"),
+            // Unordered (one pair of six both ways): that pair's later row names its earlier.
+            (
+                &[0, 1, 0, 2, 0, 3, 1, 2, 1, 3, 3, 0],
+                "row 5",
+                "reversed on row 2",
+            ),
+            // Ordered: a point of the second set lists a neighbour.
+            (&[0, 1, 1, 0, 5, 0], "row 2", "of the second set"),
+            // Unordered: a pair of two points of the second set.
+            (&[0, 1, 5, 6], "row 1", "of the second set"),
+            (&[0, 1, 3, 7], "row 1", "out of range"),
+        ];
+        for (values, field, words) in cases {
+            let error = lists_from_pair_ids(values, shape, "p").unwrap_err();
+            assert_eq!(error.field, field, "{values:?}: {error}");
+            assert!(error.message.contains(words), "{values:?}: {error}");
         }
     }
 
