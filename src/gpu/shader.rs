@@ -18,10 +18,12 @@ pub const WORKGROUP_SIZE: u32 = 64;
 pub const STORAGE_BUFFERS_PER_STAGE: u32 = 10;
 
 /// Consecutive values each thread of the prefix sum (`shaders/scan.wgsl`) sums and writes.
-/// 16 rather than 4: the workgroup scan between them, with its barriers, then runs a quarter
-/// as often, and on llvmpipe the two scans of a million-point search's lists took 70 ms where
-/// they took 170.
-pub const SCAN_ELEMENTS_PER_THREAD: u32 = 16;
+/// 64 rather than 4: the workgroup scan between them, with its barriers, then runs a
+/// sixteenth as often. On llvmpipe the two scans of a million-point search's lists took 170
+/// ms with 4 and 70 with 16; with 64 the offsets phase (both scans and the scatter of counts
+/// to ids) took 45-48 ms where it took 64 with 16 (`bench`, alternating builds). A block is
+/// then 4,096 values: a million-value scan is 256 workgroups and one more level.
+pub const SCAN_ELEMENTS_PER_THREAD: u32 = 64;
 
 /// The most workgroups along one dispatch dimension (WebGPU's limit): the host splits a larger
 /// dispatch over x and y ([`super::context::dispatch_groups`]), and so does the prelude's
@@ -212,7 +214,7 @@ mod tests {
             "{prelude}"
         );
         assert!(
-            prelude.contains("const SCAN_ELEMENTS_PER_THREAD: u32 = 16u;"),
+            prelude.contains("const SCAN_ELEMENTS_PER_THREAD: u32 = 64u;"),
             "{prelude}"
         );
         for pass in NeighbourPass::ALL {
