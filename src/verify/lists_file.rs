@@ -5,6 +5,7 @@
 
 use std::path::Path;
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, InputError};
@@ -295,7 +296,6 @@ fn lists_from_pairs(
     source: &str,
     name_place: impl Fn(usize) -> String,
 ) -> Result<(NeighbourLists, bool), InputError> {
-    use rayon::prelude::*;
     let searching = shape.searching as u32;
     let error = |place: usize, message: String| InputError::new(source, name_place(place), message);
     // The index in the file of the `nth` pair equal to `key` (there is one, or two for a
@@ -399,9 +399,11 @@ fn lists_from_pairs(
         sorted = merged;
     }
     drop(reversed);
+    // The whole file is too long, not one place in it.
     let total = u32::try_from(sorted.len()).map_err(|_| {
-        error(
-            keys.len() - 1,
+        InputError::new(
+            source,
+            "",
             format!(
                 "{} ordered pairs are more than the {} that 32-bit list offsets hold",
                 sorted.len(),
