@@ -854,13 +854,14 @@ impl PassTimer {
 
     /// Every step whose timestamps have arrived since the last call, oldest first, each with
     /// the milliseconds of each pass span: none is lost, however many steps were in flight.
-    /// Frees every slot that has arrived, and every slot whose mapping failed (its step goes
-    /// untimed). Never waits (the caller polls the device).
+    /// Oldest first across calls too: a step is handed over only once no older step is still
+    /// in flight, since mappings may complete out of step order (on a loaded llvmpipe, step 2
+    /// once arrived a call before step 1). Frees every slot that has arrived, and every slot
+    /// whose mapping failed (its step goes untimed). Never waits (the caller polls the device).
     pub fn harvest(&mut self) -> Vec<(usize, Vec<f64>)> {
         self.collect_arrived();
-        let mut arrived = std::mem::take(&mut self.arrived);
-        arrived.sort_by_key(|(step, _)| *step);
-        arrived
+        let oldest_in_flight = self.ring.iter().filter_map(|slot| slot.step).min();
+        take_in_step_order(&mut self.arrived, oldest_in_flight)
     }
 
     /// Moves every arrived slot's spans to `arrived`, freeing the slot.
@@ -890,6 +891,19 @@ impl PassTimer {
             }
         }
     }
+}
+
+/// The arrived steps older than `oldest_in_flight` (all of them when none is in flight), in
+/// step order, taken from `arrived`; the younger ones stay for a later call.
+fn take_in_step_order(
+    arrived: &mut Vec<(usize, Vec<f64>)>,
+    oldest_in_flight: Option<usize>,
+) -> Vec<(usize, Vec<f64>)> {
+    arrived.sort_by_key(|(step, _)| *step);
+    let ready = oldest_in_flight.map_or(arrived.len(), |oldest| {
+        arrived.partition_point(|(step, _)| *step < oldest)
+    });
+    arrived.drain(..ready).collect()
 }
 
 /// The milliseconds from timestamp `begin` to `end` at `period_ns` nanoseconds a tick; an end
@@ -964,6 +978,35 @@ pub fn dispatch_groups(groups: u32) -> (u32, u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn arrived_timestamps_are_handed_over_in_step_order_across_calls() {
+        let spans = |step: usize| (step, vec![step as f64]);
+        let steps = |taken: Vec<(usize, Vec<f64>)>| -> Vec<usize> {
+            taken.into_iter().map(|(s, _)| s).collect()
+        };
+        // Steps 3 and 2 arrived while step 1 is still in flight: nothing yet.
+        let mut arrived = vec![spans(3), spans(2)];
+        assert_eq!(
+            steps(take_in_step_order(&mut arrived, Some(1))),
+            Vec::<usize>::new()
+        );
+        // Step 1 arrived and step 5 is in flight: 1 to 3, in order; 6 waits for 5.
+        arrived.extend([spans(6), spans(1)]);
+        assert_eq!(
+            steps(take_in_step_order(&mut arrived, Some(5))),
+            vec![1, 2, 3]
+        );
+        assert_eq!(
+            steps(take_in_step_order(&mut arrived, Some(5))),
+            Vec::<usize>::new()
+        );
+        // Nothing in flight: everything left, with its spans.
+        arrived.push(spans(5));
+        let taken = take_in_step_order(&mut arrived, None);
+        assert_eq!(taken, vec![spans(5), spans(6)]);
+        assert!(arrived.is_empty());
+    }
 
     #[test]
     fn dispatches_split_evenly_and_cover_every_invocation() {
