@@ -2,17 +2,22 @@
 
 Points are a NumPy array of shape (N, 3); ids are file order, row i being particle i.
 
-- ``verify(points, radius, pairs=None, offsets=None, ids=None, precision="f64")`` judges a
-  neighbour search's lists against ``d**2 <= h**2`` on the points and radius as given,
-  decided exactly. Give the lists as pairs (an (M, 2) array: each ordered pair once, or each
-  unordered pair once) or as CSR (``offsets`` of length N + 1 and ``ids``). Differences within
-  the rounding band of ``precision`` (the arithmetic your search used) are boundary pairs, not
-  errors. Returns a dict: ``status`` ("identical", "boundary" or "different"), ``passed``,
-  the counts, ``band``, ``computed_on`` and the first differences with their distances.
+- ``verify(points, radius, pairs=None, offsets=None, ids=None, precision="f64",
+  points_as="given")`` judges a neighbour search's lists against ``d**2 <= h**2`` on the
+  points and radius as given, decided exactly. Give the lists as pairs (an (M, 2) array: each
+  ordered pair once, or each unordered pair once) or as CSR (``offsets`` of length N + 1 and
+  ``ids``). Differences within the rounding band of ``precision`` (the arithmetic your search
+  used) are boundary pairs, not errors. ``points_as="snapped"`` judges on the points snapped
+  onto neighbench's lattice instead, with h in f32, bit for bit and with no band (one point
+  set, one radius, an open box): what ``find`` searches. Returns a dict: ``status``
+  ("identical", "boundary" or "different"), ``passed``, the counts, ``band``, ``computed_on``
+  and the first differences with their distances.
 - ``find(points, radius, finder="cpu-grid")`` returns a finder's CSR lists ``(offsets, ids)``
   as NumPy uint32 arrays. neighbench's finders search the points snapped onto its exact
-  lattice (see its design notes), so pairs within about 1e-3 h of h may differ from a search
-  on the points as given; ``verify`` judges on the points as given.
+  lattice of spacing ``q = 2**ceil(log2(h / 2048))`` (see its design notes), so pairs within
+  about 1e-3 h of h may differ from a search on the points as given: on 1,000 random points
+  in a unit cube with h = 0.1, most clouds have a few. ``verify(..., points_as="snapped")``
+  judges ``find``'s lists on the points it searched.
 - SPH inputs, in ``verify`` and ``find``: ``against`` (an (M, 3) array of points that are found
   and do not search, such as boundary particles; their ids follow the points' ids), ``radii``
   (one radius per point, in place of ``radius``: a pair's radius is the larger of its two) with
@@ -85,7 +90,7 @@ def _search(points, radius, against, radii, against_radii, box):
 
 
 def verify(points, radius=None, pairs=None, offsets=None, ids=None, precision="f64",
-           against=None, radii=None, against_radii=None, box=None):
+           points_as="given", against=None, radii=None, against_radii=None, box=None):
     """Judges neighbour lists against the exact predicate; see the module's doc."""
     points, radius, against, radii, box = _search(
         points, radius, against, radii, against_radii, box)
@@ -98,7 +103,8 @@ def verify(points, radius=None, pairs=None, offsets=None, ids=None, precision="f
             raise ValueError("offsets: CSR lists need both offsets and ids")
         offsets, ids = _ids(offsets, "offsets"), _ids(ids, "ids")
     result = json.loads(
-        _native.verify(points, radius, pairs, offsets, ids, str(precision), against, radii, box)
+        _native.verify(points, radius, pairs, offsets, ids, str(precision), str(points_as),
+                       against, radii, box)
     )
     result["passed"] = result["missing"] == 0 and result["extra"] == 0
     if result["passed"]:

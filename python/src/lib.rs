@@ -136,10 +136,10 @@ fn lists_as_bytes<'py>(
     )
 }
 
-/// `verify(points, radius, pairs | (offsets, ids), precision, against, radii, box)`: the
-/// verification as JSON.
+/// `verify(points, radius, pairs | (offsets, ids), precision, points_as, against, radii, box)`:
+/// the verification as JSON.
 #[pyfunction]
-#[pyo3(signature = (points, radius, pairs=None, offsets=None, ids=None, precision="f64", against=None, radii=None, periodic_box=None))]
+#[pyo3(signature = (points, radius, pairs=None, offsets=None, ids=None, precision="f64", points_as="given", against=None, radii=None, periodic_box=None))]
 #[allow(clippy::too_many_arguments)]
 fn verify(
     py: Python<'_>,
@@ -149,11 +149,21 @@ fn verify(
     offsets: Option<PyBuffer<i64>>,
     ids: Option<PyBuffer<i64>>,
     precision: &str,
+    points_as: &str,
     against: Option<PyBuffer<f64>>,
     radii: Option<PyBuffer<f64>>,
     periodic_box: Option<[f64; 3]>,
 ) -> PyResult<String> {
     let problem = Problem::new(py, &points, radius, against, radii, periodic_box)?;
+    let judged_on = match points_as {
+        "given" => JudgedOn::Given,
+        "snapped" => JudgedOn::Snapped,
+        other => {
+            return Err(value_error(format!(
+                "points_as: must be \"given\" or \"snapped\", got \"{other}\""
+            )));
+        }
+    };
     let precision = match precision {
         "f64" => Precision::F64,
         "f32" => Precision::F32,
@@ -191,7 +201,7 @@ fn verify(
         }
     };
     let options = VerifyOptions {
-        judged_on: JudgedOn::Given,
+        judged_on,
         precision,
         reference: None,
     };

@@ -81,6 +81,25 @@ def test_find_returns_csr_lists_equal_to_a_brute_force_search(cloud, finder):
     assert abs(len(found) - len(brute_pairs(points, radius))) <= 2
 
 
+@pytest.mark.parametrize("finder", neighbench.FINDERS)
+def test_find_lists_are_identical_on_the_points_it_searched(finder):
+    # The README's cloud: its snapped search differs from the points as given at a few pairs
+    # that the snapping moved across h, so the lists are judged on the snapped points.
+    points = np.random.default_rng(0).random((1000, 3))
+    radius = 0.1
+    offsets, ids = neighbench.find(points, radius, finder=finder)
+    given = neighbench.verify(points, radius, offsets=offsets, ids=ids)
+    assert given["status"] == "different"
+    assert given["smallest_passing_band"] < 1e-3 * radius
+    snapped = neighbench.verify(points, radius, offsets=offsets, ids=ids, points_as="snapped")
+    assert snapped["status"] == "identical", snapped
+    assert snapped["band"] == 0 and snapped["computed_on"].startswith("points snapped")
+    found = np.stack([np.repeat(np.arange(len(points)), np.diff(offsets)), ids], axis=1)
+    dropped = neighbench.verify(points, radius, pairs=found[1:], points_as="snapped")
+    assert dropped["missing"] == 1 and dropped["extra"] == 0
+    assert dropped["first_differences"][0]["id"] == found[0, 0]
+
+
 def test_bench_times_a_finder(cloud):
     points, radius = cloud
     timing = neighbench.bench(points, radius, finder="cpu-grid", repeat=3)
@@ -106,6 +125,10 @@ def test_bad_input_raises_value_error_naming_the_argument(cloud):
         neighbench.verify(points[:, :2], radius, pairs=pairs)
     with pytest.raises(ValueError, match="precision"):
         neighbench.verify(points, radius, pairs=pairs, precision="f16")
+    with pytest.raises(ValueError, match="points_as"):
+        neighbench.verify(points, radius, pairs=pairs, points_as="rounded")
+    with pytest.raises(ValueError, match="snapped points judge one point set"):
+        neighbench.verify(points, radius, pairs=pairs, points_as="snapped", box=1.0)
     with pytest.raises(ValueError, match="row 0"):
         neighbench.verify(points, radius, pairs=np.array([[0, len(points)]]))
     with pytest.raises(ValueError, match="pairs"):
