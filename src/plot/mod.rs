@@ -836,8 +836,18 @@ fn fastest_shown(results: &RunResults) -> f64 {
         .max(1e-6) as f64
 }
 
-/// The breaking dam at each snapshot, particles coloured by speed, with axes in metres and a
-/// colour bar in m/s.
+/// What the snapshots show, for the snapshot figure's title: "Breaking dam" for a dam break,
+/// "Particles" for any other scene (a uniform box, the user's own points).
+fn scene_title(results: &RunResults) -> &'static str {
+    if results.config["scene"]["kind"] == "dam_break" {
+        "Breaking dam"
+    } else {
+        "Particles"
+    }
+}
+
+/// The breaking dam (or the scene) at each snapshot, particles coloured by speed, with axes in
+/// metres and a colour bar in m/s.
 fn dam<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     results: &RunResults,
@@ -853,7 +863,7 @@ fn dam<DB: DrawingBackend>(
         let (title_area, panels_area) = body.split_vertically(50);
         title_area
             .draw(&Text::new(
-                format!("Breaking dam coloured by speed ({label})"),
+                format!("{} coloured by speed ({label})", scene_title(results)),
                 (20, 12),
                 ("sans-serif", detail.font(26)).into_font(),
             ))
@@ -1016,6 +1026,10 @@ fn dam_front_table(results: &RunResults) -> Table {
         "scaled_time",
         "scaled_value",
     ]);
+    // Martin & Moyce's dam alone is no figure: a scene with no dam front has none.
+    if front_runs(results).is_empty() {
+        return table;
+    }
     for series in ["front", "height"] {
         for run in front_runs(results) {
             for (t, v, scaled_t, scaled_v) in dam_curve(run, series, g) {
@@ -1474,6 +1488,58 @@ mod tests {
         );
         assert!(texts.contains(&"cpu-grid".to_string()), "{texts:?}");
         assert!(svg.contains("#969696"), "software series are drawn grey");
+    }
+
+    #[test]
+    fn a_scene_that_is_no_dam_break_has_no_dam_front_figure_and_its_own_title() {
+        let dam = default_reference();
+        register_font();
+        let title = |results: &RunResults| {
+            let svg = svg_text("dam", results, FIGURE_SIZE, Detail::VECTOR).unwrap();
+            svg_texts(&svg)
+                .into_iter()
+                .find(|t| t.contains("coloured by speed"))
+        };
+        assert!(
+            title(&dam)
+                .unwrap()
+                .starts_with("Breaking dam coloured by speed")
+        );
+        assert!(!dam_front_table(&dam).rows.is_empty());
+        // The same run as the user's own points: no column, so no front was recorded.
+        let mut own = dam.clone();
+        own.config["scene"] =
+            serde_json::json!({"kind": "points_file", "path": "block.csv", "support_radius": 0.02});
+        for run in &mut own.runs {
+            run.column_width = None;
+            for record in &mut run.records {
+                (record.front, record.height) = (None, None);
+            }
+        }
+        assert!(
+            title(&own)
+                .unwrap()
+                .starts_with("Particles coloured by speed")
+        );
+        assert!(
+            dam_front_table(&own).rows.is_empty(),
+            "Martin & Moyce alone is no figure"
+        );
+        let folder =
+            std::env::temp_dir().join(format!("neighbench-plot-own-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&folder);
+        let written = draw_all(&own, &folder).unwrap();
+        assert!(
+            !written
+                .iter()
+                .any(|p| p.to_string_lossy().contains("dam_front")),
+            "{written:?}"
+        );
+        assert!(
+            written.iter().any(|p| p.ends_with("dam.png")),
+            "{written:?}"
+        );
+        let _ = std::fs::remove_dir_all(&folder);
     }
 
     #[test]
