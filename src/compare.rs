@@ -18,7 +18,8 @@ pub struct ComparedRun {
     pub label: String,
     /// Particles.
     pub particles: usize,
-    /// Median ms per step in A, and relative to `cpu-grid` at that size in A.
+    /// Median ms (per step, or per call of a bench report) in A, and relative to `cpu-grid` at
+    /// that size in A.
     pub a: Option<(f64, Option<f64>)>,
     /// The same in B.
     pub b: Option<(f64, Option<f64>)>,
@@ -37,6 +38,8 @@ pub struct Comparison {
     pub runs: Vec<ComparedRun>,
     /// What differs between the two files in values no machine changes, one line each.
     pub machine_independent: Vec<String>,
+    /// What one median times: "step" for runs, "call" for bench reports.
+    pub timed: &'static str,
 }
 
 /// How one row's ratio reads against a noise threshold.
@@ -139,6 +142,7 @@ pub fn compare(a: &RunResults, b: &RunResults) -> Comparison {
         machine_b: machine_line(&b.machine),
         runs,
         machine_independent: machine_independent_differences(a, b),
+        timed: "step",
     }
 }
 
@@ -253,6 +257,24 @@ pub fn compare_bench(a: &BenchSummary, b: &BenchSummary) -> Comparison {
             "the point sets differ: {} points in A, {} in B",
             a.particles, b.particles
         ));
+    } else if let (Some(x), Some(y)) = (&a.points_sha256, &b.points_sha256)
+        && x != y
+    {
+        // Same count, other points (or the same points in another id order).
+        machine_independent.push(format!(
+            "the point sets differ: {} points each, sha256 {} in A, {} in B",
+            a.particles,
+            &x[..x.len().min(12)],
+            &y[..y.len().min(12)]
+        ));
+    }
+    if a.radius != b.radius {
+        let shown = |radius: Option<f64>| radius.map_or("none".to_string(), |r| r.to_string());
+        machine_independent.push(format!(
+            "the radii differ: {} in A, {} in B",
+            shown(a.radius),
+            shown(b.radius)
+        ));
     }
     Comparison {
         same_machine: a.machine == b.machine,
@@ -260,6 +282,7 @@ pub fn compare_bench(a: &BenchSummary, b: &BenchSummary) -> Comparison {
         machine_b: b.machine.clone(),
         runs,
         machine_independent,
+        timed: "call",
     }
 }
 
@@ -268,6 +291,10 @@ pub fn compare_bench(a: &BenchSummary, b: &BenchSummary) -> Comparison {
 pub struct BenchSummary {
     /// Points.
     pub particles: usize,
+    /// The radius searched (`None` in a report that lacks it).
+    pub radius: Option<f64>,
+    /// The sha256 of the points file, from the report's provenance (`None` where it has none).
+    pub points_sha256: Option<String>,
     /// The machine, one line.
     pub machine: String,
     /// Each finder's name, pairs found and median ms.
@@ -320,8 +347,15 @@ impl Compared {
                 ))
             })
             .collect::<Result<_, InputError>>()?;
+        let points_sha256 = value["provenance"]["inputs"]
+            .as_array()
+            .and_then(|inputs| inputs.iter().find(|input| input["role"] == "points"))
+            .and_then(|input| input["sha256"].as_str())
+            .map(str::to_string);
         Ok(Compared::Bench(BenchSummary {
             particles: value["particles"].as_u64().unwrap_or_default() as usize,
+            radius: value["radius"].as_f64(),
+            points_sha256,
             machine: machine_line(&machine),
             finders,
         }))
@@ -405,8 +439,8 @@ impl Comparison {
     pub fn table(&self) -> String {
         let mut out = if self.same_machine {
             format!(
-                "same machine: {}\ncomparing median ms per step; ratio = B / A (below 1: B is faster)\n",
-                self.machine_a
+                "same machine: {}\ncomparing median ms per {}; ratio = B / A (below 1: B is faster)\n",
+                self.machine_a, self.timed
             )
         } else {
             format!(

@@ -779,7 +779,7 @@ fn compare_reads_bench_reports() {
             (i / 64) as f64 * 0.05
         ));
     }
-    std::fs::write(&points, text).unwrap();
+    std::fs::write(&points, &text).unwrap();
     let report = folder.join("a.json");
     let output = neighbench(&[
         "bench",
@@ -816,6 +816,46 @@ fn compare_reads_bench_reports() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("regression: cpu-kdtree"), "{stderr}");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(stdout.contains("median ms per call"), "{stdout}");
+    assert!(
+        stdout.contains("identical where both have them"),
+        "{stdout}"
+    );
+    // The same points in the reverse order find as many pairs, and are still other points;
+    // so is the same file searched with another radius.
+    let reversed = folder.join("reversed.csv");
+    let mut rows: Vec<&str> = text.lines().skip(1).collect();
+    rows.reverse();
+    std::fs::write(&reversed, format!("x,y,z\n{}\n", rows.join("\n"))).unwrap();
+    for (cloud, radius) in [(&reversed, "0.06"), (&points, "0.07")] {
+        let other = folder.join("other.json");
+        let output = neighbench(&[
+            "bench",
+            "--points",
+            cloud.to_str().unwrap(),
+            "--radius",
+            radius,
+            "--finders",
+            "cpu-grid",
+            "--repeat",
+            "1",
+            "--report",
+            other.to_str().unwrap(),
+        ]);
+        assert_eq!(output.status.code(), Some(0));
+        let output = neighbench(&["compare", report.to_str().unwrap(), other.to_str().unwrap()]);
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        let named = if radius == "0.06" {
+            "the point sets differ: 400 points each, sha256"
+        } else {
+            "the radii differ: 0.06 in A, 0.07 in B"
+        };
+        assert!(
+            stdout.contains("DIFFER") && stdout.contains(named),
+            "{stdout}"
+        );
+    }
     // A run and a bench report are not of one kind.
     let output = neighbench(&[
         "compare",
