@@ -35,15 +35,22 @@ def dataset(kind, dtype):
 
 
 def write(name, kind, dtype, mode, encode=False, header64=False, big_endian=False,
-          pieces=1, compress=False):
+          pieces=1, compress=None, block_size=None):
     writer = (vtk.vtkXMLUnstructuredGridWriter() if kind == "vtu"
               else vtk.vtkXMLPolyDataWriter())
     writer.SetFileName(str(folder / name))
     writer.SetInputData(dataset(kind, dtype))
     writer.SetDataMode({"ascii": 0, "binary": 1, "appended": 2}[mode])
     writer.SetEncodeAppendedData(encode)
-    if not compress:
+    if compress is None:
         writer.SetCompressorTypeToNone()
+    elif compress == "lz4":
+        writer.SetCompressorTypeToLZ4()
+    else:
+        writer.SetCompressorTypeToZLib()
+    if block_size is not None:
+        # Uncompressed bytes a zlib block holds (VTK's default is 32768, more than 300 points).
+        writer.SetBlockSize(block_size)
     if header64:
         writer.SetHeaderTypeToUInt64()
     if big_endian:
@@ -60,4 +67,11 @@ write("appended-raw-f64.vtu", "vtu", np.float64, "appended")
 write("appended-base64-f32.vtu", "vtu", np.float32, "appended", encode=True)
 write("appended-raw-f32.vtp", "vtp", np.float32, "appended")
 write("ascii-f64-three-pieces.vtp", "vtp", np.float64, "ascii", pieces=3)
-write("zlib.vtu", "vtu", np.float64, "binary", compress=True)
+write("zlib.vtu", "vtu", np.float64, "binary", compress="zlib")
+write("zlib-appended-raw-f32-blocks.vtu", "vtu", np.float32, "appended", compress="zlib",
+      block_size=1000)
+write("zlib-appended-base64-f64-header64-big-endian-blocks.vtp", "vtp", np.float64, "appended",
+      encode=True, header64=True, big_endian=True, compress="zlib", block_size=2400)
+write("zlib-binary-f64-three-pieces-blocks.vtu", "vtu", np.float64, "binary", pieces=3,
+      compress="zlib", block_size=512)
+write("lz4.vtu", "vtu", np.float64, "binary", compress="lz4")

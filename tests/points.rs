@@ -335,7 +335,8 @@ fn formats_that_are_not_read_are_refused_by_name() {
 
 /// XML VTK files written by VTK 9's own writers (`scripts/vtk-xml-fixtures.py`): ASCII,
 /// inline base64, appended raw and appended base64; f32 and f64; little and big endian; UInt32
-/// and UInt64 headers; `.vtu` and `.vtp`, one piece and three. Each holds the 300 points of
+/// and UInt64 headers; uncompressed and zlib in one block or several; `.vtu` and `.vtp`, one
+/// piece and three. Each holds the 300 points of
 /// `points.csv`, exactly (f32 files: the points rounded to f32), beside a velocity array.
 #[test]
 fn xml_vtk_files_written_by_vtk_read_back_exactly() {
@@ -354,13 +355,27 @@ fn xml_vtk_files_written_by_vtk_read_back_exactly() {
         ("appended-base64-f32.vtu", &as_f32, 1),
         ("appended-raw-f32.vtp", &as_f32, 1),
         ("ascii-f64-three-pieces.vtp", &expected, 3),
+        // zlib, the default of ParaView and VTK's writers: one block, and blocks of 1000,
+        // 2400 and 512 uncompressed bytes (the last one shorter), inline and appended.
+        ("zlib.vtu", &expected, 1),
+        ("zlib-appended-raw-f32-blocks.vtu", &as_f32, 1),
+        (
+            "zlib-appended-base64-f64-header64-big-endian-blocks.vtp",
+            &expected,
+            1,
+        ),
+        ("zlib-binary-f64-three-pieces-blocks.vtu", &expected, 3),
     ] {
         let read = read_points(&folder.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(read, points.repeat(pieces), "{name}");
     }
-    let compressed = read_points(&folder.join("zlib.vtu")).unwrap_err();
+    let compressed = read_points(&folder.join("lz4.vtu")).unwrap_err();
     assert_eq!(compressed.field, "compressor", "{compressed}");
-    assert!(compressed.message.contains("uncompressed"), "{compressed}");
+    assert!(
+        compressed.message.contains("vtkLZ4DataCompressor")
+            && compressed.message.contains("only zlib"),
+        "{compressed}"
+    );
 }
 
 #[test]
@@ -405,6 +420,56 @@ fn broken_xml_vtk_is_refused_naming_what_is_wrong() {
     for (text, says) in cases {
         let error = parse_points(text.as_bytes(), PointFormat::VtkXml, "f").unwrap_err();
         assert!(error.message.contains(says), "{text}: {error}");
+        assert!(error.field.starts_with("Piece 0"), "{error}");
+    }
+    // zlib blocks appended raw: the header (blocks, block size, last size, compressed sizes),
+    // then the streams.
+    let zlib = |header: [u32; 3], streams: &[Vec<u8>]| {
+        let mut bytes = b"<?xml version=\"1.0\"?><VTKFile type=\"PolyData\" byte_order=\"LittleEndian\" compressor=\"vtkZLibDataCompressor\"><PolyData><Piece NumberOfPoints=\"2\"><Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"appended\" offset=\"0\"/></Points></Piece></PolyData><AppendedData encoding=\"raw\">_"
+        .to_vec();
+        let sizes = streams.iter().map(|stream| stream.len() as u32);
+        for word in header.into_iter().chain(sizes) {
+            bytes.extend_from_slice(&word.to_le_bytes());
+        }
+        for stream in streams {
+            bytes.extend_from_slice(stream);
+        }
+        bytes.extend_from_slice(b"</AppendedData></VTKFile>");
+        bytes
+    };
+    let points: Vec<u8> = [0.0f64, 0.0, 0.0, 1.0, 2.0, 3.0]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    let deflate = |bytes: &[u8]| miniz_oxide::deflate::compress_to_vec_zlib(bytes, 6);
+    let good = zlib(
+        [2, 32, 16],
+        &[deflate(&points[..32]), deflate(&points[32..])],
+    );
+    assert_eq!(
+        parse_points(&good, PointFormat::VtkXml, "f").unwrap(),
+        [[0.0; 3], [1.0, 2.0, 3.0]]
+    );
+    let broken = [
+        (
+            zlib([1, 24, 0], &[deflate(&points[..24])]),
+            "declares 24 bytes in 1 zlib blocks; the points need 48",
+        ),
+        (
+            zlib([1, 48, 0], &[b"not a zlib stream".to_vec()]),
+            "zlib block 0 does not inflate",
+        ),
+        (
+            zlib(
+                [2, 32, 16],
+                &[deflate(&points[..30]), deflate(&points[32..])],
+            ),
+            "zlib block 0 inflates to 30 bytes, not the 32",
+        ),
+    ];
+    for (bytes, says) in broken {
+        let error = parse_points(&bytes, PointFormat::VtkXml, "f").unwrap_err();
+        assert!(error.message.contains(says), "{says}: {error}");
         assert!(error.field.starts_with("Piece 0"), "{error}");
     }
     let ok = piece(

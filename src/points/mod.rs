@@ -1,7 +1,8 @@
 //! Point clouds from files: wherever points are read (`check --points`, `bench`, `points_file`
 //! scenes), a CSV file whose header names columns `x`, `y` and `z` (others are ignored), a
 //! legacy VTK file (the `POINTS` of poly data, an unstructured or a structured grid, ASCII or
-//! binary), an XML VTK file (`.vtu`, `.vtp`: ASCII, inline binary or appended, uncompressed), a
+//! binary), an XML VTK file (`.vtu`, `.vtp`: ASCII, inline binary or appended, uncompressed or
+//! zlib-compressed), a
 //! PLY file (the `x`, `y`, `z` of its `vertex` element, ASCII or binary of either byte order)
 //! or a NumPy `.npy` array of shape (N, 3) (or a `.npz` holding one, named `points` or alone).
 //! Ids are file order from 0.

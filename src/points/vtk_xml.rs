@@ -3,7 +3,9 @@
 //! `Piece`, in order. The array may be `ascii` text, `binary` (base64 inline, a byte-count
 //! header first) or `appended` (raw bytes or base64 after the `_` of `AppendedData`, at its
 //! `offset`), of `Float32` or `Float64` (or integers), in either `byte_order`, with a UInt32 or
-//! UInt64 `header_type`. Compressed files are refused by name, with what to write instead.
+//! UInt64 `header_type`, uncompressed or zlib-compressed (`vtkZLibDataCompressor`, the default
+//! of ParaView, VTK's writers and meshio; inflated with miniz_oxide). Other compressors (LZ4,
+//! LZMA) are refused by name, with what to write instead.
 //! Point data, cells and everything else are ignored. The XML part is scanned for its tags
 //! here (the appended block is not XML); an error names the piece, the attribute or the byte.
 
@@ -80,6 +82,8 @@ fn attributes(mut text: &str) -> Vec<(&str, &str)> {
 struct Layout {
     big_endian: bool,
     header_bytes: usize,
+    /// zlib blocks, each array's header giving their count, sizes and compressed sizes.
+    zlib: bool,
 }
 
 /// The points of an XML VTK file.
@@ -95,15 +99,20 @@ pub fn parse_vtk_xml(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputE
     })?;
     let root = next_tag(text, 0, "VTKFile")
         .ok_or_else(|| error("", "has no <VTKFile> element: not an XML VTK file".into()))?;
-    if let Some(compressor) = root.attribute("compressor") {
-        return Err(error(
-            "compressor",
-            format!(
-                "is {compressor}: compressed XML VTK is not read; save it uncompressed (ParaView: Compressor Type None) or as legacy VTK"
-            ),
-        ));
-    }
+    let zlib = match root.attribute("compressor") {
+        None | Some("") => false,
+        Some("vtkZLibDataCompressor") => true,
+        Some(compressor) => {
+            return Err(error(
+                "compressor",
+                format!(
+                    "is {compressor}: of compressed XML VTK only zlib is read; save it with ZLib or uncompressed (ParaView: Compressor Type), or as legacy VTK"
+                ),
+            ));
+        }
+    };
     let layout = Layout {
+        zlib,
         big_endian: match root.attribute("byte_order").unwrap_or("LittleEndian") {
             "LittleEndian" => false,
             "BigEndian" => true,
@@ -241,7 +250,76 @@ fn read_array(
         .collect()
 }
 
-/// A binary block: the byte-count header, then `values` numbers of `kind`.
+/// Header word `index` of a binary block (a byte count, or a zlib block's count or size).
+fn header_word(block: &[u8], index: usize, layout: Layout) -> Result<u64, String> {
+    let at = index * layout.header_bytes;
+    let word = block
+        .get(at..at + layout.header_bytes)
+        .ok_or("ends before its header")?;
+    let mut bytes = [0u8; 8];
+    if layout.big_endian {
+        bytes[8 - word.len()..].copy_from_slice(word);
+        Ok(u64::from_be_bytes(bytes))
+    } else {
+        bytes[..word.len()].copy_from_slice(word);
+        Ok(u64::from_le_bytes(bytes))
+    }
+}
+
+/// The data bytes of a zlib-compressed block: the header (the number of blocks, the size of
+/// each uncompressed block, that of the last where it is shorter (0 where it is not), then each
+/// block's compressed size), then the blocks, each one zlib stream, inflated one after another
+/// up to `needed` bytes.
+fn inflate_blocks(block: &[u8], needed: usize, layout: Layout) -> Result<Vec<u8>, String> {
+    let blocks = header_word(block, 0, layout)? as usize;
+    let block_size = header_word(block, 1, layout)? as usize;
+    let last_size = header_word(block, 2, layout)? as usize;
+    let total = match blocks {
+        0 => 0,
+        _ if last_size == 0 => blocks.saturating_mul(block_size),
+        _ => (blocks - 1)
+            .saturating_mul(block_size)
+            .saturating_add(last_size),
+    };
+    if total < needed {
+        return Err(format!(
+            "declares {total} bytes in {blocks} zlib blocks; the points need {needed}"
+        ));
+    }
+    let mut at = (3 + blocks)
+        .checked_mul(layout.header_bytes)
+        .ok_or("declares more zlib blocks than a file holds")?;
+    let mut data = Vec::with_capacity(needed);
+    for index in 0..blocks {
+        if data.len() >= needed {
+            break;
+        }
+        let compressed = header_word(block, 3 + index, layout)? as usize;
+        let stream = block
+            .get(at..at.saturating_add(compressed))
+            .ok_or_else(|| format!("ends inside zlib block {index}"))?;
+        let size = if index + 1 == blocks && last_size != 0 {
+            last_size
+        } else {
+            block_size
+        };
+        let inflated = miniz_oxide::inflate::decompress_to_vec_zlib_with_limit(stream, size)
+            .map_err(|e| format!("zlib block {index} does not inflate: {:?}", e.status))?;
+        if inflated.len() != size {
+            return Err(format!(
+                "zlib block {index} inflates to {} bytes, not the {size} its header declares",
+                inflated.len()
+            ));
+        }
+        data.extend_from_slice(&inflated);
+        at += compressed;
+    }
+    data.truncate(needed);
+    Ok(data)
+}
+
+/// A binary block: the byte-count header, then `values` numbers of `kind`; or, compressed,
+/// the zlib header and blocks ([`inflate_blocks`]).
 fn decode_block(
     block: &[u8],
     kind: &str,
@@ -249,29 +327,22 @@ fn decode_block(
     values: usize,
     layout: Layout,
 ) -> Result<Vec<f64>, String> {
-    let header = block
-        .get(..layout.header_bytes)
-        .ok_or("ends before its byte-count header")?;
-    let mut count_bytes = [0u8; 8];
-    if layout.big_endian {
-        count_bytes[8 - header.len()..].copy_from_slice(header);
+    let needed = values * width;
+    let inflated;
+    let data = if layout.zlib {
+        inflated = inflate_blocks(block, needed, layout)?;
+        &inflated[..]
     } else {
-        count_bytes[..header.len()].copy_from_slice(header);
-    }
-    let declared = if layout.big_endian {
-        u64::from_be_bytes(count_bytes)
-    } else {
-        u64::from_le_bytes(count_bytes)
+        let declared = header_word(block, 0, layout)?;
+        if declared < needed as u64 {
+            return Err(format!(
+                "declares {declared} bytes; the points need {needed}"
+            ));
+        }
+        block
+            .get(layout.header_bytes..layout.header_bytes + needed)
+            .ok_or_else(|| format!("ends before its {needed} bytes"))?
     };
-    let needed = (values * width) as u64;
-    if declared < needed {
-        return Err(format!(
-            "declares {declared} bytes; the points need {needed}"
-        ));
-    }
-    let data = block
-        .get(layout.header_bytes..layout.header_bytes + values * width)
-        .ok_or_else(|| format!("ends before its {needed} bytes"))?;
     Ok(data
         .chunks_exact(width)
         .map(|chunk| {
