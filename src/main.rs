@@ -435,6 +435,7 @@ fn run_config(
         },
     )?;
     print!("{}", neighbench::analysis::summary_table(&outcome.results));
+    print!("{}", neighbench::analysis::checks_summary(&outcome.results));
     print!(
         "{}",
         neighbench::analysis::dam_agreement_table(&outcome.results)

@@ -79,6 +79,11 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
         stdout.contains("median ms") && stdout.contains("results:"),
         "{stdout}"
     );
+    // The harness's promise, said under the summary.
+    assert!(
+        stdout.contains("neighbour sets: identical to cpu-brute's in all "),
+        "{stdout}"
+    );
 
     let results = RunResults::load(&out.join("results.json"))
         .expect("results.json parses against the schema");

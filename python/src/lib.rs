@@ -123,6 +123,25 @@ impl Problem {
     }
 }
 
+/// The value named `given` among `choices`, or a ValueError naming the argument and every
+/// choice.
+fn one_of<T: Copy>(argument: &str, given: &str, choices: &[(&str, T)]) -> PyResult<T> {
+    choices
+        .iter()
+        .find(|(name, _)| *name == given)
+        .map(|&(_, value)| value)
+        .ok_or_else(|| {
+            let names: Vec<String> = choices
+                .iter()
+                .map(|(name, _)| format!("\"{name}\""))
+                .collect();
+            value_error(format!(
+                "{argument}: must be {}, got \"{given}\"",
+                names.join(" or ")
+            ))
+        })
+}
+
 /// CSR lists as (offsets, ids) little-endian u32 bytes.
 fn lists_as_bytes<'py>(
     py: Python<'py>,
@@ -155,24 +174,16 @@ fn verify(
     periodic_box: Option<[f64; 3]>,
 ) -> PyResult<String> {
     let problem = Problem::new(py, &points, radius, against, radii, periodic_box)?;
-    let judged_on = match points_as {
-        "given" => JudgedOn::Given,
-        "snapped" => JudgedOn::Snapped,
-        other => {
-            return Err(value_error(format!(
-                "points_as: must be \"given\" or \"snapped\", got \"{other}\""
-            )));
-        }
-    };
-    let precision = match precision {
-        "f64" => Precision::F64,
-        "f32" => Precision::F32,
-        other => {
-            return Err(value_error(format!(
-                "precision: must be \"f32\" or \"f64\", got \"{other}\""
-            )));
-        }
-    };
+    let judged_on = one_of(
+        "points_as",
+        points_as,
+        &[("given", JudgedOn::Given), ("snapped", JudgedOn::Snapped)],
+    )?;
+    let precision = one_of(
+        "precision",
+        precision,
+        &[("f32", Precision::F32), ("f64", Precision::F64)],
+    )?;
     let candidate = match (pairs, offsets, ids) {
         (Some(pairs), None, None) => {
             lists_from_pair_ids(&pairs.to_vec(py)?, problem.shape(), "pairs")

@@ -217,6 +217,65 @@ pub fn summary_table(results: &RunResults) -> String {
     out
 }
 
+/// One line saying how the runs' neighbour sets compared with the reference's at the check
+/// steps, as `run` prints it under the summary: the reference (the config's, or the default of
+/// each size), and every check identical, or which differed (each difference was also reported
+/// as it happened); empty where nothing was checked.
+pub fn checks_summary(results: &RunResults) -> String {
+    let checks: Vec<(&crate::results::SolverRun, &crate::results::CheckRecord)> = results
+        .runs
+        .iter()
+        .flat_map(|run| run.checks.iter().map(move |check| (run, check)))
+        .collect();
+    if checks.is_empty() {
+        return String::new();
+    }
+    let mut steps: Vec<usize> = checks.iter().map(|(_, check)| check.step).collect();
+    steps.sort_unstable();
+    steps.dedup();
+    let steps: Vec<String> = steps.iter().map(usize::to_string).collect();
+    let runs = results
+        .runs
+        .iter()
+        .filter(|run| !run.checks.is_empty())
+        .count();
+    // The config's reference, or the default one of each checked size (as the harness picks).
+    let mut references: Vec<String> = match results.config["reference"].as_str() {
+        Some(named) => vec![named.to_string()],
+        None => checks
+            .iter()
+            .map(|(run, _)| crate::solvers::default_reference(run.particles).to_string())
+            .collect(),
+    };
+    references.sort();
+    references.dedup();
+    let reference = format!("{}'s", references.join(" and "));
+    let different: Vec<String> = checks
+        .iter()
+        .filter(|(_, check)| check.status != "identical")
+        .map(|(run, check)| {
+            format!(
+                "{} ({} particles) at step {}: {} missing, {} extra",
+                run.label, run.particles, check.step, check.missing, check.extra
+            )
+        })
+        .collect();
+    let of = format!(
+        "{} checks of {runs} runs at steps {}",
+        checks.len(),
+        steps.join(", ")
+    );
+    if different.is_empty() {
+        format!("neighbour sets: identical to {reference} in all {of}\n")
+    } else {
+        format!(
+            "neighbour sets: {} of {of} DIFFER from {reference}:\n  {}\n",
+            different.len(),
+            different.join("\n  ")
+        )
+    }
+}
+
 /// How each dam-break run agrees with Martin & Moyce (1952), as `run` prints it: a header
 /// and a line per run; empty where no run is a dam break.
 pub fn dam_agreement_table(results: &RunResults) -> String {
@@ -257,6 +316,37 @@ mod tests {
         let path =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/default/results.json");
         RunResults::load(&path).unwrap()
+    }
+
+    #[test]
+    fn the_checks_line_counts_every_check_and_names_each_that_differs() {
+        let mut results = default_reference();
+        let checks: usize = results.runs.iter().map(|run| run.checks.len()).sum();
+        assert!(checks > 0);
+        let line = checks_summary(&results);
+        assert!(
+            line.starts_with(&format!(
+                "neighbour sets: identical to cpu-brute's in all {checks} checks of {} runs at steps 0, ",
+                results.runs.len()
+            )),
+            "{line}"
+        );
+        let run = &mut results.runs[1];
+        run.checks[1].status = crate::results::CheckStatus::Different;
+        (run.checks[1].missing, run.checks[1].extra) = (3, 1);
+        let (label, particles, step) = (run.label.clone(), run.particles, run.checks[1].step);
+        let line = checks_summary(&results);
+        assert!(line.contains(&format!("1 of {checks} checks")), "{line}");
+        assert!(
+            line.contains(&format!(
+                "{label} ({particles} particles) at step {step}: 3 missing, 1 extra"
+            )),
+            "{line}"
+        );
+        for run in &mut results.runs {
+            run.checks.clear();
+        }
+        assert_eq!(checks_summary(&results), "");
     }
 
     #[test]
