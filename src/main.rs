@@ -161,7 +161,8 @@ struct CheckArgs {
     #[arg(long)]
     reference: Option<String>,
     /// Candidate neighbour lists to check, with --points: pairs `i,j` as CSV or as a .npy
-    /// array of shape (M, 2), or CSR as JSON `{"offsets": [...], "ids": [...]}`.
+    /// array of shape (M, 2), or CSR as a .npz (arrays `offsets` and `ids`) or as JSON
+    /// `{"offsets": [...], "ids": [...]}`.
     #[arg(long, requires = "points")]
     lists: Option<PathBuf>,
     /// With --lists: what the verdict is computed on. `given` (default): the exact predicate
