@@ -4,10 +4,10 @@ description: >-
   given: identical or boundary passes, different fails the step (exit 1), bad input exit 2.
 inputs:
   points:
-    description: The point file (CSV with columns x, y, z; .npy of shape (N, 3); legacy VTK; PLY).
+    description: The point file (CSV with columns x, y, z; .npy of shape (N, 3) or a .npz holding it; legacy or XML VTK, uncompressed or zlib; PLY).
     required: true
   lists:
-    description: The candidate lists (CSV pairs i,j; .npy pairs of shape (M, 2); CSR JSON).
+    description: The candidate lists (CSV pairs i,j; .npy pairs of shape (M, 2); CSR as .npz or JSON).
     required: true
   radius:
     description: The support radius h, as your search used it.
