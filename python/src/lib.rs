@@ -6,8 +6,8 @@
 //! points) is a `ValueError` whose message names the argument or the row.
 
 use neighbench::neighbours::{
-    BruteForce, NeighbourFinder, NeighbourLists, Octree, SearchProblem, SnappedSearch, UniformGrid,
-    VerletList,
+    BruteForce, DEFAULT_LEAF_SIZE, DEFAULT_SKIN, NeighbourFinder, NeighbourLists, Octree,
+    SearchProblem, SnappedSearch, UniformGrid, VerletList,
 };
 use neighbench::verify::{
     JudgedOn, ListShape, Precision, VerifyOptions, lists_from_csr, lists_from_pair_ids,
@@ -40,8 +40,9 @@ fn finder_named(name: &str) -> PyResult<Box<dyn NeighbourFinder>> {
     Ok(match name {
         "cpu-brute" => Box::new(BruteForce),
         "cpu-grid" => Box::new(UniformGrid::with_cells_per_radius(1)),
-        "cpu-octree" => Box::new(Octree::new(32)),
-        "cpu-verlet" => Box::new(VerletList::new(0.25)),
+        // The defaults of the registry's finders (neighbench's `finders` command).
+        "cpu-octree" => Box::new(Octree::new(DEFAULT_LEAF_SIZE)),
+        "cpu-verlet" => Box::new(VerletList::new(DEFAULT_SKIN)),
         other => {
             return Err(value_error(format!(
                 "finder: `{other}` is not one of cpu-brute, cpu-grid, cpu-octree, cpu-verlet (the GPU finders are in the neighbench command)"
@@ -142,17 +143,22 @@ fn one_of<T: Copy>(argument: &str, given: &str, choices: &[(&str, T)]) -> PyResu
         })
 }
 
-/// CSR lists as (offsets, ids) little-endian u32 bytes.
+/// CSR lists as (offsets, ids) little-endian u32 bytes, each written once, straight into the
+/// Python object (gathering them into a `Vec` of bytes first took most of `find`'s time on
+/// large clouds).
 fn lists_as_bytes<'py>(
     py: Python<'py>,
     lists: &NeighbourLists,
-) -> (Bound<'py, PyBytes>, Bound<'py, PyBytes>) {
-    let bytes =
-        |values: &[u32]| -> Vec<u8> { values.iter().flat_map(|v| v.to_le_bytes()).collect() };
-    (
-        PyBytes::new(py, &bytes(&lists.offsets)),
-        PyBytes::new(py, &bytes(&lists.ids)),
-    )
+) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyBytes>)> {
+    let bytes = |values: &[u32]| {
+        PyBytes::new_with(py, 4 * values.len(), |buffer| {
+            for (bytes, value) in buffer.chunks_exact_mut(4).zip(values) {
+                bytes.copy_from_slice(&value.to_le_bytes());
+            }
+            Ok(())
+        })
+    };
+    Ok((bytes(&lists.offsets)?, bytes(&lists.ids)?))
 }
 
 /// `verify(points, radius, pairs | (offsets, ids), precision, points_as, against, radii, box)`:
@@ -245,7 +251,7 @@ fn find<'py>(
             finder.find(&input)
         })
         .map_err(value_error)?;
-    Ok(lists_as_bytes(py, &lists))
+    lists_as_bytes(py, &lists)
 }
 
 /// `bench(points, radius, finder, repeat)`: one untimed call, then `repeat` timed ones, as

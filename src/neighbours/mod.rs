@@ -26,9 +26,9 @@ pub use lists::{
     Comparison, MAX_PAIRS, MAX_REPORTED_DIFFERENCES, NeighbourLists, PairBounds,
     ParticleDifference, compare, refuse_too_many_pairs, sorted_difference,
 };
-pub use octree::Octree;
+pub use octree::{DEFAULT_LEAF_SIZE, Octree};
 pub use problem::{SearchProblem, SnappedSearch};
-pub use verlet::VerletList;
+pub use verlet::{DEFAULT_SKIN, VerletList};
 
 use crate::error::Error;
 use crate::lattice::{self, Lattice};

@@ -86,6 +86,11 @@ pub struct Octree {
     clock: PhaseClock,
 }
 
+/// The largest leaf of `cpu-octree` at its defaults, in particles: 64 (it was 32 until the
+/// four queries of a leaf came to share their candidate leaves, after which leaves of 64 were
+/// the faster). The registry's `leaf_size` and the Python module's octree both take it.
+pub const DEFAULT_LEAF_SIZE: usize = 64;
+
 impl Octree {
     /// An octree whose leaves hold at most `leaf_size` particles (at least 1).
     pub fn new(leaf_size: usize) -> Self {

@@ -33,6 +33,10 @@ pub struct VerletList {
     calls: u64,
 }
 
+/// The skin of `cpu-verlet` at its defaults, in support radii. The registry's `skin` and the
+/// Python module's Verlet list both take it.
+pub const DEFAULT_SKIN: f64 = 0.25;
+
 impl VerletList {
     /// A list whose candidates reach `skin` support radii beyond `h` (`skin >= 0`).
     pub fn new(skin: f64) -> Self {

@@ -142,7 +142,7 @@ pub const LEAF_SIZE: Parameter = Parameter {
         min: 1,
         max: 65_536,
     },
-    default: Some(64.0),
+    default: Some(crate::neighbours::DEFAULT_LEAF_SIZE as f64),
     doc: "the most particles an octree leaf holds",
     runs_only: false,
     test_values: &[1.0, 3.0, 32.0],
@@ -151,14 +151,18 @@ pub const LEAF_SIZE: Parameter = Parameter {
 };
 
 fn octree(values: &ParameterValues) -> Octree {
-    Octree::new(values.whole(LEAF_SIZE.name).unwrap_or(64) as usize)
+    Octree::new(
+        values
+            .whole(LEAF_SIZE.name)
+            .map_or(crate::neighbours::DEFAULT_LEAF_SIZE, |size| size as usize),
+    )
 }
 
 /// The Verlet list's skin, in support radii.
 pub const SKIN: Parameter = Parameter {
     name: "skin",
     kind: ParameterKind::Real { min: 0.0, max: 2.0 },
-    default: Some(0.25),
+    default: Some(crate::neighbours::DEFAULT_SKIN),
     doc: "how far beyond h the Verlet candidates reach, in support radii",
     runs_only: false,
     test_values: &[0.0, 0.05, 1.0],
@@ -167,7 +171,11 @@ pub const SKIN: Parameter = Parameter {
 };
 
 fn verlet(values: &ParameterValues) -> VerletList {
-    VerletList::new(values.get(SKIN.name).unwrap_or(0.25))
+    VerletList::new(
+        values
+            .get(SKIN.name)
+            .unwrap_or(crate::neighbours::DEFAULT_SKIN),
+    )
 }
 
 /// Cells per support radius of `gpu-grid`.
