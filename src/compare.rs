@@ -147,9 +147,36 @@ pub fn compare(a: &RunResults, b: &RunResults) -> Comparison {
 }
 
 /// The values of two runs that no machine changes, compared exactly at the steps both have:
-/// pairs, node visits, fronts and heights per record, and the check verdicts.
+/// what the configs simulate (scene but its sizes, SPH parameters, time step, seed,
+/// obstacles), pairs, node visits, fronts and heights per record, and the check verdicts.
 fn machine_independent_differences(a: &RunResults, b: &RunResults) -> Vec<String> {
     let mut differences = Vec::new();
+    // What is simulated, beside the sizes and the steps (a run of fewer sizes or steps still
+    // compares where both have them).
+    let scene = |results: &RunResults| {
+        let mut scene = results.config["scene"].clone();
+        if let Some(fields) = scene.as_object_mut() {
+            fields.remove("particles");
+        }
+        scene
+    };
+    let mut other: Vec<&str> = Vec::new();
+    if scene(a) != scene(b) {
+        other.push("scene");
+    }
+    for key in ["sph", "time_step", "seed", "obstacles"] {
+        // A file written before a key was recorded says nothing of it.
+        let (x, y) = (&a.config[key], &b.config[key]);
+        if !x.is_null() && !y.is_null() && x != y {
+            other.push(key);
+        }
+    }
+    if !other.is_empty() {
+        differences.push(format!(
+            "the configs simulate other things: their {} differ",
+            other.join(", ")
+        ));
+    }
     for run_a in &a.runs {
         let Some(run_b) = b
             .runs

@@ -769,6 +769,20 @@ fn compare_exits_non_zero_on_a_planted_regression_and_a_changed_result() {
         stdout.contains("DIFFER") && stdout.contains("pairs at step"),
         "{stdout}"
     );
+    // Another gas stiffness and another seed simulate other things, whatever the records say;
+    // fewer sizes compare where both have them.
+    let mut other = original.clone();
+    other["config"]["sph"]["gas_stiffness"] = serde_json::json!(1234.0);
+    other["config"]["seed"] = serde_json::json!(99);
+    other["config"]["scene"]["particles"] = serde_json::json!([100]);
+    let other = write("other.json", &other);
+    let output = compare(&other, &["--threshold", "0.1"]);
+    assert_eq!(output.status.code(), Some(1));
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        stdout.contains("the configs simulate other things: their sph, seed differ"),
+        "{stdout}"
+    );
 }
 
 #[test]
