@@ -86,9 +86,11 @@ pub struct Octree {
     clock: PhaseClock,
 }
 
-/// The largest leaf of `cpu-octree` at its defaults, in particles: 64 (it was 32 until the
-/// four queries of a leaf came to share their candidate leaves, after which leaves of 64 were
-/// the faster). The registry's `leaf_size` and the Python module's octree both take it.
+/// The largest leaf of `cpu-octree` at its defaults, in particles: 64. A node splits into
+/// eight, so on the held-out lattices a limit of 32 split nodes of about 35 particles into
+/// leaves of about 4, where any limit from 48 to 128 kept them (commit 34c553c: 64 was never
+/// slower than 32, 96 lost the splash). The registry's `leaf_size` and the Python module's
+/// octree both take it.
 pub const DEFAULT_LEAF_SIZE: usize = 64;
 
 impl Octree {
