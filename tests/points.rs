@@ -460,6 +460,11 @@ fn broken_xml_vtk_is_refused_naming_what_is_wrong() {
             "zlib block 0 does not inflate",
         ),
         (
+            // A count of blocks no file holds: refused, not an overflow.
+            zlib([u32::MAX, 48, 0], &[deflate(&points)]),
+            "declares 4294967295 zlib blocks, more than its header holds",
+        ),
+        (
             zlib(
                 [2, 32, 16],
                 &[deflate(&points[..30]), deflate(&points[32..])],

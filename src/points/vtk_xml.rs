@@ -286,9 +286,11 @@ fn inflate_blocks(block: &[u8], needed: usize, layout: Layout) -> Result<Vec<u8>
             "declares {total} bytes in {blocks} zlib blocks; the points need {needed}"
         ));
     }
-    let mut at = (3 + blocks)
-        .checked_mul(layout.header_bytes)
-        .ok_or("declares more zlib blocks than a file holds")?;
+    let mut at = blocks
+        .checked_add(3)
+        .and_then(|words| words.checked_mul(layout.header_bytes))
+        .filter(|&header| header <= block.len())
+        .ok_or_else(|| format!("declares {blocks} zlib blocks, more than its header holds"))?;
     let mut data = Vec::with_capacity(needed);
     for index in 0..blocks {
         if data.len() >= needed {
