@@ -1,13 +1,14 @@
 //! `neighbench._native`: the Python extension behind `neighbench/__init__.py`. It takes
 //! NumPy arrays through the buffer protocol (float64 points, int64 ids, C order, which the
 //! Python wrapper makes them) and gives back results as JSON text (a verification, a bench)
-//! or little-endian bytes (CSR lists) that the wrapper views as NumPy arrays without a copy.
+//! or buffers of little-endian u32 (CSR lists) that the wrapper views as NumPy arrays, the
+//! lists never copied.
 //! Every refusal of the library (a bad shape, an id out of range, a radius too small for the
 //! points) is a `ValueError` whose message names the argument or the row.
 
 use neighbench::neighbours::{
-    BruteForce, DEFAULT_LEAF_SIZE, DEFAULT_SKIN, NeighbourFinder, NeighbourLists, Octree,
-    SearchProblem, SnappedSearch, UniformGrid, VerletList,
+    BruteForce, DEFAULT_LEAF_SIZE, DEFAULT_SKIN, NeighbourFinder, Octree, SearchProblem,
+    SnappedSearch, UniformGrid, VerletList,
 };
 use neighbench::verify::{
     JudgedOn, ListShape, Precision, VerifyOptions, lists_from_csr, lists_from_pair_ids,
@@ -16,7 +17,6 @@ use neighbench::verify::{
 use pyo3::buffer::PyBuffer;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyBytes;
 
 /// A refusal of the library as the `ValueError` Python callers expect.
 fn value_error(error: impl std::fmt::Display) -> PyErr {
@@ -143,22 +143,54 @@ fn one_of<T: Copy>(argument: &str, given: &str, choices: &[(&str, T)]) -> PyResu
         })
 }
 
-/// CSR lists as (offsets, ids) little-endian u32 bytes, each written once, straight into the
-/// Python object (gathering them into a `Vec` of bytes first took most of `find`'s time on
-/// large clouds).
-fn lists_as_bytes<'py>(
-    py: Python<'py>,
-    lists: &NeighbourLists,
-) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyBytes>)> {
-    let bytes = |values: &[u32]| {
-        PyBytes::new_with(py, 4 * values.len(), |buffer| {
-            for (bytes, value) in buffer.chunks_exact_mut(4).zip(values) {
-                bytes.copy_from_slice(&value.to_le_bytes());
-            }
+/// u32 values that Rust computed, lent to Python through the buffer protocol as their
+/// little-endian bytes, with no copy: the wrapper views them with `np.frombuffer`, and the
+/// view keeps this object, and so the values, alive. A copy into a `bytes` object took a
+/// quarter of `find`'s time on the splash (73 MB of lists, 70 ms, nearly all of it page
+/// faults of the new object).
+#[pyclass(frozen, module = "neighbench._native")]
+struct LittleEndianU32 {
+    values: Vec<u32>,
+}
+
+impl LittleEndianU32 {
+    fn new(mut values: Vec<u32>) -> Self {
+        // Nothing to do on a little-endian machine; a big-endian one swaps each value.
+        for value in &mut values {
+            *value = value.to_le();
+        }
+        Self { values }
+    }
+}
+
+#[pymethods]
+impl LittleEndianU32 {
+    /// A read-only view of the values' bytes (`PyBuffer_FillInfo` takes a reference to this
+    /// object for the view's life and refuses a writable request).
+    unsafe fn __getbuffer__(
+        slf: Bound<'_, Self>,
+        view: *mut pyo3::ffi::Py_buffer,
+        flags: std::ffi::c_int,
+    ) -> PyResult<()> {
+        let values = &slf.get().values;
+        // SAFETY: `view` is the caller's buffer to fill; the values live as long as this
+        // object, which the view holds, and a frozen class never changes them.
+        let filled = unsafe {
+            pyo3::ffi::PyBuffer_FillInfo(
+                view,
+                slf.as_ptr(),
+                values.as_ptr() as *mut std::ffi::c_void,
+                (4 * values.len()) as pyo3::ffi::Py_ssize_t,
+                1,
+                flags,
+            )
+        };
+        if filled == 0 {
             Ok(())
-        })
-    };
-    Ok((bytes(&lists.offsets)?, bytes(&lists.ids)?))
+        } else {
+            Err(PyErr::fetch(slf.py()))
+        }
+    }
 }
 
 /// `verify(points, radius, pairs | (offsets, ids), precision, points_as, against, radii, box)`:
@@ -229,18 +261,18 @@ fn verify(
 }
 
 /// `find(points, radius, finder, against, radii, box)`: the finder's CSR lists on the snapped
-/// points, as bytes.
+/// points, as two objects whose buffers are the offsets' and the ids' little-endian bytes.
 #[pyfunction]
 #[pyo3(signature = (points, radius, finder="cpu-grid", against=None, radii=None, periodic_box=None))]
-fn find<'py>(
-    py: Python<'py>,
+fn find(
+    py: Python<'_>,
     points: PyBuffer<f64>,
     radius: Option<f64>,
     finder: &str,
     against: Option<PyBuffer<f64>>,
     radii: Option<PyBuffer<f64>>,
     periodic_box: Option<[f64; 3]>,
-) -> PyResult<(Bound<'py, PyBytes>, Bound<'py, PyBytes>)> {
+) -> PyResult<(LittleEndianU32, LittleEndianU32)> {
     let problem = Problem::new(py, &points, radius, against, radii, periodic_box)?;
     let mut finder = finder_named(finder)?;
     let snapped = problem.snapped()?;
@@ -251,7 +283,10 @@ fn find<'py>(
             finder.find(&input)
         })
         .map_err(value_error)?;
-    lists_as_bytes(py, &lists)
+    Ok((
+        LittleEndianU32::new(lists.offsets),
+        LittleEndianU32::new(lists.ids),
+    ))
 }
 
 /// `bench(points, radius, finder, repeat)`: one untimed call, then `repeat` timed ones, as

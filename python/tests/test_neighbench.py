@@ -81,6 +81,23 @@ def test_find_returns_csr_lists_equal_to_a_brute_force_search(cloud, finder):
     assert abs(len(found) - len(brute_pairs(points, radius))) <= 2
 
 
+def test_found_lists_are_read_only_views_that_outlive_every_other_reference(cloud):
+    import gc
+
+    points, radius = cloud
+    offsets, ids = neighbench.find(points, radius)
+    copies = offsets.copy(), ids.copy()
+    assert not offsets.flags.writeable and not ids.flags.writeable
+    with pytest.raises(ValueError):
+        ids[0] = 1
+    # Other searches allocate and free lists meanwhile; the views keep their own.
+    for _ in range(3):
+        neighbench.find(points * 0.5, radius)
+    gc.collect()
+    assert np.array_equal(offsets, copies[0]) and np.array_equal(ids, copies[1])
+    assert offsets.dtype == np.dtype("<u4") and offsets[-1] == len(ids)
+
+
 @pytest.mark.parametrize("finder", neighbench.FINDERS)
 def test_find_lists_are_identical_on_the_points_it_searched(finder):
     # The README's cloud: its snapped search differs from the points as given at a few pairs
