@@ -13,7 +13,8 @@ Points are a NumPy array of shape (N, 3); ids are file order, row i being partic
   ("identical", "boundary" or "different"), ``passed``, the counts, ``band``, ``computed_on``
   and the first differences with their distances.
 - ``find(points, radius, finder="cpu-grid")`` returns a finder's CSR lists ``(offsets, ids)``
-  as NumPy uint32 arrays. neighbench's finders search the points snapped onto its exact
+  as NumPy uint32 arrays, read-only views of the lists neighbench computed (never copied;
+  ``.copy()`` gives a writable array). neighbench's finders search the points snapped onto its exact
   lattice of spacing ``q = 2**ceil(log2(h / 2048))`` (see its design notes), so pairs within
   about 1e-3 h of h may differ from a search on the points as given: on 1,000 random points
   in a unit cube with h = 0.1, most clouds have a few. ``verify(..., points_as="snapped")``
