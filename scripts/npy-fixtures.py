@@ -4,7 +4,10 @@ reader is tested on files it did not write: 300 random points in f64 (C order), 
 points in f32 Fortran order, a CSV of them with extra columns in another order, and their
 neighbour pairs within RADIUS found by brute force in f64 (d^2 <= h^2), as ordered int64 pairs
 and as unordered uint32 pairs (i < j); and .npz archives: the points alone (numpy.savez) and
-the lists as CSR offsets and ids (numpy.savez_compressed, deflated).
+the lists as CSR offsets and ids (numpy.savez_compressed, deflated). Record arrays too: the
+points as fields x, y (big-endian), z among others (an int64 id, text, a flag, a half float,
+padding of an aligned dtype), and as a float32 3-vector field `pos` beside `vel` and `mass`;
+and the ordered pairs as fields i, j, which a pairs reader refuses.
 
     python3 scripts/npy-fixtures.py tests/fixtures/npy
 """
@@ -35,6 +38,23 @@ def main(folder: Path) -> None:
     np.savez(folder / "points.npz", points=points)
     offsets = np.concatenate([[0], np.cumsum(within.sum(axis=1))]).astype(np.uint32)
     np.savez_compressed(folder / "lists-csr.npz", offsets=offsets, ids=j.astype(np.int32))
+    mixed = np.dtype(
+        [("id", "<i8"), ("flag", "?"), ("x", "<f8"), ("name", "<U5"), ("y", ">f8"),
+         ("h", "<f2"), ("z", "<f8")],
+        align=True,
+    )
+    records = np.zeros(len(points), dtype=mixed)
+    records["id"] = np.arange(len(points))
+    records["name"] = "water"
+    records["x"], records["y"], records["z"] = points.T
+    np.save(folder / "points-records.npy", records)
+    vectors = np.zeros(len(points), dtype=[("pos", "<f4", (3,)), ("vel", "<f4", (3,)), ("mass", "<f8")])
+    vectors["pos"] = points
+    vectors["mass"] = 1.0
+    np.save(folder / "points-records-pos.npy", vectors)
+    pair_records = np.zeros(len(i), dtype=[("i", "<i8"), ("j", "<i8")])
+    pair_records["i"], pair_records["j"] = i, j
+    np.save(folder / "pairs-records.npy", pair_records)
     print(f"{len(points)} points, {len(i)} ordered pairs within {RADIUS}")
 
 

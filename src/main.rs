@@ -83,8 +83,8 @@ enum Command {
     Check(CheckArgs),
     /// Times finders on a point file: one untimed call, then --repeat timed calls each.
     Bench {
-        /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3), legacy or XML VTK
-        /// or PLY.
+        /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3) or with fields x,
+        /// y, z, legacy or XML VTK or PLY.
         #[arg(long)]
         points: PathBuf,
         /// The support radius h (or --radii, one per point).
@@ -142,8 +142,8 @@ enum Command {
 struct CheckArgs {
     /// A config file (bench-configs/*.json); omit when using --points.
     config: Option<PathBuf>,
-    /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3), legacy or XML VTK or
-    /// PLY (ids in file order).
+    /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3) or with fields x, y,
+    /// z, legacy or XML VTK or PLY (ids in file order).
     #[arg(long, conflicts_with = "config")]
     points: Option<PathBuf>,
     /// The support radius h, with --points (or --radii, one per point).

@@ -499,11 +499,13 @@ fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
     let points = fixtures.join("points.npy");
     let csv = fixtures.join("points-extra-columns.csv");
     let archive = fixtures.join("points.npz");
+    let records = fixtures.join("points-records.npy");
     for (points, lists) in [
         (&points, "pairs-ordered.npy"),
         (&points, "pairs-unordered.npy"),
         (&csv, "pairs-ordered.npy"),
         (&archive, "lists-csr.npz"),
+        (&records, "pairs-unordered.npy"),
     ] {
         let (code, stderr, report) = check(points, "0.125", &fixtures.join(lists), &[]);
         assert_eq!(code, 0, "{} with {lists}: {stderr}", points.display());
@@ -527,6 +529,18 @@ fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
     let single: Vec<[f64; 3]> = read.iter().map(|p| p.map(|v| v as f32 as f64)).collect();
     let fortran = neighbench::points::read_points(&fixtures.join("points-f4-fortran.npy")).unwrap();
     assert_eq!(fortran, single, "Fortran order is read row by row");
+    // Record arrays: fields x, y (big-endian) and z among an id, text, a flag, a half float and
+    // an aligned dtype's padding; and a float32 3-vector field `pos` beside `vel` and `mass`.
+    assert_eq!(neighbench::points::read_points(&records).unwrap(), read);
+    let vectors = neighbench::points::read_points(&fixtures.join("points-records-pos.npy"));
+    assert_eq!(vectors.unwrap(), single, "the field pos, in float32");
+    // Pairs as a record array are refused by name, not read as two columns by chance.
+    let (code, stderr, _) = check(&points, "0.125", &fixtures.join("pairs-records.npy"), &[]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("structured array with the fields i, j"),
+        "{stderr}"
+    );
     // A pair file given as points, and points given as pairs, are refused by shape.
     let (code, stderr, _) = check(&fixtures.join("pairs-ordered.npy"), "0.125", &points, &[]);
     assert_eq!(code, 2, "{stderr}");

@@ -1,5 +1,5 @@
 //! Property tests that feed random bytes and random near-valid mutations to every reader of
-//! user input: point files (CSV, VTK, PLY), configs, candidate lists and results files. Every
+//! user input: point files (CSV, VTK, PLY, NumPy arrays and record arrays), configs, candidate lists and results files. Every
 //! input must be accepted or refused with an error, never a panic. `NEIGHBENCH_FUZZ_CASES`
 //! sets the cases per property (default 2,000; more for a longer hunt).
 
@@ -26,12 +26,47 @@ const CONFIG: &str = r#"{"name": "f", "scene": {"kind": "dam_break", "particles"
 const PAIRS: &str = "i,j\n0,1\n1,0\n1,2\n2,1\n";
 const CSR: &str = r#"{"offsets": [0, 1, 3, 4], "ids": [1, 0, 2, 1]}"#;
 
+/// A `.npy` file of `header` (version 1) and `body`.
+fn npy(header: &str, body: &[u8]) -> Vec<u8> {
+    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+    bytes.extend((header.len() as u16).to_le_bytes());
+    bytes.extend(header.as_bytes());
+    bytes.extend(body);
+    bytes
+}
+
+/// A plain `.npy` of points: 2 × 3 `<f8` in Fortran order.
+fn npy_points() -> &'static [u8] {
+    static FILE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    FILE.get_or_init(|| {
+        let body: Vec<u8> = (0..6).flat_map(|k| (k as f64).to_le_bytes()).collect();
+        npy(
+            "{'descr': '<f8', 'fortran_order': True, 'shape': (2, 3), }\n",
+            &body,
+        )
+    })
+}
+
+/// A record array of 2 points: a float h, a big-endian id, padding, text and a 3-vector `pos`.
+fn npy_records() -> &'static [u8] {
+    static FILE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    FILE.get_or_init(|| {
+        let header = "{'descr': [('h', '<f8'), ('id', '>i4'), ('', '|V3'), ('tag', '<U2'), ('pos', '<f4', (3,))], 'fortran_order': False, 'shape': (2,), }\n";
+        npy(header, &[1u8; 70])
+    })
+}
+
 /// A mutation of `valid`: bytes replaced, removed or inserted at random places.
 fn mutated(valid: &'static str) -> impl Strategy<Value = Vec<u8>> {
+    mutated_bytes(valid.as_bytes())
+}
+
+/// [`mutated`] for bytes that need not be text.
+fn mutated_bytes(valid: &'static [u8]) -> impl Strategy<Value = Vec<u8>> {
     let length = valid.len();
     proptest::collection::vec((0..length.max(1), any::<u8>(), 0..3u8), 1..8).prop_map(
         move |edits| {
-            let mut bytes = valid.as_bytes().to_vec();
+            let mut bytes = valid.to_vec();
             for (at, byte, kind) in edits {
                 let at = at.min(bytes.len());
                 match kind {
@@ -78,6 +113,17 @@ proptest! {
     }
 
     #[test]
+    fn mutated_numpy_arrays_never_panic(
+        plain in mutated_bytes(npy_points()),
+        records in mutated_bytes(npy_records()),
+    ) {
+        for bytes in [&plain, &records] {
+            let _ = parse_points(bytes, PointFormat::Npy, "fuzz.npy");
+            let _ = neighbench::verify::parse_pairs_npy(bytes, 3, "fuzz.npy");
+        }
+    }
+
+    #[test]
     fn mutated_configs_and_lists_never_panic(
         config in mutated(CONFIG),
         pairs in mutated(PAIRS),
@@ -110,6 +156,16 @@ fn the_valid_inputs_the_mutations_start_from_are_valid() {
     );
     assert_eq!(
         parse_points(PLY.as_bytes(), PointFormat::Ply, "v")
+            .unwrap()
+            .len(),
+        2
+    );
+    assert_eq!(
+        parse_points(npy_points(), PointFormat::Npy, "v").unwrap(),
+        [[0.0, 2.0, 4.0], [1.0, 3.0, 5.0]]
+    );
+    assert_eq!(
+        parse_points(npy_records(), PointFormat::Npy, "v")
             .unwrap()
             .len(),
         2

@@ -2,8 +2,11 @@
 //! without a text round trip: a point file of shape (N, 3) and a pairs file of shape (M, 2).
 //! Versions 1 to 3 of the format are read, in either byte order and either memory order, for
 //! the element types a coordinate or an id comes in (`f4`, `f8`, `i4`, `i8`, `u4`, `u8`).
-//! Everything is checked against the file's length with checked arithmetic, and an error
-//! names the byte offset or the header field.
+//! A structured array of records (`numpy.save` of a record array, or of a pandas frame's
+//! `to_records`) reads as a table of named columns, one a numeric field (a field of shape (3,)
+//! named `pos` gives the columns `pos:0` to `pos:2`), other fields skipped, as a CSV's other
+//! columns are. Everything is checked against the file's length with checked arithmetic, and an
+//! error names the byte offset or the header field.
 
 use crate::error::InputError;
 
@@ -24,16 +27,20 @@ pub enum NpyValues {
 pub struct NpyArray {
     /// Its shape, outermost first.
     pub shape: Vec<usize>,
-    /// Its element type as the header names it (`<f8`).
+    /// Its element type as the header names it (`<f8`, or a structured array's list of fields).
     pub descr: String,
     /// Its values, row-major whatever the file's order.
     pub values: NpyValues,
+    /// For a structured array, the name of each column (shape (N, columns)); empty for a
+    /// plain array.
+    pub columns: Vec<String>,
 }
 
 impl NpyArray {
     /// The shape as `(a, b)` where the array is two-dimensional with `columns` columns, or an
     /// error naming what it is instead (`what`: "points of shape (N, 3)").
     pub fn rows_of(&self, columns: usize, what: &str, source: &str) -> Result<usize, InputError> {
+        self.refuse_structured(what, source)?;
         match self.shape[..] {
             [rows, c] if c == columns => Ok(rows),
             _ => Err(InputError::new(
@@ -52,6 +59,39 @@ impl NpyArray {
     }
 }
 
+impl NpyArray {
+    /// An error where the array is structured (records of named fields), for a reader that
+    /// takes only a plain array: `what` says what it needs.
+    pub fn refuse_structured(&self, what: &str, source: &str) -> Result<(), InputError> {
+        if self.columns.is_empty() {
+            return Ok(());
+        }
+        Err(InputError::new(
+            source,
+            "descr",
+            format!(
+                "is a structured array with the fields {}; {what}",
+                self.columns.join(", ")
+            ),
+        ))
+    }
+}
+
+/// One field of a structured array's records.
+#[derive(Debug, Clone, PartialEq)]
+struct Field {
+    name: String,
+    /// Byte order, kind and size of its elements, where they are a type this reader decodes;
+    /// `None` for one it skips (text, booleans, half floats, padding).
+    element: Option<(bool, char, usize)>,
+    /// Bytes per element.
+    size: usize,
+    /// Elements per record (the product of a sub-array field's shape; 1 for a scalar).
+    components: usize,
+    /// Where it starts in a record.
+    offset: usize,
+}
+
 /// What a `.npy` header says, checked against the file's length.
 struct Header {
     descr: String,
@@ -66,16 +106,23 @@ struct Header {
     count: usize,
     /// Where the data starts.
     data_start: usize,
+    /// A structured array's fields (its records `size` bytes each, `count` of them); empty
+    /// for a plain array.
+    fields: Vec<Field>,
 }
 
 /// Parses the bytes of a `.npy` file; `source` names it in errors.
 pub fn parse_npy(bytes: &[u8], source: &str) -> Result<NpyArray, InputError> {
     let header = read_header(bytes, source)?;
+    if !header.fields.is_empty() {
+        return decode_records(&bytes[header.data_start..], header, source);
+    }
     let values = decode(&bytes[header.data_start..], &header, source)?;
     Ok(NpyArray {
         shape: header.shape,
         descr: header.descr,
         values,
+        columns: Vec::new(),
     })
 }
 
@@ -123,6 +170,9 @@ fn header_text<'a>(bytes: &'a [u8], source: &str) -> Result<(&'a str, usize), In
 fn read_header(bytes: &[u8], source: &str) -> Result<Header, InputError> {
     let error = |field: &str, message: String| InputError::new(source, field, message);
     let (header, data_start) = header_text(bytes, source)?;
+    if let Some(list) = after_key(header, "descr").filter(|rest| rest.starts_with('[')) {
+        return read_structured_header(header, list, data_start, bytes.len(), source);
+    }
     let descr = quoted_value(header, "descr")
         .ok_or_else(|| error("header", format!("names no 'descr': `{}`", header.trim())))?;
     let fortran_order = match word_value(header, "fortran_order") {
@@ -176,7 +226,249 @@ fn read_header(bytes: &[u8], source: &str) -> Result<Header, InputError> {
         size,
         count,
         data_start,
+        fields: Vec::new(),
     })
+}
+
+/// The header of a structured array, whose `descr` is the list of fields that begins `list`:
+/// one-dimensional, its records' fields laid end to end as NumPy writes them (padding as
+/// fields of its own), the data's length checked.
+fn read_structured_header(
+    header: &str,
+    list: &str,
+    data_start: usize,
+    file_length: usize,
+    source: &str,
+) -> Result<Header, InputError> {
+    let error = |field: &str, message: String| InputError::new(source, field, message);
+    let (fields, descr) = parse_fields(list).map_err(|message| error("descr", message))?;
+    let shape = shape_value(header)
+        .ok_or_else(|| error("header", format!("names no 'shape': `{}`", header.trim())))?;
+    let [count] = shape[..] else {
+        return Err(error(
+            "shape",
+            format!("is {shape:?}; a structured array must be one-dimensional, a record a point"),
+        ));
+    };
+    let record = fields
+        .last()
+        .map_or(0, |f| f.offset + f.size * f.components);
+    if record == 0 {
+        return Err(error("descr", format!("has records of 0 bytes: `{descr}`")));
+    }
+    let expected = count
+        .checked_mul(record)
+        .ok_or_else(|| error("shape", "holds more bytes than memory can".into()))?;
+    if file_length - data_start != expected {
+        return Err(error(
+            &format!("byte {data_start}"),
+            format!(
+                "{count} records of {record} bytes need {expected} bytes of data, the file has {}",
+                file_length - data_start
+            ),
+        ));
+    }
+    Ok(Header {
+        descr,
+        fortran_order: false,
+        shape,
+        little_endian: true,
+        kind: 'V',
+        size: record,
+        count,
+        data_start,
+        fields,
+    })
+}
+
+/// The fields of a structured `descr`, `[('x', '<f8'), ('pos', '<f4', (3,)), ...]` at the start
+/// of `text`, at their offsets, and the list's text; or what is wrong with it.
+fn parse_fields(text: &str) -> Result<(Vec<Field>, String), String> {
+    let end = text
+        .find(']')
+        .ok_or("has a list of fields that never ends")?;
+    let list = &text[..=end];
+    let mut rest = text[1..end].trim_start();
+    let mut fields = Vec::new();
+    let mut offset = 0usize;
+    while !rest.is_empty() {
+        let body = rest
+            .strip_prefix('(')
+            .ok_or_else(|| format!("has a field that is not a tuple: `{list}`"))?;
+        let close = matching_close(body)
+            .ok_or_else(|| format!("has a field tuple that never ends: `{list}`"))?;
+        let field = field_of(&body[..close], offset).ok_or_else(|| {
+            format!(
+                "has a field this reader cannot read: `({}`",
+                &body[..=close]
+            )
+        })?;
+        offset = field
+            .size
+            .checked_mul(field.components)
+            .and_then(|bytes| bytes.checked_add(offset))
+            .ok_or("has records larger than memory can hold")?;
+        fields.push(field);
+        rest = body[close + 1..].trim_start();
+        rest = rest.strip_prefix(',').unwrap_or(rest).trim_start();
+    }
+    if fields.is_empty() {
+        return Err("is a structured array with no fields".into());
+    }
+    Ok((fields, list.to_string()))
+}
+
+/// Where the parenthesis that closes the tuple `body` opens (after its `(`) ends.
+fn matching_close(body: &str) -> Option<usize> {
+    let mut depth = 0usize;
+    for (k, c) in body.char_indices() {
+        match c {
+            '(' | '[' => depth += 1,
+            ')' | ']' if depth > 0 => depth -= 1,
+            ')' => return Some(k),
+            _ => {}
+        }
+    }
+    None
+}
+
+/// A field from its tuple's inside, `'name', '<f8'` or `'name', '<f4', (3,)`, at `offset`; `None`
+/// for a nested record, a field with a title, or a type whose size is not written.
+fn field_of(inside: &str, offset: usize) -> Option<Field> {
+    let (name, rest) = quoted_prefix(inside.trim_start())?;
+    let rest = rest.trim_start().strip_prefix(',')?.trim_start();
+    let (descr, rest) = quoted_prefix(rest)?;
+    let rest = rest.trim_start();
+    let components = match rest.strip_prefix(',').map(str::trim) {
+        None | Some("") => 1,
+        Some(shape) => {
+            let dims = shape.trim_start_matches('(').trim_end_matches(')');
+            dims.split(',')
+                .map(str::trim)
+                .filter(|d| !d.is_empty())
+                .try_fold(1usize, |total, d| total.checked_mul(d.parse().ok()?))?
+        }
+    };
+    let element = element_type(&descr);
+    let size = match element {
+        Some((_, _, size)) => size,
+        None => skipped_size(&descr)?,
+    };
+    Some(Field {
+        name,
+        element,
+        size,
+        components,
+        offset,
+    })
+}
+
+/// A quoted string at the start of `text` and what follows it.
+fn quoted_prefix(text: &str) -> Option<(String, &str)> {
+    let quote = text.chars().next().filter(|c| *c == '\'' || *c == '"')?;
+    let body = &text[1..];
+    let end = body.find(quote)?;
+    Some((body[..end].to_string(), &body[end + 1..]))
+}
+
+/// The bytes of an element of a type this reader skips in a record: `|V4` (padding), `|b1`,
+/// `<f2`, `|S5` (5 bytes), `<U8` (8 characters of 4 bytes), `<M8[ns]`.
+fn skipped_size(descr: &str) -> Option<usize> {
+    let mut chars = descr.chars();
+    let _order = chars
+        .next()
+        .filter(|c| matches!(c, '<' | '>' | '=' | '|'))?;
+    let kind = chars.next()?;
+    let digits: String = chars.take_while(|c| c.is_ascii_digit()).collect();
+    let count: usize = digits.parse().ok()?;
+    match kind {
+        'U' => count.checked_mul(4),
+        'b' | 'i' | 'u' | 'f' | 'c' | 'S' | 'a' | 'V' | 'M' | 'm' => Some(count),
+        _ => None,
+    }
+}
+
+/// A structured array's numeric fields as columns, record by record: floats if any of them is
+/// one (integers widened), else integers, an unsigned one of 2^63 or more refused as the plain
+/// reader refuses it.
+fn decode_records(body: &[u8], header: Header, source: &str) -> Result<NpyArray, InputError> {
+    let record = header.size;
+    let numeric: Vec<&Field> = header
+        .fields
+        .iter()
+        .filter(|f| f.element.is_some())
+        .collect();
+    let mut columns = Vec::new();
+    for field in &numeric {
+        if field.components == 1 {
+            columns.push(field.name.clone());
+        } else {
+            columns.extend((0..field.components).map(|k| format!("{}:{k}", field.name)));
+        }
+    }
+    let any_float = numeric
+        .iter()
+        .any(|f| matches!(f.element, Some((_, 'f', _))));
+    let mut floats = Vec::new();
+    let mut integers = Vec::new();
+    for r in 0..header.count {
+        for field in &numeric {
+            let (little_endian, kind, size) = field.element.expect("numeric");
+            for k in 0..field.components {
+                let at = r * record + field.offset + k * size;
+                let value = element_value(&body[at..at + size], little_endian, kind);
+                match value {
+                    Element::Float(v) => floats.push(v),
+                    Element::Integer(v) if any_float => floats.push(v as f64),
+                    Element::Integer(v) => integers.push(i64::try_from(v).map_err(|_| {
+                        InputError::new(
+                            source,
+                            format!("byte {}", header.data_start + at),
+                            format!("{v} is beyond the ids this reader takes"),
+                        )
+                    })?),
+                }
+            }
+        }
+    }
+    let values = if any_float {
+        NpyValues::Float(floats)
+    } else {
+        NpyValues::Integer(integers)
+    };
+    Ok(NpyArray {
+        shape: vec![header.count, columns.len()],
+        descr: header.descr,
+        values,
+        columns,
+    })
+}
+
+/// One decoded element.
+enum Element {
+    Float(f64),
+    Integer(i128),
+}
+
+/// The element in `bytes` (4 or 8 of them) of byte order `little_endian` and `kind`.
+fn element_value(bytes: &[u8], little_endian: bool, kind: char) -> Element {
+    let mut raw = [0u8; 8];
+    if little_endian {
+        raw[..bytes.len()].copy_from_slice(bytes);
+    } else {
+        for (slot, byte) in raw[..bytes.len()].iter_mut().zip(bytes.iter().rev()) {
+            *slot = *byte;
+        }
+    }
+    let four = [raw[0], raw[1], raw[2], raw[3]];
+    match (kind, bytes.len()) {
+        ('f', 4) => Element::Float(f32::from_le_bytes(four) as f64),
+        ('f', _) => Element::Float(f64::from_le_bytes(raw)),
+        ('i', 4) => Element::Integer(i32::from_le_bytes(four) as i128),
+        ('i', _) => Element::Integer(i64::from_le_bytes(raw) as i128),
+        (_, 4) => Element::Integer(u32::from_le_bytes(four) as i128),
+        _ => Element::Integer(u64::from_le_bytes(raw) as i128),
+    }
 }
 
 /// The values of `body`, the data `header` describes, row-major.
@@ -380,6 +672,77 @@ mod tests {
         assert_eq!(
             parse_npy(&pairs, "p.npy").unwrap().values,
             NpyValues::Integer(vec![1, 2, 3, 4])
+        );
+    }
+
+    /// A record of `<f8` x, `>i4` id, 3 bytes of padding, `<U2` tag and a `<f4` (2,) vector
+    /// `v`, as NumPy lays one out.
+    fn record(x: f64, id: i32, v: [f32; 2]) -> Vec<u8> {
+        let mut bytes = x.to_le_bytes().to_vec();
+        bytes.extend(id.to_be_bytes());
+        bytes.extend([0; 3]);
+        bytes.extend([b'a', 0, 0, 0, b'b', 0, 0, 0]);
+        v.iter().for_each(|value| bytes.extend(value.to_le_bytes()));
+        bytes
+    }
+
+    const RECORD_DESCR: &str =
+        "[('x', '<f8'), ('id', '>i4'), ('', '|V3'), ('tag', '<U2'), ('v', '<f4', (2,))]";
+
+    #[test]
+    fn record_arrays_read_as_named_columns_skipping_what_is_not_numeric() {
+        let header =
+            format!("{{'descr': {RECORD_DESCR}, 'fortran_order': False, 'shape': (2,), }}\n");
+        let body = [record(0.5, 7, [1.5, -2.0]), record(-3.0, -1, [0.25, 8.0])].concat();
+        let array = parse_npy(&file(&header, &body), "r.npy").unwrap();
+        assert_eq!(array.columns, ["x", "id", "v:0", "v:1"]);
+        assert_eq!(array.shape, [2, 4]);
+        assert_eq!(
+            array.values,
+            NpyValues::Float(vec![0.5, 7.0, 1.5, -2.0, -3.0, -1.0, 0.25, 8.0])
+        );
+        // Integer fields alone stay integers.
+        let ids = file(
+            "{'descr': [('i', '<u4'), ('j', '<i8')], 'fortran_order': False, 'shape': (1,), }\n",
+            &[3u32.to_le_bytes().to_vec(), (-4i64).to_le_bytes().to_vec()].concat(),
+        );
+        let array = parse_npy(&ids, "r.npy").unwrap();
+        assert_eq!(array.values, NpyValues::Integer(vec![3, -4]));
+        // A reader of plain arrays refuses it, naming the fields.
+        let error = array
+            .rows_of(2, "pairs must be (M, 2)", "r.npy")
+            .unwrap_err();
+        assert_eq!(error.field, "descr");
+        assert!(error.message.contains("fields i, j"), "{error}");
+        // Records that the data does not hold, nested records, and a shape of two dimensions
+        // are refused.
+        let short = file(&header, &body[..40]);
+        assert!(
+            parse_npy(&short, "r.npy")
+                .unwrap_err()
+                .message
+                .contains("2 records of 31 bytes")
+        );
+        let nested = file(
+            "{'descr': [('a', [('b', '<f8')])], 'fortran_order': False, 'shape': (1,), }\n",
+            &[0; 8],
+        );
+        assert_eq!(parse_npy(&nested, "r.npy").unwrap_err().field, "descr");
+        let square = file(
+            "{'descr': [('x', '<f8')], 'fortran_order': False, 'shape': (1, 1), }\n",
+            &[0; 8],
+        );
+        assert_eq!(parse_npy(&square, "r.npy").unwrap_err().field, "shape");
+        // Records of no bytes would be counted without end: refused at once.
+        let empty = file(
+            "{'descr': [('', '|V0')], 'fortran_order': False, 'shape': (1152921504606846976,), }\n",
+            &[],
+        );
+        assert!(
+            parse_npy(&empty, "r.npy")
+                .unwrap_err()
+                .message
+                .contains("0 bytes")
         );
     }
 

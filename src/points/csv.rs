@@ -1,21 +1,29 @@
 //! CSV point files: a header naming the columns, then one point per line. The coordinates are
 //! the columns named `x`, `y` and `z` (any case, quoted or not), or ParaView's `Points:0`,
-//! `Points:1`, `Points:2`; other columns (ids, velocities, densities) are ignored, but every
+//! `Points:1`, `Points:2` (or `position:0`, `pos:0`, … as a record array's 3-vector field
+//! names its columns); other columns (ids, velocities, densities) are ignored, but every
 //! line must have as many fields as the header. A UTF-8 byte-order mark and Windows line ends
 //! are accepted.
 
 use super::finite_point;
 use crate::error::InputError;
 
-/// The column of each coordinate in a header's `columns`, by name.
-fn coordinate_columns(columns: &[String]) -> Result<[usize; 3], String> {
+/// The column of each coordinate in a header's `columns`, by name (lower case): `x`, `y`
+/// and `z`, or the components `:0` to `:2` of a 3-vector named `points`, `position`,
+/// `positions` or `pos`. CSV headers and the fields of `.npy` record arrays name them alike.
+pub(super) fn coordinate_columns(columns: &[String]) -> Result<[usize; 3], String> {
     let mut found = [None; 3];
     for (index, name) in columns.iter().enumerate() {
         let axis = match name.as_str() {
-            "x" | "points:0" => 0,
-            "y" | "points:1" => 1,
-            "z" | "points:2" => 2,
-            _ => continue,
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            _ => match name.split_once(':') {
+                Some(("points" | "position" | "positions" | "pos", "0")) => 0,
+                Some(("points" | "position" | "positions" | "pos", "1")) => 1,
+                Some(("points" | "position" | "positions" | "pos", "2")) => 2,
+                _ => continue,
+            },
         };
         if let Some(before) = found[axis] {
             return Err(format!(
@@ -139,6 +147,10 @@ mod tests {
             "p.csv",
         );
         assert_eq!(paraview.unwrap(), [[1.0, 2.0, 3.0]]);
+        let vector = parse_csv("pos:2,m,Pos:0,pos:1\n3,9,1,2\n", "p.csv");
+        assert_eq!(vector.unwrap(), [[1.0, 2.0, 3.0]]);
+        let other = parse_csv("vel:0,vel:1,vel:2\n1,2,3\n", "p.csv").unwrap_err();
+        assert!(other.message.contains("lacks x, y, z"), "{other}");
         let lacking = parse_csv("x,y,w\n1,2,3\n", "p.csv").unwrap_err();
         assert!(lacking.message.contains("lacks z"), "{lacking}");
         let twice = parse_csv("x,y,z,X\n1,2,3,4\n", "p.csv").unwrap_err();

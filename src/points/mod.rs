@@ -4,7 +4,8 @@
 //! binary), an XML VTK file (`.vtu`, `.vtp`: ASCII, inline binary or appended, uncompressed or
 //! zlib-compressed), a
 //! PLY file (the `x`, `y`, `z` of its `vertex` element, ASCII or binary of either byte order)
-//! or a NumPy `.npy` array of shape (N, 3) (or a `.npz` holding one, named `points` or alone).
+//! or a NumPy `.npy` array of shape (N, 3) or record array whose fields name the coordinates as a
+//! CSV's columns do (or a `.npz` holding one, named `points` or alone).
 //! Ids are file order from 0.
 //!
 //! The format is taken from the extension (`.csv`, `.vtk`, `.vtu`, `.vtp`, `.ply`, `.npy`), or
@@ -169,8 +170,13 @@ fn parse_npz_points(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputEr
     points_of_array(array, &format!("{source} ({name})"))
 }
 
-/// The points of an array of shape (N, 3), floats or integers, row i being point i.
+/// The points of an array of shape (N, 3), floats or integers, row i being point i; or of a
+/// record array, whose fields name the coordinates as a CSV's columns do
+/// ([`csv::coordinate_columns`]).
 fn points_of_array(array: crate::io::NpyArray, source: &str) -> Result<Vec<[f64; 3]>, InputError> {
+    if !array.columns.is_empty() {
+        return points_of_records(array, source);
+    }
     let rows = array.rows_of(
         3,
         "points must have the shape (N, 3), one row x, y, z each",
@@ -186,6 +192,51 @@ fn points_of_array(array: crate::io::NpyArray, source: &str) -> Result<Vec<[f64;
                 [values[3 * i], values[3 * i + 1], values[3 * i + 2]],
                 source,
                 &format!("row {i}"),
+            )
+        })
+        .collect()
+}
+
+/// The points of a record array (shape (N, columns)), from its coordinate columns.
+fn points_of_records(
+    array: crate::io::NpyArray,
+    source: &str,
+) -> Result<Vec<[f64; 3]>, InputError> {
+    let names: Vec<String> = array
+        .columns
+        .iter()
+        .map(|name| name.to_ascii_lowercase())
+        .collect();
+    let axes = csv::coordinate_columns(&names).map_err(|message| {
+        // The fields are columns here: a vector field is one more way to name them.
+        let message = match message.strip_prefix("must name the columns x, y and z") {
+            Some(rest) => format!(
+                "must have the fields x, y and z{rest}, or one 3-vector field `pos`, `position` or `points`"
+            ),
+            None => message,
+        };
+        InputError::new(
+            source,
+            "descr",
+            format!(
+                "is a structured array whose numeric columns are {}: it {message}",
+                array.columns.join(", ")
+            ),
+        )
+    })?;
+    let width = names.len();
+    let values: Vec<f64> = match array.values {
+        crate::io::NpyValues::Float(values) => values,
+        crate::io::NpyValues::Integer(values) => values.into_iter().map(|v| v as f64).collect(),
+    };
+    values
+        .chunks_exact(width)
+        .enumerate()
+        .map(|(i, record)| {
+            finite_point(
+                axes.map(|axis| record[axis]),
+                source,
+                &format!("record {i}"),
             )
         })
         .collect()

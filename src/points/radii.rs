@@ -52,6 +52,10 @@ pub fn parse_radii(text: &str, source: &str) -> Result<Vec<f64>, InputError> {
 
 fn radii_from_npy(bytes: &[u8], source: &str) -> Result<Vec<f64>, InputError> {
     let array = crate::io::parse_npy(bytes, source)?;
+    array.refuse_structured(
+        "radii must be a plain array of shape (N,) or (N, 1)",
+        source,
+    )?;
     let one_column = matches!(array.shape.as_slice(), [_] | [_, 1]);
     if !one_column {
         return Err(InputError::new(

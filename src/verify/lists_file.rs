@@ -489,6 +489,7 @@ pub fn parse_lists_npz(
     let named = |name: &str| arrays.iter().find(|(n, _)| n == name).map(|(_, a)| a);
     let ids_of = |array: &crate::io::NpyArray, name: &str| -> Result<Vec<u64>, InputError> {
         let field = |message: String| InputError::new(source, name, message);
+        array.refuse_structured("CSR arrays are plain 1-D integer arrays", source)?;
         if array.shape.len() != 1 {
             return Err(field(format!(
                 "has the shape {:?}; CSR arrays are 1-D",
