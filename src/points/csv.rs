@@ -2,8 +2,11 @@
 //! the columns named `x`, `y` and `z` (any case, quoted or not), or ParaView's `Points:0`,
 //! `Points:1`, `Points:2` (or `position:0`, `pos:0`, … as a record array's 3-vector field
 //! names its columns); other columns (ids, velocities, densities) are ignored, but every
-//! line must have as many fields as the header. A UTF-8 byte-order mark and Windows line ends
-//! are accepted.
+//! line must have as many fields as the header. The fields are separated by commas, or by
+//! semicolons, tabs or spaces where the header has no comma (the separator is the header's).
+//! Lines starting with `#` are comments, except a commented header (`# x,y,z`, as
+//! `numpy.savetxt(..., header="x,y,z")` writes it). A UTF-8 byte-order mark and Windows line
+//! ends are accepted.
 
 use super::finite_point;
 use crate::error::InputError;
@@ -50,31 +53,93 @@ pub(super) fn coordinate_columns(columns: &[String]) -> Result<[usize; 3], Strin
     }
 }
 
+/// How the fields of a line are separated: by the first of a comma, a semicolon and a tab that
+/// the header holds, or else by runs of spaces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Separator {
+    Character(char),
+    Spaces,
+}
+
+impl Separator {
+    fn of_header(header: &str) -> Self {
+        [',', ';', '\t']
+            .into_iter()
+            .find(|&c| header.contains(c))
+            .map_or(Separator::Spaces, Separator::Character)
+    }
+
+    /// The fields of `line`, each trimmed and unquoted.
+    fn fields(self, line: &str) -> Vec<&str> {
+        fn unquote(field: &str) -> &str {
+            field.trim().trim_matches('"').trim()
+        }
+        match self {
+            Separator::Character(c) => line.split(c).map(unquote).collect(),
+            Separator::Spaces => line.split_whitespace().map(unquote).collect(),
+        }
+    }
+}
+
+/// The header among the first lines of `lines`: the first that is neither blank nor a `#`
+/// comment, or a commented one that names the coordinates (`# x,y,z`); its line number (from 1)
+/// and text without the `#`.
+fn header_line<'a>(lines: &mut impl Iterator<Item = (usize, &'a str)>) -> (usize, &'a str) {
+    let mut last = 0;
+    for (index, line) in lines.by_ref() {
+        last = index;
+        let line = line.trim();
+        let Some(comment) = line.strip_prefix('#') else {
+            if line.is_empty() {
+                continue;
+            }
+            return (index + 1, line);
+        };
+        let commented = comment.trim_start_matches('#').trim();
+        if coordinate_columns(&header_names(commented)).is_ok() {
+            return (index + 1, commented);
+        }
+    }
+    (last + 1, "")
+}
+
+/// The column names of `header`, in lower case, split by its own separator.
+fn header_names(header: &str) -> Vec<String> {
+    Separator::of_header(header)
+        .fields(header)
+        .iter()
+        .map(|name| name.to_ascii_lowercase())
+        .collect()
+}
+
 /// Parses CSV point text; `source` names it in errors.
 pub fn parse_csv(text: &str, source: &str) -> Result<Vec<[f64; 3]>, InputError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate();
-    let header = lines.next().map(|(_, l)| l.trim()).unwrap_or("");
-    let unquote = |field: &str| field.trim().trim_matches('"').trim().to_ascii_lowercase();
-    let columns: Vec<String> = header.split(',').map(unquote).collect();
+    let (header_number, header) = header_line(&mut lines);
+    let separator = Separator::of_header(header);
+    let columns = header_names(header);
     let axes = coordinate_columns(&columns).map_err(|message| {
+        let numbers = !columns.is_empty() && columns.iter().all(|c| c.parse::<f64>().is_ok());
+        let message = if numbers {
+            "holds numbers where the header belongs: the file needs a first line naming the columns, such as `x,y,z` (numpy.savetxt(..., header=\"x,y,z\") writes one)".to_string()
+        } else {
+            format!("the header {message}")
+        };
         InputError::new(
             source,
-            "line 1",
-            format!("the header {message}: `{header}`"),
+            format!("line {header_number}"),
+            format!("{message}: `{header}`"),
         )
     })?;
     let mut points = Vec::new();
     for (index, line) in lines {
         let line = line.trim();
-        if line.is_empty() {
+        if line.is_empty() || line.starts_with('#') {
             continue;
         }
         let field = format!("line {}", index + 1);
-        let values: Vec<&str> = line
-            .split(',')
-            .map(|v| v.trim().trim_matches('"'))
-            .collect();
+        let values = separator.fields(line);
         if values.len() != columns.len() {
             return Err(InputError::new(
                 source,
@@ -151,6 +216,38 @@ mod tests {
         assert_eq!(vector.unwrap(), [[1.0, 2.0, 3.0]]);
         let other = parse_csv("vel:0,vel:1,vel:2\n1,2,3\n", "p.csv").unwrap_err();
         assert!(other.message.contains("lacks x, y, z"), "{other}");
+    }
+
+    #[test]
+    fn separators_comments_and_commented_headers_read_as_numpy_and_spreadsheets_write_them() {
+        let expected = [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]];
+        for text in [
+            // numpy.savetxt(f, p, header="x y z") and with delimiter=",".
+            "# x y z\n1.0 2.0 3.0\n4.0 5.0 6.0\n",
+            "# x,y,z\n1,2,3\n4,5,6\n",
+            // Comments before the header and between the rows, a footer.
+            "# made by a solver\n\nx,y,z\n1,2,3\n# step 2\n4,5,6\n# end\n",
+            "x;y;z\n1;2;3\n4;5;6\n",
+            "x\ty\tz\n1\t2\t3\n4\t5\t6\n",
+            "  x   y   z\n 1  2   3\n4 5 6\n",
+        ] {
+            assert_eq!(parse_csv(text, "p.csv").unwrap(), expected, "{text:?}");
+        }
+        // The separator is the header's: a row separated otherwise has the wrong count.
+        let mixed = parse_csv("x;y;z\n1,2,3\n", "p.csv").unwrap_err();
+        assert!(mixed.message.contains("expected 3 values"), "{mixed}");
+        // A file with no header is refused saying so, on the line where one was looked for.
+        let bare = parse_csv("# note\n1 2 3\n4 5 6\n", "p.txt").unwrap_err();
+        assert_eq!(bare.field, "line 2");
+        assert!(
+            bare.message.contains("numbers where the header belongs"),
+            "{bare}"
+        );
+        let comments_only = parse_csv("# a\n# b\n", "p.csv").unwrap_err();
+        assert!(
+            comments_only.message.contains("lacks x, y, z"),
+            "{comments_only}"
+        );
         let lacking = parse_csv("x,y,w\n1,2,3\n", "p.csv").unwrap_err();
         assert!(lacking.message.contains("lacks z"), "{lacking}");
         let twice = parse_csv("x,y,z,X\n1,2,3,4\n", "p.csv").unwrap_err();
