@@ -281,6 +281,34 @@ fn the_oracle_agrees_with_an_independent_brute_force_through_every_face_and_corn
 }
 
 #[test]
+fn a_coordinate_that_is_not_finite_is_refused_naming_its_set_and_row() {
+    // A NaN is the neighbour of nothing, so lists that leave it out would pass: it is refused
+    // before any judgement, in the searching set and in the set searched against alike.
+    for case in cases() {
+        let (mut points, radii) = (case.all_points(), case.all_radii());
+        let empty = NeighbourLists::from_unsorted(vec![Vec::new(); case.points.len()]);
+        for (k, value) in [(2, f64::NAN), (points.len() - 1, f64::INFINITY)] {
+            let saved = points[k];
+            points[k][1] = value;
+            let problem = case.problem(&points, &radii);
+            let error = verify_problem(&problem, &empty, VerifyOptions::default()).unwrap_err();
+            let row = if k < case.points.len() {
+                k
+            } else {
+                k - case.points.len()
+            };
+            let message = error.to_string();
+            assert!(
+                message.contains(&format!("points: row {row}: coordinates must be finite")),
+                "{}: {message}",
+                case.name
+            );
+            points[k] = saved;
+        }
+    }
+}
+
+#[test]
 fn cpu_grid_equals_cpu_brute_on_every_extension() {
     for case in cases() {
         let (points, radii) = (case.all_points(), case.all_radii());

@@ -46,10 +46,10 @@ __all__ = ["verify", "find", "bench", "FINDERS"]
 FINDERS = ("cpu-brute", "cpu-grid", "cpu-octree", "cpu-verlet")
 
 
-def _points(points):
+def _points(points, name="points"):
     array = np.ascontiguousarray(points, dtype=np.float64)
     if array.ndim != 2 or array.shape[1] != 3:
-        raise ValueError(f"points: must have the shape (N, 3), got {array.shape}")
+        raise ValueError(f"{name}: must have the shape (N, 3), got {array.shape}")
     return array
 
 
@@ -70,7 +70,7 @@ def _search(points, radius, against, radii, against_radii, box):
     """The arguments of a search as the native module takes them."""
     points = _points(points)
     if against is not None:
-        against = _points(against)
+        against = _points(against, "against")
     if radius is not None:
         radius = float(radius)
     if radii is not None:

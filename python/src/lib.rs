@@ -96,7 +96,7 @@ impl Problem {
         };
         problem
             .view()
-            .validate(["radius", "radii", "box", "points"])
+            .validate(["radius", "radii", "box", "points", "against"])
             .map_err(value_error)?;
         Ok(problem)
     }

@@ -154,6 +154,18 @@ def test_bad_input_raises_value_error_naming_the_argument(cloud):
         neighbench.find(points, radius, finder="gpu-grid")
     with pytest.raises(ValueError, match="radius"):
         neighbench.find(points, -1.0)
+    # A coordinate that is not finite is named by its array and row, in both calls; a NaN
+    # would otherwise have no neighbours and pass unnoticed.
+    holed = points.copy()
+    holed[3, 1] = np.nan
+    with pytest.raises(ValueError, match=r"points: row 3: coordinates must be finite"):
+        neighbench.find(holed, radius)
+    with pytest.raises(ValueError, match=r"points: row 3: coordinates must be finite"):
+        neighbench.verify(holed, radius, pairs=pairs)
+    with pytest.raises(ValueError, match=r"against: row 1: coordinates must be finite"):
+        neighbench.find(points, radius, against=np.array([[0.0, 0, 0], [np.inf, 0, 0]]))
+    with pytest.raises(ValueError, match=r"against: must have the shape \(N, 3\)"):
+        neighbench.find(points, radius, against=np.zeros((2, 2)))
 
 
 def sph_pairs(points, searching, radii, box=None):

@@ -169,7 +169,7 @@ impl LoadedSearch {
         };
         search
             .problem()
-            .validate(["--radius", "--radii", "--box", points_flag])?;
+            .validate(["--radius", "--radii", "--box", points_flag, "--against"])?;
         Ok(search)
     }
 

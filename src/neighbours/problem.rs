@@ -72,18 +72,33 @@ impl<'a> SearchProblem<'a> {
     }
 
     /// Refuses a problem with no single answer, naming the flag or argument in `names`
-    /// (`radius`, `radii`, `box` and `points`, in that order): a radius that is not positive
-    /// and finite, radii that do not cover the points, a box that is not positive, a box
-    /// whose length is not above `2h` (a pair would have two nearest images), or points that
-    /// span a box length or more along an axis (a box holds one image of each point).
-    pub fn validate(&self, names: [&str; 4]) -> Result<(), InputError> {
-        let [radius_name, radii_name, box_name, points_name] = names;
+    /// (`radius`, `radii`, `box`, `points` and the second point set, in that order): a radius
+    /// that is not positive and finite, a coordinate that is not finite (named by its row in
+    /// its own point set), radii that do not cover the points, a box that is not positive, a
+    /// box whose length is not above `2h` (a pair would have two nearest images), or points
+    /// that span a box length or more along an axis (a box holds one image of each point).
+    pub fn validate(&self, names: [&str; 5]) -> Result<(), InputError> {
+        let [radius_name, radii_name, box_name, points_name, against_name] = names;
         let positive = |v: f64| v.is_finite() && v > 0.0;
         if !positive(self.radius) {
             return Err(InputError::new(
                 radius_name,
                 "",
                 format!("must be a positive finite number, got {}", self.radius),
+            ));
+        }
+        let finite = |p: &[f64; 3]| p.iter().all(|v| v.is_finite());
+        if let Some(k) = self.points.iter().position(|p| !finite(p)) {
+            let (name, row) = if k < self.searching {
+                (points_name, k)
+            } else {
+                (against_name, k - self.searching)
+            };
+            let [x, y, z] = self.points[k];
+            return Err(InputError::new(
+                name,
+                format!("row {row}"),
+                format!("coordinates must be finite, got ({x}, {y}, {z})"),
             ));
         }
         if self.searching > self.points.len() {

@@ -247,7 +247,7 @@ pub fn verify_problem(
     candidate: &NeighbourLists,
     options: VerifyOptions,
 ) -> Result<Verification, Error> {
-    problem.validate(["radius", "radii", "periodic box", "points"])?;
+    problem.validate(["radius", "radii", "periodic box", "points", "points"])?;
     check_lists_of(candidate, problem.searching, problem.points.len())?;
     let reference = Reference::compute_problem(problem, options)?;
     Ok(reference.classify_problem(problem, candidate))
