@@ -56,13 +56,16 @@ pub(super) fn coordinate_columns(columns: &[String]) -> Result<[usize; 3], Strin
 /// How the fields of a line are separated: by the first of a comma, a semicolon and a tab that
 /// the header holds, or else by runs of spaces.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Separator {
+pub(crate) enum Separator {
+    /// One character: a comma, a semicolon or a tab.
     Character(char),
+    /// Runs of spaces or tabs.
     Spaces,
 }
 
 impl Separator {
-    fn of_header(header: &str) -> Self {
+    /// The separator of a file whose first line (its header, or its first row) is `header`.
+    pub(crate) fn of_header(header: &str) -> Self {
         [',', ';', '\t']
             .into_iter()
             .find(|&c| header.contains(c))
@@ -70,7 +73,7 @@ impl Separator {
     }
 
     /// The fields of `line`, each trimmed and unquoted.
-    fn fields(self, line: &str) -> Vec<&str> {
+    pub(crate) fn fields(self, line: &str) -> Vec<&str> {
         fn unquote(field: &str) -> &str {
             field.trim().trim_matches('"').trim()
         }

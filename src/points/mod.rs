@@ -22,6 +22,7 @@ mod vtk_xml;
 
 use std::path::Path;
 
+pub(crate) use csv::Separator;
 pub use csv::parse_csv;
 pub use ply::parse_ply;
 pub use radii::{parse_radii, read_radii};

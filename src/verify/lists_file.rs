@@ -199,7 +199,74 @@ pub fn lists_from_csr(
     Ok(NeighbourLists::from_unsorted(rows))
 }
 
-/// Parses a CSV of pairs for `particles` points; `source` names the file in errors.
+/// Where a CSV of pairs keeps its ids: how its fields are separated, how many a row has, and
+/// the columns of `i` and `j`.
+struct PairColumns {
+    separator: crate::points::Separator,
+    width: usize,
+    i: usize,
+    j: usize,
+}
+
+impl PairColumns {
+    /// The columns of a file whose first row (not blank, not a comment) is `line`, number
+    /// `number`: a header if none of its fields is a number (two columns, or columns named `i`
+    /// and `j` among others), else the first row of two bare columns (a row with a bad id among
+    /// good ones is a row, and its bad id is named). Returns them and whether `line` was a
+    /// header.
+    fn of_first(line: &str, number: usize, source: &str) -> Result<(Self, bool), InputError> {
+        let separator = crate::points::Separator::of_header(line);
+        let fields = separator.fields(line);
+        let width = fields.len();
+        let header = fields.iter().all(|field| field.parse::<f64>().is_err());
+        let named = |name: &str| {
+            fields
+                .iter()
+                .position(|field| field.eq_ignore_ascii_case(name))
+        };
+        let columns = match (header, width, named("i"), named("j")) {
+            (_, 2, None, None) | (false, 2, _, _) => Ok((0, 1)),
+            (true, _, Some(i), Some(j)) => Ok((i, j)),
+            (true, _, _, _) => Err(format!(
+                "the header names {width} columns but not both `i` and `j`, the ids of each pair"
+            )),
+            (false, _, _, _) => Err(
+                "expected a pair `i,j`; with more columns, a header naming `i` and `j` picks them"
+                    .to_string(),
+            ),
+        }
+        .map_err(|message| {
+            InputError::new(
+                source,
+                format!("line {number}"),
+                format!("{message}: `{line}`"),
+            )
+        })?;
+        let columns = PairColumns {
+            separator,
+            width,
+            i: columns.0,
+            j: columns.1,
+        };
+        Ok((columns, header))
+    }
+}
+
+/// A particle id as a CSV writes it: an integer, or a float of integer value as
+/// `numpy.savetxt` writes one by default (`1.530000000000000000e+02`).
+fn text_id(value: &str) -> Option<u64> {
+    if let Ok(id) = value.parse::<u64>() {
+        return Some(id);
+    }
+    let float: f64 = value.parse().ok()?;
+    let exact = float >= 0.0 && float.fract() == 0.0 && float < (1u64 << 53) as f64;
+    exact.then_some(float as u64)
+}
+
+/// Parses a CSV of pairs for `particles` points; `source` names the file in errors. Its rows
+/// are pairs `i,j`, separated by commas, semicolons, tabs or spaces (the first row's), after an
+/// optional header: two columns, or more with two named `i` and `j` (a distance beside them,
+/// say). Lines starting with `#` are comments; ids may be written as floats of integer value.
 pub fn parse_pairs_csv(
     text: &str,
     shape: impl Into<ListShape>,
@@ -212,28 +279,36 @@ pub fn parse_pairs_csv(
     // The pairs as keys, and the line of each.
     let mut pairs: Vec<u64> = Vec::new();
     let mut lines: Vec<usize> = Vec::new();
-    let mut first = true;
+    let mut columns: Option<PairColumns> = None;
     for (index, line) in text.lines().enumerate() {
         let number = index + 1;
         let line = line.trim();
-        if line.is_empty() {
+        if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        let header = first && line.replace(' ', "") == "i,j";
-        first = false;
-        if header {
-            continue;
-        }
-        let values: Vec<&str> = line.split(',').map(str::trim).collect();
-        if values.len() != 2 {
-            return Err(error(
-                number,
-                format!("expected a pair `i,j`, got `{line}`"),
-            ));
+        let layout = match &columns {
+            Some(layout) => layout,
+            None => {
+                let (layout, header) = PairColumns::of_first(line, number, source)?;
+                let layout = columns.insert(layout);
+                if header {
+                    continue;
+                }
+                layout
+            }
+        };
+        let values = layout.separator.fields(line);
+        if values.len() != layout.width {
+            let expected = if layout.width == 2 {
+                "a pair `i,j`".to_string()
+            } else {
+                format!("{} values as the header names", layout.width)
+            };
+            return Err(error(number, format!("expected {expected}, got `{line}`")));
         }
         let mut ids = [0u32; 2];
-        for (k, value) in values.iter().enumerate() {
-            let id: u64 = value.parse().map_err(|_| {
+        for (k, value) in [values[layout.i], values[layout.j]].iter().enumerate() {
+            let id = text_id(value).ok_or_else(|| {
                 error(
                     number,
                     format!(
@@ -589,6 +664,19 @@ mod tests {
         let (lists, format) = parse_pairs_csv("0,1\n2,1\n", 3, "p").unwrap();
         assert_eq!(format, ListFormat::CsvUnorderedPairs);
         assert_eq!(lists.neighbours(1), &[0, 2]);
+        // As other codes and numpy.savetxt write them: the same unordered pairs.
+        for text in [
+            "# from a search\ni,j,distance\n0,1,0.25\n2,1,0.5\n",
+            "d;J;I\n0.25;1;0\n0.5;1;2\n",
+            "source,target\n0,1\n2,1\n",
+            "0 1\n# a comment\n2 1\n",
+            "0.000000000000000000e+00\t1.000000000000000000e+00\n2.0\t1.0\n",
+        ] {
+            let (lists, format) = parse_pairs_csv(text, 3, "p").unwrap();
+            assert_eq!(format, ListFormat::CsvUnorderedPairs, "{text:?}");
+            assert_eq!(lists.neighbours(1), &[0, 2], "{text:?}");
+            assert_eq!(lists.neighbours(0), &[1], "{text:?}");
+        }
         let mixed = parse_pairs_csv("0,1\n1,0\n0,2\n1,2\n2,3\n", 4, "p").unwrap_err();
         assert_eq!(mixed.field, "line 2");
         assert!(mixed.message.contains("unordered"), "{mixed}");
@@ -600,9 +688,15 @@ mod tests {
             ("0,1\n1,1\n", "line 2", "self pair"),
             ("0,1\n0,9\n", "line 2", "out of range"),
             ("0,1\n0,x\n", "line 2", "not a particle id"),
+            ("0,x\n0,1\n", "line 1", "not a particle id"),
             ("0,1\n0,-1\n", "line 2", "not a particle id"),
+            ("0,1\n0,1.5\n", "line 2", "not a particle id"),
             ("0,1\n0,2\n0,1\n", "line 3", "repeats line 1"),
             ("0,1,2\n", "line 1", "a pair"),
+            ("i,j\n0;1\n", "line 2", "a pair"),
+            ("a,b,d\n0,1,0.5\n", "line 1", "not both `i` and `j`"),
+            ("i,j,d\n0,1\n", "line 2", "3 values as the header names"),
+            ("source,target\n0,x\n", "line 2", "not a particle id"),
         ];
         for (text, field, words) in cases {
             let error = parse_pairs_csv(text, 3, "p").unwrap_err();
