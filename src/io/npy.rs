@@ -3,9 +3,9 @@
 //! Versions 1 to 3 of the format are read, in either byte order and either memory order, for
 //! the element types a coordinate or an id comes in (`f4`, `f8`, `i4`, `i8`, `u4`, `u8`).
 //! A structured array of records (`numpy.save` of a record array, or of a pandas frame's
-//! `to_records`) reads as a table of named columns, one a numeric field (a field of shape (3,)
-//! named `pos` gives the columns `pos:0` to `pos:2`), other fields skipped, as a CSV's other
-//! columns are. Everything is checked against the file's length with checked arithmetic, and an
+//! `to_records`) reads as a table of named columns, one for each numeric field (a field of
+//! shape (3,) named `pos` gives the columns `pos:0` to `pos:2`), its other fields skipped as a
+//! CSV's other columns are. Everything is checked against the file's length with checked arithmetic, and an
 //! error names the byte offset or the header field.
 
 use crate::error::InputError;
@@ -57,9 +57,7 @@ impl NpyArray {
             )),
         }
     }
-}
 
-impl NpyArray {
     /// An error where the array is structured (records of named fields), for a reader that
     /// takes only a plain array: `what` says what it needs.
     pub fn refuse_structured(&self, what: &str, source: &str) -> Result<(), InputError> {
