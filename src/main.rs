@@ -84,7 +84,7 @@ enum Command {
     /// Times finders on a point file: one untimed call, then --repeat timed calls each.
     Bench {
         /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3) or with fields x,
-        /// y, z, legacy or XML VTK or PLY.
+        /// y, z, legacy or XML VTK, PLY or XYZ.
         #[arg(long)]
         points: PathBuf,
         /// The support radius h (or --radii, one per point).
@@ -143,7 +143,7 @@ struct CheckArgs {
     /// A config file (bench-configs/*.json); omit when using --points.
     config: Option<PathBuf>,
     /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3) or with fields x, y,
-    /// z, legacy or XML VTK or PLY (ids in file order).
+    /// z, legacy or XML VTK, PLY or XYZ (ids in file order).
     #[arg(long, conflicts_with = "config")]
     points: Option<PathBuf>,
     /// The support radius h, with --points (or --radii, one per point).

@@ -1,5 +1,5 @@
 //! Property tests that feed random bytes and random near-valid mutations to every reader of
-//! user input: point files (CSV, VTK, PLY, NumPy arrays and record arrays), configs, candidate lists and results files. Every
+//! user input: point files (CSV, VTK, PLY, XYZ, NumPy arrays and record arrays), configs, candidate lists and results files. Every
 //! input must be accepted or refused with an error, never a panic. `NEIGHBENCH_FUZZ_CASES`
 //! sets the cases per property (default 2,000; more for a longer hunt).
 
@@ -19,6 +19,7 @@ fn cases() -> u32 {
 const CSV: &str = "x,y,z\n0,0,0\n1,0.5,0\n0.25,1e-3,-2\n";
 const VTK: &str = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 0\nVERTICES 3 6\n1 0\n1 1\n1 2\n";
 const PLY: &str = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 1 1\n3 0 1 1\n";
+const XYZ: &str = "2\nLattice=\"1 0 0 0 1 0 0 0 1\" Properties=species:S:1:vel:R:3:pos:R:3\nH 0 0 0 0.5 0.5 0.5\nO 1 1 1 0.25 0 1e-3\n";
 const CONFIG: &str = r#"{"name": "f", "scene": {"kind": "dam_break", "particles": [100, 200],
     "column_width": 0.1, "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]},
     "sph": {"gas_stiffness": 300}, "steps": 3, "reorder_every": [0, 0.01],
@@ -83,7 +84,12 @@ fn mutated_bytes(valid: &'static [u8]) -> impl Strategy<Value = Vec<u8>> {
 }
 
 fn every_reader(bytes: &[u8]) {
-    for format in [PointFormat::Csv, PointFormat::Vtk, PointFormat::Ply] {
+    for format in [
+        PointFormat::Csv,
+        PointFormat::Vtk,
+        PointFormat::Ply,
+        PointFormat::Xyz,
+    ] {
         let _ = parse_points(bytes, format, "fuzz");
     }
     let text = String::from_utf8_lossy(bytes);
@@ -106,10 +112,12 @@ proptest! {
         csv in mutated(CSV),
         vtk in mutated(VTK),
         ply in mutated(PLY),
+        xyz in mutated(XYZ),
     ) {
         let _ = parse_points(&csv, PointFormat::Csv, "fuzz.csv");
         let _ = parse_points(&vtk, PointFormat::Vtk, "fuzz.vtk");
         let _ = parse_points(&ply, PointFormat::Ply, "fuzz.ply");
+        let _ = parse_points(&xyz, PointFormat::Xyz, "fuzz.xyz");
     }
 
     #[test]
@@ -159,6 +167,10 @@ fn the_valid_inputs_the_mutations_start_from_are_valid() {
             .unwrap()
             .len(),
         2
+    );
+    assert_eq!(
+        parse_points(XYZ.as_bytes(), PointFormat::Xyz, "v").unwrap(),
+        [[0.5, 0.5, 0.5], [0.25, 0.0, 1e-3]]
     );
     assert_eq!(
         parse_points(npy_points(), PointFormat::Npy, "v").unwrap(),

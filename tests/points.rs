@@ -485,3 +485,42 @@ fn broken_xml_vtk_is_refused_naming_what_is_wrong() {
         [[0.0; 3], [1.0, 2.0, 3.0]]
     );
 }
+
+/// Whether `read` holds the points of `expected`, each coordinate within `tolerance`.
+fn assert_close(read: &[[f64; 3]], expected: &[[f64; 3]], tolerance: f64) {
+    assert_eq!(read.len(), expected.len());
+    for (k, (read, exact)) in read.iter().zip(expected).enumerate() {
+        for axis in 0..3 {
+            let error = (read[axis] - exact[axis]).abs();
+            assert!(error <= tolerance, "point {k}: {read:?} against {exact:?}");
+        }
+    }
+}
+
+/// The XYZ files ASE writes (`scripts/xyz-fixtures.py`): the plain one (15 decimals) and the
+/// extended one (8 decimals, velocities beside the positions, a periodic cell in its comment)
+/// read the CSV's points within their rounding, and a trajectory of two frames is refused at
+/// the second.
+#[test]
+fn ase_written_xyz_files_read_their_positions_and_a_trajectory_is_refused() {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/xyz");
+    let expected = read_points(&folder.join("points.csv")).unwrap();
+    assert_eq!(expected.len(), 200);
+    assert_close(
+        &read_points(&folder.join("plain.xyz")).unwrap(),
+        &expected,
+        1e-14,
+    );
+    let extended = read_points(&folder.join("extended.xyz")).unwrap();
+    assert_close(&extended, &expected, 5e-9);
+    let error = read_points(&folder.join("trajectory.xyz")).unwrap_err();
+    assert_eq!(error.field, "line 203", "{error}");
+    assert!(error.message.contains("second frame"), "{error}");
+    // An XYZ file has no magic bytes: it is known by its extension, and as CSV it is refused.
+    let bytes = std::fs::read(folder.join("plain.xyz")).unwrap();
+    assert!(parse_points(&bytes, PointFormat::Csv, "p.txt").is_err());
+    assert_eq!(
+        PointFormat::of(Path::new("a.extxyz"), &bytes),
+        PointFormat::Xyz
+    );
+}

@@ -8,7 +8,7 @@
 //! `numpy.savetxt(..., header="x,y,z")` writes it). A UTF-8 byte-order mark and Windows line
 //! ends are accepted.
 
-use super::finite_point;
+use super::point_of_text;
 use crate::error::InputError;
 
 /// The column of each coordinate in a header's `columns`, by name (lower case): `x`, `y`
@@ -154,18 +154,11 @@ pub fn parse_csv(text: &str, source: &str) -> Result<Vec<[f64; 3]>, InputError> 
                 ),
             ));
         }
-        let mut point = [0.0f64; 3];
-        for (axis, column) in axes.iter().enumerate() {
-            let value = values[*column];
-            point[axis] = value.parse().map_err(|_| {
-                InputError::new(
-                    source,
-                    &field,
-                    format!("{} is not a number: `{value}`", ["x", "y", "z"][axis]),
-                )
-            })?;
-        }
-        points.push(finite_point(point, source, &field)?);
+        points.push(point_of_text(
+            axes.map(|column| values[column]),
+            source,
+            &field,
+        )?);
         if points.len() > super::MAX_PARTICLES {
             return Err(InputError::new(
                 source,

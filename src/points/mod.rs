@@ -4,11 +4,13 @@
 //! binary), an XML VTK file (`.vtu`, `.vtp`: ASCII, inline binary or appended, uncompressed or
 //! zlib-compressed), a
 //! PLY file (the `x`, `y`, `z` of its `vertex` element, ASCII or binary of either byte order)
-//! or a NumPy `.npy` array of shape (N, 3) or record array whose fields name the coordinates as a
-//! CSV's columns do (or a `.npz` holding one, named `points` or alone).
+//! a NumPy `.npy` array of shape (N, 3) or record array whose fields name the coordinates as a
+//! CSV's columns do (or a `.npz` holding one, named `points` or alone), or an XYZ file (one
+//! frame, plain or extended as ASE writes it).
 //! Ids are file order from 0.
 //!
-//! The format is taken from the extension (`.csv`, `.vtk`, `.vtu`, `.vtp`, `.ply`, `.npy`), or
+//! The format is taken from the extension (`.csv`, `.vtk`, `.vtu`, `.vtp`, `.ply`, `.npy`,
+//! `.npz`, `.xyz`), or
 //! else from the first bytes; HDF5 and XML VTK index files are refused by name. Every reader checks what it reads: a malformed file is an [`InputError`] naming the
 //! line (text) or the byte offset (binary) and what was expected, never a panic. The readers
 //! are our own: `vtkio` 0.6 and `ply-rs` 0.1 build with our toolchain, but their parse errors
@@ -19,6 +21,7 @@ mod ply;
 mod radii;
 mod vtk;
 mod vtk_xml;
+mod xyz;
 
 use std::path::Path;
 
@@ -28,6 +31,7 @@ pub use ply::parse_ply;
 pub use radii::{parse_radii, read_radii};
 pub use vtk::parse_vtk;
 pub use vtk_xml::parse_vtk_xml;
+pub use xyz::parse_xyz;
 
 use crate::error::InputError;
 
@@ -50,6 +54,8 @@ pub enum PointFormat {
     VtkXml,
     /// NumPy `.npz`: the array `points`, or the only one.
     Npz,
+    /// XYZ (`.xyz`, `.extxyz`): a count, a comment, then a name and x, y, z each line.
+    Xyz,
 }
 
 impl PointFormat {
@@ -65,6 +71,7 @@ impl PointFormat {
             Some("npy") => PointFormat::Npy,
             Some("npz") => PointFormat::Npz,
             Some("vtu" | "vtp") => PointFormat::VtkXml,
+            Some("xyz" | "extxyz") => PointFormat::Xyz,
             _ if bytes.starts_with(b"# vtk DataFile") => PointFormat::Vtk,
             _ if bytes.starts_with(b"ply") => PointFormat::Ply,
             _ if bytes.starts_with(crate::io::NPY_MAGIC) => PointFormat::Npy,
@@ -115,15 +122,19 @@ pub fn parse_points(
     source: &str,
 ) -> Result<Vec<[f64; 3]>, InputError> {
     let points = match format {
-        PointFormat::Csv => {
+        PointFormat::Csv | PointFormat::Xyz => {
             let text = std::str::from_utf8(bytes).map_err(|error| {
                 InputError::new(
                     source,
                     format!("byte {}", error.valid_up_to()),
-                    "is not UTF-8 text; a CSV file must be",
+                    "is not UTF-8 text; a CSV or XYZ file must be",
                 )
             })?;
-            parse_csv(text, source)?
+            if format == PointFormat::Xyz {
+                parse_xyz(text, source)?
+            } else {
+                parse_csv(text, source)?
+            }
         }
         PointFormat::Vtk => parse_vtk(bytes, source)?,
         PointFormat::Ply => parse_ply(bytes, source)?,
@@ -241,6 +252,22 @@ fn points_of_records(
             )
         })
         .collect()
+}
+
+/// The point whose coordinates a text line gives as `values` (x, y, z), checked: three finite
+/// numbers, or an error about `field` of `source` naming the one that is not.
+fn point_of_text(values: [&str; 3], source: &str, field: &str) -> Result<[f64; 3], InputError> {
+    let mut point = [0.0f64; 3];
+    for (axis, value) in values.iter().enumerate() {
+        point[axis] = value.parse().map_err(|_| {
+            InputError::new(
+                source,
+                field,
+                format!("{} is not a number: `{value}`", ["x", "y", "z"][axis]),
+            )
+        })?;
+    }
+    finite_point(point, source, field)
 }
 
 /// A checked point: three finite coordinates, or an error about `field` of `source`.
