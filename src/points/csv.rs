@@ -72,6 +72,16 @@ impl Separator {
             .map_or(Separator::Spaces, Separator::Character)
     }
 
+    /// What separates the fields, for messages: `commas`, `semicolons`, `tabs` or `spaces`.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Separator::Character(',') => "commas",
+            Separator::Character(';') => "semicolons",
+            Separator::Character(_) => "tabs",
+            Separator::Spaces => "spaces",
+        }
+    }
+
     /// The fields of `line`, each trimmed and unquoted.
     pub(crate) fn fields(self, line: &str) -> Vec<&str> {
         fn unquote(field: &str) -> &str {
@@ -148,9 +158,10 @@ pub fn parse_csv(text: &str, source: &str) -> Result<Vec<[f64; 3]>, InputError> 
                 source,
                 field,
                 format!(
-                    "expected {} values as the header names, found {}: `{line}`",
+                    "expected {} values as the header names, found {} split at {} as the header is: `{line}`",
                     columns.len(),
-                    values.len()
+                    values.len(),
+                    separator.name()
                 ),
             ));
         }
@@ -232,6 +243,7 @@ mod tests {
         // The separator is the header's: a row separated otherwise has the wrong count.
         let mixed = parse_csv("x;y;z\n1,2,3\n", "p.csv").unwrap_err();
         assert!(mixed.message.contains("expected 3 values"), "{mixed}");
+        assert!(mixed.message.contains("split at semicolons"), "{mixed}");
         // A file with no header is refused saying so, on the line where one was looked for.
         let bare = parse_csv("# note\n1 2 3\n4 5 6\n", "p.txt").unwrap_err();
         assert_eq!(bare.field, "line 2");

@@ -304,7 +304,17 @@ pub fn parse_pairs_csv(
             } else {
                 format!("{} values as the header names", layout.width)
             };
-            return Err(error(number, format!("expected {expected}, got `{line}`")));
+            return Err(error(
+                number,
+                format!(
+                    "expected {expected}, got `{line}`: split at {} as the first line is, it has {}",
+                    layout.separator.name(),
+                    match values.len() {
+                        1 => "1 field".to_string(),
+                        n => format!("{n} fields"),
+                    }
+                ),
+            ));
         }
         let mut ids = [0u32; 2];
         for (k, value) in [values[layout.i], values[layout.j]].iter().enumerate() {
@@ -694,6 +704,11 @@ mod tests {
             ("0,1\n0,2\n0,1\n", "line 3", "repeats line 1"),
             ("0,1,2\n", "line 1", "a pair"),
             ("i,j\n0;1\n", "line 2", "a pair"),
+            (
+                "i j\n0,1\n",
+                "line 2",
+                "split at spaces as the first line is, it has 1 field",
+            ),
             ("a,b,d\n0,1,0.5\n", "line 1", "not both `i` and `j`"),
             ("i,j,d\n0,1\n", "line 2", "3 values as the header names"),
             ("source,target\n0,x\n", "line 2", "not a particle id"),
