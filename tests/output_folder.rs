@@ -407,7 +407,8 @@ fn a_killed_or_stopped_run_resumes_keeping_its_finished_cases() {
             .unwrap();
         assert_eq!(shorter.status.code(), Some(2), "{}", stderr(&shorter));
         assert!(
-            stderr(&shorter).contains("not the same run"),
+            stderr(&shorter).contains("not the same run")
+                && stderr(&shorter).contains("nothing was touched. Run without --resume"),
             "{}",
             stderr(&shorter)
         );

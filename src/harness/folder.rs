@@ -33,7 +33,7 @@ fn resumable(path: &Path, results: &RunResults) -> Result<RunResults, String> {
     let earlier = RunResults::load(path).map_err(|error| error.to_string())?;
     let refuse = |what: String| {
         Err(format!(
-            "{} is not the same run, so it cannot be resumed ({what}); nothing was touched. Run              without --resume to start afresh, or give another --out",
+            "{} is not the same run, so it cannot be resumed ({what}); nothing was touched. Run without --resume to start afresh, or give another --out",
             path.display()
         ))
     };
