@@ -67,7 +67,8 @@ enum Command {
     },
     /// Redraws the figures of a results file, beside it, without rerunning.
     Plot {
-        /// A results.json written by `neighbench run`.
+        /// A results.json written by `neighbench run`, or the folder holding it (a run's
+        /// --out).
         results: PathBuf,
         /// `screen` (default): PNG and SVG, 1200×800, with titles and the machine in a footer.
         /// `paper`: vector only (`STEM.paper.svg` and `STEM.paper.pdf`), no title or footer,
@@ -124,7 +125,7 @@ enum Command {
     /// Compares two results files or two bench reports: per solver and size, both medians
     /// and their ratio, and the machine-independent values (pairs, visits, fronts, checks).
     Compare {
-        /// The first results.json or bench report (A).
+        /// The first results.json (or the run's folder holding it) or bench report (A).
         a: PathBuf,
         /// The second (B).
         b: PathBuf,
@@ -543,7 +544,10 @@ fn run_compare(a: &Path, b: &Path, threshold: Option<f64>) -> Result<ExitCode, E
         )
         .into());
     }
-    let comparison = compare_files(&Compared::load(a)?, &Compared::load(b)?)?;
+    let comparison = compare_files(
+        &Compared::load(&results_file(a))?,
+        &Compared::load(&results_file(b))?,
+    )?;
     print!("{}", comparison.table_with(threshold));
     let Some(threshold) = threshold else {
         return Ok(ExitCode::SUCCESS);
@@ -701,7 +705,7 @@ fn plot_style(style: &str, width: &str) -> neighbench::plot::Style {
 }
 
 fn plot_results(results: &Path, style: neighbench::plot::Style) -> Result<bool, Error> {
-    let redrawn = neighbench::plot::redraw(results, style)?;
+    let redrawn = neighbench::plot::redraw(&results_file(results), style)?;
     for removed in redrawn.removed {
         println!("removed {} (no data to draw)", removed.display());
     }
@@ -709,6 +713,16 @@ fn plot_results(results: &Path, style: neighbench::plot::Style) -> Result<bool, 
         println!("{}", figure.display());
     }
     Ok(true)
+}
+
+/// The results file that a `plot` or `compare` argument names: the path itself, or the
+/// `results.json` inside it where it is a folder, as a run's `--out` is.
+fn results_file(path: &Path) -> PathBuf {
+    if path.is_dir() {
+        path.join("results.json")
+    } else {
+        path.to_path_buf()
+    }
 }
 
 /// The message and exit code of an error.

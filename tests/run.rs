@@ -193,6 +193,23 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
         std::fs::read(out.join("results.json")).unwrap(),
         "plotting never rewrites results"
     );
+    // The run's folder names its results file as well.
+    std::fs::remove_file(out.join("time_per_step.png")).unwrap();
+    let plotted = neighbench(&["plot", out.to_str().unwrap()]);
+    assert_eq!(
+        plotted.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&plotted.stderr)
+    );
+    assert_figures(&out);
+    // A folder with no results file is told which file it lacks.
+    let empty = out.parent().unwrap().join("plot-empty-folder");
+    std::fs::create_dir_all(&empty).unwrap();
+    let refused = neighbench(&["plot", empty.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("results.json: cannot read"), "{stderr}");
 }
 
 #[test]
@@ -610,7 +627,8 @@ fn compare_lines_up_two_runs_and_says_when_the_machines_differ() {
     let b = out.parent().unwrap().join("compare-other.json");
     std::fs::write(&b, other.to_string()).unwrap();
 
-    let same = neighbench(&["compare", a.to_str().unwrap(), a.to_str().unwrap()]);
+    // A run's folder stands for its results file.
+    let same = neighbench(&["compare", out.to_str().unwrap(), a.to_str().unwrap()]);
     let table = String::from_utf8_lossy(&same.stdout);
     assert_eq!(same.status.code(), Some(0), "{table}");
     assert!(table.starts_with("same machine"), "{table}");
