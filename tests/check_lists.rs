@@ -201,7 +201,7 @@ fn bad_lists_are_refused_naming_the_line() {
     let (points, radius, pairs, _) = cloud_and_pairs(&folder);
     let line_of_tenth = 11; // the tenth pair, after the header line `i,j`
     for (name, bad, words) in [
-        ("self", "7,7", "self pair"),
+        ("self", "7,7", "particle 7 lists itself, as 1 of the 400"),
         ("range", "3,400", "out of range"),
         ("word", "3,seven", "not a particle id"),
     ] {
@@ -230,6 +230,69 @@ fn bad_lists_are_refused_naming_the_line() {
     let (code, stderr, _) = check(&points, radius, &path, &[]);
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("repeats line 4"), "{stderr}");
+}
+
+/// Lists in which every particle names itself (scipy's `query_ball_point`, freud with
+/// `exclude_ii=False`, SPH codes whose density sum runs over the list) pass, with those
+/// entries dropped and the report saying so, as pairs and as CSR; the same lists less one pair
+/// still miss it.
+#[test]
+fn lists_that_name_every_particle_itself_pass_and_say_so() {
+    let folder = folder("self");
+    let (points, radius, pairs, lists) = cloud_and_pairs(&folder);
+    let mut with_self = pairs.clone();
+    with_self.extend((0..lists.particles() as u32).map(|i| (i, i)));
+    let path = folder.join("with-self.csv");
+    pairs_file(&path, &with_self);
+    let (code, stderr, report) = check(&points, radius, &path, &[]);
+    assert_eq!(code, 0, "{stderr}");
+    let candidate = &report.unwrap()["candidate"];
+    assert_eq!(candidate["status"], "identical", "{candidate}");
+    assert_eq!(candidate["listed_self"], true, "{candidate}");
+    assert_eq!(candidate["pairs"], lists.pairs());
+    let mut offsets = vec![0u64];
+    let mut ids = Vec::new();
+    for i in 0..lists.particles() {
+        // The particle itself among its neighbours, in order, as a sorted ball query has it.
+        let mut row: Vec<u32> = lists.neighbours(i).to_vec();
+        row.push(i as u32);
+        row.sort_unstable();
+        ids.extend(row);
+        offsets.push(ids.len() as u64);
+    }
+    let csr = folder.join("with-self.json");
+    std::fs::write(
+        &csr,
+        serde_json::json!({"offsets": offsets, "ids": ids}).to_string(),
+    )
+    .unwrap();
+    let output = neighbench(&[
+        "check",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        &radius.to_string(),
+        "--lists",
+        csr.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(0), "{stdout}");
+    assert!(
+        stdout.contains("every particle lists itself: read as lists that include it"),
+        "{stdout}"
+    );
+    // Plain lists do not claim it.
+    let plain = folder.join("plain.csv");
+    pairs_file(&plain, &pairs);
+    let (code, stderr, report) = check(&points, radius, &plain, &[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(report.unwrap()["candidate"].get("listed_self").is_none());
+    // One pair less is missing, self entries or not.
+    with_self.remove(0);
+    pairs_file(&path, &with_self);
+    let (code, stderr, report) = check(&points, radius, &path, &[]);
+    assert_eq!(code, 1, "{stderr}");
+    assert_eq!(report.unwrap()["candidate"]["missing"], 1);
 }
 
 /// A lattice cloud with exact ties: points at multiples of 1/8 and `h = 5/8`, so that axis

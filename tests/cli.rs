@@ -1469,7 +1469,7 @@ fn the_github_action_passes_correct_lists_and_fails_a_wrong_one() {
     let wrong = folder.join("wrong.csv");
     let pairs = neighbench::verify::read_lists(&fixtures.join("pairs-ordered.npy"), 300)
         .unwrap()
-        .0;
+        .lists;
     let mut text = String::new();
     for i in 0..pairs.particles() {
         for &j in pairs.neighbours(i) {

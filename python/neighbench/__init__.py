@@ -3,10 +3,14 @@
 Points are a NumPy array of shape (N, 3); ids are file order, row i being particle i.
 
 - ``verify(points, radius, pairs=None, offsets=None, ids=None, precision="f64",
-  points_as="given")`` judges a neighbour search's lists against ``d**2 <= h**2`` on the
-  points and radius as given, decided exactly. Give the lists as pairs (an (M, 2) array: each
-  ordered pair once, or each unordered pair once) or as CSR (``offsets`` of length N + 1 and
-  ``ids``). Differences within the rounding band of ``precision`` (the arithmetic your search
+  points_as="given", lists=None)`` judges a neighbour search's lists against
+  ``d**2 <= h**2`` on the points and radius as given, decided exactly. Give the lists as pairs
+  (an (M, 2) array, or scipy's ``query_pairs`` set: each ordered pair once, or each unordered
+  pair once), as CSR (``offsets`` of length N + 1 and ``ids``, as a scipy.sparse matrix's
+  ``indptr`` and ``indices``) or as ``lists``, one sequence of ids per point (scipy's
+  ``query_ball_point``). Lists in which every point names itself (as ``query_ball_point``'s
+  do) are read without those entries, and the result's ``listed_self`` says so; where only
+  some points name themselves, ValueError. Differences within the rounding band of ``precision`` (the arithmetic your search
   used) are boundary pairs, not errors. ``points_as="snapped"`` judges on the points snapped
   onto neighbench's lattice instead, with h in f32, bit for bit and with no band (one point
   set, one radius, an open box): what ``find`` searches. Returns a dict: ``status``
@@ -54,9 +58,18 @@ def _points(points, name="points"):
 
 
 def _ids(values, name, columns=None):
+    if isinstance(values, (set, frozenset)) or (
+            not hasattr(values, "__len__") and hasattr(values, "__iter__")):
+        # scipy's query_pairs returns a set of pairs; a generator is as good.
+        values = list(values)
     array = np.asarray(values)
+    if array.size == 0 and array.dtype.kind == "f":
+        # An empty Python list: no ids, whatever NumPy's default type.
+        array = np.zeros((0, columns) if columns is not None else 0, np.int64)
     if array.dtype.kind not in "iu":
-        raise ValueError(f"{name}: must hold integer ids, got dtype {array.dtype}")
+        hint = ("; one sequence of ids per point, as scipy's query_ball_point returns, is "
+                "lists=" if array.dtype.kind == "O" else "")
+        raise ValueError(f"{name}: must hold integer ids, got dtype {array.dtype}{hint}")
     if columns is not None and (array.ndim != 2 or array.shape[1] != columns):
         raise ValueError(f"{name}: must have the shape (M, {columns}), got {array.shape}")
     if columns is None and array.ndim != 1:
@@ -90,11 +103,33 @@ def _search(points, radius, against, radii, against_radii, box):
     return points, radius, against, radii, box
 
 
+def _lists_as_csr(lists):
+    """CSR (offsets, ids) of one sequence of neighbour ids per point."""
+    rows = []
+    for k, row in enumerate(lists):
+        row = np.ravel(np.asarray(list(row) if isinstance(row, (set, frozenset)) else row))
+        if row.size and row.dtype.kind not in "iu":
+            raise ValueError(f"lists[{k}]: must hold integer ids, got dtype {row.dtype}")
+        rows.append(row.astype(np.int64, copy=False))
+    offsets = np.zeros(len(rows) + 1, np.int64)
+    np.cumsum([row.size for row in rows], out=offsets[1:])
+    ids = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+    return offsets, ids
+
+
 def verify(points, radius=None, pairs=None, offsets=None, ids=None, precision="f64",
-           points_as="given", against=None, radii=None, against_radii=None, box=None):
+           points_as="given", against=None, radii=None, against_radii=None, box=None,
+           lists=None):
     """Judges neighbour lists against the exact predicate; see the module's doc."""
     points, radius, against, radii, box = _search(
         points, radius, against, radii, against_radii, box)
+    if lists is not None:
+        if pairs is not None or offsets is not None or ids is not None:
+            raise ValueError("lists: give one of lists, pairs, or offsets and ids")
+        offsets, ids = _lists_as_csr(lists)
+        if len(offsets) != len(points) + 1:
+            raise ValueError(f"lists: holds {len(offsets) - 1} lists; the {len(points)} points "
+                             "need one each")
     if pairs is not None and (offsets is not None or ids is not None):
         raise ValueError("pairs: give either pairs or offsets and ids, not both")
     if pairs is not None:

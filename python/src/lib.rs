@@ -224,9 +224,9 @@ fn verify(
     )?;
     let candidate = match (pairs, offsets, ids) {
         (Some(pairs), None, None) => {
-            lists_from_pair_ids(&pairs.to_vec(py)?, problem.shape(), "pairs")
-                .map_err(value_error)?
-                .0
+            let read = lists_from_pair_ids(&pairs.to_vec(py)?, problem.shape(), "pairs")
+                .map_err(value_error)?;
+            (read.lists, read.listed_self)
         }
         (None, Some(offsets), Some(ids)) => {
             let widen = |values: Vec<i64>, name: &str| -> PyResult<Vec<u64>> {
@@ -254,10 +254,13 @@ fn verify(
         precision,
         reference: None,
     };
+    let (candidate, listed_self) = candidate;
     let verification = py
         .detach(|| verify_problem(&problem.view(), &candidate, options))
         .map_err(value_error)?;
-    serde_json::to_string(&verification).map_err(value_error)
+    let mut result = serde_json::to_value(&verification).map_err(value_error)?;
+    result["listed_self"] = listed_self.into();
+    serde_json::to_string(&result).map_err(value_error)
 }
 
 /// `find(points, radius, finder, against, radii, box)`: the finder's CSR lists on the snapped

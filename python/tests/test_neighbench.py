@@ -43,6 +43,41 @@ def test_correct_lists_pass_as_pairs_unordered_pairs_and_csr(cloud):
     assert neighbench.verify(points, radius, offsets=offsets, ids=ids)["status"] == "identical"
 
 
+def test_lists_as_scipy_writes_them_pass(cloud):
+    # scipy's query_pairs returns a set of unordered pairs, query_ball_point one list per point
+    # that names the point itself (as an object array), and a sparse matrix is CSR with the
+    # diagonal: written here in NumPy the same way.
+    points, radius = cloud
+    pairs = brute_pairs(points, radius)
+    as_set = {(int(i), int(j)) for i, j in pairs if i < j}
+    result = neighbench.verify(points, radius, pairs=as_set)
+    assert result["status"] == "identical" and not result["listed_self"], result
+    ball = np.empty(len(points), dtype=object)
+    for i in range(len(points)):
+        ball[i] = sorted([i] + list(pairs[pairs[:, 0] == i, 1]))
+    result = neighbench.verify(points, radius, lists=ball)
+    assert result["status"] == "identical" and result["listed_self"], result
+    with_diagonal = np.concatenate([pairs, np.stack([np.arange(len(points))] * 2, axis=1)])
+    offsets, ids = csr(with_diagonal, len(points))
+    result = neighbench.verify(points, radius, offsets=offsets, ids=ids)
+    assert result["status"] == "identical" and result["listed_self"], result
+    assert neighbench.verify(points, radius, pairs=with_diagonal)["listed_self"]
+    # Lists are judged as lists: one pair less is missing, with or without the self entries.
+    dropped = next(j for j in ball[5] if j != 5)
+    ball[5] = [j for j in ball[5] if j != dropped]
+    result = neighbench.verify(points, radius, lists=ball)
+    assert result["missing"] == 1 and result["listed_self"], result
+    # Only some points naming themselves is no convention: refused, naming the first.
+    some = [[j for j in row if j != i] for i, row in enumerate(ball)]
+    some[7].append(7)
+    with pytest.raises(ValueError, match="particle 7 lists itself, as 1 of the 2000"):
+        neighbench.verify(points, radius, lists=some)
+    with pytest.raises(ValueError, match="holds 1999 lists; the 2000 points"):
+        neighbench.verify(points, radius, lists=some[1:])
+    with pytest.raises(ValueError, match="lists="):
+        neighbench.verify(points, radius, pairs=ball)
+
+
 def test_a_dropped_pair_fails_and_is_named(cloud):
     points, radius = cloud
     pairs = brute_pairs(points, radius)

@@ -2,10 +2,10 @@
 //! lists from a file against the exact oracle on the points as given.
 
 use crate::error::{Error, InputError};
-use crate::neighbours::{NeighbourLists, SearchProblem, refuse_too_many_pairs};
+use crate::neighbours::{SearchProblem, refuse_too_many_pairs};
 use crate::results::Provenance;
 use crate::solvers;
-use crate::verify::{JudgedOn, ListFormat, Reference, VerifyOptions, read_lists};
+use crate::verify::{JudgedOn, ReadLists, Reference, VerifyOptions, read_lists};
 
 use super::checker::{Checker, Origin};
 use super::report::{
@@ -44,7 +44,7 @@ pub fn check_points(
     )?;
     let shape = search.list_shape();
     let candidate = lists
-        .map(|lists| read_lists(lists.path, shape).map(|(c, f)| (lists, c, f)))
+        .map(|lists| read_lists(lists.path, shape).map(|read| (lists, read)))
         .transpose()?;
     refuse_too_many_pairs(&input, "--radius")?;
     let mut reference_name = checker.reference_name().to_string();
@@ -63,11 +63,11 @@ pub fn check_points(
     });
     let candidate = candidate
         .filter(|_| interrupted.is_none())
-        .map(|(lists, candidate, format)| -> Result<_, Error> {
+        .map(|(lists, candidate)| -> Result<_, Error> {
             let (report, pairs) = judge_candidate(
                 &search.problem(),
                 &lists,
-                (&candidate, format),
+                &candidate,
                 checker.reference_entry,
             )?;
             if finders.is_empty() {
@@ -121,7 +121,7 @@ fn interrupted_before(what: &str) -> Option<String> {
 fn judge_candidate(
     problem: &SearchProblem,
     lists: &ListsCheck,
-    (candidate, format): (&NeighbourLists, ListFormat),
+    candidate: &ReadLists,
     reference_entry: &'static str,
 ) -> Result<(CandidateReport, u64), Error> {
     let options = VerifyOptions {
@@ -135,10 +135,10 @@ fn judge_candidate(
         }
         other => other,
     })?;
-    let verification = exact.classify_problem(problem, candidate);
+    let verification = exact.classify_problem(problem, &candidate.lists);
     let pairs = verification.reference_pairs;
     Ok((
-        CandidateReport::of(lists.path, format, candidate, verification),
+        CandidateReport::of(lists.path, candidate, verification),
         pairs,
     ))
 }

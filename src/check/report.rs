@@ -6,11 +6,12 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::error::Error;
-use crate::neighbours::{NeighbourLists, ParticleDifference};
+use crate::neighbours::ParticleDifference;
 use crate::results::{Machine, Provenance};
 use crate::solvers::{self, Device};
 use crate::verify::{
-    BoundaryPair, CandidateDifference, JudgedOn, ListFormat, Neighbour, Precision, Verification,
+    BoundaryPair, CandidateDifference, JudgedOn, ListFormat, Neighbour, Precision, ReadLists,
+    Verification,
 };
 
 use super::search::SearchExtensions;
@@ -137,6 +138,10 @@ pub struct CandidateReport {
     pub lists: String,
     /// How the file was read.
     pub format: ListFormat,
+    /// Whether every list named its own particle, entries dropped on reading (scipy's
+    /// `query_ball_point` writes lists so); absent where none did.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub listed_self: bool,
     /// Identical, boundary (differs only within the band) or different.
     pub status: FinderStatus,
     /// What the verdict was computed on, in one line.
@@ -180,16 +185,13 @@ pub struct CandidateReport {
 }
 
 impl CandidateReport {
-    pub(super) fn of(
-        lists_path: &Path,
-        format: ListFormat,
-        lists: &NeighbourLists,
-        verification: Verification,
-    ) -> Self {
+    pub(super) fn of(lists_path: &Path, read: &ReadLists, verification: Verification) -> Self {
+        let lists = &read.lists;
         Self {
             name: "candidate".into(),
             lists: lists_path.display().to_string(),
-            format,
+            format: read.format,
+            listed_self: read.listed_self,
             status: if verification.identical() {
                 FinderStatus::Identical
             } else if verification.passed() {
@@ -304,8 +306,13 @@ impl CheckReport {
                 c.missing,
                 c.extra,
                 c.lists,
-                c.format.describe()
+                c.format.describe(),
             ));
+            if c.listed_self {
+                out.push_str(
+                    "    every particle lists itself: read as lists that include it, those entries dropped\n",
+                );
+            }
             for d in c.first_differences.iter().take(3) {
                 let show = |list: &[Neighbour]| {
                     list.iter()

@@ -1,7 +1,10 @@
 //! Candidate lists from the files other codes dump: pairs as CSV or `.npy` (ordered or
-//! unordered, detected), CSR as JSON or `.npz`. Every reader checks ids, self pairs and
-//! repeats, naming the line, row or field; lists of two point sets have a row for each
-//! searching point ([`ListShape`]).
+//! unordered, detected), CSR as JSON or `.npz`. Every reader checks ids and repeats, naming
+//! the line, row or field; lists of two point sets have a row for each searching point
+//! ([`ListShape`]). Lists in which every searching particle lists itself, as scipy's
+//! `query_ball_point` and SPH codes whose density sum runs over the list write them, are read
+//! with those entries dropped, and say so ([`ReadLists::listed_self`]); lists in which only
+//! some particles list themselves are refused.
 
 use std::path::Path;
 
@@ -47,6 +50,40 @@ impl ListFormat {
     }
 }
 
+/// Candidate lists as read from another code's output.
+#[derive(Debug, Clone)]
+pub struct ReadLists {
+    /// The lists, no particle among its own neighbours.
+    pub lists: NeighbourLists,
+    /// How the input held them.
+    pub format: ListFormat,
+    /// Whether every searching particle listed itself, once: those entries were dropped.
+    pub listed_self: bool,
+}
+
+/// The rule for lists that name a particle among its own neighbours: where all `searching`
+/// particles do (`listing_self` of them), the entries are a convention, dropped (`true`);
+/// where none does, there are none (`false`); where only some do, the lists are refused at the
+/// first such entry, `first` (its place and particle).
+fn self_entries(
+    listing_self: usize,
+    searching: usize,
+    first: Option<(String, u32)>,
+    source: &str,
+) -> Result<bool, InputError> {
+    match first {
+        None => Ok(false),
+        Some(_) if listing_self == searching => Ok(true),
+        Some((place, i)) => Err(InputError::new(
+            source,
+            place,
+            format!(
+                "particle {i} lists itself, as {listing_self} of the {searching} searching particles do: lists name every particle itself (as scipy's query_ball_point does; those entries are dropped) or none"
+            ),
+        )),
+    }
+}
+
 /// Which lists a file holds: one for each of the first `searching` points, with ids below
 /// `particles` (the second set's points after the searching ones). A count alone is one set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,12 +106,10 @@ impl From<usize> for ListShape {
 /// Reads candidate lists for `particles` points (or a [`ListShape`] for two sets): a CSV of pairs `i,j` (an optional header
 /// `i,j`; ordered or unordered pairs, detected), a `.npy` array of pairs of shape (M, 2) (by
 /// the extension or NumPy's magic bytes) or CSR as JSON `{"offsets", "ids"}` (by the
-/// extension `.json` or a leading `{`). Bad lists (an id out of range, a self pair, a repeated
-/// pair, a value that is not an id) are refused naming the line or the JSON field.
-pub fn read_lists(
-    path: &Path,
-    particles: impl Into<ListShape>,
-) -> Result<(NeighbourLists, ListFormat), Error> {
+/// extension `.json` or a leading `{`). Bad lists (an id out of range, a repeated pair, a
+/// value that is not an id, a particle listing itself where others do not) are refused naming
+/// the line or the JSON field.
+pub fn read_lists(path: &Path, particles: impl Into<ListShape>) -> Result<ReadLists, Error> {
     let particles = particles.into();
     let source = path.display().to_string();
     let bytes = std::fs::read(path)
@@ -95,10 +130,7 @@ pub fn read_lists(
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let json = path.extension().is_some_and(|e| e == "json") || text.trim_start().starts_with('{');
     if json {
-        Ok((
-            parse_csr_json(text, particles, &source)?,
-            ListFormat::CsrJson,
-        ))
+        Ok(parse_csr_json(text, particles, &source)?)
     } else {
         Ok(parse_pairs_csv(text, particles, &source)?)
     }
@@ -117,20 +149,26 @@ pub fn parse_csr_json(
     text: &str,
     particles: impl Into<ListShape>,
     source: &str,
-) -> Result<NeighbourLists, InputError> {
+) -> Result<ReadLists, InputError> {
     let file: CsrFile = crate::io::parse_json_object(text, source)?;
-    lists_from_csr(&file.offsets, &file.ids, particles, source)
+    let (lists, listed_self) = lists_from_csr(&file.offsets, &file.ids, particles, source)?;
+    Ok(ReadLists {
+        lists,
+        format: ListFormat::CsrJson,
+        listed_self,
+    })
 }
 
 /// Checked CSR lists for `particles` points from `offsets` (`particles + 1` of them, from 0,
-/// never falling) and `ids` (in range, no self, no repeat within a list); an error names the
-/// entry (`offsets[3]`, `ids[17]`) of `source`.
+/// never falling) and `ids` (in range, no repeat within a list, each particle itself in every
+/// list or in none, [`self_entries`]); returns the lists and whether every list held its
+/// particle (dropped). An error names the entry (`offsets[3]`, `ids[17]`) of `source`.
 pub fn lists_from_csr(
     offsets: &[u64],
     ids: &[u64],
     shape: impl Into<ListShape>,
     source: &str,
-) -> Result<NeighbourLists, InputError> {
+) -> Result<(NeighbourLists, bool), InputError> {
     let ListShape {
         searching,
         particles,
@@ -171,9 +209,11 @@ pub fn lists_from_csr(
         ));
     }
     let mut rows = Vec::with_capacity(searching);
+    let (mut listing_self, mut first_self) = (0usize, None);
     for i in 0..searching {
         let (start, end) = (offsets[i] as usize, offsets[i + 1] as usize);
         let mut row: Vec<(u32, usize)> = Vec::with_capacity(end - start);
+        let mut self_entry = None;
         for (k, &j) in ids.iter().enumerate().take(end).skip(start) {
             let field = format!("ids[{k}]");
             if j >= particles as u64 {
@@ -183,7 +223,15 @@ pub fn lists_from_csr(
                 ));
             }
             if j == i as u64 {
-                return Err(error(field, format!("particle {i} lists itself")));
+                if let Some(before) = self_entry {
+                    return Err(error(
+                        field,
+                        format!("particle {i} lists itself twice (ids[{before}] too)"),
+                    ));
+                }
+                self_entry = Some(k);
+                first_self = first_self.or(Some((field, i as u32)));
+                continue;
             }
             row.push((j as u32, k));
         }
@@ -194,9 +242,11 @@ pub fn lists_from_csr(
                 format!("particle {i} lists {} twice", pair[0].0),
             ));
         }
+        listing_self += self_entry.is_some() as usize;
         rows.push(row.into_iter().map(|(j, _)| j).collect());
     }
-    Ok(NeighbourLists::from_unsorted(rows))
+    let listed_self = self_entries(listing_self, searching, first_self, source)?;
+    Ok((NeighbourLists::from_unsorted(rows), listed_self))
 }
 
 /// Where a CSV of pairs keeps its ids: how its fields are separated, how many a row has, and
@@ -271,7 +321,7 @@ pub fn parse_pairs_csv(
     text: &str,
     shape: impl Into<ListShape>,
     source: &str,
-) -> Result<(NeighbourLists, ListFormat), InputError> {
+) -> Result<ReadLists, InputError> {
     let shape = shape.into();
     let particles = shape.particles;
     let error =
@@ -338,23 +388,30 @@ pub fn parse_pairs_csv(
             }
             ids[k] = id as u32;
         }
-        if ids[0] == ids[1] {
-            return Err(error(
-                number,
-                format!("a self pair ({}, {})", ids[0], ids[1]),
-            ));
-        }
         pairs.push(pair_key(ids[0], ids[1]));
         lines.push(number);
     }
-    let (lists, ordered) =
-        lists_from_pairs(pairs, shape, source, |k| format!("line {}", lines[k]))?;
-    let format = if ordered {
-        ListFormat::CsvOrderedPairs
-    } else {
-        ListFormat::CsvUnorderedPairs
-    };
-    Ok((lists, format))
+    let read = lists_from_pairs(pairs, shape, source, |k| format!("line {}", lines[k]))?;
+    Ok(ReadLists {
+        lists: read.lists,
+        format: if read.ordered {
+            ListFormat::CsvOrderedPairs
+        } else {
+            ListFormat::CsvUnorderedPairs
+        },
+        listed_self: read.listed_self,
+    })
+}
+
+/// Lists read from pairs.
+#[derive(Debug)]
+pub struct PairLists {
+    /// The lists, no particle among its own neighbours.
+    pub lists: NeighbourLists,
+    /// Whether each ordered pair was given (else each unordered pair once, the reverse implied).
+    pub ordered: bool,
+    /// Whether every searching particle was paired with itself, once: those pairs were dropped.
+    pub listed_self: bool,
 }
 
 /// A pair `(i, j)` as one sortable key: `i` in the high 32 bits, `j` in the low.
@@ -368,10 +425,11 @@ fn key_pair(key: u64) -> (u32, u32) {
 }
 
 /// The lists of checked pairs of `particles` points, as [`pair_key`]s in the file's order
-/// (ids in range and no self pairs): ordered pairs where (nearly) every pair is listed both
-/// ways, else unordered pairs with the reverse implied; returns the lists and whether the pairs
-/// were ordered. A repeated pair, or an unordered file listing a pair both ways, is refused
-/// naming its place (a line, a row) as `name_place` writes it for a pair's index in the file.
+/// (ids in range): ordered pairs where (nearly) every pair is listed both ways, else unordered
+/// pairs with the reverse implied. Self pairs `(i, i)` are dropped where every searching point
+/// has one, and refused where only some do ([`self_entries`]). A repeated pair, or an
+/// unordered file listing a pair both ways, is refused naming its place (a line, a row) as
+/// `name_place` writes it for a pair's index in the file.
 ///
 /// The keys are sorted in parallel, and every check is a walk or a merge of sorted keys; the
 /// places are looked up in the file's order only for the pair an error names.
@@ -380,7 +438,7 @@ fn lists_from_pairs(
     shape: ListShape,
     source: &str,
     name_place: impl Fn(usize) -> String,
-) -> Result<(NeighbourLists, bool), InputError> {
+) -> Result<PairLists, InputError> {
     let searching = shape.searching as u32;
     let error = |place: usize, message: String| InputError::new(source, name_place(place), message);
     // The index in the file of the `nth` pair equal to `key` (there is one, or two for a
@@ -408,6 +466,39 @@ fn lists_from_pairs(
             ),
         ));
     }
+    // Self pairs: none repeats (checked above), so all searching points have one where as
+    // many are found.
+    let is_self = |key: &u64| {
+        let (i, j) = key_pair(*key);
+        i == j
+    };
+    let listing_self = sorted.par_iter().filter(|key| is_self(key)).count();
+    let listed_self = if listing_self == 0 {
+        false
+    } else {
+        if let Some(place) = keys
+            .iter()
+            .position(|key| is_self(key) && key_pair(*key).0 >= searching)
+        {
+            let i = key_pair(keys[place]).0;
+            return Err(error(
+                place,
+                format!(
+                    "a self pair ({i}, {i}) of point {i}, which is of the second set and does not search (ids from {searching})"
+                ),
+            ));
+        }
+        let first = keys.iter().position(is_self).expect("a self pair");
+        let i = key_pair(keys[first]).0;
+        let listed = self_entries(
+            listing_self,
+            shape.searching,
+            Some((name_place(first), i)),
+            source,
+        )?;
+        sorted.retain(|key| !is_self(key));
+        listed
+    };
     let reverse = |key: u64| {
         let (i, j) = key_pair(key);
         pair_key(j, i)
@@ -502,7 +593,11 @@ fn lists_from_pairs(
         .collect();
     debug_assert_eq!(offsets.last(), Some(&total));
     let ids = sorted.par_iter().map(|&key| key_pair(key).1).collect();
-    Ok((NeighbourLists { offsets, ids }, ordered))
+    Ok(PairLists {
+        lists: NeighbourLists { offsets, ids },
+        ordered,
+        listed_self,
+    })
 }
 
 /// Where each row of `sorted` keys begins: `rows + 1` entries, row `i` the keys with `i` in
@@ -524,7 +619,7 @@ pub fn parse_pairs_npy(
     bytes: &[u8],
     particles: impl Into<ListShape>,
     source: &str,
-) -> Result<(NeighbourLists, ListFormat), InputError> {
+) -> Result<ReadLists, InputError> {
     pairs_of_array(
         &crate::io::parse_npy(bytes, source)?,
         particles.into(),
@@ -537,7 +632,7 @@ fn pairs_of_array(
     array: &crate::io::NpyArray,
     particles: ListShape,
     source: &str,
-) -> Result<(NeighbourLists, ListFormat), InputError> {
+) -> Result<ReadLists, InputError> {
     let rows = array.rows_of(
         2,
         "pairs must have the shape (M, 2), one row i, j each",
@@ -553,13 +648,16 @@ fn pairs_of_array(
             ),
         ));
     };
-    let (lists, ordered) = lists_from_pair_ids(&values[..2 * rows], particles, source)?;
-    let format = if ordered {
-        ListFormat::NpyOrderedPairs
-    } else {
-        ListFormat::NpyUnorderedPairs
-    };
-    Ok((lists, format))
+    let read = lists_from_pair_ids(&values[..2 * rows], particles, source)?;
+    Ok(ReadLists {
+        lists: read.lists,
+        format: if read.ordered {
+            ListFormat::NpyOrderedPairs
+        } else {
+            ListFormat::NpyUnorderedPairs
+        },
+        listed_self: read.listed_self,
+    })
 }
 
 /// Parses a `.npz` archive of lists: CSR as the arrays `offsets` and `ids`
@@ -569,7 +667,7 @@ pub fn parse_lists_npz(
     bytes: &[u8],
     particles: impl Into<ListShape>,
     source: &str,
-) -> Result<(NeighbourLists, ListFormat), InputError> {
+) -> Result<ReadLists, InputError> {
     let arrays = crate::io::parse_npz(bytes, source)?;
     let named = |name: &str| arrays.iter().find(|(n, _)| n == name).map(|(_, a)| a);
     let ids_of = |array: &crate::io::NpyArray, name: &str| -> Result<Vec<u64>, InputError> {
@@ -598,8 +696,12 @@ pub fn parse_lists_npz(
     match (named("offsets"), named("ids"), &arrays[..]) {
         (Some(offsets), Some(ids), _) => {
             let (offsets, ids) = (ids_of(offsets, "offsets")?, ids_of(ids, "ids")?);
-            let lists = lists_from_csr(&offsets, &ids, particles, source)?;
-            Ok((lists, ListFormat::NpzCsr))
+            let (lists, listed_self) = lists_from_csr(&offsets, &ids, particles, source)?;
+            Ok(ReadLists {
+                lists,
+                format: ListFormat::NpzCsr,
+                listed_self,
+            })
         }
         (_, _, [(_, pairs)]) => pairs_of_array(pairs, particles.into(), source),
         _ => {
@@ -618,12 +720,12 @@ pub fn parse_lists_npz(
 
 /// Checked lists for `particles` points from pairs given as a flat array of ids, `i, j` per
 /// row (as NumPy's (M, 2) array lies in memory): ordered or unordered pairs as in a CSV of
-/// pairs; returns the lists and whether the pairs were ordered. An error names the row.
+/// pairs. An error names the row.
 pub fn lists_from_pair_ids(
     values: &[i64],
     shape: impl Into<ListShape>,
     source: &str,
-) -> Result<(NeighbourLists, bool), InputError> {
+) -> Result<PairLists, InputError> {
     let shape = shape.into();
     let particles = shape.particles;
     if !values.len().is_multiple_of(2) {
@@ -650,13 +752,6 @@ pub fn lists_from_pair_ids(
             }
             *id = value as u32;
         }
-        if ids[0] == ids[1] {
-            return Err(InputError::new(
-                source,
-                place(),
-                format!("a self pair ({}, {})", ids[0], ids[1]),
-            ));
-        }
         pairs.push(pair_key(ids[0], ids[1]));
     }
     lists_from_pairs(pairs, shape, source, |row| format!("row {row}"))
@@ -668,10 +763,11 @@ mod tests {
 
     #[test]
     fn pairs_are_read_as_ordered_or_unordered() {
-        let (lists, format) = parse_pairs_csv("i,j\n0,1\n1,0\n1,2\n2,1\n", 3, "p").unwrap();
+        let ReadLists { lists, format, .. } =
+            parse_pairs_csv("i,j\n0,1\n1,0\n1,2\n2,1\n", 3, "p").unwrap();
         assert_eq!(format, ListFormat::CsvOrderedPairs);
         assert_eq!(lists.neighbours(1), &[0, 2]);
-        let (lists, format) = parse_pairs_csv("0,1\n2,1\n", 3, "p").unwrap();
+        let ReadLists { lists, format, .. } = parse_pairs_csv("0,1\n2,1\n", 3, "p").unwrap();
         assert_eq!(format, ListFormat::CsvUnorderedPairs);
         assert_eq!(lists.neighbours(1), &[0, 2]);
         // As other codes and numpy.savetxt write them: the same unordered pairs.
@@ -682,7 +778,7 @@ mod tests {
             "0 1\n# a comment\n2 1\n",
             "0.000000000000000000e+00\t1.000000000000000000e+00\n2.0\t1.0\n",
         ] {
-            let (lists, format) = parse_pairs_csv(text, 3, "p").unwrap();
+            let ReadLists { lists, format, .. } = parse_pairs_csv(text, 3, "p").unwrap();
             assert_eq!(format, ListFormat::CsvUnorderedPairs, "{text:?}");
             assert_eq!(lists.neighbours(1), &[0, 2], "{text:?}");
             assert_eq!(lists.neighbours(0), &[1], "{text:?}");
@@ -695,7 +791,7 @@ mod tests {
     #[test]
     fn bad_pairs_name_their_line() {
         let cases = [
-            ("0,1\n1,1\n", "line 2", "self pair"),
+            ("0,1\n1,1\n", "line 2", "lists itself, as 1 of the 3"),
             ("0,1\n0,9\n", "line 2", "out of range"),
             ("0,1\n0,x\n", "line 2", "not a particle id"),
             ("0,x\n0,1\n", "line 1", "not a particle id"),
@@ -717,6 +813,82 @@ mod tests {
             let error = parse_pairs_csv(text, 3, "p").unwrap_err();
             assert_eq!(error.field, field, "{text:?}: {error}");
             assert!(error.message.contains(words), "{text:?}: {error}");
+        }
+    }
+
+    /// Lists in which every searching particle names itself (scipy's `query_ball_point`) are
+    /// read with those entries dropped, and say so, in every form; where only some do, they
+    /// are refused at the first.
+    #[test]
+    fn every_particle_listing_itself_is_a_convention_and_some_doing_so_an_error() {
+        let without_self = vec![vec![1], vec![0], vec![]];
+        let rows = |lists: &NeighbourLists| -> Vec<Vec<u32>> {
+            (0..lists.particles())
+                .map(|i| lists.neighbours(i).to_vec())
+                .collect()
+        };
+        for (text, format) in [
+            ("0,0\n0,1\n1,0\n1,1\n2,2\n", ListFormat::CsvOrderedPairs),
+            ("i,j\n2,2\n0,1\n1,1\n0,0\n", ListFormat::CsvUnorderedPairs),
+        ] {
+            let read = parse_pairs_csv(text, 3, "p").unwrap();
+            assert!(read.listed_self, "{text:?}");
+            assert_eq!(read.format, format, "{text:?}");
+            assert_eq!(rows(&read.lists), without_self, "{text:?}");
+        }
+        let plain = parse_pairs_csv("0,1\n", 3, "p").unwrap();
+        assert!(!plain.listed_self);
+        assert_eq!(rows(&plain.lists), without_self);
+        let read = lists_from_pair_ids(&[0, 0, 1, 1, 2, 2, 1, 0], 3, "p").unwrap();
+        assert!(read.listed_self && !read.ordered);
+        assert_eq!(rows(&read.lists), without_self);
+        let (lists, listed_self) = lists_from_csr(&[0, 2, 4, 5], &[0, 1, 0, 1, 2], 3, "c").unwrap();
+        assert!(listed_self);
+        assert_eq!(rows(&lists), without_self);
+        // Two sets: the point of the second set (id 2) has no list, so no self pair either.
+        let two_sets = ListShape {
+            searching: 2,
+            particles: 3,
+        };
+        let read = parse_pairs_csv("0,0\n1,1\n0,2\n", two_sets, "p").unwrap();
+        assert!(read.listed_self);
+        assert_eq!(rows(&read.lists), vec![vec![2], vec![]]);
+
+        let refused = [
+            (
+                parse_pairs_csv("0,1\n1,0\n1,1\n", 3, "p").unwrap_err(),
+                "line 3",
+                "1 of the 3",
+            ),
+            (
+                parse_pairs_csv("0,0\n1,1\n0,0\n2,2\n", 3, "p").unwrap_err(),
+                "line 3",
+                "repeats line 1",
+            ),
+            (
+                parse_pairs_csv("0,0\n1,1\n2,2\n", two_sets, "p").unwrap_err(),
+                "line 3",
+                "of the second set",
+            ),
+            (
+                lists_from_pair_ids(&[0, 1, 2, 2], 3, "p").unwrap_err(),
+                "row 1",
+                "1 of the 3",
+            ),
+            (
+                lists_from_csr(&[0, 1, 2, 2], &[1, 1], 3, "c").unwrap_err(),
+                "ids[1]",
+                "1 of the 3",
+            ),
+            (
+                lists_from_csr(&[0, 2, 3, 4], &[0, 0, 1, 2], 3, "c").unwrap_err(),
+                "ids[1]",
+                "itself twice",
+            ),
+        ];
+        for (error, field, words) in refused {
+            assert_eq!(error.field, field, "{error}");
+            assert!(error.message.contains(words), "{error}");
         }
     }
 
@@ -780,7 +952,11 @@ mod tests {
                 .iter()
                 .flat_map(|&(i, j)| [i as i64, j as i64])
                 .collect();
-            let (lists, found_ordered) = lists_from_pair_ids(&values, shape, "p").unwrap();
+            let PairLists {
+                lists,
+                ordered: found_ordered,
+                ..
+            } = lists_from_pair_ids(&values, shape, "p").unwrap();
             assert_eq!(found_ordered, is_ordered);
             let plain = lists_the_plain_way(pairs, searching as usize, is_ordered);
             assert_eq!(lists.particles(), searching as usize);
@@ -825,7 +1001,10 @@ mod tests {
     #[test]
     fn bad_csr_names_its_field() {
         let ok = r#"{"offsets": [0, 1, 2], "ids": [1, 0]}"#;
-        assert_eq!(parse_csr_json(ok, 2, "c").unwrap().neighbours(0), &[1]);
+        assert_eq!(
+            parse_csr_json(ok, 2, "c").unwrap().lists.neighbours(0),
+            &[1]
+        );
         // The same record as a positional array names no field: refused.
         let positional = parse_csr_json("[[0, 1, 2], [1, 0]]", 2, "c").unwrap_err();
         assert!(positional.message.contains("positional"), "{positional}");

@@ -27,8 +27,8 @@ use crate::neighbours::{NeighbourLists, SearchProblem};
 
 pub use exact::{compare_squared_distance, compare_squared_separation};
 pub use lists_file::{
-    ListFormat, ListShape, lists_from_csr, lists_from_pair_ids, parse_csr_json, parse_lists_npz,
-    parse_pairs_csv, parse_pairs_npy, read_lists,
+    ListFormat, ListShape, PairLists, ReadLists, lists_from_csr, lists_from_pair_ids,
+    parse_csr_json, parse_lists_npz, parse_pairs_csv, parse_pairs_npy, read_lists,
 };
 use reference::check_lists_of;
 pub use reference::{Reference, boundary_band, write_snapped_points};
