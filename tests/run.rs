@@ -180,29 +180,26 @@ fn the_ci_config_runs_end_to_end_through_plotting() {
         }
     }
     let before = std::fs::read(out.join("results.json")).unwrap();
-    let plotted = neighbench(&["plot", out.join("results.json").to_str().unwrap()]);
-    assert_eq!(
-        plotted.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&plotted.stderr)
-    );
-    assert_figures(&out);
+    // The results file, or the run's folder that holds it.
+    for (k, named) in [out.join("results.json"), out.clone()].iter().enumerate() {
+        if k > 0 {
+            std::fs::remove_file(out.join("time_per_step.png")).unwrap();
+        }
+        let plotted = neighbench(&["plot", named.to_str().unwrap()]);
+        assert_eq!(
+            plotted.status.code(),
+            Some(0),
+            "{}: {}",
+            named.display(),
+            String::from_utf8_lossy(&plotted.stderr)
+        );
+        assert_figures(&out);
+    }
     assert_eq!(
         before,
         std::fs::read(out.join("results.json")).unwrap(),
         "plotting never rewrites results"
     );
-    // The run's folder names its results file as well.
-    std::fs::remove_file(out.join("time_per_step.png")).unwrap();
-    let plotted = neighbench(&["plot", out.to_str().unwrap()]);
-    assert_eq!(
-        plotted.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&plotted.stderr)
-    );
-    assert_figures(&out);
     // A folder with no results file is told which file it lacks.
     let empty = out.parent().unwrap().join("plot-empty-folder");
     std::fs::create_dir_all(&empty).unwrap();
