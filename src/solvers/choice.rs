@@ -81,14 +81,17 @@ impl FinderChoice {
                     entry.name
                 )));
             }
+            if choice.given.contains(&parameter.name) {
+                return Err(refuse(format!(
+                    "{key} is given twice in `{spec}`; give each parameter once"
+                )));
+            }
             let number: f64 = value
                 .parse()
                 .map_err(|_| refuse(format!("{key} = `{value}` in `{spec}` is not a number")))?;
             parameter.validate(number, source, field)?;
             choice.parameters.set(parameter.name, number);
-            if !choice.given.contains(&parameter.name) {
-                choice.given.push(parameter.name);
-            }
+            choice.given.push(parameter.name);
         }
         Ok(choice)
     }
@@ -155,12 +158,18 @@ mod tests {
             "cpu-verlet(skin=0.1",
             "gpu-quadtree-swap(reorder_every=1)",
             "gpu-quadtree-swap(swap_passes=1.5)",
+            "cpu-verlet(skin=0.1, skin=0.2)",
         ] {
             assert!(
                 FinderChoice::parse(bad, "--finders", "").is_err(),
                 "{bad} was taken"
             );
         }
+        let twice = FinderChoice::parse("cpu-verlet(skin=0.1; skin=0.1)", "f", "").err();
+        assert!(
+            twice.is_some_and(|error| error.message.contains("skin is given twice")),
+            "a repeated parameter names itself"
+        );
         let swap = FinderChoice::parse("gpu-quadtree-swap(swap_passes=4)", "f", "").unwrap();
         assert_eq!(swap.parameters.whole("swap_passes"), Some(4));
     }
