@@ -161,7 +161,7 @@ pub fn parse_csr_json(
 
 /// Checked CSR lists for `particles` points from `offsets` (`particles + 1` of them, from 0,
 /// never falling) and `ids` (in range, no repeat within a list, each particle itself in every
-/// list or in none, [`self_entries`]); returns the lists and whether every list held its
+/// list or in none); returns the lists and whether every list held its
 /// particle (dropped). An error names the entry (`offsets[3]`, `ids[17]`) of `source`.
 pub fn lists_from_csr(
     offsets: &[u64],
