@@ -593,6 +593,12 @@ fn main() -> ExitCode {
         eprintln!("neighbench: {error}");
         return ExitCode::from(2);
     }
+    if cli.command.is_none() && !Path::new(DEFAULT_CONFIG).is_file() {
+        eprintln!(
+            "neighbench: no command given, and {DEFAULT_CONFIG} (the default comparison) is not in this folder: run neighbench from the repository's root, or give a command (neighbench --help)"
+        );
+        return ExitCode::from(2);
+    }
     let mut command = cli.command.unwrap_or_else(|| {
         eprintln!("no command given: running `neighbench run {DEFAULT_CONFIG}`");
         Command::Run {

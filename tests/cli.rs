@@ -88,6 +88,15 @@ fn missing_file() {
         &neighbench(&["check", "no-such-config.json"]),
         &["no-such-config.json"],
     );
+    // With no command, outside the repository: told where the default comparison lives.
+    let elsewhere = std::process::Command::new(env!("CARGO_BIN_EXE_neighbench"))
+        .current_dir(env!("CARGO_TARGET_TMPDIR"))
+        .output()
+        .unwrap();
+    assert_bad_input(
+        &elsewhere,
+        &["bench-configs/default.json", "repository's root"],
+    );
 }
 
 #[test]
