@@ -51,7 +51,10 @@ FINDERS = ("cpu-brute", "cpu-grid", "cpu-octree", "cpu-verlet")
 
 
 def _points(points, name="points"):
-    array = np.ascontiguousarray(points, dtype=np.float64)
+    given = np.asarray(points)
+    if given.dtype.kind not in "fiu":
+        raise ValueError(f"{name}: must hold real coordinates, got dtype {given.dtype}")
+    array = np.ascontiguousarray(given, dtype=np.float64)
     if array.ndim != 2 or array.shape[1] != 3:
         raise ValueError(f"{name}: must have the shape (N, 3), got {array.shape}")
     return array
@@ -161,4 +164,6 @@ def find(points, radius=None, finder="cpu-grid", against=None, radii=None, again
 
 def bench(points, radius, finder="cpu-grid", repeat=11):
     """Times a finder on the points; see the module's doc."""
+    if isinstance(repeat, bool) or not isinstance(repeat, (int, np.integer)) or repeat < 1:
+        raise ValueError(f"repeat: must be a whole number of calls, at least 1, got {repeat!r}")
     return json.loads(_native.bench(_points(points), float(radius), str(finder), int(repeat)))

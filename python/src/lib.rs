@@ -43,6 +43,11 @@ fn finder_named(name: &str) -> PyResult<Box<dyn NeighbourFinder>> {
         // The defaults of the registry's finders (neighbench's `finders` command).
         "cpu-octree" => Box::new(Octree::new(DEFAULT_LEAF_SIZE)),
         "cpu-verlet" => Box::new(VerletList::new(DEFAULT_SKIN)),
+        other if other.contains('(') => {
+            return Err(value_error(format!(
+                "finder: `{other}`: the module runs cpu-brute, cpu-grid, cpu-octree and cpu-verlet at the defaults `neighbench finders` lists; other parameter values are the neighbench command's"
+            )));
+        }
         other => {
             return Err(value_error(format!(
                 "finder: `{other}` is not one of cpu-brute, cpu-grid, cpu-octree, cpu-verlet (the GPU finders are in the neighbench command)"

@@ -187,6 +187,16 @@ def test_bad_input_raises_value_error_naming_the_argument(cloud):
         neighbench.verify(points, radius, pairs=pairs.astype(float))
     with pytest.raises(ValueError, match="finder"):
         neighbench.find(points, radius, finder="gpu-grid")
+    with pytest.raises(ValueError, match="at the defaults"):
+        neighbench.find(points, radius, finder="cpu-verlet(skin=0.1)")
+    with pytest.raises(ValueError, match="points: must hold real coordinates"):
+        neighbench.find(points.astype(complex), radius)
+    for repeat in [0, -1, 1.5, True]:
+        with pytest.raises(ValueError, match="repeat"):
+            neighbench.bench(points, radius, repeat=repeat)
+    # A bad radius among radii is named as one, not as the radius it spoils.
+    with pytest.raises(ValueError, match=r"radii: value 0: must be a positive finite number"):
+        neighbench.find(points, radii=np.full(len(points), -radius))
     with pytest.raises(ValueError, match="radius"):
         neighbench.find(points, -1.0)
     # A coordinate that is not finite is named by its array and row, in both calls; a NaN

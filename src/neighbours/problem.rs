@@ -80,6 +80,17 @@ impl<'a> SearchProblem<'a> {
     pub fn validate(&self, names: [&str; 5]) -> Result<(), InputError> {
         let [radius_name, radii_name, box_name, points_name, against_name] = names;
         let positive = |v: f64| v.is_finite() && v > 0.0;
+        // Radii first: where they are given, the radius is their largest, and a bad one is
+        // named by its place rather than through the radius it spoils.
+        if let Some(radii) = self.radii
+            && let Some((k, h)) = radii.iter().enumerate().find(|(_, h)| !positive(**h))
+        {
+            return Err(InputError::new(
+                radii_name,
+                format!("value {k}"),
+                format!("must be a positive finite number, got {h}"),
+            ));
+        }
         if !positive(self.radius) {
             return Err(InputError::new(
                 radius_name,
@@ -122,13 +133,6 @@ impl<'a> SearchProblem<'a> {
                         radii.len(),
                         self.points.len()
                     ),
-                ));
-            }
-            if let Some((k, h)) = radii.iter().enumerate().find(|(_, h)| !positive(**h)) {
-                return Err(InputError::new(
-                    radii_name,
-                    format!("value {k}"),
-                    format!("must be a positive finite number, got {h}"),
                 ));
             }
         }
@@ -242,6 +246,38 @@ impl SnappedSearch {
             radii_squared: self.radii_squared.as_deref(),
             periodic_box: self.periodic_box,
             ..SearchInput::new(&self.positions, self.lattice, self.support_radius)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bad radius among per-particle radii is named by its place, even where it spoils the
+    /// largest (taken as the search's radius): all radii negative once read as `radius ... 0`.
+    #[test]
+    fn a_bad_radius_among_radii_is_named_by_its_place() {
+        let points = [[0.0, 0.0, 0.0], [0.5, 0.0, 0.0]];
+        let names = ["radius", "radii", "box", "points", "against"];
+        for (radii, place, shown) in [
+            ([-0.1, -0.2], "value 0", "-0.1"),
+            ([0.1, f64::NAN], "value 1", "NaN"),
+            ([0.1, 0.0], "value 1", "0"),
+        ] {
+            let problem = SearchProblem {
+                points: &points,
+                searching: 2,
+                radius: radii.iter().copied().fold(0.0, f64::max),
+                radii: Some(&radii),
+                periodic_box: None,
+            };
+            let error = problem.validate(names).unwrap_err();
+            assert_eq!(
+                (error.source.as_str(), error.field.as_str()),
+                ("radii", place)
+            );
+            assert!(error.message.ends_with(&format!("got {shown}")), "{error}");
         }
     }
 }
