@@ -123,18 +123,18 @@ impl<'a> SearchProblem<'a> {
                 ),
             ));
         }
-        if let Some(radii) = self.radii {
-            if radii.len() != self.points.len() {
-                return Err(InputError::new(
-                    radii_name,
-                    "",
-                    format!(
-                        "holds {} radii for {} points",
-                        radii.len(),
-                        self.points.len()
-                    ),
-                ));
-            }
+        if let Some(radii) = self.radii
+            && radii.len() != self.points.len()
+        {
+            return Err(InputError::new(
+                radii_name,
+                "",
+                format!(
+                    "holds {} radii for {} points",
+                    radii.len(),
+                    self.points.len()
+                ),
+            ));
         }
         match self.periodic_box {
             Some(lengths) => self.validate_box(lengths, box_name, points_name),
