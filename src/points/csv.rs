@@ -1,7 +1,8 @@
 //! CSV point files: a header naming the columns, then one point per line. The coordinates are
-//! the columns named `x`, `y` and `z` (any case, quoted or not), or ParaView's `Points:0`,
-//! `Points:1`, `Points:2` (or `position:0`, `pos:0`, … as a record array's 3-vector field
-//! names its columns); other columns (ids, velocities, densities) are ignored, but every
+//! the columns named `x`, `y` and `z` (any case, quoted or not, a unit such as `[m]` after
+//! the name allowed), or ParaView's `Points:0`, `Points:1`, `Points:2` (or `position:0`,
+//! `pos:0`, … as a record array's 3-vector field names its columns, or DualSPHysics'
+//! `Pos.x [m]`); other columns (ids, velocities, densities) are ignored, but every
 //! line must have as many fields as the header. The fields are separated by commas, or by
 //! semicolons, tabs or spaces where the header has no comma (the separator is the header's).
 //! Lines starting with `#` are comments, except a commented header (`# x,y,z`, as
@@ -12,19 +13,31 @@ use super::point_of_text;
 use crate::error::InputError;
 
 /// The column of each coordinate in a header's `columns`, by name (lower case): `x`, `y`
-/// and `z`, or the components `:0` to `:2` of a 3-vector named `points`, `position`,
-/// `positions` or `pos`. CSV headers and the fields of `.npy` record arrays name them alike.
+/// and `z`, or the components of a 3-vector named `points`, `position`, `positions` or `pos`:
+/// `:0` to `:2` (ParaView's `Points:0`), or `.x`, `_x` and the like (DualSPHysics' `Pos.x`).
+/// A unit after the name in brackets or parentheses (`x [m]`, `Pos.x [m]`, `x (m)`) is no part
+/// of it. CSV headers and the fields of `.npy` record arrays name them alike.
 pub(super) fn coordinate_columns(columns: &[String]) -> Result<[usize; 3], String> {
+    let component = |suffix: &str| match suffix {
+        "0" | "x" => Some(0),
+        "1" | "y" => Some(1),
+        "2" | "z" => Some(2),
+        _ => None,
+    };
     let mut found = [None; 3];
     for (index, name) in columns.iter().enumerate() {
-        let axis = match name.as_str() {
+        let name = without_unit(name);
+        let axis = match name {
             "x" => 0,
             "y" => 1,
             "z" => 2,
-            _ => match name.split_once(':') {
-                Some(("points" | "position" | "positions" | "pos", "0")) => 0,
-                Some(("points" | "position" | "positions" | "pos", "1")) => 1,
-                Some(("points" | "position" | "positions" | "pos", "2")) => 2,
+            _ => match name.rsplit_once([':', '.', '_']) {
+                Some(("points" | "position" | "positions" | "pos", suffix)) => {
+                    match component(suffix) {
+                        Some(axis) => axis,
+                        None => continue,
+                    }
+                }
                 _ => continue,
             },
         };
@@ -51,6 +64,21 @@ pub(super) fn coordinate_columns(columns: &[String]) -> Result<[usize; 3], Strin
             ))
         }
     }
+}
+
+/// A column's name without the unit a header may write after it, in brackets or parentheses:
+/// `x [m]` is `x`, `pos.x (m)` is `pos.x`.
+fn without_unit(name: &str) -> &str {
+    let name = name.trim();
+    for (open, close) in [('[', ']'), ('(', ')')] {
+        if name.ends_with(close)
+            && let Some(start) = name.rfind(open)
+            && start > 0
+        {
+            return name[..start].trim_end();
+        }
+    }
+    name
 }
 
 /// How the fields of a line are separated: by the first of a comma, a semicolon and a tab that
@@ -223,6 +251,30 @@ mod tests {
         assert_eq!(vector.unwrap(), [[1.0, 2.0, 3.0]]);
         let other = parse_csv("vel:0,vel:1,vel:2\n1,2,3\n", "p.csv").unwrap_err();
         assert!(other.message.contains("lacks x, y, z"), "{other}");
+        // Units after the names, and components after a dot or an underscore: DualSPHysics'
+        // PartVTK writes `Pos.x [m];...;Vel.x [m/s];...`, spreadsheets `x (m)`, pandas `pos_x`.
+        for text in [
+            "Pos.x [m];Pos.y [m];Pos.z [m];Idp;Vel.x [m/s];Vel.y [m/s];Vel.z [m/s];Rhop [kg/m^3];Type;\n\
+             1;2;3;0;0.5;0.5;0.5;1000;3;\n",
+            "\"x (m)\",\"y (m)\",\"z (m)\"\n1,2,3\n",
+            "x[m],y[m],z[m]\n1,2,3\n",
+            "pos_x,pos_y,pos_z,vel_x\n1,2,3,4\n",
+            "position.z,position.y,position.x\n3,2,1\n",
+        ] {
+            assert_eq!(
+                parse_csv(text, "p.csv").unwrap(),
+                [[1.0, 2.0, 3.0]],
+                "{text:?}"
+            );
+        }
+        for text in [
+            "vel.x,vel.y,vel.z\n1,2,3\n",
+            "[m],y,z\n1,2,3\n",
+            "pos.w,y,z\n1,2,3\n",
+        ] {
+            let refused = parse_csv(text, "p.csv").unwrap_err();
+            assert!(refused.message.contains("lacks x"), "{text:?}: {refused}");
+        }
     }
 
     #[test]
