@@ -110,6 +110,12 @@ impl Separator {
         }
     }
 
+    /// A line without the blanks at its ends, tabs kept: a tab may separate an empty first
+    /// field (pandas' `to_csv(sep="\t")` heads its index column so) or an empty last one.
+    pub(crate) fn trim_line(line: &str) -> &str {
+        line.trim_matches(|c: char| c.is_whitespace() && c != '\t')
+    }
+
     /// The fields of `line`, each trimmed and unquoted.
     pub(crate) fn fields(self, line: &str) -> Vec<&str> {
         fn unquote(field: &str) -> &str {
@@ -129,14 +135,14 @@ fn header_line<'a>(lines: &mut impl Iterator<Item = (usize, &'a str)>) -> (usize
     let mut last = 0;
     for (index, line) in lines.by_ref() {
         last = index;
-        let line = line.trim();
+        let line = Separator::trim_line(line);
         let Some(comment) = line.strip_prefix('#') else {
-            if line.is_empty() {
+            if line.trim().is_empty() {
                 continue;
             }
             return (index + 1, line);
         };
-        let commented = comment.trim_start_matches('#').trim();
+        let commented = Separator::trim_line(comment.trim_start_matches('#'));
         if coordinate_columns(&header_names(commented)).is_ok() {
             return (index + 1, commented);
         }
@@ -175,8 +181,8 @@ pub fn parse_csv(text: &str, source: &str) -> Result<Vec<[f64; 3]>, InputError> 
     })?;
     let mut points = Vec::new();
     for (index, line) in lines {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
+        let line = Separator::trim_line(line);
+        if line.trim().is_empty() || line.starts_with('#') {
             continue;
         }
         let field = format!("line {}", index + 1);
@@ -288,6 +294,9 @@ mod tests {
             "# made by a solver\n\nx,y,z\n1,2,3\n# step 2\n4,5,6\n# end\n",
             "x;y;z\n1;2;3\n4;5;6\n",
             "x\ty\tz\n1\t2\t3\n4\t5\t6\n",
+            // pandas' to_csv(sep="\t"): the index column's name is empty, so the header
+            // starts with a tab; a blank line of tabs is blank.
+            "\tx\ty\tz\n0\t1\t2\t3\n\t\t\n1\t4\t5\t6\n",
             "  x   y   z\n 1  2   3\n4 5 6\n",
         ] {
             assert_eq!(parse_csv(text, "p.csv").unwrap(), expected, "{text:?}");

@@ -332,8 +332,8 @@ pub fn parse_pairs_csv(
     let mut columns: Option<PairColumns> = None;
     for (index, line) in text.lines().enumerate() {
         let number = index + 1;
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
+        let line = crate::points::Separator::trim_line(line);
+        if line.trim().is_empty() || line.starts_with('#') {
             continue;
         }
         let layout = match &columns {
@@ -777,6 +777,9 @@ mod tests {
             "source,target\n0,1\n2,1\n",
             "0 1\n# a comment\n2 1\n",
             "0.000000000000000000e+00\t1.000000000000000000e+00\n2.0\t1.0\n",
+            // pandas' to_csv(): the index column first, unnamed; with sep="\t" too.
+            ",i,j\n0,0,1\n1,2,1\n",
+            "\ti\tj\n0\t0\t1\n1\t2\t1\n",
         ] {
             let ReadLists { lists, format, .. } = parse_pairs_csv(text, 3, "p").unwrap();
             assert_eq!(format, ListFormat::CsvUnorderedPairs, "{text:?}");
