@@ -4,7 +4,9 @@ reader is tested on files it did not write: 300 random points in f64 (C order), 
 points in f32 Fortran order, a CSV of them with extra columns in another order, and their
 neighbour pairs within RADIUS found by brute force in f64 (d^2 <= h^2), as ordered int64 pairs
 and as unordered uint32 pairs (i < j); and .npz archives: the points alone (numpy.savez) and
-the lists as CSR offsets and ids (numpy.savez_compressed, deflated). Record arrays too: the
+the lists as CSR offsets and ids (numpy.savez_compressed, deflated), the points as arrays x, y
+and z beside an id (numpy.savez) and as float32 `positions` beside velocities and masses
+(numpy.savez_compressed). Record arrays too: the
 points as fields x, y (big-endian), z among others (an int64 id, text, a flag, a half float,
 padding of an aligned dtype), and as a float32 3-vector field `pos` beside `vel` and `mass`;
 and the ordered pairs as fields i, j, which a pairs reader refuses.
@@ -36,6 +38,12 @@ def main(folder: Path) -> None:
     upper = i < j
     np.save(folder / "pairs-unordered.npy", np.stack([i[upper], j[upper]], axis=1).astype(np.uint32))
     np.savez(folder / "points.npz", points=points)
+    # As simulation codes save their state: coordinates as three arrays, or the points named
+    # `positions` in float32 beside other arrays.
+    np.savez(folder / "points-xyz.npz", id=np.arange(len(points)), x=points[:, 0],
+             y=points[:, 1], z=points[:, 2])
+    np.savez_compressed(folder / "points-positions.npz", velocities=np.zeros((len(points), 3)),
+                        positions=points.astype(np.float32), masses=np.ones(len(points)))
     offsets = np.concatenate([[0], np.cumsum(within.sum(axis=1))]).astype(np.uint32)
     np.savez_compressed(folder / "lists-csr.npz", offsets=offsets, ids=j.astype(np.int32))
     mixed = np.dtype(

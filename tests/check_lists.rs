@@ -597,6 +597,12 @@ fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
     assert_eq!(neighbench::points::read_points(&records).unwrap(), read);
     let vectors = neighbench::points::read_points(&fixtures.join("points-records-pos.npy"));
     assert_eq!(vectors.unwrap(), single, "the field pos, in float32");
+    // Archives as simulation codes save them: arrays x, y and z beside an id, and float32
+    // `positions` beside velocities and masses.
+    let components = neighbench::points::read_points(&fixtures.join("points-xyz.npz"));
+    assert_eq!(components.unwrap(), read, "arrays x, y and z");
+    let named = neighbench::points::read_points(&fixtures.join("points-positions.npz"));
+    assert_eq!(named.unwrap(), single, "the array positions, in float32");
     // Pairs as a record array are refused by name, not read as two columns by chance.
     let (code, stderr, _) = check(&points, "0.125", &fixtures.join("pairs-records.npy"), &[]);
     assert_eq!(code, 2, "{stderr}");

@@ -5,8 +5,9 @@
 //! zlib-compressed), a
 //! PLY file (the `x`, `y`, `z` of its `vertex` element, ASCII or binary of either byte order)
 //! a NumPy `.npy` array of shape (N, 3) or record array whose fields name the coordinates as a
-//! CSV's columns do (or a `.npz` holding one, named `points` or alone), or an XYZ file (one
-//! frame, plain or extended as ASE writes it).
+//! CSV's columns do (or a `.npz` holding one, named `points`, `positions` or `pos`, or alone,
+//! or three arrays `x`, `y`, `z`), or an XYZ file (one frame, plain or extended as ASE writes
+//! it).
 //! Ids are file order from 0.
 //!
 //! The format is taken from the extension (`.csv`, `.vtk`, `.vtu`, `.vtp`, `.ply`, `.npy`,
@@ -160,10 +161,26 @@ fn parse_npy_points(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputEr
     points_of_array(crate::io::parse_npy(bytes, source)?, source)
 }
 
-/// The points of a `.npz` archive: its array named `points`, or its only array.
+/// The names an archive's array of points may have, first the most telling: those a CSV's
+/// 3-vector columns take ([`csv::coordinate_columns`]).
+const POINT_ARRAY_NAMES: [&str; 4] = ["points", "positions", "position", "pos"];
+
+/// The points of a `.npz` archive: its array named `points` (or `positions`, `position`,
+/// `pos`), its three 1-D arrays `x`, `y` and `z`, or its only array.
 fn parse_npz_points(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputError> {
     let mut arrays = crate::io::parse_npz(bytes, source)?;
-    let index = match arrays.iter().position(|(name, _)| name == "points") {
+    let named = |wanted: &str| {
+        arrays
+            .iter()
+            .position(|(name, _)| name.eq_ignore_ascii_case(wanted))
+    };
+    if let [Some(x), Some(y), Some(z)] = ["x", "y", "z"].map(named)
+        && POINT_ARRAY_NAMES.iter().all(|name| named(name).is_none())
+    {
+        let components = [x, y, z].map(|index| &arrays[index].1);
+        return points_of_components(components, &format!("{source} (x, y, z)"));
+    }
+    let index = match POINT_ARRAY_NAMES.iter().find_map(|name| named(name)) {
         Some(index) => index,
         None if arrays.len() == 1 => 0,
         None => {
@@ -172,7 +189,7 @@ fn parse_npz_points(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputEr
                 source,
                 "",
                 format!(
-                    "holds the arrays {}: name the points `points` (numpy.savez(file, points=...))",
+                    "holds the arrays {}: name the points `points` (numpy.savez(file, points=...)), or give them as arrays `x`, `y` and `z`",
                     names.join(", ")
                 ),
             ));
@@ -180,6 +197,53 @@ fn parse_npz_points(bytes: &[u8], source: &str) -> Result<Vec<[f64; 3]>, InputEr
     };
     let (name, array) = arrays.swap_remove(index);
     points_of_array(array, &format!("{source} ({name})"))
+}
+
+/// The points of three 1-D arrays of numbers of one length, the coordinates x, y and z.
+fn points_of_components(
+    components: [&crate::io::NpyArray; 3],
+    source: &str,
+) -> Result<Vec<[f64; 3]>, InputError> {
+    let mut columns = Vec::with_capacity(3);
+    for (array, axis) in components.into_iter().zip(["x", "y", "z"]) {
+        array.refuse_structured("coordinates are 1-D arrays of numbers", source)?;
+        if array.shape.len() != 1 {
+            return Err(InputError::new(
+                source,
+                axis,
+                format!(
+                    "has the shape {:?}; each coordinate is a 1-D array",
+                    array.shape
+                ),
+            ));
+        }
+        let values: Vec<f64> = match &array.values {
+            crate::io::NpyValues::Float(values) => values.clone(),
+            crate::io::NpyValues::Integer(values) => values.iter().map(|&v| v as f64).collect(),
+        };
+        columns.push(values);
+    }
+    if columns[1].len() != columns[0].len() || columns[2].len() != columns[0].len() {
+        return Err(InputError::new(
+            source,
+            "",
+            format!(
+                "x, y and z hold {}, {} and {} values: one for each point each",
+                columns[0].len(),
+                columns[1].len(),
+                columns[2].len()
+            ),
+        ));
+    }
+    (0..columns[0].len())
+        .map(|i| {
+            finite_point(
+                [columns[0][i], columns[1][i], columns[2][i]],
+                source,
+                &format!("row {i}"),
+            )
+        })
+        .collect()
 }
 
 /// The points of an array of shape (N, 3), floats or integers, row i being point i; or of a
@@ -395,5 +459,47 @@ impl<'a> Tokens<'a> {
                 format!("the file ends before {what}"),
             )),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::{NpyArray, NpyValues};
+
+    fn plain(shape: Vec<usize>, values: Vec<f64>) -> NpyArray {
+        NpyArray {
+            shape,
+            descr: "<f8".into(),
+            values: NpyValues::Float(values),
+            columns: Vec::new(),
+        }
+    }
+
+    /// Three 1-D arrays are the coordinates of one point a row; arrays of other shapes or
+    /// lengths are refused by name.
+    #[test]
+    fn coordinate_arrays_give_one_point_a_row() {
+        let x = plain(vec![2], vec![1.0, 4.0]);
+        let y = NpyArray {
+            shape: vec![2],
+            descr: "<i8".into(),
+            values: NpyValues::Integer(vec![2, 5]),
+            columns: Vec::new(),
+        };
+        let z = plain(vec![2], vec![3.0, 6.0]);
+        assert_eq!(
+            points_of_components([&x, &y, &z], "a").unwrap(),
+            [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]
+        );
+        let short = plain(vec![1], vec![3.0]);
+        let error = points_of_components([&x, &y, &short], "a").unwrap_err();
+        assert!(error.message.contains("hold 2, 2 and 1 values"), "{error}");
+        let square = plain(vec![1, 2], vec![3.0, 6.0]);
+        let error = points_of_components([&x, &y, &square], "a").unwrap_err();
+        assert_eq!(error.field, "z");
+        let holed = plain(vec![2], vec![3.0, f64::NAN]);
+        let error = points_of_components([&x, &y, &holed], "a").unwrap_err();
+        assert_eq!(error.field, "row 1");
     }
 }
