@@ -84,6 +84,21 @@ fn self_entries(
     }
 }
 
+/// Why an id at or beyond `particles` is refused, with a hint where it is exactly `particles`:
+/// the one id a file counting from 1 (as Julia, MATLAB, Fortran and LAMMPS write ids) has too
+/// many.
+fn out_of_range(id: i128, particles: usize) -> String {
+    let hint = if id == particles as i128 {
+        "; ids count from 0, so lists that count from 1 hold ids one too high"
+    } else {
+        ""
+    };
+    format!(
+        "id {id} is out of range: the points are {particles} (ids 0 to {}){hint}",
+        particles.saturating_sub(1)
+    )
+}
+
 /// Which lists a file holds: one for each of the first `searching` points, with ids below
 /// `particles` (the second set's points after the searching ones). A count alone is one set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -219,7 +234,7 @@ pub fn lists_from_csr(
             if j >= particles as u64 {
                 return Err(error(
                     field,
-                    format!("particle {i} lists {j}, out of range for {particles} points"),
+                    format!("particle {i}: {}", out_of_range(j as i128, particles)),
                 ));
             }
             if j == i as u64 {
@@ -378,13 +393,7 @@ pub fn parse_pairs_csv(
                 )
             })?;
             if id >= particles as u64 {
-                return Err(error(
-                    number,
-                    format!(
-                        "id {id} is out of range: the points are {particles} (ids 0 to {})",
-                        particles.saturating_sub(1)
-                    ),
-                ));
+                return Err(error(number, out_of_range(id as i128, particles)));
             }
             ids[k] = id as u32;
         }
@@ -744,10 +753,7 @@ pub fn lists_from_pair_ids(
                 return Err(InputError::new(
                     source,
                     place(),
-                    format!(
-                        "id {value} is out of range: the points are {particles} (ids 0 to {})",
-                        particles.saturating_sub(1)
-                    ),
+                    out_of_range(value as i128, particles),
                 ));
             }
             *id = value as u32;
@@ -796,6 +802,12 @@ mod tests {
         let cases = [
             ("0,1\n1,1\n", "line 2", "lists itself, as 1 of the 3"),
             ("0,1\n0,9\n", "line 2", "out of range"),
+            // Counting from 1: the id one past the last is told why it may be there.
+            (
+                "1,2\n2,3\n",
+                "line 2",
+                "lists that count from 1 hold ids one too high",
+            ),
             ("0,1\n0,x\n", "line 2", "not a particle id"),
             ("0,x\n0,1\n", "line 1", "not a particle id"),
             ("0,1\n0,-1\n", "line 2", "not a particle id"),
