@@ -4,10 +4,10 @@ description: >-
   given: identical or boundary passes, different fails the step (exit 1), bad input exit 2.
 inputs:
   points:
-    description: The point file (CSV with columns x, y, z; .npy of shape (N, 3) or a .npz holding it; legacy or XML VTK, uncompressed or zlib; PLY).
+    description: The point file (CSV with columns x, y, z; .npy of shape (N, 3) or a record array with fields x, y, z, or a .npz holding either; legacy or XML VTK, uncompressed or zlib; PLY; XYZ).
     required: true
   lists:
-    description: The candidate lists (CSV pairs i,j; .npy pairs of shape (M, 2); CSR as .npz or JSON).
+    description: The candidate lists (CSV pairs i,j; .npy pairs of shape (M, 2); CSR as .npz or JSON). Lists in which every particle names itself are read with those entries dropped.
     required: true
   radius:
     description: The support radius h, as your search used it.
