@@ -4,7 +4,8 @@
 //! `pos:0`, … as a record array's 3-vector field names its columns, or DualSPHysics'
 //! `Pos.x [m]`); other columns (ids, velocities, densities) are ignored, but every
 //! line must have as many fields as the header. The fields are separated by commas, or by
-//! semicolons, tabs or spaces where the header has no comma (the separator is the header's).
+//! semicolons, tabs or spaces where the header has no comma (the separator is the header's;
+//! there a decimal comma, as spreadsheets in many locales write `0,5`, reads as 0.5).
 //! Lines starting with `#` are comments, except a commented header (`# x,y,z`, as
 //! `numpy.savetxt(..., header="x,y,z")` writes it). A UTF-8 byte-order mark and Windows line
 //! ends are accepted.

@@ -323,7 +323,7 @@ fn points_of_records(
 fn point_of_text(values: [&str; 3], source: &str, field: &str) -> Result<[f64; 3], InputError> {
     let mut point = [0.0f64; 3];
     for (axis, value) in values.iter().enumerate() {
-        point[axis] = value.parse().map_err(|_| {
+        point[axis] = parse_coordinate(value).ok_or_else(|| {
             InputError::new(
                 source,
                 field,
@@ -332,6 +332,19 @@ fn point_of_text(values: [&str; 3], source: &str, field: &str) -> Result<[f64; 3
         })?;
     }
     finite_point(point, source, field)
+}
+
+/// A coordinate's text as a number: as Rust reads floats, or with a decimal comma as
+/// spreadsheets in many locales write it (`0,5` in a file separated by semicolons or tabs,
+/// where a comma cannot separate fields).
+fn parse_coordinate(value: &str) -> Option<f64> {
+    value.parse().ok().or_else(|| {
+        let (whole, fraction) = value.split_once(',')?;
+        if fraction.contains([',', '.']) || whole.contains('.') {
+            return None;
+        }
+        format!("{whole}.{fraction}").parse().ok()
+    })
 }
 
 /// A checked point: three finite coordinates, or an error about `field` of `source`.
@@ -474,6 +487,19 @@ mod tests {
             values: NpyValues::Float(values),
             columns: Vec::new(),
         }
+    }
+
+    /// Decimal commas read as decimal points, where nothing else could be meant.
+    #[test]
+    fn coordinates_with_a_decimal_comma_are_read() {
+        assert_eq!(parse_coordinate("0,5"), Some(0.5));
+        assert_eq!(parse_coordinate("-1,25e-3"), Some(-1.25e-3));
+        assert_eq!(parse_coordinate("1.5"), Some(1.5));
+        for text in ["1,000,5", "1.0,5", "1,5.0", ",", "a,b", ""] {
+            assert_eq!(parse_coordinate(text), None, "{text}");
+        }
+        let points = csv::parse_csv("x;y;z\n0,5;0,25;1\n", "p.csv").unwrap();
+        assert_eq!(points, [[0.5, 0.25, 1.0]]);
     }
 
     /// Three 1-D arrays are the coordinates of one point a row; arrays of other shapes or
