@@ -5,8 +5,9 @@
 //! into `n = m / width` cells and a coordinate `k` lies in cell `(k mod m) n / m`, so both
 //! images of a point share a cell and the cells wrap; where a box holds fewer than three cells
 //! the stencil visits each distinct cell once. Particles are sorted by cell key, each
-//! searching particle visits the runs of its up to 27 cells, and every candidate is decided by
-//! [`SearchInput::pair_within`]. The tuned block scan of `cpu-grid` serves plain searches.
+//! searching particle visits the runs of its up to 27 cells (found in a table of every cell's
+//! start, or by binary search where a sparse cloud's table would be large), and every
+//! candidate is decided by [`SearchInput::pair_within`]. The tuned block scan of `cpu-grid` serves plain searches.
 
 use rayon::prelude::*;
 
@@ -60,6 +61,10 @@ impl Axis {
     }
 }
 
+/// Cell tables of at most this many cells per particle are dense (a run's start for every
+/// cell, found in one load); larger ones, of sparse clouds, find runs by binary search.
+const DENSE_CELLS_PER_PARTICLE: u64 = 8;
+
 /// Particles sorted by cell.
 struct CellList {
     axes: [Axis; 3],
@@ -69,10 +74,19 @@ struct CellList {
     keys: Vec<u64>,
     /// Particle ids in key order.
     order: Vec<u32>,
+    /// Where each cell's run of `order` begins, for every cell (and the end after the last),
+    /// where the table is dense; `None` for a sparse one, whose runs are found in `keys`.
+    starts: Option<Vec<u32>>,
 }
 
 impl CellList {
     fn of(input: &SearchInput) -> Self {
+        Self::with_dense_limit(input, DENSE_CELLS_PER_PARTICLE)
+    }
+
+    /// The cell list, its table dense where it has at most `cells_per_particle` cells per
+    /// particle (0: always sparse).
+    fn with_dense_limit(input: &SearchInput, cells_per_particle: u64) -> Self {
         let inverse_spacing = 1.0 / input.lattice.spacing as f64;
         // Positions are non-negative multiples of q below 2^24 q: the steps are exact.
         let steps: Vec<[u64; 3]> = input
@@ -113,11 +127,43 @@ impl CellList {
             .map(|(i, s)| (key_of(s), i as u32))
             .collect();
         keyed.par_sort_unstable();
+        let keys: Vec<u64> = keyed.iter().map(|&(key, _)| key).collect();
+        let total_cells = axes.iter().map(|a| a.cells).product::<u64>();
+        let starts =
+            (total_cells <= cells_per_particle.saturating_mul(keys.len() as u64)).then(|| {
+                let mut starts = vec![0u32; total_cells as usize + 1];
+                for &key in &keys {
+                    starts[key as usize + 1] += 1;
+                }
+                for cell in 0..total_cells as usize {
+                    starts[cell + 1] += starts[cell];
+                }
+                starts
+            });
         Self {
             axes,
             steps,
-            keys: keyed.iter().map(|&(key, _)| key).collect(),
+            keys,
             order: keyed.iter().map(|&(_, id)| id).collect(),
+            starts,
+        }
+    }
+
+    /// The run of `order` in cell `key`.
+    #[inline(always)]
+    fn run(&self, key: u64) -> (usize, usize) {
+        match &self.starts {
+            Some(starts) => (
+                starts[key as usize] as usize,
+                starts[key as usize + 1] as usize,
+            ),
+            None => {
+                let begin = self.keys.partition_point(|&k| k < key);
+                (
+                    begin,
+                    begin + self.keys[begin..].partition_point(|&k| k == key),
+                )
+            }
         }
     }
 
@@ -132,8 +178,7 @@ impl CellList {
             for &y in &around[1][..counts[1]] {
                 for &x in &around[0][..counts[0]] {
                     let key = (z * self.axes[1].cells + y) * self.axes[0].cells + x;
-                    let begin = self.keys.partition_point(|&k| k < key);
-                    let end = begin + self.keys[begin..].partition_point(|&k| k == key);
+                    let (begin, end) = self.run(key);
                     for &j in &self.order[begin..end] {
                         if j as usize != i && input.pair_within(i, j as usize) {
                             visit(j);
@@ -147,7 +192,11 @@ impl CellList {
 
 /// The lists of every searching particle of `input`.
 pub(super) fn find(input: &SearchInput) -> NeighbourLists {
-    let cells = CellList::of(input);
+    lists_of(input, &CellList::of(input))
+}
+
+/// The lists of every searching particle of `input`, from its cell list `cells`.
+fn lists_of(input: &SearchInput, cells: &CellList) -> NeighbourLists {
     NeighbourLists::from_queries(input.searching, |i, out| {
         cells.visit(input, i, |j| out.push(j))
     })
@@ -164,4 +213,44 @@ pub(super) fn count_pairs(input: &SearchInput) -> u64 {
             count
         })
         .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::{self, Lattice};
+    use crate::neighbours::{BruteForce, NeighbourFinder};
+    use crate::rng::SplitMix64;
+
+    /// The dense table of cell starts and the binary search of a sparse one find the same
+    /// runs, so the same lists as the oracle, in an open box with a second set and radii and in
+    /// a periodic box.
+    #[test]
+    fn dense_and_sparse_tables_give_the_oracles_lists() {
+        let h = 0.08f32;
+        let mut random = SplitMix64::new(5);
+        let points: Vec<[f64; 3]> = (0..3000)
+            .map(|_| std::array::from_fn(|_| random.next_f64()))
+            .collect();
+        let (lattice, positions) = Lattice::anchor_points(h, &points, "test").unwrap();
+        let radii: Vec<f32> = (0..points.len())
+            .map(|_| lattice::radius_squared(h * (0.5 + 0.5 * random.next_f64() as f32)))
+            .collect();
+        let mut open = SearchInput::new(&positions, lattice, h);
+        open.searching = 2000;
+        open.radii_squared = Some(&radii);
+        let mut periodic = SearchInput::new(&positions, lattice, h);
+        let length = lattice.spacing * (1.25 / lattice.spacing).ceil();
+        periodic.periodic_box = Some([length; 3]);
+        for input in [open, periodic] {
+            let expected = BruteForce.find(&input).unwrap();
+            let dense = CellList::of(&input);
+            assert!(dense.starts.is_some());
+            assert_eq!(lists_of(&input, &dense), expected);
+            let sparse = CellList::with_dense_limit(&input, 0);
+            assert!(sparse.starts.is_none());
+            assert_eq!(lists_of(&input, &sparse), expected);
+            assert!(expected.pairs() > 5_000, "{} pairs", expected.pairs());
+        }
+    }
 }
