@@ -74,6 +74,10 @@ struct CellList {
     keys: Vec<u64>,
     /// Particle ids in key order.
     order: Vec<u32>,
+    /// Their positions in key order, and their `h_i²` where radii differ: a run's candidates
+    /// are read one after another.
+    sorted_positions: Vec<[f32; 3]>,
+    sorted_radii_squared: Option<Vec<f32>>,
     /// Where each cell's run of `order` begins, for every cell (and the end after the last),
     /// where the table is dense; `None` for a sparse one, whose runs are found in `keys`.
     starts: Option<Vec<u32>>,
@@ -140,11 +144,21 @@ impl CellList {
                 }
                 starts
             });
+        let order: Vec<u32> = keyed.iter().map(|&(_, id)| id).collect();
+        let sorted_positions = order
+            .par_iter()
+            .map(|&id| input.positions[id as usize])
+            .collect();
+        let sorted_radii_squared = input
+            .radii_squared
+            .map(|radii| order.par_iter().map(|&id| radii[id as usize]).collect());
         Self {
             axes,
             steps,
             keys,
-            order: keyed.iter().map(|&(_, id)| id).collect(),
+            order,
+            sorted_positions,
+            sorted_radii_squared,
             starts,
         }
     }
@@ -167,10 +181,14 @@ impl CellList {
         }
     }
 
-    /// Calls `visit(j)` for every neighbour `j` of searching particle `i`.
+    /// Appends every neighbour `j` of searching particle `i` to `out`, in cell order. Each
+    /// candidate is written and kept or not by the predicate's outcome, with no branch on it:
+    /// about one in seven candidates is a neighbour, in no order a branch predictor follows.
     #[inline]
-    fn visit(&self, input: &SearchInput, i: usize, mut visit: impl FnMut(u32)) {
+    fn visit(&self, input: &SearchInput, i: usize, out: &mut Vec<u32>) {
         let cell: [u64; 3] = std::array::from_fn(|k| self.axes[k].cell(self.steps[i][k]));
+        let position = input.positions[i];
+        let bound_i = input.radii_squared.map(|radii| radii[i]);
         let mut around = [[0u64; 3]; 3];
         let counts: [usize; 3] =
             std::array::from_fn(|k| self.axes[k].around(cell[k], &mut around[k]));
@@ -179,11 +197,30 @@ impl CellList {
                 for &x in &around[0][..counts[0]] {
                     let key = (z * self.axes[1].cells + y) * self.axes[0].cells + x;
                     let (begin, end) = self.run(key);
-                    for &j in &self.order[begin..end] {
-                        if j as usize != i && input.pair_within(i, j as usize) {
-                            visit(j);
-                        }
+                    out.reserve(end - begin);
+                    let mut kept = out.len();
+                    let free = out.spare_capacity_mut().as_mut_ptr();
+                    for k in begin..end {
+                        let j = self.order[k];
+                        let bound = match (&self.sorted_radii_squared, bound_i) {
+                            (Some(radii), Some(bound_i)) => bound_i.max(radii[k]),
+                            _ => input.radius_squared,
+                        };
+                        // The predicate of `SearchInput::pair_within`, on the copied position.
+                        let within = input
+                            .separation_squared_of(position, self.sorted_positions[k])
+                            <= bound;
+                        // SAFETY: at most `end - begin` ids are written past the length, into
+                        // the capacity reserved above.
+                        unsafe {
+                            free.add(kept - out.len())
+                                .write(std::mem::MaybeUninit::new(j))
+                        };
+                        kept += (within && j as usize != i) as usize;
                     }
+                    // SAFETY: the first `kept` entries are initialised: the old ones, then the
+                    // kept ids, each written before `kept` passed it.
+                    unsafe { out.set_len(kept) };
                 }
             }
         }
@@ -197,9 +234,7 @@ pub(super) fn find(input: &SearchInput) -> NeighbourLists {
 
 /// The lists of every searching particle of `input`, from its cell list `cells`.
 fn lists_of(input: &SearchInput, cells: &CellList) -> NeighbourLists {
-    NeighbourLists::from_queries(input.searching, |i, out| {
-        cells.visit(input, i, |j| out.push(j))
-    })
+    NeighbourLists::from_queries(input.searching, |i, out| cells.visit(input, i, out))
 }
 
 /// The number of ordered pairs [`find`] would return, counted without storing them.
@@ -207,10 +242,10 @@ pub(super) fn count_pairs(input: &SearchInput) -> u64 {
     let cells = CellList::of(input);
     (0..input.searching)
         .into_par_iter()
-        .map(|i| {
-            let mut count = 0u64;
-            cells.visit(input, i, |_| count += 1);
-            count
+        .map_init(Vec::new, |scratch, i| {
+            scratch.clear();
+            cells.visit(input, i, scratch);
+            scratch.len() as u64
         })
         .sum()
 }

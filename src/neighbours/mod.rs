@@ -130,7 +130,13 @@ impl<'a> SearchInput<'a> {
     /// The squared distance of particles `i` and `j`, the minimum image in a periodic box.
     #[inline(always)]
     pub fn separation_squared(&self, i: usize, j: usize) -> f32 {
-        let (a, b) = (self.positions[i], self.positions[j]);
+        self.separation_squared_of(self.positions[i], self.positions[j])
+    }
+
+    /// [`Self::separation_squared`] of two of the input's positions given by value, for a
+    /// finder that reads them from its own copy: the same arithmetic.
+    #[inline(always)]
+    pub fn separation_squared_of(&self, a: [f32; 3], b: [f32; 3]) -> f32 {
         let dx = self.offset(a[0], b[0], 0);
         let dy = self.offset(a[1], b[1], 1);
         let dz = self.offset(a[2], b[2], 2);
