@@ -6,8 +6,9 @@
 //! images of a point share a cell and the cells wrap; where a box holds fewer than three cells
 //! the stencil visits each distinct cell once. Particles are sorted by cell key, each
 //! searching particle visits the runs of its up to 27 cells (found in a table of every cell's
-//! start, or by binary search where a sparse cloud's table would be large), and every
-//! candidate is decided by [`SearchInput::pair_within`]. The tuned block scan of `cpu-grid` serves plain searches.
+//! start, or by binary search where a sparse cloud's table would be large), reading positions
+//! and radii copied into cell order, and every candidate is decided by the arithmetic of
+//! [`SearchInput::pair_within`]. The tuned block scan of `cpu-grid` serves plain searches.
 
 use rayon::prelude::*;
 
