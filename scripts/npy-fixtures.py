@@ -6,13 +6,15 @@ neighbour pairs within RADIUS found by brute force in f64 (d^2 <= h^2), as order
 and as unordered uint32 pairs (i < j); and .npz archives: the points alone (numpy.savez) and
 the lists as CSR offsets and ids (numpy.savez_compressed, deflated), the points as arrays x, y
 and z beside an id (numpy.savez) and as float32 `positions` beside velocities and masses
-(numpy.savez_compressed). Record arrays too: the
+(numpy.savez_compressed), and the points and the unordered pairs as text through gzip
+(numpy.savetxt). Record arrays too: the
 points as fields x, y (big-endian), z among others (an int64 id, text, a flag, a half float,
 padding of an aligned dtype), and as a float32 3-vector field `pos` beside `vel` and `mass`;
 and the ordered pairs as fields i, j, which a pairs reader refuses.
 
     python3 scripts/npy-fixtures.py tests/fixtures/npy
 """
+import gzip
 import sys
 from pathlib import Path
 
@@ -63,6 +65,12 @@ def main(folder: Path) -> None:
     pair_records = np.zeros(len(i), dtype=[("i", "<i8"), ("j", "<i8")])
     pair_records["i"], pair_records["j"] = i, j
     np.save(folder / "pairs-records.npy", pair_records)
+    # Gzip, as numpy.savetxt writes a name ending in .gz (here into a gzip stream of fixed
+    # time, so that the file is the same at every run).
+    with gzip.GzipFile(folder / "points.csv.gz", "wb", mtime=0) as stream:
+        np.savetxt(stream, points, delimiter=",", header="x,y,z", comments="")
+    with gzip.GzipFile(folder / "pairs-unordered.csv.gz", "wb", mtime=0) as stream:
+        np.savetxt(stream, np.stack([i[upper], j[upper]], axis=1), fmt="%d")
     print(f"{len(points)} points, {len(i)} ordered pairs within {RADIUS}")
 
 

@@ -603,6 +603,20 @@ fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
     assert_eq!(components.unwrap(), read, "arrays x, y and z");
     let named = neighbench::points::read_points(&fixtures.join("points-positions.npz"));
     assert_eq!(named.unwrap(), single, "the array positions, in float32");
+    // Text through gzip, as numpy.savetxt writes a name ending in .gz: read as the name less
+    // its .gz says.
+    let gzipped = fixtures.join("points.csv.gz");
+    assert_eq!(neighbench::points::read_points(&gzipped).unwrap(), read);
+    let (code, stderr, report) = check(
+        &gzipped,
+        "0.125",
+        &fixtures.join("pairs-unordered.csv.gz"),
+        &[],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let candidate = &report.unwrap()["candidate"];
+    assert_eq!(candidate["status"], "identical", "{candidate}");
+    assert_eq!(candidate["format"], "csv_unordered_pairs", "{candidate}");
     // Pairs as a record array are refused by name, not read as two columns by chance.
     let (code, stderr, _) = check(&points, "0.125", &fixtures.join("pairs-records.npy"), &[]);
     assert_eq!(code, 2, "{stderr}");

@@ -83,6 +83,9 @@ fn mutated_bytes(valid: &'static [u8]) -> impl Strategy<Value = Vec<u8>> {
     )
 }
 
+/// The NumPy-written gzip fixture of pairs (scripts/npy-fixtures.py).
+const GZIP: &[u8] = include_bytes!("fixtures/npy/pairs-unordered.csv.gz");
+
 fn every_reader(bytes: &[u8]) {
     for format in [
         PointFormat::Csv,
@@ -97,6 +100,7 @@ fn every_reader(bytes: &[u8]) {
     let _ = neighbench::io::parse_json::<RunResults>(&text, "fuzz");
     let _ = parse_pairs_csv(&text, 3, "fuzz");
     let _ = parse_csr_json(&text, 3, "fuzz");
+    let _ = neighbench::io::gunzip(bytes, "fuzz");
 }
 
 proptest! {
@@ -118,6 +122,13 @@ proptest! {
         let _ = parse_points(&vtk, PointFormat::Vtk, "fuzz.vtk");
         let _ = parse_points(&ply, PointFormat::Ply, "fuzz.ply");
         let _ = parse_points(&xyz, PointFormat::Xyz, "fuzz.xyz");
+    }
+
+    #[test]
+    fn mutated_gzip_never_panics(gzip in mutated_bytes(GZIP)) {
+        if let Ok(text) = neighbench::io::gunzip(&gzip, "fuzz.csv.gz") {
+            let _ = parse_pairs_csv(&String::from_utf8_lossy(&text), 3, "fuzz.csv.gz");
+        }
     }
 
     #[test]
@@ -150,6 +161,14 @@ proptest! {
 
 #[test]
 fn the_valid_inputs_the_mutations_start_from_are_valid() {
+    let pairs = neighbench::io::gunzip(GZIP, "v").unwrap();
+    assert_eq!(
+        parse_pairs_csv(&String::from_utf8(pairs).unwrap(), 300, "v")
+            .unwrap()
+            .lists
+            .pairs(),
+        650
+    );
     assert_eq!(
         parse_points(CSV.as_bytes(), PointFormat::Csv, "v")
             .unwrap()

@@ -3,12 +3,15 @@
 //! written atomically, through a temporary file beside the target, an fsync and a rename, so
 //! that an interrupted run never leaves a half-written file. A run's whole folder goes through
 //! [`OutputFolder`], which never deletes what neighbench did not write. NumPy `.npy` arrays
-//! (points, pairs) and `.npz` archives of them (points, CSR lists) are read here too. Every layer above uses these.
+//! (points, pairs) and `.npz` archives of them (points, CSR lists) are read here too, and any
+//! input compressed with gzip is inflated here. Every layer above uses these.
 
+mod gzip;
 mod npy;
 mod npz;
 mod output_folder;
 
+pub use gzip::{GZIP_MAGIC, gunzip, read_input};
 pub use npy::{NPY_MAGIC, NpyArray, NpyValues, parse_npy, write_npy_bytes};
 pub use npz::{NPZ_MAGIC, parse_npz};
 pub use output_folder::{MANIFEST, OutputFolder, record_in_manifest, remove_recorded, sha256_file};

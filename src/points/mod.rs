@@ -85,13 +85,14 @@ impl PointFormat {
     }
 }
 
-/// Reads the points of a CSV, VTK or PLY file (see the module's documentation).
+/// Reads the points of a point file of any format the module reads, or of one compressed with
+/// gzip (see the module's documentation).
 pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>, InputError> {
     let source = path.display().to_string();
-    let bytes = std::fs::read(path)
-        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
-    refuse_unsupported(path, &source)?;
-    parse_points(&bytes, PointFormat::of(path, &bytes), &source)
+    // A gzip file (`points.csv.gz`) is read as what its name without `.gz` says.
+    let (bytes, named) = crate::io::read_input(path, &source)?;
+    refuse_unsupported(&named, &source)?;
+    parse_points(&bytes, PointFormat::of(&named, &bytes), &source)
 }
 
 /// Refuses, by name and with what to do instead, the formats users most often have that are

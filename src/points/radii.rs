@@ -1,6 +1,7 @@
 //! Per-particle radii from a file (`check --radii`, `bench --radii`): a NumPy `.npy` array of
 //! shape (N,) or (N, 1), or text with one value per line (an optional header line such as `h`
-//! first; blank lines skipped). The values are read in point order; their count and range are
+//! first; blank lines skipped), either of them gzip-compressed (`h.txt.gz`). The values are
+//! read in point order; their count and range are
 //! checked against the points by `SearchProblem::validate`.
 
 use std::path::Path;
@@ -10,8 +11,8 @@ use crate::error::InputError;
 /// The radii in `path`, in file order.
 pub fn read_radii(path: &Path) -> Result<Vec<f64>, InputError> {
     let source = path.display().to_string();
-    let bytes = std::fs::read(path)
-        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    let (bytes, named) = crate::io::read_input(path, &source)?;
+    let path = named.as_path();
     if path.extension().is_some_and(|e| e == "npy") || bytes.starts_with(crate::io::NPY_MAGIC) {
         return radii_from_npy(&bytes, &source);
     }

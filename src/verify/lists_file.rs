@@ -127,8 +127,10 @@ impl From<usize> for ListShape {
 pub fn read_lists(path: &Path, particles: impl Into<ListShape>) -> Result<ReadLists, Error> {
     let particles = particles.into();
     let source = path.display().to_string();
-    let bytes = std::fs::read(path)
-        .map_err(|error| InputError::new(&source, "", format!("cannot read: {error}")))?;
+    // A gzip file (`pairs.csv.gz`, as numpy.savetxt writes it) is read as what its name
+    // without `.gz` says.
+    let (bytes, named) = crate::io::read_input(path, &source)?;
+    let path = named.as_path();
     if path.extension().is_some_and(|e| e == "npy") || bytes.starts_with(crate::io::NPY_MAGIC) {
         return Ok(parse_pairs_npy(&bytes, particles, &source)?);
     }
