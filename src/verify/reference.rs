@@ -171,6 +171,12 @@ impl Reference {
                 verification.first_differences.push(difference);
             }
         }
+        if given
+            && verification.missing + verification.extra > 0
+            && let Some(written) = WrittenPrecision::of(problem.points)
+        {
+            verification.warnings.push(written.warning(&verification));
+        }
         verification
     }
 
@@ -220,6 +226,84 @@ impl Reference {
             ));
         }
         warnings
+    }
+}
+
+/// How finely text wrote the given points, where it rounded them well short of f64: the
+/// fewest significant digits, or else decimals, that write every coordinate exactly. Lists
+/// another code searched on its own unrounded positions may then differ from the exact
+/// verdict on these at pairs whose distance the rounding moved across h.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct WrittenPrecision {
+    /// What writes every coordinate: "6 significant digits", "4 decimals".
+    description: &'static str,
+    digits: usize,
+    /// The most a pair's distance can have moved when both points were rounded (m).
+    distance_error: f64,
+}
+
+impl WrittenPrecision {
+    /// The precision of `points`, if they fit 16 significant digits (or 15 decimals), short of
+    /// the 17 that write any f64; `None` otherwise.
+    fn of(points: &[[f64; 3]]) -> Option<Self> {
+        const MOST: usize = 15;
+        let coordinates = || points.iter().flatten().copied();
+        // The fewest digits of `kind` that write every coordinate so that it reads back the
+        // same; each coordinate tried from the last one's count up.
+        let fewest = |writes: &dyn Fn(f64, usize) -> String| {
+            let mut digits = 0;
+            for value in coordinates() {
+                while writes(value, digits).parse::<f64>() != Ok(value) {
+                    digits += 1;
+                    if digits > MOST {
+                        return None;
+                    }
+                }
+            }
+            Some(digits)
+        };
+        let largest = coordinates().fold(0.0f64, |m, v| m.max(v.abs()));
+        // Half a unit of the last digit kept, per coordinate, as either way writes it.
+        let significant = fewest(&|v, d| format!("{:.*e}", d, v)).map(|d| {
+            let unit = 10f64.powi(largest.log10().floor() as i32 - d as i32);
+            (d + 1, 0.5 * unit, "significant digits")
+        });
+        let decimals = fewest(&|v, d| format!("{:.*}", d, v))
+            .map(|d| (d, 0.5 * 10f64.powi(-(d as i32)), "decimals"));
+        // Where both fit, the coarser is what wrote them: a writer of the finer would rarely
+        // have landed every value on the coarser grid.
+        let (digits, error, description) = [significant, decimals]
+            .into_iter()
+            .flatten()
+            .max_by(|a, b| a.1.total_cmp(&b.1))?;
+        // Each point moved by at most √3 times the error, and a pair's distance by twice that.
+        Some(Self {
+            description,
+            digits,
+            distance_error: 2.0 * 3f64.sqrt() * error,
+        })
+    }
+
+    /// The warning for `verification`'s differences: how far rounding the points can have
+    /// moved a distance, how many differences lie that near h, and how to write them in full.
+    fn warning(&self, verification: &Verification) -> String {
+        let within = verification
+            .smallest_passing_band
+            .is_some_and(|band| band <= self.distance_error);
+        format!(
+            "the points are written to {} {}, which moves a pair's distance by up to {:.2e} m: {}; a search on the positions before they were written may decide those pairs otherwise. Write the points in full (17 significant digits; for a LAMMPS dump, dump_modify ID format float %.17g) to judge them exactly",
+            self.digits,
+            self.description,
+            self.distance_error,
+            if within {
+                format!(
+                    "every difference lies within {:.2e} m of h",
+                    verification.smallest_passing_band.unwrap_or(0.0)
+                )
+            } else {
+                "some differences lie farther from h, and are errors whatever the rounding".into()
+            }
+        )
     }
 }
 
@@ -429,4 +513,32 @@ pub fn write_snapped_points(points: &[[f64; 3]], radius: f64, path: &Path) -> Re
     }
     crate::io::write_atomically(path, text.as_bytes())?;
     Ok(positions.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_precision_points_were_written_to_is_the_coarsest_that_writes_them() {
+        // LAMMPS's default %g: 6 significant digits, the small values with more decimals.
+        let six = [[1.23457, 0.000123457, 9.87654], [2.5, 3.0, 0.1]];
+        let written = WrittenPrecision::of(&six).unwrap();
+        assert_eq!(
+            (written.digits, written.description),
+            (6, "significant digits")
+        );
+        let expected = 2.0 * 3f64.sqrt() * 0.5e-5;
+        assert!(
+            (written.distance_error - expected).abs() < 1e-18,
+            "{written:?}"
+        );
+        // Fixed decimals, as numpy.savetxt's fmt='%.4f' writes them, above 10.
+        let decimals = [[12.3456, 100.0001, 0.5]];
+        let written = WrittenPrecision::of(&decimals).unwrap();
+        assert_eq!((written.digits, written.description), (4, "decimals"));
+        // Points in full: nothing to warn of.
+        let full = [[0.1 + 0.2, 1.0 / 3.0, 2f64.sqrt()]];
+        assert_eq!(WrittenPrecision::of(&full), None);
+    }
 }
