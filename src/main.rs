@@ -85,7 +85,7 @@ enum Command {
     /// Times finders on a point file: one untimed call, then --repeat timed calls each.
     Bench {
         /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3) or with fields x,
-        /// y, z, legacy or XML VTK, PLY or XYZ.
+        /// y, z, legacy or XML VTK, PLY, XYZ or a LAMMPS dump.
         #[arg(long)]
         points: PathBuf,
         /// The support radius h (or --radii, one per point).
@@ -144,7 +144,8 @@ struct CheckArgs {
     /// A config file (bench-configs/*.json); omit when using --points.
     config: Option<PathBuf>,
     /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3) or with fields x, y,
-    /// z, legacy or XML VTK, PLY or XYZ (ids in file order).
+    /// z, legacy or XML VTK, PLY or XYZ (ids in file order), or a LAMMPS dump (ids in atom-id
+    /// order).
     #[arg(long, conflicts_with = "config")]
     points: Option<PathBuf>,
     /// The support radius h, with --points (or --radii, one per point).
@@ -163,7 +164,8 @@ struct CheckArgs {
     reference: Option<String>,
     /// Candidate neighbour lists to check, with --points: pairs `i,j` as CSV or as a .npy
     /// array of shape (M, 2), or CSR as a .npz (arrays `offsets` and `ids`) or as JSON
-    /// `{"offsets": [...], "ids": [...]}`.
+    /// `{"offsets": [...], "ids": [...]}`, or a LAMMPS dump local of pairs of atom ids (with
+    /// --points a LAMMPS dump whose ids map them).
     #[arg(long, requires = "points")]
     lists: Option<PathBuf>,
     /// With --lists: what the verdict is computed on. `given` (default): the exact predicate

@@ -629,3 +629,93 @@ fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("shape"), "{stderr}");
 }
+
+/// LAMMPS's own pairs (`scripts/lammps-fixtures.py`: a dump local of compute property/local
+/// patom1 patom2, a half list in a periodic box) check as identical on its dump of the atoms,
+/// whose ids map the pairs onto points, with the box given, and as different without it; a
+/// pair dropped is named by its point; the same pairs against points with no atom ids, naming
+/// an atom the points lack, or with a second set that shares the ids, are refused by what is
+/// wrong.
+#[test]
+fn lammps_pairs_check_against_its_dump_of_atoms() {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lammps");
+    let folder = folder("lammps");
+    let (atoms, pairs) = (fixtures.join("atoms.dump"), fixtures.join("pairs.dump"));
+    // The report is written beside the lists: a copy in the test's own folder.
+    let copied = folder.join("pairs.dump");
+    std::fs::copy(&pairs, &copied).unwrap();
+    let (code, stderr, report) = check(&atoms, 1.5, &copied, &["--box", "10"]);
+    assert_eq!(code, 0, "{stderr}");
+    let candidate = report.unwrap()["candidate"].clone();
+    assert_eq!(candidate["status"], "identical");
+    assert_eq!(candidate["format"], "lammps_unordered_pairs");
+    let text = std::fs::read_to_string(&pairs).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let entries: u64 = lines[3].parse().unwrap();
+    assert_eq!(lines.len() as u64, 9 + entries);
+    assert_eq!(candidate["pairs"], 2 * entries);
+    // Without the box, the pairs across its faces are extra.
+    let (code, _, report) = check(&atoms, 1.5, &copied, &[]);
+    assert_eq!(code, 1);
+    let candidate = report.unwrap()["candidate"].clone();
+    assert!(candidate["extra"].as_u64().unwrap() > 0, "{candidate}");
+    assert_eq!(candidate["missing"], 0);
+
+    // Row 0 of the entries is line 10: dropped, and the count one less.
+    let (i, j) = lines[9].split_once(' ').unwrap();
+    let (i, j): (u64, u64) = (i.trim().parse().unwrap(), j.trim().parse().unwrap());
+    let mut dropped: Vec<String> = lines.iter().map(|line| line.to_string()).collect();
+    dropped.remove(9);
+    dropped[3] = (entries - 1).to_string();
+    let path = folder.join("dropped.dump");
+    std::fs::write(&path, dropped.join("\n")).unwrap();
+    let (code, stderr, report) = check(&atoms, 1.5, &path, &["--box", "10"]);
+    assert_eq!(code, 1, "{stderr}");
+    let candidate = report.unwrap()["candidate"].clone();
+    assert_eq!(
+        (candidate["missing"].as_u64(), candidate["extra"].as_u64()),
+        (Some(2), Some(0))
+    );
+    // Atom ids 1 to 400 are points 0 to 399.
+    let differences = candidate["first_differences"].as_array().unwrap();
+    let (low, high) = (i.min(j) - 1, i.max(j) - 1);
+    assert_eq!(differences[0]["id"], low);
+    assert_eq!(differences[0]["missing"][0]["id"], high);
+
+    let mut unknown = lines
+        .iter()
+        .map(|line| line.to_string())
+        .collect::<Vec<_>>();
+    unknown[10] = "401 3".into();
+    let path = folder.join("unknown.dump");
+    std::fs::write(&path, unknown.join("\n")).unwrap();
+    let (code, stderr, _) = check(&atoms, 1.5, &path, &["--box", "10"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("line 11") && stderr.contains("`401` is not the id of an atom"),
+        "{stderr}"
+    );
+
+    // The same atoms again as a second set: their ids could not say which set is meant.
+    let (code, stderr, _) = check(
+        &atoms,
+        1.5,
+        &copied,
+        &["--against", atoms.to_str().unwrap()],
+    );
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("atom id 1 is an atom of --points too"),
+        "{stderr}"
+    );
+
+    let csv = folder.join("atoms.csv");
+    let points = neighbench::points::read_points(&atoms).unwrap();
+    write_points(&csv, &points);
+    let (code, stderr, _) = check(&csv, 1.5, &copied, &["--box", "10"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("names atoms by their LAMMPS ids"),
+        "{stderr}"
+    );
+}

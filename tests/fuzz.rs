@@ -1,12 +1,12 @@
 //! Property tests that feed random bytes and random near-valid mutations to every reader of
-//! user input: point files (CSV, VTK, PLY, XYZ, NumPy arrays and record arrays), configs, candidate lists and results files. Every
+//! user input: point files (CSV, VTK, PLY, XYZ, LAMMPS dumps, NumPy arrays and record arrays), configs, candidate lists (LAMMPS dumps local among them) and results files. Every
 //! input must be accepted or refused with an error, never a panic. `NEIGHBENCH_FUZZ_CASES`
 //! sets the cases per property (default 2,000; more for a longer hunt).
 
 use neighbench::config::Config;
 use neighbench::points::{PointFormat, parse_points};
 use neighbench::results::RunResults;
-use neighbench::verify::{parse_csr_json, parse_pairs_csv};
+use neighbench::verify::{parse_csr_json, parse_lammps_pairs, parse_pairs_csv};
 use proptest::prelude::*;
 
 fn cases() -> u32 {
@@ -20,6 +20,8 @@ const CSV: &str = "x,y,z\n0,0,0\n1,0.5,0\n0.25,1e-3,-2\n";
 const VTK: &str = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n0 0 0 1 0 0 0 1 0\nVERTICES 3 6\n1 0\n1 1\n1 2\n";
 const PLY: &str = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 1 1\n3 0 1 1\n";
 const XYZ: &str = "2\nLattice=\"1 0 0 0 1 0 0 0 1\" Properties=species:S:1:vel:R:3:pos:R:3\nH 0 0 0 0.5 0.5 0.5\nO 1 1 1 0.25 0 1e-3\n";
+const LAMMPS: &str = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS xy xz yz pp pp pp\n-1 12 2\n0 11 -1\n0 10 1\nITEM: ATOMS id type xs ys zs\n2 1 0.5 0.5 0.5\n1 1 0 0.25 1\n";
+const LAMMPS_LOCAL: &str = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ENTRIES\n2\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ENTRIES c_p[1] c_p[2]\n1 2 \n2 3 \n";
 const CONFIG: &str = r#"{"name": "f", "scene": {"kind": "dam_break", "particles": [100, 200],
     "column_width": 0.1, "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]},
     "sph": {"gas_stiffness": 300}, "steps": 3, "reorder_every": [0, 0.01],
@@ -92,10 +94,12 @@ fn every_reader(bytes: &[u8]) {
         PointFormat::Vtk,
         PointFormat::Ply,
         PointFormat::Xyz,
+        PointFormat::LammpsDump,
     ] {
         let _ = parse_points(bytes, format, "fuzz");
     }
     let text = String::from_utf8_lossy(bytes);
+    let _ = parse_lammps_pairs(&text, 3, Some(&[1, 2, 3]), "fuzz");
     let _ = Config::parse(&text, "fuzz");
     let _ = neighbench::io::parse_json::<RunResults>(&text, "fuzz");
     let _ = parse_pairs_csv(&text, 3, "fuzz");
@@ -117,11 +121,15 @@ proptest! {
         vtk in mutated(VTK),
         ply in mutated(PLY),
         xyz in mutated(XYZ),
+        lammps in mutated(LAMMPS),
+        local in mutated(LAMMPS_LOCAL),
     ) {
         let _ = parse_points(&csv, PointFormat::Csv, "fuzz.csv");
         let _ = parse_points(&vtk, PointFormat::Vtk, "fuzz.vtk");
         let _ = parse_points(&ply, PointFormat::Ply, "fuzz.ply");
         let _ = parse_points(&xyz, PointFormat::Xyz, "fuzz.xyz");
+        let _ = parse_points(&lammps, PointFormat::LammpsDump, "fuzz.lammpstrj");
+        let _ = parse_lammps_pairs(&String::from_utf8_lossy(&local), 3, Some(&[1, 2, 3]), "fuzz");
     }
 
     #[test]
@@ -190,6 +198,18 @@ fn the_valid_inputs_the_mutations_start_from_are_valid() {
     assert_eq!(
         parse_points(XYZ.as_bytes(), PointFormat::Xyz, "v").unwrap(),
         [[0.5, 0.5, 0.5], [0.25, 0.0, 1e-3]]
+    );
+    // Atom 1 first; scaled through the tilted box from (0, 0, 0).
+    assert_eq!(
+        parse_points(LAMMPS.as_bytes(), PointFormat::LammpsDump, "v").unwrap(),
+        [[-0.5, 3.5, 10.0], [5.5, 5.5, 5.0]]
+    );
+    assert_eq!(
+        parse_lammps_pairs(LAMMPS_LOCAL, 3, Some(&[1, 2, 3]), "v")
+            .unwrap()
+            .lists
+            .pairs(),
+        4
     );
     assert_eq!(
         parse_points(npy_points(), PointFormat::Npy, "v").unwrap(),

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use neighbench::lattice::Lattice;
-use neighbench::points::{PointFormat, parse_points, read_points};
+use neighbench::points::{PointFormat, parse_points, read_points, read_points_and_ids};
 use neighbench::sph::ParticleState;
 
 fn fixture(name: &str) -> std::path::PathBuf {
@@ -523,4 +523,67 @@ fn ase_written_xyz_files_read_their_positions_and_a_trajectory_is_refused() {
         PointFormat::of(Path::new("a.extxyz"), &bytes),
         PointFormat::Xyz
     );
+}
+
+/// The dumps LAMMPS writes (`scripts/lammps-fixtures.py`), in its own order of atoms: read in
+/// atom-id order, with their ids; `dump atom`'s scaled positions map through the box onto the
+/// same points, in an orthogonal box and a tilted one; the default format's 6 digits read
+/// within their rounding; a trajectory and a dump local are refused by what they are.
+#[test]
+fn lammps_dumps_read_in_atom_id_order_in_either_box() {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lammps");
+    let path = folder.join("atoms.dump");
+    let text = std::fs::read_to_string(&path).unwrap();
+    // The file's own order is not the ids' (LAMMPS sorts atoms in space).
+    let first_id: u64 = text
+        .lines()
+        .nth(9)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert_ne!(first_id, 1);
+    let read = read_points_and_ids(&path).unwrap();
+    let (points, ids) = (read.points, read.atom_ids);
+    assert_eq!(ids, Some((1..=400).collect::<Vec<u64>>()));
+    // Atom 1's row, wherever it lies, is point 0.
+    let row = text
+        .lines()
+        .skip(9)
+        .find(|line| line.starts_with("1 "))
+        .unwrap();
+    let values: Vec<f64> = row
+        .split_whitespace()
+        .skip(2)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(points[0], [values[0], values[1], values[2]]);
+    assert_close(
+        &read_points(&folder.join("scaled.dump")).unwrap(),
+        &points,
+        1e-13,
+    );
+    assert_close(
+        &read_points(&folder.join("atoms-default.dump")).unwrap(),
+        &points,
+        5e-5,
+    );
+    assert_close(
+        &read_points(&folder.join("triclinic-scaled.dump")).unwrap(),
+        &read_points(&folder.join("triclinic-positions.dump")).unwrap(),
+        1e-13,
+    );
+    let error = read_points(&folder.join("trajectory.dump")).unwrap_err();
+    assert_eq!(error.field, "line 410", "{error}");
+    assert!(error.message.contains("trajectory"), "{error}");
+    let error = read_points(&folder.join("pairs.dump")).unwrap_err();
+    assert!(error.message.contains("dump local"), "{error}");
+    // Known by its first line, whatever its name; as a named CSV it is not.
+    assert_eq!(
+        PointFormat::of(Path::new("dump.atoms.10"), text.as_bytes()),
+        PointFormat::LammpsDump
+    );
+    assert!(parse_points(text.as_bytes(), PointFormat::Csv, "p.csv").is_err());
 }

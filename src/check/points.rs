@@ -5,7 +5,7 @@ use crate::error::{Error, InputError};
 use crate::neighbours::{SearchProblem, refuse_too_many_pairs};
 use crate::results::Provenance;
 use crate::solvers;
-use crate::verify::{JudgedOn, ReadLists, Reference, VerifyOptions, read_lists};
+use crate::verify::{JudgedOn, ReadLists, Reference, VerifyOptions, read_lists_of_atoms};
 
 use super::checker::{Checker, Origin};
 use super::report::{
@@ -44,7 +44,10 @@ pub fn check_points(
     )?;
     let shape = search.list_shape();
     let candidate = lists
-        .map(|lists| read_lists(lists.path, shape).map(|read| (lists, read)))
+        .map(|lists| {
+            read_lists_of_atoms(lists.path, shape, search.atom_ids.as_deref())
+                .map(|read| (lists, read))
+        })
         .transpose()?;
     refuse_too_many_pairs(&input, "--radius")?;
     let mut reference_name = checker.reference_name().to_string();

@@ -112,15 +112,32 @@ pub struct LoadedSearch {
     pub periodic_box: Option<[f64; 3]>,
     /// The second set's file.
     against: Option<String>,
+    /// Each point's atom id, where every point file names its points by id (LAMMPS dumps
+    /// with an `id` column): how lists that name atoms are mapped onto points.
+    pub atom_ids: Option<Vec<u64>>,
 }
 
 impl LoadedSearch {
     /// Reads and checks the search of `files`; an error names the flag.
     pub fn load(files: &PointsFiles) -> Result<Self, InputError> {
-        let mut points = crate::points::read_points(files.points)?;
+        let crate::points::PointsWithIds {
+            mut points,
+            mut atom_ids,
+        } = crate::points::read_points_and_ids(files.points)?;
         let searching = points.len();
         if let Some(against) = files.against {
-            points.extend(crate::points::read_points(against)?);
+            let against = crate::points::read_points_and_ids(against)?;
+            points.extend(against.points);
+            atom_ids = match (atom_ids, against.atom_ids) {
+                (Some(mut ids), Some(against_ids)) => {
+                    ids.extend(against_ids);
+                    Some(ids)
+                }
+                _ => None,
+            };
+        }
+        if let Some(ids) = &atom_ids {
+            refuse_shared_atom_ids(ids, searching, files)?;
         }
         let radii = match (files.radius, files.radii) {
             (Some(_), Some(_)) => {
@@ -161,6 +178,7 @@ impl LoadedSearch {
             radii,
             periodic_box: files.periodic_box,
             against: files.against.map(|p| p.display().to_string()),
+            atom_ids,
         };
         let points_flag = if files.against.is_some() {
             "--points and --against"
@@ -219,6 +237,38 @@ impl LoadedSearch {
             periodic_box: self.periodic_box,
         })
     }
+}
+
+/// Refuses atom ids that name a point of `--points` and one of `--against` alike: each set's
+/// ids are distinct already (its reader checks), but pairs could not say which was meant.
+fn refuse_shared_atom_ids(
+    ids: &[u64],
+    searching: usize,
+    files: &PointsFiles,
+) -> Result<(), InputError> {
+    let (Some(against), true) = (files.against, searching < ids.len()) else {
+        return Ok(());
+    };
+    // Both halves are ascending: a merge-like walk finds a shared id.
+    let (first, second) = ids.split_at(searching);
+    let (mut a, mut b) = (0, 0);
+    while a < first.len() && b < second.len() {
+        match first[a].cmp(&second[b]) {
+            std::cmp::Ordering::Less => a += 1,
+            std::cmp::Ordering::Greater => b += 1,
+            std::cmp::Ordering::Equal => {
+                return Err(InputError::new(
+                    against.display().to_string(),
+                    "",
+                    format!(
+                        "atom id {} is an atom of --points too: the two sets' ids must differ, so that pairs of ids say which atom they name",
+                        first[a]
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The radii of every point: `--radii` for the searching ones, `--against-radii` for the

@@ -3,15 +3,18 @@
 //! written atomically, through a temporary file beside the target, an fsync and a rename, so
 //! that an interrupted run never leaves a half-written file. A run's whole folder goes through
 //! [`OutputFolder`], which never deletes what neighbench did not write. NumPy `.npy` arrays
-//! (points, pairs) and `.npz` archives of them (points, CSR lists) are read here too, and any
-//! input compressed with gzip is inflated here. Every layer above uses these.
+//! (points, pairs) and `.npz` archives of them (points, CSR lists) are read here too, LAMMPS text
+//! dumps are walked to their rows here (for the points and the pairs readers), and any input
+//! compressed with gzip is inflated here. Every layer above uses these.
 
 mod gzip;
+mod lammps;
 mod npy;
 mod npz;
 mod output_folder;
 
 pub use gzip::{GZIP_MAGIC, gunzip, read_input};
+pub use lammps::{DumpBox, DumpFrame, DumpKind, is_lammps_dump, parse_dump};
 pub use npy::{NPY_MAGIC, NpyArray, NpyValues, parse_npy, write_npy_bytes};
 pub use npz::{NPZ_MAGIC, parse_npz};
 pub use output_folder::{MANIFEST, OutputFolder, record_in_manifest, remove_recorded, sha256_file};

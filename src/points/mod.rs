@@ -6,18 +6,20 @@
 //! PLY file (the `x`, `y`, `z` of its `vertex` element, ASCII or binary of either byte order)
 //! a NumPy `.npy` array of shape (N, 3) or record array whose fields name the coordinates as a
 //! CSV's columns do (or a `.npz` holding one, named `points`, `positions` or `pos`, or alone,
-//! or three arrays `x`, `y`, `z`), or an XYZ file (one frame, plain or extended as ASE writes
-//! it).
-//! Ids are file order from 0.
+//! or three arrays `x`, `y`, `z`), an XYZ file (one frame, plain or extended as ASE writes
+//! it), or a LAMMPS text dump of atoms (one frame).
+//! Ids are file order from 0, except in a LAMMPS dump with an `id` column: atom-id order, the
+//! atom ids read beside the points ([`read_points_and_ids`]) to map LAMMPS's own pairs.
 //!
 //! The format is taken from the extension (`.csv`, `.vtk`, `.vtu`, `.vtp`, `.ply`, `.npy`,
-//! `.npz`, `.xyz`), or
+//! `.npz`, `.xyz`, `.lammpstrj`), or
 //! else from the first bytes; HDF5 and XML VTK index files are refused by name. Every reader checks what it reads: a malformed file is an [`InputError`] naming the
 //! line (text) or the byte offset (binary) and what was expected, never a panic. The readers
 //! are our own: `vtkio` 0.6 and `ply-rs` 0.1 build with our toolchain, but their parse errors
 //! carry no position (vtkio reports a bare `nom::ErrorKind`), which users of a checker need.
 
 mod csv;
+mod lammps;
 mod ply;
 mod radii;
 mod vtk;
@@ -28,6 +30,7 @@ use std::path::Path;
 
 pub(crate) use csv::Separator;
 pub use csv::parse_csv;
+pub use lammps::{PointsWithIds, parse_lammps_dump};
 pub use ply::parse_ply;
 pub use radii::{parse_radii, read_radii};
 pub use vtk::parse_vtk;
@@ -57,6 +60,9 @@ pub enum PointFormat {
     Npz,
     /// XYZ (`.xyz`, `.extxyz`): a count, a comment, then a name and x, y, z each line.
     Xyz,
+    /// A LAMMPS text dump of atoms (`.lammpstrj`, or any file whose first line is
+    /// `ITEM: TIMESTEP`), one frame, in atom-id order.
+    LammpsDump,
 }
 
 impl PointFormat {
@@ -73,6 +79,8 @@ impl PointFormat {
             Some("npz") => PointFormat::Npz,
             Some("vtu" | "vtp") => PointFormat::VtkXml,
             Some("xyz" | "extxyz") => PointFormat::Xyz,
+            Some("lammpstrj") => PointFormat::LammpsDump,
+            _ if crate::io::is_lammps_dump(bytes) => PointFormat::LammpsDump,
             _ if bytes.starts_with(b"# vtk DataFile") => PointFormat::Vtk,
             _ if bytes.starts_with(b"ply") => PointFormat::Ply,
             _ if bytes.starts_with(crate::io::NPY_MAGIC) => PointFormat::Npy,
@@ -88,11 +96,43 @@ impl PointFormat {
 /// Reads the points of a point file of any format the module reads, or of one compressed with
 /// gzip (see the module's documentation).
 pub fn read_points(path: &Path) -> Result<Vec<[f64; 3]>, InputError> {
+    Ok(read_points_and_ids(path)?.points)
+}
+
+/// Reads the points of a point file as [`read_points`] does, and the atom id of each where the
+/// file names its points by id (a LAMMPS dump with an `id` column, whose points come in id
+/// order): how lists that name atoms by id are mapped onto points.
+pub fn read_points_and_ids(path: &Path) -> Result<PointsWithIds, InputError> {
     let source = path.display().to_string();
     // A gzip file (`points.csv.gz`) is read as what its name without `.gz` says.
     let (bytes, named) = crate::io::read_input(path, &source)?;
     refuse_unsupported(&named, &source)?;
-    parse_points(&bytes, PointFormat::of(&named, &bytes), &source)
+    let format = PointFormat::of(&named, &bytes);
+    if format == PointFormat::LammpsDump {
+        let dump = parse_lammps_dump(text_of(&bytes, format, &source)?, &source)?;
+        checked_count(&dump.points, &source)?;
+        return Ok(dump);
+    }
+    Ok(PointsWithIds {
+        points: parse_points(&bytes, format, &source)?,
+        atom_ids: None,
+    })
+}
+
+/// The text of a text format's bytes, or an error: they are not UTF-8.
+fn text_of<'a>(bytes: &'a [u8], format: PointFormat, source: &str) -> Result<&'a str, InputError> {
+    std::str::from_utf8(bytes).map_err(|error| {
+        let name = match format {
+            PointFormat::Xyz => "an XYZ file",
+            PointFormat::LammpsDump => "a LAMMPS dump",
+            _ => "a CSV file",
+        };
+        InputError::new(
+            source,
+            format!("byte {}", error.valid_up_to()),
+            format!("is not UTF-8 text; {name} must be"),
+        )
+    })
 }
 
 /// Refuses, by name and with what to do instead, the formats users most often have that are
@@ -124,19 +164,10 @@ pub fn parse_points(
     source: &str,
 ) -> Result<Vec<[f64; 3]>, InputError> {
     let points = match format {
-        PointFormat::Csv | PointFormat::Xyz => {
-            let text = std::str::from_utf8(bytes).map_err(|error| {
-                InputError::new(
-                    source,
-                    format!("byte {}", error.valid_up_to()),
-                    "is not UTF-8 text; a CSV or XYZ file must be",
-                )
-            })?;
-            if format == PointFormat::Xyz {
-                parse_xyz(text, source)?
-            } else {
-                parse_csv(text, source)?
-            }
+        PointFormat::Csv => parse_csv(text_of(bytes, format, source)?, source)?,
+        PointFormat::Xyz => parse_xyz(text_of(bytes, format, source)?, source)?,
+        PointFormat::LammpsDump => {
+            parse_lammps_dump(text_of(bytes, format, source)?, source)?.points
         }
         PointFormat::Vtk => parse_vtk(bytes, source)?,
         PointFormat::Ply => parse_ply(bytes, source)?,
@@ -144,6 +175,12 @@ pub fn parse_points(
         PointFormat::VtkXml => parse_vtk_xml(bytes, source)?,
         PointFormat::Npz => parse_npz_points(bytes, source)?,
     };
+    checked_count(&points, source)?;
+    Ok(points)
+}
+
+/// Refuses a cloud of no points, or of more than [`MAX_PARTICLES`].
+fn checked_count(points: &[[f64; 3]], source: &str) -> Result<(), InputError> {
     if points.is_empty() {
         return Err(InputError::new(source, "", "holds no points"));
     }
@@ -154,7 +191,7 @@ pub fn parse_points(
             format!("holds {} points, more than {MAX_PARTICLES}", points.len()),
         ));
     }
-    Ok(points)
+    Ok(())
 }
 
 /// The points of a `.npy` array of shape (N, 3), floats or integers, row i being point i.

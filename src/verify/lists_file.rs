@@ -1,5 +1,6 @@
 //! Candidate lists from the files other codes dump: pairs as CSV or `.npy` (ordered or
-//! unordered, detected), CSR as JSON or `.npz`. Every reader checks ids and repeats, naming
+//! unordered, detected), CSR as JSON or `.npz`, and LAMMPS's dump local of pairs of atom ids,
+//! mapped onto points through the atom ids of the points' own LAMMPS dump. Every reader checks ids and repeats, naming
 //! the line, row or field; lists of two point sets have a row for each searching point
 //! ([`ListShape`]). Lists in which every searching particle lists itself, as scipy's
 //! `query_ball_point` and SPH codes whose density sum runs over the list write them, are read
@@ -30,6 +31,11 @@ pub enum ListFormat {
     NpyUnorderedPairs,
     /// `.npz` with the arrays `offsets` and `ids` (CSR).
     NpzCsr,
+    /// A LAMMPS dump local of pairs of atom ids, each ordered pair once.
+    LammpsOrderedPairs,
+    /// A LAMMPS dump local of pairs of atom ids, each unordered pair once (a half neighbour
+    /// list, as `compute property/local patom1 patom2` dumps it).
+    LammpsUnorderedPairs,
 }
 
 impl ListFormat {
@@ -46,6 +52,12 @@ impl ListFormat {
                 ".npy array of pairs, each unordered pair once (the reverse implied)"
             }
             ListFormat::NpzCsr => "CSR as .npz (offsets, ids)",
+            ListFormat::LammpsOrderedPairs => {
+                "LAMMPS dump local of pairs of atom ids, each ordered pair once"
+            }
+            ListFormat::LammpsUnorderedPairs => {
+                "LAMMPS dump local of pairs of atom ids, each unordered pair once (the reverse implied)"
+            }
         }
     }
 }
@@ -125,12 +137,34 @@ impl From<usize> for ListShape {
 /// value that is not an id, a particle listing itself where others do not) are refused naming
 /// the line or the JSON field.
 pub fn read_lists(path: &Path, particles: impl Into<ListShape>) -> Result<ReadLists, Error> {
+    read_lists_of_atoms(path, particles, None)
+}
+
+/// Reads candidate lists as [`read_lists`] does, and also a LAMMPS dump local of pairs of atom
+/// ids (`compute property/local patom1 patom2`), whose ids are mapped onto points through
+/// `atom_ids`, each point's atom id (as [`crate::points::read_points_and_ids`] reads them from
+/// a LAMMPS dump of atoms). Without them such a file is refused, naming what maps its ids.
+pub fn read_lists_of_atoms(
+    path: &Path,
+    particles: impl Into<ListShape>,
+    atom_ids: Option<&[u64]>,
+) -> Result<ReadLists, Error> {
     let particles = particles.into();
     let source = path.display().to_string();
     // A gzip file (`pairs.csv.gz`, as numpy.savetxt writes it) is read as what its name
     // without `.gz` says.
     let (bytes, named) = crate::io::read_input(path, &source)?;
     let path = named.as_path();
+    if crate::io::is_lammps_dump(&bytes) {
+        let text = std::str::from_utf8(&bytes).map_err(|error| {
+            InputError::new(
+                &source,
+                format!("byte {}", error.valid_up_to()),
+                "is not UTF-8 text; a LAMMPS dump must be",
+            )
+        })?;
+        return Ok(parse_lammps_pairs(text, particles, atom_ids, &source)?);
+    }
     if path.extension().is_some_and(|e| e == "npy") || bytes.starts_with(crate::io::NPY_MAGIC) {
         return Ok(parse_pairs_npy(&bytes, particles, &source)?);
     }
@@ -409,6 +443,119 @@ pub fn parse_pairs_csv(
             ListFormat::CsvOrderedPairs
         } else {
             ListFormat::CsvUnorderedPairs
+        },
+        listed_self: read.listed_self,
+    })
+}
+
+/// The columns of a dump local's pair of atom ids: `c_NAME[1]` and `c_NAME[2]` of the first
+/// compute that has both (`compute NAME all property/local patom1 patom2`), or else the only
+/// two columns besides `index`.
+fn lammps_pair_columns(columns: &[&str]) -> Option<(usize, usize)> {
+    let second_of = |name: &str| {
+        let compute = name.strip_suffix("[1]")?;
+        let wanted = format!("{compute}[2]");
+        columns.iter().position(|&column| column == wanted)
+    };
+    if let Some(pair) = columns
+        .iter()
+        .enumerate()
+        .find_map(|(i, name)| Some((i, second_of(name)?)))
+    {
+        return Some(pair);
+    }
+    let others: Vec<usize> = (0..columns.len())
+        .filter(|&k| columns[k] != "index")
+        .collect();
+    match others[..] {
+        [i, j] => Some((i, j)),
+        _ => None,
+    }
+}
+
+/// Parses a LAMMPS dump local of pairs of atom ids for the points of `shape`, whose atom ids
+/// are `atom_ids` (each point's); `source` names the file in errors.
+pub fn parse_lammps_pairs(
+    text: &str,
+    shape: impl Into<ListShape>,
+    atom_ids: Option<&[u64]>,
+    source: &str,
+) -> Result<ReadLists, InputError> {
+    let shape = shape.into();
+    let frame = crate::io::parse_dump(text, source)?;
+    if frame.kind == crate::io::DumpKind::Atoms {
+        return Err(InputError::new(
+            source,
+            "",
+            "is a LAMMPS dump of atoms, which are points (--points): the lists are a dump local of compute property/local patom1 patom2",
+        ));
+    }
+    let Some((i, j)) = lammps_pair_columns(&frame.columns) else {
+        return Err(InputError::new(
+            source,
+            "",
+            format!(
+                "its entries have the columns {}: the pairs are the columns c_NAME[1] and c_NAME[2] of compute NAME all property/local patom1 patom2",
+                frame.columns.join(" ")
+            ),
+        ));
+    };
+    let Some(atom_ids) = atom_ids else {
+        return Err(InputError::new(
+            source,
+            "",
+            "names atoms by their LAMMPS ids: give the points as the LAMMPS dump of the same step, with an id column, which maps ids onto points",
+        ));
+    };
+    if atom_ids.len() != shape.particles {
+        return Err(InputError::new(
+            source,
+            "",
+            format!(
+                "{} atom ids for {} points: every point needs its atom id",
+                atom_ids.len(),
+                shape.particles
+            ),
+        ));
+    }
+    // Each atom id with its point, sorted by id, for a binary search.
+    let mut by_id: Vec<(u64, u32)> = atom_ids
+        .iter()
+        .enumerate()
+        .map(|(point, &id)| (id, point as u32))
+        .collect();
+    by_id.sort_unstable();
+    let (lowest, highest) = (by_id[0].0, by_id[by_id.len() - 1].0);
+    let mut pairs = Vec::with_capacity(frame.rows.len());
+    for (line, fields) in &frame.rows {
+        let mut points = [0u32; 2];
+        for (point, value) in points.iter_mut().zip([fields[i], fields[j]]) {
+            let found = value.parse::<u64>().ok().and_then(|id| {
+                by_id
+                    .binary_search_by_key(&id, |&(atom, _)| atom)
+                    .ok()
+                    .map(|k| by_id[k].1)
+            });
+            *point = found.ok_or_else(|| {
+                InputError::new(
+                    source,
+                    format!("line {line}"),
+                    format!(
+                        "`{value}` is not the id of an atom of the points (their ids run from {lowest} to {highest})"
+                    ),
+                )
+            })?;
+        }
+        pairs.push(pair_key(points[0], points[1]));
+    }
+    let lines: Vec<usize> = frame.rows.iter().map(|(line, _)| *line).collect();
+    let read = lists_from_pairs(pairs, shape, source, |k| format!("line {}", lines[k]))?;
+    Ok(ReadLists {
+        lists: read.lists,
+        format: if read.ordered {
+            ListFormat::LammpsOrderedPairs
+        } else {
+            ListFormat::LammpsUnorderedPairs
         },
         listed_self: read.listed_self,
     })
@@ -768,6 +915,88 @@ pub fn lists_from_pair_ids(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A dump local of `rows` under the entries' `columns`.
+    fn local_dump(columns: &str, rows: &str) -> String {
+        format!(
+            "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ENTRIES\n{}\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ENTRIES {columns}\n{rows}",
+            rows.lines().count()
+        )
+    }
+
+    #[test]
+    fn lammps_pairs_map_atom_ids_onto_points() {
+        // Points 0, 1, 2 are atoms 10, 20, 35.
+        let ids = [10, 20, 35];
+        let read = parse_lammps_pairs(
+            &local_dump("c_p[1] c_p[2]", "35 10 \n20 10 \n"),
+            3,
+            Some(&ids),
+            "d",
+        )
+        .unwrap();
+        assert_eq!(read.format, ListFormat::LammpsUnorderedPairs);
+        assert_eq!(read.lists.neighbours(0), &[1, 2]);
+        assert_eq!(read.lists.neighbours(2), &[0]);
+        // The compute's two columns among others, or the only two besides `index`.
+        for (columns, rows) in [
+            ("index c_d c_p[1] c_p[2]", "1 0.5 10 20\n2 0.5 20 10\n"),
+            ("index c_a c_b", "1 10 20\n2 20 10\n"),
+        ] {
+            let read = parse_lammps_pairs(&local_dump(columns, rows), 3, Some(&ids), "d").unwrap();
+            assert_eq!(read.format, ListFormat::LammpsOrderedPairs, "{columns}");
+            assert_eq!(read.lists.neighbours(0), &[1], "{columns}");
+        }
+        let cases = [
+            (
+                local_dump("c_a c_b c_c", "10 20 1\n"),
+                Some(&ids[..]),
+                "",
+                "the columns c_a c_b c_c",
+            ),
+            (
+                local_dump("c_p[1] c_p[2]", "10 21\n"),
+                Some(&ids[..]),
+                "line 10",
+                "`21` is not the id of an atom",
+            ),
+            (
+                local_dump("c_p[1] c_p[2]", "10 -1\n"),
+                Some(&ids[..]),
+                "line 10",
+                "run from 10 to 35",
+            ),
+            (
+                local_dump("c_p[1] c_p[2]", "10 20\n"),
+                None,
+                "",
+                "names atoms by their LAMMPS ids",
+            ),
+            (
+                local_dump("c_p[1] c_p[2]", "10 20\n"),
+                Some(&ids[..2]),
+                "",
+                "2 atom ids for 3 points",
+            ),
+            (
+                local_dump("c_p[1] c_p[2]", "10 20\n20 10\n10 20\n"),
+                Some(&ids[..]),
+                "line 12",
+                "repeats line 10",
+            ),
+            (
+                "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n0\nITEM: ATOMS id x y z\n".into(),
+                Some(&ids[..]),
+                "",
+                "dump of atoms",
+            ),
+        ];
+        for (text, atom_ids, field, words) in cases {
+            let error = parse_lammps_pairs(&text, 3, atom_ids, "d").unwrap_err();
+            assert_eq!(error.field, field, "{text:?}: {error}");
+            assert!(error.message.contains(words), "{text:?}: {error}");
+        }
+    }
 
     #[test]
     fn pairs_are_read_as_ordered_or_unordered() {

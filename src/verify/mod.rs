@@ -1,7 +1,8 @@
 //! The exact oracle for anyone's neighbour lists: [`verify`] compares candidate lists for a
 //! point set with the true neighbour sets ([`verify_problem`] for two point sets, per-particle
 //! radii and periodic boxes), and [`read_lists`] reads them from the files other codes dump
-//! (`lists_file`: pairs as CSV or `.npy`, CSR as JSON or `.npz`). The reference and the sorting
+//! (`lists_file`: pairs as CSV or `.npy`, CSR as JSON or `.npz`, LAMMPS dumps local through
+//! [`read_lists_of_atoms`]). The reference and the sorting
 //! of differences are in `reference`, the exact arithmetic in `exact`. `neighbench check
 //! --lists` is the same as a command; Rust users call [`verify`] in their own tests.
 //!
@@ -28,7 +29,8 @@ use crate::neighbours::{NeighbourLists, SearchProblem};
 pub use exact::{compare_squared_distance, compare_squared_separation};
 pub use lists_file::{
     ListFormat, ListShape, PairLists, ReadLists, lists_from_csr, lists_from_pair_ids,
-    parse_csr_json, parse_lists_npz, parse_pairs_csv, parse_pairs_npy, read_lists,
+    parse_csr_json, parse_lammps_pairs, parse_lists_npz, parse_pairs_csv, parse_pairs_npy,
+    read_lists, read_lists_of_atoms,
 };
 use reference::check_lists_of;
 pub use reference::{Reference, boundary_band, write_snapped_points};
