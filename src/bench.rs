@@ -205,6 +205,19 @@ impl BenchReport {
         if let Some(reason) = &self.interrupted {
             out.push_str(&format!("interrupted by {reason}\n"));
         }
+        let cores = self.machine.cores;
+        let most_threads = self
+            .finders
+            .iter()
+            .filter_map(|f| f.threads)
+            .chain([self.machine.threads])
+            .max()
+            .unwrap_or(1);
+        if most_threads > cores {
+            out.push_str(&format!(
+                "{most_threads} threads on {cores} cores: threads beyond the cores take turns on them, so those times measure oversubscription, not more parallel work\n"
+            ));
+        }
         if self.machine.software_adapter && self.finders.iter().any(|f| f.name.starts_with("gpu")) {
             out.push_str(
                 "GPU times are from a software driver: correctness only, not a speed measure.\n",

@@ -1323,6 +1323,8 @@ fn finders_lists_each_finders_parameters() {
     );
 }
 
+/// `--threads 3` runs on a pool of 3 and says so, and where that is more than the cores, that
+/// they take turns; pairs per second are the pairs over the median; 0 threads is refused.
 #[test]
 fn bench_runs_on_the_threads_asked_for_and_reports_pairs_per_second() {
     let points = scratch_file("threads.csv", CLOUD);
@@ -1346,6 +1348,15 @@ fn bench_runs_on_the_threads_asked_for_and_reports_pairs_per_second() {
     assert_eq!(output.status.code(), Some(0), "{stdout}");
     assert!(
         stdout.contains("3 threads") && stdout.contains("Mpairs/s"),
+        "{stdout}"
+    );
+    // More threads than cores are timed, and said to take turns on them.
+    let cores = std::thread::available_parallelism().unwrap().get();
+    assert_eq!(
+        stdout.contains(&format!(
+            "3 threads on {cores} cores: threads beyond the cores take turns"
+        )),
+        3 > cores,
         "{stdout}"
     );
     let json: serde_json::Value =
