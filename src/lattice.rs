@@ -55,6 +55,28 @@ impl Lattice {
         (MAX_EXTENT_STEPS - 1.0) * self.spacing as f64
     }
 
+    /// Whether `points` fit the lattice of `support_radius` (a radius the lattice takes):
+    /// along every axis they span at most [`Lattice::max_extent`] from the lattice's origin,
+    /// as [`Lattice::anchor_points`] requires.
+    pub fn fits(support_radius: f32, points: &[[f64; 3]]) -> bool {
+        let Ok(spacing) = lattice_spacing(support_radius) else {
+            return false;
+        };
+        let q = spacing as f64;
+        let lattice = Self {
+            spacing,
+            origin: [0.0; 3],
+        };
+        (0..3).all(|axis| {
+            let (low, high) = points
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+                    (l.min(p[axis]), h.max(p[axis]))
+                });
+            points.is_empty() || high - (low / q).floor() * q <= lattice.max_extent()
+        })
+    }
+
     /// Anchors a lattice for `support_radius` at the low corner of `points` (world coordinates)
     /// and returns it with the points converted to snapped relative f32 coordinates.
     ///

@@ -719,3 +719,41 @@ fn lammps_pairs_check_against_its_dump_of_atoms() {
         "{stderr}"
     );
 }
+
+/// A cloud more support radii across than the lattice holds (a channel 12,000 radii long):
+/// its f64 lists are judged on the points as given, identical, and one pair short is named;
+/// the finders, which search the lattice, are refused on it by the extent.
+#[test]
+fn lists_of_a_cloud_too_wide_for_the_lattice_are_judged_as_given() {
+    let folder = folder("wide");
+    let radius = 0.05;
+    // Clusters of 20 in cubes of 0.2 m, every 4 m along x: 600 m in all.
+    let mut points = random_points(3000, 0.2, [0.0; 3], 11);
+    for (k, point) in points.iter_mut().enumerate() {
+        point[0] += (k % 150) as f64 * 4.0;
+    }
+    let path = folder.join("channel.csv");
+    write_points(&path, &points);
+    let lists = f64_lists(&points, radius);
+    assert!(lists.pairs() > 1000, "{}", lists.pairs());
+    let [ordered, unordered, _] = write_lists(&folder, "channel", &lists);
+    for lists_path in [&ordered, &unordered] {
+        let (code, stderr, report) = check(&path, radius, lists_path, &[]);
+        assert_eq!(code, 0, "{stderr}");
+        assert_eq!(report.unwrap()["candidate"]["status"], "identical");
+    }
+    let mut pairs: Vec<(u32, u32)> = (0..lists.particles())
+        .flat_map(|i| lists.neighbours(i).iter().map(move |&j| (i as u32, j)))
+        .collect();
+    let removed = pairs.remove(pairs.len() / 3);
+    let short = folder.join("short.csv");
+    pairs_file(&short, &pairs);
+    let (code, stderr, report) = check(&path, radius, &short, &[]);
+    assert_eq!(code, 1, "{stderr}");
+    let candidate = report.unwrap()["candidate"].clone();
+    assert_eq!(candidate["missing"], 1);
+    assert_eq!(candidate["first_differences"][0]["id"], removed.0);
+    let (code, stderr, _) = check(&path, radius, &ordered, &["--finders", "cpu-grid"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("exact-lattice limit"), "{stderr}");
+}

@@ -90,6 +90,22 @@ def test_a_dropped_pair_fails_and_is_named(cloud):
     assert [n["id"] for n in first["missing"]] == [pairs[0, 1]]
 
 
+def test_lists_of_a_cloud_too_wide_for_the_lattice_are_judged():
+    # Clusters every 4 m along a 600 m channel: 12,000 radii, more than the finders' lattice
+    # holds, so find refuses it by its extent while verify judges the lists all the same.
+    rng = np.random.default_rng(11)
+    points = rng.random((3000, 3)) * 0.2
+    points[:, 0] += (np.arange(3000) % 150) * 4.0
+    radius = 0.05
+    pairs = np.concatenate([brute_pairs(points[k::150], radius) * 150 + k for k in range(150)])
+    assert len(pairs) > 1000
+    assert neighbench.verify(points, radius, pairs=pairs)["status"] == "identical"
+    result = neighbench.verify(points, radius, pairs=pairs[1:])
+    assert result["status"] == "different" and result["missing"] == 1, result
+    with pytest.raises(ValueError, match="exact-lattice limit"):
+        neighbench.find(points, radius)
+
+
 def test_f32_lists_far_from_the_origin_pass_only_with_precision_f32():
     rng = np.random.default_rng(3)
     points = 100.0 + rng.random((3000, 3)) * 0.5

@@ -27,20 +27,27 @@ pub fn check_points(
 ) -> Result<CheckReport, Error> {
     let source = files.points.display().to_string();
     let search = LoadedSearch::load(files)?;
-    // The finders search the lattice of the radius in f32 (docs/design.md contract 1).
-    let snapped = search.snapped(&source)?;
-    let input = snapped.input();
     let particles = search.points.len();
     let reference = reference.unwrap_or(solvers::default_reference(particles));
     let finders = match (finders, lists) {
         (None, Some(_)) => Some(&[][..]),
         _ => finders,
     };
+    // The finders search the lattice of the radius in f32 (docs/design.md contract 1). Lists
+    // judged on the points as given, with no finder beside them, need no lattice: a cloud
+    // too many radii across for it is judged all the same.
+    let lattice_free = finders.is_some_and(|names| names.is_empty())
+        && lists.is_some_and(|lists| lists.judged_on == JudgedOn::Given);
+    let snapped = match search.snapped(&source) {
+        Ok(snapped) => Some(snapped),
+        Err(_) if lattice_free => None,
+        Err(error) => return Err(error.into()),
+    };
     let mut checker = Checker::new(
         (reference, Origin::flag("--reference")),
         (finders, Origin::flag("--finders")),
         particles,
-        &input.extensions(),
+        &search.problem().extensions(),
     )?;
     let shape = search.list_shape();
     let candidate = lists
@@ -49,13 +56,18 @@ pub fn check_points(
                 .map(|read| (lists, read))
         })
         .transpose()?;
-    refuse_too_many_pairs(&input, "--radius")?;
+    if let Some(snapped) = &snapped {
+        refuse_too_many_pairs(&snapped.input(), "--radius")?;
+    }
     let mut reference_name = checker.reference_name().to_string();
     let mut reference_pairs = 0;
     let finders = if checker.candidates.is_empty() && candidate.is_some() {
         Vec::new()
     } else {
-        let (finders, pairs) = checker.compare_all_with_reference(&input)?;
+        let snapped = snapped
+            .as_ref()
+            .expect("finders run on the lattice, snapped above");
+        let (finders, pairs) = checker.compare_all_with_reference(&snapped.input())?;
         reference_pairs = pairs;
         finders
     };

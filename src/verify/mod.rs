@@ -20,6 +20,7 @@
 mod exact;
 mod lists_file;
 mod reference;
+mod wide;
 
 use serde::{Deserialize, Serialize};
 

@@ -1,5 +1,6 @@
 //! The reference a verdict is computed against: the exact predicate on the points as given
-//! (candidate pairs from a widened lattice search, each decided by expansion arithmetic, with
+//! (candidate pairs from a widened lattice search, or on a cloud too wide for the lattice from
+//! a grid over the f64 coordinates (`wide`), each decided by expansion arithmetic, with
 //! the band of the candidate's precision) or the lists of the snapped points; and how a
 //! candidate's differences from it sort into errors and boundary pairs.
 
@@ -423,11 +424,19 @@ fn exact_reference(problem: &SearchProblem, options: VerifyOptions) -> Result<Re
     // The lattice of the widest radius has q <= r / 2048; snapping moves a distance by at most
     // √3 q, and the box by at most √3 q / 2, which `widest / 256` covers for every radius.
     let widest = (problem.radius + band) * (1.0 + 1.0 / 256.0);
-    let snapped = problem.snap(|h| h + band + widest / 256.0, "points")?;
-    let input = snapped.input();
-    crate::neighbours::refuse_too_many_pairs(&input, "radius")?;
-    let mut finder = reference_finder(options.reference, problem.points.len())?;
-    let candidates = finder.find(&input)?;
+    let widen = |h: f64| h + band + widest / 256.0;
+    let candidates = if Lattice::fits(widen(problem.radius) as f32, problem.points) {
+        let snapped = problem.snap(widen, "points")?;
+        let input = snapped.input();
+        crate::neighbours::refuse_too_many_pairs(&input, "radius")?;
+        let mut finder = reference_finder(options.reference, problem.points.len())?;
+        finder.find(&input)?
+    } else {
+        // Too many radii across for the lattice: the candidates of a grid over the f64
+        // coordinates, within the widened radius (it pads f64's rounding of a distance far
+        // beyond need).
+        super::wide::candidates_within(problem, widen(problem.radius))?
+    };
     let points = problem.points;
     // Queries run in parallel: the counts are shared.
     let ties = AtomicU64::new(0);
