@@ -245,9 +245,21 @@ struct WrittenPrecision {
 
 impl WrittenPrecision {
     /// The precision of `points`, if they fit 16 significant digits (or 15 decimals), short of
-    /// the 17 that write any f64; `None` otherwise.
+    /// the 17 that write any f64; `None` otherwise, or where they lie on a lattice.
     fn of(points: &[[f64; 3]]) -> Option<Self> {
         const MOST: usize = 15;
+        // Points on a grid of their own (a lattice, values typed by hand) are what they say:
+        // rounded positions of a continuum have as many distinct values as points along some
+        // axis, a lattice has few along every axis.
+        let distinct = |axis: usize| {
+            let mut values: Vec<f64> = points.iter().map(|p| p[axis]).collect();
+            values.sort_unstable_by(f64::total_cmp);
+            values.dedup();
+            values.len()
+        };
+        if (0..3).map(distinct).max().unwrap_or(0) * 2 < points.len() {
+            return None;
+        }
         let coordinates = || points.iter().flatten().copied();
         // The fewest digits of `kind` that write every coordinate so that it reads back the
         // same; each coordinate tried from the last one's count up.
@@ -531,7 +543,11 @@ mod tests {
     #[test]
     fn the_precision_points_were_written_to_is_the_coarsest_that_writes_them() {
         // LAMMPS's default %g: 6 significant digits, the small values with more decimals.
-        let six = [[1.23457, 0.000123457, 9.87654], [2.5, 3.0, 0.1]];
+        let six = [
+            [1.23457, 0.000123457, 9.87654],
+            [2.5, 3.0, 0.1],
+            [1.5, 0.1, 0.2],
+        ];
         let written = WrittenPrecision::of(&six).unwrap();
         assert_eq!(
             (written.digits, written.description),
@@ -546,8 +562,18 @@ mod tests {
         let decimals = [[12.3456, 100.0001, 0.5]];
         let written = WrittenPrecision::of(&decimals).unwrap();
         assert_eq!((written.digits, written.description), (4, "decimals"));
-        // Points in full: nothing to warn of.
+        // Points in full: nothing to warn of; nor on a lattice, whose few values are exact.
         let full = [[0.1 + 0.2, 1.0 / 3.0, 2f64.sqrt()]];
         assert_eq!(WrittenPrecision::of(&full), None);
+        let lattice: Vec<[f64; 3]> = (0..27)
+            .map(|k| {
+                [
+                    (k % 3) as f64 * 0.1,
+                    (k / 3 % 3) as f64 * 0.1,
+                    (k / 9) as f64 * 0.1,
+                ]
+            })
+            .collect();
+        assert_eq!(WrittenPrecision::of(&lattice), None);
     }
 }
