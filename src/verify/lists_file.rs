@@ -220,10 +220,22 @@ pub fn lists_from_csr(
     shape: impl Into<ListShape>,
     source: &str,
 ) -> Result<(NeighbourLists, bool), InputError> {
+    let shape = shape.into();
+    let largest = ids.par_iter().copied().max();
+    with_second_set_hint(csr_lists(offsets, ids, shape, source), shape, largest)
+}
+
+/// [`lists_from_csr`] but for the hint of [`with_second_set_hint`].
+fn csr_lists(
+    offsets: &[u64],
+    ids: &[u64],
+    shape: ListShape,
+    source: &str,
+) -> Result<(NeighbourLists, bool), InputError> {
     let ListShape {
         searching,
         particles,
-    } = shape.into();
+    } = shape;
     let error = |field: String, message: String| InputError::new(source, field, message);
     if offsets.len() != searching + 1 {
         return Err(error(
@@ -592,6 +604,46 @@ fn key_pair(key: u64) -> (u32, u32) {
 /// The keys are sorted in parallel, and every check is a walk or a merge of sorted keys; the
 /// places are looked up in the file's order only for the pair an error names.
 fn lists_from_pairs(
+    keys: Vec<u64>,
+    shape: ListShape,
+    source: &str,
+    name_place: impl Fn(usize) -> String,
+) -> Result<PairLists, InputError> {
+    let largest = keys
+        .par_iter()
+        .map(|&key| {
+            let (i, j) = key_pair(key);
+            i.max(j) as u64
+        })
+        .max();
+    with_second_set_hint(pair_lists(keys, shape, source, name_place), shape, largest)
+}
+
+/// Where lists of two point sets are refused and name no point of the second set (`largest`,
+/// their largest id, below the first set's count), the error says how the second set's ids
+/// are numbered: lists that number each set from 0 (as CompactNSearch's point sets do) put
+/// the second set's points on the first set's ids, and then read as self pairs or repeats.
+fn with_second_set_hint<T>(
+    result: Result<T, InputError>,
+    shape: ListShape,
+    largest: Option<u64>,
+) -> Result<T, InputError> {
+    result.map_err(|mut error| {
+        if shape.particles > shape.searching && largest.is_some_and(|id| id < shape.searching as u64)
+        {
+            error.message.push_str(&format!(
+                "; no list names a point of the second set (ids {} to {}): its ids follow those of the first, so lists that number each set from 0 need {} added to each id of the second set",
+                shape.searching,
+                shape.particles - 1,
+                shape.searching
+            ));
+        }
+        error
+    })
+}
+
+/// [`lists_from_pairs`] but for the hint of [`with_second_set_hint`].
+fn pair_lists(
     keys: Vec<u64>,
     shape: ListShape,
     source: &str,

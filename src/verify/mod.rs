@@ -261,6 +261,60 @@ mod tests {
     use super::*;
 
     #[test]
+    fn lists_that_number_the_second_set_from_0_are_told_how_its_ids_run() {
+        // Two searching points, 0.5 apart; each is 0.5 from one point of the second set.
+        let points = [
+            [0.0, 0.0, 0.0],
+            [0.5, 0.0, 0.0],
+            [0.0, 0.5, 0.0],
+            [0.5, 0.5, 0.0],
+        ];
+        let problem = SearchProblem {
+            points: &points,
+            searching: 2,
+            radius: 0.6,
+            radii: None,
+            periodic_box: None,
+        };
+        // The second set numbered from 0: point 0's neighbour (id 2) reads as a self pair, and
+        // point 1's (id 3) as a repeat; refused with the hint. Lists that leave the second set
+        // out differ, and are told it too.
+        let error = lists_from_pair_ids(&[0, 1, 1, 0, 0, 0, 1, 0], problem_shape(&problem), "p")
+            .unwrap_err();
+        assert!(error.message.contains("repeats row 1"), "{error}");
+        assert!(
+            error
+                .message
+                .contains("no list names a point of the second set (ids 2 to 3)"),
+            "{error}"
+        );
+        let fluid_only = NeighbourLists::from_unsorted(vec![vec![1], vec![0]]);
+        let verification = verify_problem(&problem, &fluid_only, VerifyOptions::default()).unwrap();
+        assert_eq!(verification.missing, 2, "{verification:?}");
+        assert!(
+            verification
+                .warnings
+                .iter()
+                .any(|w| w.contains("add 2 to each")),
+            "{:?}",
+            verification.warnings
+        );
+        let both = NeighbourLists::from_unsorted(vec![vec![1, 2], vec![0, 3]]);
+        let verification = verify_problem(&problem, &both, VerifyOptions::default()).unwrap();
+        assert!(
+            verification.identical() && verification.warnings.is_empty(),
+            "{verification:?}"
+        );
+    }
+
+    fn problem_shape(problem: &SearchProblem) -> ListShape {
+        ListShape {
+            searching: problem.searching,
+            particles: problem.points.len(),
+        }
+    }
+
+    #[test]
     fn ties_are_boundary_pairs_within_the_band_and_errors_on_snapped_points() {
         // Three points on a line, 1 apart: with h = 1 both pairs are ties (d == h).
         let points = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];

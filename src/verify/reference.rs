@@ -178,6 +178,19 @@ impl Reference {
         {
             verification.warnings.push(written.warning(&verification));
         }
+        let searching = problem.searching;
+        let second_set =
+            |lists: &NeighbourLists| lists.ids.iter().any(|&j| j as usize >= searching);
+        if verification.missing + verification.extra > 0
+            && problem.points.len() > searching
+            && second_set(&self.lists)
+            && !second_set(candidate)
+        {
+            verification.warnings.push(format!(
+                "no candidate list names a point of the second set (ids {searching} to {}), as the reference's do: the lists leave that set out, or number it from 0 where its ids follow those of the first set (add {searching} to each)",
+                problem.points.len() - 1
+            ));
+        }
         verification
     }
 
