@@ -7,7 +7,8 @@ and as unordered uint32 pairs (i < j); and .npz archives: the points alone (nump
 the lists as CSR offsets and ids (numpy.savez_compressed, deflated), the points as arrays x, y
 and z beside an id (numpy.savez) and as float32 `positions` beside velocities and masses
 (numpy.savez_compressed), and the points and the unordered pairs as text through gzip
-(numpy.savetxt). Record arrays too: the
+(numpy.savetxt), and the points as numpy.savetxt writes them by default (no header). Record
+arrays too: the
 points as fields x, y (big-endian), z among others (an int64 id, text, a flag, a half float,
 padding of an aligned dtype), and as a float32 3-vector field `pos` beside `vel` and `mass`;
 and the ordered pairs as fields i, j, which a pairs reader refuses.
@@ -71,6 +72,8 @@ def main(folder: Path) -> None:
         np.savetxt(stream, points, delimiter=",", header="x,y,z", comments="")
     with gzip.GzipFile(folder / "pairs-unordered.csv.gz", "wb", mtime=0) as stream:
         np.savetxt(stream, np.stack([i[upper], j[upper]], axis=1), fmt="%d")
+    # numpy.savetxt at its defaults: no header, spaces, %.18e.
+    np.savetxt(folder / "points-savetxt.txt", points)
     print(f"{len(points)} points, {len(i)} ordered pairs within {RADIUS}")
 
 

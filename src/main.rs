@@ -84,8 +84,8 @@ enum Command {
     Check(CheckArgs),
     /// Times finders on a point file: one untimed call, then --repeat timed calls each.
     Bench {
-        /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3) or with fields x,
-        /// y, z, legacy or XML VTK, PLY, XYZ or a LAMMPS dump.
+        /// A point file: CSV with columns x, y, z (by name, or three and no header), .npy of
+        /// shape (N, 3) or with fields x, y, z, legacy or XML VTK, PLY, XYZ or a LAMMPS dump.
         #[arg(long)]
         points: PathBuf,
         /// The support radius h (or --radii, one per point).
@@ -143,9 +143,9 @@ enum Command {
 struct CheckArgs {
     /// A config file (bench-configs/*.json); omit when using --points.
     config: Option<PathBuf>,
-    /// A point file: CSV with columns x, y, z (by name), .npy of shape (N, 3) or with fields x, y,
-    /// z, legacy or XML VTK, PLY or XYZ (ids in file order), or a LAMMPS dump (ids in atom-id
-    /// order).
+    /// A point file: CSV with columns x, y, z (by name, or three and no header), .npy of shape
+    /// (N, 3) or with fields x, y, z, legacy or XML VTK, PLY or XYZ (ids in file order), or a
+    /// LAMMPS dump (ids in atom-id order).
     #[arg(long, conflicts_with = "config")]
     points: Option<PathBuf>,
     /// The support radius h, with --points (or --radii, one per point).

@@ -603,6 +603,9 @@ fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
     assert_eq!(components.unwrap(), read, "arrays x, y and z");
     let named = neighbench::points::read_points(&fixtures.join("points-positions.npz"));
     assert_eq!(named.unwrap(), single, "the array positions, in float32");
+    // numpy.savetxt at its defaults, with no header: three columns, x, y, z.
+    let savetxt = neighbench::points::read_points(&fixtures.join("points-savetxt.txt"));
+    assert_eq!(savetxt.unwrap(), read, "numpy.savetxt's default text");
     // Text through gzip, as numpy.savetxt writes a name ending in .gz: read as the name less
     // its .gz says.
     let gzipped = fixtures.join("points.csv.gz");

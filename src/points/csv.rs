@@ -1,4 +1,4 @@
-//! CSV point files: a header naming the columns, then one point per line. The coordinates are
+//! CSV point files: a header naming the columns (or none, for three), then one point per line. The coordinates are
 //! the columns named `x`, `y` and `z` (any case, quoted or not, a unit such as `[m]` after
 //! the name allowed), or ParaView's `Points:0`, `Points:1`, `Points:2` (or `position:0`,
 //! `pos:0`, … as a record array's 3-vector field names its columns, or DualSPHysics'
@@ -7,7 +7,8 @@
 //! semicolons, tabs or spaces where the header has no comma (the separator is the header's;
 //! there a decimal comma, as spreadsheets in many locales write `0,5`, reads as 0.5).
 //! Lines starting with `#` are comments, except a commented header (`# x,y,z`, as
-//! `numpy.savetxt(..., header="x,y,z")` writes it). A UTF-8 byte-order mark and Windows line
+//! `numpy.savetxt(..., header="x,y,z")` writes it). A file whose first line is three numbers
+//! has no header (numpy.savetxt's default): its columns are x, y, z. A UTF-8 byte-order mark and Windows line
 //! ends are accepted.
 
 use super::point_of_text;
@@ -167,21 +168,32 @@ pub fn parse_csv(text: &str, source: &str) -> Result<Vec<[f64; 3]>, InputError> 
     let (header_number, header) = header_line(&mut lines);
     let separator = Separator::of_header(header);
     let columns = header_names(header);
-    let axes = coordinate_columns(&columns).map_err(|message| {
-        let numbers = !columns.is_empty() && columns.iter().all(|c| c.parse::<f64>().is_ok());
-        let message = if numbers {
-            "holds numbers where the header belongs: the file needs a first line naming the columns, such as `x,y,z` (numpy.savetxt(..., header=\"x,y,z\") writes one)".to_string()
-        } else {
-            format!("the header {message}")
-        };
-        InputError::new(
-            source,
-            format!("line {header_number}"),
-            format!("{message}: `{header}`"),
-        )
-    })?;
+    let numbers = !columns.is_empty() && columns.iter().all(|c| c.parse::<f64>().is_ok());
+    // Three numbers and no header, as numpy.savetxt, MATLAB's writematrix and Julia's
+    // writedlm write points by default: the columns are x, y and z, and the first line a row.
+    let headerless = numbers && columns.len() == 3;
+    let axes = if headerless {
+        [0, 1, 2]
+    } else {
+        coordinate_columns(&columns).map_err(|message| {
+            let message = if numbers {
+                format!(
+                    "holds {} numbers where the header belongs: a file with no header is read only as three columns x, y, z; name the columns on a first line, such as `id,x,y,z` (numpy.savetxt(..., header=\"x,y,z\") writes one)",
+                    columns.len()
+                )
+            } else {
+                format!("the header {message}")
+            };
+            InputError::new(
+                source,
+                format!("line {header_number}"),
+                format!("{message}: `{header}`"),
+            )
+        })?
+    };
     let mut points = Vec::new();
-    for (index, line) in lines {
+    let first_row = headerless.then_some((header_number - 1, header));
+    for (index, line) in first_row.into_iter().chain(lines) {
         let line = Separator::trim_line(line);
         if line.trim().is_empty() || line.starts_with('#') {
             continue;
@@ -306,11 +318,22 @@ mod tests {
         let mixed = parse_csv("x;y;z\n1,2,3\n", "p.csv").unwrap_err();
         assert!(mixed.message.contains("expected 3 values"), "{mixed}");
         assert!(mixed.message.contains("split at semicolons"), "{mixed}");
-        // A file with no header is refused saying so, on the line where one was looked for.
-        let bare = parse_csv("# note\n1 2 3\n4 5 6\n", "p.txt").unwrap_err();
+        // No header: three numbers a line are x, y, z (numpy.savetxt's default), any other
+        // count is refused saying so, on the line where a header was looked for.
+        for text in [
+            "# note\n1 2 3\n4 5 6\n",
+            "1.0,2.0,3.0\n4,5,6\n",
+            "1;2;3\n# end\n4;5;6\n",
+        ] {
+            assert_eq!(parse_csv(text, "p.txt").unwrap(), expected, "{text:?}");
+        }
+        let row = parse_csv("1,2,3\n4,five,6\n", "p.txt").unwrap_err();
+        assert_eq!(row.field, "line 2", "{row}");
+        let bare = parse_csv("# note\n7 1 2 3\n8 4 5 6\n", "p.txt").unwrap_err();
         assert_eq!(bare.field, "line 2");
         assert!(
-            bare.message.contains("numbers where the header belongs"),
+            bare.message
+                .contains("holds 4 numbers where the header belongs"),
             "{bare}"
         );
         let comments_only = parse_csv("# a\n# b\n", "p.csv").unwrap_err();
