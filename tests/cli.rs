@@ -1516,3 +1516,28 @@ fn the_github_action_passes_correct_lists_and_fails_a_wrong_one() {
     assert_ne!(missing.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("needs lists"));
 }
+
+/// A config check prints and reports its scene's f32 radius as its shortest decimal: the 0.02
+/// the config gives, not the 0.019999999552965164 of its f64 widening.
+#[test]
+fn a_config_checks_radius_is_its_shortest_decimal() {
+    scratch_file("shortest-radius.csv", CLOUD);
+    let config = scratch_file(
+        "shortest-radius.json",
+        r#"{"name": "shortest", "scene": {"kind": "points_file", "path": "shortest-radius.csv",
+            "support_radius": 0.02}, "steps": 1, "finders": ["cpu-grid"]}"#,
+    );
+    let report = config.with_file_name("shortest-radius-report.json");
+    let output = neighbench(&[
+        "check",
+        config.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(output.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("radius 0.02, reference"), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(json["radius"], 0.02);
+}

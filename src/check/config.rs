@@ -83,7 +83,13 @@ pub fn check_config(
         schema_version: SCHEMA_VERSION,
         source: source.into(),
         particles: state.len(),
-        radius: parameters.support_radius as f64,
+        // The f32 radius the scene searches with, as its shortest decimal (0.02, not the
+        // 0.019999999552965164 its f64 widening prints).
+        radius: parameters
+            .support_radius
+            .to_string()
+            .parse()
+            .expect("an f32 prints as a number"),
         search: None,
         reference: checker.reference_name().into(),
         reference_pairs: last.reference_pairs,
