@@ -351,6 +351,13 @@ impl Compared {
                 "is neither a results.json of `neighbench run` nor a `neighbench bench` report",
             )
         };
+        if crate::results::ReportKind::of(&value) == Some(crate::results::ReportKind::Check) {
+            return Err(InputError::new(
+                &source,
+                "",
+                "is a `neighbench check` report, which holds verdicts, not times: compare takes two results.json files or two bench reports",
+            ));
+        }
         let finders = value
             .get("finders")
             .and_then(|f| f.as_array())

@@ -439,6 +439,28 @@ pub struct RunResults {
     pub warnings: Vec<String>,
 }
 
+/// The reports of the other commands, which a reader of results files tells by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReportKind {
+    /// `neighbench check --report`: it names its reference.
+    Check,
+    /// `neighbench bench --report`: its finders have medians.
+    Bench,
+}
+
+impl ReportKind {
+    /// Which report the JSON `value` is, if either.
+    pub fn of(value: &serde_json::Value) -> Option<Self> {
+        if value.get("reference_pairs").is_some() {
+            return Some(ReportKind::Check);
+        }
+        let timed = value["finders"]
+            .as_array()
+            .is_some_and(|finders| finders.iter().all(|f| f.get("median_ms").is_some()));
+        (timed && value.get("machine").is_some()).then_some(ReportKind::Bench)
+    }
+}
+
 impl RunResults {
     /// Reads and checks a results file.
     pub fn load(path: &Path) -> Result<Self, InputError> {
@@ -447,10 +469,21 @@ impl RunResults {
         let looks_like_results =
             value.get("schema_version").is_some() && value.get("runs").is_some();
         if !looks_like_results {
+            let kind = match ReportKind::of(&value) {
+                Some(ReportKind::Bench) => {
+                    ", but a `neighbench bench` report (`neighbench compare` puts two side by side)"
+                }
+                Some(ReportKind::Check) => {
+                    ", but a `neighbench check` report, which holds verdicts, not times"
+                }
+                None => "",
+            };
             return Err(InputError::new(
                 &source,
                 "",
-                "is not a results file (the results.json that `neighbench run` writes)",
+                format!(
+                    "is not a results file (the results.json that `neighbench run` writes){kind}"
+                ),
             ));
         }
         let results: RunResults = serde_path_to_error::deserialize(value).map_err(|error| {

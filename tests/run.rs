@@ -897,6 +897,41 @@ fn compare_reads_bench_reports() {
         "results/default/results.json",
     ]);
     assert_eq!(output.status.code(), Some(2));
+    // plot names a bench report and a check report as what they are; compare refuses a
+    // check report by what it holds.
+    let checked = folder.join("check.json");
+    let output = neighbench(&[
+        "check",
+        "--points",
+        points.to_str().unwrap(),
+        "--radius",
+        "0.06",
+        "--finders",
+        "cpu-grid",
+        "--report",
+        checked.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(0));
+    for (file, words) in [
+        (&report, "but a `neighbench bench` report"),
+        (&checked, "but a `neighbench check` report"),
+    ] {
+        let output = neighbench(&["plot", file.to_str().unwrap()]);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(words), "{stderr}");
+    }
+    let output = neighbench(&[
+        "compare",
+        checked.to_str().unwrap(),
+        report.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("is a `neighbench check` report, which holds verdicts"),
+        "{stderr}"
+    );
 }
 
 /// A dam config with `extra` fields, parsed.
