@@ -1,8 +1,8 @@
 //! LAMMPS text dumps, one frame: the items `dump atom`, `dump custom` and `dump local` write
 //! (`ITEM: TIMESTEP`, `NUMBER OF ATOMS` or `NUMBER OF ENTRIES`, `BOX BOUNDS`, then `ATOMS` or
 //! `ENTRIES` with their column names and one row each). This module walks the items and
-//! checks the frame's shape: [`crate::points`] takes positions and atom ids from a dump of
-//! atoms, and [`crate::verify`] pairs of atom ids from a dump local. A file of several frames
+//! checks the frame's shape: the `points` module takes positions and atom ids from a dump of
+//! atoms, and `verify` pairs of atom ids from a dump local. A file of several frames
 //! (a trajectory) is refused, since checking one of them by chance would judge the wrong step.
 
 use crate::error::InputError;
@@ -146,10 +146,10 @@ pub fn parse_dump<'a>(text: &'a str, source: &str) -> Result<DumpFrame<'a>, Inpu
                         ),
                     )
                 })?;
-                if rows > crate::points::MAX_PARTICLES * 64 {
+                if rows > u32::MAX as usize {
                     return Err(error(
                         value_line,
-                        format!("{rows} rows are more than are read"),
+                        format!("{rows} rows are more than 32-bit ids and offsets count"),
                     ));
                 }
                 count = Some((kind, rows));
