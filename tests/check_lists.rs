@@ -638,7 +638,7 @@ fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
 /// whose ids map the pairs onto points, with the box given, and as different without it; a
 /// pair dropped is named by its point; the same pairs against points with no atom ids, naming
 /// an atom the points lack, or with a second set that shares the ids, are refused by what is
-/// wrong.
+/// wrong (a search with such sets and no LAMMPS pairs runs).
 #[test]
 fn lammps_pairs_check_against_its_dump_of_atoms() {
     let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lammps");
@@ -699,7 +699,7 @@ fn lammps_pairs_check_against_its_dump_of_atoms() {
         "{stderr}"
     );
 
-    // The same atoms again as a second set: their ids could not say which set is meant.
+    // The same atoms again as a second set: their ids cannot say which set a pair means.
     let (code, stderr, _) = check(
         &atoms,
         1.5,
@@ -707,9 +707,25 @@ fn lammps_pairs_check_against_its_dump_of_atoms() {
         &["--against", atoms.to_str().unwrap()],
     );
     assert_eq!(code, 2, "{stderr}");
-    assert!(
-        stderr.contains("atom id 1 is an atom of --points too"),
-        "{stderr}"
+    assert!(stderr.contains("their ids distinct"), "{stderr}");
+
+    let output = common::neighbench(&[
+        "check",
+        "--points",
+        atoms.to_str().unwrap(),
+        "--against",
+        atoms.to_str().unwrap(),
+        "--radius",
+        "1.5",
+        "--finders",
+        "cpu-grid",
+    ]);
+    // Without LAMMPS pairs, the shared ids do not matter: the search runs.
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
     );
 
     let csv = folder.join("atoms.csv");

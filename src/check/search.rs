@@ -136,8 +136,13 @@ impl LoadedSearch {
                 _ => None,
             };
         }
-        if let Some(ids) = &atom_ids {
-            refuse_shared_atom_ids(ids, searching, files)?;
+        // Ids that name a point of each set map no pair onto one point: as if there were none
+        // (two dumps of separate runs, each from 1; a search without LAMMPS pairs is unharmed).
+        if atom_ids
+            .as_deref()
+            .is_some_and(|ids| shares_atom_ids(ids, searching))
+        {
+            atom_ids = None;
         }
         let radii = match (files.radius, files.radii) {
             (Some(_), Some(_)) => {
@@ -239,36 +244,20 @@ impl LoadedSearch {
     }
 }
 
-/// Refuses atom ids that name a point of `--points` and one of `--against` alike: each set's
-/// ids are distinct already (its reader checks), but pairs could not say which was meant.
-fn refuse_shared_atom_ids(
-    ids: &[u64],
-    searching: usize,
-    files: &PointsFiles,
-) -> Result<(), InputError> {
-    let (Some(against), true) = (files.against, searching < ids.len()) else {
-        return Ok(());
-    };
-    // Both halves are ascending: a merge-like walk finds a shared id.
-    let (first, second) = ids.split_at(searching);
+/// Whether an atom id names a point of the first `searching` and one of the rest alike: each
+/// set's ids are distinct already (its reader checks) and ascending, so a merge-like walk finds
+/// a shared one.
+fn shares_atom_ids(ids: &[u64], searching: usize) -> bool {
+    let (first, second) = ids.split_at(searching.min(ids.len()));
     let (mut a, mut b) = (0, 0);
     while a < first.len() && b < second.len() {
         match first[a].cmp(&second[b]) {
             std::cmp::Ordering::Less => a += 1,
             std::cmp::Ordering::Greater => b += 1,
-            std::cmp::Ordering::Equal => {
-                return Err(InputError::new(
-                    against.display().to_string(),
-                    "",
-                    format!(
-                        "atom id {} is an atom of --points too: the two sets' ids must differ, so that pairs of ids say which atom they name",
-                        first[a]
-                    ),
-                ));
-            }
+            std::cmp::Ordering::Equal => return true,
         }
     }
-    Ok(())
+    false
 }
 
 /// The radii of every point: `--radii` for the searching ones, `--against-radii` for the

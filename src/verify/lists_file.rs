@@ -516,7 +516,7 @@ pub fn parse_lammps_pairs(
         return Err(InputError::new(
             source,
             "",
-            "names atoms by their LAMMPS ids: give the points as the LAMMPS dump of the same step, with an id column, which maps ids onto points",
+            "names atoms by their LAMMPS ids: give the points as the LAMMPS dump of the same step, with an id column, which maps ids onto points (with --against, both sets so, their ids distinct)",
         ));
     };
     if atom_ids.len() != shape.particles {
