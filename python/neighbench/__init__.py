@@ -8,7 +8,8 @@ Points are a NumPy array of shape (N, 3); ids are file order, row i being partic
   (an (M, 2) array, or scipy's ``query_pairs`` set: each ordered pair once, or each unordered
   pair once), as CSR (``offsets`` of length N + 1 and ``ids``, as a scipy.sparse matrix's
   ``indptr`` and ``indices``) or as ``lists``, one sequence of ids per point (scipy's
-  ``query_ball_point``). Lists in which every point names itself (as ``query_ball_point``'s
+  ``query_ball_point``). Ids are integers, or floats of whole values (as ``numpy.loadtxt``
+  reads them). Lists in which every point names itself (as ``query_ball_point``'s
   do) are read without those entries, and the result's ``listed_self`` says so; where only
   some points name themselves, ValueError. Differences within the rounding band of ``precision`` (the arithmetic your search
   used) are boundary pairs, not errors. ``points_as="snapped"`` judges on the points snapped
@@ -60,6 +61,16 @@ def _points(points, name="points"):
     return array
 
 
+def _whole_numbers(array, name):
+    """Float ids (as numpy.loadtxt reads them) as int64, each a whole number below 2**53."""
+    bad = ~(np.isfinite(array) & (np.floor(array) == array) & (np.abs(array) < 2.0**53))
+    if bad.any():
+        index = tuple(int(k) for k in np.argwhere(bad)[0])
+        where = index[0] if len(index) == 1 else index
+        raise ValueError(f"{name}: ids are whole numbers, got {float(array[index])!r} at {where}")
+    return array.astype(np.int64)
+
+
 def _ids(values, name, columns=None):
     if isinstance(values, (set, frozenset)) or (
             not hasattr(values, "__len__") and hasattr(values, "__iter__")):
@@ -69,6 +80,9 @@ def _ids(values, name, columns=None):
     if array.size == 0 and array.dtype.kind == "f":
         # An empty Python list: no ids, whatever NumPy's default type.
         array = np.zeros((0, columns) if columns is not None else 0, np.int64)
+    if array.dtype.kind == "f":
+        # numpy.loadtxt reads ids as floats: whole numbers are ids, as in a CSV of pairs.
+        array = _whole_numbers(array, name)
     if array.dtype.kind not in "iu":
         hint = ("; one sequence of ids per point, as scipy's query_ball_point returns, is "
                 "lists=" if array.dtype.kind == "O" else "")
@@ -111,6 +125,8 @@ def _lists_as_csr(lists):
     rows = []
     for k, row in enumerate(lists):
         row = np.ravel(np.asarray(list(row) if isinstance(row, (set, frozenset)) else row))
+        if row.size and row.dtype.kind == "f":
+            row = _whole_numbers(row, f"lists[{k}]")
         if row.size and row.dtype.kind not in "iu":
             raise ValueError(f"lists[{k}]: must hold integer ids, got dtype {row.dtype}")
         rows.append(row.astype(np.int64, copy=False))

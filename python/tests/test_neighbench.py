@@ -78,6 +78,23 @@ def test_lists_as_scipy_writes_them_pass(cloud):
         neighbench.verify(points, radius, pairs=ball)
 
 
+def test_pairs_read_by_numpy_loadtxt_as_floats_pass(cloud, tmp_path):
+    # numpy.loadtxt reads ids as float64: whole numbers are ids, anything else is refused.
+    points, radius = cloud
+    pairs = brute_pairs(points, radius)
+    path = tmp_path / "pairs.txt"
+    np.savetxt(path, pairs, fmt="%d")
+    loaded = np.loadtxt(path)
+    assert loaded.dtype == np.float64
+    assert neighbench.verify(points, radius, pairs=loaded)["status"] == "identical"
+    offsets, ids = csr(pairs, len(points))
+    rows = [ids[offsets[k]:offsets[k + 1]].astype(float) for k in range(len(points))]
+    assert neighbench.verify(points, radius, lists=rows)["status"] == "identical"
+    loaded[5, 1] = 2.5
+    with pytest.raises(ValueError, match=r"pairs: ids are whole numbers, got 2.5 at \(5, 1\)"):
+        neighbench.verify(points, radius, pairs=loaded)
+
+
 def test_a_dropped_pair_fails_and_is_named(cloud):
     points, radius = cloud
     pairs = brute_pairs(points, radius)
@@ -199,8 +216,8 @@ def test_bad_input_raises_value_error_naming_the_argument(cloud):
         neighbench.verify(points, radius, pairs=pairs, points_as="snapped", box=1.0)
     with pytest.raises(ValueError, match="row 0"):
         neighbench.verify(points, radius, pairs=np.array([[0, len(points)]]))
-    with pytest.raises(ValueError, match="pairs"):
-        neighbench.verify(points, radius, pairs=pairs.astype(float))
+    with pytest.raises(ValueError, match="pairs: ids are whole numbers"):
+        neighbench.verify(points, radius, pairs=pairs + 0.5)
     with pytest.raises(ValueError, match="finder"):
         neighbench.find(points, radius, finder="gpu-grid")
     with pytest.raises(ValueError, match="at the defaults"):

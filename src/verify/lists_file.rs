@@ -837,6 +837,27 @@ pub fn parse_pairs_npy(
     )
 }
 
+/// Ids stored as floats (`np.save` of what `numpy.loadtxt` read): each a whole number below
+/// 2^53, which an f64 holds exactly, or an error naming the row.
+fn whole_ids(values: &[f64], source: &str) -> Result<Vec<i64>, InputError> {
+    values
+        .iter()
+        .enumerate()
+        .map(|(k, &value)| {
+            let whole = value.is_finite() && value.fract() == 0.0 && value.abs() < 2f64.powi(53);
+            if whole {
+                Ok(value as i64)
+            } else {
+                Err(InputError::new(
+                    source,
+                    format!("row {}", k / 2),
+                    format!("`{value:?}` is not a particle id: ids are whole numbers"),
+                ))
+            }
+        })
+        .collect()
+}
+
 /// The lists of an array of pairs of shape (M, 2) (from a `.npy` or a `.npz`).
 fn pairs_of_array(
     array: &crate::io::NpyArray,
@@ -848,15 +869,14 @@ fn pairs_of_array(
         "pairs must have the shape (M, 2), one row i, j each",
         source,
     )?;
-    let crate::io::NpyValues::Integer(values) = &array.values else {
-        return Err(InputError::new(
-            source,
-            "descr",
-            format!(
-                "is `{}`; pairs are particle ids, an integer type (int32, int64, uint32, uint64)",
-                array.descr
-            ),
-        ));
+    let whole;
+    let values = match &array.values {
+        crate::io::NpyValues::Integer(values) => values,
+        // Floats of whole values, as numpy.loadtxt reads ids and np.save then writes them.
+        crate::io::NpyValues::Float(floats) => {
+            whole = whole_ids(&floats[..2 * rows], source)?;
+            &whole
+        }
     };
     let read = lists_from_pair_ids(&values[..2 * rows], particles, source)?;
     Ok(ReadLists {
@@ -974,6 +994,29 @@ mod tests {
             "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ENTRIES\n{}\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ENTRIES {columns}\n{rows}",
             rows.lines().count()
         )
+    }
+
+    #[test]
+    fn float_pairs_of_whole_values_are_ids_as_numpy_loadtxt_reads_them() {
+        use crate::io::{NpyValues, write_npy_bytes};
+        let floats = |values: &[f64]| {
+            write_npy_bytes(&[values.len() / 2, 2], &NpyValues::Float(values.to_vec()))
+        };
+        let read = parse_pairs_npy(&floats(&[0.0, 1.0, 2.0, 1.0]), 3, "p.npy").unwrap();
+        assert_eq!(read.format, ListFormat::NpyUnorderedPairs);
+        assert_eq!(read.lists.neighbours(1), &[0, 2]);
+        for (values, words) in [
+            (
+                &[0.0, 1.0, 2.0, 1.5][..],
+                "row 1: `1.5` is not a particle id",
+            ),
+            (&[0.0, f64::NAN], "row 0: `NaN`"),
+            (&[0.0, 1e300], "row 0: `1e300`"),
+            (&[0.0, -1.0], "id -1 is out of range"),
+        ] {
+            let error = parse_pairs_npy(&floats(values), 3, "p.npy").unwrap_err();
+            assert!(error.to_string().contains(words), "{values:?}: {error}");
+        }
     }
 
     #[test]
