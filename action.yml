@@ -4,7 +4,7 @@ description: >-
   given: identical or boundary passes, different fails the step (exit 1), bad input exit 2.
 inputs:
   points:
-    description: The point file (CSV with columns x, y, z; .npy of shape (N, 3) or a record array with fields x, y, z, or a .npz holding either; legacy or XML VTK, uncompressed or zlib; PLY; XYZ; a LAMMPS dump, in atom-id order).
+    description: The point file (CSV with columns x, y, z; .npy of shape (N, 3) or a record array with fields x, y, z, or a .npz holding either; legacy or XML VTK, uncompressed or zlib; PLY; XYZ; a LAMMPS dump or data file, in atom-id order).
     required: true
   lists:
     description: The candidate lists (CSV pairs i,j; .npy pairs of shape (M, 2); CSR as .npz or JSON; a LAMMPS dump local of pairs of atom ids, with the points as a LAMMPS dump). Lists in which every particle names itself are read with those entries dropped.

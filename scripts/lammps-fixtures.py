@@ -13,7 +13,10 @@ dumps are not in id order), then one frame is written:
   style's): each pair within the cutoff once, across the periodic boundaries too;
 - triclinic-scaled.dump and triclinic-positions.dump: 200 atoms in a tilted box
   (xy = 2, xz = -1, yz = 1), as scaled and as plain positions;
-- trajectory.dump: two frames, which the reader refuses.
+- trajectory.dump: two frames, which the reader refuses;
+- atoms.data: the 400 atoms as write_data writes them (atom style atomic, velocities after);
+- full.data, sph.data and their -positions.dump: 100 atoms of atom styles full and sph (the
+  SPH package's), whose positions lie in other columns.
 
     python3 scripts/lammps-fixtures.py tests/fixtures/lammps
 """
@@ -57,6 +60,7 @@ undump pairs
 write_dump all custom {f}/atoms.dump id type x y z {FULL}
 write_dump all custom {f}/atoms-default.dump id type x y z
 write_dump all atom {f}/scaled.dump {FULL_ATOM}
+write_data {f}/atoms.data
 dump frames all custom 5 {f}/trajectory.dump id type x y z
 run 5
 """)
@@ -70,6 +74,20 @@ create_atoms 1 random 200 7 NULL
 mass 1 1.0
 write_dump all atom {f}/triclinic-scaled.dump {FULL_ATOM}
 write_dump all custom {f}/triclinic-positions.dump id x y z {FULL}
+""")
+
+
+    for style in ["full", "sph"]:
+        run(f"""
+units lj
+atom_style {style}
+boundary p p p
+region box block 0 10 0 10 0 10
+create_box 1 box
+create_atoms 1 random 100 11 NULL
+mass 1 1.0
+write_data {f}/{style}.data
+write_dump all custom {f}/{style}-positions.dump id x y z {FULL}
 """)
 
 

@@ -85,7 +85,8 @@ enum Command {
     /// Times finders on a point file: one untimed call, then --repeat timed calls each.
     Bench {
         /// A point file: CSV with columns x, y, z (by name, or three and no header), .npy of
-        /// shape (N, 3) or with fields x, y, z, legacy or XML VTK, PLY, XYZ or a LAMMPS dump.
+        /// shape (N, 3) or with fields x, y, z, legacy or XML VTK, PLY, XYZ, or a LAMMPS dump
+        /// or data file.
         #[arg(long)]
         points: PathBuf,
         /// The support radius h (or --radii, one per point).
@@ -145,7 +146,7 @@ struct CheckArgs {
     config: Option<PathBuf>,
     /// A point file: CSV with columns x, y, z (by name, or three and no header), .npy of shape
     /// (N, 3) or with fields x, y, z, legacy or XML VTK, PLY or XYZ (ids in file order), or a
-    /// LAMMPS dump (ids in atom-id order).
+    /// LAMMPS dump or data file (ids in atom-id order).
     #[arg(long, conflicts_with = "config")]
     points: Option<PathBuf>,
     /// The support radius h, with --points (or --radii, one per point).

@@ -634,7 +634,8 @@ fn numpy_written_points_and_pairs_check_as_identical_in_every_layout() {
 }
 
 /// LAMMPS's own pairs (`scripts/lammps-fixtures.py`: a dump local of compute property/local
-/// patom1 patom2, a half list in a periodic box) check as identical on its dump of the atoms,
+/// patom1 patom2, a half list in a periodic box) check as identical on its dumps of the atoms
+/// and on its data file of them,
 /// whose ids map the pairs onto points, with the box given, and as different without it; a
 /// pair dropped is named by its point; the same pairs against points with no atom ids, naming
 /// an atom the points lack, or with a second set that shares the ids, are refused by what is
@@ -657,6 +658,16 @@ fn lammps_pairs_check_against_its_dump_of_atoms() {
     let entries: u64 = lines[3].parse().unwrap();
     assert_eq!(lines.len() as u64, 9 + entries);
     assert_eq!(candidate["pairs"], 2 * entries);
+    // The same atoms as dump atom's scaled positions, and as write_data's data file.
+    for points in ["scaled.dump", "atoms.data"] {
+        let (code, stderr, report) = check(&fixtures.join(points), 1.5, &copied, &["--box", "10"]);
+        assert_eq!(code, 0, "{points}: {stderr}");
+        assert_eq!(
+            report.unwrap()["candidate"]["status"],
+            "identical",
+            "{points}"
+        );
+    }
     // Without the box, the pairs across its faces are extra.
     let (code, _, report) = check(&atoms, 1.5, &copied, &[]);
     assert_eq!(code, 1);

@@ -1,5 +1,5 @@
 //! Property tests that feed random bytes and random near-valid mutations to every reader of
-//! user input: point files (CSV, VTK, PLY, XYZ, LAMMPS dumps, NumPy arrays and record arrays), configs, candidate lists (LAMMPS dumps local among them) and results files. Every
+//! user input: point files (CSV, VTK, PLY, XYZ, LAMMPS dumps and data files, NumPy arrays and record arrays), configs, candidate lists (LAMMPS dumps local among them) and results files. Every
 //! input must be accepted or refused with an error, never a panic. `NEIGHBENCH_FUZZ_CASES`
 //! sets the cases per property (default 2,000; more for a longer hunt).
 
@@ -22,6 +22,7 @@ const PLY: &str = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\npr
 const XYZ: &str = "2\nLattice=\"1 0 0 0 1 0 0 0 1\" Properties=species:S:1:vel:R:3:pos:R:3\nH 0 0 0 0.5 0.5 0.5\nO 1 1 1 0.25 0 1e-3\n";
 const LAMMPS: &str = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS xy xz yz pp pp pp\n-1 12 2\n0 11 -1\n0 10 1\nITEM: ATOMS id type xs ys zs\n2 1 0.5 0.5 0.5\n1 1 0 0.25 1\n";
 const LAMMPS_LOCAL: &str = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ENTRIES\n2\nITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ENTRIES c_p[1] c_p[2]\n1 2 \n2 3 \n";
+const LAMMPS_DATA: &str = "LAMMPS data file\n\n2 atoms\n1 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nAtoms # full\n\n2 1 1 0.5 0.1 0.2 0.3 0 0 0\n1 1 1 -0.5 0.4 0.5 0.6\n\nVelocities\n\n1 0 0 0\n";
 const CONFIG: &str = r#"{"name": "f", "scene": {"kind": "dam_break", "particles": [100, 200],
     "column_width": 0.1, "column_depth": 0.05, "tank": [0.4, 0.25, 0.05]},
     "sph": {"gas_stiffness": 300}, "steps": 3, "reorder_every": [0, 0.01],
@@ -95,6 +96,7 @@ fn every_reader(bytes: &[u8]) {
         PointFormat::Ply,
         PointFormat::Xyz,
         PointFormat::LammpsDump,
+        PointFormat::LammpsData,
     ] {
         let _ = parse_points(bytes, format, "fuzz");
     }
@@ -123,12 +125,14 @@ proptest! {
         xyz in mutated(XYZ),
         lammps in mutated(LAMMPS),
         local in mutated(LAMMPS_LOCAL),
+        data in mutated(LAMMPS_DATA),
     ) {
         let _ = parse_points(&csv, PointFormat::Csv, "fuzz.csv");
         let _ = parse_points(&vtk, PointFormat::Vtk, "fuzz.vtk");
         let _ = parse_points(&ply, PointFormat::Ply, "fuzz.ply");
         let _ = parse_points(&xyz, PointFormat::Xyz, "fuzz.xyz");
         let _ = parse_points(&lammps, PointFormat::LammpsDump, "fuzz.lammpstrj");
+        let _ = parse_points(&data, PointFormat::LammpsData, "fuzz.data");
         let _ = parse_lammps_pairs(&String::from_utf8_lossy(&local), 3, Some(&[1, 2, 3]), "fuzz");
     }
 
@@ -203,6 +207,10 @@ fn the_valid_inputs_the_mutations_start_from_are_valid() {
     assert_eq!(
         parse_points(LAMMPS.as_bytes(), PointFormat::LammpsDump, "v").unwrap(),
         [[-0.5, 3.5, 10.0], [5.5, 5.5, 5.0]]
+    );
+    assert_eq!(
+        parse_points(LAMMPS_DATA.as_bytes(), PointFormat::LammpsData, "v").unwrap(),
+        [[0.4, 0.5, 0.6], [0.1, 0.2, 0.3]]
     );
     assert_eq!(
         parse_lammps_pairs(LAMMPS_LOCAL, 3, Some(&[1, 2, 3]), "v")

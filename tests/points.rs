@@ -587,3 +587,28 @@ fn lammps_dumps_read_in_atom_id_order_in_either_box() {
     );
     assert!(parse_points(text.as_bytes(), PointFormat::Csv, "p.csv").is_err());
 }
+
+/// The data files LAMMPS's write_data writes (`scripts/lammps-fixtures.py`): atom styles
+/// atomic (the 400 atoms of atoms.dump, velocities after them), full and sph, whose positions
+/// lie in other columns, read the same points as the dumps of the same atoms, in atom-id order
+/// with their ids; known by the first line whatever the name.
+#[test]
+fn lammps_data_files_read_their_atoms_in_id_order_in_every_style() {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/lammps");
+    for (data, dump) in [
+        ("atoms.data", "atoms.dump"),
+        ("full.data", "full-positions.dump"),
+        ("sph.data", "sph-positions.dump"),
+    ] {
+        let read = read_points_and_ids(&folder.join(data)).unwrap();
+        let expected = read_points_and_ids(&folder.join(dump)).unwrap();
+        assert_close(&read.points, &expected.points, 1e-13);
+        assert_eq!(read.atom_ids, expected.atom_ids, "{data}");
+        let text = std::fs::read(folder.join(data)).unwrap();
+        assert_eq!(
+            PointFormat::of(Path::new("restart.in"), &text),
+            PointFormat::LammpsData,
+            "{data}"
+        );
+    }
+}

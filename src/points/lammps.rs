@@ -5,7 +5,8 @@
 //! the dump has an `id` column the points are put in atom-id order: point `k` is the atom with
 //! the `k`-th smallest id, and the ids come back beside the points, so that pairs that name
 //! atoms by id (a `dump local` of `compute property/local patom1 patom2`) can be mapped onto
-//! points. Without an `id` column the points are the rows in file order.
+//! points. Without an `id` column the points are the rows in file order. A LAMMPS data file
+//! (read_data's format) gives the positions of its `Atoms` section, in atom-id order too.
 
 use super::point_of_text;
 use crate::error::InputError;
@@ -94,6 +95,152 @@ pub fn parse_lammps_dump(text: &str, source: &str) -> Result<PointsWithIds, Inpu
             atom_ids: None,
         });
     }
+    sorted_by_id(atoms, source)
+}
+
+/// The column of x in a data file's `Atoms` rows for each atom style that write_data names
+/// after `Atoms #` (x, y, z follow it; image flags may come after them).
+const DATA_STYLES: [(&str, usize); 11] = [
+    ("atomic", 2),
+    ("charge", 3),
+    ("bond", 3),
+    ("angle", 3),
+    ("molecular", 3),
+    ("dpd", 3),
+    ("full", 4),
+    ("sphere", 4),
+    ("ellipsoid", 4),
+    ("sph", 5),
+    ("bpm/sphere", 5),
+];
+
+/// Whether `text` begins as a LAMMPS data file does: its first line (a free comment) names it,
+/// as write_data's `LAMMPS data file via write_data` does.
+pub fn is_lammps_data(text: &[u8]) -> bool {
+    let first = text.split(|&b| b == b'\n').next().unwrap_or_default();
+    first.windows(16).any(|w| w == b"LAMMPS data file")
+}
+
+/// Parses a LAMMPS data file (read_data's format, as write_data writes it): the positions of
+/// its `Atoms` section, in atom-id order, with the ids; `source` names it in errors. The atom
+/// style is read from the section's comment (`Atoms # atomic`); without one, rows of 5 or 8
+/// values are atomic.
+pub fn parse_lammps_data(text: &str, source: &str) -> Result<PointsWithIds, InputError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let error =
+        |line: usize, message: String| InputError::new(source, format!("line {line}"), message);
+    // Line 1 is a comment; the header counts the atoms, the sections follow.
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(k, line)| (k + 1, line))
+        .skip(1);
+    let mut count = None;
+    let mut style = None;
+    for (number, line) in lines.by_ref() {
+        let (content, comment) = line.split_once('#').unwrap_or((line, ""));
+        let words: Vec<&str> = content.split_whitespace().collect();
+        if let [atoms, "atoms"] = words[..] {
+            count = Some(atoms.parse::<usize>().map_err(|_| {
+                error(
+                    number,
+                    format!("the number of atoms must be a count, got `{atoms}`"),
+                )
+            })?);
+        }
+        if words.first() == Some(&"Atoms") {
+            style = Some((number, comment.split_whitespace().next().unwrap_or("")));
+            break;
+        }
+    }
+    let Some((atoms_line, style)) = style else {
+        return Err(InputError::new(source, "", "holds no Atoms section"));
+    };
+    let Some(count) = count else {
+        return Err(error(
+            atoms_line,
+            "the Atoms section comes before the header counts the atoms (`N atoms`)".into(),
+        ));
+    };
+    let column = match DATA_STYLES.iter().find(|(name, _)| *name == style) {
+        Some(&(_, column)) => Some(column),
+        None if style.is_empty() => None,
+        None => {
+            return Err(error(
+                atoms_line,
+                format!(
+                    "atom style `{style}` is not read: give the points as a dump of x y z (write_dump all custom FILE id x y z)"
+                ),
+            ));
+        }
+    };
+    let mut atoms: Vec<(u64, usize, [f64; 3])> = Vec::with_capacity(count.min(1 << 24));
+    for (number, line) in lines {
+        if atoms.len() == count {
+            break;
+        }
+        let content = line.split_once('#').map_or(line, |(content, _)| content);
+        let fields: Vec<&str> = content.split_whitespace().collect();
+        if fields.is_empty() {
+            continue;
+        }
+        if fields[0].starts_with(|c: char| c.is_ascii_alphabetic()) {
+            // The next section's keyword (Velocities, Bonds): the atoms end here.
+            break;
+        }
+        let place = format!("line {number}");
+        let x = match column {
+            Some(column) => column,
+            None if fields.len() == 5 || fields.len() == 8 => 2,
+            None => {
+                return Err(error(
+                    number,
+                    format!(
+                        "holds {} values and the Atoms section names no atom style: write_data writes `Atoms # atomic`",
+                        fields.len()
+                    ),
+                ));
+            }
+        };
+        if fields.len() < x + 3 {
+            return Err(error(
+                number,
+                format!(
+                    "atom {} needs x, y and z in columns {} to {}, got `{}`",
+                    atoms.len(),
+                    x + 1,
+                    x + 3,
+                    content.trim()
+                ),
+            ));
+        }
+        let id = fields[0].parse::<u64>().map_err(|_| {
+            error(
+                number,
+                format!("the atom id must be a whole number, got `{}`", fields[0]),
+            )
+        })?;
+        let point = point_of_text([fields[x], fields[x + 1], fields[x + 2]], source, &place)?;
+        atoms.push((id, number, point));
+    }
+    if atoms.len() < count {
+        return Err(InputError::new(
+            source,
+            "",
+            format!(
+                "holds {} atoms where the header counts {count}",
+                atoms.len()
+            ),
+        ));
+    }
+    sorted_by_id(atoms, source)
+}
+
+/// Atoms `(id, line, position)` in id order, their ids distinct, as points with their ids.
+fn sorted_by_id(
+    mut atoms: Vec<(u64, usize, [f64; 3])>,
+    source: &str,
+) -> Result<PointsWithIds, InputError> {
     // Ids are distinct, so an unstable sort gives one order.
     atoms.sort_unstable_by_key(|&(id, line, _)| (id, line));
     if let Some(pair) = atoms.windows(2).find(|pair| pair[0].0 == pair[1].0) {
@@ -139,6 +286,72 @@ mod tests {
         // Wrapped positions are taken over the others.
         let read = parse_lammps_dump(&dump("id xs ys zs x y z", "1 0 0 0 1 2 3\n"), "d").unwrap();
         assert_eq!(read.points, [[1.0, 2.0, 3.0]]);
+    }
+
+    #[test]
+    fn data_files_are_read_by_their_atom_style() {
+        let data = |style: &str, rows: &str| {
+            format!(
+                "LAMMPS data file\n\n{} atoms\n1 atom types\n\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\nMasses\n\n1 1\n\nAtoms{style}\n\n{rows}\nVelocities\n\n1 0 0 0\n",
+                rows.lines().count()
+            )
+        };
+        let read = parse_lammps_data(
+            &data(
+                " # atomic",
+                "2 1 0.5 0.5 0.5 0 0 0\n1 1 0.1 0.2 0.3 1 0 0\n",
+            ),
+            "d",
+        )
+        .unwrap();
+        assert_eq!(read.points, [[0.1, 0.2, 0.3], [0.5, 0.5, 0.5]]);
+        assert_eq!(read.atom_ids, Some(vec![1, 2]));
+        // Charges before the positions; no style named, five values: atomic.
+        let charge = parse_lammps_data(&data(" # charge", "1 1 -0.5 0.1 0.2 0.3\n"), "d").unwrap();
+        assert_eq!(charge.points, [[0.1, 0.2, 0.3]]);
+        let bare = parse_lammps_data(&data("", "1 1 0.1 0.2 0.3\n"), "d").unwrap();
+        assert_eq!(bare.points, [[0.1, 0.2, 0.3]]);
+        let cases = [
+            (
+                data(" # hybrid", "1 1 0.1 0.2 0.3\n"),
+                "line 14",
+                "atom style `hybrid`",
+            ),
+            (
+                data("", "1 1 0 0.1 0.2 0.3\n"),
+                "line 16",
+                "names no atom style",
+            ),
+            (
+                data(" # full", "1 0 1 0 0.1 0.2\n"),
+                "line 16",
+                "columns 5 to 7",
+            ),
+            (
+                data(" # atomic", "1 1 0.1 0.2 0.3\n1 1 0 0 0\n"),
+                "line 17",
+                "atom id 1 is on line 16",
+            ),
+            (
+                "LAMMPS data file\n\n1 atoms\n".into(),
+                "",
+                "no Atoms section",
+            ),
+        ];
+        for (text, field, words) in cases {
+            let error = parse_lammps_data(&text, "d").unwrap_err();
+            assert_eq!(error.field, field, "{text:?}: {error}");
+            assert!(error.message.contains(words), "{text:?}: {error}");
+        }
+        // Fewer rows than counted: the Velocities section is no atom.
+        let short = data(" # atomic", "1 1 0.1 0.2 0.3\n").replace("1 atoms", "2 atoms");
+        let error = parse_lammps_data(&short, "d").unwrap_err();
+        assert!(
+            error
+                .message
+                .contains("holds 1 atoms where the header counts 2"),
+            "{error}"
+        );
     }
 
     #[test]

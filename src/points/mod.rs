@@ -30,7 +30,7 @@ use std::path::Path;
 
 pub(crate) use csv::Separator;
 pub use csv::parse_csv;
-pub use lammps::{PointsWithIds, parse_lammps_dump};
+pub use lammps::{PointsWithIds, is_lammps_data, parse_lammps_data, parse_lammps_dump};
 pub use ply::parse_ply;
 pub use radii::{parse_radii, read_radii};
 pub use vtk::parse_vtk;
@@ -63,6 +63,9 @@ pub enum PointFormat {
     /// A LAMMPS text dump of atoms (`.lammpstrj`, or any file whose first line is
     /// `ITEM: TIMESTEP`), one frame, in atom-id order.
     LammpsDump,
+    /// A LAMMPS data file (`.data`, `.lmp`, or one whose first line names it, as write_data's
+    /// does): its `Atoms` section, in atom-id order.
+    LammpsData,
 }
 
 impl PointFormat {
@@ -80,7 +83,9 @@ impl PointFormat {
             Some("vtu" | "vtp") => PointFormat::VtkXml,
             Some("xyz" | "extxyz") => PointFormat::Xyz,
             Some("lammpstrj") => PointFormat::LammpsDump,
+            Some("data" | "lmp") => PointFormat::LammpsData,
             _ if crate::io::is_lammps_dump(bytes) => PointFormat::LammpsDump,
+            _ if is_lammps_data(bytes) => PointFormat::LammpsData,
             _ if bytes.starts_with(b"# vtk DataFile") => PointFormat::Vtk,
             _ if bytes.starts_with(b"ply") => PointFormat::Ply,
             _ if bytes.starts_with(crate::io::NPY_MAGIC) => PointFormat::Npy,
@@ -108,10 +113,15 @@ pub fn read_points_and_ids(path: &Path) -> Result<PointsWithIds, InputError> {
     let (bytes, named) = crate::io::read_input(path, &source)?;
     refuse_unsupported(&named, &source)?;
     let format = PointFormat::of(&named, &bytes);
-    if format == PointFormat::LammpsDump {
-        let dump = parse_lammps_dump(text_of(&bytes, format, &source)?, &source)?;
-        checked_count(&dump.points, &source)?;
-        return Ok(dump);
+    if matches!(format, PointFormat::LammpsDump | PointFormat::LammpsData) {
+        let text = text_of(&bytes, format, &source)?;
+        let read = if format == PointFormat::LammpsDump {
+            parse_lammps_dump(text, &source)?
+        } else {
+            parse_lammps_data(text, &source)?
+        };
+        checked_count(&read.points, &source)?;
+        return Ok(read);
     }
     Ok(PointsWithIds {
         points: parse_points(&bytes, format, &source)?,
@@ -125,6 +135,7 @@ fn text_of<'a>(bytes: &'a [u8], format: PointFormat, source: &str) -> Result<&'a
         let name = match format {
             PointFormat::Xyz => "an XYZ file",
             PointFormat::LammpsDump => "a LAMMPS dump",
+            PointFormat::LammpsData => "a LAMMPS data file",
             _ => "a CSV file",
         };
         InputError::new(
@@ -168,6 +179,9 @@ pub fn parse_points(
         PointFormat::Xyz => parse_xyz(text_of(bytes, format, source)?, source)?,
         PointFormat::LammpsDump => {
             parse_lammps_dump(text_of(bytes, format, source)?, source)?.points
+        }
+        PointFormat::LammpsData => {
+            parse_lammps_data(text_of(bytes, format, source)?, source)?.points
         }
         PointFormat::Vtk => parse_vtk(bytes, source)?,
         PointFormat::Ply => parse_ply(bytes, source)?,
