@@ -82,17 +82,11 @@ impl<'a> SearchInput<'a> {
 
     /// The extensions this search uses, named for messages.
     pub fn extensions(&self) -> Vec<&'static str> {
-        let mut used = Vec::new();
-        if self.searching != self.positions.len() {
-            used.push("a second point set");
-        }
-        if self.radii_squared.is_some() {
-            used.push("per-particle radii");
-        }
-        if self.periodic_box.is_some() {
-            used.push("a periodic box");
-        }
-        used
+        extensions_named(
+            self.searching != self.positions.len(),
+            self.radii_squared.is_some(),
+            self.periodic_box.is_some(),
+        )
     }
 
     /// Refuses this search for `finder`, which searches plain inputs only, naming what it
@@ -219,4 +213,22 @@ pub trait NeighbourFinder: Send {
     fn phases(&self) -> Vec<(&'static str, f64)> {
         Vec::new()
     }
+}
+
+/// The names of the extensions a search uses (a second point set, per-particle radii, a
+/// periodic box), for messages: what [`SearchInput::extensions`] and
+/// [`SearchProblem::extensions`] say.
+pub(crate) fn extensions_named(
+    second_set: bool,
+    radii: bool,
+    periodic_box: bool,
+) -> Vec<&'static str> {
+    [
+        (second_set, "a second point set"),
+        (radii, "per-particle radii"),
+        (periodic_box, "a periodic box"),
+    ]
+    .into_iter()
+    .filter_map(|(used, name)| used.then_some(name))
+    .collect()
 }

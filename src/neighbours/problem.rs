@@ -57,17 +57,11 @@ impl<'a> SearchProblem<'a> {
     /// What the search adds to one point set with one radius in an open box, in the words of
     /// [`super::SearchInput::extensions`].
     pub fn extensions(&self) -> Vec<&'static str> {
-        let mut used = Vec::new();
-        if self.searching != self.points.len() {
-            used.push("a second point set");
-        }
-        if self.radii.is_some() {
-            used.push("per-particle radii");
-        }
-        if self.periodic_box.is_some() {
-            used.push("a periodic box");
-        }
-        used
+        super::extensions_named(
+            self.searching != self.points.len(),
+            self.radii.is_some(),
+            self.periodic_box.is_some(),
+        )
     }
 
     /// `b - a` along each axis, the minimum image in a periodic box, rounded to f64.

@@ -221,8 +221,9 @@ pub fn lists_from_csr(
     source: &str,
 ) -> Result<(NeighbourLists, bool), InputError> {
     let shape = shape.into();
-    let largest = ids.par_iter().copied().max();
-    with_second_set_hint(csr_lists(offsets, ids, shape, source), shape, largest)
+    with_second_set_hint(csr_lists(offsets, ids, shape, source), shape, || {
+        ids.par_iter().copied().max()
+    })
 }
 
 /// [`lists_from_csr`] but for the hint of [`with_second_set_hint`].
@@ -609,27 +610,29 @@ fn lists_from_pairs(
     source: &str,
     name_place: impl Fn(usize) -> String,
 ) -> Result<PairLists, InputError> {
-    let largest = keys
-        .par_iter()
-        .map(|&key| {
-            let (i, j) = key_pair(key);
-            i.max(j) as u64
-        })
-        .max();
-    with_second_set_hint(pair_lists(keys, shape, source, name_place), shape, largest)
+    // The largest id, read only for the hint of a refusal.
+    with_second_set_hint(pair_lists(&keys, shape, source, name_place), shape, || {
+        keys.par_iter()
+            .map(|&key| {
+                let (i, j) = key_pair(key);
+                i.max(j) as u64
+            })
+            .max()
+    })
 }
 
-/// Where lists of two point sets are refused and name no point of the second set (`largest`,
-/// their largest id, below the first set's count), the error says how the second set's ids
+/// Where lists of two point sets are refused and name no point of the second set (`largest`
+/// gives their largest id, below the first set's count), the error says how the second set's ids
 /// are numbered: lists that number each set from 0 (as CompactNSearch's point sets do) put
 /// the second set's points on the first set's ids, and then read as self pairs or repeats.
 fn with_second_set_hint<T>(
     result: Result<T, InputError>,
     shape: ListShape,
-    largest: Option<u64>,
+    largest: impl FnOnce() -> Option<u64>,
 ) -> Result<T, InputError> {
     result.map_err(|mut error| {
-        if shape.particles > shape.searching && largest.is_some_and(|id| id < shape.searching as u64)
+        if shape.particles > shape.searching
+            && largest().is_some_and(|id| id < shape.searching as u64)
         {
             error.message.push_str(&format!(
                 "; no list names a point of the second set (ids {} to {}): its ids follow those of the first, so lists that number each set from 0 need {} added to each id of the second set",
@@ -644,7 +647,7 @@ fn with_second_set_hint<T>(
 
 /// [`lists_from_pairs`] but for the hint of [`with_second_set_hint`].
 fn pair_lists(
-    keys: Vec<u64>,
+    keys: &[u64],
     shape: ListShape,
     source: &str,
     name_place: impl Fn(usize) -> String,
@@ -661,7 +664,7 @@ fn pair_lists(
             .map(|(index, _)| index)
             .expect("the key is one of the file's pairs")
     };
-    let mut sorted = keys.clone();
+    let mut sorted = keys.to_vec();
     sorted.par_sort_unstable();
     if let Some(k) = (1..sorted.len())
         .into_par_iter()
