@@ -668,12 +668,15 @@ fn lammps_pairs_check_against_its_dump_of_atoms() {
             "{points}"
         );
     }
-    // Without the box, the pairs across its faces are extra.
+    // Without the box, the pairs across its faces are extra, and the dump's periodic box is
+    // named as the --box to give.
     let (code, _, report) = check(&atoms, 1.5, &copied, &[]);
     assert_eq!(code, 1);
     let candidate = report.unwrap()["candidate"].clone();
     assert!(candidate["extra"].as_u64().unwrap() > 0, "{candidate}");
     assert_eq!(candidate["missing"], 0);
+    let warnings = candidate["warnings"].to_string();
+    assert!(warnings.contains("check with --box 10,10,10"), "{warnings}");
 
     // Row 0 of the entries is line 10: dropped, and the count one less.
     let (i, j) = lines[9].split_once(' ').unwrap();

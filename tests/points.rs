@@ -546,6 +546,8 @@ fn lammps_dumps_read_in_atom_id_order_in_either_box() {
         .unwrap();
     assert_ne!(first_id, 1);
     let read = read_points_and_ids(&path).unwrap();
+    // BOX BOUNDS pp pp pp, 0 to 10 along each axis.
+    assert_eq!(read.periodic_box, Some([10.0; 3]));
     let (points, ids) = (read.points, read.atom_ids);
     assert_eq!(ids, Some((1..=400).collect::<Vec<u64>>()));
     // Atom 1's row, wherever it lies, is point 0.

@@ -9,7 +9,8 @@ use crate::verify::{JudgedOn, ReadLists, Reference, VerifyOptions, read_lists_of
 
 use super::checker::{Checker, Origin};
 use super::report::{
-    CHECK_TIMING, CandidateReport, CheckReport, ListsCheck, SCHEMA_VERSION, machine_of,
+    CHECK_TIMING, CandidateReport, CheckReport, FinderStatus, ListsCheck, SCHEMA_VERSION,
+    machine_of,
 };
 use super::search::{LoadedSearch, PointsFiles};
 
@@ -79,12 +80,21 @@ pub fn check_points(
     let candidate = candidate
         .filter(|_| interrupted.is_none())
         .map(|(lists, candidate)| -> Result<_, Error> {
-            let (report, pairs) = judge_candidate(
+            let (mut report, pairs) = judge_candidate(
                 &search.problem(),
                 &lists,
                 &candidate,
                 checker.reference_entry,
             )?;
+            // Lists that differ on points their file calls periodic, searched with no box: the
+            // pairs across the box's faces are likely the difference.
+            if let (FinderStatus::Different, None, Some([x, y, z])) =
+                (report.status, search.periodic_box, search.file_box)
+            {
+                report.warnings.push(format!(
+                    "{source} says its box is periodic, {x} x {y} x {z} (a LAMMPS dump's pp pp pp), and no --box was given: pairs found across its faces differ here; check with --box {x},{y},{z}"
+                ));
+            }
             if finders.is_empty() {
                 reference_name = lists.judged_on.reference_name(checker.reference_name());
                 reference_pairs = pairs;

@@ -115,6 +115,9 @@ pub struct LoadedSearch {
     /// Each point's atom id, where every point file names its points by id (LAMMPS dumps
     /// with an `id` column): how lists that name atoms are mapped onto points.
     pub atom_ids: Option<Vec<u64>>,
+    /// The periodic box the points' file says they lie in (a LAMMPS dump's `pp pp pp`), which
+    /// `--box` may not have given.
+    pub file_box: Option<[f64; 3]>,
 }
 
 impl LoadedSearch {
@@ -123,6 +126,7 @@ impl LoadedSearch {
         let crate::points::PointsWithIds {
             mut points,
             mut atom_ids,
+            periodic_box: file_box,
         } = crate::points::read_points_and_ids(files.points)?;
         let searching = points.len();
         if let Some(against) = files.against {
@@ -184,6 +188,7 @@ impl LoadedSearch {
             periodic_box: files.periodic_box,
             against: files.against.map(|p| p.display().to_string()),
             atom_ids,
+            file_box,
         };
         let points_flag = if files.against.is_some() {
             "--points and --against"

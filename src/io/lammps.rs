@@ -39,6 +39,16 @@ pub struct DumpBox {
     pub bounds: [[f64; 2]; 3],
     /// `xy`, `xz` and `yz`, for a triclinic box.
     pub tilt: Option<[f64; 3]>,
+    /// Whether each axis is periodic (its boundary flag `pp`).
+    pub periodic: [bool; 3],
+}
+
+impl DumpBox {
+    /// The lengths of an orthogonal box periodic along every axis: what `--box` would say.
+    pub fn periodic_lengths(&self) -> Option<[f64; 3]> {
+        (self.tilt.is_none() && self.periodic == [true; 3])
+            .then(|| self.bounds.map(|[low, high]| high - low))
+    }
 }
 
 impl DumpBox {
@@ -253,9 +263,13 @@ fn parse_box<'a>(
             }
         }
     }
+    let flags: Vec<&str> = flags.split_whitespace().collect();
+    let periodic =
+        std::array::from_fn(|axis| flags.len() >= 3 && flags[flags.len() - 3 + axis] == "pp");
     Ok((!general).then_some(DumpBox {
         bounds,
         tilt: tilted.then_some(tilt),
+        periodic,
     }))
 }
 
@@ -341,13 +355,29 @@ mod tests {
             frame.simulation_box,
             Some(DumpBox {
                 bounds: [[0.0, 10.0]; 3],
-                tilt: None
+                tilt: None,
+                periodic: [true; 3],
             })
         );
         // The items dump_modify adds, and a dump local.
         let local = "ITEM: TIMESTEP\n5\nITEM: TIME\n0.5\nITEM: UNITS\nlj\nITEM: NUMBER OF ENTRIES\n1\nITEM: BOX BOUNDS ff ff ff\n0 1\n0 1\n0 1\nITEM: ENTRIES c_p[1] c_p[2]\n1 2 \n";
         let frame = parse_dump(local, "d").unwrap();
         assert_eq!(frame.kind, DumpKind::Entries);
+        // Fixed boundaries, or a periodic box with one fixed axis: no --box to give.
+        let fixed = frame.simulation_box.unwrap();
+        assert_eq!(
+            (fixed.periodic, fixed.periodic_lengths()),
+            ([false; 3], None)
+        );
+        let mixed_text = local.replace("ff ff ff", "pp pp fm");
+        let mixed = parse_dump(&mixed_text, "d")
+            .unwrap()
+            .simulation_box
+            .unwrap();
+        assert_eq!(
+            (mixed.periodic, mixed.periodic_lengths()),
+            ([true, true, false], None)
+        );
         assert_eq!(frame.rows, [(14, vec!["1", "2"])]);
     }
 
@@ -356,6 +386,7 @@ mod tests {
         let orthogonal = DumpBox {
             bounds: [[-1.0, 1.0], [0.0, 4.0], [2.0, 3.0]],
             tilt: None,
+            periodic: [true; 3],
         };
         assert_eq!(
             orthogonal.position_of_scaled([0.5, 0.25, 1.0]),
@@ -366,6 +397,7 @@ mod tests {
         let triclinic = DumpBox {
             bounds: [[-1.0, 5.0], [0.0, 2.5], [0.0, 3.0]],
             tilt: Some([1.0, -1.0, 0.5]),
+            periodic: [true; 3],
         };
         assert_eq!(triclinic.position_of_scaled([0.0; 3]), [0.0; 3]);
         assert_eq!(

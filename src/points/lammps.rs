@@ -28,6 +28,9 @@ pub struct PointsWithIds {
     pub points: Vec<[f64; 3]>,
     /// Each point's atom id, ascending, where the dump has an `id` column.
     pub atom_ids: Option<Vec<u64>>,
+    /// The lengths of the file's box, where it is orthogonal and periodic along every axis (a
+    /// LAMMPS dump's `BOX BOUNDS pp pp pp`): the `--box` its pairs were found in.
+    pub periodic_box: Option<[f64; 3]>,
 }
 
 /// Parses a LAMMPS dump of atoms; `source` names it in errors. A dump local is refused with
@@ -89,13 +92,20 @@ pub fn parse_lammps_dump(text: &str, source: &str) -> Result<PointsWithIds, Inpu
         };
         atoms.push((id, *line, point));
     }
+    let periodic_box = frame
+        .simulation_box
+        .and_then(|simulation_box| simulation_box.periodic_lengths());
     if id_column.is_none() {
         return Ok(PointsWithIds {
             points: atoms.into_iter().map(|(_, _, point)| point).collect(),
             atom_ids: None,
+            periodic_box,
         });
     }
-    sorted_by_id(atoms, source)
+    Ok(PointsWithIds {
+        periodic_box,
+        ..sorted_by_id(atoms, source)?
+    })
 }
 
 /// The column of x in a data file's `Atoms` rows for each atom style that write_data names
@@ -256,6 +266,7 @@ fn sorted_by_id(
     Ok(PointsWithIds {
         atom_ids: Some(atoms.iter().map(|&(id, _, _)| id).collect()),
         points: atoms.into_iter().map(|(_, _, point)| point).collect(),
+        periodic_box: None,
     })
 }
 

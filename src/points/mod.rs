@@ -126,6 +126,7 @@ pub fn read_points_and_ids(path: &Path) -> Result<PointsWithIds, InputError> {
     Ok(PointsWithIds {
         points: parse_points(&bytes, format, &source)?,
         atom_ids: None,
+        periodic_box: None,
     })
 }
 
